@@ -1,0 +1,19 @@
+"""Temporal models of the warped-hypertime paper as scikit-learn estimators."""
+
+from predictors.base import TemporalModel, load
+from predictors.fremen import FreMEn
+from predictors.hist import Hist
+from predictors.mean import Mean
+from predictors.spectrum import Spectrum, fremen_periods, frequency_grid_periods, spectrum
+
+__all__ = [
+    "FreMEn",
+    "Hist",
+    "Mean",
+    "Spectrum",
+    "TemporalModel",
+    "fremen_periods",
+    "frequency_grid_periods",
+    "load",
+    "spectrum",
+]

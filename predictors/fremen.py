@@ -1,0 +1,115 @@
+"""FreMEn: the strongest periodic components of a series (Krajnik et al., T-RO 2017)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from predictors._validation import (
+    check_periods,
+    check_time_only,
+    check_Xy,
+    resolve_value_type,
+)
+from predictors.base import FREMEN_CLIP, TemporalModel, clip_binary
+from predictors.hypertime import angles
+from predictors.spectrum import fourier_sums, fremen_periods
+
+
+class FreMEn(TemporalModel):
+    """p(t) = mean + sum_j 2 A_j cos(2 pi t / T_j - phi_j) over the `order` strongest periods.
+
+    The model keeps, per candidate period, the Fourier sums of the values and of ones, so
+    `partial_fit` adds samples in O(K) each and equals a batch `fit` on all of them.
+
+    Parameters
+    ----------
+    order : int
+        Number of periodic components; 0 is the static (mean) model.
+    periods : array-like of float, optional
+        Candidate periods in seconds; default the reference's 604800 // k, k = 1..84.
+    value_type : {"auto", "binary", "continuous", "count"}
+        Binary predictions are clipped to [0.01, 0.99] as in the reference, counts to >= 0.
+
+    Attributes
+    ----------
+    periods_, amplitudes_, phases_ : ndarray of shape (order,)
+        The chosen components, strongest first.
+    mean_ : float
+        The training mean.
+    """
+
+    _fitted_attributes = (
+        "value_type_",
+        "n_positions_",
+        "candidate_periods_",
+        "sums_",
+        "n_samples_",
+        "value_sum_",
+        "mean_",
+        "periods_",
+        "amplitudes_",
+        "phases_",
+    )
+
+    def __init__(self, order: int = 2, periods=None, value_type: str = "auto"):
+        self.order = order
+        self.periods = periods
+        self.value_type = value_type
+
+    def fit(self, X, y) -> FreMEn:
+        self.__dict__.pop("sums_", None)
+        return self.partial_fit(X, y)
+
+    def partial_fit(self, X, y) -> FreMEn:
+        """Add samples; the first call fixes the candidate periods and the value type."""
+        times, positions, values = check_Xy(X, y)
+        check_time_only(positions, "FreMEn")
+        if not hasattr(self, "sums_"):
+            candidates = (
+                fremen_periods() if self.periods is None else check_periods(self.periods)
+            )
+            self._check_order(candidates.shape[0])
+            self.value_type_ = resolve_value_type(self.value_type, values)
+            self.n_positions_ = 0
+            self.candidate_periods_ = candidates
+            self.sums_ = np.zeros((candidates.shape[0], 2), dtype=np.complex128)
+            self.n_samples_, self.value_sum_ = 0, 0.0
+        else:
+            self._check_order(self.candidate_periods_.shape[0])
+            resolve_value_type(self.value_type_, values)
+        weights = np.column_stack([values, np.ones_like(values)])
+        self.sums_ += fourier_sums(times, weights, self.candidate_periods_)
+        self.n_samples_ += int(values.shape[0])
+        self.value_sum_ += float(values.sum())
+        self._select_components()
+        return self
+
+    def predict(self, X) -> np.ndarray:
+        times, _ = self._check_predict_X(X)
+        phi = angles(times, self.periods_) - self.phases_
+        p = self.mean_ + np.cos(phi) @ (2 * self.amplitudes_)
+        return clip_binary(p, self.value_type_, FREMEN_CLIP)
+
+    @property
+    def spectrum_amplitudes_(self) -> np.ndarray:
+        """Amplitude of every candidate period (in `candidate_periods_` order)."""
+        return np.abs(self._coefficients())
+
+    def _coefficients(self) -> np.ndarray:
+        return (self.sums_[:, 0] - self.mean_ * self.sums_[:, 1]) / self.n_samples_
+
+    def _select_components(self) -> None:
+        self.mean_ = self.value_sum_ / self.n_samples_
+        coefficients = self._coefficients()
+        strongest = np.argsort(-np.abs(coefficients), kind="stable")[: self.order]
+        self.periods_ = self.candidate_periods_[strongest]
+        self.amplitudes_ = np.abs(coefficients[strongest])
+        self.phases_ = -np.angle(coefficients[strongest])
+
+    def _check_order(self, n_candidates: int) -> None:
+        if not isinstance(self.order, int | np.integer) or self.order < 0:
+            raise ValueError(f"order must be a non-negative integer, got {self.order!r}")
+        if self.order > n_candidates:
+            raise ValueError(
+                f"order={self.order} exceeds the {n_candidates} candidate periods"
+            )

@@ -1,0 +1,67 @@
+"""The daily histogram: the training mean per bin of the UTC day."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from predictors._validation import check_time_only, check_Xy, resolve_value_type
+from predictors.base import BASELINE_CLIP, TemporalModel, clip_binary
+from predictors.spectrum import DAY
+
+
+def day_bins(times: np.ndarray, bins: int) -> np.ndarray:
+    """((t mod 86400) * bins / 86400) mod bins in integer arithmetic on whole UTC seconds."""
+    seconds = np.floor(times).astype(np.int64) % DAY
+    return (seconds * bins // DAY) % bins
+
+
+class Hist(TemporalModel):
+    """The mean of the training values in `bins` equal bins of the UTC day.
+
+    An empty bin predicts 0.5 for binary states (as the reference does) and the overall
+    training mean otherwise. Binary predictions are clipped to [0.001, 0.999].
+
+    Parameters
+    ----------
+    bins : int
+        Bins per day (the door experiment uses 1, 4, 12 and 24).
+    value_type : {"auto", "binary", "continuous", "count"}
+    """
+
+    _fitted_attributes = ("value_type_", "n_positions_", "counts_", "sums_", "bin_means_")
+
+    def __init__(self, bins: int = 24, value_type: str = "auto"):
+        self.bins = bins
+        self.value_type = value_type
+
+    def fit(self, X, y) -> Hist:
+        for name in ("counts_", "sums_"):
+            self.__dict__.pop(name, None)
+        return self.partial_fit(X, y)
+
+    def partial_fit(self, X, y) -> Hist:
+        """Add samples to the per-bin sums (the first call fixes the value type)."""
+        if not isinstance(self.bins, int | np.integer) or self.bins < 1:
+            raise ValueError(f"bins must be a positive integer, got {self.bins!r}")
+        times, positions, values = check_Xy(X, y)
+        check_time_only(positions, "Hist")
+        if not hasattr(self, "counts_"):
+            self.value_type_ = resolve_value_type(self.value_type, values)
+            self.n_positions_ = 0
+            self.counts_ = np.zeros(self.bins, dtype=np.int64)
+            self.sums_ = np.zeros(self.bins)
+        else:
+            resolve_value_type(self.value_type_, values)
+        index = day_bins(times, self.bins)
+        self.counts_ += np.bincount(index, minlength=self.bins)
+        self.sums_ += np.bincount(index, weights=values, minlength=self.bins)
+        empty = 0.5 if self.value_type_ == "binary" else self.sums_.sum() / self.counts_.sum()
+        self.bin_means_ = np.divide(
+            self.sums_, self.counts_, out=np.full(self.bins, empty), where=self.counts_ > 0
+        )
+        return self
+
+    def predict(self, X) -> np.ndarray:
+        times, _ = self._check_predict_X(X)
+        p = self.bin_means_[day_bins(times, self.bins)]
+        return clip_binary(p, self.value_type_, BASELINE_CLIP)
