@@ -3,12 +3,14 @@
 from predictors.base import TemporalModel, load
 from predictors.fremen import FreMEn
 from predictors.hist import Hist
+from predictors.hyt_em import HyperTimeEM
 from predictors.mean import Mean
 from predictors.spectrum import Spectrum, fremen_periods, frequency_grid_periods, spectrum
 
 __all__ = [
     "FreMEn",
     "Hist",
+    "HyperTimeEM",
     "Mean",
     "Spectrum",
     "TemporalModel",

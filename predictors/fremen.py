@@ -65,9 +65,7 @@ class FreMEn(TemporalModel):
         times, positions, values = check_Xy(X, y)
         check_time_only(positions, "FreMEn")
         if not hasattr(self, "sums_"):
-            candidates = (
-                fremen_periods() if self.periods is None else check_periods(self.periods)
-            )
+            candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
             self._check_order(candidates.shape[0])
             self.value_type_ = resolve_value_type(self.value_type, values)
             self.n_positions_ = 0
@@ -110,6 +108,4 @@ class FreMEn(TemporalModel):
         if not isinstance(self.order, int | np.integer) or self.order < 0:
             raise ValueError(f"order must be a non-negative integer, got {self.order!r}")
         if self.order > n_candidates:
-            raise ValueError(
-                f"order={self.order} exceeds the {n_candidates} candidate periods"
-            )
+            raise ValueError(f"order={self.order} exceeds the {n_candidates} candidate periods")

@@ -29,7 +29,7 @@ class Mean(TemporalModel):
 
     def partial_fit(self, X, y) -> Mean:
         """Add samples to the running mean (the first call fixes the value type)."""
-        times, positions, values = check_Xy(X, y)
+        _, positions, values = check_Xy(X, y)
         check_time_only(positions, "Mean")
         if not hasattr(self, "n_samples_"):
             self.value_type_ = resolve_value_type(self.value_type, values)

@@ -1,0 +1,160 @@
+"""Gaussian mixtures with sample weights, fitted by EM, that always stay finite.
+
+The hypertime models fit mixtures over (value, position, cos, sin, ...) vectors. Minute
+sampling repeats the same hypertime point many times, so the models fit on unique points with
+counts as weights, which scikit-learn's GaussianMixture cannot do. Covariances get a ridge
+(`reg_covar` times the identity) and a component that loses its mass is re-seeded, so no fit
+returns a singular covariance or a NaN, whatever the dimension and the number of samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_triangular
+from scipy.special import logsumexp
+
+_LOG_2PI = np.log(2 * np.pi)
+
+
+@dataclass(frozen=True)
+class Mixture:
+    """Weights (k,), means (k, d) and covariances (k, d, d) of a Gaussian mixture."""
+
+    weights: np.ndarray
+    means: np.ndarray
+    covariances: np.ndarray
+
+    @property
+    def precision_cholesky(self) -> np.ndarray:
+        """U with U U^T = inverse covariance, per component: (k, d, d)."""
+        d = self.means.shape[1]
+        eye = np.eye(d)
+        return np.stack(
+            [solve_triangular(np.linalg.cholesky(c), eye, lower=True).T for c in self.covariances]
+        )
+
+    def component_log_density(self, X: np.ndarray) -> np.ndarray:
+        """log w_c + log N(x; mu_c, Sigma_c) for every sample and component: (n, k)."""
+        return _weighted_log_gaussians(X, self.weights, self.means, self.precision_cholesky)
+
+    def log_density(self, X: np.ndarray) -> np.ndarray:
+        """log p(x) for every sample: (n,)."""
+        return logsumexp(self.component_log_density(X), axis=1)
+
+
+def fit_mixture(
+    X: np.ndarray,
+    sample_weight: np.ndarray,
+    n_components: int,
+    rng: np.random.Generator,
+    max_iter: int = 100,
+    tol: float = 1e-6,
+    reg_covar: float = 1e-6,
+) -> Mixture:
+    """EM from a weighted k-means++ start; k is capped at the number of distinct points."""
+    w = sample_weight / sample_weight.sum()
+    k = min(n_components, X.shape[0])
+    resp = _kmeans_responsibilities(X, w, k, rng)
+    mixture = _m_step(X, w, resp, reg_covar)
+    previous = -np.inf
+    for _ in range(max_iter):
+        log_joint = mixture.component_log_density(X)
+        log_norm = logsumexp(log_joint, axis=1)
+        log_likelihood = float(w @ log_norm)
+        resp = np.exp(log_joint - log_norm[:, None])
+        mixture = _m_step(X, w, resp, reg_covar)
+        if abs(log_likelihood - previous) <= tol * max(1.0, abs(log_likelihood)):
+            break
+        previous = log_likelihood
+    return mixture
+
+
+def _weighted_log_gaussians(X, weights, means, precision_cholesky) -> np.ndarray:
+    n, d = X.shape
+    out = np.empty((n, means.shape[0]))
+    for c, (mu, U) in enumerate(zip(means, precision_cholesky, strict=True)):
+        z = (X - mu) @ U
+        log_det_precision = np.log(np.diag(U)).sum()
+        out[:, c] = np.log(weights[c]) + log_det_precision - 0.5 * (d * _LOG_2PI + (z * z).sum(1))
+    return out
+
+
+def _m_step(X: np.ndarray, w: np.ndarray, resp: np.ndarray, reg_covar: float) -> Mixture:
+    """Weighted M-step; an empty component is re-seeded on the worst-explained point."""
+    d = X.shape[1]
+    wr = resp * w[:, None]
+    mass = wr.sum(axis=0)
+    empty = mass < 1e-12
+    if empty.any():
+        global_cov = np.cov(X.T, aweights=w).reshape(d, d) if X.shape[0] > 1 else np.eye(d)
+    means = np.empty((resp.shape[1], d))
+    covariances = np.empty((resp.shape[1], d, d))
+    for c in range(resp.shape[1]):
+        if empty[c]:
+            means[c] = X[np.argmin(resp.max(axis=1))]
+            covariances[c] = global_cov
+            mass[c] = 1e-3
+            continue
+        means[c] = wr[:, c] @ X / mass[c]
+        diff = X - means[c]
+        covariances[c] = (wr[:, c, None] * diff).T @ diff / mass[c]
+    covariances = _regularise(covariances, reg_covar)
+    return Mixture(weights=mass / mass.sum(), means=means, covariances=covariances)
+
+
+def _regularise(covariances: np.ndarray, reg_covar: float) -> np.ndarray:
+    """Add a ridge; grow it tenfold until every covariance has a Cholesky factor."""
+    d = covariances.shape[1]
+    eye = np.eye(d)
+    out = covariances + reg_covar * eye
+    for c in range(out.shape[0]):
+        ridge = reg_covar
+        while True:
+            try:
+                np.linalg.cholesky(out[c])
+                break
+            except np.linalg.LinAlgError:
+                ridge *= 10
+                out[c] = covariances[c] + ridge * eye
+    return out
+
+
+def _kmeans_responsibilities(
+    X: np.ndarray, w: np.ndarray, k: int, rng: np.random.Generator, n_iter: int = 20
+) -> np.ndarray:
+    """Hard assignments of weighted k-means (k-means++ seeding), as one-hot (n, k)."""
+    centers = _kmeans_plus_plus(X, w, k, rng)
+    labels = np.zeros(X.shape[0], dtype=np.int64)
+    for iteration in range(n_iter):
+        distances = _squared_distances(X, centers)
+        new_labels = distances.argmin(axis=1)
+        if iteration and np.array_equal(new_labels, labels):
+            break
+        labels = new_labels
+        mass = np.bincount(labels, weights=w, minlength=k)
+        for dim in range(X.shape[1]):
+            sums = np.bincount(labels, weights=w * X[:, dim], minlength=k)
+            centers[:, dim] = np.where(mass > 0, sums / np.maximum(mass, 1e-300), centers[:, dim])
+    resp = np.zeros((X.shape[0], k))
+    resp[np.arange(X.shape[0]), labels] = 1.0
+    return resp
+
+
+def _kmeans_plus_plus(X: np.ndarray, w: np.ndarray, k: int, rng: np.random.Generator):
+    centers = np.empty((k, X.shape[1]))
+    centers[0] = X[rng.choice(X.shape[0], p=w)]
+    closest = _squared_distances(X, centers[:1])[:, 0]
+    for c in range(1, k):
+        score = w * closest
+        total = score.sum()
+        index = rng.choice(X.shape[0], p=score / total) if total > 0 else rng.integers(X.shape[0])
+        centers[c] = X[index]
+        closest = np.minimum(closest, _squared_distances(X, centers[c : c + 1])[:, 0])
+    return centers
+
+
+def _squared_distances(X: np.ndarray, centers: np.ndarray) -> np.ndarray:
+    d = (X * X).sum(1)[:, None] - 2 * X @ centers.T + (centers * centers).sum(1)[None, :]
+    return np.maximum(d, 0.0)

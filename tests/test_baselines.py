@@ -1,0 +1,108 @@
+"""Mean, Hist and FreMEn against the paper's check values and hand computations."""
+
+import numpy as np
+import pytest
+
+from predictors import FreMEn, Hist, Mean
+
+# REFERENCE.md section 5: MSE per test file (weeks 0..6) of the door experiment.
+CHECK_VALUES = {
+    ("Mean", None): [0.10418, 0.08994, 0.07722, 0.08350, 0.08487, 0.06812, 0.07487],
+    ("Hist", 4): [0.08889, 0.07938, 0.07191, 0.07647, 0.07682, 0.06573, 0.06963],
+    ("Hist", 12): [0.08296, 0.07635, 0.07057, 0.07426, 0.07029, 0.06372, 0.06637],
+    ("Hist", 24): [0.08088, 0.07308, 0.06985, 0.07433, 0.06973, 0.06459, 0.06581],
+    ("FreMEn", 1): [0.08800, 0.07922, 0.07051, 0.07582, 0.07640, 0.06482, 0.06929],
+    ("FreMEn", 2): [0.08293, 0.07275, 0.06828, 0.07508, 0.06973, 0.06463, 0.06659],
+    ("FreMEn", 3): [0.07889, 0.06853, 0.06616, 0.07380, 0.06496, 0.06394, 0.06484],
+    ("FreMEn", 4): [0.07520, 0.07001, 0.06880, 0.07114, 0.06413, 0.06110, 0.06356],
+    ("FreMEn", 5): [0.07338, 0.06825, 0.06963, 0.07329, 0.06363, 0.06249, 0.06393],
+}
+
+
+def build(name, parameter):
+    return {"Mean": lambda p: Mean(), "Hist": Hist, "FreMEn": FreMEn}[name](parameter)
+
+
+@pytest.mark.parametrize(("name", "parameter"), CHECK_VALUES, ids=lambda v: str(v))
+def test_door_mse_matches_reference(greg_door, name, parameter):
+    times, states, tests = greg_door
+    model = build(name, parameter).fit(times, states)
+    mse = [np.mean((model.predict(t) - s) ** 2) for t, s in tests]
+    np.testing.assert_allclose(mse, CHECK_VALUES[(name, parameter)], atol=1e-4)
+
+
+def test_mean_clips_binary_but_not_continuous():
+    t = np.arange(10.0)
+    assert Mean().fit(t, np.zeros(10)).predict([5.0])[0] == 0.001
+    assert Mean().fit(t, np.ones(10)).predict([5.0])[0] == 0.999
+    assert Mean().fit(t, np.full(10, 2.5)).predict([5.0])[0] == 2.5
+
+
+def test_hist_bins_by_utc_seconds_with_empty_bins_at_half():
+    # Four 6-hour bins; samples only in bins 0 and 2.
+    day = 86400
+    t = np.array([0, 3600, 12 * 3600, 13 * 3600, 14 * 3600]) + 10 * day
+    y = np.array([1, 0, 1, 1, 0])
+    model = Hist(bins=4).fit(t, y)
+    np.testing.assert_allclose(model.bin_means_, [0.5, 0.5, 2 / 3, 0.5])
+    query = np.array([1800, 7 * 3600, 12.5 * 3600, 23 * 3600]) + 3 * day
+    np.testing.assert_allclose(model.predict(query), [0.5, 0.5, 2 / 3, 0.5])
+
+
+def test_hist_empty_bin_of_continuous_values_predicts_the_mean():
+    model = Hist(bins=2).fit([0.0, 3600.0], [0.2, 0.4])
+    assert model.predict([50000.0])[0] == pytest.approx(0.3)
+
+
+def naive_fremen_prediction(t_train, y_train, t_query, periods, order):
+    mean = y_train.mean()
+    comps = []
+    for T in periods:
+        w = 2 * np.pi / T
+        re = np.sum((y_train - mean) * np.cos(w * t_train)) / len(t_train)
+        im = np.sum((y_train - mean) * np.sin(w * t_train)) / len(t_train)
+        comps.append((np.hypot(re, im), np.arctan2(im, re), T))
+    comps.sort(key=lambda c: -c[0])
+    p = np.full(len(t_query), mean)
+    for amplitude, phase, T in comps[:order]:
+        p += 2 * amplitude * np.cos(2 * np.pi * t_query / T - phase)
+    return p
+
+
+def test_fremen_matches_a_naive_implementation():
+    rng = np.random.default_rng(3)
+    t = np.sort(rng.uniform(0, 20 * 86400, 3000))
+    y = 1.0 + np.cos(2 * np.pi * t / 86400) + 0.3 * rng.normal(size=t.size)
+    query = np.linspace(20 * 86400, 27 * 86400, 500)
+    model = FreMEn(order=3).fit(t, y)
+    expected = naive_fremen_prediction(t, y, query, model.candidate_periods_, 3)
+    np.testing.assert_allclose(model.predict(query), expected, atol=1e-9)
+    assert model.value_type_ == "continuous"
+
+
+def test_fremen_partial_fit_equals_fit():
+    rng = np.random.default_rng(4)
+    t = rng.uniform(1.45e9, 1.45e9 + 21 * 86400, 4000)
+    y = (rng.random(t.size) < 0.5 + 0.4 * np.cos(2 * np.pi * t / 86400)).astype(float)
+    batch = FreMEn(order=4).fit(t, y)
+    incremental = FreMEn(order=4)
+    for chunk in np.array_split(np.arange(t.size), 7):
+        incremental.partial_fit(t[chunk], y[chunk])
+    for name in ("periods_", "amplitudes_", "phases_"):
+        np.testing.assert_allclose(getattr(incremental, name), getattr(batch, name), atol=1e-9)
+    query = np.linspace(1.45e9, 1.46e9, 300)
+    np.testing.assert_allclose(incremental.predict(query), batch.predict(query), atol=1e-9)
+
+
+def test_fremen_order_zero_is_the_mean_and_binary_is_clipped():
+    t = np.arange(0, 7 * 86400, 60.0)
+    y = ((t % 86400) < 8640).astype(float)  # open a tenth of each day
+    assert FreMEn(order=0).fit(t, y).predict([123.0])[0] == pytest.approx(y.mean())
+    p = FreMEn(order=5).fit(t, y).predict(t)
+    assert p.min() >= 0.01 and p.max() <= 0.99
+    np.testing.assert_allclose(FreMEn(order=5).fit(t, y).predict_proba(t).sum(axis=1), 1.0)
+
+
+def test_fremen_order_larger_than_candidates():
+    with pytest.raises(ValueError, match="exceeds the 3 candidate periods"):
+        FreMEn(order=4, periods=[100.0, 200.0, 300.0]).fit([0.0, 1.0], [0.0, 1.0])

@@ -1,0 +1,107 @@
+"""HyT-EM: the paper's argument for hypertime, continuous values and robustness."""
+
+import numpy as np
+import pytest
+
+from predictors import FreMEn, HyperTimeEM, Mean
+
+MONDAY = 1451865600.0  # 2016-01-04 00:00 UTC
+
+
+def weekday_door(weeks, start=MONDAY):
+    """Open 09:00-09:10 every weekday, closed otherwise, sampled every minute."""
+    t = start + np.arange(0, weeks * 604800, 60.0)
+    seconds, day = (t - MONDAY) % 86400, ((t - MONDAY) // 86400) % 7
+    return t, ((seconds >= 9 * 3600) & (seconds < 9 * 3600 + 600) & (day < 5)).astype(float)
+
+
+def test_short_daily_event_beats_fremen():
+    t, y = weekday_door(3)
+    tq, yq = weekday_door(1, start=MONDAY + 3 * 604800)
+    hyt = HyperTimeEM(n_components=2).fit(t, y)
+    fremen = FreMEn(order=5).fit(t, y)
+    mse_hyt = np.mean((hyt.predict(tq) - yq) ** 2)
+    mse_fremen = np.mean((fremen.predict(tq) - yq) ** 2)
+    assert 86400 in hyt.periods_
+    assert mse_hyt < 0.6 * mse_fremen
+    assert np.all((hyt.predict(tq) >= 0) & (hyt.predict(tq) <= 1))
+
+
+def test_training_error_decreases_over_the_kept_periods():
+    t, y = weekday_door(2)
+    model = HyperTimeEM(n_components=2, max_periods=3).fit(t, y)
+    assert len(model.training_errors_) == len(model.periods_) + 1
+    assert np.all(np.diff(model.training_errors_) < 0)
+    assert len(model.periods_) <= 3
+
+
+def test_gamma_calibrates_the_training_mean():
+    t, y = weekday_door(2)
+    model = HyperTimeEM(n_components=1, max_periods=1).fit(t, y)
+    assert model.predict(t).mean() == pytest.approx(y.mean(), rel=1e-3)
+
+
+def test_continuous_speed_with_a_daily_rhythm():
+    rng = np.random.default_rng(0)
+    t = np.sort(rng.uniform(MONDAY, MONDAY + 21 * 86400, 2000))
+    speed = 0.4 + 0.15 * np.cos(2 * np.pi * t / 86400) + 0.02 * rng.normal(size=t.size)
+    model = HyperTimeEM(n_components=3, max_periods=2).fit(t, speed)
+    assert model.value_type_ == "continuous" and model.periods_[0] == 86400
+    tq = np.linspace(MONDAY + 21 * 86400, MONDAY + 28 * 86400, 400)
+    truth = 0.4 + 0.15 * np.cos(2 * np.pi * tq / 86400)
+    assert np.mean((model.predict(tq) - truth) ** 2) < 0.1 * np.var(truth)
+    grid = np.linspace(0.0, 0.8, 81)
+    distribution = model.predict_distribution(tq, grid)
+    np.testing.assert_allclose(distribution.sum(axis=1), 1.0)
+    # The grid mean follows the rhythm as the closed-form mean does.
+    grid_mean = distribution @ grid
+    assert np.corrcoef(grid_mean, truth)[0, 1] > 0.95
+
+
+def test_binary_distribution_is_the_probability():
+    t, y = weekday_door(1)
+    model = HyperTimeEM(n_components=1, max_periods=1).fit(t, y)
+    np.testing.assert_allclose(
+        model.predict_distribution(t[:50], [0, 1])[:, 1], model.predict(t[:50])
+    )
+    with pytest.raises(ValueError, match="grid must be"):
+        model.predict_distribution(t[:5], [0, 0.5, 1])
+
+
+@pytest.mark.parametrize("n_samples", [5, 12, 40])
+def test_many_periods_few_samples_stay_finite(n_samples):
+    rng = np.random.default_rng(n_samples)
+    t = np.sort(rng.uniform(MONDAY, MONDAY + 14 * 86400, n_samples))
+    y = (rng.random(n_samples) < 0.5).astype(float)
+    y[:2] = [0, 1]
+    for value in (y, rng.normal(size=n_samples)):
+        model = HyperTimeEM(n_components=3, max_periods=5).fit(t, value)
+        p = model.predict(np.linspace(MONDAY, MONDAY + 28 * 86400, 500))
+        assert np.isfinite(p).all()
+        assert np.isfinite(model.mixture_covariances_).all()
+        assert np.all(np.linalg.eigvalsh(model.mixture_covariances_) > 0)
+
+
+def test_a_class_with_too_few_samples_gives_the_mean():
+    t = MONDAY + np.arange(100) * 600.0
+    y = np.zeros(100)
+    y[[10, 50]] = 1.0
+    model = HyperTimeEM(n_components=2).fit(t, y)
+    assert model.periods_.size == 0
+    assert model.predict([t[3]])[0] == pytest.approx(Mean().fit(t, y).mean_)
+
+
+def test_single_class_is_a_constant():
+    t = MONDAY + np.arange(50) * 600.0
+    assert np.all(HyperTimeEM().fit(t, np.zeros(50)).predict(t) == 0.0)
+    assert np.all(HyperTimeEM().fit(t, np.ones(50)).predict(t) == 1.0)
+
+
+@pytest.mark.slow
+def test_door_beats_fremen_5(greg_door):
+    times, states, tests = greg_door
+    model = HyperTimeEM(n_components=3).fit(times, states)
+    fremen = FreMEn(order=5).fit(times, states)
+    hyt = [np.mean((model.predict(t) - s) ** 2) for t, s in tests]
+    baseline = [np.mean((fremen.predict(t) - s) ** 2) for t, s in tests]
+    assert sum(hyt) < sum(baseline)
