@@ -1,0 +1,497 @@
+"""The paper's evaluation protocol, against hand-computed values and known answers."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sklearn.base import BaseEstimator
+
+from predictors import FreMEn, Hist, Mean
+from predictors.evaluation import (
+    Score,
+    ScoreWriter,
+    best_model_errors,
+    best_parameters,
+    binary_error,
+    evaluate,
+    iter_scores,
+    model_label,
+    mse,
+    paired_t_test,
+    per_file_errors,
+    plot_errors,
+    plot_significance,
+    read_scores_csv,
+    significance_graph,
+    significance_table,
+    summary_table,
+    write_scores_csv,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+class Constant(BaseEstimator):
+    """Predicts `value` everywhere; counts every fit over all instances (clones included)."""
+
+    fit_calls = 0
+
+    def __init__(self, value: float = 0.0):
+        self.value = value
+
+    def fit(self, X, y):
+        type(self).fit_calls += 1
+        self.fitted_ = True
+        return self
+
+    def predict(self, X):
+        return np.full(len(X), self.value)
+
+
+class Echo(BaseEstimator):
+    """Predicts its input's first column (to test rounding)."""
+
+    def fit(self, X, y):
+        return self
+
+    def predict(self, X):
+        return np.asarray(X, dtype=float)[:, 0]
+
+
+class Broken(BaseEstimator):
+    def fit(self, X, y):
+        return self
+
+    def predict(self, X):
+        return np.full(len(X), np.nan)
+
+
+TRAIN = (np.array([[0.0], [1.0]]), np.array([0.0, 1.0]))
+TESTS = {
+    "a": (np.array([[0.1234], [0.5678]]), np.array([0.0, 1.0])),
+    "b": (np.array([[0.9], [0.2], [0.3]]), np.array([1.0, 1.0, 0.0])),
+}
+
+
+def score(model, parameter, file, error, binary=0.0):
+    return Score(model=model, parameter=parameter, file=file, mse=error, binary_error=binary)
+
+
+# --- per-file errors ---------------------------------------------------------------------
+
+
+def test_mse_and_binary_error_by_hand():
+    predicted = [0.2, 0.7, 0.5, 1.0]
+    truth = [0, 1, 1, 0]
+    # (0.04 + 0.09 + 0.25 + 1) / 4; thresholded [0, 1, 0, 1] misses samples 3 and 4
+    assert mse(predicted, truth) == pytest.approx(0.345, abs=1e-15)
+    assert binary_error(predicted, truth) == 0.5
+    assert isinstance(mse(predicted, truth), float)
+
+
+@pytest.mark.parametrize("function", [mse, binary_error])
+@pytest.mark.parametrize(
+    ("predicted", "truth", "message"),
+    [
+        ([0.1, 0.2], [0.0], "different lengths"),
+        ([], [], "predicted is empty"),
+        ([0.1, np.nan], [0.0, 1.0], "predicted holds a non-finite"),
+        ([0.1, 0.2], [0.0, np.inf], "truth holds a non-finite"),
+        ([[0.1, 0.2], [0.3, 0.4]], [0.0, 1.0], "predicted must be 1-D"),
+    ],
+)
+def test_error_functions_reject_bad_input(function, predicted, truth, message):
+    with pytest.raises(ValueError, match=message):
+        function(predicted, truth)
+
+
+# --- paired t-test -----------------------------------------------------------------------
+
+
+def t_cdf_2_dof(t: float) -> float:
+    return 0.5 + t / (2 * math.sqrt(2 + t * t))
+
+
+def test_paired_t_test_by_hand():
+    # d = a - b = [-1, -2, -3]: mean -2, sd 1, t = -2 / (1 / sqrt 3)
+    statistic, p_value = paired_t_test([0.0, 0.0, 0.0], [1.0, 2.0, 3.0])
+    t = -2 * math.sqrt(3)
+    assert statistic == pytest.approx(-3.4641016151377544, abs=1e-9)
+    assert statistic == pytest.approx(t, abs=1e-9)
+    assert p_value == pytest.approx(t_cdf_2_dof(t), abs=1e-9)
+    # the other direction: B better, so A's one-sided p is the upper tail
+    statistic, p_value = paired_t_test([1.0, 2.0, 3.0], [0.0, 0.0, 0.0])
+    assert statistic == pytest.approx(-t, abs=1e-9)
+    assert p_value == pytest.approx(1 - t_cdf_2_dof(t), abs=1e-9)
+
+
+def test_paired_t_test_matches_the_textbook_formula():
+    a = np.array([0.07, 0.065, 0.08, 0.071, 0.06])
+    b = np.array([0.09, 0.07, 0.081, 0.085, 0.07])
+    d = [x - y for x, y in zip(a, b, strict=True)]
+    mean = sum(d) / 5
+    sd = math.sqrt(sum((x - mean) ** 2 for x in d) / 4)
+    t = mean / (sd / math.sqrt(5))
+    from scipy.stats import t as t_distribution
+
+    statistic, p_value = paired_t_test(a, b)
+    assert statistic == pytest.approx(t, rel=1e-12)
+    assert p_value == pytest.approx(t_distribution.cdf(t, df=4), rel=1e-10)
+
+
+def test_paired_t_test_degenerate_cases():
+    assert paired_t_test([0.1, 0.2, 0.3], [0.1, 0.2, 0.3]) == (0.0, 1.0)
+    assert paired_t_test([0.1, 0.2, 0.3], [0.2, 0.3, 0.4]) == (-math.inf, 0.0)
+    assert paired_t_test([0.2, 0.3, 0.4], [0.1, 0.2, 0.3]) == (math.inf, 1.0)
+    # ulp-level noise (two ways of summing the same mean) is not a significant difference
+    a = np.array([0.1, 0.2, 0.3])
+    statistic, p_value = paired_t_test(a, a * (1 + np.array([1e-16, -2e-16, 1e-16])))
+    assert p_value == 1.0
+    assert math.isfinite(statistic)
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "message"),
+    [
+        ([0.1, 0.2], [0.1, 0.2, 0.3], "paired"),
+        ([0.1], [0.2], "at least 2 files"),
+        ([0.1, np.nan], [0.1, 0.2], "errors_a holds a non-finite"),
+        ([], [], "errors_a is empty"),
+    ],
+)
+def test_paired_t_test_rejects_bad_input(a, b, message):
+    with pytest.raises(ValueError, match=message):
+        paired_t_test(a, b)
+
+
+# --- significance graph ------------------------------------------------------------------
+
+
+def test_significance_graph_of_clearly_ordered_models():
+    noise = np.array([0.001, -0.002, 0.0015, 0.0, -0.001, 0.0005])
+    base = np.array([0.07, 0.068, 0.069, 0.073, 0.064, 0.062])
+    errors = {"A": base, "B": base + 0.01 + noise, "C": base + 0.02 - noise[::-1]}
+    graph = significance_graph(errors)
+    assert set(graph.nodes) == {"A", "B", "C"}
+    assert set(graph.edges) == {("A", "B"), ("A", "C"), ("B", "C")}
+    assert graph.nodes["A"]["sum"] == pytest.approx(base.sum(), abs=1e-15)
+    assert graph.nodes["B"]["sum"] == pytest.approx(base.sum() + 0.06 + noise.sum(), abs=1e-12)
+    for _, _, p_value in graph.edges(data="p_value"):
+        assert 0.0 <= p_value < 0.05
+
+
+def test_significance_graph_identical_models_have_no_edge():
+    errors = np.array([0.07, 0.068, 0.069, 0.073])
+    graph = significance_graph({"X": errors, "Y": errors.copy()})
+    assert set(graph.nodes) == {"X", "Y"}
+    assert graph.number_of_edges() == 0
+
+
+def test_significance_graph_respects_alpha():
+    # d = [-1, -2, -3]: one-sided p = F(-2 sqrt 3) ~ 0.037, significant at 5 % but not at 1 %
+    errors = {"A": [0.0, 0.0, 0.0], "B": [1.0, 2.0, 3.0]}
+    assert set(significance_graph(errors).edges) == {("A", "B")}
+    assert significance_graph(errors, alpha=0.01).number_of_edges() == 0
+
+
+def test_significance_graph_rejects_bad_input():
+    with pytest.raises(ValueError, match="same number of files"):
+        significance_graph({"A": [0.1, 0.2, 0.3], "B": [0.1, 0.2]})
+    with pytest.raises(ValueError, match="alpha"):
+        significance_graph({"A": [0.1, 0.2]}, alpha=1.5)
+    with pytest.raises(ValueError, match="empty"):
+        significance_graph({})
+    with pytest.raises(ValueError, match=r"errors\['B'\] holds a non-finite"):
+        significance_graph({"A": [0.1, 0.2], "B": [0.1, np.nan]})
+
+
+# --- evaluate ----------------------------------------------------------------------------
+
+
+def test_evaluate_fits_each_candidate_once_and_scores_by_hand():
+    Constant.fit_calls = 0
+    low, high = Constant(0.25), Constant(0.75)
+    candidates = [("Const", 0.25, low), ("Const", 0.75, high), ("Echo", None, Echo())]
+    scores = evaluate(candidates, TRAIN, TESTS, progress=False)
+
+    assert Constant.fit_calls == 2  # once per candidate, not once per file
+    assert not hasattr(low, "fitted_")  # the caller's estimator is cloned, not fitted
+    assert [(s.model, s.parameter, s.file) for s in scores] == [
+        ("Const", 0.25, "a"),
+        ("Const", 0.25, "b"),
+        ("Const", 0.75, "a"),
+        ("Const", 0.75, "b"),
+        ("Echo", None, "a"),
+        ("Echo", None, "b"),
+    ]
+    expected_mse = [
+        (0.25**2 + 0.75**2) / 2,
+        (0.75**2 + 0.75**2 + 0.25**2) / 3,
+        (0.75**2 + 0.25**2) / 2,
+        (0.25**2 + 0.25**2 + 0.75**2) / 3,
+        (0.1234**2 + 0.4322**2) / 2,
+        (0.1**2 + 0.8**2 + 0.3**2) / 3,
+    ]
+    # thresholds: 0.25 -> 0, 0.75 -> 1; Echo: a -> [0, 1], b -> [1, 0, 0]
+    expected_binary = [1 / 2, 2 / 3, 1 / 2, 1 / 3, 0.0, 1 / 3]
+    assert [s.mse for s in scores] == pytest.approx(expected_mse, abs=1e-15)
+    assert [s.binary_error for s in scores] == pytest.approx(expected_binary, abs=1e-15)
+    assert [s.label for s in scores[::2]] == ["Const_0.25", "Const_0.75", "Echo"]
+
+
+def test_evaluate_rounds_predictions_before_scoring():
+    (score_a, score_b) = evaluate([("Echo", None, Echo())], TRAIN, TESTS, False, rounding=1)
+    # a: [0.1234, 0.5678] -> [0.1, 0.6]; b: [0.9, 0.2, 0.3] unchanged
+    assert score_a.mse == pytest.approx((0.1**2 + 0.4**2) / 2, abs=1e-15)
+    assert score_b.mse == pytest.approx((0.1**2 + 0.8**2 + 0.3**2) / 3, abs=1e-15)
+    (rounded_to_0,) = evaluate([("Echo", None, Echo())], TRAIN, {"a": TESTS["a"]}, False, 0)
+    assert rounded_to_0.mse == 0.0  # [0, 1] against truth [0, 1]
+
+
+def test_evaluate_reports_each_score_as_it_comes():
+    seen = []
+    scores = evaluate([("Echo", None, Echo())], TRAIN, TESTS, progress=False, on_score=seen.append)
+    assert seen == scores
+    assert len(seen) == 2
+
+
+def test_iter_scores_checks_at_once_and_fits_lazily():
+    Constant.fit_calls = 0
+    generator = iter_scores([("Const", 1, Constant(0.5))], TRAIN, TESTS, progress=False)
+    assert Constant.fit_calls == 0
+    first = next(generator)
+    assert (first.file, Constant.fit_calls) == ("a", 1)
+    with pytest.raises(ValueError, match="tests must be a non-empty mapping"):
+        iter_scores([("Const", 1, Constant(0.5))], TRAIN, {})
+
+
+def test_evaluate_shows_a_progress_bar(capsys):
+    evaluate([("Echo", None, Echo())], TRAIN, TESTS, progress=True)
+    assert "evaluate" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("candidates", "train", "tests", "rounding", "message"),
+    [
+        ([("E", None, Echo()), ("E", None, Echo())], TRAIN, TESTS, None, "E twice"),
+        ([("E", None)], TRAIN, TESTS, None, r"\(model_name, parameter, estimator\)"),
+        ([("", None, Echo())], TRAIN, TESTS, None, "model_name must be a non-empty str"),
+        ([("E", [1], Echo())], TRAIN, TESTS, None, "int, float, str or None"),
+        ([("B", None, Broken())], TRAIN, TESTS, None, "B on 'a'.*non-finite"),
+        ([("E", None, Echo())], TRAIN[0], TESTS, None, "train must be an"),
+        ([("E", None, Echo())], (TRAIN[0], [1.0]), TESTS, None, "train has 2 rows"),
+        ([("E", None, Echo())], TRAIN, {"a": ([[0.1]], [np.nan])}, None, r"tests\['a'\] y"),
+        ([("E", None, Echo())], TRAIN, TESTS, -1, "rounding"),
+    ],
+)
+def test_evaluate_rejects_bad_input(candidates, train, tests, rounding, message):
+    with pytest.raises(ValueError, match=message):
+        evaluate(candidates, train, tests, progress=False, rounding=rounding)
+
+
+# --- parameter choice and tables ---------------------------------------------------------
+
+
+SCORES = [
+    score("FreMEn", 1, "w0", 0.30, 0.2),
+    score("FreMEn", 1, "w1", 0.30, 0.2),
+    score("FreMEn", 2, "w0", 0.10, 0.4),
+    score("FreMEn", 2, "w1", 0.20, 0.4),  # sum 0.30: best by MSE
+    score("FreMEn", 3, "w0", 0.20, 0.1),
+    score("FreMEn", 3, "w1", 0.10, 0.1),  # sum 0.30 too: the tie goes to order 2
+    score("Mean", None, "w0", 0.50, 0.5),
+    score("Mean", None, "w1", 0.40, 0.5),
+    score("Hist", 4, "w1", 0.35, 0.3),  # files in another order: w1 first
+    score("Hist", 4, "w0", 0.25, 0.3),
+]
+
+
+def test_best_parameters_by_lowest_sum_first_on_ties():
+    assert best_parameters(SCORES) == {"FreMEn": 2, "Mean": None, "Hist": 4}
+    assert best_parameters(SCORES, metric="binary_error") == {
+        "FreMEn": 3,
+        "Mean": None,
+        "Hist": 4,
+    }
+    order_3_first = SCORES[4:6] + SCORES[2:4]
+    assert best_parameters(order_3_first) == {"FreMEn": 3}
+
+
+def test_best_parameters_rejects_incomparable_scores():
+    with pytest.raises(ValueError, match="not comparable"):
+        best_parameters([*SCORES, score("FreMEn", 4, "w0", 0.01)])
+    with pytest.raises(ValueError, match="twice"):
+        best_parameters([*SCORES, SCORES[0]])
+    with pytest.raises(ValueError, match="empty"):
+        best_parameters([])
+    with pytest.raises(ValueError, match="metric"):
+        best_parameters(SCORES, metric="rmse")
+
+
+def test_per_file_errors_in_a_consistent_file_order():
+    files, errors = per_file_errors(SCORES, "Hist", 4)
+    assert files == ["w0", "w1"]
+    np.testing.assert_array_equal(errors, [0.25, 0.35])
+    files, errors = per_file_errors(SCORES, "FreMEn", 3, metric="binary_error")
+    np.testing.assert_array_equal(errors, [0.1, 0.1])
+    with pytest.raises(ValueError, match="no results for FreMEn_9"):
+        per_file_errors(SCORES, "FreMEn", 9)
+
+
+def test_best_model_errors_pairs_the_files():
+    files, errors = best_model_errors(SCORES)
+    assert files == ["w0", "w1"]
+    assert list(errors) == ["FreMEn_2", "Mean", "Hist_4"]
+    np.testing.assert_array_equal(errors["Hist_4"], [0.25, 0.35])
+    with pytest.raises(ValueError, match="same files"):
+        best_model_errors([*SCORES[:8], score("Other", None, "w0", 0.1)])
+
+
+def test_summary_table_sorted_by_sum():
+    assert summary_table(SCORES).splitlines() == [
+        "| model | parameter | w0 | w1 | sum |",
+        "|---|---|---|---|---|",
+        "| FreMEn | 2 | 0.10000 | 0.20000 | 0.30000 |",
+        "| Hist | 4 | 0.25000 | 0.35000 | 0.60000 |",
+        "| Mean |  | 0.50000 | 0.40000 | 0.90000 |",
+    ]
+
+
+def test_significance_table_lists_the_relations_best_first():
+    errors = {"C": [3.0, 4.0, 6.0], "A": [0.0, 0.0, 0.0], "B": [1.0, 2.0, 3.0]}
+    lines = significance_table(significance_graph(errors)).splitlines()
+    assert lines[:2] == ["| better | worse | p-value |", "|---|---|---|"]
+    pairs = [tuple(cell.strip() for cell in line.strip("|").split("|")[:2]) for line in lines[2:]]
+    assert pairs == [("A", "B"), ("A", "C"), ("B", "C")]
+    # A -> B is the hand case d = [-1, -2, -3]
+    assert lines[2] == f"| A | B | {t_cdf_2_dof(-2 * math.sqrt(3)):.3g} |"
+
+
+def test_model_label():
+    assert model_label("FreMEn", 5) == "FreMEn_5"
+    assert model_label("Mean", None) == "Mean"
+
+
+# --- CSV ---------------------------------------------------------------------------------
+
+
+def test_csv_round_trip(tmp_path):
+    scores = [
+        score("Mean", None, "w0", 0.1041812345678901, 0.11814),
+        score("FreMEn", 5, "w0", 0.07338, 0.1),
+        score("HyT-EM", 0.5, "file, with comma", 1 / 3, 2 / 3),
+        score("HyT-KM", "auto", "w1", 0.0, 1.0),
+    ]
+    path = tmp_path / "scores.csv"
+    write_scores_csv(scores, path)
+    back = read_scores_csv(path)
+    assert back == scores
+    assert [type(s.parameter) for s in back] == [type(None), int, float, str]
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["model", "parameter", "file", "mse", "binary_error"]
+    assert rows[1][:3] == ["Mean", "", "w0"]
+
+
+def test_score_writer_flushes_each_row_and_appends(tmp_path):
+    path = tmp_path / "scores.csv"
+    with ScoreWriter(path) as writer:
+        writer.write(SCORES[0])
+        writer.write(SCORES[1])
+        assert read_scores_csv(path) == SCORES[:2]  # before closing
+    write_scores_csv(SCORES[2:3], path)
+    assert read_scores_csv(path) == SCORES[:3]
+    assert path.read_text().count("model,parameter") == 1
+
+
+def test_evaluate_writes_incrementally(tmp_path):
+    path = tmp_path / "scores.csv"
+    with ScoreWriter(path) as writer:
+        scores = evaluate([("Echo", None, Echo())], TRAIN, TESTS, False, on_score=writer.write)
+    assert read_scores_csv(path) == scores
+
+
+def test_read_scores_csv_names_the_bad_line(tmp_path):
+    path = tmp_path / "scores.csv"
+    path.write_text("model,parameter,file,mse,binary_error\nMean,,w0,0.1,0.2\nMean,,w1,oops,0.2\n")
+    with pytest.raises(ValueError, match=r"scores.csv, line 3: mse is not a number"):
+        read_scores_csv(path)
+    path.write_text("model,parameter,file,mse,binary_error\nMean,,w0,0.1\n")
+    with pytest.raises(ValueError, match="line 2: expected 5 columns"):
+        read_scores_csv(path)
+    path.write_text("model,mse\nMean,0.1\n")
+    with pytest.raises(ValueError, match="line 1: expected the header"):
+        read_scores_csv(path)
+    with pytest.raises(ValueError, match="line 1: expected the header"), ScoreWriter(path):
+        pass
+
+
+def test_score_writer_outside_with_block(tmp_path):
+    with pytest.raises(ValueError, match="outside its `with` block"):
+        ScoreWriter(tmp_path / "x.csv").write(SCORES[0])
+
+
+# --- plots -------------------------------------------------------------------------------
+
+
+def test_plots_write_png_files(tmp_path):
+    bars = plot_errors(SCORES, best_parameters(SCORES), tmp_path / "errors.png")
+    _, errors = best_model_errors(SCORES)
+    graph = significance_graph(
+        {**errors, "Worse": errors["Mean"] + np.array([0.1, 0.2])}, alpha=0.5
+    )
+    drawing = plot_significance(graph, tmp_path / "graph.png")
+    for path in (bars, drawing):
+        data = Path(path).read_bytes()
+        assert data.startswith(PNG_SIGNATURE)
+        assert len(data) > 1000
+    assert graph.number_of_edges() > 0
+
+
+# --- the door experiment -----------------------------------------------------------------
+
+
+def door_data() -> Path:
+    root = Path(os.environ.get("CHRONOENV_DATA", Path(__file__).parents[1] / ".." / "shared"))
+    for folder in (root / "greg_door_2016_min", root / "datasets" / "greg_door_2016_min"):
+        if (folder / "training_data.txt").is_file():
+            return folder
+    pytest.skip("the recorded door data (greg_door_2016_min) is not available")
+
+
+# REFERENCE.md section 5: MSE per test file, no rounding
+REFERENCE_MSE = {
+    "Mean": [0.10418, 0.08994, 0.07722, 0.08350, 0.08487, 0.06812, 0.07487],
+    "Hist_24": [0.08088, 0.07308, 0.06985, 0.07433, 0.06973, 0.06459, 0.06581],
+    "FreMEn_5": [0.07338, 0.06825, 0.06963, 0.07329, 0.06363, 0.06249, 0.06393],
+}
+
+
+def test_door_protocol_reproduces_the_reference_table():
+    folder = door_data()
+    training = np.loadtxt(folder / "training_data.txt")
+    tests = {
+        f"w{i}": (
+            np.loadtxt(folder / f"test_times_{i}.txt"),
+            np.loadtxt(folder / f"test_data_{i}.txt"),
+        )
+        for i in range(7)
+    }
+    candidates = [
+        ("Mean", None, Mean()),
+        ("Hist", 24, Hist(bins=24)),
+        ("FreMEn", 5, FreMEn(order=5)),
+    ]
+    scores = evaluate(candidates, (training[:, 0], training[:, 1]), tests, progress=False)
+    files, errors = best_model_errors(scores)
+    assert files == [f"w{i}" for i in range(7)]
+    for label, expected in REFERENCE_MSE.items():
+        np.testing.assert_allclose(errors[label], expected, atol=1e-5)
+    graph = significance_graph(errors)
+    assert graph.has_edge("FreMEn_5", "Mean")
+    assert not graph.has_edge("Mean", "FreMEn_5")
