@@ -468,6 +468,8 @@ def _check_candidate(candidate) -> Candidate:
             f"each candidate must be (model_name, parameter, estimator), got {candidate!r}"
         )
     model, parameter, estimator = candidate
+    if isinstance(parameter, np.generic):  # np.arange(1, 6) grids: store plain Python numbers
+        parameter = parameter.item()
     if not isinstance(model, str) or not model:
         raise ValueError(f"a candidate's model_name must be a non-empty str, got {model!r}")
     if not isinstance(parameter, int | float | str | type(None)) or isinstance(parameter, bool):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -253,6 +252,13 @@ def test_evaluate_rounds_predictions_before_scoring():
     assert rounded_to_0.mse == 0.0  # [0, 1] against truth [0, 1]
 
 
+def test_evaluate_stores_numpy_parameters_as_python_numbers():
+    candidates = [("Const", k, Constant(0.5)) for k in np.arange(1, 3)]
+    scores = evaluate(candidates, TRAIN, TESTS, progress=False)
+    assert [type(s.parameter) for s in scores] == [int] * 4
+    assert best_parameters(scores) == {"Const": 1}
+
+
 def test_evaluate_reports_each_score_as_it_comes():
     seen = []
     scores = evaluate([("Echo", None, Echo())], TRAIN, TESTS, progress=False, on_score=seen.append)
@@ -456,42 +462,36 @@ def test_plots_write_png_files(tmp_path):
 # --- the door experiment -----------------------------------------------------------------
 
 
-def door_data() -> Path:
-    root = Path(os.environ.get("CHRONOENV_DATA", Path(__file__).parents[1] / ".." / "shared"))
-    for folder in (root / "greg_door_2016_min", root / "datasets" / "greg_door_2016_min"):
-        if (folder / "training_data.txt").is_file():
-            return folder
-    pytest.skip("the recorded door data (greg_door_2016_min) is not available")
-
-
-# REFERENCE.md section 5: MSE per test file, no rounding
+# REFERENCE.md section 5: MSE per test file w0..w6, no rounding
 REFERENCE_MSE = {
-    "Mean": [0.10418, 0.08994, 0.07722, 0.08350, 0.08487, 0.06812, 0.07487],
-    "Hist_24": [0.08088, 0.07308, 0.06985, 0.07433, 0.06973, 0.06459, 0.06581],
-    "FreMEn_5": [0.07338, 0.06825, 0.06963, 0.07329, 0.06363, 0.06249, 0.06393],
+    ("Mean", None): [0.10418, 0.08994, 0.07722, 0.08350, 0.08487, 0.06812, 0.07487],
+    ("Hist", 4): [0.08889, 0.07938, 0.07191, 0.07647, 0.07682, 0.06573, 0.06963],
+    ("Hist", 12): [0.08296, 0.07635, 0.07057, 0.07426, 0.07029, 0.06372, 0.06637],
+    ("Hist", 24): [0.08088, 0.07308, 0.06985, 0.07433, 0.06973, 0.06459, 0.06581],
+    ("FreMEn", 1): [0.08800, 0.07922, 0.07051, 0.07582, 0.07640, 0.06482, 0.06929],
+    ("FreMEn", 2): [0.08293, 0.07275, 0.06828, 0.07508, 0.06973, 0.06463, 0.06659],
+    ("FreMEn", 3): [0.07889, 0.06853, 0.06616, 0.07380, 0.06496, 0.06394, 0.06484],
+    ("FreMEn", 4): [0.07520, 0.07001, 0.06880, 0.07114, 0.06413, 0.06110, 0.06356],
+    ("FreMEn", 5): [0.07338, 0.06825, 0.06963, 0.07329, 0.06363, 0.06249, 0.06393],
 }
 
 
-def test_door_protocol_reproduces_the_reference_table():
-    folder = door_data()
-    training = np.loadtxt(folder / "training_data.txt")
-    tests = {
-        f"w{i}": (
-            np.loadtxt(folder / f"test_times_{i}.txt"),
-            np.loadtxt(folder / f"test_data_{i}.txt"),
-        )
-        for i in range(7)
-    }
-    candidates = [
-        ("Mean", None, Mean()),
-        ("Hist", 24, Hist(bins=24)),
-        ("FreMEn", 5, FreMEn(order=5)),
-    ]
-    scores = evaluate(candidates, (training[:, 0], training[:, 1]), tests, progress=False)
-    files, errors = best_model_errors(scores)
-    assert files == [f"w{i}" for i in range(7)]
-    for label, expected in REFERENCE_MSE.items():
-        np.testing.assert_allclose(errors[label], expected, atol=1e-5)
-    graph = significance_graph(errors)
-    assert graph.has_edge("FreMEn_5", "Mean")
-    assert not graph.has_edge("Mean", "FreMEn_5")
+def test_door_protocol_reproduces_the_reference_table(greg_door):
+    train_times, train_states, test_files = greg_door
+    tests = {f"w{i}": pair for i, pair in enumerate(test_files)}
+    candidates = [("Mean", None, Mean())]
+    candidates += [("Hist", n, Hist(bins=n)) for n in (4, 12, 24)]
+    candidates += [("FreMEn", k, FreMEn(order=k)) for k in range(1, 6)]
+    scores = evaluate(candidates, (train_times, train_states), tests, progress=False)
+
+    for (model, parameter), expected in REFERENCE_MSE.items():
+        files, errors = per_file_errors(scores, model, parameter)
+        assert files == [f"w{i}" for i in range(7)]
+        np.testing.assert_allclose(errors, expected, atol=1e-5, err_msg=f"{model}_{parameter}")
+    # on these 7 files the table's lowest sums are FreMEn_4 (0.47394) and Hist_24 (0.49827)
+    assert best_parameters(scores) == {"Mean": None, "Hist": 24, "FreMEn": 4}
+
+    _, fremen_5 = per_file_errors(scores, "FreMEn", 5)
+    _, mean = per_file_errors(scores, "Mean", None)
+    graph = significance_graph({"FreMEn_5": fremen_5, "Mean": mean})
+    assert set(graph.edges) == {("FreMEn_5", "Mean")}
