@@ -395,7 +395,7 @@ def plot_significance(graph: nx.DiGraph, path: str | Path) -> Path:
     nx.draw_networkx_edges(
         graph, position, ax=axes, arrows=True, arrowsize=18, node_size=2200, width=1.2
     )
-    axes.set_title("A -> B: A's errors are significantly lower (nodes: model, sum of errors)")
+    axes.set_title("A -> B: A's errors are significantly lower\nnodes: model, sum of errors")
     axes.margins(0.2)
     axes.set_axis_off()
     return _save(figure, path)
