@@ -1,0 +1,1 @@
+"""Recorded and synthetic long-term worlds of service robots as Gymnasium environments."""
