@@ -106,14 +106,16 @@ def load_brayford(directory: PathLike, origin: float = 0.0) -> Presence:
     files = numbered_files(folder, BRAYFORD_PREFIX, BRAYFORD_SUFFIX)
     if not files:
         raise DataNotFoundError(f"no {BRAYFORD_PREFIX}<i>{BRAYFORD_SUFFIX} files in {folder}")
-    columns = [_read_flags(path) for path in files.values()]
-    first_path, first = next(iter(files.values())), columns[0]
-    for path, column in zip(files.values(), columns, strict=True):
-        if column.shape != first.shape:
-            raise DataFormatError(path, f"has {column.size} rows but {first_path} has {first.size}")
+    paths = list(files.values())
+    columns = [_read_flags(path) for path in paths]
+    for path, column in zip(paths, columns, strict=True):
+        if column.shape != columns[0].shape:
+            raise DataFormatError(
+                path, f"has {column.size} rows but {paths[0]} has {columns[0].size}"
+            )
     return Presence(
-        places=[path.stem for path in files.values()],
-        times=origin + BRAYFORD_STEP * np.arange(first.size),
+        places=[path.stem for path in paths],
+        times=origin + BRAYFORD_STEP * np.arange(columns[0].size),
         presence=np.column_stack(columns),
         location=None,
         activities=None,

@@ -9,10 +9,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from chronoenv.data import (
     DataFormatError,
     DataNotFoundError,
+    Series,
     data_dir,
     load_brayford,
     load_edge_logs,
@@ -20,7 +23,6 @@ from chronoenv.data import (
     load_pedestrians,
     load_split,
 )
-from chronoenv.data.series import Series
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -197,6 +199,28 @@ def test_malformed_line_names_file_and_line(tmp_path, text, line, problem):
     assert info.value.line == line and info.value.path == path
 
 
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+separator = st.sampled_from([" ", "\t", "  ", " \t "])
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    rows=st.lists(st.tuples(finite, finite), min_size=1, max_size=30),
+    sep=separator,
+    newline=st.sampled_from(["\n", "\r\n"]),
+    trailing=st.sampled_from(["", "\n", "\n \n\n"]),
+)
+def test_split_training_round_trips_any_finite_numbers(
+    tmp_path_factory, rows, sep, newline, trailing
+):
+    folder = tmp_path_factory.mktemp("split")
+    text = newline.join(f"{sep}{t!r}{sep}{v!r}" for t, v in rows) + newline + trailing
+    write(folder / "training_data.txt", text)
+    train = load_split(folder).train
+    np.testing.assert_array_equal(train.times, [t for t, _ in rows])
+    np.testing.assert_array_equal(train.values, [v for _, v in rows])
+
+
 def test_format_error_survives_pickling(tmp_path):
     folder = write_split(tmp_path / "s", "1 x\n", {})
     with pytest.raises(DataFormatError) as info:
@@ -225,8 +249,8 @@ PEDESTRIAN_TEXT = "100 200\n-1 5\n0 3\n110 0.5 1.25\n150 -1 3\n199 4.75 0\n"
 
 def test_load_pedestrians_reads_header_and_detections(tmp_path):
     path = write(tmp_path / "peds" / "two_days.txt", PEDESTRIAN_TEXT)
-    for given in (path, path.parent, str(path.parent)):
-        detections = load_pedestrians(given)
+    for argument in (path, path.parent, str(path.parent)):
+        detections = load_pedestrians(argument)
         assert len(detections) == 3
         np.testing.assert_array_equal(detections.times, [110.0, 150.0, 199.0])
         np.testing.assert_array_equal(detections.positions, [[0.5, 1.25], [-1, 3], [4.75, 0]])
