@@ -1,0 +1,224 @@
+"""Worlds built from the recorded datasets (see /work/shared/datasets/README.md).
+
+Every builder takes `root`, the directory holding the dataset folders (default `data_dir()`:
+CHRONOENV_DATA, else ../shared/datasets), and `split`: a fraction of the recorded span in
+(0, 1), or a unix time inside it, where the learn part ends and the act part begins.
+
+- `witham_world`: the Witham Wharf office map (`witham_wharf_edges`), every recorded attempt
+  replayed by the no-attempt rule of `chronoenv.processes.RecordedTraversal`.
+- `aruba_world`, `witham_activity_world`: one person's place per minute (`activity_aruba`,
+  `activity_witham`); `brayford_world`: presence at 8 places per 10 minutes
+  (`brayford_presence`). These files have no absolute time: minute 0 is put at `origin`,
+  by default a Monday 00:00 UTC (2024-01-01), so that times of week are meaningful. There is
+  no map in them: the places stand on a circle of radius 10 m, every pair joined both ways,
+  and a robot crosses any edge in its length / 0.5 m/s, always successfully.
+- `pedestrians_world`: detections per minute in the four areas of a T-junction
+  (`lincoln_pedestrians`): the junction and its west, east and north arms, joined as a star.
+  Minutes of the recording without a detection count 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from chronoenv.data import (
+    Presence,
+    load_brayford,
+    load_edge_logs,
+    load_minute_presence,
+    load_pedestrians,
+)
+from chronoenv.data import data_dir as find_data_dir
+from chronoenv.processes import GridTable, NominalTraversal, RecordedTraversal
+from chronoenv.timegrid import HOUR, MONDAY_ORIGIN, TimeGrid
+from chronoenv.world import NOMINAL_SPEED, World
+
+# The edge of `witham_velocity`, 3 m long: its median successful duration calibrates the
+# robot's speed, and every edge's length is estimated as its median successful duration
+# times that speed.
+WITHAM_KNOWN_EDGE = ("LabDoor1", "LabDoor2")
+WITHAM_KNOWN_LENGTH = 3.0
+PLACE_CIRCLE_RADIUS = 10.0
+
+# Areas of the Lincoln T-junction, in the sensor's metres: the north arm is y >= 1.5; below
+# it the junction spans -1 <= x < 3, the west arm lies left of it and the east arm right.
+NORTH_ARM_MIN_Y = 1.5
+JUNCTION_X = (-1.0, 3.0)
+PEDESTRIAN_AREAS = ("Junction", "WestArm", "EastArm", "NorthArm")
+
+__all__ = [
+    "aruba_world",
+    "brayford_world",
+    "pedestrians_world",
+    "witham_activity_world",
+    "witham_world",
+]
+
+
+def witham_world(
+    root: str | Path | None = None, split: float | None = None, window: float = 600.0
+) -> World:
+    """The Witham Wharf map: 18 nodes, 62 directed edges, 30,625 replayed attempts.
+
+    The span runs from the hour of the first attempt to the hour after the last. The robot
+    hardly moved in weeks 3-4 and most attempts come late, so the default `split` (None) is
+    the whole hour nearest the median attempt time: half the attempts in each part. Edge
+    `length` is the median successful duration times the speed calibrated on the 3 m edge
+    LabDoor1 -> LabDoor2 (None for an edge without a success); node positions for drawing
+    are a Kamada-Kawai layout of those lengths. `window` is the no-attempt rule's reach.
+    """
+    logs = load_edge_logs(find_data_dir(root) / "witham_wharf_edges")
+    edges = logs.edges
+    attempts = [logs.attempts[e] for e in edges]
+    known = logs.attempts.get(WITHAM_KNOWN_EDGE)
+    speed = NOMINAL_SPEED
+    if known is not None and known.success.any():
+        speed = WITHAM_KNOWN_LENGTH / float(np.median(known.durations[known.success]))
+    graph = nx.DiGraph()
+    graph.add_nodes_from(logs.nodes)
+    for (u, v), a in zip(edges, attempts, strict=True):
+        length = float(np.median(a.durations[a.success])) * speed if a.success.any() else None
+        graph.add_edge(u, v, length=length)
+    _layout(graph)
+    times = np.concatenate([a.times for a in attempts])
+    span = (math.floor(times.min() / HOUR) * HOUR, (math.floor(times.max() / HOUR) + 1) * HOUR)
+    traversal = RecordedTraversal([(a.times, a.durations, a.success) for a in attempts], window)
+    if split is None:
+        split = round(float(np.median(times)) / HOUR) * HOUR
+    return World(
+        graph,
+        span,
+        _split_time(split, span),
+        traversal,
+        name="witham_wharf",
+        nominal_speed=speed,
+    )
+
+
+def aruba_world(
+    root: str | Path | None = None, split: float = 0.5, origin: float = MONDAY_ORIGIN
+) -> World:
+    """A person's place per minute in the CASAS Aruba home over 12 weeks (presence 0/1)."""
+    presence = load_minute_presence(find_data_dir(root) / "activity_aruba", origin=origin)
+    return _presence_world(presence, split, "aruba")
+
+
+def witham_activity_world(
+    root: str | Path | None = None, split: float = 0.5, origin: float = MONDAY_ORIGIN
+) -> World:
+    """A person's place per minute at the Witham Wharf office over 14 days (presence 0/1)."""
+    presence = load_minute_presence(find_data_dir(root) / "activity_witham", origin=origin)
+    return _presence_world(presence, split, "witham_activity")
+
+
+def brayford_world(
+    root: str | Path | None = None, split: float = 0.5, origin: float = MONDAY_ORIGIN
+) -> World:
+    """Presence of people at 8 office places every 10 minutes over one week (0/1)."""
+    presence = load_brayford(find_data_dir(root) / "brayford_presence", origin=origin)
+    return _presence_world(presence, split, "brayford")
+
+
+def pedestrians_world(
+    root: str | Path | None = None, split: float = 0.5, step: float = 60.0
+) -> World:
+    """Detections per `step` seconds in the four areas of the Lincoln T-junction.
+
+    The span is the file's header time range (two days, so the default split is midnight
+    between them); positions are the areas' mean detection positions.
+    """
+    detections = load_pedestrians(find_data_dir(root) / "lincoln_pedestrians")
+    grid = TimeGrid.covering(*detections.time_range, step)
+    area = _pedestrian_area(detections.positions)
+    counts = np.zeros((len(PEDESTRIAN_AREAS), grid.count))
+    np.add.at(counts, (area, grid.index(detections.times)), 1.0)
+    graph = nx.DiGraph()
+    for i, name in enumerate(PEDESTRIAN_AREAS):
+        inside = detections.positions[area == i]
+        if inside.shape[0] == 0:
+            raise ValueError(f"lincoln_pedestrians has no detection in the {name} area")
+        graph.add_node(name, pos=tuple(float(c) for c in inside.mean(axis=0)))
+    hub = PEDESTRIAN_AREAS[0]
+    for arm in PEDESTRIAN_AREAS[1:]:
+        _add_both_ways(graph, hub, arm)
+    span = (grid.start, grid.end)
+    return World(
+        graph,
+        span,
+        _split_time(split, span),
+        _nominal_traversal(graph),
+        people=GridTable(grid, counts),
+        name="lincoln_pedestrians",
+    )
+
+
+def _pedestrian_area(positions: np.ndarray) -> np.ndarray:
+    """Index into PEDESTRIAN_AREAS of each (x, y)."""
+    x, y = positions[:, 0], positions[:, 1]
+    area = np.where(x < JUNCTION_X[0], 1, np.where(x >= JUNCTION_X[1], 2, 0))
+    return np.where(y >= NORTH_ARM_MIN_Y, 3, area)
+
+
+def _presence_world(presence: Presence, split: float, name: str) -> World:
+    graph = nx.DiGraph()
+    angles = 2 * np.pi * np.arange(len(presence.places)) / len(presence.places)
+    for place, angle in zip(presence.places, angles, strict=True):
+        graph.add_node(
+            place,
+            pos=(PLACE_CIRCLE_RADIUS * math.cos(angle), PLACE_CIRCLE_RADIUS * math.sin(angle)),
+        )
+    for i, a in enumerate(presence.places):
+        for b in presence.places[i + 1 :]:
+            _add_both_ways(graph, a, b)
+    grid = TimeGrid(float(presence.times[0]), presence.step, presence.times.shape[0])
+    span = (grid.start, grid.end)
+    return World(
+        graph,
+        span,
+        _split_time(split, span),
+        _nominal_traversal(graph),
+        people=GridTable(grid, presence.presence.T.astype(np.float64)),
+        name=name,
+    )
+
+
+def _add_both_ways(graph: nx.DiGraph, a, b) -> None:
+    length = math.dist(graph.nodes[a]["pos"], graph.nodes[b]["pos"])
+    graph.add_edge(a, b, length=length)
+    graph.add_edge(b, a, length=length)
+
+
+def _nominal_traversal(graph: nx.DiGraph) -> NominalTraversal:
+    return NominalTraversal([length / NOMINAL_SPEED for _, _, length in graph.edges(data="length")])
+
+
+def _layout(graph: nx.DiGraph) -> None:
+    """Kamada-Kawai positions (deterministic) from the known lengths (1 m where unknown)."""
+    undirected = nx.Graph()
+    undirected.add_nodes_from(graph)
+    for u, v, length in graph.edges(data="length"):
+        undirected.add_edge(u, v, distance=length if length is not None else 1.0)
+    positions = nx.kamada_kawai_layout(undirected, weight="distance")
+    nx.set_node_attributes(
+        graph, {n: (float(p[0]), float(p[1])) for n, p in positions.items()}, "pos"
+    )
+
+
+def _split_time(split: float, span: Sequence[float]) -> float:
+    """A fraction of the span in (0, 1), or a unix time inside it."""
+    start, end = span
+    if not math.isfinite(split):
+        raise ValueError(f"split must be a fraction in (0, 1) or a unix time, got {split!r}")
+    if 0 < split < 1:
+        return start + split * (end - start)
+    if start < split < end:
+        return float(split)
+    raise ValueError(
+        f"split {split!r} is neither a fraction in (0, 1) nor a time inside the recorded span "
+        f"({start}, {end})"
+    )

@@ -1,0 +1,121 @@
+"""The time-bin grid shared by worlds, forecasts, envs and planners, and time-of-week helpers.
+
+Times are unix seconds (UTC) as float64 everywhere.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from predictors.spectrum import DAY, WEEK
+
+# A fixed Monday 00:00 UTC (2024-01-01): the default origin of recordings without absolute
+# time, so that their minute 0 falls at the start of a week.
+MONDAY_ORIGIN = 1704067200.0
+HOUR = 3600
+
+__all__ = ["DAY", "HOUR", "MONDAY_ORIGIN", "WEEK", "TimeGrid", "hour_of_week", "seconds_of_week"]
+
+
+def seconds_of_week(times) -> np.ndarray:
+    """Seconds since the last Monday 00:00 UTC, in [0, 604800)."""
+    return np.mod(np.asarray(times, dtype=np.float64) - MONDAY_ORIGIN, WEEK)
+
+
+def hour_of_week(times) -> np.ndarray:
+    """Hour since the last Monday 00:00 UTC, an integer in [0, 168)."""
+    return (seconds_of_week(times) // HOUR).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class TimeGrid:
+    """`count` bins of `step` seconds from `start`; bin b is [start + b step, start + (b+1) step).
+
+    Parameters
+    ----------
+    start : float
+        Start of the first bin (unix seconds).
+    step : float
+        Bin width in seconds, positive.
+    count : int
+        Number of bins, at least 1.
+    """
+
+    start: float
+    step: float
+    count: int
+
+    def __post_init__(self):
+        if not math.isfinite(self.start):
+            raise ValueError(f"start must be a finite time, got {self.start!r}")
+        if not (math.isfinite(self.step) and self.step > 0):
+            raise ValueError(f"step must be a positive number of seconds, got {self.step!r}")
+        if isinstance(self.count, bool) or not isinstance(self.count, int | np.integer):
+            raise ValueError(f"count must be an integer, got {self.count!r}")
+        if self.count < 1:
+            raise ValueError(f"count must be at least 1, got {self.count}")
+        object.__setattr__(self, "start", float(self.start))
+        object.__setattr__(self, "step", float(self.step))
+        object.__setattr__(self, "count", int(self.count))
+
+    @classmethod
+    def covering(cls, start: float, end: float, step: float) -> TimeGrid:
+        """The grid of `step`-second bins from `start` whose last bin contains `end` - epsilon.
+
+        The grid ends at or after `end` (by less than one step).
+        """
+        if not (math.isfinite(start) and math.isfinite(end)) or end <= start:
+            raise ValueError(f"end must be a finite time after start, got [{start!r}, {end!r})")
+        if not (math.isfinite(step) and step > 0):
+            raise ValueError(f"step must be a positive number of seconds, got {step!r}")
+        return cls(start, step, max(1, math.ceil((end - start) / step - 1e-9)))
+
+    @property
+    def end(self) -> float:
+        """End of the last bin (exclusive)."""
+        return self.start + self.step * self.count
+
+    @property
+    def times(self) -> np.ndarray:
+        """Bin starts, shape (count,)."""
+        return self.start + self.step * np.arange(self.count, dtype=np.float64)
+
+    @property
+    def centres(self) -> np.ndarray:
+        """Bin centres, shape (count,): where forecasts evaluate their models."""
+        return self.times + 0.5 * self.step
+
+    def __len__(self) -> int:
+        return self.count
+
+    def index(self, t, clip: bool = False):
+        """The bin holding each time: an int for a scalar, else an int64 array of t's shape.
+
+        A time outside [start, end) raises ValueError naming it, unless `clip` is set, which
+        maps it to the first or last bin.
+        """
+        if isinstance(t, int | float | np.integer | np.floating) and not isinstance(t, bool):
+            t = float(t)
+            b = math.floor((t - self.start) / self.step) if math.isfinite(t) else None
+            if b is not None and 0 <= b < self.count:
+                return b
+            if clip and b is not None:
+                return min(max(b, 0), self.count - 1)
+            raise ValueError(self._outside_message(t))
+        times = np.asarray(t, dtype=np.float64)
+        if not np.isfinite(times).all():
+            bad = times[~np.isfinite(times)].flat[0]
+            raise ValueError(f"time {bad} is not finite")
+        b = np.floor((times - self.start) / self.step).astype(np.int64)
+        if clip:
+            return np.clip(b, 0, self.count - 1)
+        outside = (b < 0) | (b >= self.count)
+        if outside.any():
+            raise ValueError(self._outside_message(float(times[outside].flat[0])))
+        return b
+
+    def _outside_message(self, t: float) -> str:
+        return f"time {t!r} lies outside the grid [{self.start!r}, {self.end!r})"
