@@ -12,8 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_triangular
-from scipy.special import logsumexp
 
 _LOG_2PI = np.log(2 * np.pi)
 
@@ -29,11 +27,7 @@ class Mixture:
     @property
     def precision_cholesky(self) -> np.ndarray:
         """U with U U^T = inverse covariance, per component: (k, d, d)."""
-        d = self.means.shape[1]
-        eye = np.eye(d)
-        return np.stack(
-            [solve_triangular(np.linalg.cholesky(c), eye, lower=True).T for c in self.covariances]
-        )
+        return np.linalg.inv(np.linalg.cholesky(self.covariances)).transpose(0, 2, 1)
 
     def component_log_density(self, X: np.ndarray) -> np.ndarray:
         """log w_c + log N(x; mu_c, Sigma_c) for every sample and component: (n, k)."""
@@ -41,7 +35,7 @@ class Mixture:
 
     def log_density(self, X: np.ndarray) -> np.ndarray:
         """log p(x) for every sample: (n,)."""
-        return logsumexp(self.component_log_density(X), axis=1)
+        return log_sum_exp(self.component_log_density(X))
 
 
 def fit_mixture(
@@ -61,7 +55,7 @@ def fit_mixture(
     previous = -np.inf
     for _ in range(max_iter):
         log_joint = mixture.component_log_density(X)
-        log_norm = logsumexp(log_joint, axis=1)
+        log_norm = log_sum_exp(log_joint)
         log_likelihood = float(w @ log_norm)
         resp = np.exp(log_joint - log_norm[:, None])
         mixture = _m_step(X, w, resp, reg_covar)
@@ -71,14 +65,22 @@ def fit_mixture(
     return mixture
 
 
+def log_sum_exp(a: np.ndarray) -> np.ndarray:
+    """log sum exp over the last axis of a 2-D array (scipy's version costs ~10x here)."""
+    top = a.max(axis=1)
+    top = np.where(np.isfinite(top), top, 0.0)
+    return np.log(np.exp(a - top[:, None]).sum(axis=1)) + top
+
+
 def _weighted_log_gaussians(X, weights, means, precision_cholesky) -> np.ndarray:
     n, d = X.shape
-    out = np.empty((n, means.shape[0]))
-    for c, (mu, U) in enumerate(zip(means, precision_cholesky, strict=True)):
-        z = (X - mu) @ U
-        log_det_precision = np.log(np.diag(U)).sum()
-        out[:, c] = np.log(weights[c]) + log_det_precision - 0.5 * (d * _LOG_2PI + (z * z).sum(1))
-    return out
+    k = means.shape[0]
+    # One matrix product for all components: z[n, c] = (x_n - mu_c) U_c.
+    z = (X @ precision_cholesky.transpose(1, 0, 2).reshape(d, k * d)).reshape(n, k, d)
+    z -= np.einsum("cd,cde->ce", means, precision_cholesky)[None]
+    mahalanobis = np.einsum("nkd,nkd->nk", z, z)
+    log_det = np.log(np.diagonal(precision_cholesky, axis1=1, axis2=2)).sum(axis=1)
+    return (np.log(weights) + log_det - 0.5 * d * _LOG_2PI) - 0.5 * mahalanobis
 
 
 def _m_step(X: np.ndarray, w: np.ndarray, resp: np.ndarray, reg_covar: float) -> Mixture:
@@ -87,19 +89,15 @@ def _m_step(X: np.ndarray, w: np.ndarray, resp: np.ndarray, reg_covar: float) ->
     wr = resp * w[:, None]
     mass = wr.sum(axis=0)
     empty = mass < 1e-12
-    if empty.any():
-        global_cov = np.cov(X.T, aweights=w).reshape(d, d) if X.shape[0] > 1 else np.eye(d)
-    means = np.empty((resp.shape[1], d))
+    means = (wr.T @ X) / np.maximum(mass, 1e-300)[:, None]
     covariances = np.empty((resp.shape[1], d, d))
     for c in range(resp.shape[1]):
-        if empty[c]:
-            means[c] = X[np.argmin(resp.max(axis=1))]
-            covariances[c] = global_cov
-            mass[c] = 1e-3
-            continue
-        means[c] = wr[:, c] @ X / mass[c]
         diff = X - means[c]
-        covariances[c] = (wr[:, c, None] * diff).T @ diff / mass[c]
+        covariances[c] = (wr[:, c, None] * diff).T @ diff / max(mass[c], 1e-300)
+    if empty.any():
+        global_cov = np.cov(X.T, aweights=w).reshape(d, d) if X.shape[0] > 1 else np.eye(d)
+        worst = X[np.argmin(resp.max(axis=1))]
+        means[empty], covariances[empty], mass[empty] = worst, global_cov, 1e-3
     covariances = _regularise(covariances, reg_covar)
     return Mixture(weights=mass / mass.sum(), means=means, covariances=covariances)
 

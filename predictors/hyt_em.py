@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import expit, logsumexp
+from scipy.special import expit
 from sklearn.utils.validation import check_is_fitted
 
-from predictors._gmm import Mixture, fit_mixture
+from predictors._gmm import Mixture, fit_mixture, log_sum_exp
 from predictors._validation import (
     check_array_1d,
     check_periods,
@@ -140,7 +140,7 @@ class HyperTimeEM(TemporalModel):
         log_p = np.empty((times.shape[0], grid.shape[0]))
         for j, value in enumerate(z):
             log_p[:, j] = mixture.log_density(np.column_stack([np.full(len(h), value), h]))
-        log_p -= logsumexp(log_p, axis=1, keepdims=True)
+        log_p -= log_sum_exp(log_p)[:, None]
         return np.exp(log_p)
 
     # -- fitting rounds: a list of periods -> a model state (or None when it cannot be fitted)
@@ -272,7 +272,7 @@ def _conditional_mean(mixture: Mixture, h: np.ndarray) -> np.ndarray:
         return np.full(h.shape[0], mixture.weights @ mixture.means[:, 0])
     marginal = Mixture(mixture.weights, mixture.means[:, 1:], mixture.covariances[:, 1:, 1:])
     log_joint = marginal.component_log_density(h)
-    resp = np.exp(log_joint - logsumexp(log_joint, axis=1, keepdims=True))
+    resp = np.exp(log_joint - log_sum_exp(log_joint)[:, None])
     out = np.zeros(h.shape[0])
     for c in range(mixture.weights.shape[0]):
         cov = mixture.covariances[c]

@@ -1,0 +1,85 @@
+"""Spectrum against plain numpy, and fit/predict times of every model on the door data."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks._timing import best_time, markdown_table
+from predictors import FreMEn, Hist, HyperTimeEM, Mean
+from predictors.spectrum import frequency_grid_periods, spectrum
+
+try:
+    from predictors import HyperTimeKM
+except ImportError:  # pragma: no cover - while HyT-KM is not exported
+    HyperTimeKM = None
+
+
+def plain_numpy_spectrum(t: np.ndarray, s: np.ndarray, periods: np.ndarray) -> np.ndarray:
+    """The formula by broadcasting, chunked over samples to bound memory (the baseline)."""
+    residual = s - s.mean()
+    omega = 2 * np.pi / periods
+    out = np.zeros(periods.shape[0], dtype=np.complex128)
+    for start in range(0, t.shape[0], 20_000):
+        phase = np.outer(omega, t[start : start + 20_000])
+        out += (np.cos(phase) - 1j * np.sin(phase)) @ residual[start : start + 20_000]
+    return out / t.shape[0]
+
+
+def spectrum_table() -> str:
+    rng = np.random.default_rng(0)
+    rows = []
+    for n in (10_000, 100_000, 1_000_000):
+        t = np.sort(rng.uniform(1.45e9, 1.45e9 + 70 * 86400, n))
+        s = (rng.random(n) < 0.3).astype(float)
+        for k in (100, 1000):
+            periods = frequency_grid_periods(604800, k)
+            fast = best_time(lambda: spectrum(t, s, periods))  # noqa: B023
+            plain = best_time(lambda: plain_numpy_spectrum(t, s, periods), repeat=1)  # noqa: B023
+            error = np.abs(
+                spectrum(t, s, periods).coefficients - plain_numpy_spectrum(t, s, periods)
+            )
+            rows.append(
+                [
+                    f"{n:.0e}",
+                    k,
+                    f"{plain * 1e3:.1f}",
+                    f"{fast * 1e3:.2f}",
+                    f"{plain / fast:.0f}x",
+                    f"{error.max():.1e}",
+                ]
+            )
+    return markdown_table(
+        ["samples l", "periods K", "plain numpy (ms)", "chronoenv (ms)", "speed-up", "max |diff|"],
+        rows,
+    )
+
+
+def door_models_table(data: Path) -> str:
+    train = np.loadtxt(data / "greg_door_2016_min" / "training_data.txt")
+    t, y = train[:, 0], train[:, 1]
+    models = [("Mean", Mean()), ("Hist_24", Hist(24)), ("FreMEn_5", FreMEn(5))]
+    models += [(f"HyT-EM_{k}", HyperTimeEM(n_components=k)) for k in (1, 3, 5)]
+    if HyperTimeKM is not None:
+        models.append(("HyT-KM", HyperTimeKM()))
+    rows = []
+    for name, model in models:
+        fit = best_time(lambda: model.fit(t, y), repeat=1 if "HyT" in name else 3)  # noqa: B023
+        predict = best_time(lambda: model.predict(t))  # noqa: B023
+        rows.append([name, f"{fit:.3f}", f"{predict * 1e3:.1f}", f"{t.size / fit:,.0f}"])
+    table = markdown_table(
+        ["model", "fit (s), incl. period search", "predict 96,480 (ms)", "samples/s fitted"], rows
+    )
+    return f"Door training set, {t.size:,} samples.\n\n{table}"
+
+
+def run() -> str:
+    sections = ["## Spectrum (FreMEn periodogram)\n\n" + spectrum_table()]
+    data = Path(os.environ.get("CHRONOENV_DATA", Path(__file__).parents[2] / "shared" / "datasets"))
+    if (data / "greg_door_2016_min").is_dir():
+        sections.append("## Models on the door data\n\n" + door_models_table(data))
+    else:
+        sections.append(f"## Models on the door data\n\nskipped: no data at {data}")
+    return "\n\n".join(sections)
