@@ -238,11 +238,10 @@ class RecordedTraversal:
         order, starts, counts = self._hour_groups(e, first)
         hours = hour_of_week(query[rest])
         in_hour = counts[hours]
-        pick = np.where(
-            in_hour > 0,
-            order[starts[hours] + np.floor(uniform[rest] * in_hour).astype(np.int64)],
-            first + np.floor(uniform[rest] * (n - first)).astype(np.int64),
-        )
+        u = uniform[rest]
+        pick = first + np.floor(u * (n - first)).astype(np.int64)
+        has = in_hour > 0
+        pick[has] = order[starts[hours[has]] + np.floor(u[has] * in_hour[has]).astype(np.int64)]
         chosen[rest] = pick
         return chosen
 

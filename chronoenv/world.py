@@ -267,7 +267,7 @@ class World:
         outside = ~((t >= start) & (t < end))
         if outside.any():
             raise ValueError(
-                f"time {t[outside].flat[0]!r} lies outside the act part [{start}, {end}) of "
+                f"time {float(t[outside].flat[0])!r} lies outside the act part [{start}, {end}) of "
                 f"world {self.name!r}"
             )
         return t
@@ -284,9 +284,7 @@ def check_indices(values, count: int, name: str) -> np.ndarray:
         raise ValueError(f"{name} must be integer indices, got dtype {arr.dtype}")
     bad = (arr < 0) | (arr >= count)
     if bad.any():
-        raise ValueError(
-            f"{name} holds index {arr[bad].flat[0]}, outside 0..{count - 1} of this world"
-        )
+        raise ValueError(f"{name} holds index {arr[bad].flat[0]}, outside 0..{count - 1}")
     return arr
 
 

@@ -133,7 +133,9 @@ def pedestrians_world(
     between them); positions are the areas' mean detection positions.
     """
     detections = load_pedestrians(find_data_dir(root) / "lincoln_pedestrians")
-    grid = TimeGrid.covering(*detections.time_range, step)
+    t_min, t_max = detections.time_range
+    # The header's range is inclusive: a detection at t_max needs one bin more.
+    grid = TimeGrid.covering(t_min, t_max + step * (detections.times.max() >= t_max), step)
     area = _pedestrian_area(detections.positions)
     counts = np.zeros((len(PEDESTRIAN_AREAS), grid.count))
     np.add.at(counts, (area, grid.index(detections.times)), 1.0)
