@@ -1,0 +1,47 @@
+"""The `chronoenv` command: demo, reproduce, fetch."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from chronoenv.data import data_dir
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="chronoenv", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    demo = commands.add_parser("demo", help="fit every model on a generated door and print errors")
+    demo.add_argument("--weeks", type=int, default=4, help="training weeks (default 4)")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--models", default=None, help="comma-separated subset of the models")
+
+    reproduce = commands.add_parser("reproduce", help="reproduce an experiment of the paper")
+    reproduce.add_argument("scenario", help="door, velocity")
+    reproduce.add_argument("--data", type=Path, default=None, help="datasets root (CHRONOENV_DATA)")
+    reproduce.add_argument("--out", type=Path, default=Path("results"), help="output directory")
+    reproduce.add_argument("--models", default=None, help="comma-separated subset of the models")
+    reproduce.add_argument("--no-progress", action="store_true")
+
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "demo":
+            from chronoenv.demo import run_demo
+
+            models = args.models.split(",") if args.models else None
+            print(run_demo(weeks=args.weeks, seed=args.seed, models=models))
+        elif args.command == "reproduce":
+            from chronoenv.reproduce import reproduce as run
+
+            models = args.models.split(",") if args.models else None
+            run(args.scenario, data_dir(args.data), args.out, models, not args.no_progress)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"chronoenv {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

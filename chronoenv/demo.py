@@ -1,0 +1,38 @@
+"""A first look on a fresh machine: every model fitted on a generated door."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from chronoenv.data.synthetic import synthetic_door_series
+from chronoenv.reproduce.grid import candidate_grid
+from predictors.evaluation import best_model_errors, best_parameters, evaluate
+from predictors.spectrum import WEEK
+
+
+def run_demo(weeks: int = 4, seed: int = 0, models=None) -> str:
+    """Train on `weeks` generated weeks, test on the two weeks after; a Markdown table."""
+    times, states = synthetic_door_series(weeks=weeks + 2, seed=seed)
+    split = times[0] + weeks * WEEK
+    learn, act = times < split, times >= split
+    tests = {
+        "train": (times[learn], states[learn]),
+        "week+1": (times[act & (times < split + WEEK)], states[act & (times < split + WEEK)]),
+        "week+2": (times[times >= split + WEEK], states[times >= split + WEEK]),
+    }
+    start = time.perf_counter()
+    scores = evaluate(candidate_grid("binary", models), tests["train"], tests, progress=True)
+    elapsed = time.perf_counter() - start
+    best = best_parameters(scores)
+    files, errors = best_model_errors(scores, best)
+    rows = [
+        f"| {label} | " + " | ".join(f"{e:.5f}" for e in values) + f" | {np.sum(values):.5f} |"
+        for label, values in sorted(errors.items(), key=lambda kv: np.sum(kv[1]))
+    ]
+    header = "| model | " + " | ".join(files) + " | sum |\n|" + "---|" * (len(files) + 2)
+    return (
+        f"Generated door, {weeks} training weeks ({learn.sum():,} minutes), seed {seed}; "
+        f"MSE of each model's best parameter ({elapsed:.1f} s)\n\n{header}\n" + "\n".join(rows)
+    )
