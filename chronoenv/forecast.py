@@ -118,7 +118,7 @@ def build_forecast(world: World, model, grid: TimeGrid, min_samples: int = 10) -
         )
     else:
         with sklearn.config_context(print_changed_only=False):
-            name = repr(model)
+            name = " ".join(repr(model).split())  # sklearn wraps long reprs
         fit = model
     edge_samples = [world.edge_samples(e) for e in range(len(world.edges))]
     success_prior = _pooled(np.mean, [s for _, _, s in edge_samples], 1.0)

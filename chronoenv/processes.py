@@ -16,13 +16,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from datetime import UTC, datetime
 
 import numpy as np
 from scipy.special import ndtri
 
-from chronoenv.timegrid import WEEK, TimeGrid, hour_of_week
+from chronoenv.timegrid import HOUR, WEEK, TimeGrid, hour_of_week
 
-HOURS_PER_WEEK = WEEK // 3600
+HOURS_PER_WEEK = WEEK // HOUR
 
 Attempts = tuple[np.ndarray, np.ndarray, np.ndarray]  # times, durations, success
 
@@ -132,9 +133,10 @@ def align_by_weeks(
         missing[where] = False
         if not missing.any():
             return out
-    first = bins[missing][0]
+    first = datetime.fromtimestamp(bins[missing][0], UTC)
     raise ValueError(
-        f"the series has no sample within {max_gap} s of the time of week of {first} in any week"
+        f"the series has no sample within {max_gap} s of the time of week "
+        f"{first:%A %H:%M} UTC (as at {first:%Y-%m-%d}) in any week"
     )
 
 

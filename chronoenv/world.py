@@ -122,7 +122,7 @@ class World:
 
     def index_of_node(self, node) -> int:
         """The index of a node given by name (or already by index)."""
-        if node in self.node_index:
+        if isinstance(node, Hashable) and node in self.node_index:
             return self.node_index[node]
         if _is_index(node) and 0 <= node < len(self.nodes):
             return int(node)
