@@ -67,12 +67,12 @@ def synthetic_world(
     if not (math.isfinite(attempt_interval) and attempt_interval > 0):
         raise ValueError(f"attempt_interval must be positive seconds, got {attempt_interval!r}")
     rng = np.random.default_rng(seed)
-    graph, rooms, door_of_edge = _office_map(n_rooms, rng)
+    graph, door_of_edge = _office_map(n_rooms, rng)
     clock = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE))
     day, hour = _day_and_hour(clock.times)
     schedule = _DoorSchedule(rng, n_rooms)
     doors = schedule.states(rng, day, hour)
-    people = _people(rng, graph, rooms, schedule, day, hour)
+    people = _people(rng, graph, schedule, day, hour)
     edges = list(graph.edges)
     lengths = np.array([graph.edges[e]["length"] for e in edges])
     node_index = {node: i for i, node in enumerate(graph.nodes)}
@@ -117,8 +117,8 @@ def _day_and_hour(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (week_seconds // DAY).astype(np.int64), (week_seconds % DAY) / HOUR
 
 
-def _office_map(n_rooms: int, rng: np.random.Generator) -> tuple[nx.DiGraph, list, np.ndarray]:
-    """The graph, the room names, and each edge's door index (-1 for corridor edges)."""
+def _office_map(n_rooms: int, rng: np.random.Generator) -> tuple[nx.DiGraph, np.ndarray]:
+    """The graph and each edge's door index (-1 for corridor edges)."""
     n_corridor = max(1, math.ceil(n_rooms / 2))
     graph = nx.DiGraph()
     corridor = [f"Corridor{i}" for i in range(n_corridor)]
@@ -136,7 +136,7 @@ def _office_map(n_rooms: int, rng: np.random.Generator) -> tuple[nx.DiGraph, lis
         graph.add_edge(corridor[j // 2], name, length=float(depths[j]), door=j)
         graph.add_edge(name, corridor[j // 2], length=float(depths[j]), door=j)
     door_of_edge = np.array([door for _, _, door in graph.edges(data="door", default=-1)])
-    return graph, rooms, door_of_edge
+    return graph, door_of_edge
 
 
 class _DoorSchedule:
@@ -206,28 +206,25 @@ def _bump(hour: np.ndarray, centre: float, width: float) -> np.ndarray:
 def _people(
     rng: np.random.Generator,
     graph: nx.DiGraph,
-    rooms: list,
     schedule: _DoorSchedule,
     day: np.ndarray,
     hour: np.ndarray,
 ) -> np.ndarray:
     """Poisson people counts per node and minute (float, n_nodes x n_times)."""
-    nodes = list(graph.nodes)
-    is_room = np.array([graph.nodes[n]["kind"] == "room" for n in nodes])
-    weekday = day < 5
-    occupants = rng.uniform(0.5, 2.5, (len(rooms), 1))
-    meeting_size = rng.uniform(3.0, 6.0, (len(rooms), 1))
+    is_room = np.array([kind == "room" for _, kind in graph.nodes(data="kind")])
+    n_rooms, n_corridor = int(is_room.sum()), int((~is_room).sum())
+    occupants = rng.uniform(0.5, 2.5, (n_rooms, 1))
+    meeting_size = rng.uniform(3.0, 6.0, (n_rooms, 1))
     room_rate = 0.05 + occupants * schedule.working(day, hour)
-    room_rate = room_rate + meeting_size * schedule.meeting(day, hour) * weekday
+    room_rate = room_rate + meeting_size * schedule.meeting(day, hour)
     busy = _bump(hour, 8.75, 0.5) * 2.5 + _bump(hour, 12.5, 0.4) * 3.0 + _bump(hour, 17.25, 0.6)
     daytime = 0.3 / (1 + np.exp(-(hour - 7.5) * 3)) / (1 + np.exp((hour - 19) * 3))
-    corridor_profile = (busy + daytime) * np.where(weekday, 1.0, 0.1)
-    corridor_scale = rng.uniform(0.5, 1.5, (int((~is_room).sum()), 1))
-    rate = np.empty((len(nodes), day.shape[0]))
+    corridor_profile = (busy + daytime) * np.where(day < 5, 1.0, 0.1)
+    corridor_scale = rng.uniform(0.5, 1.5, (n_corridor, 1))
+    rate = np.empty((is_room.shape[0], day.shape[0]))
     rate[is_room] = room_rate
     rate[~is_room] = 0.05 + corridor_scale * corridor_profile
     weeks = day.shape[0] * MINUTE / WEEK
-    n_corridor = int((~is_room).sum())
     crowd_size = rng.uniform(8.0, 15.0, n_corridor)
     rate[~is_room] += _intervals(
         rng,
