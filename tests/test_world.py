@@ -6,6 +6,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from chronoenv.data import load_split
 from chronoenv.data.recorded_worlds import (
     aruba_world,
     brayford_world,
@@ -454,3 +455,25 @@ def test_pedestrians_world_counts_every_detection(datasets):
     act = world.people_table.values[:, world.people_table.grid.index(world.split_time) :].sum()
     assert learn + act == 87749
     assert learn > 0 and act > 0
+
+
+def test_greg_door_bound_to_witham_keeps_its_weekly_profile(datasets):
+    train = load_split(datasets / "greg_door_2016_min").train
+    world = witham_world(datasets)  # a fresh one: binding changes the world
+    world.bind_door(("LabDoor1", "LabDoor2"), train)
+    assert world.door_edges == sorted(
+        [
+            world.index_of_edge(("LabDoor1", "LabDoor2")),
+            world.index_of_edge(("LabDoor2", "LabDoor1")),
+        ]
+    )
+    states = world.doors.table.values[0]
+
+    def open_per_hour_of_week(times, values):
+        hours = hour_of_week(times)
+        return np.bincount(hours, values, 168) / np.bincount(hours, minlength=168)
+
+    bound = open_per_hour_of_week(world.clock.times, states)
+    recorded = open_per_hour_of_week(train.times, train.values)
+    assert np.corrcoef(bound, recorded)[0, 1] > 0.95
+    assert states.mean() == pytest.approx(train.values.mean(), abs=0.01)
