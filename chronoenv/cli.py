@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from chronoenv.data import data_dir
+from chronoenv.data.fetch import add_fetch_arguments, run_fetch
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,7 +26,12 @@ def main(argv: list[str] | None = None) -> int:
     reproduce.add_argument("--models", default=None, help="comma-separated subset of the models")
     reproduce.add_argument("--no-progress", action="store_true")
 
+    fetch = commands.add_parser("fetch", help="download a dataset into the cache, checking sha256")
+    add_fetch_arguments(fetch)
+
     args = parser.parse_args(argv)
+    if args.command == "fetch":
+        return run_fetch(args)
     try:
         if args.command == "demo":
             from chronoenv.demo import run_demo

@@ -46,13 +46,27 @@ def fit_mixture(
     max_iter: int = 100,
     tol: float = 1e-6,
     reg_covar: float = 1e-6,
+    n_init: int = 1,
 ) -> Mixture:
-    """EM from a weighted k-means++ start; k is capped at the number of distinct points."""
+    """EM from weighted k-means++ starts; k is capped at the number of distinct points.
+
+    With `n_init` > 1, the start with the highest weighted log-likelihood is kept.
+    """
     w = sample_weight / sample_weight.sum()
     k = min(n_components, X.shape[0])
+    best, best_ll = None, -np.inf
+    for _ in range(n_init):
+        mixture, log_likelihood = _em(X, w, k, rng, max_iter, tol, reg_covar)
+        if best is None or log_likelihood > best_ll:
+            best, best_ll = mixture, log_likelihood
+    return best
+
+
+def _em(X, w, k, rng, max_iter, tol, reg_covar) -> tuple[Mixture, float]:
     resp = _kmeans_responsibilities(X, w, k, rng)
     mixture = _m_step(X, w, resp, reg_covar)
     previous = -np.inf
+    log_likelihood = -np.inf
     for _ in range(max_iter):
         log_joint = mixture.component_log_density(X)
         log_norm = log_sum_exp(log_joint)
@@ -62,7 +76,7 @@ def fit_mixture(
         if abs(log_likelihood - previous) <= tol * max(1.0, abs(log_likelihood)):
             break
         previous = log_likelihood
-    return mixture
+    return mixture, log_likelihood
 
 
 def log_sum_exp(a: np.ndarray) -> np.ndarray:

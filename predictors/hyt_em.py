@@ -78,6 +78,7 @@ class HyperTimeEM(TemporalModel):
         max_iter: int = 100,
         tol: float = 1e-6,
         reg_covar: float = 1e-6,
+        n_init: int = 1,
         random_state: int = 0,
     ):
         self.n_components = n_components
@@ -87,6 +88,7 @@ class HyperTimeEM(TemporalModel):
         self.max_iter = max_iter
         self.tol = tol
         self.reg_covar = reg_covar
+        self.n_init = n_init
         self.random_state = random_state
 
     def fit(self, X, y) -> HyperTimeEM:
@@ -190,6 +192,7 @@ class HyperTimeEM(TemporalModel):
             self.max_iter,
             self.tol,
             self.reg_covar,
+            self.n_init,
         )
 
     # -- prediction from a state (a dict during fitting, the fitted attributes afterwards)

@@ -28,7 +28,7 @@ DAY = 86400
 
 Method = Literal["auto", "direct", "nufft"]
 
-_DIRECT_MAX_WORK = 4_000_000  # l * K below which the direct sum beats FINUFFT's setup
+_DIRECT_MAX_WORK = 100_000  # l * K below which the direct sum beats FINUFFT (measured)
 _DIRECT_CHUNK = 1 << 16
 _NUFFT_EPS = 1e-12
 

@@ -7,24 +7,32 @@ malformed data DataFormatError (a ValueError) whose message starts with `<path>:
 
 from chronoenv.data.edges import EdgeAttempts, EdgeLogs, load_edge_logs
 from chronoenv.data.errors import DataFormatError, DataNotFoundError
+from chronoenv.data.fetch import ChecksumError, DownloadError, fetch, verify
 from chronoenv.data.pedestrians import Detections, load_pedestrians
 from chronoenv.data.presence import Presence, load_brayford, load_minute_presence
+from chronoenv.data.registry import REGISTRY, get_dataset
 from chronoenv.data.root import data_dir
 from chronoenv.data.series import Series, Split, load_split
 
 __all__ = [
+    "REGISTRY",
+    "ChecksumError",
     "DataFormatError",
     "DataNotFoundError",
     "Detections",
+    "DownloadError",
     "EdgeAttempts",
     "EdgeLogs",
     "Presence",
     "Series",
     "Split",
     "data_dir",
+    "fetch",
+    "get_dataset",
     "load_brayford",
     "load_edge_logs",
     "load_minute_presence",
     "load_pedestrians",
     "load_split",
+    "verify",
 ]
