@@ -1,0 +1,321 @@
+"""What every chronoenv task shares: config, world and forecast, the act-part clock, time
+features, the travel-time matrix, action masks, the info dict and the rendering hook.
+
+Worlds, forecasts and the tables derived from them are built once per process: a world by
+its (name, data directory, builder options), a forecast by its (world, predictor, bin width).
+Envs only read them, so many envs (a SyncVectorEnv of 64, say) share one copy.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Callable, Hashable, Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import networkx as nx
+import numpy as np
+
+from chronoenv.data import recorded_worlds
+from chronoenv.data.synthetic import synthetic_world
+from chronoenv.forecast import Forecast, build_forecast
+from chronoenv.models import make_predictor, predictor_key
+from chronoenv.timegrid import DAY, WEEK, TimeGrid
+from chronoenv.world import World
+from predictors.hypertime import hypertime_features
+
+# Builders of the worlds a config may name; recorded ones take the data directory as `root`.
+SYNTHETIC = "synthetic"
+RECORDED_WORLDS: dict[str, Callable[..., World]] = {
+    "witham": recorded_worlds.witham_world,
+    "aruba": recorded_worlds.aruba_world,
+    "witham_activity": recorded_worlds.witham_activity_world,
+    "brayford": recorded_worlds.brayford_world,
+    "pedestrians": recorded_worlds.pedestrians_world,
+}
+WORLD_NAMES = (SYNTHETIC, *RECORDED_WORLDS)
+TIME_FEATURES = 4  # cos and sin of the day, cos and sin of the week
+
+_worlds: dict[Hashable, World] = {}
+_derived: weakref.WeakKeyDictionary[World, dict[Hashable, Any]] = weakref.WeakKeyDictionary()
+
+
+def resolve_world(spec, data_dir=None, options: Mapping | None = None) -> World:
+    """A World from a config: a World object as given, or a name in `WORLD_NAMES`.
+
+    "synthetic" is `chronoenv.data.synthetic.synthetic_world(**options)`; the recorded names
+    call the builders of `chronoenv.data.recorded_worlds` with `root=data_dir` (None: the
+    CHRONOENV_DATA directory) and `**options`. Named worlds are cached per process.
+    """
+    if isinstance(spec, World):
+        if options:
+            raise ValueError("world_options apply to a named world, not to a World object")
+        return spec
+    if not isinstance(spec, str) or spec not in WORLD_NAMES:
+        raise ValueError(f"world must be a World or one of {list(WORLD_NAMES)}, got {spec!r}")
+    options = dict(options or {})
+    key = (spec, None if data_dir is None else str(data_dir), repr(sorted(options.items())))
+    if key not in _worlds:
+        try:
+            if spec == SYNTHETIC:
+                world = synthetic_world(**options)
+            else:
+                world = RECORDED_WORLDS[spec](root=data_dir, **options)
+        except TypeError as err:
+            raise ValueError(f"world_options {options!r} do not fit world {spec!r}: {err}") from err
+        _worlds[key] = world
+    return _worlds[key]
+
+
+def derived(world: World, key: Hashable, build: Callable[[], Any]) -> Any:
+    """`build()` computed once per (world, key) and kept as long as the world lives."""
+    table = _derived.setdefault(world, {})
+    if key not in table:
+        table[key] = build()
+    return table[key]
+
+
+def forecast_for(world: World, predictor, step: float) -> Forecast:
+    """The forecast of `predictor` (a `chronoenv.models` spec) over the act part in bins of
+    `step` seconds; built once per (world, predictor, step)."""
+    key = ("forecast", predictor_key(predictor), float(step))
+
+    def build() -> Forecast:
+        grid = TimeGrid.covering(*world.act_span, step)
+        return build_forecast(world, make_predictor(predictor), grid)
+
+    return derived(world, key, build)
+
+
+@dataclass(frozen=True, eq=False)
+class ActClock:
+    """The cells of the world's clock that overlap its act part: the envs' truth look-ups.
+
+    Cell c covers [origin + c step, origin + (c + 1) step). `times[c]` is where the truth is
+    asked for the cell: its start, or the act part's start for a first cell that begins
+    before it. `features[c]` are the time features at `times[c]` (read-only float32, shape
+    (count, 4)): cos and sin of 2 pi t / day and of 2 pi t / week, from
+    `predictors.hypertime.hypertime_features`.
+    """
+
+    origin: float
+    step: float
+    count: int
+    start: float
+    end: float
+    times: np.ndarray
+    features: np.ndarray
+
+    @classmethod
+    def of(cls, world: World) -> ActClock:
+        return derived(world, "act clock", lambda: cls._build(world))
+
+    @classmethod
+    def _build(cls, world: World) -> ActClock:
+        clock = world.clock
+        start, end = world.act_span
+        first = math.floor((start - clock.start) / clock.step)
+        count = math.ceil((end - clock.start) / clock.step - 1e-9) - first
+        origin = clock.start + first * clock.step
+        times = np.maximum(origin + clock.step * np.arange(count), start)
+        features = hypertime_features(times, np.array([DAY, WEEK])).astype(np.float32)
+        features.flags.writeable = False
+        return cls(origin, clock.step, count, start, end, times, features)
+
+    def cell(self, t: float) -> int:
+        """The cell holding time t (not checked against the act part)."""
+        return int((t - self.origin) // self.step)
+
+
+def expected_travel_times(world: World) -> np.ndarray:
+    """(n_nodes, n_nodes) seconds of the fastest path between nodes (inf where none).
+
+    Each edge weighs its truth's expected attempt duration (`World.expected_traversal`)
+    averaged over the act part's whole hours: the static travel time of tasks that move
+    between places without modelling every attempt. Read-only; computed once per world.
+    """
+
+    def build() -> np.ndarray:
+        start, end = world.act_span
+        hours = np.arange(start, end, 3600.0)
+        edges = np.arange(len(world.edges))
+        _, duration = world.expected_traversal(edges[:, None], hours[None, :])
+        graph = nx.DiGraph()
+        graph.add_nodes_from(range(len(world.nodes)))
+        for (u, v), seconds in zip(world.edges, duration.mean(axis=1), strict=True):
+            graph.add_edge(world.node_index[u], world.node_index[v], seconds=float(seconds))
+        matrix = nx.floyd_warshall_numpy(graph, nodelist=range(len(world.nodes)), weight="seconds")
+        matrix = np.asarray(matrix, dtype=np.float64)
+        matrix.flags.writeable = False
+        return matrix
+
+    return derived(world, "travel times", build)
+
+
+def time_option(value, clock: ActClock, name: str = "start_time") -> float:
+    """A start time option: a finite unix time inside the act part, else ValueError."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"options[{name!r}] must be a unix time in seconds, got {value!r}")
+    t = float(value)
+    if not (math.isfinite(t) and clock.start <= t < clock.end):
+        raise ValueError(
+            f"options[{name!r}] = {value!r} lies outside the act part [{clock.start}, {clock.end})"
+        )
+    return t
+
+
+def node_option(world: World, value, name: str) -> int:
+    """A node option (name or index) as an index, else ValueError naming the option."""
+    try:
+        return world.index_of_node(value)
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"options[{name!r}]: {err}") from err
+
+
+class ChronoEnv(gym.Env):
+    """Base of the chronoenv tasks: a world, the agent's forecast of it, and the act clock.
+
+    Configuration follows highway-env: `default_config()` (a classmethod, extended by each
+    task) holds every key, a user `config` dict overrides some; an unknown key is an error.
+    Base keys:
+
+    - "world": "synthetic" (default, built in, no data), a recorded world's name ("witham",
+      "aruba", "witham_activity", "brayford", "pedestrians") or a `chronoenv.World`;
+    - "world_options": keyword arguments of the world's builder (e.g. {"seed": 1} or
+      {"split": 0.6});
+    - "data_dir": the recorded datasets' root (None: CHRONOENV_DATA, else ../shared/datasets);
+    - "predictor": what the agent believes, a `chronoenv.models` spec: "none" (static),
+      "oracle" (the truth), or a model such as "fremen" or {"name": "hist", "bins": 24};
+    - "forecast_step": seconds per bin of the forecast tables (default 900).
+
+    The world scores the agent; the forecast only feeds its observation. Subclasses set
+    `action_space`, `observation_space` and `_mask` (the current action mask), and give
+    `_render_scene()` for `render()`.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    _mask: np.ndarray
+
+    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, got "
+                f"{render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.config = self.configure(config)
+        world = resolve_world(
+            self.config["world"], self.config["data_dir"], self.config["world_options"]
+        )
+        self.world = self._task_world(world)
+        step = positive_number(self.config, "forecast_step")
+        self.forecast = forecast_for(self.world, self.config["predictor"], step)
+        self.clock = ActClock.of(self.world)
+        self._renderer = None
+
+    @classmethod
+    def default_config(cls) -> dict:
+        """Every configuration key with its default (see the class docstring)."""
+        return {
+            "world": SYNTHETIC,
+            "world_options": {},
+            "data_dir": None,
+            "predictor": "fremen",
+            "forecast_step": 900.0,
+        }
+
+    @classmethod
+    def configure(cls, config: Mapping | None) -> dict:
+        """`default_config()` updated by `config`; ValueError for a key it does not have."""
+        merged = cls.default_config()
+        if config is None:
+            return merged
+        if not isinstance(config, Mapping):
+            raise ValueError(f"config must be a dict, got {type(config).__name__}")
+        unknown = sorted(set(config) - set(merged), key=str)
+        if unknown:
+            raise ValueError(
+                f"unknown config key {unknown[0]!r} for {cls.__name__}; keys: {sorted(merged)}"
+            )
+        merged.update(config)
+        return merged
+
+    def _task_world(self, world: World) -> World:
+        """The world the task runs on, from the configured one (a hook for subclasses)."""
+        return world
+
+    def action_masks(self) -> np.ndarray:
+        """The valid actions now, as bool (for sb3-contrib's MaskablePPO)."""
+        return self._mask.astype(bool)
+
+    def render(self):
+        """An (H, W, 3) uint8 picture of the map for render_mode "rgb_array", else None."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from chronoenv.render import MapRenderer
+
+            self._renderer = MapRenderer(self.world)
+        return self._renderer.draw(**self._render_scene())
+
+    def _render_scene(self) -> dict:
+        raise NotImplementedError
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def _options(self, options: Mapping | None, allowed: tuple[str, ...]) -> dict:
+        if options is None:
+            return {}
+        if not isinstance(options, Mapping):
+            raise ValueError(f"options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(allowed), key=str)
+        if unknown:
+            raise ValueError(
+                f"unknown reset option {unknown[0]!r} for {type(self).__name__}; options: "
+                f"{list(allowed)}"
+            )
+        return dict(options)
+
+    @staticmethod
+    def _info(sim_time: float, duration: float, mask: np.ndarray) -> dict:
+        return {"sim_time": sim_time, "duration": duration, "action_mask": mask}
+
+
+def positive_number(config: Mapping, key: str) -> float:
+    """config[key] as a positive finite float, else ValueError naming the key."""
+    value = config[key]
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"config[{key!r}] must be a positive number, got {value!r}")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"config[{key!r}] must be a positive number, got {value!r}")
+    return float(value)
+
+
+def non_negative_number(config: Mapping, key: str) -> float:
+    """config[key] as a finite float >= 0, else ValueError naming the key."""
+    value = config[key]
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"config[{key!r}] must be a number >= 0, got {value!r}")
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"config[{key!r}] must be a number >= 0, got {value!r}")
+    return float(value)
+
+
+def positive_int(config: Mapping, key: str) -> int:
+    """config[key] as a positive int, else ValueError naming the key."""
+    value = config[key]
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"config[{key!r}] must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def readonly(array: np.ndarray) -> np.ndarray:
+    """`array`, marked read-only: a table observations are views of, never changed."""
+    array.flags.writeable = False
+    return array

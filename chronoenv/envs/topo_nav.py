@@ -1,0 +1,409 @@
+"""TopoNav: reach a goal node of a topological map whose edges change with the time of day."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+from gymnasium import spaces
+
+from chronoenv.envs.base import (
+    TIME_FEATURES,
+    ActClock,
+    ChronoEnv,
+    derived,
+    node_option,
+    non_negative_number,
+    positive_int,
+    positive_number,
+    readonly,
+    time_option,
+)
+from chronoenv.forecast import Forecast
+from chronoenv.world import World
+
+WAIT = -1  # slot_edge entry of the wait action
+INVALID = -2  # slot_edge entry of a slot beyond the node's out-degree
+CHUNK_CELLS = 1440  # truth cells drawn at once: a day of world-clock minutes
+START_OPTIONS = ("start_time", "start_node", "goal")
+
+
+@dataclass(frozen=True, eq=False)
+class TopoNavLayout:
+    """The fixed arrays of TopoNav on a world and forecast (shared by every env on them).
+
+    Action a at node n takes edge `slot_edge[n, a]`: the a-th outgoing edge of n in the
+    world's edge order; the last action waits (WAIT); slots beyond n's out-degree are
+    INVALID. `success_obs[n, b]` and `duration_obs[n, b]` are the forecast of bin b for n's
+    slots (0 beyond the degree); durations are divided by `duration_scale`, the forecast's
+    largest duration, so they lie in [0, 1]. All arrays are read-only.
+    """
+
+    n_nodes: int
+    max_degree: int
+    slot_edge: np.ndarray  # (n_nodes, n_actions) int64
+    mask: np.ndarray  # (n_nodes, n_actions) int8
+    edge_target: np.ndarray  # (n_edges,) int64
+    reachable: tuple[np.ndarray, ...]  # per node: the other nodes a path leads to
+    success_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
+    duration_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
+    duration_scale: float
+
+    @property
+    def n_actions(self) -> int:
+        return self.max_degree + 1
+
+    @classmethod
+    def of(cls, world: World, forecast: Forecast) -> TopoNavLayout:
+        key = ("topo nav layout", id(forecast))
+        return derived(world, key, lambda: cls._build(world, forecast))
+
+    @classmethod
+    def _build(cls, world: World, forecast: Forecast) -> TopoNavLayout:
+        n_nodes = len(world.nodes)
+        source = np.array([world.node_index[u] for u, _ in world.edges])
+        target = np.array([world.node_index[v] for _, v in world.edges])
+        degree = np.bincount(source, minlength=n_nodes)
+        max_degree = int(degree.max())
+        # Edges sorted by source (stable: the world's order within a node) fill the slots.
+        order = np.argsort(source, kind="stable")
+        rank = np.arange(order.shape[0]) - np.repeat(np.cumsum(degree) - degree, degree)
+        slot_edge = np.full((n_nodes, max_degree + 1), INVALID, dtype=np.int64)
+        slot_edge[source[order], rank] = order
+        slot_edge[:, max_degree] = WAIT
+        scale = float(forecast.duration.max()) or 1.0
+        edges = slot_edge[:, :max_degree]
+        has = edges >= 0
+        bins = forecast.grid.count
+        success_obs = np.zeros((n_nodes, bins, max_degree), dtype=np.float32)
+        duration_obs = np.zeros_like(success_obs)
+        success_obs.transpose(0, 2, 1)[has] = forecast.success[edges[has]]
+        duration_obs.transpose(0, 2, 1)[has] = forecast.duration[edges[has]] / scale
+        graph = nx.DiGraph()
+        graph.add_nodes_from(range(n_nodes))
+        graph.add_edges_from(zip(source.tolist(), target.tolist(), strict=True))
+        reachable = tuple(np.array(sorted(nx.descendants(graph, n))) for n in range(n_nodes))
+        return cls(
+            n_nodes=n_nodes,
+            max_degree=max_degree,
+            slot_edge=readonly(slot_edge),
+            mask=readonly((slot_edge != INVALID).astype(np.int8)),
+            edge_target=readonly(target),
+            reachable=tuple(readonly(r.astype(np.int64)) for r in reachable),
+            success_obs=readonly(success_obs),
+            duration_obs=readonly(duration_obs),
+            duration_scale=scale,
+        )
+
+    def observation_space(self) -> spaces.Dict:
+        """The flat Dict space of one robot's observation."""
+        return spaces.Dict(
+            {
+                "node": spaces.Discrete(self.n_nodes),
+                "goal": spaces.Discrete(self.n_nodes),
+                "time": spaces.Box(-1.0, 1.0, (TIME_FEATURES,), np.float32),
+                "edge_success": spaces.Box(0.0, 1.0, (self.max_degree,), np.float32),
+                "edge_duration": spaces.Box(0.0, 1.0, (self.max_degree,), np.float32),
+                "action_mask": spaces.MultiBinary(self.n_actions),
+            }
+        )
+
+
+class EdgeTruth:
+    """Realised act-part truth of edge attempts, one realisation per robot.
+
+    For every world-clock cell of the act part and every edge, the (success, duration) that
+    `World.traverse` answers for an attempt in that cell (asked at `ActClock.times`), drawn
+    from the robot's rng a day of cells (CHUNK_CELLS) at a time, when an attempt first needs
+    it. Look-ups are then O(1) array reads. An attempt in a cell is answered by the cell's
+    draw: the state of an edge holds for a clock cell (a minute), and repeated attempts in
+    one cell share it. `forget` drops a robot's draws (on a reset with a seed).
+    """
+
+    def __init__(self, world: World, clock: ActClock, n_robots: int):
+        self.world = world
+        self.clock = clock
+        n_chunks = -(-clock.count // CHUNK_CELLS)
+        # np.zeros maps pages lazily: memory grows with the cells a robot has visited.
+        self.success = np.zeros((n_robots, clock.count, len(world.edges)), dtype=bool)
+        self.duration = np.zeros((n_robots, clock.count, len(world.edges)))
+        self.filled = np.zeros((n_robots, n_chunks), dtype=bool)
+        self._edges = np.arange(len(world.edges))[None, :]
+
+    def forget(self, robot: int) -> None:
+        self.filled[robot] = False
+
+    def fill(self, robot: int, chunk: int, rng: np.random.Generator) -> None:
+        """Draw the robot's truth for the cells of `chunk` from `rng`."""
+        cells = slice(chunk * CHUNK_CELLS, min((chunk + 1) * CHUNK_CELLS, self.clock.count))
+        success, duration = self.world.traverse(self._edges, self.clock.times[cells, None], rng)
+        self.success[robot, cells] = success
+        self.duration[robot, cells] = duration
+        self.filled[robot, chunk] = True
+
+
+@dataclass(frozen=True)
+class TopoNavSettings:
+    """TopoNav's checked configuration values (see `TopoNavEnv`)."""
+
+    time_budget: float
+    wait_seconds: float
+    reward_scale: float
+    invalid_action_penalty: float
+    max_steps: int
+    render_edges: str
+
+    @classmethod
+    def from_config(cls, config: Mapping) -> TopoNavSettings:
+        render_edges = config["render_edges"]
+        if render_edges not in ("forecast", "truth"):
+            raise ValueError(
+                f"config['render_edges'] must be 'forecast' or 'truth', got {render_edges!r}"
+            )
+        return cls(
+            time_budget=positive_number(config, "time_budget"),
+            wait_seconds=positive_number(config, "wait_seconds"),
+            reward_scale=positive_number(config, "reward_scale"),
+            invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
+            max_steps=positive_int(config, "max_steps"),
+            render_edges=render_edges,
+        )
+
+
+def episode_start(
+    world: World,
+    layout: TopoNavLayout,
+    clock: ActClock,
+    time_budget: float,
+    uniforms: np.ndarray,
+    options: Mapping,
+) -> tuple[float, int, int]:
+    """(start time, start node, goal) of an episode from three uniforms and the options.
+
+    Unset options are drawn: the start time uniformly in the act part leaving `time_budget`
+    seconds, the start node uniformly among nodes that reach another node, the goal
+    uniformly among the nodes the start reaches. Given ones are checked: ValueError for a
+    time outside the act part, an unknown node, or a goal the start cannot reach.
+    """
+    u_time, u_start, u_goal = uniforms
+    if "start_time" in options:
+        start_time = time_option(options["start_time"], clock)
+    else:
+        start_time = clock.start + float(u_time) * (clock.end - time_budget - clock.start)
+    if "start_node" in options:
+        start = node_option(world, options["start_node"], "start_node")
+    else:
+        starts = [n for n in range(layout.n_nodes) if layout.reachable[n].size]
+        start = starts[int(u_start * len(starts))]
+    reachable = layout.reachable[start]
+    if "goal" in options:
+        goal = node_option(world, options["goal"], "goal")
+        if goal == start:
+            raise ValueError(f"options['goal'] {world.nodes[goal]!r} is the start node")
+        if goal not in reachable:
+            raise ValueError(
+                f"options['goal'] {world.nodes[goal]!r} cannot be reached from the start node "
+                f"{world.nodes[start]!r}"
+            )
+    else:
+        if reachable.size == 0:
+            raise ValueError(f"no node can be reached from the start node {world.nodes[start]!r}")
+        goal = int(reachable[int(u_goal * reachable.size)])
+    return start_time, start, goal
+
+
+def check_topo_nav(world: World, clock: ActClock, settings: TopoNavSettings) -> None:
+    """Construction-time checks of a TopoNav world: room for an episode, a goal to reach."""
+    if clock.end - clock.start <= settings.time_budget:
+        raise ValueError(
+            f"config['time_budget'] {settings.time_budget} s does not fit in the act part of "
+            f"world {world.name!r} ({clock.end - clock.start} s)"
+        )
+    if not any(nx.descendants(world.graph, n) for n in world.nodes):
+        raise ValueError(f"world {world.name!r} has no node from which another can be reached")
+
+
+class TopoNavEnv(ChronoEnv):
+    """Navigate a topological map to a goal node while doors and crowds change the edges.
+
+    ## Description
+    A robot stands on a node of the world's map at a time of its act part. Each step it
+    tries one outgoing edge or waits. Whether an attempt succeeds and how long it takes is
+    the world's truth at that moment (`World.traverse`, realised per clock cell: see
+    `EdgeTruth`); a failed attempt (closed door, crowd) costs its duration and leaves the
+    robot where it was. The robot sees the forecast of the configured predictor for its
+    outgoing edges, never the truth (unless the predictor is "oracle").
+
+    ## Action Space
+    `Discrete(max_out_degree + 1)`: action k < max_out_degree tries the k-th outgoing edge
+    of the current node (the world's edge order); the last action waits `wait_seconds`.
+    An action beyond the node's out-degree is invalid: the robot stays and waits
+    `wait_seconds`, and pays `invalid_action_penalty`. `info["action_mask"]` and
+    `action_masks()` mark the valid actions.
+
+    ## Observation Space
+    A flat `Dict` (SB3's `MultiInputPolicy` takes it):
+    - "node", "goal": `Discrete(n_nodes)`, indices into `world.nodes`;
+    - "time": `Box(-1, 1, (4,))`, cos/sin of the time of day and of week (per clock cell);
+    - "edge_success": `Box(0, 1, (max_out_degree,))`, the forecast success probability of
+      each outgoing slot at the current forecast bin (0 beyond the degree);
+    - "edge_duration": `Box(0, 1, (max_out_degree,))`, the forecast attempt duration of
+      each slot divided by the forecast's largest duration (`layout.duration_scale`);
+    - "action_mask": `MultiBinary(max_out_degree + 1)`, 1 for valid actions.
+    Every call returns fresh arrays (copies of precomputed tables), as Gymnasium requires.
+
+    ## Rewards
+    `-reward_scale * seconds` the step took (default scale 1/60: minus elapsed minutes),
+    minus `invalid_action_penalty` for an invalid action.
+
+    ## Starting State
+    `reset(seed, options)` with options "start_time" (unix s inside the act part),
+    "start_node" and "goal" (names or indices). Unset ones are drawn from `np_random`:
+    the time uniformly in the act part leaving `time_budget`, the start among nodes that
+    reach another node, the goal among the nodes the start reaches.
+
+    ## Episode End
+    Terminated when the robot reaches the goal. Truncated when `time_budget` seconds have
+    passed since the start, when the act part ends, or after `max_steps` steps.
+
+    ## Arguments
+    `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
+    the base keys of `ChronoEnv` and "time_budget" (3600 s), "wait_seconds" (60),
+    "reward_scale" (1/60), "invalid_action_penalty" (1.0), "max_steps" (1000) and
+    "render_edges" ("forecast" or "truth": what colours the edges in `render()`).
+
+    `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
+    "action_mask" and "outcome" ("moved", "failed", "waited", "invalid"; "reset").
+    """
+
+    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
+        super().__init__(config, render_mode)
+        self.settings = TopoNavSettings.from_config(self.config)
+        check_topo_nav(self.world, self.clock, self.settings)
+        self.layout = TopoNavLayout.of(self.world, self.forecast)
+        self.action_space = spaces.Discrete(self.layout.n_actions)
+        self.observation_space = self.layout.observation_space()
+        self.truth = EdgeTruth(self.world, self.clock, n_robots=1)
+        # The step's hot path reads Python lists and bound arrays rather than attributes.
+        self._slot_edge = self.layout.slot_edge.tolist()
+        self._edge_target = self.layout.edge_target.tolist()
+        self._success, self._duration = self.truth.success[0], self.truth.duration[0]
+        self._filled = self.truth.filled[0]
+        self._bin_start, self._bin_step = self.forecast.grid.start, self.forecast.grid.step
+        self._last_bin = self.forecast.grid.count - 1
+        self._time = float("inf")
+        self._node = self._goal = self._start_time = self._steps = 0
+        self._mask = self.layout.mask[0]
+
+    @classmethod
+    def default_config(cls) -> dict:
+        return {
+            **super().default_config(),
+            "time_budget": 3600.0,
+            "wait_seconds": 60.0,
+            "reward_scale": 1 / 60,
+            "invalid_action_penalty": 1.0,
+            "max_steps": 1000,
+            "render_edges": "forecast",
+        }
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = self._options(options, START_OPTIONS)
+        if seed is not None:
+            self.truth.forget(0)
+        self._start_time, self._node, self._goal = episode_start(
+            self.world,
+            self.layout,
+            self.clock,
+            self.settings.time_budget,
+            self.np_random.random(3),
+            options,
+        )
+        self._time = self._start_time
+        self._steps = 0
+        observation = self._observation()
+        info = self._info(self._time, 0.0, self._mask.copy())
+        info["outcome"] = "reset"
+        return observation, info
+
+    def step(self, action):
+        t = self._time
+        cell = int((t - self.clock.origin) // self.clock.step)
+        if not 0 <= cell < self.clock.count:
+            raise RuntimeError("step() outside an episode: call reset() first")
+        a = int(action)
+        if not 0 <= a <= self.layout.max_degree:
+            raise ValueError(f"action {action!r} is not in {self.action_space}")
+        settings = self.settings
+        edge = self._slot_edge[self._node][a]
+        if edge >= 0:
+            chunk = cell // CHUNK_CELLS
+            if not self._filled[chunk]:
+                self.truth.fill(0, chunk, self.np_random)
+            duration = float(self._duration[cell, edge])
+            if self._success[cell, edge]:
+                self._node = self._edge_target[edge]
+                outcome = "moved"
+            else:
+                outcome = "failed"
+            reward = -settings.reward_scale * duration
+        else:
+            duration = settings.wait_seconds
+            reward = -settings.reward_scale * duration
+            if edge == WAIT:
+                outcome = "waited"
+            else:
+                outcome = "invalid"
+                reward -= settings.invalid_action_penalty
+        t += duration
+        self._time = t
+        self._steps += 1
+        terminated = self._node == self._goal
+        truncated = not terminated and (
+            t - self._start_time >= settings.time_budget
+            or t >= self.clock.end
+            or self._steps >= settings.max_steps
+        )
+        observation = self._observation()
+        info = {
+            "sim_time": t,
+            "duration": duration,
+            "action_mask": self._mask.copy(),
+            "outcome": outcome,
+        }
+        return observation, reward, terminated, truncated, info
+
+    def _observation(self) -> dict:
+        t, node = self._time, self._node
+        b = int((t - self._bin_start) // self._bin_step)
+        if b > self._last_bin:
+            b = self._last_bin
+        cell = int((t - self.clock.origin) // self.clock.step)
+        if cell >= self.clock.count:
+            cell = self.clock.count - 1
+        self._mask = mask = self.layout.mask[node]
+        return {
+            "node": node,
+            "goal": self._goal,
+            "time": self.clock.features[cell].copy(),
+            "edge_success": self.layout.success_obs[node, b].copy(),
+            "edge_duration": self.layout.duration_obs[node, b].copy(),
+            "action_mask": mask.copy(),
+        }
+
+    def _render_scene(self) -> dict:
+        t = min(self._time, np.nextafter(self.clock.end, -np.inf))
+        edges = np.arange(len(self.world.edges))
+        if self.settings.render_edges == "truth":
+            values, _ = self.world.expected_traversal(edges, np.full(edges.shape, t))
+        else:
+            values, _ = self.forecast.edges_at(edges, t, clip=True)
+        return {
+            "edge_values": values,
+            "robot": self._node,
+            "goal": self._goal,
+            "title": f"{self.world.name}  t={t:.0f}  ({self.forecast.model})",
+        }
