@@ -1,0 +1,1 @@
+"""Planners that act on forecasts: time-dependent routes, oracle, static baseline, tasks."""

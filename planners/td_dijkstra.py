@@ -1,0 +1,372 @@
+"""Time-dependent shortest paths with waiting, over a Forecast's time bins.
+
+An edge departing at time t in bin b arrives at t + c[b] (c from `RetryCost`: the expected,
+quantile or CVaR time of the edge with retries). Waiting at a node is free and allowed, so the
+earliest arrival over an edge when ready at t is
+
+    A(t) = min over waits w >= 0 of t + w + c(t + w)
+         = min(t + c[b], min over b' > b of s_b' + c[b'])
+
+with s_b' the start of bin b': inside one bin a later departure arrives later, so the only
+waits worth taking end at a bin start. A(t) never decreases with t (FIFO), which makes
+Dijkstra on earliest arrival times exact. The second term is a suffix minimum over bins,
+precomputed once per (map, forecast, cost), so one relaxation costs O(1). Times before the
+grid take the first bin's costs, times after it the last bin's.
+
+The search runs compiled (numba) over CSR arrays (`GraphArrays`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import networkx as nx
+import numba
+import numpy as np
+
+from chronoenv.forecast import Forecast
+from chronoenv.timegrid import TimeGrid
+from chronoenv.world import World
+from planners.edge_costs import RetryCost
+from planners.graph_arrays import GraphArrays
+
+NO_GOAL = -1
+
+
+@dataclass(frozen=True, eq=False)
+class CostTables:
+    """Per-bin edge costs in CSR slot order and their suffix minima.
+
+    Attributes
+    ----------
+    grid : TimeGrid
+    cost : ndarray, shape (bins, slots)
+        Seconds from departure to arrival for an edge departing in each bin.
+    best_later : ndarray, shape (bins, slots)
+        min over b' > b of (start of b' + cost[b']): the earliest arrival by waiting for a later
+        bin; +inf in the last bin.
+    """
+
+    grid: TimeGrid
+    cost: np.ndarray
+    best_later: np.ndarray
+
+    @classmethod
+    def build(cls, arrays: GraphArrays, forecast: Forecast, retry_cost: RetryCost) -> CostTables:
+        if not isinstance(forecast, Forecast):
+            raise ValueError(f"forecast must be a chronoenv Forecast, got {type(forecast)}")
+        if forecast.success.shape[0] != arrays.n_edges:
+            raise ValueError(
+                f"forecast has {forecast.success.shape[0]} edges but the map has {arrays.n_edges}"
+            )
+        per_edge = retry_cost(forecast.success, forecast.duration)
+        cost = np.ascontiguousarray(per_edge[arrays.edge_of_slot].T)
+        arrive = forecast.grid.times[:, None] + cost
+        suffix = np.minimum.accumulate(arrive[::-1], axis=0)[::-1]
+        best_later = np.empty_like(cost)
+        best_later[:-1] = suffix[1:]
+        best_later[-1] = np.inf
+        return cls(forecast.grid, cost, best_later)
+
+    def bin(self, t: float) -> int:
+        return self.grid.index(t, clip=True)
+
+
+@numba.njit(cache=True)
+def earliest_arrivals(
+    indptr, targets, cost, best_later, grid_start, step, source, start_time, goal, arrival, via
+):
+    """Fill `arrival` (earliest arrival per node, inf if unreached) and `via` (the slot of the
+    last edge to each node, -1 for none) from `source` ready at `start_time`.
+
+    Stops once `goal` is settled (NO_GOAL: settle every node). A binary heap with lazy
+    deletion; at most one push per improving relaxation.
+    """
+    n_nodes = indptr.shape[0] - 1
+    n_bins = cost.shape[0]
+    arrival[:] = np.inf
+    via[:] = -1
+    settled = np.zeros(n_nodes, dtype=np.bool_)
+    keys = np.empty(targets.shape[0] + 1)
+    items = np.empty(targets.shape[0] + 1, dtype=np.int64)
+    arrival[source] = start_time
+    keys[0], items[0], size = start_time, source, 1
+    while size > 0:
+        t, u = keys[0], items[0]
+        size -= 1
+        # Pop: sift the last element down from the root.
+        key, item, i = keys[size], items[size], 0
+        while True:
+            child = 2 * i + 1
+            if child >= size:
+                break
+            if child + 1 < size and keys[child + 1] < keys[child]:
+                child += 1
+            if keys[child] >= key:
+                break
+            keys[i], items[i] = keys[child], items[child]
+            i = child
+        keys[i], items[i] = key, item
+        if settled[u]:
+            continue
+        settled[u] = True
+        if u == goal:
+            break
+        b = math.floor((t - grid_start) / step)
+        b = min(max(b, 0), n_bins - 1)
+        for s in range(indptr[u], indptr[u + 1]):
+            v = targets[s]
+            if settled[v]:
+                continue
+            a = min(t + cost[b, s], best_later[b, s])
+            if a < arrival[v]:
+                arrival[v] = a
+                via[v] = s
+                # Push: sift up from the end.
+                i = size
+                size += 1
+                while i > 0:
+                    parent = (i - 1) >> 1
+                    if keys[parent] <= a:
+                        break
+                    keys[i], items[i] = keys[parent], items[parent]
+                    i = parent
+                keys[i], items[i] = a, v
+
+
+@numba.njit(cache=True)
+def _departure(cost, best_later, grid_start, step, slot, ready):
+    """(time, bin) to leave by `slot` when ready at `ready`: the earliest departure among
+    those arriving earliest (no wait unless waiting arrives strictly earlier).
+    """
+    n_bins = cost.shape[0]
+    b = min(max(math.floor((ready - grid_start) / step), 0), n_bins - 1)
+    best = best_later[b, slot]
+    if not best < ready + cost[b, slot]:
+        return ready, b
+    # The same sums as `CostTables.build`, so the minimum is met exactly.
+    for later in range(b + 1, n_bins):
+        start = grid_start + step * later
+        if start + cost[later, slot] == best:
+            return start, later
+    return ready, b  # unreachable: best_later[b] is one of the sums above
+
+
+@numba.njit(cache=True)
+def earliest_route(
+    indptr, targets, sources, cost, best_later, grid_start, step, source, start_time, goal
+):
+    """Search to `goal`, then trace the route back: (slots, departures, arrivals) per leg,
+    empty when the goal is `source`; a single -1 slot when the goal is unreachable.
+    """
+    n_nodes = indptr.shape[0] - 1
+    arrival = np.empty(n_nodes)
+    via = np.empty(n_nodes, dtype=np.int64)
+    earliest_arrivals(
+        indptr, targets, cost, best_later, grid_start, step, source, start_time, goal, arrival, via
+    )
+    if not arrival[goal] < np.inf:
+        return np.full(1, -1, dtype=np.int64), np.empty(1), np.empty(1)
+    n_legs = 0
+    v = goal
+    while v != source:
+        n_legs += 1
+        v = sources[via[v]]
+    slots = np.empty(n_legs, dtype=np.int64)
+    v = goal
+    for i in range(n_legs - 1, -1, -1):
+        slots[i] = via[v]
+        v = sources[via[v]]
+    departs = np.empty(n_legs)
+    arrives = np.empty(n_legs)
+    ready = start_time
+    for i in range(n_legs):
+        depart, b = _departure(cost, best_later, grid_start, step, slots[i], ready)
+        departs[i] = depart
+        arrives[i] = depart + cost[b, slots[i]]
+        ready = arrives[i]
+    return slots, departs, arrives
+
+
+class Leg(NamedTuple):
+    """One edge of a route: wait at `source` until `depart`, traverse, arrive at `target`.
+
+    `slot` is the CSR slot, `edge` the index in the graph's edge order (World.edges), `action`
+    the edge's position among `source`'s outgoing edges (the env's action).
+    """
+
+    slot: int
+    edge: int
+    action: int
+    source: int
+    target: int
+    depart: float
+    arrive: float
+
+    @property
+    def duration(self) -> float:
+        return self.arrive - self.depart
+
+
+@dataclass(frozen=True)
+class Route:
+    """A planned route: `legs` from `source` (ready at `start_time`) to `goal`, node indices."""
+
+    source: int
+    goal: int
+    start_time: float
+    legs: tuple[Leg, ...]
+
+    @property
+    def arrival(self) -> float:
+        """Planned (expected, or risk-budgeted) arrival time at the goal."""
+        return self.legs[-1].arrive if self.legs else self.start_time
+
+    @property
+    def duration(self) -> float:
+        return self.arrival - self.start_time
+
+    @property
+    def nodes(self) -> list[int]:
+        return [self.source, *(leg.target for leg in self.legs)]
+
+    @property
+    def waits(self) -> list[float]:
+        """Time waited before each leg."""
+        ready = [self.start_time, *(leg.arrive for leg in self.legs[:-1])]
+        return [leg.depart - r for leg, r in zip(self.legs, ready, strict=True)]
+
+
+class TimeDependentPlanner:
+    """Earliest-arrival routes with waiting on a map under a Forecast.
+
+    Parameters
+    ----------
+    graph : World or networkx.DiGraph
+        The map; its edge order must be the forecast's row order (as for a World).
+    forecast : Forecast
+        Success probability and attempt duration per edge and time bin.
+    cost : RetryCost, optional
+        How an edge is priced (default: expected time with retries, success floored at 0.01).
+    name : str, optional
+        Defaults to the forecast's model name.
+    """
+
+    def __init__(
+        self,
+        graph: World | nx.DiGraph,
+        forecast: Forecast,
+        cost: RetryCost | None = None,
+        name: str | None = None,
+    ):
+        self.cost = RetryCost() if cost is None else cost
+        if not isinstance(self.cost, RetryCost):
+            raise ValueError(f"cost must be a RetryCost, got {type(self.cost).__name__}")
+        self.arrays = GraphArrays.from_graph(graph)
+        self.forecast = forecast
+        self.tables = CostTables.build(self.arrays, forecast, self.cost)
+        self.name = forecast.model if name is None else name
+
+    def __repr__(self) -> str:
+        return (
+            f"TimeDependentPlanner({self.name!r}, {self.arrays.n_nodes} nodes, "
+            f"{self.tables.grid.count} bins, {self.cost.describe()})"
+        )
+
+    def arrival_times(self, source: Hashable, start_time: float) -> np.ndarray:
+        """Earliest (planned) arrival at every node from `source` ready at `start_time`."""
+        arrival, _ = self._search(self.arrays.index_of_node(source), start_time, NO_GOAL)
+        return arrival
+
+    def travel_time(self, source: Hashable, goal: Hashable, start_time: float) -> float:
+        """Planned seconds from `start_time` to arrival at `goal` (waits included)."""
+        g = self.arrays.index_of_node(goal)
+        arrival, _ = self._search(self.arrays.index_of_node(source), start_time, g)
+        return self._reached(arrival, g, source) - float(start_time)
+
+    def plan(self, source: Hashable, goal: Hashable, start_time: float) -> Route:
+        """The earliest-arrival route from `source` to `goal`, ready at `start_time`."""
+        s, g = self.arrays.index_of_node(source), self.arrays.index_of_node(goal)
+        start_time = _checked_time(start_time)
+        a, t = self.arrays, self.tables
+        slots, departs, arrives = earliest_route(
+            a.indptr,
+            a.targets,
+            a.sources,
+            t.cost,
+            t.best_later,
+            t.grid.start,
+            t.grid.step,
+            s,
+            start_time,
+            g,
+        )
+        if slots.shape[0] and slots[0] < 0:
+            raise ValueError(f"node {a.nodes[g]!r} is not reachable from {source!r}")
+        legs = tuple(
+            self._leg(slot, depart, arrive)
+            for slot, depart, arrive in zip(
+                slots.tolist(), departs.tolist(), arrives.tolist(), strict=True
+            )
+        )
+        return Route(s, g, start_time, legs)
+
+    def retime(self, route: Route) -> Route:
+        """`route` followed under this planner's costs: each leg leaves at its planned
+        departure, or on arrival at its start if that is later.
+        """
+        legs, ready = [], route.start_time
+        for leg in route.legs:
+            depart = max(ready, leg.depart)
+            ready = depart + float(self.tables.cost[self.tables.bin(depart), leg.slot])
+            legs.append(self._leg(leg.slot, depart, ready))
+        return Route(route.source, route.goal, route.start_time, tuple(legs))
+
+    def _leg(self, slot: int, depart: float, arrive: float) -> Leg:
+        a = self.arrays
+        source = int(a.sources[slot])
+        return Leg(
+            slot,
+            int(a.edge_of_slot[slot]),
+            slot - int(a.indptr[source]),
+            source,
+            int(a.targets[slot]),
+            depart,
+            arrive,
+        )
+
+    def _search(self, s: int, start_time: float, goal: int) -> tuple[np.ndarray, np.ndarray]:
+        start_time = _checked_time(start_time)
+        a, t = self.arrays, self.tables
+        arrival = np.empty(a.n_nodes)
+        via = np.empty(a.n_nodes, dtype=np.int64)
+        earliest_arrivals(
+            a.indptr,
+            a.targets,
+            t.cost,
+            t.best_later,
+            t.grid.start,
+            t.grid.step,
+            s,
+            start_time,
+            goal,
+            arrival,
+            via,
+        )
+        return arrival, via
+
+    def _reached(self, arrival: np.ndarray, g: int, source) -> float:
+        if not np.isfinite(arrival[g]):
+            raise ValueError(f"node {self.arrays.nodes[g]!r} is not reachable from {source!r}")
+        return float(arrival[g])
+
+
+def _checked_time(t) -> float:
+    if isinstance(t, bool) or not isinstance(t, int | float | np.integer | np.floating):
+        raise ValueError(f"start_time must be a number of unix seconds, got {t!r}")
+    if not math.isfinite(t):
+        raise ValueError(f"start_time must be finite, got {t!r}")
+    return float(t)
