@@ -1,16 +1,18 @@
-"""HyT-EM: Gaussian mixtures over warped hypertime (Krajnik et al., RA-L 2019)."""
+"""HyT-EM: Gaussian mixtures over space x warped hypertime (Krajnik et al., RA-L 2019)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 from scipy.special import expit
+from scipy.stats import poisson
 from sklearn.utils.validation import check_is_fitted
 
 from predictors._gmm import Mixture, fit_mixture, log_sum_exp
 from predictors._validation import (
     check_array_1d,
     check_periods,
-    check_time_only,
     check_Xy,
     resolve_value_type,
 )
@@ -18,39 +20,67 @@ from predictors.base import TemporalModel
 from predictors.hypertime import hypertime_features
 from predictors.spectrum import fremen_periods, spectrum
 
+BINARY, VALUE, INTENSITY = "binary", "value", "intensity"
+
+
+@dataclass
+class _Round:
+    """One model of the period search: its periods, mixtures and calibration."""
+
+    kind: str
+    periods: list[float]
+    mixtures: list[Mixture]
+    gamma: float = 1.0
+    class_counts: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    value_mean: float = 0.0
+    value_std: float = 1.0
+
 
 class HyperTimeEM(TemporalModel):
-    """HyT-EM_k: mixtures of k Gaussians over (value, cos 2 pi t/T_1, sin 2 pi t/T_1, ...).
+    """HyT-EM_k: mixtures of k Gaussians over (value, position, cos 2 pi t/T_1, sin ..., ...).
 
-    The period search follows the paper: start with no period, fit, take the strongest
-    FreMEn period of the training residual (prediction - y) not yet in the model, extend the
-    hypertime by its circle and refit, while the training error decreases and at most
-    `max_periods` times; the last model whose error decreased is kept.
+    The period search follows the paper: start with `initial_periods` (none by default),
+    fit, take the strongest FreMEn period of the training residual (prediction - y) not yet
+    in the model, extend the hypertime by its circle and refit, while the training error
+    decreases and at most `max_periods` times; the last model whose error decreased is kept.
 
-    Binary states: one mixture over the hypertime of the positives (y = 1) and one over the
-    negatives; p(t) = gamma P e^La / (P e^La + N e^Lb) with class counts P, N and
-    log-likelihoods La, Lb, then clipped to [0, 1]. gamma makes the mean prediction over the
-    training samples equal the training mean. The value coordinate the reference also put in
-    these vectors is constant within a class, so it is left out (it only adds a degenerate
-    direction). The search stops early when a class has no more samples than k.
+    Three kinds of data, chosen by `value_type` and the columns of X:
 
-    Continuous values and counts: one mixture over (z, hypertime) with z the standardised
-    value; predict is the conditional mean E[y | t] in closed form (Gaussian conditioning)
-    times gamma, and `predict_distribution` the normalised mixture density on a value grid.
+    - Binary states: one mixture over the (position, hypertime) of the positives (y = 1) and
+      one over the negatives; p = gamma P e^La / (P e^La + N e^Lb) with class counts P, N and
+      log-likelihoods La, Lb, clipped to [0, 1]; gamma makes the mean prediction over the
+      training samples equal the training mean. The value coordinate the reference also put
+      in these vectors is constant within a class and is left out (it only adds a degenerate
+      direction). The search stops early when a class has no more samples than k.
+    - Continuous values (and counts without positions): one mixture over
+      (z, position, hypertime), z the standardised value; `predict` is E[y | x, t] in closed
+      form (Gaussian conditioning) times gamma; `predict_distribution` is the normalised
+      mixture density on a value grid.
+    - Counts at positions (`value_type="count"` and position columns, e.g. people per cell):
+      an intensity model. One mixture over (position, time_scale * hypertime) of the samples
+      weighted by their counts; the prediction is gamma times the density, gamma making the
+      predicted and observed training totals agree. The reference used time_scale = 10 and
+      seeded the periods 86400 and 604800 for people.
 
-    Mixtures are fitted on distinct hypertime points weighted by their multiplicity, with a
-    covariance ridge `reg_covar`; see `predictors._gmm`.
+    Mixtures are fitted on distinct vectors weighted by multiplicity, with a covariance ridge
+    `reg_covar` and `n_init` k-means++ starts (the best log-likelihood is kept); see
+    `predictors._gmm`.
 
     Parameters
     ----------
     n_components : int
         k, the Gaussians per mixture.
     max_periods : int
-        Most periods added (each adds a cos/sin pair of dimensions).
+        Most periods in the model (each adds a cos/sin pair of dimensions).
     periods : array-like, optional
         Candidate periods (s); default the FreMEn reference set 604800 // k, k = 1..84.
     value_type : {"auto", "binary", "continuous", "count"}
-    max_iter, tol, reg_covar : EM iterations, relative log-likelihood tolerance, ridge.
+    initial_periods : array-like, optional
+        Periods in the model before the search starts.
+    time_scale : float
+        Radius of the hypertime circles of the intensity model, against positions in metres.
+    max_iter, tol, reg_covar, n_init : EM iterations, relative log-likelihood tolerance,
+        covariance ridge and number of starts.
     random_state : int
         Seed of the k-means++ initialisation.
     """
@@ -58,6 +88,7 @@ class HyperTimeEM(TemporalModel):
     _fitted_attributes = (
         "value_type_",
         "n_positions_",
+        "kind_",
         "periods_",
         "training_errors_",
         "class_counts_",
@@ -75,6 +106,8 @@ class HyperTimeEM(TemporalModel):
         max_periods: int = 5,
         periods=None,
         value_type: str = "auto",
+        initial_periods=None,
+        time_scale: float = 10.0,
         max_iter: int = 100,
         tol: float = 1e-6,
         reg_covar: float = 1e-6,
@@ -85,6 +118,8 @@ class HyperTimeEM(TemporalModel):
         self.max_periods = max_periods
         self.periods = periods
         self.value_type = value_type
+        self.initial_periods = initial_periods
+        self.time_scale = time_scale
         self.max_iter = max_iter
         self.tol = tol
         self.reg_covar = reg_covar
@@ -93,160 +128,181 @@ class HyperTimeEM(TemporalModel):
 
     def fit(self, X, y) -> HyperTimeEM:
         times, positions, values = check_Xy(X, y)
-        check_time_only(positions, "HyperTimeEM")
         self._check_params()
         candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
+        periods = [] if self.initial_periods is None else list(check_periods(self.initial_periods))
         self.value_type_ = resolve_value_type(self.value_type, values)
-        self.n_positions_ = 0
+        self.n_positions_ = positions.shape[1]
         if self.value_type_ == "binary":
-            fit_round = self._binary_round(times, values)
+            self.kind_ = BINARY
+        elif self.value_type_ == "count" and self.n_positions_:
+            self.kind_ = INTENSITY
         else:
-            fit_round = self._continuous_round(times, values)
+            self.kind_ = VALUE
+        fit_round = {BINARY: self._binary, VALUE: self._value, INTENSITY: self._intensity}[
+            self.kind_
+        ]
 
-        periods: list[float] = []
-        state = fit_round(periods)
-        errors = [self._squared_error(state, times, values)]
-        while len(periods) < self.max_periods and state is not None:
-            residual = self._predict_state(state, times) - values
+        def error_of(model: _Round) -> float:
+            residual = self._predict(model, times, positions) - values
+            return float(residual @ residual)
+
+        model = fit_round(periods, times, positions, values)
+        if model is None:  # the initial periods cannot be fitted: fall back to none
+            periods, model = [], fit_round([], times, positions, values)
+        errors = [error_of(model)]
+        while len(periods) < self.max_periods:
+            residual = self._predict(model, times, positions) - values
             ranked = spectrum(times, residual, candidates).strongest(1, exclude=periods)
             if ranked.size == 0:
                 break
-            candidate = fit_round([*periods, float(candidates[ranked[0]])])
+            extended = [*periods, float(candidates[ranked[0]])]
+            candidate = fit_round(extended, times, positions, values)
             if candidate is None:
                 break
-            error = self._squared_error(candidate, times, values)
+            error = error_of(candidate)
             if not error < errors[-1]:
                 break
-            periods.append(float(candidates[ranked[0]]))
-            state, errors = candidate, [*errors, error]
-        self._store(state)
+            periods, model, errors = extended, candidate, [*errors, error]
+        self._store(model)
         self.training_errors_ = np.asarray(errors)
         return self
 
     def predict(self, X) -> np.ndarray:
-        times, _ = self._check_predict_X(X)
-        return self._predict_state(self._state(), times)
+        times, positions = self._check_predict_X(X)
+        return self._predict(self._fitted_round(), times, positions)
 
     def predict_distribution(self, X, grid) -> np.ndarray:
-        """p(a | t) on the value grid, each row normalised to sum to 1: (n, len(grid))."""
-        times, _ = self._check_predict_X(X)
+        """p(a | x, t) on the value grid, each row normalised to sum to 1: (n, len(grid)).
+
+        Binary states need grid [0, 1]; counts at positions give the Poisson law of the
+        predicted intensity; other values the mixture's conditional density.
+        """
+        times, positions = self._check_predict_X(X)
         grid = check_array_1d(grid, "grid")
-        if self.value_type_ == "binary":
+        if self.kind_ == BINARY:
             if not np.array_equal(grid, [0.0, 1.0]):
                 raise ValueError(f"grid must be [0, 1] for binary states, got {grid.tolist()}")
             p = self.predict(X)
             return np.column_stack([1.0 - p, p])
-        mixture = self._mixtures()[0]
-        h = hypertime_features(times, self.periods_)
-        z = (grid - self.value_mean_) / self.value_std_
-        log_p = np.empty((times.shape[0], grid.shape[0]))
-        for j, value in enumerate(z):
-            log_p[:, j] = mixture.log_density(np.column_stack([np.full(len(h), value), h]))
+        if self.kind_ == INTENSITY:
+            log_p = poisson.logpmf(np.round(grid)[None, :], self.predict(X)[:, None])
+        else:
+            mixture = self._mixtures()[0]
+            context = self._context(self.periods_, times, positions)
+            z = (grid - self.value_mean_) / self.value_std_
+            log_p = np.empty((times.shape[0], grid.shape[0]))
+            for j, value in enumerate(z):
+                vectors = np.column_stack([np.full(times.shape[0], value), context])
+                log_p[:, j] = mixture.log_density(vectors)
         log_p -= log_sum_exp(log_p)[:, None]
         return np.exp(log_p)
 
-    # -- fitting rounds: a list of periods -> a model state (or None when it cannot be fitted)
+    # -- one round of the search: periods -> a fitted _Round, or None when it cannot be fitted
 
-    def _binary_round(self, times: np.ndarray, values: np.ndarray):
+    def _binary(self, periods, times, positions, values) -> _Round | None:
         positive = values > 0.5
         counts = np.array([np.count_nonzero(~positive), np.count_nonzero(positive)], float)
+        if counts.min() == 0 or not (periods or self.n_positions_):
+            return _Round(BINARY, periods, [], class_counts=counts)
+        if counts.min() <= self.n_components:
+            return None
+        context = self._context(periods, times, positions)
+        mixtures = [self._fit(context[~positive]), self._fit(context[positive])]
+        model = _Round(BINARY, periods, mixtures, class_counts=counts)
+        model.gamma = counts[1] / self._posterior(model, context).sum()
+        return model
 
-        def fit_round(periods: list[float]):
-            if not periods:
-                return {"periods": periods, "mixtures": [], "counts": counts, "gamma": 1.0}
-            if counts.min() <= self.n_components:
-                return None
-            h = hypertime_features(times, np.asarray(periods))
-            mixtures = [self._fit(h[~positive]), self._fit(h[positive])]
-            state = {"periods": periods, "mixtures": mixtures, "counts": counts, "gamma": 1.0}
-            state["gamma"] = counts[1] / self._posterior(state, times).sum()
-            return state
-
-        return fit_round
-
-    def _continuous_round(self, times: np.ndarray, values: np.ndarray):
+    def _value(self, periods, times, positions, values) -> _Round:
         mean, std = values.mean(), values.std()
         std = std if std > 0 else 1.0
-        z = (values - mean) / std
+        vectors = np.column_stack([(values - mean) / std, self._context(periods, times, positions)])
+        model = _Round(VALUE, periods, [self._fit(vectors)], value_mean=mean, value_std=std)
+        fitted_mean = self._predict(model, times, positions).mean()
+        model.gamma = values.mean() / fitted_mean if fitted_mean != 0 else 1.0
+        return model
 
-        def fit_round(periods: list[float]):
-            h = hypertime_features(times, np.asarray(periods))
-            mixture = self._fit(np.column_stack([z, h]))
-            state = {"periods": periods, "mixtures": [mixture], "mean": mean, "std": std}
-            state["gamma"] = 1.0
-            fitted_mean = self._predict_state(state, times).mean()
-            state["gamma"] = values.mean() / fitted_mean if fitted_mean != 0 else 1.0
-            return state
+    def _intensity(self, periods, times, positions, values) -> _Round | None:
+        if np.any(values < 0):
+            raise ValueError("y must hold non-negative counts for the intensity model")
+        occupied = values > 0
+        if np.count_nonzero(occupied) <= self.n_components:
+            return None
+        vectors = self._context(periods, times, positions)
+        model = _Round(INTENSITY, periods, [self._fit(vectors[occupied], values[occupied])])
+        model.gamma = values.sum() / self._predict(model, times, positions).sum()
+        return model
 
-        return fit_round
-
-    def _fit(self, vectors: np.ndarray) -> Mixture:
+    def _fit(self, vectors: np.ndarray, weights: np.ndarray | None = None) -> Mixture:
         """A mixture over the distinct rows of `vectors`, weighted by multiplicity."""
-        unique, counts = np.unique(vectors.round(12), axis=0, return_counts=True)
-        rng = np.random.default_rng(self.random_state)
+        unique, inverse = np.unique(vectors.round(12), axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        counts = np.bincount(inverse, weights=weights, minlength=unique.shape[0])
         return fit_mixture(
             unique,
             counts.astype(float),
             self.n_components,
-            rng,
+            np.random.default_rng(self.random_state),
             self.max_iter,
             self.tol,
             self.reg_covar,
             self.n_init,
         )
 
-    # -- prediction from a state (a dict during fitting, the fitted attributes afterwards)
+    # -- prediction from a _Round (during the search, or rebuilt from the fitted attributes)
 
-    def _posterior(self, state: dict, times: np.ndarray) -> np.ndarray:
+    def _context(self, periods, times: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """The (position, hypertime) part of the vectors; hypertime scaled for intensities."""
+        scale = self.time_scale if self.kind_ == INTENSITY else 1.0
+        h = hypertime_features(times, np.asarray(periods, dtype=np.float64), scale)
+        return np.column_stack([positions, h]) if positions.shape[1] else h
+
+    def _posterior(self, model: _Round, context: np.ndarray) -> np.ndarray:
         """P e^La / (P e^La + N e^Lb), before gamma."""
-        negatives, positives = state["counts"]
-        if not state["mixtures"]:
-            return np.full(times.shape[0], positives / (positives + negatives))
-        h = hypertime_features(times, np.asarray(state["periods"]))
-        log_neg = state["mixtures"][0].log_density(h) + np.log(max(negatives, 1e-300))
-        log_pos = state["mixtures"][1].log_density(h) + np.log(max(positives, 1e-300))
+        negatives, positives = model.class_counts
+        if not model.mixtures:
+            return np.full(context.shape[0], positives / (positives + negatives))
+        log_neg = model.mixtures[0].log_density(context) + np.log(negatives)
+        log_pos = model.mixtures[1].log_density(context) + np.log(positives)
         return expit(log_pos - log_neg)
 
-    def _predict_state(self, state: dict, times: np.ndarray) -> np.ndarray:
-        if "counts" in state:
-            return np.clip(state["gamma"] * self._posterior(state, times), 0.0, 1.0)
-        mixture = state["mixtures"][0]
-        h = hypertime_features(times, np.asarray(state["periods"]))
-        z = _conditional_mean(mixture, h)
-        p = state["gamma"] * (state["mean"] + state["std"] * z)
+    def _predict(self, model: _Round, times: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        context = self._context(model.periods, times, positions)
+        if model.kind == BINARY:
+            return np.clip(model.gamma * self._posterior(model, context), 0.0, 1.0)
+        if model.kind == INTENSITY:
+            return model.gamma * np.exp(model.mixtures[0].log_density(context))
+        z = _conditional_mean(model.mixtures[0], context)
+        p = model.gamma * (model.value_mean + model.value_std * z)
         return np.maximum(p, 0.0) if self.value_type_ == "count" else p
 
-    def _squared_error(self, state: dict, times: np.ndarray, values: np.ndarray) -> float:
-        residual = self._predict_state(state, times) - values
-        return float(residual @ residual)
-
-    def _state(self) -> dict:
+    def _fitted_round(self) -> _Round:
         check_is_fitted(self)
-        state = {"periods": list(self.periods_), "mixtures": self._mixtures(), "gamma": self.gamma_}
-        if self.value_type_ == "binary":
-            state["counts"] = self.class_counts_
-        else:
-            state["mean"], state["std"] = self.value_mean_, self.value_std_
-        return state
+        return _Round(
+            self.kind_,
+            list(self.periods_),
+            self._mixtures(),
+            self.gamma_,
+            self.class_counts_,
+            self.value_mean_,
+            self.value_std_,
+        )
 
     def _mixtures(self) -> list[Mixture]:
         return [
             Mixture(w, m, c)
             for w, m, c in zip(
-                self.mixture_weights_,
-                self.mixture_means_,
-                self.mixture_covariances_,
-                strict=True,
+                self.mixture_weights_, self.mixture_means_, self.mixture_covariances_, strict=True
             )
         ]
 
-    def _store(self, state: dict) -> None:
-        self.periods_ = np.asarray(state["periods"], dtype=np.float64)
-        self.gamma_ = float(state["gamma"])
-        self.class_counts_ = np.asarray(state.get("counts", np.zeros(2)), dtype=np.float64)
-        self.value_mean_ = float(state.get("mean", 0.0))
-        self.value_std_ = float(state.get("std", 1.0))
-        mixtures = state["mixtures"]
+    def _store(self, model: _Round) -> None:
+        self.periods_ = np.asarray(model.periods, dtype=np.float64)
+        self.gamma_ = float(model.gamma)
+        self.class_counts_ = np.asarray(model.class_counts, dtype=np.float64)
+        self.value_mean_, self.value_std_ = float(model.value_mean), float(model.value_std)
+        # Mixtures of one model share k and d; k may be below n_components (few points).
+        mixtures = model.mixtures
         k = max((len(m.weights) for m in mixtures), default=0)
         d = mixtures[0].means.shape[1] if mixtures else 0
         self.mixture_weights_ = np.zeros((len(mixtures), k))
@@ -259,26 +315,26 @@ class HyperTimeEM(TemporalModel):
             self.mixture_covariances_[i, :n] = m.covariances
 
     def _check_params(self) -> None:
-        if not isinstance(self.n_components, int | np.integer) or self.n_components < 1:
-            raise ValueError(f"n_components must be a positive integer, got {self.n_components!r}")
-        if not isinstance(self.max_periods, int | np.integer) or self.max_periods < 0:
-            raise ValueError(
-                f"max_periods must be a non-negative integer, got {self.max_periods!r}"
-            )
+        for name, minimum in (("n_components", 1), ("max_periods", 0), ("n_init", 1)):
+            value = getattr(self, name)
+            if not isinstance(value, int | np.integer) or value < minimum:
+                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
         if not self.reg_covar > 0:
             raise ValueError(f"reg_covar must be positive, got {self.reg_covar!r}")
+        if not self.time_scale > 0:
+            raise ValueError(f"time_scale must be positive, got {self.time_scale!r}")
 
 
-def _conditional_mean(mixture: Mixture, h: np.ndarray) -> np.ndarray:
-    """E[z | h] for a mixture over (z, h) by Gaussian conditioning."""
-    if h.shape[1] == 0:
-        return np.full(h.shape[0], mixture.weights @ mixture.means[:, 0])
+def _conditional_mean(mixture: Mixture, context: np.ndarray) -> np.ndarray:
+    """E[z | context] for a mixture over (z, context) by Gaussian conditioning."""
+    if context.shape[1] == 0:
+        return np.full(context.shape[0], mixture.weights @ mixture.means[:, 0])
     marginal = Mixture(mixture.weights, mixture.means[:, 1:], mixture.covariances[:, 1:, 1:])
-    log_joint = marginal.component_log_density(h)
+    log_joint = marginal.component_log_density(context)
     resp = np.exp(log_joint - log_sum_exp(log_joint)[:, None])
-    out = np.zeros(h.shape[0])
+    out = np.zeros(context.shape[0])
     for c in range(mixture.weights.shape[0]):
         cov = mixture.covariances[c]
         slope = np.linalg.solve(cov[1:, 1:], cov[1:, 0])
-        out += resp[:, c] * (mixture.means[c, 0] + (h - mixture.means[c, 1:]) @ slope)
+        out += resp[:, c] * (mixture.means[c, 0] + (context - mixture.means[c, 1:]) @ slope)
     return out

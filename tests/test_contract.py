@@ -101,8 +101,13 @@ def test_position_columns_and_unsorted_times(model):
     straight = clone(model).fit(t, y)
     query = np.linspace(1.45e9, 1.46e9, 50)
     np.testing.assert_allclose(shuffled.predict(query), straight.predict(query), atol=1e-6)
-    with pytest.raises(ValueError, match="position column"):
-        clone(model).fit(np.column_stack([t, t]), y)
+    if isinstance(model, HyperTimeEM):  # spatial: the number of columns must match at predict
+        fitted = clone(model).fit(np.column_stack([t, np.zeros_like(t)]), y)
+        with pytest.raises(ValueError, match="position column"):
+            fitted.predict(query)
+    else:
+        with pytest.raises(ValueError, match="position column"):
+            clone(model).fit(np.column_stack([t, t]), y)
 
 
 def test_non_positive_periods_and_bad_parameters():
@@ -113,7 +118,7 @@ def test_non_positive_periods_and_bad_parameters():
         HyperTimeEM(periods=[-1.0]).fit(t, y)
     with pytest.raises(ValueError, match="bins must be a positive integer"):
         Hist(bins=0).fit(t, y)
-    with pytest.raises(ValueError, match="n_components"):
+    with pytest.raises(ValueError, match="n_components must be an integer"):
         HyperTimeEM(n_components=0).fit(t, y)
     with pytest.raises(ValueError, match="value_type"):
         Mean(value_type="probability").fit(t, y)

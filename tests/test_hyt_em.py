@@ -105,3 +105,42 @@ def test_door_beats_fremen_5(greg_door):
     hyt = [np.mean((model.predict(t) - s) ** 2) for t, s in tests]
     baseline = [np.mean((fremen.predict(t) - s) ** 2) for t, s in tests]
     assert sum(hyt) < sum(baseline)
+
+
+def hotspot_counts(days, seed, start=MONDAY):
+    """People per 1 m cell of a 10 m x 10 m area per 10 minutes: a crowd at (2, 2) in the
+    morning and at (8, 8) in the afternoon."""
+    rng = np.random.default_rng(seed)
+    t = start + np.arange(0, days * 86400, 600.0)
+    cx, cy = np.meshgrid(np.arange(10) + 0.5, np.arange(10) + 0.5)
+    cells = np.column_stack([cx.ravel(), cy.ravel()])
+    hour = ((t - MONDAY) % 86400) / 3600
+    morning = np.exp(-((hour - 9) ** 2) / 2)[:, None]
+    afternoon = np.exp(-((hour - 15) ** 2) / 2)[:, None]
+    near = lambda x, y: np.exp(-((cells[:, 0] - x) ** 2 + (cells[:, 1] - y) ** 2))[None]  # noqa: E731
+    rate = 3 * (morning * near(2, 2) + afternoon * near(8, 8))
+    X = np.column_stack([np.repeat(t, len(cells)), np.tile(cells, (len(t), 1))])
+    return X, rng.poisson(rate).ravel().astype(float), rate.ravel()
+
+
+def test_intensity_model_of_people_counts_at_positions():
+    X, counts, _ = hotspot_counts(3, seed=0)
+    Xq, _, rate = hotspot_counts(1, seed=1, start=MONDAY + 3 * 86400)
+    model = HyperTimeEM(n_components=2, value_type="count", max_periods=2).fit(X, counts)
+    assert model.kind_ == "intensity" and model.periods_[0] == 86400
+    predicted = model.predict(Xq)
+    assert predicted.sum() == pytest.approx(rate.sum(), rel=0.15)
+    static = np.full_like(rate, counts.mean())
+    assert np.mean((predicted - rate) ** 2) < 0.3 * np.mean((static - rate) ** 2)
+    # Predicted totals over the training grid equal the observed ones (gamma).
+    assert model.predict(X).sum() == pytest.approx(counts.sum(), rel=1e-9)
+    distribution = model.predict_distribution(Xq[:20], np.arange(10))
+    np.testing.assert_allclose(distribution.sum(axis=1), 1.0)
+
+
+def test_initial_periods_are_kept():
+    X, counts, _ = hotspot_counts(2, seed=2)
+    model = HyperTimeEM(
+        n_components=2, value_type="count", max_periods=2, initial_periods=[86400, 604800]
+    ).fit(X, counts)
+    assert model.periods_[:2].tolist() == [86400, 604800]
