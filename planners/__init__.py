@@ -1,1 +1,67 @@
-"""Planners that act on forecasts: time-dependent routes, oracle, static baseline, tasks."""
+"""Planners that act on forecasts: time-dependent routes with waits and retries, the oracle on
+the truth, the static baseline, info-terminal placement, person search, a day scheduler, and
+agent adapters that run any of them inside the chronoenv envs."""
+
+from planners.agents import NavigationAgent, PlacementAgent, RouteFollower, SearchAgent
+from planners.edge_costs import (
+    RetryCost,
+    expected_retry_time,
+    retry_time_cvar,
+    retry_time_quantile,
+)
+from planners.graph_arrays import GraphArrays
+from planners.oracle import oracle_planner, truth_forecast, truth_grid
+from planners.placement import (
+    GreedyPlacement,
+    RandomPlacement,
+    RoulettePlacement,
+    oracle_placement,
+    slot_means,
+    static_best_placement,
+)
+from planners.schedule import Schedule, Task, exact_schedule, heuristic_schedule, schedule_day
+from planners.search import (
+    SearchPlan,
+    SearchPolicy,
+    oracle_search_policy,
+    retime_search,
+    static_search_policy,
+)
+from planners.static import static_forecast, static_planner
+from planners.td_dijkstra import Leg, Route, TimeDependentPlanner
+
+__all__ = [
+    "GraphArrays",
+    "GreedyPlacement",
+    "Leg",
+    "NavigationAgent",
+    "PlacementAgent",
+    "RandomPlacement",
+    "RetryCost",
+    "RoulettePlacement",
+    "Route",
+    "RouteFollower",
+    "Schedule",
+    "SearchAgent",
+    "SearchPlan",
+    "SearchPolicy",
+    "Task",
+    "TimeDependentPlanner",
+    "exact_schedule",
+    "expected_retry_time",
+    "heuristic_schedule",
+    "oracle_placement",
+    "oracle_planner",
+    "oracle_search_policy",
+    "retime_search",
+    "retry_time_cvar",
+    "retry_time_quantile",
+    "schedule_day",
+    "slot_means",
+    "static_best_placement",
+    "static_forecast",
+    "static_planner",
+    "static_search_policy",
+    "truth_forecast",
+    "truth_grid",
+]

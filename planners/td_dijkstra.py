@@ -290,7 +290,7 @@ class TimeDependentPlanner:
     def plan(self, source: Hashable, goal: Hashable, start_time: float) -> Route:
         """The earliest-arrival route from `source` to `goal`, ready at `start_time`."""
         s, g = self.arrays.index_of_node(source), self.arrays.index_of_node(goal)
-        start_time = _checked_time(start_time)
+        start_time = checked_time(start_time)
         a, t = self.arrays, self.tables
         slots, departs, arrives = earliest_route(
             a.indptr,
@@ -339,7 +339,7 @@ class TimeDependentPlanner:
         )
 
     def _search(self, s: int, start_time: float, goal: int) -> tuple[np.ndarray, np.ndarray]:
-        start_time = _checked_time(start_time)
+        start_time = checked_time(start_time)
         a, t = self.arrays, self.tables
         arrival = np.empty(a.n_nodes)
         via = np.empty(a.n_nodes, dtype=np.int64)
@@ -364,7 +364,7 @@ class TimeDependentPlanner:
         return float(arrival[g])
 
 
-def _checked_time(t) -> float:
+def checked_time(t) -> float:
     if isinstance(t, bool) or not isinstance(t, int | float | np.integer | np.floating):
         raise ValueError(f"start_time must be a number of unix seconds, got {t!r}")
     if not math.isfinite(t):

@@ -1,0 +1,225 @@
+"""Where to put an info terminal: policies over the people forecast.
+
+A policy chooses, for each decision time t, a node among `candidates` (default: every node)
+for the slot [t, t + window); the terminal is worth the people who pass it there. Every
+policy's `choose(times)` is vectorised over decision times.
+
+- `GreedyPlacement`: the candidate with the most predicted people in the slot.
+- `RoulettePlacement`: the STRANDS exploration-exploitation draw (Krajnik et al., FreMEn,
+  T-RO 2017): candidate i is drawn with probability proportional to
+  r H(p_i) + (1 - r) p_i, with p_i the predicted probability that someone is there and H its
+  binary entropy in bits (both in [0, 1]); r = 0.5 by default.
+- `RandomPlacement`: uniform over the candidates.
+- `static_best_placement`: the candidate with the most people on average over the learn part.
+- `oracle_placement`: greedy on the act-part truth: the best any policy can do.
+
+A policy is scored by `slot_means(truth_forecast(world), chosen, times, window)`: the people
+it meets on the truth.
+
+The people table of a world may hold counts or presence (0/1). For counts, the probability
+that someone is at a node with a predicted mean count m is 1 - exp(-m) (Poisson); for
+presence the forecast mean is that probability itself (`counts=False`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from chronoenv.forecast import Forecast
+from chronoenv.world import World
+from planners.oracle import truth_forecast
+from planners.static import static_forecast
+
+
+def slot_means(forecast: Forecast, nodes, times, window: float = 0.0) -> np.ndarray:
+    """Mean predicted people at `nodes` over the slots [t, t + window) from `times`.
+
+    `nodes` and `times` broadcast together (use nodes[:, None] and times[None, :] for every
+    pair). Each forecast bin weighs by its overlap with the slot; `window` 0 takes the bin
+    holding t. Times outside the forecast's grid take its first or last bin.
+    """
+    people = people_table(forecast)
+    grid = forecast.grid
+    n, t = np.broadcast_arrays(
+        np.asarray(nodes, dtype=np.int64), np.asarray(times, dtype=np.float64)
+    )
+    if not np.isfinite(t).all():
+        raise ValueError("times must be finite")
+    if not (np.isfinite(window) and window >= 0):
+        raise ValueError(f"window must be a non-negative number of seconds, got {window!r}")
+    if window == 0:
+        return people[n, grid.index(t, clip=True)]
+    # The integral of a node's step function from the grid start, constant-extended.
+    cumulative = grid.step * np.concatenate(
+        [np.zeros((people.shape[0], 1)), np.cumsum(people, 1)], 1
+    )
+
+    def integral(x: np.ndarray) -> np.ndarray:
+        offset = np.clip(x - grid.start, 0, grid.step * grid.count)
+        b = np.minimum((offset // grid.step).astype(np.int64), grid.count - 1)
+        inside = cumulative[n, b] + people[n, b] * (offset - b * grid.step)
+        before = people[n, 0] * np.minimum(x - grid.start, 0)
+        after = people[n, -1] * np.maximum(x - grid.end, 0)
+        return inside + before + after
+
+    return (integral(t + window) - integral(t)) / window
+
+
+def people_table(forecast: Forecast) -> np.ndarray:
+    """The forecast's people table, or ValueError for a forecast without one."""
+    if not isinstance(forecast, Forecast):
+        raise ValueError(f"forecast must be a chronoenv Forecast, got {type(forecast).__name__}")
+    if forecast.people is None:
+        raise ValueError(f"forecast {forecast.model!r} has no people table")
+    return forecast.people
+
+
+def presence_probability(people: np.ndarray, counts: bool = True) -> np.ndarray:
+    """P(someone is there) from predicted people: 1 - exp(-m) for counts, else m in [0, 1]."""
+    people = np.asarray(people, dtype=np.float64)
+    return -np.expm1(-np.maximum(people, 0.0)) if counts else np.clip(people, 0.0, 1.0)
+
+
+def binary_entropy(p: np.ndarray) -> np.ndarray:
+    """H(p) in bits, 0 at p = 0 and p = 1."""
+    p = np.clip(np.asarray(p, dtype=np.float64), 0.0, 1.0)
+    inner = (p > 0) & (p < 1)
+    safe = np.where(inner, p, 0.5)
+    h = -(safe * np.log2(safe) + (1 - safe) * np.log2(1 - safe))
+    return np.where(inner, h, 0.0)
+
+
+def _candidates(candidates: Sequence | None, n_nodes: int, index_of) -> np.ndarray:
+    if candidates is None:
+        return np.arange(n_nodes)
+    chosen = np.array([index_of(c) for c in candidates], dtype=np.int64)
+    if chosen.size == 0:
+        raise ValueError("candidates is empty: there is nowhere to place the terminal")
+    return chosen
+
+
+def _row(times) -> np.ndarray:
+    return np.atleast_1d(np.asarray(times, dtype=np.float64))[None, :]
+
+
+def _as_output(nodes: np.ndarray, times):
+    return int(nodes[0]) if np.ndim(times) == 0 else nodes
+
+
+class GreedyPlacement:
+    """The candidate with the most predicted people in each slot (ties: the first).
+
+    Parameters
+    ----------
+    forecast : Forecast
+        Must have a people table.
+    candidates : sequence of node indices, optional
+    window : float
+        Slot length in seconds (0: the forecast bin holding t).
+    """
+
+    def __init__(self, forecast: Forecast, candidates: Sequence | None = None, window=0.0):
+        self.forecast = forecast
+        self.candidates = _candidates(candidates, people_table(forecast).shape[0], _node_index)
+        self.window = float(window)
+
+    def choose(self, times):
+        """The chosen node index per time (an int for a scalar time)."""
+        people = slot_means(self.forecast, self.candidates[:, None], _row(times), self.window)
+        return _as_output(self.candidates[np.argmax(people, axis=0)], times)
+
+
+class RoulettePlacement:
+    """STRANDS roulette: draw candidates with weight r H(p) + (1 - r) p (see the module doc).
+
+    Parameters
+    ----------
+    forecast : Forecast
+    rng : numpy.random.Generator
+        The source of the draws (one uniform per decision time).
+    exploration : float
+        r in [0, 1]: 0 draws by presence probability alone, 1 by uncertainty alone.
+    candidates : sequence of node indices, optional
+    counts : bool
+        Whether the people table holds counts (True) or presence probabilities.
+    window : float
+        Slot length in seconds (0: the forecast bin holding t).
+    """
+
+    def __init__(
+        self,
+        forecast: Forecast,
+        rng: np.random.Generator,
+        exploration: float = 0.5,
+        candidates: Sequence | None = None,
+        counts: bool = True,
+        window: float = 0.0,
+    ):
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if not 0 <= exploration <= 1:
+            raise ValueError(f"exploration must be in [0, 1], got {exploration!r}")
+        self.forecast = forecast
+        self.rng = rng
+        self.exploration = float(exploration)
+        self.candidates = _candidates(candidates, people_table(forecast).shape[0], _node_index)
+        self.counts = counts
+        self.window = float(window)
+
+    def weights(self, times) -> np.ndarray:
+        """(len(candidates), len(times)) draw probabilities (columns sum to 1)."""
+        people = slot_means(self.forecast, self.candidates[:, None], _row(times), self.window)
+        p = presence_probability(people, self.counts)
+        r = self.exploration
+        weight = r * binary_entropy(p) + (1 - r) * p
+        total = weight.sum(axis=0, keepdims=True)
+        uniform = np.full_like(weight, 1.0 / weight.shape[0])
+        return np.where(total > 0, weight / np.where(total > 0, total, 1.0), uniform)
+
+    def choose(self, times):
+        """A drawn node index per time (an int for a scalar time)."""
+        cumulative = np.cumsum(self.weights(times), axis=0)
+        u = self.rng.random(cumulative.shape[1])
+        picked = (cumulative < u[None, :] * cumulative[-1]).sum(axis=0)
+        return _as_output(self.candidates[np.minimum(picked, cumulative.shape[0] - 1)], times)
+
+
+class RandomPlacement:
+    """A uniformly drawn candidate per decision time."""
+
+    def __init__(self, candidates: Sequence[int], rng: np.random.Generator):
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        self.candidates = np.asarray(candidates, dtype=np.int64)
+        if self.candidates.ndim != 1 or self.candidates.size == 0:
+            raise ValueError("candidates must be a non-empty sequence of node indices")
+        self.rng = rng
+
+    def choose(self, times):
+        n = np.atleast_1d(np.asarray(times, dtype=np.float64)).shape[0]
+        return _as_output(self.candidates[self.rng.integers(0, self.candidates.size, n)], times)
+
+
+def static_best_placement(world: World, candidates: Sequence | None = None) -> GreedyPlacement:
+    """Always the candidate with the most learn-part people on average."""
+    forecast = static_forecast(world)
+    return GreedyPlacement(forecast, _world_candidates(world, candidates))
+
+
+def oracle_placement(
+    world: World, candidates: Sequence | None = None, window: float = 0.0
+) -> GreedyPlacement:
+    """Greedy on the act-part truth (world-clock bins): no policy finds more people."""
+    return GreedyPlacement(truth_forecast(world), _world_candidates(world, candidates), window)
+
+
+def _world_candidates(world: World, candidates: Sequence | None) -> list[int] | None:
+    return None if candidates is None else [world.index_of_node(c) for c in candidates]
+
+
+def _node_index(node) -> int:
+    if isinstance(node, bool) or not isinstance(node, int | np.integer):
+        raise ValueError(f"candidates must be node indices, got {node!r}")
+    return int(node)
