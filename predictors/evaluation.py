@@ -243,8 +243,12 @@ def significance_graph(errors: Mapping[str, Any], alpha: float = 0.05) -> nx.DiG
     return graph
 
 
-def summary_table(scores: Iterable[Score], metric: Metric = "mse") -> str:
-    """Markdown table: each model's best parameter, its per-file errors and sum, best first."""
+def summary_table(scores: Iterable[Score], metric: Metric = "mse", max_files: int = 10) -> str:
+    """Markdown table: each model's best parameter, its per-file errors and sum, best first.
+
+    With more than `max_files` files the per-file columns give way to the number of files,
+    the mean, the sum and the number of files on which the model is the best.
+    """
     scores = list(scores)
     best = best_parameters(scores, metric)
     files, errors = best_model_errors(scores, best, metric)
@@ -255,6 +259,18 @@ def summary_table(scores: Iterable[Score], metric: Metric = "mse") -> str:
         ),
         key=lambda row: math.fsum(row[2]),
     )
+    if len(files) > max_files:
+        winners = np.argmin(np.array([values for *_, values in rows]), axis=0)
+        lines = [
+            "| model | parameter | files | mean | sum | best on files |",
+            "|---|---|---|---|---|---|",
+        ]
+        for rank, (model, parameter, values) in enumerate(rows):
+            cells = [model, "" if parameter is None else str(parameter), str(len(values))]
+            cells += [f"{np.mean(values):.5f}", f"{math.fsum(values):.5f}"]
+            cells.append(str(int(np.count_nonzero(winners == rank))))
+            lines.append("| " + " | ".join(cells) + " |")
+        return "\n".join(lines)
     lines = [
         "| " + " | ".join(["model", "parameter", *files, "sum"]) + " |",
         "|" + "---|" * (len(files) + 3),
@@ -362,6 +378,8 @@ def plot_errors(
     from matplotlib.figure import Figure
 
     files, errors = best_model_errors(scores, best, metric)
+    if len(files) > 12:
+        return _box_plot(files, errors, path, metric)
     width = 0.8 / len(errors)
     x = np.arange(len(files))
     figure = Figure(figsize=(max(6.0, 0.5 * len(files) * len(errors) + 2.0), 4.0))
@@ -372,6 +390,20 @@ def plot_errors(
     axes.set_xlabel("test file")
     axes.set_ylabel(metric.upper() if metric == "mse" else "binary error")
     axes.legend(fontsize="small", ncols=min(len(errors), 4))
+    figure.tight_layout()
+    return _save(figure, path)
+
+
+def _box_plot(files: list[str], errors: dict[str, np.ndarray], path, metric: Metric) -> Path:
+    """Per-model distribution of the per-file errors, for more files than bars can show."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(max(6.0, 1.2 * len(errors) + 2.0), 4.0))
+    axes = figure.add_subplot()
+    labels = sorted(errors, key=lambda label: np.sum(errors[label]))
+    axes.boxplot([errors[label] for label in labels], tick_labels=labels)
+    axes.set_ylabel(metric.upper() if metric == "mse" else "binary error")
+    axes.set_title(f"error per test file ({len(files)} files)")
     figure.tight_layout()
     return _save(figure, path)
 

@@ -54,37 +54,57 @@ class ScenarioResult:
         )
 
 
+@dataclass(frozen=True)
+class Task:
+    """A training set (X, y) and its test files (name -> (X, y)); file names are unique
+    across the tasks of one dataset."""
+
+    train: tuple
+    tests: Mapping[str, tuple]
+
+
 def run_protocol(
     name: str,
     candidates: Sequence[tuple],
-    train: tuple,
-    tests: Mapping[str, tuple],
+    tasks: Sequence[Task],
     out: Path,
     progress: bool = True,
     n_jobs: int = -1,
 ) -> ScenarioResult:
-    """Fit each candidate once, score it on every test file, append rows to OUT/mse.csv.
+    """Fit each candidate once per task, score it on the task's test files, and append the
+    rows to OUT/mse.csv as they come.
 
-    Candidates whose rows are already all in the file are not fitted again, so an
-    interrupted run resumes where it stopped.
+    A (candidate, task) pair whose rows are already all in the file is not fitted again, so
+    an interrupted run resumes where it stopped. The protocol's parameter choice and
+    significance tests then run over all files of all tasks.
     """
     out.mkdir(parents=True, exist_ok=True)
     path = out / SCORES_FILE
-    done = _finished(path, tests)
-    todo = [c for c in candidates if (c[0], c[1]) not in done]
+    done = _rows_on_file(path)
+    todo = [
+        (candidate, task)
+        for task in tasks
+        for candidate in candidates
+        if not set(task.tests) <= done.get((candidate[0], candidate[1]), set())
+    ]
     with ScoreWriter(path) as writer:
         jobs = Parallel(n_jobs=n_jobs, return_as="generator")(
-            delayed(evaluate)([candidate], train, tests, progress=False) for candidate in todo
+            delayed(evaluate)([candidate], task.train, task.tests, progress=False)
+            for candidate, task in todo
         )
-        bar = tqdm(jobs, total=len(todo), desc=name, unit="model", disable=not progress)
+        bar = tqdm(jobs, total=len(todo), desc=name, unit="fit", disable=not progress)
         for scores in bar:
             for score in scores:
                 writer.write(score)
             bar.set_postfix_str(scores[0].label)
+    return summarise(name, read_scores_csv(path), candidates, tasks, out)
+
+
+def summarise(name, scores, candidates, tasks, out: Path) -> ScenarioResult:
+    """The protocol's choice, significance graph and figures over the tasks' files."""
+    files = {file for task in tasks for file in task.tests}
     wanted = {(c[0], c[1]) for c in candidates}
-    scores = [
-        s for s in read_scores_csv(path) if s.file in tests and (s.model, s.parameter) in wanted
-    ]
+    scores = [s for s in scores if s.file in files and (s.model, s.parameter) in wanted]
     best = best_parameters(scores)
     _, errors = best_model_errors(scores, best)
     graph = significance_graph(errors)
@@ -95,17 +115,18 @@ def run_protocol(
     return ScenarioResult(name, scores, best, graph, figures)
 
 
-def write_summary(path: Path, title: str, results: Sequence[ScenarioResult], note: str = "") -> Path:
+def write_summary(
+    path: Path, title: str, results: Sequence[ScenarioResult], note: str = ""
+) -> Path:
     body = "\n".join(result.markdown() for result in results)
     path.write_text(f"# {title}\n\n{note}\n\n{body}")
     return path
 
 
-def _finished(path: Path, tests: Mapping[str, tuple]) -> set[tuple]:
-    """(model, parameter) pairs with a row for every test file already in `path`."""
-    if not path.exists():
-        return set()
+def _rows_on_file(path: Path) -> dict[tuple, set[str]]:
+    """The test files already scored in `path`, per (model, parameter)."""
     files: dict[tuple, set[str]] = {}
-    for score in read_scores_csv(path):
-        files.setdefault((score.model, score.parameter), set()).add(score.file)
-    return {key for key, seen in files.items() if set(tests) <= seen}
+    if path.exists():
+        for score in read_scores_csv(path):
+            files.setdefault((score.model, score.parameter), set()).add(score.file)
+    return files
