@@ -283,8 +283,9 @@ class HyperTimeKM(TemporalModel):
         covariances and scales gamma_c.
     mean_ : float
         The training mean.
-    training_rms_ : float
-        RMS residual per time bin of the final model on the training grid.
+    training_errors_ : ndarray (P + 1,)
+        Training-grid RMS error sqrt(mean over bins of S_b^2) of the kept models with
+        0..P periods (the last one after the final restarts).
     """
 
     _fitted_attributes = (
@@ -297,7 +298,7 @@ class HyperTimeKM(TemporalModel):
         "precisions_",
         "gammas_",
         "value_grid_",
-        "training_rms_",
+        "training_errors_",
     )
 
     def __init__(
@@ -357,17 +358,18 @@ class HyperTimeKM(TemporalModel):
         )
         rng = np.random.default_rng(self.random_state)
         model = training.score(np.empty(0), None, np.full(values.shape[0], values.mean()))
+        errors = [model.rms]
         if np.ptp(values) > 0 and training.n_events >= 2:
             # Many small products and transforms: threads (BLAS, FINUFFT's OpenMP) only add
             # overhead, and much of it when the cores are busy.
             with threadpool_limits(limits=1):
-                model = self._search(training, model, rng)
+                model, errors = self._search(training, model, rng)
 
         self.value_type_ = value_type
         self.n_positions_ = 0
         self.mean_ = float(values.mean())
         self.periods_ = model.periods
-        self.training_rms_ = model.rms
+        self.training_errors_ = np.array(errors)
         self.value_grid_ = np.empty(0) if value_grid is None else value_grid
         if model.mixture is None:
             d = 0 if binary else 1
@@ -413,8 +415,11 @@ class HyperTimeKM(TemporalModel):
 
     def _search(
         self, training: _Training, constant: _Candidate, rng: np.random.Generator
-    ) -> _Candidate:
+    ) -> tuple[_Candidate, list[float]]:
+        """The model with the periods and clusters the search keeps, and the training RMS
+        of the kept models with 0, 1, ... periods."""
         model = constant if training.binary else self._search_clusters(training, [], rng)
+        errors = [model.rms]
         while model.periods.shape[0] < self.max_periods:
             strongest = model.spectrum.strongest(1, exclude=model.periods)
             if strongest.shape[0] == 0:
@@ -424,11 +429,14 @@ class HyperTimeKM(TemporalModel):
             if candidate.rms >= model.rms:
                 break
             model = candidate
+            errors.append(model.rms)
         if model.mixture is None:
-            return model
+            return model, errors
         k = model.mixture.gammas.shape[0]
         restarts = [training.fit(model.periods, k, rng) for _ in range(self.final_restarts)]
-        return min([model, *restarts], key=lambda c: c.rms)
+        model = min([model, *restarts], key=lambda c: c.rms)
+        errors[-1] = model.rms
+        return model, errors
 
     def _search_clusters(
         self, training: _Training, periods: list[float], rng: np.random.Generator
