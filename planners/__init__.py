@@ -2,7 +2,14 @@
 the truth, the static baseline, info-terminal placement, person search, a day scheduler, and
 agent adapters that run any of them inside the chronoenv envs."""
 
-from planners.agents import NavigationAgent, PlacementAgent, RouteFollower, SearchAgent
+from planners.agents import (
+    NavigationAgent,
+    PlaceAgent,
+    RouteFollower,
+    SearchAgent,
+    ShiftAgent,
+    TerminalAgent,
+)
 from planners.edge_costs import (
     RetryCost,
     expected_retry_time,
@@ -15,9 +22,11 @@ from planners.placement import (
     GreedyPlacement,
     RandomPlacement,
     RoulettePlacement,
+    ShiftPlanner,
     oracle_placement,
     slot_means,
     static_best_placement,
+    travel_matrix,
 )
 from planners.schedule import Schedule, Task, exact_schedule, heuristic_schedule, schedule_day
 from planners.search import (
@@ -35,7 +44,7 @@ __all__ = [
     "GreedyPlacement",
     "Leg",
     "NavigationAgent",
-    "PlacementAgent",
+    "PlaceAgent",
     "RandomPlacement",
     "RetryCost",
     "RoulettePlacement",
@@ -45,7 +54,10 @@ __all__ = [
     "SearchAgent",
     "SearchPlan",
     "SearchPolicy",
+    "ShiftAgent",
+    "ShiftPlanner",
     "Task",
+    "TerminalAgent",
     "TimeDependentPlanner",
     "exact_schedule",
     "expected_retry_time",
@@ -62,6 +74,7 @@ __all__ = [
     "static_forecast",
     "static_planner",
     "static_search_policy",
+    "travel_matrix",
     "truth_forecast",
     "truth_grid",
 ]

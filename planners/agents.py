@@ -1,14 +1,19 @@
 """Planners as agents: `agent.act(obs, info) -> int` inside the chronoenv envs, as an RL agent.
 
-The layout read (chronoenv.envs.topo_nav): action k < max out-degree tries the k-th outgoing
-edge of the current node (the world's edge order: a planner `Leg.action`), the last action
-waits; `obs["node"]` is the current node's index (`info["node"]` for an env whose
-observation is not a dict), `info["sim_time"]` the time and `info["action_mask"]` the valid
-actions. Agents replan at every step: a failed attempt leaves the robot where it was and the
-next call simply plans again from there (retrying, or going round, as the plan says).
+Every env gives `obs["node"]` (the robot's node index; `info["node"]` is read for an env
+whose observation is not a dict), `info["sim_time"]`, `info["action_mask"]`, and
+`info["duration"]` 0 right after a reset.
 
-Agents never take a masked action: when the planned one is masked they take the valid edge
-whose end reaches the target earliest by the plan, else wait, else the first valid action.
+- TopoNav (`NavigationAgent`): action k < max out-degree tries the k-th outgoing edge of the
+  current node (the world's edge order: a planner `Leg.action`), the last action waits. The
+  agent replans at every step: a failed attempt leaves the robot where it was and the next
+  call plans again from there (retrying, waiting or going round, as the plan says). When
+  the planned action is masked it takes the valid edge whose end reaches the goal earliest
+  by the plan, else waits, else the first valid action.
+- InfoTerminal (`TerminalAgent`, `ShiftAgent`) and PersonSearch (`SearchAgent`): action n
+  goes to node n. A masked place is replaced by the current node, else the first valid one.
+
+No agent takes a masked action.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from collections.abc import Hashable, Mapping, Sequence
 
 import numpy as np
 
+from planners.placement import ShiftPlanner
 from planners.search import SearchPolicy
 from planners.td_dijkstra import TimeDependentPlanner
 
@@ -92,44 +98,79 @@ class NavigationAgent(RouteFollower):
         )
 
 
-class PlacementAgent(RouteFollower):
-    """Takes the info terminal to where `policy.choose(time)` puts it, and stays there."""
+class PlaceAgent:
+    """Base of the agents whose action is a place: InfoTerminal and PersonSearch, where
+    action n sends the robot to node n (its current node: stay, or look again).
 
-    def __init__(self, policy, planner: TimeDependentPlanner):
-        super().__init__(planner)
+    A masked place is replaced by the current node if that is valid, else the first valid.
+    """
+
+    @staticmethod
+    def valid_place(place: int, node: int, mask) -> int:
+        mask = np.asarray(mask).astype(bool)
+        for candidate in (place, node):
+            if mask[candidate]:
+                return int(candidate)
+        return RouteFollower._valid(0, mask)
+
+
+class TerminalAgent(PlaceAgent):
+    """InfoTerminal: each slot, the place `policy.choose(slot start)` (a placement policy of
+    `planners.placement`, whose window should be the env's slot length).
+    """
+
+    def __init__(self, policy):
         if not hasattr(policy, "choose"):
             raise ValueError(f"policy must have a choose(times) method, got {type(policy)}")
         self.policy = policy
 
     def act(self, obs, info: Mapping) -> int:
-        t = info["sim_time"]
-        target = int(self.policy.choose(t))
-        return self.action_towards(current_node(obs, info), target, t, info["action_mask"])
+        place = int(self.policy.choose(info["sim_time"]))
+        return self.valid_place(place, current_node(obs, info), info["action_mask"])
 
 
-class SearchAgent(RouteFollower):
-    """Visits `places` in the order `policy` plans at the first step of an episode.
-
-    The order is planned when the agent has none (after construction or `reset()`, or when
-    `info["outcome"]` is "reset"); a place counts as visited once the robot stands on it
-    (also on the way to another).
+class ShiftAgent(PlaceAgent):
+    """InfoTerminal: a `ShiftPlanner`'s places for the whole shift of `n_slots` slots,
+    planned at the episode's first step (`info["duration"]` 0, as after a reset).
     """
 
-    def __init__(self, policy: SearchPolicy, places: Sequence[Hashable]):
-        if not isinstance(policy, SearchPolicy):
-            raise ValueError(f"policy must be a SearchPolicy, got {type(policy).__name__}")
-        super().__init__(policy.planner)
-        self.policy = policy
-        self.places = [policy.planner.arrays.index_of_node(p) for p in places]
-        self.remaining: list[int] | None = None
-
-    def reset(self) -> None:
-        self.remaining = None
+    def __init__(self, planner: ShiftPlanner, n_slots: int):
+        if not isinstance(planner, ShiftPlanner):
+            raise ValueError(f"planner must be a ShiftPlanner, got {type(planner).__name__}")
+        self.planner = planner
+        self.n_slots = n_slots
+        self.places: np.ndarray | None = None
+        self.shift_start = 0.0
 
     def act(self, obs, info: Mapping) -> int:
         node, t = current_node(obs, info), info["sim_time"]
-        if self.remaining is None or info.get("outcome") == "reset":
+        if self.places is None or info.get("duration") == 0:
+            self.places = self.planner.plan(node, t, self.n_slots)
+            self.shift_start = t
+        slot = round((t - self.shift_start) / self.planner.slot_seconds)
+        place = int(self.places[min(max(slot, 0), self.n_slots - 1)])
+        return self.valid_place(place, node, info["action_mask"])
+
+
+class SearchAgent(PlaceAgent):
+    """PersonSearch: the places in the order `policy` plans (`SearchPolicy.plan`), one per
+    step. The order is planned at the episode's first step (`info["duration"]` 0, as after
+    a reset) and again, from where the robot is, once every place has been looked at (the
+    person may have moved). `places` defaults to every node.
+    """
+
+    def __init__(self, policy: SearchPolicy, places: Sequence[Hashable] | None = None):
+        if not isinstance(policy, SearchPolicy):
+            raise ValueError(f"policy must be a SearchPolicy, got {type(policy).__name__}")
+        self.policy = policy
+        arrays = policy.planner.arrays
+        if places is None:
+            places = range(arrays.n_nodes)
+        self.places = [arrays.index_of_node(p) for p in places]
+        self.remaining: list[int] = []
+
+    def act(self, obs, info: Mapping) -> int:
+        node, t = current_node(obs, info), info["sim_time"]
+        if not self.remaining or info.get("duration") == 0:
             self.remaining = list(self.policy.plan(node, t, self.places).places)
-        self.remaining = [place for place in self.remaining if place != node]
-        target = self.remaining[0] if self.remaining else node
-        return self.action_towards(node, target, t, info["action_mask"])
+        return self.valid_place(self.remaining.pop(0), node, info["action_mask"])

@@ -11,7 +11,9 @@ policy's `choose(times)` is vectorised over decision times.
   binary entropy in bits (both in [0, 1]); r = 0.5 by default.
 - `RandomPlacement`: uniform over the candidates.
 - `static_best_placement`: the candidate with the most people on average over the learn part.
-- `oracle_placement`: greedy on the act-part truth: the best any policy can do.
+- `oracle_placement`: greedy on the act-part truth: the most people any policy meets.
+- `ShiftPlanner`: a whole shift of slots at once, travel time and cost included (dynamic
+  programming): on the truth, the best sequence of places of the InfoTerminal task.
 
 A policy is scored by `slot_means(truth_forecast(world), chosen, times, window)`: the people
 it meets on the truth.
@@ -31,6 +33,7 @@ from chronoenv.forecast import Forecast
 from chronoenv.world import World
 from planners.oracle import truth_forecast
 from planners.static import static_forecast
+from planners.td_dijkstra import TimeDependentPlanner
 
 
 def slot_means(forecast: Forecast, nodes, times, window: float = 0.0) -> np.ndarray:
@@ -40,8 +43,6 @@ def slot_means(forecast: Forecast, nodes, times, window: float = 0.0) -> np.ndar
     pair). Each forecast bin weighs by its overlap with the slot; `window` 0 takes the bin
     holding t. Times outside the forecast's grid take its first or last bin.
     """
-    people = people_table(forecast)
-    grid = forecast.grid
     n, t = np.broadcast_arrays(
         np.asarray(nodes, dtype=np.int64), np.asarray(times, dtype=np.float64)
     )
@@ -50,21 +51,27 @@ def slot_means(forecast: Forecast, nodes, times, window: float = 0.0) -> np.ndar
     if not (np.isfinite(window) and window >= 0):
         raise ValueError(f"window must be a non-negative number of seconds, got {window!r}")
     if window == 0:
-        return people[n, grid.index(t, clip=True)]
-    # The integral of a node's step function from the grid start, constant-extended.
+        return people_table(forecast)[n, forecast.grid.index(t, clip=True)]
+    return (people_integral(forecast, n, t + window) - people_integral(forecast, n, t)) / window
+
+
+def people_integral(forecast: Forecast, nodes, x) -> np.ndarray:
+    """Person-seconds at `nodes` from the grid's start to times `x` (broadcast together):
+    the integral of the forecast's step function, extended by its first bin before the grid
+    (negative there) and its last bin after it.
+    """
+    people = people_table(forecast)
+    grid = forecast.grid
+    n, x = np.broadcast_arrays(np.asarray(nodes, dtype=np.int64), np.asarray(x, dtype=np.float64))
     cumulative = grid.step * np.concatenate(
         [np.zeros((people.shape[0], 1)), np.cumsum(people, 1)], 1
     )
-
-    def integral(x: np.ndarray) -> np.ndarray:
-        offset = np.clip(x - grid.start, 0, grid.step * grid.count)
-        b = np.minimum((offset // grid.step).astype(np.int64), grid.count - 1)
-        inside = cumulative[n, b] + people[n, b] * (offset - b * grid.step)
-        before = people[n, 0] * np.minimum(x - grid.start, 0)
-        after = people[n, -1] * np.maximum(x - grid.end, 0)
-        return inside + before + after
-
-    return (integral(t + window) - integral(t)) / window
+    offset = np.clip(x - grid.start, 0, grid.step * grid.count)
+    b = np.minimum((offset // grid.step).astype(np.int64), grid.count - 1)
+    inside = cumulative[n, b] + people[n, b] * (offset - b * grid.step)
+    before = people[n, 0] * np.minimum(x - grid.start, 0)
+    after = people[n, -1] * np.maximum(x - grid.end, 0)
+    return inside + before + after
 
 
 def people_table(forecast: Forecast) -> np.ndarray:
@@ -200,6 +207,89 @@ class RandomPlacement:
     def choose(self, times):
         n = np.atleast_1d(np.asarray(times, dtype=np.float64)).shape[0]
         return _as_output(self.candidates[self.rng.integers(0, self.candidates.size, n)], times)
+
+
+class ShiftPlanner:
+    """The best places for a shift of slots, travel included (dynamic programming).
+
+    At the start of slot k (time t_k) the terminal leaves its place u for v, taking
+    `travel[u, v]` seconds, and serves the people at v for the rest of the slot. The slot is
+    worth (person-seconds at v over [t_k + travel, t_k + slot)) / slot minus
+    `travel_cost_per_second` * travel: the InfoTerminal env's reward, with the forecast's
+    people. `plan` maximises the shift's sum over every sequence of places (Viterbi over
+    slots x places); on the truth it is the best a robot that knew the future could do.
+
+    Parameters
+    ----------
+    forecast : Forecast
+        The people believed (a people table is required).
+    travel : ndarray, shape (n_nodes, n_nodes)
+        Seconds from node to node (inf where there is no path), e.g. a planner's
+        `travel_matrix` or the env's travel table.
+    slot_seconds : float
+    travel_cost_per_second : float
+    """
+
+    def __init__(
+        self,
+        forecast: Forecast,
+        travel: np.ndarray,
+        slot_seconds: float,
+        travel_cost_per_second: float = 0.0,
+    ):
+        n = people_table(forecast).shape[0]
+        travel = np.asarray(travel, dtype=np.float64)
+        if travel.shape != (n, n):
+            raise ValueError(f"travel must have shape ({n}, {n}), got {travel.shape}")
+        if np.isnan(travel).any() or (travel < 0).any():
+            raise ValueError("travel must hold non-negative seconds (inf for no path)")
+        if not (np.isfinite(slot_seconds) and slot_seconds > 0):
+            raise ValueError(f"slot_seconds must be positive, got {slot_seconds!r}")
+        if not (np.isfinite(travel_cost_per_second) and travel_cost_per_second >= 0):
+            raise ValueError(f"travel_cost_per_second must be >= 0, got {travel_cost_per_second!r}")
+        self.forecast = forecast
+        self.travel = travel
+        self.slot_seconds = float(slot_seconds)
+        self.travel_cost = float(travel_cost_per_second)
+
+    def slot_values(self, slot_start: float) -> np.ndarray:
+        """(n_nodes, n_nodes): the slot's worth of going from u (row) to v (column);
+        -inf where v cannot be reached.
+        """
+        slot = self.slot_seconds
+        reachable = np.isfinite(self.travel)
+        arrival = slot_start + np.minimum(np.where(reachable, self.travel, slot), slot)
+        v = np.arange(self.travel.shape[0])[None, :]
+        served = people_integral(self.forecast, v, slot_start + slot)
+        served = (served - people_integral(self.forecast, v, arrival)) / slot
+        value = served - self.travel_cost * np.where(reachable, self.travel, 0.0)
+        return np.where(reachable, value, -np.inf)
+
+    def plan(self, start_node: int, shift_start: float, n_slots: int) -> np.ndarray:
+        """The place of each of `n_slots` slots from `shift_start`, starting at `start_node`."""
+        n = self.travel.shape[0]
+        if isinstance(n_slots, bool) or not isinstance(n_slots, int | np.integer) or n_slots < 1:
+            raise ValueError(f"n_slots must be a positive integer, got {n_slots!r}")
+        if not 0 <= start_node < n:
+            raise ValueError(f"start_node must be a node index in 0..{n - 1}, got {start_node!r}")
+        best = np.full(n, -np.inf)
+        best[start_node] = 0.0
+        came_from = np.empty((n_slots, n), dtype=np.int64)
+        for k in range(n_slots):
+            total = best[:, None] + self.slot_values(shift_start + k * self.slot_seconds)
+            came_from[k] = np.argmax(total, axis=0)
+            best = total[came_from[k], np.arange(n)]
+        places = np.empty(n_slots, dtype=np.int64)
+        places[-1] = int(np.argmax(best))
+        for k in range(n_slots - 1, 0, -1):
+            places[k - 1] = came_from[k, places[k]]
+        return places
+
+
+def travel_matrix(planner: TimeDependentPlanner, t: float) -> np.ndarray:
+    """(n_nodes, n_nodes) planned seconds from every node to every node leaving at t."""
+    n = planner.arrays.n_nodes
+    return np.stack([planner.arrival_times(u, t) for u in range(n)]) - float(t)
 
 
 def static_best_placement(world: World, candidates: Sequence | None = None) -> GreedyPlacement:

@@ -10,9 +10,16 @@ import pytest
 import chronoenv.envs  # noqa: F401  (registers the envs)
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeGrid
-from planners.agents import NavigationAgent, PlacementAgent, RouteFollower, SearchAgent
+from planners.agents import (
+    NavigationAgent,
+    PlaceAgent,
+    RouteFollower,
+    SearchAgent,
+    ShiftAgent,
+    TerminalAgent,
+)
 from planners.oracle import oracle_planner
-from planners.placement import GreedyPlacement
+from planners.placement import GreedyPlacement, RandomPlacement, ShiftPlanner, travel_matrix
 from planners.search import SearchPolicy
 from planners.static import static_planner
 from planners.td_dijkstra import TimeDependentPlanner
@@ -105,53 +112,58 @@ def test_the_agent_waits_when_the_plan_waits():
         agent.act(np.zeros(3), {"sim_time": 60.0, "action_mask": np.ones(2)})
 
 
-def step_on(planner: TimeDependentPlanner, node: int, action: int, t: float) -> tuple[int, float]:
-    """A deterministic stand-in env: an edge action moves along it, the last action waits."""
-    arrays = planner.arrays
-    if action < arrays.out_degree[node]:
-        slot = arrays.indptr[node] + action
-        return int(arrays.targets[slot]), t + float(planner.tables.cost[0, slot])
-    return node, t + 60.0
+def place_env(env_id: str, module: str, config: dict):
+    pytest.importorskip(module)
+    return gym.make(env_id, config=config)
 
 
-def star_with_people(people) -> tuple[TimeDependentPlanner, Forecast]:
-    graph = nx.DiGraph()
-    for leaf, _ in zip("ABC", people[1:], strict=True):
-        graph.add_edge("hub", leaf)
-        graph.add_edge(leaf, "hub")
-    m = graph.number_of_edges()
-    forecast = Forecast(
-        TimeGrid(0.0, 3600.0, 1),
-        np.ones((m, 1)),
-        np.full((m, 1), 10.0),
-        np.array(people, dtype=float)[:, None],
-        "people",
+def run_place_episode(env, agent, seed):
+    obs, info = env.reset(seed=seed)
+    done, total = False, 0.0
+    while not done:
+        action = agent.act(obs, info)
+        assert info["action_mask"][action], "the agent took a masked action"
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        done = terminated or truncated
+    return total, terminated
+
+
+def test_terminal_and_shift_agents_in_the_info_terminal_env():
+    env = place_env(
+        "chronoenv/InfoTerminal-v0", "chronoenv.envs.info_terminal", {"predictor": "oracle"}
     )
-    return TimeDependentPlanner(graph, forecast), forecast
+    world, forecast = env.unwrapped.world, env.unwrapped.forecast
+    slot, n_slots = 1800.0, 20  # the env's defaults: 30-minute slots over a 10-hour shift
+    travel = travel_matrix(static_planner(world), world.split_time)
+    agents = {
+        "greedy": TerminalAgent(GreedyPlacement(forecast, window=slot)),
+        "shift": ShiftAgent(ShiftPlanner(forecast, travel, slot, 1 / 600), n_slots),
+        "stay": TerminalAgent(RandomPlacement([0], np.random.default_rng(0))),
+    }
+    totals = {
+        name: [run_place_episode(env, agent, seed)[0] for seed in range(4)]
+        for name, agent in agents.items()
+    }
+    # Knowing where people will be pays: both beat a terminal parked at node 0.
+    assert np.mean(totals["greedy"]) > np.mean(totals["stay"])
+    assert np.mean(totals["shift"]) > np.mean(totals["stay"])
+    env.close()
 
 
-def test_search_agent_visits_the_places_in_the_planned_order():
-    planner, forecast = star_with_people([0.0, 1.0, 3.0, 2.0])  # hub, A, B, C
-    policy = SearchPolicy(planner, forecast)
-    agent = SearchAgent(policy, ["A", "B", "C"])
-    node, t, visited = 0, 0.0, []
-    for _ in range(20):
-        mask = np.ones(planner.arrays.out_degree.max() + 1)
-        action = agent.act({"node": node}, {"sim_time": t, "action_mask": mask})
-        node, t = step_on(planner, node, action, t)
-        if planner.arrays.nodes[node] != "hub" and node not in visited:
-            visited.append(node)
-    assert [planner.arrays.nodes[v] for v in visited] == ["B", "C", "A"]
-    agent.reset()
-    assert agent.remaining is None
+def test_search_agent_in_the_person_search_env():
+    env = place_env(
+        "chronoenv/PersonSearch-v0", "chronoenv.envs.person_search", {"predictor": "oracle"}
+    )
+    world, forecast = env.unwrapped.world, env.unwrapped.forecast
+    agent = SearchAgent(SearchPolicy(static_planner(world), forecast))
+    found = [run_place_episode(env, agent, seed)[1] for seed in range(6)]
+    # Believing the truth's presence, the person is found in every episode.
+    assert all(found)
+    env.close()
 
 
-def test_placement_agent_goes_to_the_chosen_place_and_stays():
-    planner, forecast = star_with_people([0.0, 1.0, 3.0, 2.0])
-    agent = PlacementAgent(GreedyPlacement(forecast), planner)
-    node, t = 1, 0.0  # at A; the most people are at B
-    for _ in range(5):
-        mask = np.ones(planner.arrays.out_degree.max() + 1)
-        action = agent.act({"node": node}, {"sim_time": t, "action_mask": mask})
-        node, t = step_on(planner, node, action, t)
-    assert planner.arrays.nodes[node] == "B"
+def test_place_agents_replace_a_masked_place():
+    assert PlaceAgent.valid_place(2, 0, [1, 1, 0]) == 0
+    assert PlaceAgent.valid_place(2, 0, [0, 1, 0]) == 1
+    assert PlaceAgent.valid_place(1, 0, [0, 1, 0]) == 1

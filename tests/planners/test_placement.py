@@ -3,6 +3,8 @@ upper bound of every policy on the truth."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,7 @@ from planners.placement import (
     GreedyPlacement,
     RandomPlacement,
     RoulettePlacement,
+    ShiftPlanner,
     binary_entropy,
     oracle_placement,
     presence_probability,
@@ -126,3 +129,55 @@ def test_no_policy_meets_more_people_than_the_oracle(world):
         assert (met[name] <= best + 1e-12).all()
     # a forecast of the daily rhythm helps: greedy meets more people than a random terminal
     assert met["greedy"].sum() > met["random"].sum()
+
+
+def shift_value(people, step, travel, slot, cost, start_node, shift_start, places) -> float:
+    """A sequence's worth, integrating the people step function second by second (exact for
+    the integer times used here): served person-seconds after arrival / slot - cost * travel.
+    """
+    people = np.asarray(people, dtype=float)
+    total, at = 0.0, start_node
+    for k, place in enumerate(places):
+        if not np.isfinite(travel[at][place]):
+            return -np.inf
+        t0 = shift_start + k * slot
+        seconds = np.arange(t0 + min(travel[at][place], slot), t0 + slot) + 0.5
+        bins = np.clip((seconds // step).astype(int), 0, people.shape[1] - 1)
+        total += people[place, bins].sum() / slot - cost * travel[at][place]
+        at = place
+    return total
+
+
+def test_shift_planner_by_hand():
+    # Node 1 has 3 people, node 0 one; going there takes half a 100 s slot.
+    forecast = people_forecast([[1.0, 1.0], [3.0, 3.0]], step=100.0)
+    travel = np.array([[0.0, 50.0], [50.0, 0.0]])
+    plan = ShiftPlanner(forecast, travel, 100.0).plan(0, 0.0, 3)
+    np.testing.assert_array_equal(plan, [1, 1, 1])  # worth 1.5 + 3 + 3 against 3 for staying
+    # A travel cost of 0.1 per second (5 per trip: 1.5 - 5 + 3 + 3 < 3) makes it not worth it.
+    np.testing.assert_array_equal(
+        ShiftPlanner(forecast, travel, 100.0, 0.1).plan(0, 0.0, 3), [0, 0, 0]
+    )
+    with pytest.raises(ValueError, match="travel"):
+        ShiftPlanner(forecast, np.zeros((3, 3)), 100.0)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_shift_planner_equals_brute_force_over_every_sequence(seed):
+    rng = np.random.default_rng(seed)
+    n, n_slots, slot, step = 3, 4, 100.0, 50.0
+    people = rng.integers(0, 5, (n, 10)).astype(float)
+    travel = rng.integers(10, 150, (n, n)).astype(float)
+    np.fill_diagonal(travel, 0.0)
+    travel[0, 2] = np.inf  # no path from 0 to 2
+    forecast = people_forecast(people, step=step)
+    cost = 0.01
+    plan = ShiftPlanner(forecast, travel, slot, cost).plan(1, 20.0, n_slots)
+    values = [
+        shift_value(people, step, travel, slot, cost, 1, 20.0, places)
+        for places in itertools.product(range(n), repeat=n_slots)
+    ]
+    got = shift_value(people, step, travel, slot, cost, 1, 20.0, plan)
+    assert got == pytest.approx(max(values))
+    greedy = GreedyPlacement(forecast, window=slot).choose(20.0 + slot * np.arange(n_slots))
+    assert got >= shift_value(people, step, travel, slot, cost, 1, 20.0, greedy) - 1e-12
