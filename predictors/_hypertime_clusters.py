@@ -24,20 +24,18 @@ _KMEANS_ITERATIONS = 100
 _EM_TOLERANCE = 1e-6  # change of the mean log-likelihood per event that ends EM
 
 
-def wrap_angles(angle: np.ndarray) -> np.ndarray:
-    """Angles reduced to [-pi, pi]."""
-    return angle - (2 * np.pi) * np.rint(angle / (2 * np.pi))
-
-
 def angular_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The signed angle from b to a on the unit circle, in [-pi, pi]."""
-    return wrap_angles(a - b)
+    delta = a - b
+    return delta - (2 * np.pi) * np.rint(delta / (2 * np.pi))
 
 
 def differences(points: np.ndarray, centres: np.ndarray, n_value_dims: int) -> np.ndarray:
     """Hypertime difference of every point (n, d) from every centre (k, d): (k, n, d)."""
-    delta = points[None, :, :] - centres[:, None, :]
-    delta[..., n_value_dims:] = wrap_angles(delta[..., n_value_dims:])
+    nv = n_value_dims
+    delta = np.empty((centres.shape[0], points.shape[0], points.shape[1]))
+    delta[..., :nv] = points[None, :, :nv] - centres[:, None, :nv]
+    delta[..., nv:] = angular_difference(points[None, :, nv:], centres[:, None, nv:])
     return delta
 
 

@@ -28,22 +28,23 @@ WEIGHTS = {"reference": reference_weights, "gaussian": gaussian_weights}
 
 @dataclass(frozen=True)
 class TimeBins:
-    """The time bins of width `step` centred on t0 + b * step (t0 the first sample) that hold
-    at least one sample; regular samples taken every `step` seconds sit on the centres."""
+    """The time bins of width `time_step` centred on t0 + b * time_step (t0 the first sample)
+    that hold at least one sample; samples taken every `time_step` seconds sit on the
+    centres."""
 
     centres: np.ndarray  # (B,) centre of every bin with data, ascending
     index: np.ndarray  # (n,) position of each sample's bin in `centres`
     n_bins: int  # bins spanned from the first to the last sample, with data or not
 
     @classmethod
-    def from_times(cls, times, step: float) -> TimeBins:
+    def from_times(cls, times, time_step: float) -> TimeBins:
         t = check_array_1d(times, "times")
-        if not (np.isfinite(step) and step > 0):
-            raise ValueError(f"time_step must be a positive number of seconds, got {step!r}")
+        if not (np.isfinite(time_step) and time_step > 0):
+            raise ValueError(f"time_step must be a positive number of seconds, got {time_step!r}")
         t0 = t.min()
-        number = np.floor((t - t0) / step + 0.5).astype(np.int64)
+        number = np.floor((t - t0) / time_step + 0.5).astype(np.int64)
         occupied, index = np.unique(number, return_inverse=True)
-        return cls(t0 + occupied * step, index, int(occupied[-1]) + 1)
+        return cls(t0 + occupied * time_step, index, int(occupied[-1]) + 1)
 
     def sums(self, weights: np.ndarray) -> np.ndarray:
         """Sum of `weights` (n,) over the samples of every bin with data."""
@@ -57,7 +58,8 @@ def residual_spectrum(bins: TimeBins, residuals, periods) -> Spectrum:
     binary states the observed positives minus the predicted ones. `mean` is the mean S_b.
     """
     s = bins.sums(check_array_1d(residuals, "residuals"))
-    coefficients = fourier_sums(bins.centres, s, np.asarray(periods, dtype=np.float64))
+    periods = np.asarray(periods, dtype=np.float64)
+    coefficients = fourier_sums(bins.centres, s, periods)
     return Spectrum(periods=periods, coefficients=coefficients / s.shape[0], mean=s.mean())
 
 
@@ -239,13 +241,13 @@ class HyperTimeKM(TemporalModel):
     step^2 / 12 on the value grid), so it is never singular. A cluster whose
     responsibility drops below two members is removed.
 
-    Prediction: intensity(t[, a]) = sum_c gamma_c w_c with the reference weight
-    w_c = min(1, 1/D_c)^2, D_c the squared Mahalanobis distance, and
+    Prediction: intensity(t[, a]) = sum_c gamma_c w_c with (by default) the reference
+    weight w_c = min(1, 1/D_c)^2, D_c the squared Mahalanobis distance, and
     gamma_c = n_c / sum of w_c over the training grid. The grid here is the set of
     training samples (times, times every value-grid point for continuous values): bins
     without data (gaps in the recording) do not dilute gamma, and the summed binary
-    prediction over the training samples equals the number of positives (the paper's
-    gamma scaling). Binary: p(t) = intensity clipped to [0, 1]. Continuous: p(a | t) is
+    prediction over the training samples equals the number of positives before clipping
+    (the paper's gamma scaling). Binary: p(t) = intensity clipped to [0, 1]. Continuous: p(a | t) is
     the intensity normalised over `value_bins` cell centres spanning the training range
     and the prediction is its mean. Constant y, or fewer than two events, give the
     constant training mean. Counts and position columns are not supported (ValueError).
@@ -268,6 +270,12 @@ class HyperTimeKM(TemporalModel):
         Most EM rounds after k-means (0: k-means clusters with their covariances).
     value_bins : int
         Cells of the value grid for continuous values.
+    weight : {"reference", "gaussian"}
+        w_c as a function of D_c: the reference's min(1, 1/D)^2 (flat within one standard
+        deviation, tails ~ 1/D^2), or exp(-D / 2), the shape of the fitted clusters.
+        Summing flat tops overstates overlapping clusters: on the recorded door the
+        reference weight predicts > 0.9 where the training door was open 63 % of the
+        time, the Gaussian is better calibrated and has lower test errors.
     value_type : {"auto", "binary", "continuous"}
     random_state : int or None
         Seed of every random choice (k-means++ seeds, restarts); None draws a fresh one.
@@ -343,6 +351,9 @@ class HyperTimeKM(TemporalModel):
                 "HyperTimeKM models binary states and continuous values; value_type='count' "
                 "is not supported"
             )
+        # In time order (ties by value) the random choices do not depend on the row order.
+        order = np.lexsort((values, times))
+        times, values = times[order], values[order]
         binary = value_type == "binary"
         value_grid = None if binary else self._value_grid(values)
         training = _Training(

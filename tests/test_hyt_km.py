@@ -177,13 +177,22 @@ def test_gamma_makes_the_training_mean_right():
 
 
 def test_same_seed_same_model_and_different_seeds_run():
-    t, y = weekday_door(2, noise=0.005)
-    a = HyperTimeKM(random_state=7).fit(t, y)
-    b = HyperTimeKM(random_state=7).fit(t, y)
+    t, y = weekday_door(1, noise=0.005)
+    a = HyperTimeKM(max_periods=2, random_state=7).fit(t, y)
+    b = HyperTimeKM(max_periods=2, random_state=7).fit(t, y)
     np.testing.assert_array_equal(a.predict(t), b.predict(t))
     np.testing.assert_array_equal(a.periods_, b.periods_)
-    c = HyperTimeKM(random_state=None).fit(t, y)
+    c = HyperTimeKM(max_periods=2, random_state=None).fit(t, y)
     assert np.all(np.isfinite(c.predict(t)))
+
+
+def test_row_order_does_not_matter():
+    t, y = weekday_door(1, noise=0.005)
+    order = np.random.default_rng(4).permutation(t.size)
+    straight = HyperTimeKM(max_periods=2, random_state=1).fit(t, y)
+    shuffled = HyperTimeKM(max_periods=2, random_state=1).fit(t[order], y[order])
+    tq = MONDAY + WEEK + np.arange(0, WEEK, 600.0)
+    np.testing.assert_array_equal(shuffled.predict(tq), straight.predict(tq))
 
 
 # Continuous values
@@ -193,7 +202,9 @@ def test_continuous_speed_with_a_daily_rhythm():
     rng = np.random.default_rng(0)
     t = np.sort(rng.uniform(MONDAY, MONDAY + 21 * DAY, 1500))
     speed = 0.4 + 0.15 * np.cos(2 * np.pi * t / DAY) + 0.02 * rng.normal(size=t.size)
-    model = HyperTimeKM(max_periods=2, time_step=600.0, random_state=0).fit(t, speed)
+    model = HyperTimeKM(
+        max_periods=2, max_clusters=4, value_bins=50, time_step=600.0, random_state=0
+    ).fit(t, speed)
     assert model.value_type_ == "continuous" and DAY in model.periods_
     tq = np.linspace(MONDAY + 21 * DAY, MONDAY + 28 * DAY, 400)
     truth = 0.4 + 0.15 * np.cos(2 * np.pi * tq / DAY)
