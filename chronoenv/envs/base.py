@@ -12,6 +12,7 @@ import math
 import weakref
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -154,6 +155,42 @@ def expected_travel_times(world: World) -> np.ndarray:
     return derived(world, "travel times", build)
 
 
+@dataclass(frozen=True, eq=False)
+class PlaceTables:
+    """The tables of tasks that move between places (nodes) by expected travel times.
+
+    `travel[m, n]`: seconds from node m to n (`expected_travel_times`, inf where no path);
+    `mask[m]`: the nodes reachable from m (itself included), int8; `people_obs[b]`: the
+    forecast people per node in bin b divided by `people_scale`, the forecast's largest
+    value, so in [0, 1] (float32). Read-only.
+    """
+
+    forecast: Forecast
+    travel: np.ndarray  # (n_nodes, n_nodes) float64
+    mask: np.ndarray  # (n_nodes, n_nodes) int8
+    people_obs: np.ndarray  # (n_bins, n_nodes) float32
+    people_scale: float
+
+    @classmethod
+    def of(cls, world: World, forecast: Forecast) -> PlaceTables:
+        if forecast.people is None:
+            raise ValueError(f"world {world.name!r} has no people process for this task")
+        tables = derived(world, ("place tables", id(forecast)), lambda: cls._build(world, forecast))
+        return tables if tables.forecast is forecast else cls._build(world, forecast)
+
+    @classmethod
+    def _build(cls, world: World, forecast: Forecast) -> PlaceTables:
+        travel = expected_travel_times(world)
+        scale = float(forecast.people.max()) or 1.0
+        people_obs = (forecast.people.T / scale).astype(np.float32)
+        mask = np.isfinite(travel).astype(np.int8)
+        return cls(forecast, travel, readonly(mask), readonly(people_obs), scale)
+
+    def travel_obs(self, scale: float) -> np.ndarray:
+        """travel / scale clipped to [0, 1] (1 where there is no path), float32, read-only."""
+        return readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
+
+
 def time_option(value, clock: ActClock, name: str = "start_time") -> float:
     """A start time option: a finite unix time inside the act part, else ValueError."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
@@ -285,6 +322,11 @@ class ChronoEnv(gym.Env):
     @staticmethod
     def _info(sim_time: float, duration: float, mask: np.ndarray) -> dict:
         return {"sim_time": sim_time, "duration": duration, "action_mask": mask}
+
+
+def utc_label(t: float) -> str:
+    """A unix time as a short UTC label for titles, e.g. "Mon 2024-01-15 09:30"."""
+    return datetime.fromtimestamp(t, UTC).strftime("%a %Y-%m-%d %H:%M")
 
 
 def positive_number(config: Mapping, key: str) -> float:

@@ -20,6 +20,7 @@ from chronoenv.envs.base import (
     positive_number,
     readonly,
     time_option,
+    utc_label,
 )
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
@@ -28,25 +29,37 @@ WAIT = -1  # slot_edge entry of the wait action
 INVALID = -2  # slot_edge entry of a slot beyond the node's out-degree
 CHUNK_CELLS = 1440  # truth cells drawn at once: a day of world-clock minutes
 START_OPTIONS = ("start_time", "start_node", "goal")
+OUTCOMES = ("moved", "failed", "waited", "invalid", "reset")
+MOVED, FAILED, WAITED, INVALID_ACTION, RESET = range(len(OUTCOMES))
 
 
 @dataclass(frozen=True, eq=False)
 class TopoNavLayout:
-    """The fixed arrays of TopoNav on a world and forecast (shared by every env on them).
+    """The fixed arrays of TopoNav on a world, forecast and clock (shared by their envs).
 
     Action a at node n takes edge `slot_edge[n, a]`: the a-th outgoing edge of n in the
     world's edge order; the last action waits (WAIT); slots beyond n's out-degree are
-    INVALID. `success_obs[n, b]` and `duration_obs[n, b]` are the forecast of bin b for n's
-    slots (0 beyond the degree); durations are divided by `duration_scale`, the forecast's
-    largest duration, so they lie in [0, 1]. All arrays are read-only.
+    INVALID. `column[n, a]` is the action's column in the truth tables (`EdgeTruth`): the
+    edge, or n_edges (stay in place) for waiting and invalid actions; `stay_outcome[n, a]`
+    the outcome code when the robot does not move (FAILED, WAITED or INVALID_ACTION).
+    `success_obs[n, b]` and `duration_obs[n, b]` are the forecast of bin b for n's slots
+    (0 beyond the degree), durations divided by `duration_scale` (the forecast's largest
+    duration) into [0, 1]; `bin_of_cell[c]` is the forecast bin of clock cell c. All arrays
+    are read-only.
     """
 
+    forecast: Forecast
     n_nodes: int
+    n_edges: int
     max_degree: int
     slot_edge: np.ndarray  # (n_nodes, n_actions) int64
+    column: np.ndarray  # (n_nodes, n_actions) int64
+    stay_outcome: np.ndarray  # (n_nodes, n_actions) int64
     mask: np.ndarray  # (n_nodes, n_actions) int8
-    edge_target: np.ndarray  # (n_edges,) int64
+    edge_target: np.ndarray  # (n_edges + 1,) int64; the stay column's entry is unused (0)
     reachable: tuple[np.ndarray, ...]  # per node: the other nodes a path leads to
+    start_nodes: np.ndarray  # the nodes that reach another node
+    bin_of_cell: np.ndarray  # (clock.count,) int64
     success_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
     duration_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
     duration_scale: float
@@ -56,42 +69,52 @@ class TopoNavLayout:
         return self.max_degree + 1
 
     @classmethod
-    def of(cls, world: World, forecast: Forecast) -> TopoNavLayout:
+    def of(cls, world: World, forecast: Forecast, clock: ActClock) -> TopoNavLayout:
         key = ("topo nav layout", id(forecast))
-        return derived(world, key, lambda: cls._build(world, forecast))
+        layout = derived(world, key, lambda: cls._build(world, forecast, clock))
+        return layout if layout.forecast is forecast else cls._build(world, forecast, clock)
 
     @classmethod
-    def _build(cls, world: World, forecast: Forecast) -> TopoNavLayout:
-        n_nodes = len(world.nodes)
+    def _build(cls, world: World, forecast: Forecast, clock: ActClock) -> TopoNavLayout:
+        n_nodes, n_edges = len(world.nodes), len(world.edges)
         source = np.array([world.node_index[u] for u, _ in world.edges])
         target = np.array([world.node_index[v] for _, v in world.edges])
         degree = np.bincount(source, minlength=n_nodes)
         max_degree = int(degree.max())
         # Edges sorted by source (stable: the world's order within a node) fill the slots.
         order = np.argsort(source, kind="stable")
-        rank = np.arange(order.shape[0]) - np.repeat(np.cumsum(degree) - degree, degree)
+        rank = np.arange(n_edges) - np.repeat(np.cumsum(degree) - degree, degree)
         slot_edge = np.full((n_nodes, max_degree + 1), INVALID, dtype=np.int64)
         slot_edge[source[order], rank] = order
         slot_edge[:, max_degree] = WAIT
+        moves = slot_edge >= 0
+        stay_outcome = np.select(
+            [moves, slot_edge == WAIT], [FAILED, WAITED], INVALID_ACTION
+        ).astype(np.int64)
         scale = float(forecast.duration.max()) or 1.0
         edges = slot_edge[:, :max_degree]
         has = edges >= 0
-        bins = forecast.grid.count
-        success_obs = np.zeros((n_nodes, bins, max_degree), dtype=np.float32)
+        success_obs = np.zeros((n_nodes, forecast.grid.count, max_degree), dtype=np.float32)
         duration_obs = np.zeros_like(success_obs)
         success_obs.transpose(0, 2, 1)[has] = forecast.success[edges[has]]
         duration_obs.transpose(0, 2, 1)[has] = forecast.duration[edges[has]] / scale
         graph = nx.DiGraph()
         graph.add_nodes_from(range(n_nodes))
         graph.add_edges_from(zip(source.tolist(), target.tolist(), strict=True))
-        reachable = tuple(np.array(sorted(nx.descendants(graph, n))) for n in range(n_nodes))
+        reachable = [np.array(sorted(nx.descendants(graph, n)), dtype=np.int64) for n in graph]
         return cls(
+            forecast=forecast,
             n_nodes=n_nodes,
+            n_edges=n_edges,
             max_degree=max_degree,
             slot_edge=readonly(slot_edge),
+            column=readonly(np.where(moves, slot_edge, n_edges)),
+            stay_outcome=readonly(stay_outcome),
             mask=readonly((slot_edge != INVALID).astype(np.int8)),
-            edge_target=readonly(target),
-            reachable=tuple(readonly(r.astype(np.int64)) for r in reachable),
+            edge_target=readonly(np.append(target, 0)),
+            reachable=tuple(readonly(r) for r in reachable),
+            start_nodes=readonly(np.flatnonzero([r.size > 0 for r in reachable])),
+            bin_of_cell=readonly(forecast.grid.index(clock.times, clip=True)),
             success_obs=readonly(success_obs),
             duration_obs=readonly(duration_obs),
             duration_scale=scale,
@@ -116,19 +139,22 @@ class EdgeTruth:
 
     For every world-clock cell of the act part and every edge, the (success, duration) that
     `World.traverse` answers for an attempt in that cell (asked at `ActClock.times`), drawn
-    from the robot's rng a day of cells (CHUNK_CELLS) at a time, when an attempt first needs
+    from the robot's rng a day of cells (CHUNK_CELLS) at a time, when a step first needs
     it. Look-ups are then O(1) array reads. An attempt in a cell is answered by the cell's
     draw: the state of an edge holds for a clock cell (a minute), and repeated attempts in
-    one cell share it. `forget` drops a robot's draws (on a reset with a seed).
+    one cell share it. A last column (index n_edges) answers "stay": no move, taking
+    `wait_seconds`. `forget` drops a robot's draws (on a reset with a seed).
     """
 
-    def __init__(self, world: World, clock: ActClock, n_robots: int):
+    def __init__(self, world: World, clock: ActClock, n_robots: int, wait_seconds: float):
         self.world = world
         self.clock = clock
+        self.wait_seconds = wait_seconds
         n_chunks = -(-clock.count // CHUNK_CELLS)
+        columns = len(world.edges) + 1
         # np.zeros maps pages lazily: memory grows with the cells a robot has visited.
-        self.success = np.zeros((n_robots, clock.count, len(world.edges)), dtype=bool)
-        self.duration = np.zeros((n_robots, clock.count, len(world.edges)))
+        self.success = np.zeros((n_robots, clock.count, columns), dtype=bool)
+        self.duration = np.zeros((n_robots, clock.count, columns))
         self.filled = np.zeros((n_robots, n_chunks), dtype=bool)
         self._edges = np.arange(len(world.edges))[None, :]
 
@@ -139,8 +165,9 @@ class EdgeTruth:
         """Draw the robot's truth for the cells of `chunk` from `rng`."""
         cells = slice(chunk * CHUNK_CELLS, min((chunk + 1) * CHUNK_CELLS, self.clock.count))
         success, duration = self.world.traverse(self._edges, self.clock.times[cells, None], rng)
-        self.success[robot, cells] = success
-        self.duration[robot, cells] = duration
+        self.success[robot, cells, :-1] = success
+        self.duration[robot, cells, :-1] = duration
+        self.duration[robot, cells, -1] = self.wait_seconds
         self.filled[robot, chunk] = True
 
 
@@ -195,8 +222,7 @@ def episode_start(
     if "start_node" in options:
         start = node_option(world, options["start_node"], "start_node")
     else:
-        starts = [n for n in range(layout.n_nodes) if layout.reachable[n].size]
-        start = starts[int(u_start * len(starts))]
+        start = int(layout.start_nodes[int(u_start * layout.start_nodes.size)])
     reachable = layout.reachable[start]
     if "goal" in options:
         goal = node_option(world, options["goal"], "goal")
@@ -212,6 +238,11 @@ def episode_start(
             raise ValueError(f"no node can be reached from the start node {world.nodes[start]!r}")
         goal = int(reachable[int(u_goal * reachable.size)])
     return start_time, start, goal
+
+
+def episode_deadline(start_time: float, clock: ActClock, settings: TopoNavSettings) -> float:
+    """When an episode started at `start_time` is truncated: its budget or the act part's end."""
+    return min(start_time + settings.time_budget, clock.end)
 
 
 def check_topo_nav(world: World, clock: ActClock, settings: TopoNavSettings) -> None:
@@ -282,19 +313,19 @@ class TopoNavEnv(ChronoEnv):
         super().__init__(config, render_mode)
         self.settings = TopoNavSettings.from_config(self.config)
         check_topo_nav(self.world, self.clock, self.settings)
-        self.layout = TopoNavLayout.of(self.world, self.forecast)
+        self.layout = TopoNavLayout.of(self.world, self.forecast, self.clock)
         self.action_space = spaces.Discrete(self.layout.n_actions)
         self.observation_space = self.layout.observation_space()
-        self.truth = EdgeTruth(self.world, self.clock, n_robots=1)
+        self.truth = EdgeTruth(self.world, self.clock, 1, self.settings.wait_seconds)
         # The step's hot path reads Python lists and bound arrays rather than attributes.
-        self._slot_edge = self.layout.slot_edge.tolist()
+        self._column = self.layout.column.tolist()
+        self._stay_outcome = self.layout.stay_outcome.tolist()
         self._edge_target = self.layout.edge_target.tolist()
+        self._bin_of_cell = self.layout.bin_of_cell.tolist()
         self._success, self._duration = self.truth.success[0], self.truth.duration[0]
         self._filled = self.truth.filled[0]
-        self._bin_start, self._bin_step = self.forecast.grid.start, self.forecast.grid.step
-        self._last_bin = self.forecast.grid.count - 1
-        self._time = float("inf")
-        self._node = self._goal = self._start_time = self._steps = 0
+        self._time, self._deadline = 0.0, -np.inf
+        self._node = self._goal = self._steps = 0
         self._mask = self.layout.mask[0]
 
     @classmethod
@@ -314,7 +345,7 @@ class TopoNavEnv(ChronoEnv):
         options = self._options(options, START_OPTIONS)
         if seed is not None:
             self.truth.forget(0)
-        self._start_time, self._node, self._goal = episode_start(
+        start_time, self._node, self._goal = episode_start(
             self.world,
             self.layout,
             self.clock,
@@ -322,73 +353,64 @@ class TopoNavEnv(ChronoEnv):
             self.np_random.random(3),
             options,
         )
-        self._time = self._start_time
+        self._time = start_time
+        self._deadline = episode_deadline(start_time, self.clock, self.settings)
         self._steps = 0
         observation = self._observation()
-        info = self._info(self._time, 0.0, self._mask.copy())
-        info["outcome"] = "reset"
+        info = self._info(start_time, 0.0, self._mask.copy())
+        info["outcome"] = OUTCOMES[RESET]
         return observation, info
 
     def step(self, action):
         t = self._time
-        cell = int((t - self.clock.origin) // self.clock.step)
-        if not 0 <= cell < self.clock.count:
+        if not t < self._deadline:
             raise RuntimeError("step() outside an episode: call reset() first")
+        clock = self.clock
+        cell = int((t - clock.origin) // clock.step)
         a = int(action)
         if not 0 <= a <= self.layout.max_degree:
             raise ValueError(f"action {action!r} is not in {self.action_space}")
-        settings = self.settings
-        edge = self._slot_edge[self._node][a]
-        if edge >= 0:
-            chunk = cell // CHUNK_CELLS
-            if not self._filled[chunk]:
-                self.truth.fill(0, chunk, self.np_random)
-            duration = float(self._duration[cell, edge])
-            if self._success[cell, edge]:
-                self._node = self._edge_target[edge]
-                outcome = "moved"
-            else:
-                outcome = "failed"
-            reward = -settings.reward_scale * duration
+        chunk = cell // CHUNK_CELLS
+        if not self._filled[chunk]:
+            self.truth.fill(0, chunk, self.np_random)
+        node = self._node
+        column = self._column[node][a]
+        duration = float(self._duration[cell, column])
+        reward = -self.settings.reward_scale * duration
+        if self._success[cell, column]:
+            self._node = self._edge_target[column]
+            outcome = MOVED
         else:
-            duration = settings.wait_seconds
-            reward = -settings.reward_scale * duration
-            if edge == WAIT:
-                outcome = "waited"
-            else:
-                outcome = "invalid"
-                reward -= settings.invalid_action_penalty
+            outcome = self._stay_outcome[node][a]
+            if outcome == INVALID_ACTION:
+                reward -= self.settings.invalid_action_penalty
         t += duration
         self._time = t
         self._steps += 1
         terminated = self._node == self._goal
         truncated = not terminated and (
-            t - self._start_time >= settings.time_budget
-            or t >= self.clock.end
-            or self._steps >= settings.max_steps
+            t >= self._deadline or self._steps >= self.settings.max_steps
         )
         observation = self._observation()
         info = {
             "sim_time": t,
             "duration": duration,
             "action_mask": self._mask.copy(),
-            "outcome": outcome,
+            "outcome": OUTCOMES[outcome],
         }
         return observation, reward, terminated, truncated, info
 
     def _observation(self) -> dict:
-        t, node = self._time, self._node
-        b = int((t - self._bin_start) // self._bin_step)
-        if b > self._last_bin:
-            b = self._last_bin
-        cell = int((t - self.clock.origin) // self.clock.step)
-        if cell >= self.clock.count:
-            cell = self.clock.count - 1
+        node, clock = self._node, self.clock
+        cell = int((self._time - clock.origin) // clock.step)
+        if cell >= clock.count:
+            cell = clock.count - 1
+        b = self._bin_of_cell[cell]
         self._mask = mask = self.layout.mask[node]
         return {
             "node": node,
             "goal": self._goal,
-            "time": self.clock.features[cell].copy(),
+            "time": clock.features[cell].copy(),
             "edge_success": self.layout.success_obs[node, b].copy(),
             "edge_duration": self.layout.duration_obs[node, b].copy(),
             "action_mask": mask.copy(),
@@ -405,5 +427,5 @@ class TopoNavEnv(ChronoEnv):
             "edge_values": values,
             "robot": self._node,
             "goal": self._goal,
-            "title": f"{self.world.name}  t={t:.0f}  ({self.forecast.model})",
+            "title": f"{self.world.name}  {utc_label(t)}\n{self.forecast.model}",
         }

@@ -1,0 +1,144 @@
+"""PersonSearch on a tiny world with a person whose whereabouts are known; the synthetic person."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from chronoenv.data.synthetic import synthetic_world
+from chronoenv.envs.person_search import PersonSearchEnv, synthetic_person_world
+from chronoenv.processes import GriddedTraversal, GridTable
+from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid, seconds_of_week
+from chronoenv.world import World
+
+DAY, HOUR = 86400.0, 3600.0
+SPLIT = MONDAY_ORIGIN + DAY  # act part: Tuesday
+NINE, TEN, ELEVEN = SPLIT + 9 * HOUR, SPLIT + 10 * HOUR, SPLIT + 11 * HOUR
+
+
+def person_world() -> World:
+    """A - B - C both ways, 20 s per edge; the person is at C 09:00-10:00 and at B
+    10:00-11:00 on both days, away otherwise."""
+    graph = nx.DiGraph()
+    for name, x in (("A", 0.0), ("B", 10.0), ("C", 20.0)):
+        graph.add_node(name, pos=(x, 0.0))
+    for u, v in (("A", "B"), ("B", "A"), ("B", "C"), ("C", "B")):
+        graph.add_edge(u, v, length=10.0)
+    clock = TimeGrid(MONDAY_ORIGIN, 60.0, 2 * 1440)
+    hour = (clock.times % DAY) / HOUR
+    presence = np.zeros((3, clock.count))
+    presence[2, (hour >= 9) & (hour < 10)] = 1.0
+    presence[1, (hour >= 10) & (hour < 11)] = 1.0
+    duration = np.full((4, clock.count), 20.0)
+    no_attempts = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, bool))
+    traversal = GriddedTraversal(clock, np.ones_like(duration), duration, no_attempts, 0.0)
+    return World(
+        graph, (clock.start, clock.end), SPLIT, traversal, people=GridTable(clock, presence)
+    )
+
+
+WORLD = person_world()
+A, B, C = (WORLD.node_index[n] for n in "ABC")
+
+
+def env_at(t, node="A", **config):
+    env = PersonSearchEnv({"world": WORLD, "predictor": "oracle", **config})
+    return env, env.reset(seed=0, options={"start_time": t, "start_node": node})
+
+
+def test_visiting_the_persons_place_finds_them_and_costs_travel_and_look():
+    env, _ = env_at(NINE)
+    obs, reward, terminated, truncated, info = env.step(C)  # A -> B -> C: 40 s
+    assert terminated and not truncated and info["found"]
+    assert obs["node"] == C
+    assert info["duration"] == 40.0 + 30.0
+    assert reward == pytest.approx(-70.0 / 60)
+
+
+def test_a_wrong_place_costs_time_and_the_search_goes_on():
+    env, _ = env_at(TEN)
+    _, reward, terminated, truncated, info = env.step(C)  # they are at B now
+    assert not (terminated or truncated or info["found"])
+    assert reward == pytest.approx(-70.0 / 60)
+    _, reward, terminated, _, info = env.step(B)
+    assert terminated and info["sim_time"] == TEN + 70.0 + 20.0 + 30.0
+
+
+def test_looking_where_the_robot_stands_takes_only_the_look():
+    env, _ = env_at(NINE + 1800.0, node="C")
+    _, reward, terminated, _, info = env.step(C)
+    assert terminated and info["duration"] == 30.0
+    assert reward == pytest.approx(-0.5)
+
+
+def test_budget_truncates_a_fruitless_search():
+    env, _ = env_at(NINE, time_budget=100.0)
+    ends = [env.step(A)[2:4] for _ in range(4)]  # looks at A at 30, 60, 90, 120 s
+    assert ends == [(False, False)] * 3 + [(False, True)]
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(A)
+
+
+def test_observation_shows_forecast_presence_travel_and_time_since_each_visit():
+    env, (obs, _) = env_at(NINE)
+    np.testing.assert_allclose(obs["presence"], [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(obs["travel"], [0.0, 20 / 3600, 40 / 3600], atol=1e-7)
+    np.testing.assert_array_equal(obs["since_visit"], [1.0, 1.0, 1.0])
+    obs = env.step(A)[0]
+    np.testing.assert_allclose(obs["since_visit"], [30 / 3600, 1.0, 1.0], atol=1e-7)
+    assert env.observation_space.contains(obs)
+
+
+def test_drawn_starts_are_times_when_someone_is_present():
+    env = PersonSearchEnv({"world": WORLD, "predictor": "none"})
+    for seed in range(20):
+        _, info = env.reset(seed=seed)
+        assert NINE <= info["sim_time"] < ELEVEN
+
+
+def test_bad_options_and_config_raise():
+    env = PersonSearchEnv({"world": WORLD, "predictor": "none"})
+    with pytest.raises(ValueError, match="outside the act part"):
+        env.reset(options={"start_time": SPLIT - 1.0})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(options={"goal": "A"})
+    with pytest.raises(ValueError, match="look_seconds"):
+        PersonSearchEnv({"world": WORLD, "predictor": "none", "look_seconds": 0})
+    with pytest.raises(ValueError, match="no act-part time with someone present"):
+        PersonSearchEnv({"world": WORLD, "predictor": "none", "time_budget": 15.5 * HOUR})
+
+
+def test_synthetic_person_is_in_one_place_at_a_time_on_weekdays_only():
+    office = synthetic_world(n_rooms=4, weeks=2, learn_weeks=1)
+    world = synthetic_person_world(office, seed=3)
+    presence = world.people_table.values
+    assert presence.shape == (len(office.nodes), office.clock.count)
+    assert set(np.unique(presence)) == {0.0, 1.0}
+    assert presence.sum(axis=0).max() == 1.0
+    week_seconds = seconds_of_week(office.clock.times)
+    weekend = week_seconds >= 5 * DAY
+    night = (week_seconds % DAY < 7.5 * HOUR) | (week_seconds % DAY >= 18.5 * HOUR)
+    assert presence[:, weekend | night].sum() == 0
+    working = ~weekend & ((week_seconds % DAY >= 9.5 * HOUR) & (week_seconds % DAY < 16.5 * HOUR))
+    assert presence[:, working].sum(axis=0).min() == 1.0  # always somewhere in core hours
+    assert world.graph is office.graph and world.traversal is office.traversal
+    again = synthetic_person_world(synthetic_world(n_rooms=4, weeks=2, learn_weeks=1), seed=3)
+    np.testing.assert_array_equal(again.people_table.values, presence)
+    other = synthetic_person_world(office, seed=4)
+    assert not np.array_equal(other.people_table.values, presence)
+
+
+def test_default_world_is_the_synthetic_office_with_a_synthetic_person():
+    config = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
+    env = PersonSearchEnv({**config, "person_seed": 2})
+    assert env.world.name.endswith("+ person(seed=2)")
+    assert env.world.people_table.values.sum(axis=0).max() == 1.0
+    with pytest.raises(ValueError, match="person_seed"):
+        PersonSearchEnv({**config, "person_seed": "two"})
+
+
+def test_render_returns_an_rgb_frame():
+    env = PersonSearchEnv({"world": WORLD, "predictor": "none"}, render_mode="rgb_array")
+    env.reset(seed=0)
+    assert env.render().shape == (360, 480, 3)

@@ -1,0 +1,328 @@
+"""TopoNav on a tiny hand-made world whose truth is known, and on a small synthetic office."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import networkx as nx
+import numpy as np
+import pytest
+
+import chronoenv  # noqa: F401  (registers the ids)
+from chronoenv.envs.topo_nav import TopoNavEnv
+from chronoenv.processes import GriddedTraversal
+from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid
+from chronoenv.world import World
+
+DAY, WEEK = 86400.0, 604800.0
+SPLIT = MONDAY_ORIGIN + DAY  # learn part: Monday; act part: Tuesday
+ACT_END = SPLIT + DAY
+BLOCKED_MINUTES = 60  # A -> B fails in the act part's first hour
+AB_SECONDS, OTHER_SECONDS = 40.0, 20.0
+SMALL_OFFICE = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
+
+
+def tiny_world(dead_end: bool = False) -> World:
+    """A - B - C both ways (10 m edges); A -> B always fails in the act part's first hour.
+
+    Attempts take exactly 40 s on A -> B and 20 s elsewhere (no duration noise). With
+    `dead_end`, a node D with a single edge D -> A, so D is reached from nowhere.
+    """
+    graph = nx.DiGraph()
+    for name, x in (("A", 0.0), ("B", 10.0), ("C", 20.0)):
+        graph.add_node(name, pos=(x, 0.0))
+    for u, v in (("A", "B"), ("B", "A"), ("B", "C"), ("C", "B")):
+        graph.add_edge(u, v, length=10.0)
+    if dead_end:
+        graph.add_node("D", pos=(0.0, 10.0))
+        graph.add_edge("D", "A", length=10.0)
+    clock = TimeGrid(MONDAY_ORIGIN, 60.0, 2 * 1440)
+    edges = list(graph.edges)
+    success = np.ones((len(edges), clock.count))
+    duration = np.full(success.shape, OTHER_SECONDS)
+    ab = edges.index(("A", "B"))
+    success[ab, 1440 : 1440 + BLOCKED_MINUTES] = 0.0
+    duration[ab] = AB_SECONDS
+    no_attempts = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, bool))
+    traversal = GriddedTraversal(clock, success, duration, no_attempts, duration_noise=0.0)
+    return World(graph, (clock.start, clock.end), SPLIT, traversal, name="tiny")
+
+
+TINY = tiny_world()
+
+
+def tiny_env(**config) -> TopoNavEnv:
+    return TopoNavEnv({"world": TINY, "predictor": "none", **config})
+
+
+def start(env, t, node="A", goal="C"):
+    return env.reset(seed=0, options={"start_time": t, "start_node": node, "goal": goal})
+
+
+def test_failed_attempt_leaves_the_robot_in_place_and_costs_its_duration():
+    env = tiny_env()
+    start(env, SPLIT + 10.0)
+    obs, reward, terminated, truncated, info = env.step(0)  # A -> B, blocked
+    assert obs["node"] == TINY.node_index["A"]
+    assert info["outcome"] == "failed"
+    assert info["duration"] == AB_SECONDS
+    assert info["sim_time"] == SPLIT + 10.0 + AB_SECONDS
+    assert reward == pytest.approx(-AB_SECONDS / 60)
+    assert not terminated and not truncated
+
+
+def test_successful_moves_reach_the_goal_and_terminate():
+    env = tiny_env()
+    t0 = SPLIT + BLOCKED_MINUTES * 60 + 5.0
+    start(env, t0)
+    obs, reward, terminated, _, info = env.step(0)  # A -> B, open again
+    assert (obs["node"], info["outcome"], terminated) == (TINY.node_index["B"], "moved", False)
+    assert reward == pytest.approx(-AB_SECONDS / 60)
+    # B's outgoing edges in the world's order: B -> A (slot 0), B -> C (slot 1).
+    obs, reward, terminated, truncated, info = env.step(1)
+    assert obs["node"] == TINY.node_index["C"]
+    assert terminated and not truncated
+    assert info["sim_time"] == t0 + AB_SECONDS + OTHER_SECONDS
+
+
+def test_wait_and_invalid_actions_stay_and_cost_the_wait():
+    env = tiny_env(wait_seconds=90.0, invalid_action_penalty=2.5)
+    start(env, SPLIT + 10.0)
+    assert env.action_space.n == 3  # B and C have two outgoing edges, plus waiting
+    _, reward, _, _, info = env.step(2)
+    assert (info["outcome"], info["duration"], reward) == ("waited", 90.0, -1.5)
+    obs, reward, terminated, truncated, info = env.step(1)  # A has only one outgoing edge
+    assert obs["node"] == TINY.node_index["A"]
+    assert (info["outcome"], info["duration"]) == ("invalid", 90.0)
+    assert reward == pytest.approx(-1.5 - 2.5)
+    assert not terminated and not truncated
+    assert info["sim_time"] == SPLIT + 10.0 + 180.0
+
+
+def test_masks_mark_the_slots_of_the_node_degree():
+    env = tiny_env()
+    _, info = start(env, SPLIT + 10.0)
+    np.testing.assert_array_equal(info["action_mask"], [1, 0, 1])
+    np.testing.assert_array_equal(env.action_masks(), [True, False, True])
+    assert env.action_masks().dtype == bool
+    env.step(2)
+    env.reset(options={"start_time": SPLIT + 4000.0, "start_node": "B", "goal": "C"})
+    np.testing.assert_array_equal(env.action_masks(), [True, True, True])
+
+
+def test_masks_match_the_out_degree_on_the_synthetic_office():
+    env = TopoNavEnv(SMALL_OFFICE)
+    world, degree = env.world, env.layout.max_degree
+    for node in world.nodes:
+        env.reset(seed=1, options={"start_node": node, "goal": _other(world, node)})
+        mask = env.action_masks()
+        assert mask[:degree].sum() == world.graph.out_degree(node)
+        assert mask[degree]  # waiting is always valid
+        expected = [world.edges.index(e) for e in world.graph.out_edges(node)]
+        slots = env.layout.slot_edge[world.node_index[node], : len(expected)]
+        np.testing.assert_array_equal(slots, expected)
+
+
+def _other(world, node):
+    return next(n for n in world.nodes if n != node)
+
+
+def test_budget_truncates_and_is_not_termination():
+    env = tiny_env(time_budget=100.0)
+    start(env, SPLIT + 10.0)
+    ends = [env.step(0)[2:4] for _ in range(3)]  # three failed attempts: 40, 80, 120 s
+    assert ends == [(False, False), (False, False), (False, True)]
+
+
+def test_act_part_end_truncates_and_a_further_step_is_refused():
+    env = tiny_env()
+    start(env, ACT_END - 50.0)
+    _, _, terminated, truncated, info = env.step(2)
+    assert info["sim_time"] == ACT_END + 10.0
+    assert truncated and not terminated
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(2)
+
+
+def test_max_steps_truncates():
+    env = tiny_env(max_steps=2)
+    start(env, SPLIT + 10.0)
+    assert env.step(2)[3] is False
+    assert env.step(2)[3] is True
+
+
+def test_step_before_reset_and_actions_outside_the_space_raise():
+    env = tiny_env()
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(0)
+    start(env, SPLIT + 10.0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(3)
+    with pytest.raises(ValueError, match="action"):
+        env.step(-1)
+
+
+def test_rewards_sum_to_minus_the_elapsed_minutes():
+    env = tiny_env()
+    t0 = SPLIT + 3000.0  # A -> B opens at SPLIT + 3600
+    start(env, t0)
+    total, done = 0.0, False
+    for action in (0, *[2] * 10, 0, 1):  # fail, wait ten minutes, A -> B, B -> C
+        _, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        done = terminated or truncated
+        if done:
+            break
+    assert done
+    assert info["sim_time"] == t0 + AB_SECONDS + 600.0 + AB_SECONDS + OTHER_SECONDS
+    assert total == pytest.approx(-(info["sim_time"] - t0) / 60)
+
+
+def test_oracle_observation_shows_the_truth_per_slot_and_the_time_features():
+    env = TopoNavEnv({"world": TINY, "predictor": "oracle"})
+    t0 = SPLIT + 10.0
+    obs, _ = start(env, t0)
+    # At A: one edge (A -> B, blocked for the first hour, the longest duration) and padding.
+    np.testing.assert_allclose(obs["edge_success"], [0.0, 0.0])
+    np.testing.assert_allclose(obs["edge_duration"], [1.0, 0.0])
+    cell_start = SPLIT  # the clock cell holding t0
+    day, week = 2 * math.pi * (cell_start % DAY) / DAY, 2 * math.pi * (cell_start % WEEK) / WEEK
+    np.testing.assert_allclose(
+        obs["time"], [math.cos(day), math.sin(day), math.cos(week), math.sin(week)], atol=1e-6
+    )
+    obs, _ = start(env, SPLIT + 2 * 3600.0, node="B")
+    np.testing.assert_allclose(obs["edge_success"], [1.0, 1.0])
+    np.testing.assert_allclose(obs["edge_duration"], [OTHER_SECONDS / AB_SECONDS] * 2)
+    assert obs["goal"] == TINY.node_index["C"]
+    assert env.observation_space.contains(obs)
+
+
+def test_observations_are_fresh_arrays_every_call():
+    env = tiny_env()
+    first, _ = start(env, SPLIT + 10.0)
+    second = env.step(2)[0]
+    for key in ("time", "edge_success", "edge_duration", "action_mask"):
+        assert not np.shares_memory(first[key], second[key])
+
+
+def test_same_seed_gives_the_same_trajectory():
+    def trajectory(seed):
+        env = TopoNavEnv(SMALL_OFFICE)
+        obs, info = env.reset(seed=seed)
+        actions = np.random.default_rng(7).integers(0, env.action_space.n, 300)
+        out = [(obs["node"], obs["goal"], info["sim_time"])]
+        for a in actions:
+            obs, reward, terminated, truncated, info = env.step(a)
+            out.append((obs["node"], reward, info["sim_time"], info["outcome"]))
+            if terminated or truncated:
+                obs, info = env.reset()
+                out.append((obs["node"], obs["goal"], info["sim_time"]))
+        return out
+
+    assert trajectory(3) == trajectory(3)
+    assert trajectory(3) != trajectory(4)
+
+
+def test_truth_is_the_worlds_traverse_drawn_from_the_env_rng():
+    env = TopoNavEnv(SMALL_OFFICE)
+    env.reset(seed=11)
+    t0 = env.clock.start + 1000.0
+    env.reset(options={"start_time": t0})
+    env.step(env.layout.max_degree)  # a wait draws the first day of truth cells
+    rng = np.random.default_rng(11)
+    rng.random(3), rng.random(3)  # the two episode starts drew three uniforms each
+    edges = np.arange(len(env.world.edges))
+    success, duration = env.world.traverse(edges[None, :], env.clock.times[:1440, None], rng)
+    np.testing.assert_array_equal(env.truth.success[0, :1440, :-1], success)
+    np.testing.assert_array_equal(env.truth.duration[0, :1440, :-1], duration)
+
+
+def test_drawn_starts_lie_in_the_act_part_with_room_for_the_budget():
+    env = TopoNavEnv(SMALL_OFFICE)
+    env.reset(seed=0)
+    budget = env.settings.time_budget
+    for _ in range(50):
+        _, info = env.reset()
+        assert env.clock.start <= info["sim_time"] <= env.clock.end - budget
+        assert env._goal in env.layout.reachable[env._node]
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"start_node": "Nowhere"}, "unknown node"),
+        ({"goal": "Nowhere"}, "unknown node"),
+        ({"start_time": SPLIT - 60.0}, "outside the act part"),
+        ({"start_time": ACT_END}, "outside the act part"),
+        ({"start_time": float("nan")}, "outside the act part"),
+        ({"start_time": "noon"}, "unix time"),
+        ({"start_node": "A", "goal": "A"}, "is the start node"),
+        ({"start_node": "A", "goal": "D"}, "cannot be reached"),
+        ({"speed": 2}, "unknown reset option"),
+    ],
+)
+def test_bad_options_raise_at_reset(options, message):
+    env = TopoNavEnv({"world": tiny_world(dead_end=True), "predictor": "none"})
+    with pytest.raises(ValueError, match=message):
+        env.reset(seed=0, options=options)
+
+
+@pytest.mark.parametrize(
+    ("config", "message"),
+    [
+        ({"speed": 1.0}, "unknown config key"),
+        ({"time_budget": 2 * DAY}, "does not fit"),
+        ({"time_budget": -1.0}, "time_budget"),
+        ({"wait_seconds": 0}, "wait_seconds"),
+        ({"max_steps": 1.5}, "max_steps"),
+        ({"render_edges": "doors"}, "render_edges"),
+        ({"predictor": "prophet"}, "unknown predictor"),
+        ({"predictor": {"name": "fremen", "k": 3}}, "no parameter 'k'"),
+    ],
+)
+def test_bad_config_raises_at_construction(config, message):
+    with pytest.raises(ValueError, match=message):
+        tiny_env(**config)
+
+
+def test_unknown_world_name_raises():
+    with pytest.raises(ValueError, match="world must be"):
+        TopoNavEnv({"world": "atlantis"})
+
+
+def test_a_world_where_no_node_reaches_another_is_refused():
+    graph = nx.DiGraph()
+    graph.add_node("A", pos=(0.0, 0.0))
+    graph.add_node("B", pos=(1.0, 0.0))
+    graph.add_edge("A", "A", length=1.0)
+    clock = TimeGrid(MONDAY_ORIGIN, 60.0, 2 * 1440)
+    no_attempts = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, bool))
+    traversal = GriddedTraversal(
+        clock, np.ones((1, clock.count)), np.ones((1, clock.count)), no_attempts, 0.0
+    )
+    world = World(graph, (clock.start, clock.end), SPLIT, traversal)
+    with pytest.raises(ValueError, match="no node from which another can be reached"):
+        TopoNavEnv({"world": world, "predictor": "none"})
+
+
+def test_render_returns_an_rgb_frame_and_none_without_a_mode():
+    env = TopoNavEnv({"world": TINY, "predictor": "oracle"}, render_mode="rgb_array")
+    start(env, SPLIT + 10.0)
+    frame = env.render()
+    assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8
+    assert frame.min() < 100 < frame.max()  # something is drawn on the white page
+    truth = TopoNavEnv({"world": TINY, "predictor": "none", "render_edges": "truth"}, "rgb_array")
+    start(truth, SPLIT + 10.0)
+    assert truth.render().shape == (360, 480, 3)
+    env.close()
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert tiny_env().render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        TopoNavEnv({"world": TINY, "predictor": "none"}, render_mode="human")
+
+
+def test_gym_make_builds_the_env_with_its_config():
+    env = gym.make("chronoenv/TopoNav-v0", config={"world": TINY, "predictor": "none"})
+    assert isinstance(env.unwrapped, TopoNavEnv)
+    assert env.unwrapped.world is TINY

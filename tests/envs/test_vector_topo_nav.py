@@ -1,0 +1,144 @@
+"""The native vector TopoNav against N single envs stepped with the same seeds and actions."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import chronoenv  # noqa: F401  (registers the ids)
+from chronoenv.envs.topo_nav import TopoNavEnv
+from chronoenv.envs.vector_topo_nav import VectorTopoNavEnv
+
+CONFIG = {
+    "world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1},
+    "predictor": "hist",
+    "time_budget": 900.0,
+}
+N = 5
+
+
+def single_reference(seed: int, actions: np.ndarray):
+    """N single envs driven like a NEXT_STEP vector env: a step after an episode's end resets."""
+    envs = [TopoNavEnv(CONFIG) for _ in range(N)]
+    first = [env.reset(seed=seed + i) for i, env in enumerate(envs)]
+    done = [False] * N
+    steps = []
+    for row in actions:
+        results = []
+        for i, env in enumerate(envs):
+            if done[i]:
+                obs, info = env.reset()
+                results.append((obs, 0.0, False, False, info))
+                done[i] = False
+            else:
+                results.append(env.step(row[i]))
+                done[i] = results[-1][2] or results[-1][3]
+        steps.append(results)
+    return first, steps
+
+
+def assert_robot_matches(vector_obs, vector_info, i, obs, info):
+    for key, value in obs.items():
+        np.testing.assert_array_equal(vector_obs[key][i], value, err_msg=key)
+    for key in ("sim_time", "duration", "action_mask", "outcome"):
+        assert np.all(vector_info[key][i] == info[key]), key
+        assert vector_info[f"_{key}"][i]
+
+
+def test_vector_env_matches_single_envs_with_the_same_seeds_and_actions():
+    venv = VectorTopoNavEnv(N, CONFIG)
+    actions = np.random.default_rng(0).integers(0, venv.single_action_space.n, (400, N))
+    first, steps = single_reference(20, actions)
+    obs, info = venv.reset(seed=20)
+    for i, (single_obs, single_info) in enumerate(first):
+        assert_robot_matches(obs, info, i, single_obs, single_info)
+    ends = 0
+    for row, expected in zip(actions, steps, strict=True):
+        obs, reward, terminated, truncated, info = venv.step(row)
+        for i, (s_obs, s_reward, s_terminated, s_truncated, s_info) in enumerate(expected):
+            assert_robot_matches(obs, info, i, s_obs, s_info)
+            assert reward[i] == s_reward
+            assert (terminated[i], truncated[i]) == (s_terminated, s_truncated)
+        ends += int(terminated.sum() + truncated.sum())
+    assert ends > 10  # the run crossed many autoresets
+
+
+def test_autoreset_is_next_step():
+    venv = VectorTopoNavEnv(2, {**CONFIG, "max_steps": 1})
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    venv.reset(seed=0)
+    wait = venv.single_action_space.n - 1
+    _, reward, terminated, truncated, info = venv.step(np.array([wait, wait]))
+    assert truncated.all() and not terminated.any()
+    np.testing.assert_allclose(reward, -1.0)
+    _, reward, terminated, truncated, info = venv.step(np.array([0, 0]))
+    np.testing.assert_array_equal(reward, [0.0, 0.0])
+    assert not (terminated.any() or truncated.any())
+    assert list(info["outcome"]) == ["reset", "reset"]
+    np.testing.assert_array_equal(info["duration"], [0.0, 0.0])
+
+
+def test_reset_mask_resets_only_the_chosen_robots():
+    venv = VectorTopoNavEnv(3, CONFIG)
+    venv.reset(seed=1)
+    before, _, _, _, info = venv.step(np.full(3, venv.single_action_space.n - 1))
+    times = info["sim_time"]
+    after, info = venv.reset(options={"reset_mask": np.array([False, True, False])})
+    np.testing.assert_array_equal(info["_sim_time"], [False, True, False])
+    np.testing.assert_array_equal(info["sim_time"][[0, 2]], times[[0, 2]])
+    assert info["sim_time"][1] != times[1]
+    for key in before:
+        np.testing.assert_array_equal(after[key][[0, 2]], before[key][[0, 2]])
+
+
+def test_make_vec_uses_the_vector_entry_point():
+    venv = gym.make_vec(
+        "chronoenv/TopoNav-v0", num_envs=4, vectorization_mode="vector_entry_point", config=CONFIG
+    )
+    assert isinstance(venv, VectorTopoNavEnv)
+    obs, _ = venv.reset(seed=0)
+    assert venv.observation_space.contains(obs)
+    assert obs["edge_success"].shape == (4, venv.layout.max_degree)
+
+
+def test_list_of_seeds_and_start_options_apply_per_robot():
+    venv = VectorTopoNavEnv(2, CONFIG)
+    world = venv.world
+    options = {"start_node": "Corridor0", "goal": "Room1"}
+    obs, info = venv.reset(seed=[5, 9], options=options)
+    np.testing.assert_array_equal(obs["node"], [world.node_index["Corridor0"]] * 2)
+    np.testing.assert_array_equal(obs["goal"], [world.node_index["Room1"]] * 2)
+    single = TopoNavEnv(CONFIG)
+    for i, seed in enumerate((5, 9)):
+        _, single_info = single.reset(seed=seed, options=options)
+        assert info["sim_time"][i] == single_info["sim_time"]
+    assert info["sim_time"][0] != info["sim_time"][1]
+
+
+@pytest.mark.parametrize(
+    "actions", [np.array([0, 1]), np.array([0.0, 1.0, 2.0]), np.array([0, 1, 99]), [-1, 0, 0]]
+)
+def test_bad_actions_raise(actions):
+    venv = VectorTopoNavEnv(3, CONFIG)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="actions"):
+        venv.step(actions)
+
+
+def test_misuse_raises():
+    with pytest.raises(ValueError, match="num_envs"):
+        VectorTopoNavEnv(0, CONFIG)
+    venv = VectorTopoNavEnv(2, CONFIG)
+    with pytest.raises(RuntimeError, match="reset"):
+        venv.step(np.array([0, 0]))
+    with pytest.raises(ValueError, match="seed"):
+        venv.reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": np.array([True, False])})
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": np.array([1, 0])})
+    with pytest.raises(ValueError, match="render_mode"):
+        VectorTopoNavEnv(2, CONFIG, render_mode="rgb_array")
