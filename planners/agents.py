@@ -50,7 +50,7 @@ class RouteFollower:
         wait = mask.shape[0] - 1
         if node == target:
             return self._valid(wait, mask)
-        leg = self.planner.plan(node, target, t).legs[0]
+        leg = self.planner.plan(node, target, t).first_leg()
         wanted = wait if leg.depart > t else leg.action
         if mask[wanted]:
             return wanted

@@ -48,11 +48,14 @@ class CostTables:
     best_later : ndarray, shape (bins, slots)
         min over b' > b of (start of b' + cost[b']): the earliest arrival by waiting for a later
         bin; +inf in the last bin.
+    bin_starts : ndarray, shape (bins,)
+        The grid's bin starts.
     """
 
     grid: TimeGrid
     cost: np.ndarray
     best_later: np.ndarray
+    bin_starts: np.ndarray
 
     @classmethod
     def build(cls, arrays: GraphArrays, forecast: Forecast, retry_cost: RetryCost) -> CostTables:
@@ -64,15 +67,25 @@ class CostTables:
             )
         per_edge = retry_cost(forecast.success, forecast.duration)
         cost = np.ascontiguousarray(per_edge[arrays.edge_of_slot].T)
-        arrive = forecast.grid.times[:, None] + cost
-        suffix = np.minimum.accumulate(arrive[::-1], axis=0)[::-1]
         best_later = np.empty_like(cost)
-        best_later[:-1] = suffix[1:]
-        best_later[-1] = np.inf
-        return cls(forecast.grid, cost, best_later)
+        bin_starts = forecast.grid.times
+        _fill_best_later(cost, bin_starts, best_later)
+        return cls(forecast.grid, cost, best_later, bin_starts)
 
     def bin(self, t: float) -> int:
         return self.grid.index(t, clip=True)
+
+
+@numba.njit(cache=True)
+def _fill_best_later(cost, bin_starts, best_later):
+    """best_later[b, s] = min over b' > b of bin_starts[b'] + cost[b', s] (inf for the last
+    bin), one backward pass. The sums are the ones `_departure` recomputes.
+    """
+    n_bins, n_slots = cost.shape
+    best_later[n_bins - 1, :] = np.inf
+    for b in range(n_bins - 2, -1, -1):
+        for s in range(n_slots):
+            best_later[b, s] = min(best_later[b + 1, s], bin_starts[b + 1] + cost[b + 1, s])
 
 
 @numba.njit(cache=True)
@@ -138,7 +151,7 @@ def earliest_arrivals(
 
 
 @numba.njit(cache=True)
-def _departure(cost, best_later, grid_start, step, slot, ready):
+def _departure(cost, best_later, bin_starts, grid_start, step, slot, ready):
     """(time, bin) to leave by `slot` when ready at `ready`: the earliest departure among
     those arriving earliest (no wait unless waiting arrives strictly earlier).
     """
@@ -147,20 +160,31 @@ def _departure(cost, best_later, grid_start, step, slot, ready):
     best = best_later[b, slot]
     if not best < ready + cost[b, slot]:
         return ready, b
-    # The same sums as `CostTables.build`, so the minimum is met exactly.
+    # The same sums as `_fill_best_later`, so the minimum is met exactly.
     for later in range(b + 1, n_bins):
-        start = grid_start + step * later
-        if start + cost[later, slot] == best:
-            return start, later
+        if bin_starts[later] + cost[later, slot] == best:
+            return bin_starts[later], later
     return ready, b  # unreachable: best_later[b] is one of the sums above
 
 
 @numba.njit(cache=True)
 def earliest_route(
-    indptr, targets, sources, cost, best_later, grid_start, step, source, start_time, goal
+    indptr,
+    targets,
+    sources,
+    edge_of_slot,
+    cost,
+    best_later,
+    bin_starts,
+    grid_start,
+    step,
+    source,
+    start_time,
+    goal,
 ):
-    """Search to `goal`, then trace the route back: (slots, departures, arrivals) per leg,
-    empty when the goal is `source`; a single -1 slot when the goal is unreachable.
+    """Search to `goal`, then trace the route back. Per leg, the int columns (slot, edge,
+    action, source, target) and the float columns (departure, arrival), the `Leg` fields;
+    no rows when the goal is `source`, None when it is unreachable.
     """
     n_nodes = indptr.shape[0] - 1
     arrival = np.empty(n_nodes)
@@ -169,26 +193,27 @@ def earliest_route(
         indptr, targets, cost, best_later, grid_start, step, source, start_time, goal, arrival, via
     )
     if not arrival[goal] < np.inf:
-        return np.full(1, -1, dtype=np.int64), np.empty(1), np.empty(1)
+        return None
     n_legs = 0
     v = goal
     while v != source:
         n_legs += 1
         v = sources[via[v]]
-    slots = np.empty(n_legs, dtype=np.int64)
+    ints = np.empty((n_legs, 5), dtype=np.int64)
+    floats = np.empty((n_legs, 2))
     v = goal
     for i in range(n_legs - 1, -1, -1):
-        slots[i] = via[v]
-        v = sources[via[v]]
-    departs = np.empty(n_legs)
-    arrives = np.empty(n_legs)
+        slot = via[v]
+        v = sources[slot]
+        ints[i, 0], ints[i, 1], ints[i, 2] = slot, edge_of_slot[slot], slot - indptr[v]
+        ints[i, 3], ints[i, 4] = v, targets[slot]
     ready = start_time
     for i in range(n_legs):
-        depart, b = _departure(cost, best_later, grid_start, step, slots[i], ready)
-        departs[i] = depart
-        arrives[i] = depart + cost[b, slots[i]]
-        ready = arrives[i]
-    return slots, departs, arrives
+        depart, b = _departure(cost, best_later, bin_starts, grid_start, step, ints[i, 0], ready)
+        floats[i, 0] = depart
+        floats[i, 1] = depart + cost[b, ints[i, 0]]
+        ready = floats[i, 1]
+    return ints, floats
 
 
 class Leg(NamedTuple):
@@ -211,19 +236,48 @@ class Leg(NamedTuple):
         return self.arrive - self.depart
 
 
-@dataclass(frozen=True)
 class Route:
-    """A planned route: `legs` from `source` (ready at `start_time`) to `goal`, node indices."""
+    """A planned route from `source` (ready at `start_time`) to `goal`, node indices.
 
-    source: int
-    goal: int
-    start_time: float
-    legs: tuple[Leg, ...]
+    Held as the planner's arrays, one row per leg: `ints` (slot, edge, action, source,
+    target) and `floats` (depart, arrive); `legs` turns them into `Leg`s when first asked.
+    """
+
+    __slots__ = ("_floats", "_ints", "_legs", "goal", "source", "start_time")
+
+    def __init__(
+        self, source: int, goal: int, start_time: float, ints: np.ndarray, floats: np.ndarray
+    ):
+        self.source, self.goal, self.start_time = source, goal, start_time
+        self._ints, self._floats = ints, floats
+        self._legs: tuple[Leg, ...] | None = None
+
+    def __repr__(self) -> str:
+        return (
+            f"Route({self.source} -> {self.goal}, {len(self)} legs, start {self.start_time}, "
+            f"arrival {self.arrival})"
+        )
+
+    def __len__(self) -> int:
+        return self._ints.shape[0]
+
+    @property
+    def legs(self) -> tuple[Leg, ...]:
+        if self._legs is None:
+            rows = zip(self._ints.tolist(), self._floats.tolist(), strict=True)
+            self._legs = tuple(Leg(*i, *f) for i, f in rows)
+        return self._legs
+
+    def first_leg(self) -> Leg | None:
+        """The first leg (None for an empty route), without building the others."""
+        if not len(self):
+            return None
+        return Leg(*self._ints[0].tolist(), *self._floats[0].tolist())
 
     @property
     def arrival(self) -> float:
         """Planned (expected, or risk-budgeted) arrival time at the goal."""
-        return self.legs[-1].arrive if self.legs else self.start_time
+        return float(self._floats[-1, 1]) if len(self) else self.start_time
 
     @property
     def duration(self) -> float:
@@ -231,13 +285,13 @@ class Route:
 
     @property
     def nodes(self) -> list[int]:
-        return [self.source, *(leg.target for leg in self.legs)]
+        return [self.source, *self._ints[:, 4].tolist()]
 
     @property
     def waits(self) -> list[float]:
         """Time waited before each leg."""
-        ready = [self.start_time, *(leg.arrive for leg in self.legs[:-1])]
-        return [leg.depart - r for leg, r in zip(self.legs, ready, strict=True)]
+        ready = np.concatenate([[self.start_time], self._floats[:-1, 1]])
+        return (self._floats[:, 0] - ready).tolist()
 
 
 class TimeDependentPlanner:
@@ -292,51 +346,34 @@ class TimeDependentPlanner:
         s, g = self.arrays.index_of_node(source), self.arrays.index_of_node(goal)
         start_time = checked_time(start_time)
         a, t = self.arrays, self.tables
-        slots, departs, arrives = earliest_route(
+        columns = earliest_route(
             a.indptr,
             a.targets,
             a.sources,
+            a.edge_of_slot,
             t.cost,
             t.best_later,
+            t.bin_starts,
             t.grid.start,
             t.grid.step,
             s,
             start_time,
             g,
         )
-        if slots.shape[0] and slots[0] < 0:
+        if columns is None:
             raise ValueError(f"node {a.nodes[g]!r} is not reachable from {source!r}")
-        legs = tuple(
-            self._leg(slot, depart, arrive)
-            for slot, depart, arrive in zip(
-                slots.tolist(), departs.tolist(), arrives.tolist(), strict=True
-            )
-        )
-        return Route(s, g, start_time, legs)
+        return Route(s, g, start_time, *columns)
 
     def retime(self, route: Route) -> Route:
         """`route` followed under this planner's costs: each leg leaves at its planned
         departure, or on arrival at its start if that is later.
         """
-        legs, ready = [], route.start_time
-        for leg in route.legs:
+        floats, ready = np.empty((len(route), 2)), route.start_time
+        for i, leg in enumerate(route.legs):
             depart = max(ready, leg.depart)
             ready = depart + float(self.tables.cost[self.tables.bin(depart), leg.slot])
-            legs.append(self._leg(leg.slot, depart, ready))
-        return Route(route.source, route.goal, route.start_time, tuple(legs))
-
-    def _leg(self, slot: int, depart: float, arrive: float) -> Leg:
-        a = self.arrays
-        source = int(a.sources[slot])
-        return Leg(
-            slot,
-            int(a.edge_of_slot[slot]),
-            slot - int(a.indptr[source]),
-            source,
-            int(a.targets[slot]),
-            depart,
-            arrive,
-        )
+            floats[i] = depart, ready
+        return Route(route.source, route.goal, route.start_time, route._ints, floats)
 
     def _search(self, s: int, start_time: float, goal: int) -> tuple[np.ndarray, np.ndarray]:
         start_time = checked_time(start_time)
