@@ -85,14 +85,6 @@ class GraphArrays:
             return int(node)
         raise ValueError(f"unknown node {node!r}: not a node name or index of this map")
 
-    def slot(self, u: int, v: int) -> int:
-        """The slot of the edge u -> v (node indices)."""
-        row = self.targets[self.indptr[u] : self.indptr[u + 1]]
-        hits = np.flatnonzero(row == v)
-        if hits.size == 0:
-            raise ValueError(f"the map has no edge {self.nodes[u]!r} -> {self.nodes[v]!r}")
-        return int(self.indptr[u] + hits[0])
-
 
 def _hashable(value) -> bool:
     try:

@@ -30,7 +30,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from chronoenv.forecast import Forecast
-from chronoenv.world import World
+from chronoenv.world import World, check_indices
 from planners.oracle import truth_forecast
 from planners.static import static_forecast
 from planners.td_dijkstra import TimeDependentPlanner
@@ -98,13 +98,13 @@ def binary_entropy(p: np.ndarray) -> np.ndarray:
     return np.where(inner, h, 0.0)
 
 
-def _candidates(candidates: Sequence | None, n_nodes: int, index_of) -> np.ndarray:
+def _candidates(candidates: Sequence | None, n_nodes: int) -> np.ndarray:
     if candidates is None:
         return np.arange(n_nodes)
-    chosen = np.array([index_of(c) for c in candidates], dtype=np.int64)
-    if chosen.size == 0:
-        raise ValueError("candidates is empty: there is nowhere to place the terminal")
-    return chosen
+    chosen = np.asarray(list(candidates))
+    if chosen.ndim != 1 or chosen.size == 0:
+        raise ValueError("candidates must be a non-empty sequence of node indices")
+    return check_indices(chosen, n_nodes, "candidates").astype(np.int64)
 
 
 def _row(times) -> np.ndarray:
@@ -129,7 +129,7 @@ class GreedyPlacement:
 
     def __init__(self, forecast: Forecast, candidates: Sequence | None = None, window=0.0):
         self.forecast = forecast
-        self.candidates = _candidates(candidates, people_table(forecast).shape[0], _node_index)
+        self.candidates = _candidates(candidates, people_table(forecast).shape[0])
         self.window = float(window)
 
     def choose(self, times):
@@ -171,7 +171,7 @@ class RoulettePlacement:
         self.forecast = forecast
         self.rng = rng
         self.exploration = float(exploration)
-        self.candidates = _candidates(candidates, people_table(forecast).shape[0], _node_index)
+        self.candidates = _candidates(candidates, people_table(forecast).shape[0])
         self.counts = counts
         self.window = float(window)
 
@@ -307,9 +307,3 @@ def oracle_placement(
 
 def _world_candidates(world: World, candidates: Sequence | None) -> list[int] | None:
     return None if candidates is None else [world.index_of_node(c) for c in candidates]
-
-
-def _node_index(node) -> int:
-    if isinstance(node, bool) or not isinstance(node, int | np.integer):
-        raise ValueError(f"candidates must be node indices, got {node!r}")
-    return int(node)

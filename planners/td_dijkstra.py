@@ -231,10 +231,6 @@ class Leg(NamedTuple):
     depart: float
     arrive: float
 
-    @property
-    def duration(self) -> float:
-        return self.arrive - self.depart
-
 
 class Route:
     """A planned route from `source` (ready at `start_time`) to `goal`, node indices.

@@ -108,7 +108,8 @@ def test_leg_actions_are_positions_among_the_successors():
     first = route.legs[0]
     assert successors[first.action] == "d"
     assert list(graph.edges)[first.edge] == ("a", "d")
-    assert arrays.slot(0, 3) == first.slot
+    assert arrays.sources[first.slot] == 0 and arrays.targets[first.slot] == 3
+    assert first.slot == arrays.indptr[0] + first.action
 
 
 # --- brute force on small random graphs -----------------------------------------------------------
