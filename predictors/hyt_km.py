@@ -291,6 +291,8 @@ class HyperTimeKM(TemporalModel):
         covariances and scales gamma_c.
     mean_ : float
         The training mean.
+    weight_ : str
+        The weight function the gammas were computed with.
     training_errors_ : ndarray (P + 1,)
         Training-grid RMS error sqrt(mean over bins of S_b^2) of the kept models with
         0..P periods (the last one after the final restarts).
@@ -307,6 +309,7 @@ class HyperTimeKM(TemporalModel):
         "gammas_",
         "value_grid_",
         "training_errors_",
+        "weight_",
     )
 
     def __init__(
@@ -381,6 +384,7 @@ class HyperTimeKM(TemporalModel):
         self.mean_ = float(values.mean())
         self.periods_ = model.periods
         self.training_errors_ = np.array(errors)
+        self.weight_ = self.weight
         self.value_grid_ = np.empty(0) if value_grid is None else value_grid
         if model.mixture is None:
             d = 0 if binary else 1
@@ -422,7 +426,7 @@ class HyperTimeKM(TemporalModel):
         return _normalised(self._mixture().intensity(times, grid))
 
     def _mixture(self) -> _Mixture:
-        return _Mixture(self.periods_, self.centres_, self.precisions_, self.gammas_, self.weight)
+        return _Mixture(self.periods_, self.centres_, self.precisions_, self.gammas_, self.weight_)
 
     def _search(
         self, training: _Training, constant: _Candidate, rng: np.random.Generator

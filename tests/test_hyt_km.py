@@ -306,6 +306,14 @@ def test_constant_states_predict_the_constant(constant):
     np.testing.assert_array_equal(check_probabilities(model, t + 3 * DAY), constant)
 
 
+def test_no_periods_allowed_gives_the_mean():
+    t, y = weekday_door(1, noise=0.01)
+    model = HyperTimeKM(max_periods=0, random_state=0).fit(t, y)
+    assert model.periods_.size == 0 and model.n_clusters_ == 0
+    np.testing.assert_allclose(model.predict(t[:50]), y.mean())
+    assert model.training_errors_.tolist() == pytest.approx([np.std(y)])
+
+
 def test_one_positive_sample():
     t = MONDAY + np.arange(0, 3 * DAY, 60.0)
     y = np.zeros(t.size)
