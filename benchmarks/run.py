@@ -7,7 +7,7 @@ import importlib
 import platform
 from pathlib import Path
 
-SUITES = ["bench_predictors", "bench_planners"]
+SUITES = ["bench_predictors", "bench_planners", "bench_envs"]
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -122,8 +123,7 @@ class ActClock:
         origin = clock.start + first * clock.step
         times = np.maximum(origin + clock.step * np.arange(count), start)
         features = hypertime_features(times, np.array([DAY, WEEK])).astype(np.float32)
-        features.flags.writeable = False
-        return cls(origin, clock.step, count, start, end, times, features)
+        return cls(origin, clock.step, count, start, end, readonly(times), readonly(features))
 
     def cell(self, t: float) -> int:
         """The cell holding time t (not checked against the act part)."""
@@ -148,9 +148,7 @@ def expected_travel_times(world: World) -> np.ndarray:
         for (u, v), seconds in zip(world.edges, duration.mean(axis=1), strict=True):
             graph.add_edge(world.node_index[u], world.node_index[v], seconds=float(seconds))
         matrix = nx.floyd_warshall_numpy(graph, nodelist=range(len(world.nodes)), weight="seconds")
-        matrix = np.asarray(matrix, dtype=np.float64)
-        matrix.flags.writeable = False
-        return matrix
+        return readonly(np.asarray(matrix, dtype=np.float64))
 
     return derived(world, "travel times", build)
 
@@ -191,6 +189,20 @@ class PlaceTables:
         return readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
 
 
+def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str) -> dict:
+    """The reset options as a dict; ValueError for a key not in `allowed` (naming `owner`)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options must be a dict, got {type(options).__name__}")
+    unknown = sorted(set(options) - set(allowed), key=str)
+    if unknown:
+        raise ValueError(
+            f"unknown reset option {unknown[0]!r} for {owner}; options: {list(allowed)}"
+        )
+    return dict(options)
+
+
 def time_option(value, clock: ActClock, name: str = "start_time") -> float:
     """A start time option: a finite unix time inside the act part, else ValueError."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
@@ -211,7 +223,7 @@ def node_option(world: World, value, name: str) -> int:
         raise ValueError(f"options[{name!r}]: {err}") from err
 
 
-class ChronoEnv(gym.Env):
+class ChronoEnv(gym.Env, ABC):
     """Base of the chronoenv tasks: a world, the agent's forecast of it, and the act clock.
 
     Configuration follows highway-env: `default_config()` (a classmethod, extended by each
@@ -298,26 +310,14 @@ class ChronoEnv(gym.Env):
             self._renderer = MapRenderer(self.world)
         return self._renderer.draw(**self._render_scene())
 
+    @abstractmethod
     def _render_scene(self) -> dict:
-        raise NotImplementedError
+        """The keyword arguments of `MapRenderer.draw` for the current state."""
 
     def close(self):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-    def _options(self, options: Mapping | None, allowed: tuple[str, ...]) -> dict:
-        if options is None:
-            return {}
-        if not isinstance(options, Mapping):
-            raise ValueError(f"options must be a dict, got {type(options).__name__}")
-        unknown = sorted(set(options) - set(allowed), key=str)
-        if unknown:
-            raise ValueError(
-                f"unknown reset option {unknown[0]!r} for {type(self).__name__}; options: "
-                f"{list(allowed)}"
-            )
-        return dict(options)
 
     @staticmethod
     def _info(sim_time: float, duration: float, mask: np.ndarray) -> dict:

@@ -19,6 +19,7 @@ from chronoenv.envs.base import (
     positive_int,
     positive_number,
     readonly,
+    reset_options,
     time_option,
     utc_label,
 )
@@ -218,7 +219,7 @@ class PersonSearchEnv(ChronoEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        options = self._options(options, ("start_time", "start_node"))
+        options = reset_options(options, ("start_time", "start_node"), type(self).__name__)
         u_time, u_node = self.np_random.random(2)
         if "start_time" in options:
             start = time_option(options["start_time"], self.clock)

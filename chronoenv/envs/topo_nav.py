@@ -19,6 +19,7 @@ from chronoenv.envs.base import (
     positive_int,
     positive_number,
     readonly,
+    reset_options,
     time_option,
     utc_label,
 )
@@ -279,11 +280,14 @@ class TopoNavEnv(ChronoEnv):
     - "node", "goal": `Discrete(n_nodes)`, indices into `world.nodes`;
     - "time": `Box(-1, 1, (4,))`, cos/sin of the time of day and of week (per clock cell);
     - "edge_success": `Box(0, 1, (max_out_degree,))`, the forecast success probability of
-      each outgoing slot at the current forecast bin (0 beyond the degree);
+      each outgoing slot in the forecast bin of the current clock cell (0 beyond the
+      degree);
     - "edge_duration": `Box(0, 1, (max_out_degree,))`, the forecast attempt duration of
       each slot divided by the forecast's largest duration (`layout.duration_scale`);
     - "action_mask": `MultiBinary(max_out_degree + 1)`, 1 for valid actions.
     Every call returns fresh arrays (copies of precomputed tables), as Gymnasium requires.
+    `env.unwrapped.layout` (`TopoNavLayout`) holds the slot -> edge table (`slot_edge`) and
+    the per-node tables these observations come from.
 
     ## Rewards
     `-reward_scale * seconds` the step took (default scale 1/60: minus elapsed minutes),
@@ -342,7 +346,7 @@ class TopoNavEnv(ChronoEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        options = self._options(options, START_OPTIONS)
+        options = reset_options(options, START_OPTIONS, type(self).__name__)
         if seed is not None:
             self.truth.forget(0)
         start_time, self._node, self._goal = episode_start(

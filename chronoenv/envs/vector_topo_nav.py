@@ -10,6 +10,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from chronoenv.envs.base import reset_options
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     INVALID_ACTION,
@@ -107,7 +108,7 @@ class VectorTopoNavEnv(VectorEnv):
         super().reset(seed=seed if isinstance(seed, int) else None)
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
-        options = self._template._options(options, START_OPTIONS)
+        options = reset_options(options, START_OPTIONS, type(self).__name__)
         if mask is None:
             robots = self._robots
         else:

@@ -1,0 +1,116 @@
+"""Steps per second of the envs: TopoNav against CartPole, the native vector env against
+Gymnasium's SyncVectorEnv of the same TopoNav."""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import chronoenv  # noqa: F401  (registers the ids)
+from benchmarks._timing import markdown_table
+
+TOPO_NAV = "chronoenv/TopoNav-v0"
+FORECAST = {"predictor": {"name": "fremen", "order": 2}}
+SINGLE_STEPS = 100_000
+VECTOR_ENVS = 64
+VECTOR_STEPS = {"sync": 300, "vector_entry_point": 3_000}  # steps of all N robots at once
+REPEAT = 3
+
+
+def single_env_rate(env: gym.Env, actions: list[int]) -> float:
+    """Steps per second of `env` under the given actions, resetting at every episode end."""
+    step, reset = env.step, env.reset
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = step(action)
+        if terminated or truncated:
+            reset()
+    return len(actions) / (time.perf_counter() - start)
+
+
+def vector_env_rate(env: gym.vector.VectorEnv, actions: np.ndarray) -> float:
+    """Robot steps per second of a vector env (autoreset does the resets)."""
+    step = env.step
+    start = time.perf_counter()
+    for row in actions:
+        step(row)
+    return actions.size / (time.perf_counter() - start)
+
+
+def single_env_table() -> str:
+    envs = {
+        "CartPole-v1": gym.make("CartPole-v1"),
+        "TopoNav-v0, FreMEn order 2 forecast": gym.make(TOPO_NAV, config=FORECAST),
+    }
+    rng = np.random.default_rng(0)
+    actions = {
+        name: rng.integers(0, env.action_space.n, SINGLE_STEPS).tolist()
+        for name, env in envs.items()
+    }
+    cold, best = {}, dict.fromkeys(envs, 0.0)
+    for name, env in envs.items():
+        env.reset(seed=0)
+        cold[name] = single_env_rate(env, actions[name])
+    # Interleaved repeats, so that a busy moment of the machine hits both alike.
+    for _ in range(REPEAT):
+        for name, env in envs.items():
+            best[name] = max(best[name], single_env_rate(env, actions[name]))
+    cartpole = best["CartPole-v1"]
+    rows = [
+        [name, f"{cold[name]:,.0f}", f"{best[name]:,.0f}", f"{best[name] / cartpole:.2f}"]
+        for name in envs
+    ]
+    table = markdown_table(
+        ["env (gym.make, random actions)", "first run steps/s", "steps/s", "vs CartPole"], rows
+    )
+    return (
+        f"{SINGLE_STEPS:,} steps per run, resets included; best of {REPEAT} runs after a "
+        "first run (whose TopoNav episodes also draw the per-minute truth tables from "
+        "the env's rng, one day of cells at a time).\n\n" + table
+    )
+
+
+def vector_env_table() -> str:
+    rates, cold = {}, {}
+    for mode, steps in VECTOR_STEPS.items():
+        env = gym.make_vec(TOPO_NAV, num_envs=VECTOR_ENVS, vectorization_mode=mode, config=FORECAST)
+        actions = np.random.default_rng(0).integers(
+            0, env.single_action_space.n, (steps, VECTOR_ENVS)
+        )
+        env.reset(seed=0)
+        cold[mode] = vector_env_rate(env, actions)
+        rates[mode] = max(vector_env_rate(env, actions) for _ in range(REPEAT))
+        env.close()
+    sync = rates["sync"]
+    rows = [
+        [
+            f"{type_name} (`vectorization_mode={mode!r}`)",
+            f"{cold[mode]:,.0f}",
+            f"{rates[mode]:,.0f}",
+            f"{rates[mode] / sync:.1f}x",
+        ]
+        for mode, type_name in (
+            ("sync", "SyncVectorEnv"),
+            ("vector_entry_point", "VectorTopoNavEnv"),
+        )
+    ]
+    table = markdown_table(
+        ["TopoNav-v0, FreMEn forecast", "first run robot steps/s", "robot steps/s", "vs sync"],
+        rows,
+    )
+    return f"N = {VECTOR_ENVS} robots, random actions, NEXT_STEP autoreset.\n\n{table}"
+
+
+def run() -> str:
+    return "\n\n".join(
+        [
+            "## Environments: single-env steps per second\n\n" + single_env_table(),
+            "## Environments: native vector env\n\n" + vector_env_table(),
+        ]
+    )
+
+
+if __name__ == "__main__":
+    print(run())
