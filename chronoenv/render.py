@@ -9,6 +9,7 @@ side by side, offset to the right of their direction.
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize
@@ -19,6 +20,7 @@ from chronoenv.world import World
 EDGE_OFFSET = 0.015  # sideways offset of a directed edge, as a fraction of the map's size
 NODE_MARGIN = 0.03  # gap between an edge's end and its node, same unit
 NO_VALUE_COLOUR = (0.6, 0.6, 0.6, 1.0)
+NODE_COLOURS = colormaps["Blues"]  # node shading by value (people)
 
 
 class MapRenderer:
@@ -99,7 +101,7 @@ class MapRenderer:
             values = _checked(node_values, n_nodes, "node_values")
             top = values.max()
             shade = values / top if top > 0 else np.zeros(n_nodes)
-            self._nodes.set_facecolor(self._nodes.cmap(0.15 + 0.85 * shade))
+            self._nodes.set_facecolor(NODE_COLOURS(0.15 + 0.85 * shade))
         for marker, node, name in ((self._robot, robot, "robot"), (self._goal, goal, "goal")):
             if node is None:
                 marker.set_data([], [])

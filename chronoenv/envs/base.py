@@ -3,7 +3,8 @@ features, the travel-time matrix, action masks, the info dict and the rendering 
 
 Worlds, forecasts and the tables derived from them are built once per process: a world by
 its (name, data directory, builder options), a forecast by its (world, predictor, bin width).
-Envs only read them, so many envs (a SyncVectorEnv of 64, say) share one copy.
+Envs only read them, so many envs (a SyncVectorEnv of 64, say) share one copy. The caches
+do not see later changes of a world: bind doors (`World.bind_door`) before making envs.
 """
 
 from __future__ import annotations
