@@ -73,34 +73,41 @@ def single_env_table() -> str:
 
 
 def vector_env_table() -> str:
-    rates, cold = {}, {}
+    envs, actions, cold = {}, {}, {}
     for mode, steps in VECTOR_STEPS.items():
-        env = gym.make_vec(TOPO_NAV, num_envs=VECTOR_ENVS, vectorization_mode=mode, config=FORECAST)
-        actions = np.random.default_rng(0).integers(
-            0, env.single_action_space.n, (steps, VECTOR_ENVS)
+        envs[mode] = gym.make_vec(
+            TOPO_NAV, num_envs=VECTOR_ENVS, vectorization_mode=mode, config=FORECAST
         )
-        env.reset(seed=0)
-        cold[mode] = vector_env_rate(env, actions)
-        rates[mode] = max(vector_env_rate(env, actions) for _ in range(REPEAT))
+        actions[mode] = np.random.default_rng(0).integers(
+            0, envs[mode].single_action_space.n, (steps, VECTOR_ENVS)
+        )
+        envs[mode].reset(seed=0)
+        cold[mode] = vector_env_rate(envs[mode], actions[mode])
+    best = dict.fromkeys(envs, 0.0)
+    for _ in range(REPEAT):
+        for mode, env in envs.items():
+            best[mode] = max(best[mode], vector_env_rate(env, actions[mode]))
+    for env in envs.values():
         env.close()
-    sync = rates["sync"]
+    names = {"sync": "SyncVectorEnv", "vector_entry_point": "VectorTopoNavEnv"}
     rows = [
         [
-            f"{type_name} (`vectorization_mode={mode!r}`)",
+            f"{names[mode]} (`vectorization_mode={mode!r}`)",
             f"{cold[mode]:,.0f}",
-            f"{rates[mode]:,.0f}",
-            f"{rates[mode] / sync:.1f}x",
+            f"{best[mode]:,.0f}",
+            f"{best[mode] / best['sync']:.1f}x",
         ]
-        for mode, type_name in (
-            ("sync", "SyncVectorEnv"),
-            ("vector_entry_point", "VectorTopoNavEnv"),
-        )
+        for mode in envs
     ]
     table = markdown_table(
         ["TopoNav-v0, FreMEn forecast", "first run robot steps/s", "robot steps/s", "vs sync"],
         rows,
     )
-    return f"N = {VECTOR_ENVS} robots, random actions, NEXT_STEP autoreset.\n\n{table}"
+    return (
+        f"N = {VECTOR_ENVS} robots, random actions, NEXT_STEP autoreset; best of {REPEAT} "
+        "interleaved runs after a first run (which also draws every robot's truth tables)."
+        f"\n\n{table}"
+    )
 
 
 def run() -> str:

@@ -86,8 +86,10 @@ class VectorTopoNavEnv(VectorEnv):
         self._success = self.truth.success.reshape(-1)
         self._duration = self.truth.duration.reshape(-1)
         self._filled = self.truth.filled.reshape(-1)
-        self._truth_base = self._robots * (self.clock.count * (layout.n_edges + 1))
+        self._n_columns = layout.n_edges + 1
+        self._truth_base = self._robots * (self.clock.count * self._n_columns)
         self._chunk_base = self._robots * self.truth.filled.shape[1]
+        self._edge_target = layout.edge_target
         self._success_obs = layout.success_obs.reshape(-1, layout.max_degree)
         self._duration_obs = layout.duration_obs.reshape(-1, layout.max_degree)
         self._node = np.zeros(num_envs, dtype=np.int64)
@@ -138,33 +140,38 @@ class VectorTopoNavEnv(VectorEnv):
             )
         if actions.min() < 0 or actions.max() >= self._n_actions:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
-        resetting = self._done.copy()
-        if resetting.any():
-            self._reset_robots(np.flatnonzero(resetting), [None] * self.num_envs, {})
-        stepping = ~resetting
-        clock, truth = self.clock, self.truth
+        resetting = np.flatnonzero(self._done)
+        if resetting.size:
+            self._reset_robots(resetting, [None] * self.num_envs, {})
+        clock = self.clock
         cell = ((self._time - clock.origin) // clock.step).astype(np.int64)
         chunk = cell // CHUNK_CELLS
-        for robot in np.flatnonzero(stepping & ~self._filled.take(self._chunk_base + chunk)):
-            truth.fill(robot, chunk[robot], self._rngs[robot])
+        filled = self._filled.take(self._chunk_base + chunk)
+        if not filled.all():
+            filled[resetting] = True  # a robot being reset draws nothing in this step
+            for robot in np.flatnonzero(~filled):
+                self.truth.fill(robot, chunk[robot], self._rngs[robot])
         slot = self._node * self._n_actions + actions
         column = self._column.take(slot)
-        at = self._truth_base + cell * (self.layout.n_edges + 1) + column
-        moved = self._success.take(at) & stepping
+        at = self._truth_base + cell * self._n_columns + column
+        moved = self._success.take(at)
         duration = self._duration.take(at)
-        duration[resetting] = 0.0
         reward = -self.settings.reward_scale * duration - self._penalty.take(slot)
-        reward[resetting] = 0.0
-        self._node = np.where(moved, self.layout.edge_target.take(column), self._node)
+        outcome = self._stay_outcome.take(slot)
+        outcome[moved] = MOVED
+        if resetting.size:
+            moved[resetting] = False
+            duration[resetting] = reward[resetting] = 0.0
+            outcome[resetting] = RESET
+        self._node = np.where(moved, self._edge_target.take(column), self._node)
         self._time += duration
-        self._steps += stepping
-        terminated = (self._node == self._goal) & stepping
-        truncated = ((self._time >= self._deadline) | (self._steps >= self.settings.max_steps)) & (
-            stepping & ~terminated
-        )
+        self._steps += 1
+        self._steps[resetting] = 0
+        terminated = self._node == self._goal  # never at a reset: goals differ from starts
+        truncated = (self._time >= self._deadline) | (self._steps >= self.settings.max_steps)
+        truncated &= ~terminated
+        truncated[resetting] = False
         self._done = terminated | truncated
-        outcome = np.where(moved, MOVED, self._stay_outcome.take(slot))
-        outcome[resetting] = RESET
         infos = self._infos(duration, outcome, np.ones(self.num_envs, dtype=bool))
         return self._observation(), reward, terminated, truncated, infos
 
