@@ -4,6 +4,7 @@ from predictors.base import TemporalModel, load
 from predictors.fremen import FreMEn
 from predictors.hist import Hist
 from predictors.hyt_em import HyperTimeEM
+from predictors.hyt_km import HyperTimeKM
 from predictors.mean import Mean
 from predictors.spectrum import Spectrum, fremen_periods, frequency_grid_periods, spectrum
 
@@ -11,6 +12,7 @@ __all__ = [
     "FreMEn",
     "Hist",
     "HyperTimeEM",
+    "HyperTimeKM",
     "Mean",
     "Spectrum",
     "TemporalModel",

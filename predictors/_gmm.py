@@ -33,9 +33,38 @@ class Mixture:
         """log w_c + log N(x; mu_c, Sigma_c) for every sample and component: (n, k)."""
         return _weighted_log_gaussians(X, self.weights, self.means, self.precision_cholesky)
 
-    def log_density(self, X: np.ndarray) -> np.ndarray:
-        """log p(x) for every sample: (n,)."""
-        return log_sum_exp(self.component_log_density(X))
+    def log_density(self, X: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
+        """log p(x) for every sample: (n,), in chunks of rows to bound memory."""
+        U = self.precision_cholesky
+        return np.concatenate(
+            [
+                log_sum_exp(_weighted_log_gaussians(X[i : i + chunk], self.weights, self.means, U))
+                for i in range(0, X.shape[0], chunk)
+            ]
+            or [np.empty(0)]
+        )
+
+    def log_density_product(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """log p([a_i, b_j]) for every pair: (len(A), len(B)).
+
+        For grids such as cells x times: with z = (x - mu) U split by the blocks of A and B,
+        |z|^2 = |z_a|^2 + |z_b|^2 + 2 z_a . z_b, so each component costs one matrix product
+        instead of building all len(A) * len(B) vectors.
+        """
+        split = A.shape[1]
+        U = self.precision_cholesky
+        d = self.means.shape[1]
+        log_det = np.log(np.diagonal(U, axis1=1, axis2=2)).sum(axis=1)
+        const = np.log(self.weights) + log_det - 0.5 * d * _LOG_2PI
+        out = np.full((A.shape[0], B.shape[0]), -np.inf)
+        for c in range(self.weights.shape[0]):
+            za = (A - self.means[c, :split]) @ U[c, :split]
+            zb = (B - self.means[c, split:]) @ U[c, split:]
+            term = za @ (-zb.T)
+            term -= 0.5 * ((za * za).sum(1)[:, None] + (zb * zb).sum(1)[None, :])
+            term += const[c]
+            np.logaddexp(out, term, out=out)
+        return out
 
 
 def fit_mixture(
@@ -45,7 +74,7 @@ def fit_mixture(
     rng: np.random.Generator,
     max_iter: int = 100,
     tol: float = 1e-6,
-    reg_covar: float = 1e-6,
+    reg_covar: float | np.ndarray = 1e-6,
     n_init: int = 1,
 ) -> Mixture:
     """EM from weighted k-means++ starts; k is capped at the number of distinct points.
@@ -97,7 +126,7 @@ def _weighted_log_gaussians(X, weights, means, precision_cholesky) -> np.ndarray
     return (np.log(weights) + log_det - 0.5 * d * _LOG_2PI) - 0.5 * mahalanobis
 
 
-def _m_step(X: np.ndarray, w: np.ndarray, resp: np.ndarray, reg_covar: float) -> Mixture:
+def _m_step(X: np.ndarray, w: np.ndarray, resp: np.ndarray, reg_covar) -> Mixture:
     """Weighted M-step; an empty component is re-seeded on the worst-explained point."""
     d = X.shape[1]
     wr = resp * w[:, None]
@@ -116,20 +145,22 @@ def _m_step(X: np.ndarray, w: np.ndarray, resp: np.ndarray, reg_covar: float) ->
     return Mixture(weights=mass / mass.sum(), means=means, covariances=covariances)
 
 
-def _regularise(covariances: np.ndarray, reg_covar: float) -> np.ndarray:
-    """Add a ridge; grow it tenfold until every covariance has a Cholesky factor."""
-    d = covariances.shape[1]
-    eye = np.eye(d)
-    out = covariances + reg_covar * eye
+def _regularise(covariances: np.ndarray, reg_covar) -> np.ndarray:
+    """Add a diagonal ridge (a scalar or one per dimension); grow it tenfold until every
+    covariance has a Cholesky factor."""
+    ridge = np.diag(
+        np.broadcast_to(np.asarray(reg_covar, dtype=np.float64), covariances.shape[1:2])
+    )
+    out = covariances + ridge
     for c in range(out.shape[0]):
-        ridge = reg_covar
+        growth = 1.0
         while True:
             try:
                 np.linalg.cholesky(out[c])
                 break
             except np.linalg.LinAlgError:
-                ridge *= 10
-                out[c] = covariances[c] + ridge * eye
+                growth *= 10
+                out[c] = covariances[c] + growth * ridge
     return out
 
 

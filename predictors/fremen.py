@@ -12,7 +12,7 @@ from predictors._validation import (
 )
 from predictors.base import FREMEN_CLIP, TemporalModel, clip_binary
 from predictors.hypertime import angles
-from predictors.spectrum import fourier_sums, fremen_periods
+from predictors.spectrum import fourier_sums, fremen_periods, spectrum
 
 
 class FreMEn(TemporalModel):
@@ -109,3 +109,32 @@ class FreMEn(TemporalModel):
             raise ValueError(f"order must be a non-negative integer, got {self.order!r}")
         if self.order > n_candidates:
             raise ValueError(f"order={self.order} exceeds the {n_candidates} candidate periods")
+
+
+def fit_per_series(
+    times, values, order: int, periods=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """FreMEn of order `order` for m series sharing their sample times, all at once.
+
+    `values` has shape (l, m). Returns (mean (m,), periods, amplitudes, phases), the last
+    three of shape (m, order), each series' components strongest first: the same model as
+    `FreMEn(order, periods)` fitted on each column, for grids of cells (people per cell).
+    """
+    candidates = fremen_periods() if periods is None else check_periods(periods)
+    values = np.asarray(values, dtype=np.float64)
+    result = spectrum(times, values, candidates)
+    if not 0 <= order <= candidates.shape[0]:
+        raise ValueError(f"order={order} must lie in [0, {candidates.shape[0]}]")
+    strongest = np.argsort(-result.amplitudes, axis=0, kind="stable")[:order].T  # (m, order)
+    coefficients = np.take_along_axis(result.coefficients.T, strongest, axis=1)
+    return result.mean, candidates[strongest], np.abs(coefficients), -np.angle(coefficients)
+
+
+def predict_per_series(times, mean, periods, amplitudes, phases) -> np.ndarray:
+    """Predictions (l, m) of the models of `fit_per_series` at `times`."""
+    times = np.asarray(times, dtype=np.float64)
+    out = np.broadcast_to(mean, (times.shape[0], mean.shape[0])).copy()
+    for j in range(periods.shape[1]):
+        phi = (2 * np.pi) * (np.fmod(times[:, None], periods[None, :, j]) / periods[None, :, j])
+        out += 2 * amplitudes[:, j] * np.cos(phi - phases[:, j])
+    return out

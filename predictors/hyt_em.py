@@ -172,6 +172,30 @@ class HyperTimeEM(TemporalModel):
         times, positions = self._check_predict_X(X)
         return self._predict(self._fitted_round(), times, positions)
 
+    def predict_grid(self, times, positions) -> np.ndarray:
+        """Predictions at every (time, position) pair: (len(times), len(positions)).
+
+        The same values as `predict` on the stacked pairs, without building them: cells x
+        times of a people map cost one matrix product per Gaussian.
+        """
+        check_is_fitted(self)
+        times = check_array_1d(times, "times")
+        positions = np.asarray(positions, dtype=np.float64).reshape(-1, self.n_positions_)
+        if self.kind_ == VALUE or not self.n_positions_ or not self.mixture_weights_.size:
+            X = np.column_stack(
+                [np.repeat(times, len(positions)), np.tile(positions, (len(times), 1))]
+            )
+            return self.predict(X).reshape(times.shape[0], positions.shape[0])
+        model = self._fitted_round()
+        h = self._context(model.periods, times, np.empty((times.shape[0], 0)))
+        # The context is [position, hypertime]: positions are the first block.
+        log_p = [m.log_density_product(positions, h).T for m in model.mixtures]
+        if model.kind == INTENSITY:
+            return model.gamma * np.exp(log_p[0])
+        negatives, positives = model.class_counts
+        posterior = expit(log_p[1] + np.log(positives) - log_p[0] - np.log(negatives))
+        return np.clip(model.gamma * posterior, 0.0, 1.0)
+
     def predict_distribution(self, X, grid) -> np.ndarray:
         """p(a | x, t) on the value grid, each row normalised to sum to 1: (n, len(grid)).
 
@@ -229,11 +253,13 @@ class HyperTimeEM(TemporalModel):
         if np.count_nonzero(occupied) <= self.n_components:
             return None
         vectors = self._context(periods, times, positions)
-        model = _Round(INTENSITY, periods, [self._fit(vectors[occupied], values[occupied])])
+        # Counts stand for their grid cells: a cell's spread, not a point, bounds a Gaussian.
+        ridge = np.maximum(self.reg_covar, _cell_variance(vectors))
+        model = _Round(INTENSITY, periods, [self._fit(vectors[occupied], values[occupied], ridge)])
         model.gamma = values.sum() / self._predict(model, times, positions).sum()
         return model
 
-    def _fit(self, vectors: np.ndarray, weights: np.ndarray | None = None) -> Mixture:
+    def _fit(self, vectors: np.ndarray, weights: np.ndarray | None = None, ridge=None) -> Mixture:
         """A mixture over the distinct rows of `vectors`, weighted by multiplicity."""
         unique, inverse = np.unique(vectors.round(12), axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
@@ -245,7 +271,7 @@ class HyperTimeEM(TemporalModel):
             np.random.default_rng(self.random_state),
             self.max_iter,
             self.tol,
-            self.reg_covar,
+            self.reg_covar if ridge is None else ridge,
             self.n_init,
         )
 
@@ -323,6 +349,17 @@ class HyperTimeEM(TemporalModel):
             raise ValueError(f"reg_covar must be positive, got {self.reg_covar!r}")
         if not self.time_scale > 0:
             raise ValueError(f"time_scale must be positive, got {self.time_scale!r}")
+
+
+def _cell_variance(vectors: np.ndarray) -> np.ndarray:
+    """Per dimension, the variance of a uniform spread over the smallest gap between
+    distinct values (the cell width of gridded data): gap^2 / 12."""
+    out = np.zeros(vectors.shape[1])
+    for j in range(vectors.shape[1]):
+        gaps = np.diff(np.unique(vectors[:, j].round(12)))
+        if gaps.size:
+            out[j] = gaps.min() ** 2 / 12
+    return out
 
 
 def _conditional_mean(mixture: Mixture, context: np.ndarray) -> np.ndarray:

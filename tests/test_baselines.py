@@ -106,3 +106,18 @@ def test_fremen_order_zero_is_the_mean_and_binary_is_clipped():
 def test_fremen_order_larger_than_candidates():
     with pytest.raises(ValueError, match="exceeds the 3 candidate periods"):
         FreMEn(order=4, periods=[100.0, 200.0, 300.0]).fit([0.0, 1.0], [0.0, 1.0])
+
+
+def test_fremen_per_series_equals_one_model_per_series():
+    from predictors.fremen import fit_per_series, predict_per_series
+
+    rng = np.random.default_rng(5)
+    t = np.arange(0, 2 * 86400, 600.0) + 1.49e9
+    values = rng.poisson(1 + np.cos(2 * np.pi * t / 86400)[:, None] * rng.random(6)).astype(float)
+    query = t[-50:] + 86400
+    fitted = fit_per_series(t, values, order=3)
+    together = predict_per_series(query, *fitted)
+    for j in range(values.shape[1]):
+        alone = FreMEn(order=3, value_type="continuous").fit(t, values[:, j])
+        np.testing.assert_allclose(fitted[1][j], alone.periods_)
+        np.testing.assert_allclose(together[:, j], alone.predict(query), atol=1e-9)

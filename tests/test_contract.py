@@ -5,13 +5,14 @@ import pytest
 from sklearn.base import clone
 
 import predictors
-from predictors import FreMEn, Hist, HyperTimeEM, Mean
+from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
 
 MODELS = [
     Mean(),
     Hist(bins=12),
     FreMEn(order=3),
     HyperTimeEM(n_components=2, max_periods=2),
+    HyperTimeKM(max_periods=1, random_state=0),
 ]
 IDS = [type(m).__name__ for m in MODELS]
 

@@ -144,3 +144,16 @@ def test_initial_periods_are_kept():
         n_components=2, value_type="count", max_periods=2, initial_periods=[86400, 604800]
     ).fit(X, counts)
     assert model.periods_[:2].tolist() == [86400, 604800]
+
+
+@pytest.mark.parametrize("value_type", ["count", "binary"])
+def test_predict_grid_equals_predict_on_the_stacked_pairs(value_type):
+    X, counts, _ = hotspot_counts(2, seed=3)
+    y = counts if value_type == "count" else (counts > 0).astype(float)
+    model = HyperTimeEM(n_components=3, value_type=value_type, max_periods=2).fit(X, y)
+    times = MONDAY + np.array([3600.0, 9.5 * 3600, 15 * 3600, 2.5 * 86400])
+    cells = np.array([[2.0, 2.0], [8.0, 8.0], [5.0, 1.0]])
+    stacked = np.column_stack([np.repeat(times, 3), np.tile(cells, (4, 1))])
+    np.testing.assert_allclose(
+        model.predict_grid(times, cells), model.predict(stacked).reshape(4, 3), rtol=1e-9
+    )

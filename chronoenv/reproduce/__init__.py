@@ -6,15 +6,17 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from chronoenv.reproduce.pedestrians import run_pedestrians
 from chronoenv.reproduce.presence_scenarios import run_presence_scenario
 from chronoenv.reproduce.report import ScenarioResult, write_summary
 from chronoenv.reproduce.split_scenarios import SPLIT_SCENARIOS, run_split_scenario
 
-SCENARIOS = (*SPLIT_SCENARIOS, "presence")
+SCENARIOS = (*SPLIT_SCENARIOS, "pedestrians", "presence")
 
 _TITLES = {
     "door": "Door states (binary): MSE per test file",
     "velocity": "Robot navigation speed on one edge (continuous): MSE per test file",
+    "pedestrians": "People counts per cell at a corridor T-junction: MSE per grid",
     "presence": "People presence per place (binary, a model per place): MSE per place and file",
 }
 
@@ -22,6 +24,7 @@ _TITLES = {
 _FILE_NOTES = {
     "door": " (test_0 is the training set itself: a reconstruction score)",
     "velocity": " (test_0 is the training set itself: a reconstruction score)",
+    "pedestrians": " (grids of cell size x time step; see chronoenv/reproduce/pedestrians.py)",
     "presence": " of every place (see chronoenv/reproduce/presence_scenarios.py for the splits)",
 }
 
@@ -41,6 +44,8 @@ def reproduce(
     start = time.perf_counter()
     if scenario == "presence":
         results = run_presence_scenario(data, out, models, progress, log)
+    elif scenario == "pedestrians":
+        results = run_pedestrians(data, out, models, progress, log)
     else:
         results = run_split_scenario(scenario, data, out, models, progress, log)
     elapsed = time.perf_counter() - start

@@ -97,12 +97,12 @@ def run_protocol(
             for score in scores:
                 writer.write(score)
             bar.set_postfix_str(scores[0].label)
-    return summarise(name, read_scores_csv(path), candidates, tasks, out)
-
-
-def summarise(name, scores, candidates, tasks, out: Path) -> ScenarioResult:
-    """The protocol's choice, significance graph and figures over the tasks' files."""
     files = {file for task in tasks for file in task.tests}
+    return summarise(name, read_scores_csv(path), candidates, files, out)
+
+
+def summarise(name: str, scores, candidates, files, out: Path) -> ScenarioResult:
+    """The protocol's choice, significance graph and figures over `files`."""
     wanted = {(c[0], c[1]) for c in candidates}
     scores = [s for s in scores if s.file in files and (s.model, s.parameter) in wanted]
     best = best_parameters(scores)

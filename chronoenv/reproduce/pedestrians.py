@@ -1,0 +1,261 @@
+"""People at a corridor T-junction (Vintr et al.): predicted vs detected counts per cell.
+
+Day 1 of `lincoln_pedestrians` is learned, day 2 tested, over the hours both days recorded
+(their common time of day, rounded inwards to whole 30 minutes). Detections are counted in
+cells of 5, 10 and 20 cm and 5, 10 and 30 min; a test "file" is one such grid, and its error
+is the MSE between predicted and detected counts over all cells, reported as the reduction
+relative to Mean. The binary_error column is the share of cells whose occupancy
+(count > 0) differs from the prediction's (p > 0.5).
+
+- Mean, Hist_n: per cell, the training mean count per time cell (over the day, or per
+  n-th of the day).
+- FreMEn_m: per cell on its counts per time cell, then rescaled so that the cell's predicted
+  and observed training totals agree (the reference's rule); cells never visited predict 0.
+- HyT-EM_k: the intensity model (`HyperTimeEM(value_type="count")`) over
+  (x, y, 10 cos, 10 sin, ...) seeded with the period 86400, fitted once on the training
+  counts of the coarsest grid and evaluated at every grid's cell centres, scaled by the
+  ratio of cell volumes. The reference also seeded 604800; with a single training day that
+  circle is known on a seventh of its length only, and day 2 falls outside it: the density
+  there is ~0 (measured: predictions of ~0 everywhere), so it is not seeded here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from chronoenv.data import Detections, load_pedestrians
+from chronoenv.reproduce.grid import resolve_models
+from chronoenv.reproduce.report import ScenarioResult, summarise
+from predictors import HyperTimeEM
+from predictors.evaluation import Score, ScoreWriter, read_scores_csv
+from predictors.fremen import fit_per_series, predict_per_series
+from predictors.hist import day_bins
+from predictors.spectrum import DAY
+
+CELL_SIZES = (0.05, 0.10, 0.20)  # metres
+TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
+HYT_COMPONENTS = (1, 2, 3, 4, 5)
+HIST_BINS = (1, 4, 12, 24)
+FREMEN_ORDERS = (1, 2, 3, 4, 5)
+NAME = "lincoln_pedestrians"
+
+
+@dataclass(frozen=True)
+class CountGrid:
+    """Detections counted per (time cell, space cell) over one day's window."""
+
+    times: np.ndarray  # (T,) time-cell centres
+    centres: np.ndarray  # (C, 2) space-cell centres
+    counts: np.ndarray  # (T, C)
+    cell: float
+    step: float
+
+    @property
+    def volume(self) -> float:
+        return self.cell * self.cell * self.step
+
+
+def count_grid(d: Detections, window: tuple[float, float], cell: float, step: float) -> CountGrid:
+    """Counts of the detections inside [window) on a grid of `cell` metres x `step` s."""
+    nx = math.ceil((d.x_range[1] - d.x_range[0]) / cell - 1e-9)
+    ny = math.ceil((d.y_range[1] - d.y_range[0]) / cell - 1e-9)
+    nt = round((window[1] - window[0]) / step)
+    inside = (d.times >= window[0]) & (d.times < window[0] + nt * step)
+    ix = np.minimum(((d.positions[inside, 0] - d.x_range[0]) / cell).astype(np.int64), nx - 1)
+    iy = np.minimum(((d.positions[inside, 1] - d.y_range[0]) / cell).astype(np.int64), ny - 1)
+    it = ((d.times[inside] - window[0]) // step).astype(np.int64)
+    flat = np.bincount((it * ny + iy) * nx + ix, minlength=nt * nx * ny)
+    cx, cy = np.meshgrid(
+        d.x_range[0] + cell * (np.arange(nx) + 0.5), d.y_range[0] + cell * (np.arange(ny) + 0.5)
+    )
+    return CountGrid(
+        times=window[0] + step * (np.arange(nt) + 0.5),
+        centres=np.column_stack([cx.ravel(), cy.ravel()]),
+        counts=flat.reshape(nt, nx * ny).astype(np.float64),
+        cell=cell,
+        step=step,
+    )
+
+
+def recording_windows(d: Detections) -> tuple[tuple[float, float], tuple[float, float]]:
+    """[start, end) of day 1 and day 2 over the time of day both recorded, in 30-min steps."""
+    day = ((d.times - d.time_range[0]) // DAY).astype(np.int64)
+    if not ((day == 0).any() and (day == 1).any()):
+        raise ValueError("the pedestrian detections must span two days (learn day 1, test day 2)")
+    of_day = d.times - d.time_range[0] - day * DAY
+    start = max(of_day[day == 0].min(), of_day[day == 1].min())
+    end = min(of_day[day == 0].max(), of_day[day == 1].max())
+    start, end = math.ceil(start / 1800) * 1800, math.floor(end / 1800) * 1800
+    origin = d.time_range[0]
+    return (origin + start, origin + end), (origin + DAY + start, origin + DAY + end)
+
+
+def _static(train: CountGrid, test: CountGrid, bins: int) -> np.ndarray:
+    """Per-cell training mean count per time cell, per n-th of the day."""
+    train_bin, test_bin = day_bins(train.times, bins), day_bins(test.times, bins)
+    sums = np.zeros((bins, train.counts.shape[1]))
+    np.add.at(sums, train_bin, train.counts)
+    seen = np.bincount(train_bin, minlength=bins)
+    overall = train.counts.mean(axis=0)
+    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1)[:, None], overall)
+    return means[test_bin]
+
+
+def _fremen(train: CountGrid, test: CountGrid, order: int) -> np.ndarray:
+    visited = train.counts.sum(axis=0) > 0
+    out = np.zeros_like(test.counts)
+    model = fit_per_series(train.times, train.counts[:, visited], order)
+    fitted = np.maximum(predict_per_series(train.times, *model), 0.0)
+    predicted = np.maximum(predict_per_series(test.times, *model), 0.0)
+    totals = fitted.sum(axis=0)
+    scale = np.divide(
+        train.counts[:, visited].sum(axis=0), totals, out=np.ones_like(totals), where=totals > 0
+    )
+    out[:, visited] = predicted * scale
+    return out
+
+
+def _hypertime(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray:
+    return model.predict_grid(test.times, test.centres) * (test.volume / volume)
+
+
+def _score(model: str, parameter, file: str, predicted: np.ndarray, truth: np.ndarray) -> Score:
+    mse = float(np.mean((predicted - truth) ** 2))
+    occupancy = float(np.mean((predicted > 0.5) != (truth > 0)))
+    return Score(model, parameter, file, mse, occupancy)
+
+
+def run_pedestrians(
+    data: Path,
+    out: Path,
+    models: Iterable[str] | None = None,
+    progress: bool = True,
+    log: Callable[[str], None] = print,
+) -> list[ScenarioResult]:
+    chosen = resolve_models(models)
+    detections = load_pedestrians(data / NAME)
+    learn, act = recording_windows(detections)
+    out = out / "pedestrians"
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "mse.csv"
+    done = (
+        {(s.model, s.parameter, s.file) for s in read_scores_csv(path)} if path.exists() else set()
+    )
+    grids = [(c, s) for c in CELL_SIZES for s in TIME_STEPS]
+    files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in grids}
+
+    hyt_models = {}
+    if "HyT-EM" in chosen:
+        coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
+        X = np.column_stack(
+            [
+                np.repeat(coarse.times, coarse.centres.shape[0]),
+                np.tile(coarse.centres, (coarse.times.shape[0], 1)),
+            ]
+        )
+        for k in tqdm(HYT_COMPONENTS, desc="HyT-EM fits", disable=not progress):
+            hyt_models[k] = HyperTimeEM(
+                n_components=k, value_type="count", initial_periods=[DAY], max_periods=4
+            ).fit(X, coarse.counts.ravel())
+        coarse_volume = coarse.volume
+
+    candidates = []
+    if "Mean" in chosen:
+        candidates.append(("Mean", None, lambda tr, te: _static(tr, te, 1)))
+    if "Hist" in chosen:
+        candidates += [("Hist", n, lambda tr, te, n=n: _static(tr, te, n)) for n in HIST_BINS]
+    if "FreMEn" in chosen:
+        candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
+    candidates += [
+        ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], coarse_volume, te))
+        for k in hyt_models
+    ]
+    with ScoreWriter(path) as writer:
+        for file, (cell, step) in tqdm(files.items(), desc="grids", disable=not progress):
+            todo = [c for c in candidates if (c[0], c[1], file) not in done]
+            if not todo:
+                continue
+            train = count_grid(detections, learn, cell, step)
+            test = count_grid(detections, act, cell, step)
+            for model, parameter, predict in todo:
+                writer.write(_score(model, parameter, file, predict(train, test), test.counts))
+    result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
+    figures = [
+        plot_reduction(result, files, out / f"{NAME}_reduction.png"),
+    ]
+    if hyt_models:
+        best_k = result.best["HyT-EM"]
+        figures.append(
+            plot_density(
+                detections, act, hyt_models[best_k], coarse_volume, out / f"{NAME}_density.png"
+            )
+        )
+    log(f"pedestrians: learn {_hours(learn)}, test {_hours(act)}")
+    return [
+        ScenarioResult(
+            result.name, result.scores, result.best, result.graph, [*result.figures, *figures]
+        )
+    ]
+
+
+def plot_reduction(result: ScenarioResult, files: dict, path: Path) -> Path:
+    """Error reduction relative to Mean per cell size, one panel per time step."""
+    from matplotlib.figure import Figure
+
+    mse = {(s.label, s.file): s.mse for s in result.scores}
+    labels = [result.best_label(m) for m in result.best if m != "Mean"]
+    figure = Figure(figsize=(4 * len(TIME_STEPS), 3.6))
+    for i, step in enumerate(TIME_STEPS):
+        axes = figure.add_subplot(1, len(TIME_STEPS), i + 1)
+        names = [name for name, (_, s) in files.items() if s == step]
+        for label in labels:
+            reduction = [100 * (1 - mse[(label, f)] / mse[("Mean", f)]) for f in names]
+            axes.plot([100 * files[f][0] for f in names], reduction, marker="o", label=label)
+        axes.set_title(f"{step / 60:.0f}-minute cells")
+        axes.set_xlabel("cell size (cm)")
+        axes.set_ylabel("MSE reduction vs Mean (%)")
+        axes.axhline(0, color="grey", lw=0.8)
+    axes.legend(fontsize="small")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    return path
+
+
+def plot_density(d: Detections, window, model: HyperTimeEM, volume: float, path: Path) -> Path:
+    """Predicted people density (HyT-EM) and detections at three times of the test day."""
+    from matplotlib.figure import Figure
+
+    cell, step = 0.2, 1800.0
+    test = count_grid(d, window, cell, step)
+    picks = np.linspace(0, test.times.shape[0] - 1, 3).round().astype(int)
+    shape = (
+        round((d.y_range[1] - d.y_range[0]) / cell),
+        round((d.x_range[1] - d.x_range[0]) / cell),
+    )
+    extent = (*d.x_range, *d.y_range)
+    predicted = _hypertime(model, volume, test)
+    figure = Figure(figsize=(12, 7.5))
+    for j, b in enumerate(picks):
+        hour = (test.times[b] % DAY) / 3600
+        for row, (values, what) in enumerate(
+            [(predicted[b], "predicted"), (test.counts[b], "detected")]
+        ):
+            axes = figure.add_subplot(2, 3, 3 * row + j + 1)
+            image = axes.imshow(values.reshape(shape), origin="lower", extent=extent, cmap="magma")
+            axes.set_title(f"{what}, {int(hour):02d}:{round(60 * (hour % 1)):02d} UTC")
+            figure.colorbar(image, ax=axes, shrink=0.8, label="people per 20 cm cell, 30 min")
+    figure.suptitle(f"People at the T-junction, test day (HyT-EM_{model.n_components})")
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    return path
+
+
+def _hours(window: tuple[float, float]) -> str:
+    start, end = ((t % DAY) / 3600 for t in window)
+    return f"{start:05.2f}-{end:05.2f} h UTC"
