@@ -165,24 +165,41 @@ def _regularise(covariances: np.ndarray, reg_covar) -> np.ndarray:
 
 
 def _kmeans_responsibilities(
-    X: np.ndarray, w: np.ndarray, k: int, rng: np.random.Generator, n_iter: int = 20
+    X: np.ndarray,
+    w: np.ndarray,
+    k: int,
+    rng: np.random.Generator,
+    n_iter: int = 10,
+    attempts: int = 10,
 ) -> np.ndarray:
-    """Hard assignments of weighted k-means (k-means++ seeding), as one-hot (n, k)."""
-    centers = _kmeans_plus_plus(X, w, k, rng)
-    labels = np.zeros(X.shape[0], dtype=np.int64)
-    for iteration in range(n_iter):
-        distances = _squared_distances(X, centers)
-        new_labels = distances.argmin(axis=1)
-        if iteration and np.array_equal(new_labels, labels):
+    """Hard assignments of weighted k-means as one-hot (n, k): the most compact of
+    `attempts` k-means++ starts of `n_iter` Lloyd steps each (OpenCV's EM start)."""
+    best_labels, best_inertia = None, np.inf
+    for _ in range(attempts):
+        labels, inertia = _lloyd(X, w, _kmeans_plus_plus(X, w, k, rng), n_iter)
+        if inertia < best_inertia:
+            best_labels, best_inertia = labels, inertia
+    resp = np.zeros((X.shape[0], k))
+    resp[np.arange(X.shape[0]), best_labels] = 1.0
+    return resp
+
+
+def _lloyd(X: np.ndarray, w: np.ndarray, centers: np.ndarray, n_iter: int):
+    """Weighted Lloyd iterations from `centers`: (labels, weighted inertia)."""
+    k = centers.shape[0]
+    labels = np.full(X.shape[0], -1, dtype=np.int64)
+    for _ in range(n_iter):
+        new_labels = _squared_distances(X, centers).argmin(axis=1)
+        if np.array_equal(new_labels, labels):
             break
         labels = new_labels
         mass = np.bincount(labels, weights=w, minlength=k)
-        for dim in range(X.shape[1]):
-            sums = np.bincount(labels, weights=w * X[:, dim], minlength=k)
-            centers[:, dim] = np.where(mass > 0, sums / np.maximum(mass, 1e-300), centers[:, dim])
-    resp = np.zeros((X.shape[0], k))
-    resp[np.arange(X.shape[0]), labels] = 1.0
-    return resp
+        sums = np.stack([np.bincount(labels, weights=w * x, minlength=k) for x in X.T], axis=1)
+        occupied = mass > 0
+        centers[occupied] = sums[occupied] / mass[occupied, None]
+    distances = _squared_distances(X, centers)
+    labels = distances.argmin(axis=1)
+    return labels, float(w @ distances[np.arange(X.shape[0]), labels])
 
 
 def _kmeans_plus_plus(X: np.ndarray, w: np.ndarray, k: int, rng: np.random.Generator):

@@ -63,8 +63,10 @@ class HyperTimeEM(TemporalModel):
       seeded the periods 86400 and 604800 for people.
 
     Mixtures are fitted on distinct vectors weighted by multiplicity, with a covariance ridge
-    `reg_covar` and `n_init` k-means++ starts (the best log-likelihood is kept); see
-    `predictors._gmm`.
+    `reg_covar`, from the most compact of 10 k-means++ starts (as OpenCV's EM); see
+    `predictors._gmm`. EM finds different optima from different starts, and on the door data
+    those differ in test error by up to 10 %: each round is therefore fitted `n_init` times
+    and the fit with the lowest training error (the search's own criterion) is kept.
 
     Parameters
     ----------
@@ -79,8 +81,10 @@ class HyperTimeEM(TemporalModel):
         Periods in the model before the search starts.
     time_scale : float
         Radius of the hypertime circles of the intensity model, against positions in metres.
-    max_iter, tol, reg_covar, n_init : EM iterations, relative log-likelihood tolerance,
-        covariance ridge and number of starts.
+    max_iter, tol, reg_covar : EM iterations, relative log-likelihood tolerance and
+        covariance ridge.
+    n_init : int
+        Fits per round of the search (restarts), the lowest training error kept.
     random_state : int
         Seed of the k-means++ initialisation.
     """
@@ -139,7 +143,7 @@ class HyperTimeEM(TemporalModel):
             self.kind_ = INTENSITY
         else:
             self.kind_ = VALUE
-        fit_round = {BINARY: self._binary, VALUE: self._value, INTENSITY: self._intensity}[
+        fit_kind = {BINARY: self._binary, VALUE: self._value, INTENSITY: self._intensity}[
             self.kind_
         ]
 
@@ -147,9 +151,22 @@ class HyperTimeEM(TemporalModel):
             residual = self._predict(model, times, positions) - values
             return float(residual @ residual)
 
-        model = fit_round(periods, times, positions, values)
+        rng = np.random.default_rng(self.random_state)
+
+        def fit_round(periods):
+            """The restart with the lowest training error: the criterion of the search."""
+            best = None
+            for _ in range(self.n_init if periods or self.n_positions_ else 1):
+                model = fit_kind(periods, times, positions, values, rng)
+                if model is None:
+                    return None
+                if best is None or error_of(model) < error_of(best):
+                    best = model
+            return best
+
+        model = fit_round(periods)
         if model is None:  # the initial periods cannot be fitted: fall back to none
-            periods, model = [], fit_round([], times, positions, values)
+            periods, model = [], fit_round([])
         errors = [error_of(model)]
         while len(periods) < self.max_periods:
             residual = self._predict(model, times, positions) - values
@@ -157,7 +174,7 @@ class HyperTimeEM(TemporalModel):
             if ranked.size == 0:
                 break
             extended = [*periods, float(candidates[ranked[0]])]
-            candidate = fit_round(extended, times, positions, values)
+            candidate = fit_round(extended)
             if candidate is None:
                 break
             error = error_of(candidate)
@@ -224,7 +241,7 @@ class HyperTimeEM(TemporalModel):
 
     # -- one round of the search: periods -> a fitted _Round, or None when it cannot be fitted
 
-    def _binary(self, periods, times, positions, values) -> _Round | None:
+    def _binary(self, periods, times, positions, values, rng) -> _Round | None:
         positive = values > 0.5
         counts = np.array([np.count_nonzero(~positive), np.count_nonzero(positive)], float)
         if counts.min() == 0 or not (periods or self.n_positions_):
@@ -232,21 +249,21 @@ class HyperTimeEM(TemporalModel):
         if counts.min() <= self.n_components:
             return None
         context = self._context(periods, times, positions)
-        mixtures = [self._fit(context[~positive]), self._fit(context[positive])]
+        mixtures = [self._fit(context[~positive], rng), self._fit(context[positive], rng)]
         model = _Round(BINARY, periods, mixtures, class_counts=counts)
         model.gamma = counts[1] / self._posterior(model, context).sum()
         return model
 
-    def _value(self, periods, times, positions, values) -> _Round:
+    def _value(self, periods, times, positions, values, rng) -> _Round:
         mean, std = values.mean(), values.std()
         std = std if std > 0 else 1.0
         vectors = np.column_stack([(values - mean) / std, self._context(periods, times, positions)])
-        model = _Round(VALUE, periods, [self._fit(vectors)], value_mean=mean, value_std=std)
+        model = _Round(VALUE, periods, [self._fit(vectors, rng)], value_mean=mean, value_std=std)
         fitted_mean = self._predict(model, times, positions).mean()
         model.gamma = values.mean() / fitted_mean if fitted_mean != 0 else 1.0
         return model
 
-    def _intensity(self, periods, times, positions, values) -> _Round | None:
+    def _intensity(self, periods, times, positions, values, rng) -> _Round | None:
         if np.any(values < 0):
             raise ValueError("y must hold non-negative counts for the intensity model")
         occupied = values > 0
@@ -255,11 +272,13 @@ class HyperTimeEM(TemporalModel):
         vectors = self._context(periods, times, positions)
         # Counts stand for their grid cells: a cell's spread, not a point, bounds a Gaussian.
         ridge = np.maximum(self.reg_covar, _cell_variance(vectors))
-        model = _Round(INTENSITY, periods, [self._fit(vectors[occupied], values[occupied], ridge)])
+        model = _Round(
+            INTENSITY, periods, [self._fit(vectors[occupied], rng, values[occupied], ridge)]
+        )
         model.gamma = values.sum() / self._predict(model, times, positions).sum()
         return model
 
-    def _fit(self, vectors: np.ndarray, weights: np.ndarray | None = None, ridge=None) -> Mixture:
+    def _fit(self, vectors: np.ndarray, rng, weights=None, ridge=None) -> Mixture:
         """A mixture over the distinct rows of `vectors`, weighted by multiplicity."""
         unique, inverse = np.unique(vectors.round(12), axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
@@ -268,11 +287,10 @@ class HyperTimeEM(TemporalModel):
             unique,
             counts.astype(float),
             self.n_components,
-            np.random.default_rng(self.random_state),
+            rng,
             self.max_iter,
             self.tol,
             self.reg_covar if ridge is None else ridge,
-            self.n_init,
         )
 
     # -- prediction from a _Round (during the search, or rebuilt from the fitted attributes)

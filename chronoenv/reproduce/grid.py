@@ -37,8 +37,10 @@ def candidate_grid(value_type: str, models: Iterable[str] | None = None) -> list
     if "FreMEn" in chosen:
         grid += [("FreMEn", m, FreMEn(order=m, value_type=value_type)) for m in range(1, 6)]
     if "HyT-EM" in chosen:
+        # Three fits per round, the lowest training error kept (HyperTimeEM's docstring).
         grid += [
-            ("HyT-EM", k, HyperTimeEM(n_components=k, value_type=value_type)) for k in range(1, 6)
+            ("HyT-EM", k, HyperTimeEM(n_components=k, value_type=value_type, n_init=3))
+            for k in range(1, 6)
         ]
     if "HyT-KM" in chosen:
         grid.append(("HyT-KM", None, _hyper_time_km(value_type)))
