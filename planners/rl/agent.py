@@ -1,0 +1,56 @@
+"""Agents with the planners' interface, `act(obs, info) -> int`: a trained SB3 model and the
+uniformly random policy over the valid actions (the baseline an agent must beat)."""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Mapping
+
+import numpy as np
+
+
+def action_mask(info: Mapping) -> np.ndarray:
+    """info["action_mask"] as bool; ValueError when the env gave none."""
+    if "action_mask" not in info:
+        raise ValueError("info has no 'action_mask': not a chronoenv env step")
+    return np.asarray(info["action_mask"]).astype(bool)
+
+
+class RLAgent:
+    """A trained stable-baselines3 / sb3-contrib model acting in one (not vectorised) env.
+
+    `act` asks `model.predict` for the observation. A model whose `predict` takes
+    `action_masks` (sb3-contrib's MaskablePPO) gets `info["action_mask"]` and never takes a
+    masked action; PPO and DQN act on the observation alone (the env penalises an invalid
+    action).
+    """
+
+    def __init__(self, model, deterministic: bool = True):
+        if not callable(getattr(model, "predict", None)):
+            raise ValueError(f"model must have a predict method, got {type(model).__name__}")
+        self.model = model
+        self.deterministic = bool(deterministic)
+        self.uses_masks = "action_masks" in inspect.signature(model.predict).parameters
+
+    def act(self, obs, info: Mapping) -> int:
+        if self.uses_masks:
+            action, _ = self.model.predict(
+                obs, deterministic=self.deterministic, action_masks=action_mask(info)
+            )
+        else:
+            action, _ = self.model.predict(obs, deterministic=self.deterministic)
+        return int(action)
+
+
+class RandomAgent:
+    """Picks uniformly among the valid actions of `info["action_mask"]`, from its own
+    `np.random.default_rng(seed)`."""
+
+    def __init__(self, seed: int | None = 0):
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs, info: Mapping) -> int:
+        valid = np.flatnonzero(action_mask(info))
+        if valid.size == 0:
+            raise ValueError("the action mask allows no action")
+        return int(valid[self.rng.integers(valid.size)])

@@ -1,0 +1,45 @@
+"""The RL algorithms an agent is trained with, by name, and the action spaces they take.
+
+stable-baselines3 and sb3-contrib are the optional extra `rl` of chronoenv: they are imported
+when an algorithm's class is asked for, so `import planners.rl` works without them.
+"""
+
+from __future__ import annotations
+
+from gymnasium import spaces
+
+PPO, DQN, MASKABLE_PPO = "ppo", "dqn", "maskable_ppo"
+ALGORITHMS = (PPO, DQN, MASKABLE_PPO)
+POLICY = "MultiInputPolicy"  # the chronoenv observations are flat Dicts
+
+
+def check_algorithm(algo) -> str:
+    """`algo` if it names an algorithm of `ALGORITHMS`, else ValueError."""
+    if algo not in ALGORITHMS:
+        raise ValueError(f"unknown algo {algo!r}; known: {list(ALGORITHMS)}")
+    return algo
+
+
+def check_action_space(algo: str, action_space: spaces.Space) -> None:
+    """ValueError unless `action_space` is Discrete: DQN needs one, and an agent's
+    `act(obs, info)` answers one action index for the three algorithms alike."""
+    if not isinstance(action_space, spaces.Discrete):
+        raise ValueError(f"algo {algo!r} needs a Discrete action space, got {action_space}")
+
+
+def algorithm_class(algo: str) -> type:
+    """The stable-baselines3 (PPO, DQN) or sb3-contrib (MaskablePPO) class of `algo`."""
+    check_algorithm(algo)
+    try:
+        import sb3_contrib
+        import stable_baselines3
+    except ImportError as err:
+        raise ImportError(
+            f"algo {algo!r} needs stable-baselines3 and sb3-contrib: pip install 'chronoenv[rl]'"
+        ) from err
+    classes = {
+        PPO: stable_baselines3.PPO,
+        DQN: stable_baselines3.DQN,
+        MASKABLE_PPO: sb3_contrib.MaskablePPO,
+    }
+    return classes[algo]

@@ -1,0 +1,522 @@
+"""RL agents on the registered envs: the episode runner against a hand-stepped reference, the
+training record, save/load, masks, the `chronoenv train` command, bad input, and a slow run
+in which a trained agent beats the random policy."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from chronoenv.envs import ENV_IDS
+from planners.agents import NavigationAgent
+from planners.rl import (
+    TASK_COSTS,
+    RandomAgent,
+    RLAgent,
+    TrainingRecord,
+    add_train_arguments,
+    evaluate_agent,
+    limited_torch_threads,
+    load_agent,
+    read_record,
+    run_train,
+    save_agent,
+    summarize,
+    train_agent,
+    training_config,
+)
+from planners.rl.algorithms import check_action_space
+from planners.td_dijkstra import TimeDependentPlanner
+
+SMALL_OFFICE = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}}
+PREDICTOR = "hist"  # fits in milliseconds
+NAV, TERMINAL, SEARCH = ENV_IDS
+# One PPO rollout and update of 64 steps: enough to build, train and save a real model.
+TINY = {
+    "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
+    "maskable_ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
+    "dqn": {"learning_starts": 16, "batch_size": 16},
+}
+
+
+def small_config(**extra) -> dict:
+    return {**SMALL_OFFICE, "predictor": PREDICTOR, **extra}
+
+
+@pytest.fixture(scope="module")
+def tiny_models():
+    """A model per algorithm on the small office, trained for 64 steps."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("sb3_contrib")
+    return {
+        algo: train_agent(
+            NAV, algo, 64, PREDICTOR, SMALL_OFFICE, seed=3, progress=False, algo_kwargs=kwargs
+        )
+        for algo, kwargs in TINY.items()
+    }
+
+
+def reference_episode(env, agent, seed):
+    """A naive episode loop: (return, elapsed seconds, steps, terminated, masked actions,
+    people served, summed step durations)."""
+    obs, info = env.reset(seed=seed)
+    start, total, steps, masked, people, durations = info["sim_time"], 0.0, 0, 0, 0.0, 0.0
+    while True:
+        action = agent.act(obs, info)
+        masked += int(info["action_mask"][action] == 0)
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        steps += 1
+        people += info.get("people", 0.0)
+        durations += info["duration"]
+        if terminated or truncated:
+            return total, info["sim_time"] - start, steps, terminated, masked, people, durations
+
+
+class FirstMaskedAction:
+    """Takes a masked action where there is one (an invalid move), else the last valid."""
+
+    def act(self, obs, info):
+        mask = np.asarray(info["action_mask"])
+        masked = np.flatnonzero(mask == 0)
+        return int(masked[0]) if masked.size else int(np.flatnonzero(mask)[-1])
+
+
+# The episode runner -------------------------------------------------------------------
+
+
+def test_every_registered_env_has_a_task_cost():
+    assert set(TASK_COSTS) == set(ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_episodes_match_a_hand_stepped_loop(env_id):
+    config = small_config()
+    seeds = [5, 6, 7]
+    episodes = evaluate_agent(RandomAgent(11), env_id, config, seeds)
+    env = gym.make(env_id, config=config)
+    reference = RandomAgent(11)
+    for seed, episode in zip(seeds, episodes, strict=True):
+        total, elapsed, steps, terminated, masked, people, durations = reference_episode(
+            env, reference, seed
+        )
+        assert episode["seed"] == seed
+        assert episode["return"] == pytest.approx(total)
+        assert episode["length"] == steps
+        assert episode["success"] == terminated
+        assert episode["invalid_actions"] == masked == 0
+        # Elapsed time is the sum of the steps' durations; the terminal's cost is the people.
+        assert elapsed == pytest.approx(durations)
+        expected_cost = -people if env_id == TERMINAL else elapsed
+        assert episode["cost"] == pytest.approx(expected_cost)
+
+
+def test_masked_actions_are_counted_and_cost_the_penalty():
+    # From a room (one edge out of three slots) every step takes a masked slot: the robot
+    # stays for wait_seconds (60 s = 1 minute of reward) and pays the penalty (1), until
+    # the 1200 s budget truncates the episode after 20 steps.
+    config = small_config(time_budget=1200.0)
+    options = {"start_node": "Room0", "goal": "Room3"}
+    (episode,) = evaluate_agent(FirstMaskedAction(), NAV, config, [0], options)
+    assert episode["invalid_actions"] == episode["length"] == 20
+    assert episode["return"] == pytest.approx(-20 * (1.0 + 1.0))
+    assert episode["cost"] == pytest.approx(1200.0)
+    assert not episode["success"]
+
+
+class StartRecorder:
+    """Acts as `agent` and keeps the (time, node, goal) each episode starts from."""
+
+    def __init__(self, agent):
+        self.agent, self.starts = agent, []
+
+    def act(self, obs, info):
+        if info["duration"] == 0:
+            self.starts.append((info["sim_time"], int(obs["node"]), int(obs.get("goal", -1))))
+        return self.agent.act(obs, info)
+
+
+def daytime_options(world, n: int, seed: int = 0) -> list[dict]:
+    """Weekday 10:00-15:00 starts (doors open) between two distinct random nodes."""
+    rng = np.random.default_rng(seed)
+    options = []
+    for _ in range(n):
+        start = world.split_time + rng.integers(0, 5) * 86400 + rng.uniform(10, 15) * 3600
+        a, b = (world.nodes[int(i)] for i in rng.choice(len(world.nodes), 2, replace=False))
+        options.append({"start_time": float(start), "start_node": a, "goal": b})
+    return options
+
+
+def test_a_planner_and_the_random_policy_meet_the_same_episodes():
+    config = small_config(predictor="oracle")
+    env = gym.make(NAV, config=config)
+    world = env.unwrapped.world
+    planner = NavigationAgent(TimeDependentPlanner(world, env.unwrapped.forecast))
+    seeds = range(20, 28)
+    options = daytime_options(world, len(seeds))
+    planned, random = StartRecorder(planner), StartRecorder(RandomAgent(0))
+    planned_episodes = evaluate_agent(planned, NAV, config, seeds, options)
+    random_episodes = evaluate_agent(random, NAV, config, seeds, options)
+    assert planned.starts == random.starts
+    assert len(set(planned.starts)) == len(seeds)
+    # Planning on the truth's expectation reaches every goal, much sooner than a random walk.
+    assert all(e["success"] and e["invalid_actions"] == 0 for e in planned_episodes)
+    planned_cost = summarize(planned_episodes)["cost"]
+    assert planned_cost < 0.5 * summarize(random_episodes)["cost"]
+    # The same agent seed and episode seeds give the same episodes again.
+    assert evaluate_agent(RandomAgent(0), NAV, config, seeds, options) == random_episodes
+
+
+def test_per_episode_options_reach_the_reset():
+    config = small_config()
+    world = gym.make(NAV, config=config).unwrapped.world
+    start = float(world.split_time + 86400 + 10 * 3600)
+    options = [
+        {"start_time": start, "start_node": "Room0", "goal": "Corridor1"},
+        {"start_time": start + 3600, "start_node": "Room3", "goal": "Corridor0"},
+    ]
+    recorder = StartRecorder(RandomAgent(0))
+    evaluate_agent(recorder, NAV, config, [1, 2], options)
+    expected = [
+        (o["start_time"], world.node_index[o["start_node"]], world.node_index[o["goal"]])
+        for o in options
+    ]
+    assert recorder.starts == expected
+    # One dict applies to every episode.
+    recorder = StartRecorder(RandomAgent(0))
+    evaluate_agent(recorder, NAV, config, [1, 2], options[0])
+    assert recorder.starts == [expected[0], expected[0]]
+
+
+def test_summarize_averages_by_hand():
+    episodes = [
+        {"return": -1.0, "cost": 60.0, "length": 1, "success": True, "invalid_actions": 0},
+        {"return": -3.0, "cost": 180.0, "length": 4, "success": False, "invalid_actions": 2},
+    ]
+    assert summarize(episodes) == {
+        "episodes": 2,
+        "return": -2.0,
+        "cost": 120.0,
+        "length": 2.5,
+        "success": 0.5,
+        "invalid_actions": 1.0,
+    }
+
+
+def test_bad_evaluation_input_raises():
+    config = small_config()
+    with pytest.raises(ValueError, match="unknown env id"):
+        evaluate_agent(RandomAgent(), "CartPole-v1", config, [0])
+    with pytest.raises(ValueError, match="act"):
+        evaluate_agent(object(), NAV, config, [0])
+    with pytest.raises(ValueError, match="seeds is empty"):
+        evaluate_agent(RandomAgent(), NAV, config, [])
+    with pytest.raises(ValueError, match="seeds must be integers"):
+        evaluate_agent(RandomAgent(), NAV, config, [0.5])
+    with pytest.raises(ValueError, match="2 dicts for 3 seeds"):
+        evaluate_agent(RandomAgent(), NAV, config, [0, 1, 2], [None, None])
+    with pytest.raises(ValueError, match="unknown config key"):
+        evaluate_agent(RandomAgent(), NAV, {"bogus": 1}, [0])
+    with pytest.raises(ValueError, match="action_mask"):
+        RandomAgent().act({}, {})
+    with pytest.raises(ValueError, match="allows no action"):
+        RandomAgent().act({}, {"action_mask": np.zeros(3)})
+
+
+def test_random_agent_picks_only_valid_actions_and_all_of_them():
+    agent = RandomAgent(0)
+    mask = np.array([0, 1, 0, 1, 1], dtype=np.int8)
+    actions = [agent.act({}, {"action_mask": mask}) for _ in range(300)]
+    assert set(actions) == {1, 3, 4}
+
+
+# The training record ------------------------------------------------------------------
+
+
+def test_training_record_round_trips_through_json():
+    record = TrainingRecord(
+        env_id=SEARCH,
+        algo="dqn",
+        predictor={"name": "hist", "bins": 24},
+        env_config={**SMALL_OFFICE, "data_dir": Path("/data"), "max_steps": np.int64(50)},
+        timesteps=128,
+        seed=4,
+        n_envs=2,
+        algo_kwargs={"learning_starts": 16},
+    )
+    again = TrainingRecord.from_json(record.to_json())
+    assert again.env_config == {**SMALL_OFFICE, "data_dir": "/data", "max_steps": 50}
+    assert (again.env_id, again.algo, again.predictor) == (SEARCH, "dqn", record.predictor)
+    assert (again.timesteps, again.seed, again.n_envs) == (128, 4, 2)
+    assert again.algo_kwargs == {"learning_starts": 16}
+
+
+def test_broken_training_records_name_the_file():
+    good = json.loads(
+        TrainingRecord(NAV, "ppo", "fremen", {"predictor": "fremen"}, 64, 0).to_json()
+    )
+    with pytest.raises(ValueError, match=r"agent\.json:3: not JSON"):
+        TrainingRecord.from_json('{\n "algo": "ppo",\n oops}', "agent.json")
+    with pytest.raises(ValueError, match=r"agent\.json: training record without the key 'seed'"):
+        TrainingRecord.from_json(
+            json.dumps({k: v for k, v in good.items() if k != "seed"}), "agent.json"
+        )
+    with pytest.raises(ValueError, match="unknown training record key 'colour'"):
+        TrainingRecord.from_json(json.dumps({**good, "colour": 1}), "agent.json")
+    with pytest.raises(ValueError, match=r"agent\.json: unknown algo 'a2c'"):
+        TrainingRecord.from_json(json.dumps({**good, "algo": "a2c"}), "agent.json")
+    with pytest.raises(ValueError, match="JSON object"):
+        TrainingRecord.from_json("[1]", "agent.json")
+
+
+def test_a_record_with_objects_json_cannot_hold_is_refused():
+    from chronoenv.data.synthetic import synthetic_world
+
+    world = synthetic_world(n_rooms=1, weeks=2, learn_weeks=1)
+    record = TrainingRecord(NAV, "ppo", "fremen", {"world": world}, 64, 0)
+    with pytest.raises(ValueError, match="env_config cannot be saved"):
+        record.to_json()
+
+
+# Training, saving and loading ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("algo", list(TINY))
+def test_save_and_load_give_the_same_model_and_actions(algo, tiny_models, tmp_path):
+    model = tiny_models[algo]
+    record = TrainingRecord(NAV, algo, PREDICTOR, small_config(), 64, 3, 1, TINY[algo])
+    archive, sidecar = save_agent(model, tmp_path / "run" / "agent", record)
+    assert archive == tmp_path / "run" / "agent.zip" and archive.is_file()
+    assert sidecar == tmp_path / "run" / "agent.json"
+    loaded = load_agent(archive)  # with or without ".zip"
+    assert loaded.record == record
+    assert type(loaded.agent.model) is type(model)
+    before, after = model.policy.state_dict(), loaded.agent.model.policy.state_dict()
+    assert before.keys() == after.keys()
+    assert all(np.array_equal(before[k].numpy(), after[k].numpy()) for k in before)
+    env = gym.make(NAV, config=small_config())
+    original, walker = RLAgent(model), RandomAgent(1)
+    obs, info = env.reset(seed=9)
+    for _ in range(60):
+        assert loaded.agent.act(obs, info) == original.act(obs, info)
+        obs, _, terminated, truncated, info = env.step(walker.act(obs, info))
+        if terminated or truncated:
+            obs, info = env.reset()
+
+
+def test_train_agent_saves_what_it_trained(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    model = train_agent(
+        SEARCH,
+        "ppo",
+        64,
+        {"name": "hist", "bins": 12},
+        SMALL_OFFICE,
+        seed=2,
+        n_envs=2,
+        progress=False,
+        save_path=tmp_path / "agent",
+        algo_kwargs={"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+    )
+    assert model.n_envs == 2 and model.num_timesteps == 64
+    record = read_record(tmp_path / "agent.zip")
+    assert record.env_config == {**SMALL_OFFICE, "predictor": {"name": "hist", "bins": 12}}
+    assert (record.env_id, record.algo, record.timesteps, record.seed, record.n_envs) == (
+        SEARCH,
+        "ppo",
+        64,
+        2,
+        2,
+    )
+    assert record.algo_kwargs == {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
+
+
+def test_maskable_agent_takes_only_the_one_action_a_mask_allows(tiny_models):
+    agent = RLAgent(tiny_models["maskable_ppo"])
+    assert agent.uses_masks and not RLAgent(tiny_models["ppo"]).uses_masks
+    env = gym.make(NAV, config=small_config())
+    obs, info = env.reset(seed=0)
+    n = env.action_space.n
+    for k in range(n):
+        only_k = np.zeros(n, dtype=np.int8)
+        only_k[k] = 1
+        assert agent.act(obs, {**info, "action_mask": only_k}) == k
+
+
+def test_maskable_agent_never_takes_a_masked_action_in_episodes(tiny_models):
+    agent = RLAgent(tiny_models["maskable_ppo"], deterministic=False)
+    episodes = evaluate_agent(agent, NAV, small_config(time_budget=1200.0), range(6))
+    assert sum(e["length"] for e in episodes) > 50
+    assert all(e["invalid_actions"] == 0 for e in episodes)
+
+
+def test_bad_training_input_raises(tmp_path, tiny_models):
+    with pytest.raises(ValueError, match="unknown algo 'a2c'"):
+        train_agent(NAV, "a2c", 64, progress=False)
+    with pytest.raises(ValueError, match="unknown env id 'CartPole-v1'"):
+        train_agent("CartPole-v1", "ppo", 64, progress=False)
+    with pytest.raises(ValueError, match="give it as the predictor argument"):
+        training_config(NAV, {"predictor": "hist"})
+    with pytest.raises(ValueError, match="env_config must be a dict"):
+        training_config(NAV, ["world"])
+    with pytest.raises(ValueError, match="timesteps must be an integer >= 1"):
+        train_agent(NAV, "ppo", 0, PREDICTOR, SMALL_OFFICE, progress=False)
+    with pytest.raises(ValueError, match="n_envs must be an integer >= 1"):
+        train_agent(NAV, "ppo", 64, PREDICTOR, SMALL_OFFICE, n_envs=0, progress=False)
+    with pytest.raises(ValueError, match="PPO has no argument 'n_stepz'"):
+        train_agent(
+            NAV, "ppo", 64, PREDICTOR, SMALL_OFFICE, progress=False, algo_kwargs={"n_stepz": 1}
+        )
+    with pytest.raises(ValueError, match=r"algo_kwargs\['seed'\] is set by train_agent"):
+        train_agent(
+            NAV, "ppo", 64, PREDICTOR, SMALL_OFFICE, progress=False, algo_kwargs={"seed": 1}
+        )
+    with pytest.raises(ValueError, match="unknown config key"):
+        train_agent(NAV, "ppo", 64, PREDICTOR, {"bogus": 1}, progress=False)
+    # Every chronoenv action space is Discrete; a continuous one is refused by name.
+    with pytest.raises(ValueError, match="'dqn' needs a Discrete action space"):
+        check_action_space("dqn", gym.spaces.Box(-1.0, 1.0, (2,)))
+    record = TrainingRecord(NAV, "dqn", PREDICTOR, small_config(), 64, 3)
+    with pytest.raises(ValueError, match="the model is a PPO"):
+        save_agent(tiny_models["ppo"], tmp_path / "agent", record)
+    assert not (tmp_path / "agent.zip").exists()
+    with pytest.raises(FileNotFoundError, match="no training record"):
+        load_agent(tmp_path / "agent")
+    (tmp_path / "agent.json").write_text(record.to_json())
+    with pytest.raises(FileNotFoundError, match="no saved model"):
+        load_agent(tmp_path / "agent")
+    with pytest.raises(ValueError, match="predict"):
+        RLAgent(object())
+
+
+def test_torch_threads_are_restored_after_training():
+    torch = pytest.importorskip("torch")
+    before = torch.get_num_threads()
+    with limited_torch_threads(1):
+        assert torch.get_num_threads() == 1
+    assert torch.get_num_threads() == before
+    with pytest.raises(ValueError, match="torch_threads"), limited_torch_threads(0):
+        pass
+
+
+def test_planners_rl_imports_and_evaluates_without_stable_baselines3():
+    code = (
+        "import sys\n"
+        "sys.modules['stable_baselines3'] = None\n"
+        "sys.modules['sb3_contrib'] = None\n"
+        "import planners\n"
+        "assert 'planners.rl' not in sys.modules\n"
+        "from planners.rl import RandomAgent, evaluate_agent, train_agent\n"
+        f"config = {small_config()!r}\n"
+        f"print(evaluate_agent(RandomAgent(0), {SEARCH!r}, config, [0])[0]['length'])\n"
+        "try:\n"
+        f"    train_agent({SEARCH!r}, 'ppo', 64, progress=False)\n"
+        "except ImportError as err:\n"
+        "    print(err)\n"
+    )
+    repo = Path(__file__).resolve().parents[2]
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=repo, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    length, message = done.stdout.strip().splitlines()
+    assert int(length) >= 1
+    assert "pip install 'chronoenv[rl]'" in message
+
+
+# The `chronoenv train` command --------------------------------------------------------
+
+
+def train_command(*argv: str) -> int:
+    parser = argparse.ArgumentParser(prog="chronoenv train")
+    add_train_arguments(parser)
+    return run_train(parser.parse_args(list(argv)))
+
+
+def test_train_command_writes_the_agent_its_record_and_the_evaluation(tmp_path, capsys):
+    pytest.importorskip("sb3_contrib")
+    out = tmp_path / "out"
+    status = train_command(
+        SEARCH,
+        "--algo", "maskable_ppo",
+        "--timesteps", "256",
+        "--predictor", '{"name": "hist", "bins": 24}',
+        "--config", json.dumps(SMALL_OFFICE),
+        "--algo-kwargs", '{"n_steps": 128, "batch_size": 64, "n_epochs": 1}',
+        "--seed", "1",
+        "--out", str(out),
+        "--tensorboard", str(tmp_path / "tb"),
+        "--episodes", "3",
+    )  # fmt: skip
+    captured = capsys.readouterr()
+    assert status == 0, captured.err
+    record = read_record(out / "agent")
+    assert record.env_id == SEARCH and record.algo == "maskable_ppo"
+    assert record.timesteps == 256 and record.seed == 1
+    assert record.env_config == {**SMALL_OFFICE, "predictor": {"name": "hist", "bins": 24}}
+    assert load_agent(out / "agent").agent.uses_masks
+    evaluation = json.loads((out / "evaluation.json").read_text())
+    assert [e["seed"] for e in evaluation["agent"]] == [e["seed"] for e in evaluation["random"]]
+    assert len(evaluation["agent"]) == 3
+    assert any((tmp_path / "tb").rglob("events.out.tfevents.*"))
+    assert "256/256" in captured.err  # the tqdm bar
+    lines = captured.out.splitlines()
+    assert "256 steps" in lines[0] and "steps/s" in lines[0]
+    rows = {line.split()[0]: line.split() for line in lines if line.startswith(("agent", "random"))}
+    for name in ("agent", "random"):
+        mean_cost = np.mean([e["cost"] for e in evaluation[name]])
+        assert float(rows[name][2]) == pytest.approx(mean_cost, abs=0.05)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (("chronoenv/Nope-v0",), "unknown env id"),
+        ((NAV, "--algo", "a2c"), "unknown algo"),
+        ((NAV, "--config", "{oops"), "--config: not JSON"),
+        ((NAV, "--config", "[1]"), "--config must be a JSON object"),
+        ((NAV, "--predictor", "{}"), "needs the key 'name'"),
+        ((NAV, "--predictor", "prophet"), "unknown predictor"),
+        ((NAV, "--episodes", "0"), "--episodes must be at least 1"),
+    ],
+)
+def test_train_command_reports_bad_input(argv, message, tmp_path, capsys):
+    assert train_command(*argv, "--out", str(tmp_path)) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("chronoenv train: error: ") and message in err
+    assert not (tmp_path / "agent.zip").exists()
+
+
+# Learning -----------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_a_trained_agent_finds_the_person_far_sooner_than_the_random_policy():
+    pytest.importorskip("sb3_contrib")
+    # PersonSearch on the small office: the synthetic person works at a home place most of
+    # the day, which a forecast shows; 8192 steps learn it on all of training seeds 0, 1, 2.
+    model = train_agent(
+        SEARCH,
+        "maskable_ppo",
+        8192,
+        PREDICTOR,
+        SMALL_OFFICE,
+        seed=0,
+        progress=False,
+        algo_kwargs={"n_steps": 512},
+    )
+    seeds = range(100, 130)
+    config = small_config()
+    agent = summarize(evaluate_agent(RLAgent(model), SEARCH, config, seeds))
+    random = summarize(evaluate_agent(RandomAgent(0), SEARCH, config, seeds))
+    # Measured: 63 s against 251 s to find the person; assert half of random's time.
+    assert agent["cost"] < 0.5 * random["cost"]
+    assert agent["success"] >= random["success"] - 0.05
+    assert agent["invalid_actions"] == 0
