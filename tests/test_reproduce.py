@@ -1,0 +1,165 @@
+"""The reproduced experiments: splits, grids, resume, and the door end to end."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from chronoenv.cli import main
+from chronoenv.data import Detections, Presence
+from chronoenv.reproduce import reproduce
+from chronoenv.reproduce.grid import candidate_grid, resolve_models
+from chronoenv.reproduce.pedestrians import count_grid, recording_windows
+from chronoenv.reproduce.presence_scenarios import PresenceSplit, presence_tasks
+from chronoenv.reproduce.report import Task, run_protocol
+from predictors import Mean
+
+MONDAY = 1704067200.0
+
+
+def write_split(folder, n_tests=2, weeks=2):
+    """A tiny door split in the shared datasets' layout."""
+    folder.mkdir(parents=True)
+    t = MONDAY + np.arange(0, weeks * 604800, 600.0)
+    y = ((t % 86400) // 3600 == 9).astype(int)
+    np.savetxt(folder / "training_data.txt", np.column_stack([t, y]), fmt="%d")
+    for i in range(n_tests):
+        tt = t[-1] + 600.0 * (1 + np.arange(144)) + i * 86400
+        np.savetxt(folder / f"test_times_{i}.txt", tt, fmt="%d")
+        np.savetxt(folder / f"test_data_{i}.txt", ((tt % 86400) // 3600 == 9).astype(int), fmt="%d")
+
+
+def test_model_names_and_grid():
+    assert resolve_models(["fremen", "HYT-em"]) == ["FreMEn", "HyT-EM"]
+    with pytest.raises(ValueError, match="unknown model 'lstm'"):
+        resolve_models(["lstm"])
+    grid = candidate_grid("binary", ["mean", "hist", "fremen"])
+    assert [(m, p) for m, p, _ in grid] == [
+        ("Mean", None),
+        ("Hist", 1),
+        ("Hist", 4),
+        ("Hist", 12),
+        ("Hist", 24),
+        ("FreMEn", 1),
+        ("FreMEn", 2),
+        ("FreMEn", 3),
+        ("FreMEn", 4),
+        ("FreMEn", 5),
+    ]
+
+
+class CountingMean(Mean):
+    fits = 0
+
+    def fit(self, X, y):
+        type(self).fits += 1
+        return super().fit(X, y)
+
+
+def test_protocol_resumes_without_refitting(tmp_path):
+    t = np.arange(100.0)
+    y = (t % 10 == 0).astype(float)
+    task = Task((t, y), {"a": (t, y), "b": (t + 1, y)})
+    candidates = [("Mean", None, CountingMean())]
+    CountingMean.fits = 0
+    first = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    assert CountingMean.fits == 1
+    again = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    assert CountingMean.fits == 1
+    assert [s.mse for s in again.scores] == [s.mse for s in first.scores]
+    with (tmp_path / "mse.csv").open() as f:
+        assert len(list(csv.reader(f))) == 3  # header + two files, no duplicates
+
+
+def test_door_command_on_a_user_split(tmp_path):
+    write_split(tmp_path / "data" / "greg_door_2016_min", n_tests=3)
+    code = main(
+        [
+            "reproduce",
+            "door",
+            "--data",
+            str(tmp_path / "data"),
+            "--out",
+            str(tmp_path / "out"),
+            "--models",
+            "mean,fremen",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    with (tmp_path / "out" / "door" / "mse.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert {r["file"] for r in rows} == {f"greg_door_2016_min:test_{i}" for i in range(3)}
+    assert len(rows) == 6 * 3  # Mean + FreMEn 1..5 on three files
+    summary = (tmp_path / "out" / "door" / "summary.md").read_text()
+    assert "FreMEn" in summary and "greg_door_2016_min_errors.png" in summary
+    assert (tmp_path / "out" / "door" / "greg_door_2016_min_errors.png").read_bytes()[:4] == (
+        b"\x89PNG"
+    )
+
+
+def test_missing_data_is_a_clear_error(tmp_path, capsys):
+    assert main(["reproduce", "velocity", "--data", str(tmp_path), "--out", str(tmp_path)]) == 2
+    assert "witham_velocity" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="unknown scenario"):
+        reproduce("doors", tmp_path, tmp_path)
+
+
+def test_presence_tasks_cut_days_per_place():
+    minutes = 6 * 1440
+    location = (np.arange(minutes) // 60) % 2  # alternate places every hour
+    presence = Presence(
+        places=["a", "b"],
+        times=MONDAY + 60.0 * np.arange(minutes),
+        presence=np.column_stack([location == 0, location == 1]),
+        location=location,
+        activities=None,
+        activity=None,
+        step=60.0,
+    )
+    tasks = presence_tasks(presence, PresenceSplit(None, train_days=4, file_days=1))
+    assert len(tasks) == 2
+    t_train, y_train = tasks[1].train
+    assert t_train.size == 4 * 144 and np.all(np.diff(t_train) == 600.0)
+    assert y_train.mean() == 0.5
+    assert list(tasks[1].tests) == ["b:day_1", "b:day_2"]
+    t_test, y_test = tasks[1].tests["b:day_2"]
+    assert t_test[0] == MONDAY + 5 * 86400 and y_test.mean() == 0.5
+
+
+def test_count_grid_counts_every_detection_in_its_cell():
+    times = np.array([10.0, 20.0, 650.0, 700.0, 1300.0])
+    positions = np.array([[0.05, 0.05], [0.05, 0.05], [0.15, 0.05], [0.05, 0.15], [0.1, 0.1]])
+    d = Detections(times, positions, (0.0, 2000.0), (0.0, 0.2), (0.0, 0.2))
+    grid = count_grid(d, (0.0, 1200.0), cell=0.1, step=600.0)
+    assert grid.counts.shape == (2, 4)
+    np.testing.assert_array_equal(grid.counts, [[2, 0, 0, 0], [0, 1, 1, 0]])
+    np.testing.assert_allclose(grid.centres[1], [0.15, 0.05])
+    np.testing.assert_allclose(grid.times, [300.0, 900.0])
+
+
+def test_recording_windows_take_the_common_hours():
+    day = 86400.0
+    times = np.array([8.4, 17.8, day / 3600 + 9.2, day / 3600 + 18.2]) * 3600
+    d = Detections(times, np.zeros((4, 2)), (0.0, 2 * day), (0.0, 1.0), (0.0, 1.0))
+    learn, act = recording_windows(d)
+    assert learn == (9.5 * 3600, 17.5 * 3600)
+    assert act == (day + 9.5 * 3600, day + 17.5 * 3600)
+
+
+@pytest.mark.slow
+def test_reproduce_door_on_the_shared_data(datasets, tmp_path):
+    from test_baselines import CHECK_VALUES
+
+    results = reproduce("door", datasets, tmp_path, progress=False, log=lambda _: None)
+    greg = results[0]
+    for (model, parameter), expected in CHECK_VALUES.items():
+        got = [s.mse for s in greg.scores if s.model == model and s.parameter == parameter]
+        np.testing.assert_allclose(got, expected, atol=1e-4)
+    hypertime = min(("HyT-EM", "HyT-KM"), key=greg.total)
+    fremen_5 = sum(CHECK_VALUES[("FreMEn", 5)])
+    assert greg.total(hypertime) < fremen_5
+    summary = (tmp_path / "door" / "summary.md").read_text()
+    assert "against FreMEn_5" in summary.splitlines()[4]
+    assert "significantly better" in summary.splitlines()[4]
+    assert "not significantly" not in summary.splitlines()[4]
