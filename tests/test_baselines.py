@@ -2,33 +2,21 @@
 
 import numpy as np
 import pytest
+from reference_values import DOOR_MSE
 
 from predictors import FreMEn, Hist, Mean
-
-# REFERENCE.md section 5: MSE per test file (weeks 0..6) of the door experiment.
-CHECK_VALUES = {
-    ("Mean", None): [0.10418, 0.08994, 0.07722, 0.08350, 0.08487, 0.06812, 0.07487],
-    ("Hist", 4): [0.08889, 0.07938, 0.07191, 0.07647, 0.07682, 0.06573, 0.06963],
-    ("Hist", 12): [0.08296, 0.07635, 0.07057, 0.07426, 0.07029, 0.06372, 0.06637],
-    ("Hist", 24): [0.08088, 0.07308, 0.06985, 0.07433, 0.06973, 0.06459, 0.06581],
-    ("FreMEn", 1): [0.08800, 0.07922, 0.07051, 0.07582, 0.07640, 0.06482, 0.06929],
-    ("FreMEn", 2): [0.08293, 0.07275, 0.06828, 0.07508, 0.06973, 0.06463, 0.06659],
-    ("FreMEn", 3): [0.07889, 0.06853, 0.06616, 0.07380, 0.06496, 0.06394, 0.06484],
-    ("FreMEn", 4): [0.07520, 0.07001, 0.06880, 0.07114, 0.06413, 0.06110, 0.06356],
-    ("FreMEn", 5): [0.07338, 0.06825, 0.06963, 0.07329, 0.06363, 0.06249, 0.06393],
-}
 
 
 def build(name, parameter):
     return {"Mean": lambda p: Mean(), "Hist": Hist, "FreMEn": FreMEn}[name](parameter)
 
 
-@pytest.mark.parametrize(("name", "parameter"), CHECK_VALUES, ids=lambda v: str(v))
+@pytest.mark.parametrize(("name", "parameter"), DOOR_MSE, ids=lambda v: str(v))
 def test_door_mse_matches_reference(greg_door, name, parameter):
     times, states, tests = greg_door
     model = build(name, parameter).fit(times, states)
     mse = [np.mean((model.predict(t) - s) ** 2) for t, s in tests]
-    np.testing.assert_allclose(mse, CHECK_VALUES[(name, parameter)], atol=1e-4)
+    np.testing.assert_allclose(mse, DOOR_MSE[(name, parameter)], atol=1e-4)
 
 
 def test_mean_clips_binary_but_not_continuous():

@@ -4,6 +4,7 @@ import csv
 
 import numpy as np
 import pytest
+from reference_values import DOOR_MSE
 
 from chronoenv.cli import main
 from chronoenv.data import Detections, Presence
@@ -149,15 +150,13 @@ def test_recording_windows_take_the_common_hours():
 
 @pytest.mark.slow
 def test_reproduce_door_on_the_shared_data(datasets, tmp_path):
-    from test_baselines import CHECK_VALUES
-
     results = reproduce("door", datasets, tmp_path, progress=False, log=lambda _: None)
     greg = results[0]
-    for (model, parameter), expected in CHECK_VALUES.items():
+    for (model, parameter), expected in DOOR_MSE.items():
         got = [s.mse for s in greg.scores if s.model == model and s.parameter == parameter]
         np.testing.assert_allclose(got, expected, atol=1e-4)
     hypertime = min(("HyT-EM", "HyT-KM"), key=greg.total)
-    fremen_5 = sum(CHECK_VALUES[("FreMEn", 5)])
+    fremen_5 = sum(DOOR_MSE[("FreMEn", 5)])
     assert greg.total(hypertime) < fremen_5
     summary = (tmp_path / "door" / "summary.md").read_text()
     assert "against FreMEn_5" in summary.splitlines()[4]
