@@ -1,4 +1,4 @@
-"""The `chronoenv` command: demo, reproduce, fetch."""
+"""The `chronoenv` command: demo, reproduce, fetch, train."""
 
 from __future__ import annotations
 
@@ -29,9 +29,19 @@ def main(argv: list[str] | None = None) -> int:
     fetch = commands.add_parser("fetch", help="download a dataset into the cache, checking sha256")
     add_fetch_arguments(fetch)
 
+    train = commands.add_parser("train", help="train an RL agent on a registered env (extra rl)")
+    _add_train_arguments(train)
+
     args = parser.parse_args(argv)
     if args.command == "fetch":
         return run_fetch(args)
+    if args.command == "train":
+        if hasattr(args, "_missing"):
+            print(f"chronoenv train needs the extra rl ({args._missing})", file=sys.stderr)
+            return 2
+        from planners.rl.command import run_train
+
+        return run_train(args)
     try:
         if args.command == "demo":
             from chronoenv.demo import run_demo
@@ -47,6 +57,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"chronoenv {args.command}: error: {err}", file=sys.stderr)
         return 2
     return 0
+
+
+def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    # The options are defined beside the RL code, which needs the optional extra `rl`.
+    try:
+        from planners.rl.command import add_train_arguments
+    except ImportError as err:  # pragma: no cover - without stable-baselines3
+        parser.set_defaults(_missing=str(err))
+        return
+    add_train_arguments(parser)
 
 
 if __name__ == "__main__":
