@@ -153,32 +153,31 @@ class HyperTimeEM(TemporalModel):
 
         rng = np.random.default_rng(self.random_state)
 
-        def fit_round(periods):
-            """The restart with the lowest training error: the criterion of the search."""
-            best = None
+        def fit_round(periods) -> tuple[_Round | None, float]:
+            """The restart with the lowest training error (the criterion of the search)."""
+            best, best_error = None, np.inf
             for _ in range(self.n_init if periods or self.n_positions_ else 1):
                 model = fit_kind(periods, times, positions, values, rng)
                 if model is None:
-                    return None
-                if best is None or error_of(model) < error_of(best):
-                    best = model
-            return best
+                    return None, np.inf
+                error = error_of(model)
+                if error < best_error:
+                    best, best_error = model, error
+            return best, best_error
 
-        model = fit_round(periods)
+        model, error = fit_round(periods)
         if model is None:  # the initial periods cannot be fitted: fall back to none
-            periods, model = [], fit_round([])
-        errors = [error_of(model)]
+            periods = []
+            model, error = fit_round(periods)
+        errors = [error]
         while len(periods) < self.max_periods:
             residual = self._predict(model, times, positions) - values
             ranked = spectrum(times, residual, candidates).strongest(1, exclude=periods)
             if ranked.size == 0:
                 break
             extended = [*periods, float(candidates[ranked[0]])]
-            candidate = fit_round(extended)
-            if candidate is None:
-                break
-            error = error_of(candidate)
-            if not error < errors[-1]:
+            candidate, error = fit_round(extended)
+            if candidate is None or not error < errors[-1]:
                 break
             periods, model, errors = extended, candidate, [*errors, error]
         self._store(model)
