@@ -75,11 +75,34 @@ def door_models_table(data: Path) -> str:
     return f"Door training set, {t.size:,} samples.\n\n{table}"
 
 
+def forecast_table(data: Path) -> str:
+    """Forecast tables of the Witham map (62 edges) over a week of 1-minute bins."""
+    from chronoenv.data.recorded_worlds import witham_world
+    from chronoenv.forecast import build_forecast
+    from chronoenv.timegrid import TimeGrid
+
+    world = witham_world(data)
+    grid = TimeGrid(world.act_span[0], 60.0, 7 * 1440)
+    rows = []
+    for name, model in [
+        ("static (no model)", None),
+        ("FreMEn_2", FreMEn(2)),
+        ("FreMEn_5", FreMEn(5)),
+        ("Hist_24", Hist(24)),
+    ]:
+        seconds = best_time(lambda: build_forecast(world, model, grid))  # noqa: B023
+        rows.append([name, f"{seconds:.3f}"])
+    table = markdown_table(["model", "build (s)"], rows)
+    what = f"{len(world.edges)} edges x {grid.count:,} one-minute bins (success and duration)"
+    return f"{what}.\n\n{table}"
+
+
 def run() -> str:
     sections = ["## Spectrum (FreMEn periodogram)\n\n" + spectrum_table()]
     data = Path(os.environ.get("CHRONOENV_DATA", Path(__file__).parents[2] / "shared" / "datasets"))
     if (data / "greg_door_2016_min").is_dir():
         sections.append("## Models on the door data\n\n" + door_models_table(data))
+        sections.append("## Forecast of the Witham map\n\n" + forecast_table(data))
     else:
         sections.append(f"## Models on the door data\n\nskipped: no data at {data}")
     return "\n\n".join(sections)
