@@ -2,11 +2,12 @@
 `RLAgent`, the `RandomAgent`) through the same seeded episodes of a chronoenv env, so their
 task costs compare directly.
 
-Task cost, lower is better, from the episode's infos:
-- TopoNav: seconds from the start until the goal is reached, or until the episode is
-  truncated (time budget, the act part's end, `max_steps`);
-- PersonSearch: seconds until the person is found, or until truncation;
-- InfoTerminal: minus the people served over the shift (the sum of `info["people"]`).
+Task cost, lower is better:
+- TopoNav: seconds from the start to the goal; the whole `time_budget` when the episode
+  ends without reaching it (budget, the act part's end, `max_steps`);
+- PersonSearch: seconds until the person is found; the whole `time_budget` if never;
+- InfoTerminal: minus the shift's return (people served less travel cost and penalties);
+  the regret against the best placements differs from it by a constant per episode.
 """
 
 from __future__ import annotations
@@ -20,29 +21,29 @@ import numpy as np
 import chronoenv.envs  # noqa: F401  (registers the env ids)
 
 
-def elapsed_seconds(start: Mapping, steps: Sequence[Mapping]) -> float:
-    """Simulated seconds from the reset's info to the last step's."""
-    return float(steps[-1]["sim_time"] - start["sim_time"])
+def seconds_or_budget(config: Mapping, episode: Mapping) -> float:
+    """The episode's elapsed seconds if it succeeded, else the config's time budget."""
+    return float(episode["elapsed"]) if episode["success"] else float(config["time_budget"])
 
 
-def minus_people_served(start: Mapping, steps: Sequence[Mapping]) -> float:
-    """Minus the people the steps served (`info["people"]` of InfoTerminal)."""
-    return -float(sum(info["people"] for info in steps))
+def minus_return(config: Mapping, episode: Mapping) -> float:
+    """Minus the episode's return."""
+    return -float(episode["return"])
 
 
 @dataclass(frozen=True)
 class TaskCost:
-    """An env's task cost: what it measures and how it follows from the episode's infos
-    (the reset's and then one per step)."""
+    """An env's task cost: what it measures, and how it follows from the env's whole
+    config (`env.unwrapped.config`) and the episode's "return", "elapsed", "success"."""
 
     unit: str
-    of_episode: Callable[[Mapping, Sequence[Mapping]], float]
+    of_episode: Callable[[Mapping, Mapping], float]
 
 
 TASK_COSTS: dict[str, TaskCost] = {
-    "chronoenv/TopoNav-v0": TaskCost("seconds to the goal", elapsed_seconds),
-    "chronoenv/InfoTerminal-v0": TaskCost("minus the people served", minus_people_served),
-    "chronoenv/PersonSearch-v0": TaskCost("seconds to find the person", elapsed_seconds),
+    "chronoenv/TopoNav-v0": TaskCost("seconds to the goal", seconds_or_budget),
+    "chronoenv/InfoTerminal-v0": TaskCost("minus the shift's return", minus_return),
+    "chronoenv/PersonSearch-v0": TaskCost("seconds to find the person", seconds_or_budget),
 }
 
 
@@ -71,8 +72,9 @@ def evaluate_agent(
     -------
     One dict per seed: "seed", "return" (the summed rewards), "cost" (the task cost, see
     the module docstring; unit in `TASK_COSTS[env_id].unit`), "length" (steps), "success"
-    (the episode terminated: goal reached, person found, shift served) and
-    "invalid_actions" (steps whose action the mask did not allow).
+    (the episode terminated: goal reached, person found, shift served), "elapsed"
+    (simulated seconds from the reset to the end) and "invalid_actions" (steps whose
+    action the mask did not allow).
 
     Raises
     ------
@@ -99,33 +101,34 @@ def evaluate_agent(
 
 def summarize(episodes: Sequence[Mapping]) -> dict:
     """Means over episodes of `evaluate_agent`: "return", "cost", "length", "success" (the
-    rate), "invalid_actions"; and "episodes", their number."""
+    rate), "elapsed", "invalid_actions"; and "episodes", their number."""
     if not episodes:
         raise ValueError("no episodes to summarize")
-    keys = ("return", "cost", "length", "success", "invalid_actions")
+    keys = ("return", "cost", "length", "success", "elapsed", "invalid_actions")
     table = np.array([[float(e[key]) for key in keys] for e in episodes])
     return {"episodes": len(episodes), **dict(zip(keys, table.mean(axis=0).tolist(), strict=True))}
 
 
 def _episode(env, agent, seed: int, options: Mapping | None, cost) -> dict:
-    obs, start = env.reset(seed=seed, options=options)
-    info, steps = start, []
-    total, invalid, done, terminated = 0.0, 0, False, False
+    obs, info = env.reset(seed=seed, options=options)
+    start = info["sim_time"]
+    total, length, invalid, done, terminated = 0.0, 0, 0, False, False
     while not done:
         action, mask = agent.act(obs, info), info["action_mask"]
         obs, reward, terminated, truncated, info = env.step(action)
         invalid += not bool(mask[action])
         total += float(reward)
-        steps.append(info)
+        length += 1
         done = terminated or truncated
-    return {
+    episode = {
         "seed": seed,
         "return": total,
-        "cost": cost(start, steps),
-        "length": len(steps),
+        "length": length,
         "success": bool(terminated),
+        "elapsed": float(info["sim_time"] - start),
         "invalid_actions": invalid,
     }
+    return {**episode, "cost": cost(env.unwrapped.config, episode)}
 
 
 def _seeds(seeds: Iterable[int]) -> list[int]:

@@ -65,19 +65,18 @@ def tiny_models():
 
 def reference_episode(env, agent, seed):
     """A naive episode loop: (return, elapsed seconds, steps, terminated, masked actions,
-    people served, summed step durations)."""
+    summed step durations)."""
     obs, info = env.reset(seed=seed)
-    start, total, steps, masked, people, durations = info["sim_time"], 0.0, 0, 0, 0.0, 0.0
+    start, total, steps, masked, durations = info["sim_time"], 0.0, 0, 0, 0.0
     while True:
         action = agent.act(obs, info)
         masked += int(info["action_mask"][action] == 0)
         obs, reward, terminated, truncated, info = env.step(action)
         total += reward
         steps += 1
-        people += info.get("people", 0.0)
         durations += info["duration"]
         if terminated or truncated:
-            return total, info["sim_time"] - start, steps, terminated, masked, people, durations
+            return total, info["sim_time"] - start, steps, terminated, masked, durations
 
 
 class FirstMaskedAction:
@@ -98,13 +97,15 @@ def test_every_registered_env_has_a_task_cost():
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_episodes_match_a_hand_stepped_loop(env_id):
-    config = small_config()
-    seeds = [5, 6, 7]
+    # Budgets under which some routes and searches fail and cost the whole budget.
+    budget = {NAV: 3600.0, SEARCH: 600.0}.get(env_id)
+    config = small_config() if budget is None else small_config(time_budget=budget)
+    seeds = range(5, 13)
     episodes = evaluate_agent(RandomAgent(11), env_id, config, seeds)
     env = gym.make(env_id, config=config)
     reference = RandomAgent(11)
     for seed, episode in zip(seeds, episodes, strict=True):
-        total, elapsed, steps, terminated, masked, people, durations = reference_episode(
+        total, elapsed, steps, terminated, masked, durations = reference_episode(
             env, reference, seed
         )
         assert episode["seed"] == seed
@@ -112,10 +113,14 @@ def test_episodes_match_a_hand_stepped_loop(env_id):
         assert episode["length"] == steps
         assert episode["success"] == terminated
         assert episode["invalid_actions"] == masked == 0
-        # Elapsed time is the sum of the steps' durations; the terminal's cost is the people.
-        assert elapsed == pytest.approx(durations)
-        expected_cost = -people if env_id == TERMINAL else elapsed
-        assert episode["cost"] == pytest.approx(expected_cost)
+        # Elapsed time is the sum of the steps' durations.
+        assert episode["elapsed"] == pytest.approx(elapsed) == pytest.approx(durations)
+        if env_id == TERMINAL:
+            assert episode["cost"] == pytest.approx(-total)
+        else:
+            assert episode["cost"] == pytest.approx(elapsed if terminated else budget)
+    if env_id != TERMINAL:
+        assert {e["success"] for e in episodes} == {True, False}
 
 
 def test_masked_actions_are_counted_and_cost_the_penalty():
@@ -197,15 +202,18 @@ def test_per_episode_options_reach_the_reset():
 
 def test_summarize_averages_by_hand():
     episodes = [
-        {"return": -1.0, "cost": 60.0, "length": 1, "success": True, "invalid_actions": 0},
-        {"return": -3.0, "cost": 180.0, "length": 4, "success": False, "invalid_actions": 2},
-    ]
+        {"return": -1.0, "cost": 60.0, "length": 1, "success": True, "elapsed": 60.0,
+         "invalid_actions": 0},
+        {"return": -3.0, "cost": 600.0, "length": 4, "success": False, "elapsed": 180.0,
+         "invalid_actions": 2},
+    ]  # fmt: skip
     assert summarize(episodes) == {
         "episodes": 2,
         "return": -2.0,
-        "cost": 120.0,
+        "cost": 330.0,
         "length": 2.5,
         "success": 0.5,
+        "elapsed": 120.0,
         "invalid_actions": 1.0,
     }
 
