@@ -25,6 +25,7 @@ from chronoenv.envs.base import (
 )
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
+from predictors.spectrum import DAY
 
 WAIT = -1  # slot_edge entry of the wait action
 INVALID = -2  # slot_edge entry of a slot beyond the node's out-degree
@@ -182,6 +183,7 @@ class TopoNavSettings:
     invalid_action_penalty: float
     max_steps: int
     render_edges: str
+    start_hours: tuple[float, float] | None
 
     @classmethod
     def from_config(cls, config: Mapping) -> TopoNavSettings:
@@ -197,7 +199,42 @@ class TopoNavSettings:
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
             max_steps=positive_int(config, "max_steps"),
             render_edges=render_edges,
+            start_hours=_hours_option(config["start_hours"]),
         )
+
+
+def _hours_option(value) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    try:
+        first, last = (float(h) for h in value)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"config['start_hours'] must be None or (first, last) UTC hours, got {value!r}"
+        ) from None
+    if not 0 <= first < last <= 24:
+        raise ValueError(
+            f"config['start_hours'] must satisfy 0 <= first < last <= 24, got {value!r}"
+        )
+    return first, last
+
+
+def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None:
+    """The clock's cell times an episode may start at under `start_hours` (None: any time).
+
+    Doors of the synthetic office are closed at night: starts drawn over the whole day
+    leave most goals unreachable, so tasks of the working day draw within its hours.
+    """
+    if settings.start_hours is None:
+        return None
+    hour = np.mod(clock.times, DAY) / 3600
+    first, last = settings.start_hours
+    allowed = (hour >= first) & (hour < last) & (clock.times <= clock.end - settings.time_budget)
+    if not allowed.any():
+        raise ValueError(
+            f"no act-part time within start_hours {settings.start_hours} leaves the time budget"
+        )
+    return clock.times[allowed]
 
 
 def episode_start(
@@ -207,17 +244,21 @@ def episode_start(
     time_budget: float,
     uniforms: np.ndarray,
     options: Mapping,
+    allowed_starts: np.ndarray | None = None,
 ) -> tuple[float, int, int]:
     """(start time, start node, goal) of an episode from three uniforms and the options.
 
     Unset options are drawn: the start time uniformly in the act part leaving `time_budget`
-    seconds, the start node uniformly among nodes that reach another node, the goal
-    uniformly among the nodes the start reaches. Given ones are checked: ValueError for a
-    time outside the act part, an unknown node, or a goal the start cannot reach.
+    seconds (or uniformly among `allowed_starts`, see `start_times`), the start node
+    uniformly among nodes that reach another node, the goal uniformly among the nodes the
+    start reaches. Given ones are checked: ValueError for a time outside the act part, an
+    unknown node, or a goal the start cannot reach.
     """
     u_time, u_start, u_goal = uniforms
     if "start_time" in options:
         start_time = time_option(options["start_time"], clock)
+    elif allowed_starts is not None:
+        start_time = float(allowed_starts[int(u_time * allowed_starts.size)])
     else:
         start_time = clock.start + float(u_time) * (clock.end - time_budget - clock.start)
     if "start_node" in options:
@@ -307,7 +348,8 @@ class TopoNavEnv(ChronoEnv):
     `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
     the base keys of `ChronoEnv` and "time_budget" (3600 s), "wait_seconds" (60),
     "reward_scale" (1/60), "invalid_action_penalty" (1.0), "max_steps" (1000) and
-    "render_edges" ("forecast" or "truth": what colours the edges in `render()`).
+    "render_edges" ("forecast" or "truth": what colours the edges in `render()`) and
+    "start_hours" (None, or (first, last) UTC hours within which drawn episodes start).
 
     `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
     "action_mask" and "outcome" ("moved", "failed", "waited", "invalid"; "reset").
@@ -321,6 +363,7 @@ class TopoNavEnv(ChronoEnv):
         self.action_space = spaces.Discrete(self.layout.n_actions)
         self.observation_space = self.layout.observation_space()
         self.truth = EdgeTruth(self.world, self.clock, 1, self.settings.wait_seconds)
+        self._allowed_starts = start_times(self.clock, self.settings)
         # The step's hot path reads Python lists and bound arrays rather than attributes.
         self._column = self.layout.column.tolist()
         self._stay_outcome = self.layout.stay_outcome.tolist()
@@ -342,6 +385,7 @@ class TopoNavEnv(ChronoEnv):
             "invalid_action_penalty": 1.0,
             "max_steps": 1000,
             "render_edges": "forecast",
+            "start_hours": None,
         }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -356,6 +400,7 @@ class TopoNavEnv(ChronoEnv):
             self.settings.time_budget,
             self.np_random.random(3),
             options,
+            self._allowed_starts,
         )
         self._time = start_time
         self._deadline = episode_deadline(start_time, self.clock, self.settings)

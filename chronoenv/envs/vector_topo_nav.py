@@ -200,6 +200,7 @@ class VectorTopoNavEnv(VectorEnv):
                 self.settings.time_budget,
                 self._rngs[robot].random(3),
                 options,
+                self._template._allowed_starts,
             )
             self._time[robot] = start_time
             self._deadline[robot] = episode_deadline(start_time, self.clock, self.settings)
