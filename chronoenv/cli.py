@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from chronoenv.compare.command import add_compare_arguments, run_compare
 from chronoenv.data import data_dir
 from chronoenv.data.fetch import add_fetch_arguments, run_fetch
 
@@ -26,6 +27,11 @@ def main(argv: list[str] | None = None) -> int:
     reproduce.add_argument("--models", default=None, help="comma-separated subset of the models")
     reproduce.add_argument("--no-progress", action="store_true")
 
+    compare = commands.add_parser(
+        "compare", help="rank temporal models by the task cost they cause"
+    )
+    add_compare_arguments(compare)
+
     fetch = commands.add_parser("fetch", help="download a dataset into the cache, checking sha256")
     add_fetch_arguments(fetch)
 
@@ -35,6 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "fetch":
         return run_fetch(args)
+    if args.command == "compare":
+        return run_compare(args)
     if args.command == "train":
         if hasattr(args, "_missing"):
             print(f"chronoenv train needs the extra rl ({args._missing})", file=sys.stderr)

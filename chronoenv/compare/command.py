@@ -1,0 +1,131 @@
+"""The `chronoenv compare` command: its options (`add_compare_arguments`) and its run
+(`run_compare`).
+
+    chronoenv compare [--world NAME | --data DIR] [--tasks nav,terminal,search,schedule]
+                      [--models mean,hist,fremen,hyt-em,hyt-km] [--seeds N] [--out OUT]
+                      [--backend loky|dask|ray] [--scheduler ADDRESS] [--quick]
+
+Without --world and --data the built-in synthetic office runs (no data needed); --data
+alone means the recorded Witham Wharf world. `--quick` is a small but meaningful default
+(`QUICK`): fewer models, seeds and episodes, and shorter shifts and days, measured to finish
+in a few minutes on 2 cores; options given explicitly win over it.
+
+This module imports the comparison machinery only when the command runs, so that building
+the `chronoenv` parser stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+SYNTHETIC = "synthetic"
+TASKS = "nav,terminal,search,schedule"
+BACKENDS = ("loky", "dask", "ray")
+FULL = {"models": "mean,hist,fremen,hyt-em,hyt-km", "seeds": 5, "episodes": 20}
+QUICK = {
+    "models": "mean,hist,fremen,hyt-em",
+    "seeds": 2,
+    "episodes": 8,
+    "options": {
+        "terminal": {"shift_hours": 6.0},
+        "schedule": {"n_tasks": 5, "day_hours": 6.0},
+    },
+}
+
+__all__ = ["FULL", "QUICK", "add_compare_arguments", "comparison_from_args", "run_compare"]
+
+
+def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of `chronoenv compare` to `parser` (run them with `run_compare`)."""
+    parser.add_argument(
+        "--world", default=None, help="synthetic (default), witham, aruba, witham_activity, ..."
+    )
+    parser.add_argument(
+        "--data", type=Path, default=None, help="recorded datasets root (CHRONOENV_DATA)"
+    )
+    parser.add_argument("--tasks", default=TASKS, help=f"comma-separated tasks (default {TASKS})")
+    parser.add_argument(
+        "--models",
+        default=None,
+        help=f"comma-separated models, parameters as name:key=value (default {FULL['models']})",
+    )
+    parser.add_argument("--seeds", type=int, default=None, help="trials per (task, model)")
+    parser.add_argument("--episodes", type=int, default=None, help="episodes per trial")
+    parser.add_argument("--out", type=Path, default=Path("results/compare"), help="output dir")
+    parser.add_argument("--backend", choices=BACKENDS, default="loky")
+    parser.add_argument("--scheduler", default=None, help="Dask scheduler / Ray address")
+    parser.add_argument("--jobs", type=int, default=-1, help="local parallel jobs (-1: all)")
+    parser.add_argument("--quick", action="store_true", help="the small default (minutes)")
+    parser.add_argument(
+        "--hours", default=None, help="UTC hours START-END when nav and search start (8-18)"
+    )
+    parser.add_argument("--days", choices=("weekdays", "all"), default=None)
+    parser.add_argument("--forecast-step", type=float, default=900.0, help="forecast bin (s)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument("--no-render", action="store_true", help="no episode pictures")
+
+
+def _hours(text: str) -> list[float]:
+    start, sep, end = text.partition("-")
+    try:
+        if not sep:
+            raise ValueError
+        return [float(start), float(end)]
+    except ValueError:
+        raise ValueError(f"--hours must be START-END in hours, e.g. 8-18; got {text!r}") from None
+
+
+def comparison_from_args(args: argparse.Namespace):
+    """The `chronoenv.compare.comparison.Comparison` the options describe."""
+    from chronoenv.data import data_dir
+
+    from .comparison import Comparison
+    from .specs import WorldSpec, parse_model
+
+    preset = QUICK if args.quick else FULL
+    name = args.world or ("witham" if args.data is not None else SYNTHETIC)
+    root = None if name == SYNTHETIC else str(data_dir(args.data).resolve())
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    models = [parse_model(m) for m in (args.models or preset["models"]).split(",") if m.strip()]
+    options = {task: dict(preset.get("options", {}).get(task, {})) for task in tasks}
+    for task in tasks:
+        if args.hours is not None and task in ("nav", "search"):
+            options[task]["hours"] = _hours(args.hours)
+        if args.days is not None:
+            options[task]["days"] = args.days
+    return Comparison(
+        world=WorldSpec(name, {}, root),
+        tasks=tasks,
+        models=models,
+        seeds=args.seeds if args.seeds is not None else preset["seeds"],
+        episodes=args.episodes if args.episodes is not None else preset["episodes"],
+        options={task: o for task, o in options.items() if o},
+        forecast_step=args.forecast_step,
+    )
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """Run `chronoenv compare`; prints each task's table and the summary's path."""
+    from .comparison import run_comparison
+    from .report import task_table
+
+    try:
+        comparison = comparison_from_args(args)
+        result = run_comparison(
+            comparison,
+            args.out,
+            backend=args.backend,
+            n_jobs=args.jobs,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
+            render=not args.no_render,
+        )
+    except (ValueError, FileNotFoundError) as error:
+        print(f"chronoenv compare: error: {error}", file=sys.stderr)
+        return 2
+    for summary in result.summaries:
+        print(task_table(summary), end="\n\n")
+    print(f"wrote {', '.join(str(p) for p in result.files)} ({result.seconds:.0f} s)")
+    return 0

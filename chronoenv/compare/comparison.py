@@ -1,0 +1,180 @@
+"""A whole comparison: temporal models ranked by the task cost they cause.
+
+`run_comparison` builds the trials (every task x row x seed, rows = the static planner, the
+models, the oracle), runs them with `run_sweep` (resumable), and writes OUT/summary.csv,
+OUT/summary.md and the figures: error_vs_cost.png (the key plot), cost_per_model.png and
+episode_<task>.png (one rendered episode per task).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from chronoenv.models import STATIC
+
+from .forecasts import world_of
+from .frames import render_episode
+from .metrics import TaskSummary, summarise
+from .report import plot_costs, plot_error_vs_cost, write_csv, write_markdown
+from .specs import STATIC_LABEL, TrialSpec, WorldSpec, model_label
+from .store import FORECASTS_DIR, ForecastStore
+from .sweep import SweepResult, run_sweep
+from .tasks import TASK_NAMES, task_named
+from .trial import forecast_key
+
+ORACLE_SPEC = {"name": "oracle"}
+
+__all__ = ["Comparison", "ComparisonResult", "run_comparison"]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """What to compare: `models` (spec dicts; the static and oracle rows are added) on
+    `tasks` of `world`, `seeds` trials of `episodes` episodes each per (task, row).
+    `options` maps a task name to option overrides (see each task's `default_options`)."""
+
+    world: WorldSpec = field(default_factory=WorldSpec)
+    tasks: Sequence[str] = TASK_NAMES
+    models: Sequence[Mapping[str, Any]] = ()
+    seeds: int = 5
+    episodes: int = 20
+    options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    forecast_step: float = 900.0
+
+    def rows(self) -> list[dict]:
+        """The row specs: static, the models (duplicates dropped), oracle."""
+        rows = {model_label(m): dict(m) for m in ({"name": STATIC}, *self.models, ORACLE_SPEC)}
+        return list(rows.values())
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    summaries: list[TaskSummary]
+    sweep: SweepResult
+    notes: list[str]
+    files: list[Path]
+    seconds: float
+
+
+def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> list[TrialSpec]:
+    """Every trial of the comparison; tasks the world cannot run are skipped with a note."""
+    if isinstance(comparison.seeds, bool) or comparison.seeds < 1:
+        raise ValueError(f"seeds must be a positive integer, got {comparison.seeds!r}")
+    unknown = sorted(set(comparison.options) - set(comparison.tasks))
+    if unknown:
+        raise ValueError(f"options given for task {unknown[0]!r}, which is not compared")
+    world = world_of(comparison.world)
+    specs = []
+    for name in comparison.tasks:
+        task = task_named(name)
+        options = task.options(comparison.options.get(name))
+        reason = task.unsupported(task.task_world(world, comparison.world, options))
+        if reason is not None:
+            log(f"skipping task {name!r}: {reason}")
+            continue
+        for model in comparison.rows():
+            for seed in range(comparison.seeds):
+                specs.append(
+                    TrialSpec(
+                        comparison.world,
+                        name,
+                        model,
+                        task.planners[0],
+                        seed,
+                        comparison.episodes,
+                        options,
+                        comparison.forecast_step,
+                    )
+                )
+    if not specs:
+        raise ValueError(f"no task of {list(comparison.tasks)} can run on world {world.name!r}")
+    return specs
+
+
+def run_comparison(
+    comparison: Comparison,
+    out: str | Path,
+    backend: str = "loky",
+    n_jobs: int = -1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    render: bool = True,
+    log: Callable[[str], None] = print,
+) -> ComparisonResult:
+    """Run (or resume) the comparison into OUT and write its summary and figures."""
+    start = time.perf_counter()
+    out = Path(out)
+    notes: list[str] = []
+
+    def note(message: str) -> None:
+        notes.append(message)
+        log(message)
+
+    specs = trial_specs(comparison, note)
+    sweep = run_sweep(specs, out, backend, n_jobs, scheduler, progress, log=log)
+    if sweep.skipped_lines:
+        note(f"{sweep.skipped_lines} unreadable line(s) of trials.jsonl were skipped")
+    summaries = summarise(sweep.records)
+    files = [
+        write_csv(summaries, out / "summary.csv"),
+        plot_error_vs_cost(summaries, out / "error_vs_cost.png"),
+        plot_costs(summaries, out / "cost_per_model.png"),
+    ]
+    if render:
+        files += _render_episodes(specs, summaries, out, note)
+    seconds = time.perf_counter() - start
+    world = world_of(comparison.world)
+    header = [
+        f"world {world.name!r}; tasks {', '.join(s.task for s in summaries)}; rows "
+        f"{', '.join(model_label(m) for m in comparison.rows())}",
+        f"{comparison.seeds} seed(s) x {comparison.episodes} episode(s) per (task, row); "
+        f"forecast bins of {comparison.forecast_step:g} s; {sweep.ran} trial(s) and "
+        f"{sweep.fitted} forecast(s) run now, {len(sweep.errors)} failed; "
+        f"{seconds:.0f} s (backend {backend})",
+    ]
+    files.insert(
+        1,
+        write_markdown(
+            summaries,
+            out / "summary.md",
+            "chronoenv compare: temporal models ranked by task cost",
+            header + notes,
+            sweep.errors,
+            [f for f in files if f.suffix == ".png"],
+        ),
+    )
+    return ComparisonResult(summaries, sweep, notes, files, seconds)
+
+
+def _render_episodes(
+    specs: Sequence[TrialSpec],
+    summaries: Sequence[TaskSummary],
+    out: Path,
+    note: Callable[[str], None],
+) -> list[Path]:
+    """episode_<task>.png: seed 0's first episode with the agent of the task's best row
+    that is not the oracle (the lowest mean cost)."""
+    store = ForecastStore(out / FORECASTS_DIR)
+    paths = []
+    for summary in summaries:
+        rows = [r for r in summary.rows if r.kind != "oracle" and r.cost is not None]
+        if not rows:
+            continue
+        best = min(rows, key=lambda r: (r.cost.mean, r.model != STATIC_LABEL)).model
+        spec = next(s for s in specs if s.task == summary.task and s.label == best and s.seed == 0)
+        key = forecast_key(spec)
+        try:
+            paths.append(
+                render_episode(
+                    spec,
+                    out / f"episode_{summary.task}.png",
+                    None if key is None else store.load(key),
+                )
+            )
+        except (ValueError, RuntimeError) as error:
+            note(f"could not render an episode of {summary.task!r}: {error}")
+    return paths

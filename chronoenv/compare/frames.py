@@ -1,0 +1,67 @@
+"""One rendered episode per task: a strip of frames from the env's `render_mode="rgb_array"`.
+
+The episode is the first of a trial's (the same one every row ran), driven by that trial's
+agent. The env shows the truth (its "oracle" forecast colours nodes by people and TopoNav
+draws edges by the truth), so the strip shows what the agent met, not what it believed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from chronoenv.forecast import Forecast
+
+from .specs import TrialSpec
+from .task_base import ORACLE
+from .tasks import task_named
+from .trial import row_belief, trial_episodes
+
+__all__ = ["pick_frames", "render_episode"]
+
+
+def pick_frames(count: int, most: int) -> np.ndarray:
+    """Indices of at most `most` frames of `count`, evenly spaced, first and last included."""
+    if count < 1 or most < 1:
+        raise ValueError(f"count and most must be positive, got {count} and {most}")
+    return np.unique(np.linspace(0, count - 1, min(count, most)).round().astype(np.int64))
+
+
+def render_episode(
+    spec: TrialSpec, path: str | Path, forecast: Forecast | None = None, frames: int = 4
+) -> Path:
+    """Run the first episode of `spec` with rendering and save up to `frames` frames of it
+    side by side as a PNG at `path`."""
+    task = task_named(spec.task)
+    options = task.options(spec.options)
+    env = task.make_env(
+        spec.world, options, spec.forecast_step, render_mode="rgb_array", predictor=ORACLE
+    )
+    try:
+        agent = task.make_agent(
+            env, row_belief(spec, task, env.unwrapped.world, forecast), spec.planner, options
+        )
+        episode = trial_episodes(task, env, spec, options)[0]
+        images: list[np.ndarray] = []
+        result = task.run_episode(env, agent, episode, options, images)
+    finally:
+        env.close()
+    chosen = pick_frames(len(images), frames)
+    figure = Figure(figsize=(4.2 * chosen.size, 3.6), dpi=100, layout="constrained")
+    FigureCanvasAgg(figure)
+    for ax, i in zip(figure.subplots(1, chosen.size, squeeze=False)[0], chosen, strict=True):
+        ax.imshow(images[i])
+        ax.set_axis_off()
+        ax.set_title(f"frame {i + 1}/{len(images)}", fontsize=8)
+    outcome = "done" if result.done else "not done"
+    figure.suptitle(
+        f"{spec.task}: the {spec.label} agent in episode 1 of seed {spec.seed} "
+        f"(cost {result.cost:.4g}, {task.cost_unit}; {outcome}). Colours: the truth.",
+        fontsize=9,
+    )
+    path = Path(path)
+    figure.savefig(path)
+    return path

@@ -1,0 +1,234 @@
+"""The statistics of a comparison: per (task, model) cost with a t-interval, the gap closed
+between the static planner and the oracle, regret, CVaR, and the Kendall tau between the
+ranking by prediction error and the ranking by task cost.
+
+Definitions (costs: lower is better; one cost per episode):
+- t-interval at level L: mean +- t_{(1+L)/2, n-1} s / sqrt(n) (s the sample standard
+  deviation); undefined (None) for a single episode.
+- gap closed G = (C_static - C_model) / (C_static - C_oracle) on mean costs: 0 is no better
+  than the static planner, 1 as good as the oracle, negative worse than static. Undefined
+  (None) when static and oracle cost the same (within `tolerance` relative).
+- regret: the mean of the paired differences C_model - C_oracle over the episodes both ran
+  (the same seeded episodes), with its t-interval.
+- CVaR_a: the mean of the worst (1 - a) share of the episodes' costs, the boundary episode
+  weighted by its fraction (for 15 episodes and a = 0.9: (x_15 + x_14 / 2) / 1.5 over the
+  sorted costs).
+- Kendall tau (`scipy.stats.kendalltau`, tau-b) between the models' prediction errors and
+  their mean costs, over the temporal models and the static row (the oracle's error is 0 by
+  definition and is left out); undefined with fewer than 2 rows or a constant column.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from .specs import STATIC_LABEL, model_label
+
+ORACLE_LABEL = "oracle"
+CVAR_LEVEL = 0.9
+CI_LEVEL = 0.95
+
+__all__ = [
+    "Interval",
+    "Row",
+    "TaskSummary",
+    "cvar",
+    "gap_closed",
+    "kendall_tau",
+    "paired_regret",
+    "summarise",
+    "t_interval",
+]
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A mean and its confidence interval [low, high] (None when undefined) over n values."""
+
+    mean: float
+    low: float | None
+    high: float | None
+    n: int
+
+
+def _values(values, name: str) -> np.ndarray:
+    x = np.asarray(values, dtype=np.float64)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D sequence, got shape {x.shape}")
+    if not np.isfinite(x).all():
+        raise ValueError(f"{name} holds a non-finite value")
+    return x
+
+
+def _level(level: float, name: str = "level") -> float:
+    if not (isinstance(level, int | float) and 0 < level < 1):
+        raise ValueError(f"{name} must be in (0, 1), got {level!r}")
+    return float(level)
+
+
+def t_interval(values, level: float = CI_LEVEL) -> Interval:
+    """The mean of `values` with its Student-t confidence interval at `level`."""
+    x = _values(values, "values")
+    level = _level(level)
+    mean = float(x.mean())
+    if x.size < 2:
+        return Interval(mean, None, None, 1)
+    half = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
+    return Interval(mean, mean - half, mean + half, int(x.size))
+
+
+def gap_closed(static: float, model: float, oracle: float, tolerance: float = 1e-9) -> float | None:
+    """G = (static - model) / (static - oracle); None when static and oracle are equal."""
+    for name, value in (("static", static), ("model", model), ("oracle", oracle)):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} cost must be finite, got {value!r}")
+    gap = static - oracle
+    if abs(gap) <= tolerance * max(1.0, abs(static), abs(oracle)):
+        return None
+    return (static - model) / gap
+
+
+def paired_regret(model_costs, oracle_costs, level: float = CI_LEVEL) -> Interval:
+    """Mean of model - oracle over paired episodes, with its t-interval."""
+    model = _values(model_costs, "model_costs")
+    oracle = _values(oracle_costs, "oracle_costs")
+    if model.shape != oracle.shape:
+        raise ValueError(f"model_costs {model.shape} and oracle_costs {oracle.shape} must pair")
+    return t_interval(model - oracle, level)
+
+
+def cvar(values, level: float = CVAR_LEVEL) -> float:
+    """The mean of the worst (1 - level) share of `values` (see the module doc)."""
+    x = np.sort(_values(values, "values"))
+    level = _level(level)
+    tail = round((1.0 - level) * x.size, 9)  # the worst share, in episodes
+    whole = math.floor(tail)
+    fraction = tail - whole
+    total = x[x.size - whole :].sum() if whole else 0.0
+    if fraction > 0:
+        total += fraction * x[x.size - whole - 1]
+    return float(total / tail)
+
+
+def kendall_tau(errors, costs) -> tuple[float, float] | None:
+    """(tau, p-value) between prediction errors and costs; None when undefined."""
+    x = _values(errors, "errors")
+    y = _values(costs, "costs")
+    if x.shape != y.shape:
+        raise ValueError(f"errors {x.shape} and costs {y.shape} must have the same length")
+    if x.size < 2 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return None
+    result = stats.kendalltau(x, y)
+    return float(result.statistic), float(result.pvalue)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One (task, model) line of the summary."""
+
+    task: str
+    model: str
+    trials: int
+    failed_trials: int
+    cost: Interval | None
+    done_rate: float | None
+    gap_closed: float | None
+    regret: Interval | None
+    cvar: float | None
+    error_metric: str | None
+    prediction_error: float | None
+    prediction_error_all: float | None
+
+    @property
+    def kind(self) -> str:
+        if self.model in (STATIC_LABEL, ORACLE_LABEL):
+            return self.model
+        return "model"
+
+
+@dataclass(frozen=True)
+class TaskSummary:
+    """The rows of one task and the Kendall tau of its models (None when undefined)."""
+
+    task: str
+    rows: list[Row]
+    kendall: tuple[float, float] | None
+
+
+def summarise(records: Iterable[Mapping]) -> list[TaskSummary]:
+    """The summary of trial records (see the module doc), tasks and models in the order
+    they first appear; failed trials are counted, not averaged."""
+    groups: dict[str, dict[str, list[Mapping]]] = {}
+    for record in records:
+        spec = record["spec"]
+        task = groups.setdefault(spec["task"], {})
+        task.setdefault(model_label(spec["model"]), []).append(record)
+    return [_task_summary(task, models) for task, models in groups.items()]
+
+
+def _episode_costs(records: Sequence[Mapping]) -> dict[tuple[int, int], tuple[float, bool]]:
+    """(seed, episode) -> (cost, done) over the successful records."""
+    costs = {}
+    for record in records:
+        if record.get("status") != "ok":
+            continue
+        seed = int(record["spec"]["seed"])
+        for i, (cost, done) in enumerate(zip(record["costs"], record["done"], strict=True)):
+            costs[seed, i] = (float(cost), bool(done))
+    return costs
+
+
+def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary:
+    episodes = {label: _episode_costs(records) for label, records in models.items()}
+    means = {
+        label: float(np.mean([c for c, _ in costs.values()]))
+        for label, costs in episodes.items()
+        if costs
+    }
+    static, oracle = means.get(STATIC_LABEL), means.get(ORACLE_LABEL)
+    rows = []
+    for label, records in models.items():
+        costs = episodes[label]
+        ok = [r for r in records if r.get("status") == "ok"]
+        values = [c for c, _ in costs.values()]
+        errors = ok[0]["prediction_error"] if ok else None
+        metric = ok[0]["error_metric"] if ok else None
+        paired = sorted(set(costs) & set(episodes.get(ORACLE_LABEL, {})))
+        regret = None
+        if paired and label != ORACLE_LABEL:
+            regret = paired_regret(
+                [costs[k][0] for k in paired], [episodes[ORACLE_LABEL][k][0] for k in paired]
+            )
+        gap = None
+        if values and static is not None and oracle is not None:
+            gap = gap_closed(static, means[label], oracle)
+        rows.append(
+            Row(
+                task=task,
+                model=label,
+                trials=len(records),
+                failed_trials=len(records) - len(ok),
+                cost=t_interval(values) if values else None,
+                done_rate=float(np.mean([d for _, d in costs.values()])) if costs else None,
+                gap_closed=gap,
+                regret=regret,
+                cvar=cvar(values) if values else None,
+                error_metric=metric,
+                prediction_error=None if errors is None else errors[metric],
+                prediction_error_all=None if errors is None else errors[f"{metric}_all"],
+            )
+        )
+    ranked = [
+        r
+        for r in rows
+        if r.model != ORACLE_LABEL and r.cost is not None and r.prediction_error is not None
+    ]
+    kendall = None
+    if len(ranked) >= 2:
+        kendall = kendall_tau([r.prediction_error for r in ranked], [r.cost.mean for r in ranked])
+    return TaskSummary(task, rows, kendall)

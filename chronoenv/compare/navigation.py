@@ -1,0 +1,249 @@
+"""The tasks that move a robot across the map in the TopoNav env: one route ("nav"), and a day
+of tasks with time windows ("schedule").
+
+Both read the edge part of a forecast through a `planners.TimeDependentPlanner` (expected
+time with retries, or its CVaR for the risk-averse "cvar" planner), and both run in the
+registered env "chronoenv/TopoNav-v0", whose act-part truth realises every attempt: the
+forecast only decides what the robot tries.
+
+Costs (lower is better):
+- nav: seconds from the start until the goal is reached; an episode that does not reach it
+  within `time_budget` (or `max_steps`) costs `time_budget`.
+- schedule: the tasks are planned by `planners.schedule_day` on the row's planner, then
+  executed on the truth in the planned order: the robot drives to each task's node
+  (`planners.NavigationAgent`, one TopoNav leg per move), waits for the window to open,
+  and does the task if it can finish before the window closes (else it skips it). Cost =
+  the priority of the tasks not done (left out or skipped) + the time from the start to the
+  end of the last task done, as a fraction of the day (`day_hours`): one missed unit of
+  priority weighs more than the whole day's time, as in the scheduler's own objective.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import gymnasium as gym
+import numpy as np
+
+import chronoenv.envs  # noqa: F401  (registers the envs)
+from chronoenv.envs.base import derived
+from chronoenv.forecast import Forecast
+from chronoenv.timegrid import DAY, HOUR
+from planners import (
+    NavigationAgent,
+    RetryCost,
+    TimeDependentPlanner,
+    oracle_planner,
+    schedule_day,
+    static_planner,
+)
+from planners import Task as TimedTask
+
+from .specs import WorldSpec
+from .task_base import (
+    ORACLE,
+    STATIC,
+    Belief,
+    EpisodeResult,
+    Task,
+    TimeWindow,
+    draw_times,
+    reset_seeds,
+)
+
+TOPO_NAV = "chronoenv/TopoNav-v0"
+RETRY_COSTS = {"expected": RetryCost(), "cvar": RetryCost("cvar", 0.9)}
+
+
+def row_planner(world, belief: Belief, cost: RetryCost) -> TimeDependentPlanner:
+    """The route planner of a row: static, oracle (cached per world) or on a forecast."""
+    if isinstance(belief, Forecast):
+        return TimeDependentPlanner(world, belief, cost)
+    if belief == STATIC:
+        return derived(world, ("static planner", cost), lambda: static_planner(world, cost))
+    if belief == ORACLE:
+        return derived(world, ("oracle planner", cost), lambda: oracle_planner(world, cost=cost))
+    raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
+
+
+def drive(env: gym.Env, agent: NavigationAgent, obs, info, frames: list | None):
+    """Step `env` with `agent` until the episode ends: (reached, last info)."""
+    while True:
+        obs, _, terminated, truncated, info = env.step(agent.act(obs, info))
+        if frames is not None:
+            frames.append(env.render())
+        if terminated or truncated:
+            return terminated, info
+
+
+class NavTask(Task):
+    """One route from a start node to a goal, starting at a time inside the window."""
+
+    name = "nav"
+    part = "edges"
+    planners = tuple(RETRY_COSTS)
+    cost_unit = "seconds to the goal"
+    default_options: Mapping = {
+        "time_budget": 7200.0,
+        "max_steps": 2000,
+        "hours": [8.0, 18.0],
+        "days": "weekdays",
+    }
+
+    def make_env(
+        self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
+    ) -> gym.Env:
+        config = {
+            **self.env_config(world, step, predictor),
+            "time_budget": float(options["time_budget"]),
+            "max_steps": int(options["max_steps"]),
+            "render_edges": "truth",
+        }
+        return gym.make(TOPO_NAV, config=config, render_mode=render_mode)
+
+    def draw_episodes(self, env, rng, n, options) -> list[dict]:
+        nav = env.unwrapped
+        clock, layout = nav.clock, nav.layout
+        fits = clock.times + float(options["time_budget"]) <= clock.end
+        times = draw_times(rng, clock.times[fits & self.window(options).contains(clock.times)], n)
+        starts = layout.start_nodes[rng.integers(0, layout.start_nodes.size, n)]
+        episodes = []
+        for t, start, seed in zip(times, starts, reset_seeds(rng, n), strict=True):
+            reachable = layout.reachable[start]
+            goal = reachable[rng.integers(0, reachable.size)]
+            episodes.append(
+                {"start_time": float(t), "start_node": int(start), "goal": int(goal), "seed": seed}
+            )
+        return episodes
+
+    def make_agent(self, env, belief, planner, options) -> NavigationAgent:
+        self.check_planner(planner)
+        return NavigationAgent(row_planner(env.unwrapped.world, belief, RETRY_COSTS[planner]))
+
+    def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
+        reset = {k: episode[k] for k in ("start_time", "start_node", "goal")}
+        obs, info = env.reset(seed=episode["seed"], options=reset)
+        if frames is not None:
+            frames.append(env.render())
+        reached, info = drive(env, agent, obs, info, frames)
+        budget = float(options["time_budget"])
+        cost = info["sim_time"] - episode["start_time"] if reached else budget
+        return EpisodeResult(float(cost), bool(reached))
+
+
+class ScheduleTask(Task):
+    """A day of `n_tasks` tasks at random nodes with random windows, durations, priorities."""
+
+    name = "schedule"
+    part = "edges"
+    planners = ("expected",)
+    cost_unit = "missed priority + day fraction"
+    default_options: Mapping = {
+        "n_tasks": 6,
+        "start_hour": 8.0,
+        "day_hours": 10.0,
+        "window_hours": [1.0, 3.0],
+        "task_minutes": [5.0, 15.0],
+        "max_priority": 3,
+        "max_steps": 5000,
+        "days": "weekdays",
+    }
+
+    def window(self, options) -> TimeWindow:
+        start = float(options["start_hour"])
+        return TimeWindow(start, start + float(options["day_hours"]), options["days"] == "weekdays")
+
+    def make_env(
+        self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
+    ) -> gym.Env:
+        config = {
+            **self.env_config(world, step, predictor),
+            "time_budget": float(options["day_hours"]) * HOUR,
+            "max_steps": int(options["max_steps"]),
+            "render_edges": "truth",
+        }
+        return gym.make(TOPO_NAV, config=config, render_mode=render_mode)
+
+    def draw_episodes(self, env, rng, n, options) -> list[dict]:
+        nav = env.unwrapped
+        clock, layout = nav.clock, nav.layout
+        day = float(options["day_hours"]) * HOUR
+        midnights = np.arange(math.floor(clock.start / DAY) * DAY, clock.end, DAY)
+        starts = midnights + float(options["start_hour"]) * HOUR
+        window = self.window(options)
+        fits = (starts >= clock.start) & (starts + day <= clock.end) & window.contains(starts)
+        times = draw_times(rng, starts[fits], n, "working day")
+        low_window, high_window = (float(h) * HOUR for h in options["window_hours"])
+        low_task, high_task = (float(m) * 60.0 for m in options["task_minutes"])
+        if not 0 < low_window <= high_window <= day:
+            raise ValueError(f"window_hours {options['window_hours']} must lie in (0, day_hours]")
+        k = int(options["n_tasks"])
+        episodes = []
+        for t, seed in zip(times, reset_seeds(rng, n), strict=True):
+            start = int(layout.start_nodes[rng.integers(0, layout.start_nodes.size)])
+            length = rng.uniform(low_window, high_window, k)
+            opens = t + rng.uniform(0.0, 1.0, k) * (day - length)
+            tasks = {
+                "node": rng.integers(0, layout.n_nodes, k).tolist(),
+                "opens": opens.tolist(),
+                "closes": (opens + length).tolist(),
+                "duration": rng.uniform(low_task, high_task, k).tolist(),
+                "priority": rng.integers(1, int(options["max_priority"]) + 1, k).tolist(),
+            }
+            episodes.append({"start_time": float(t), "start_node": start, "seed": seed, **tasks})
+        return episodes
+
+    def make_agent(self, env, belief, planner, options) -> TimeDependentPlanner:
+        self.check_planner(planner)
+        return row_planner(env.unwrapped.world, belief, RETRY_COSTS[planner])
+
+    def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
+        nodes = env.unwrapped.world.nodes
+        tasks = [
+            TimedTask(nodes[node], opens, closes, duration, float(priority))
+            for node, opens, closes, duration, priority in zip(
+                episode["node"],
+                episode["opens"],
+                episode["closes"],
+                episode["duration"],
+                episode["priority"],
+                strict=True,
+            )
+        ]
+        start_time, node = episode["start_time"], episode["start_node"]
+        day_end = start_time + float(options["day_hours"]) * HOUR
+        plan = schedule_day(agent, tasks, nodes[node], start_time)
+        self._seed_truth(env, episode, frames)
+        driver = NavigationAgent(agent)
+        t, done_priority, last_end = start_time, 0.0, start_time
+        for i in plan.order:
+            task, target = tasks[i], int(episode["node"][i])
+            if target != node:
+                if not t < day_end:
+                    break
+                obs, info = env.reset(options={"start_time": t, "start_node": node, "goal": target})
+                reached, info = drive(env, driver, obs, info, frames)
+                t = info["sim_time"]
+                if not reached:
+                    break
+                node = target
+            begin = max(t, task.opens)
+            if begin + task.duration <= task.closes:
+                t = last_end = begin + task.duration
+                done_priority += task.priority
+        missed = sum(task.priority for task in tasks) - done_priority
+        day_fraction = (last_end - start_time) / (day_end - start_time)
+        return EpisodeResult(float(missed + day_fraction), missed == 0)
+
+    @staticmethod
+    def _seed_truth(env, episode, frames) -> None:
+        """Reset with the episode's seed: the truth every later leg of the day realises."""
+        start, layout = episode["start_node"], env.unwrapped.layout
+        goal = int(layout.reachable[start][0])
+        env.reset(
+            seed=episode["seed"],
+            options={"start_time": episode["start_time"], "start_node": start, "goal": goal},
+        )
+        if frames is not None:
+            frames.append(env.render())

@@ -1,0 +1,247 @@
+"""The summary of a comparison: `summary.csv`, `summary.md` (a table per task) and figures
+(prediction error vs task cost per model, the key plot; cost per model with intervals)."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
+from .specs import STATIC_LABEL
+from .tasks import TASKS
+
+CSV_COLUMNS = (
+    "task",
+    "model",
+    "trials",
+    "failed_trials",
+    "episodes",
+    "mean_cost",
+    "ci_low",
+    "ci_high",
+    "done_rate",
+    "gap_closed",
+    "regret",
+    "regret_ci_low",
+    "regret_ci_high",
+    "cvar90",
+    "error_metric",
+    "prediction_error",
+    "prediction_error_all",
+)
+ROW_COLOURS = {STATIC_LABEL: "tab:red", ORACLE_LABEL: "tab:green"}
+
+__all__ = ["plot_costs", "plot_error_vs_cost", "task_table", "write_csv", "write_markdown"]
+
+
+def _number(value: float | None, digits: int = 4) -> str:
+    return "n/a" if value is None else f"{value:.{digits}g}"
+
+
+def _csv_value(value) -> str:
+    return "" if value is None else str(value)
+
+
+def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
+    """One line per (task, model) with the columns `CSV_COLUMNS` (empty: undefined)."""
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as file:
+        writer = csv.writer(file)
+        writer.writerow(CSV_COLUMNS)
+        for summary in summaries:
+            for row in summary.rows:
+                cost, regret = row.cost, row.regret
+                values = (
+                    row.task,
+                    row.model,
+                    row.trials,
+                    row.failed_trials,
+                    None if cost is None else cost.n,
+                    None if cost is None else cost.mean,
+                    None if cost is None else cost.low,
+                    None if cost is None else cost.high,
+                    row.done_rate,
+                    row.gap_closed,
+                    None if regret is None else regret.mean,
+                    None if regret is None else regret.low,
+                    None if regret is None else regret.high,
+                    row.cvar,
+                    row.error_metric,
+                    row.prediction_error,
+                    row.prediction_error_all,
+                )
+                writer.writerow([_csv_value(v) for v in values])
+    return path
+
+
+def _interval(mean: float, low: float | None, high: float | None) -> str:
+    if low is None or high is None:
+        return _number(mean)
+    return f"{_number(mean)} [{_number(low)}, {_number(high)}]"
+
+
+def task_table(summary: TaskSummary) -> str:
+    """The markdown table of one task, its Kendall tau and its failed trials."""
+    task = TASKS[summary.task]
+    metric = next((r.error_metric for r in summary.rows if r.error_metric), "prediction error")
+    level = f"{CI_LEVEL:.0%}"
+    lines = [
+        f"## {summary.task}",
+        "",
+        f"Cost: {task.cost_unit} (lower is better). Prediction error: {metric} in the task's "
+        "window (and over the whole act part).",
+        "",
+        f"| model | mean cost [{level} CI] | done | gap closed G | regret [{level} CI] | "
+        f"CVaR {CVAR_LEVEL:g} | {metric} | (all) | episodes | failed trials |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in summary.rows:
+        cost, regret = row.cost, row.regret
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    row.model,
+                    "n/a" if cost is None else _interval(cost.mean, cost.low, cost.high),
+                    "n/a" if row.done_rate is None else f"{row.done_rate:.0%}",
+                    _number(row.gap_closed, 3),
+                    "n/a" if regret is None else _interval(regret.mean, regret.low, regret.high),
+                    _number(row.cvar),
+                    _number(row.prediction_error),
+                    _number(row.prediction_error_all),
+                    "0" if cost is None else str(cost.n),
+                    f"{row.failed_trials}/{row.trials}",
+                ]
+            )
+            + " |"
+        )
+    lines.append("")
+    models = sum(1 for r in summary.rows if r.model != ORACLE_LABEL and r.cost is not None)
+    if summary.kendall is None:
+        lines.append(f"Kendall tau (prediction error vs cost, {models} rows): undefined.")
+    else:
+        tau, p = summary.kendall
+        lines.append(
+            f"Kendall tau between the ranking by prediction error and by mean cost over "
+            f"{models} rows (models and static): tau = {tau:.3f} (p = {p:.3g})."
+        )
+    return "\n".join(lines)
+
+
+def write_markdown(
+    summaries: Sequence[TaskSummary],
+    path: str | Path,
+    title: str,
+    notes: Sequence[str] = (),
+    failures: Sequence[Mapping] = (),
+    figures: Sequence[Path] = (),
+) -> Path:
+    """summary.md: the notes, a table per task, the failed trials and the figures."""
+    path = Path(path)
+    parts = [f"# {title}", ""]
+    parts += [f"- {note}" for note in notes]
+    for summary in summaries:
+        parts += ["", task_table(summary)]
+    if failures:
+        parts += ["", "## Failed trials", ""]
+        for record in failures:
+            spec, error = record["spec"], record["error"]
+            parts.append(
+                f"- {spec['task']} / {spec['model']['name']} / seed {spec['seed']}: "
+                f"{error['stage']} raised {error['type']}: {error['message']}"
+            )
+    if figures:
+        parts += ["", "## Figures", ""]
+        parts += [f"![{figure.stem}]({figure.name})" for figure in figures]
+    path.write_text("\n".join(parts) + "\n", encoding="utf-8")
+    return path
+
+
+def _panels(n: int, height: float = 3.6) -> tuple[Figure, list]:
+    figure = Figure(figsize=(4.6 * n, height), dpi=100, layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(1, n, squeeze=False)[0]
+    return figure, list(axes)
+
+
+def _colour(row: Row) -> str:
+    return ROW_COLOURS.get(row.model, "tab:blue")
+
+
+def _yerr(interval) -> np.ndarray:
+    if interval.low is None:
+        return np.zeros((2, 1))
+    return np.array([[interval.mean - interval.low], [interval.high - interval.mean]])
+
+
+def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
+    """Per task: each row's prediction error (x) against its mean cost (y, with its interval);
+    the static and oracle costs as dashed lines."""
+    shown = [s for s in summaries if any(r.cost is not None for r in s.rows)]
+    figure, axes = _panels(max(1, len(shown)))
+    for ax, summary in zip(axes, shown, strict=False):
+        metric = "prediction error"
+        for row in summary.rows:
+            if row.cost is None or row.prediction_error is None:
+                continue
+            metric = row.error_metric or metric
+            ax.errorbar(
+                row.prediction_error,
+                row.cost.mean,
+                yerr=_yerr(row.cost),
+                fmt="o",
+                color=_colour(row),
+                capsize=3,
+            )
+            ax.annotate(
+                row.model,
+                (row.prediction_error, row.cost.mean),
+                xytext=(4, 4),
+                textcoords="offset points",
+                fontsize=7,
+            )
+            if row.kind != "model":
+                ax.axhline(row.cost.mean, color=_colour(row), linestyle="--", linewidth=0.8)
+        tau = "" if summary.kendall is None else f", Kendall tau {summary.kendall[0]:.2f}"
+        ax.set_title(f"{summary.task}{tau}", fontsize=9)
+        ax.set_xlabel(f"{metric} (task window)")
+        ax.set_ylabel(f"mean cost: {TASKS[summary.task].cost_unit}", fontsize=8)
+        ax.grid(alpha=0.3)
+    figure.suptitle(f"Prediction error vs task cost per model ({CI_LEVEL:.0%} t-intervals)")
+    return _save(figure, path)
+
+
+def plot_costs(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
+    """Per task: each row's mean cost with its interval, static in red, oracle in green."""
+    shown = [s for s in summaries if any(r.cost is not None for r in s.rows)]
+    figure, axes = _panels(max(1, len(shown)))
+    for ax, summary in zip(axes, shown, strict=False):
+        rows = [r for r in summary.rows if r.cost is not None]
+        y = np.arange(len(rows))
+        for i, row in enumerate(rows):
+            ax.errorbar(
+                row.cost.mean,
+                i,
+                xerr=_yerr(row.cost),
+                fmt="o",
+                color=_colour(row),
+                capsize=3,
+            )
+        ax.set_yticks(y, [r.model for r in rows], fontsize=8)
+        ax.invert_yaxis()
+        ax.set_title(summary.task, fontsize=9)
+        ax.set_xlabel(TASKS[summary.task].cost_unit, fontsize=8)
+        ax.grid(axis="x", alpha=0.3)
+    figure.suptitle(f"Task cost per model (mean, {CI_LEVEL:.0%} t-interval over episodes)")
+    return _save(figure, path)
+
+
+def _save(figure: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    figure.savefig(path)
+    return path

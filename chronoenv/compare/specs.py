@@ -1,0 +1,152 @@
+"""What a trial is: plain, JSON-serialisable specs of worlds, models and trials, and their keys.
+
+A trial is one (world, task, model, planner, seed) with its episodes. Everything a worker needs
+to run it is in its `TrialSpec`, so a trial can travel to any process or machine; its `key`
+(canonical JSON without the data directory, which may differ between machines) identifies it
+in `trials.jsonl`.
+
+Model specs are `chronoenv.models` dicts: {"name": "fremen", "order": 3}. On the command line
+they are written `fremen` or `hyt-em:n_components=3:max_periods=3` (values are Python
+literals), so that a comma can separate models.
+Two rows are not models: "none" (the static planner, labelled "static") and "oracle".
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from chronoenv.models import ORACLE, PREDICTOR_NAMES, STATIC
+
+STATIC_LABEL = "static"
+BASELINES = (STATIC, ORACLE)
+
+__all__ = [
+    "BASELINES",
+    "STATIC_LABEL",
+    "TrialSpec",
+    "WorldSpec",
+    "canonical_json",
+    "model_label",
+    "parse_model",
+]
+
+
+def canonical_json(value: Any) -> str:
+    """`value` as compact JSON with sorted keys: equal values give equal strings."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"))
+
+
+def parse_model(text: str) -> dict:
+    """A model spec dict from `name` or `name:key=value:key=value` (values Python literals).
+
+    "static" is accepted for "none". Raises ValueError for an unknown name or a malformed
+    parameter.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise ValueError(f"a model must be a non-empty name, got {text!r}")
+    name, *params = text.strip().split(":")
+    name = name.strip().lower().replace("_", "-")
+    if name == STATIC_LABEL:
+        name = STATIC
+    if name not in PREDICTOR_NAMES:
+        raise ValueError(f"unknown model {text!r}; known: {[*PREDICTOR_NAMES, STATIC_LABEL]}")
+    spec: dict[str, Any] = {"name": name}
+    for item in filter(None, (p.strip() for p in params)):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"model {text!r}: parameter {item!r} is not key=value")
+        try:
+            spec[key.strip()] = ast.literal_eval(value.strip())
+        except (ValueError, SyntaxError) as err:
+            raise ValueError(f"model {text!r}: value {value!r} is not a Python literal") from err
+    if name in BASELINES and len(spec) > 1:
+        raise ValueError(f"model {name!r} takes no parameters, got {text!r}")
+    return spec
+
+
+def model_label(spec: Mapping) -> str:
+    """A short name of a model spec: "static", "oracle", "fremen", "fremen(order=3)"."""
+    name = spec["name"]
+    if name == STATIC:
+        return STATIC_LABEL
+    params = ",".join(f"{k}={spec[k]!r}" for k in sorted(spec) if k != "name")
+    return f"{name}({params})" if params else name
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """A world by name ("synthetic" or a recorded one of `chronoenv.envs.base.WORLD_NAMES`),
+    its builder's options, and the datasets root for recorded worlds (None: CHRONOENV_DATA).
+    """
+
+    name: str = "synthetic"
+    options: Mapping[str, Any] = field(default_factory=dict)
+    data_dir: str | None = None
+
+    def identity(self) -> dict:
+        """The part of the spec that decides the world (not where its files lie)."""
+        return {"name": self.name, "options": dict(self.options)}
+
+    def as_dict(self) -> dict:
+        return {**self.identity(), "data_dir": self.data_dir}
+
+    @classmethod
+    def from_dict(cls, value: Mapping) -> WorldSpec:
+        return cls(value["name"], dict(value.get("options", {})), value.get("data_dir"))
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial: `episodes` episodes of `task` on `world`, drawn from `seed`, with the agent
+    of `planner` believing `model`. `options` are the task's settings (see
+    `chronoenv.compare.tasks`); `forecast_step` the forecast's bin width in seconds.
+    """
+
+    world: WorldSpec
+    task: str
+    model: Mapping[str, Any]
+    planner: str
+    seed: int
+    episodes: int
+    options: Mapping[str, Any] = field(default_factory=dict)
+    forecast_step: float = 900.0
+
+    @property
+    def label(self) -> str:
+        return model_label(self.model)
+
+    def as_dict(self) -> dict:
+        return {
+            "world": self.world.as_dict(),
+            "task": self.task,
+            "model": dict(self.model),
+            "planner": self.planner,
+            "seed": self.seed,
+            "episodes": self.episodes,
+            "options": dict(self.options),
+            "forecast_step": self.forecast_step,
+        }
+
+    @classmethod
+    def from_dict(cls, value: Mapping) -> TrialSpec:
+        return cls(
+            world=WorldSpec.from_dict(value["world"]),
+            task=value["task"],
+            model=dict(value["model"]),
+            planner=value["planner"],
+            seed=int(value["seed"]),
+            episodes=int(value["episodes"]),
+            options=dict(value.get("options", {})),
+            forecast_step=float(value.get("forecast_step", 900.0)),
+        )
+
+    @property
+    def key(self) -> str:
+        """The trial's identity: canonical JSON of the spec without the data directory."""
+        spec = self.as_dict()
+        spec["world"] = self.world.identity()
+        return canonical_json(spec)

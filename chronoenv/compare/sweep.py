@@ -1,0 +1,177 @@
+"""Run many trials through joblib, on one machine or a Dask/Ray cluster, resumably.
+
+A sweep runs in two stages on the same backend:
+1. the model forecasts its trials need, one job per distinct `forecast_key` (a fit shared
+   by every seed and by tasks reading the same part), saved to OUT/forecasts/ as they come;
+2. the trials (`chronoenv.compare.trial.execute`), each given its forecast, each record
+   appended to OUT/trials.jsonl and flushed as soon as it arrives.
+
+Re-running with the same OUT skips the trials whose last record succeeded and the forecasts
+already saved, so an interrupt loses at most the jobs in flight. A trial that raises (or
+whose forecast fails) is recorded with its error and runs again on the next sweep; the
+others go on.
+
+Backends: "loky" (joblib's processes, the default), "dask" (`joblib.parallel_config(
+backend="dask")` with a `dask.distributed.Client` of `scheduler`, or a local cluster when
+no address is given) and "ray" (ray's joblib backend; `scheduler` is the `ray.init` address).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+
+from joblib import Parallel, delayed, parallel_config
+from tqdm import tqdm
+
+from chronoenv.forecast import Forecast
+
+from .specs import TrialSpec
+from .store import FORECASTS_DIR, TRIALS_FILE, ForecastStore, TrialLog
+from .trial import Trial, build_forecast_for, execute, failure, forecast_key, run_trial
+
+BACKENDS = ("loky", "dask", "ray")
+
+__all__ = ["BACKENDS", "SweepResult", "backend_context", "run_sweep"]
+
+
+class SweepResult:
+    """What a sweep leaves: the latest record of each requested trial, in request order,
+    and how many trials and forecasts it ran."""
+
+    def __init__(self, records: list[dict], ran: int, fitted: int, skipped_lines: int):
+        self.records = records
+        self.ran = ran
+        self.fitted = fitted
+        self.skipped_lines = skipped_lines
+
+    @property
+    def errors(self) -> list[dict]:
+        return [r for r in self.records if r.get("status") != "ok"]
+
+
+@contextlib.contextmanager
+def backend_context(backend: str, scheduler: str | None = None) -> Iterator[None]:
+    """The joblib configuration of `backend` for the Parallel calls inside the block."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "loky":
+        if scheduler is not None:
+            raise ValueError("--scheduler needs --backend dask or ray")
+        with parallel_config(backend="loky"):
+            yield
+    elif backend == "dask":
+        try:
+            from dask.distributed import Client
+        except ImportError as err:
+            raise ValueError(
+                "backend 'dask' needs dask.distributed: pip install 'chronoenv[dask]'"
+            ) from err
+        client = Client(scheduler) if scheduler else Client(processes=True)
+        with client, parallel_config(backend="dask", wait_for_workers_timeout=60, client=client):
+            yield
+    else:
+        try:
+            import ray
+            from ray.util.joblib import register_ray
+        except ImportError as err:
+            raise ValueError("backend 'ray' needs ray: pip install 'chronoenv[ray]'") from err
+        register_ray()
+        started = not ray.is_initialized()
+        if started:
+            ray.init(address=scheduler, log_to_driver=False)
+        try:
+            with parallel_config(backend="ray"):
+                yield
+        finally:
+            if started:
+                ray.shutdown()
+
+
+def run_sweep(
+    specs: Sequence[TrialSpec],
+    out: str | Path,
+    backend: str = "loky",
+    n_jobs: int = -1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    trial: Trial = run_trial,
+    log: Callable[[str], None] = print,
+) -> SweepResult:
+    """Run the trials of `specs` not yet finished in OUT (see the module doc).
+
+    `trial` is the trial function (a module-level function, so that workers can import
+    it); `n_jobs` the parallel jobs of the local backends (-1: every core).
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    trials = TrialLog(out / TRIALS_FILE)
+    if trials.repair():
+        log(f"{trials.path}: cut off a truncated last line (an interrupted run)")
+    unique = list({spec.key: spec for spec in specs}.values())
+    finished = trials.finished()
+    todo = [spec for spec in unique if spec.key not in finished]
+    if len(unique) > len(todo):
+        log(f"resuming: {len(unique) - len(todo)} of {len(unique)} trials already in {trials.path}")
+    store = ForecastStore(out / FORECASTS_DIR)
+    forecasts, failures, fitted = {}, {}, 0
+    needed = {forecast_key(spec): spec for spec in todo if forecast_key(spec) is not None}
+    for key in needed:
+        saved = store.load(key)
+        if saved is not None:
+            forecasts[key] = saved
+    missing = [(key, spec) for key, spec in needed.items() if key not in forecasts]
+    with backend_context(backend, scheduler):
+        if missing:
+            jobs = _parallel(n_jobs)(delayed(_fit)(key, spec) for key, spec in missing)
+            bar = tqdm(jobs, total=len(missing), desc="forecasts", unit="fit", disable=not progress)
+            for key, result in bar:
+                if isinstance(result, Forecast):
+                    store.save(key, result)
+                    forecasts[key] = result
+                    fitted += 1
+                else:
+                    failures[key] = result
+        runnable = []
+        for spec in todo:
+            key = forecast_key(spec)
+            if key in failures:
+                trials.append(failure(spec, failures[key], stage="forecast"))
+            else:
+                runnable.append((spec, forecasts.get(key)))
+        if runnable:
+            jobs = _parallel(n_jobs)(
+                delayed(execute)(trial, spec, forecast) for spec, forecast in runnable
+            )
+            bar = tqdm(jobs, total=len(runnable), desc="trials", unit="trial", disable=not progress)
+            for record in bar:
+                trials.append(_serialisable(record))
+                bar.set_postfix_str(f"{record['spec']['task']} {record['status']}")
+    latest = trials.latest(spec.key for spec in unique)
+    records = [latest[spec.key] for spec in unique if spec.key in latest]
+    return SweepResult(records, len(todo), fitted, trials.skipped_lines)
+
+
+def _parallel(n_jobs: int) -> Parallel:
+    return Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+
+
+def _fit(key: str, spec: TrialSpec) -> tuple[str, Forecast | Exception]:
+    """The forecast of `key`, or the exception that building it raised."""
+    try:
+        return key, build_forecast_for(spec)
+    except Exception as error:  # a failed fit fails its trials, not the sweep
+        return key, error
+
+
+def _serialisable(record: dict) -> dict:
+    """`record`, or an error record if it does not encode as strict JSON (a NaN, say)."""
+    try:
+        json.dumps(record, allow_nan=False)
+    except (TypeError, ValueError) as error:
+        spec = TrialSpec.from_dict(record["spec"])
+        bad = failure(spec, ValueError(f"the trial's record is not valid JSON: {error}"))
+        return {**bad, "seconds": record.get("seconds"), "pid": record.get("pid")}
+    return record
