@@ -7,8 +7,8 @@
 
 Without --world and --data the built-in synthetic office runs (no data needed); --data
 alone means the recorded Witham Wharf world. `--quick` is a small but meaningful default
-(`QUICK`): fewer models, seeds and episodes, and shorter shifts and days, measured to finish
-in a few minutes on 2 cores; options given explicitly win over it.
+(`QUICK`): no HyT-KM (whose fits take minutes per forecast), fewer seeds and episodes,
+measured to finish in a few minutes on 2 cores; options given explicitly win over it.
 
 This module imports the comparison machinery only when the command runs, so that building
 the `chronoenv` parser stays fast.
@@ -24,15 +24,7 @@ SYNTHETIC = "synthetic"
 TASKS = "nav,terminal,search,schedule"
 BACKENDS = ("loky", "dask", "ray")
 FULL = {"models": "mean,hist,fremen,hyt-em,hyt-km", "seeds": 5, "episodes": 20}
-QUICK = {
-    "models": "mean,hist,fremen,hyt-em",
-    "seeds": 2,
-    "episodes": 8,
-    "options": {
-        "terminal": {"shift_hours": 6.0},
-        "schedule": {"n_tasks": 5, "day_hours": 6.0},
-    },
-}
+QUICK = {"models": "mean,hist,fremen,hyt-em", "seeds": 3, "episodes": 20}
 
 __all__ = ["FULL", "QUICK", "add_compare_arguments", "comparison_from_args", "run_compare"]
 
@@ -89,7 +81,7 @@ def comparison_from_args(args: argparse.Namespace):
     root = None if name == SYNTHETIC else str(data_dir(args.data).resolve())
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     models = [parse_model(m) for m in (args.models or preset["models"]).split(",") if m.strip()]
-    options = {task: dict(preset.get("options", {}).get(task, {})) for task in tasks}
+    options: dict[str, dict] = {task: {} for task in tasks}
     for task in tasks:
         if args.hours is not None and task in ("nav", "search"):
             options[task]["hours"] = _hours(args.hours)

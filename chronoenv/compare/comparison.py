@@ -3,7 +3,8 @@
 `run_comparison` builds the trials (every task x row x seed, rows = the static planner, the
 models, the oracle), runs them with `run_sweep` (resumable), and writes OUT/summary.csv,
 OUT/summary.md and the figures: error_vs_cost.png (the key plot), cost_per_model.png and
-episode_<task>.png (one rendered episode per task).
+episode_<task>.png (one rendered episode per task: where the best model and the static
+planner differ most).
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from chronoenv.models import STATIC
 
@@ -125,7 +128,7 @@ def run_comparison(
         plot_costs(summaries, out / "cost_per_model.png"),
     ]
     if render:
-        files += _render_episodes(specs, summaries, out, note)
+        files += _render_episodes(specs, sweep.records, summaries, out, note)
     seconds = time.perf_counter() - start
     world = world_of(comparison.world)
     header = [
@@ -152,13 +155,20 @@ def run_comparison(
 
 def _render_episodes(
     specs: Sequence[TrialSpec],
+    records: Sequence[Mapping],
     summaries: Sequence[TaskSummary],
     out: Path,
     note: Callable[[str], None],
 ) -> list[Path]:
-    """episode_<task>.png: seed 0's first episode with the agent of the task's best row
-    that is not the oracle (the lowest mean cost)."""
+    """episode_<task>.png: an episode of seed 0 with the agent of the task's best row that
+    is not the oracle (the lowest mean cost): the episode where its cost differs most from
+    the static planner's (the first one if they never differ)."""
     store = ForecastStore(out / FORECASTS_DIR)
+    costs = {
+        (r["spec"]["task"], model_label(r["spec"]["model"]), r["spec"]["seed"]): r["costs"]
+        for r in records
+        if r.get("status") == "ok"
+    }
     paths = []
     for summary in summaries:
         rows = [r for r in summary.rows if r.kind != "oracle" and r.cost is not None]
@@ -166,6 +176,11 @@ def _render_episodes(
             continue
         best = min(rows, key=lambda r: (r.cost.mean, r.model != STATIC_LABEL)).model
         spec = next(s for s in specs if s.task == summary.task and s.label == best and s.seed == 0)
+        ours = costs.get((summary.task, best, 0))
+        static = costs.get((summary.task, STATIC_LABEL, 0))
+        index = 0
+        if ours and static and len(ours) == len(static):
+            index = int(np.argmax(np.abs(np.subtract(ours, static))))
         key = forecast_key(spec)
         try:
             paths.append(
@@ -173,6 +188,7 @@ def _render_episodes(
                     spec,
                     out / f"episode_{summary.task}.png",
                     None if key is None else store.load(key),
+                    index=index,
                 )
             )
         except (ValueError, RuntimeError) as error:

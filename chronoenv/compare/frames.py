@@ -1,8 +1,10 @@
 """One rendered episode per task: a strip of frames from the env's `render_mode="rgb_array"`.
 
-The episode is the first of a trial's (the same one every row ran), driven by that trial's
+The episode is one of a trial's (the same one every row ran), driven by that trial's
 agent. The env shows the truth (its "oracle" forecast colours nodes by people and TopoNav
 draws edges by the truth), so the strip shows what the agent met, not what it believed.
+The episode runs twice, both times from the same seed: once to count its moments, then to
+render only the chosen ones (rendering every step of a long episode would take minutes).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from matplotlib.figure import Figure
 from chronoenv.forecast import Forecast
 
 from .specs import TrialSpec
-from .task_base import ORACLE
+from .task_base import ORACLE, FrameRecorder
 from .tasks import task_named
 from .trial import row_belief, trial_episodes
 
@@ -31,9 +33,13 @@ def pick_frames(count: int, most: int) -> np.ndarray:
 
 
 def render_episode(
-    spec: TrialSpec, path: str | Path, forecast: Forecast | None = None, frames: int = 4
+    spec: TrialSpec,
+    path: str | Path,
+    forecast: Forecast | None = None,
+    frames: int = 4,
+    index: int = 0,
 ) -> Path:
-    """Run the first episode of `spec` with rendering and save up to `frames` frames of it
+    """Run episode `index` of `spec` with rendering and save up to `frames` frames of it
     side by side as a PNG at `path`."""
     task = task_named(spec.task)
     options = task.options(spec.options)
@@ -44,21 +50,26 @@ def render_episode(
         agent = task.make_agent(
             env, row_belief(spec, task, env.unwrapped.world, forecast), spec.planner, options
         )
-        episode = trial_episodes(task, env, spec, options)[0]
-        images: list[np.ndarray] = []
-        result = task.run_episode(env, agent, episode, options, images)
+        episodes = trial_episodes(task, env, spec, options)
+        if not 0 <= index < len(episodes):
+            raise ValueError(f"index must be in 0..{len(episodes) - 1}, got {index}")
+        episode = episodes[index]
+        counter = FrameRecorder(keep=set())
+        task.run_episode(env, agent, episode, options, counter)
+        recorder = FrameRecorder(keep=set(pick_frames(counter.count, frames).tolist()))
+        result = task.run_episode(env, agent, episode, options, recorder)
     finally:
         env.close()
-    chosen = pick_frames(len(images), frames)
-    figure = Figure(figsize=(4.2 * chosen.size, 3.6), dpi=100, layout="constrained")
+    shown = recorder.frames
+    figure = Figure(figsize=(4.2 * len(shown), 3.6), dpi=100, layout="constrained")
     FigureCanvasAgg(figure)
-    for ax, i in zip(figure.subplots(1, chosen.size, squeeze=False)[0], chosen, strict=True):
-        ax.imshow(images[i])
+    for ax, (k, image) in zip(figure.subplots(1, len(shown), squeeze=False)[0], shown, strict=True):
+        ax.imshow(image)
         ax.set_axis_off()
-        ax.set_title(f"frame {i + 1}/{len(images)}", fontsize=8)
+        ax.set_title(f"moment {k + 1}/{counter.count}", fontsize=8)
     outcome = "done" if result.done else "not done"
     figure.suptitle(
-        f"{spec.task}: the {spec.label} agent in episode 1 of seed {spec.seed} "
+        f"{spec.task}: the {spec.label} agent in episode {index + 1} of seed {spec.seed} "
         f"(cost {result.cost:.4g}, {task.cost_unit}; {outcome}). Colours: the truth.",
         fontsize=9,
     )

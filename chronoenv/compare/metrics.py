@@ -7,9 +7,11 @@ Definitions (costs: lower is better; one cost per episode):
   deviation); undefined (None) for a single episode.
 - gap closed G = (C_static - C_model) / (C_static - C_oracle) on mean costs: 0 is no better
   than the static planner, 1 as good as the oracle, negative worse than static. Undefined
-  (None) when static and oracle cost the same (within `tolerance` relative).
+  (None) when the oracle is not cheaper than the static planner (within `tolerance`,
+  relative): there is no gap to close.
 - regret: the mean of the paired differences C_model - C_oracle over the episodes both ran
-  (the same seeded episodes), with its t-interval.
+  (the same seeded episodes), with its t-interval; saving: the same for C_static - C_model
+  (an interval above 0: the model beats the static planner on these episodes).
 - CVaR_a: the mean of the worst (1 - a) share of the episodes' costs, the boundary episode
   weighted by its fraction (for 15 episodes and a = 0.9: (x_15 + x_14 / 2) / 1.5 over the
   sorted costs).
@@ -40,7 +42,7 @@ __all__ = [
     "cvar",
     "gap_closed",
     "kendall_tau",
-    "paired_regret",
+    "paired_difference",
     "summarise",
     "t_interval",
 ]
@@ -83,23 +85,24 @@ def t_interval(values, level: float = CI_LEVEL) -> Interval:
 
 
 def gap_closed(static: float, model: float, oracle: float, tolerance: float = 1e-9) -> float | None:
-    """G = (static - model) / (static - oracle); None when static and oracle are equal."""
+    """G = (static - model) / (static - oracle); None when the oracle is not cheaper."""
     for name, value in (("static", static), ("model", model), ("oracle", oracle)):
         if not math.isfinite(value):
             raise ValueError(f"{name} cost must be finite, got {value!r}")
     gap = static - oracle
-    if abs(gap) <= tolerance * max(1.0, abs(static), abs(oracle)):
+    if gap <= tolerance * max(1.0, abs(static), abs(oracle)):
         return None
     return (static - model) / gap
 
 
-def paired_regret(model_costs, oracle_costs, level: float = CI_LEVEL) -> Interval:
-    """Mean of model - oracle over paired episodes, with its t-interval."""
-    model = _values(model_costs, "model_costs")
-    oracle = _values(oracle_costs, "oracle_costs")
-    if model.shape != oracle.shape:
-        raise ValueError(f"model_costs {model.shape} and oracle_costs {oracle.shape} must pair")
-    return t_interval(model - oracle, level)
+def paired_difference(costs, baseline_costs, level: float = CI_LEVEL) -> Interval:
+    """Mean of costs - baseline_costs over paired episodes, with its t-interval: the regret
+    against the oracle as baseline, minus the saving against the static planner."""
+    costs = _values(costs, "costs")
+    baseline = _values(baseline_costs, "baseline_costs")
+    if costs.shape != baseline.shape:
+        raise ValueError(f"costs {costs.shape} and baseline_costs {baseline.shape} must pair")
+    return t_interval(costs - baseline, level)
 
 
 def cvar(values, level: float = CVAR_LEVEL) -> float:
@@ -138,6 +141,7 @@ class Row:
     cost: Interval | None
     done_rate: float | None
     gap_closed: float | None
+    saving: Interval | None
     regret: Interval | None
     cvar: float | None
     error_metric: str | None
@@ -183,6 +187,16 @@ def _episode_costs(records: Sequence[Mapping]) -> dict[tuple[int, int], tuple[fl
     return costs
 
 
+def _paired(costs: Mapping | None, baseline: Mapping | None) -> Interval | None:
+    """costs - baseline over the (seed, episode) pairs both have (None if there is none)."""
+    if not costs or not baseline:
+        return None
+    pairs = sorted(set(costs) & set(baseline))
+    if not pairs:
+        return None
+    return paired_difference([costs[k][0] for k in pairs], [baseline[k][0] for k in pairs])
+
+
 def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary:
     episodes = {label: _episode_costs(records) for label, records in models.items()}
     means = {
@@ -198,12 +212,10 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         values = [c for c, _ in costs.values()]
         errors = ok[0]["prediction_error"] if ok else None
         metric = ok[0]["error_metric"] if ok else None
-        paired = sorted(set(costs) & set(episodes.get(ORACLE_LABEL, {})))
-        regret = None
-        if paired and label != ORACLE_LABEL:
-            regret = paired_regret(
-                [costs[k][0] for k in paired], [episodes[ORACLE_LABEL][k][0] for k in paired]
-            )
+        regret = None if label == ORACLE_LABEL else _paired(costs, episodes.get(ORACLE_LABEL))
+        saving = None
+        if label != STATIC_LABEL:
+            saving = _paired(episodes.get(STATIC_LABEL), costs)
         gap = None
         if values and static is not None and oracle is not None:
             gap = gap_closed(static, means[label], oracle)
@@ -216,6 +228,7 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
                 cost=t_interval(values) if values else None,
                 done_rate=float(np.mean([d for _, d in costs.values()])) if costs else None,
                 gap_closed=gap,
+                saving=saving,
                 regret=regret,
                 cvar=cvar(values) if values else None,
                 error_metric=metric,

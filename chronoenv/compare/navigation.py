@@ -4,7 +4,8 @@ of tasks with time windows ("schedule").
 Both read the edge part of a forecast through a `planners.TimeDependentPlanner` (expected
 time with retries, or its CVaR for the risk-averse "cvar" planner), and both run in the
 registered env "chronoenv/TopoNav-v0", whose act-part truth realises every attempt: the
-forecast only decides what the robot tries.
+forecast only decides what the robot tries. The env's wait action lasts `wait_seconds`
+(10 s, see `WAIT_SECONDS`).
 
 Costs (lower is better):
 - nav: seconds from the start until the goal is reached; an episode that does not reach it
@@ -46,6 +47,7 @@ from .task_base import (
     STATIC,
     Belief,
     EpisodeResult,
+    FrameRecorder,
     Task,
     TimeWindow,
     draw_times,
@@ -53,6 +55,10 @@ from .task_base import (
 )
 
 TOPO_NAV = "chronoenv/TopoNav-v0"
+# The planners plan continuous waits; the env's wait action lasts this long. Its default,
+# 60 s, overshoots a door's opening by up to a minute, which made even the oracle slower
+# than the static planner (retrying every few seconds) on the synthetic office.
+WAIT_SECONDS = 10.0
 RETRY_COSTS = {"expected": RetryCost(), "cvar": RetryCost("cvar", 0.9)}
 
 
@@ -67,12 +73,12 @@ def row_planner(world, belief: Belief, cost: RetryCost) -> TimeDependentPlanner:
     raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
 
 
-def drive(env: gym.Env, agent: NavigationAgent, obs, info, frames: list | None):
+def drive(env: gym.Env, agent: NavigationAgent, obs, info, frames: FrameRecorder | None):
     """Step `env` with `agent` until the episode ends: (reached, last info)."""
     while True:
         obs, _, terminated, truncated, info = env.step(agent.act(obs, info))
         if frames is not None:
-            frames.append(env.render())
+            frames.record(env)
         if terminated or truncated:
             return terminated, info
 
@@ -86,6 +92,7 @@ class NavTask(Task):
     cost_unit = "seconds to the goal"
     default_options: Mapping = {
         "time_budget": 7200.0,
+        "wait_seconds": WAIT_SECONDS,
         "max_steps": 2000,
         "hours": [8.0, 18.0],
         "days": "weekdays",
@@ -97,6 +104,7 @@ class NavTask(Task):
         config = {
             **self.env_config(world, step, predictor),
             "time_budget": float(options["time_budget"]),
+            "wait_seconds": float(options["wait_seconds"]),
             "max_steps": int(options["max_steps"]),
             "render_edges": "truth",
         }
@@ -125,7 +133,7 @@ class NavTask(Task):
         reset = {k: episode[k] for k in ("start_time", "start_node", "goal")}
         obs, info = env.reset(seed=episode["seed"], options=reset)
         if frames is not None:
-            frames.append(env.render())
+            frames.record(env)
         reached, info = drive(env, agent, obs, info, frames)
         budget = float(options["time_budget"])
         cost = info["sim_time"] - episode["start_time"] if reached else budget
@@ -143,9 +151,10 @@ class ScheduleTask(Task):
         "n_tasks": 6,
         "start_hour": 8.0,
         "day_hours": 10.0,
-        "window_hours": [1.0, 3.0],
-        "task_minutes": [5.0, 15.0],
+        "window_hours": [0.25, 1.0],
+        "task_minutes": [5.0, 20.0],
         "max_priority": 3,
+        "wait_seconds": WAIT_SECONDS,
         "max_steps": 5000,
         "days": "weekdays",
     }
@@ -160,6 +169,7 @@ class ScheduleTask(Task):
         config = {
             **self.env_config(world, step, predictor),
             "time_budget": float(options["day_hours"]) * HOUR,
+            "wait_seconds": float(options["wait_seconds"]),
             "max_steps": int(options["max_steps"]),
             "render_edges": "truth",
         }
@@ -246,4 +256,4 @@ class ScheduleTask(Task):
             options={"start_time": episode["start_time"], "start_node": start, "goal": goal},
         )
         if frames is not None:
-            frames.append(env.render())
+            frames.record(env)

@@ -45,7 +45,16 @@ from planners import (
 )
 
 from .specs import WorldSpec
-from .task_base import ORACLE, STATIC, Belief, EpisodeResult, Task, TimeWindow, reset_seeds
+from .task_base import (
+    ORACLE,
+    STATIC,
+    Belief,
+    EpisodeResult,
+    FrameRecorder,
+    Task,
+    TimeWindow,
+    reset_seeds,
+)
 
 INFO_TERMINAL = "chronoenv/InfoTerminal-v0"
 PERSON_SEARCH = "chronoenv/PersonSearch-v0"
@@ -62,17 +71,19 @@ def people_belief(world: World, belief: Belief) -> Forecast:
     raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
 
 
-def run_place_episode(env: gym.Env, agent, reset_options: Mapping, seed: int, frames):
+def run_place_episode(
+    env: gym.Env, agent, reset_options: Mapping, seed: int, frames: FrameRecorder | None
+):
     """Run an episode of a place task: (return, terminated, last info)."""
     obs, info = env.reset(seed=seed, options=dict(reset_options))
     if frames is not None:
-        frames.append(env.render())
+        frames.record(env)
     total = 0.0
     while True:
         obs, reward, terminated, truncated, info = env.step(agent.act(obs, info))
         total += reward
         if frames is not None:
-            frames.append(env.render())
+            frames.record(env)
         if terminated or truncated:
             return total, terminated, info
 

@@ -26,6 +26,9 @@ CSV_COLUMNS = (
     "ci_high",
     "done_rate",
     "gap_closed",
+    "saving",
+    "saving_ci_low",
+    "saving_ci_high",
     "regret",
     "regret_ci_low",
     "regret_ci_high",
@@ -40,7 +43,7 @@ __all__ = ["plot_costs", "plot_error_vs_cost", "task_table", "write_csv", "write
 
 
 def _number(value: float | None, digits: int = 4) -> str:
-    return "n/a" if value is None else f"{value:.{digits}g}"
+    return "n/a" if value is None else f"{value + 0.0:.{digits}g}"  # + 0.0: no "-0"
 
 
 def _csv_value(value) -> str:
@@ -55,7 +58,7 @@ def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
         writer.writerow(CSV_COLUMNS)
         for summary in summaries:
             for row in summary.rows:
-                cost, regret = row.cost, row.regret
+                cost, saving, regret = row.cost, row.saving, row.regret
                 values = (
                     row.task,
                     row.model,
@@ -67,6 +70,9 @@ def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
                     None if cost is None else cost.high,
                     row.done_rate,
                     row.gap_closed,
+                    None if saving is None else saving.mean,
+                    None if saving is None else saving.low,
+                    None if saving is None else saving.high,
                     None if regret is None else regret.mean,
                     None if regret is None else regret.low,
                     None if regret is None else regret.high,
@@ -85,6 +91,10 @@ def _interval(mean: float, low: float | None, high: float | None) -> str:
     return f"{_number(mean)} [{_number(low)}, {_number(high)}]"
 
 
+def _paired(interval) -> str:
+    return "n/a" if interval is None else _interval(interval.mean, interval.low, interval.high)
+
+
 def task_table(summary: TaskSummary) -> str:
     """The markdown table of one task, its Kendall tau and its failed trials."""
     task = TASKS[summary.task]
@@ -96,12 +106,13 @@ def task_table(summary: TaskSummary) -> str:
         f"Cost: {task.cost_unit} (lower is better). Prediction error: {metric} in the task's "
         "window (and over the whole act part).",
         "",
-        f"| model | mean cost [{level} CI] | done | gap closed G | regret [{level} CI] | "
-        f"CVaR {CVAR_LEVEL:g} | {metric} | (all) | episodes | failed trials |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| model | mean cost [{level} CI] | done | gap closed G | saving vs static "
+        f"[{level} CI] | regret vs oracle [{level} CI] | CVaR {CVAR_LEVEL:g} | {metric} | (all) "
+        "| episodes | failed trials |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in summary.rows:
-        cost, regret = row.cost, row.regret
+        cost = row.cost
         lines.append(
             "| "
             + " | ".join(
@@ -110,7 +121,8 @@ def task_table(summary: TaskSummary) -> str:
                     "n/a" if cost is None else _interval(cost.mean, cost.low, cost.high),
                     "n/a" if row.done_rate is None else f"{row.done_rate:.0%}",
                     _number(row.gap_closed, 3),
-                    "n/a" if regret is None else _interval(regret.mean, regret.low, regret.high),
+                    _paired(row.saving),
+                    _paired(row.regret),
                     _number(row.cvar),
                     _number(row.prediction_error),
                     _number(row.prediction_error_all),

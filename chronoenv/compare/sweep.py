@@ -13,7 +13,8 @@ others go on.
 
 Backends: "loky" (joblib's processes, the default), "dask" (`joblib.parallel_config(
 backend="dask")` with a `dask.distributed.Client` of `scheduler`, or a local cluster when
-no address is given) and "ray" (ray's joblib backend; `scheduler` is the `ray.init` address).
+no address is given) and "ray" (ray's joblib backend; `scheduler` is the `ray.init` address;
+it cannot stream results, so they come, and are written, in chunks of twice its workers).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import json
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
-from joblib import Parallel, delayed, parallel_config
+from joblib import Parallel, delayed, effective_n_jobs, parallel_config
 from tqdm import tqdm
 
 from chronoenv.forecast import Forecast
@@ -125,7 +126,7 @@ def run_sweep(
     missing = [(key, spec) for key, spec in needed.items() if key not in forecasts]
     with backend_context(backend, scheduler):
         if missing:
-            jobs = _parallel(n_jobs)(delayed(_fit)(key, spec) for key, spec in missing)
+            jobs = _parallel_map(_fit, missing, n_jobs)
             bar = tqdm(jobs, total=len(missing), desc="forecasts", unit="fit", disable=not progress)
             for key, result in bar:
                 if isinstance(result, Forecast):
@@ -142,9 +143,7 @@ def run_sweep(
             else:
                 runnable.append((spec, forecasts.get(key)))
         if runnable:
-            jobs = _parallel(n_jobs)(
-                delayed(execute)(trial, spec, forecast) for spec, forecast in runnable
-            )
+            jobs = _parallel_map(execute, [(trial, *job) for job in runnable], n_jobs)
             bar = tqdm(jobs, total=len(runnable), desc="trials", unit="trial", disable=not progress)
             for record in bar:
                 trials.append(_serialisable(record))
@@ -154,8 +153,21 @@ def run_sweep(
     return SweepResult(records, len(todo), fitted, trials.skipped_lines)
 
 
-def _parallel(n_jobs: int) -> Parallel:
-    return Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+def _parallel_map(function: Callable, arguments: Sequence[tuple], n_jobs: int) -> Iterator:
+    """`function(*args)` for each tuple of `arguments` on the active backend, each result as
+    soon as it is ready; on a backend without generators (ray), chunk by chunk."""
+    try:
+        parallel = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+    except ValueError as error:
+        if "return_as" not in str(error):
+            raise
+    else:
+        yield from parallel(delayed(function)(*args) for args in arguments)
+        return
+    chunk = 2 * effective_n_jobs(n_jobs)
+    parallel = Parallel(n_jobs=n_jobs)
+    for first in range(0, len(arguments), chunk):
+        yield from parallel(delayed(function)(*args) for args in arguments[first : first + chunk])
 
 
 def _fit(key: str, spec: TrialSpec) -> tuple[str, Forecast | Exception]:

@@ -30,7 +30,16 @@ from .specs import WorldSpec
 Belief = str | Forecast  # STATIC, ORACLE or a model's forecast
 SEED_BOUND = 2**31 - 1
 
-__all__ = ["ORACLE", "SEED_BOUND", "STATIC", "Belief", "EpisodeResult", "Task", "TimeWindow"]
+__all__ = [
+    "ORACLE",
+    "SEED_BOUND",
+    "STATIC",
+    "Belief",
+    "EpisodeResult",
+    "FrameRecorder",
+    "Task",
+    "TimeWindow",
+]
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,23 @@ class EpisodeResult:
 
     cost: float
     done: bool
+
+
+class FrameRecorder:
+    """Renders an env at chosen moments of an episode: `record(env)` is called after the
+    reset and after every step; moment k is rendered if k is in `keep` (every moment when
+    `keep` is None). `count` is the number of moments seen, `frames` the (k, image) pairs.
+    """
+
+    def __init__(self, keep: set[int] | None = None):
+        self.keep = keep
+        self.count = 0
+        self.frames: list[tuple[int, np.ndarray]] = []
+
+    def record(self, env: gym.Env) -> None:
+        if self.keep is None or self.count in self.keep:
+            self.frames.append((self.count, env.render()))
+        self.count += 1
 
 
 class Task(ABC):
@@ -152,9 +178,14 @@ class Task(ABC):
 
     @abstractmethod
     def run_episode(
-        self, env: gym.Env, agent, episode: Mapping, options: Mapping, frames: list | None = None
+        self,
+        env: gym.Env,
+        agent,
+        episode: Mapping,
+        options: Mapping,
+        frames: FrameRecorder | None = None,
     ) -> EpisodeResult:
-        """Run one episode; append rendered frames to `frames` if given."""
+        """Run one episode; `frames.record(env)` after the reset and after every step."""
 
 
 def draw_times(

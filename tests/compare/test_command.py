@@ -1,0 +1,68 @@
+"""`chronoenv compare` end to end on the synthetic world, with tiny settings."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import matplotlib.image
+import pytest
+
+from chronoenv.cli import main
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def test_compare_writes_every_output(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = [
+        "compare",
+        "--tasks",
+        "nav,terminal",
+        "--models",
+        "mean,hist:bins=12",
+        "--seeds",
+        "1",
+        "--episodes",
+        "2",
+        "--jobs",
+        "1",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "## nav" in printed and "## terminal" in printed and "hist(bins=12)" in printed
+    lines = (out / "trials.jsonl").read_text().splitlines()
+    assert len(lines) == 2 * 4  # 2 tasks x (static, mean, hist, oracle) x 1 seed
+    assert all(json.loads(line)["status"] == "ok" for line in lines)
+    with (out / "summary.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    assert {(r["task"], r["model"]) for r in rows} == {
+        (task, model)
+        for task in ("nav", "terminal")
+        for model in ("static", "mean", "hist(bins=12)", "oracle")
+    }
+    summary = (out / "summary.md").read_text()
+    assert "## nav" in summary and "Kendall tau" in summary and "error_vs_cost.png" in summary
+    for name in ("error_vs_cost", "cost_per_model", "episode_nav", "episode_terminal"):
+        path = out / f"{name}.png"
+        assert path.read_bytes()[:8] == PNG_SIGNATURE
+        image = matplotlib.image.imread(path)
+        assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--tasks", "fly"], "unknown task"),
+        (["--models", "prophet"], "unknown model"),
+        (["--hours", "8"], "--hours"),
+        (["--world", "atlantis"], "world must be"),
+        (["--backend", "loky", "--scheduler", "tcp://127.0.0.1:1"], "scheduler"),
+    ],
+)
+def test_bad_options_exit_with_a_named_error(tmp_path, capsys, argv, message):
+    assert main(["compare", "--out", str(tmp_path), "--no-progress", *argv]) == 2
+    assert message in capsys.readouterr().err

@@ -1,0 +1,111 @@
+"""The sweep runner: resume without re-running, tolerate interrupts, record failures."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from chronoenv.compare.specs import TrialSpec, WorldSpec
+from chronoenv.compare.store import TRIALS_FILE
+from chronoenv.compare.sweep import backend_context, run_sweep
+from chronoenv.compare.tasks import TASKS
+from chronoenv.compare.trial import run_trial
+
+CALLS: list[str] = []
+
+
+def counting_trial(spec, forecast):
+    CALLS.append(spec.key)
+    return run_trial(spec, forecast)
+
+
+def flaky_trial(spec, forecast):
+    CALLS.append(spec.key)
+    if spec.seed == 1:
+        raise ValueError("seed 1 fails")
+    return run_trial(spec, forecast)
+
+
+def specs(models=("none", "oracle", "mean"), seeds=(0, 1)) -> list[TrialSpec]:
+    options = TASKS["nav"].options()
+    return [
+        TrialSpec(WorldSpec(), "nav", {"name": m}, "expected", seed, 2, options)
+        for m in models
+        for seed in seeds
+    ]
+
+
+def sweep(out, trial=counting_trial, wanted=None):
+    CALLS.clear()
+    return run_sweep(
+        wanted or specs(), out, n_jobs=1, progress=False, trial=trial, log=lambda _: None
+    )
+
+
+def test_a_second_run_executes_no_trial_and_returns_the_same_records(tmp_path):
+    first = sweep(tmp_path)
+    assert len(CALLS) == 6 and first.ran == 6 and first.fitted == 1
+    assert all(r["status"] == "ok" for r in first.records)
+    second = sweep(tmp_path)
+    assert CALLS == [] and second.ran == 0 and second.fitted == 0
+    assert second.records == first.records
+    assert len((tmp_path / TRIALS_FILE).read_text().splitlines()) == 6
+
+
+def test_an_interrupted_run_resumes_from_a_partial_file(tmp_path):
+    sweep(tmp_path)
+    path = tmp_path / TRIALS_FILE
+    lines = path.read_text().splitlines(keepends=True)
+    finished = [json.loads(line)["key"] for line in lines[:3]]
+    path.write_text("".join(lines[:3]) + lines[3][: len(lines[3]) // 2])  # killed mid-write
+    result = sweep(tmp_path)
+    assert len(CALLS) == 3 and not set(CALLS) & set(finished)
+    assert [r["key"] for r in result.records] == [s.key for s in specs()]
+    assert all(r["status"] == "ok" for r in result.records)
+    for line in path.read_text().splitlines():
+        json.loads(line)  # every line is whole again
+
+
+def test_a_raising_trial_is_recorded_and_the_others_finish(tmp_path):
+    result = sweep(tmp_path, flaky_trial)
+    assert len(CALLS) == 6
+    failed = [r for r in result.records if r["status"] == "error"]
+    assert {r["spec"]["seed"] for r in failed} == {1} and len(failed) == 3
+    assert failed[0]["error"]["type"] == "ValueError"
+    assert failed[0]["error"]["message"] == "seed 1 fails"
+    assert result.errors == failed
+    assert all(r["status"] == "ok" for r in result.records if r["spec"]["seed"] == 0)
+    again = sweep(tmp_path)  # failed trials run again; finished ones do not
+    assert sorted(CALLS) == sorted(r["key"] for r in failed)
+    assert not again.errors
+
+
+def test_a_failing_forecast_fails_its_trials_only(tmp_path):
+    wanted = [
+        *specs(models=("none",), seeds=(0,)),
+        TrialSpec(WorldSpec(), "nav", {"name": "hist", "bins": 0}, "expected", 0, 2, {}),
+    ]
+    result = sweep(tmp_path, wanted=wanted)
+    ok, bad = result.records
+    assert ok["status"] == "ok" and len(CALLS) == 1
+    assert bad["status"] == "error" and bad["error"]["stage"] == "forecast"
+    assert "bins" in bad["error"]["message"]
+
+
+def test_unknown_backends_and_misplaced_schedulers_are_named():
+    with pytest.raises(ValueError, match="backend"), backend_context("spark"):
+        pass
+    with pytest.raises(ValueError, match="scheduler"), backend_context("loky", "tcp://127.0.0.1:1"):
+        pass
+
+
+@pytest.mark.slow
+def test_the_loky_backend_gives_the_records_of_a_sequential_run(tmp_path):
+    sequential = sweep(tmp_path / "one", trial=run_trial)
+    parallel = run_sweep(specs(), tmp_path / "two", n_jobs=2, progress=False, log=lambda _: None)
+
+    def results(records):
+        return [{k: r[k] for k in ("key", "costs", "done", "prediction_error")} for r in records]
+
+    assert results(parallel.records) == results(sequential.records)
