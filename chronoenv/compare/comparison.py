@@ -178,9 +178,11 @@ def _render_episodes(
         spec = next(s for s in specs if s.task == summary.task and s.label == best and s.seed == 0)
         ours = costs.get((summary.task, best, 0))
         static = costs.get((summary.task, STATIC_LABEL, 0))
-        index = 0
+        index, context = 0, ""
         if ours and static and len(ours) == len(static):
             index = int(np.argmax(np.abs(np.subtract(ours, static))))
+            if best != STATIC_LABEL:
+                context = f"; the static planner's: {static[index]:.4g}"
         key = forecast_key(spec)
         try:
             paths.append(
@@ -189,6 +191,7 @@ def _render_episodes(
                     out / f"episode_{summary.task}.png",
                     None if key is None else store.load(key),
                     index=index,
+                    context=context,
                 )
             )
         except (ValueError, RuntimeError) as error:

@@ -38,9 +38,10 @@ def render_episode(
     forecast: Forecast | None = None,
     frames: int = 4,
     index: int = 0,
+    context: str = "",
 ) -> Path:
     """Run episode `index` of `spec` with rendering and save up to `frames` frames of it
-    side by side as a PNG at `path`."""
+    side by side as a PNG at `path`; `context` is added to the title."""
     task = task_named(spec.task)
     options = task.options(spec.options)
     env = task.make_env(
@@ -70,7 +71,7 @@ def render_episode(
     outcome = "done" if result.done else "not done"
     figure.suptitle(
         f"{spec.task}: the {spec.label} agent in episode {index + 1} of seed {spec.seed} "
-        f"(cost {result.cost:.4g}, {task.cost_unit}; {outcome}). Colours: the truth.",
+        f"(cost {result.cost:.4g}, {task.cost_unit}; {outcome}{context}). Colours: the truth.",
         fontsize=9,
     )
     path = Path(path)

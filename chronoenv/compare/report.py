@@ -142,6 +142,12 @@ def task_table(summary: TaskSummary) -> str:
             f"Kendall tau between the ranking by prediction error and by mean cost over "
             f"{models} rows (models and static): tau = {tau:.3f} (p = {p:.3g})."
         )
+        savings = [r.saving for r in summary.rows if r.kind == "model" and r.saving is not None]
+        if savings and not any(s.low is not None and (s.low > 0 or s.high < 0) for s in savings):
+            lines.append(
+                "No model's saving vs static differs from 0 at this level: the ranking by cost "
+                "is within the noise, and so is tau."
+            )
     return "\n".join(lines)
 
 
@@ -197,28 +203,26 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
     shown = [s for s in summaries if any(r.cost is not None for r in s.rows)]
     figure, axes = _panels(max(1, len(shown)))
     for ax, summary in zip(axes, shown, strict=False):
-        metric = "prediction error"
-        for row in summary.rows:
-            if row.cost is None or row.prediction_error is None:
-                continue
-            metric = row.error_metric or metric
-            ax.errorbar(
-                row.prediction_error,
-                row.cost.mean,
-                yerr=_yerr(row.cost),
-                fmt="o",
-                color=_colour(row),
-                capsize=3,
-            )
+        rows = [r for r in summary.rows if r.cost is not None and r.prediction_error is not None]
+        metric = next((r.error_metric for r in rows if r.error_metric), "prediction error")
+        # the baselines last, on top; rows on one point (static and mean, say) share a label
+        rows.sort(key=lambda r: r.kind != "model")
+        labels: dict[str, tuple[tuple[float, float], list[str]]] = {}
+        for row in rows:
+            point = (row.prediction_error, row.cost.mean)
+            same = f"{point[0]:.3g} {point[1]:.3g}"  # equal to the plot's eye
+            labels.setdefault(same, (point, []))[1].append(row.model)
+            ax.errorbar(*point, yerr=_yerr(row.cost), fmt="o", color=_colour(row), capsize=3)
+            if row.kind != "model":
+                ax.axhline(row.cost.mean, color=_colour(row), linestyle="--", linewidth=0.8)
+        for i, (point, names) in enumerate(labels.values()):
             ax.annotate(
-                row.model,
-                (row.prediction_error, row.cost.mean),
-                xytext=(4, 4),
+                " = ".join(names),
+                point,
+                xytext=(4, 4 if i % 2 == 0 else -10),  # alternate: near points stay legible
                 textcoords="offset points",
                 fontsize=7,
             )
-            if row.kind != "model":
-                ax.axhline(row.cost.mean, color=_colour(row), linestyle="--", linewidth=0.8)
         tau = "" if summary.kendall is None else f", Kendall tau {summary.kendall[0]:.2f}"
         ax.set_title(f"{summary.task}{tau}", fontsize=9)
         ax.set_xlabel(f"{metric} (task window)")

@@ -39,6 +39,8 @@ __all__ = [
     "FrameRecorder",
     "Task",
     "TimeWindow",
+    "draw_times",
+    "reset_seeds",
 ]
 
 
@@ -58,8 +60,9 @@ class TimeWindow:
             )
 
     @classmethod
-    def from_options(cls, options: Mapping, hours_key: str = "hours") -> TimeWindow:
-        start, end = options[hours_key]
+    def from_options(cls, options: Mapping) -> TimeWindow:
+        """The window of a task's "hours" ([start, end]) and "days" options."""
+        start, end = options["hours"]
         return cls(float(start), float(end), options["days"] == "weekdays")
 
     def contains(self, times) -> np.ndarray:

@@ -110,6 +110,16 @@ def test_a_schedule_costs_its_missed_priority_and_day_fraction():
     assert not result.done
 
 
+def test_time_windows_by_hand():
+    monday = 1704067200.0  # 2024-01-01 00:00 UTC, a Monday
+    times = monday + np.array([8.5, 7.99, 18.0, 5 * 24 + 9]) * HOUR  # the last: Saturday 9:00
+    np.testing.assert_array_equal(TimeWindow(8, 18).contains(times), [True, False, False, False])
+    window = TimeWindow.from_options({"hours": [0, 24], "days": "all"})
+    assert window.contains(times).all()
+    with pytest.raises(ValueError, match="hours"):
+        TimeWindow(18, 8)
+
+
 def test_prediction_error_against_the_truth_by_hand():
     world = world_of(WORLD)
     grid = act_grid(world, 900.0)
