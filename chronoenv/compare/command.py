@@ -35,7 +35,10 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
         "--world", default=None, help="synthetic (default), witham, aruba, witham_activity, ..."
     )
     parser.add_argument(
-        "--data", type=Path, default=None, help="recorded datasets root (CHRONOENV_DATA)"
+        "--data",
+        type=Path,
+        default=None,
+        help="recorded datasets root (default $CHRONOENV_DATA); alone it means --world witham",
     )
     parser.add_argument("--tasks", default=TASKS, help=f"comma-separated tasks (default {TASKS})")
     parser.add_argument(

@@ -49,6 +49,14 @@ def test_a_trial_is_a_pure_function_of_its_spec(task):
     assert run_trial(dataclasses.replace(trial, seed=1))["costs"] != first["costs"]
 
 
+@pytest.mark.parametrize(("task", "planner"), [(t, p) for t in TASKS for p in TASKS[t].planners])
+def test_every_planner_of_every_task_runs(task, planner):
+    trial = dataclasses.replace(spec(task, episodes=2), planner=planner)
+    record = run_trial(trial)
+    assert record["status"] == "ok" and len(record["costs"]) == 2
+    assert all(np.isfinite(record["costs"])) and min(record["costs"]) >= -1e-9
+
+
 def test_every_row_of_a_task_runs_the_same_episodes():
     task = TASKS["nav"]
     env = task.make_env(WORLD, task.options(), 900.0)
