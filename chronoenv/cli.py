@@ -12,6 +12,7 @@ from chronoenv.data.fetch import add_fetch_arguments, run_fetch
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     parser = argparse.ArgumentParser(prog="chronoenv", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
 
@@ -36,7 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     add_fetch_arguments(fetch)
 
     train = commands.add_parser("train", help="train an RL agent on a registered env (extra rl)")
-    _add_train_arguments(train)
+    if argv[:1] == ["train"]:  # its options live beside the RL code, slow to import
+        _add_train_arguments(train)
 
     args = parser.parse_args(argv)
     if args.command == "fetch":
