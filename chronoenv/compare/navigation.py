@@ -83,6 +83,18 @@ def drive(env: gym.Env, agent: NavigationAgent, obs, info, frames: FrameRecorder
             return terminated, info
 
 
+def topo_nav_env(task: Task, world, options, step, render_mode, predictor, budget) -> gym.Env:
+    """The TopoNav env that scores a nav or schedule task, its edges coloured by the truth."""
+    config = {
+        **task.env_config(world, step, predictor),
+        "time_budget": budget,
+        "wait_seconds": float(options["wait_seconds"]),
+        "max_steps": int(options["max_steps"]),
+        "render_edges": "truth",
+    }
+    return gym.make(TOPO_NAV, config=config, render_mode=render_mode)
+
+
 class NavTask(Task):
     """One route from a start node to a goal, starting at a time inside the window."""
 
@@ -101,14 +113,8 @@ class NavTask(Task):
     def make_env(
         self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
     ) -> gym.Env:
-        config = {
-            **self.env_config(world, step, predictor),
-            "time_budget": float(options["time_budget"]),
-            "wait_seconds": float(options["wait_seconds"]),
-            "max_steps": int(options["max_steps"]),
-            "render_edges": "truth",
-        }
-        return gym.make(TOPO_NAV, config=config, render_mode=render_mode)
+        budget = float(options["time_budget"])
+        return topo_nav_env(self, world, options, step, render_mode, predictor, budget)
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         nav = env.unwrapped
@@ -166,14 +172,8 @@ class ScheduleTask(Task):
     def make_env(
         self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
     ) -> gym.Env:
-        config = {
-            **self.env_config(world, step, predictor),
-            "time_budget": float(options["day_hours"]) * HOUR,
-            "wait_seconds": float(options["wait_seconds"]),
-            "max_steps": int(options["max_steps"]),
-            "render_edges": "truth",
-        }
-        return gym.make(TOPO_NAV, config=config, render_mode=render_mode)
+        budget = float(options["day_hours"]) * HOUR
+        return topo_nav_env(self, world, options, step, render_mode, predictor, budget)
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         nav = env.unwrapped

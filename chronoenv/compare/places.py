@@ -88,6 +88,16 @@ def run_place_episode(
             return total, terminated, info
 
 
+def _draw_place_episodes(rng, candidates: np.ndarray, n_nodes: int, n: int) -> list[dict]:
+    """n episodes: a start time drawn from `candidates`, a start node, a reset seed."""
+    times = candidates[rng.integers(0, candidates.size, n)]
+    nodes = _start_nodes(rng, n_nodes, n)
+    return [
+        {"start_time": float(t), "start_node": node, "seed": seed}
+        for t, node, seed in zip(times, nodes, reset_seeds(rng, n), strict=True)
+    ]
+
+
 def _start_nodes(rng: np.random.Generator, n_nodes: int, n: int) -> list[int]:
     return rng.integers(0, n_nodes, n).tolist()
 
@@ -124,12 +134,7 @@ class TerminalTask(Task):
         starts = terminal.shift_starts[self.window(options).contains(terminal.shift_starts)]
         if starts.size == 0:
             raise ValueError("no shift of the act part falls on the window's days")
-        times = starts[rng.integers(0, starts.size, n)]
-        nodes = _start_nodes(rng, len(terminal.world.nodes), n)
-        return [
-            {"start_time": float(t), "start_node": node, "seed": seed}
-            for t, node, seed in zip(times, nodes, reset_seeds(rng, n), strict=True)
-        ]
+        return _draw_place_episodes(rng, starts, len(terminal.world.nodes), n)
 
     def make_agent(self, env, belief, planner, options):
         self.check_planner(planner)
@@ -201,12 +206,7 @@ class SearchTask(Task):
         candidates = search.start_times[self.window(options).contains(search.start_times)]
         if candidates.size == 0:
             raise ValueError("nobody is present at any time of the window in the act part")
-        times = candidates[rng.integers(0, candidates.size, n)]
-        nodes = _start_nodes(rng, len(search.world.nodes), n)
-        return [
-            {"start_time": float(t), "start_node": node, "seed": seed}
-            for t, node, seed in zip(times, nodes, reset_seeds(rng, n), strict=True)
-        ]
+        return _draw_place_episodes(rng, candidates, len(search.world.nodes), n)
 
     def make_agent(self, env, belief, planner, options) -> SearchAgent:
         self.check_planner(planner)
