@@ -12,3 +12,15 @@ DOOR_MSE = {
     ("FreMEn", 4): [0.07520, 0.07001, 0.06880, 0.07114, 0.06413, 0.06110, 0.06356],
     ("FreMEn", 5): [0.07338, 0.06825, 0.06963, 0.07329, 0.06363, 0.06249, 0.06393],
 }
+
+# Places of activity_witham/location.names, in id order.
+WITHAM_PLACES = [
+    "Outside",
+    "Student_Workplaces",
+    "Main_Entrance",
+    "Resting_Area",
+    "Bathrooms",
+    "Kitchenette",
+    "Postdocs_Workplaces",
+    "Entrance_Hall",
+]

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import networkx as nx
 import numpy as np
 import pytest
 from sklearn.base import BaseEstimator
+from tiny_maps import tiny_graph
 
 from chronoenv.data.synthetic import synthetic_world
 from chronoenv.forecast import Forecast, build_forecast
@@ -42,16 +42,6 @@ class Constant(BaseEstimator):
         return np.full(np.asarray(X).shape[0], self.value)
 
 
-def _graph() -> nx.DiGraph:
-    graph = nx.DiGraph()
-    for name, pos in (("A", (0, 0)), ("B", (3, 0)), ("C", (3, 4))):
-        graph.add_node(name, pos=pos)
-    graph.add_edge("A", "B", length=3.0)
-    graph.add_edge("B", "A", length=3.0)
-    graph.add_edge("B", "C", length=4.0)
-    return graph
-
-
 def table_world() -> World:
     """Tables per minute; edge A->B has a door closed over act minutes 1445..1451.
 
@@ -69,7 +59,7 @@ def table_world() -> World:
     doors = np.ones((1, MINUTES), dtype=bool)
     doors[0, 1445:1452] = False
     return World(
-        _graph(),
+        tiny_graph(),
         span=(T0, T0 + MINUTES * MINUTE),
         split_time=SPLIT,
         traversal=GriddedTraversal(clock, p, duration, (edges, times, durations, success), 0.1),
@@ -150,7 +140,7 @@ def test_oracle_of_recorded_attempts_averages_the_no_attempt_rule():
         (np.array([T0 + 60.0]), np.array([3.0]), np.array([False])),
         (np.empty(0), np.empty(0), np.empty(0, dtype=bool)),
     ]
-    world = World(_graph(), (T0, T0 + 2 * DAY), SPLIT, RecordedTraversal(attempts))
+    world = World(tiny_graph(), (T0, T0 + 2 * DAY), SPLIT, RecordedTraversal(attempts))
     forecast = build_forecast(world, "oracle", TimeGrid(SPLIT + 10 * HOUR, 1200.0, 1))
     np.testing.assert_allclose(forecast.success[:, 0], [0.75, 0.0, 0.0])
     np.testing.assert_allclose(forecast.duration[:, 0], [6.0, 3.0, 6.0])

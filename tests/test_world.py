@@ -5,6 +5,8 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 import pytest
+from reference_values import WITHAM_PLACES
+from tiny_maps import tiny_graph
 
 from chronoenv.data import load_split
 from chronoenv.data.recorded_worlds import (
@@ -88,16 +90,6 @@ def test_time_of_week_helpers():
 # --- a tiny hand-made world ---------------------------------------------------------------------
 
 
-def _tiny_graph() -> nx.DiGraph:
-    graph = nx.DiGraph()
-    for name, pos in (("A", (0, 0)), ("B", (3, 0)), ("C", (3, 4))):
-        graph.add_node(name, pos=pos)
-    graph.add_edge("A", "B", length=3.0)
-    graph.add_edge("B", "A", length=3.0)
-    graph.add_edge("B", "C", length=4.0)
-    return graph
-
-
 def _tiny_attempts():
     """Edge A->B: one learn attempt, act attempts on Tuesday 10:00, 10:40 and 14:05.
     Edge B->A: learn attempts only. Edge B->C: never attempted."""
@@ -123,7 +115,7 @@ def tiny_world(window: float = 600.0, people: bool = True) -> World:
     minutes = np.arange(clock.count)
     table = GridTable(clock, np.vstack([minutes % 7, minutes % 2, np.zeros(clock.count)]))
     return World(
-        _tiny_graph(),
+        tiny_graph(),
         span=(T0, T0 + WEEK),
         split_time=TUESDAY,
         traversal=RecordedTraversal(_tiny_attempts(), window=window),
@@ -356,25 +348,25 @@ def test_bad_world_construction_raises():
     traversal = NominalTraversal([1.0, 1.0, 1.0])
     with pytest.raises(ValueError, match="empty map"):
         World(nx.DiGraph(), (0.0, 10.0), 5.0, NominalTraversal([1.0]))
-    no_pos = _tiny_graph()
+    no_pos = tiny_graph()
     del no_pos.nodes["B"]["pos"]
     with pytest.raises(ValueError, match="node 'B' has no 'pos'"):
         World(no_pos, (0.0, 10.0), 5.0, traversal)
     with pytest.raises(ValueError, match="split_time"):
-        World(_tiny_graph(), (0.0, 10.0), 10.0, traversal)
+        World(tiny_graph(), (0.0, 10.0), 10.0, traversal)
     with pytest.raises(ValueError, match="span"):
-        World(_tiny_graph(), (10.0, 0.0), 5.0, traversal)
+        World(tiny_graph(), (10.0, 0.0), 5.0, traversal)
     with pytest.raises(ValueError, match="covers 1 edges but the graph has 3"):
-        World(_tiny_graph(), (0.0, 10.0), 5.0, NominalTraversal([1.0]))
+        World(tiny_graph(), (0.0, 10.0), 5.0, NominalTraversal([1.0]))
     short = GridTable(TimeGrid(0.0, 1.0, 5), np.zeros((3, 5)))
     with pytest.raises(ValueError, match="people covers"):
-        World(_tiny_graph(), (0.0, 10.0), 5.0, traversal, people=short)
+        World(tiny_graph(), (0.0, 10.0), 5.0, traversal, people=short)
     with pytest.raises(ValueError, match="not sorted"):
         RecordedTraversal([(np.array([2.0, 1.0]), np.ones(2), np.ones(2, dtype=bool))])
 
 
 def test_nominal_traversal_always_succeeds():
-    world = World(_tiny_graph(), (0.0, 100.0), 50.0, NominalTraversal([6.0, 6.0, 8.0]))
+    world = World(tiny_graph(), (0.0, 100.0), 50.0, NominalTraversal([6.0, 6.0, 8.0]))
     success, duration = world.traverse([0, 2], [60.0, 99.0], np.random.default_rng(0))
     np.testing.assert_array_equal(success, [True, True])
     np.testing.assert_array_equal(duration, [6.0, 8.0])
@@ -420,18 +412,8 @@ def test_witham_world_custom_split(datasets):
 
 
 def test_presence_worlds_place_names(datasets):
-    witham_places = [
-        "Outside",
-        "Student_Workplaces",
-        "Main_Entrance",
-        "Resting_Area",
-        "Bathrooms",
-        "Kitchenette",
-        "Postdocs_Workplaces",
-        "Entrance_Hall",
-    ]
     office = witham_activity_world(datasets)
-    assert office.nodes == witham_places
+    assert office.nodes == WITHAM_PLACES
     assert office.span == (MONDAY_ORIGIN, MONDAY_ORIGIN + 14 * DAY)
     times = np.arange(office.split_time, office.span[1], 997.0)
     occupied = office.people(np.arange(8)[:, None], times[None, :])

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from reference_values import WITHAM_PLACES
 
 from chronoenv.data import (
     DataFormatError,
@@ -578,16 +579,7 @@ def test_shared_aruba(shared):
 def test_shared_witham_activity(shared):
     presence = load_minute_presence(shared / "activity_witham")
     assert presence.presence.shape == (14 * 1440, 8)
-    assert presence.places == [
-        "Outside",
-        "Student_Workplaces",
-        "Main_Entrance",
-        "Resting_Area",
-        "Bathrooms",
-        "Kitchenette",
-        "Postdocs_Workplaces",
-        "Entrance_Hall",
-    ]
+    assert presence.places == WITHAM_PLACES
     # Location "Outside" and activity "Outside" are the same minutes.
     outside = presence.presence[:, presence.places.index("Outside")]
     np.testing.assert_array_equal(
