@@ -8,13 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._timing import best_time, markdown_table
-from predictors import FreMEn, Hist, HyperTimeEM, Mean
+from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
 from predictors.spectrum import frequency_grid_periods, spectrum
-
-try:
-    from predictors import HyperTimeKM
-except ImportError:  # pragma: no cover - while HyT-KM is not exported
-    HyperTimeKM = None
 
 
 def plain_numpy_spectrum(t: np.ndarray, s: np.ndarray, periods: np.ndarray) -> np.ndarray:
@@ -62,8 +57,7 @@ def door_models_table(data: Path) -> str:
     t, y = train[:, 0], train[:, 1]
     models = [("Mean", Mean()), ("Hist_24", Hist(24)), ("FreMEn_5", FreMEn(5))]
     models += [(f"HyT-EM_{k}", HyperTimeEM(n_components=k)) for k in (1, 3, 5)]
-    if HyperTimeKM is not None:
-        models.append(("HyT-KM", HyperTimeKM()))
+    models.append(("HyT-KM", HyperTimeKM()))
     rows = []
     for name, model in models:
         fit = best_time(lambda: model.fit(t, y), repeat=1 if "HyT" in name else 3)  # noqa: B023

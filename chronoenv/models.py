@@ -10,57 +10,25 @@ static forecast of per-element learn-part means, and "oracle", the truth of the 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable, Mapping
+from collections.abc import Hashable, Mapping
 
 import numpy as np
 from sklearn.base import clone
 
 from chronoenv.forecast import ORACLE
+from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
 
 STATIC = "none"
 
 __all__ = ["ORACLE", "PREDICTOR_NAMES", "STATIC", "make_predictor", "predictor_key"]
 
 
-def _mean():
-    from predictors import Mean
-
-    return Mean
-
-
-def _hist():
-    from predictors import Hist
-
-    return Hist
-
-
-def _fremen():
-    from predictors import FreMEn
-
-    return FreMEn
-
-
-def _hyt_em():
-    from predictors import HyperTimeEM
-
-    return HyperTimeEM
-
-
-def _hyt_km():
-    # HyT-KM may not be exported by `predictors` yet; its module is the fallback.
-    try:
-        from predictors import HyperTimeKM
-    except ImportError:
-        from predictors.hyt_km import HyperTimeKM
-    return HyperTimeKM
-
-
-_CLASSES: dict[str, Callable[[], type]] = {
-    "mean": _mean,
-    "hist": _hist,
-    "fremen": _fremen,
-    "hyt-em": _hyt_em,
-    "hyt-km": _hyt_km,
+_CLASSES: dict[str, type] = {
+    "mean": Mean,
+    "hist": Hist,
+    "fremen": FreMEn,
+    "hyt-em": HyperTimeEM,
+    "hyt-km": HyperTimeKM,
 }
 PREDICTOR_NAMES = (STATIC, ORACLE, *_CLASSES)
 
@@ -96,7 +64,7 @@ def make_predictor(spec=STATIC, **params):
         if params:
             raise ValueError(f"predictor {name!r} takes no parameters, got {sorted(params)}")
         return None if name == STATIC else ORACLE
-    cls = _CLASSES[name]()
+    cls = _CLASSES[name]
     known = cls._get_param_names()
     unknown = sorted(set(params) - set(known))
     if unknown:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from predictors import FreMEn, Hist, HyperTimeEM, Mean
+from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
 
 Candidate = tuple[str, Any, Any]
 
@@ -43,11 +43,5 @@ def candidate_grid(value_type: str, models: Iterable[str] | None = None) -> list
             for k in range(1, 6)
         ]
     if "HyT-KM" in chosen:
-        grid.append(("HyT-KM", None, _hyper_time_km(value_type)))
+        grid.append(("HyT-KM", None, HyperTimeKM(value_type=value_type)))
     return grid
-
-
-def _hyper_time_km(value_type: str):
-    from predictors import HyperTimeKM
-
-    return HyperTimeKM(value_type=value_type)
