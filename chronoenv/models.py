@@ -16,20 +16,14 @@ import numpy as np
 from sklearn.base import clone
 
 from chronoenv.forecast import ORACLE
-from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
+from predictors import ESTIMATORS
 
 STATIC = "none"
 
 __all__ = ["ORACLE", "PREDICTOR_NAMES", "STATIC", "make_predictor", "predictor_key"]
 
 
-_CLASSES: dict[str, type] = {
-    "mean": Mean,
-    "hist": Hist,
-    "fremen": FreMEn,
-    "hyt-em": HyperTimeEM,
-    "hyt-km": HyperTimeKM,
-}
+_CLASSES: dict[str, type] = {cls.name: cls for cls in ESTIMATORS}
 PREDICTOR_NAMES = (STATIC, ORACLE, *_CLASSES)
 
 

@@ -8,7 +8,11 @@ from predictors.hyt_km import HyperTimeKM
 from predictors.mean import Mean
 from predictors.spectrum import Spectrum, fremen_periods, frequency_grid_periods, spectrum
 
+# Every estimator, once: chronoenv's model names, reproduce's grid and the tests derive from it.
+ESTIMATORS: tuple[type[TemporalModel], ...] = (Mean, Hist, FreMEn, HyperTimeEM, HyperTimeKM)
+
 __all__ = [
+    "ESTIMATORS",
     "FreMEn",
     "Hist",
     "HyperTimeEM",

@@ -31,6 +31,8 @@ class TemporalModel(RegressorMixin, BaseEstimator):
     numpy arrays or JSON scalars) so that `save` / `load` can store them without pickle.
     """
 
+    name: ClassVar[str]  # the spec name chronoenv accepts, e.g. "fremen"
+    label: ClassVar[str]  # the name tables and figures show, e.g. "FreMEn"
     _fitted_attributes: ClassVar[tuple[str, ...]] = ()
 
     def __init_subclass__(cls, **kwargs):

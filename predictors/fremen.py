@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
 from predictors._validation import (
@@ -37,6 +39,9 @@ class FreMEn(TemporalModel):
     mean_ : float
         The training mean.
     """
+
+    name: ClassVar[str] = "fremen"
+    label: ClassVar[str] = "FreMEn"
 
     _fitted_attributes = (
         "value_type_",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
 from predictors._validation import check_time_only, check_Xy, resolve_value_type
@@ -27,6 +29,9 @@ class Hist(TemporalModel):
         Bins per day (the door experiment uses 1, 4, 12 and 24).
     value_type : {"auto", "binary", "continuous", "count"}
     """
+
+    name: ClassVar[str] = "hist"
+    label: ClassVar[str] = "Hist"
 
     _fitted_attributes = ("value_type_", "n_positions_", "counts_", "sums_", "bin_means_")
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from scipy.special import expit
@@ -88,6 +89,9 @@ class HyperTimeEM(TemporalModel):
     random_state : int
         Seed of the k-means++ initialisation.
     """
+
+    name: ClassVar[str] = "hyt-em"
+    label: ClassVar[str] = "HyT-EM"
 
     _fitted_attributes = (
         "value_type_",

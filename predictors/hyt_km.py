@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
@@ -297,6 +298,9 @@ class HyperTimeKM(TemporalModel):
         Training-grid RMS error sqrt(mean over bins of S_b^2) of the kept models with
         0..P periods (the last one after the final restarts).
     """
+
+    name: ClassVar[str] = "hyt-km"
+    label: ClassVar[str] = "HyT-KM"
 
     _fitted_attributes = (
         "value_type_",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
 from predictors._validation import check_time_only, check_Xy, resolve_value_type
@@ -16,6 +18,9 @@ class Mean(TemporalModel):
     value_type : {"auto", "binary", "continuous", "count"}
         What y measures; "auto" calls y binary when it holds only 0 and 1.
     """
+
+    name: ClassVar[str] = "mean"
+    label: ClassVar[str] = "Mean"
 
     _fitted_attributes = ("value_type_", "n_positions_", "n_samples_", "sum_", "mean_")
 
