@@ -9,11 +9,17 @@ Traversal processes (one per world, over its edges) share three methods:
   attempts, a deterministic function of two uniforms per query (so that a batch equals the
   same queries one by one);
 - `expected(edges, times, split_time) -> (p_success, mean_duration)`: the expectation of
-  `outcome` over the uniforms (the oracle's view).
+  `outcome` over the uniforms (the oracle's view), the mean duration over successes and
+  failures alike.
+Each also has `failure_duration`: the seconds a failed attempt costs where the process
+models a timeout (a generator's robot gives up on a closed door after it), or None where a
+failure takes the attempt's own duration (replayed attempts carry their recorded one). The
+world applies it to attempts through a closed door.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -150,32 +156,59 @@ class RecordedTraversal:
        (Monday 00:00 UTC based);
     3. else one drawn from all of e's act-part attempts;
     4. else one drawn from e's learn-part attempts;
-    5. an edge never attempted fails, taking `never_attempted_duration` seconds (default the
-       median duration of all recorded failed attempts: the time the robot spends giving up).
+    5. an edge never attempted is replayed by the same rules from its stand-in's attempts
+       (`stand_in[e]`, typically its reverse edge: the same doorway or corridor driven the
+       other way), if the stand-in has any;
+    6. else it succeeds with the map's pooled rate (all recorded attempts of all edges),
+       taking the pooled median successful duration, and a failure takes the pooled median
+       failed duration (the time the robot spends giving up).
     Draws use the first uniform of each query; the answer is the drawn attempt's
-    (success, duration).
+    (success, duration). Rule 6 compares the first uniform with the pooled rate.
     """
 
     kind = "recorded attempts"
+    failure_duration = None
 
     def __init__(
         self,
         attempts: Sequence[Attempts],
         window: float = 600.0,
-        never_attempted_duration: float | None = None,
+        stand_in: Sequence[int] | None = None,
     ):
         if not np.isfinite(window) or window < 0:
             raise ValueError(f"window must be a non-negative number of seconds, got {window!r}")
         self.window = float(window)
         self._attempts = [_checked_attempts(a, e) for e, a in enumerate(attempts)]
         self._hours = [hour_of_week(times) for times, _, _ in self._attempts]
-        if never_attempted_duration is None:
-            never_attempted_duration = _median_failed_duration(self._attempts)
-        self.never_attempted_duration = float(never_attempted_duration)
+        self.source = self._sources(stand_in)
+        durations = [d for _, d, _ in self._attempts]
+        successes = [s for _, _, s in self._attempts]
+        pooled_success = np.concatenate(successes) if successes else np.empty(0, dtype=bool)
+        if pooled_success.size == 0:
+            raise ValueError("no edge has any recorded attempt")
+        pooled_duration = np.concatenate(durations)
+        self.pooled_rate = float(pooled_success.mean())
+        self.pooled_success_duration = _median_or(pooled_duration[pooled_success], pooled_duration)
+        self.pooled_failure_duration = _median_or(pooled_duration[~pooled_success], pooled_duration)
 
     @property
     def n_edges(self) -> int:
         return len(self._attempts)
+
+    def _sources(self, stand_in: Sequence[int] | None) -> np.ndarray:
+        """Per edge, the edge whose attempts replay it (itself, its stand-in), or -1: pooled."""
+        n = len(self._attempts)
+        if stand_in is None:
+            stand_in = [-1] * n
+        stand_in = np.asarray(stand_in, dtype=np.int64)
+        if stand_in.shape != (n,) or ((stand_in < -1) | (stand_in >= n)).any():
+            raise ValueError(f"stand_in must hold one edge index (or -1) per edge, {n} edges")
+        attempted = np.array([a[0].shape[0] > 0 for a in self._attempts], dtype=bool)
+        source = np.where(attempted, np.arange(n), -1)
+        borrow = ~attempted & (stand_in >= 0)
+        borrow[borrow] = attempted[stand_in[borrow]]
+        source[borrow] = stand_in[borrow]
+        return source
 
     def samples(self, e: int, start: float, end: float) -> Attempts:
         times, durations, success = self._attempts[e]
@@ -185,23 +218,28 @@ class RecordedTraversal:
     def outcome(
         self, edges: np.ndarray, times: np.ndarray, uniforms: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        success = np.zeros(edges.shape, dtype=bool)
-        duration = np.full(edges.shape, self.never_attempted_duration)
-        for e in np.unique(edges):
-            query = edges == e
+        success = uniforms[:, 0] < self.pooled_rate
+        duration = np.where(success, self.pooled_success_duration, self.pooled_failure_duration)
+        sources = self.source[edges]
+        for e in np.unique(sources[sources >= 0]):
+            query = sources == e
             chosen = self._choose(e, times[query], uniforms[query, 0], split_time)
-            if chosen is not None:
-                _, durations, successes = self._attempts[e]
-                success[query], duration[query] = successes[chosen], durations[chosen]
+            _, durations, successes = self._attempts[e]
+            success[query], duration[query] = successes[chosen], durations[chosen]
         return success, duration
 
     def expected(
         self, edges: np.ndarray, times: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        p_success = np.zeros(edges.shape)
-        duration = np.full(edges.shape, self.never_attempted_duration)
-        for e in np.unique(edges):
-            query = edges == e
+        rate = self.pooled_rate
+        p_success = np.full(edges.shape, rate)
+        duration = np.full(
+            edges.shape,
+            rate * self.pooled_success_duration + (1 - rate) * self.pooled_failure_duration,
+        )
+        sources = self.source[edges]
+        for e in np.unique(sources[sources >= 0]):
+            query = sources == e
             p_success[query], duration[query] = self._expect(e, times[query], split_time)
         return p_success, duration
 
@@ -228,11 +266,10 @@ class RecordedTraversal:
 
     def _choose(
         self, e: int, query: np.ndarray, uniform: np.ndarray, split_time: float
-    ) -> np.ndarray | None:
+    ) -> np.ndarray:
+        """The attempt of edge e (which has some) replaying each query, by rules 1-4."""
         n = self._attempts[e][0].shape[0]
         first = self._act_start(e, split_time)
-        if n == 0:
-            return None
         if first == n:
             return np.floor(uniform * first).astype(np.int64)
         chosen = self._nearest(e, first, query)
@@ -250,11 +287,10 @@ class RecordedTraversal:
     def _expect(
         self, e: int, query: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
+        """The expectation of rules 1-4 over the uniform for edge e (which has attempts)."""
         times, durations, success = self._attempts[e]
         n = times.shape[0]
         first = self._act_start(e, split_time)
-        if n == 0:
-            return np.zeros(query.shape), np.full(query.shape, self.never_attempted_duration)
         if first == n:
             return (
                 np.full(query.shape, success.mean()),
@@ -282,10 +318,12 @@ class GriddedTraversal:
     """Traversal truth from tables on a fine grid (a generator's precomputed world).
 
     An attempt on edge e at time t succeeds when the first uniform is below
-    `success_probability[e, bin(t)]`, and takes `mean_duration[e, bin(t)]` times a log-normal
-    factor of mean 1 and log-standard-deviation `duration_noise` (from the second uniform).
-    `attempts` are the observations a robot recorded (edge, time, duration, success), drawn by
-    the generator from the same rule.
+    `success_probability[e, bin(t)]`, and then takes `mean_duration[e, bin(t)]` times a
+    log-normal factor of mean 1 and log-standard-deviation `duration_noise` (from the second
+    uniform). A failed attempt takes `failure_duration` seconds (the robot's timeout), or the
+    same duration as a success when `failure_duration` is None. `attempts` are the
+    observations a robot recorded (edge, time, duration, success), drawn by the generator
+    from the same rule.
     """
 
     kind = "generated tables"
@@ -297,7 +335,15 @@ class GriddedTraversal:
         mean_duration: np.ndarray,
         attempts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
         duration_noise: float,
+        failure_duration: float | None = None,
     ):
+        if failure_duration is not None and not (
+            math.isfinite(failure_duration) and failure_duration > 0
+        ):
+            raise ValueError(
+                f"failure_duration must be None or positive seconds, got {failure_duration!r}"
+            )
+        self.failure_duration = None if failure_duration is None else float(failure_duration)
         self.success_probability = GridTable(grid, success_probability)
         self.mean_duration = GridTable(grid, mean_duration)
         if self.mean_duration.rows != self.success_probability.rows:
@@ -321,14 +367,22 @@ class GriddedTraversal:
     def outcome(
         self, edges: np.ndarray, times: np.ndarray, uniforms: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        p_success, duration = self.expected(edges, times, split_time)
-        noise = lognormal_factor(uniforms[:, 1], self.duration_noise)
-        return uniforms[:, 0] < p_success, duration * noise
+        p_success = self.success_probability.at(edges, times)
+        duration = self.mean_duration.at(edges, times)
+        success = uniforms[:, 0] < p_success
+        duration = duration * lognormal_factor(uniforms[:, 1], self.duration_noise)
+        if self.failure_duration is not None:
+            duration = np.where(success, duration, self.failure_duration)
+        return success, duration
 
     def expected(
         self, edges: np.ndarray, times: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        return self.success_probability.at(edges, times), self.mean_duration.at(edges, times)
+        p_success = self.success_probability.at(edges, times)
+        duration = self.mean_duration.at(edges, times)
+        if self.failure_duration is not None:
+            duration = p_success * duration + (1.0 - p_success) * self.failure_duration
+        return p_success, duration
 
 
 class NominalTraversal:
@@ -338,6 +392,7 @@ class NominalTraversal:
     """
 
     kind = "nominal (always succeeds)"
+    failure_duration = None
 
     def __init__(self, durations: Sequence[float]):
         self.durations = np.asarray(durations, dtype=np.float64)
@@ -382,11 +437,6 @@ def _checked_attempts(attempts: Attempts, e: int) -> Attempts:
     return times, durations, success.astype(bool)
 
 
-def _median_failed_duration(attempts: Sequence[Attempts]) -> float:
-    failed = [durations[~success] for _, durations, success in attempts]
-    pooled = np.concatenate(failed) if failed else np.empty(0)
-    if pooled.size == 0:
-        pooled = np.concatenate([durations for _, durations, _ in attempts] or [np.empty(0)])
-    if pooled.size == 0:
-        raise ValueError("no edge has any recorded attempt")
-    return float(np.median(pooled))
+def _median_or(values: np.ndarray, fallback: np.ndarray) -> float:
+    """The median of `values`, or of `fallback` when `values` is empty."""
+    return float(np.median(values if values.size else fallback))

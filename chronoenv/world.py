@@ -145,12 +145,13 @@ class World:
     def edge_samples(self, edge) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(times, durations, success) of the edge's learn-part attempts.
 
-        An attempt at a time its door was closed counts as failed.
+        An attempt at a time its door was closed counts as failed (and takes the traversal's
+        `failure_duration` where it has one).
         """
         e = self.index_of_edge(edge)
         times, durations, success = self.traversal.samples(e, *self.learn_span)
-        success = success & self.doors.open(np.full(times.shape, e), times)
-        return times, durations, success
+        closed = ~self.doors.open(np.full(times.shape, e), times)
+        return times, self._closed_duration(durations, closed), success & ~closed
 
     def people_samples(self, node) -> tuple[np.ndarray, np.ndarray]:
         """(times, values) of the people process at the node over the learn part."""
@@ -164,7 +165,8 @@ class World:
 
         `edges` and `times` broadcast together. Two uniforms are drawn from `rng` per query in
         query order, so a batch gives the same answers as the same queries one at a time. An
-        attempt through a closed door fails (and still takes its duration).
+        attempt through a closed door fails, taking the traversal's `failure_duration` (the
+        robot's timeout) where it has one, else the attempt's own duration.
         """
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
@@ -172,15 +174,22 @@ class World:
         success, duration = self.traversal.outcome(
             e, t, rng.random((e.shape[0], 2)), self.split_time
         )
-        success &= self.doors.open(e, t)
-        return success.reshape(shape), duration.reshape(shape)
+        closed = ~self.doors.open(e, t)
+        duration = self._closed_duration(duration, closed)
+        return (success & ~closed).reshape(shape), duration.reshape(shape)
 
     def expected_traversal(self, edges, times) -> tuple[np.ndarray, np.ndarray]:
         """(success probability, mean duration) that `traverse` would give (act part)."""
         e, t, shape = self._edge_queries(edges, times)
         p_success, duration = self.traversal.expected(e, t, self.split_time)
-        p_success = p_success * self.doors.open(e, t)
-        return p_success.reshape(shape), duration.reshape(shape)
+        closed = ~self.doors.open(e, t)
+        duration = self._closed_duration(duration, closed)
+        return np.where(closed, 0.0, p_success).reshape(shape), duration.reshape(shape)
+
+    def _closed_duration(self, durations: np.ndarray, closed: np.ndarray) -> np.ndarray:
+        """Durations with the attempts through a closed door set to the failure duration."""
+        failure = self.traversal.failure_duration
+        return durations if failure is None else np.where(closed, failure, durations)
 
     def door_open(self, edges, times) -> np.ndarray:
         """True where the edge has no door or its door is open (act part)."""

@@ -142,8 +142,10 @@ def test_oracle_of_recorded_attempts_averages_the_no_attempt_rule():
     ]
     world = World(tiny_graph(), (T0, T0 + 2 * DAY), SPLIT, RecordedTraversal(attempts))
     forecast = build_forecast(world, "oracle", TimeGrid(SPLIT + 10 * HOUR, 1200.0, 1))
-    np.testing.assert_allclose(forecast.success[:, 0], [0.75, 0.0, 0.0])
-    np.testing.assert_allclose(forecast.duration[:, 0], [6.0, 3.0, 6.0])
+    # B->C, never attempted and without a stand-in, takes the pooled rate (1 of 3) with the
+    # pooled median durations of successes (5 s) and failures (9 s and 3 s: 6 s).
+    np.testing.assert_allclose(forecast.success[:, 0], [0.75, 0.0, 1 / 3])
+    np.testing.assert_allclose(forecast.duration[:, 0], [6.0, 3.0, 5 / 3 + 4.0])
     assert forecast.people is None
 
 

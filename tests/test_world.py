@@ -206,12 +206,34 @@ def test_edge_without_act_attempts_draws_from_its_learn_attempts(seed):
     assert p == pytest.approx(0.5) and d == pytest.approx(5.0)
 
 
-def test_never_attempted_edge_fails_in_the_median_failed_duration():
+def test_never_attempted_edge_without_a_stand_in_takes_the_pooled_rate():
     world = tiny_world()
-    success, duration = world.traverse([2, 2], [TUESDAY, T0 + 3 * DAY], np.random.default_rng(1))
-    np.testing.assert_array_equal(success, [False, False])
-    np.testing.assert_array_equal(duration, [7.5, 7.5])  # median of the failures 9 and 6
-    assert world.expected_traversal(2, TUESDAY)[0] == 0.0
+    # Pooled over the six recorded attempts: 4 successes (durations 4, 5, 7, 4: median 4.5),
+    # 2 failures (9 and 6: median 7.5).
+    u = [first_uniform(seed) for seed in (1, 2)]
+    for seed, uniform in zip((1, 2), u, strict=True):
+        success, duration = world.traverse(2, TUESDAY, np.random.default_rng(seed))
+        assert bool(success) == (uniform < 4 / 6)
+        assert float(duration) == (4.5 if uniform < 4 / 6 else 7.5)
+    p, d = world.expected_traversal(2, TUESDAY)
+    assert p == pytest.approx(4 / 6) and d == pytest.approx(4 / 6 * 4.5 + 2 / 6 * 7.5)
+
+
+def test_never_attempted_edge_replays_its_stand_in():
+    a_b, _, empty = _tiny_attempts()
+    traversal = RecordedTraversal([a_b, empty], stand_in=[1, 0])
+    np.testing.assert_array_equal(traversal.source, [0, 0])
+    times = np.array([TUESDAY + 10 * HOUR, TUESDAY + 12 * HOUR, T0 + 4 * DAY])
+    uniforms = np.random.default_rng(3).random((3, 2))
+    for method, args in (("outcome", (times, uniforms, TUESDAY)), ("expected", (times, TUESDAY))):
+        own = getattr(traversal, method)(np.zeros(3, dtype=np.int64), *args)
+        borrowed = getattr(traversal, method)(np.ones(3, dtype=np.int64), *args)
+        for x, y in zip(own, borrowed, strict=True):
+            np.testing.assert_array_equal(x, y)
+    # A stand-in without attempts of its own lends nothing: the pooled rule.
+    assert RecordedTraversal([empty, a_b], stand_in=[-1, 0]).source.tolist() == [-1, 1]
+    with pytest.raises(ValueError, match="stand_in"):
+        RecordedTraversal([a_b, empty], stand_in=[1, 2])
 
 
 def test_traverse_is_reproducible_and_equals_one_query_at_a_time():
@@ -232,9 +254,11 @@ def test_traverse_is_reproducible_and_equals_one_query_at_a_time():
 def test_traverse_broadcasts_edges_against_times():
     world = tiny_world()
     times = np.array([[TUESDAY + 10 * HOUR], [TUESDAY + 14 * HOUR + 5 * MINUTE]])
-    success, duration = world.traverse(np.array([0, 2]), times, np.random.default_rng(0))
+    success, duration = world.traverse(np.array([0, 1]), times, np.random.default_rng(0))
     assert success.shape == (2, 2)
-    np.testing.assert_array_equal(duration, [[5.0, 7.5], [7.0, 7.5]])
+    # Edge 0 replays the attempts at those times; edge 1 draws from its learn attempts.
+    np.testing.assert_array_equal(duration[:, 0], [5.0, 7.0])
+    assert set(duration[:, 1]) <= {4.0, 6.0}
 
 
 def test_people_truth_and_learn_samples():

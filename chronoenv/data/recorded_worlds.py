@@ -5,7 +5,9 @@ CHRONOENV_DATA, else ../shared/datasets), and `split`: a fraction of the recorde
 (0, 1), or a unix time inside it, where the learn part ends and the act part begins.
 
 - `witham_world`: the Witham Wharf office map (`witham_wharf_edges`), every recorded attempt
-  replayed by the no-attempt rule of `chronoenv.processes.RecordedTraversal`.
+  replayed by the no-attempt rule of `chronoenv.processes.RecordedTraversal`; an edge the
+  robot never tried replays its reverse edge (the same doorway or corridor the other way),
+  and an edge without either takes the map's pooled success rate.
 - `aruba_world`, `witham_activity_world`: one person's place per minute (`activity_aruba`,
   `activity_witham`); `brayford_world`: presence at 8 places per 10 minutes
   (`brayford_presence`). These files have no absolute time: minute 0 is put at `origin`,
@@ -70,7 +72,8 @@ def witham_world(
     the whole hour nearest the median attempt time: half the attempts in each part. Edge
     `length` is the median successful duration times the speed calibrated on the 3 m edge
     LabDoor1 -> LabDoor2 (None for an edge without a success); node positions for drawing
-    are a Kamada-Kawai layout of those lengths. `window` is the no-attempt rule's reach.
+    are a Kamada-Kawai layout of those lengths. `window` is the no-attempt rule's reach; every
+    edge's stand-in is its reverse edge.
     """
     logs = load_edge_logs(find_data_dir(root) / "witham_wharf_edges")
     edges = logs.edges
@@ -87,7 +90,11 @@ def witham_world(
     _layout(graph)
     times = np.concatenate([a.times for a in attempts])
     span = (math.floor(times.min() / HOUR) * HOUR, (math.floor(times.max() / HOUR) + 1) * HOUR)
-    traversal = RecordedTraversal([(a.times, a.durations, a.success) for a in attempts], window)
+    index = {edge: i for i, edge in enumerate(edges)}
+    reverse = [index.get((v, u), -1) for u, v in edges]
+    traversal = RecordedTraversal(
+        [(a.times, a.durations, a.success) for a in attempts], window, stand_in=reverse
+    )
     if split is None:
         split = round(float(np.median(times)) / HOUR) * HOUR
     return World(
