@@ -8,8 +8,11 @@ whose observation is not a dict), `info["sim_time"]`, `info["action_mask"]`, and
   current node (the world's edge order: a planner `Leg.action`), the last action waits. The
   agent replans at every step: a failed attempt leaves the robot where it was and the next
   call plans again from there (retrying, waiting or going round, as the plan says). When
-  the planned action is masked it takes the valid edge whose end reaches the goal earliest
-  by the plan, else waits, else the first valid action.
+  the planner has an `EdgeBelief`, the agent first tells it how its last attempt went
+  (`info["outcome"]` "moved" or "failed"), so the plan reads the revised belief; it forgets
+  the attempts when time runs backwards (a new episode earlier in the act part) and on
+  `forget()`. When the planned action is masked it takes the valid edge whose end reaches
+  the goal earliest by the plan, else waits, else the first valid action.
 - InfoTerminal (`TerminalAgent`, `ShiftAgent`) and PersonSearch (`SearchAgent`): action n
   goes to node n. A masked place is replaced by the current node, else the first valid one.
 
@@ -43,6 +46,26 @@ class RouteFollower:
         if not isinstance(planner, TimeDependentPlanner):
             raise ValueError(f"planner must be a TimeDependentPlanner, got {type(planner)}")
         self.planner = planner
+        self._tried: tuple[int, float] | None = None  # (edge, time) of the last attempt
+
+    def forget(self) -> None:
+        """Forget the attempts of the episode (a new one begins)."""
+        self._tried = None
+        if self.planner.belief is not None:
+            self.planner.belief.forget()
+
+    def observe(self, info: Mapping) -> None:
+        """Tell the planner's belief how the last attempt went (see the module doc)."""
+        belief = self.planner.belief
+        if belief is None:
+            return
+        t = float(info["sim_time"])
+        if t < belief.latest:
+            belief.forget()
+        outcome = info.get("outcome")
+        if self._tried is not None and outcome in ("moved", "failed"):
+            belief.observe(self._tried[0], self._tried[1], outcome == "moved")
+        self._tried = None
 
     def action_towards(self, node: int, target: int, t: float, mask) -> int:
         """The action that follows the planned route from `node` at `t` to `target`."""
@@ -52,9 +75,13 @@ class RouteFollower:
             return self._valid(wait, mask)
         leg = self.planner.plan(node, target, t).first_leg()
         wanted = wait if leg.depart > t else leg.action
-        if mask[wanted]:
-            return wanted
-        return self._fallback(node, target, t, mask)
+        if not mask[wanted]:
+            wanted = self._fallback(node, target, t, mask)
+        degree = int(self.planner.arrays.out_degree[node])
+        if wanted < degree:
+            slot = int(self.planner.arrays.indptr[node]) + wanted
+            self._tried = (int(self.planner.arrays.edge_of_slot[slot]), t)
+        return wanted
 
     def _fallback(self, node: int, target: int, t: float, mask: np.ndarray) -> int:
         arrays, tables = self.planner.arrays, self.planner.tables
@@ -93,6 +120,7 @@ class NavigationAgent(RouteFollower):
             if not (isinstance(obs, Mapping) and "goal" in obs):
                 raise ValueError("no goal: give one to NavigationAgent or in obs['goal']")
             goal = int(obs["goal"])
+        self.observe(info)
         return self.action_towards(
             current_node(obs, info), goal, info["sim_time"], info["action_mask"]
         )

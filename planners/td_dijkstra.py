@@ -14,6 +14,12 @@ precomputed once per (map, forecast, cost), so one relaxation costs O(1). Times 
 grid take the first bin's costs, times after it the last bin's.
 
 The search runs compiled (numba) over CSR arrays (`GraphArrays`).
+
+A planner built with an `EdgeBelief` (`planners.belief`) plans on it instead of the bare
+forecast: before each search from time t it reprices the edges the robot has tried, every
+bin from t's on taking the belief at the later of t and the bin's start (and the attempt
+duration that goes with it, `EdgeBelief.edge_tables`). Its tables are its own copy, so a
+shared planner of the same forecast is never changed.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ import numpy as np
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeGrid
 from chronoenv.world import World
+from planners.belief import EdgeBelief
 from planners.edge_costs import RetryCost
 from planners.graph_arrays import GraphArrays
 
@@ -74,6 +81,9 @@ class CostTables:
 
     def bin(self, t: float) -> int:
         return self.grid.index(t, clip=True)
+
+    def copy(self) -> CostTables:
+        return CostTables(self.grid, self.cost.copy(), self.best_later.copy(), self.bin_starts)
 
 
 @numba.njit(cache=True)
@@ -303,6 +313,9 @@ class TimeDependentPlanner:
         How an edge is priced (default: expected time with retries, success floored at 0.01).
     name : str, optional
         Defaults to the forecast's model name.
+    belief : EdgeBelief, optional
+        A within-episode belief around `forecast` (its `forecast` must be this one): the
+        planner reads it at every search (see the module doc).
     """
 
     def __init__(
@@ -311,14 +324,28 @@ class TimeDependentPlanner:
         forecast: Forecast,
         cost: RetryCost | None = None,
         name: str | None = None,
+        belief: EdgeBelief | None = None,
     ):
         self.cost = RetryCost() if cost is None else cost
         if not isinstance(self.cost, RetryCost):
             raise ValueError(f"cost must be a RetryCost, got {type(self.cost).__name__}")
+        if belief is not None and (
+            not isinstance(belief, EdgeBelief) or belief.forecast is not forecast
+        ):
+            raise ValueError("belief must be an EdgeBelief around the planner's forecast")
         self.arrays = GraphArrays.from_graph(graph)
         self.forecast = forecast
         self.tables = CostTables.build(self.arrays, forecast, self.cost)
         self.name = forecast.model if name is None else name
+        self.belief = belief
+        if belief is not None:
+            self._base = self.tables
+            self.tables = self._base.copy()
+            self._slots_of_edge = [
+                np.flatnonzero(self.arrays.edge_of_slot == e) for e in range(self.arrays.n_edges)
+            ]
+            self._repriced: set[int] = set()
+            self._priced_at: tuple[int, float] | None = None
 
     def __repr__(self) -> str:
         return (
@@ -341,6 +368,7 @@ class TimeDependentPlanner:
         """The earliest-arrival route from `source` to `goal`, ready at `start_time`."""
         s, g = self.arrays.index_of_node(source), self.arrays.index_of_node(goal)
         start_time = checked_time(start_time)
+        self._reprice(start_time)
         a, t = self.arrays, self.tables
         columns = earliest_route(
             a.indptr,
@@ -373,6 +401,7 @@ class TimeDependentPlanner:
 
     def _search(self, s: int, start_time: float, goal: int) -> tuple[np.ndarray, np.ndarray]:
         start_time = checked_time(start_time)
+        self._reprice(start_time)
         a, t = self.arrays, self.tables
         arrival = np.empty(a.n_nodes)
         via = np.empty(a.n_nodes, dtype=np.int64)
@@ -390,6 +419,30 @@ class TimeDependentPlanner:
             via,
         )
         return arrival, via
+
+    def _reprice(self, now: float) -> None:
+        """Bring the tables to the belief at `now`: the edges tried (and those whose
+        attempts were forgotten since) get their columns recomputed."""
+        belief = self.belief
+        if belief is None or self._priced_at == (belief.version, now):
+            return
+        tables, base = self.tables, self._base
+        edges = set(belief.edges)
+        first = tables.bin(now)
+        times = np.maximum(tables.bin_starts[first:], now)
+        for e in edges | self._repriced:
+            slots = self._slots_of_edge[e]
+            tables.cost[:, slots] = base.cost[:, slots]
+            if e in edges:
+                success, duration = belief.edge_tables(e, times, self.cost.min_success)
+                priced = self.cost(success, duration)
+                tables.cost[first:, slots] = priced[:, None]
+            arrival = tables.bin_starts[:, None] + tables.cost[:, slots]
+            later = np.minimum.accumulate(arrival[::-1], axis=0)[::-1]
+            tables.best_later[:-1, slots] = later[1:]
+            tables.best_later[-1, slots] = np.inf
+        self._repriced = edges
+        self._priced_at = (belief.version, now)
 
     def _reached(self, arrival: np.ndarray, g: int, source) -> float:
         if not np.isfinite(arrival[g]):
