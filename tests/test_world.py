@@ -10,10 +10,12 @@ from tiny_maps import tiny_graph
 
 from chronoenv.data import load_split
 from chronoenv.data.recorded_worlds import (
+    WITHAM_PLACE_NODES,
     aruba_world,
     brayford_world,
     pedestrians_world,
     witham_activity_world,
+    witham_office_world,
     witham_world,
 )
 from chronoenv.processes import GridTable, NominalTraversal, RecordedTraversal
@@ -433,6 +435,40 @@ def test_witham_world_custom_split(datasets):
     assert world.split_time == pytest.approx(world.span[0] + 0.25 * (world.span[1] - world.span[0]))
     with pytest.raises(ValueError, match="split"):
         witham_world(datasets, split=5.0)
+
+
+def test_witham_edges_without_attempts_replay_their_reverse_edge(witham):
+    traversal = witham.traversal
+    for e, (u, v) in enumerate(witham.edges):
+        if traversal.samples(e, *witham.span)[0].size == 0:
+            reverse = witham.edge_index.get((v, u), -1)
+            has_reverse = reverse >= 0 and traversal.samples(reverse, *witham.span)[0].size > 0
+            assert traversal.source[e] == (reverse if has_reverse else -1)
+        else:
+            assert traversal.source[e] == e
+    p, _ = witham.expected_traversal(np.arange(len(witham.edges)), witham.split_time)
+    assert (p > 0).any() and np.isfinite(p).all()
+
+
+def test_witham_office_puts_the_recorded_person_on_the_map(datasets, witham):
+    office = witham_office_world(datasets)
+    assert office.nodes == witham.nodes and office.split_time == witham.split_time
+    people = office.people_table.values
+    assert set(np.unique(people)) <= {0.0, 1.0} and people.sum(axis=0).max() == 1.0
+    mapped = {office.node_index[n] for n in WITHAM_PLACE_NODES.values()}
+    assert set(np.flatnonzero(people.sum(axis=1))) <= mapped
+    # Minute by minute of the week: the learn part repeats the log's first week, the act
+    # part its second, so the two parts differ.
+    minutes = office.clock.times
+    learn = minutes < office.split_time
+    week_minute = (seconds_of_week(minutes) // 60).astype(int)
+    first_learn = np.flatnonzero(learn)[np.argmax(week_minute[learn] == 600)]
+    later_learn = first_learn + 10080
+    np.testing.assert_array_equal(people[:, first_learn], people[:, later_learn])
+    act_profile = people[:, ~learn][:, : 7 * 1440].sum()
+    assert act_profile > 0 and not np.array_equal(
+        people[:, learn][:, :10080], people[:, ~learn][:, :10080]
+    )
 
 
 def test_presence_worlds_place_names(datasets):

@@ -8,6 +8,8 @@ CHRONOENV_DATA, else ../shared/datasets), and `split`: a fraction of the recorde
   replayed by the no-attempt rule of `chronoenv.processes.RecordedTraversal`; an edge the
   robot never tried replays its reverse edge (the same doorway or corridor the other way),
   and an edge without either takes the map's pooled success rate.
+- `witham_office_world`: the Witham Wharf map of `witham_world` with the office's people of
+  `activity_witham` on its nodes (`WITHAM_PLACE_NODES`), for the tasks that read people.
 - `aruba_world`, `witham_activity_world`: one person's place per minute (`activity_aruba`,
   `activity_witham`); `brayford_world`: presence at 8 places per 10 minutes
   (`brayford_presence`). These files have no absolute time: minute 0 is put at `origin`,
@@ -37,7 +39,7 @@ from chronoenv.data import (
 )
 from chronoenv.data import data_dir as find_data_dir
 from chronoenv.processes import GridTable, NominalTraversal, RecordedTraversal
-from chronoenv.timegrid import HOUR, MONDAY_ORIGIN, TimeGrid
+from chronoenv.timegrid import HOUR, MONDAY_ORIGIN, TimeGrid, seconds_of_week
 from chronoenv.world import NOMINAL_SPEED, World
 
 # The edge of `witham_velocity`, 3 m long: its median successful duration calibrates the
@@ -53,11 +55,29 @@ NORTH_ARM_MIN_Y = 1.5
 JUNCTION_X = (-1.0, 3.0)
 PEDESTRIAN_AREAS = ("Junction", "WestArm", "EastArm", "NorthArm")
 
+# Where the places of `activity_witham` stand on the Witham Wharf map, matched by name and
+# role (the recordings give no coordinates): the kitchenette at the Kitchen node, the resting
+# area at the Sofas, the workplaces at the lab desk and in the aisles, the entrances at the
+# ground floor's centre and the ramp below it, the bathrooms at the way point between them.
+# "Outside" is off the map: the person is on no node.
+WITHAM_PLACE_NODES = {
+    "Kitchenette": "Kitchen",
+    "Resting_Area": "Sofas",
+    "Student_Workplaces": "LabDesk",
+    "Postdocs_Workplaces": "Aisle1",
+    "Main_Entrance": "GroundCentral",
+    "Entrance_Hall": "Ramp2",
+    "Bathrooms": "WayPoint4",
+}
+WEEK_MINUTES = 10080
+
 __all__ = [
+    "WITHAM_PLACE_NODES",
     "aruba_world",
     "brayford_world",
     "pedestrians_world",
     "witham_activity_world",
+    "witham_office_world",
     "witham_world",
 ]
 
@@ -104,6 +124,45 @@ def witham_world(
         traversal,
         name="witham_wharf",
         nominal_speed=speed,
+    )
+
+
+def witham_office_world(
+    root: str | Path | None = None, split: float | None = None, window: float = 600.0
+) -> World:
+    """`witham_world(root, split, window)` with the person of `activity_witham` on its map.
+
+    The presence log has 14 days and no absolute time (its minute 0 is a Monday 00:00), the
+    edge logs two months: every minute of the map's span takes the place the log has at the
+    same minute of the week, from its first week in the learn part and from its second week
+    in the act part, so what the act part shows is never what the learn part saw. A place
+    stands at its node of `WITHAM_PLACE_NODES` (presence 1 there, 0 elsewhere; "Outside" is
+    on no node).
+    """
+    world = witham_world(root, split, window)
+    presence = load_minute_presence(find_data_dir(root) / "activity_witham")
+    if presence.location is None or presence.location.shape[0] < 2 * WEEK_MINUTES:
+        raise ValueError("activity_witham must hold a place per minute over two weeks")
+    unknown = sorted(set(WITHAM_PLACE_NODES) - set(presence.places))
+    if unknown:
+        raise ValueError(f"activity_witham has no place {unknown[0]!r} to put on the map")
+    clock = world.clock
+    minute_of_week = (seconds_of_week(clock.times) // 60).astype(np.int64)
+    week = np.where(clock.times < world.split_time, 0, 1)
+    place = presence.location[week * WEEK_MINUTES + minute_of_week]
+    people = np.zeros((len(world.nodes), clock.count))
+    for name, node in WITHAM_PLACE_NODES.items():
+        people[world.node_index[node]] = place == presence.places.index(name)
+    return World(
+        world.graph,
+        world.span,
+        world.split_time,
+        world.traversal,
+        people=GridTable(clock, people),
+        doors=world.doors,
+        name="witham_wharf_office",
+        nominal_speed=world.nominal_speed,
+        resolution=clock.step,
     )
 
 
