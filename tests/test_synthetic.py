@@ -12,9 +12,12 @@ from chronoenv.data.synthetic import (
     FAILURE_TIMEOUT,
     default_world,
     synthetic_door_series,
+    synthetic_person_presence,
     synthetic_world,
 )
+from chronoenv.processes import NominalTraversal
 from chronoenv.timegrid import MONDAY_ORIGIN, seconds_of_week
+from chronoenv.world import World
 
 DAY, WEEK, HOUR, MINUTE = 86400.0, 604800.0, 3600.0, 60.0
 
@@ -245,3 +248,36 @@ def test_synthetic_door_series():
 def test_bad_parameters_raise(kwargs, word):
     with pytest.raises(ValueError, match=word):
         synthetic_world(**kwargs)
+
+
+def test_the_person_keeps_a_weekly_routine(world):
+    presence = synthetic_person_presence(world, seed=5)
+    np.testing.assert_array_equal(presence, synthetic_person_presence(world, seed=5))
+    assert presence.shape == (len(world.nodes), world.clock.count)
+    assert presence.sum(axis=0).max() == 1.0
+    hour, day = _hour_and_day(world.clock.times)
+    assert presence[:, day >= 5].sum() == 0 and presence[:, hour < 7.9].sum() == 0
+
+    def share(node, when):
+        return presence[world.node_index[node], when].mean()
+
+    assert share("Meeting", (day == 0) & (hour >= 9) & (hour < 10)) > 0.6
+    assert share("Meeting", (day == 1) & (hour >= 9) & (hour < 10)) < 0.2
+    assert share("Kitchen", (day < 5) & (hour >= 12.3) & (hour < 12.5)) > 0.6
+    # Tuesday and Thursday afternoons in a lab that is not their home: weekly, not daily.
+    tuesday = (day == 1) & (hour >= 14) & (hour < 15.5)
+    monday = (day == 0) & (hour >= 14) & (hour < 14.9)
+    lab = int(np.argmax(presence[:, tuesday].sum(axis=1)))
+    home = int(np.argmax(presence[:, monday].sum(axis=1)))
+    assert lab != home and world.graph.nodes[world.nodes[lab]]["kind"] == "lab"
+    assert presence[lab, tuesday].mean() > 0.6 > 0.2 > presence[lab, monday].mean()
+    with pytest.raises(ValueError, match="synthetic building"):
+        synthetic_person_presence(_tiny_world(), 0)
+
+
+def _tiny_world():
+    graph = nx.DiGraph()
+    graph.add_node("A", pos=(0.0, 0.0))
+    graph.add_node("B", pos=(1.0, 0.0))
+    graph.add_edge("A", "B", length=1.0)
+    return World(graph, (0.0, 7200.0), 3600.0, NominalTraversal([2.0]))

@@ -47,6 +47,15 @@ its two ends plus the crowd on it; it succeeds with probability 0.97 exp(-max(0,
 log-normal noise (log-sd 0.15, mean 1). A failed attempt takes `FAILURE_TIMEOUT` = 60 s: the
 robot waits that long at a closed door or a blocked corridor before it gives up.
 
+One person (`synthetic_person_presence`, for the person-search task): a weekly routine with
+daily jitter. On weekdays they arrive 8:00-9:00 (five minutes in the entrance) and leave
+17:00-18:00, and are in their home room (an office or lab) unless: coffee in the kitchen at
+about 10:30 (15-20 min) and lunch there from about 12:00 (35-55 min); an afternoon coffee at
+about 15:00 on Monday, Wednesday and Thursday; the meeting room Monday 9:00-10:00 and
+Wednesday 14:00-15:00; a lab of their experiments Tuesday and Thursday 13:30-16:00; a
+colleague's room Friday 14:30-16:00; and, three days in ten, an errand of 20-45 min to a
+random place between 10:00 and 16:00. Nights and weekends they are away (on no node).
+
 Learn-part observations: each edge is attempted at Poisson times (every `attempt_interval`
 seconds on average) with outcomes drawn from the same rule; people are seen every minute.
 The truth is precomputed per minute from `np.random.default_rng(seed)` (queries are table
@@ -83,7 +92,13 @@ MIN_ATTEMPT_INTERVAL = 60.0
 
 ENTRANCE, KITCHEN, MEETING = "Entrance", "Kitchen", "Meeting"
 
-__all__ = ["FAILURE_TIMEOUT", "default_world", "synthetic_door_series", "synthetic_world"]
+__all__ = [
+    "FAILURE_TIMEOUT",
+    "default_world",
+    "synthetic_door_series",
+    "synthetic_person_presence",
+    "synthetic_world",
+]
 
 
 def default_world() -> World:
@@ -157,6 +172,66 @@ def synthetic_door_series(
     schedule = _RoomSchedule(rng, 1)
     states = schedule.working(day, hour) ^ _flips(rng, 1, times.shape[0])
     return times, states[0].astype(np.float64)
+
+
+def synthetic_person_presence(world: World, seed: int = 0) -> np.ndarray:
+    """Where one generated person is (see the module doc): presence 0/1 per node of a
+    `synthetic_world` building and minute of its clock, (n_nodes, clock.count). The same
+    (world, seed) gives the same person."""
+    kinds = dict(world.graph.nodes(data="kind"))
+    index = world.node_index
+    rooms = [n for n in world.nodes if kinds.get(n) in ("lab", "office")]
+    labs = [n for n in rooms if kinds[n] == "lab"]
+    missing = [name for name in (ENTRANCE, KITCHEN, MEETING) if name not in index]
+    if missing or len(rooms) < 2:
+        raise ValueError(
+            f"world {world.name!r} is not a synthetic building (two rooms, {ENTRANCE}, "
+            f"{KITCHEN} and {MEETING} are needed)"
+        )
+    rng = np.random.default_rng(seed)
+    home = rooms[rng.integers(len(rooms))]
+    others = [n for n in rooms if n != home]
+    lab = [n for n in labs if n != home] or others
+    experiments, colleague = lab[rng.integers(len(lab))], others[rng.integers(len(others))]
+    times = world.clock.times
+    weekday, hour = _day_and_hour(times)
+    day = ((times - times[0]) // DAY).astype(np.int64)
+    n_days = int(day[-1]) + 1
+
+    def daily(low: float, high: float) -> np.ndarray:
+        return rng.uniform(low, high, n_days)[day]
+
+    arrive, leave = daily(8.0, 9.0), daily(17.0, 18.0)
+    coffee, coffee_length = daily(10.4, 10.6), daily(0.25, 1 / 3)
+    lunch, lunch_length = daily(11.9, 12.2), daily(35 / 60, 55 / 60)
+    afternoon = daily(14.95, 15.1)
+    errand = (rng.random(n_days) < 0.3)[day]
+    errand_start, errand_length = daily(10.0, 15.25), daily(1 / 3, 0.75)
+    errand_place = rng.integers(0, len(world.nodes), n_days)[day]
+    at_work = (weekday < 5) & (hour >= arrive) & (hour < leave)
+    place = np.full(times.shape, -1)
+    routine = [
+        (np.full(times.shape, True), index[home]),
+        (hour < arrive + 5 / 60, index[ENTRANCE]),
+        (((weekday == 1) | (weekday == 3)) & _within(hour, 13.5, 16.0), index[experiments]),
+        ((weekday == 4) & _within(hour, 14.5, 16.0), index[colleague]),
+        ((hour >= coffee) & (hour < coffee + coffee_length), index[KITCHEN]),
+        ((hour >= lunch) & (hour < lunch + lunch_length), index[KITCHEN]),
+        (
+            np.isin(weekday, (0, 2, 3)) & (hour >= afternoon) & (hour < afternoon + 0.25),
+            index[KITCHEN],
+        ),
+        ((weekday == 0) & _within(hour, 9.0, 10.0), index[MEETING]),
+        ((weekday == 2) & _within(hour, 14.0, 15.0), index[MEETING]),
+    ]
+    for when, node in routine:
+        place[at_work & when] = node
+    away = at_work & errand & (hour >= errand_start) & (hour < errand_start + errand_length)
+    place[away] = errand_place[away]
+    presence = np.zeros((len(world.nodes), times.shape[0]))
+    present = np.flatnonzero(place >= 0)
+    presence[place[present], present] = 1.0
+    return presence
 
 
 def _check_int(value, name: str, minimum: int, maximum: int) -> None:
