@@ -13,7 +13,9 @@ A failure at a closed door therefore lowers the edge's belief at once (to s f / 
 one failure), lower still with every retry, and the belief returns to the forecast as the
 attempts age: the door may have opened since. Outcomes of one edge are not independent over
 minutes (a closed door stays closed a while); the decay is what says for how long they tell
-something. With no attempts the belief is the forecast.
+something. With no attempts the belief is the forecast. An attempt older than
+`HORIZON` = 8 memories weighs less than e^-8 (3e-4) and is dropped: beyond that the belief
+is the forecast.
 
 What a failure costs: the forecast's attempt duration D is the mean over successes and
 failures, D = f d_s + (1 - f) c, with c the `failure_duration` (the robot's timeout). At
@@ -38,6 +40,7 @@ from chronoenv.forecast import Forecast
 
 DEFAULT_STRENGTH = 1.0
 DEFAULT_MEMORY = 900.0
+HORIZON = 8.0  # memories after which an attempt is forgotten
 
 
 class EdgeBelief:
@@ -95,6 +98,16 @@ class EdgeBelief:
         return self._times.keys()
 
     @property
+    def horizon(self) -> float:
+        """Seconds after which an attempt no longer counts."""
+        return HORIZON * self.memory
+
+    def active(self, now: float) -> set[int]:
+        """The edges whose belief at `now` is not the forecast's: tried within the horizon."""
+        reach = now - self.horizon
+        return {e for e, times in self._times.items() if any(reach <= t <= now for t in times)}
+
+    @property
     def latest(self) -> float:
         """The time of the latest observed attempt (-inf when there is none)."""
         return max((max(times) for times in self._times.values()), default=-math.inf)
@@ -127,7 +140,8 @@ class EdgeBelief:
             return prior
         observed = np.asarray(self._times[edge])
         age = t[..., None] - observed
-        weight = np.where(age >= 0, np.exp(-np.maximum(age, 0.0) / self.memory), 0.0)
+        counts = (age >= 0) & (age <= self.horizon)
+        weight = np.where(counts, np.exp(-np.where(counts, age, 0.0) / self.memory), 0.0)
         outcomes = np.asarray(self._outcomes[edge])
         return (self.strength * prior + weight @ outcomes) / (self.strength + weight.sum(-1))
 

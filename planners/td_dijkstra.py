@@ -17,9 +17,9 @@ The search runs compiled (numba) over CSR arrays (`GraphArrays`).
 
 A planner built with an `EdgeBelief` (`planners.belief`) plans on it instead of the bare
 forecast: before each search from time t it reprices the edges the robot has tried, every
-bin from t's on taking the belief at the later of t and the bin's start (and the attempt
-duration that goes with it, `EdgeBelief.edge_tables`). Its tables are its own copy, so a
-shared planner of the same forecast is never changed.
+bin from t's to the belief's horizon taking the belief at the later of t and the bin's
+start (and the attempt duration that goes with it, `EdgeBelief.edge_tables`). Its tables are
+its own copy, so a shared planner of the same forecast is never changed.
 """
 
 from __future__ import annotations
@@ -421,26 +421,29 @@ class TimeDependentPlanner:
         return arrival, via
 
     def _reprice(self, now: float) -> None:
-        """Bring the tables to the belief at `now`: the edges tried (and those whose
-        attempts were forgotten since) get their columns recomputed."""
+        """Bring the tables to the belief at `now`: the edges tried within the belief's
+        horizon (and those repriced before, back to the forecast) get the bins from now's to
+        the horizon's recomputed, and their suffix minima before them."""
         belief = self.belief
         if belief is None or self._priced_at == (belief.version, now):
             return
         tables, base = self.tables, self._base
-        edges = set(belief.edges)
-        first = tables.bin(now)
-        times = np.maximum(tables.bin_starts[first:], now)
+        edges = belief.active(now)
+        first, last = tables.bin(now), tables.bin(now + belief.horizon)
+        times = np.maximum(tables.bin_starts[first : last + 1], now)
         for e in edges | self._repriced:
             slots = self._slots_of_edge[e]
             tables.cost[:, slots] = base.cost[:, slots]
-            if e in edges:
-                success, duration = belief.edge_tables(e, times, self.cost.min_success)
-                priced = self.cost(success, duration)
-                tables.cost[first:, slots] = priced[:, None]
-            arrival = tables.bin_starts[:, None] + tables.cost[:, slots]
-            later = np.minimum.accumulate(arrival[::-1], axis=0)[::-1]
-            tables.best_later[:-1, slots] = later[1:]
-            tables.best_later[-1, slots] = np.inf
+            tables.best_later[:, slots] = base.best_later[:, slots]
+            if e not in edges:
+                continue
+            success, duration = belief.edge_tables(e, times, self.cost.min_success)
+            tables.cost[first : last + 1, slots] = self.cost(success, duration)[:, None]
+            # best_later[b] = min(best_later[b + 1], start[b + 1] + cost[b + 1]) for b < last.
+            arrival = tables.bin_starts[1 : last + 1, None] + tables.cost[1 : last + 1, slots]
+            stacked = np.vstack([arrival, base.best_later[last, slots][None, :]])
+            later = np.minimum.accumulate(stacked[::-1], axis=0)[::-1]
+            tables.best_later[:last, slots] = later[:-1]
         self._repriced = edges
         self._priced_at = (belief.version, now)
 
