@@ -16,7 +16,7 @@ from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.world import World
 from planners.agents import NavigationAgent
 from planners.belief import EdgeBelief
-from planners.td_dijkstra import TimeDependentPlanner
+from planners.td_dijkstra import TimeDependentPlanner, _fill_best_later
 
 HOUR = 3600.0
 SPLIT = MONDAY_ORIGIN + 24 * HOUR
@@ -114,6 +114,10 @@ def test_a_planner_on_the_belief_reprices_the_tried_edge_only():
     later = t + 240.0
     route = planner.plan("A", "B", later)
     assert [world.nodes[n] for n in route.nodes] == ["A", "C", "B"]
+    # The suffix minima of the repriced table are those of a full recomputation.
+    full = np.empty_like(planner.tables.cost)
+    _fill_best_later(planner.tables.cost, planner.tables.bin_starts, full)
+    np.testing.assert_array_equal(planner.tables.best_later, full)
     others = planner.arrays.edge_of_slot != e
     np.testing.assert_array_equal(planner.tables.cost[:, others], plain.tables.cost[:, others])
     assert (planner.tables.cost[:, ~others] >= plain.tables.cost[:, ~others]).all()
