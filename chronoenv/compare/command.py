@@ -20,7 +20,6 @@ import argparse
 import sys
 from pathlib import Path
 
-SYNTHETIC = "synthetic"
 TASKS = "nav,terminal,search,schedule"
 BACKENDS = ("loky", "dask", "ray")
 FULL = {"models": "mean,hist,fremen,hyt-em,hyt-km", "seeds": 5, "episodes": 20}
@@ -75,13 +74,15 @@ def _hours(text: str) -> list[float]:
 def comparison_from_args(args: argparse.Namespace):
     """The `chronoenv.compare.comparison.Comparison` the options describe."""
     from chronoenv.data import data_dir
+    from chronoenv.worlds import SYNTHETIC, WORLDS
 
     from .comparison import Comparison
     from .specs import WorldSpec, parse_model
 
     preset = QUICK if args.quick else FULL
     name = args.world or ("witham" if args.data is not None else SYNTHETIC)
-    root = None if name == SYNTHETIC else str(data_dir(args.data).resolve())
+    recorded = name in WORLDS and WORLDS[name].recorded
+    root = str(data_dir(args.data).resolve()) if recorded else None
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     models = [parse_model(m) for m in (args.models or preset["models"]).split(",") if m.strip()]
     options: dict[str, dict] = {task: {} for task in tasks}

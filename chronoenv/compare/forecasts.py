@@ -5,8 +5,8 @@ probability, attempt duration), the info terminal and person search the people t
 model is therefore fitted only on the part its task reads, through a *view* of the world
 that keeps that process alone (`part_view`); `chronoenv.forecast.build_forecast` does the
 fitting. Views, forecasts and truth tables are cached on their world object
-(`chronoenv.envs.base.derived`), and worlds are cached per process by spec
-(`chronoenv.envs.base.resolve_world`), so nothing is rebuilt per episode or per trial.
+(`chronoenv.worlds.derived`), and worlds are cached per process by spec
+(`chronoenv.worlds.resolve_world`), so nothing is rebuilt per episode or per trial.
 
 Prediction error is measured against the truth averaged over the same bins (the "oracle"
 forecast of `build_forecast` on the model's grid), over the bins whose centre lies in the
@@ -22,12 +22,12 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from chronoenv.envs.base import derived, resolve_world
 from chronoenv.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.models import make_predictor
 from chronoenv.processes import NominalTraversal
 from chronoenv.timegrid import TimeGrid
 from chronoenv.world import World
+from chronoenv.worlds import derived, resolve_world
 
 from .specs import WorldSpec, canonical_json
 

@@ -28,9 +28,9 @@ import gymnasium as gym
 import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
-from chronoenv.envs.base import derived
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import DAY, HOUR
+from chronoenv.worlds import derived
 from planners import (
     NavigationAgent,
     RetryCost,

@@ -13,7 +13,7 @@ Costs (lower is better):
 - search: seconds until the person is found (`time_budget` if not found), the visiting
   order planned by `planners.SearchPolicy` (presence per travel time) on the row's people
   belief; static travel times for every row but the oracle (`oracle_search_policy`). On
-  the synthetic world the person is `synthetic_person_world(world, person_seed)`, as in the
+  the synthetic world the person is `with_synthetic_person(world, person_seed)`, as in the
   env; on a recorded presence world it is the recorded person.
 """
 
@@ -25,10 +25,9 @@ import gymnasium as gym
 import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
-from chronoenv.envs.base import SYNTHETIC, derived
-from chronoenv.envs.person_search import synthetic_person_world
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
+from chronoenv.worlds import SYNTHETIC, derived, with_synthetic_person
 from planners import (
     GreedyPlacement,
     SearchAgent,
@@ -180,7 +179,7 @@ class SearchTask(Task):
     def task_world(self, world: World, spec: WorldSpec, options: Mapping) -> World:
         """The world the env searches: the synthetic office gets its generated person."""
         if spec.name == SYNTHETIC:
-            return synthetic_person_world(world, int(options["person_seed"]))
+            return with_synthetic_person(world, int(options["person_seed"]))
         return world
 
     def forecast_scope(self, world: WorldSpec, options: Mapping) -> dict:

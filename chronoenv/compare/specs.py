@@ -79,7 +79,7 @@ def model_label(spec: Mapping) -> str:
 
 @dataclass(frozen=True)
 class WorldSpec:
-    """A world by name ("synthetic" or a recorded one of `chronoenv.envs.base.WORLD_NAMES`),
+    """A world by name ("synthetic" or a recorded one of `chronoenv.worlds.WORLDS`),
     its builder's options, and the datasets root for recorded worlds (None: CHRONOENV_DATA).
     """
 

@@ -1,95 +1,31 @@
 """What every chronoenv task shares: config, world and forecast, the act-part clock, time
 features, the travel-time matrix, action masks, the info dict and the rendering hook.
 
-Worlds, forecasts and the tables derived from them are built once per process: a world by
-its (name, data directory, builder options), a forecast by its (world, predictor, bin width).
-Envs only read them, so many envs (a SyncVectorEnv of 64, say) share one copy. The caches
-do not see later changes of a world: bind doors (`World.bind_door`) before making envs.
+Worlds, forecasts and the tables derived from them are built once per process
+(`chronoenv.worlds`): envs only read them, so many envs (a SyncVectorEnv of 64, say) share
+one copy.
 """
 
 from __future__ import annotations
 
 import math
-import weakref
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Hashable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import gymnasium as gym
 import networkx as nx
 import numpy as np
 
-from chronoenv.data import recorded_worlds
-from chronoenv.data.synthetic import synthetic_world
-from chronoenv.forecast import Forecast, build_forecast
-from chronoenv.models import make_predictor, predictor_key
-from chronoenv.timegrid import DAY, WEEK, TimeGrid
+from chronoenv.forecast import Forecast
+from chronoenv.timegrid import DAY, WEEK
 from chronoenv.world import World
+from chronoenv.worlds import SYNTHETIC, derived, forecast_for, resolve_world
 from predictors.hypertime import hypertime_features
 
-# Builders of the worlds a config may name; recorded ones take the data directory as `root`.
-SYNTHETIC = "synthetic"
-RECORDED_WORLDS: dict[str, Callable[..., World]] = {
-    "witham": recorded_worlds.witham_world,
-    "aruba": recorded_worlds.aruba_world,
-    "witham_activity": recorded_worlds.witham_activity_world,
-    "brayford": recorded_worlds.brayford_world,
-    "pedestrians": recorded_worlds.pedestrians_world,
-}
-WORLD_NAMES = (SYNTHETIC, *RECORDED_WORLDS)
 TIME_FEATURES = 4  # cos and sin of the day, cos and sin of the week
-
-_worlds: dict[Hashable, World] = {}
-_derived: weakref.WeakKeyDictionary[World, dict[Hashable, Any]] = weakref.WeakKeyDictionary()
-
-
-def resolve_world(spec, data_dir=None, options: Mapping | None = None) -> World:
-    """A World from a config: a World object as given, or a name in `WORLD_NAMES`.
-
-    "synthetic" is `chronoenv.data.synthetic.synthetic_world(**options)`; the recorded names
-    call the builders of `chronoenv.data.recorded_worlds` with `root=data_dir` (None: the
-    CHRONOENV_DATA directory) and `**options`. Named worlds are cached per process.
-    """
-    if isinstance(spec, World):
-        if options:
-            raise ValueError("world_options apply to a named world, not to a World object")
-        return spec
-    if not isinstance(spec, str) or spec not in WORLD_NAMES:
-        raise ValueError(f"world must be a World or one of {list(WORLD_NAMES)}, got {spec!r}")
-    options = dict(options or {})
-    key = (spec, None if data_dir is None else str(data_dir), repr(sorted(options.items())))
-    if key not in _worlds:
-        try:
-            if spec == SYNTHETIC:
-                world = synthetic_world(**options)
-            else:
-                world = RECORDED_WORLDS[spec](root=data_dir, **options)
-        except TypeError as err:
-            raise ValueError(f"world_options {options!r} do not fit world {spec!r}: {err}") from err
-        _worlds[key] = world
-    return _worlds[key]
-
-
-def derived(world: World, key: Hashable, build: Callable[[], Any]) -> Any:
-    """`build()` computed once per (world, key) and kept as long as the world lives."""
-    table = _derived.setdefault(world, {})
-    if key not in table:
-        table[key] = build()
-    return table[key]
-
-
-def forecast_for(world: World, predictor, step: float) -> Forecast:
-    """The forecast of `predictor` (a `chronoenv.models` spec) over the act part in bins of
-    `step` seconds; built once per (world, predictor, step)."""
-    key = ("forecast", predictor_key(predictor), float(step))
-
-    def build() -> Forecast:
-        grid = TimeGrid.covering(*world.act_span, step)
-        return build_forecast(world, make_predictor(predictor), grid)
-
-    return derived(world, key, build)
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,7 +13,6 @@ from chronoenv.envs.base import (
     TIME_FEATURES,
     ActClock,
     ChronoEnv,
-    derived,
     node_option,
     non_negative_number,
     positive_int,
@@ -25,6 +24,7 @@ from chronoenv.envs.base import (
 )
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
+from chronoenv.worlds import derived
 from predictors.spectrum import DAY
 
 WAIT = -1  # slot_edge entry of the wait action

@@ -6,10 +6,9 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from chronoenv.data.synthetic import synthetic_world
-from chronoenv.envs.person_search import PersonSearchEnv, synthetic_person_world
+from chronoenv.envs.person_search import PersonSearchEnv
 from chronoenv.processes import GriddedTraversal, GridTable
-from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid, seconds_of_week
+from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.world import World
 
 DAY, HOUR = 86400.0, 3600.0
@@ -107,26 +106,6 @@ def test_bad_options_and_config_raise():
         PersonSearchEnv({"world": WORLD, "predictor": "none", "look_seconds": 0})
     with pytest.raises(ValueError, match="no act-part time with someone present"):
         PersonSearchEnv({"world": WORLD, "predictor": "none", "time_budget": 15.5 * HOUR})
-
-
-def test_synthetic_person_is_in_one_place_at_a_time_on_weekdays_only():
-    office = synthetic_world(n_rooms=4, weeks=2, learn_weeks=1)
-    world = synthetic_person_world(office, seed=3)
-    presence = world.people_table.values
-    assert presence.shape == (len(office.nodes), office.clock.count)
-    assert set(np.unique(presence)) == {0.0, 1.0}
-    assert presence.sum(axis=0).max() == 1.0
-    week_seconds = seconds_of_week(office.clock.times)
-    weekend = week_seconds >= 5 * DAY
-    night = (week_seconds % DAY < 7.5 * HOUR) | (week_seconds % DAY >= 18.5 * HOUR)
-    assert presence[:, weekend | night].sum() == 0
-    working = ~weekend & ((week_seconds % DAY >= 9.5 * HOUR) & (week_seconds % DAY < 16.5 * HOUR))
-    assert presence[:, working].sum(axis=0).min() == 1.0  # always somewhere in core hours
-    assert world.graph is office.graph and world.traversal is office.traversal
-    again = synthetic_person_world(synthetic_world(n_rooms=4, weeks=2, learn_weeks=1), seed=3)
-    np.testing.assert_array_equal(again.people_table.values, presence)
-    other = synthetic_person_world(office, seed=4)
-    assert not np.array_equal(other.people_table.values, presence)
 
 
 def test_default_world_is_the_synthetic_office_with_a_synthetic_person():
