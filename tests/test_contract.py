@@ -7,13 +7,15 @@ from sklearn.base import clone
 import predictors
 from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
 
-MODELS = [
-    Mean(),
-    Hist(bins=12),
-    FreMEn(order=3),
-    HyperTimeEM(n_components=2, max_periods=2),
-    HyperTimeKM(max_periods=1, random_state=0),
-]
+# Parameters that keep the slow fits short or the checks meaningful; every other estimator
+# of `predictors.ESTIMATORS` runs with its defaults.
+TEST_PARAMS = {
+    Hist: {"bins": 12},
+    FreMEn: {"order": 3},
+    HyperTimeEM: {"n_components": 2, "max_periods": 2},
+    HyperTimeKM: {"max_periods": 1, "random_state": 0},
+}
+MODELS = [cls(**TEST_PARAMS.get(cls, {})) for cls in predictors.ESTIMATORS]
 IDS = [type(m).__name__ for m in MODELS]
 
 

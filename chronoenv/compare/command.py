@@ -2,13 +2,14 @@
 (`run_compare`).
 
     chronoenv compare [--world NAME | --data DIR] [--tasks nav,terminal,search,schedule]
-                      [--models mean,hist,fremen,hyt-em,hyt-km] [--seeds N] [--out OUT]
+                      [--models NAME[,NAME...]] [--seeds N] [--out OUT]
                       [--backend loky|dask|ray] [--scheduler ADDRESS] [--quick]
 
 Without --world and --data the built-in synthetic office runs (no data needed); --data
 alone means the recorded Witham Wharf world. `--quick` is a small but meaningful default
-(`QUICK`): no HyT-KM (whose fits take minutes per forecast), fewer seeds and episodes,
+(`QUICK`): every model but HyT-KM (whose fits take minutes per forecast), fewer seeds,
 measured to finish in a few minutes on 2 cores; options given explicitly win over it.
+Without --models every estimator of `predictors.ESTIMATORS` runs (by its `name`).
 
 This module imports the comparison machinery only when the command runs, so that building
 the `chronoenv` parser stays fast.
@@ -22,8 +23,9 @@ from pathlib import Path
 
 TASKS = "nav,terminal,search,schedule"
 BACKENDS = ("loky", "dask", "ray")
-FULL = {"models": "mean,hist,fremen,hyt-em,hyt-km", "seeds": 5, "episodes": 20}
-QUICK = {"models": "mean,hist,fremen,hyt-em", "seeds": 3, "episodes": 20}
+# "skip": models left out of the default model list.
+FULL = {"skip": (), "seeds": 5, "episodes": 20}
+QUICK = {"skip": ("hyt-km",), "seeds": 3, "episodes": 20}
 
 __all__ = ["FULL", "QUICK", "add_compare_arguments", "comparison_from_args", "run_compare"]
 
@@ -43,7 +45,8 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--models",
         default=None,
-        help=f"comma-separated models, parameters as name:key=value (default {FULL['models']})",
+        help="comma-separated models, parameters as name:key=value (default: every estimator; "
+        "--quick: all but hyt-km)",
     )
     parser.add_argument("--seeds", type=int, default=None, help="trials per (task, model)")
     parser.add_argument("--episodes", type=int, default=None, help="episodes per trial")
@@ -75,6 +78,7 @@ def comparison_from_args(args: argparse.Namespace):
     """The `chronoenv.compare.comparison.Comparison` the options describe."""
     from chronoenv.data import data_dir
     from chronoenv.worlds import SYNTHETIC, WORLDS
+    from predictors import ESTIMATORS
 
     from .comparison import Comparison
     from .specs import WorldSpec, parse_model
@@ -84,7 +88,11 @@ def comparison_from_args(args: argparse.Namespace):
     recorded = name in WORLDS and WORLDS[name].recorded
     root = str(data_dir(args.data).resolve()) if recorded else None
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
-    models = [parse_model(m) for m in (args.models or preset["models"]).split(",") if m.strip()]
+    if args.models is None:
+        names = [cls.name for cls in ESTIMATORS if cls.name not in preset["skip"]]
+    else:
+        names = [m for m in args.models.split(",") if m.strip()]
+    models = [parse_model(m) for m in names]
     options: dict[str, dict] = {task: {} for task in tasks}
     for task in tasks:
         if args.hours is not None and task in ("nav", "search"):

@@ -10,8 +10,7 @@ Entry points are strings, so importing this package loads no env module, world o
 
 from gymnasium.envs.registration import register, registry
 
-ENV_IDS = ("chronoenv/TopoNav-v0", "chronoenv/InfoTerminal-v0", "chronoenv/PersonSearch-v0")
-
+# Per env id: its entry point and its vector entry point (None: Gymnasium's vector envs).
 _ENTRY_POINTS = {
     "chronoenv/TopoNav-v0": (
         "chronoenv.envs.topo_nav:TopoNavEnv",
@@ -20,6 +19,7 @@ _ENTRY_POINTS = {
     "chronoenv/InfoTerminal-v0": ("chronoenv.envs.info_terminal:InfoTerminalEnv", None),
     "chronoenv/PersonSearch-v0": ("chronoenv.envs.person_search:PersonSearchEnv", None),
 }
+ENV_IDS = tuple(_ENTRY_POINTS)
 
 for _id, (_entry_point, _vector_entry_point) in _ENTRY_POINTS.items():
     if _id not in registry:

@@ -1,15 +1,17 @@
-"""The paper's parameter grid of every model (REFERENCE.md section 4)."""
+"""The paper's parameter grid of every model: Hist over 1, 4, 12 and 24 bins a day, FreMEn
+of order 1-5, HyT-EM with 1-5 components; every other estimator of `predictors.ESTIMATORS`
+(Mean, HyT-KM, a new model) is one candidate with its default parameters."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from typing import Any
 
-from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
+from predictors import ESTIMATORS, FreMEn, Hist, HyperTimeEM
 
 Candidate = tuple[str, Any, Any]
 
-MODEL_NAMES = ("Mean", "Hist", "FreMEn", "HyT-EM", "HyT-KM")
+MODEL_NAMES = tuple(cls.label for cls in ESTIMATORS)
 _ALIASES = {name.lower(): name for name in MODEL_NAMES}
 
 
@@ -26,22 +28,28 @@ def resolve_models(models: Iterable[str] | None) -> list[str]:
     return out
 
 
+# The parameter searched and its values, per model the paper grid searches.
+_SEARCHED: dict[type, tuple[str, tuple[int, ...]]] = {
+    Hist: ("bins", (1, 4, 12, 24)),
+    FreMEn: ("order", (1, 2, 3, 4, 5)),
+    HyperTimeEM: ("n_components", (1, 2, 3, 4, 5)),
+}
+# Fixed parameters of a model's candidates: HyT-EM keeps the lowest training error of three
+# fits per round.
+_FIXED: dict[type, dict[str, Any]] = {HyperTimeEM: {"n_init": 3}}
+
+
 def candidate_grid(value_type: str, models: Iterable[str] | None = None) -> list[Candidate]:
-    """(model name, parameter, unfitted estimator) for every point of the paper's grid."""
-    chosen = resolve_models(models)
+    """(model label, parameter, unfitted estimator) for every point of the paper's grid."""
+    chosen = set(resolve_models(models))
     grid: list[Candidate] = []
-    if "Mean" in chosen:
-        grid.append(("Mean", None, Mean(value_type=value_type)))
-    if "Hist" in chosen:
-        grid += [("Hist", n, Hist(bins=n, value_type=value_type)) for n in (1, 4, 12, 24)]
-    if "FreMEn" in chosen:
-        grid += [("FreMEn", m, FreMEn(order=m, value_type=value_type)) for m in range(1, 6)]
-    if "HyT-EM" in chosen:
-        # Three fits per round, the lowest training error kept (HyperTimeEM's docstring).
-        grid += [
-            ("HyT-EM", k, HyperTimeEM(n_components=k, value_type=value_type, n_init=3))
-            for k in range(1, 6)
-        ]
-    if "HyT-KM" in chosen:
-        grid.append(("HyT-KM", None, HyperTimeKM(value_type=value_type)))
+    for cls in ESTIMATORS:
+        if cls.label not in chosen:
+            continue
+        fixed = {"value_type": value_type, **_FIXED.get(cls, {})}
+        if cls in _SEARCHED:
+            key, values = _SEARCHED[cls]
+            grid += [(cls.label, v, cls(**fixed, **{key: v})) for v in values]
+        else:
+            grid.append((cls.label, None, cls(**fixed)))
     return grid
