@@ -17,7 +17,19 @@ from predictors.spectrum import DAY, WEEK
 MONDAY_ORIGIN = 1704067200.0
 HOUR = 3600
 
-__all__ = ["DAY", "HOUR", "MONDAY_ORIGIN", "WEEK", "TimeGrid", "hour_of_week", "seconds_of_week"]
+DAYS = ("weekdays", "all")  # the days a `TimeWindow` may cover, by name
+
+__all__ = [
+    "DAY",
+    "DAYS",
+    "HOUR",
+    "MONDAY_ORIGIN",
+    "WEEK",
+    "TimeGrid",
+    "TimeWindow",
+    "hour_of_week",
+    "seconds_of_week",
+]
 
 
 def seconds_of_week(times) -> np.ndarray:
@@ -28,6 +40,51 @@ def seconds_of_week(times) -> np.ndarray:
 def hour_of_week(times) -> np.ndarray:
     """Hour since the last Monday 00:00 UTC, an integer in [0, 168)."""
     return (seconds_of_week(times) // HOUR).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class TimeWindow:
+    """The hours [start_hour, end_hour) of the UTC day and, if `weekdays_only`, Monday to
+    Friday: when a task's episodes start. The default holds every time."""
+
+    start_hour: float = 0.0
+    end_hour: float = 24.0
+    weekdays_only: bool = False
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.start_hour < self.end_hour <= 24:
+            raise ValueError(
+                f"hours must satisfy 0 <= start < end <= 24, got {self.start_hour}-{self.end_hour}"
+            )
+
+    @classmethod
+    def of(cls, hours, days: str, where: str = "hours") -> TimeWindow:
+        """The window of `hours` ((start, end), or None for the whole day) on `days` (one of
+        `DAYS`); ValueError naming `where` otherwise."""
+        if days not in DAYS:
+            raise ValueError(f"{where}: days must be one of {DAYS}, got {days!r}")
+        if hours is None:
+            return cls(weekdays_only=days == "weekdays")
+        try:
+            start, end = (float(h) for h in hours)
+            return cls(start, end, days == "weekdays")
+        except (TypeError, ValueError) as err:
+            raise ValueError(
+                f"{where} must be None or (start, end) UTC hours with 0 <= start < end <= 24, "
+                f"got {hours!r}"
+            ) from err
+
+    @property
+    def always(self) -> bool:
+        """True if the window holds every time."""
+        return self == TimeWindow()
+
+    def contains(self, times) -> np.ndarray:
+        """True where a time (unix s) lies inside the window."""
+        week = seconds_of_week(times)
+        hour = (week % DAY) / HOUR
+        inside = (hour >= self.start_hour) & (hour < self.end_hour)
+        return inside & (week // DAY < 5) if self.weekdays_only else inside
 
 
 @dataclass(frozen=True)

@@ -96,9 +96,9 @@ def comparison_from_args(args: argparse.Namespace):
     options: dict[str, dict] = {task: {} for task in tasks}
     for task in tasks:
         if args.hours is not None and task in ("nav", "search"):
-            options[task]["hours"] = _hours(args.hours)
+            options[task]["start_hours"] = _hours(args.hours)
         if args.days is not None:
-            options[task]["days"] = args.days
+            options[task]["start_days"] = args.days
     return Comparison(
         world=WorldSpec(name, {}, root),
         tasks=tasks,

@@ -4,12 +4,16 @@ of tasks with time windows ("schedule").
 Both read the edge part of a forecast through a `planners.TimeDependentPlanner` (expected
 time with retries, or its CVaR for the risk-averse "cvar" planner), and both run in the
 registered env "chronoenv/TopoNav-v0", whose act-part truth realises every attempt: the
-forecast only decides what the robot tries. The env's wait action lasts `wait_seconds`
-(10 s, see `WAIT_SECONDS`).
+forecast only decides what the robot tries. Both run with the env task's settings
+(`chronoenv.envs.tasks.NAV`: the env's defaults); the planners plan continuous waits, and
+the env's wait action lasts `wait_seconds` (10 s: 60 s overshot a door's opening by up to
+a minute, which made even the oracle slower than the static planner on the synthetic
+office).
 
 Costs (lower is better):
-- nav: seconds from the start until the goal is reached; an episode that does not reach it
-  within `time_budget` (or `max_steps`) costs `time_budget`.
+- nav: the env's task cost (`chronoenv.envs.tasks.NAV`): seconds from the start until the
+  goal is reached; an episode that does not reach it within `time_budget` (or
+  `max_steps`) costs `time_budget`.
 - schedule: the tasks are planned by `planners.schedule_day` on the row's planner, then
   executed on the truth in the planned order: the robot drives to each task's node
   (`planners.NavigationAgent`, one TopoNav leg per move), waits for the window to open,
@@ -28,9 +32,9 @@ import gymnasium as gym
 import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
-from chronoenv.forecast import Forecast
-from chronoenv.timegrid import DAY, HOUR
-from chronoenv.worlds import derived
+from chronoenv.envs.rollout import rollout
+from chronoenv.envs.tasks import NAV
+from chronoenv.timegrid import DAY, HOUR, TimeWindow
 from planners import (
     NavigationAgent,
     RetryCost,
@@ -43,56 +47,36 @@ from planners import Task as TimedTask
 
 from .specs import WorldSpec
 from .task_base import (
-    ORACLE,
     STATIC,
     Belief,
     EpisodeResult,
-    FrameRecorder,
     Task,
-    TimeWindow,
+    by_belief,
     draw_times,
+    on_step,
     reset_seeds,
 )
 
-TOPO_NAV = "chronoenv/TopoNav-v0"
-# The planners plan continuous waits; the env's wait action lasts this long. Its default,
-# 60 s, overshoots a door's opening by up to a minute, which made even the oracle slower
-# than the static planner (retrying every few seconds) on the synthetic office.
-WAIT_SECONDS = 10.0
 RETRY_COSTS = {"expected": RetryCost(), "cvar": RetryCost("cvar", 0.9)}
 
 
 def row_planner(world, belief: Belief, cost: RetryCost) -> TimeDependentPlanner:
     """The route planner of a row: static, oracle (cached per world) or on a forecast."""
-    if isinstance(belief, Forecast):
-        return TimeDependentPlanner(world, belief, cost)
-    if belief == STATIC:
-        return derived(world, ("static planner", cost), lambda: static_planner(world, cost))
-    if belief == ORACLE:
-        return derived(world, ("oracle planner", cost), lambda: oracle_planner(world, cost=cost))
-    raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
+    return by_belief(
+        world,
+        belief,
+        ("planner", cost),
+        lambda forecast: TimeDependentPlanner(world, forecast, cost),
+        lambda: static_planner(world, cost),
+        lambda: oracle_planner(world, cost=cost),
+    )
 
 
-def drive(env: gym.Env, agent: NavigationAgent, obs, info, frames: FrameRecorder | None):
-    """Step `env` with `agent` until the episode ends: (reached, last info)."""
-    while True:
-        obs, _, terminated, truncated, info = env.step(agent.act(obs, info))
-        if frames is not None:
-            frames.record(env)
-        if terminated or truncated:
-            return terminated, info
-
-
-def topo_nav_env(task: Task, world, options, step, render_mode, predictor, budget) -> gym.Env:
-    """The TopoNav env that scores a nav or schedule task, its edges coloured by the truth."""
-    config = {
-        **task.env_config(world, step, predictor),
-        "time_budget": budget,
-        "wait_seconds": float(options["wait_seconds"]),
-        "max_steps": int(options["max_steps"]),
-        "render_edges": "truth",
-    }
-    return gym.make(TOPO_NAV, config=config, render_mode=render_mode)
+def topo_nav_env(task: Task, world, step, render_mode, predictor, settings: Mapping) -> gym.Env:
+    """The TopoNav env that scores a nav or schedule task with the env config `settings`,
+    its edges coloured by the truth."""
+    config = {**task.env_config(world, step, predictor), **settings, "render_edges": "truth"}
+    return gym.make(NAV.env_id, config=config, render_mode=render_mode)
 
 
 class NavTask(Task):
@@ -101,26 +85,21 @@ class NavTask(Task):
     name = "nav"
     part = "edges"
     planners = tuple(RETRY_COSTS)
-    cost_unit = "seconds to the goal"
-    default_options: Mapping = {
-        "time_budget": 7200.0,
-        "wait_seconds": WAIT_SECONDS,
-        "max_steps": 2000,
-        "hours": [8.0, 18.0],
-        "days": "weekdays",
-    }
+    cost_unit = NAV.cost_unit
+    default_options: Mapping = NAV.settings
 
     def make_env(
         self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
     ) -> gym.Env:
-        budget = float(options["time_budget"])
-        return topo_nav_env(self, world, options, step, render_mode, predictor, budget)
+        settings = {key: options[key] for key in NAV.settings}
+        return topo_nav_env(self, world, step, render_mode, predictor, settings)
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         nav = env.unwrapped
         clock, layout = nav.clock, nav.layout
-        fits = clock.times + float(options["time_budget"]) <= clock.end
-        times = draw_times(rng, clock.times[fits & self.window(options).contains(clock.times)], n)
+        fits = clock.times + nav.settings.time_budget <= clock.end
+        inside = nav.settings.start_window.contains(clock.times)
+        times = draw_times(rng, clock.times[fits & inside], n)
         starts = layout.start_nodes[rng.integers(0, layout.start_nodes.size, n)]
         episodes = []
         for t, start, seed in zip(times, starts, reset_seeds(rng, n), strict=True):
@@ -137,13 +116,8 @@ class NavTask(Task):
 
     def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
         reset = {k: episode[k] for k in ("start_time", "start_node", "goal")}
-        obs, info = env.reset(seed=episode["seed"], options=reset)
-        if frames is not None:
-            frames.record(env)
-        reached, info = drive(env, agent, obs, info, frames)
-        budget = float(options["time_budget"])
-        cost = info["sim_time"] - episode["start_time"] if reached else budget
-        return EpisodeResult(float(cost), bool(reached))
+        result = rollout(env, agent, episode["seed"], reset, on_step(frames))
+        return EpisodeResult(result.cost, result.success)
 
 
 class ScheduleTask(Task):
@@ -160,20 +134,26 @@ class ScheduleTask(Task):
         "window_hours": [0.25, 1.0],
         "task_minutes": [5.0, 20.0],
         "max_priority": 3,
-        "wait_seconds": WAIT_SECONDS,
+        "wait_seconds": NAV.settings["wait_seconds"],
         "max_steps": 5000,
-        "days": "weekdays",
+        "start_days": "weekdays",
     }
 
     def window(self, options) -> TimeWindow:
         start = float(options["start_hour"])
-        return TimeWindow(start, start + float(options["day_hours"]), options["days"] == "weekdays")
+        end = start + float(options["day_hours"])
+        return TimeWindow(start, end, options["start_days"] == "weekdays")
 
     def make_env(
         self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
     ) -> gym.Env:
-        budget = float(options["day_hours"]) * HOUR
-        return topo_nav_env(self, world, options, step, render_mode, predictor, budget)
+        settings = {
+            "time_budget": float(options["day_hours"]) * HOUR,
+            "wait_seconds": float(options["wait_seconds"]),
+            "max_steps": int(options["max_steps"]),
+            "start_days": options["start_days"],
+        }
+        return topo_nav_env(self, world, step, render_mode, predictor, settings)
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         nav = env.unwrapped
@@ -232,10 +212,10 @@ class ScheduleTask(Task):
             if target != node:
                 if not t < day_end:
                     break
-                obs, info = env.reset(options={"start_time": t, "start_node": node, "goal": target})
-                reached, info = drive(env, driver, obs, info, frames)
-                t = info["sim_time"]
-                if not reached:
+                leg = {"start_time": t, "start_node": node, "goal": target}
+                result = rollout(env, driver, None, leg, on_step(frames))
+                t = result.info["sim_time"]
+                if not result.success:
                     break
                 node = target
             begin = max(t, task.opens)

@@ -3,13 +3,13 @@
 "chronoenv/PersonSearch-v0"). Both read the people part of a forecast; the robot moves by
 the env's expected travel times and the env's truth decides whom it meets.
 
-Costs (lower is better):
-- terminal: person-slots missed. The shift's upper bound U is the sum over its slots of the
-  most people any place holds on average in that slot (the truth, ignoring travel); the
-  cost is U minus the env's return (people served minus the travel charge), so it is >= 0
-  for every policy, and 0 only for a policy that always stands at the busiest place.
-  Planners: "shift" (`planners.ShiftPlanner`, the whole shift by dynamic programming with
-  travel) and "greedy" (`planners.GreedyPlacement`, the busiest place of each slot).
+Both run with their env task's settings and cost (`chronoenv.envs.tasks`: TERMINAL and
+SEARCH, the envs' defaults). Costs (lower is better):
+- terminal: person-slots missed: the shift's upper bound (per slot, the most people any
+  place holds on average, ignoring travel) minus the env's return (people served minus the
+  travel charge), >= 0 for every policy. Planners: "shift" (`planners.ShiftPlanner`, the
+  whole shift by dynamic programming with travel) and "greedy"
+  (`planners.GreedyPlacement`, the busiest place of each slot).
 - search: seconds until the person is found (`time_budget` if not found), the visiting
   order planned by `planners.SearchPolicy` (presence per travel time) on the row's people
   belief; static travel times for every row but the oracle (`oracle_search_policy`). On
@@ -25,7 +25,10 @@ import gymnasium as gym
 import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
+from chronoenv.envs.rollout import rollout
+from chronoenv.envs.tasks import SEARCH, TERMINAL
 from chronoenv.forecast import Forecast
+from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, derived, with_synthetic_person
 from planners import (
@@ -36,7 +39,6 @@ from planners import (
     ShiftPlanner,
     TerminalAgent,
     oracle_search_policy,
-    slot_means,
     static_forecast,
     static_planner,
     static_search_policy,
@@ -45,60 +47,43 @@ from planners import (
 
 from .specs import WorldSpec
 from .task_base import (
-    ORACLE,
     STATIC,
     Belief,
     EpisodeResult,
-    FrameRecorder,
     Task,
-    TimeWindow,
+    by_belief,
+    on_step,
     reset_seeds,
 )
-
-INFO_TERMINAL = "chronoenv/InfoTerminal-v0"
-PERSON_SEARCH = "chronoenv/PersonSearch-v0"
 
 
 def people_belief(world: World, belief: Belief) -> Forecast:
     """The people forecast of a row: learn-part means, the truth, or the model's."""
-    if isinstance(belief, Forecast):
-        return belief
-    if belief == STATIC:
-        return derived(world, "static forecast", lambda: static_forecast(world))
-    if belief == ORACLE:
-        return derived(world, "truth forecast", lambda: truth_forecast(world))
-    raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
+    return by_belief(
+        world,
+        belief,
+        "people forecast",
+        lambda forecast: forecast,
+        lambda: static_forecast(world),
+        lambda: truth_forecast(world),
+    )
 
 
-def run_place_episode(
-    env: gym.Env, agent, reset_options: Mapping, seed: int, frames: FrameRecorder | None
-):
-    """Run an episode of a place task: (return, terminated, last info)."""
-    obs, info = env.reset(seed=seed, options=dict(reset_options))
-    if frames is not None:
-        frames.record(env)
-    total = 0.0
-    while True:
-        obs, reward, terminated, truncated, info = env.step(agent.act(obs, info))
-        total += reward
-        if frames is not None:
-            frames.record(env)
-        if terminated or truncated:
-            return total, terminated, info
-
-
-def _draw_place_episodes(rng, candidates: np.ndarray, n_nodes: int, n: int) -> list[dict]:
+def draw_place_episodes(rng, candidates: np.ndarray, n_nodes: int, n: int) -> list[dict]:
     """n episodes: a start time drawn from `candidates`, a start node, a reset seed."""
     times = candidates[rng.integers(0, candidates.size, n)]
-    nodes = _start_nodes(rng, n_nodes, n)
+    nodes = rng.integers(0, n_nodes, n).tolist()
     return [
         {"start_time": float(t), "start_node": node, "seed": seed}
         for t, node, seed in zip(times, nodes, reset_seeds(rng, n), strict=True)
     ]
 
 
-def _start_nodes(rng: np.random.Generator, n_nodes: int, n: int) -> list[int]:
-    return rng.integers(0, n_nodes, n).tolist()
+def run_place_episode(env: gym.Env, agent, episode: Mapping, frames) -> EpisodeResult:
+    """One episode of a place task from its start time and node, priced by the env's task."""
+    reset = {"start_time": episode["start_time"], "start_node": episode["start_node"]}
+    result = rollout(env, agent, episode["seed"], reset, on_step(frames))
+    return EpisodeResult(result.cost, result.success)
 
 
 class TerminalTask(Task):
@@ -107,33 +92,24 @@ class TerminalTask(Task):
     name = "terminal"
     part = "people"
     planners = ("shift", "greedy")
-    cost_unit = "person-slots missed"
-    default_options: Mapping = {
-        "shift_start_hour": 8.0,
-        "shift_hours": 10.0,
-        "slot_minutes": 30.0,
-        "travel_cost_per_second": 1 / 600,
-        "days": "weekdays",
-    }
+    cost_unit = TERMINAL.cost_unit
+    default_options: Mapping = TERMINAL.settings
 
     def window(self, options) -> TimeWindow:
         start = float(options["shift_start_hour"])
         end = start + float(options["shift_hours"])
-        return TimeWindow(start, end, options["days"] == "weekdays")
+        return TimeWindow(start, end, options["start_days"] == "weekdays")
 
     def make_env(
         self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
     ) -> gym.Env:
-        keys = ("shift_start_hour", "shift_hours", "slot_minutes", "travel_cost_per_second")
-        config = {**self.env_config(world, step, predictor), **{k: float(options[k]) for k in keys}}
-        return gym.make(INFO_TERMINAL, config=config, render_mode=render_mode)
+        settings = {key: options[key] for key in TERMINAL.settings}
+        config = {**self.env_config(world, step, predictor), **settings}
+        return gym.make(TERMINAL.env_id, config=config, render_mode=render_mode)
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         terminal = env.unwrapped
-        starts = terminal.shift_starts[self.window(options).contains(terminal.shift_starts)]
-        if starts.size == 0:
-            raise ValueError("no shift of the act part falls on the window's days")
-        return _draw_place_episodes(rng, starts, len(terminal.world.nodes), n)
+        return draw_place_episodes(rng, terminal.shift_starts, len(terminal.world.nodes), n)
 
     def make_agent(self, env, belief, planner, options):
         self.check_planner(planner)
@@ -148,15 +124,7 @@ class TerminalTask(Task):
         return ShiftAgent(shift, settings.n_slots)
 
     def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
-        terminal = env.unwrapped
-        settings = terminal.settings
-        reset = {"start_time": episode["start_time"], "start_node": episode["start_node"]}
-        total, _, _ = run_place_episode(env, agent, reset, episode["seed"], frames)
-        truth = people_belief(terminal.world, ORACLE)
-        slots = episode["start_time"] + settings.slot_seconds * np.arange(settings.n_slots)
-        nodes = np.arange(len(terminal.world.nodes))[:, None]
-        best = slot_means(truth, nodes, slots[None, :], settings.slot_seconds).max(axis=0)
-        return EpisodeResult(float(best.sum() - total), True)
+        return run_place_episode(env, agent, episode, frames)
 
 
 class SearchTask(Task):
@@ -166,15 +134,8 @@ class SearchTask(Task):
     name = "search"
     part = "people"
     planners = ("ratio",)
-    cost_unit = "seconds to find"
-    default_options: Mapping = {
-        "time_budget": 3600.0,
-        "look_seconds": 30.0,
-        "max_steps": 1000,
-        "person_seed": 0,
-        "hours": [8.0, 18.0],
-        "days": "weekdays",
-    }
+    cost_unit = SEARCH.cost_unit
+    default_options: Mapping = {**SEARCH.settings, "person_seed": 0}
 
     def task_world(self, world: World, spec: WorldSpec, options: Mapping) -> World:
         """The world the env searches: the synthetic office gets its generated person."""
@@ -191,37 +152,35 @@ class SearchTask(Task):
     def make_env(
         self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
     ) -> gym.Env:
+        settings = {key: options[key] for key in SEARCH.settings}
         config = {
             **self.env_config(world, step, predictor),
-            "time_budget": float(options["time_budget"]),
-            "look_seconds": float(options["look_seconds"]),
-            "max_steps": int(options["max_steps"]),
+            **settings,
             "person_seed": int(options["person_seed"]),
         }
-        return gym.make(PERSON_SEARCH, config=config, render_mode=render_mode)
+        return gym.make(SEARCH.env_id, config=config, render_mode=render_mode)
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         search = env.unwrapped
-        candidates = search.start_times[self.window(options).contains(search.start_times)]
-        if candidates.size == 0:
-            raise ValueError("nobody is present at any time of the window in the act part")
-        return _draw_place_episodes(rng, candidates, len(search.world.nodes), n)
+        return draw_place_episodes(rng, search.start_times, len(search.world.nodes), n)
 
     def make_agent(self, env, belief, planner, options) -> SearchAgent:
         self.check_planner(planner)
         world = env.unwrapped.world
-        if isinstance(belief, Forecast):
-            travel = derived(world, "static planner", lambda: static_planner(world))
-            return SearchAgent(SearchPolicy(travel, belief))
-        if belief == STATIC:
-            return SearchAgent(derived(world, "static search", lambda: static_search_policy(world)))
-        if belief == ORACLE:
-            return SearchAgent(derived(world, "oracle search", lambda: oracle_search_policy(world)))
-        raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
+
+        def on_forecast(forecast: Forecast) -> SearchPolicy:
+            travel = derived(world, ("static planner", None), lambda: static_planner(world))
+            return SearchPolicy(travel, forecast)
+
+        policy = by_belief(
+            world,
+            belief,
+            "search policy",
+            on_forecast,
+            lambda: static_search_policy(world),
+            lambda: oracle_search_policy(world),
+        )
+        return SearchAgent(policy)
 
     def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
-        reset = {"start_time": episode["start_time"], "start_node": episode["start_node"]}
-        _, found, info = run_place_episode(env, agent, reset, episode["seed"], frames)
-        budget = float(options["time_budget"])
-        cost = info["sim_time"] - episode["start_time"] if found else budget
-        return EpisodeResult(float(cost), bool(found))
+        return run_place_episode(env, agent, episode, frames)

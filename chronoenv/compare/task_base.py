@@ -7,28 +7,32 @@ comparison: the costs are paired), builds the agent of a row, and runs one episo
 cost (lower is better). Episodes are plain dicts of JSON values.
 
 A row's belief is `STATIC` (the static planner: no temporal model), `ORACLE` (the act-part
-truth) or a `Forecast` of a model.
+truth) or a `Forecast` of a model; `by_belief` is the one dispatch on it. A task's episodes
+start in its `chronoenv.timegrid.TimeWindow` (options "start_hours" and "start_days", the
+env config keys of the same meaning).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import gymnasium as gym
 import numpy as np
 
 from chronoenv.forecast import Forecast
 from chronoenv.models import ORACLE, STATIC
-from chronoenv.timegrid import DAY, HOUR, seconds_of_week
+from chronoenv.timegrid import DAYS, TimeWindow
 from chronoenv.world import World
+from chronoenv.worlds import derived
 
 from .specs import WorldSpec
 
 Belief = str | Forecast  # STATIC, ORACLE or a model's forecast
 SEED_BOUND = 2**31 - 1
+T = TypeVar("T")
 
 __all__ = [
     "ORACLE",
@@ -38,39 +42,11 @@ __all__ = [
     "EpisodeResult",
     "FrameRecorder",
     "Task",
-    "TimeWindow",
+    "by_belief",
     "draw_times",
+    "on_step",
     "reset_seeds",
 ]
-
-
-@dataclass(frozen=True)
-class TimeWindow:
-    """Hours of the UTC day [start_hour, end_hour) and, if `weekdays_only`, Monday-Friday:
-    when a task's episodes start (and where its prediction error is measured)."""
-
-    start_hour: float = 8.0
-    end_hour: float = 18.0
-    weekdays_only: bool = True
-
-    def __post_init__(self):
-        if not 0 <= self.start_hour < self.end_hour <= 24:
-            raise ValueError(
-                f"hours must satisfy 0 <= start < end <= 24, got {self.start_hour}-{self.end_hour}"
-            )
-
-    @classmethod
-    def from_options(cls, options: Mapping) -> TimeWindow:
-        """The window of a task's "hours" ([start, end]) and "days" options."""
-        start, end = options["hours"]
-        return cls(float(start), float(end), options["days"] == "weekdays")
-
-    def contains(self, times) -> np.ndarray:
-        """True where a time (unix s) lies inside the window."""
-        week = seconds_of_week(times)
-        hour = (week % DAY) / HOUR
-        inside = (hour >= self.start_hour) & (hour < self.end_hour)
-        return inside & (week // DAY < 5) if self.weekdays_only else inside
 
 
 @dataclass(frozen=True)
@@ -98,6 +74,11 @@ class FrameRecorder:
         self.count += 1
 
 
+def on_step(frames: FrameRecorder | None) -> Callable[[gym.Env], None] | None:
+    """The per-step callback of `chronoenv.envs.rollout.rollout` that records `frames`."""
+    return None if frames is None else frames.record
+
+
 class Task(ABC):
     """A task of the comparison (see the module doc). Subclasses set the class attributes
     and implement the abstract methods; options are `default_options` updated by a spec's.
@@ -118,8 +99,10 @@ class Task(ABC):
                 f"unknown option {unknown[0]!r} for task {self.name!r}; options: {sorted(merged)}"
             )
         merged.update(given or {})
-        if merged.get("days") not in ("weekdays", "all"):
-            raise ValueError(f"option 'days' must be 'weekdays' or 'all', got {merged['days']!r}")
+        if merged.get("start_days") not in DAYS:
+            raise ValueError(
+                f"option 'start_days' must be one of {DAYS}, got {merged.get('start_days')!r}"
+            )
         return merged
 
     def check_planner(self, planner: str) -> None:
@@ -129,8 +112,9 @@ class Task(ABC):
             )
 
     def window(self, options: Mapping) -> TimeWindow:
-        """The hours the episodes start in (default: the "hours" and "days" options)."""
-        return TimeWindow.from_options(options)
+        """The hours the episodes start in (default: the "start_hours" and "start_days"
+        options)."""
+        return TimeWindow.of(options["start_hours"], options["start_days"], "option 'start_hours'")
 
     def task_world(self, world: World, spec: WorldSpec, options: Mapping) -> World:
         """The world the task's env runs on, from the spec's world (default: the same)."""
@@ -189,6 +173,25 @@ class Task(ABC):
         frames: FrameRecorder | None = None,
     ) -> EpisodeResult:
         """Run one episode; `frames.record(env)` after the reset and after every step."""
+
+
+def by_belief(
+    world: World,
+    belief: Belief,
+    key: Hashable,
+    of_forecast: Callable[[Forecast], T],
+    static: Callable[[], T],
+    oracle: Callable[[], T],
+) -> T:
+    """What a row acts on, by its belief: `of_forecast(belief)` for a model's forecast,
+    `static()` for `STATIC` and `oracle()` for `ORACLE`; the last two built once per
+    (world, key). ValueError for any other belief."""
+    if isinstance(belief, Forecast):
+        return of_forecast(belief)
+    if isinstance(belief, str) and belief in (STATIC, ORACLE):
+        build = static if belief == STATIC else oracle
+        return derived(world, (belief, key), build)
+    raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
 
 
 def draw_times(

@@ -19,8 +19,9 @@ import gymnasium as gym
 import networkx as nx
 import numpy as np
 
+from chronoenv.envs.tasks import EnvTask
 from chronoenv.forecast import Forecast
-from chronoenv.timegrid import DAY, WEEK
+from chronoenv.timegrid import DAY, DAYS, WEEK, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, derived, forecast_for, resolve_world
 from predictors.hypertime import hypertime_features
@@ -177,11 +178,13 @@ class ChronoEnv(gym.Env, ABC):
     - "forecast_step": seconds per bin of the forecast tables (default 900).
 
     The world scores the agent; the forecast only feeds its observation. Subclasses set
-    `action_space`, `observation_space` and `_mask` (the current action mask), and give
-    `_render_scene()` for `render()`.
+    `task` (their entry of `chronoenv.envs.tasks.ENV_TASKS`, whose settings they take as
+    defaults), `action_space`, `observation_space` and `_mask` (the current action mask),
+    and give `_render_scene()` for `render()`.
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    task: ClassVar[EnvTask]
     _mask: np.ndarray
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
@@ -292,6 +295,16 @@ def positive_int(config: Mapping, key: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ValueError(f"config[{key!r}] must be a positive integer, got {value!r}")
     return int(value)
+
+
+def window_option(config: Mapping, hours_key: str | None, days_key: str) -> TimeWindow:
+    """The window of config[hours_key] ((first, last) UTC hours, or None for the whole day;
+    no key: the whole day) on config[days_key] (one of `DAYS`); ValueError naming the key."""
+    days = config[days_key]
+    if days not in DAYS:
+        raise ValueError(f"config[{days_key!r}] must be one of {DAYS}, got {days!r}")
+    hours = None if hours_key is None else config[hours_key]
+    return TimeWindow.of(hours, days, f"config[{hours_key!r}]")
 
 
 def readonly(array: np.ndarray) -> np.ndarray:

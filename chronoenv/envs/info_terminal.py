@@ -20,8 +20,10 @@ from chronoenv.envs.base import (
     reset_options,
     time_option,
     utc_label,
+    window_option,
 )
-from chronoenv.timegrid import DAY, HOUR
+from chronoenv.envs.tasks import TERMINAL
+from chronoenv.timegrid import DAY, HOUR, TimeWindow
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,7 @@ class ShiftSettings:
     n_slots: int
     travel_cost_per_second: float
     invalid_action_penalty: float
+    start_window: TimeWindow
 
     @classmethod
     def from_config(cls, config: Mapping) -> ShiftSettings:
@@ -55,6 +58,7 @@ class ShiftSettings:
             n_slots=round(n_slots),
             travel_cost_per_second=non_negative_number(config, "travel_cost_per_second"),
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
+            start_window=window_option(config, None, "start_days"),
         )
 
 
@@ -96,8 +100,8 @@ class InfoTerminalEnv(ChronoEnv):
     ## Starting State
     `reset(seed, options)` with options "start_time" (the shift's start, unix s; the shift
     must fit in the act part) and "start_node". Unset ones are drawn from `np_random`:
-    the shift's day uniformly among the act part's days that hold a whole shift, the node
-    uniformly.
+    the shift's day uniformly among the act part's days of "start_days" (default
+    weekdays) that hold a whole shift, the node uniformly.
 
     ## Episode End
     Terminated after the shift's last slot: the shift is the task (the observation shows
@@ -107,13 +111,23 @@ class InfoTerminalEnv(ChronoEnv):
     ## Arguments
     `gymnasium.make("chronoenv/InfoTerminal-v0", config={...})` with the base keys of
     `ChronoEnv` and "shift_start_hour" (8.0, UTC), "shift_hours" (10.0), "slot_minutes"
-    (30.0), "travel_cost_per_second" (1/600: ten minutes of travel cost one person-slot)
-    and "invalid_action_penalty" (1.0).
+    (30.0), "travel_cost_per_second" (1/600: ten minutes of travel cost one person-slot),
+    "start_days" ("weekdays" or "all": the days drawn shifts fall on) and
+    "invalid_action_penalty" (1.0). The task's entries are
+    `chronoenv.envs.tasks.TERMINAL.settings`, the ones `chronoenv compare` runs its
+    "terminal" task with; the task cost is TERMINAL's: `shift_bound` minus the return.
 
     `info` holds "sim_time" (unix s, the next slot's start), "duration" (the slot's seconds,
     0 at reset), "action_mask", and after a step "people" (the slot's served people) and
     "travel" (seconds).
+
+    ## Version History
+    - v0: shifts are drawn on weekdays ("start_days"; before: any day), as in the compare
+      task "terminal"; its cost (person-slots missed) is the task cost of every evaluation
+      (before: minus the return).
     """
+
+    task = TERMINAL
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
@@ -143,27 +157,38 @@ class InfoTerminalEnv(ChronoEnv):
     def default_config(cls) -> dict:
         return {
             **super().default_config(),
-            "shift_start_hour": 8.0,
-            "shift_hours": 10.0,
-            "slot_minutes": 30.0,
-            "travel_cost_per_second": 1 / 600,
+            **TERMINAL.settings,
             "invalid_action_penalty": 1.0,
         }
 
     def _shift_starts(self) -> np.ndarray:
-        """Start times of the whole shifts of the act part, one per day."""
+        """Start times of the whole shifts of the act part on the start days, one per day."""
         first_day = math.floor(self.clock.start / DAY) * DAY
         starts = np.arange(first_day, self.clock.end, DAY) + self.settings.shift_start_hour * HOUR
-        inside = (starts >= self.clock.start) & (
-            starts + self.settings.shift_seconds <= self.clock.end
+        inside = (
+            (starts >= self.clock.start)
+            & (starts + self.settings.shift_seconds <= self.clock.end)
+            & self.settings.start_window.contains(starts)
         )
         if not inside.any():
             hours, start_hour = self.settings.shift_seconds / HOUR, self.settings.shift_start_hour
             raise ValueError(
                 f"the act part of world {self.world.name!r} holds no whole shift of {hours:g} h "
-                f"from {start_hour:g} h UTC"
+                f"from {start_hour:g} h UTC on config['start_days'] "
+                f"{self.config['start_days']!r}"
             )
         return readonly(starts[inside])
+
+    def shift_bound(self, start_time: float) -> float:
+        """The most people a shift from `start_time` can serve: per slot, the truth's mean
+        people over the slot's clock cells at the busiest place, summed over the slots (a
+        robot that is already there and never travels earns it)."""
+        settings = self.settings
+        slots = start_time + settings.slot_seconds * np.arange(settings.n_slots)
+        times = slots[:, None] + self._cell_offsets[None, :]
+        nodes = np.arange(len(self.world.nodes))[:, None, None]
+        people = self.world.people(nodes, times[None, :, :])
+        return float(people.mean(axis=2).max(axis=0).sum())
 
     @property
     def sim_time(self) -> float:

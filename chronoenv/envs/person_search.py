@@ -20,7 +20,10 @@ from chronoenv.envs.base import (
     reset_options,
     time_option,
     utc_label,
+    window_option,
 )
+from chronoenv.envs.tasks import SEARCH
+from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, with_synthetic_person
 
@@ -34,6 +37,7 @@ class SearchSettings:
     reward_scale: float
     invalid_action_penalty: float
     max_steps: int
+    start_window: TimeWindow
 
     @classmethod
     def from_config(cls, config: Mapping) -> SearchSettings:
@@ -43,6 +47,7 @@ class SearchSettings:
             reward_scale=positive_number(config, "reward_scale"),
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
             max_steps=positive_int(config, "max_steps"),
+            start_window=window_option(config, "start_hours", "start_days"),
         )
 
 
@@ -84,8 +89,9 @@ class PersonSearchEnv(ChronoEnv):
     ## Starting State
     `reset(seed, options)` with options "start_time" (unix s inside the act part) and
     "start_node". Unset ones are drawn from `np_random`: the time uniformly among the act
-    part's clock cells at which someone is present somewhere and that leave `time_budget`,
-    the node uniformly.
+    part's clock cells in the start window ("start_hours" on "start_days"; by default
+    weekdays 08:00-18:00 UTC) at which someone is present somewhere and that leave
+    `time_budget`, the node uniformly.
 
     ## Episode End
     Terminated when the person is found. Truncated when `time_budget` seconds have passed,
@@ -94,11 +100,20 @@ class PersonSearchEnv(ChronoEnv):
     ## Arguments
     `gymnasium.make("chronoenv/PersonSearch-v0", config={...})` with the base keys of
     `ChronoEnv` and "time_budget" (3600 s), "look_seconds" (30), "reward_scale" (1/60),
-    "invalid_action_penalty" (1.0), "max_steps" (1000), "person_seed" (0; the synthetic
-    world only).
+    "invalid_action_penalty" (1.0), "max_steps" (1000), "start_hours" ((8, 18): UTC hours
+    [first, last) within which drawn searches start; None: any hour), "start_days"
+    ("weekdays" or "all") and "person_seed" (0; the synthetic world only). The task's
+    entries are `chronoenv.envs.tasks.SEARCH.settings`, the ones `chronoenv compare` runs
+    its "search" task with; the task cost is SEARCH's.
 
     `info` holds "sim_time", "duration", "action_mask", and after a step "found".
+
+    ## Version History
+    - v0: searches start on weekdays 08:00-18:00 UTC ("start_hours", "start_days"; before:
+      any time someone is present), as in the compare task "search".
     """
+
+    task = SEARCH
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
@@ -128,11 +143,9 @@ class PersonSearchEnv(ChronoEnv):
     def default_config(cls) -> dict:
         return {
             **super().default_config(),
-            "time_budget": 3600.0,
-            "look_seconds": 30.0,
+            **SEARCH.settings,
             "reward_scale": 1 / 60,
             "invalid_action_penalty": 1.0,
-            "max_steps": 1000,
             "person_seed": 0,
         }
 
@@ -145,15 +158,18 @@ class PersonSearchEnv(ChronoEnv):
         return world
 
     def _start_times(self) -> np.ndarray:
-        """Clock-cell times at which someone is present and `time_budget` still fits."""
+        """Clock-cell times in the start window at which someone is present and
+        `time_budget` still fits."""
         clock = self.clock
         people = self.world.people(np.arange(len(self.world.nodes))[:, None], clock.times)
         fits = clock.times + self.settings.time_budget <= clock.end
-        candidates = clock.times[(people.sum(axis=0) > 0) & fits]
+        inside = self.settings.start_window.contains(clock.times)
+        candidates = clock.times[(people.sum(axis=0) > 0) & fits & inside]
         if candidates.size == 0:
             raise ValueError(
-                f"world {self.world.name!r} has no act-part time with someone present that "
-                f"leaves config['time_budget'] = {self.settings.time_budget} s"
+                f"world {self.world.name!r} has no act-part time with someone present in the "
+                f"start window ({self.settings.start_window}) that leaves "
+                f"config['time_budget'] = {self.settings.time_budget} s"
             )
         return readonly(candidates)
 

@@ -21,11 +21,13 @@ from chronoenv.envs.base import (
     reset_options,
     time_option,
     utc_label,
+    window_option,
 )
+from chronoenv.envs.tasks import NAV
 from chronoenv.forecast import Forecast
+from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived
-from predictors.spectrum import DAY
 
 WAIT = -1  # slot_edge entry of the wait action
 INVALID = -2  # slot_edge entry of a slot beyond the node's out-degree
@@ -183,7 +185,7 @@ class TopoNavSettings:
     invalid_action_penalty: float
     max_steps: int
     render_edges: str
-    start_hours: tuple[float, float] | None
+    start_window: TimeWindow
 
     @classmethod
     def from_config(cls, config: Mapping) -> TopoNavSettings:
@@ -199,40 +201,24 @@ class TopoNavSettings:
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
             max_steps=positive_int(config, "max_steps"),
             render_edges=render_edges,
-            start_hours=_hours_option(config["start_hours"]),
+            start_window=window_option(config, "start_hours", "start_days"),
         )
-
-
-def _hours_option(value) -> tuple[float, float] | None:
-    if value is None:
-        return None
-    try:
-        first, last = (float(h) for h in value)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"config['start_hours'] must be None or (first, last) UTC hours, got {value!r}"
-        ) from None
-    if not 0 <= first < last <= 24:
-        raise ValueError(
-            f"config['start_hours'] must satisfy 0 <= first < last <= 24, got {value!r}"
-        )
-    return first, last
 
 
 def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None:
-    """The clock's cell times an episode may start at under `start_hours` (None: any time).
+    """The clock's cell times an episode may start at in the start window (None: any time).
 
     Doors of the synthetic office are closed at night: starts drawn over the whole day
     leave most goals unreachable, so tasks of the working day draw within its hours.
     """
-    if settings.start_hours is None:
+    window = settings.start_window
+    if window.always:
         return None
-    hour = np.mod(clock.times, DAY) / 3600
-    first, last = settings.start_hours
-    allowed = (hour >= first) & (hour < last) & (clock.times <= clock.end - settings.time_budget)
+    allowed = window.contains(clock.times) & (clock.times <= clock.end - settings.time_budget)
     if not allowed.any():
         raise ValueError(
-            f"no act-part time within start_hours {settings.start_hours} leaves the time budget"
+            f"no act-part time within config['start_hours'] and config['start_days'] "
+            f"({window}) leaves the time budget"
         )
     return clock.times[allowed]
 
@@ -337,8 +323,11 @@ class TopoNavEnv(ChronoEnv):
     ## Starting State
     `reset(seed, options)` with options "start_time" (unix s inside the act part),
     "start_node" and "goal" (names or indices). Unset ones are drawn from `np_random`:
-    the time uniformly in the act part leaving `time_budget`, the start among nodes that
-    reach another node, the goal among the nodes the start reaches.
+    the time uniformly among the act part's clock cells in the start window
+    ("start_hours" on "start_days"; by default weekdays 08:00-18:00 UTC) that leave
+    `time_budget` (with "start_hours" None and "start_days" "all": uniformly in the act
+    part leaving `time_budget`), the start among nodes that reach another node, the goal
+    among the nodes the start reaches.
 
     ## Episode End
     Terminated when the robot reaches the goal. Truncated when `time_budget` seconds have
@@ -346,14 +335,23 @@ class TopoNavEnv(ChronoEnv):
 
     ## Arguments
     `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
-    the base keys of `ChronoEnv` and "time_budget" (3600 s), "wait_seconds" (60),
-    "reward_scale" (1/60), "invalid_action_penalty" (1.0), "max_steps" (1000) and
-    "render_edges" ("forecast" or "truth": what colours the edges in `render()`) and
-    "start_hours" (None, or (first, last) UTC hours within which drawn episodes start).
+    the base keys of `ChronoEnv` and "time_budget" (7200 s), "wait_seconds" (10),
+    "reward_scale" (1/60), "invalid_action_penalty" (1.0), "max_steps" (2000),
+    "render_edges" ("forecast" or "truth": what colours the edges in `render()`),
+    "start_hours" ((8, 18): the UTC hours [first, last) within which drawn episodes start;
+    None: any hour) and "start_days" ("weekdays" or "all"). The task's entries (budget,
+    waits, steps, start window) are `chronoenv.envs.tasks.NAV.settings`, the ones
+    `chronoenv compare` runs its "nav" task with; the task cost is NAV's.
 
     `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
     "action_mask" and "outcome" ("moved", "failed", "waited", "invalid"; "reset").
+
+    ## Version History
+    - v0: the defaults are those of the compare task "nav" (before: a 3600 s budget, 60 s
+      waits, 1000 steps and starts at any hour of any day).
     """
+
+    task = NAV
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
@@ -379,13 +377,10 @@ class TopoNavEnv(ChronoEnv):
     def default_config(cls) -> dict:
         return {
             **super().default_config(),
-            "time_budget": 3600.0,
-            "wait_seconds": 60.0,
+            **NAV.settings,
             "reward_scale": 1 / 60,
             "invalid_action_penalty": 1.0,
-            "max_steps": 1000,
             "render_edges": "forecast",
-            "start_hours": None,
         }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

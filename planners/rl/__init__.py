@@ -10,7 +10,7 @@ is trained or loaded, so this package and `evaluate_agent` work without them.
 from planners.rl.agent import RandomAgent, RLAgent
 from planners.rl.algorithms import ALGORITHMS
 from planners.rl.command import add_train_arguments, run_train
-from planners.rl.evaluate import TASK_COSTS, TaskCost, evaluate_agent, summarize
+from planners.rl.evaluate import evaluate_agent, summarize
 from planners.rl.record import TrainingRecord, read_record
 from planners.rl.train import (
     LoadedAgent,
@@ -23,11 +23,9 @@ from planners.rl.train import (
 
 __all__ = [
     "ALGORITHMS",
-    "TASK_COSTS",
     "LoadedAgent",
     "RLAgent",
     "RandomAgent",
-    "TaskCost",
     "TrainingRecord",
     "add_train_arguments",
     "evaluate_agent",

@@ -17,9 +17,10 @@ from pathlib import Path
 import gymnasium as gym
 
 from chronoenv.envs import ENV_IDS
+from chronoenv.envs.tasks import ENV_TASKS
 from planners.rl.agent import RandomAgent, RLAgent
 from planners.rl.algorithms import ALGORITHMS, PPO, check_algorithm
-from planners.rl.evaluate import TASK_COSTS, evaluate_agent, summarize
+from planners.rl.evaluate import evaluate_agent, summarize
 from planners.rl.train import (
     DEFAULT_TORCH_THREADS,
     limited_torch_threads,
@@ -126,7 +127,7 @@ def run_train(args: argparse.Namespace) -> int:
     print(f"saved {args.out / AGENT_NAME}.zip, .json and {EVALUATION_NAME}")
     print(
         f"{args.episodes} episodes (seeds {seeds.start}..{seeds.stop - 1}); "
-        f"cost: {TASK_COSTS[args.env_id].unit}"
+        f"cost: {ENV_TASKS[args.env_id].cost_unit}"
     )
     print(f"{'policy':<8}{'return':>10}{'cost':>10}{'success':>9}{'length':>8}{'invalid':>9}")
     for name, runs in episodes.items():

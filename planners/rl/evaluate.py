@@ -1,50 +1,18 @@
 """Run any agent with `act(obs, info) -> int` (a planner adapter of `planners.agents`, an
 `RLAgent`, the `RandomAgent`) through the same seeded episodes of a chronoenv env, so their
-task costs compare directly.
-
-Task cost, lower is better:
-- TopoNav: seconds from the start to the goal; the whole `time_budget` when the episode
-  ends without reaching it (budget, the act part's end, `max_steps`);
-- PersonSearch: seconds until the person is found; the whole `time_budget` if never;
-- InfoTerminal: minus the shift's return (people served less travel cost and penalties);
-  the regret against the best placements differs from it by a constant per episode.
+task costs compare directly. Each episode is `chronoenv.envs.rollout.rollout`; its cost is
+the env's task cost (`chronoenv.envs.tasks.ENV_TASKS`), the one `chronoenv compare` uses.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
 
 import gymnasium as gym
 import numpy as np
 
-import chronoenv.envs  # noqa: F401  (registers the env ids)
-
-
-def seconds_or_budget(config: Mapping, episode: Mapping) -> float:
-    """The episode's elapsed seconds if it succeeded, else the config's time budget."""
-    return float(episode["elapsed"]) if episode["success"] else float(config["time_budget"])
-
-
-def minus_return(config: Mapping, episode: Mapping) -> float:
-    """Minus the episode's return."""
-    return -float(episode["return"])
-
-
-@dataclass(frozen=True)
-class TaskCost:
-    """An env's task cost: what it measures, and how it follows from the env's whole
-    config (`env.unwrapped.config`) and the episode's "return", "elapsed", "success"."""
-
-    unit: str
-    of_episode: Callable[[Mapping, Mapping], float]
-
-
-TASK_COSTS: dict[str, TaskCost] = {
-    "chronoenv/TopoNav-v0": TaskCost("seconds to the goal", seconds_or_budget),
-    "chronoenv/InfoTerminal-v0": TaskCost("minus the shift's return", minus_return),
-    "chronoenv/PersonSearch-v0": TaskCost("seconds to find the person", seconds_or_budget),
-}
+from chronoenv.envs.rollout import rollout
+from chronoenv.envs.tasks import ENV_TASKS
 
 
 def evaluate_agent(
@@ -70,8 +38,8 @@ def evaluate_agent(
 
     Returns
     -------
-    One dict per seed: "seed", "return" (the summed rewards), "cost" (the task cost, see
-    the module docstring; unit in `TASK_COSTS[env_id].unit`), "length" (steps), "success"
+    One dict per seed: "seed", "return" (the summed rewards), "cost" (the task cost; unit
+    in `ENV_TASKS[env_id].cost_unit`), "start_time", "length" (steps), "success"
     (the episode terminated: goal reached, person found, shift served), "elapsed"
     (simulated seconds from the reset to the end) and "invalid_actions" (steps whose
     action the mask did not allow).
@@ -82,17 +50,16 @@ def evaluate_agent(
         An unknown env id, an agent without `act`, no seeds, or options that are not a dict
         or a sequence of one per seed; and whatever the env raises for a bad config.
     """
-    if env_id not in TASK_COSTS:
-        raise ValueError(f"unknown env id {env_id!r}; the chronoenv envs: {list(TASK_COSTS)}")
+    if env_id not in ENV_TASKS:
+        raise ValueError(f"unknown env id {env_id!r}; the chronoenv envs: {list(ENV_TASKS)}")
     if not callable(getattr(agent, "act", None)):
         raise ValueError(f"agent must have an act(obs, info) method, got {type(agent).__name__}")
     seeds = _seeds(seeds)
     per_episode = _options_per_episode(options, len(seeds))
-    cost = TASK_COSTS[env_id].of_episode
     env = gym.make(env_id, config=env_config)
     try:
         return [
-            _episode(env, agent, seed, episode_options, cost)
+            {"seed": seed, **rollout(env, agent, seed, episode_options).as_dict()}
             for seed, episode_options in zip(seeds, per_episode, strict=True)
         ]
     finally:
@@ -107,28 +74,6 @@ def summarize(episodes: Sequence[Mapping]) -> dict:
     keys = ("return", "cost", "length", "success", "elapsed", "invalid_actions")
     table = np.array([[float(e[key]) for key in keys] for e in episodes])
     return {"episodes": len(episodes), **dict(zip(keys, table.mean(axis=0).tolist(), strict=True))}
-
-
-def _episode(env, agent, seed: int, options: Mapping | None, cost) -> dict:
-    obs, info = env.reset(seed=seed, options=options)
-    start = info["sim_time"]
-    total, length, invalid, done, terminated = 0.0, 0, 0, False, False
-    while not done:
-        action, mask = agent.act(obs, info), info["action_mask"]
-        obs, reward, terminated, truncated, info = env.step(action)
-        invalid += not bool(mask[action])
-        total += float(reward)
-        length += 1
-        done = terminated or truncated
-    episode = {
-        "seed": seed,
-        "return": total,
-        "length": length,
-        "success": bool(terminated),
-        "elapsed": float(info["sim_time"] - start),
-        "invalid_actions": invalid,
-    }
-    return {**episode, "cost": cost(env.unwrapped.config, episode)}
 
 
 def _seeds(seeds: Iterable[int]) -> list[int]:

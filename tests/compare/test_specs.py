@@ -56,7 +56,7 @@ def spec(data_dir=None, **changes) -> TrialSpec:
         "planner": "expected",
         "seed": 2,
         "episodes": 5,
-        "options": {"hours": [8.0, 18.0]},
+        "options": {"start_hours": [8.0, 18.0]},
     }
     fields.update(changes)
     return TrialSpec(**fields)

@@ -10,7 +10,6 @@ import pytest
 
 from chronoenv.compare.forecasts import act_grid, part_truth, part_view, prediction_error, world_of
 from chronoenv.compare.specs import TrialSpec, WorldSpec
-from chronoenv.compare.task_base import TimeWindow
 from chronoenv.compare.tasks import TASKS
 from chronoenv.compare.trial import (
     build_forecast_for,
@@ -20,7 +19,7 @@ from chronoenv.compare.trial import (
     trial_episodes,
 )
 from chronoenv.forecast import Forecast
-from chronoenv.timegrid import HOUR, TimeGrid
+from chronoenv.timegrid import HOUR, TimeGrid, TimeWindow
 
 WORLD = WorldSpec()
 
@@ -121,11 +120,18 @@ def test_a_schedule_costs_its_missed_priority_and_day_fraction():
 def test_time_windows_by_hand():
     monday = 1704067200.0  # 2024-01-01 00:00 UTC, a Monday
     times = monday + np.array([8.5, 7.99, 18.0, 5 * 24 + 9]) * HOUR  # the last: Saturday 9:00
-    np.testing.assert_array_equal(TimeWindow(8, 18).contains(times), [True, False, False, False])
-    window = TimeWindow.from_options({"hours": [0, 24], "days": "all"})
-    assert window.contains(times).all()
+    working = TimeWindow(8, 18, weekdays_only=True)
+    np.testing.assert_array_equal(working.contains(times), [True, False, False, False])
+    np.testing.assert_array_equal(TimeWindow(8, 18).contains(times), [True, False, False, True])
+    assert TimeWindow.of([0, 24], "all").contains(times).all()
+    assert TimeWindow.of(None, "all").always and not TimeWindow.of(None, "weekdays").always
+    assert TimeWindow.of((8, 18), "weekdays") == working
     with pytest.raises(ValueError, match="hours"):
         TimeWindow(18, 8)
+    with pytest.raises(ValueError, match="start_hours"):
+        TimeWindow.of("8-18", "all", "start_hours")
+    with pytest.raises(ValueError, match="days"):
+        TimeWindow.of(None, "sundays")
 
 
 def test_prediction_error_against_the_truth_by_hand():

@@ -52,8 +52,18 @@ def tiny_world(dead_end: bool = False) -> World:
 TINY = tiny_world()
 
 
+# The settings the hand-computed cases below were worked out with (one-minute waits, any
+# start time): not the registered defaults.
+TINY_SETTINGS = {
+    "time_budget": 3600.0,
+    "wait_seconds": 60.0,
+    "start_hours": None,
+    "start_days": "all",
+}
+
+
 def tiny_env(**config) -> TopoNavEnv:
-    return TopoNavEnv({"world": TINY, "predictor": "none", **config})
+    return TopoNavEnv({"world": TINY, "predictor": "none", **TINY_SETTINGS, **config})
 
 
 def start(env, t, node="A", goal="C"):

@@ -15,6 +15,7 @@ CONFIG = {
     "world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1},
     "predictor": "hist",
     "time_budget": 900.0,
+    "wait_seconds": 60.0,
 }
 N = 5
 

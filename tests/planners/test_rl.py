@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from chronoenv.envs import ENV_IDS
+from chronoenv.envs.tasks import ENV_TASKS
 from planners.agents import NavigationAgent
 from planners.rl import (
-    TASK_COSTS,
     RandomAgent,
     RLAgent,
     TrainingRecord,
@@ -92,13 +92,28 @@ class FirstMaskedAction:
 
 
 def test_every_registered_env_has_a_task_cost():
-    assert set(TASK_COSTS) == set(ENV_IDS)
+    assert set(ENV_TASKS) == set(ENV_IDS)
+
+
+def shift_bound_by_hand(terminal, start_time: float) -> float:
+    """Per slot, the most mean people (over the slot's minutes) at any one place, summed."""
+    settings, world = terminal.settings, terminal.world
+    minutes = int(settings.slot_seconds // world.clock.step)
+    total = 0.0
+    for slot in range(settings.n_slots):
+        t0 = start_time + slot * settings.slot_seconds
+        times = [t0 + k * world.clock.step for k in range(minutes)]
+        total += max(
+            float(np.mean(world.people([node] * minutes, times)))
+            for node in range(len(world.nodes))
+        )
+    return total
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_episodes_match_a_hand_stepped_loop(env_id):
     # Budgets under which some routes and searches fail and cost the whole budget.
-    budget = {NAV: 3600.0, SEARCH: 600.0}.get(env_id)
+    budget = {NAV: 600.0, SEARCH: 600.0}.get(env_id)
     config = small_config() if budget is None else small_config(time_budget=budget)
     seeds = range(5, 13)
     episodes = evaluate_agent(RandomAgent(11), env_id, config, seeds)
@@ -116,7 +131,10 @@ def test_episodes_match_a_hand_stepped_loop(env_id):
         # Elapsed time is the sum of the steps' durations.
         assert episode["elapsed"] == pytest.approx(elapsed) == pytest.approx(durations)
         if env_id == TERMINAL:
-            assert episode["cost"] == pytest.approx(-total)
+            assert episode["start_time"] in env.unwrapped.shift_starts
+            bound = shift_bound_by_hand(env.unwrapped, episode["start_time"])
+            assert episode["cost"] == pytest.approx(bound - total)
+            assert episode["cost"] >= 0
         else:
             assert episode["cost"] == pytest.approx(elapsed if terminated else budget)
     if env_id != TERMINAL:
@@ -127,7 +145,7 @@ def test_masked_actions_are_counted_and_cost_the_penalty():
     # From a room (one edge out of three slots) every step takes a masked slot: the robot
     # stays for wait_seconds (60 s = 1 minute of reward) and pays the penalty (1), until
     # the 1200 s budget truncates the episode after 20 steps.
-    config = small_config(time_budget=1200.0)
+    config = small_config(time_budget=1200.0, wait_seconds=60.0)
     options = {"start_node": "Room0", "goal": "Room3"}
     (episode,) = evaluate_agent(FirstMaskedAction(), NAV, config, [0], options)
     assert episode["invalid_actions"] == episode["length"] == 20

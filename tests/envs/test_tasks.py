@@ -1,0 +1,80 @@
+"""The task table: the registered envs' defaults are their tasks' settings, compare runs the
+same settings, drawn episodes start in the task's window; one rollout prices an episode."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from chronoenv.compare.tasks import TASKS
+from chronoenv.envs import ENV_IDS
+from chronoenv.envs.rollout import rollout
+from chronoenv.envs.tasks import ENV_TASKS, NAV
+from chronoenv.timegrid import DAY, HOUR, seconds_of_week
+
+SMALL = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_registered_defaults_are_the_task_settings_compare_runs(env_id):
+    env = gym.make(env_id, config=SMALL)
+    task = ENV_TASKS[env_id]
+    assert env.unwrapped.task is task
+    assert {key: env.unwrapped.config[key] for key in task.settings} == dict(task.settings)
+    compare = TASKS[task.name]
+    options = compare.options()
+    assert {key: options[key] for key in task.settings} == dict(task.settings)
+    assert compare.cost_unit == task.cost_unit
+
+
+def working_hours(times) -> np.ndarray:
+    week = seconds_of_week(times)
+    hour = (week % DAY) / HOUR
+    return (week < 5 * DAY) & (hour >= 8) & (hour < 18)
+
+
+@pytest.mark.parametrize("env_id", ["chronoenv/TopoNav-v0", "chronoenv/PersonSearch-v0"])
+def test_drawn_episodes_start_on_weekdays_in_working_hours(env_id):
+    env = gym.make(env_id, config=SMALL)
+    starts = [env.reset(seed=seed)[1]["sim_time"] for seed in range(40)]
+    assert working_hours(starts).all()
+    anytime = gym.make(env_id, config={**SMALL, "start_hours": None, "start_days": "all"})
+    starts = [anytime.reset(seed=seed)[1]["sim_time"] for seed in range(40)]
+    assert not working_hours(starts).all()
+
+
+def test_shifts_fall_on_the_start_days():
+    env = gym.make("chronoenv/InfoTerminal-v0", config=SMALL)
+    days = seconds_of_week(env.unwrapped.shift_starts) // DAY
+    assert set(days.tolist()) == {0, 1, 2, 3, 4}
+    every = gym.make("chronoenv/InfoTerminal-v0", config={**SMALL, "start_days": "all"})
+    assert set((seconds_of_week(every.unwrapped.shift_starts) // DAY).tolist()) == set(range(7))
+    with pytest.raises(ValueError, match="start_days"):
+        gym.make("chronoenv/InfoTerminal-v0", config={**SMALL, "start_days": "sundays"})
+
+
+class Waiter:
+    """Always takes the wait action (TopoNav's last)."""
+
+    def act(self, obs, info) -> int:
+        return len(info["action_mask"]) - 1
+
+
+def test_a_rollout_that_only_waits_costs_the_budget():
+    config = {**SMALL, "time_budget": 600.0, "wait_seconds": 60.0}
+    env = gym.make(NAV.env_id, config=config)
+    calls = []
+    episode = rollout(env, Waiter(), seed=3, on_step=calls.append)
+    assert (episode.length, episode.invalid_actions, episode.success) == (10, 0, False)
+    assert episode.elapsed == pytest.approx(600.0)
+    assert episode.episode_return == pytest.approx(-10.0)  # minus minutes
+    assert episode.cost == 600.0
+    assert len(calls) == 11 and calls[0] is env
+    record = episode.as_dict()
+    assert record["return"] == episode.episode_return and "info" not in record
+
+
+def test_a_rollout_needs_a_chronoenv_env():
+    with pytest.raises(TypeError, match="chronoenv env"):
+        rollout(gym.make("CartPole-v1"), Waiter())
