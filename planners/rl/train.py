@@ -10,7 +10,9 @@ TensorBoard logs; the worlds and forecasts are built once per process and shared
 from __future__ import annotations
 
 import inspect
+import io
 import os
+import zipfile
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -19,16 +21,21 @@ from typing import Any
 
 import numpy as np
 
+from chronoenv.atomic import atomic_path, write_text
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
 from planners.rl.agent import RLAgent
-from planners.rl.algorithms import POLICY, algorithm_class, check_action_space
+from planners.rl.algorithms import DQN, POLICY, algorithm_class, check_action_space
 from planners.rl.record import TrainingRecord, model_file, read_record, sidecar_file
 
 # Small policy networks train about 4x faster on one torch thread than on two threads that
 # compete with the env for the cores (measured on 2 cores with PPO on PersonSearch).
 DEFAULT_TORCH_THREADS = 1
 _SET_BY_TRAINING = ("policy", "env", "seed", "device", "tensorboard_log")
+# The member of SB3's archive that holds the policy's state dict, and the most it may
+# inflate to (a policy of MultiInputPolicy's size is well under 1 MB).
+POLICY_MEMBER = "policy.pth"
+POLICY_BYTES_MAX = 256 * 2**20
 
 
 def training_config(env_id: str, env_config: Mapping | None = None, predictor="fremen") -> dict:
@@ -143,22 +150,24 @@ def train_agent(
     return model
 
 
-def save_agent(model, path: str | os.PathLike, record: TrainingRecord) -> tuple[Path, Path]:
+def save_agent(model: Any, path: str | os.PathLike, record: TrainingRecord) -> tuple[Path, Path]:
     """Save `model` as `<path>.zip` (SB3's format) and `record` as its JSON sidecar
-    `<path>.json`; the two paths. Parent folders are created.
+    `<path>.json`; the two paths. Parent folders are created; each file is written
+    atomically (an interrupted save leaves the previous agent whole).
 
     ValueError, before anything is written, when `record` cannot be JSON (a World object or
     an estimator in it) or names another algorithm than `model`'s.
     """
     text = record.to_json()
-    if type(model) is not algorithm_class(record.algo):
+    kind: type = type(model)
+    if kind is not algorithm_class(record.algo):
         raise ValueError(
             f"record.algo is {record.algo!r} but the model is a {type(model).__name__}"
         )
     archive, sidecar = model_file(path), sidecar_file(path)
-    archive.parent.mkdir(parents=True, exist_ok=True)
-    model.save(archive)
-    sidecar.write_text(text + "\n", encoding="utf-8")
+    with atomic_path(archive) as temporary:
+        model.save(temporary)
+    write_text(sidecar, text + "\n")
     return archive, sidecar
 
 
@@ -174,14 +183,94 @@ class LoadedAgent:
 def load_agent(path: str | os.PathLike, deterministic: bool = True) -> LoadedAgent:
     """The agent saved at `path` (`<path>.zip` and `<path>.json`, with or without ".zip").
 
-    FileNotFoundError when either file is missing; ValueError for a broken sidecar.
+    Nothing in the archive is unpickled: SB3's own `load` would unpickle (cloudpickle) the
+    entries of its "data" member, so a crafted file could run code. Here the model is
+    rebuilt from the JSON sidecar (algorithm, its arguments, the env and so its spaces) and
+    only the policy's weights are read from the archive, with
+    `torch.load(weights_only=True)`, which accepts tensors and plain containers only.
+
+    FileNotFoundError when either file is missing; ValueError for a broken sidecar, or an
+    archive that is not a zip, has no (or an oversized) "policy.pth", holds anything but
+    tensors there, or weights that do not fit the policy the record describes.
     """
     record = read_record(path)
     archive = model_file(path)
     if not archive.is_file():
         raise FileNotFoundError(f"no saved model {archive} beside its record {sidecar_file(path)}")
-    model = algorithm_class(record.algo).load(archive, device="cpu")
+    weights = policy_weights(archive)
+    model = _untrained_model(record)
+    try:
+        model.policy.load_state_dict(weights, strict=True)
+    except (RuntimeError, TypeError, ValueError) as err:
+        raise ValueError(
+            f"{archive}: its policy weights do not fit the {record.algo} policy of "
+            f"{sidecar_file(path)}: {str(err).splitlines()[0]}"
+        ) from err
     return LoadedAgent(RLAgent(model, deterministic=deterministic), record)
+
+
+def policy_weights(archive: str | os.PathLike) -> dict:
+    """The policy's state dict in the SB3 archive `archive` (its "policy.pth" member), read
+    with `torch.load(weights_only=True)`; the other members are not read.
+
+    ValueError naming the archive when it is not a zip, lacks the member, the member is
+    larger than POLICY_BYTES_MAX (uncompressed, so a zip bomb is refused before it is
+    inflated), or it holds anything but a dict of tensors.
+    """
+    import torch
+
+    try:
+        with zipfile.ZipFile(archive) as members:
+            try:
+                info = members.getinfo(POLICY_MEMBER)
+            except KeyError:
+                raise ValueError(f"{archive}: no {POLICY_MEMBER!r} in the archive") from None
+            if info.file_size > POLICY_BYTES_MAX:
+                raise ValueError(
+                    f"{archive}: {POLICY_MEMBER} is {info.file_size} bytes uncompressed, over "
+                    f"the cap of {POLICY_BYTES_MAX}"
+                )
+            with members.open(info) as member:
+                data = member.read(POLICY_BYTES_MAX + 1)
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError) as err:
+        raise ValueError(f"{archive}: not a readable agent archive (zip): {err}") from err
+    if len(data) > POLICY_BYTES_MAX:  # the header lied about the size
+        raise ValueError(f"{archive}: {POLICY_MEMBER} is over the cap of {POLICY_BYTES_MAX}")
+    try:
+        weights = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises UnpicklingError, RuntimeError, EOFError, ...
+        raise ValueError(
+            f"{archive}: {POLICY_MEMBER} is not a file of weights (tensors only): "
+            f"{str(err).splitlines()[0] if str(err) else type(err).__name__}"
+        ) from err
+    if not isinstance(weights, Mapping) or not all(
+        isinstance(key, str) and isinstance(value, torch.Tensor) for key, value in weights.items()
+    ):
+        raise ValueError(f"{archive}: {POLICY_MEMBER} is not a state dict of named tensors")
+    return dict(weights)
+
+
+def _untrained_model(record: TrainingRecord):
+    """A fresh model of the record's algorithm, arguments and env spaces (the weights are
+    loaded into it). DQN's replay buffer, not saved and not needed to act, gets one slot
+    instead of its training size; its exploration rate is the one its training ended with."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    if record.env_id not in ENV_IDS:  # gym.make would import the module a "mod:Env" id names
+        raise ValueError(f"unknown env id {record.env_id!r}; the chronoenv envs: {list(ENV_IDS)}")
+    cls = algorithm_class(record.algo)
+    kwargs = dict(record.algo_kwargs)
+    if record.algo == DQN:
+        kwargs["buffer_size"] = 1
+    env = DummyVecEnv([lambda: gym.make(record.env_id, config=record.env_config)])
+    try:
+        model = cls(POLICY, env, seed=record.seed, device="cpu", **_algo_kwargs(cls, kwargs))
+    finally:
+        env.close()
+    if record.algo == DQN:
+        model.exploration_rate = model.exploration_schedule(0.0)
+    return model
 
 
 @contextmanager
