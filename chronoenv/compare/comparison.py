@@ -24,7 +24,7 @@ from .frames import render_episode
 from .metrics import TaskSummary, summarise
 from .report import plot_costs, plot_error_vs_cost, write_csv, write_markdown
 from .specs import STATIC_LABEL, TrialSpec, WorldSpec, model_label
-from .store import FORECASTS_DIR, ForecastStore
+from .store import FORECASTS_DIR, ForecastStore, data_fingerprint
 from .sweep import SweepResult, run_sweep
 from .tasks import TASK_NAMES, task_named
 from .trial import forecast_key
@@ -189,7 +189,7 @@ def _render_episodes(
                 render_episode(
                     spec,
                     out / f"episode_{summary.task}.png",
-                    None if key is None else store.load(key),
+                    None if key is None else store.load(key, data_fingerprint(spec.world)),
                     index=index,
                     context=context,
                 )

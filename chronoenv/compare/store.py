@@ -1,8 +1,14 @@
 """A sweep's files: `trials.jsonl` (one record per finished trial, appended and flushed as it
-finishes) and the model forecasts (`forecasts/<hash>.npz`), so that a re-run resumes.
+finishes), the model forecasts (`forecasts/<hash>.npz`, each written atomically), and the
+lock that keeps a second run out of an output folder in use.
 
-An interrupted run can leave a truncated last line: `TrialLog.repair` cuts it off before the
-next append, and `TrialLog.records` skips (and counts) any line that is not a JSON object.
+Records and forecasts carry the fingerprint of the data they were computed from
+(`data_fingerprint`: the files' paths, sizes and modification times), so that a run on other
+data into the same folder recomputes them instead of serving the old ones.
+
+An interrupted run can leave a truncated last line: `TrialLog.repair` cuts it off, with a
+warning, before the next append, and `TrialLog.records` skips (and counts) any line that is
+not a JSON object.
 """
 
 from __future__ import annotations
@@ -10,36 +16,91 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Iterable
+import socket
+import warnings
+import zipfile
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from chronoenv.atomic import atomic_path
+from chronoenv.data import data_dir
+from chronoenv.data._files import fingerprint
+from chronoenv.envs.base import SYNTHETIC
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeGrid
 
+from .specs import WorldSpec
+
 TRIALS_FILE = "trials.jsonl"
 FORECASTS_DIR = "forecasts"
+LOCK_FILE = ".lock"
 
-__all__ = ["FORECASTS_DIR", "TRIALS_FILE", "ForecastStore", "TrialLog"]
+__all__ = [
+    "FORECASTS_DIR",
+    "LOCK_FILE",
+    "TRIALS_FILE",
+    "ForecastStore",
+    "OutputInUseError",
+    "TrialLog",
+    "TruncatedLineWarning",
+    "data_fingerprint",
+    "output_lock",
+]
+
+
+class TruncatedLineWarning(UserWarning):
+    """An append-only log ended in a cut line (an interrupted write), which was dropped."""
+
+
+class OutputInUseError(ValueError):
+    """Another live process holds the lock of an output folder."""
+
+
+def data_fingerprint(world: WorldSpec) -> str:
+    """The fingerprint of the files a world is built from: "" for a generated world (no
+    data), else that of its datasets root (`chronoenv.data.data_dir(world.data_dir)`)."""
+    if world.name == SYNTHETIC:
+        return ""
+    return fingerprint(data_dir(world.data_dir))
 
 
 class TrialLog:
-    """The append-only JSON-lines file of trial records at `path`."""
+    """The append-only JSON-lines file of trial records at `path`.
+
+    `wanted` arguments map trial keys to the data fingerprint their records must carry
+    (their "data" entry; a record without one carries ""): a record of other data is ignored.
+    """
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.skipped_lines = 0
 
     def repair(self) -> bool:
-        """Cut a partial last line (no final newline) off the file; True if one was cut."""
+        """Drop a cut last line (one without its final newline that is not a whole JSON
+        object) with a TruncatedLineWarning; True if one was dropped. A whole last record
+        that only lacks its newline gets it."""
         if not self.path.exists() or self.path.stat().st_size == 0:
             return False
         data = self.path.read_bytes()
         if data.endswith(b"\n"):
             return False
+        start = data.rfind(b"\n") + 1
+        if _record(data[start:]) is not None:
+            with self.path.open("ab") as file:
+                file.write(b"\n")
+            return False
         with self.path.open("r+b") as file:
-            file.truncate(data.rfind(b"\n") + 1)
+            file.truncate(start)
+        line = data.count(b"\n") + 1
+        warnings.warn(
+            f"{self.path}:{line}: dropped a cut last line ({len(data) - start} bytes, an "
+            "interrupted write)",
+            TruncatedLineWarning,
+            stacklevel=2,
+        )
         return True
 
     def records(self) -> list[dict]:
@@ -49,33 +110,32 @@ class TrialLog:
         if not self.path.exists():
             return []
         records = []
-        with self.path.open(encoding="utf-8") as file:
+        with self.path.open("rb") as file:
             for line in file:
                 if not line.strip():
                     continue
-                try:
-                    record = json.loads(line)
-                except json.JSONDecodeError:
+                record = _record(line)
+                if record is None:
                     self.skipped_lines += 1
-                    continue
-                if isinstance(record, dict) and "key" in record:
-                    records.append(record)
                 else:
-                    self.skipped_lines += 1
+                    records.append(record)
         return records
 
-    def latest(self, keys: Iterable[str] | None = None) -> dict[str, dict]:
-        """The last record of each trial key (of `keys` only, if given)."""
-        wanted = None if keys is None else set(keys)
+    def latest(self, wanted: Mapping[str, str] | Iterable[str] | None = None) -> dict[str, dict]:
+        """The last record of each trial key (of `wanted` only, if given: its keys, and when
+        it is a mapping, only records of the data fingerprint it gives the key)."""
+        if wanted is not None and not isinstance(wanted, Mapping):
+            wanted = dict.fromkeys(wanted)
         latest = {}
         for record in self.records():
-            if wanted is None or record["key"] in wanted:
-                latest[record["key"]] = record
+            key = record["key"]
+            if wanted is None or (key in wanted and wanted[key] in (None, record.get("data", ""))):
+                latest[key] = record
         return latest
 
-    def finished(self) -> set[str]:
+    def finished(self, wanted: Mapping[str, str] | Iterable[str] | None = None) -> set[str]:
         """Keys of the trials whose last record succeeded (a failed one runs again)."""
-        return {key for key, r in self.latest().items() if r.get("status") == "ok"}
+        return {key for key, r in self.latest(wanted).items() if r.get("status") == "ok"}
 
     def append(self, record: dict) -> None:
         """Write one record as a line, flushed and synced to disk."""
@@ -87,52 +147,107 @@ class TrialLog:
             os.fsync(file.fileno())
 
 
+def _record(line: bytes) -> dict | None:
+    """The trial record a line holds (a JSON object with a "key"), else None."""
+    try:
+        record = json.loads(line)
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return None
+    return record if isinstance(record, dict) and "key" in record else None
+
+
 class ForecastStore:
-    """Model forecasts saved as npz under `folder`, one file per forecast key."""
+    """Model forecasts saved as npz under `folder`, one file per (forecast key, data
+    fingerprint)."""
 
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
 
-    def path(self, key: str) -> Path:
-        digest = hashlib.sha256(key.encode()).hexdigest()[:24]
+    def path(self, key: str, data: str = "") -> Path:
+        digest = hashlib.sha256(f"{key}\0{data}".encode()).hexdigest()[:24]
         return self.folder / f"{digest}.npz"
 
-    def load(self, key: str) -> Forecast | None:
-        """The saved forecast of `key`, or None if there is none (or it is unreadable)."""
-        path = self.path(key)
+    def load(self, key: str, data: str = "") -> Forecast | None:
+        """The saved forecast of `key` computed from data `data`, or None if there is none
+        (or it is unreadable: it is then computed again)."""
+        path = self.path(key, data)
         if not path.exists():
             return None
         try:
-            with np.load(path, allow_pickle=False) as data:
-                if str(data["key"]) != key:
+            with np.load(path, allow_pickle=False) as saved:
+                if str(saved["key"]) != key or str(saved["data"]) != data:
                     return None
-                start, step, count = data["grid"]
-                people = data["people"] if bool(data["has_people"]) else None
+                start, step, count = saved["grid"]
+                people = saved["people"] if bool(saved["has_people"]) else None
                 return Forecast(
                     TimeGrid(float(start), float(step), int(count)),
-                    data["success"],
-                    data["duration"],
+                    saved["success"],
+                    saved["duration"],
                     people,
-                    str(data["model"]),
+                    str(saved["model"]),
                 )
-        except (OSError, ValueError, KeyError):
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
             return None
 
-    def save(self, key: str, forecast: Forecast) -> Path:
+    def save(self, key: str, forecast: Forecast, data: str = "") -> Path:
         """Write the forecast atomically (a temporary file renamed into place)."""
-        self.folder.mkdir(parents=True, exist_ok=True)
-        path = self.path(key)
-        temporary = path.with_suffix(f".{os.getpid()}.tmp.npz")
         grid = forecast.grid
-        np.savez(
-            temporary,
-            key=np.array(key),
-            grid=np.array([grid.start, grid.step, grid.count], dtype=np.float64),
-            success=forecast.success,
-            duration=forecast.duration,
-            has_people=np.array(forecast.people is not None),
-            people=forecast.people if forecast.people is not None else np.zeros((0, grid.count)),
-            model=np.array(forecast.model),
-        )
-        os.replace(temporary, path)
+        path = self.path(key, data)
+        with atomic_path(path) as temporary:
+            np.savez(
+                temporary,
+                key=np.array(key),
+                data=np.array(data),
+                grid=np.array([grid.start, grid.step, grid.count], dtype=np.float64),
+                success=forecast.success,
+                duration=forecast.duration,
+                has_people=np.array(forecast.people is not None),
+                people=forecast.people
+                if forecast.people is not None
+                else np.zeros((0, grid.count)),
+                model=np.array(forecast.model),
+            )
         return path
+
+
+@contextmanager
+def output_lock(folder: str | Path) -> Iterator[Path]:
+    """Hold the lock of the output folder `folder` (created if need be) inside the block.
+
+    The lock is an advisory `flock` on `<folder>/.lock`, which names its holder (pid and
+    host): the kernel releases it when the holder dies, so a lock left by a killed run is
+    taken over. OutputInUseError naming the holder when a live process holds it;
+    ValueError when `folder` is not a folder one can write in.
+    """
+    import fcntl
+
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        handle = open(folder / LOCK_FILE, "a+", encoding="utf-8")  # noqa: SIM115
+    except FileExistsError:
+        raise ValueError(f"--out {folder} exists and is not a directory") from None
+    except NotADirectoryError:
+        raise ValueError(f"--out {folder}: a parent of it is a file, not a directory") from None
+    except PermissionError as err:
+        raise ValueError(f"--out {folder} is not writable: {err.strerror}") from None
+    with handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise OutputInUseError(
+                f"--out {folder} is in use by {holder} (lock {folder / LOCK_FILE}); wait for "
+                "it to finish or choose another --out"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
+        handle.flush()
+        try:
+            yield folder
+        finally:
+            handle.seek(0)
+            handle.truncate()
+            fcntl.flock(handle, fcntl.LOCK_UN)

@@ -7,7 +7,8 @@ A sweep runs in two stages on the same backend:
    appended to OUT/trials.jsonl and flushed as soon as it arrives.
 
 Re-running with the same OUT skips the trials whose last record succeeded and the forecasts
-already saved, so an interrupt loses at most the jobs in flight. A trial that raises (or
+already saved, both of the same input data (`store.data_fingerprint`), so an interrupt loses
+at most the jobs in flight and a run on other data computes its own. A trial that raises (or
 whose forecast fails) is recorded with its error and runs again on the next sweep; the
 others go on.
 
@@ -30,7 +31,7 @@ from tqdm import tqdm
 from chronoenv.forecast import Forecast
 
 from .specs import TrialSpec
-from .store import FORECASTS_DIR, TRIALS_FILE, ForecastStore, TrialLog
+from .store import FORECASTS_DIR, TRIALS_FILE, ForecastStore, TrialLog, data_fingerprint
 from .trial import Trial, build_forecast_for, execute, failure, forecast_key, run_trial
 
 BACKENDS = ("loky", "dask", "ray")
@@ -109,46 +110,52 @@ def run_sweep(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     trials = TrialLog(out / TRIALS_FILE)
-    if trials.repair():
-        log(f"{trials.path}: cut off a truncated last line (an interrupted run)")
+    trials.repair()
     unique = list({spec.key: spec for spec in specs}.values())
-    finished = trials.finished()
+    roots = {(s.world.name, s.world.data_dir): s.world for s in unique}  # a fingerprint per root
+    fingerprints = {root: data_fingerprint(world) for root, world in roots.items()}
+    data = {s.key: fingerprints[s.world.name, s.world.data_dir] for s in unique}
+    finished = trials.finished(data)
     todo = [spec for spec in unique if spec.key not in finished]
     if len(unique) > len(todo):
         log(f"resuming: {len(unique) - len(todo)} of {len(unique)} trials already in {trials.path}")
     store = ForecastStore(out / FORECASTS_DIR)
     forecasts, failures, fitted = {}, {}, 0
-    needed = {forecast_key(spec): spec for spec in todo if forecast_key(spec) is not None}
-    for key in needed:
-        saved = store.load(key)
+    needed = {
+        (key, data[spec.key]): spec for spec in todo if (key := forecast_key(spec)) is not None
+    }
+    for key, fingerprint in needed:
+        saved = store.load(key, fingerprint)
         if saved is not None:
-            forecasts[key] = saved
-    missing = [(key, spec) for key, spec in needed.items() if key not in forecasts]
+            forecasts[key, fingerprint] = saved
+    missing = [(entry, spec) for entry, spec in needed.items() if entry not in forecasts]
     with backend_context(backend, scheduler):
         if missing:
             jobs = _parallel_map(_fit, missing, n_jobs)
             bar = tqdm(jobs, total=len(missing), desc="forecasts", unit="fit", disable=not progress)
-            for key, result in bar:
+            for entry, result in bar:
                 if isinstance(result, Forecast):
-                    store.save(key, result)
-                    forecasts[key] = result
+                    store.save(entry[0], result, entry[1])
+                    forecasts[entry] = result
                     fitted += 1
                 else:
-                    failures[key] = result
+                    failures[entry] = result
         runnable = []
         for spec in todo:
-            key = forecast_key(spec)
-            if key in failures:
-                trials.append(failure(spec, failures[key], stage="forecast"))
+            entry = (forecast_key(spec), data[spec.key])
+            if entry in failures:
+                trials.append(
+                    {**failure(spec, failures[entry], stage="forecast"), "data": entry[1]}
+                )
             else:
-                runnable.append((spec, forecasts.get(key)))
+                runnable.append((spec, forecasts.get(entry)))
         if runnable:
             jobs = _parallel_map(execute, [(trial, *job) for job in runnable], n_jobs)
             bar = tqdm(jobs, total=len(runnable), desc="trials", unit="trial", disable=not progress)
             for record in bar:
-                trials.append(_serialisable(record))
+                trials.append({**_serialisable(record), "data": data[record["key"]]})
                 bar.set_postfix_str(f"{record['spec']['task']} {record['status']}")
-    latest = trials.latest(spec.key for spec in unique)
+    latest = trials.latest(data)
     records = [latest[spec.key] for spec in unique if spec.key in latest]
     return SweepResult(records, len(todo), fitted, trials.skipped_lines)
 
@@ -170,12 +177,13 @@ def _parallel_map(function: Callable, arguments: Sequence[tuple], n_jobs: int) -
         yield from parallel(delayed(function)(*args) for args in arguments[first : first + chunk])
 
 
-def _fit(key: str, spec: TrialSpec) -> tuple[str, Forecast | Exception]:
-    """The forecast of `key`, or the exception that building it raised."""
+def _fit(entry: tuple[str, str], spec: TrialSpec) -> tuple[tuple[str, str], Forecast | Exception]:
+    """The forecast of `entry` (forecast key, data fingerprint), or the exception that
+    building it raised."""
     try:
-        return key, build_forecast_for(spec)
+        return entry, build_forecast_for(spec)
     except Exception as error:  # a failed fit fails its trials, not the sweep
-        return key, error
+        return entry, error
 
 
 def _serialisable(record: dict) -> dict:

@@ -1,7 +1,9 @@
-"""Finding recorded files: a directory that must exist, files numbered by an integer."""
+"""Finding recorded files: a directory that must exist, files numbered by an integer, and a
+fingerprint of a directory's files."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 from pathlib import Path
@@ -39,3 +41,19 @@ def numbered_files(directory: Path, prefix: str, suffix: str) -> dict[int, Path]
             raise DataFormatError(path, f"has the same number {index} as {found[index].name}")
         found[index] = path
     return dict(sorted(found.items()))
+
+
+def fingerprint(directory: PathLike) -> str:
+    """A digest of what the files under `directory` are: every file's path (relative to it),
+    size and modification time, so that a file added, removed, replaced or edited changes it.
+
+    Cheap (one stat per file, nothing is read); DataNotFoundError if `directory` is not a
+    directory.
+    """
+    root = require_dir(directory, "data")
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.is_file()):
+        status = path.stat()
+        digest.update(f"{path.relative_to(root).as_posix()}\0{status.st_size}\0".encode())
+        digest.update(f"{status.st_mtime_ns}\n".encode())
+    return digest.hexdigest()[:16]

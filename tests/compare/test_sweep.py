@@ -7,7 +7,7 @@ import json
 import pytest
 
 from chronoenv.compare.specs import TrialSpec, WorldSpec
-from chronoenv.compare.store import TRIALS_FILE
+from chronoenv.compare.store import TRIALS_FILE, TruncatedLineWarning, data_fingerprint
 from chronoenv.compare.sweep import backend_context, run_sweep
 from chronoenv.compare.tasks import TASKS
 from chronoenv.compare.trial import run_trial
@@ -59,7 +59,8 @@ def test_an_interrupted_run_resumes_from_a_partial_file(tmp_path):
     lines = path.read_text().splitlines(keepends=True)
     finished = [json.loads(line)["key"] for line in lines[:3]]
     path.write_text("".join(lines[:3]) + lines[3][: len(lines[3]) // 2])  # killed mid-write
-    result = sweep(tmp_path)
+    with pytest.warns(TruncatedLineWarning, match="dropped a cut last line"):
+        result = sweep(tmp_path)
     assert len(CALLS) == 3 and not set(CALLS) & set(finished)
     assert [r["key"] for r in result.records] == [s.key for s in specs()]
     assert all(r["status"] == "ok" for r in result.records)
@@ -91,6 +92,26 @@ def test_a_failing_forecast_fails_its_trials_only(tmp_path):
     assert ok["status"] == "ok" and len(CALLS) == 1
     assert bad["status"] == "error" and bad["error"]["stage"] == "forecast"
     assert "bins" in bad["error"]["message"]
+
+
+def stub_trial(spec, forecast):
+    """A trial that reads no world: what is run, not what it gives, is under test."""
+    CALLS.append(spec.key)
+    return {"key": spec.key, "spec": spec.as_dict(), "status": "ok"}
+
+
+def test_a_run_on_other_data_into_the_same_out_runs_its_own_trials(tmp_path):
+    root = tmp_path / "data"
+    root.mkdir()
+    (root / "edges.data").write_text("0 1 1\n")
+    wanted = [TrialSpec(WorldSpec("witham", {}, str(root)), "nav", {"name": "none"}, "x", 0, 1)]
+    out = tmp_path / "out"
+    assert sweep(out, stub_trial, wanted).ran == 1 and len(CALLS) == 1
+    assert sweep(out, stub_trial, wanted).ran == 0 and CALLS == []
+    (root / "edges.data").write_text("0 1 1\n5 1 0\n")  # the data changed
+    again = sweep(out, stub_trial, wanted)
+    assert again.ran == 1 and len(CALLS) == 1
+    assert [r["data"] for r in again.records] == [data_fingerprint(wanted[0].world)]
 
 
 def test_unknown_backends_and_misplaced_schedulers_are_named():
