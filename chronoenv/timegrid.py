@@ -16,8 +16,20 @@ from predictors.spectrum import DAY, WEEK
 # time, so that their minute 0 falls at the start of a week.
 MONDAY_ORIGIN = 1704067200.0
 HOUR = 3600
+# The most bins a grid may have (2**24: 32 years of minutes, 134 MB per float64 row), so
+# that a step typed in the wrong unit is refused instead of allocating terabytes.
+MAX_BINS = 2**24
 
-__all__ = ["DAY", "HOUR", "MONDAY_ORIGIN", "WEEK", "TimeGrid", "hour_of_week", "seconds_of_week"]
+__all__ = [
+    "DAY",
+    "HOUR",
+    "MAX_BINS",
+    "MONDAY_ORIGIN",
+    "WEEK",
+    "TimeGrid",
+    "hour_of_week",
+    "seconds_of_week",
+]
 
 
 def seconds_of_week(times) -> np.ndarray:
@@ -41,7 +53,7 @@ class TimeGrid:
     step : float
         Bin width in seconds, positive.
     count : int
-        Number of bins, at least 1.
+        Number of bins, at least 1 and at most MAX_BINS.
     """
 
     start: float
@@ -57,6 +69,8 @@ class TimeGrid:
             raise ValueError(f"count must be an integer, got {self.count!r}")
         if self.count < 1:
             raise ValueError(f"count must be at least 1, got {self.count}")
+        if self.count > MAX_BINS:
+            raise ValueError(_too_many(self.count, self.step))
         object.__setattr__(self, "start", float(self.start))
         object.__setattr__(self, "step", float(self.step))
         object.__setattr__(self, "count", int(self.count))
@@ -65,13 +79,17 @@ class TimeGrid:
     def covering(cls, start: float, end: float, step: float) -> TimeGrid:
         """The grid of `step`-second bins from `start` whose last bin contains `end` - epsilon.
 
-        The grid ends at or after `end` (by less than one step).
+        The grid ends at or after `end` (by less than one step). ValueError, before anything
+        is allocated, when it would have more than MAX_BINS bins.
         """
         if not (math.isfinite(start) and math.isfinite(end)) or end <= start:
             raise ValueError(f"end must be a finite time after start, got [{start!r}, {end!r})")
         if not (math.isfinite(step) and step > 0):
             raise ValueError(f"step must be a positive number of seconds, got {step!r}")
-        return cls(start, step, max(1, math.ceil((end - start) / step - 1e-9)))
+        bins = (end - start) / step - 1e-9
+        if not bins <= MAX_BINS:  # also catches an overflow to inf
+            raise ValueError(_too_many(bins, step))
+        return cls(start, step, max(1, math.ceil(bins)))
 
     @property
     def end(self) -> float:
@@ -119,3 +137,10 @@ class TimeGrid:
 
     def _outside_message(self, t: float) -> str:
         return f"time {t!r} lies outside the grid [{self.start!r}, {self.end!r})"
+
+
+def _too_many(bins: float, step: float) -> str:
+    return (
+        f"a grid of {bins:.4g} bins of {step:g} s is over the cap of {MAX_BINS} bins; use a "
+        "larger step"
+    )

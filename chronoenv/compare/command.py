@@ -10,6 +10,12 @@ alone means the recorded Witham Wharf world. `--quick` is a small but meaningful
 (`QUICK`): no HyT-KM (whose fits take minutes per forecast), fewer seeds and episodes,
 measured to finish in a few minutes on 2 cores; options given explicitly win over it.
 
+Exit status: 0 when every requested trial succeeded; 1 when some failed (one line per kind
+of failure on stderr: stage, error, message, how many trials); 2 when the run could not start
+or stopped (a bad option, an --out in use by another run or not writable, a full disk, an
+unreachable scheduler), with a one-line reason. The output folder is locked while a run
+uses it.
+
 This module imports the comparison machinery only when the command runs, so that building
 the `chronoenv` parser stays fast.
 """
@@ -17,14 +23,18 @@ the `chronoenv` parser stays fast.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 SYNTHETIC = "synthetic"
 TASKS = "nav,terminal,search,schedule"
 BACKENDS = ("loky", "dask", "ray")
-FULL = {"models": "mean,hist,fremen,hyt-em,hyt-km", "seeds": 5, "episodes": 20}
-QUICK = {"models": "mean,hist,fremen,hyt-em", "seeds": 3, "episodes": 20}
+FULL: dict[str, Any] = {"models": "mean,hist,fremen,hyt-em,hyt-km", "seeds": 5, "episodes": 20}
+QUICK: dict[str, Any] = {"models": "mean,hist,fremen,hyt-em", "seeds": 3, "episodes": 20}
 
 __all__ = ["FULL", "QUICK", "add_compare_arguments", "comparison_from_args", "run_compare"]
 
@@ -63,13 +73,33 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _hours(text: str) -> list[float]:
+    """START-END as [start, end] with 0 <= start < end <= 24 (a window within one day)."""
     start, sep, end = text.partition("-")
     try:
         if not sep:
             raise ValueError
-        return [float(start), float(end)]
+        hours = [float(start), float(end)]
     except ValueError:
         raise ValueError(f"--hours must be START-END in hours, e.g. 8-18; got {text!r}") from None
+    if not 0 <= hours[0] < hours[1] <= 24:
+        raise ValueError(
+            f"--hours must be START-END with 0 <= START < END <= 24 (a window within a day), "
+            f"got {text!r}"
+        )
+    return hours
+
+
+def _check_counts(args: argparse.Namespace) -> None:
+    """ValueError naming the option when a count or the forecast step cannot run."""
+    for option, value in (("--seeds", args.seeds), ("--episodes", args.episodes)):
+        if value is not None and value < 1:
+            raise ValueError(f"{option} must be at least 1, got {value}")
+    if args.jobs == 0:
+        raise ValueError("--jobs must be a number of jobs >= 1 or negative (-1: every core)")
+    if not (math.isfinite(args.forecast_step) and args.forecast_step > 0):
+        raise ValueError(
+            f"--forecast-step must be a positive number of seconds, got {args.forecast_step}"
+        )
 
 
 def comparison_from_args(args: argparse.Namespace):
@@ -79,6 +109,7 @@ def comparison_from_args(args: argparse.Namespace):
     from .comparison import Comparison
     from .specs import WorldSpec, parse_model
 
+    _check_counts(args)
     preset = QUICK if args.quick else FULL
     name = args.world or ("witham" if args.data is not None else SYNTHETIC)
     root = None if name == SYNTHETIC else str(data_dir(args.data).resolve())
@@ -102,25 +133,60 @@ def comparison_from_args(args: argparse.Namespace):
 
 
 def run_compare(args: argparse.Namespace) -> int:
-    """Run `chronoenv compare`; prints each task's table and the summary's path."""
+    """Run `chronoenv compare`; prints each task's table and the summary's path; the exit
+    status (see the module doc)."""
     from .comparison import run_comparison
+    from .forecasts import act_grid, world_of
     from .report import task_table
+    from .store import output_lock
 
     try:
         comparison = comparison_from_args(args)
-        result = run_comparison(
-            comparison,
-            args.out,
-            backend=args.backend,
-            n_jobs=args.jobs,
-            scheduler=args.scheduler,
-            progress=not args.no_progress,
-            render=not args.no_render,
-        )
-    except (ValueError, FileNotFoundError) as error:
-        print(f"chronoenv compare: error: {error}", file=sys.stderr)
+        # The forecast grid is sized before any trial runs: a step too fine for the world's
+        # span is refused here (TimeGrid's cap), not by every trial.
+        act_grid(world_of(comparison.world), comparison.forecast_step)
+        with output_lock(args.out):
+            result = run_comparison(
+                comparison,
+                args.out,
+                backend=args.backend,
+                n_jobs=args.jobs,
+                scheduler=args.scheduler,
+                progress=not args.no_progress,
+                render=not args.no_render,
+            )
+    except (ValueError, OSError) as error:  # FileNotFoundError and a full disk included
+        reason = _one_line(error) or type(error).__name__
+        print(f"chronoenv compare: error: {reason}", file=sys.stderr)
         return 2
     for summary in result.summaries:
         print(task_table(summary), end="\n\n")
     print(f"wrote {', '.join(str(p) for p in result.files)} ({result.seconds:.0f} s)")
-    return 0
+    failed = result.sweep.errors
+    for line in failure_lines(failed):
+        print(f"chronoenv compare: {line}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def failure_lines(records: Sequence[dict]) -> list[str]:
+    """One line per kind of failure (stage, error type, message) among the failed trial
+    records, most frequent first, saying how many trials it failed."""
+    kinds = Counter(
+        (
+            r["error"].get("stage", "trial"),
+            r["error"]["type"],
+            _one_line(r["error"]["message"]) or "(no message)",
+        )
+        for r in records
+        if r.get("status") != "ok"
+    )
+    return [
+        f"{count} trial(s) failed at the {stage} stage: {kind}: {message}"
+        for (stage, kind, message), count in kinds.most_common()
+    ]
+
+
+def _one_line(error: object) -> str:
+    """The first line of an error's message ("" for none)."""
+    text = str(error).strip()
+    return text.splitlines()[0] if text else ""

@@ -22,6 +22,10 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
+import socket
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
@@ -71,7 +75,11 @@ def backend_context(backend: str, scheduler: str | None = None) -> Iterator[None
             raise ValueError(
                 "backend 'dask' needs dask.distributed: pip install 'chronoenv[dask]'"
             ) from err
-        client = Client(scheduler) if scheduler else Client(processes=True)
+        try:
+            client = Client(scheduler) if scheduler else Client(processes=True)
+        except (OSError, TimeoutError) as err:  # distributed raises OSError on a timeout
+            where = f"the Dask scheduler {scheduler}" if scheduler else "a local Dask cluster"
+            raise ValueError(f"cannot reach {where}: {str(err).splitlines()[0]}") from err
         with client, parallel_config(backend="dask", wait_for_workers_timeout=60, client=client):
             yield
     else:
@@ -120,7 +128,9 @@ def run_sweep(
     if len(unique) > len(todo):
         log(f"resuming: {len(unique) - len(todo)} of {len(unique)} trials already in {trials.path}")
     store = ForecastStore(out / FORECASTS_DIR)
-    forecasts, failures, fitted = {}, {}, 0
+    forecasts: dict[tuple[str | None, str], Forecast] = {}
+    failures: dict[tuple[str | None, str], Exception] = {}
+    fitted = 0
     needed = {
         (key, data[spec.key]): spec for spec in todo if (key := forecast_key(spec)) is not None
     }
@@ -131,7 +141,7 @@ def run_sweep(
     missing = [(entry, spec) for entry, spec in needed.items() if entry not in forecasts]
     with backend_context(backend, scheduler):
         if missing:
-            jobs = _parallel_map(_fit, missing, n_jobs)
+            jobs = _parallel_map(_fit, missing, n_jobs, watch=scheduler is None)
             bar = tqdm(jobs, total=len(missing), desc="forecasts", unit="fit", disable=not progress)
             for entry, result in bar:
                 if isinstance(result, Forecast):
@@ -150,7 +160,9 @@ def run_sweep(
             else:
                 runnable.append((spec, forecasts.get(entry)))
         if runnable:
-            jobs = _parallel_map(execute, [(trial, *job) for job in runnable], n_jobs)
+            jobs = _parallel_map(
+                execute, [(trial, *job) for job in runnable], n_jobs, watch=scheduler is None
+            )
             bar = tqdm(jobs, total=len(runnable), desc="trials", unit="trial", disable=not progress)
             for record in bar:
                 trials.append({**_serialisable(record), "data": data[record["key"]]})
@@ -160,21 +172,70 @@ def run_sweep(
     return SweepResult(records, len(todo), fitted, trials.skipped_lines)
 
 
-def _parallel_map(function: Callable, arguments: Sequence[tuple], n_jobs: int) -> Iterator:
+def _parallel_map(
+    function: Callable, arguments: Sequence[tuple], n_jobs: int, watch: bool = True
+) -> Iterator:
     """`function(*args)` for each tuple of `arguments` on the active backend, each result as
-    soon as it is ready; on a backend without generators (ray), chunk by chunk."""
+    soon as it is ready; on a backend without generators (ray), chunk by chunk.
+
+    With `watch`, each worker process exits when this process dies (`_bound_to`): loky keeps
+    idle workers for minutes, and a killed run must not leave them behind. Workers of a
+    remote cluster (a given scheduler) are not this process's to end: pass watch=False.
+    """
+    owner = (socket.gethostname(), os.getpid()) if watch else None
+    jobs = [(function, owner, *args) for args in arguments]
     try:
         parallel = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
     except ValueError as error:
         if "return_as" not in str(error):
             raise
     else:
-        yield from parallel(delayed(function)(*args) for args in arguments)
+        yield from parallel(delayed(_bound_to)(*job) for job in jobs)
         return
     chunk = 2 * effective_n_jobs(n_jobs)
     parallel = Parallel(n_jobs=n_jobs)
-    for first in range(0, len(arguments), chunk):
-        yield from parallel(delayed(function)(*args) for args in arguments[first : first + chunk])
+    for first in range(0, len(jobs), chunk):
+        yield from parallel(delayed(_bound_to)(*job) for job in jobs[first : first + chunk])
+
+
+def _bound_to(function: Callable, owner: tuple[str, int] | None, *args):
+    """`function(*args)`, run in a process that first makes sure it ends when `owner` (host,
+    pid), the sweep's process, does."""
+    if owner is not None and owner[0] == socket.gethostname() and owner[1] != os.getpid():
+        _watch(owner[1])
+    return function(*args)
+
+
+_watched: set[int] = set()
+WATCH_INTERVAL_S = 0.5
+
+
+def _watch(pid: int) -> None:
+    """Start (once per process) a daemon thread that ends this process as soon as `pid` is
+    gone: a direct child sees its parent change, a grandchild (a Dask worker under its
+    nanny) sees `pid` disappear."""
+    if pid in _watched:
+        return
+    _watched.add(pid)
+    child = os.getppid() == pid
+
+    def alive() -> bool:
+        if child:
+            return os.getppid() == pid
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # a process of another user now has that pid
+            return False
+        return True
+
+    def watch() -> None:
+        while alive():
+            time.sleep(WATCH_INTERVAL_S)
+        os._exit(1)  # the sweep is gone: nobody will read this worker's results
+
+    threading.Thread(target=watch, name=f"exit-with-{pid}", daemon=True).start()
 
 
 def _fit(entry: tuple[str, str], spec: TrialSpec) -> tuple[tuple[str, str], Forecast | Exception]:

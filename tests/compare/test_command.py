@@ -66,3 +66,34 @@ def test_compare_writes_every_output(tmp_path, capsys):
 def test_bad_options_exit_with_a_named_error(tmp_path, capsys, argv, message):
     assert main(["compare", "--out", str(tmp_path), "--no-progress", *argv]) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--episodes", "0"], "--episodes must be at least 1, got 0"),
+        (["--seeds", "0"], "--seeds must be at least 1, got 0"),
+        (["--jobs", "0"], "--jobs must be"),
+        (["--hours", "20-8"], "0 <= START < END <= 24"),
+        (["--hours", "8-25"], "0 <= START < END <= 24"),
+        (["--forecast-step", "0"], "--forecast-step must be a positive number of seconds"),
+        (["--forecast-step", "nan"], "--forecast-step must be a positive number of seconds"),
+        (["--forecast-step", "1e-9"], "over the cap of 16777216 bins"),
+    ],
+)
+def test_options_no_trial_can_run_with_are_refused_up_front(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    assert main(["compare", "--out", str(out), "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not out.exists()  # refused before the run began
+
+
+def test_a_run_with_failed_trials_exits_1_with_one_line_per_kind(tmp_path, capsys):
+    argv = ["compare", "--tasks", "nav", "--models", "hist:bins=0", "--seeds", "2"]
+    argv += ["--episodes", "1", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]
+    assert main([*argv, "--no-render"]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("chronoenv compare: 2 trial(s) failed at the forecast stage: ")
+    assert "bins" in err[0]
