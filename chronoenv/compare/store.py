@@ -16,16 +16,15 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import socket
 import warnings
 import zipfile
 from collections.abc import Iterable, Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from chronoenv.atomic import atomic_path
+from chronoenv.atomic import atomic_path, locked
 from chronoenv.data import data_dir
 from chronoenv.data._files import fingerprint
 from chronoenv.envs.base import SYNTHETIC
@@ -214,40 +213,24 @@ class ForecastStore:
 def output_lock(folder: str | Path) -> Iterator[Path]:
     """Hold the lock of the output folder `folder` (created if need be) inside the block.
 
-    The lock is an advisory `flock` on `<folder>/.lock`, which names its holder (pid and
-    host): the kernel releases it when the holder dies, so a lock left by a killed run is
+    The lock is `<folder>/.lock` (`chronoenv.atomic.locked`): a lock left by a killed run is
     taken over. OutputInUseError naming the holder when a live process holds it;
     ValueError when `folder` is not a folder one can write in.
     """
-    import fcntl
-
     folder = Path(folder)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        handle = open(folder / LOCK_FILE, "a+", encoding="utf-8")  # noqa: SIM115
-    except FileExistsError:
-        raise ValueError(f"--out {folder} exists and is not a directory") from None
-    except NotADirectoryError:
-        raise ValueError(f"--out {folder}: a parent of it is a file, not a directory") from None
-    except PermissionError as err:
-        raise ValueError(f"--out {folder} is not writable: {err.strerror}") from None
-    with handle:
+    with ExitStack() as stack:
         try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.seek(0)
-            holder = handle.read().strip() or "another process"
+            folder.mkdir(parents=True, exist_ok=True)
+            stack.enter_context(locked(folder / LOCK_FILE, wait=False))
+        except FileExistsError:
+            raise ValueError(f"--out {folder} exists and is not a directory") from None
+        except NotADirectoryError:
+            raise ValueError(f"--out {folder}: a parent of it is a file, not a directory") from None
+        except PermissionError as err:
+            raise ValueError(f"--out {folder} is not writable: {err.strerror}") from None
+        except BlockingIOError as err:
             raise OutputInUseError(
-                f"--out {folder} is in use by {holder} (lock {folder / LOCK_FILE}); wait for "
-                "it to finish or choose another --out"
+                f"--out {folder} is in use by {err} (lock {folder / LOCK_FILE}); wait for it to "
+                "finish or choose another --out"
             ) from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
-        handle.flush()
-        try:
-            yield folder
-        finally:
-            handle.seek(0)
-            handle.truncate()
-            fcntl.flock(handle, fcntl.LOCK_UN)
+        yield folder

@@ -1,37 +1,41 @@
 """Download a registered dataset into a local cache, checking every file's size and sha256.
 
 `fetch(name)` puts the files of `name` in `<cache>/<name>/` and returns that folder, ready for
-the loaders. Each file streams (stdlib urllib) into a temporary file in its destination
-folder while it is hashed, and is moved into place with `os.replace` only once its size and
-sha256 match the registry: an interrupted or rejected transfer never leaves a file at the
-final path, and its temporary file is removed. Files already in the cache with the right
-checksum are not downloaded again, so a failed fetch resumes where it stopped.
+the loaders. The cache is kept by `pooch`: it knows each file's sha256 (from the registry),
+keeps the files that match, and downloads the others into a temporary file in their folder
+that is moved into place only once its hash matches, so an interrupted or rejected transfer
+never leaves a file at the final path (and a failed fetch resumes where it stopped). The
+downloader pooch is given here adds what pooch lacks: it stops a body at the registered size
+(a server cannot fill the disk), checks the size and the sha256 as the bytes arrive (the
+error names the file, both sizes and both digests), bounds every wait by `timeout`, reads
+`file://` mirrors, and draws one progress bar over the dataset. One fetch of a dataset runs
+at a time (a lock beside its folder); temporary files a killed fetch left are removed by the
+next one, and a destination that a symbolic link leads out of the cache is refused.
 
 The cache is `cache_dir`, else CHRONOENV_CACHE, else `~/.cache/chronoenv`. Files come from
-`<mirror>/<name>/<path>` when a mirror is given (`base_url` or CHRONOENV_MIRROR; `file://`
-URLs work too), else from the dataset's upstream URL in the registry. `verify(name, folder)`
-checks a copy you already have. `add_fetch_arguments` / `run_fetch` are the `chronoenv fetch`
-command.
+`<mirror>/<name>/<path>` when a mirror is given (`--mirror` / `base_url`, or
+CHRONOENV_MIRROR; `file://` URLs work too), else from the dataset's upstream URL in the
+registry. `verify(name, folder)` checks a copy you already have. `add_fetch_arguments` /
+`run_fetch` are the `chronoenv fetch` command.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
-import http.client
+import logging
 import os
-import secrets
 import sys
-import urllib.error
 import urllib.parse
 import urllib.request
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
 
 from tqdm import tqdm
 
+from chronoenv.atomic import locked
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.registry import REGISTRY, Dataset, DatasetFile, get_dataset, sha256_of
@@ -42,7 +46,8 @@ DEFAULT_CACHE = Path("~/.cache/chronoenv")
 # Seconds to wait for the connection and then for each read; a stalled server raises.
 DEFAULT_TIMEOUT_S = 30.0
 _CHUNK_BYTES = 1 << 16
-_TEMP_SUFFIX = ".part"
+# pooch's temporary downloads (tempfile's prefix) in a dataset folder.
+_POOCH_TEMP_PREFIX = "tmp"
 
 
 class DownloadError(OSError):
@@ -126,33 +131,52 @@ def fetch(
 ) -> Path:
     """Download the dataset `name` into `<cache_dir>/<name>/` and return that folder.
 
-    Files already there with the registered size and sha256 are kept; the others are
-    downloaded, checked and moved into place one by one. A tqdm bar over bytes is shown on
-    stderr when `progress`. `registry` replaces REGISTRY (e.g. for a dataset of your own);
-    `timeout` bounds, in seconds, the wait for the connection and for each read.
+    Files already there with the registered sha256 are kept; the others are downloaded,
+    checked and moved into place one by one. A tqdm bar over bytes is shown on stderr when
+    `progress`. `registry` replaces REGISTRY (e.g. for a dataset of your own); `timeout`
+    bounds, in seconds, the wait for the connection and for each read.
 
-    Raises ValueError for an unknown name (listing the known ones) or when no URL is known,
-    DownloadError naming the URL when a transfer fails, ChecksumError naming the file with
-    the expected and actual sha256 when the content is wrong.
+    Raises ValueError for an unknown name (listing the known ones), when no URL is known, or
+    when a symbolic link would lead a file out of the cache; DownloadError naming the URL
+    when a transfer fails or sends more than the registered size; ChecksumError naming the
+    file with the expected and actual size and sha256 when the content is wrong.
     """
-    if timeout <= 0:
+    import pooch
+
+    if not timeout > 0:
         raise ValueError(f"timeout must be > 0 seconds, got {timeout}")
     dataset = get_dataset(name, registry)
     root = default_cache_dir() if cache_dir is None else Path(cache_dir).expanduser()
     folder = root / dataset.name
-    missing = [file for file in dataset.files if not _is_intact(folder / file.path, file)]
-    urls = [file_url(dataset, file, base_url) for file in missing]
-    with tqdm(
-        total=sum(file.size for file in missing),
-        desc=dataset.name,
-        unit="B",
-        unit_scale=True,
-        unit_divisor=1024,
-        disable=not progress,
-    ) as bar:
-        for file, url in zip(missing, urls, strict=True):
+    urls = {file.path: file_url(dataset, file, base_url) for file in dataset.files}
+    folder.mkdir(parents=True, exist_ok=True)
+    _check_inside(root, folder, dataset.files)
+    cache = pooch.create(
+        path=folder,
+        base_url="",
+        registry={file.path: f"sha256:{file.sha256}" for file in dataset.files},
+        urls=urls,
+        retry_if_failed=0,
+    )
+    with (
+        locked(root / f".{dataset.name}.lock"),
+        _quiet(pooch.get_logger()),
+        tqdm(
+            total=dataset.size,
+            desc=dataset.name,
+            unit="B",
+            unit_scale=True,
+            unit_divisor=1024,
+            disable=not progress,
+        ) as bar,
+    ):
+        _remove_leftovers(folder, dataset.files)
+        done = 0
+        for file in dataset.files:
             bar.set_postfix_str(file.path, refresh=False)
-            _download(url, folder / file.path, file, timeout, bar)
+            cache.fetch(file.path, downloader=_Downloader(file, folder / file.path, timeout, bar))
+            done += file.size
+            bar.update(done - bar.n)  # a file kept from the cache counts as fetched
     return folder
 
 
@@ -184,12 +208,6 @@ def verify(
     return folder
 
 
-def _is_intact(path: Path, file: DatasetFile) -> bool:
-    """Whether `path` holds `file`'s registered content (the size is compared first, so a
-    file of the wrong size is not hashed to be rejected)."""
-    return path.is_file() and path.stat().st_size == file.size and sha256_of(path) == file.sha256
-
-
 def _mismatch(path: Path, file: DatasetFile) -> Mismatch | None:
     """None when the existing file `path` holds `file`'s registered content, else how not."""
     size = path.stat().st_size
@@ -199,63 +217,122 @@ def _mismatch(path: Path, file: DatasetFile) -> Mismatch | None:
     return Mismatch(path, file.size, size, file.sha256, actual)
 
 
-def _download(url: str, destination: Path, file: DatasetFile, timeout: float, bar: tqdm) -> None:
-    """Stream `url` into a temporary file beside `destination`, check it, move it in place."""
-    destination.parent.mkdir(parents=True, exist_ok=True)
-    # Unique per process and call, so that concurrent fetches of one dataset do not collide;
-    # opened with "x" (not tempfile) so that the final file gets the usual umask permissions.
-    temporary = destination.with_name(
-        f".{destination.name}.{os.getpid()}.{secrets.token_hex(4)}{_TEMP_SUFFIX}"
-    )
-    try:
-        with open(temporary, "xb") as sink:
-            size, sha256 = _stream(url, sink, timeout, bar)
-        if size != file.size or sha256 != file.sha256:
-            raise ChecksumError([Mismatch(destination, file.size, size, file.sha256, sha256)])
-        os.replace(temporary, destination)
-    except BaseException:
-        # Also on KeyboardInterrupt: nothing half-written may stay behind.
-        temporary.unlink(missing_ok=True)
-        raise
+class _Downloader:
+    """What pooch calls to download `file`: `(url, temporary path, pooch)`.
+
+    Streams the body into the temporary file, hashing it, and stops with DownloadError as
+    soon as it would exceed the registered size; then checks size and sha256 (ChecksumError).
+    """
+
+    def __init__(self, file: DatasetFile, destination: Path, timeout: float, bar: tqdm) -> None:
+        self.file = file
+        self.destination = destination
+        self.timeout = timeout
+        self.bar = bar
+
+    def __call__(self, url: str, output_file: str, pooch: object) -> None:
+        digest = hashlib.sha256()
+        received = 0
+        with open(output_file, "wb") as sink:
+            for chunk in self._chunks(url):
+                if received + len(chunk) > self.file.size:
+                    raise DownloadError(
+                        url,
+                        f"the body exceeds the registered size of {self.file.size} bytes "
+                        f"(stopped after {received})",
+                    )
+                sink.write(chunk)
+                digest.update(chunk)
+                received += len(chunk)
+                self.bar.update(len(chunk))
+        if received != self.file.size or digest.hexdigest() != self.file.sha256:
+            raise ChecksumError(
+                [
+                    Mismatch(
+                        self.destination,
+                        self.file.size,
+                        received,
+                        self.file.sha256,
+                        digest.hexdigest(),
+                    )
+                ]
+            )
+
+    def _chunks(self, url: str) -> Iterator[bytes]:
+        """The body of `url` in chunks; DownloadError naming the URL on any failure."""
+        if urllib.parse.urlsplit(url).scheme == "file":
+            yield from _file_chunks(url)
+            return
+        import requests
+
+        received = 0
+        try:
+            with requests.get(url, stream=True, timeout=self.timeout) as response:
+                response.raise_for_status()
+                for chunk in response.iter_content(_CHUNK_BYTES):
+                    received += len(chunk)
+                    yield chunk
+        except requests.HTTPError as error:
+            status = error.response.status_code if error.response is not None else "?"
+            reason = error.response.reason if error.response is not None else error
+            raise DownloadError(url, f"HTTP error {status} {reason}") from error
+        except requests.RequestException as error:
+            problem = _reason(error, self.timeout)
+            if received or isinstance(error, requests.exceptions.ChunkedEncodingError):
+                after = f" after {received} bytes" if received else ""
+                problem = f"transfer interrupted{after}: {problem}"
+            elif isinstance(error, requests.ConnectionError | requests.Timeout):
+                problem = f"cannot connect: {problem}"
+            raise DownloadError(url, problem) from error
 
 
-def _stream(url: str, sink: BinaryIO, timeout: float, bar: tqdm) -> tuple[int, str]:
-    """Write the body of `url` to `sink`; its size and sha256. DownloadError on failure."""
-    request = urllib.request.Request(url, headers={"User-Agent": "chronoenv-fetch"})
+def _file_chunks(url: str) -> Iterator[bytes]:
+    path = Path(urllib.request.url2pathname(urllib.parse.urlsplit(url).path))
     try:
-        response = urllib.request.urlopen(request, timeout=timeout)
-    except urllib.error.HTTPError as error:
-        raise DownloadError(url, f"HTTP error {error.code} {error.reason}") from error
-    except urllib.error.URLError as error:
-        raise DownloadError(url, f"cannot connect: {_reason(error.reason, timeout)}") from error
-    except (OSError, http.client.HTTPException) as error:
-        raise DownloadError(url, f"cannot connect: {_reason(error, timeout)}") from error
-    announced = response.headers.get("Content-Length")
-    digest = hashlib.sha256()
-    received = 0
-    with response:
-        while True:
-            try:
-                chunk = response.read(_CHUNK_BYTES)
-            except (OSError, http.client.HTTPException) as error:
-                raise DownloadError(
-                    url, f"transfer interrupted after {received} bytes: {_reason(error, timeout)}"
-                ) from error
-            if not chunk:
-                break
-            sink.write(chunk)
-            digest.update(chunk)
-            received += len(chunk)
-            bar.update(len(chunk))
-    if announced is not None and announced.isdecimal() and received != int(announced):
-        raise DownloadError(
-            url, f"transfer interrupted: received {received} of the {announced} bytes announced"
-        )
-    return received, digest.hexdigest()
+        with path.open("rb") as source:
+            while chunk := source.read(_CHUNK_BYTES):
+                yield chunk
+    except OSError as error:
+        raise DownloadError(url, f"cannot read: {error.strerror or error}") from error
+
+
+def _check_inside(root: Path, folder: Path, files: Sequence[DatasetFile]) -> None:
+    """ValueError when `folder` or the destination of a file resolves (through a symbolic
+    link) outside the cache root."""
+    real_root = root.resolve()
+    for path in (folder, *(folder / file.path for file in files)):
+        if not path.resolve().is_relative_to(real_root):
+            raise ValueError(
+                f"{path} leads out of the cache {root} (to {path.resolve()}, through a "
+                "symbolic link): refusing to write there"
+            )
+
+
+def _remove_leftovers(folder: Path, files: Sequence[DatasetFile]) -> None:
+    """Remove the temporary downloads a killed fetch left in the dataset's folders (no other
+    fetch of the dataset runs: the caller holds its lock)."""
+    registered = {file.path for file in files}
+    for parent in {(folder / file.path).parent for file in files}:
+        for path in parent.glob(f"{_POOCH_TEMP_PREFIX}*"):
+            if path.is_file() and path.relative_to(folder).as_posix() not in registered:
+                path.unlink()
+
+
+@contextmanager
+def _quiet(logger: logging.Logger) -> Iterator[None]:
+    """pooch logs every download at INFO on stderr; the progress bar says it already."""
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def _reason(error: object, timeout: float) -> str:
-    if isinstance(error, TimeoutError):
+    # requests reports a read timeout inside a body as a ConnectionError wrapping urllib3's
+    # ReadTimeoutError, so the message is what tells.
+    if isinstance(error, TimeoutError) or "timed out" in str(error).lower():
         return f"timed out (no data for {timeout:g} s)"
     return str(error) or type(error).__name__
 

@@ -242,12 +242,20 @@ def test_wrong_checksum_raises_naming_file_and_both_digests_and_leaves_no_file(t
     assert not [path for path in files_under(folder) if path.endswith(".part")]
 
 
-def test_wrong_size_raises_with_both_sizes(tmp_path, serve):
+def test_a_body_longer_than_registered_is_stopped_at_the_registered_size(tmp_path, serve):
     registry = toy_registry({"a.txt": b"01234"})
     base_url = serve(type("Longer", (BodyHandler,), {"body": b"0123456789"}))
-    with pytest.raises(ChecksumError, match="expected 5 bytes, got 10") as info:
+    with pytest.raises(DownloadError, match="exceeds the registered size of 5 bytes"):
         fetch(NAME, tmp_path / "cache", base_url, progress=False, registry=registry)
-    assert sha256(b"0123456789") in str(info.value)
+    assert files_under(tmp_path / "cache" / NAME) == set()
+
+
+def test_a_body_shorter_than_registered_raises_with_both_sizes(tmp_path, serve):
+    registry = toy_registry({"a.txt": b"0123456789"})
+    base_url = serve(type("Shorter", (BodyHandler,), {"body": b"01234"}))
+    with pytest.raises(ChecksumError, match="expected 10 bytes, got 5") as info:
+        fetch(NAME, tmp_path / "cache", base_url, progress=False, registry=registry)
+    assert sha256(b"01234") in str(info.value)
     assert files_under(tmp_path / "cache" / NAME) == set()
 
 
@@ -325,6 +333,30 @@ def test_a_closed_port_raises_cannot_connect(tmp_path):
             progress=False,
             registry=toy_registry({"a": b"1"}),
         )
+
+
+def test_temporary_files_of_a_killed_fetch_are_removed_by_the_next(tmp_path, mirror):
+    base_url, _ = mirror
+    folder = tmp_path / "cache" / NAME
+    write_tree(folder, {"tmpk1ll3d": b"half a download", "sub/tmpx": b"half"})
+    fetch(NAME, tmp_path / "cache", base_url, progress=False, registry=toy_registry(CONTENTS))
+    assert files_under(folder) == set(CONTENTS)
+
+
+def test_symbolic_links_out_of_the_cache_are_refused(tmp_path, mirror):
+    base_url, requests = mirror
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    folder = tmp_path / "cache" / NAME
+    folder.mkdir(parents=True)
+    (folder / "sub").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(ValueError, match=r"sub/big\.bin leads out of the cache"):
+        fetch(NAME, tmp_path / "cache", base_url, progress=False, registry=toy_registry(CONTENTS))
+    (folder / "sub").unlink()
+    (folder / "notes.txt").symlink_to(outside / "notes.txt")
+    with pytest.raises(ValueError, match=r"notes\.txt leads out of the cache"):
+        fetch(NAME, tmp_path / "cache", base_url, progress=False, registry=toy_registry(CONTENTS))
+    assert list(outside.iterdir()) == [] and requests == []
 
 
 def test_errors_survive_pickling():
