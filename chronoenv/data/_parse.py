@@ -1,10 +1,13 @@
-"""The shared fast parser of whitespace-separated recorded files, with errors by line.
+"""The shared parser of whitespace-separated recorded files, with errors by line.
 
-A file is read once as bytes. A vectorised scan of the bytes counts the fields on every
-line, so a line with the wrong number of fields is found without a Python loop; all fields
-are then converted to float64 in one pass. Only when a field is not a number does a loop
-over the fields run, to name the first bad one. Lines end at "\\n"; fields are separated by
-ASCII whitespace (so "\\r\\n" endings and tabs are fine). Blank lines may only end a file.
+A file is parsed by `np.loadtxt` (numpy's C parser); its row count is checked against the
+file's line count, since loadtxt skips blank lines, which may only end a file here. When
+loadtxt fails (a field that is not a number, a line of the wrong width) or
+gives a value that is not finite, the diagnosis runs: a vectorised scan of the bytes counts
+the fields on every line, so the first line of the wrong width is found without a Python
+loop, and then a loop over the fields names the first bad one. Either way the error says
+`<path>:<line>:` and what is wrong. Lines end at "\\n"; fields are separated by ASCII
+whitespace (so "\\r\\n" endings and tabs are fine).
 """
 
 from __future__ import annotations
@@ -39,12 +42,50 @@ def read_headed_table(
     float64 vector, the rows as in `read_table`.
     """
     data = _read_bytes(path)
+    parsed = _fast_parse(path, data, header, fields)
+    return parsed if parsed is not None else scan_parse(path, data, header, fields)
+
+
+def scan_parse(
+    path: Path, data: bytes, header: Sequence[Sequence[str]], fields: Sequence[str]
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """`read_headed_table` of the bytes `data` of `path` by the diagnosing scan alone
+    (DataFormatError at the first bad line); what runs when loadtxt fails."""
     line_of_field = _line_of_each_field(data)
     _check_field_counts(path, data, line_of_field, header, fields)
     values = _to_float(path, data.split(), line_of_field)
     offsets = list(accumulate((len(names) for names in header), initial=0))
     header_values = [values[start:end] for start, end in pairwise(offsets)]
     return header_values, values[offsets[-1] :].reshape(-1, len(fields))
+
+
+def _fast_parse(
+    path: Path, data: bytes, header: Sequence[Sequence[str]], fields: Sequence[str]
+) -> tuple[list[np.ndarray], np.ndarray] | None:
+    """(header lines, rows) of the file `path` (whose bytes are `data`) by np.loadtxt when it
+    is well formed, else None (the caller then finds and names the problem)."""
+    content = data.rstrip()
+    n_rows = (content.count(b"\n") + 1 if content else 0) - len(header)
+    if n_rows < 0:
+        return None
+    try:
+        header_values = [
+            np.array([float(token) for token in line.split()])
+            for line in content.split(b"\n", len(header))[: len(header)]
+        ]
+        if [len(values) for values in header_values] != [len(names) for names in header]:
+            return None
+        rows = np.empty((0, len(fields)))
+        if n_rows:
+            rows = np.loadtxt(path, comments=None, skiprows=len(header), ndmin=2)
+    except ValueError:
+        return None
+    # loadtxt skips blank lines, which may only end a file here: then a row is missing.
+    if rows.shape != (n_rows, len(fields)) or not (
+        np.isfinite(rows).all() and all(np.isfinite(values).all() for values in header_values)
+    ):
+        return None
+    return header_values, rows
 
 
 def read_lines(path: Path) -> list[str]:
