@@ -21,7 +21,7 @@ FILES = {
 
 def run() -> str:
     root = data_dir()
-    rows = []
+    rows: list[list[object]] = []
     for label, (name, header, fields) in FILES.items():
         path = root / name
         data = path.read_bytes()

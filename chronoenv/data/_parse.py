@@ -95,8 +95,8 @@ def read_lines(path: Path) -> list[str]:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as err:
-        line = data.count(b"\n", 0, err.start) + 1
-        raise DataFormatError(path, "is not UTF-8 text", line) from err
+        number = data.count(b"\n", 0, err.start) + 1
+        raise DataFormatError(path, "is not UTF-8 text", number) from err
     lines = [line.strip() for line in text.split("\n")]
     while lines and not lines[-1]:
         lines.pop()
