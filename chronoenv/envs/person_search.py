@@ -8,13 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.data.synthetic import synthetic_person_presence
 from chronoenv.envs.base import (
-    SYNTHETIC,
     TIME_FEATURES,
     ChronoEnv,
     PlaceTables,
-    derived,
     node_option,
     non_negative_number,
     positive_int,
@@ -23,36 +20,12 @@ from chronoenv.envs.base import (
     reset_options,
     time_option,
     utc_label,
+    window_option,
 )
-from chronoenv.processes import GridTable
+from chronoenv.envs.tasks import SEARCH
+from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
-
-
-def synthetic_person_world(world: World, seed: int = 0) -> World:
-    """`world` (a `synthetic_world` building) with its people process replaced by one
-    generated person's place per minute: `chronoenv.data.synthetic.synthetic_person_presence`
-    (a weekly routine: home room, coffee and lunch in the kitchen, meetings, a lab on some
-    afternoons, errands; nights and weekends away, presence 0 everywhere). The map,
-    traversal and doors are `world`'s; people are 0/1 per node on the world's clock. The
-    same (world, seed) gives the same person (cached per process).
-    """
-    if len(world.nodes) < 2:
-        raise ValueError(f"world {world.name!r} needs two nodes for a home and a lunch place")
-
-    def build() -> World:
-        return World(
-            world.graph,
-            world.span,
-            world.split_time,
-            world.traversal,
-            people=GridTable(world.clock, synthetic_person_presence(world, seed)),
-            doors=world.doors,
-            name=f"{world.name} + person(seed={seed})",
-            nominal_speed=world.nominal_speed,
-            resolution=world.clock.step,
-        )
-
-    return derived(world, ("synthetic person", seed), build)
+from chronoenv.worlds import SYNTHETIC, with_synthetic_person
 
 
 @dataclass(frozen=True)
@@ -64,6 +37,7 @@ class SearchSettings:
     reward_scale: float
     invalid_action_penalty: float
     max_steps: int
+    start_window: TimeWindow
 
     @classmethod
     def from_config(cls, config: Mapping) -> SearchSettings:
@@ -73,6 +47,7 @@ class SearchSettings:
             reward_scale=positive_number(config, "reward_scale"),
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
             max_steps=positive_int(config, "max_steps"),
+            start_window=window_option(config, "start_hours", "start_days"),
         )
 
 
@@ -85,10 +60,11 @@ class PersonSearchEnv(ChronoEnv):
     and looks for `look_seconds`. The person is found when the truth has them at that
     place at the arrival (`World.people` > 0). The robot sees the configured predictor's
     forecast of presence per place, never the truth (unless the predictor is "oracle").
-    With "world": "synthetic" (the default) the person is `synthetic_person_world` of the
-    built-in office (seed `person_seed`); with a recorded presence world ("aruba",
-    "witham_activity", "brayford") the recorded person; with any world that has a people
-    process, anyone at a place counts.
+    With "world": "synthetic" (the default) the person is
+    `chronoenv.data.synthetic_person.synthetic_person_world` of the built-in office (seed
+    `person_seed`); with a recorded presence world ("aruba", "witham_activity",
+    "brayford") the recorded person; with any world that has a people process, anyone at a
+    place counts.
 
     ## Action Space
     `Discrete(n_nodes)`: the place to visit (the current node: look again). A place no path
@@ -113,8 +89,9 @@ class PersonSearchEnv(ChronoEnv):
     ## Starting State
     `reset(seed, options)` with options "start_time" (unix s inside the act part) and
     "start_node". Unset ones are drawn from `np_random`: the time uniformly among the act
-    part's clock cells at which someone is present somewhere and that leave `time_budget`,
-    the node uniformly.
+    part's clock cells in the start window ("start_hours" on "start_days"; by default
+    weekdays 08:00-18:00 UTC) at which someone is present somewhere and that leave
+    `time_budget`, the node uniformly.
 
     ## Episode End
     Terminated when the person is found. Truncated when `time_budget` seconds have passed,
@@ -123,11 +100,20 @@ class PersonSearchEnv(ChronoEnv):
     ## Arguments
     `gymnasium.make("chronoenv/PersonSearch-v0", config={...})` with the base keys of
     `ChronoEnv` and "time_budget" (3600 s), "look_seconds" (30), "reward_scale" (1/60),
-    "invalid_action_penalty" (1.0), "max_steps" (1000), "person_seed" (0; the synthetic
-    world only).
+    "invalid_action_penalty" (1.0), "max_steps" (1000), "start_hours" ((8, 18): UTC hours
+    [first, last) within which drawn searches start; None: any hour), "start_days"
+    ("weekdays" or "all") and "person_seed" (0; the synthetic world only). The task's
+    entries are `chronoenv.envs.tasks.SEARCH.settings`, the ones `chronoenv compare` runs
+    its "search" task with; the task cost is SEARCH's.
 
     `info` holds "sim_time", "duration", "action_mask", and after a step "found".
+
+    ## Version History
+    - v0: searches start on weekdays 08:00-18:00 UTC ("start_hours", "start_days"; before:
+      any time someone is present), as in the compare task "search".
     """
+
+    task = SEARCH
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
@@ -157,11 +143,9 @@ class PersonSearchEnv(ChronoEnv):
     def default_config(cls) -> dict:
         return {
             **super().default_config(),
-            "time_budget": 3600.0,
-            "look_seconds": 30.0,
+            **SEARCH.settings,
             "reward_scale": 1 / 60,
             "invalid_action_penalty": 1.0,
-            "max_steps": 1000,
             "person_seed": 0,
         }
 
@@ -170,19 +154,22 @@ class PersonSearchEnv(ChronoEnv):
             seed = self.config["person_seed"]
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
                 raise ValueError(f"config['person_seed'] must be an integer, got {seed!r}")
-            return synthetic_person_world(world, int(seed))
+            return with_synthetic_person(world, int(seed))
         return world
 
     def _start_times(self) -> np.ndarray:
-        """Clock-cell times at which someone is present and `time_budget` still fits."""
+        """Clock-cell times in the start window at which someone is present and
+        `time_budget` still fits."""
         clock = self.clock
         people = self.world.people(np.arange(len(self.world.nodes))[:, None], clock.times)
         fits = clock.times + self.settings.time_budget <= clock.end
-        candidates = clock.times[(people.sum(axis=0) > 0) & fits]
+        inside = self.settings.start_window.contains(clock.times)
+        candidates = clock.times[(people.sum(axis=0) > 0) & fits & inside]
         if candidates.size == 0:
             raise ValueError(
-                f"world {self.world.name!r} has no act-part time with someone present that "
-                f"leaves config['time_budget'] = {self.settings.time_budget} s"
+                f"world {self.world.name!r} has no act-part time with someone present in the "
+                f"start window ({self.settings.start_window}) that leaves "
+                f"config['time_budget'] = {self.settings.time_budget} s"
             )
         return readonly(candidates)
 
