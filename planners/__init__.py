@@ -10,6 +10,7 @@ from planners.agents import (
     ShiftAgent,
     TerminalAgent,
 )
+from planners.belief import EdgeBelief
 from planners.edge_costs import (
     RetryCost,
     expected_retry_time,
@@ -40,6 +41,7 @@ from planners.static import static_forecast, static_planner
 from planners.td_dijkstra import Leg, Route, TimeDependentPlanner
 
 __all__ = [
+    "EdgeBelief",
     "GraphArrays",
     "GreedyPlacement",
     "Leg",

@@ -11,8 +11,10 @@ whose observation is not a dict), `info["sim_time"]`, `info["action_mask"]`, and
   the planner has an `EdgeBelief`, the agent first tells it how its last attempt went
   (`info["outcome"]` "moved" or "failed"), so the plan reads the revised belief; it forgets
   the attempts when time runs backwards (a new episode earlier in the act part) and on
-  `forget()`. When the planned action is masked it takes the valid edge whose end reaches
-  the goal earliest by the plan, else waits, else the first valid action.
+  `forget()`. Every attempt the agent makes is logged in `attempts` as (edge, start time,
+  duration, success), cleared by `forget()`. When the planned action is masked it takes the
+  valid edge whose end reaches the goal earliest by the plan, else waits, else the first
+  valid action.
 - InfoTerminal (`TerminalAgent`, `ShiftAgent`) and PersonSearch (`SearchAgent`): action n
   goes to node n. A masked place is replaced by the current node, else the first valid one.
 
@@ -47,24 +49,29 @@ class RouteFollower:
             raise ValueError(f"planner must be a TimeDependentPlanner, got {type(planner)}")
         self.planner = planner
         self._tried: tuple[int, float] | None = None  # (edge, time) of the last attempt
+        self.attempts: list[tuple[int, float, float, bool]] = []
 
     def forget(self) -> None:
         """Forget the attempts of the episode (a new one begins)."""
         self._tried = None
+        self.attempts = []
         if self.planner.belief is not None:
             self.planner.belief.forget()
 
     def observe(self, info: Mapping) -> None:
-        """Tell the planner's belief how the last attempt went (see the module doc)."""
+        """Log how the last attempt went and tell the planner's belief (see the module doc);
+        call it once more after the episode's last step."""
         belief = self.planner.belief
-        if belief is None:
-            return
         t = float(info["sim_time"])
-        if t < belief.latest:
+        if belief is not None and t < belief.latest:
             belief.forget()
         outcome = info.get("outcome")
         if self._tried is not None and outcome in ("moved", "failed"):
-            belief.observe(self._tried[0], self._tried[1], outcome == "moved")
+            edge, start = self._tried
+            success = outcome == "moved"
+            self.attempts.append((edge, start, float(info["duration"]), success))
+            if belief is not None:
+                belief.observe(edge, start, success)
         self._tried = None
 
     def action_towards(self, node: int, target: int, t: float, mask) -> int:

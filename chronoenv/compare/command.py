@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 TASKS = "nav,terminal,search,schedule"
+RELEARN_CHOICES = ("both", "episode", "daily", "none")
 BACKENDS = ("loky", "dask", "ray")
 # "skip": models left out of the default model list.
 FULL: dict[str, Any] = {"skip": (), "seeds": 5, "episodes": 20}
@@ -72,6 +73,14 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--forecast-step", type=float, default=900.0, help="forecast bin (s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--no-render", action="store_true", help="no episode pictures")
+    parser.add_argument(
+        "--relearn",
+        choices=RELEARN_CHOICES,
+        default="both",
+        help="how the model rows learn as they act: within each episode (a belief revised "
+        "by every attempt), daily (models updated each night with the robot's attempts), "
+        "both (default) or none",
+    )
 
 
 def _hours(text: str) -> list[float]:
@@ -138,7 +147,15 @@ def comparison_from_args(args: argparse.Namespace):
         episodes=args.episodes if args.episodes is not None else preset["episodes"],
         options={task: o for task, o in options.items() if o},
         forecast_step=args.forecast_step,
+        relearn=_relearn(args.relearn),
     )
+
+
+def _relearn(choice: str) -> tuple[str, ...]:
+    """The learning modes of a --relearn choice (see `chronoenv.compare.task_base.RELEARN`)."""
+    from .task_base import RELEARN
+
+    return {"both": RELEARN, "none": ()}.get(choice, (choice,))
 
 
 def run_compare(args: argparse.Namespace) -> int:

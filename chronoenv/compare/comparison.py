@@ -26,6 +26,7 @@ from .report import plot_costs, plot_error_vs_cost, write_csv, write_markdown
 from .specs import STATIC_LABEL, TrialSpec, WorldSpec, model_label
 from .store import FORECASTS_DIR, ForecastStore, data_fingerprint
 from .sweep import SweepResult, run_sweep
+from .task_base import RELEARN
 from .tasks import TASK_NAMES, task_named
 from .trial import forecast_key
 
@@ -47,6 +48,15 @@ class Comparison:
     episodes: int = 20
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     forecast_step: float = 900.0
+    relearn: Sequence[str] = RELEARN
+
+    def task_options(self, task) -> dict:
+        """The options of `task`: its defaults, "relearn" (where it learns) from `relearn`,
+        then the overrides of `options`."""
+        given = dict(self.options.get(task.name, {}))
+        if "relearn" in task.default_options:
+            given.setdefault("relearn", list(self.relearn))
+        return task.options(given)
 
     def rows(self) -> list[dict]:
         """The row specs: static, the models (duplicates dropped), oracle."""
@@ -74,7 +84,7 @@ def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> l
     specs = []
     for name in comparison.tasks:
         task = task_named(name)
-        options = task.options(comparison.options.get(name))
+        options = comparison.task_options(task)
         reason = task.unsupported(task.task_world(world, comparison.world, options))
         if reason is not None:
             log(f"skipping task {name!r}: {reason}")
@@ -138,6 +148,9 @@ def run_comparison(
         f"forecast bins of {comparison.forecast_step:g} s; {sweep.ran} trial(s) and "
         f"{sweep.fitted} forecast(s) run now, {len(sweep.errors)} failed; "
         f"{seconds:.0f} s (backend {backend})",
+        "learning of the model rows (nav, schedule): "
+        + (", ".join(comparison.relearn) or "none")
+        + "; the static and oracle rows never learn",
     ]
     files.insert(
         1,

@@ -10,6 +10,12 @@ the env's wait action lasts `wait_seconds` (10 s: 60 s overshot a door's opening
 a minute, which made even the oracle slower than the static planner on the synthetic
 office).
 
+Learning (option "relearn", `RELEARN`): with "episode" a model row's planner plans on an
+`EdgeBelief` around its forecast that the agent revises after every attempt (a failed attempt
+costs the world's timeout, estimated as the median duration of the learn part's failed
+attempts, `failure_seconds`); the belief starts afresh with every episode (and every
+scheduled day).
+
 Costs (lower is better):
 - nav: the env's task cost (`chronoenv.envs.tasks.NAV`): seconds from the start until the
   goal is reached; an episode that does not reach it within `time_budget` (or
@@ -35,7 +41,10 @@ import chronoenv.envs  # noqa: F401  (registers the envs)
 from chronoenv.envs.rollout import rollout
 from chronoenv.envs.tasks import NAV
 from chronoenv.timegrid import DAY, HOUR, TimeWindow
+from chronoenv.world import World
+from chronoenv.worlds import derived
 from planners import (
+    EdgeBelief,
     NavigationAgent,
     RetryCost,
     TimeDependentPlanner,
@@ -47,6 +56,7 @@ from planners import Task as TimedTask
 
 from .specs import WorldSpec
 from .task_base import (
+    RELEARN,
     STATIC,
     Belief,
     EpisodeResult,
@@ -60,16 +70,42 @@ from .task_base import (
 RETRY_COSTS = {"expected": RetryCost(), "cvar": RetryCost("cvar", 0.9)}
 
 
-def row_planner(world, belief: Belief, cost: RetryCost) -> TimeDependentPlanner:
-    """The route planner of a row: static, oracle (cached per world) or on a forecast."""
+def failure_seconds(world: World) -> float | None:
+    """What a failed attempt costs the robot: the median duration of the learn part's failed
+    attempts (None when none failed); computed once per world."""
+
+    def build() -> float | None:
+        samples = [world.edge_samples(e) for e in range(len(world.edges))]
+        failed = np.concatenate([d[~s] for _, d, s in samples])
+        return float(np.median(failed)) if failed.size else None
+
+    return derived(world, "failure seconds", build)
+
+
+def row_planner(
+    world: World, belief: Belief, cost: RetryCost, learn: bool = False
+) -> TimeDependentPlanner:
+    """The route planner of a row: static, oracle (cached per world) or on a forecast (on
+    an `EdgeBelief` around it when `learn`)."""
+
+    def of_forecast(forecast) -> TimeDependentPlanner:
+        if not learn:
+            return TimeDependentPlanner(world, forecast, cost)
+        edges = EdgeBelief(forecast, failure_duration=failure_seconds(world))
+        return TimeDependentPlanner(world, forecast, cost, belief=edges)
+
     return by_belief(
         world,
         belief,
         ("planner", cost),
-        lambda forecast: TimeDependentPlanner(world, forecast, cost),
+        of_forecast,
         lambda: static_planner(world, cost),
         lambda: oracle_planner(world, cost=cost),
     )
+
+
+def _learns(options: Mapping) -> bool:
+    return "episode" in options["relearn"]
 
 
 def topo_nav_env(task: Task, world, step, render_mode, predictor, settings: Mapping) -> gym.Env:
@@ -86,7 +122,7 @@ class NavTask(Task):
     part = "edges"
     planners = tuple(RETRY_COSTS)
     cost_unit = NAV.cost_unit
-    default_options: Mapping = NAV.settings
+    default_options: Mapping = {**NAV.settings, "relearn": list(RELEARN)}
 
     def make_env(
         self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
@@ -112,12 +148,15 @@ class NavTask(Task):
 
     def make_agent(self, env, belief, planner, options) -> NavigationAgent:
         self.check_planner(planner)
-        return NavigationAgent(row_planner(env.unwrapped.world, belief, RETRY_COSTS[planner]))
+        world, cost = env.unwrapped.world, RETRY_COSTS[planner]
+        return NavigationAgent(row_planner(world, belief, cost, _learns(options)))
 
     def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
         reset = {k: episode[k] for k in ("start_time", "start_node", "goal")}
+        agent.forget()
         result = rollout(env, agent, episode["seed"], reset, on_step(frames))
-        return EpisodeResult(result.cost, result.success)
+        agent.observe(result.info)
+        return EpisodeResult(result.cost, result.success, tuple(agent.attempts))
 
 
 class ScheduleTask(Task):
@@ -128,15 +167,16 @@ class ScheduleTask(Task):
     planners = ("expected",)
     cost_unit = "missed priority + day fraction"
     default_options: Mapping = {
-        "n_tasks": 6,
+        "n_tasks": 8,
         "start_hour": 8.0,
         "day_hours": 10.0,
-        "window_hours": [0.25, 1.0],
-        "task_minutes": [5.0, 20.0],
+        "window_hours": [0.25, 0.75],
+        "task_minutes": [5.0, 15.0],
         "max_priority": 3,
         "wait_seconds": NAV.settings["wait_seconds"],
         "max_steps": 5000,
         "start_days": "weekdays",
+        "relearn": list(RELEARN),
     }
 
     def window(self, options) -> TimeWindow:
@@ -186,7 +226,8 @@ class ScheduleTask(Task):
 
     def make_agent(self, env, belief, planner, options) -> TimeDependentPlanner:
         self.check_planner(planner)
-        return row_planner(env.unwrapped.world, belief, RETRY_COSTS[planner])
+        world, cost = env.unwrapped.world, RETRY_COSTS[planner]
+        return row_planner(world, belief, cost, _learns(options))
 
     def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
         nodes = env.unwrapped.world.nodes
@@ -203,9 +244,10 @@ class ScheduleTask(Task):
         ]
         start_time, node = episode["start_time"], episode["start_node"]
         day_end = start_time + float(options["day_hours"]) * HOUR
+        driver = NavigationAgent(agent)
+        driver.forget()
         plan = schedule_day(agent, tasks, nodes[node], start_time)
         self._seed_truth(env, episode, frames)
-        driver = NavigationAgent(agent)
         t, done_priority, last_end = start_time, 0.0, start_time
         for i in plan.order:
             task, target = tasks[i], int(episode["node"][i])
@@ -214,6 +256,7 @@ class ScheduleTask(Task):
                     break
                 leg = {"start_time": t, "start_node": node, "goal": target}
                 result = rollout(env, driver, None, leg, on_step(frames))
+                driver.observe(result.info)
                 t = result.info["sim_time"]
                 if not result.success:
                     break
@@ -224,7 +267,7 @@ class ScheduleTask(Task):
                 done_priority += task.priority
         missed = sum(task.priority for task in tasks) - done_priority
         day_fraction = (last_end - start_time) / (day_end - start_time)
-        return EpisodeResult(float(missed + day_fraction), missed == 0)
+        return EpisodeResult(float(missed + day_fraction), missed == 0, tuple(driver.attempts))
 
     @staticmethod
     def _seed_truth(env, episode, frames) -> None:

@@ -32,10 +32,17 @@ from .specs import WorldSpec
 
 Belief = str | Forecast  # STATIC, ORACLE or a model's forecast
 SEED_BOUND = 2**31 - 1
+# How the model rows' agents learn as they act (option "relearn" of the tasks that observe
+# edge attempts): "episode", a within-episode belief on the forecast that every failed or
+# successful attempt revises (`planners.EdgeBelief`); "daily", every model updated each
+# night with the attempts the robot made on earlier act days. The static and oracle rows
+# never learn: they are the two ends the models are judged between.
+RELEARN = ("episode", "daily")
 T = TypeVar("T")
 
 __all__ = [
     "ORACLE",
+    "RELEARN",
     "SEED_BOUND",
     "STATIC",
     "Belief",
@@ -51,10 +58,12 @@ __all__ = [
 
 @dataclass(frozen=True)
 class EpisodeResult:
-    """An episode's cost (lower is better) and whether its goal was met."""
+    """An episode's cost (lower is better), whether its goal was met, and the edge attempts
+    the robot made ((edge, start time, duration, success); empty for the place tasks)."""
 
     cost: float
     done: bool
+    attempts: tuple[tuple[int, float, float, bool], ...] = ()
 
 
 class FrameRecorder:
@@ -99,6 +108,13 @@ class Task(ABC):
                 f"unknown option {unknown[0]!r} for task {self.name!r}; options: {sorted(merged)}"
             )
         merged.update(given or {})
+        if "relearn" in merged:
+            relearn = merged["relearn"]
+            if not isinstance(relearn, list | tuple) or not set(relearn) <= set(RELEARN):
+                raise ValueError(
+                    f"option 'relearn' must be a list of {RELEARN} (empty: none), got {relearn!r}"
+                )
+            merged["relearn"] = [mode for mode in RELEARN if mode in relearn]
         if merged.get("start_days") not in DAYS:
             raise ValueError(
                 f"option 'start_days' must be one of {DAYS}, got {merged.get('start_days')!r}"

@@ -13,6 +13,7 @@ row), runs them, and measures the belief's prediction error. Its record is JSON 
 
 from __future__ import annotations
 
+import math
 import os
 import time
 import traceback
@@ -22,6 +23,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from chronoenv.forecast import Forecast
+from chronoenv.timegrid import DAY
 
 from .forecasts import (
     PRIMARY_ERROR,
@@ -31,8 +33,9 @@ from .forecasts import (
     prediction_error,
     world_of,
 )
+from .relearn import NightlyRelearner
 from .specs import BASELINES, TrialSpec, canonical_json
-from .task_base import ORACLE, STATIC, Belief, Task
+from .task_base import ORACLE, STATIC, Belief, EpisodeResult, Task
 from .tasks import task_named
 
 Trial = Callable[[TrialSpec, Forecast | None], dict]
@@ -98,11 +101,12 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
     try:
         world = env.unwrapped.world
         belief = row_belief(spec, task, world, forecast)
-        agent = task.make_agent(env, belief, spec.planner, options)
-        results = [
-            task.run_episode(env, agent, episode, options)
-            for episode in trial_episodes(task, env, spec, options)
-        ]
+        episodes = trial_episodes(task, env, spec, options)
+        if isinstance(belief, Forecast) and "daily" in options.get("relearn", ()):
+            results = _run_by_day(task, env, spec, options, belief, episodes)
+        else:
+            agent = task.make_agent(env, belief, spec.planner, options)
+            results = [task.run_episode(env, agent, episode, options) for episode in episodes]
     finally:
         env.close()
     if isinstance(belief, Forecast):
@@ -123,6 +127,25 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
         "error_metric": PRIMARY_ERROR[task.part],
         "prediction_error": errors,
     }
+
+
+def _run_by_day(
+    task: Task, env, spec: TrialSpec, options: Mapping, forecast: Forecast, episodes: list
+) -> list[EpisodeResult]:
+    """The episodes in time order, the model updated each night with the attempts the
+    robot made that day (`NightlyRelearner`); results in the episodes' order."""
+    relearner = NightlyRelearner(env.unwrapped.world, spec.model, forecast)
+    results: list[EpisodeResult | None] = [None] * len(episodes)
+    agent, day, today = task.make_agent(env, forecast, spec.planner, options), None, []
+    for i in sorted(range(len(episodes)), key=lambda i: episodes[i]["start_time"]):
+        this_day = math.floor(episodes[i]["start_time"] / DAY)
+        if day is not None and this_day != day and today:
+            agent = task.make_agent(env, relearner.night(today), spec.planner, options)
+            today = []
+        day = this_day
+        results[i] = result = task.run_episode(env, agent, episodes[i], options)
+        today.extend(result.attempts)
+    return [r for r in results if r is not None]
 
 
 def execute(trial: Trial, spec: TrialSpec, forecast: Forecast | None = None) -> dict:

@@ -1,0 +1,103 @@
+"""Models that keep learning across the act part's days: each night, every model is updated with
+the edge attempts the robot itself made that day (the "daily" mode of option "relearn").
+
+`NightlyRelearner` holds a model row's forecast and, per edge and quantity (success, attempt
+duration), the estimator the robot runs:
+- a model with `partial_fit` (Mean, Hist, FreMEn) is fitted on the edge's learn-part attempts
+  the first night the robot tried the edge, then each night `partial_fit` with that day's
+  attempts (the incremental update it was built for);
+- any other model (the hypertime models) is refitted each night on the learn-part attempts
+  plus every attempt the robot has made so far; to keep a night's work bounded only the
+  success model is refitted, and the attempt duration stays the learn part's forecast.
+Only edges tried that day change. As in `chronoenv.forecast.build_forecast`, an edge with
+fewer than `MIN_SAMPLES` attempts in all takes their mean, success is clipped to [0, 1] and
+durations to the range of the edge's attempts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+from sklearn.base import clone
+
+from chronoenv.forecast import Forecast
+from chronoenv.world import World
+
+from .forecasts import make_estimator
+
+MIN_SAMPLES = 10
+Attempt = tuple[int, float, float, bool]  # edge, start time, duration, success
+
+__all__ = ["NightlyRelearner"]
+
+
+class NightlyRelearner:
+    """A model row's forecast, updated night by night (see the module doc).
+
+    Parameters
+    ----------
+    world : World
+        The world whose learn part the forecast was fitted on (its edge samples).
+    model : Mapping
+        The row's model spec.
+    forecast : Forecast
+        The row's forecast of the learn part: the first day's belief.
+    """
+
+    def __init__(self, world: World, model: Mapping, forecast: Forecast):
+        self.world = world
+        self.template = make_estimator(model)
+        self.incremental = hasattr(self.template, "partial_fit")
+        self.forecast = forecast
+        self._fitted: dict[tuple[int, str], object] = {}
+        self._seen: dict[int, list[Attempt]] = {}
+
+    def night(self, attempts: Iterable[Attempt]) -> Forecast:
+        """The forecast after a night's update with the day's `attempts`."""
+        by_edge: dict[int, list[Attempt]] = {}
+        for attempt in attempts:
+            by_edge.setdefault(int(attempt[0]), []).append(attempt)
+        if not by_edge:
+            return self.forecast
+        success, duration = self.forecast.success.copy(), self.forecast.duration.copy()
+        quantities = ("success", "duration") if self.incremental else ("success",)
+        for e, new in by_edge.items():
+            self._seen.setdefault(e, []).extend(new)
+            learn_t, learn_d, learn_s = self.world.edge_samples(e)
+            seen = self._seen[e]
+            for quantity in quantities:
+                table = success if quantity == "success" else duration
+                learn = learn_s.astype(np.float64) if quantity == "success" else learn_d
+                column = 3 if quantity == "success" else 2
+                new_t = np.array([a[1] for a in new])
+                new_y = np.array([float(a[column]) for a in new])
+                all_t = np.concatenate([learn_t, [a[1] for a in seen]])
+                all_y = np.concatenate([learn, [float(a[column]) for a in seen]])
+                table[e] = self._row(e, quantity, (learn_t, learn), (new_t, new_y), (all_t, all_y))
+        self.forecast = Forecast(
+            self.forecast.grid, success, duration, self.forecast.people, self.forecast.model
+        )
+        return self.forecast
+
+    def _row(self, e: int, quantity: str, learn, new, everything) -> np.ndarray:
+        """Edge e's new row of `quantity` over the forecast's grid."""
+        times, values = everything
+        grid = self.forecast.grid
+        if values.size < MIN_SAMPLES:
+            return np.full(grid.count, values.mean())
+        if self.incremental:
+            key = (e, quantity)
+            if key not in self._fitted:
+                # The learn part, or everything seen when it is too short to fit on.
+                first = learn if learn[1].size >= MIN_SAMPLES else everything
+                self._fitted[key] = clone(self.template).fit(first[0][:, None], first[1])
+                if first is everything:
+                    new = (np.empty(0), np.empty(0))
+            estimator = self._fitted[key]
+            if new[1].size:
+                estimator.partial_fit(new[0][:, None], new[1])
+        else:
+            estimator = clone(self.template).fit(times[:, None], values)
+        low, high = (0.0, 1.0) if quantity == "success" else (values.min(), values.max())
+        return np.clip(estimator.predict(grid.centres[:, None]), low, high)
