@@ -14,11 +14,14 @@ task's time window (the hours the episodes run in) and over the whole act part:
 - edges: `success_mse` (the primary error), `success_binary_error` (thresholded at 0.5) and
   `duration_rmse` (seconds);
 - people: `people_mse` (primary), `people_binary_error` (someone there or not, at 0.5).
+Beside these uniform averages, `used_error` measures the primary error where the task
+looked (`used_cells`: the cells of the attempts the episodes made, or of the places over the
+episodes' spans, weighted by visits): "success_mse_used" and "people_mse_used".
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -30,6 +33,7 @@ from chronoenv.world import World
 from chronoenv.worlds import derived, resolve_world
 
 from .specs import WorldSpec, canonical_json
+from .task_base import EpisodeResult
 
 PARTS = ("edges", "people")
 PRIMARY_ERROR = {"edges": "success_mse", "people": "people_mse"}
@@ -151,6 +155,40 @@ def prediction_error(
             d, a = durations[0][:, bins], durations[1][:, bins]
             errors[f"duration_rmse{suffix}"] = float(np.sqrt(np.mean((d - a) ** 2)))
     return errors
+
+
+def used_cells(
+    part: str, grid: TimeGrid, n_rows: int, results: Sequence[EpisodeResult]
+) -> np.ndarray:
+    """How often the episodes looked at each (row, bin) cell of `grid`, (n_rows, grid.count):
+    for edges, one count per attempt at the edge and the bin of its start; for people, one
+    count per episode at every node and every bin its span touches (a place task weighs
+    every place at every moment)."""
+    _check_part(part)
+    counts = np.zeros((n_rows, grid.count))
+    for result in results:
+        if part == "edges":
+            for edge, start, _, _ in result.attempts:
+                counts[edge, grid.index(start, clip=True)] += 1
+        elif result.span is not None:
+            first, last = (grid.index(t, clip=True) for t in result.span)
+            counts[:, first : last + 1] += 1
+    return counts
+
+
+def used_error(world: World, part: str, forecast: Forecast, counts: np.ndarray) -> dict[str, float]:
+    """The primary error of `forecast` where the task looked: the mean of the squared error
+    against the truth over the cells of `counts`, each weighted by its count (the "_used"
+    metric; no entry when `counts` is all 0)."""
+    total = counts.sum()
+    if total == 0:
+        return {}
+    truth = part_truth(world, part, forecast.grid)
+    name = "success" if part == "edges" else "people"
+    predicted = forecast.success if part == "edges" else forecast.people
+    actual = truth.success if part == "edges" else truth.people
+    squared = (predicted - actual) ** 2
+    return {f"{name}_mse_used": float((squared * counts).sum() / total)}
 
 
 def _check_part(part: str) -> None:

@@ -17,7 +17,11 @@ Definitions (costs: lower is better; one cost per episode):
   sorted costs).
 - Kendall tau (`scipy.stats.kendalltau`, tau-b) between the models' prediction errors and
   their mean costs, over the temporal models and the static row (the oracle's error is 0 by
-  definition and is left out); undefined with fewer than 2 rows or a constant column.
+  definition and is left out); undefined with fewer than 2 rows or a constant column. It is
+  computed on the error where the task looked (the "_used" metric of
+  `chronoenv.compare.forecasts.used_error`) when every ranked row has it, else on the
+  uniform one, and it is a finding only when the cost ranking itself is significant: some
+  model's saving vs static has an interval that excludes 0 (`TaskSummary.significant`).
 """
 
 from __future__ import annotations
@@ -147,6 +151,7 @@ class Row:
     error_metric: str | None
     prediction_error: float | None
     prediction_error_all: float | None
+    prediction_error_used: float | None = None
 
     @property
     def kind(self) -> str:
@@ -157,11 +162,24 @@ class Row:
 
 @dataclass(frozen=True)
 class TaskSummary:
-    """The rows of one task and the Kendall tau of its models (None when undefined)."""
+    """The rows of one task, the Kendall tau of its models (None when undefined) and the
+    error it was computed on ("used" or "uniform")."""
 
     task: str
     rows: list[Row]
     kendall: tuple[float, float] | None
+    kendall_on: str = "uniform"
+
+    @property
+    def significant(self) -> bool:
+        """Some model's saving vs static has an interval that excludes 0."""
+        return any(
+            r.saving is not None
+            and r.saving.low is not None
+            and (r.saving.low > 0 or r.saving.high < 0)
+            for r in self.rows
+            if r.kind == "model"
+        )
 
 
 def summarise(records: Iterable[Mapping]) -> list[TaskSummary]:
@@ -234,6 +252,7 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
                 error_metric=metric,
                 prediction_error=None if errors is None else errors[metric],
                 prediction_error_all=None if errors is None else errors[f"{metric}_all"],
+                prediction_error_used=None if errors is None else errors.get(f"{metric}_used"),
             )
         )
     ranked = [
@@ -241,7 +260,11 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         for r in rows
         if r.model != ORACLE_LABEL and r.cost is not None and r.prediction_error is not None
     ]
-    kendall = None
+    kendall, on = None, "uniform"
     if len(ranked) >= 2:
-        kendall = kendall_tau([r.prediction_error for r in ranked], [r.cost.mean for r in ranked])
-    return TaskSummary(task, rows, kendall)
+        used = [r.prediction_error_used for r in ranked]
+        errors = [r.prediction_error for r in ranked]
+        if all(u is not None for u in used):
+            errors, on = used, "used"
+        kendall = kendall_tau(errors, [r.cost.mean for r in ranked])
+    return TaskSummary(task, rows, kendall, on)

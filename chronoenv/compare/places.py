@@ -83,7 +83,8 @@ def run_place_episode(env: gym.Env, agent, episode: Mapping, frames) -> EpisodeR
     """One episode of a place task from its start time and node, priced by the env's task."""
     reset = {"start_time": episode["start_time"], "start_node": episode["start_node"]}
     result = rollout(env, agent, episode["seed"], reset, on_step(frames))
-    return EpisodeResult(result.cost, result.success)
+    span = (result.start_time, result.start_time + result.elapsed)
+    return EpisodeResult(result.cost, result.success, span=span)
 
 
 class TerminalTask(Task):

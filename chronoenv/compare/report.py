@@ -11,6 +11,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from chronoenv.atomic import atomic_path, write_text
+
 from .metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
 from .specs import STATIC_LABEL
 from .tasks import TASKS
@@ -36,6 +38,7 @@ CSV_COLUMNS = (
     "error_metric",
     "prediction_error",
     "prediction_error_all",
+    "prediction_error_used",
 )
 ROW_COLOURS = {STATIC_LABEL: "tab:red", ORACLE_LABEL: "tab:green"}
 
@@ -53,7 +56,7 @@ def _csv_value(value) -> str:
 def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
     """One line per (task, model) with the columns `CSV_COLUMNS` (empty: undefined)."""
     path = Path(path)
-    with path.open("w", newline="", encoding="utf-8") as file:
+    with atomic_path(path) as temporary, temporary.open("w", newline="", encoding="utf-8") as file:
         writer = csv.writer(file)
         writer.writerow(CSV_COLUMNS)
         for summary in summaries:
@@ -80,6 +83,7 @@ def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
                     row.error_metric,
                     row.prediction_error,
                     row.prediction_error_all,
+                    row.prediction_error_used,
                 )
                 writer.writerow([_csv_value(v) for v in values])
     return path
@@ -103,13 +107,14 @@ def task_table(summary: TaskSummary) -> str:
     lines = [
         f"## {summary.task}",
         "",
-        f"Cost: {task.cost_unit} (lower is better). Prediction error: {metric} in the task's "
-        "window (and over the whole act part).",
+        f"Cost: {task.cost_unit} (lower is better). Prediction error: {metric} where the "
+        "episodes looked (the cells of their attempts, or the places over their spans, by "
+        "visits), in the task's window, and over the whole act part.",
         "",
         f"| model | mean cost [{level} CI] | done | gap closed G | saving vs static "
-        f"[{level} CI] | regret vs oracle [{level} CI] | CVaR {CVAR_LEVEL:g} | {metric} | (all) "
-        "| episodes | failed trials |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        f"[{level} CI] | regret vs oracle [{level} CI] | CVaR {CVAR_LEVEL:g} | {metric} (used) "
+        "| (window) | (all) | episodes | failed trials |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in summary.rows:
         cost = row.cost
@@ -124,6 +129,7 @@ def task_table(summary: TaskSummary) -> str:
                     _paired(row.saving),
                     _paired(row.regret),
                     _number(row.cvar),
+                    _number(row.prediction_error_used),
                     _number(row.prediction_error),
                     _number(row.prediction_error_all),
                     "0" if cost is None else str(cost.n),
@@ -134,21 +140,25 @@ def task_table(summary: TaskSummary) -> str:
         )
     lines.append("")
     models = sum(1 for r in summary.rows if r.model != ORACLE_LABEL and r.cost is not None)
-    if summary.kendall is None:
-        lines.append(f"Kendall tau (prediction error vs cost, {models} rows): undefined.")
-    else:
-        tau, p = summary.kendall
-        lines.append(
-            f"Kendall tau between the ranking by prediction error and by mean cost over "
-            f"{models} rows (models and static): tau = {tau:.3f} (p = {p:.3g})."
-        )
-        savings = [r.saving for r in summary.rows if r.kind == "model" and r.saving is not None]
-        if savings and not any(s.low is not None and (s.low > 0 or s.high < 0) for s in savings):
-            lines.append(
-                "No model's saving vs static differs from 0 at this level: the ranking by cost "
-                "is within the noise, and so is tau."
-            )
+    lines.append(tau_sentence(summary, models))
     return "\n".join(lines)
+
+
+def tau_sentence(summary: TaskSummary, models: int) -> str:
+    """The Kendall tau line of a task: a finding only when the cost ranking is significant."""
+    if summary.kendall is None:
+        return f"Kendall tau (prediction error vs cost, {models} rows): undefined."
+    tau, p = summary.kendall
+    stated = (
+        f"Kendall tau between the ranking by prediction error ({summary.kendall_on}) and by "
+        f"mean cost over {models} rows (models and static): tau = {tau:.3f} (p = {p:.3g})."
+    )
+    if summary.significant:
+        return stated
+    return (
+        "No model's saving vs static differs from 0 at this level: the ranking by cost is "
+        f"within the noise, so tau is no finding. ({stated})"
+    )
 
 
 def write_markdown(
@@ -176,8 +186,7 @@ def write_markdown(
     if figures:
         parts += ["", "## Figures", ""]
         parts += [f"![{figure.stem}]({figure.name})" for figure in figures]
-    path.write_text("\n".join(parts) + "\n", encoding="utf-8")
-    return path
+    return write_text(path, "\n".join(parts) + "\n")
 
 
 def _panels(n: int, height: float = 3.6) -> tuple[Figure, list]:
@@ -223,7 +232,11 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
                 textcoords="offset points",
                 fontsize=7,
             )
-        tau = "" if summary.kendall is None else f", Kendall tau {summary.kendall[0]:.2f}"
+        tau = ""
+        if summary.kendall is not None:
+            tau = f", Kendall tau {summary.kendall[0]:.2f}"
+            if not summary.significant:
+                tau += " (cost ranking not significant)"
         ax.set_title(f"{summary.task}{tau}", fontsize=9)
         ax.set_xlabel(f"{metric} (task window)")
         ax.set_ylabel(f"mean cost: {TASKS[summary.task].cost_unit}", fontsize=8)
@@ -258,6 +271,6 @@ def plot_costs(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
 
 
 def _save(figure: Figure, path: str | Path) -> Path:
-    path = Path(path)
-    figure.savefig(path)
-    return path
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format=Path(path).suffix.lstrip(".") or "png")
+    return Path(path)

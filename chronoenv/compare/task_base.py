@@ -24,6 +24,7 @@ import numpy as np
 
 from chronoenv.forecast import Forecast
 from chronoenv.models import ORACLE, STATIC
+from chronoenv.processes import NominalTraversal
 from chronoenv.timegrid import DAYS, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived
@@ -58,12 +59,14 @@ __all__ = [
 
 @dataclass(frozen=True)
 class EpisodeResult:
-    """An episode's cost (lower is better), whether its goal was met, and the edge attempts
-    the robot made ((edge, start time, duration, success); empty for the place tasks)."""
+    """An episode's cost (lower is better), whether its goal was met, the edge attempts the
+    robot made ((edge, start time, duration, success); empty for the place tasks) and its
+    time span [start, end] (unix s; what the place tasks read the people forecast over)."""
 
     cost: float
     done: bool
     attempts: tuple[tuple[int, float, float, bool], ...] = ()
+    span: tuple[float, float] | None = None
 
 
 class FrameRecorder:
@@ -145,6 +148,12 @@ class Task(ABC):
         """Why the task cannot run on `world`, or None if it can."""
         if self.part == "people" and not world.has_people:
             return f"world {world.name!r} has no people process"
+        fixed = isinstance(world.traversal, NominalTraversal)
+        if self.part == "edges" and fixed and not world.door_edges:
+            return (
+                f"world {world.name!r} has no time-varying edge process (every attempt "
+                "succeeds in a fixed time): no model can differ from another"
+            )
         return None
 
     @staticmethod

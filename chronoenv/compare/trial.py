@@ -31,6 +31,8 @@ from .forecasts import (
     model_forecast,
     part_truth,
     prediction_error,
+    used_cells,
+    used_error,
     world_of,
 )
 from .relearn import NightlyRelearner
@@ -118,6 +120,10 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
         else:
             judged = model_forecast(world, task.part, {"name": STATIC}, spec.forecast_step)
     errors = prediction_error(world, task.part, judged, task.window(options).contains)
+    rows = len(world.edges) if task.part == "edges" else len(world.nodes)
+    errors.update(
+        used_error(world, task.part, judged, used_cells(task.part, judged.grid, rows, results))
+    )
     return {
         "key": spec.key,
         "spec": spec.as_dict(),

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import math
 
+import networkx as nx
+import numpy as np
 import pytest
 
+from chronoenv.compare.forecasts import part_truth, used_cells, used_error
 from chronoenv.compare.metrics import (
     cvar,
     gap_closed,
@@ -14,6 +17,11 @@ from chronoenv.compare.metrics import (
     summarise,
     t_interval,
 )
+from chronoenv.compare.task_base import EpisodeResult
+from chronoenv.forecast import Forecast
+from chronoenv.processes import GriddedTraversal
+from chronoenv.timegrid import TimeGrid
+from chronoenv.world import World
 
 # Student-t quantiles t_{0.975, df} from a table.
 T_975 = {2: 4.302652729911275, 3: 3.182446305284263}
@@ -134,3 +142,36 @@ def test_summary_of_a_constructed_comparison():
     # ranking by error: hist 0.1 < fremen 0.2 < static 0.3; by cost: fremen 12 < hist 15 <
     # static 25; pairs (hist, fremen) discordant, the other two concordant: tau = 1/3
     assert summary.kendall[0] == pytest.approx(1 / 3)
+
+
+def test_the_error_where_the_task_looked_by_hand():
+    # Two edges, a grid of two 30-min bins; the truth succeeds with 1.0 / 0.5 on edge 0 and
+    # 0.0 on edge 1 in both bins, the forecast says 0.8 everywhere.
+    graph = nx.DiGraph()
+    graph.add_node("A", pos=(0.0, 0.0))
+    graph.add_node("B", pos=(1.0, 0.0))
+    graph.add_edge("A", "B", length=1.0)
+    graph.add_edge("B", "A", length=1.0)
+    clock = TimeGrid(0.0, 60.0, 120)
+    success = np.zeros((2, 120))
+    success[0, :45] = 1.0  # edge 0: 1 in bin 0, half the minutes of bin 1 -> 0.5
+    no_attempts = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, bool))
+    traversal = GriddedTraversal(clock, success, np.ones((2, 120)), no_attempts, 0.0)
+    world = World(graph, (0.0, 7200.0), 1.0, traversal, name="two")
+    grid = TimeGrid(0.0, 1800.0, 2)
+    truth = part_truth(world, "edges", grid)
+    np.testing.assert_allclose(truth.success, [[1.0, 0.5], [0.0, 0.0]])
+    forecast = Forecast(grid, np.full((2, 2), 0.8), np.ones((2, 2)), None, "flat")
+    # One episode: two attempts on edge 0 in bin 0, one on edge 1 in bin 1.
+    attempts = ((0, 100.0, 1.0, True), (0, 200.0, 1.0, True), (1, 1900.0, 1.0, False))
+    episode = EpisodeResult(10.0, True, attempts)
+    counts = used_cells("edges", grid, 2, [episode])
+    np.testing.assert_array_equal(counts, [[2, 0], [0, 1]])
+    expected = (2 * (0.8 - 1.0) ** 2 + (0.8 - 0.0) ** 2) / 3
+    used = used_error(world, "edges", forecast, counts)
+    assert used == {"success_mse_used": pytest.approx(expected)}
+    # People tasks weigh every node over the episode's span.
+    place = EpisodeResult(1.0, True, span=(1000.0, 2000.0))
+    counts = used_cells("people", grid, 3, [place, place])
+    np.testing.assert_array_equal(counts, np.full((3, 2), 2.0))
+    assert used_error(world, "edges", forecast, np.zeros((2, 2))) == {}
