@@ -47,7 +47,8 @@ class WorldBuilder:
 SYNTHETIC = "synthetic"
 WORLDS: dict[str, WorldBuilder] = {
     SYNTHETIC: WorldBuilder(synthetic_world, recorded=False),
-    "witham": WorldBuilder(recorded_worlds.witham_world, recorded=True),
+    # The Witham Wharf map with its recorded attempts and the office's recorded person.
+    "witham": WorldBuilder(recorded_worlds.witham_office_world, recorded=True),
     "aruba": WorldBuilder(recorded_worlds.aruba_world, recorded=True),
     "witham_activity": WorldBuilder(recorded_worlds.witham_activity_world, recorded=True),
     "brayford": WorldBuilder(recorded_worlds.brayford_world, recorded=True),

@@ -74,6 +74,12 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--no-render", action="store_true", help="no episode pictures")
     parser.add_argument(
+        "--splits",
+        type=int,
+        default=1,
+        help="recorded worlds: K learn/act split times (rolling origin), costs pooled (1)",
+    )
+    parser.add_argument(
         "--relearn",
         choices=RELEARN_CHOICES,
         default="both",
@@ -148,6 +154,7 @@ def comparison_from_args(args: argparse.Namespace):
         options={task: o for task, o in options.items() if o},
         forecast_step=args.forecast_step,
         relearn=_relearn(args.relearn),
+        splits=args.splits,
     )
 
 

@@ -12,12 +12,15 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from chronoenv.models import STATIC
+from chronoenv.timegrid import HOUR
+from chronoenv.worlds import SYNTHETIC
 
 from .forecasts import world_of
 from .frames import render_episode
@@ -49,6 +52,29 @@ class Comparison:
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     forecast_step: float = 900.0
     relearn: Sequence[str] = RELEARN
+    splits: int = 1
+
+    def worlds(self) -> list[WorldSpec]:
+        """The world of each learn/act split: `world` itself for one split; for K > 1
+        (rolling origin, recorded worlds) the world split at K successive times: the
+        quantiles 0.3 .. 0.7 (evenly spaced) of its recorded attempt times, else of its span,
+        each rounded to the hour."""
+        if isinstance(self.splits, bool) or not isinstance(self.splits, int) or self.splits < 1:
+            raise ValueError(f"splits must be a positive integer, got {self.splits!r}")
+        if self.splits == 1:
+            return [self.world]
+        if self.world.name == SYNTHETIC:
+            raise ValueError("splits apply to recorded worlds; the synthetic one has weeks")
+        world = world_of(self.world)
+        times = np.concatenate(
+            [world.traversal.samples(e, *world.span)[0] for e in range(len(world.edges))]
+        )
+        if times.size == 0:
+            times = np.linspace(*world.span, 1001)
+        levels = np.linspace(0.3, 0.7, self.splits)
+        splits = np.round(np.quantile(times, levels) / HOUR) * HOUR
+        name, options, root = self.world.name, self.world.options, self.world.data_dir
+        return [WorldSpec(name, {**options, "split": float(t)}, root) for t in splits]
 
     def task_options(self, task) -> dict:
         """The options of `task`: its defaults, "relearn" (where it learns) from `relearn`,
@@ -81,6 +107,7 @@ def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> l
     if unknown:
         raise ValueError(f"options given for task {unknown[0]!r}, which is not compared")
     world = world_of(comparison.world)
+    worlds = comparison.worlds()
     specs = []
     for name in comparison.tasks:
         task = task_named(name)
@@ -89,20 +116,21 @@ def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> l
         if reason is not None:
             log(f"skipping task {name!r}: {reason}")
             continue
-        for model in comparison.rows():
-            for seed in range(comparison.seeds):
-                specs.append(
-                    TrialSpec(
-                        comparison.world,
-                        name,
-                        model,
-                        task.planners[0],
-                        seed,
-                        comparison.episodes,
-                        options,
-                        comparison.forecast_step,
+        for split in worlds:
+            for model in comparison.rows():
+                for seed in range(comparison.seeds):
+                    specs.append(
+                        TrialSpec(
+                            split,
+                            name,
+                            model,
+                            task.planners[0],
+                            seed,
+                            comparison.episodes,
+                            options,
+                            comparison.forecast_step,
+                        )
                     )
-                )
     if not specs:
         raise ValueError(f"no task of {list(comparison.tasks)} can run on world {world.name!r}")
     return specs
@@ -152,6 +180,12 @@ def run_comparison(
         + (", ".join(comparison.relearn) or "none")
         + "; the static and oracle rows never learn",
     ]
+    if comparison.splits > 1:
+        times = [_utc(w.options["split"]) for w in comparison.worlds()]
+        header.append(
+            f"{comparison.splits} learn/act splits (rolling origin) at {', '.join(times)} UTC; "
+            "costs pooled over them, episodes paired within each"
+        )
     files.insert(
         1,
         write_markdown(
@@ -166,6 +200,10 @@ def run_comparison(
     return ComparisonResult(summaries, sweep, notes, files, seconds)
 
 
+def _utc(t: float) -> str:
+    return datetime.fromtimestamp(t, UTC).strftime("%Y-%m-%d %H:%M")
+
+
 def _render_episodes(
     specs: Sequence[TrialSpec],
     records: Sequence[Mapping],
@@ -177,10 +215,11 @@ def _render_episodes(
     is not the oracle (the lowest mean cost): the episode where its cost differs most from
     the static planner's (the first one if they never differ)."""
     store = ForecastStore(out / FORECASTS_DIR)
+    shown = specs[0].world.as_dict()  # with several splits, the episodes of the first
     costs = {
         (r["spec"]["task"], model_label(r["spec"]["model"]), r["spec"]["seed"]): r["costs"]
         for r in records
-        if r.get("status") == "ok"
+        if r.get("status") == "ok" and r["spec"]["world"] == shown
     }
     paths = []
     for summary in summaries:
@@ -188,7 +227,11 @@ def _render_episodes(
         if not rows:
             continue
         best = min(rows, key=lambda r: (r.cost.mean, r.model != STATIC_LABEL)).model
-        spec = next(s for s in specs if s.task == summary.task and s.label == best and s.seed == 0)
+        spec = next(
+            s
+            for s in specs
+            if (s.task, s.label, s.seed, s.world) == (summary.task, best, 0, specs[0].world)
+        )
         ours = costs.get((summary.task, best, 0))
         static = costs.get((summary.task, STATIC_LABEL, 0))
         index, context = 0, ""

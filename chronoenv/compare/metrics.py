@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from .specs import STATIC_LABEL, model_label
+from .specs import STATIC_LABEL, canonical_json, model_label
 
 ORACLE_LABEL = "oracle"
 CVAR_LEVEL = 0.9
@@ -193,15 +193,18 @@ def summarise(records: Iterable[Mapping]) -> list[TaskSummary]:
     return [_task_summary(task, models) for task, models in groups.items()]
 
 
-def _episode_costs(records: Sequence[Mapping]) -> dict[tuple[int, int], tuple[float, bool]]:
-    """(seed, episode) -> (cost, done) over the successful records."""
+def _episode_costs(records: Sequence[Mapping]) -> dict[tuple[str, int, int], tuple[float, bool]]:
+    """(world options, seed, episode) -> (cost, done) over the successful records: episodes
+    pair across rows within one learn/act split, and pool over splits."""
     costs = {}
     for record in records:
         if record.get("status") != "ok":
             continue
-        seed = int(record["spec"]["seed"])
+        spec = record["spec"]
+        split = canonical_json(spec.get("world", {}).get("options", {}))
+        seed = int(spec["seed"])
         for i, (cost, done) in enumerate(zip(record["costs"], record["done"], strict=True)):
-            costs[seed, i] = (float(cost), bool(done))
+            costs[split, seed, i] = (float(cost), bool(done))
     return costs
 
 

@@ -175,3 +175,34 @@ def test_the_error_where_the_task_looked_by_hand():
     counts = used_cells("people", grid, 3, [place, place])
     np.testing.assert_array_equal(counts, np.full((3, 2), 2.0))
     assert used_error(world, "edges", forecast, np.zeros((2, 2))) == {}
+
+
+def test_episodes_pair_within_a_split_and_pool_over_splits():
+    def at(split: float, rec: dict) -> dict:
+        rec["spec"]["world"] = {"name": "witham", "options": {"split": split}}
+        return rec
+
+    records = [
+        at(1.0, record("none", 0, [10.0, 20.0], 0.3)),
+        at(2.0, record("none", 0, [30.0, 40.0], 0.3)),
+        at(1.0, record("hist", 0, [9.0, 18.0], 0.1)),
+        at(2.0, record("hist", 0, [26.0, 40.0], 0.1)),
+    ]
+    (nav,) = summarise(records)
+    rows = {row.model: row for row in nav.rows}
+    assert rows["static"].cost.n == 4 and rows["static"].cost.mean == pytest.approx(25.0)
+    # savings 1, 2, 4, 0: paired within each split, pooled over both
+    assert rows["hist"].saving.mean == pytest.approx(7 / 4) and rows["hist"].saving.n == 4
+
+
+def test_a_recorded_world_splits_at_successive_times(datasets):
+    from chronoenv.compare.comparison import Comparison, trial_specs
+    from chronoenv.compare.specs import WorldSpec
+
+    one = Comparison(world=WorldSpec("witham", {}, str(datasets)), tasks=["nav"], seeds=1)
+    two = Comparison(world=one.world, tasks=["nav"], seeds=1, splits=2)
+    first, second = (w.options["split"] for w in two.worlds())
+    assert first < second and first % 3600 == second % 3600 == 0
+    assert len(trial_specs(two, log=lambda m: None)) == 2 * len(trial_specs(one, lambda m: None))
+    with pytest.raises(ValueError, match="recorded"):
+        Comparison(splits=2).worlds()
