@@ -21,6 +21,7 @@ EDGE_OFFSET = 0.015  # sideways offset of a directed edge, as a fraction of the 
 NODE_MARGIN = 0.03  # gap between an edge's end and its node, same unit
 NO_VALUE_COLOUR = (0.6, 0.6, 0.6, 1.0)
 NODE_COLOURS = colormaps["Blues"]  # node shading by value (people)
+EDGE_COLOURS = "RdYlGn"  # edges by success probability, red 0 to green 1
 
 
 class MapRenderer:
@@ -39,7 +40,7 @@ class MapRenderer:
         axes.set_axis_off()
         self._positions = np.array([world.graph.nodes[n]["pos"] for n in world.nodes], float)
         self._edges = LineCollection(
-            self._edge_segments(), cmap="RdYlGn", norm=Normalize(0.0, 1.0), linewidths=3
+            self._edge_segments(), cmap=EDGE_COLOURS, norm=Normalize(0.0, 1.0), linewidths=3
         )
         axes.add_collection(self._edges)
         x, y = self._positions.T

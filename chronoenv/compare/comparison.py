@@ -34,6 +34,7 @@ from .tasks import TASK_NAMES, task_named
 from .trial import forecast_key
 
 ORACLE_SPEC = {"name": "oracle"}
+COLUMN_INCHES = 3.5  # a paper's column
 
 __all__ = ["Comparison", "ComparisonResult", "run_comparison"]
 
@@ -164,6 +165,7 @@ def run_comparison(
         write_csv(summaries, out / "summary.csv"),
         plot_error_vs_cost(summaries, out / "error_vs_cost.png"),
         plot_costs(summaries, out / "cost_per_model.png"),
+        plot_costs(summaries, out / "cost_per_model_column.png", width=COLUMN_INCHES),
     ]
     if render:
         files += _render_episodes(specs, sweep.records, summaries, out, note)
@@ -234,11 +236,14 @@ def _render_episodes(
         )
         ours = costs.get((summary.task, best, 0))
         static = costs.get((summary.task, STATIC_LABEL, 0))
-        index, context = 0, ""
+        index, context = 0, "; shown: the first episode (no static costs to compare)"
         if ours and static and len(ours) == len(static):
             index = int(np.argmax(np.abs(np.subtract(ours, static))))
             if best != STATIC_LABEL:
-                context = f"; the static planner's: {static[index]:.4g}"
+                context = (
+                    f"; the static planner's: {static[index]:.4g}. Shown because {best}, the "
+                    "cheapest row, differs most from static here"
+                )
         key = forecast_key(spec)
         try:
             paths.append(

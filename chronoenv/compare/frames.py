@@ -12,10 +12,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
+from chronoenv.atomic import atomic_path
 from chronoenv.forecast import Forecast
+from chronoenv.render import EDGE_COLOURS
 
 from .specs import TrialSpec
 from .task_base import ORACLE, FrameRecorder
@@ -62,18 +67,23 @@ def render_episode(
     finally:
         env.close()
     shown = recorder.frames
-    figure = Figure(figsize=(4.2 * len(shown), 3.6), dpi=100, layout="constrained")
+    figure = Figure(figsize=(4.2 * len(shown) + 0.8, 3.8), dpi=100, layout="constrained")
     FigureCanvasAgg(figure)
-    for ax, (k, image) in zip(figure.subplots(1, len(shown), squeeze=False)[0], shown, strict=True):
+    axes = figure.subplots(1, len(shown), squeeze=False)[0]
+    for ax, (k, image) in zip(axes, shown, strict=True):
         ax.imshow(image)
         ax.set_axis_off()
-        ax.set_title(f"moment {k + 1}/{counter.count}", fontsize=8)
+        ax.set_title(f"step {k}/{counter.count - 1}", fontsize=8)
+    edges = ScalarMappable(Normalize(0.0, 1.0), colormaps[EDGE_COLOURS])
+    figure.colorbar(edges, ax=list(axes), label="edge success probability (truth)", shrink=0.8)
     outcome = "done" if result.done else "not done"
     figure.suptitle(
         f"{spec.task}: the {spec.label} agent in episode {index + 1} of seed {spec.seed} "
-        f"(cost {result.cost:.4g}, {task.cost_unit}; {outcome}{context}). Colours: the truth.",
+        f"(cost {result.cost:.4g}, {task.cost_unit}; {outcome}{context}).\nEdges and node "
+        "shading (people) show the truth the agent met, not its belief; the robot is the "
+        "blue ring, the goal the gold star.",
         fontsize=9,
     )
-    path = Path(path)
-    figure.savefig(path)
-    return path
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png")
+    return Path(path)

@@ -245,28 +245,65 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
     return _save(figure, path)
 
 
-def plot_costs(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
-    """Per task: each row's mean cost with its interval, static in red, oracle in green."""
+def plot_costs(
+    summaries: Sequence[TaskSummary], path: str | Path, width: float | None = None
+) -> Path:
+    """Per task: each row's mean cost with its interval (static in red, oracle in green), and
+    below it each row's saving vs static with its paired interval (the same episodes), a
+    dashed line at 0. `width` (inches) stacks the tasks in one column of that width (3.5 for
+    a paper's column); by default they stand side by side."""
     shown = [s for s in summaries if any(r.cost is not None for r in s.rows)]
-    figure, axes = _panels(max(1, len(shown)))
-    for ax, summary in zip(axes, shown, strict=False):
+    n = max(1, len(shown))
+    column = width is not None
+    size = (width, 2.6 * n) if column else (4.6 * n, 5.2)
+    figure = Figure(figsize=size, dpi=150 if column else 100, layout="constrained")
+    FigureCanvasAgg(figure)
+    if column:
+        grid = figure.subplots(n, 2, squeeze=False)
+    else:
+        grid = figure.subplots(2, n, squeeze=False).T
+    small = 6 if column else 8
+    for (cost_ax, saving_ax), summary in zip(grid, shown, strict=False):
         rows = [r for r in summary.rows if r.cost is not None]
         y = np.arange(len(rows))
         for i, row in enumerate(rows):
-            ax.errorbar(
-                row.cost.mean,
-                i,
-                xerr=_yerr(row.cost),
-                fmt="o",
-                color=_colour(row),
-                capsize=3,
+            cost_ax.errorbar(
+                row.cost.mean, i, xerr=_yerr(row.cost), fmt="o", color=_colour(row), capsize=3
             )
-        ax.set_yticks(y, [r.model for r in rows], fontsize=8)
-        ax.invert_yaxis()
-        ax.set_title(summary.task, fontsize=9)
-        ax.set_xlabel(TASKS[summary.task].cost_unit, fontsize=8)
-        ax.grid(axis="x", alpha=0.3)
-    figure.suptitle(f"Task cost per model (mean, {CI_LEVEL:.0%} t-interval over episodes)")
+            if row.saving is not None:
+                saving_ax.errorbar(
+                    row.saving.mean,
+                    i,
+                    xerr=_yerr(row.saving),
+                    fmt="s",
+                    color=_colour(row),
+                    capsize=3,
+                )
+        for ax in (cost_ax, saving_ax):
+            ax.set_yticks(y, [r.model for r in rows], fontsize=small)
+            ax.invert_yaxis()
+            ax.grid(axis="x", alpha=0.3)
+            ax.tick_params(axis="x", labelsize=small)
+        saving_ax.axvline(0.0, color="black", linestyle="--", linewidth=0.8)
+        unit = TASKS[summary.task].cost_unit
+        if column:  # narrow: the saving panel shares the cost panel's row labels
+            saving_ax.tick_params(axis="y", labelleft=False)
+            cost_ax.set_title(f"{summary.task}: cost", fontsize=small + 1)
+            saving_ax.set_title("saving vs static", fontsize=small + 1)
+            cost_ax.set_xlabel(unit, fontsize=small - 1)
+            saving_ax.set_xlabel("paired, same unit", fontsize=small - 1)
+        else:
+            cost_ax.set_title(f"{summary.task}: mean cost", fontsize=small + 1)
+            saving_ax.set_title(f"{summary.task}: saving vs static (paired)", fontsize=small + 1)
+            cost_ax.set_xlabel(unit, fontsize=small)
+            saving_ax.set_xlabel(f"static minus row, {unit}", fontsize=small)
+    title = "Task cost and saving vs static per model"
+    figure.suptitle(
+        f"{title}\n({CI_LEVEL:.0%} t-intervals over episodes)"
+        if column
+        else f"{title} ({CI_LEVEL:.0%} t-intervals over episodes)",
+        fontsize=7 if column else 11,
+    )
     return _save(figure, path)
 
 
