@@ -212,13 +212,14 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
     shown = [s for s in summaries if any(r.cost is not None for r in s.rows)]
     figure, axes = _panels(max(1, len(shown)))
     for ax, summary in zip(axes, shown, strict=False):
-        rows = [r for r in summary.rows if r.cost is not None and r.prediction_error is not None]
+        used = summary.kendall_on == "used"
+        rows = [r for r in summary.rows if r.cost is not None and _error(r, used) is not None]
         metric = next((r.error_metric for r in rows if r.error_metric), "prediction error")
         # the baselines last, on top; rows on one point (static and mean, say) share a label
         rows.sort(key=lambda r: r.kind != "model")
         labels: dict[str, tuple[tuple[float, float], list[str]]] = {}
         for row in rows:
-            point = (row.prediction_error, row.cost.mean)
+            point = (_error(row, used), row.cost.mean)
             same = f"{point[0]:.3g} {point[1]:.3g}"  # equal to the plot's eye
             labels.setdefault(same, (point, []))[1].append(row.model)
             ax.errorbar(*point, yerr=_yerr(row.cost), fmt="o", color=_colour(row), capsize=3)
@@ -238,11 +239,15 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
             if not summary.significant:
                 tau += " (cost ranking not significant)"
         ax.set_title(f"{summary.task}{tau}", fontsize=9)
-        ax.set_xlabel(f"{metric} (task window)")
+        ax.set_xlabel(f"{metric} ({'where the task looked' if used else 'task window'})")
         ax.set_ylabel(f"mean cost: {TASKS[summary.task].cost_unit}", fontsize=8)
         ax.grid(alpha=0.3)
     figure.suptitle(f"Prediction error vs task cost per model ({CI_LEVEL:.0%} t-intervals)")
     return _save(figure, path)
+
+
+def _error(row: Row, used: bool) -> float | None:
+    return row.prediction_error_used if used else row.prediction_error
 
 
 def plot_costs(

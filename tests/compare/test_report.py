@@ -34,7 +34,7 @@ def test_a_table_per_task_with_a_caveat_when_no_saving_is_significant():
     noisy = task_table(summaries([9.0, 13.0, 13.0, 16.0])[0])
     assert noisy.startswith("## search")
     assert "| static | 13 [" in noisy and "| oracle | 1 [" in noisy
-    assert "within the noise" in noisy
+    assert "within the noise" in noisy and "no finding" in noisy
     clear = task_table(summaries([5.0, 6.0, 7.0, 8.5])[0])  # saves 5, 6, 7, 7.5 seconds
     assert "within the noise" not in clear
     assert "tau = " in clear
