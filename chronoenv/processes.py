@@ -198,16 +198,14 @@ class RecordedTraversal:
     def _sources(self, stand_in: Sequence[int] | None) -> np.ndarray:
         """Per edge, the edge whose attempts replay it (itself, its stand-in), or -1: pooled."""
         n = len(self._attempts)
-        if stand_in is None:
-            stand_in = [-1] * n
-        stand_in = np.asarray(stand_in, dtype=np.int64)
-        if stand_in.shape != (n,) or ((stand_in < -1) | (stand_in >= n)).any():
+        others = np.asarray([-1] * n if stand_in is None else stand_in, dtype=np.int64)
+        if others.shape != (n,) or ((others < -1) | (others >= n)).any():
             raise ValueError(f"stand_in must hold one edge index (or -1) per edge, {n} edges")
         attempted = np.array([a[0].shape[0] > 0 for a in self._attempts], dtype=bool)
         source = np.where(attempted, np.arange(n), -1)
-        borrow = ~attempted & (stand_in >= 0)
-        borrow[borrow] = attempted[stand_in[borrow]]
-        source[borrow] = stand_in[borrow]
+        borrow = ~attempted & (others >= 0)
+        borrow[borrow] = attempted[others[borrow]]
+        source[borrow] = others[borrow]
         return source
 
     def samples(self, e: int, start: float, end: float) -> Attempts:

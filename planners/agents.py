@@ -81,6 +81,8 @@ class RouteFollower:
         if node == target:
             return self._valid(wait, mask)
         leg = self.planner.plan(node, target, t).first_leg()
+        if leg is None:  # unreachable: node != target
+            raise ValueError(f"no route from node {node} to {target}")
         wanted = wait if leg.depart > t else leg.action
         if not mask[wanted]:
             wanted = self._fallback(node, target, t, mask)

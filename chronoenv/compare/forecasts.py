@@ -187,6 +187,8 @@ def used_error(world: World, part: str, forecast: Forecast, counts: np.ndarray) 
     name = "success" if part == "edges" else "people"
     predicted = forecast.success if part == "edges" else forecast.people
     actual = truth.success if part == "edges" else truth.people
+    if predicted is None or actual is None:
+        raise ValueError(f"forecast {forecast.model!r} has no {name} table")
     squared = (predicted - actual) ** 2
     return {f"{name}_mse_used": float((squared * counts).sum() / total)}
 

@@ -17,6 +17,7 @@ durations to the range of the edge's attempts.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from typing import Any
 
 import numpy as np
 from sklearn.base import clone
@@ -50,7 +51,7 @@ class NightlyRelearner:
         self.template = make_estimator(model)
         self.incremental = hasattr(self.template, "partial_fit")
         self.forecast = forecast
-        self._fitted: dict[tuple[int, str], object] = {}
+        self._fitted: dict[tuple[int, str], Any] = {}
         self._seen: dict[int, list[Attempt]] = {}
 
     def night(self, attempts: Iterable[Attempt]) -> Forecast:

@@ -260,7 +260,7 @@ def plot_costs(
     shown = [s for s in summaries if any(r.cost is not None for r in s.rows)]
     n = max(1, len(shown))
     column = width is not None
-    size = (width, 2.6 * n) if column else (4.6 * n, 5.2)
+    size = (float(width), 2.6 * n) if width is not None else (4.6 * n, 5.2)
     figure = Figure(figsize=size, dpi=150 if column else 100, layout="constrained")
     FigureCanvasAgg(figure)
     if column:

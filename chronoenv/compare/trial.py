@@ -142,7 +142,9 @@ def _run_by_day(
     robot made that day (`NightlyRelearner`); results in the episodes' order."""
     relearner = NightlyRelearner(env.unwrapped.world, spec.model, forecast)
     results: list[EpisodeResult | None] = [None] * len(episodes)
-    agent, day, today = task.make_agent(env, forecast, spec.planner, options), None, []
+    agent = task.make_agent(env, forecast, spec.planner, options)
+    day: int | None = None
+    today: list[tuple[int, float, float, bool]] = []
     for i in sorted(range(len(episodes)), key=lambda i: episodes[i]["start_time"]):
         this_day = math.floor(episodes[i]["start_time"] / DAY)
         if day is not None and this_day != day and today:
