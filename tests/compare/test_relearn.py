@@ -60,3 +60,17 @@ def test_partial_fit_equals_a_fit_on_learn_and_observed_for_hist(world):
     d = np.concatenate([durations, [a[2] for a in day]])
     batch_d = Hist().fit(t[:, None], d).predict(base.grid.centres[:, None])
     np.testing.assert_allclose(after.duration[e], np.clip(batch_d, d.min(), d.max()))
+
+
+def test_the_relearn_option_reaches_the_edge_tasks_only():
+    from chronoenv.compare.command import _relearn
+    from chronoenv.compare.comparison import Comparison
+    from chronoenv.compare.tasks import task_named
+
+    nav, search = task_named("nav"), task_named("search")
+    assert Comparison().task_options(nav)["relearn"] == ["episode", "daily"]
+    assert Comparison(relearn=_relearn("none")).task_options(nav)["relearn"] == []
+    assert Comparison(relearn=_relearn("daily")).task_options(nav)["relearn"] == ["daily"]
+    assert "relearn" not in Comparison().task_options(search)
+    with pytest.raises(ValueError, match="relearn"):
+        nav.options({"relearn": ["weekly"]})
