@@ -197,9 +197,21 @@ def run_comparison(
             header + notes,
             sweep.errors,
             [f for f in files if f.suffix == ".png"],
+            _per_split(comparison, sweep.records),
         ),
     )
     return ComparisonResult(summaries, sweep, notes, files, seconds)
+
+
+def _per_split(comparison: Comparison, records: Sequence[Mapping]) -> list[tuple[str, list]]:
+    """With several splits, each split's own summaries, headed by its split time."""
+    if comparison.splits == 1:
+        return []
+    sections = []
+    for world in comparison.worlds():
+        mine = [r for r in records if r["spec"]["world"] == world.as_dict()]
+        sections.append((f"split at {_utc(world.options['split'])} UTC", summarise(mine)))
+    return sections
 
 
 def _utc(t: float) -> str:

@@ -15,6 +15,7 @@ Definitions (costs: lower is better; one cost per episode):
 - CVaR_a: the mean of the worst (1 - a) share of the episodes' costs, the boundary episode
   weighted by its fraction (for 15 episodes and a = 0.9: (x_15 + x_14 / 2) / 1.5 over the
   sorted costs).
+- prediction errors: each averaged over a row's trials (seeds, and learn/act splits).
 - Kendall tau (`scipy.stats.kendalltau`, tau-b) between the models' prediction errors and
   their mean costs, over the temporal models and the static row (the oracle's error is 0 by
   definition and is left out); undefined with fewer than 2 rows or a constant column. It is
@@ -208,6 +209,16 @@ def _episode_costs(records: Sequence[Mapping]) -> dict[tuple[str, int, int], tup
     return costs
 
 
+def _mean_errors(records: Sequence[Mapping]) -> dict[str, float] | None:
+    """Each prediction error averaged over the records that have it (over seeds, whose
+    episodes differ where the task looked, and over learn/act splits); None without records."""
+    if not records:
+        return None
+    errors = [r["prediction_error"] for r in records]
+    names = {name for e in errors for name in e}
+    return {name: float(np.mean([e[name] for e in errors if name in e])) for name in names}
+
+
 def _paired(costs: Mapping | None, baseline: Mapping | None) -> Interval | None:
     """costs - baseline over the (seed, episode) pairs both have (None if there is none)."""
     if not costs or not baseline:
@@ -231,7 +242,7 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         costs = episodes[label]
         ok = [r for r in records if r.get("status") == "ok"]
         values = [c for c, _ in costs.values()]
-        errors = ok[0]["prediction_error"] if ok else None
+        errors = _mean_errors(ok)
         metric = ok[0]["error_metric"] if ok else None
         regret = None if label == ORACLE_LABEL else _paired(costs, episodes.get(ORACLE_LABEL))
         saving = None

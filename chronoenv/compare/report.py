@@ -168,13 +168,20 @@ def write_markdown(
     notes: Sequence[str] = (),
     failures: Sequence[Mapping] = (),
     figures: Sequence[Path] = (),
+    sections: Sequence[tuple[str, Sequence[TaskSummary]]] = (),
 ) -> Path:
-    """summary.md: the notes, a table per task, the failed trials and the figures."""
+    """summary.md: the notes, a table per task, the tables of each `sections` entry (a
+    heading and its summaries: one learn/act split, say), the failed trials and the
+    figures."""
     path = Path(path)
     parts = [f"# {title}", ""]
     parts += [f"- {note}" for note in notes]
     for summary in summaries:
         parts += ["", task_table(summary)]
+    for heading, section in sections:
+        for summary in section:
+            title = f"## {summary.task}"
+            parts += ["", task_table(summary).replace(title, f"{title}, {heading}", 1)]
     if failures:
         parts += ["", "## Failed trials", ""]
         for record in failures:
