@@ -1,6 +1,6 @@
 """Temporal models of the warped-hypertime paper as scikit-learn estimators."""
 
-from predictors.base import TemporalModel, load
+from predictors.base import ModelFileError, TemporalModel, load
 from predictors.fremen import FreMEn
 from predictors.hist import Hist
 from predictors.hyt_em import HyperTimeEM
@@ -18,6 +18,7 @@ __all__ = [
     "HyperTimeEM",
     "HyperTimeKM",
     "Mean",
+    "ModelFileError",
     "Spectrum",
     "TemporalModel",
     "fremen_periods",

@@ -2,20 +2,37 @@
 
 from __future__ import annotations
 
+import io
 import json
+import os
+import uuid
+import warnings
 import zipfile
+import zlib
+from collections.abc import Callable
 from pathlib import Path
-from typing import ClassVar
+from typing import IO, Any, ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.utils import Tags
+from sklearn.utils._param_validation import InvalidParameterError
+from sklearn.utils.metaestimators import available_if
 from sklearn.utils.validation import check_is_fitted
 
-from predictors._validation import check_X
+from predictors._validation import check_time_only, validate_X, validate_Xy
 
 FORMAT = "chronoenv-predictor"
 FORMAT_VERSION = 1
 _HEADER_KEY = "__header__"
+# A saved model holds a few arrays of at most ~1e5 floats; more unpacked content is refused
+# before it is read (a zip bomb of 1 MB would unpack to ~1 GB).
+MAX_CONTENT_BYTES = 64 * 2**20
+# Numeric arrays only: booleans, integers, floats and complex numbers.
+_ARRAY_KINDS = "biufc"
+_FITTED_VALUE_TYPES = ("binary", "continuous", "count")
+# Times at which `load` tries a model: two weeks of 20 min steps from 2016-03-01 00:00 UTC.
+_PROBE_TIMES = 1456790400.0 + 1200.0 * np.arange(1008)
 
 # Clipping of binary predictions, as the reference implementations clip them.
 BASELINE_CLIP = (0.001, 0.999)
@@ -24,38 +41,86 @@ FREMEN_CLIP = (0.01, 0.99)
 _REGISTRY: dict[str, type[TemporalModel]] = {}
 
 
+class ModelFileError(ValueError):
+    """A file that `load` cannot read as a saved predictor: damaged, edited or foreign."""
+
+    def __init__(self, path: Path, reason: str):
+        super().__init__(f"{path} is not a readable saved chronoenv predictor: {reason}")
+        self.path = path
+
+
+def _fitted_binary(model: TemporalModel) -> bool:
+    """Whether `model` was fitted on binary states (probabilities make sense)."""
+    check_is_fitted(model)
+    return bool(model.value_type_ == "binary")
+
+
 class TemporalModel(RegressorMixin, BaseEstimator):
     """Base of all predictors: X's column 0 is unix time (s), further columns a position.
 
     Subclasses list their fitted attributes in `_fitted_attributes` (names ending in `_`,
-    numpy arrays or JSON scalars) so that `save` / `load` can store them without pickle.
+    numpy arrays or JSON scalars) so that `save` / `load` can store them without pickle,
+    their parameters' valid values in `_parameter_constraints` (scikit-learn's), and set
+    `takes_positions` when X may carry position columns after the time.
     """
 
     name: ClassVar[str]  # the spec name chronoenv accepts, e.g. "fremen"
     label: ClassVar[str]  # the name tables and figures show, e.g. "FreMEn"
+    takes_positions: ClassVar[bool] = False  # False: X is the time column alone
     _fitted_attributes: ClassVar[tuple[str, ...]] = ()
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {}
 
-    def __init_subclass__(cls, **kwargs):
+    value_type_: str
+    n_positions_: int
+    n_features_in_: int
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         _REGISTRY[cls.__name__] = cls
 
-    def predict_proba(self, X) -> np.ndarray:
+    def __sklearn_tags__(self) -> Tags:
+        tags = super().__sklearn_tags__()
+        tags.input_tags.one_d_array = True  # a 1-D X is a vector of times
+        # Column 0 is read as a time on circles of days and weeks: generic regression data,
+        # whose features are not times, is not what these models are for.
+        tags.regressor_tags.poor_score = True
+        tags.non_deterministic = self.get_params().get("random_state", 0) is None
+        return tags
+
+    @available_if(_fitted_binary)
+    def predict_proba(self, X: Any) -> np.ndarray:
         """[P(state = 0), P(state = 1)] per sample, shape (n, 2); binary data only."""
-        check_is_fitted(self)
-        if self.value_type_ != "binary":
-            raise ValueError(
-                f"predict_proba needs a model fitted on binary states; this one was fitted on "
-                f"{self.value_type_} values"
-            )
         p = self.predict(X)
         return np.column_stack([1.0 - p, p])
 
-    def _check_predict_X(self, X) -> tuple[np.ndarray, np.ndarray]:
+    @available_if(_fitted_binary)
+    def decision_function(self, X: Any) -> np.ndarray:
+        """P(state = 1) per sample, shape (n,): the score ROC curves rank by (binary only)."""
+        return self.predict(X)
+
+    def _validate_fit_data(
+        self, X: Any, y: Any, *, reset: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Checked (times, positions, values) of a training set, after the parameters.
+
+        `reset=False` (a later `partial_fit`) requires X's columns to match the first call.
+        """
+        self._validate_params()
+        times, positions, values = validate_Xy(self, X, y, reset=reset)
+        if not self.takes_positions:
+            check_time_only(positions, type(self).__name__)
+        return times, positions, values
+
+    def _check_predict_X(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
         check_is_fitted(self)
-        return check_X(X, n_positions=self.n_positions_)
+        return validate_X(self, X, reset=False)
 
     def save(self, path: str | Path) -> Path:
-        """Write the fitted model to `path` (.npz): arrays plus a versioned JSON header."""
+        """Write the fitted model to `path` (.npz): arrays plus a versioned JSON header.
+
+        The file is written beside `path` and renamed over it once complete, so an
+        interrupted save leaves any previous model at `path` intact.
+        """
         check_is_fitted(self)
         arrays: dict[str, np.ndarray] = {}
         scalars: dict[str, object] = {}
@@ -76,45 +141,51 @@ class TemporalModel(RegressorMixin, BaseEstimator):
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz")
-        with path.open("wb") as f:
-            np.savez(f, **arrays)
+        write_atomically(path, lambda f: np.savez(f, **arrays))
         return path
 
 
 def load(path: str | Path) -> TemporalModel:
-    """Read a model written by `TemporalModel.save`; a foreign or corrupt file is an error."""
+    """Read a model written by `TemporalModel.save`.
+
+    Nothing in the file is executed (no pickle). A damaged, edited, truncated or foreign
+    file raises `ModelFileError` (a ValueError) naming the path and the reason; a missing
+    one FileNotFoundError.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no saved model at {path}")
+    with path.open("rb") as f:
+        content = f.read(MAX_CONTENT_BYTES + 1)
+    if len(content) > MAX_CONTENT_BYTES:
+        raise ModelFileError(path, f"it is larger than the {_MIB} MiB a saved predictor may be")
+    arrays = _read_arrays(path, content)
+    header = _read_header(path, arrays.pop(_HEADER_KEY, None))
+    return _restore(path, header, arrays)
+
+
+def write_atomically(path: Path, write: Callable[[IO[bytes]], object]) -> None:
+    """Call `write` on a new file beside `path`, flush it to disk, then rename it to `path`.
+
+    Readers see the old file or the complete new one, never a part; on any failure the
+    partial file is removed and `path` is untouched.
+    """
+    temp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
-        raise ValueError(f"{path} is not a saved chronoenv predictor: {err}") from err
-    if _HEADER_KEY not in arrays:
-        raise ValueError(f"{path} is not a saved chronoenv predictor: it has no header")
-    try:
-        header = json.loads(arrays.pop(_HEADER_KEY).tobytes().decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{path} has a corrupt header: {err}") from err
-    if not isinstance(header, dict) or header.get("format") != FORMAT:
-        raise ValueError(f"{path} is not a saved chronoenv predictor (format {FORMAT!r})")
-    if header.get("version") != FORMAT_VERSION:
-        raise ValueError(
-            f"{path} was saved in format version {header.get('version')}; this chronoenv "
-            f"reads version {FORMAT_VERSION}"
-        )
-    cls = _REGISTRY.get(header.get("class"))
-    if cls is None:
-        raise ValueError(f"{path} holds an unknown model class {header.get('class')!r}")
-    model = cls(**header["params"])
-    stored = {**header["scalars"], **arrays}
-    missing = set(cls._fitted_attributes) - set(stored)
-    if missing:
-        raise ValueError(f"{path} lacks the fitted attributes {sorted(missing)}")
-    for name in cls._fitted_attributes:
-        setattr(model, name, stored[name])
-    return model
+        with temp.open("xb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(temp, path)
+    except BaseException:
+        temp.unlink(missing_ok=True)
+        raise
+    if os.name == "posix":  # make the rename itself durable
+        directory = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(directory)
+        finally:
+            os.close(directory)
 
 
 def clip_binary(p: np.ndarray, value_type: str, bounds: tuple[float, float]) -> np.ndarray:
@@ -126,7 +197,139 @@ def clip_binary(p: np.ndarray, value_type: str, bounds: tuple[float, float]) -> 
     return p
 
 
-def _jsonable(params: dict) -> dict:
+_MIB = MAX_CONTENT_BYTES // 2**20
+# What a damaged zip or .npy member can raise while being parsed (NotImplementedError: an
+# unknown compression method; RecursionError: a deeply nested .npy header).
+_PARSE_ERRORS = (
+    zipfile.BadZipFile,
+    zlib.error,
+    EOFError,
+    OSError,
+    ValueError,
+    TypeError,
+    KeyError,
+    IndexError,
+    OverflowError,
+    SyntaxError,
+    RecursionError,
+    NotImplementedError,
+    MemoryError,
+)
+
+
+def _read_arrays(path: Path, content: bytes) -> dict[str, np.ndarray]:
+    """The numeric arrays of an .npz archive, its unpacked size capped before reading."""
+    try:
+        with zipfile.ZipFile(io.BytesIO(content)) as archive:
+            members = archive.infolist()
+            unpacked = sum(member.file_size for member in members)
+            if unpacked > MAX_CONTENT_BYTES:
+                raise ModelFileError(
+                    path,
+                    f"its content would unpack to {unpacked} bytes, above the {_MIB} MiB a "
+                    "saved predictor may hold",
+                )
+            arrays: dict[str, np.ndarray] = {}
+            for member in members:
+                key = member.filename.removesuffix(".npy")
+                if key == member.filename or key in arrays:
+                    raise ModelFileError(path, f"unexpected member {member.filename!r}")
+                # Reading stops at the declared size (checked above); a member whose data is
+                # longer or altered fails its CRC check.
+                raw = archive.read(member)
+                array = np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
+                if array.dtype.kind not in _ARRAY_KINDS:
+                    raise ModelFileError(path, f"{key!r} is not numeric ({array.dtype})")
+                arrays[key] = array
+    except ModelFileError:
+        raise
+    except _PARSE_ERRORS as err:
+        raise ModelFileError(path, f"{type(err).__name__}: {err}") from err
+    return arrays
+
+
+def _read_header(path: Path, raw: np.ndarray | None) -> dict[str, Any]:
+    if raw is None:
+        raise ModelFileError(path, "it has no header")
+    try:
+        header = json.loads(raw.tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
+        raise ModelFileError(path, f"its header is corrupt: {type(err).__name__}: {err}") from err
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise ModelFileError(path, f"its header does not declare the format {FORMAT!r}")
+    if header.get("version") != FORMAT_VERSION:
+        raise ModelFileError(
+            path,
+            f"it was saved in format version {header.get('version')!r}; this chronoenv reads "
+            f"version {FORMAT_VERSION}",
+        )
+    for key in ("class", "params", "scalars"):
+        if key not in header:
+            raise ModelFileError(path, f"its header lacks {key!r}")
+    for key in ("params", "scalars"):
+        if not isinstance(header[key], dict):
+            raise ModelFileError(path, f"its header's {key!r} is not a mapping")
+    return header
+
+
+def _restore(path: Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> TemporalModel:
+    """The model the header and arrays describe, checked by predicting with it."""
+    name = header["class"]
+    cls = _REGISTRY.get(name) if isinstance(name, str) else None
+    if cls is None:
+        raise ModelFileError(path, f"it holds an unknown model class {name!r}")
+    unknown = set(header["params"]) - set(cls._get_param_names())
+    if unknown:
+        raise ModelFileError(path, f"{name} has no parameters {sorted(unknown)}")
+    model = cls(**header["params"])
+    try:
+        model._validate_params()
+    except InvalidParameterError as err:
+        raise ModelFileError(path, str(err)) from err
+    stored = {**header["scalars"], **arrays}
+    missing = set(cls._fitted_attributes) - set(stored)
+    if missing:
+        raise ModelFileError(path, f"it lacks the fitted attributes {sorted(missing)}")
+    for key in cls._fitted_attributes:
+        value = stored[key]
+        if not _is_stored_value(value):
+            raise ModelFileError(path, f"{key} holds {type(value).__name__} {value!r:.80}")
+        setattr(model, key, value)
+    if model.value_type_ not in _FITTED_VALUE_TYPES:
+        raise ModelFileError(path, f"value_type_ is {model.value_type_!r}")
+    n_positions = model.n_positions_
+    if not isinstance(n_positions, int) or not 0 <= n_positions <= int(cls.takes_positions) * 2**16:
+        raise ModelFileError(path, f"n_positions_ is {n_positions!r}")
+    model.n_features_in_ = 1 + n_positions
+    _check_predicts(path, model)
+    return model
+
+
+def _is_stored_value(value: object) -> bool:
+    """A finite numeric array, or a JSON scalar (finite if a float)."""
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "biu" or bool(np.isfinite(value).all())
+    if isinstance(value, float):
+        return bool(np.isfinite(value))
+    return value is None or isinstance(value, str | int)
+
+
+def _check_predicts(path: Path, model: TemporalModel) -> None:
+    """Predict at `_PROBE_TIMES` (at position 0): an edited model that fails is refused."""
+    probe = np.zeros((_PROBE_TIMES.shape[0], model.n_features_in_))
+    probe[:, 0] = _PROBE_TIMES
+    try:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            p = np.asarray(model.predict(probe))
+    # An edited model can fail inside predict in any way: each is a damaged file.
+    except Exception as err:
+        raise ModelFileError(path, f"it cannot predict: {type(err).__name__}: {err}") from err
+    if p.shape != _PROBE_TIMES.shape or not np.isfinite(p).all():
+        raise ModelFileError(path, "its predictions are not finite numbers, one per time")
+
+
+def _jsonable(params: dict[str, Any]) -> dict[str, Any]:
     out = {}
     for key, value in params.items():
         if isinstance(value, np.ndarray):

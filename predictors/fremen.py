@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from numbers import Integral
+from typing import Any, ClassVar
 
 import numpy as np
+from sklearn.utils._param_validation import Interval
 
-from predictors._validation import (
-    check_periods,
-    check_time_only,
-    check_Xy,
-    resolve_value_type,
-)
+from predictors._validation import VALUE_TYPE_OPTIONS, check_periods, resolve_value_type
 from predictors.base import FREMEN_CLIP, TemporalModel, clip_binary
 from predictors.hypertime import angles
 from predictors.spectrum import fourier_sums, fremen_periods, spectrum
@@ -55,21 +52,26 @@ class FreMEn(TemporalModel):
         "amplitudes_",
         "phases_",
     )
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "order": [Interval(Integral, 0, None, closed="left")],
+        "periods": ["array-like", None],
+        "value_type": VALUE_TYPE_OPTIONS,
+    }
 
-    def __init__(self, order: int = 2, periods=None, value_type: str = "auto"):
+    def __init__(self, order: int = 2, periods: Any = None, value_type: str = "auto"):
         self.order = order
         self.periods = periods
         self.value_type = value_type
 
-    def fit(self, X, y) -> FreMEn:
+    def fit(self, X: Any, y: Any) -> FreMEn:
         self.__dict__.pop("sums_", None)
         return self.partial_fit(X, y)
 
-    def partial_fit(self, X, y) -> FreMEn:
+    def partial_fit(self, X: Any, y: Any) -> FreMEn:
         """Add samples; the first call fixes the candidate periods and the value type."""
-        times, positions, values = check_Xy(X, y)
-        check_time_only(positions, "FreMEn")
-        if not hasattr(self, "sums_"):
+        first = not hasattr(self, "sums_")
+        times, _, values = self._validate_fit_data(X, y, reset=first)
+        if first:
             candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
             self._check_order(candidates.shape[0])
             self.value_type_ = resolve_value_type(self.value_type, values)
@@ -87,7 +89,7 @@ class FreMEn(TemporalModel):
         self._select_components()
         return self
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: Any) -> np.ndarray:
         times, _ = self._check_predict_X(X)
         phi = angles(times, self.periods_) - self.phases_
         p = self.mean_ + np.cos(phi) @ (2 * self.amplitudes_)
@@ -110,14 +112,12 @@ class FreMEn(TemporalModel):
         self.phases_ = -np.angle(coefficients[strongest])
 
     def _check_order(self, n_candidates: int) -> None:
-        if not isinstance(self.order, int | np.integer) or self.order < 0:
-            raise ValueError(f"order must be a non-negative integer, got {self.order!r}")
         if self.order > n_candidates:
             raise ValueError(f"order={self.order} exceeds the {n_candidates} candidate periods")
 
 
 def fit_per_series(
-    times, values, order: int, periods=None
+    times: Any, values: Any, order: int, periods: Any = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """FreMEn of order `order` for m series sharing their sample times, all at once.
 
@@ -135,7 +135,9 @@ def fit_per_series(
     return result.mean, candidates[strongest], np.abs(coefficients), -np.angle(coefficients)
 
 
-def predict_per_series(times, mean, periods, amplitudes, phases) -> np.ndarray:
+def predict_per_series(
+    times: Any, mean: np.ndarray, periods: np.ndarray, amplitudes: np.ndarray, phases: np.ndarray
+) -> np.ndarray:
     """Predictions (l, m) of the models of `fit_per_series` at `times`."""
     times = np.asarray(times, dtype=np.float64)
     out = np.broadcast_to(mean, (times.shape[0], mean.shape[0])).copy()

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from numbers import Integral
+from typing import Any, ClassVar
 
 import numpy as np
+from sklearn.utils._param_validation import Interval
 
-from predictors._validation import check_time_only, check_Xy, resolve_value_type
+from predictors._validation import VALUE_TYPE_OPTIONS, resolve_value_type
 from predictors.base import BASELINE_CLIP, TemporalModel, clip_binary
 from predictors.spectrum import DAY
 
@@ -26,7 +28,8 @@ class Hist(TemporalModel):
     Parameters
     ----------
     bins : int
-        Bins per day (the door experiment uses 1, 4, 12 and 24).
+        Bins per day, 1..86400 (the door experiment uses 1, 4, 12 and 24); times fall into
+        bins by their whole UTC second, so more bins would stay empty.
     value_type : {"auto", "binary", "continuous", "count"}
     """
 
@@ -34,23 +37,25 @@ class Hist(TemporalModel):
     label: ClassVar[str] = "Hist"
 
     _fitted_attributes = ("value_type_", "n_positions_", "counts_", "sums_", "bin_means_")
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "bins": [Interval(Integral, 1, DAY, closed="both")],
+        "value_type": VALUE_TYPE_OPTIONS,
+    }
 
     def __init__(self, bins: int = 24, value_type: str = "auto"):
         self.bins = bins
         self.value_type = value_type
 
-    def fit(self, X, y) -> Hist:
+    def fit(self, X: Any, y: Any) -> Hist:
         for name in ("counts_", "sums_"):
             self.__dict__.pop(name, None)
         return self.partial_fit(X, y)
 
-    def partial_fit(self, X, y) -> Hist:
+    def partial_fit(self, X: Any, y: Any) -> Hist:
         """Add samples to the per-bin sums (the first call fixes the value type)."""
-        if not isinstance(self.bins, int | np.integer) or self.bins < 1:
-            raise ValueError(f"bins must be a positive integer, got {self.bins!r}")
-        times, positions, values = check_Xy(X, y)
-        check_time_only(positions, "Hist")
-        if not hasattr(self, "counts_"):
+        first = not hasattr(self, "counts_")
+        times, _, values = self._validate_fit_data(X, y, reset=first)
+        if first:
             self.value_type_ = resolve_value_type(self.value_type, values)
             self.n_positions_ = 0
             self.counts_ = np.zeros(self.bins, dtype=np.int64)
@@ -66,7 +71,7 @@ class Hist(TemporalModel):
         )
         return self
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: Any) -> np.ndarray:
         times, _ = self._check_predict_X(X)
         p = self.bin_means_[day_bins(times, self.bins)]
         return clip_binary(p, self.value_type_, BASELINE_CLIP)

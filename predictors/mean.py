@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
-from predictors._validation import check_time_only, check_Xy, resolve_value_type
+from predictors._validation import VALUE_TYPE_OPTIONS, resolve_value_type
 from predictors.base import BASELINE_CLIP, TemporalModel, clip_binary
 
 
@@ -23,20 +23,21 @@ class Mean(TemporalModel):
     label: ClassVar[str] = "Mean"
 
     _fitted_attributes = ("value_type_", "n_positions_", "n_samples_", "sum_", "mean_")
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {"value_type": VALUE_TYPE_OPTIONS}
 
     def __init__(self, value_type: str = "auto"):
         self.value_type = value_type
 
-    def fit(self, X, y) -> Mean:
+    def fit(self, X: Any, y: Any) -> Mean:
         for name in ("n_samples_", "sum_"):
             self.__dict__.pop(name, None)
         return self.partial_fit(X, y)
 
-    def partial_fit(self, X, y) -> Mean:
+    def partial_fit(self, X: Any, y: Any) -> Mean:
         """Add samples to the running mean (the first call fixes the value type)."""
-        _, positions, values = check_Xy(X, y)
-        check_time_only(positions, "Mean")
-        if not hasattr(self, "n_samples_"):
+        first = not hasattr(self, "n_samples_")
+        _, _, values = self._validate_fit_data(X, y, reset=first)
+        if first:
             self.value_type_ = resolve_value_type(self.value_type, values)
             self.n_positions_ = 0
             self.n_samples_, self.sum_ = 0, 0.0
@@ -47,6 +48,6 @@ class Mean(TemporalModel):
         self.mean_ = self.sum_ / self.n_samples_
         return self
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: Any) -> np.ndarray:
         times, _ = self._check_predict_X(X)
         return clip_binary(np.full(times.shape[0], self.mean_), self.value_type_, BASELINE_CLIP)

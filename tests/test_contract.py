@@ -2,19 +2,14 @@
 
 import numpy as np
 import pytest
+from fast_models import fast_models, model_id
 from sklearn.base import clone
 
 import predictors
-from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
+from predictors import FreMEn, Hist, HyperTimeEM, Mean
 
-MODELS = [
-    Mean(),
-    Hist(bins=12),
-    FreMEn(order=3),
-    HyperTimeEM(n_components=2, max_periods=2),
-    HyperTimeKM(max_periods=1, random_state=0),
-]
-IDS = [type(m).__name__ for m in MODELS]
+MODELS = fast_models()
+IDS = [model_id(m) for m in MODELS]
 
 
 def door_like(n=3000, seed=0):
@@ -57,23 +52,23 @@ def test_save_load_round_trip(model, tmp_path):
     np.testing.assert_array_equal(loaded.predict(query), fitted.predict(query))
 
 
-def test_load_rejects_foreign_and_corrupt_files(tmp_path):
+def test_load_refuses_foreign_and_corrupt_files(tmp_path):
     missing = tmp_path / "missing.npz"
     with pytest.raises(FileNotFoundError, match=r"missing\.npz"):
         predictors.load(missing)
     garbage = tmp_path / "garbage.npz"
     garbage.write_bytes(b"this is not a zip file")
-    with pytest.raises(ValueError, match="not a saved chronoenv predictor"):
+    with pytest.raises(predictors.ModelFileError, match=r"garbage\.npz.*not a zip file"):
         predictors.load(garbage)
     foreign = tmp_path / "foreign.npz"
     np.savez(foreign, weights=np.ones(3))
-    with pytest.raises(ValueError, match="no header"):
+    with pytest.raises(predictors.ModelFileError, match="no header"):
         predictors.load(foreign)
     t, y = door_like()
     path = Mean().fit(t, y).save(tmp_path / "mean.npz")
     truncated = tmp_path / "truncated.npz"
     truncated.write_bytes(path.read_bytes()[:100])
-    with pytest.raises(ValueError, match="not a saved chronoenv predictor"):
+    with pytest.raises(predictors.ModelFileError, match=r"truncated\.npz"):
         predictors.load(truncated)
 
 
@@ -82,7 +77,7 @@ BAD_INPUTS = [
     (np.array([0.0, np.inf, 2.0]), np.array([0.0, 1.0, 0.0]), "X holds a non-finite"),
     (np.array([0.0, 1.0, 2.0]), np.array([0.0, np.nan, 0.0]), "y holds a non-finite"),
     (np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0]), "different lengths"),
-    (np.array([]), np.array([]), "empty"),
+    (np.array([]), np.array([]), "X is empty"),
     (np.zeros((3, 1, 1)), np.zeros(3), "X must have shape"),
 ]
 
@@ -117,11 +112,11 @@ def test_non_positive_periods_and_bad_parameters():
         FreMEn(periods=[86400.0, 0.0]).fit(t, y)
     with pytest.raises(ValueError, match="periods must be positive"):
         HyperTimeEM(periods=[-1.0]).fit(t, y)
-    with pytest.raises(ValueError, match="bins must be a positive integer"):
+    with pytest.raises(ValueError, match=r"'bins' parameter of Hist must be an int in the range"):
         Hist(bins=0).fit(t, y)
-    with pytest.raises(ValueError, match="n_components must be an integer"):
+    with pytest.raises(ValueError, match="'n_components' parameter of HyperTimeEM"):
         HyperTimeEM(n_components=0).fit(t, y)
-    with pytest.raises(ValueError, match="value_type"):
+    with pytest.raises(ValueError, match="'value_type' parameter of Mean"):
         Mean(value_type="probability").fit(t, y)
     with pytest.raises(ValueError, match="value_type='binary'"):
         Mean(value_type="binary").fit(t, y * 2)
