@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from numbers import Integral, Real
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy.special import expit
 from scipy.stats import poisson
+from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted
 
 from predictors._gmm import Mixture, fit_mixture, log_sum_exp
 from predictors._validation import (
+    VALUE_TYPE_OPTIONS,
     check_array_1d,
     check_periods,
-    check_Xy,
     resolve_value_type,
 )
 from predictors.base import TemporalModel
@@ -92,6 +94,7 @@ class HyperTimeEM(TemporalModel):
 
     name: ClassVar[str] = "hyt-em"
     label: ClassVar[str] = "HyT-EM"
+    takes_positions: ClassVar[bool] = True
 
     _fitted_attributes = (
         "value_type_",
@@ -107,6 +110,19 @@ class HyperTimeEM(TemporalModel):
         "mixture_means_",
         "mixture_covariances_",
     )
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "n_components": [Interval(Integral, 1, None, closed="left")],
+        "max_periods": [Interval(Integral, 0, None, closed="left")],
+        "periods": ["array-like", None],
+        "value_type": VALUE_TYPE_OPTIONS,
+        "initial_periods": ["array-like", None],
+        "time_scale": [Interval(Real, 0, None, closed="neither")],
+        "max_iter": [Interval(Integral, 0, None, closed="left")],
+        "tol": [Interval(Real, 0, None, closed="left")],
+        "reg_covar": [Interval(Real, 0, None, closed="neither")],
+        "n_init": [Interval(Integral, 1, None, closed="left")],
+        "random_state": [Interval(Integral, 0, None, closed="left"), None],
+    }
 
     def __init__(
         self,
@@ -135,8 +151,7 @@ class HyperTimeEM(TemporalModel):
         self.random_state = random_state
 
     def fit(self, X, y) -> HyperTimeEM:
-        times, positions, values = check_Xy(X, y)
-        self._check_params()
+        times, positions, values = self._validate_fit_data(X, y)
         candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
         periods = [] if self.initial_periods is None else list(check_periods(self.initial_periods))
         self.value_type_ = resolve_value_type(self.value_type, values)
@@ -360,16 +375,6 @@ class HyperTimeEM(TemporalModel):
             self.mixture_weights_[i, :n] = m.weights
             self.mixture_means_[i, :n] = m.means
             self.mixture_covariances_[i, :n] = m.covariances
-
-    def _check_params(self) -> None:
-        for name, minimum in (("n_components", 1), ("max_periods", 0), ("n_init", 1)):
-            value = getattr(self, name)
-            if not isinstance(value, int | np.integer) or value < minimum:
-                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-        if not self.reg_covar > 0:
-            raise ValueError(f"reg_covar must be positive, got {self.reg_covar!r}")
-        if not self.time_scale > 0:
-            raise ValueError(f"time_scale must be positive, got {self.time_scale!r}")
 
 
 def _cell_variance(vectors: np.ndarray) -> np.ndarray:
