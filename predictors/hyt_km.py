@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import ClassVar
+from numbers import Integral, Real
+from typing import Any, ClassVar
 
 import numpy as np
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
 
@@ -17,7 +19,7 @@ from predictors._hypertime_clusters import (
     reference_weights,
     squared_mahalanobis,
 )
-from predictors._validation import check_array_1d, check_Xy, resolve_value_type
+from predictors._validation import check_array_1d, resolve_value_type
 from predictors.base import TemporalModel
 from predictors.hypertime import angles
 from predictors.spectrum import Spectrum, fourier_sums, frequency_grid_periods
@@ -315,6 +317,21 @@ class HyperTimeKM(TemporalModel):
         "training_errors_",
         "weight_",
     )
+    # The caps keep the candidate grid and the value grid's work arrays within memory.
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "max_periods": [Interval(Integral, 0, None, closed="left")],
+        "time_step": [Interval(Real, 0, None, closed="neither")],
+        "longest_period": [Interval(Real, 0, None, closed="neither")],
+        "n_candidates": [Interval(Integral, 1, 2**20, closed="both")],
+        "max_clusters": [Interval(Integral, 1, None, closed="left")],
+        "search_restarts": [Interval(Integral, 1, None, closed="left")],
+        "final_restarts": [Interval(Integral, 0, None, closed="left")],
+        "em_iterations": [Interval(Integral, 0, None, closed="left")],
+        "value_bins": [Interval(Integral, 2, 2**16, closed="both")],
+        "weight": [StrOptions(set(WEIGHTS))],
+        "value_type": [StrOptions({"auto", "binary", "continuous"})],
+        "random_state": [Interval(Integral, 0, None, closed="left"), None],
+    }
 
     def __init__(
         self,
@@ -345,19 +362,8 @@ class HyperTimeKM(TemporalModel):
         self.random_state = random_state
 
     def fit(self, X, y) -> HyperTimeKM:
-        times, positions, values = check_Xy(X, y)
-        self._check_params()
-        if positions.shape[1]:
-            raise ValueError(
-                f"HyperTimeKM models time only, but X has {positions.shape[1]} position "
-                "column(s); fit one model per place"
-            )
+        times, _, values = self._validate_fit_data(X, y)
         value_type = resolve_value_type(self.value_type, values)
-        if value_type == "count":
-            raise ValueError(
-                "HyperTimeKM models binary states and continuous values; value_type='count' "
-                "is not supported"
-            )
         # In time order (ties by value) the random choices do not depend on the row order.
         order = np.lexsort((values, times))
         times, values = times[order], values[order]
@@ -478,32 +484,3 @@ class HyperTimeKM(TemporalModel):
         low, high = values.min(), values.max()
         step = (high - low) / self.value_bins
         return low + (np.arange(self.value_bins) + 0.5) * step
-
-    def _check_params(self) -> None:
-        integers = {
-            "max_periods": 0,
-            "n_candidates": 1,
-            "max_clusters": 1,
-            "search_restarts": 1,
-            "final_restarts": 0,
-            "em_iterations": 0,
-            "value_bins": 2,
-        }
-        for name, least in integers.items():
-            value = getattr(self, name)
-            if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < least:
-                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
-        for name in ("time_step", "longest_period"):
-            value = getattr(self, name)
-            if not isinstance(value, int | float | np.number) or not (
-                np.isfinite(value) and value > 0
-            ):
-                raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
-        if self.weight not in WEIGHTS:
-            raise ValueError(f"weight must be one of {sorted(WEIGHTS)}, got {self.weight!r}")
-        if self.random_state is not None and (
-            not isinstance(self.random_state, int | np.integer) or self.random_state < 0
-        ):
-            raise ValueError(
-                f"random_state must be a non-negative integer or None, got {self.random_state!r}"
-            )
