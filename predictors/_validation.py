@@ -49,7 +49,9 @@ def validate_X(estimator: Any, X: Any, *, reset: bool) -> tuple[np.ndarray, np.n
     """
     arr = as_unix_seconds(_as_2d(X))
     if not reset and not sparse.issparse(arr):
-        _check_n_features(estimator, arr, np.ndim(X))
+        if arr.dtype.kind == "f":  # NaN is the first thing to report
+            _check_finite(arr, "X")
+        _check_n_features(estimator, arr, one_d=np.asarray(X).ndim == 1)
     checked = validate_data(
         estimator, arr, reset=reset, dtype=np.float64, ensure_all_finite=False, **_MINIMA
     )
@@ -69,8 +71,8 @@ def validate_Xy(
     values = _real_array(y, "y")
     if values.ndim == 2 and values.shape[1] == 1:
         warnings.warn(
-            "y of shape (n, 1) was passed where a 1-D y of shape (n,) was expected; it is "
-            "read as a vector",
+            "A column-vector y was passed when a 1d array was expected; it is read as a "
+            "vector of shape (n,)",
             DataConversionWarning,
             stacklevel=3,
         )
@@ -209,7 +211,7 @@ def _split_times(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return times, positions
 
 
-def _check_n_features(estimator: Any, arr: np.ndarray, ndim: int) -> None:
+def _check_n_features(estimator: Any, arr: np.ndarray, *, one_d: bool) -> None:
     expected = getattr(estimator, "n_features_in_", None)
     if expected is None or arr.shape[1] == expected:
         return
@@ -217,7 +219,7 @@ def _check_n_features(estimator: Any, arr: np.ndarray, ndim: int) -> None:
         f"X has {arr.shape[1]} features, but {type(estimator).__name__} is expecting "
         f"{expected} features as input: the time, then {expected - 1} position column(s)"
     )
-    if ndim == 1:
+    if one_d:
         message += f"; a 1-D X holds times only. Reshape your data to shape (n, {expected})"
     raise ValueError(message)
 
@@ -240,4 +242,6 @@ def _check_finite(arr: np.ndarray, name: str) -> None:
     if bad.any():
         index = np.argwhere(bad)[0]
         where = index[0] if arr.ndim == 1 else tuple(int(i) for i in index)
-        raise ValueError(f"{name} holds a non-finite value ({arr[tuple(index)]}) at index {where}")
+        value = arr[tuple(index)]
+        shown = "NaN" if np.isnan(value) else str(value)  # the spelling sklearn's checks expect
+        raise ValueError(f"{name} holds a non-finite value ({shown}) at index {where}")

@@ -80,7 +80,8 @@ class TemporalModel(RegressorMixin, BaseEstimator):
 
     def __sklearn_tags__(self) -> Tags:
         tags = super().__sklearn_tags__()
-        tags.input_tags.one_d_array = True  # a 1-D X is a vector of times
+        # A time-only model takes a vector of times (or one column of them).
+        tags.input_tags.one_d_array = not self.takes_positions
         # Column 0 is read as a time on circles of days and weeks: generic regression data,
         # whose features are not times, is not what these models are for.
         tags.regressor_tags.poor_score = True

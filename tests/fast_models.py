@@ -10,7 +10,7 @@ FAST_PARAMS: dict[str, dict[str, object]] = {
     "Hist": {"bins": 12},
     "FreMEn": {"order": 3},
     "HyperTimeEM": {"n_components": 2, "max_periods": 2},
-    "HyperTimeKM": {"max_periods": 1, "random_state": 0},
+    "HyperTimeKM": {"max_periods": 1, "search_restarts": 1, "final_restarts": 1, "random_state": 0},
 }
 
 
