@@ -28,7 +28,7 @@ _SECOND = np.timedelta64(1, "s")
 
 def check_array_1d(values: Any, name: str) -> np.ndarray:
     """A finite float64 vector; raise ValueError naming `name` otherwise."""
-    arr = _real_array(values, name)
+    arr = real_array(values, name)
     if arr.ndim == 2 and arr.shape[1] == 1:
         arr = arr[:, 0]
     if arr.ndim != 1:
@@ -68,7 +68,7 @@ def validate_Xy(
             f"{type(estimator).__name__} requires y to be passed, but the target y is None"
         )
     arr = as_unix_seconds(_as_2d(X))
-    values = _real_array(y, "y")
+    values = real_array(y, "y")
     if values.ndim == 2 and values.shape[1] == 1:
         warnings.warn(
             "A column-vector y was passed when a 1d array was expected; it is read as a "
@@ -186,7 +186,7 @@ def _as_2d(X: Any) -> Any:
     return arr
 
 
-def _real_array(values: Any, name: str) -> np.ndarray:
+def real_array(values: Any, name: str) -> np.ndarray:
     """float64 from a real array; complex, text and object input refused naming `name`."""
     arr = np.asarray(values)
     if arr.dtype.kind == "c":

@@ -142,7 +142,7 @@ class TemporalModel(RegressorMixin, BaseEstimator):
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz")
-        write_atomically(path, lambda f: np.savez(f, **arrays))
+        write_atomically(path, lambda f: np.savez(f, allow_pickle=False, **arrays))
         return path
 
 

@@ -132,7 +132,12 @@ def fit_per_series(
         raise ValueError(f"order={order} must lie in [0, {candidates.shape[0]}]")
     strongest = np.argsort(-result.amplitudes, axis=0, kind="stable")[:order].T  # (m, order)
     coefficients = np.take_along_axis(result.coefficients.T, strongest, axis=1)
-    return result.mean, candidates[strongest], np.abs(coefficients), -np.angle(coefficients)
+    return (
+        np.asarray(result.mean),
+        candidates[strongest],
+        np.abs(coefficients),
+        -np.angle(coefficients),
+    )
 
 
 def predict_per_series(

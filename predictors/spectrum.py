@@ -16,12 +16,13 @@ agrees with the direct formula to ~1e-12.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from predictors._validation import check_array_1d, check_periods
+from predictors._validation import check_array_1d, check_periods, real_array
 
 WEEK = 604800
 DAY = 86400
@@ -63,7 +64,7 @@ class Spectrum:
     def phases(self) -> np.ndarray:
         return -np.angle(self.coefficients)
 
-    def strongest(self, count: int, exclude=()) -> np.ndarray:
+    def strongest(self, count: int, exclude: Sequence[float] | np.ndarray = ()) -> np.ndarray:
         """Indices of the `count` largest amplitudes of a single series, largest first.
 
         Periods in `exclude` (seconds) are skipped. Ties keep the order of `periods`.
@@ -78,13 +79,13 @@ class Spectrum:
         return order[:count]
 
 
-def spectrum(times, values, periods, method: Method = "auto") -> Spectrum:
+def spectrum(times: Any, values: Any, periods: Any, method: Method = "auto") -> Spectrum:
     """FreMEn spectrum of `values` sampled at `times` (unix seconds) over `periods` (seconds).
 
     `values` may be (l,) or (l, m) for m series sharing the sample times.
     """
     t = check_array_1d(times, "times")
-    s = np.asarray(values, dtype=np.float64)
+    s = real_array(values, "values")
     if s.ndim not in (1, 2) or s.shape[0] != t.shape[0]:
         raise ValueError(
             f"values must have shape ({t.shape[0]},) or ({t.shape[0]}, m) to match times, "
