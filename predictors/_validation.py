@@ -204,7 +204,7 @@ def _split_times(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if too_far.any():
         index = int(np.argmax(too_far))
         raise ValueError(
-            f"X's time (column 0) at index {index} is {times[index]!r} s; times must lie "
+            f"X's time (column 0) at index {index} is {float(times[index])!r} s; times must lie "
             f"within +-2**53 s of 1970, where float64 still resolves whole seconds"
         )
     _check_magnitude(positions, "X's positions")
@@ -232,7 +232,7 @@ def _check_lengths(n_X: int, n_y: int) -> None:
 def _check_magnitude(arr: np.ndarray, name: str) -> None:
     if arr.size and np.abs(arr).max() > MAX_ABS_VALUE:
         raise ValueError(
-            f"{name} holds {arr.flat[np.argmax(np.abs(arr))]!r}; values must lie within "
+            f"{name} holds {float(arr.flat[np.argmax(np.abs(arr))])!r}; values must lie within "
             f"+-{MAX_ABS_VALUE:g} so that their squares stay finite"
         )
 
