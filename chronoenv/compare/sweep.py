@@ -66,7 +66,9 @@ def backend_context(backend: str, scheduler: str | None = None) -> Iterator[None
     if backend == "loky":
         if scheduler is not None:
             raise ValueError("--scheduler needs --backend dask or ray")
-        with parallel_config(backend="loky"):
+        # Each worker starts watching this process as it starts (not at its first job: a
+        # worker killed before it got one would otherwise stay behind).
+        with parallel_config(backend="loky", initializer=_watch, initargs=(os.getpid(),)):
             yield
     elif backend == "dask":
         try:
@@ -178,9 +180,10 @@ def _parallel_map(
     """`function(*args)` for each tuple of `arguments` on the active backend, each result as
     soon as it is ready; on a backend without generators (ray), chunk by chunk.
 
-    With `watch`, each worker process exits when this process dies (`_bound_to`): loky keeps
-    idle workers for minutes, and a killed run must not leave them behind. Workers of a
-    remote cluster (a given scheduler) are not this process's to end: pass watch=False.
+    With `watch`, each worker process exits when this process dies (`_bound_to`; loky's
+    workers watch from their start, see `backend_context`): loky keeps idle workers for
+    minutes, and a killed run must not leave them behind. Workers of a remote cluster (a
+    given scheduler) are not this process's to end: pass watch=False.
     """
     owner = (socket.gethostname(), os.getpid()) if watch else None
     jobs = [(function, owner, *args) for args in arguments]
@@ -214,7 +217,7 @@ def _watch(pid: int) -> None:
     """Start (once per process) a daemon thread that ends this process as soon as `pid` is
     gone: a direct child sees its parent change, a grandchild (a Dask worker under its
     nanny) sees `pid` disappear."""
-    if pid in _watched:
+    if pid in _watched or pid == os.getpid():
         return
     _watched.add(pid)
     child = os.getppid() == pid
