@@ -142,5 +142,5 @@ class TimeGrid:
 def _too_many(bins: float, step: float) -> str:
     return (
         f"a grid of {bins:.4g} bins of {step:g} s is over the cap of {MAX_BINS} bins; use a "
-        "larger step"
+        "larger step or a shorter span"
     )

@@ -150,7 +150,7 @@ def _record(line: bytes) -> dict | None:
     """The trial record a line holds (a JSON object with a "key"), else None."""
     try:
         record = json.loads(line)
-    except (json.JSONDecodeError, UnicodeDecodeError):
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
         return None
     return record if isinstance(record, dict) and "key" in record else None
 

@@ -19,6 +19,19 @@ import numpy as np
 from planners.rl.algorithms import check_algorithm
 
 MODEL_SUFFIX, SIDECAR_SUFFIX = ".zip", ".json"
+# A sidecar is a few hundred bytes; a larger one is not read (it is not a training record).
+SIDECAR_BYTES_MAX = 1 << 20
+# The JSON types of the record's fields ("predictor" is any model spec).
+_JSON_TYPES: dict[str, type] = {
+    "env_id": str,
+    "algo": str,
+    "env_config": dict,
+    "timesteps": int,
+    "seed": int,
+    "n_envs": int,
+    "algo_kwargs": dict,
+}
+_JSON_NAMES = {str: "string", dict: "object", int: "integer"}
 
 
 @dataclass(frozen=True)
@@ -52,11 +65,14 @@ class TrainingRecord:
 
     @classmethod
     def from_json(cls, text: str, source: str = "<string>") -> TrainingRecord:
-        """The record in `text`; ValueError naming `source` for bad JSON or a missing key."""
+        """The record in `text`; ValueError naming `source` for bad JSON (nesting too deep
+        included), a missing or unknown key, or a value of the wrong JSON type."""
         try:
             data = json.loads(text)
         except json.JSONDecodeError as err:
             raise ValueError(f"{source}:{err.lineno}: not JSON: {err.msg}") from err
+        except RecursionError:
+            raise ValueError(f"{source}: not a training record: JSON nested too deep") from None
         if not isinstance(data, Mapping):
             raise ValueError(f"{source}: a training record must be a JSON object")
         keys = {f.name for f in fields(cls)}
@@ -66,6 +82,13 @@ class TrainingRecord:
         unknown = sorted(set(data) - keys)
         if unknown:
             raise ValueError(f"{source}: unknown training record key {unknown[0]!r}")
+        for key, kind in _JSON_TYPES.items():
+            value = data.get(key, {})
+            if not isinstance(value, kind) or isinstance(value, bool):
+                raise ValueError(
+                    f"{source}: training record key {key!r} must be a JSON "
+                    f"{_JSON_NAMES[kind]}, got {value!r:.60}"
+                )
         record = cls(**data)
         try:
             check_algorithm(record.algo)
@@ -86,11 +109,21 @@ def sidecar_file(path: str | os.PathLike) -> Path:
 
 
 def read_record(path: str | os.PathLike) -> TrainingRecord:
-    """The record in the sidecar of the agent at `path`; FileNotFoundError if it has none."""
+    """The record in the sidecar of the agent at `path`; FileNotFoundError if it has none,
+    ValueError (naming it) if it is over SIDECAR_BYTES_MAX, not UTF-8 or not a record."""
     source = sidecar_file(path)
     if not source.is_file():
         raise FileNotFoundError(f"no training record {source} beside the agent {path}")
-    return TrainingRecord.from_json(source.read_text(encoding="utf-8"), str(source))
+    size = source.stat().st_size
+    if size > SIDECAR_BYTES_MAX:
+        raise ValueError(
+            f"{source}: {size} bytes, over the {SIDECAR_BYTES_MAX} a training record may have"
+        )
+    try:
+        text = source.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{source}: not UTF-8 text (byte {err.start})") from err
+    return TrainingRecord.from_json(text, str(source))
 
 
 def _json_scalar(value):

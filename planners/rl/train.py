@@ -266,6 +266,10 @@ def _untrained_model(record: TrainingRecord):
     env = DummyVecEnv([lambda: gym.make(record.env_id, config=record.env_config)])
     try:
         model = cls(POLICY, env, seed=record.seed, device="cpu", **_algo_kwargs(cls, kwargs))
+    except (TypeError, KeyError, AssertionError) as err:  # SB3 checks some arguments by assert
+        raise ValueError(
+            f"the training record's algo_kwargs do not build a {cls.__name__}: {err}"
+        ) from err
     finally:
         env.close()
     if record.algo == DQN:

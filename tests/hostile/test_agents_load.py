@@ -162,3 +162,62 @@ def test_an_interrupted_save_leaves_the_previous_agent(saved, tmp_path, monkeypa
         save_agent(model, target, read_record(target))
     assert target.with_suffix(".zip").read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["agent.json", "agent.zip"]
+
+
+def edit_sidecar(saved: Path, folder: Path, text: str | bytes) -> Path:
+    crafted = copy_agent(saved, folder, {})
+    sidecar = crafted.with_suffix(".json")
+    if isinstance(text, str):
+        sidecar.write_text(text)
+    else:
+        sidecar.write_bytes(text)
+    return crafted
+
+
+def test_a_sidecar_nested_too_deep_is_a_value_error(saved, tmp_path):
+    crafted = edit_sidecar(saved, tmp_path, "[" * 100_000 + "]" * 100_000)
+    with pytest.raises(ValueError, match=r"agent\.json: not a training record: JSON nested"):
+        load_agent(crafted)
+
+
+def test_an_oversized_or_binary_sidecar_is_refused(saved, tmp_path):
+    crafted = edit_sidecar(saved, tmp_path, " " * (2 << 20))
+    with pytest.raises(ValueError, match=r"agent\.json: 2097152 bytes, over the 1048576"):
+        load_agent(crafted)
+    crafted = edit_sidecar(saved, tmp_path, b'{"env_id": "\xff\xfe"}')
+    with pytest.raises(ValueError, match=r"agent\.json: not UTF-8 text"):
+        load_agent(crafted)
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("algo_kwargs", [1, 2]),
+        ("env_config", "world"),
+        ("timesteps", 1.5),
+        ("seed", True),
+        ("env_id", 7),
+    ],
+)
+def test_sidecar_values_of_the_wrong_type_are_named(saved, tmp_path, key, value):
+    record = json.loads(saved.with_suffix(".json").read_text())
+    record[key] = value
+    crafted = edit_sidecar(saved, tmp_path, json.dumps(record))
+    with pytest.raises(ValueError, match=rf"training record key '{key}' must be a JSON"):
+        load_agent(crafted)
+
+
+def test_algorithm_arguments_that_do_not_build_the_model_are_a_value_error(saved, tmp_path):
+    record = json.loads(saved.with_suffix(".json").read_text())
+    record["algo_kwargs"]["policy_kwargs"] = {"no_such_layer_option": 3}
+    crafted = edit_sidecar(saved, tmp_path, json.dumps(record))
+    with pytest.raises(ValueError, match="algo_kwargs do not build a PPO"):
+        load_agent(crafted)
+
+
+def test_a_sidecar_asking_for_a_huge_world_is_refused_before_allocating(saved, tmp_path):
+    record = json.loads(saved.with_suffix(".json").read_text())
+    record["env_config"]["world_options"]["weeks"] = 10**6
+    crafted = edit_sidecar(saved, tmp_path, json.dumps(record))
+    with pytest.raises(ValueError, match="over the cap"):
+        load_agent(crafted)
