@@ -192,3 +192,21 @@ def test_killing_a_compare_run_ends_its_workers_within_seconds(tmp_path):
     for pid in alive:
         os.kill(pid, signal.SIGKILL)
     assert alive == []
+
+
+def test_a_trial_log_that_is_a_directory_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "trials.jsonl").mkdir()
+    assert compare(tmp_path) == 2
+    one_error_line(capsys, "trials.jsonl")
+
+
+def test_a_forecasts_folder_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "forecasts").write_text("")
+    assert compare(tmp_path) == 2
+    one_error_line(capsys, "forecasts")
+
+
+def test_fetch_from_a_mirror_of_an_unsupported_scheme_is_a_one_line_error(tmp_path, capsys):
+    argv = ["fetch", "brayford_presence", "--cache-dir", str(tmp_path), "--no-progress"]
+    assert main([*argv, "--mirror", "gopher://127.0.0.1:1"]) == 2
+    one_error_line(capsys, "chronoenv fetch: error: gopher://127.0.0.1:1/brayford_presence/")

@@ -3,6 +3,8 @@ files, hostile data files and downloads. Each test names the case and what it no
 
 from __future__ import annotations
 
+import contextlib
+import gzip
 import http.server
 import json
 import os
@@ -238,3 +240,63 @@ def test_a_dataset_folder_that_is_a_symlink_out_of_the_cache_is_refused(tmp_path
             registry=registry,
         )
     assert list(elsewhere.iterdir()) == []
+
+
+def test_a_log_line_nested_too_deep_is_skipped_not_a_crash(tmp_path):
+    path = tmp_path / "trials.jsonl"
+    deep = '{"key": "x", "a": ' + "[" * 100_000 + "]" * 100_000 + "}\n"
+    path.write_text('{"key": "a", "status": "ok"}\n' + deep)
+    log = TrialLog(path)
+    assert [r["key"] for r in log.records()] == ["a"] and log.skipped_lines == 1
+
+
+def test_a_symlink_loop_in_the_data_folder_does_not_hang_the_fingerprint(tmp_path):
+    (tmp_path / "a.txt").write_text("1 0\n")
+    (tmp_path / "loop").symlink_to(tmp_path, target_is_directory=True)
+    assert len(fingerprint(tmp_path)) == 16
+
+
+def test_a_huge_bad_line_is_shown_cut_in_the_message(tmp_path):
+    path = tmp_path / "door.txt"
+    path.write_bytes(b"1 0\n" + b"9" * 5_000_000 + b"x 1\n")
+    with pytest.raises(DataFormatError) as info:
+        read_table(path, ("time", "value"))
+    assert str(info.value).startswith(f"{path}:2: ") and len(str(info.value)) < 300
+
+
+class GzipBomb(http.server.BaseHTTPRequestHandler):
+    """A 64 MB body of zeros sent gzip-compressed (about 64 KB on the wire)."""
+
+    body = gzip.compress(b"\0" * (64 << 20), compresslevel=9)
+
+    def do_GET(self):
+        self.send_response(200)
+        self.send_header("Content-Encoding", "gzip")
+        self.send_header("Content-Length", str(len(self.body)))
+        self.end_headers()
+        with contextlib.suppress(BrokenPipeError, ConnectionResetError):
+            self.wfile.write(self.body)
+
+    def log_message(self, *args):
+        pass
+
+
+def test_a_gzip_bomb_is_stopped_at_the_registered_size(tmp_path, monkeypatch):
+    for var in ("http_proxy", "HTTP_PROXY", "all_proxy", "ALL_PROXY"):
+        monkeypatch.delenv(var, raising=False)
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), GzipBomb)
+    threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
+    try:
+        files = (DatasetFile("five.txt", 5, "0" * 64),)
+        with pytest.raises(DownloadError, match="exceeds the registered size of 5 bytes"):
+            fetch(
+                "toy",
+                tmp_path / "cache",
+                f"http://127.0.0.1:{server.server_address[1]}",
+                progress=False,
+                registry={"toy": Dataset("toy", files, None, "")},
+            )
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert not [p for p in (tmp_path / "cache" / "toy").rglob("*") if p.is_file()]
