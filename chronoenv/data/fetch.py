@@ -114,8 +114,9 @@ def file_url(dataset: Dataset, file: DatasetFile, base_url: str | None = None) -
         return f"{mirror.rstrip('/')}/{urllib.parse.quote(dataset.name)}/{path}"
     if dataset.upstream is None:
         raise ValueError(
-            f"dataset {dataset.name} has no upstream URL in the registry; pass base_url or set "
-            f"{MIRROR_ENV_VAR} to a mirror laid out as <mirror>/{dataset.name}/<file>"
+            f"dataset {dataset.name} has no upstream URL in the registry; give a mirror "
+            f"(--mirror, or base_url) or set {MIRROR_ENV_VAR}, laid out as "
+            f"<mirror>/{dataset.name}/<file>"
         )
     return f"{dataset.upstream.rstrip('/')}/{path}"
 
