@@ -52,7 +52,7 @@ def single_env_chunks(seed: int = 0) -> Callable[[int], None]:
     env = gym.make(TOPO_NAV, config=CONFIG)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    n = int(env.action_space.n)
+    n = _actions(env.action_space)
 
     def run(count: int) -> None:
         for action in rng.integers(0, n, count).tolist():
@@ -69,13 +69,19 @@ def vector_env_chunks(seed: int = 0) -> Callable[[int], None]:
     )
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    n = int(env.single_action_space.n)
+    n = _actions(env.single_action_space)
 
     def run(count: int) -> None:
         for _ in range(count):
             env.step(rng.integers(0, n, VECTOR_ENVS))
 
     return run
+
+
+def _actions(space: gym.Space) -> int:
+    if not isinstance(space, gym.spaces.Discrete):
+        raise TypeError(f"the soak draws Discrete actions, the env has {space}")
+    return int(space.n)
 
 
 def report(runs: dict[str, list[float]]) -> str:

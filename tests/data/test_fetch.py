@@ -11,7 +11,7 @@ import pickle
 import socket
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -79,7 +79,7 @@ def isolated_environment(tmp_path, monkeypatch):
 
 
 @pytest.fixture
-def serve() -> Callable[[type[http.server.BaseHTTPRequestHandler]], str]:
+def serve() -> Iterator[Callable[[type[http.server.BaseHTTPRequestHandler]], str]]:
     """start(handler_class) -> "http://127.0.0.1:<port>"; every server is shut down after."""
     running = []
 
