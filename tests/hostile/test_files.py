@@ -300,3 +300,34 @@ def test_a_gzip_bomb_is_stopped_at_the_registered_size(tmp_path, monkeypatch):
         server.shutdown()
         server.server_close()
     assert not [p for p in (tmp_path / "cache" / "toy").rglob("*") if p.is_file()]
+
+
+def test_two_concurrent_fetches_of_one_dataset_both_end_with_the_right_files(tmp_path):
+    contents = {f"f{k}.bin": os.urandom(200_000) for k in range(4)}
+    for name, data in contents.items():
+        (tmp_path / "mirror" / "toy").mkdir(parents=True, exist_ok=True)
+        (tmp_path / "mirror" / "toy" / name).write_bytes(data)
+    files = tuple(
+        DatasetFile(name, len(data), sha256_of(tmp_path / "mirror" / "toy" / name))
+        for name, data in contents.items()
+    )
+    registry = {"toy": Dataset("toy", files, None, "")}
+    errors: list[BaseException] = []
+
+    def one_fetch() -> None:
+        try:
+            fetch(
+                "toy", tmp_path / "cache", (tmp_path / "mirror").as_uri(), False, registry=registry
+            )
+        except BaseException as error:  # reported by the assertion below
+            errors.append(error)
+
+    threads = [threading.Thread(target=one_fetch) for _ in range(2)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(timeout=60)
+    assert errors == []
+    folder = tmp_path / "cache" / "toy"
+    assert sorted(p.name for p in folder.iterdir()) == sorted(contents)
+    assert all((folder / name).read_bytes() == data for name, data in contents.items())
