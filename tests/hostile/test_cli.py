@@ -169,9 +169,13 @@ def running(pid: int) -> bool:
 
 
 @pytest.mark.slow
-def test_killing_a_compare_run_ends_its_workers_within_seconds(tmp_path):
+@pytest.mark.parametrize("backend", ["loky", "dask"])
+def test_killing_a_compare_run_ends_its_workers_within_seconds(tmp_path, backend):
+    if backend == "dask":
+        pytest.importorskip("dask.distributed")
     argv = ["compare", "--out", str(tmp_path), "--tasks", "nav", "--models", "mean,hist,fremen"]
     argv += ["--seeds", "4", "--episodes", "20", "--jobs", "2", "--no-progress", "--no-render"]
+    argv += ["--backend", backend]
     run = subprocess.Popen(
         [sys.executable, "-c", CLI, *argv], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
