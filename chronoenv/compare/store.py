@@ -27,9 +27,9 @@ import numpy as np
 from chronoenv.atomic import atomic_path, locked
 from chronoenv.data import data_dir
 from chronoenv.data._files import fingerprint
-from chronoenv.envs.base import SYNTHETIC
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeGrid
+from chronoenv.worlds import SYNTHETIC
 
 from .specs import WorldSpec
 
