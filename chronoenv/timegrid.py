@@ -75,6 +75,11 @@ class TimeWindow:
             ) from err
 
     @property
+    def hours(self) -> tuple[float, float]:
+        """(start_hour, end_hour)."""
+        return self.start_hour, self.end_hour
+
+    @property
     def always(self) -> bool:
         """True if the window holds every time."""
         return self == TimeWindow()

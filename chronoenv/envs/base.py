@@ -1,5 +1,5 @@
 """What every chronoenv task shares: config, world and forecast, the act-part clock, time
-features, the travel-time matrix, action masks, the info dict and the rendering hook.
+features, config checks, action checks and masks, the info dict and the rendering hook.
 
 Worlds, forecasts and the tables derived from them are built once per process
 (`chronoenv.worlds`): envs only read them, so many envs (a SyncVectorEnv of 64, say) share
@@ -11,16 +11,15 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 from datetime import UTC, datetime
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import gymnasium as gym
-import networkx as nx
 import numpy as np
+from gymnasium import spaces
 
 from chronoenv.envs.tasks import EnvTask
-from chronoenv.forecast import Forecast
 from chronoenv.timegrid import DAY, DAYS, WEEK, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, derived, forecast_for, resolve_world
@@ -66,65 +65,6 @@ class ActClock:
     def cell(self, t: float) -> int:
         """The cell holding time t (not checked against the act part)."""
         return int((t - self.origin) // self.step)
-
-
-def expected_travel_times(world: World) -> np.ndarray:
-    """(n_nodes, n_nodes) seconds of the fastest path between nodes (inf where none).
-
-    Each edge weighs its truth's expected attempt duration (`World.expected_traversal`)
-    averaged over the act part's whole hours: the static travel time of tasks that move
-    between places without modelling every attempt. Read-only; computed once per world.
-    """
-
-    def build() -> np.ndarray:
-        start, end = world.act_span
-        hours = np.arange(start, end, 3600.0)
-        edges = np.arange(len(world.edges))
-        _, duration = world.expected_traversal(edges[:, None], hours[None, :])
-        graph = nx.DiGraph()
-        graph.add_nodes_from(range(len(world.nodes)))
-        for (u, v), seconds in zip(world.edges, duration.mean(axis=1), strict=True):
-            graph.add_edge(world.node_index[u], world.node_index[v], seconds=float(seconds))
-        matrix = nx.floyd_warshall_numpy(graph, nodelist=range(len(world.nodes)), weight="seconds")
-        return readonly(np.asarray(matrix, dtype=np.float64))
-
-    return derived(world, "travel times", build)
-
-
-@dataclass(frozen=True, eq=False)
-class PlaceTables:
-    """The tables of tasks that move between places (nodes) by expected travel times.
-
-    `travel[m, n]`: seconds from node m to n (`expected_travel_times`, inf where no path);
-    `mask[m]`: the nodes reachable from m (itself included), int8; `people_obs[b]`: the
-    forecast people per node in bin b divided by `people_scale`, the forecast's largest
-    value, so in [0, 1] (float32). Read-only.
-    """
-
-    forecast: Forecast
-    travel: np.ndarray  # (n_nodes, n_nodes) float64
-    mask: np.ndarray  # (n_nodes, n_nodes) int8
-    people_obs: np.ndarray  # (n_bins, n_nodes) float32
-    people_scale: float
-
-    @classmethod
-    def of(cls, world: World, forecast: Forecast) -> PlaceTables:
-        if forecast.people is None:
-            raise ValueError(f"world {world.name!r} has no people process for this task")
-        tables = derived(world, ("place tables", id(forecast)), lambda: cls._build(world, forecast))
-        return tables if tables.forecast is forecast else cls._build(world, forecast)
-
-    @classmethod
-    def _build(cls, world: World, forecast: Forecast) -> PlaceTables:
-        travel = expected_travel_times(world)
-        scale = float(forecast.people.max()) or 1.0
-        people_obs = (forecast.people.T / scale).astype(np.float32)
-        mask = np.isfinite(travel).astype(np.int8)
-        return cls(forecast, travel, readonly(mask), readonly(people_obs), scale)
-
-    def travel_obs(self, scale: float) -> np.ndarray:
-        """travel / scale clipped to [0, 1] (1 where there is no path), float32, read-only."""
-        return readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
 
 
 def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str) -> dict:
@@ -178,13 +118,16 @@ class ChronoEnv(gym.Env, ABC):
     - "forecast_step": seconds per bin of the forecast tables (default 900).
 
     The world scores the agent; the forecast only feeds its observation. Subclasses set
-    `task` (their entry of `chronoenv.envs.tasks.ENV_TASKS`, whose settings they take as
-    defaults), `action_space`, `observation_space` and `_mask` (the current action mask),
-    and give `_render_scene()` for `render()`.
+    `task` (their entry of `chronoenv.envs.tasks.ENV_TASKS`) and `settings_class` (the
+    dataclass of their own keys, one field per key): `default_config()` is the base keys,
+    the task's settings and the dataclass's field defaults, each declared once. They set
+    `action_space`, `observation_space` and `_mask` (the current action mask), and give
+    `_render_scene()` for `render()`.
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 4}
     task: ClassVar[EnvTask]
+    settings_class: ClassVar[type]
     _mask: np.ndarray
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
@@ -206,13 +149,16 @@ class ChronoEnv(gym.Env, ABC):
 
     @classmethod
     def default_config(cls) -> dict:
-        """Every configuration key with its default (see the class docstring)."""
+        """Every configuration key with its default: the base keys (see the class
+        docstring), the task's settings, and the defaults of `settings_class`'s fields."""
         return {
             "world": SYNTHETIC,
             "world_options": {},
             "data_dir": None,
             "predictor": "fremen",
             "forecast_step": 900.0,
+            **cls.task.settings,
+            **field_defaults(cls.settings_class),
         }
 
     @classmethod
@@ -262,6 +208,24 @@ class ChronoEnv(gym.Env, ABC):
     @staticmethod
     def _info(sim_time: float, duration: float, mask: np.ndarray) -> dict:
         return {"sim_time": sim_time, "duration": duration, "action_mask": mask}
+
+
+class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
+    """A step outside an episode (after its end, or before the first reset), as Gymnasium's
+    `OrderEnforcing` wrapper raises it."""
+
+
+def check_action(space: spaces.Discrete, action: Any) -> int:
+    """`action` as an int if `space` contains it (an int or integer array of shape ()),
+    else ValueError: a float such as 1.7 or a string such as "0" is not an action."""
+    if not space.contains(action):
+        raise ValueError(f"action {action!r} is not in {space}")
+    return int(action)
+
+
+def field_defaults(settings_class: type) -> dict[str, Any]:
+    """The fields of a Settings dataclass that have defaults, with them."""
+    return {f.name: f.default for f in fields(settings_class) if f.default is not MISSING}
 
 
 def utc_label(t: float) -> str:

@@ -177,15 +177,37 @@ class EdgeTruth:
 
 @dataclass(frozen=True)
 class TopoNavSettings:
-    """TopoNav's checked configuration values (see `TopoNavEnv`)."""
+    """TopoNav's keys, checked (see `TopoNavEnv`); defaults: NAV's settings and the fields'
+    defaults.
+
+    Attributes
+    ----------
+    time_budget : float
+        Seconds an episode may last.
+    wait_seconds : float
+        Seconds the wait action (and an invalid action) takes.
+    max_steps : int
+        Steps an episode may last.
+    start_hours : (float, float) or None
+        UTC hours [first, last) within which drawn episodes start (None: any hour).
+    start_days : str
+        "weekdays" or "all": the days drawn episodes start on.
+    reward_scale : float
+        Reward per second of the step (minus; 1/60: minus minutes).
+    invalid_action_penalty : float
+        Charged for an invalid action.
+    render_edges : str
+        "forecast" or "truth": what colours the edges in `render()`.
+    """
 
     time_budget: float
     wait_seconds: float
-    reward_scale: float
-    invalid_action_penalty: float
     max_steps: int
-    render_edges: str
-    start_window: TimeWindow
+    start_hours: tuple[float, float] | None
+    start_days: str
+    reward_scale: float = 1 / 60
+    invalid_action_penalty: float = 1.0
+    render_edges: str = "forecast"
 
     @classmethod
     def from_config(cls, config: Mapping) -> TopoNavSettings:
@@ -194,15 +216,21 @@ class TopoNavSettings:
             raise ValueError(
                 f"config['render_edges'] must be 'forecast' or 'truth', got {render_edges!r}"
             )
+        window = window_option(config, "start_hours", "start_days")
         return cls(
             time_budget=positive_number(config, "time_budget"),
             wait_seconds=positive_number(config, "wait_seconds"),
+            max_steps=positive_int(config, "max_steps"),
+            start_hours=None if config["start_hours"] is None else window.hours,
+            start_days=config["start_days"],
             reward_scale=positive_number(config, "reward_scale"),
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
-            max_steps=positive_int(config, "max_steps"),
             render_edges=render_edges,
-            start_window=window_option(config, "start_hours", "start_days"),
         )
+
+    @property
+    def start_window(self) -> TimeWindow:
+        return TimeWindow.of(self.start_hours, self.start_days)
 
 
 def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None:
@@ -335,13 +363,11 @@ class TopoNavEnv(ChronoEnv):
 
     ## Arguments
     `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
-    the base keys of `ChronoEnv` and "time_budget" (7200 s), "wait_seconds" (10),
-    "reward_scale" (1/60), "invalid_action_penalty" (1.0), "max_steps" (2000),
-    "render_edges" ("forecast" or "truth": what colours the edges in `render()`),
-    "start_hours" ((8, 18): the UTC hours [first, last) within which drawn episodes start;
-    None: any hour) and "start_days" ("weekdays" or "all"). The task's entries (budget,
-    waits, steps, start window) are `chronoenv.envs.tasks.NAV.settings`, the ones
-    `chronoenv compare` runs its "nav" task with; the task cost is NAV's.
+    the base keys of `ChronoEnv` and the keys of `TopoNavSettings`;
+    `TopoNavEnv.default_config()` gives every default. The task's keys and their defaults
+    (budget, waits, steps, start window) are `chronoenv.envs.tasks.NAV.settings`, the ones
+    `chronoenv compare` runs its "nav" task with (by default two-hour episodes that start
+    on weekdays 08:00-18:00 UTC, waits of 10 s); the task cost is NAV's.
 
     `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
     "action_mask" and "outcome" ("moved", "failed", "waited", "invalid"; "reset").
@@ -352,6 +378,7 @@ class TopoNavEnv(ChronoEnv):
     """
 
     task = NAV
+    settings_class = TopoNavSettings
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
@@ -372,16 +399,6 @@ class TopoNavEnv(ChronoEnv):
         self._time, self._deadline = 0.0, -np.inf
         self._node = self._goal = self._steps = 0
         self._mask = self.layout.mask[0]
-
-    @classmethod
-    def default_config(cls) -> dict:
-        return {
-            **super().default_config(),
-            **NAV.settings,
-            "reward_scale": 1 / 60,
-            "invalid_action_penalty": 1.0,
-            "render_edges": "forecast",
-        }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -1,0 +1,226 @@
+"""The base of the tasks that send a robot from place to place (nodes) by expected travel
+times: it owns `reset` and `step`, a task fills the hooks (MiniGrid's pattern).
+
+Each step the robot picks a node; a node no path leads to is invalid (the robot stays and
+pays `invalid_action_penalty`). The base checks the action against the action space, moves
+the robot, asks the task what the visit brought (`_visit`), and ends the episode as the
+task says, with `info["is_success"]` at its end. A step after the end raises `ResetNeeded`.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import networkx as nx
+import numpy as np
+from gymnasium import spaces
+
+from chronoenv.envs.base import (
+    TIME_FEATURES,
+    ChronoEnv,
+    ResetNeeded,
+    check_action,
+    node_option,
+    readonly,
+    reset_options,
+    time_option,
+)
+from chronoenv.forecast import Forecast
+from chronoenv.world import World
+from chronoenv.worlds import derived
+
+START_OPTIONS = ("start_time", "start_node")
+
+__all__ = ["PlaceEnv", "PlaceTables", "Visit", "expected_travel_times"]
+
+
+def expected_travel_times(world: World) -> np.ndarray:
+    """(n_nodes, n_nodes) seconds of the fastest path between nodes (inf where none).
+
+    Each edge weighs its truth's expected attempt duration (`World.expected_traversal`)
+    averaged over the act part's whole hours: the static travel time of tasks that move
+    between places without modelling every attempt. Read-only; computed once per world.
+    """
+
+    def build() -> np.ndarray:
+        start, end = world.act_span
+        hours = np.arange(start, end, 3600.0)
+        edges = np.arange(len(world.edges))
+        _, duration = world.expected_traversal(edges[:, None], hours[None, :])
+        graph = nx.DiGraph()
+        graph.add_nodes_from(range(len(world.nodes)))
+        for (u, v), seconds in zip(world.edges, duration.mean(axis=1), strict=True):
+            graph.add_edge(world.node_index[u], world.node_index[v], seconds=float(seconds))
+        matrix = nx.floyd_warshall_numpy(graph, nodelist=range(len(world.nodes)), weight="seconds")
+        return readonly(np.asarray(matrix, dtype=np.float64))
+
+    return derived(world, "travel times", build)
+
+
+@dataclass(frozen=True, eq=False)
+class PlaceTables:
+    """The tables of tasks that move between places (nodes) by expected travel times.
+
+    `travel[m, n]`: seconds from node m to n (`expected_travel_times`, inf where no path);
+    `mask[m]`: the nodes reachable from m (itself included), int8; `people[n, b]`: the
+    forecast's people table (n_nodes, n_bins); `people_obs[b]`: the
+    forecast people per node in bin b divided by `people_scale`, the forecast's largest
+    value, so in [0, 1] (float32). Read-only.
+    """
+
+    forecast: Forecast
+    people: np.ndarray  # (n_nodes, n_bins) float64
+    travel: np.ndarray  # (n_nodes, n_nodes) float64
+    mask: np.ndarray  # (n_nodes, n_nodes) int8
+    people_obs: np.ndarray  # (n_bins, n_nodes) float32
+    people_scale: float
+
+    @classmethod
+    def of(cls, world: World, forecast: Forecast) -> PlaceTables:
+        if forecast.people is None:
+            raise ValueError(f"world {world.name!r} has no people process for this task")
+        people = forecast.people
+
+        def build() -> PlaceTables:
+            return cls._build(world, forecast, people)
+
+        tables = derived(world, ("place tables", id(forecast)), build)
+        return tables if tables.forecast is forecast else build()
+
+    @classmethod
+    def _build(cls, world: World, forecast: Forecast, people: np.ndarray) -> PlaceTables:
+        travel = expected_travel_times(world)
+        scale = float(people.max()) or 1.0
+        people_obs = (people.T / scale).astype(np.float32)
+        mask = np.isfinite(travel).astype(np.int8)
+        return cls(forecast, people, travel, readonly(mask), readonly(people_obs), scale)
+
+    def travel_obs(self, scale: float) -> np.ndarray:
+        """travel / scale clipped to [0, 1] (1 where there is no path), float32, read-only."""
+        return readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
+
+
+@dataclass(frozen=True)
+class Visit:
+    """What a step's visit brought: its reward (before the invalid-action penalty), its
+    simulated seconds, whether it ends the episode (terminated: the task is done;
+    truncated: a limit), and the task's further info entries."""
+
+    reward: float
+    duration: float
+    terminated: bool
+    truncated: bool
+    info: Mapping[str, Any]
+
+
+class PlaceEnv(ChronoEnv):
+    """A task of moving between places: the base of InfoTerminal and PersonSearch.
+
+    The observation is a flat `Dict` of "node" (`Discrete(n_nodes)`), "time" (cos/sin of
+    the time of day and of week at `sim_time`'s clock cell), the task's entries
+    (`_task_spaces`) and "action_mask" (`MultiBinary(n_nodes)`). Reset options are
+    "start_time" (checked by `_check_start`) and "start_node"; unset ones are drawn from
+    `np_random`, the time uniformly among `start_times`, the node uniformly. A task sets
+    `settings` (with `invalid_action_penalty`), `start_times` and `_travel_obs` in its
+    `__init__` before calling `_spaces()`, and fills the hooks.
+    """
+
+    settings: Any  # the task's Settings, with `invalid_action_penalty`
+    places: PlaceTables
+    start_times: np.ndarray
+    _travel_obs: np.ndarray
+    _reset_options: ClassVar[tuple[str, ...]] = START_OPTIONS
+
+    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
+        super().__init__(config, render_mode)
+        self.places = PlaceTables.of(self.world, self.forecast)
+        self._node = 0
+        self._running = False
+        self._mask = self.places.mask[0]
+
+    def _spaces(self) -> None:
+        """Set the action and observation spaces (after the task's tables exist)."""
+        n_nodes = len(self.world.nodes)
+        self.action_space = spaces.Discrete(n_nodes)
+        self.observation_space = spaces.Dict(
+            {
+                "node": spaces.Discrete(n_nodes),
+                "time": spaces.Box(-1.0, 1.0, (TIME_FEATURES,), np.float32),
+                **self._task_spaces(n_nodes),
+                "action_mask": spaces.MultiBinary(n_nodes),
+            }
+        )
+
+    @property
+    @abstractmethod
+    def sim_time(self) -> float:
+        """The current simulated time (unix s)."""
+
+    @abstractmethod
+    def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Space]:
+        """The task's observation entries and their spaces."""
+
+    @abstractmethod
+    def _task_observation(self) -> dict[str, Any]:
+        """The task's observation entries now (fresh arrays)."""
+
+    @abstractmethod
+    def _begin(self, start_time: float) -> None:
+        """Start the task's episode state at `start_time`."""
+
+    @abstractmethod
+    def _visit(self, place: int, travel: float) -> Visit:
+        """Go to `place` (`travel` seconds away) and say what it brought."""
+
+    def _check_start(self, start_time: float) -> None:
+        """Raise ValueError for a "start_time" option the task cannot start at."""
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = reset_options(options, self._reset_options, type(self).__name__)
+        u_time, u_node = self.np_random.random(2)
+        if "start_time" in options:
+            start = time_option(options["start_time"], self.clock)
+            self._check_start(start)
+        else:
+            start = float(self.start_times[int(u_time * self.start_times.size)])
+        if "start_node" in options:
+            self._node = node_option(self.world, options["start_node"], "start_node")
+        else:
+            self._node = int(u_node * len(self.world.nodes))
+        self._begin(start)
+        self._running = True
+        observation = self._observation()
+        return observation, self._info(start, 0.0, self._mask.copy())
+
+    def step(self, action):
+        if not self._running:
+            raise ResetNeeded("step() after the episode ended or before reset(): call reset()")
+        a = check_action(self.action_space, action)
+        invalid = not self._mask[a]
+        place = self._node if invalid else a
+        travel = float(self.places.travel[self._node, place])
+        visit = self._visit(place, travel)
+        reward = visit.reward
+        if invalid:
+            reward -= self.settings.invalid_action_penalty
+        self._node = place
+        self._running = not (visit.terminated or visit.truncated)
+        observation = self._observation()
+        info = {**self._info(self.sim_time, visit.duration, self._mask.copy()), **visit.info}
+        if not self._running:
+            info["is_success"] = visit.terminated
+        return observation, reward, visit.terminated, visit.truncated, info
+
+    def _observation(self) -> dict:
+        cell = min(self.clock.cell(self.sim_time), self.clock.count - 1)
+        self._mask = self.places.mask[self._node]
+        return {
+            "node": self._node,
+            "time": self.clock.features[cell].copy(),
+            **self._task_observation(),
+            "action_mask": self._mask.copy(),
+        }
