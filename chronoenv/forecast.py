@@ -23,6 +23,7 @@ import numpy as np
 import sklearn
 from sklearn.base import clone
 
+from chronoenv.checks import positive_int
 from chronoenv.timegrid import TimeGrid
 from chronoenv.world import World, check_indices
 
@@ -106,8 +107,7 @@ def build_forecast(world: World, model, grid: TimeGrid, min_samples: int = 10) -
     """
     if not isinstance(grid, TimeGrid):
         raise ValueError(f"grid must be a TimeGrid, got {type(grid).__name__}")
-    if isinstance(min_samples, bool) or not isinstance(min_samples, int) or min_samples < 1:
-        raise ValueError(f"min_samples must be a positive integer, got {min_samples!r}")
+    positive_int(min_samples, "min_samples")
     if isinstance(model, str) and model == ORACLE:
         return _oracle(world, grid)
     if model is None or (isinstance(model, str) and model == "none"):

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chronoenv.checks import finite_number, positive_int, positive_number
 from predictors.spectrum import DAY, WEEK
 
 # A fixed Monday 00:00 UTC (2024-01-01): the default origin of recordings without absolute
@@ -111,14 +112,9 @@ class TimeGrid:
     count: int
 
     def __post_init__(self):
-        if not math.isfinite(self.start):
-            raise ValueError(f"start must be a finite time, got {self.start!r}")
-        if not (math.isfinite(self.step) and self.step > 0):
-            raise ValueError(f"step must be a positive number of seconds, got {self.step!r}")
-        if isinstance(self.count, bool) or not isinstance(self.count, int | np.integer):
-            raise ValueError(f"count must be an integer, got {self.count!r}")
-        if self.count < 1:
-            raise ValueError(f"count must be at least 1, got {self.count}")
+        finite_number(self.start, "start")
+        positive_number(self.step, "step")
+        positive_int(self.count, "count")
         object.__setattr__(self, "start", float(self.start))
         object.__setattr__(self, "step", float(self.step))
         object.__setattr__(self, "count", int(self.count))
@@ -131,8 +127,7 @@ class TimeGrid:
         """
         if not (math.isfinite(start) and math.isfinite(end)) or end <= start:
             raise ValueError(f"end must be a finite time after start, got [{start!r}, {end!r})")
-        if not (math.isfinite(step) and step > 0):
-            raise ValueError(f"step must be a positive number of seconds, got {step!r}")
+        positive_number(step, "step")
         return cls(start, step, max(1, math.ceil((end - start) / step - 1e-9)))
 
     @property

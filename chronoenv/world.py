@@ -15,6 +15,7 @@ from datetime import UTC, datetime
 import networkx as nx
 import numpy as np
 
+from chronoenv.checks import is_integer, positive_number
 from chronoenv.processes import Doors, GridTable, Traversal, align_by_weeks
 from chronoenv.timegrid import TimeGrid
 
@@ -73,8 +74,7 @@ class World:
             raise ValueError(f"span must be finite with start < end, got {span!r}")
         if not start < split_time < end:
             raise ValueError(f"split_time {split_time!r} must lie inside the span ({start}, {end})")
-        if not nominal_speed > 0:
-            raise ValueError(f"nominal_speed must be positive, got {nominal_speed!r}")
+        positive_number(nominal_speed, "nominal_speed")
         self.graph = graph
         self.name = name
         self.nodes: list[Hashable] = list(graph.nodes)
@@ -124,7 +124,7 @@ class World:
         """The index of a node given by name (or already by index)."""
         if isinstance(node, Hashable) and node in self.node_index:
             return self.node_index[node]
-        if _is_index(node) and 0 <= node < len(self.nodes):
+        if is_integer(node) and 0 <= node < len(self.nodes):
             return int(node)
         raise ValueError(f"unknown node {node!r} in world {self.name!r}")
 
@@ -132,7 +132,7 @@ class World:
         """The index of an edge given as (from, to) (or already by index)."""
         if isinstance(edge, tuple) and edge in self.edge_index:
             return self.edge_index[edge]
-        if _is_index(edge) and 0 <= edge < len(self.edges):
+        if is_integer(edge) and 0 <= edge < len(self.edges):
             return int(edge)
         raise ValueError(f"unknown edge {edge!r} in world {self.name!r}")
 
@@ -212,8 +212,7 @@ class World:
         times, values = _door_arrays(door_series)
         if max_gap is None:
             max_gap = 1.5 * float(np.median(np.diff(times)))
-        if not max_gap > 0:
-            raise ValueError(f"max_gap must be positive, got {max_gap!r}")
+        positive_number(max_gap, "max_gap")
         bound = [e]
         reverse = self.edges[e][::-1]
         if both_directions and reverse in self.edge_index:
@@ -271,10 +270,6 @@ class World:
                 f"world {self.name!r}"
             )
         return t
-
-
-def _is_index(value) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool)
 
 
 def check_indices(values, count: int, name: str) -> np.ndarray:

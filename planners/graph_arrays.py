@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
+from chronoenv.checks import is_integer
 from chronoenv.world import World
 
 
@@ -80,7 +81,7 @@ class GraphArrays:
         index = self.node_index.get(node) if _hashable(node) else None
         if index is not None:
             return index
-        is_index = isinstance(node, int | np.integer) and not isinstance(node, bool)
+        is_index = is_integer(node)
         if is_index and 0 <= node < self.n_nodes:
             return int(node)
         raise ValueError(f"unknown node {node!r}: not a node name or index of this map")

@@ -29,6 +29,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from chronoenv.checks import non_negative_number, positive_int, positive_number
 from chronoenv.forecast import Forecast
 from chronoenv.world import World, check_indices
 from planners.oracle import truth_forecast
@@ -243,10 +244,8 @@ class ShiftPlanner:
             raise ValueError(f"travel must have shape ({n}, {n}), got {travel.shape}")
         if np.isnan(travel).any() or (travel < 0).any():
             raise ValueError("travel must hold non-negative seconds (inf for no path)")
-        if not (np.isfinite(slot_seconds) and slot_seconds > 0):
-            raise ValueError(f"slot_seconds must be positive, got {slot_seconds!r}")
-        if not (np.isfinite(travel_cost_per_second) and travel_cost_per_second >= 0):
-            raise ValueError(f"travel_cost_per_second must be >= 0, got {travel_cost_per_second!r}")
+        positive_number(slot_seconds, "slot_seconds")
+        non_negative_number(travel_cost_per_second, "travel_cost_per_second")
         self.forecast = forecast
         self.travel = travel
         self.slot_seconds = float(slot_seconds)
@@ -268,8 +267,7 @@ class ShiftPlanner:
     def plan(self, start_node: int, shift_start: float, n_slots: int) -> np.ndarray:
         """The place of each of `n_slots` slots from `shift_start`, starting at `start_node`."""
         n = self.travel.shape[0]
-        if isinstance(n_slots, bool) or not isinstance(n_slots, int | np.integer) or n_slots < 1:
-            raise ValueError(f"n_slots must be a positive integer, got {n_slots!r}")
+        positive_int(n_slots, "n_slots")
         if not 0 <= start_node < n:
             raise ValueError(f"start_node must be a node index in 0..{n - 1}, got {start_node!r}")
         best = np.full(n, -np.inf)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from chronoenv.checks import positive_int
 from chronoenv.models import STATIC
 
 from .forecasts import world_of
@@ -65,8 +66,7 @@ class ComparisonResult:
 
 def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> list[TrialSpec]:
     """Every trial of the comparison; tasks the world cannot run are skipped with a note."""
-    if isinstance(comparison.seeds, bool) or comparison.seeds < 1:
-        raise ValueError(f"seeds must be a positive integer, got {comparison.seeds!r}")
+    positive_int(comparison.seeds, "seeds")
     unknown = sorted(set(comparison.options) - set(comparison.tasks))
     if unknown:
         raise ValueError(f"options given for task {unknown[0]!r}, which is not compared")

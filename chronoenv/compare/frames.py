@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from chronoenv.checks import positive_int
 from chronoenv.forecast import Forecast
 
 from .specs import TrialSpec
@@ -27,8 +28,7 @@ __all__ = ["pick_frames", "render_episode"]
 
 def pick_frames(count: int, most: int) -> np.ndarray:
     """Indices of at most `most` frames of `count`, evenly spaced, first and last included."""
-    if count < 1 or most < 1:
-        raise ValueError(f"count and most must be positive, got {count} and {most}")
+    count, most = positive_int(count, "count"), positive_int(most, "most")
     return np.unique(np.linspace(0, count - 1, min(count, most)).round().astype(np.int64))
 
 

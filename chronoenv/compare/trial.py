@@ -21,6 +21,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from chronoenv.checks import positive_int
 from chronoenv.forecast import Forecast
 
 from .forecasts import (
@@ -92,8 +93,7 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
     task = task_named(spec.task)
     options = task.options(spec.options)
     task.check_planner(spec.planner)
-    if isinstance(spec.episodes, bool) or spec.episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {spec.episodes!r}")
+    positive_int(spec.episodes, "episodes")
     env = task.make_env(spec.world, options, spec.forecast_step)
     try:
         world = env.unwrapped.world

@@ -11,12 +11,12 @@ first name, occurs). Hence the defaults `first_location_id=1`, `first_activity_i
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from chronoenv.checks import finite_number, is_integer
 from chronoenv.data._files import PathLike, numbered_files, require_dir
 from chronoenv.data._parse import check_rows, read_lines, read_table
 from chronoenv.data.errors import DataFormatError, DataNotFoundError
@@ -60,7 +60,7 @@ def load_minute_presence(
     line. `activity.min` and `activity.names` must come together and match `location.min`
     in length.
     """
-    origin = _check_origin(origin)
+    origin = finite_number(origin, "origin")
     _check_id(first_location_id, "first_location_id")
     _check_id(first_activity_id, "first_activity_id")
     folder = require_dir(directory, "per-minute presence")
@@ -101,7 +101,7 @@ def load_brayford(directory: PathLike, origin: float = 0.0) -> Presence:
 
     Places are named by the file stems, in order of i; all files must have one length.
     """
-    origin = _check_origin(origin)
+    origin = finite_number(origin, "origin")
     folder = require_dir(directory, "presence")
     files = numbered_files(folder, BRAYFORD_PREFIX, BRAYFORD_SUFFIX)
     if not files:
@@ -124,15 +124,8 @@ def load_brayford(directory: PathLike, origin: float = 0.0) -> Presence:
     )
 
 
-def _check_origin(origin: float) -> float:
-    value = float(origin)
-    if not math.isfinite(value):
-        raise ValueError(f"origin must be a finite unix time in seconds, got {origin!r}")
-    return value
-
-
 def _check_id(value: int, name: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+    if not is_integer(value):
         raise TypeError(f"{name} must be an integer, got {value!r}")
 
 

@@ -30,6 +30,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from chronoenv.checks import integer
 from chronoenv.data._files import PathLike
 from chronoenv.data.errors import DataNotFoundError
 
@@ -51,8 +52,7 @@ class DatasetFile:
                 f"path must be a relative POSIX path inside the dataset folder without '.' or "
                 f"'..' parts, got {self.path!r}"
             )
-        if isinstance(self.size, bool) or not isinstance(self.size, int) or self.size < 0:
-            raise ValueError(f"size of {self.path} must be an integer >= 0, got {self.size!r}")
+        integer(self.size, f"size of {self.path}", 0)
         if not isinstance(self.sha256, str) or not _SHA256.fullmatch(self.sha256):
             raise ValueError(
                 f"sha256 of {self.path} must be 64 lowercase hex digits, got {self.sha256!r}"

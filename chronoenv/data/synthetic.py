@@ -29,6 +29,7 @@ import math
 import networkx as nx
 import numpy as np
 
+from chronoenv.checks import integer, positive_number
 from chronoenv.processes import Doors, GriddedTraversal, GridTable, lognormal_factor
 from chronoenv.timegrid import DAY, HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
 from chronoenv.world import NOMINAL_SPEED, World
@@ -59,13 +60,12 @@ def synthetic_world(
     """An office of `n_rooms` rooms over `weeks` weeks from `start`, the first `learn_weeks`
     of which are the learn part. The same arguments give the same world.
     """
-    _check_int(n_rooms, "n_rooms", 1)
-    _check_int(weeks, "weeks", 2)
-    _check_int(learn_weeks, "learn_weeks", 1)
+    integer(n_rooms, "n_rooms", 1)
+    integer(weeks, "weeks", 2)
+    integer(learn_weeks, "learn_weeks", 1)
     if learn_weeks >= weeks:
         raise ValueError(f"learn_weeks ({learn_weeks}) must be less than weeks ({weeks})")
-    if not (math.isfinite(attempt_interval) and attempt_interval > 0):
-        raise ValueError(f"attempt_interval must be positive seconds, got {attempt_interval!r}")
+    positive_number(attempt_interval, "attempt_interval")
     rng = np.random.default_rng(seed)
     graph, door_of_edge = _office_map(n_rooms, rng)
     clock = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE))
@@ -98,17 +98,12 @@ def synthetic_door_series(
     weeks: int = 10, seed: int = 0, start: float = MONDAY_ORIGIN
 ) -> tuple[np.ndarray, np.ndarray]:
     """(times, states) of one generated door, per minute over `weeks` weeks; 1 = open."""
-    _check_int(weeks, "weeks", 1)
+    integer(weeks, "weeks", 1)
     rng = np.random.default_rng(seed)
     times = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE)).times
     day, hour = _day_and_hour(times)
     states = _DoorSchedule(rng, 1).states(rng, day, hour)[0]
     return times, states.astype(np.float64)
-
-
-def _check_int(value, name: str, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
 
 
 def _day_and_hour(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

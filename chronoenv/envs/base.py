@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import MISSING, dataclass, fields
 from datetime import UTC, datetime
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from chronoenv.checks import is_number, positive_number
 from chronoenv.envs.tasks import EnvTask
 from chronoenv.timegrid import DAY, DAYS, WEEK, TimeWindow
 from chronoenv.world import World
@@ -26,6 +27,7 @@ from chronoenv.worlds import SYNTHETIC, derived, forecast_for, resolve_world
 from predictors.hypertime import hypertime_features
 
 TIME_FEATURES = 4  # cos and sin of the day, cos and sin of the week
+T = TypeVar("T")
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,7 +85,7 @@ def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str)
 
 def time_option(value, clock: ActClock, name: str = "start_time") -> float:
     """A start time option: a finite unix time inside the act part, else ValueError."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+    if not is_number(value):
         raise ValueError(f"options[{name!r}] must be a unix time in seconds, got {value!r}")
     t = float(value)
     if not (math.isfinite(t) and clock.start <= t < clock.end):
@@ -142,7 +144,7 @@ class ChronoEnv(gym.Env, ABC):
             self.config["world"], self.config["data_dir"], self.config["world_options"]
         )
         self.world = self._task_world(world)
-        step = positive_number(self.config, "forecast_step")
+        step = option(self.config, "forecast_step", positive_number)
         self.forecast = forecast_for(self.world, self.config["predictor"], step)
         self.clock = ActClock.of(self.world)
         self._renderer = None
@@ -233,32 +235,9 @@ def utc_label(t: float) -> str:
     return datetime.fromtimestamp(t, UTC).strftime("%a %Y-%m-%d %H:%M")
 
 
-def positive_number(config: Mapping, key: str) -> float:
-    """config[key] as a positive finite float, else ValueError naming the key."""
-    value = config[key]
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"config[{key!r}] must be a positive number, got {value!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"config[{key!r}] must be a positive number, got {value!r}")
-    return float(value)
-
-
-def non_negative_number(config: Mapping, key: str) -> float:
-    """config[key] as a finite float >= 0, else ValueError naming the key."""
-    value = config[key]
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"config[{key!r}] must be a number >= 0, got {value!r}")
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"config[{key!r}] must be a number >= 0, got {value!r}")
-    return float(value)
-
-
-def positive_int(config: Mapping, key: str) -> int:
-    """config[key] as a positive int, else ValueError naming the key."""
-    value = config[key]
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"config[{key!r}] must be a positive integer, got {value!r}")
-    return int(value)
+def option(config: Mapping, key: str, check: Callable[[Any, str], T]) -> T:
+    """config[key] through `check` (a `chronoenv.checks` function), the error naming the key."""
+    return check(config[key], f"config[{key!r}]")
 
 
 def window_option(config: Mapping, hours_key: str | None, days_key: str) -> TimeWindow:

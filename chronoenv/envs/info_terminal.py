@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from chronoenv.checks import non_negative_number, positive_number
 from chronoenv.envs.base import (
-    non_negative_number,
-    positive_number,
+    option,
     readonly,
     utc_label,
     window_option,
@@ -52,11 +52,11 @@ class ShiftSettings:
 
     @classmethod
     def from_config(cls, config: Mapping) -> ShiftSettings:
-        start_hour = non_negative_number(config, "shift_start_hour")
+        start_hour = option(config, "shift_start_hour", non_negative_number)
         if start_hour >= 24:
             raise ValueError(f"config['shift_start_hour'] must be below 24, got {start_hour}")
-        shift_hours = positive_number(config, "shift_hours")
-        slot_minutes = positive_number(config, "slot_minutes")
+        shift_hours = option(config, "shift_hours", positive_number)
+        slot_minutes = option(config, "slot_minutes", positive_number)
         n_slots = shift_hours * 60.0 / slot_minutes
         if abs(n_slots - round(n_slots)) > 1e-9:
             raise ValueError(
@@ -68,9 +68,9 @@ class ShiftSettings:
             shift_start_hour=start_hour,
             shift_hours=shift_hours,
             slot_minutes=slot_minutes,
-            travel_cost_per_second=non_negative_number(config, "travel_cost_per_second"),
+            travel_cost_per_second=option(config, "travel_cost_per_second", non_negative_number),
             start_days=config["start_days"],
-            invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
+            invalid_action_penalty=option(config, "invalid_action_penalty", non_negative_number),
         )
 
     @property

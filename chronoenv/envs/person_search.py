@@ -9,10 +9,9 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from chronoenv.checks import integer, non_negative_number, positive_int, positive_number
 from chronoenv.envs.base import (
-    non_negative_number,
-    positive_int,
-    positive_number,
+    option,
     readonly,
     utc_label,
     window_option,
@@ -62,13 +61,13 @@ class SearchSettings:
     def from_config(cls, config: Mapping) -> SearchSettings:
         window = window_option(config, "start_hours", "start_days")
         return cls(
-            time_budget=positive_number(config, "time_budget"),
-            look_seconds=positive_number(config, "look_seconds"),
-            max_steps=positive_int(config, "max_steps"),
+            time_budget=option(config, "time_budget", positive_number),
+            look_seconds=option(config, "look_seconds", positive_number),
+            max_steps=option(config, "max_steps", positive_int),
             start_hours=None if config["start_hours"] is None else window.hours,
             start_days=config["start_days"],
-            reward_scale=positive_number(config, "reward_scale"),
-            invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
+            reward_scale=option(config, "reward_scale", positive_number),
+            invalid_action_penalty=option(config, "invalid_action_penalty", non_negative_number),
             person_seed=person_seed(config),
         )
 
@@ -79,10 +78,7 @@ class SearchSettings:
 
 def person_seed(config: Mapping) -> int:
     """config["person_seed"] as an int, else ValueError."""
-    seed = config["person_seed"]
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
-        raise ValueError(f"config['person_seed'] must be an integer, got {seed!r}")
-    return int(seed)
+    return option(config, "person_seed", integer)
 
 
 class PersonSearchEnv(PlaceEnv):

@@ -9,14 +9,13 @@ import networkx as nx
 import numpy as np
 from gymnasium import spaces
 
+from chronoenv.checks import non_negative_number, positive_int, positive_number
 from chronoenv.envs.base import (
     TIME_FEATURES,
     ActClock,
     ChronoEnv,
     node_option,
-    non_negative_number,
-    positive_int,
-    positive_number,
+    option,
     readonly,
     reset_options,
     time_option,
@@ -218,13 +217,13 @@ class TopoNavSettings:
             )
         window = window_option(config, "start_hours", "start_days")
         return cls(
-            time_budget=positive_number(config, "time_budget"),
-            wait_seconds=positive_number(config, "wait_seconds"),
-            max_steps=positive_int(config, "max_steps"),
+            time_budget=option(config, "time_budget", positive_number),
+            wait_seconds=option(config, "wait_seconds", positive_number),
+            max_steps=option(config, "max_steps", positive_int),
             start_hours=None if config["start_hours"] is None else window.hours,
             start_days=config["start_days"],
-            reward_scale=positive_number(config, "reward_scale"),
-            invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
+            reward_scale=option(config, "reward_scale", positive_number),
+            invalid_action_penalty=option(config, "invalid_action_penalty", non_negative_number),
             render_edges=render_edges,
         )
 

@@ -11,6 +11,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import gymnasium as gym
 import numpy as np
 
+from chronoenv.checks import integer
 from chronoenv.envs.rollout import rollout
 from chronoenv.envs.tasks import ENV_TASKS
 
@@ -80,10 +81,7 @@ def _seeds(seeds: Iterable[int]) -> list[int]:
     seeds = list(seeds)
     if not seeds:
         raise ValueError("seeds is empty: give at least one episode seed")
-    for seed in seeds:
-        if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
-            raise ValueError(f"seeds must be integers, got {seed!r}")
-    return [int(seed) for seed in seeds]
+    return [integer(seed, "every seed") for seed in seeds]
 
 
 def _options_per_episode(options, n_episodes: int) -> list[Mapping | None]:

@@ -17,8 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from chronoenv.checks import integer
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
 from planners.rl.agent import RLAgent
@@ -111,9 +110,9 @@ def train_agent(
     from planners.rl.progress import TqdmProgress
 
     config = training_config(env_id, env_config, predictor)
-    timesteps = _count(timesteps, "timesteps", 1)
-    seed = _count(seed, "seed", 0)
-    n_envs = _count(n_envs, "n_envs", 1)
+    timesteps = integer(timesteps, "timesteps", 1)
+    seed = integer(seed, "seed", 0)
+    n_envs = integer(n_envs, "n_envs", 1)
     kwargs = _algo_kwargs(cls, algo_kwargs)
     env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs={"config": config})
     check_action_space(algo, env.action_space)
@@ -193,7 +192,7 @@ def limited_torch_threads(threads: int | None) -> Iterator[None]:
         return
     import torch
 
-    threads = _count(threads, "torch_threads", 1)
+    threads = integer(threads, "torch_threads", 1)
     before = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
@@ -219,10 +218,3 @@ def _algo_kwargs(cls: type, algo_kwargs: Mapping | None) -> dict:
             f"{sorted(known)}"
         )
     return dict(algo_kwargs)
-
-
-def _count(value, name: str, minimum: int) -> int:
-    """`value` as an int >= `minimum`, else ValueError naming `name`."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)

@@ -244,7 +244,7 @@ def test_bad_evaluation_input_raises():
         evaluate_agent(object(), NAV, config, [0])
     with pytest.raises(ValueError, match="seeds is empty"):
         evaluate_agent(RandomAgent(), NAV, config, [])
-    with pytest.raises(ValueError, match="seeds must be integers"):
+    with pytest.raises(ValueError, match="every seed must be an integer"):
         evaluate_agent(RandomAgent(), NAV, config, [0.5])
     with pytest.raises(ValueError, match="2 dicts for 3 seeds"):
         evaluate_agent(RandomAgent(), NAV, config, [0, 1, 2], [None, None])
@@ -392,9 +392,9 @@ def test_bad_training_input_raises(tmp_path, tiny_models):
         training_config(NAV, {"predictor": "hist"})
     with pytest.raises(ValueError, match="env_config must be a dict"):
         training_config(NAV, ["world"])
-    with pytest.raises(ValueError, match="timesteps must be an integer >= 1"):
+    with pytest.raises(ValueError, match="timesteps must be a positive integer"):
         train_agent(NAV, "ppo", 0, PREDICTOR, SMALL_OFFICE, progress=False)
-    with pytest.raises(ValueError, match="n_envs must be an integer >= 1"):
+    with pytest.raises(ValueError, match="n_envs must be a positive integer"):
         train_agent(NAV, "ppo", 64, PREDICTOR, SMALL_OFFICE, n_envs=0, progress=False)
     with pytest.raises(ValueError, match="PPO has no argument 'n_stepz'"):
         train_agent(
