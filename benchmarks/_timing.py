@@ -19,9 +19,3 @@ def best_time(fn: Callable[[], object], repeat: int = 3, budget: float = 30.0) -
         if spent > budget:
             break
     return best
-
-
-def markdown_table(header: list[str], rows: list[list[object]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
-    return "\n".join(lines)

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 import chronoenv  # noqa: F401  (registers the ids)
-from benchmarks._timing import markdown_table
+from chronoenv.markdown import markdown_table
 
 TOPO_NAV = "chronoenv/TopoNav-v0"
 FORECAST = {"predictor": {"name": "fremen", "order": 2}}

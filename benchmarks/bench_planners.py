@@ -3,15 +3,16 @@ planning on a forecast is worth on the recorded Witham Wharf map."""
 
 from __future__ import annotations
 
-import os
 from functools import partial
 from pathlib import Path
 
 import networkx as nx
 import numpy as np
 
-from benchmarks._timing import best_time, markdown_table
+from benchmarks._timing import best_time
+from chronoenv.data import data_root
 from chronoenv.forecast import Forecast, build_forecast
+from chronoenv.markdown import markdown_table
 from chronoenv.timegrid import TimeGrid
 from planners import (
     Task,
@@ -242,7 +243,7 @@ def run() -> str:
     rows = []
     for name, (r, c) in (("grid 5x10", (5, 10)), ("grid 25x40", (25, 40))):
         rows += query_rows(name, *grid_map(r, c))
-    data = Path(os.environ.get("CHRONOENV_DATA", Path(__file__).parents[2] / "shared" / "datasets"))
+    data = data_root()
     witham = None
     if (data / "witham_wharf_edges").is_dir():
         witham = witham_setup(data)

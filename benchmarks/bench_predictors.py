@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks._timing import best_time, markdown_table
+from benchmarks._timing import best_time
+from chronoenv.data import data_root
+from chronoenv.markdown import markdown_table
 from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
 from predictors.spectrum import frequency_grid_periods, spectrum
 
@@ -93,7 +94,7 @@ def forecast_table(data: Path) -> str:
 
 def run() -> str:
     sections = ["## Spectrum (FreMEn periodogram)\n\n" + spectrum_table()]
-    data = Path(os.environ.get("CHRONOENV_DATA", Path(__file__).parents[2] / "shared" / "datasets"))
+    data = data_root()
     if (data / "greg_door_2016_min").is_dir():
         sections.append("## Models on the door data\n\n" + door_models_table(data))
         sections.append("## Forecast of the Witham map\n\n" + forecast_table(data))

@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from chronoenv.data.synthetic import synthetic_door_series
+from chronoenv.markdown import markdown_table
 from chronoenv.reproduce.grid import candidate_grid
 from predictors.evaluation import best_model_errors, best_parameters, evaluate
 from predictors.spectrum import WEEK
@@ -28,11 +29,11 @@ def run_demo(weeks: int = 4, seed: int = 0, models=None) -> str:
     best = best_parameters(scores)
     files, errors = best_model_errors(scores, best)
     rows = [
-        f"| {label} | " + " | ".join(f"{e:.5f}" for e in values) + f" | {np.sum(values):.5f} |"
+        [label, *(f"{e:.5f}" for e in values), f"{np.sum(values):.5f}"]
         for label, values in sorted(errors.items(), key=lambda kv: np.sum(kv[1]))
     ]
-    header = "| model | " + " | ".join(files) + " | sum |\n|" + "---|" * (len(files) + 2)
+    table = markdown_table(["model", *files, "sum"], rows)
     return (
         f"Generated door, {weeks} training weeks ({learn.sum():,} minutes), seed {seed}; "
-        f"MSE of each model's best parameter ({elapsed:.1f} s)\n\n{header}\n" + "\n".join(rows)
+        f"MSE of each model's best parameter ({elapsed:.1f} s)\n\n{table}"
     )

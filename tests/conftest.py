@@ -2,23 +2,17 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
-
-
-def datasets_root() -> Path:
-    """CHRONOENV_DATA, else ../shared/datasets beside the repository."""
-    return Path(os.environ.get("CHRONOENV_DATA", REPO.parent / "shared" / "datasets"))
+from chronoenv.data import data_root
 
 
 @pytest.fixture(scope="session")
 def datasets() -> Path:
-    root = datasets_root()
+    root = data_root()
     if not root.is_dir():
         pytest.skip(f"recorded datasets not found at {root} (set CHRONOENV_DATA)")
     return root

@@ -11,6 +11,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from chronoenv.markdown import markdown_table
+
 from .metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
 from .specs import STATIC_LABEL
 from .tasks import TASKS
@@ -106,33 +108,37 @@ def task_table(summary: TaskSummary) -> str:
         f"Cost: {task.cost_unit} (lower is better). Prediction error: {metric} in the task's "
         "window (and over the whole act part).",
         "",
-        f"| model | mean cost [{level} CI] | done | gap closed G | saving vs static "
-        f"[{level} CI] | regret vs oracle [{level} CI] | CVaR {CVAR_LEVEL:g} | {metric} | (all) "
-        "| episodes | failed trials |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for row in summary.rows:
-        cost = row.cost
-        lines.append(
-            "| "
-            + " | ".join(
-                [
-                    row.model,
-                    "n/a" if cost is None else _interval(cost.mean, cost.low, cost.high),
-                    "n/a" if row.done_rate is None else f"{row.done_rate:.0%}",
-                    _number(row.gap_closed, 3),
-                    _paired(row.saving),
-                    _paired(row.regret),
-                    _number(row.cvar),
-                    _number(row.prediction_error),
-                    _number(row.prediction_error_all),
-                    "0" if cost is None else str(cost.n),
-                    f"{row.failed_trials}/{row.trials}",
-                ]
-            )
-            + " |"
-        )
-    lines.append("")
+    header = [
+        "model",
+        f"mean cost [{level} CI]",
+        "done",
+        "gap closed G",
+        f"saving vs static [{level} CI]",
+        f"regret vs oracle [{level} CI]",
+        f"CVaR {CVAR_LEVEL:g}",
+        metric,
+        "(all)",
+        "episodes",
+        "failed trials",
+    ]
+    rows = [
+        [
+            row.model,
+            "n/a" if row.cost is None else _interval(row.cost.mean, row.cost.low, row.cost.high),
+            "n/a" if row.done_rate is None else f"{row.done_rate:.0%}",
+            _number(row.gap_closed, 3),
+            _paired(row.saving),
+            _paired(row.regret),
+            _number(row.cvar),
+            _number(row.prediction_error),
+            _number(row.prediction_error_all),
+            "0" if row.cost is None else str(row.cost.n),
+            f"{row.failed_trials}/{row.trials}",
+        ]
+        for row in summary.rows
+    ]
+    lines += [markdown_table(header, rows), ""]
     models = sum(1 for r in summary.rows if r.model != ORACLE_LABEL and r.cost is not None)
     if summary.kendall is None:
         lines.append(f"Kendall tau (prediction error vs cost, {models} rows): undefined.")

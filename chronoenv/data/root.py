@@ -15,24 +15,31 @@ ENV_VAR = "CHRONOENV_DATA"
 CHECKOUT_DATA = Path(__file__).resolve().parents[3] / "shared" / "datasets"
 
 
-def data_dir(path: PathLike | None = None) -> Path:
-    """The root directory of the recorded datasets.
+def data_root(path: PathLike | None = None) -> Path:
+    """Where the recorded datasets are looked for (the directory may not exist): `path`
+    when given; else the directory in the environment variable CHRONOENV_DATA when it is
+    set; else `../shared/datasets` beside the source checkout."""
+    return _candidate(path)[0]
 
-    `path` when given; else the directory in the environment variable CHRONOENV_DATA when
-    it is set; else `../shared/datasets` beside the source checkout. A path that was asked
-    for is never silently replaced by another: when the chosen one is not a directory,
-    DataNotFoundError names it and says where it came from.
+
+def data_dir(path: PathLike | None = None) -> Path:
+    """The root directory of the recorded datasets: `data_root(path)`, which must exist.
+
+    A path that was asked for is never silently replaced by another: when the chosen one is
+    not a directory, DataNotFoundError names it and says where it came from.
     """
-    if path is not None:
-        candidate, source = Path(path).expanduser(), "the path given"
-    elif os.environ.get(ENV_VAR):
-        candidate, source = Path(os.environ[ENV_VAR]).expanduser(), f"from {ENV_VAR}"
-    else:
-        candidate = CHECKOUT_DATA
-        source = f"the default beside the source checkout, as {ENV_VAR} is not set"
+    candidate, source = _candidate(path)
     if not candidate.is_dir():
         raise DataNotFoundError(
             f"no recorded-data directory: tried {candidate} ({source}); pass a path or set "
             f"{ENV_VAR}"
         )
     return candidate
+
+
+def _candidate(path: PathLike | None) -> tuple[Path, str]:
+    if path is not None:
+        return Path(path).expanduser(), "the path given"
+    if os.environ.get(ENV_VAR):
+        return Path(os.environ[ENV_VAR]).expanduser(), f"from {ENV_VAR}"
+    return CHECKOUT_DATA, f"the default beside the source checkout, as {ENV_VAR} is not set"

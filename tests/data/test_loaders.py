@@ -3,7 +3,6 @@ malformed or missing file raises, and facts of the shared recordings from their 
 
 from __future__ import annotations
 
-import os
 import pickle
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from chronoenv.data import (
     DataNotFoundError,
     Series,
     data_dir,
+    data_root,
     load_brayford,
     load_edge_logs,
     load_minute_presence,
@@ -61,6 +61,15 @@ def test_data_dir_names_a_missing_given_path(tmp_path):
 def test_data_dir_reads_the_environment_variable(tmp_path, monkeypatch):
     monkeypatch.setenv("CHRONOENV_DATA", str(tmp_path))
     assert data_dir() == tmp_path
+
+
+def test_data_root_is_where_data_dir_looks_even_when_missing(tmp_path, monkeypatch):
+    missing = tmp_path / "unset_data"
+    monkeypatch.setenv("CHRONOENV_DATA", str(missing))
+    assert data_root() == missing
+    assert data_root(tmp_path) == tmp_path == data_dir(tmp_path)
+    monkeypatch.delenv("CHRONOENV_DATA")
+    assert data_root() == REPO.parent / "shared" / "datasets"
 
 
 def test_data_dir_names_a_missing_environment_directory(tmp_path, monkeypatch):
@@ -510,16 +519,8 @@ def test_load_edge_logs_without_edge_files(tmp_path):
 # ---------------------------------------------------------------- the shared recordings
 
 
-@pytest.fixture(scope="module")
-def shared() -> Path:
-    root = Path(os.environ.get("CHRONOENV_DATA", REPO.parent / "shared" / "datasets"))
-    if not root.is_dir():
-        pytest.skip(f"recorded datasets not found at {root} (set CHRONOENV_DATA)")
-    return root
-
-
-def test_shared_greg_door(shared):
-    split = load_split(shared / "greg_door_2016_min")
+def test_shared_greg_door(datasets):
+    split = load_split(datasets / "greg_door_2016_min")
     assert split.name == "greg_door_2016_min"
     assert len(split.train) == 96_480
     assert round(float(split.train.values.mean()), 3) == 0.118
@@ -531,21 +532,21 @@ def test_shared_greg_door(shared):
     ]
 
 
-def test_shared_witham_velocity(shared):
-    split = load_split(shared / "witham_velocity")
+def test_shared_witham_velocity(datasets):
+    split = load_split(datasets / "witham_velocity")
     assert len(split.train) == 800
     assert [len(test) for test in split.tests] == [800, 101, 87]
 
 
-def test_shared_tom_door_has_relative_times(shared):
-    split = load_split(shared / "tom_door_2013_min")
+def test_shared_tom_door_has_relative_times(datasets):
+    split = load_split(datasets / "tom_door_2013_min")
     assert len(split.train) == 7 * 1440
     assert len(split.tests) == 4
     assert split.tests[0].times[0] == 0.0
 
 
-def test_shared_edges(shared):
-    logs = load_edge_logs(shared / "witham_wharf_edges")
+def test_shared_edges(datasets):
+    logs = load_edge_logs(datasets / "witham_wharf_edges")
     assert len(logs.edges) == 62
     assert sum(len(attempts) for attempts in logs.attempts.values()) == 30_625
     # README: "~20 nodes"; the distinct names in the file names are 18.
@@ -557,15 +558,15 @@ def test_shared_edges(shared):
     assert sorted(logs.routes["path0"]) == logs.edges
 
 
-def test_shared_pedestrians(shared):
-    detections = load_pedestrians(shared / "lincoln_pedestrians")
+def test_shared_pedestrians(datasets):
+    detections = load_pedestrians(datasets / "lincoln_pedestrians")
     assert len(detections) == 87_749
     assert detections.time_range == (1496793600.0, 1496966400.0)
     assert detections.x_range == (-8.0, 12.0) and detections.y_range == (-3.0, 17.0)
 
 
-def test_shared_aruba(shared):
-    presence = load_minute_presence(shared / "activity_aruba")
+def test_shared_aruba(datasets):
+    presence = load_minute_presence(datasets / "activity_aruba")
     assert presence.presence.shape == (120_960, 10)
     assert presence.times[-1] == 60.0 * (120_960 - 1)
     assert np.all(presence.presence.sum(axis=1) == 1)
@@ -576,8 +577,8 @@ def test_shared_aruba(shared):
     assert np.mean(in_bedroom[sleeping]) > 0.95
 
 
-def test_shared_witham_activity(shared):
-    presence = load_minute_presence(shared / "activity_witham")
+def test_shared_witham_activity(datasets):
+    presence = load_minute_presence(datasets / "activity_witham")
     assert presence.presence.shape == (14 * 1440, 8)
     assert presence.places == WITHAM_PLACES
     # Location "Outside" and activity "Outside" are the same minutes.
@@ -587,8 +588,8 @@ def test_shared_witham_activity(shared):
     )
 
 
-def test_shared_brayford(shared):
-    presence = load_brayford(shared / "brayford_presence")
+def test_shared_brayford(datasets):
+    presence = load_brayford(datasets / "brayford_presence")
     assert presence.places == [f"presence_{i}" for i in range(8)]
     assert presence.presence.shape == (1008, 8)
     assert presence.times[-1] == 600.0 * 1007
