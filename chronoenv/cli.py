@@ -1,4 +1,5 @@
-"""The `chronoenv` command: demo, reproduce, fetch, train."""
+"""The `chronoenv` command: demo, reproduce, compare, fetch, train (`chronoenv COMMAND -h`
+for each one's options and their defaults)."""
 
 from __future__ import annotations
 
@@ -11,36 +12,53 @@ from chronoenv.data import data_dir
 from chronoenv.data.fetch import add_fetch_arguments, run_fetch
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    parser = argparse.ArgumentParser(prog="chronoenv", description=__doc__)
-    commands = parser.add_subparsers(dest="command", required=True)
+class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Adds "(default: ...)" to every option's help that does not say its default already;
+    options whose default is None or a flag's False say in their help what happens."""
 
-    demo = commands.add_parser("demo", help="fit every model on a generated door and print errors")
-    demo.add_argument("--weeks", type=int, default=4, help="training weeks (default 4)")
-    demo.add_argument("--seed", type=int, default=0)
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default is None or action.default is False:
+            return text
+        return super()._get_help_string(action) or text
+
+
+def build_parser(argv: list[str]) -> argparse.ArgumentParser:
+    """The parser of the `chronoenv` command (the train options only when argv is a train
+    command: they load the RL code)."""
+    parser = argparse.ArgumentParser(
+        prog="chronoenv", description=__doc__, formatter_class=DefaultsHelpFormatter
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, text: str) -> argparse.ArgumentParser:
+        return commands.add_parser(
+            name, help=text, description=text, formatter_class=DefaultsHelpFormatter
+        )
+
+    demo = command("demo", "fit every model on a generated door and print errors")
+    demo.add_argument("--weeks", type=int, default=4, help="training weeks")
+    demo.add_argument("--seed", type=int, default=0, help="the generated door's seed")
     demo.add_argument("--models", default=None, help="comma-separated subset of the models")
 
-    reproduce = commands.add_parser("reproduce", help="reproduce an experiment of the paper")
+    reproduce = command("reproduce", "reproduce an experiment of the paper")
     reproduce.add_argument("scenario", help="door, velocity")
     reproduce.add_argument("--data", type=Path, default=None, help="datasets root (CHRONOENV_DATA)")
     reproduce.add_argument("--out", type=Path, default=Path("results"), help="output directory")
     reproduce.add_argument("--models", default=None, help="comma-separated subset of the models")
     reproduce.add_argument("--no-progress", action="store_true")
 
-    compare = commands.add_parser(
-        "compare", help="rank temporal models by the task cost they cause"
-    )
-    add_compare_arguments(compare)
-
-    fetch = commands.add_parser("fetch", help="download a dataset into the cache, checking sha256")
-    add_fetch_arguments(fetch)
-
-    train = commands.add_parser("train", help="train an RL agent on a registered env (extra rl)")
+    add_compare_arguments(command("compare", "rank temporal models by the task cost they cause"))
+    add_fetch_arguments(command("fetch", "download a dataset into the cache, checking sha256"))
+    train = command("train", "train an RL agent on a registered env (extra rl)")
     if argv[:1] == ["train"]:  # its options live beside the RL code, slow to import
         _add_train_arguments(train)
+    return parser
 
-    args = parser.parse_args(argv)
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv).parse_args(argv)
     if args.command == "fetch":
         return run_fetch(args)
     if args.command == "compare":

@@ -1,4 +1,4 @@
-"""The evaluation protocol of the warped-hypertime paper (REFERENCE.md section 4).
+"""The evaluation protocol of the warped-hypertime paper (Krajnik et al., RA-L 2019).
 
 Every candidate (a model name, its parameter and an unfitted scikit-learn estimator) is fitted
 once on the training set and scored on every test file by MSE and by the binary error. Each

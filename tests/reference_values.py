@@ -1,4 +1,5 @@
-"""Check values of REFERENCE.md section 5, shared by the tests."""
+"""Check values of the warped-hypertime experiments on the shared data, computed by an
+independent float64 implementation; shared by the tests."""
 
 # MSE per test file (weeks 0..6) of the door experiment, clipping as the reference, no rounding.
 DOOR_MSE = {

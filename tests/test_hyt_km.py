@@ -68,8 +68,8 @@ def test_first_spectrum_check_values_on_the_door(greg_door):
     spectrum = residual_spectrum(bins, y - y.mean(), HYT_KM_CANDIDATES)
     strongest = spectrum.strongest(3)
     np.testing.assert_array_equal(spectrum.periods[strongest], [86400.0, 604800.0, 21600.0])
-    # REFERENCE.md states these truncated; its 0.04035 is 3e-5 below its own FreMEn check
-    # value 0.04038 of the same quantity (one sample per bin), hence the tolerance.
+    # The check values are truncated; 0.04035 is 3e-5 below the FreMEn check value 0.04038
+    # of the same quantity (one sample per bin), hence the tolerance.
     np.testing.assert_allclose(
         spectrum.amplitudes[strongest], [0.08865, 0.0448, 0.04035], rtol=0, atol=1e-4
     )

@@ -21,6 +21,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from chronoenv.envs.tasks import NAV
+
 TASKS = "nav,terminal,search,schedule"
 BACKENDS = ("loky", "dask", "ray")
 # "skip": models left out of the default model list.
@@ -32,33 +34,57 @@ __all__ = ["FULL", "QUICK", "add_compare_arguments", "comparison_from_args", "ru
 
 def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of `chronoenv compare` to `parser` (run them with `run_compare`)."""
+    first, last = NAV.settings["start_hours"]
     parser.add_argument(
-        "--world", default=None, help="synthetic (default), witham, aruba, witham_activity, ..."
+        "--world",
+        default=None,
+        help="a world of chronoenv.worlds.WORLDS, e.g. synthetic or witham (None: synthetic, or "
+        "witham with --data)",
     )
     parser.add_argument(
         "--data",
         type=Path,
         default=None,
-        help="recorded datasets root (default $CHRONOENV_DATA); alone it means --world witham",
+        help="recorded datasets root (None: $CHRONOENV_DATA); alone it means --world witham",
     )
-    parser.add_argument("--tasks", default=TASKS, help=f"comma-separated tasks (default {TASKS})")
+    parser.add_argument("--tasks", default=TASKS, help="comma-separated tasks")
     parser.add_argument(
         "--models",
         default=None,
-        help="comma-separated models, parameters as name:key=value (default: every estimator; "
+        help="comma-separated models, parameters as name:key=value (None: every estimator; "
         "--quick: all but hyt-km)",
     )
-    parser.add_argument("--seeds", type=int, default=None, help="trials per (task, model)")
-    parser.add_argument("--episodes", type=int, default=None, help="episodes per trial")
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help=f"trials per (task, model) (None: {FULL['seeds']}; --quick: {QUICK['seeds']})",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help=f"episodes per trial (None: {FULL['episodes']}; --quick: {QUICK['episodes']})",
+    )
     parser.add_argument("--out", type=Path, default=Path("results/compare"), help="output dir")
-    parser.add_argument("--backend", choices=BACKENDS, default="loky")
-    parser.add_argument("--scheduler", default=None, help="Dask scheduler / Ray address")
+    parser.add_argument("--backend", choices=BACKENDS, default="loky", help="where trials run")
+    parser.add_argument(
+        "--scheduler", default=None, help="Dask scheduler / Ray address (None: local)"
+    )
     parser.add_argument("--jobs", type=int, default=-1, help="local parallel jobs (-1: all)")
     parser.add_argument("--quick", action="store_true", help="the small default (minutes)")
     parser.add_argument(
-        "--hours", default=None, help="UTC hours START-END when nav and search start (8-18)"
+        "--hours",
+        default=None,
+        help=f"UTC hours START-END when nav and search start (None: the tasks' own, {first:g}-"
+        f"{last:g})",
     )
-    parser.add_argument("--days", choices=("weekdays", "all"), default=None)
+    parser.add_argument(
+        "--days",
+        choices=("weekdays", "all"),
+        default=None,
+        help=f"the days episodes start on (None: the tasks' own, {NAV.settings['start_days']})",
+    )
     parser.add_argument("--forecast-step", type=float, default=900.0, help="forecast bin (s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--no-render", action="store_true", help="no episode pictures")

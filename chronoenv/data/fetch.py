@@ -109,8 +109,9 @@ def file_url(dataset: Dataset, file: DatasetFile, base_url: str | None = None) -
         return f"{mirror.rstrip('/')}/{urllib.parse.quote(dataset.name)}/{path}"
     if dataset.upstream is None:
         raise ValueError(
-            f"dataset {dataset.name} has no upstream URL in the registry; pass base_url or set "
-            f"{MIRROR_ENV_VAR} to a mirror laid out as <mirror>/{dataset.name}/<file>"
+            f"dataset {dataset.name} has no upstream URL in the registry; give a mirror laid out "
+            f"as <mirror>/{dataset.name}/<file>: chronoenv fetch {dataset.name} --mirror URL "
+            f"(or set {MIRROR_ENV_VAR})"
         )
     return f"{dataset.upstream.rstrip('/')}/{path}"
 

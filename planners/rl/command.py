@@ -56,7 +56,7 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="JSON object of further algorithm arguments, e.g. '{\"n_steps\": 512}'",
     )
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="seeds the algorithm and the envs")
     parser.add_argument("--n-envs", type=int, default=1, help="envs stepped together")
     parser.add_argument(
         "--out", type=Path, default=Path("results") / "train", help="output directory"

@@ -346,8 +346,10 @@ def test_unknown_dataset_name_lists_the_known_ones(tmp_path):
 
 
 def test_without_mirror_or_upstream_url_the_error_says_how_to_give_one(tmp_path):
-    with pytest.raises(ValueError, match=MIRROR_ENV_VAR):
+    with pytest.raises(ValueError, match=MIRROR_ENV_VAR) as info:
         fetch(NAME, tmp_path, progress=False, registry=toy_registry(CONTENTS))
+    assert f"chronoenv fetch {NAME} --mirror URL" in str(info.value)
+    assert "base_url" not in str(info.value)
 
 
 def test_bad_timeout_is_rejected(tmp_path):

@@ -1,0 +1,59 @@
+"""The `chronoenv` command's help: every command listed, every default shown; `python -m
+chronoenv` runs it."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from chronoenv.cli import build_parser, main
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMANDS = ("demo", "reproduce", "compare", "fetch", "train")
+
+
+def help_of(capsys, *args: str) -> str:
+    with pytest.raises(SystemExit) as done:
+        main([*args, "--help"])
+    assert done.value.code == 0
+    return capsys.readouterr().out
+
+
+def test_the_top_help_lists_every_command(capsys):
+    text = help_of(capsys)
+    for name in COMMANDS:
+        assert f"\n    {name}" in text
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_every_option_with_a_default_shows_it(name):
+    if name == "train":
+        pytest.importorskip("stable_baselines3")
+    parser = build_parser([name])
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    sub = commands.choices[name]
+    formatter = sub._get_formatter()
+    for action in sub._actions:
+        if not action.option_strings or action.default in (None, argparse.SUPPRESS):
+            continue
+        if action.default is False:
+            continue
+        text = formatter._get_help_string(action) % {"default": action.default}
+        assert "default" in text, f"{name} {action.option_strings[0]}: {text!r}"
+
+
+def test_python_m_chronoenv_runs_the_command():
+    done = subprocess.run(
+        [sys.executable, "-m", "chronoenv", "--help"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "compare" in done.stdout
