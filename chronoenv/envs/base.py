@@ -110,8 +110,8 @@ class ChronoEnv(gym.Env, ABC):
     task) holds every key, a user `config` dict overrides some; an unknown key is an error.
     Base keys:
 
-    - "world": "synthetic" (default, built in, no data), a recorded world's name ("witham",
-      "aruba", "witham_activity", "brayford", "pedestrians") or a `chronoenv.World`;
+    - "world": a name of `chronoenv.worlds.WORLDS` ("synthetic", the default, is built in
+      and needs no data; the others are recorded) or a `chronoenv.World`;
     - "world_options": keyword arguments of the world's builder (e.g. {"seed": 1} or
       {"split": 0.6});
     - "data_dir": the recorded datasets' root (None: CHRONOENV_DATA, else ../shared/datasets);
