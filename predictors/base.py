@@ -157,10 +157,9 @@ def load(path: str | Path) -> TemporalModel:
     if not path.is_file():
         raise FileNotFoundError(f"no saved model at {path}")
     with path.open("rb") as f:
-        content = f.read(MAX_CONTENT_BYTES + 1)
-    if len(content) > MAX_CONTENT_BYTES:
-        raise ModelFileError(path, f"it is larger than the {_MIB} MiB a saved predictor may be")
-    arrays = _read_arrays(path, content)
+        if os.fstat(f.fileno()).st_size > MAX_CONTENT_BYTES:
+            raise ModelFileError(path, f"it is larger than the {_MIB} MiB a saved predictor may be")
+        arrays = _read_arrays(path, f)
     header = _read_header(path, arrays.pop(_HEADER_KEY, None))
     return _restore(path, header, arrays)
 
@@ -218,10 +217,10 @@ _PARSE_ERRORS = (
 )
 
 
-def _read_arrays(path: Path, content: bytes) -> dict[str, np.ndarray]:
+def _read_arrays(path: Path, file: IO[bytes]) -> dict[str, np.ndarray]:
     """The numeric arrays of an .npz archive, its unpacked size capped before reading."""
     try:
-        with zipfile.ZipFile(io.BytesIO(content)) as archive:
+        with zipfile.ZipFile(file) as archive:
             members = archive.infolist()
             unpacked = sum(member.file_size for member in members)
             if unpacked > MAX_CONTENT_BYTES:
@@ -235,9 +234,10 @@ def _read_arrays(path: Path, content: bytes) -> dict[str, np.ndarray]:
                 key = member.filename.removesuffix(".npy")
                 if key == member.filename or key in arrays:
                     raise ModelFileError(path, f"unexpected member {member.filename!r}")
-                # Reading stops at the declared size (checked above); a member whose data is
-                # longer or altered fails its CRC check.
-                raw = archive.read(member)
+                # Unpacking stops at the declared size (capped above), whatever the data
+                # holds; data longer than declared, or altered, fails its CRC check.
+                with archive.open(member) as stream:
+                    raw = stream.read(member.file_size)
                 array = np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
                 if array.dtype.kind not in _ARRAY_KINDS:
                     raise ModelFileError(path, f"{key!r} is not numeric ({array.dtype})")
