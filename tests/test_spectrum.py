@@ -98,6 +98,9 @@ def test_door_check_values(greg_door):
         ([], [], [10.0], "times is empty"),
         ([0.0, 1.0], [0.0, 1.0], [10.0, -1.0], "periods must be positive"),
         ([0.0, 1.0], [0.0, 1.0], [0.0], "periods must be positive"),
+        ([0.0, 1.0], [0.0, 1j], [10.0], "values holds complex numbers"),
+        ([0.0, 1j], [0.0, 1.0], [10.0], "times holds complex numbers"),
+        ([0.0, 1.0], ["shut", "open"], [10.0], "values must hold numbers"),
     ],
 )
 def test_bad_input_names_the_argument(times, values, periods, message):
