@@ -58,7 +58,7 @@ class FreMEn(TemporalModel):
         "value_type": VALUE_TYPE_OPTIONS,
     }
 
-    def __init__(self, order: int = 2, periods: Any = None, value_type: str = "auto"):
+    def __init__(self, order: int = 2, *, periods: Any = None, value_type: str = "auto"):
         self.order = order
         self.periods = periods
         self.value_type = value_type
@@ -123,7 +123,7 @@ def fit_per_series(
 
     `values` has shape (l, m). Returns (mean (m,), periods, amplitudes, phases), the last
     three of shape (m, order), each series' components strongest first: the same model as
-    `FreMEn(order, periods)` fitted on each column, for grids of cells (people per cell).
+    `FreMEn(order, periods=periods)` fitted on each column, for grids of cells (people per cell).
     """
     candidates = fremen_periods() if periods is None else check_periods(periods)
     values = np.asarray(values, dtype=np.float64)

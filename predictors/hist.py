@@ -42,7 +42,7 @@ class Hist(TemporalModel):
         "value_type": VALUE_TYPE_OPTIONS,
     }
 
-    def __init__(self, bins: int = 24, value_type: str = "auto"):
+    def __init__(self, bins: int = 24, *, value_type: str = "auto"):
         self.bins = bins
         self.value_type = value_type
 

@@ -25,7 +25,7 @@ class Mean(TemporalModel):
     _fitted_attributes = ("value_type_", "n_positions_", "n_samples_", "sum_", "mean_")
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {"value_type": VALUE_TYPE_OPTIONS}
 
-    def __init__(self, value_type: str = "auto"):
+    def __init__(self, *, value_type: str = "auto"):
         self.value_type = value_type
 
     def fit(self, X: Any, y: Any) -> Mean:
