@@ -31,6 +31,9 @@ MAX_CONTENT_BYTES = 64 * 2**20
 # Numeric arrays only: booleans, integers, floats and complex numbers.
 _ARRAY_KINDS = "biufc"
 _FITTED_VALUE_TYPES = ("binary", "continuous", "count")
+# Position columns a loaded model may declare (positions are points in 2-3 dimensions); it
+# bounds the probe `load` predicts at.
+_MAX_POSITIONS = 1024
 # Times at which `load` tries a model: two weeks of 20 min steps from 2016-03-01 00:00 UTC.
 _PROBE_TIMES = 1456790400.0 + 1200.0 * np.arange(1008)
 
@@ -299,8 +302,9 @@ def _restore(path: Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) 
     if model.value_type_ not in _FITTED_VALUE_TYPES:
         raise ModelFileError(path, f"value_type_ is {model.value_type_!r}")
     n_positions = model.n_positions_
-    if not isinstance(n_positions, int) or not 0 <= n_positions <= int(cls.takes_positions) * 2**16:
-        raise ModelFileError(path, f"n_positions_ is {n_positions!r}")
+    most = _MAX_POSITIONS if cls.takes_positions else 0
+    if not isinstance(n_positions, int) or not 0 <= n_positions <= most:
+        raise ModelFileError(path, f"n_positions_ is {n_positions!r}, not in [0, {most}]")
     model.n_features_in_ = 1 + n_positions
     _check_predicts(path, model)
     return model

@@ -17,7 +17,7 @@ from fast_models import fast_models, model_id
 from sklearn.base import clone
 
 import predictors
-from predictors import FreMEn, Hist, Mean, ModelFileError
+from predictors import FreMEn, Hist, HyperTimeEM, Mean, ModelFileError
 from predictors.base import MAX_CONTENT_BYTES
 
 MODELS = fast_models()
@@ -190,6 +190,15 @@ def test_a_text_scalar_where_a_number_belongs_is_refused(tmp_path):
     saved = FreMEn(order=2).fit(t, y).save(tmp_path / "fremen.npz")
     path = edited(saved, tmp_path, change_header=lambda h: h["scalars"].update(mean_="0.4"))
     refused(path, "cannot predict")
+
+
+def test_a_spatial_model_declaring_absurd_positions_is_refused(tmp_path):
+    t, y = door_like(300)
+    X = np.column_stack([t, np.random.default_rng(0).uniform(0, 5, t.size)])
+    saved = HyperTimeEM(max_periods=1).fit(X, y).save(tmp_path / "em.npz")
+    assert predictors.load(saved).n_features_in_ == 2
+    path = edited(saved, tmp_path, lambda h: h["scalars"].update(n_positions_=10**9))
+    refused(path, r"n_positions_ is 1000000000, not in \[0, 1024\]")
 
 
 class _Payload:
