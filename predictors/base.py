@@ -88,7 +88,7 @@ class TemporalModel(RegressorMixin, BaseEstimator):
         # Column 0 is read as a time on circles of days and weeks: generic regression data,
         # whose features are not times, is not what these models are for.
         tags.regressor_tags.poor_score = True
-        tags.non_deterministic = self.get_params().get("random_state", 0) is None
+        tags.non_deterministic = getattr(self, "random_state", 0) is None
         return tags
 
     @available_if(_fitted_binary)
