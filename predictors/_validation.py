@@ -116,7 +116,7 @@ def as_unix_seconds(X: Any) -> Any:
         if missing.any():
             index = int(np.argwhere(missing)[0][0])
             raise ValueError(f"X holds a missing time (NaT) at index {index}")
-        return (arr - _EPOCH) / _SECOND
+        return _seconds(arr)
     if arr.dtype.kind == "m":
         raise TypeError(
             "X holds timedelta64 values; column 0 must be a time: unix seconds or datetime64"
@@ -187,14 +187,24 @@ def _as_2d(X: Any) -> Any:
 
 
 def real_array(values: Any, name: str) -> np.ndarray:
-    """float64 from a real array; complex, text and object input refused naming `name`."""
+    """float64 from a real array; complex, text and object input refused naming `name`.
+
+    datetime64 values become unix seconds and timedelta64 values seconds (NaT: NaN).
+    """
     arr = np.asarray(values)
+    if arr.dtype.kind in "Mm":
+        return _seconds(arr)
     if arr.dtype.kind == "c":
         raise ValueError(f"{name} holds complex numbers; Complex data not supported")
     try:
         return arr.astype(np.float64)
     except (TypeError, ValueError) as err:
         raise ValueError(f"{name} must hold numbers: {err}") from err
+
+
+def _seconds(arr: np.ndarray) -> np.ndarray:
+    """Unix seconds of datetime64, seconds of timedelta64, of any unit."""
+    return (arr - _EPOCH) / _SECOND if arr.dtype.kind == "M" else arr / _SECOND
 
 
 def _split_times(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

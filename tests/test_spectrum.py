@@ -89,6 +89,17 @@ def test_door_check_values(greg_door):
     )
 
 
+def test_datetime64_times_and_timedelta64_periods_are_seconds(irregular):
+    t, s = irregular
+    times = (t * 1e6).astype(np.int64).astype("datetime64[us]")
+    periods = np.array([86400, 43200], dtype="timedelta64[s]").astype("timedelta64[m]")
+    np.testing.assert_allclose(
+        spectrum(times, s, periods).coefficients,
+        spectrum(np.floor(t * 1e6) / 1e6, s, [86400.0, 43200.0]).coefficients,
+        atol=1e-12,
+    )
+
+
 @pytest.mark.parametrize(
     ("times", "values", "periods", "message"),
     [
