@@ -52,7 +52,7 @@ class Hist(TemporalModel):
         return self.partial_fit(X, y)
 
     def partial_fit(self, X: Any, y: Any) -> Hist:
-        """Add samples to the per-bin sums (the first call fixes the value type)."""
+        """Add samples to the per-bin sums (the first call fixes the bins and value type)."""
         first = not hasattr(self, "counts_")
         times, _, values = self._validate_fit_data(X, y, reset=first)
         if first:
@@ -62,16 +62,22 @@ class Hist(TemporalModel):
             self.sums_ = np.zeros(self.bins)
         else:
             resolve_value_type(self.value_type_, values)
-        index = day_bins(times, self.bins)
-        self.counts_ += np.bincount(index, minlength=self.bins)
-        self.sums_ += np.bincount(index, weights=values, minlength=self.bins)
+            if self.bins != self.counts_.shape[0]:
+                raise ValueError(
+                    f"bins is {self.bins} but the model was fitted with "
+                    f"{self.counts_.shape[0]}; call fit to start again"
+                )
+        bins = self.counts_.shape[0]
+        index = day_bins(times, bins)
+        self.counts_ += np.bincount(index, minlength=bins)
+        self.sums_ += np.bincount(index, weights=values, minlength=bins)
         empty = 0.5 if self.value_type_ == "binary" else self.sums_.sum() / self.counts_.sum()
         self.bin_means_ = np.divide(
-            self.sums_, self.counts_, out=np.full(self.bins, empty), where=self.counts_ > 0
+            self.sums_, self.counts_, out=np.full(bins, empty), where=self.counts_ > 0
         )
         return self
 
     def predict(self, X: Any) -> np.ndarray:
         times, _ = self._check_predict_X(X)
-        p = self.bin_means_[day_bins(times, self.bins)]
+        p = self.bin_means_[day_bins(times, self.bin_means_.shape[0])]
         return clip_binary(p, self.value_type_, BASELINE_CLIP)

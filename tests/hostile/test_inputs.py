@@ -156,6 +156,25 @@ def test_roc_auc_scoring_gives_a_number_for_binary_states(model):
         assert scores.min() > 0.6
 
 
+def test_parameters_changed_after_fitting_do_not_corrupt_the_model():
+    t, y = half_open_days(3)
+    model = Hist(bins=24).fit(t, y)
+    before = model.predict(t)
+    model.set_params(bins=12)
+    np.testing.assert_array_equal(model.predict(t), before)  # the fitted 24 bins
+    with pytest.raises(ValueError, match="bins is 12 but the model was fitted with 24"):
+        model.partial_fit(t, y)
+    assert model.fit(t, y).bin_means_.shape == (12,)
+
+
+def test_partial_fit_keeps_the_value_type_of_the_first_call():
+    t, y = half_open_days(3)
+    for model in (Mean(), Hist(), FreMEn()):
+        model.partial_fit(t, y)
+        with pytest.raises(ValueError, match="value_type='binary' but y holds"):
+            model.partial_fit(t, 3.0 * y)
+
+
 # -- the cases inside the hypertime models
 
 
