@@ -289,6 +289,12 @@ def _sweep(model, X, y, query_times):
     if hasattr(fitted, "predict_proba"):
         proba = fitted.predict_proba(query)
         assert np.all((proba >= 0) & (proba <= 1)), proba
+    if hasattr(fitted, "predict_distribution"):
+        binary = fitted.value_type_ == "binary"
+        grid = np.array([0.0, 1.0]) if binary else np.linspace(y.min(), y.max() + 1.0, 7)
+        distribution = fitted.predict_distribution(query, grid)
+        assert np.all(np.isfinite(distribution)), distribution
+        np.testing.assert_allclose(distribution.sum(axis=1), 1.0)
 
 
 QUERY_TIMES = st.lists(st.floats(-1e10, 1e10, allow_nan=False), min_size=1, max_size=5)
