@@ -115,6 +115,10 @@ class TemporalModel(RegressorMixin, BaseEstimator):
             check_time_only(positions, type(self).__name__)
         return times, positions, values
 
+    def _check_fitted_shapes(self) -> None:
+        """Raise ValueError if fitted arrays disagree in shape (a loaded model is checked);
+        a subclass whose arrays must agree overrides it."""
+
     def _check_predict_X(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
         check_is_fitted(self)
         return validate_X(self, X, reset=False)
@@ -306,6 +310,10 @@ def _restore(path: Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) 
     if not isinstance(n_positions, int) or not 0 <= n_positions <= most:
         raise ModelFileError(path, f"n_positions_ is {n_positions!r}, not in [0, {most}]")
     model.n_features_in_ = 1 + n_positions
+    try:
+        model._check_fitted_shapes()
+    except ValueError as err:
+        raise ModelFileError(path, str(err)) from err
     _check_predicts(path, model)
     return model
 

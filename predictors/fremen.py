@@ -111,6 +111,14 @@ class FreMEn(TemporalModel):
         self.amplitudes_ = np.abs(coefficients[strongest])
         self.phases_ = -np.angle(coefficients[strongest])
 
+    def _check_fitted_shapes(self) -> None:
+        n_candidates = self.candidate_periods_.shape[0]
+        if self.sums_.shape != (n_candidates, 2):
+            raise ValueError(f"sums_ has shape {self.sums_.shape}, not ({n_candidates}, 2)")
+        shapes = {self.periods_.shape, self.amplitudes_.shape, self.phases_.shape}
+        if len(shapes) > 1 or self.periods_.ndim != 1:
+            raise ValueError(f"periods_, amplitudes_ and phases_ differ in shape: {sorted(shapes)}")
+
     def _check_order(self, n_candidates: int) -> None:
         if self.order > n_candidates:
             raise ValueError(f"order={self.order} exceeds the {n_candidates} candidate periods")

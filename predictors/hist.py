@@ -77,6 +77,11 @@ class Hist(TemporalModel):
         )
         return self
 
+    def _check_fitted_shapes(self) -> None:
+        shapes = {self.counts_.shape, self.sums_.shape, self.bin_means_.shape}
+        if len(shapes) > 1 or self.counts_.ndim != 1:
+            raise ValueError(f"counts_, sums_ and bin_means_ differ in shape: {sorted(shapes)}")
+
     def predict(self, X: Any) -> np.ndarray:
         times, _ = self._check_predict_X(X)
         p = self.bin_means_[day_bins(times, self.bin_means_.shape[0])]

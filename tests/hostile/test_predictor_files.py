@@ -174,12 +174,13 @@ def test_unreadable_headers_are_refused(tmp_path, header, message):
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        (lambda a: a.update(bin_means_=np.full(3, 0.5)), "cannot predict: IndexError"),
+        (lambda a: a.update(bin_means_=np.full(3, 0.5)), "differ in shape"),
+        (lambda a: a.update(counts_=np.ones((24, 1), int)), "differ in shape"),
         (lambda a: a.update(bin_means_=np.full(24, np.nan)), "bin_means_ holds ndarray"),
         (lambda a: a.update(bin_means_=np.array(["open"] * 24)), "'bin_means_' is not numeric"),
         (lambda a: a.pop("counts_"), r"lacks the fitted attributes \['counts_'\]"),
     ],
-    ids=["wrong-shape", "nan", "text", "missing-array"],
+    ids=["wrong-length", "wrong-rank", "nan", "text", "missing-array"],
 )
 def test_edited_arrays_are_refused(saved_hist, tmp_path, change, message):
     refused(edited(saved_hist, tmp_path, change_arrays=change), message)
@@ -190,6 +191,20 @@ def test_a_text_scalar_where_a_number_belongs_is_refused(tmp_path):
     saved = FreMEn(order=2).fit(t, y).save(tmp_path / "fremen.npz")
     path = edited(saved, tmp_path, change_header=lambda h: h["scalars"].update(mean_="0.4"))
     refused(path, "cannot predict")
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda a: a.update(phases_=np.zeros(5)), "differ in shape"),
+        (lambda a: a.update(sums_=np.zeros((3, 2), complex)), r"sums_ has shape \(3, 2\)"),
+        (lambda a: a.update(periods_=np.zeros((2, 2))), "cannot predict|differ in shape"),
+    ],
+    ids=["phases", "sums", "periods-2d"],
+)
+def test_edited_fremen_arrays_are_refused(tmp_path, change, message):
+    saved = FreMEn(order=2).fit(*door_like()).save(tmp_path / "fremen.npz")
+    refused(edited(saved, tmp_path, change_arrays=change), message)
 
 
 def test_a_spatial_model_declaring_absurd_positions_is_refused(tmp_path):
