@@ -58,7 +58,7 @@ class FreMEn(TemporalModel):
         "value_type": VALUE_TYPE_OPTIONS,
     }
 
-    def __init__(self, order: int = 2, periods: Any = None, value_type: str = "auto"):
+    def __init__(self, order: int = 2, *, periods: Any = None, value_type: str = "auto"):
         self.order = order
         self.periods = periods
         self.value_type = value_type
@@ -111,6 +111,14 @@ class FreMEn(TemporalModel):
         self.amplitudes_ = np.abs(coefficients[strongest])
         self.phases_ = -np.angle(coefficients[strongest])
 
+    def _check_fitted_shapes(self) -> None:
+        n_candidates = self.candidate_periods_.shape[0]
+        if self.sums_.shape != (n_candidates, 2):
+            raise ValueError(f"sums_ has shape {self.sums_.shape}, not ({n_candidates}, 2)")
+        shapes = {self.periods_.shape, self.amplitudes_.shape, self.phases_.shape}
+        if len(shapes) > 1 or self.periods_.ndim != 1:
+            raise ValueError(f"periods_, amplitudes_ and phases_ differ in shape: {sorted(shapes)}")
+
     def _check_order(self, n_candidates: int) -> None:
         if self.order > n_candidates:
             raise ValueError(f"order={self.order} exceeds the {n_candidates} candidate periods")
@@ -123,7 +131,7 @@ def fit_per_series(
 
     `values` has shape (l, m). Returns (mean (m,), periods, amplitudes, phases), the last
     three of shape (m, order), each series' components strongest first: the same model as
-    `FreMEn(order, periods)` fitted on each column, for grids of cells (people per cell).
+    `FreMEn(order, periods=periods)` fitted on each column, for grids of cells (people per cell).
     """
     candidates = fremen_periods() if periods is None else check_periods(periods)
     values = np.asarray(values, dtype=np.float64)
