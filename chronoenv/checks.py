@@ -4,7 +4,7 @@ int or float, or raises ValueError naming the argument (bools are not numbers he
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -19,7 +19,7 @@ __all__ = [
 ]
 
 
-def is_integer(value: Any) -> bool:
+def is_integer(value: Any) -> TypeGuard[int | np.integer]:
     """True for a Python or numpy integer that is not a bool."""
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
 

@@ -81,8 +81,7 @@ class GraphArrays:
         index = self.node_index.get(node) if _hashable(node) else None
         if index is not None:
             return index
-        is_index = is_integer(node)
-        if is_index and 0 <= node < self.n_nodes:
+        if is_integer(node) and 0 <= node < self.n_nodes:
             return int(node)
         raise ValueError(f"unknown node {node!r}: not a node name or index of this map")
 

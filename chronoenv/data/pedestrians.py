@@ -54,7 +54,7 @@ def load_pedestrians(path: PathLike) -> Detections:
             raise DataFormatError(file, f"{low_name} {low:g} exceeds {high_name} {high:g}", line)
     for column, (name, (low, high)) in enumerate(zip(_FIELDS, header, strict=True)):
         _check_within(file, name, rows[:, column], low, high)
-    time_range, x_range, y_range = (tuple(float(v) for v in bounds) for bounds in header)
+    time_range, x_range, y_range = ((float(low), float(high)) for low, high in header)
     return Detections(
         times=rows[:, 0].copy(),
         positions=rows[:, 1:].copy(),

@@ -127,7 +127,7 @@ class ChronoEnv(gym.Env, ABC):
     `_render_scene()` for `render()`.
     """
 
-    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012 (gymnasium's)
     task: ClassVar[EnvTask]
     settings_class: ClassVar[type]
     _mask: np.ndarray

@@ -22,8 +22,10 @@ class TqdmProgress(BaseCallback):
         self.bar = tqdm(total=total, desc=self.description, unit="step", file=self.file)
 
     def _on_step(self) -> bool:
+        assert self.bar is not None, "the bar starts with the training"
         self.bar.update(self.training_env.num_envs)
         return True
 
     def _on_training_end(self) -> None:
+        assert self.bar is not None, "the bar starts with the training"
         self.bar.close()
