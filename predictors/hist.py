@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from numbers import Integral
+from typing import Any, ClassVar
 
 import numpy as np
+from sklearn.utils._param_validation import Interval
 
-from predictors._validation import check_time_only, check_Xy, resolve_value_type
+from predictors._validation import VALUE_TYPE_OPTIONS, resolve_value_type
 from predictors.base import BASELINE_CLIP, TemporalModel, clip_binary
 from predictors.spectrum import DAY
 
@@ -26,7 +28,8 @@ class Hist(TemporalModel):
     Parameters
     ----------
     bins : int
-        Bins per day (the door experiment uses 1, 4, 12 and 24).
+        Bins per day, 1..86400 (the door experiment uses 1, 4, 12 and 24); times fall into
+        bins by their whole UTC second, so more bins would stay empty.
     value_type : {"auto", "binary", "continuous", "count"}
     """
 
@@ -34,39 +37,52 @@ class Hist(TemporalModel):
     label: ClassVar[str] = "Hist"
 
     _fitted_attributes = ("value_type_", "n_positions_", "counts_", "sums_", "bin_means_")
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "bins": [Interval(Integral, 1, DAY, closed="both")],
+        "value_type": VALUE_TYPE_OPTIONS,
+    }
 
-    def __init__(self, bins: int = 24, value_type: str = "auto"):
+    def __init__(self, bins: int = 24, *, value_type: str = "auto"):
         self.bins = bins
         self.value_type = value_type
 
-    def fit(self, X, y) -> Hist:
+    def fit(self, X: Any, y: Any) -> Hist:
         for name in ("counts_", "sums_"):
             self.__dict__.pop(name, None)
         return self.partial_fit(X, y)
 
-    def partial_fit(self, X, y) -> Hist:
-        """Add samples to the per-bin sums (the first call fixes the value type)."""
-        if not isinstance(self.bins, int | np.integer) or self.bins < 1:
-            raise ValueError(f"bins must be a positive integer, got {self.bins!r}")
-        times, positions, values = check_Xy(X, y)
-        check_time_only(positions, "Hist")
-        if not hasattr(self, "counts_"):
+    def partial_fit(self, X: Any, y: Any) -> Hist:
+        """Add samples to the per-bin sums (the first call fixes the bins and value type)."""
+        first = not hasattr(self, "counts_")
+        times, _, values = self._validate_fit_data(X, y, reset=first)
+        if first:
             self.value_type_ = resolve_value_type(self.value_type, values)
             self.n_positions_ = 0
             self.counts_ = np.zeros(self.bins, dtype=np.int64)
             self.sums_ = np.zeros(self.bins)
         else:
             resolve_value_type(self.value_type_, values)
-        index = day_bins(times, self.bins)
-        self.counts_ += np.bincount(index, minlength=self.bins)
-        self.sums_ += np.bincount(index, weights=values, minlength=self.bins)
+            if self.bins != self.counts_.shape[0]:
+                raise ValueError(
+                    f"bins is {self.bins} but the model was fitted with "
+                    f"{self.counts_.shape[0]}; call fit to start again"
+                )
+        bins = self.counts_.shape[0]
+        index = day_bins(times, bins)
+        self.counts_ += np.bincount(index, minlength=bins)
+        self.sums_ += np.bincount(index, weights=values, minlength=bins)
         empty = 0.5 if self.value_type_ == "binary" else self.sums_.sum() / self.counts_.sum()
         self.bin_means_ = np.divide(
-            self.sums_, self.counts_, out=np.full(self.bins, empty), where=self.counts_ > 0
+            self.sums_, self.counts_, out=np.full(bins, empty), where=self.counts_ > 0
         )
         return self
 
-    def predict(self, X) -> np.ndarray:
+    def _check_fitted_shapes(self) -> None:
+        shapes = {self.counts_.shape, self.sums_.shape, self.bin_means_.shape}
+        if len(shapes) > 1 or self.counts_.ndim != 1:
+            raise ValueError(f"counts_, sums_ and bin_means_ differ in shape: {sorted(shapes)}")
+
+    def predict(self, X: Any) -> np.ndarray:
         times, _ = self._check_predict_X(X)
-        p = self.bin_means_[day_bins(times, self.bins)]
+        p = self.bin_means_[day_bins(times, self.bin_means_.shape[0])]
         return clip_binary(p, self.value_type_, BASELINE_CLIP)

@@ -62,6 +62,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
+from chronoenv.checks import finite_number, integer, positive_number
 from chronoenv.processes import Doors, GriddedTraversal, GridTable, lognormal_factor
 from chronoenv.timegrid import DAY, HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
 from chronoenv.world import NOMINAL_SPEED, World
@@ -114,18 +115,17 @@ def synthetic_world(
     edge is attempted every `attempt_interval` seconds on average (at least 60). The same
     arguments give the same world.
     """
-    _check_int(n_rooms, "n_rooms", 1, MAX_ROOMS)
-    _check_int(weeks, "weeks", 2, MAX_WEEKS)
-    _check_int(learn_weeks, "learn_weeks", 1, MAX_WEEKS)
+    _capped(integer(n_rooms, "n_rooms", 1), "n_rooms", MAX_ROOMS)
+    _capped(integer(weeks, "weeks", 2), "weeks", MAX_WEEKS)
+    _capped(integer(learn_weeks, "learn_weeks", 1), "learn_weeks", MAX_WEEKS)
     if learn_weeks >= weeks:
         raise ValueError(f"learn_weeks ({learn_weeks}) must be less than weeks ({weeks})")
-    if not (math.isfinite(attempt_interval) and attempt_interval >= MIN_ATTEMPT_INTERVAL):
+    if positive_number(attempt_interval, "attempt_interval") < MIN_ATTEMPT_INTERVAL:
         raise ValueError(
             f"attempt_interval must be at least {MIN_ATTEMPT_INTERVAL:g} seconds, got "
             f"{attempt_interval!r}"
         )
-    if not math.isfinite(start):
-        raise ValueError(f"start must be a finite unix time, got {start!r}")
+    finite_number(start, "start")
     rng = np.random.default_rng(seed)
     building = _Building(n_rooms, rng)
     graph = building.graph
@@ -160,7 +160,7 @@ def synthetic_door_series(
     weeks: int = 10, seed: int = 0, start: float = MONDAY_ORIGIN
 ) -> tuple[np.ndarray, np.ndarray]:
     """(times, states) of one generated office door, per minute over `weeks` weeks; 1 = open."""
-    _check_int(weeks, "weeks", 1, MAX_WEEKS)
+    _capped(integer(weeks, "weeks", 1), "weeks", MAX_WEEKS)
     rng = np.random.default_rng(seed)
     times = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE)).times
     day, hour = day_and_hour(times)
@@ -169,9 +169,7 @@ def synthetic_door_series(
     return times, states[0].astype(np.float64)
 
 
-def _check_int(value, name: str, minimum: int, maximum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+def _capped(value: int, name: str, maximum: int) -> None:
     if value > maximum:
         raise ValueError(f"{name} must be at most {maximum} (the generator's cap), got {value!r}")
 
