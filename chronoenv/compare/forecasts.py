@@ -69,17 +69,22 @@ def part_view(world: World, part: str) -> World:
         return world
 
     def build() -> World:
+        graph = world.graph
         if part == "edges":
             traversal, people, doors = world.traversal, None, world.doors
         else:
             if world.people_table is None:
                 raise ValueError(f"world {world.name!r} has no people process")
-            lengths = [world.length(e) for e in range(len(world.edges))]
-            # Placeholder durations: a people forecast's edge tables are never read.
-            seconds = [1.0 if n is None else n / world.nominal_speed for n in lengths]
+            # Placeholder lengths and durations: a people forecast's edge tables are never
+            # read (an edge of unknown length gets one second's worth).
+            graph = world.graph.copy()
+            for _, _, data in graph.edges(data=True):
+                if data.get("length") is None:
+                    data["length"] = world.nominal_speed
+            seconds = [length / world.nominal_speed for _, _, length in graph.edges(data="length")]
             traversal, people, doors = NominalTraversal(seconds), world.people_table, None
         return World(
-            world.graph,
+            graph,
             world.span,
             world.split_time,
             traversal,
