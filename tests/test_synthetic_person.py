@@ -41,7 +41,7 @@ def test_the_person_keeps_a_weekly_routine():
     assert presence.sum(axis=0).max() == 1.0
     week_seconds = seconds_of_week(world.clock.times)
     hour, day = (week_seconds % DAY) / HOUR, week_seconds // DAY
-    assert presence[:, day >= 5].sum() == 0 and presence[:, hour < 7.9].sum() == 0
+    assert presence[:, day >= 5].sum() == 0 and presence[:, hour < 7.5].sum() == 0
 
     def share(node, when):
         return presence[world.node_index[node], when].mean()

@@ -3,7 +3,7 @@ synthetic world.
 
 The person keeps a weekly routine with daily jitter, so that a model of the week can tell
 where they are and a model of the day alone, or of no time at all, cannot. On weekdays they
-arrive 8:00-9:00 (five minutes in the `Entrance`) and leave 17:00-18:00, and are in their
+arrive 7:30-9:00 (five minutes in the `Entrance`) and leave 17:00-18:30, and are in their
 home room (an office or lab of `chronoenv.data.synthetic`) unless:
 - every day: coffee in the `Kitchen` at about 10:30 (15-20 min) and lunch there from about
   12:00 (35-55 min); an afternoon coffee there at about 15:00 (15 min) on Monday, Wednesday
@@ -80,7 +80,7 @@ def synthetic_person_presence(world: World, seed: int = 0) -> np.ndarray:
     def between(start: np.ndarray, length: np.ndarray | float) -> np.ndarray:
         return (hour >= start) & (hour < start + length)
 
-    arrive, leave = daily(8.0, 9.0), daily(17.0, 18.0)
+    arrive, leave = daily(7.5, 9.0), daily(17.0, 18.5)
     coffee, coffee_length = daily(10.4, 10.6), daily(0.25, 1 / 3)
     lunch, lunch_length = daily(11.9, 12.2), daily(35 / 60, 55 / 60)
     afternoon = daily(14.95, 15.1)
