@@ -171,7 +171,10 @@ def synthetic_door_series(
 
 def _capped(value: int, name: str, maximum: int) -> None:
     if value > maximum:
-        raise ValueError(f"{name} must be at most {maximum} (the generator's cap), got {value!r}")
+        raise ValueError(
+            f"{name} must be at most {maximum}: {value!r} is over the cap (the generator's "
+            "per-minute tables would not fit in memory)"
+        )
 
 
 def day_and_hour(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
