@@ -27,6 +27,7 @@ import numpy as np
 from chronoenv.atomic import atomic_path, locked
 from chronoenv.data import data_dir
 from chronoenv.data._files import fingerprint
+from chronoenv.data.synthetic import GENERATOR_VERSION
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeGrid
 from chronoenv.worlds import SYNTHETIC
@@ -59,10 +60,11 @@ class OutputInUseError(ValueError):
 
 
 def data_fingerprint(world: WorldSpec) -> str:
-    """The fingerprint of the files a world is built from: "" for a generated world (no
-    data), else that of its datasets root (`chronoenv.data.data_dir(world.data_dir)`)."""
+    """The fingerprint of the files a world is built from: for the generated world (no
+    data) its generator's version, else that of its datasets root
+    (`chronoenv.data.data_dir(world.data_dir)`)."""
     if world.name == SYNTHETIC:
-        return ""
+        return f"generator {GENERATOR_VERSION}"
     return fingerprint(data_dir(world.data_dir))
 
 

@@ -83,10 +83,14 @@ MAX_WEEKS = 52
 MIN_ATTEMPT_INTERVAL = 60.0
 
 ENTRANCE, KITCHEN, MEETING = "Entrance", "Kitchen", "Meeting"
+# The generator's version: results computed on an older building (the corridor office of
+# version 1) must not be taken for this one's.
+GENERATOR_VERSION = 2
 
 __all__ = [
     "ENTRANCE",
     "FAILURE_TIMEOUT",
+    "GENERATOR_VERSION",
     "KITCHEN",
     "MEETING",
     "day_and_hour",

@@ -20,6 +20,7 @@ from chronoenv.compare.store import (
     data_fingerprint,
     output_lock,
 )
+from chronoenv.data.synthetic import GENERATOR_VERSION
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeGrid
 
@@ -70,7 +71,8 @@ def test_records_of_other_data_do_not_count(tmp_path):
 
 
 def test_the_data_fingerprint_follows_the_files(tmp_path):
-    assert data_fingerprint(WorldSpec()) == ""  # the synthetic world reads no data
+    # the synthetic world reads no data: its fingerprint is its generator's version
+    assert data_fingerprint(WorldSpec()) == f"generator {GENERATOR_VERSION}"
     (tmp_path / "door").mkdir()
     (tmp_path / "door" / "a.txt").write_text("1 0\n")
     world = WorldSpec("witham", {}, str(tmp_path))
