@@ -81,7 +81,7 @@ def render_episode(
         f"{spec.task}: the {spec.label} agent in episode {index + 1} of seed {spec.seed} "
         f"(cost {result.cost:.4g}, {task.cost_unit}; {outcome}{context}).\nEdges and node "
         "shading (people) show the truth the agent met, not its belief; the robot is the "
-        "blue ring, the goal the gold star.",
+        "blue ring (a goal, where the task has one, the gold star).",
         fontsize=9,
     )
     with atomic_path(path) as temporary:
