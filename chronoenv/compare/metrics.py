@@ -177,6 +177,7 @@ class TaskSummary:
         return any(
             r.saving is not None
             and r.saving.low is not None
+            and r.saving.high is not None
             and (r.saving.low > 0 or r.saving.high < 0)
             for r in self.rows
             if r.kind == "model"
@@ -264,8 +265,8 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
                 regret=regret,
                 cvar=cvar(values) if values else None,
                 error_metric=metric,
-                prediction_error=None if errors is None else errors[metric],
-                prediction_error_all=None if errors is None else errors[f"{metric}_all"],
+                prediction_error=None if errors is None or metric is None else errors[metric],
+                prediction_error_all=None if errors is None else errors.get(f"{metric}_all"),
                 prediction_error_used=None if errors is None else errors.get(f"{metric}_used"),
             )
         )
@@ -277,8 +278,9 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
     kendall, on = None, "uniform"
     if len(ranked) >= 2:
         used = [r.prediction_error_used for r in ranked]
-        errors = [r.prediction_error for r in ranked]
+        ranked_errors = [r.prediction_error for r in ranked]
         if all(u is not None for u in used):
-            errors, on = used, "used"
-        kendall = kendall_tau(errors, [r.cost.mean for r in ranked])
+            ranked_errors, on = used, "used"
+        means = [r.cost.mean for r in ranked if r.cost is not None]
+        kendall = kendall_tau(ranked_errors, means)
     return TaskSummary(task, rows, kendall, on)
