@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from chronoenv.envs.base import (
     TIME_FEATURES,
@@ -23,16 +24,36 @@ from chronoenv.envs.base import (
     time_option,
     utc_label,
 )
+from chronoenv.envs.goal_times import GoalTimes, forecast_planner, goal_observations
 from chronoenv.forecast import Forecast
+from chronoenv.timegrid import DAY, seconds_of_week
 from chronoenv.world import World
-from predictors.spectrum import DAY
 
 WAIT = -1  # slot_edge entry of the wait action
 INVALID = -2  # slot_edge entry of a slot beyond the node's out-degree
 CHUNK_CELLS = 1440  # truth cells drawn at once: a day of world-clock minutes
 START_OPTIONS = ("start_time", "start_node", "goal")
+ALL_DAYS, WEEKDAYS = "all", "weekdays"
+START_DAYS = (ALL_DAYS, WEEKDAYS)
 OUTCOMES = ("moved", "failed", "waited", "invalid", "reset")
 MOVED, FAILED, WAITED, INVALID_ACTION, RESET = range(len(OUTCOMES))
+
+
+class EpisodeOver(ResetNeeded, RuntimeError):
+    """step() after an episode ended (or before the first reset), as OrderEnforcing says."""
+
+
+def checked_action(action, n_actions: int) -> int:
+    """`action` as an int in [0, n_actions): an int, a numpy integer or a 0-d / one-element
+    integer array (what SB3 and `action_space.sample()` give); ValueError otherwise."""
+    value = action
+    if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iu":
+        value = value.reshape(()).item()
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"action must be an integer in [0, {n_actions}), got {action!r}")
+    if not 0 <= value < n_actions:
+        raise ValueError(f"action {action!r} is not in Discrete({n_actions})")
+    return int(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,6 +152,9 @@ class TopoNavLayout:
                 "time": spaces.Box(-1.0, 1.0, (TIME_FEATURES,), np.float32),
                 "edge_success": spaces.Box(0.0, 1.0, (self.max_degree,), np.float32),
                 "edge_duration": spaces.Box(0.0, 1.0, (self.max_degree,), np.float32),
+                "goal_time": spaces.Box(0.0, 1.0, (1,), np.float32),
+                "action_goal_time": spaces.Box(0.0, 1.0, (self.n_actions,), np.float32),
+                "action_delay": spaces.Box(0.0, 1.0, (self.n_actions,), np.float32),
                 "action_mask": spaces.MultiBinary(self.n_actions),
             }
         )
@@ -166,7 +190,16 @@ class EdgeTruth:
     def fill(self, robot: int, chunk: int, rng: np.random.Generator) -> None:
         """Draw the robot's truth for the cells of `chunk` from `rng`."""
         cells = slice(chunk * CHUNK_CELLS, min((chunk + 1) * CHUNK_CELLS, self.clock.count))
-        success, duration = self.world.traverse(self._edges, self.clock.times[cells, None], rng)
+        times = self.clock.times[cells, None]
+        success, duration = self.world.traverse(self._edges, times, rng)
+        bad = ~(np.isfinite(duration) & (duration >= 0))
+        if bad.any():
+            cell, edge = np.argwhere(bad)[0]
+            raise ValueError(
+                f"world {self.world.name!r}: an attempt of edge {self.world.edges[edge]} at "
+                f"{utc_label(float(times[cell, 0]))} lasts {duration[cell, edge]} s; attempt "
+                "durations must be finite and >= 0"
+            )
         self.success[robot, cells, :-1] = success
         self.duration[robot, cells, :-1] = duration
         self.duration[robot, cells, -1] = self.wait_seconds
@@ -184,6 +217,8 @@ class TopoNavSettings:
     max_steps: int
     render_edges: str
     start_hours: tuple[float, float] | None
+    start_days: str
+    goal_shaping: float
 
     @classmethod
     def from_config(cls, config: Mapping) -> TopoNavSettings:
@@ -200,6 +235,8 @@ class TopoNavSettings:
             max_steps=positive_int(config, "max_steps"),
             render_edges=render_edges,
             start_hours=_hours_option(config["start_hours"]),
+            start_days=_days_option(config["start_days"]),
+            goal_shaping=non_negative_number(config, "goal_shaping"),
         )
 
 
@@ -219,20 +256,32 @@ def _hours_option(value) -> tuple[float, float] | None:
     return first, last
 
 
-def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None:
-    """The clock's cell times an episode may start at under `start_hours` (None: any time).
+def _days_option(value) -> str:
+    if value not in START_DAYS:
+        raise ValueError(f"config['start_days'] must be one of {list(START_DAYS)}, got {value!r}")
+    return value
 
-    Doors of the synthetic office are closed at night: starts drawn over the whole day
-    leave most goals unreachable, so tasks of the working day draw within its hours.
+
+def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None:
+    """The clock's cell times an episode may start at under `start_hours` and `start_days`
+    (None: any time).
+
+    Doors of the synthetic office are closed at night and at weekends: starts drawn over
+    the whole week leave most goals unreachable, so tasks of the working day draw within
+    its hours.
     """
-    if settings.start_hours is None:
+    if settings.start_hours is None and settings.start_days == ALL_DAYS:
         return None
-    hour = np.mod(clock.times, DAY) / 3600
-    first, last = settings.start_hours
+    first, last = (0.0, 24.0) if settings.start_hours is None else settings.start_hours
+    week = seconds_of_week(clock.times)
+    hour = np.mod(week, DAY) / 3600
     allowed = (hour >= first) & (hour < last) & (clock.times <= clock.end - settings.time_budget)
+    if settings.start_days == WEEKDAYS:
+        allowed &= week < 5 * DAY
     if not allowed.any():
         raise ValueError(
-            f"no act-part time within start_hours {settings.start_hours} leaves the time budget"
+            f"no act-part time within start_hours {settings.start_hours} on start_days "
+            f"{settings.start_days!r} leaves the time budget"
         )
     return clock.times[allowed]
 
@@ -325,6 +374,17 @@ class TopoNavEnv(ChronoEnv):
       degree);
     - "edge_duration": `Box(0, 1, (max_out_degree,))`, the forecast attempt duration of
       each slot divided by the forecast's largest duration (`layout.duration_scale`);
+    - "goal_time": `Box(0, 1, (1,))`, the forecast time-to-goal from here now: the
+      time-dependent planner's (`planners.TimeDependentPlanner`, expected time with
+      retries, on the agent's forecast, never the truth) earliest arrival at the goal
+      minus the time, divided by `time_budget` (1 at or beyond it);
+    - "action_goal_time": `Box(0, 1, (max_out_degree + 1,))`, the same through each
+      action: leave now by the slot's edge (arriving after its planned cost) then the
+      planner's earliest arrival from its end; for the wait action, the planner's arrival
+      after waiting `wait_seconds`; divided by `time_budget`, 1 for invalid actions;
+    - "action_delay": `Box(0, 1, (max_out_degree + 1,))`, each action's planned seconds
+      beyond the node's ("action_goal_time" - "goal_time", >= 0: 0 for what the planner
+      does now) divided by 600 s, clipped to 1 (1 for invalid actions);
     - "action_mask": `MultiBinary(max_out_degree + 1)`, 1 for valid actions.
     Every call returns fresh arrays (copies of precomputed tables), as Gymnasium requires.
     `env.unwrapped.layout` (`TopoNavLayout`) holds the slot -> edge table (`slot_edge`) and
@@ -332,24 +392,41 @@ class TopoNavEnv(ChronoEnv):
 
     ## Rewards
     `-reward_scale * seconds` the step took (default scale 1/60: minus elapsed minutes),
-    minus `invalid_action_penalty` for an invalid action.
+    minus `invalid_action_penalty` for an invalid action, plus the potential-based shaping
+    `goal_shaping * (phi(s') - phi(s))` with `phi(s) = -reward_scale * min(T(s),
+    time_budget)` and T(s) the forecast time-to-goal ("goal_time" in seconds; 0 at the
+    goal). Over an episode the shaping sums to `goal_shaping * (phi(end) - phi(start))`:
+    every route that reaches the goal from a start gains the same `goal_shaping *
+    reward_scale * T(start)`, so shaping (Ng et al., 1999) never changes which policy is
+    optimal; it only tells the agent at every step how much closer the plan says it got.
+    `goal_shaping` 0 turns it off.
 
     ## Starting State
     `reset(seed, options)` with options "start_time" (unix s inside the act part),
     "start_node" and "goal" (names or indices). Unset ones are drawn from `np_random`:
-    the time uniformly in the act part leaving `time_budget`, the start among nodes that
-    reach another node, the goal among the nodes the start reaches.
+    the time uniformly among the act part's clock cells within `start_hours` on
+    `start_days` that leave `time_budget` (by default weekdays 8-18 UTC, when the
+    synthetic office's doors are open: at night most goals cannot be reached), the start
+    among nodes that reach another node, the goal among the nodes the start reaches.
 
     ## Episode End
     Terminated when the robot reaches the goal. Truncated when `time_budget` seconds have
-    passed since the start, when the act part ends, or after `max_steps` steps.
+    passed since the start, when the act part ends, or after `max_steps` steps. The last
+    step's info holds "is_success" (True when terminated). A step after the end (or before
+    the first reset) raises `EpisodeOver`, a `gymnasium.error.ResetNeeded`.
 
     ## Arguments
     `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
-    the base keys of `ChronoEnv` and "time_budget" (3600 s), "wait_seconds" (60),
-    "reward_scale" (1/60), "invalid_action_penalty" (1.0), "max_steps" (1000) and
-    "render_edges" ("forecast" or "truth": what colours the edges in `render()`) and
-    "start_hours" (None, or (first, last) UTC hours within which drawn episodes start).
+    the base keys of `ChronoEnv` and "time_budget" (7200 s), "wait_seconds" (10),
+    "reward_scale" (1/60), "invalid_action_penalty" (1.0), "max_steps" (2000),
+    "render_edges" ("forecast" or "truth": what colours the edges in `render()`),
+    "start_hours" ((8, 18); None, or (first, last) UTC hours within which drawn episodes
+    start), "start_days" ("weekdays" or "all") and "goal_shaping" (1.0; >= 0, the weight
+    of the shaping, 0 for none).
+
+    ## Version History
+    - v0: the goal-aware observations ("goal_time", "action_goal_time",
+      "action_delay"), goal shaping, weekday working-hour starts, "is_success".
 
     `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
     "action_mask" and "outcome" ("moved", "failed", "waited", "invalid"; "reset").
@@ -371,21 +448,27 @@ class TopoNavEnv(ChronoEnv):
         self._bin_of_cell = self.layout.bin_of_cell.tolist()
         self._success, self._duration = self.truth.success[0], self.truth.duration[0]
         self._filled = self.truth.filled[0]
+        planner = forecast_planner(self.world, self.forecast)
+        self.goal_times = GoalTimes(planner, 1, self.layout.n_actions, self.settings.wait_seconds)
         self._time, self._deadline = 0.0, -np.inf
         self._node = self._goal = self._steps = 0
+        self._done = False
+        self._potential = 0.0
         self._mask = self.layout.mask[0]
 
     @classmethod
     def default_config(cls) -> dict:
         return {
             **super().default_config(),
-            "time_budget": 3600.0,
-            "wait_seconds": 60.0,
+            "time_budget": 7200.0,
+            "wait_seconds": 10.0,
             "reward_scale": 1 / 60,
             "invalid_action_penalty": 1.0,
-            "max_steps": 1000,
+            "max_steps": 2000,
             "render_edges": "forecast",
-            "start_hours": None,
+            "start_hours": (8.0, 18.0),
+            "start_days": WEEKDAYS,
+            "goal_shaping": 1.0,
         }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -405,20 +488,20 @@ class TopoNavEnv(ChronoEnv):
         self._time = start_time
         self._deadline = episode_deadline(start_time, self.clock, self.settings)
         self._steps = 0
+        self._done = False
         observation = self._observation()
+        self._potential = self._goal_potential()
         info = self._info(start_time, 0.0, self._mask.copy())
         info["outcome"] = OUTCOMES[RESET]
         return observation, info
 
     def step(self, action):
         t = self._time
-        if not t < self._deadline:
-            raise RuntimeError("step() outside an episode: call reset() first")
+        if self._done or not t < self._deadline:
+            raise EpisodeOver("step() outside an episode: call reset() first")
         clock = self.clock
         cell = int((t - clock.origin) // clock.step)
-        a = int(action)
-        if not 0 <= a <= self.layout.max_degree:
-            raise ValueError(f"action {action!r} is not in {self.action_space}")
+        a = checked_action(action, self.layout.n_actions)
         chunk = cell // CHUNK_CELLS
         if not self._filled[chunk]:
             self.truth.fill(0, chunk, self.np_random)
@@ -441,13 +524,25 @@ class TopoNavEnv(ChronoEnv):
             t >= self._deadline or self._steps >= self.settings.max_steps
         )
         observation = self._observation()
+        if self.settings.goal_shaping:
+            potential = self._goal_potential()
+            reward += self.settings.goal_shaping * (potential - self._potential)
+            self._potential = potential
         info = {
             "sim_time": t,
             "duration": duration,
             "action_mask": self._mask.copy(),
             "outcome": OUTCOMES[outcome],
         }
+        if terminated or truncated:
+            self._done = True
+            info["is_success"] = terminated
         return observation, reward, terminated, truncated, info
+
+    def _goal_potential(self) -> float:
+        """Minus the scaled forecast time-to-goal, capped at the budget (0 at the goal)."""
+        seconds = min(float(self.goal_times.node_seconds[0]), self.settings.time_budget)
+        return -self.settings.reward_scale * seconds
 
     def _observation(self) -> dict:
         node, clock = self._node, self.clock
@@ -456,12 +551,20 @@ class TopoNavEnv(ChronoEnv):
             cell = clock.count - 1
         b = self._bin_of_cell[cell]
         self._mask = mask = self.layout.mask[node]
+        goals = self.goal_times
+        goals.fill(np.array([node]), np.array([self._time]), np.array([self._goal]))
+        goal_time, action_goal_time, action_delay = goal_observations(
+            goals.node_seconds, goals.action_seconds, mask[None, :], self.settings.time_budget
+        )
         return {
             "node": node,
             "goal": self._goal,
             "time": clock.features[cell].copy(),
             "edge_success": self.layout.success_obs[node, b].copy(),
             "edge_duration": self.layout.duration_obs[node, b].copy(),
+            "goal_time": goal_time[0],
+            "action_goal_time": action_goal_time[0],
+            "action_delay": action_delay[0],
             "action_mask": mask.copy(),
         }
 

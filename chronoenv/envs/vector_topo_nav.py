@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from chronoenv.envs.base import reset_options
+from chronoenv.envs.goal_times import GoalTimes, goal_observations
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     INVALID_ACTION,
@@ -98,6 +99,10 @@ class VectorTopoNavEnv(VectorEnv):
         self._deadline = np.zeros(num_envs)
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self._done = np.zeros(num_envs, dtype=bool)
+        self._potential = np.zeros(num_envs)
+        self.goal_times = GoalTimes(
+            self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
+        )
         self._started = False
 
     def reset(
@@ -128,7 +133,9 @@ class VectorTopoNavEnv(VectorEnv):
         included = np.zeros(self.num_envs, dtype=bool)
         included[robots] = True
         outcome = np.full(self.num_envs, RESET)
-        return self._observation(), self._infos(np.zeros(self.num_envs), outcome, included)
+        observation = self._observation()
+        self._potential[robots] = self._goal_potential()[robots]
+        return observation, self._infos(np.zeros(self.num_envs), outcome, included)
 
     def step(self, actions):
         if not self._started:
@@ -172,8 +179,21 @@ class VectorTopoNavEnv(VectorEnv):
         truncated &= ~terminated
         truncated[resetting] = False
         self._done = terminated | truncated
+        observation = self._observation()
+        if self.settings.goal_shaping:
+            potential = self._goal_potential()
+            shaping = self.settings.goal_shaping * (potential - self._potential)
+            shaping[resetting] = 0.0
+            reward += shaping
+            self._potential = potential
         infos = self._infos(duration, outcome, np.ones(self.num_envs, dtype=bool))
-        return self._observation(), reward, terminated, truncated, infos
+        infos["is_success"], infos["_is_success"] = terminated.copy(), self._done.copy()
+        return observation, reward, terminated, truncated, infos
+
+    def _goal_potential(self) -> np.ndarray:
+        """Each robot's `TopoNavEnv._goal_potential`."""
+        seconds = np.minimum(self.goal_times.node_seconds, self.settings.time_budget)
+        return -self.settings.reward_scale * seconds
 
     def _seeds(self, seed) -> list[int | None]:
         if seed is None:
@@ -213,13 +233,22 @@ class VectorTopoNavEnv(VectorEnv):
         cell = ((self._time - clock.origin) // clock.step).astype(np.int64)
         np.minimum(cell, clock.count - 1, out=cell)
         at = node * self._n_bins + self.layout.bin_of_cell.take(cell)
+        mask = self.layout.mask.take(node, axis=0)
+        goals = self.goal_times
+        goals.fill(node, self._time, self._goal)
+        goal_time, action_goal_time, action_delay = goal_observations(
+            goals.node_seconds, goals.action_seconds, mask, self.settings.time_budget
+        )
         return {
             "node": node.copy(),
             "goal": self._goal.copy(),
             "time": clock.features.take(cell, axis=0),
             "edge_success": self._success_obs.take(at, axis=0),
             "edge_duration": self._duration_obs.take(at, axis=0),
-            "action_mask": self.layout.mask.take(node, axis=0),
+            "goal_time": goal_time,
+            "action_goal_time": action_goal_time,
+            "action_delay": action_delay,
+            "action_mask": mask,
         }
 
     def _infos(self, duration: np.ndarray, outcome: np.ndarray, included: np.ndarray) -> dict:

@@ -8,12 +8,14 @@ import gymnasium as gym
 import networkx as nx
 import numpy as np
 import pytest
+from tiny_maps import tiny_graph
 
 import chronoenv  # noqa: F401  (registers the ids)
 from chronoenv.envs.topo_nav import TopoNavEnv
 from chronoenv.processes import GriddedTraversal
 from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.world import World
+from planners.td_dijkstra import TimeDependentPlanner
 
 DAY, WEEK = 86400.0, 604800.0
 SPLIT = MONDAY_ORIGIN + DAY  # learn part: Monday; act part: Tuesday
@@ -52,8 +54,11 @@ def tiny_world(dead_end: bool = False) -> World:
 TINY = tiny_world()
 
 
+UNSHAPED = {"goal_shaping": 0.0, "wait_seconds": 60.0}  # rewards are minus elapsed minutes
+
+
 def tiny_env(**config) -> TopoNavEnv:
-    return TopoNavEnv({"world": TINY, "predictor": "none", **config})
+    return TopoNavEnv({"world": TINY, "predictor": "none", **UNSHAPED, **config})
 
 
 def start(env, t, node="A", goal="C"):
@@ -326,3 +331,122 @@ def test_gym_make_builds_the_env_with_its_config():
     env = gym.make("chronoenv/TopoNav-v0", config={"world": TINY, "predictor": "none"})
     assert isinstance(env.unwrapped, TopoNavEnv)
     assert env.unwrapped.world is TINY
+
+
+# Goal-aware observations and shaping, on the three-node map of tests/tiny_maps.py:
+# A <-> B -> C, every attempt always succeeds (A -> B 30 s, B -> A 30 s, B -> C 40 s)
+# except A -> B, which always fails in the act part's first hour.
+MAP_SECONDS = {("A", "B"): 30.0, ("B", "A"): 30.0, ("B", "C"): 40.0}
+
+
+def tiny_map_world() -> World:
+    graph = tiny_graph()
+    clock = TimeGrid(MONDAY_ORIGIN, 60.0, 2 * 1440)
+    edges = list(graph.edges)
+    success = np.ones((len(edges), clock.count))
+    success[edges.index(("A", "B")), 1440 : 1440 + 60] = 0.0
+    duration = np.array([[MAP_SECONDS[e]] * clock.count for e in edges])
+    no_attempts = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, bool))
+    traversal = GriddedTraversal(clock, success, duration, no_attempts, duration_noise=0.0)
+    return World(graph, (clock.start, clock.end), SPLIT, traversal, name="tiny map")
+
+
+TINY_MAP = tiny_map_world()
+
+
+def map_env(**config) -> TopoNavEnv:
+    return TopoNavEnv({"world": TINY_MAP, "predictor": "oracle", **config})
+
+
+def test_time_to_goal_features_are_the_planned_arrival_times_by_hand():
+    env = map_env()
+    budget = env.settings.time_budget
+    # Half an hour before A -> B opens: retrying now is planned at 30 s / 0.01 (the floor
+    # of the success probability) then 40 s; waiting for the opening arrives at +1870 s.
+    obs, _ = env.reset(
+        seed=0, options={"start_time": SPLIT + 1800.0, "start_node": "A", "goal": "C"}
+    )
+    assert obs["goal_time"][0] == pytest.approx(1870.0 / budget)
+    np.testing.assert_allclose(obs["action_goal_time"], [3040.0 / budget, 1.0, 1870.0 / budget])
+    np.testing.assert_allclose(obs["action_delay"], [1.0, 1.0, 0.0])  # 1170 s saturates
+    # After the opening, at B: back to A then the whole way (30 + 30 + 40 s), straight to C
+    # (40 s), or wait 10 s first (50 s).
+    obs, _ = env.reset(options={"start_time": SPLIT + 7200.0, "start_node": "B", "goal": "C"})
+    assert obs["goal_time"][0] == pytest.approx(40.0 / budget)
+    np.testing.assert_allclose(
+        obs["action_goal_time"], np.array([100.0, 40.0, 50.0]) / budget, rtol=1e-6
+    )
+    np.testing.assert_allclose(obs["action_delay"], np.array([60.0, 0.0, 10.0]) / 600, rtol=1e-6)
+
+
+def test_time_to_goal_features_equal_the_planner_on_the_agents_forecast():
+    env = map_env(predictor="hist")
+    planner = TimeDependentPlanner(env.world, env.forecast)
+    budget, b_slots = env.settings.time_budget, env.layout.max_degree + 1
+    for t in SPLIT + np.array([100.0, 1800.0, 3500.0, 5000.0]):
+        obs, _ = env.reset(seed=0, options={"start_time": t, "start_node": "B", "goal": "C"})
+        assert obs["goal_time"][0] == pytest.approx(planner.travel_time("B", "C", t) / budget)
+        expected = []
+        for slot, target in enumerate(("A", "C")):
+            there = t + planner.tables.cost[planner.tables.bin(t), slot + 1]  # B: slots 1, 2
+            arrival = there if target == "C" else planner.arrival_times(target, there)[2]
+            expected.append((arrival - t) / budget)
+        wait = env.settings.wait_seconds
+        expected.append((planner.arrival_times("B", t + wait)[2] - t) / budget)
+        assert len(expected) == b_slots
+        np.testing.assert_allclose(obs["action_goal_time"], expected, rtol=1e-6)
+
+
+def route_returns(env, t0, actions):
+    """(return, reached) of the actions from A at t0 towards C."""
+    env.reset(seed=0, options={"start_time": t0, "start_node": "A", "goal": "C"})
+    total = 0.0
+    for action in actions:
+        _, reward, terminated, truncated, _ = env.step(action)
+        total += reward
+        if terminated or truncated:
+            return total, terminated
+    return total, False
+
+
+def test_goal_shaping_shifts_every_route_by_the_start_potential_only():
+    t0 = SPLIT + 7200.0  # all edges open: the best route A -> B -> C takes 70 s
+    routes = {"best": (0, 1), "detour": (0, 0, 0, 1), "wait first": (2, 2, 0, 1)}
+    plain = map_env(goal_shaping=0.0)
+    shaped = map_env(goal_shaping=1.0)
+    start_potential = 70.0 / 60  # minus the shaping potential at the start: 70 s in minutes
+    returns = {}
+    for name, actions in routes.items():
+        unshaped, reached = route_returns(plain, t0, actions)
+        with_shaping, reached_shaped = route_returns(shaped, t0, actions)
+        assert reached and reached_shaped
+        assert with_shaping - unshaped == pytest.approx(start_potential)
+        returns[name] = (unshaped, with_shaping)
+    assert returns["best"][0] == pytest.approx(-70.0 / 60)
+    best = max(returns, key=lambda name: returns[name][1])
+    assert best == max(returns, key=lambda name: returns[name][0]) == "best"
+
+
+def test_registered_defaults_start_on_weekday_working_hours():
+    env = TopoNavEnv()
+    hours, days = [], []
+    for seed in range(60):
+        _, info = env.reset(seed=seed)
+        week = (info["sim_time"] - MONDAY_ORIGIN) % WEEK
+        hours.append((week % DAY) / 3600)
+        days.append(week // DAY)
+    assert min(hours) >= 8 and max(hours) < 18
+    assert max(days) < 5
+
+
+def test_episode_end_reports_success():
+    env = map_env()
+    env.reset(seed=0, options={"start_time": SPLIT + 7200.0, "start_node": "A", "goal": "C"})
+    info = env.step(0)[4]
+    assert "is_success" not in info
+    *_, terminated, _, info = env.step(1)
+    assert terminated and info["is_success"] is True
+    env = map_env(max_steps=1)
+    env.reset(seed=0, options={"start_time": SPLIT + 7200.0, "start_node": "A", "goal": "C"})
+    *_, truncated, info = env.step(2)
+    assert truncated and info["is_success"] is False

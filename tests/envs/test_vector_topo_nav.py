@@ -45,6 +45,11 @@ def assert_robot_matches(vector_obs, vector_info, i, obs, info):
     for key in ("sim_time", "duration", "action_mask", "outcome"):
         assert np.all(vector_info[key][i] == info[key]), key
         assert vector_info[f"_{key}"][i]
+    if "is_success" in info:  # a step that ended the episode
+        assert vector_info["_is_success"][i]
+        assert vector_info["is_success"][i] == info["is_success"]
+    elif "_is_success" in vector_info:
+        assert not vector_info["_is_success"][i]
 
 
 def test_vector_env_matches_single_envs_with_the_same_seeds_and_actions():
@@ -66,7 +71,7 @@ def test_vector_env_matches_single_envs_with_the_same_seeds_and_actions():
 
 
 def test_autoreset_is_next_step():
-    venv = VectorTopoNavEnv(2, {**CONFIG, "max_steps": 1})
+    venv = VectorTopoNavEnv(2, {**CONFIG, "max_steps": 1, "goal_shaping": 0, "wait_seconds": 60})
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     venv.reset(seed=0)
     wait = venv.single_action_space.n - 1

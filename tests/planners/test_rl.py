@@ -98,7 +98,7 @@ def test_every_registered_env_has_a_task_cost():
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_episodes_match_a_hand_stepped_loop(env_id):
     # Budgets under which some routes and searches fail and cost the whole budget.
-    budget = {NAV: 3600.0, SEARCH: 600.0}.get(env_id)
+    budget = {NAV: 600.0, SEARCH: 600.0}.get(env_id)
     config = small_config() if budget is None else small_config(time_budget=budget)
     seeds = range(5, 13)
     episodes = evaluate_agent(RandomAgent(11), env_id, config, seeds)
@@ -127,7 +127,7 @@ def test_masked_actions_are_counted_and_cost_the_penalty():
     # From a room (one edge out of three slots) every step takes a masked slot: the robot
     # stays for wait_seconds (60 s = 1 minute of reward) and pays the penalty (1), until
     # the 1200 s budget truncates the episode after 20 steps.
-    config = small_config(time_budget=1200.0)
+    config = small_config(time_budget=1200.0, wait_seconds=60.0, goal_shaping=0.0)
     options = {"start_node": "Room0", "goal": "Room3"}
     (episode,) = evaluate_agent(FirstMaskedAction(), NAV, config, [0], options)
     assert episode["invalid_actions"] == episode["length"] == 20

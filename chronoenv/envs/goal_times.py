@@ -1,0 +1,129 @@
+"""Forecast time-to-goal of a robot, overall and through each of its actions.
+
+The time-dependent planner (`planners.TimeDependentPlanner`, expected time with retries) on
+the agent's own forecast answers, for a robot at node u ready at time t with goal g:
+
+- the node's time-to-goal: its earliest planned arrival at g minus t (waits included);
+- per outgoing slot k: leave now by the k-th outgoing edge (arriving at its target after
+  the edge's planned cost), then the planned earliest arrival at g from there, minus t;
+- for the wait action: wait `wait_seconds`, then the planned earliest arrival from u.
+
+No action can plan an earlier arrival than the node's own (FIFO), so the excess of an
+action over it is >= 0, and 0 for the action the planner takes now.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from chronoenv.envs.base import derived
+from chronoenv.forecast import Forecast
+from chronoenv.world import World
+from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals
+
+# Seconds of planned delay at which "action_delay" saturates: ten minutes behind the best
+# action is as bad as it gets for telling actions apart.
+DELAY_SCALE = 600.0
+
+
+def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
+    """The planner on `forecast` whose arrival times feed the observations (one per pair)."""
+    key = ("goal-time planner", id(forecast))
+    planner = derived(world, key, lambda: TimeDependentPlanner(world, forecast))
+    return planner if planner.forecast is forecast else TimeDependentPlanner(world, forecast)
+
+
+class GoalTimes:
+    """Fills the time-to-goal tables of N robots from one planner.
+
+    `fill(nodes, times, goals)` writes `node_seconds[r]` (the node's planned seconds to the
+    goal) and `action_seconds[r, a]` (through action a: its outgoing slots, then the wait
+    action last; inf beyond the node's degree and where the goal is unreachable).
+    """
+
+    def __init__(self, planner: TimeDependentPlanner, n_robots: int, n_actions: int, wait: float):
+        self.planner = planner
+        self.wait = float(wait)
+        self.node_seconds = np.zeros(n_robots)
+        self.action_seconds = np.full((n_robots, n_actions), np.inf)
+
+    def fill(self, nodes: np.ndarray, times: np.ndarray, goals: np.ndarray) -> None:
+        a, t = self.planner.arrays, self.planner.tables
+        _fill_goal_seconds(
+            a.indptr,
+            a.targets,
+            t.cost,
+            t.best_later,
+            t.grid.start,
+            t.grid.step,
+            nodes,
+            times,
+            goals,
+            self.wait,
+            self.node_seconds,
+            self.action_seconds,
+        )
+
+
+@numba.njit(cache=True)
+def _fill_goal_seconds(
+    indptr, targets, cost, best_later, grid_start, step, nodes, times, goals, wait, node_out, out
+):
+    n_nodes = indptr.shape[0] - 1
+    n_bins = cost.shape[0]
+    wait_action = out.shape[1] - 1
+    arrival = np.empty(n_nodes)
+    via = np.empty(n_nodes, dtype=np.int64)
+    for r in range(nodes.shape[0]):
+        u, t, g = nodes[r], times[r], goals[r]
+        out[r, :] = np.inf
+        if u == g:
+            node_out[r] = 0.0
+            out[r, :] = 0.0
+            continue
+        earliest_arrivals(
+            indptr, targets, cost, best_later, grid_start, step, u, t, g, arrival, via
+        )
+        node_out[r] = arrival[g] - t
+        b = min(max(math.floor((t - grid_start) / step), 0), n_bins - 1)
+        for s in range(indptr[u], indptr[u + 1]):
+            there = t + cost[b, s]
+            v = targets[s]
+            if v != g:
+                earliest_arrivals(
+                    indptr, targets, cost, best_later, grid_start, step, v, there, g, arrival, via
+                )
+                there = arrival[g]
+            out[r, s - indptr[u]] = there - t
+        earliest_arrivals(
+            indptr, targets, cost, best_later, grid_start, step, u, t + wait, g, arrival, via
+        )
+        out[r, wait_action] = arrival[g] - t
+
+
+def goal_observations(
+    node_seconds: np.ndarray,
+    action_seconds: np.ndarray,
+    mask: np.ndarray,
+    horizon: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The float32 observations of N robots' time-to-goal tables, each in [0, 1].
+
+    ("goal_time" (N, 1): the node's seconds / `horizon`; "action_goal_time" (N, A): each
+    action's seconds / `horizon`; "action_delay" (N, A): each action's seconds beyond the
+    node's, / DELAY_SCALE), clipped to 1, and 1 for masked actions and an unreachable goal.
+    """
+    valid = mask.astype(bool) & np.isfinite(action_seconds)
+    excess = np.full(action_seconds.shape, np.inf)
+    np.subtract(action_seconds, node_seconds[:, None], out=excess, where=valid)
+    goal_time = np.minimum(node_seconds / horizon, 1.0)[:, None]
+    action_goal_time = np.where(valid, np.minimum(action_seconds / horizon, 1.0), 1.0)
+    action_delay = np.clip(excess / DELAY_SCALE, 0.0, 1.0)
+    return (
+        goal_time.astype(np.float32),
+        action_goal_time.astype(np.float32),
+        action_delay.astype(np.float32),
+    )
