@@ -23,8 +23,9 @@ import numpy as np
 
 from chronoenv.data import recorded_worlds
 from chronoenv.data.synthetic import synthetic_world
-from chronoenv.forecast import Forecast, build_forecast
-from chronoenv.models import make_predictor, predictor_key
+from chronoenv.forecast import Forecast
+from chronoenv.forecast_cache import cached_forecast
+from chronoenv.models import predictor_key
 from chronoenv.timegrid import DAY, WEEK, TimeGrid
 from chronoenv.world import World
 from predictors.hypertime import hypertime_features
@@ -82,12 +83,12 @@ def derived(world: World, key: Hashable, build: Callable[[], Any]) -> Any:
 
 def forecast_for(world: World, predictor, step: float) -> Forecast:
     """The forecast of `predictor` (a `chronoenv.models` spec) over the act part in bins of
-    `step` seconds; built once per (world, predictor, step)."""
+    `step` seconds; built once per (world, predictor, step) and process, and fitted models
+    cached on disk across processes (`chronoenv.forecast_cache`)."""
     key = ("forecast", predictor_key(predictor), float(step))
 
     def build() -> Forecast:
-        grid = TimeGrid.covering(*world.act_span, step)
-        return build_forecast(world, make_predictor(predictor), grid)
+        return cached_forecast(world, predictor, TimeGrid.covering(*world.act_span, step))
 
     return derived(world, key, build)
 

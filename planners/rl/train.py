@@ -2,9 +2,10 @@
 load them with their training record.
 
 The agent sees what the configured predictor forecasts (the env config's "predictor"
-entry, any `chronoenv.models` spec); the world's truth scores it. Training runs the envs in
-a `DummyVecEnv` of `n_envs` copies, each under SB3's `Monitor`, so episode returns reach the
-TensorBoard logs; the worlds and forecasts are built once per process and shared.
+entry, any `chronoenv.models` spec); the world's truth scores it. Training runs `n_envs`
+copies (`planners.rl.vec_env.make_training_env`: the env's native vector env in one process
+where it has one, else SB3's DummyVecEnv / SubprocVecEnv), monitored so that episode
+returns and success rates reach the TensorBoard logs.
 """
 
 from __future__ import annotations
@@ -106,16 +107,15 @@ def train_agent(
         stable-baselines3 or sb3-contrib are not installed (the extra `rl`).
     """
     cls = algorithm_class(algo)  # first: a clear ImportError without the extra `rl`
-    from stable_baselines3.common.env_util import make_vec_env
-
     from planners.rl.progress import TqdmProgress
+    from planners.rl.vec_env import make_training_env
 
     config = training_config(env_id, env_config, predictor)
     timesteps = _count(timesteps, "timesteps", 1)
     seed = _count(seed, "seed", 0)
     n_envs = _count(n_envs, "n_envs", 1)
     kwargs = _algo_kwargs(cls, algo_kwargs)
-    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs={"config": config})
+    env = make_training_env(env_id, config, n_envs, seed)
     check_action_space(algo, env.action_space)
     with limited_torch_threads(torch_threads):
         model = cls(

@@ -528,3 +528,43 @@ def test_a_trained_agent_finds_the_person_far_sooner_than_the_random_policy():
     assert agent["cost"] < 0.5 * random["cost"]
     assert agent["success"] >= random["success"] - 0.05
     assert agent["invalid_actions"] == 0
+
+
+# The SB3 VecEnv over the native vector TopoNav ------------------------------------------
+
+
+def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from chronoenv.envs.topo_nav import TopoNavEnv
+    from planners.rl.vec_env import NativeVecEnv
+
+    n, config = 4, small_config(time_budget=900.0)
+    native = NativeVecEnv(
+        gym.make_vec(NAV, num_envs=n, vectorization_mode="vector_entry_point", config=config)
+    )
+    singles = DummyVecEnv([lambda: TopoNavEnv(config) for _ in range(n)])
+    native.seed(7), singles.seed(7)
+    obs, expected = native.reset(), singles.reset()
+    actions = np.random.default_rng(1).integers(0, native.action_space.n, (300, n))
+    ends = 0
+    for row in actions:
+        for key in expected:
+            np.testing.assert_array_equal(obs[key], expected[key], err_msg=key)
+        np.testing.assert_array_equal(
+            np.stack(native.env_method("action_masks")),
+            np.stack(singles.env_method("action_masks")),
+        )
+        obs, rewards, dones, infos = native.step(row)
+        expected, s_rewards, s_dones, s_infos = singles.step(row)
+        np.testing.assert_allclose(rewards, s_rewards, rtol=1e-6)
+        np.testing.assert_array_equal(dones, s_dones)
+        for info, s_info in zip(infos, s_infos, strict=True):
+            assert info["TimeLimit.truncated"] == s_info["TimeLimit.truncated"]
+            if "terminal_observation" in s_info:
+                assert info["is_success"] == s_info["is_success"]
+                for key, value in s_info["terminal_observation"].items():
+                    np.testing.assert_array_equal(info["terminal_observation"][key], value)
+        ends += int(dones.sum())
+    assert ends > 5  # the run crossed episode ends of several robots

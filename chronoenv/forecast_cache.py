@@ -1,0 +1,121 @@
+"""Forecast tables cached on disk, so a model is fitted once per (world data, model, grid)
+and not again in every process (each SubprocVecEnv worker, each `gym.make` in a new shell).
+
+A file is keyed by a SHA-256 of
+- the world's data fingerprint (`world_fingerprint`): its map (nodes, edges, lengths), its
+  act part and split, and every learn-part sample a forecast is fitted on (edge attempts,
+  people counts);
+- the predictor (`chronoenv.models.predictor_key`: the class and every parameter);
+- the grid (start, step, count) and `CACHE_VERSION` (bumped when `build_forecast` changes).
+
+Files are `.npz` written atomically (a temporary file then `os.replace`) and read with
+`allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
+does not load or does not fit its key is rebuilt. The cache lives in the directory of the
+environment variable CHRONOENV_CACHE (default: ~/.cache/chronoenv/forecasts); "off"
+turns it off. The static ("none") and "oracle" forecasts are not cached: they are built
+from the world in well under a second.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from chronoenv.forecast import ORACLE, Forecast, build_forecast
+from chronoenv.models import make_predictor, predictor_key
+from chronoenv.timegrid import TimeGrid
+from chronoenv.world import World
+
+ENV_VAR = "CHRONOENV_CACHE"
+OFF = "off"
+CACHE_VERSION = 1
+_TABLES = ("success", "duration", "people")
+
+
+def cache_directory() -> Path | None:
+    """Where forecasts are cached (None: caching is off)."""
+    value = os.environ.get(ENV_VAR)
+    if value == OFF:
+        return None
+    if value:
+        return Path(value).expanduser()
+    return Path.home() / ".cache" / "chronoenv" / "forecasts"
+
+
+def world_fingerprint(world: World) -> str:
+    """SHA-256 (hex) of what a forecast of `world` is built from: the map, the act part and
+    split, and every learn-part edge attempt and people count."""
+    digest = hashlib.sha256()
+    digest.update(repr((world.name, list(world.nodes), list(world.edges))).encode())
+    digest.update(repr((world.act_span, world.split_time)).encode())
+    digest.update(repr([world.length(e) for e in range(len(world.edges))]).encode())
+    for e in range(len(world.edges)):
+        for array in world.edge_samples(e):
+            digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+    if world.has_people:
+        for n in range(len(world.nodes)):
+            for array in world.people_samples(n):
+                digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+    return digest.hexdigest()
+
+
+def cache_key(world: World, predictor, grid: TimeGrid) -> str:
+    """The file name stem of a forecast of `world` by `predictor` over `grid`."""
+    parts = (CACHE_VERSION, world_fingerprint(world), predictor_key(predictor), grid.start)
+    text = repr((*parts, grid.step, grid.count))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def cached_forecast(world: World, predictor, grid: TimeGrid) -> Forecast:
+    """`build_forecast(world, make_predictor(predictor), grid)`, read from the cache when a
+    file of the same key is there, else built and written to it."""
+    model = make_predictor(predictor)
+    directory = cache_directory()
+    if directory is None or model is None or (isinstance(model, str) and model == ORACLE):
+        return build_forecast(world, model, grid)
+    path = directory / f"{cache_key(world, predictor, grid)}.npz"
+    forecast = read_forecast(path, grid)
+    if forecast is None:
+        forecast = build_forecast(world, model, grid)
+        write_forecast(path, forecast)
+    return forecast
+
+
+def read_forecast(path: Path, grid: TimeGrid) -> Forecast | None:
+    """The forecast in the cache file `path` over `grid`; None if it is missing, does not
+    load without pickle, or does not fit the grid."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            stored = data["grid"]
+            if stored.shape != (3,) or tuple(stored) != (grid.start, grid.step, grid.count):
+                return None
+            people = data["people"] if "people" in data.files else None
+            return Forecast(grid, data["success"], data["duration"], people, str(data["model"]))
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def write_forecast(path: Path, forecast: Forecast) -> None:
+    """Write `forecast` to `path` atomically (a file beside it, then os.replace)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    grid = forecast.grid
+    arrays = {
+        name: getattr(forecast, name) for name in _TABLES if getattr(forecast, name) is not None
+    }
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as file:
+            np.savez(
+                file,
+                grid=np.array([grid.start, grid.step, grid.count], dtype=np.float64),
+                model=np.array(forecast.model),
+                **arrays,
+            )
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise

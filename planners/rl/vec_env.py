@@ -1,0 +1,144 @@
+"""stable-baselines3's `VecEnv` over a native Gymnasium vector env: N robots stepped in one
+process with numpy (as `gymnasium.make_vec(..., vectorization_mode="vector_entry_point")`
+gives), for PPO / MaskablePPO.
+
+SB3 resets an env in the step that ends its episode and keeps the final observation in
+`info["terminal_observation"]`; the native envs reset in the next step (Gymnasium's
+NEXT_STEP autoreset). The adapter bridges the two by resetting the finished robots at once
+with the native env's `options={"reset_mask": done}`, so it steps exactly like SB3's
+`DummyVecEnv` of N single envs seeded seed + i.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+ACTION_MASKS = "action_masks"
+
+
+class NativeVecEnv(VecEnv):
+    """SB3 `VecEnv` over a Gymnasium `VectorEnv` whose `reset` takes
+    `options={"reset_mask": bool array}` and whose infos hold "action_mask" (the chronoenv
+    vector envs, e.g. `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv`).
+
+    - `reset()` uses the seeds of `seed(s)` (robot i: s + i) and the options of
+      `set_options`, once, as SB3's VecEnvs do;
+    - `step_wait()` answers (obs, rewards, dones, infos) with per-robot info dicts holding
+      "TimeLimit.truncated", and at an episode end "terminal_observation" and
+      "is_success";
+    - `env_method("action_masks")` answers each robot's valid actions (sb3-contrib's
+      MaskablePPO asks for them); `get_attr` reads an attribute of the vector env, the
+      same for every robot. No rendering.
+    """
+
+    def __init__(self, vector_env: gym.vector.VectorEnv):
+        for name in ("single_observation_space", "single_action_space", "num_envs"):
+            if not hasattr(vector_env, name):
+                raise ValueError(f"vector_env must be a Gymnasium VectorEnv, it has no {name}")
+        space = vector_env.single_action_space
+        if not isinstance(space, gym.spaces.Discrete):
+            raise ValueError(f"NativeVecEnv needs a Discrete action space, got {space}")
+        self.vector_env = vector_env
+        self._actions: np.ndarray | None = None
+        self._mask = np.zeros((vector_env.num_envs, int(space.n)), dtype=np.bool_)
+        super().__init__(
+            vector_env.num_envs, vector_env.single_observation_space, vector_env.single_action_space
+        )
+
+    def reset(self):
+        seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
+        options = self._options[0] if self._options and self._options[0] else None
+        obs, info = self.vector_env.reset(seed=seeds, options=options)
+        self._reset_seeds()
+        self._reset_options()
+        self._mask = np.asarray(info["action_mask"]).astype(bool)
+        self.reset_infos = [{"sim_time": float(info["sim_time"][i])} for i in range(self.num_envs)]
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions).reshape(self.num_envs).astype(np.int64)
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_wait() without step_async(actions)")
+        obs, rewards, terminated, truncated, info = self.vector_env.step(self._actions)
+        self._actions = None
+        dones = terminated | truncated
+        infos: list[dict[str, Any]] = [
+            {"TimeLimit.truncated": bool(truncated[i] and not terminated[i])}
+            for i in range(self.num_envs)
+        ]
+        mask = info["action_mask"]
+        if dones.any():
+            for i in np.flatnonzero(dones).tolist():
+                infos[i]["terminal_observation"] = {key: value[i] for key, value in obs.items()}
+                infos[i]["is_success"] = bool(terminated[i])
+            obs, reset_info = self.vector_env.reset(options={"reset_mask": dones})
+            mask = reset_info["action_mask"]
+        self._mask = np.asarray(mask).astype(bool)
+        return obs, np.asarray(rewards, dtype=np.float32), dones, infos
+
+    def close(self) -> None:
+        self.vector_env.close()
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        value = getattr(self.vector_env, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(
+            f"NativeVecEnv cannot set {attr_name!r}: its robots share one vector env"
+        )
+
+    def env_method(
+        self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs
+    ) -> list[Any]:
+        if method_name != ACTION_MASKS:
+            raise AttributeError(
+                f"NativeVecEnv answers env_method({ACTION_MASKS!r}) only, not {method_name!r}"
+            )
+        return [self._mask[i].copy() for i in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]
+
+
+def has_native_vector_env(env_id: str) -> bool:
+    """True when `env_id` is registered with a `vector_entry_point`."""
+    return gym.spec(env_id).vector_entry_point is not None
+
+
+def make_training_env(env_id: str, config: dict, n_envs: int, seed: int) -> VecEnv:
+    """The SB3 VecEnv of `n_envs` copies of `env_id` an agent trains in, seeded seed + i,
+    with episode returns, lengths and success rates recorded (SB3's Monitor / VecMonitor
+    with info keyword "is_success").
+
+    A `NativeVecEnv` over the id's native vector env where it has one; otherwise a
+    `DummyVecEnv` for one env and a `SubprocVecEnv` (one process per env) for more.
+    """
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    if has_native_vector_env(env_id):
+        vector = gym.make_vec(
+            env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", config=config
+        )
+        env = VecMonitor(NativeVecEnv(vector), info_keywords=("is_success",))
+        env.seed(seed)
+        return env
+    return make_vec_env(
+        env_id,
+        n_envs=n_envs,
+        seed=seed,
+        env_kwargs={"config": config},
+        vec_env_cls=DummyVecEnv if n_envs == 1 else SubprocVecEnv,
+        monitor_kwargs={"info_keywords": ("is_success",)},
+    )
