@@ -1,5 +1,5 @@
 """Steps per second of the envs: TopoNav against CartPole, the native vector env against
-Gymnasium's SyncVectorEnv of the same TopoNav."""
+Gymnasium's SyncVectorEnv of the same TopoNav, and SB3 PPO training on both."""
 
 from __future__ import annotations
 
@@ -17,6 +17,9 @@ SINGLE_STEPS = 100_000
 VECTOR_ENVS = 64
 VECTOR_STEPS = {"sync": 300, "vector_entry_point": 3_000}  # steps of all N robots at once
 REPEAT = 3
+PPO_ENVS = 8
+PPO_STEPS = 16_384  # 8 rollouts of 8 envs x 256 steps, each followed by its update
+PPO_SETTINGS = {"n_steps": 256, "batch_size": 256, "n_epochs": 4}
 
 
 def single_env_rate(env: gym.Env, actions: list[int]) -> float:
@@ -110,11 +113,53 @@ def vector_env_table() -> str:
     )
 
 
+def ppo_rate(env, policy: str) -> float:
+    """Timesteps per second of SB3 PPO learning PPO_STEPS in `env` (one torch thread)."""
+    from stable_baselines3 import PPO
+
+    from planners.rl import limited_torch_threads
+
+    with limited_torch_threads(1):
+        model = PPO(policy, env, seed=0, device="cpu", **PPO_SETTINGS)
+        start = time.perf_counter()
+        model.learn(PPO_STEPS)
+        return PPO_STEPS / (time.perf_counter() - start)
+
+
+def ppo_table() -> str:
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from planners.rl.vec_env import make_training_env
+
+    envs = {
+        "CartPole-v1 (DummyVecEnv, MlpPolicy)": (
+            make_vec_env("CartPole-v1", n_envs=PPO_ENVS, seed=0),
+            "MlpPolicy",
+        ),
+        "TopoNav-v0 (NativeVecEnv, MultiInputPolicy)": (
+            make_training_env(TOPO_NAV, FORECAST, PPO_ENVS, 0),
+            "MultiInputPolicy",
+        ),
+    }
+    best = dict.fromkeys(envs, 0.0)
+    for _ in range(REPEAT):  # interleaved, as above
+        for name, (env, policy) in envs.items():
+            best[name] = max(best[name], ppo_rate(env, policy))
+    cartpole = best[next(iter(envs))]
+    rows = [[name, f"{rate:,.0f}", f"{rate / cartpole:.2f}"] for name, rate in best.items()]
+    table = markdown_table(["SB3 PPO on", "timesteps/s", "vs CartPole"], rows)
+    return (
+        f"PPO {PPO_SETTINGS}, {PPO_ENVS} envs, {PPO_STEPS:,} timesteps per run (rollouts and "
+        f"updates), one torch thread; best of {REPEAT} interleaved runs.\n\n{table}"
+    )
+
+
 def run() -> str:
     return "\n\n".join(
         [
             "## Environments: single-env steps per second\n\n" + single_env_table(),
             "## Environments: native vector env\n\n" + vector_env_table(),
+            "## Environments: SB3 PPO training\n\n" + ppo_table(),
         ]
     )
 

@@ -3,14 +3,20 @@
 - "chronoenv/TopoNav-v0": `chronoenv.envs.topo_nav.TopoNavEnv`, with the native vectorised
   `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv` as its `vector_entry_point`;
 - "chronoenv/InfoTerminal-v0": `chronoenv.envs.info_terminal.InfoTerminalEnv`;
-- "chronoenv/PersonSearch-v0": `chronoenv.envs.person_search.PersonSearchEnv`.
+- "chronoenv/PersonSearch-v0": `chronoenv.envs.person_search.PersonSearchEnv`;
+- "chronoenv/TaskDay-v0": `chronoenv.envs.task_day.TaskDayEnv`.
 
 Entry points are strings, so importing this package loads no env module, world or model.
 """
 
 from gymnasium.envs.registration import register, registry
 
-ENV_IDS = ("chronoenv/TopoNav-v0", "chronoenv/InfoTerminal-v0", "chronoenv/PersonSearch-v0")
+ENV_IDS = (
+    "chronoenv/TopoNav-v0",
+    "chronoenv/InfoTerminal-v0",
+    "chronoenv/PersonSearch-v0",
+    "chronoenv/TaskDay-v0",
+)
 
 _ENTRY_POINTS = {
     "chronoenv/TopoNav-v0": (
@@ -19,6 +25,7 @@ _ENTRY_POINTS = {
     ),
     "chronoenv/InfoTerminal-v0": ("chronoenv.envs.info_terminal:InfoTerminalEnv", None),
     "chronoenv/PersonSearch-v0": ("chronoenv.envs.person_search:PersonSearchEnv", None),
+    "chronoenv/TaskDay-v0": ("chronoenv.envs.task_day:TaskDayEnv", None),
 }
 
 for _id, (_entry_point, _vector_entry_point) in _ENTRY_POINTS.items():

@@ -7,7 +7,9 @@ Task cost, lower is better:
   ends without reaching it (budget, the act part's end, `max_steps`);
 - PersonSearch: seconds until the person is found; the whole `time_budget` if never;
 - InfoTerminal: minus the shift's return (people served less travel cost and penalties);
-  the regret against the best placements differs from it by a constant per episode.
+  the regret against the best placements differs from it by a constant per episode;
+- TaskDay: the priority of the tasks not done plus the fraction of the day used (the
+  episode's last info: "missed_priority" + "day_fraction").
 """
 
 from __future__ import annotations
@@ -21,29 +23,36 @@ import numpy as np
 import chronoenv.envs  # noqa: F401  (registers the env ids)
 
 
-def seconds_or_budget(config: Mapping, episode: Mapping) -> float:
+def seconds_or_budget(config: Mapping, episode: Mapping, info: Mapping) -> float:
     """The episode's elapsed seconds if it succeeded, else the config's time budget."""
     return float(episode["elapsed"]) if episode["success"] else float(config["time_budget"])
 
 
-def minus_return(config: Mapping, episode: Mapping) -> float:
+def minus_return(config: Mapping, episode: Mapping, info: Mapping) -> float:
     """Minus the episode's return."""
     return -float(episode["return"])
+
+
+def missed_priority_and_day(config: Mapping, episode: Mapping, info: Mapping) -> float:
+    """The priority missed plus the fraction of the day used, from the last info."""
+    return float(info["missed_priority"]) + float(info["day_fraction"])
 
 
 @dataclass(frozen=True)
 class TaskCost:
     """An env's task cost: what it measures, and how it follows from the env's whole
-    config (`env.unwrapped.config`) and the episode's "return", "elapsed", "success"."""
+    config (`env.unwrapped.config`), the episode's "return", "elapsed", "success" and the
+    episode's last info."""
 
     unit: str
-    of_episode: Callable[[Mapping, Mapping], float]
+    of_episode: Callable[[Mapping, Mapping, Mapping], float]
 
 
 TASK_COSTS: dict[str, TaskCost] = {
     "chronoenv/TopoNav-v0": TaskCost("seconds to the goal", seconds_or_budget),
     "chronoenv/InfoTerminal-v0": TaskCost("minus the shift's return", minus_return),
     "chronoenv/PersonSearch-v0": TaskCost("seconds to find the person", seconds_or_budget),
+    "chronoenv/TaskDay-v0": TaskCost("missed priority + day fraction", missed_priority_and_day),
 }
 
 
@@ -72,7 +81,8 @@ def evaluate_agent(
     -------
     One dict per seed: "seed", "return" (the summed rewards), "cost" (the task cost, see
     the module docstring; unit in `TASK_COSTS[env_id].unit`), "length" (steps), "success"
-    (the episode terminated: goal reached, person found, shift served), "elapsed"
+    (info["is_success"] at the end, else whether it terminated: goal reached, person
+    found, shift served), "elapsed"
     (simulated seconds from the reset to the end) and "invalid_actions" (steps whose
     action the mask did not allow).
 
@@ -124,11 +134,11 @@ def _episode(env, agent, seed: int, options: Mapping | None, cost) -> dict:
         "seed": seed,
         "return": total,
         "length": length,
-        "success": bool(terminated),
+        "success": bool(info.get("is_success", terminated)),
         "elapsed": float(info["sim_time"] - start),
         "invalid_actions": invalid,
     }
-    return {**episode, "cost": cost(env.unwrapped.config, episode)}
+    return {**episode, "cost": cost(env.unwrapped.config, episode, info)}
 
 
 def _seeds(seeds: Iterable[int]) -> list[int]:

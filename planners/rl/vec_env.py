@@ -12,6 +12,7 @@ with the native env's `options={"reset_mask": done}`, so it steps exactly like S
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 import gymnasium as gym
@@ -86,6 +87,9 @@ class NativeVecEnv(VecEnv):
     def close(self) -> None:
         self.vector_env.close()
 
+    def has_attr(self, attr_name: str) -> bool:
+        return attr_name == ACTION_MASKS or hasattr(self.vector_env, attr_name)
+
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         value = getattr(self.vector_env, attr_name)
         return [value for _ in self._get_indices(indices)]
@@ -116,10 +120,18 @@ def has_native_vector_env(env_id: str) -> bool:
     return gym.spec(env_id).vector_entry_point is not None
 
 
+def make_registered(env_id: str, **kwargs) -> gym.Env:
+    """`gymnasium.make(env_id, **kwargs)` with the chronoenv ids registered first (in a
+    SubprocVecEnv worker, which starts without them)."""
+    import chronoenv.envs  # noqa: F401
+
+    return gym.make(env_id, **kwargs)
+
+
 def make_training_env(env_id: str, config: dict, n_envs: int, seed: int) -> VecEnv:
     """The SB3 VecEnv of `n_envs` copies of `env_id` an agent trains in, seeded seed + i,
-    with episode returns, lengths and success rates recorded (SB3's Monitor / VecMonitor
-    with info keyword "is_success").
+    with episode returns and lengths recorded (SB3's Monitor / VecMonitor; the native
+    vector envs' success rates too, info keyword "is_success").
 
     A `NativeVecEnv` over the id's native vector env where it has one; otherwise a
     `DummyVecEnv` for one env and a `SubprocVecEnv` (one process per env) for more.
@@ -135,10 +147,9 @@ def make_training_env(env_id: str, config: dict, n_envs: int, seed: int) -> VecE
         env.seed(seed)
         return env
     return make_vec_env(
-        env_id,
+        partial(make_registered, env_id),
         n_envs=n_envs,
         seed=seed,
         env_kwargs={"config": config},
         vec_env_cls=DummyVecEnv if n_envs == 1 else SubprocVecEnv,
-        monitor_kwargs={"info_keywords": ("is_success",)},
     )

@@ -8,7 +8,7 @@ import gymnasium as gym
 import networkx as nx
 import numpy as np
 import pytest
-from tiny_maps import tiny_graph
+from tiny_maps import SPLIT, tiny_map_world
 
 import chronoenv  # noqa: F401  (registers the ids)
 from chronoenv.envs.topo_nav import TopoNavEnv
@@ -18,7 +18,7 @@ from chronoenv.world import World
 from planners.td_dijkstra import TimeDependentPlanner
 
 DAY, WEEK = 86400.0, 604800.0
-SPLIT = MONDAY_ORIGIN + DAY  # learn part: Monday; act part: Tuesday
+assert SPLIT == MONDAY_ORIGIN + DAY  # learn part: Monday; act part: Tuesday
 ACT_END = SPLIT + DAY
 BLOCKED_MINUTES = 60  # A -> B fails in the act part's first hour
 AB_SECONDS, OTHER_SECONDS = 40.0, 20.0
@@ -333,24 +333,8 @@ def test_gym_make_builds_the_env_with_its_config():
     assert env.unwrapped.world is TINY
 
 
-# Goal-aware observations and shaping, on the three-node map of tests/tiny_maps.py:
-# A <-> B -> C, every attempt always succeeds (A -> B 30 s, B -> A 30 s, B -> C 40 s)
-# except A -> B, which always fails in the act part's first hour.
-MAP_SECONDS = {("A", "B"): 30.0, ("B", "A"): 30.0, ("B", "C"): 40.0}
-
-
-def tiny_map_world() -> World:
-    graph = tiny_graph()
-    clock = TimeGrid(MONDAY_ORIGIN, 60.0, 2 * 1440)
-    edges = list(graph.edges)
-    success = np.ones((len(edges), clock.count))
-    success[edges.index(("A", "B")), 1440 : 1440 + 60] = 0.0
-    duration = np.array([[MAP_SECONDS[e]] * clock.count for e in edges])
-    no_attempts = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, bool))
-    traversal = GriddedTraversal(clock, success, duration, no_attempts, duration_noise=0.0)
-    return World(graph, (clock.start, clock.end), SPLIT, traversal, name="tiny map")
-
-
+# Goal-aware observations and shaping, on the three-node map of tests/tiny_maps.py
+# (`tiny_map_world`): A -> B fails in the act part's first hour, everything else succeeds.
 TINY_MAP = tiny_map_world()
 
 

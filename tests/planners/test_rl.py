@@ -37,7 +37,7 @@ from planners.td_dijkstra import TimeDependentPlanner
 
 SMALL_OFFICE = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}}
 PREDICTOR = "hist"  # fits in milliseconds
-NAV, TERMINAL, SEARCH = ENV_IDS
+NAV, TERMINAL, SEARCH, DAY = ENV_IDS
 # One PPO rollout and update of 64 steps: enough to build, train and save a real model.
 TINY = {
     "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
@@ -64,8 +64,8 @@ def tiny_models():
 
 
 def reference_episode(env, agent, seed):
-    """A naive episode loop: (return, elapsed seconds, steps, terminated, masked actions,
-    summed step durations)."""
+    """A naive episode loop: (return, elapsed seconds, steps, success, masked actions,
+    summed step durations, last info)."""
     obs, info = env.reset(seed=seed)
     start, total, steps, masked, durations = info["sim_time"], 0.0, 0, 0, 0.0
     while True:
@@ -76,7 +76,8 @@ def reference_episode(env, agent, seed):
         steps += 1
         durations += info["duration"]
         if terminated or truncated:
-            return total, info["sim_time"] - start, steps, terminated, masked, durations
+            success = info.get("is_success", terminated)
+            return total, info["sim_time"] - start, steps, success, masked, durations, info
 
 
 class FirstMaskedAction:
@@ -105,21 +106,23 @@ def test_episodes_match_a_hand_stepped_loop(env_id):
     env = gym.make(env_id, config=config)
     reference = RandomAgent(11)
     for seed, episode in zip(seeds, episodes, strict=True):
-        total, elapsed, steps, terminated, masked, durations = reference_episode(
+        total, elapsed, steps, success, masked, durations, info = reference_episode(
             env, reference, seed
         )
         assert episode["seed"] == seed
         assert episode["return"] == pytest.approx(total)
         assert episode["length"] == steps
-        assert episode["success"] == terminated
+        assert episode["success"] == success
         assert episode["invalid_actions"] == masked == 0
         # Elapsed time is the sum of the steps' durations.
         assert episode["elapsed"] == pytest.approx(elapsed) == pytest.approx(durations)
         if env_id == TERMINAL:
             assert episode["cost"] == pytest.approx(-total)
+        elif env_id == DAY:
+            assert episode["cost"] == pytest.approx(info["missed_priority"] + info["day_fraction"])
         else:
-            assert episode["cost"] == pytest.approx(elapsed if terminated else budget)
-    if env_id != TERMINAL:
+            assert episode["cost"] == pytest.approx(elapsed if success else budget)
+    if env_id in (NAV, SEARCH):
         assert {e["success"] for e in episodes} == {True, False}
 
 

@@ -1,0 +1,408 @@
+"""TaskDay: a working day of tasks with time windows and priorities on a topological map."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+
+from chronoenv.envs.base import (
+    TIME_FEATURES,
+    ChronoEnv,
+    node_option,
+    non_negative_number,
+    positive_int,
+    positive_number,
+    reset_options,
+    time_option,
+    utc_label,
+)
+from chronoenv.envs.goal_times import forecast_planner
+from chronoenv.envs.topo_nav import (
+    CHUNK_CELLS,
+    WEEKDAYS,
+    EdgeTruth,
+    EpisodeOver,
+    TopoNavLayout,
+    checked_action,
+)
+from chronoenv.timegrid import DAY, HOUR, seconds_of_week
+from chronoenv.world import World
+
+TASK_FIELDS = ("node", "opens", "closes", "duration", "priority")
+DAY_OPTIONS = ("start_time", "start_node", "tasks")
+TASK_OBSERVATIONS = ("opens", "closes", "duration", "priority", "travel", "slack")
+# Attempts of one trip on the truth before the robot gives up on it (a door that never opens
+# under a forecast that says it will): far more than any trip of the day needs.
+MAX_TRIP_ATTEMPTS = 500
+
+
+@dataclass(frozen=True)
+class DaySettings:
+    """TaskDay's checked configuration values (see `TaskDayEnv`)."""
+
+    n_tasks: int
+    start_hour: float
+    day_seconds: float
+    window_seconds: tuple[float, float]
+    task_seconds: tuple[float, float]
+    max_priority: int
+    wait_seconds: float
+    invalid_action_penalty: float
+    max_steps: int
+    start_days: str
+
+    @classmethod
+    def from_config(cls, config: Mapping) -> DaySettings:
+        start_hour = non_negative_number(config, "start_hour")
+        day_seconds = positive_number(config, "day_hours") * HOUR
+        if start_hour * HOUR + day_seconds > DAY:
+            raise ValueError(
+                f"config['start_hour'] {start_hour} + config['day_hours'] must end by midnight"
+            )
+        window = _range(config, "window_hours", HOUR)
+        if window[1] > day_seconds:
+            raise ValueError("config['window_hours'] must lie within the day (day_hours)")
+        days = config["start_days"]
+        if days not in ("all", WEEKDAYS):
+            raise ValueError(f"config['start_days'] must be 'all' or 'weekdays', got {days!r}")
+        return cls(
+            n_tasks=positive_int(config, "n_tasks"),
+            start_hour=start_hour,
+            day_seconds=day_seconds,
+            window_seconds=window,
+            task_seconds=_range(config, "task_minutes", 60.0),
+            max_priority=positive_int(config, "max_priority"),
+            wait_seconds=positive_number(config, "wait_seconds"),
+            invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
+            max_steps=positive_int(config, "max_steps"),
+            start_days=days,
+        )
+
+
+def _range(config: Mapping, key: str, unit: float) -> tuple[float, float]:
+    try:
+        low, high = (float(v) for v in config[key])
+    except (TypeError, ValueError):
+        raise ValueError(f"config[{key!r}] must be (low, high), got {config[key]!r}") from None
+    if not (math.isfinite(low) and math.isfinite(high) and 0 < low <= high):
+        raise ValueError(f"config[{key!r}] must satisfy 0 < low <= high, got {config[key]!r}")
+    return low * unit, high * unit
+
+
+@dataclass(frozen=True)
+class DayTasks:
+    """The tasks of one day as arrays (see `TaskDayEnv`'s "tasks" reset option)."""
+
+    node: np.ndarray  # int64 node indices
+    opens: np.ndarray
+    closes: np.ndarray
+    duration: np.ndarray
+    priority: np.ndarray
+
+    @classmethod
+    def given(cls, world: World, tasks, n_tasks: int) -> DayTasks:
+        """The tasks of a reset option: a sequence of n_tasks dicts with TASK_FIELDS."""
+        if not isinstance(tasks, Sequence) or len(tasks) != n_tasks:
+            raise ValueError(f"options['tasks'] must be a list of {n_tasks} task dicts")
+        columns: dict[str, list] = {field: [] for field in TASK_FIELDS}
+        for i, task in enumerate(tasks):
+            if not isinstance(task, Mapping) or set(task) != set(TASK_FIELDS):
+                raise ValueError(f"options['tasks'][{i}] must be a dict with keys {TASK_FIELDS}")
+            columns["node"].append(node_option(world, task["node"], f"tasks[{i}].node"))
+            for field in TASK_FIELDS[1:]:
+                value = task[field]
+                if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+                    raise ValueError(f"options['tasks'][{i}][{field!r}] must be a number")
+                if not math.isfinite(value):
+                    raise ValueError(f"options['tasks'][{i}][{field!r}] must be finite")
+                columns[field].append(float(value))
+            if not (columns["closes"][-1] >= columns["opens"][-1] and columns["duration"][-1] >= 0):
+                raise ValueError(f"options['tasks'][{i}]: closes before opens, or duration < 0")
+            if columns["priority"][-1] <= 0:
+                raise ValueError(f"options['tasks'][{i}]['priority'] must be positive")
+        return cls(np.array(columns["node"], dtype=np.int64), *(
+            np.array(columns[f]) for f in TASK_FIELDS[1:]
+        ))  # fmt: skip
+
+    @classmethod
+    def drawn(cls, settings: DaySettings, n_nodes: int, start: float, rng) -> DayTasks:
+        """Tasks at uniform nodes, windows of uniform length placed uniformly in the day,
+        uniform durations and integer priorities 1..max_priority."""
+        k = settings.n_tasks
+        length = rng.uniform(*settings.window_seconds, k)
+        opens = start + rng.uniform(0.0, 1.0, k) * (settings.day_seconds - length)
+        return cls(
+            node=rng.integers(0, n_nodes, k),
+            opens=opens,
+            closes=opens + length,
+            duration=rng.uniform(*settings.task_seconds, k),
+            priority=rng.integers(1, settings.max_priority + 1, k).astype(np.float64),
+        )
+
+    def as_dicts(self) -> list[dict]:
+        rows = zip(*(getattr(self, f).tolist() for f in TASK_FIELDS), strict=True)
+        return [dict(zip(TASK_FIELDS, row, strict=True)) for row in rows]
+
+
+class TaskDayEnv(ChronoEnv):
+    """Do as much of a day's prioritised, time-windowed tasks as the map's truth allows.
+
+    ## Description
+    A working day starts at `start_hour` on a day of the act part with the robot at a node
+    and `n_tasks` tasks, each at a node with a window [opens, closes], a duration and a
+    priority. Each step the agent picks the next task (or waits). The robot then travels
+    to the task's node on the world's truth: it follows the route the time-dependent
+    planner plans on the agent's forecast, replanned after every edge attempt, waiting
+    where the plan waits; attempts succeed or fail as the truth says (`EdgeTruth`, as in
+    TopoNav). There it waits for the window to open and does the task if it can finish
+    by the close; else the task is missed. Either way the task is then closed. This is
+    the day-schedule task of `chronoenv compare` as an env; `planners.schedule_day` on
+    the agent's forecast is its planner baseline.
+
+    ## Action Space
+    `Discrete(n_tasks + 1)`: action k < n_tasks does task k; action n_tasks waits
+    `wait_seconds`. A task is valid while it is open and can still be done by the
+    forecast (planned arrival, then the window, then the duration, before the close);
+    an invalid action waits and pays `invalid_action_penalty`. `action_masks()` and
+    `info["action_mask"]` mark the valid ones.
+
+    ## Observation Space
+    A flat `Dict`, per-task entries in task order, all in [0, 1] and 0 for closed tasks:
+    - "node": `Discrete(n_nodes)`; "time": `Box(-1, 1, (4,))` (time of day and week);
+    - "day_elapsed": `Box(0, 1, (1,))`, the fraction of the day gone;
+    - "task_opens", "task_closes": `Box(0, 1, (n_tasks,))`, seconds from now until the
+      window opens / closes over the day's length (0 once past);
+    - "task_duration": duration over the day; "task_priority": priority / max_priority;
+    - "task_travel": the forecast travel seconds to the task's node over the day;
+    - "task_slack": seconds to spare by the forecast (close - planned finish) over the
+      day (0 when not feasible);
+    - "action_mask": `MultiBinary(n_tasks + 1)`.
+
+    ## Rewards
+    The priority of a task done in its window, minus the step's seconds over the day's
+    length, minus `invalid_action_penalty` for an invalid action. The return is thus the
+    total priority minus the task cost (missed priority + the fraction of the day used).
+
+    ## Starting State
+    `reset(seed, options)` with options "start_time" (unix s inside the act part),
+    "start_node" and "tasks" (n_tasks dicts with "node", "opens", "closes", "duration",
+    "priority"). Unset ones are drawn from `np_random`: the day among the act part's
+    days (weekdays by default, `start_days`) whose working day fits, the start node among
+    nodes that reach another, the tasks by `DayTasks.drawn`.
+
+    ## Episode End
+    Terminated when no task is valid any more (all done or out of reach by the forecast)
+    or the day is over. Truncated after `max_steps` steps. The last info holds
+    "is_success" (every task done), "missed_priority" and "day_fraction".
+
+    ## Arguments
+    The base keys of `ChronoEnv` and "n_tasks" (6), "start_hour" (8 UTC), "day_hours"
+    (10), "window_hours" ((0.25, 1.0): window lengths), "task_minutes" ((5, 20)),
+    "max_priority" (3), "wait_seconds" (300), "invalid_action_penalty" (1.0),
+    "max_steps" (200), "start_days" ("weekdays" or "all").
+
+    `info` holds "sim_time", "duration" (seconds of the step, 0 at reset), "action_mask",
+    "tasks" (the day's tasks as dicts) and "open_tasks" (bool per task: not yet closed).
+
+    ## Version History
+    - v0: initial version.
+    """
+
+    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
+        super().__init__(config, render_mode)
+        self.settings = DaySettings.from_config(self.config)
+        self.layout = TopoNavLayout.of(self.world, self.forecast, self.clock)
+        self.planner = forecast_planner(self.world, self.forecast)
+        self.day_starts = self._day_starts()
+        k, n_nodes = self.settings.n_tasks, len(self.world.nodes)
+        self.action_space = spaces.Discrete(k + 1)
+        unit = spaces.Box(0.0, 1.0, (k,), np.float32)
+        self.observation_space = spaces.Dict(
+            {
+                "node": spaces.Discrete(n_nodes),
+                "time": spaces.Box(-1.0, 1.0, (TIME_FEATURES,), np.float32),
+                "day_elapsed": spaces.Box(0.0, 1.0, (1,), np.float32),
+                **{f"task_{name}": unit for name in TASK_OBSERVATIONS},
+                "action_mask": spaces.MultiBinary(k + 1),
+            }
+        )
+        self.truth = EdgeTruth(self.world, self.clock, 1, self.settings.wait_seconds)
+        self.tasks = DayTasks(np.zeros(k, np.int64), *np.zeros((4, k)))  # set by reset()
+        self._open = np.zeros(k, dtype=bool)
+        self._finish = np.full(k, np.inf)
+        self._travel = np.zeros(k)
+        self._time = self._start = self._day_end = 0.0
+        self._node = self._steps = 0
+        self._done = True
+        self._missed = 0.0
+        self._mask = np.zeros(k + 1, dtype=np.int8)
+
+    @classmethod
+    def default_config(cls) -> dict:
+        return {
+            **super().default_config(),
+            "n_tasks": 6,
+            "start_hour": 8.0,
+            "day_hours": 10.0,
+            "window_hours": (0.25, 1.0),
+            "task_minutes": (5.0, 20.0),
+            "max_priority": 3,
+            "wait_seconds": 300.0,
+            "invalid_action_penalty": 1.0,
+            "max_steps": 200,
+            "start_days": WEEKDAYS,
+        }
+
+    def _day_starts(self) -> np.ndarray:
+        clock, settings = self.clock, self.settings
+        midnights = np.arange(math.floor(clock.start / DAY) * DAY, clock.end, DAY)
+        starts = midnights + settings.start_hour * HOUR
+        fits = (starts >= clock.start) & (starts + settings.day_seconds <= clock.end)
+        if settings.start_days == WEEKDAYS:
+            fits &= seconds_of_week(starts) < 5 * DAY
+        if not fits.any():
+            raise ValueError(
+                f"no working day of {settings.day_seconds / HOUR} h from {settings.start_hour} h "
+                f"on {settings.start_days!r} fits in the act part of world {self.world.name!r}"
+            )
+        return starts[fits]
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = reset_options(options, DAY_OPTIONS, type(self).__name__)
+        if seed is not None:
+            self.truth.forget(0)
+        u_day, u_node = self.np_random.random(2)
+        if "start_time" in options:
+            start = time_option(options["start_time"], self.clock)
+        else:
+            start = float(self.day_starts[int(u_day * self.day_starts.size)])
+        if "start_node" in options:
+            self._node = node_option(self.world, options["start_node"], "start_node")
+        else:
+            nodes = self.layout.start_nodes
+            self._node = int(nodes[int(u_node * nodes.size)])
+        n_nodes, k = len(self.world.nodes), self.settings.n_tasks
+        drawn = DayTasks.drawn(self.settings, n_nodes, start, self.np_random)
+        self.tasks = (
+            DayTasks.given(self.world, options["tasks"], k) if "tasks" in options else drawn
+        )
+        self._start = self._time = start
+        self._day_end = min(start + self.settings.day_seconds, self.clock.end)
+        self._open[:] = True
+        self._steps, self._done, self._missed = 0, False, 0.0
+        observation = self._observation()
+        return observation, self._info(0.0)
+
+    def step(self, action):
+        if self._done:
+            raise EpisodeOver("step() outside an episode: call reset() first")
+        a = checked_action(action, self.settings.n_tasks + 1)
+        t0, settings, tasks = self._time, self.settings, self.tasks
+        reward = 0.0
+        if a == settings.n_tasks or not self._mask[a]:
+            self._time = min(t0 + settings.wait_seconds, self._day_end)
+            if a != settings.n_tasks:
+                reward -= settings.invalid_action_penalty
+        else:
+            self._open[a] = False
+            reached = self._travel_to(int(tasks.node[a]))
+            begin = max(self._time, float(tasks.opens[a]))
+            if reached and begin + tasks.duration[a] <= min(tasks.closes[a], self._day_end):
+                self._time = begin + float(tasks.duration[a])
+                reward += float(tasks.priority[a])
+            else:
+                self._missed += float(tasks.priority[a])
+        duration = self._time - t0
+        reward -= duration / settings.day_seconds
+        self._steps += 1
+        observation = self._observation()
+        terminated = not self._mask[: settings.n_tasks].any() or self._time >= self._day_end
+        truncated = not terminated and self._steps >= settings.max_steps
+        info = self._info(duration)
+        if terminated or truncated:
+            self._done = True
+            self._missed += float(tasks.priority[self._open].sum())
+            info["missed_priority"] = self._missed
+            info["day_fraction"] = (self._time - self._start) / settings.day_seconds
+            info["is_success"] = self._missed == 0
+        return observation, reward, terminated, truncated, info
+
+    def _travel_to(self, target: int) -> bool:
+        """Drive to `target` on the truth by the forecast planner's routes; True if reached
+        before the day's end."""
+        clock, truth = self.clock, self.truth
+        for _ in range(MAX_TRIP_ATTEMPTS):
+            if self._node == target:
+                return True
+            t = self._time
+            if not t < self._day_end:
+                return False
+            leg = self.planner.plan(self._node, target, t).first_leg()
+            if leg.depart > t:
+                self._time = min(leg.depart, self._day_end)
+                continue
+            cell = min(clock.cell(t), clock.count - 1)
+            chunk = cell // CHUNK_CELLS
+            if not truth.filled[0, chunk]:
+                truth.fill(0, chunk, self.np_random)
+            self._time = t + float(truth.duration[0, cell, leg.edge])
+            if truth.success[0, cell, leg.edge]:
+                self._node = leg.target
+        return self._node == target
+
+    def _observation(self) -> dict:
+        settings, tasks, t = self.settings, self.tasks, self._time
+        day = settings.day_seconds
+        arrival = self.planner.arrival_times(self._node, t)[tasks.node]
+        self._finish = np.maximum(arrival, tasks.opens) + tasks.duration
+        feasible = self._open & (self._finish <= np.minimum(tasks.closes, self._day_end))
+        self._mask = np.append(feasible, True).astype(np.int8)
+        shown = self._open.astype(np.float64)
+        travel = np.where(np.isfinite(arrival), arrival - t, day)
+        slack = np.where(feasible, tasks.closes - self._finish, 0.0)
+        values = {
+            "opens": np.clip((tasks.opens - t) / day, 0.0, 1.0),
+            "closes": np.clip((tasks.closes - t) / day, 0.0, 1.0),
+            "duration": np.minimum(tasks.duration / day, 1.0),
+            "priority": np.minimum(tasks.priority / settings.max_priority, 1.0),
+            "travel": np.clip(travel / day, 0.0, 1.0),
+            "slack": np.clip(slack / day, 0.0, 1.0),
+        }
+        cell = min(self.clock.cell(t), self.clock.count - 1)
+        return {
+            "node": self._node,
+            "time": self.clock.features[cell].copy(),
+            "day_elapsed": np.array([min((t - self._start) / day, 1.0)], dtype=np.float32),
+            **{
+                f"task_{name}": (shown * values[name]).astype(np.float32)
+                for name in TASK_OBSERVATIONS
+            },
+            "action_mask": self._mask.copy(),
+        }
+
+    def _info(self, duration: float) -> dict:
+        return {
+            "sim_time": self._time,
+            "duration": duration,
+            "action_mask": self._mask.copy(),
+            "tasks": self.tasks.as_dicts(),
+            "open_tasks": self._open.copy(),
+        }
+
+    def _render_scene(self) -> dict:
+        open_nodes = self.tasks.node[self._open]
+        values = np.zeros(len(self.world.nodes))
+        np.add.at(values, open_nodes, self.tasks.priority[self._open])
+        t = min(self._time, np.nextafter(self.clock.end, -np.inf))
+        next_goal = int(open_nodes[0]) if open_nodes.size else None
+        return {
+            "node_values": values,
+            "robot": self._node,
+            "goal": next_goal,
+            "title": f"{self.world.name}  {utc_label(t)}\n{int(self._open.sum())} tasks open",
+        }

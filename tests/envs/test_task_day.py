@@ -1,0 +1,161 @@
+"""TaskDay on the hand-made tiny map (deterministic travel, so every reward is known), the
+checkers, bad input, and its planner baseline against the random policy."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+from tiny_maps import SPLIT, tiny_map_world
+
+import chronoenv
+from chronoenv.envs.task_day import TaskDayEnv
+from planners.rl import RandomAgent, evaluate_agent, summarize
+from planners.rl.baselines import DayAgent, planner_agent
+
+WORLD = tiny_map_world()
+T0 = SPLIT + 7200.0  # every edge is open from here on
+DAY_SECONDS = 7200.0
+TASKS = [
+    {"node": "C", "opens": T0 + 600, "closes": T0 + 1800, "duration": 300.0, "priority": 2},
+    {"node": "B", "opens": T0, "closes": T0 + 100, "duration": 60.0, "priority": 1},
+    {"node": "A", "opens": T0 + 3600, "closes": T0 + 3700, "duration": 50.0, "priority": 3},
+]
+SMALL_OFFICE = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
+
+
+def day_env(**config) -> TaskDayEnv:
+    return TaskDayEnv(
+        {"world": WORLD, "predictor": "oracle", "n_tasks": 3, "day_hours": 2.0, **config}
+    )
+
+
+def start(env):
+    return env.reset(seed=0, options={"start_time": T0, "start_node": "A", "tasks": TASKS})
+
+
+def test_a_day_by_hand_rewards_priorities_in_their_windows_and_time_used():
+    env = day_env()
+    obs, info = start(env)
+    np.testing.assert_array_equal(info["action_mask"], [1, 1, 1, 1])
+    np.testing.assert_allclose(obs["task_travel"], np.array([70.0, 30.0, 0.0]) / DAY_SECONDS)
+    np.testing.assert_allclose(obs["task_priority"], [2 / 3, 1 / 3, 1.0])
+    # Task 1 at B: 30 s there, done at once, 60 s.
+    obs, reward, terminated, _, info = env.step(1)
+    assert info["sim_time"] == T0 + 90.0 and obs["node"] == WORLD.node_index["B"]
+    assert reward == pytest.approx(1 - 90.0 / DAY_SECONDS)
+    assert not terminated and list(info["open_tasks"]) == [True, False, True]
+    np.testing.assert_array_equal(info["action_mask"], [1, 0, 1, 1])
+    # Task 0 at C: 40 s there, wait for the window (T0 + 600), 300 s. From C no edge leads
+    # anywhere: task 2 (at A) can no longer be reached, so the day is over.
+    obs, reward, terminated, truncated, info = env.step(0)
+    assert info["sim_time"] == T0 + 900.0
+    assert reward == pytest.approx(2 - 810.0 / DAY_SECONDS)
+    assert terminated and not truncated
+    assert info["missed_priority"] == 3.0 and info["is_success"] is False
+    assert info["day_fraction"] == pytest.approx(900.0 / DAY_SECONDS)
+    with pytest.raises(ResetNeeded):
+        env.step(3)
+
+
+def test_a_task_that_cannot_finish_in_its_window_is_masked():
+    env = day_env()
+    late = [dict(TASKS[0]), dict(TASKS[1], opens=T0, closes=T0 + 80.0), dict(TASKS[2])]
+    obs, info = env.reset(seed=0, options={"start_time": T0, "start_node": "A", "tasks": late})
+    np.testing.assert_array_equal(info["action_mask"], [1, 0, 1, 1])  # 30 + 60 s > 80 s
+    assert obs["task_slack"][1] == 0.0
+
+
+def test_waiting_and_masked_actions():
+    env = day_env(wait_seconds=600.0, invalid_action_penalty=2.0)
+    start(env)
+    _, reward, _, _, info = env.step(3)  # wait: task 1's window (closes T0 + 100) is gone
+    assert info["sim_time"] == T0 + 600.0
+    assert reward == pytest.approx(-600.0 / DAY_SECONDS)
+    assert not info["action_mask"][1]
+    _, reward, _, _, info = env.step(1)  # masked: waits and pays the penalty
+    assert info["sim_time"] == T0 + 1200.0
+    assert reward == pytest.approx(-2.0 - 600.0 / DAY_SECONDS)
+
+
+def test_doing_every_task_is_a_success():
+    env = day_env()
+    tasks = [TASKS[1], dict(TASKS[2], opens=T0 + 200, closes=T0 + 400), dict(TASKS[0])]
+    env.reset(seed=0, options={"start_time": T0, "start_node": "A", "tasks": tasks})
+    total, info = 0.0, {}
+    for action in (0, 1, 2):  # B (done at +90), back to A (+120, wait to +200, +250), C
+        _, reward, terminated, _, info = env.step(action)
+        total += reward
+    assert terminated and info["is_success"] and info["missed_priority"] == 0
+    assert total == pytest.approx(6 - info["day_fraction"])
+
+
+def test_the_checkers_pass_and_render_draws():
+    env = gym.make("chronoenv/TaskDay-v0", config=SMALL_OFFICE, render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=False)
+    sb3_check_env(env.unwrapped)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.ndim == 3 and frame.dtype == np.uint8
+
+
+def test_drawn_days_start_at_the_start_hour_on_weekdays():
+    env = TaskDayEnv(SMALL_OFFICE)
+    for seed in range(10):
+        obs, info = env.reset(seed=seed)
+        week = (info["sim_time"] - chronoenv.timegrid.MONDAY_ORIGIN) % (7 * 86400)
+        assert week // 86400 < 5 and (week % 86400) == 8 * 3600
+        assert len(info["tasks"]) == 6 and env.observation_space.contains(obs)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"tasks": TASKS[:2]}, "list of 3 task dicts"),
+        ({"tasks": [*TASKS[:2], {"node": "A"}]}, "must be a dict with keys"),
+        ({"tasks": [*TASKS[:2], dict(TASKS[2], node="Z")]}, "unknown node"),
+        ({"tasks": [*TASKS[:2], dict(TASKS[2], priority=0)]}, "priority"),
+        ({"tasks": [*TASKS[:2], dict(TASKS[2], opens=float("nan"))]}, "finite"),
+        ({"when": 1}, "unknown reset option"),
+    ],
+)
+def test_bad_options_raise(options, message):
+    with pytest.raises(ValueError, match=message):
+        day_env().reset(seed=0, options=options)
+
+
+@pytest.mark.parametrize(
+    ("config", "message"),
+    [
+        ({"n_tasks": 0}, "n_tasks"),
+        ({"day_hours": 20.0}, "midnight"),
+        ({"window_hours": (1.0, 0.5)}, "window_hours"),
+        ({"window_hours": (1.0, 3.0)}, "within the day"),
+        ({"start_days": "sundays"}, "start_days"),
+    ],
+)
+def test_bad_config_raises(config, message):
+    with pytest.raises(ValueError, match=message):
+        day_env(**config)
+
+
+@pytest.mark.parametrize("action", [1.5, "0", None])
+def test_actions_outside_the_space_raise(action):
+    env = day_env()
+    start(env)
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+
+
+def test_the_day_scheduler_beats_the_random_policy():
+    env = gym.make("chronoenv/TaskDay-v0", config=SMALL_OFFICE)
+    agent = planner_agent("chronoenv/TaskDay-v0", env)
+    assert isinstance(agent, DayAgent)
+    seeds = range(10)
+    planned = summarize(evaluate_agent(agent, "chronoenv/TaskDay-v0", SMALL_OFFICE, seeds))
+    random = summarize(evaluate_agent(RandomAgent(0), "chronoenv/TaskDay-v0", SMALL_OFFICE, seeds))
+    assert planned["cost"] < random["cost"] - 1.0
+    assert planned["success"] >= random["success"]
