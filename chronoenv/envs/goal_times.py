@@ -24,9 +24,10 @@ from chronoenv.forecast import Forecast
 from chronoenv.world import World
 from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals
 
-# Seconds of planned delay at which "action_delay" saturates: ten minutes behind the best
-# action is as bad as it gets for telling actions apart.
-DELAY_SCALE = 600.0
+# "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
+# DELAY_HALF seconds behind it, towards 1 beyond. A 10 s wait and a 20 min detour both stay
+# distinguishable from the best action and from each other.
+DELAY_HALF = 30.0
 
 
 def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
@@ -112,16 +113,18 @@ def goal_observations(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The float32 observations of N robots' time-to-goal tables, each in [0, 1].
 
-    ("goal_time" (N, 1): the node's seconds / `horizon`; "action_goal_time" (N, A): each
-    action's seconds / `horizon`; "action_delay" (N, A): each action's seconds beyond the
-    node's, / DELAY_SCALE), clipped to 1, and 1 for masked actions and an unreachable goal.
+    ("goal_time" (N, 1): the node's seconds / `horizon`, clipped to 1; "action_goal_time"
+    (N, A): each action's seconds / `horizon`, clipped to 1; "action_delay" (N, A): each
+    action's seconds e beyond the node's as e / (e + DELAY_HALF)), each 1 for masked
+    actions and an unreachable goal.
     """
     valid = mask.astype(bool) & np.isfinite(action_seconds)
     excess = np.full(action_seconds.shape, np.inf)
     np.subtract(action_seconds, node_seconds[:, None], out=excess, where=valid)
     goal_time = np.minimum(node_seconds / horizon, 1.0)[:, None]
     action_goal_time = np.where(valid, np.minimum(action_seconds / horizon, 1.0), 1.0)
-    action_delay = np.clip(excess / DELAY_SCALE, 0.0, 1.0)
+    excess = np.where(valid, np.maximum(excess, 0.0), 0.0)  # rounding can leave -1e-12
+    action_delay = np.where(valid, excess / (excess + DELAY_HALF), 1.0)
     return (
         goal_time.astype(np.float32),
         action_goal_time.astype(np.float32),

@@ -296,7 +296,7 @@ class TaskDayEnv(ChronoEnv):
         self._open[:] = True
         self._steps, self._done, self._missed = 0, False, 0.0
         observation = self._observation()
-        return observation, self._info(0.0)
+        return observation, self._step_info(0.0)
 
     def step(self, action):
         if self._done:
@@ -323,7 +323,7 @@ class TaskDayEnv(ChronoEnv):
         observation = self._observation()
         terminated = not self._mask[: settings.n_tasks].any() or self._time >= self._day_end
         truncated = not terminated and self._steps >= settings.max_steps
-        info = self._info(duration)
+        info = self._step_info(duration)
         if terminated or truncated:
             self._done = True
             self._missed += float(tasks.priority[self._open].sum())
@@ -343,6 +343,7 @@ class TaskDayEnv(ChronoEnv):
             if not t < self._day_end:
                 return False
             leg = self.planner.plan(self._node, target, t).first_leg()
+            assert leg is not None  # the robot is not at the target yet
             if leg.depart > t:
                 self._time = min(leg.depart, self._day_end)
                 continue
@@ -385,7 +386,7 @@ class TaskDayEnv(ChronoEnv):
             "action_mask": self._mask.copy(),
         }
 
-    def _info(self, duration: float) -> dict:
+    def _step_info(self, duration: float) -> dict:
         return {
             "sim_time": self._time,
             "duration": duration,

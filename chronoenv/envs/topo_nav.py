@@ -382,9 +382,9 @@ class TopoNavEnv(ChronoEnv):
       action: leave now by the slot's edge (arriving after its planned cost) then the
       planner's earliest arrival from its end; for the wait action, the planner's arrival
       after waiting `wait_seconds`; divided by `time_budget`, 1 for invalid actions;
-    - "action_delay": `Box(0, 1, (max_out_degree + 1,))`, each action's planned seconds
-      beyond the node's ("action_goal_time" - "goal_time", >= 0: 0 for what the planner
-      does now) divided by 600 s, clipped to 1 (1 for invalid actions);
+    - "action_delay": `Box(0, 1, (max_out_degree + 1,))`, each action's planned seconds e
+      beyond the node's ("action_goal_time" - "goal_time" in seconds, >= 0: 0 for what
+      the planner does now) as e / (e + 30 s), so 1/2 at 30 s (1 for invalid actions);
     - "action_mask": `MultiBinary(max_out_degree + 1)`, 1 for valid actions.
     Every call returns fresh arrays (copies of precomputed tables), as Gymnasium requires.
     `env.unwrapped.layout` (`TopoNavLayout`) holds the slot -> edge table (`slot_edge`) and

@@ -11,6 +11,11 @@ from gymnasium import spaces
 PPO, DQN, MASKABLE_PPO = "ppo", "dqn", "maskable_ppo"
 ALGORITHMS = (PPO, DQN, MASKABLE_PPO)
 POLICY = "MultiInputPolicy"  # the chronoenv observations are flat Dicts
+# `chronoenv train`'s settings of the PPOs (per env: n_steps x n_envs steps per update):
+# short rollouts and large minibatches, so that the updates of small networks do not
+# dominate the training time, and a little entropy against an early collapse of the policy.
+_PPO_SETTINGS = {"n_steps": 256, "batch_size": 256, "n_epochs": 5, "ent_coef": 0.01}
+DEFAULT_ALGO_KWARGS: dict[str, dict] = {PPO: _PPO_SETTINGS, MASKABLE_PPO: _PPO_SETTINGS}
 
 
 def check_algorithm(algo) -> str:

@@ -16,6 +16,7 @@ unless the predictor is "oracle".
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -68,7 +69,7 @@ class DayAgent:
 
 def planner_agent(env_id: str, env: gym.Env):
     """The planner baseline of `env_id` for `env` (made with the agent's config)."""
-    task = env.unwrapped
+    task: Any = env.unwrapped
     if env_id == TOPO_NAV:
         return NavigationAgent(TimeDependentPlanner(task.world, task.forecast))
     if env_id == TASK_DAY:

@@ -1,9 +1,10 @@
-"""The `chronoenv train` command: train an agent, save it with its record, then evaluate it
-and the random policy on the same seeded episodes and print both.
+"""The `chronoenv train` command: train an agent, save it with its record, then evaluate it,
+the random policy and the env's planner (`planners.rl.baselines`) on the same seeded
+episodes, and write what a user reads: `evaluation.json` and `learning_curve.png`.
 
-`chronoenv train ENV_ID --algo ppo --timesteps N --predictor fremen [--seed S] [--out DIR]
-[--n-envs N] [--tensorboard DIR]`. `add_train_arguments` / `run_train` are wired into
-`chronoenv.cli`.
+`chronoenv train ENV_ID --algo maskable_ppo --timesteps N --predictor fremen [--seed S]
+[--out DIR] [--n-envs N] [--episodes E] [--tensorboard DIR]`. `add_train_arguments` /
+`run_train` are wired into `chronoenv.cli`.
 """
 
 from __future__ import annotations
@@ -18,8 +19,16 @@ import gymnasium as gym
 
 from chronoenv.envs import ENV_IDS
 from planners.rl.agent import RandomAgent, RLAgent
-from planners.rl.algorithms import ALGORITHMS, PPO, check_algorithm
-from planners.rl.evaluate import TASK_COSTS, evaluate_agent, summarize
+from planners.rl.algorithms import (
+    ALGORITHMS,
+    DEFAULT_ALGO_KWARGS,
+    MASKABLE_PPO,
+    PPO,
+    check_algorithm,
+)
+from planners.rl.baselines import planner_agent
+from planners.rl.evaluate import TASK_COSTS, evaluate_agent
+from planners.rl.report import plot_learning_curve, policy_summary, write_json
 from planners.rl.train import (
     DEFAULT_TORCH_THREADS,
     limited_torch_threads,
@@ -29,6 +38,10 @@ from planners.rl.train import (
 
 AGENT_NAME = "agent"  # <out>/agent.zip, <out>/agent.json
 EVALUATION_NAME = "evaluation.json"
+CURVE_NAME = "learning_curve.png"
+CURVE_POINTS = 10  # evaluations along the training
+CURVE_EPISODES = 20  # the first evaluation episodes, used for the curve
+DEFAULT_N_ENVS = 8
 # Evaluation episodes are seeded apart from training's (seed + i), and alike for every
 # training seed, so agents trained with different seeds meet the same episodes.
 FIRST_EVALUATION_SEED = 1_000_000
@@ -37,7 +50,9 @@ FIRST_EVALUATION_SEED = 1_000_000
 def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of `chronoenv train` to `parser` (run them with `run_train`)."""
     parser.add_argument("env_id", metavar="ENV_ID", help=f"one of {', '.join(ENV_IDS)}")
-    parser.add_argument("--algo", default=PPO, help=f"{', '.join(ALGORITHMS)} (default {PPO})")
+    parser.add_argument(
+        "--algo", default=MASKABLE_PPO, help=f"{', '.join(ALGORITHMS)} (default {MASKABLE_PPO})"
+    )
     parser.add_argument("--timesteps", type=int, default=10_000, help="env steps (default 10000)")
     parser.add_argument(
         "--predictor",
@@ -53,16 +68,23 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--algo-kwargs",
         default=None,
-        help="JSON object of further algorithm arguments, e.g. '{\"n_steps\": 512}'",
+        help="JSON object of algorithm arguments over the defaults "
+        f"({json.dumps(DEFAULT_ALGO_KWARGS[PPO])} for the PPOs), e.g. '{{\"n_steps\": 512}}'",
     )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--n-envs", type=int, default=1, help="envs stepped together")
+    parser.add_argument(
+        "--n-envs",
+        type=int,
+        default=DEFAULT_N_ENVS,
+        help=f"envs stepped together (default {DEFAULT_N_ENVS}; one process where the env has a "
+        "native vector env, else one process each)",
+    )
     parser.add_argument(
         "--out", type=Path, default=Path("results") / "train", help="output directory"
     )
     parser.add_argument("--tensorboard", type=Path, default=None, help="TensorBoard log dir")
     parser.add_argument(
-        "--episodes", type=int, default=20, help="evaluation episodes per policy (default 20)"
+        "--episodes", type=int, default=100, help="evaluation episodes per policy (default 100)"
     )
     parser.add_argument(
         "--torch-threads",
@@ -76,22 +98,36 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
 def run_train(args: argparse.Namespace) -> int:
     """Run `chronoenv train` from the options of `add_train_arguments`; the exit status.
 
-    Writes `<out>/agent.zip`, `<out>/agent.json` (the training record) and
-    `<out>/evaluation.json` (every evaluation episode of the agent and the random policy)
-    and prints the training speed and both policies' mean return, cost and success. An
-    error prints `chronoenv train: error: ...` on stderr and returns 2.
+    Writes `<out>/agent.zip`, `<out>/agent.json` (the training record),
+    `<out>/evaluation.json` and `<out>/learning_curve.png` (see `evaluation_report`), and
+    prints the training speed and each policy's mean cost with its 95 % interval and
+    success rate. An error prints `chronoenv train: error: ...` on stderr and returns 2.
     """
     try:
         check_algorithm(args.algo)
         env_config = _json_object(args.config, "--config")
         predictor = _predictor(args.predictor)
-        algo_kwargs = _json_object(args.algo_kwargs, "--algo-kwargs")
+        algo_kwargs = {
+            **DEFAULT_ALGO_KWARGS.get(args.algo, {}),
+            **_json_object(args.algo_kwargs, "--algo-kwargs"),
+        }
         config = training_config(args.env_id, env_config, predictor)
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+        if args.timesteps < 1:
+            raise ValueError(f"--timesteps must be at least 1, got {args.timesteps}")
         # Builds (and caches) the world and forecast, so a bad config fails before training
         # and the timing below is the training's.
-        gym.make(args.env_id, config=config).close()
+        env = gym.make(args.env_id, config=config)
+        from planners.rl.curve import EvaluationCurve  # needs stable-baselines3
+
+        seeds = range(FIRST_EVALUATION_SEED, FIRST_EVALUATION_SEED + args.episodes)
+        curve = EvaluationCurve(
+            args.env_id,
+            config,
+            seeds[:CURVE_EPISODES],
+            max(args.timesteps // CURVE_POINTS, 1),
+        )
         started = time.perf_counter()
         model = train_agent(
             args.env_id,
@@ -106,36 +142,79 @@ def run_train(args: argparse.Namespace) -> int:
             save_path=args.out / AGENT_NAME,
             algo_kwargs=algo_kwargs,
             torch_threads=args.torch_threads,
+            callbacks=[curve],
         )
-        seconds = time.perf_counter() - started
-        seeds = range(FIRST_EVALUATION_SEED, FIRST_EVALUATION_SEED + args.episodes)
+        seconds = time.perf_counter() - started - curve.seconds
         with limited_torch_threads(args.torch_threads):
-            episodes = {
-                "agent": evaluate_agent(RLAgent(model), args.env_id, config, seeds),
-                "random": evaluate_agent(RandomAgent(args.seed), args.env_id, config, seeds),
+            policies = {
+                "agent": RLAgent(model),
+                "random": RandomAgent(args.seed),
+                "planner": planner_agent(args.env_id, env),
             }
+            episodes = {
+                name: evaluate_agent(agent, args.env_id, config, seeds)
+                for name, agent in policies.items()
+            }
+        env.close()
     except (ValueError, FileNotFoundError, ImportError) as err:
         print(f"chronoenv train: error: {err}", file=sys.stderr)
         return 2
-    (args.out / EVALUATION_NAME).write_text(json.dumps(episodes, indent=1) + "\n")
     steps = int(model.num_timesteps)
+    training = {
+        "algo": args.algo,
+        "timesteps": steps,
+        "n_envs": args.n_envs,
+        "seconds": seconds,
+        "steps_per_second": steps / seconds,
+    }
+    report = evaluation_report(args.env_id, seeds, episodes, curve.points, training)
+    write_json(args.out / EVALUATION_NAME, report)
+    unit = report["cost_unit"]
+    plot_learning_curve(
+        args.out / CURVE_NAME,
+        [(step, cost) for step, cost, _ in curve.points],
+        {name: report[name]["mean_cost"] for name in ("planner", "random")},
+        unit,
+        f"{args.algo} on {args.env_id} ({json.dumps(predictor)} forecast)",
+    )
     print(
         f"{args.env_id}: {args.algo}, predictor {json.dumps(predictor)}, "
-        f"{steps} steps in {seconds:.1f} s ({steps / seconds:.0f} steps/s)"
+        f"{steps} steps in {seconds:.1f} s ({steps / seconds:.0f} steps/s, evaluations excluded)"
     )
-    print(f"saved {args.out / AGENT_NAME}.zip, .json and {EVALUATION_NAME}")
-    print(
-        f"{args.episodes} episodes (seeds {seeds.start}..{seeds.stop - 1}); "
-        f"cost: {TASK_COSTS[args.env_id].unit}"
-    )
-    print(f"{'policy':<8}{'return':>10}{'cost':>10}{'success':>9}{'length':>8}{'invalid':>9}")
-    for name, runs in episodes.items():
-        s = summarize(runs)
+    print(f"saved {args.out / AGENT_NAME}.zip, .json, {EVALUATION_NAME} and {CURVE_NAME}")
+    print(f"{args.episodes} episodes (seeds {seeds.start}..{seeds.stop - 1}); cost: {unit}")
+    print(f"{'policy':<8}{'cost':>12}{'95% interval':>26}{'success':>9}")
+    for name in policies:
+        row = report[name]
+        interval = row["ci95"] or [row["mean_cost"]] * 2
         print(
-            f"{name:<8}{s['return']:>10.2f}{s['cost']:>10.1f}{s['success']:>9.0%}"
-            f"{s['length']:>8.1f}{s['invalid_actions']:>9.1f}"
+            f"{name:<8}{row['mean_cost']:>12.2f}{f'[{interval[0]:.2f}, {interval[1]:.2f}]':>26}"
+            f"{row['success_rate']:>9.0%}"
         )
     return 0
+
+
+def evaluation_report(
+    env_id: str, seeds: range, episodes: dict, curve: list, training: dict
+) -> dict:
+    """The content of `evaluation.json`: "env_id", "cost_unit" (the task's), "seeds"
+    ([first, last]), "training" (algo, timesteps, n_envs, seconds, steps_per_second),
+    one `policy_summary` per policy ("agent", "random", "planner", on the same episodes)
+    each with its episodes' "costs", and "learning_curve" (timesteps, mean_cost,
+    success_rate on the first CURVE_EPISODES episodes)."""
+    report: dict = {
+        "env_id": env_id,
+        "cost_unit": TASK_COSTS[env_id].unit,
+        "seeds": [seeds.start, seeds.stop - 1],
+        "training": training,
+    }
+    for name, runs in episodes.items():
+        report[name] = {**policy_summary(runs), "costs": [float(e["cost"]) for e in runs]}
+    report["learning_curve"] = [
+        {"timesteps": step, "mean_cost": cost, "success_rate": success}
+        for step, cost, success in curve
+    ]
+    return report
 
 
 def _predictor(text: str):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import inspect
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -69,6 +69,7 @@ def train_agent(
     save_path: str | os.PathLike | None = None,
     algo_kwargs: Mapping[str, Any] | None = None,
     torch_threads: int | None = DEFAULT_TORCH_THREADS,
+    callbacks: Sequence = (),
 ):
     """Train an agent of `algo` ("ppo", "dqn" or "maskable_ppo") with `MultiInputPolicy` on
     `env_id` for `timesteps` env steps; the trained SB3 model.
@@ -97,6 +98,8 @@ def train_agent(
         Further arguments of the algorithm's constructor (e.g. {"n_steps": 512}).
     torch_threads : int or None
         torch threads while training (restored after); None leaves torch's setting.
+    callbacks : sequence of SB3 callbacks
+        Called during `learn` (after the progress bar), e.g. `EvaluationCurve`.
 
     Raises
     ------
@@ -126,8 +129,8 @@ def train_agent(
             tensorboard_log=None if log_dir is None else os.fspath(log_dir),
             **kwargs,
         )
-        callback = TqdmProgress(f"{algo} on {env_id}") if progress else None
-        model.learn(timesteps, callback=callback, tb_log_name=algo)
+        bar = [TqdmProgress(f"{algo} on {env_id}")] if progress else []
+        model.learn(timesteps, callback=[*bar, *callbacks], tb_log_name=algo)
     if save_path is not None:
         record = TrainingRecord(
             env_id=env_id,

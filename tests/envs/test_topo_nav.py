@@ -352,7 +352,7 @@ def test_time_to_goal_features_are_the_planned_arrival_times_by_hand():
     )
     assert obs["goal_time"][0] == pytest.approx(1870.0 / budget)
     np.testing.assert_allclose(obs["action_goal_time"], [3040.0 / budget, 1.0, 1870.0 / budget])
-    np.testing.assert_allclose(obs["action_delay"], [1.0, 1.0, 0.0])  # 1170 s saturates
+    np.testing.assert_allclose(obs["action_delay"], [1170 / 1200, 1.0, 0.0])  # e / (e + 30 s)
     # After the opening, at B: back to A then the whole way (30 + 30 + 40 s), straight to C
     # (40 s), or wait 10 s first (50 s).
     obs, _ = env.reset(options={"start_time": SPLIT + 7200.0, "start_node": "B", "goal": "C"})
@@ -360,7 +360,7 @@ def test_time_to_goal_features_are_the_planned_arrival_times_by_hand():
     np.testing.assert_allclose(
         obs["action_goal_time"], np.array([100.0, 40.0, 50.0]) / budget, rtol=1e-6
     )
-    np.testing.assert_allclose(obs["action_delay"], np.array([60.0, 0.0, 10.0]) / 600, rtol=1e-6)
+    np.testing.assert_allclose(obs["action_delay"], [60 / 90, 0.0, 10 / 40], rtol=1e-6)
 
 
 def test_time_to_goal_features_equal_the_planner_on_the_agents_forecast():

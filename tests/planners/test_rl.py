@@ -32,7 +32,8 @@ from planners.rl import (
     train_agent,
     training_config,
 )
-from planners.rl.algorithms import check_action_space
+from planners.rl.algorithms import DEFAULT_ALGO_KWARGS, check_action_space
+from planners.rl.report import policy_summary
 from planners.td_dijkstra import TimeDependentPlanner
 
 SMALL_OFFICE = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}}
@@ -451,39 +452,62 @@ def train_command(*argv: str) -> int:
     return run_train(parser.parse_args(list(argv)))
 
 
-def test_train_command_writes_the_agent_its_record_and_the_evaluation(tmp_path, capsys):
+def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(tmp_path, capsys):
     pytest.importorskip("sb3_contrib")
     out = tmp_path / "out"
     status = train_command(
-        SEARCH,
-        "--algo", "maskable_ppo",
+        NAV,
         "--timesteps", "256",
         "--predictor", '{"name": "hist", "bins": 24}',
         "--config", json.dumps(SMALL_OFFICE),
-        "--algo-kwargs", '{"n_steps": 128, "batch_size": 64, "n_epochs": 1}',
+        "--algo-kwargs", '{"n_steps": 16, "batch_size": 64, "n_epochs": 1}',
         "--seed", "1",
+        "--n-envs", "4",
         "--out", str(out),
         "--tensorboard", str(tmp_path / "tb"),
-        "--episodes", "3",
+        "--episodes", "4",
     )  # fmt: skip
     captured = capsys.readouterr()
     assert status == 0, captured.err
     record = read_record(out / "agent")
-    assert record.env_id == SEARCH and record.algo == "maskable_ppo"
-    assert record.timesteps == 256 and record.seed == 1
+    assert record.env_id == NAV and record.algo == "maskable_ppo"  # the default algo
+    assert record.timesteps == 256 and record.seed == 1 and record.n_envs == 4
     assert record.env_config == {**SMALL_OFFICE, "predictor": {"name": "hist", "bins": 24}}
+    assert record.algo_kwargs == {**DEFAULT_ALGO_KWARGS["maskable_ppo"], "n_steps": 16}
     assert load_agent(out / "agent").agent.uses_masks
     evaluation = json.loads((out / "evaluation.json").read_text())
-    assert [e["seed"] for e in evaluation["agent"]] == [e["seed"] for e in evaluation["random"]]
-    assert len(evaluation["agent"]) == 3
+    assert evaluation["cost_unit"] == TASK_COSTS[NAV].unit
+    assert evaluation["seeds"] == [1_000_000, 1_000_003]
+    config = {**SMALL_OFFICE, "predictor": {"name": "hist", "bins": 24}}
+    seeds = range(1_000_000, 1_000_004)
+    rows = {line.split()[0]: line.split() for line in captured.out.splitlines()}
+    for name in ("agent", "random", "planner"):
+        summary = evaluation[name]
+        assert summary["episodes"] == len(summary["costs"]) == 4
+        assert summary["mean_cost"] == pytest.approx(np.mean(summary["costs"]))
+        low, high = summary["ci95"]
+        assert low <= summary["mean_cost"] <= high
+        assert float(rows[name][1]) == pytest.approx(summary["mean_cost"], abs=0.01)
+    # The same episodes: the random policy again gives the same costs.
+    again = evaluate_agent(RandomAgent(1), NAV, config, seeds)
+    assert [e["cost"] for e in again] == evaluation["random"]["costs"]
+    curve = evaluation["learning_curve"]
+    assert [point["timesteps"] for point in curve][-1] == 256 and len(curve) >= 2
+    assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(out.glob("*.tmp"))
+    assert evaluation["training"]["timesteps"] == 256
     assert any((tmp_path / "tb").rglob("events.out.tfevents.*"))
     assert "256/256" in captured.err  # the tqdm bar
-    lines = captured.out.splitlines()
-    assert "256 steps" in lines[0] and "steps/s" in lines[0]
-    rows = {line.split()[0]: line.split() for line in lines if line.startswith(("agent", "random"))}
-    for name in ("agent", "random"):
-        mean_cost = np.mean([e["cost"] for e in evaluation[name]])
-        assert float(rows[name][2]) == pytest.approx(mean_cost, abs=0.05)
+    assert "256 steps" in captured.out.splitlines()[0] and "steps/s" in captured.out
+
+
+def test_policy_summary_by_hand():
+    episodes = [{"cost": c, "success": c < 3, "return": -c, "length": 1} for c in (1.0, 2.0, 3.0)]
+    summary = policy_summary(episodes)
+    half = 4.302652729911275 * 1.0 / np.sqrt(3)  # t(0.975, 2) x sd / sqrt(n)
+    assert summary["mean_cost"] == 2.0 and summary["success_rate"] == pytest.approx(2 / 3)
+    np.testing.assert_allclose(summary["ci95"], [2.0 - half, 2.0 + half])
+    assert policy_summary(episodes[:1])["ci95"] is None
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,93 @@
+"""What `chronoenv train` shows a user: per policy the mean task cost with its 95 % interval
+and the success rate on the same seeded episodes (`evaluation.json`), and the learning
+curve (`learning_curve.png`: evaluation cost against timesteps, the planner and the random
+policy as lines). Both files are written atomically (a temporary file, then os.replace).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+CI_LEVEL = 0.95
+
+
+def policy_summary(episodes: Sequence[Mapping]) -> dict:
+    """ "mean_cost", "ci95" ([low, high], Student-t; None for one episode), "success_rate",
+    "episodes", "mean_return" and "mean_length" of `evaluate_agent` episodes."""
+    if not episodes:
+        raise ValueError("no episodes to summarize")
+    costs = np.array([float(e["cost"]) for e in episodes])
+    mean = float(costs.mean())
+    interval = None
+    if costs.size > 1:
+        sem = float(costs.std(ddof=1)) / math.sqrt(costs.size)
+        if sem > 0:
+            low, high = stats.t.interval(CI_LEVEL, costs.size - 1, loc=mean, scale=sem)
+            interval = [float(low), float(high)]
+        else:
+            interval = [mean, mean]
+    return {
+        "mean_cost": mean,
+        "ci95": interval,
+        "success_rate": float(np.mean([bool(e["success"]) for e in episodes])),
+        "episodes": len(episodes),
+        "mean_return": float(np.mean([float(e["return"]) for e in episodes])),
+        "mean_length": float(np.mean([float(e["length"]) for e in episodes])),
+    }
+
+
+def write_atomically(path: Path, write) -> None:
+    """Call `write(file)` on a binary temporary file beside `path`, then move it there."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as file:
+            write(file)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_json(path: Path, value) -> None:
+    """`value` as indented JSON at `path`, atomically."""
+    text = json.dumps(value, indent=1, sort_keys=False) + "\n"
+    write_atomically(path, lambda file: file.write(text.encode("utf-8")))
+
+
+def plot_learning_curve(
+    path: Path,
+    curve: Sequence[tuple[int, float]],
+    lines: Mapping[str, float],
+    unit: str,
+    title: str,
+) -> None:
+    """A PNG of the agent's evaluation cost (`curve`: (timesteps, mean cost) points)
+    against timesteps, each of `lines` (name -> mean cost) as a horizontal line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(6.4, 4.0), dpi=100)
+    axes = figure.add_subplot()
+    if curve:
+        steps, costs = zip(*curve, strict=True)
+        axes.plot(steps, costs, marker="o", label="agent")
+    for (name, cost), style in zip(lines.items(), ("--", ":", "-."), strict=False):
+        axes.axhline(cost, linestyle=style, color="grey" if name == "random" else "black")
+        axes.annotate(name, (0, cost), xycoords=("axes fraction", "data"), va="bottom")
+    axes.set_xlabel("timesteps")
+    axes.set_ylabel(f"mean evaluation cost ({unit})")
+    axes.set_title(title, fontsize=10)
+    axes.legend(loc="upper right")
+    figure.tight_layout()
+    write_atomically(path, lambda file: figure.savefig(file, format="png"))
