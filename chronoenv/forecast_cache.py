@@ -8,7 +8,7 @@ A file is keyed by a SHA-256 of
 - the predictor (`chronoenv.models.predictor_key`: the class and every parameter);
 - the grid (start, step, count) and `CACHE_VERSION` (bumped when `build_forecast` changes).
 
-Files are `.npz` written atomically (a temporary file then `os.replace`) and read with
+Files are `.npz` written atomically (`chronoenv.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
 does not load or does not fit its key is rebuilt. The cache lives in the directory of the
 environment variable CHRONOENV_CACHE (default: ~/.cache/chronoenv/forecasts); "off"
@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from chronoenv.atomic import atomic_path
 from chronoenv.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.models import make_predictor, predictor_key
 from chronoenv.timegrid import TimeGrid
@@ -100,22 +100,15 @@ def read_forecast(path: Path, grid: TimeGrid) -> Forecast | None:
 
 
 def write_forecast(path: Path, forecast: Forecast) -> None:
-    """Write `forecast` to `path` atomically (a file beside it, then os.replace)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write `forecast` to `path` atomically (`chronoenv.atomic`)."""
     grid = forecast.grid
     arrays = {
         name: getattr(forecast, name) for name in _TABLES if getattr(forecast, name) is not None
     }
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as file:
-            np.savez(
-                file,
-                grid=np.array([grid.start, grid.step, grid.count], dtype=np.float64),
-                model=np.array(forecast.model),
-                **arrays,
-            )
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as temporary:
+        np.savez(
+            temporary,
+            grid=np.array([grid.start, grid.step, grid.count], dtype=np.float64),
+            model=np.array(forecast.model),
+            **arrays,
+        )

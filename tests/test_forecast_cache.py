@@ -29,7 +29,7 @@ def refuse_to_build(*args, **kwargs):
 def test_a_second_build_reads_the_same_tables_from_the_cache(cache, monkeypatch):
     first = forecast_cache.cached_forecast(WORLD, "hist", GRID)
     (file,) = cache.glob("*.npz")
-    assert not list(cache.glob("*.tmp"))  # written atomically: no temporary file is left
+    assert not list(cache.glob(".*"))  # written atomically: no temporary file is left
     monkeypatch.setattr(forecast_cache, "build_forecast", refuse_to_build)
     second = forecast_cache.cached_forecast(WORLD, "hist", GRID)
     reference = build_forecast(WORLD, make_predictor("hist"), GRID)

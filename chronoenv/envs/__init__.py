@@ -11,13 +11,7 @@ Entry points are strings, so importing this package loads no env module, world o
 
 from gymnasium.envs.registration import register, registry
 
-ENV_IDS = (
-    "chronoenv/TopoNav-v0",
-    "chronoenv/InfoTerminal-v0",
-    "chronoenv/PersonSearch-v0",
-    "chronoenv/TaskDay-v0",
-)
-
+# Per env id: its entry point and its vector entry point (None: Gymnasium's vector envs).
 _ENTRY_POINTS = {
     "chronoenv/TopoNav-v0": (
         "chronoenv.envs.topo_nav:TopoNavEnv",
@@ -27,6 +21,7 @@ _ENTRY_POINTS = {
     "chronoenv/PersonSearch-v0": ("chronoenv.envs.person_search:PersonSearchEnv", None),
     "chronoenv/TaskDay-v0": ("chronoenv.envs.task_day:TaskDayEnv", None),
 }
+ENV_IDS = tuple(_ENTRY_POINTS)
 
 for _id, (_entry_point, _vector_entry_point) in _ENTRY_POINTS.items():
     if _id not in registry:

@@ -9,11 +9,9 @@ import numpy as np
 from gymnasium import spaces
 
 from chronoenv.envs.base import (
-    SYNTHETIC,
     TIME_FEATURES,
     ChronoEnv,
     PlaceTables,
-    derived,
     node_option,
     non_negative_number,
     positive_int,
@@ -22,68 +20,12 @@ from chronoenv.envs.base import (
     reset_options,
     time_option,
     utc_label,
+    window_option,
 )
-from chronoenv.processes import GridTable
-from chronoenv.timegrid import DAY, HOUR, seconds_of_week
+from chronoenv.envs.tasks import SEARCH
+from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
-
-MEETINGS_PER_DAY = 2
-
-
-def synthetic_person_world(world: World, seed: int = 0) -> World:
-    """`world` with its people process replaced by one generated person's place per cell.
-
-    The person (drawn from `np.random.default_rng(seed)`) has a home place and a lunch place
-    among the world's nodes. On weekdays they arrive between 07:30 and 09:30 UTC and leave
-    between 16:30 and 18:30, stay at home, go to lunch between 11:45 and 13:00 for 30-60 min,
-    and join up to two meetings (each with probability 0.6, starting 09:30-16:00, 30-90
-    min) at random places; nights and weekends they are out of the map (presence 0
-    everywhere). The map, traversal and doors are `world`'s; people are 0/1 per node on the
-    world's clock. The same (world, seed) gives the same person (cached per process).
-    """
-    if len(world.nodes) < 2:
-        raise ValueError(f"world {world.name!r} needs two nodes for a home and a lunch place")
-
-    def build() -> World:
-        rng = np.random.default_rng(seed)
-        n_nodes = len(world.nodes)
-        home, lunch_place = rng.choice(n_nodes, 2, replace=False)
-        times = world.clock.times
-        week_seconds = seconds_of_week(times)
-        weekday = week_seconds // DAY < 5
-        hour = (week_seconds % DAY) / HOUR
-        day = ((times - times[0]) // DAY).astype(np.int64)
-        n_days = int(day[-1]) + 1
-        arrive, leave = rng.uniform(7.5, 9.5, n_days)[day], rng.uniform(16.5, 18.5, n_days)[day]
-        lunch = rng.uniform(11.75, 13.0, n_days)[day]
-        lunch_end = lunch + rng.uniform(0.5, 1.0, n_days)[day]
-        place = np.full(times.shape, -1)
-        at_work = weekday & (hour >= arrive) & (hour < leave)
-        place[at_work] = home
-        meeting_start = rng.uniform(9.5, 16.0, (MEETINGS_PER_DAY, n_days))[:, day]
-        meeting_end = meeting_start + rng.uniform(0.5, 1.5, (MEETINGS_PER_DAY, n_days))[:, day]
-        meeting_place = rng.integers(0, n_nodes, (MEETINGS_PER_DAY, n_days))[:, day]
-        held = (rng.random((MEETINGS_PER_DAY, n_days)) < 0.6)[:, day]
-        in_meeting = held & at_work & (hour >= meeting_start) & (hour < meeting_end)
-        for meeting in range(MEETINGS_PER_DAY):
-            place[in_meeting[meeting]] = meeting_place[meeting, in_meeting[meeting]]
-        place[at_work & (hour >= lunch) & (hour < lunch_end)] = lunch_place
-        presence = np.zeros((n_nodes, times.shape[0]))
-        present = np.flatnonzero(place >= 0)
-        presence[place[present], present] = 1.0
-        return World(
-            world.graph,
-            world.span,
-            world.split_time,
-            world.traversal,
-            people=GridTable(world.clock, presence),
-            doors=world.doors,
-            name=f"{world.name} + person(seed={seed})",
-            nominal_speed=world.nominal_speed,
-            resolution=world.clock.step,
-        )
-
-    return derived(world, ("synthetic person", seed), build)
+from chronoenv.worlds import SYNTHETIC, with_synthetic_person
 
 
 @dataclass(frozen=True)
@@ -95,6 +37,7 @@ class SearchSettings:
     reward_scale: float
     invalid_action_penalty: float
     max_steps: int
+    start_window: TimeWindow
 
     @classmethod
     def from_config(cls, config: Mapping) -> SearchSettings:
@@ -104,6 +47,7 @@ class SearchSettings:
             reward_scale=positive_number(config, "reward_scale"),
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
             max_steps=positive_int(config, "max_steps"),
+            start_window=window_option(config, "start_hours", "start_days"),
         )
 
 
@@ -116,10 +60,11 @@ class PersonSearchEnv(ChronoEnv):
     and looks for `look_seconds`. The person is found when the truth has them at that
     place at the arrival (`World.people` > 0). The robot sees the configured predictor's
     forecast of presence per place, never the truth (unless the predictor is "oracle").
-    With "world": "synthetic" (the default) the person is `synthetic_person_world` of the
-    built-in office (seed `person_seed`); with a recorded presence world ("aruba",
-    "witham_activity", "brayford") the recorded person; with any world that has a people
-    process, anyone at a place counts.
+    With "world": "synthetic" (the default) the person is
+    `chronoenv.data.synthetic_person.synthetic_person_world` of the built-in office (seed
+    `person_seed`); with a recorded presence world ("aruba", "witham_activity",
+    "brayford") the recorded person; with any world that has a people process, anyone at a
+    place counts.
 
     ## Action Space
     `Discrete(n_nodes)`: the place to visit (the current node: look again). A place no path
@@ -144,8 +89,9 @@ class PersonSearchEnv(ChronoEnv):
     ## Starting State
     `reset(seed, options)` with options "start_time" (unix s inside the act part) and
     "start_node". Unset ones are drawn from `np_random`: the time uniformly among the act
-    part's clock cells at which someone is present somewhere and that leave `time_budget`,
-    the node uniformly.
+    part's clock cells in the start window ("start_hours" on "start_days"; by default
+    weekdays 08:00-18:00 UTC) at which someone is present somewhere and that leave
+    `time_budget`, the node uniformly.
 
     ## Episode End
     Terminated when the person is found. Truncated when `time_budget` seconds have passed,
@@ -154,11 +100,20 @@ class PersonSearchEnv(ChronoEnv):
     ## Arguments
     `gymnasium.make("chronoenv/PersonSearch-v0", config={...})` with the base keys of
     `ChronoEnv` and "time_budget" (3600 s), "look_seconds" (30), "reward_scale" (1/60),
-    "invalid_action_penalty" (1.0), "max_steps" (1000), "person_seed" (0; the synthetic
-    world only).
+    "invalid_action_penalty" (1.0), "max_steps" (1000), "start_hours" ((8, 18): UTC hours
+    [first, last) within which drawn searches start; None: any hour), "start_days"
+    ("weekdays" or "all") and "person_seed" (0; the synthetic world only). The task's
+    entries are `chronoenv.envs.tasks.SEARCH.settings`, the ones `chronoenv compare` runs
+    its "search" task with; the task cost is SEARCH's.
 
     `info` holds "sim_time", "duration", "action_mask", and after a step "found".
+
+    ## Version History
+    - v0: searches start on weekdays 08:00-18:00 UTC ("start_hours", "start_days"; before:
+      any time someone is present), as in the compare task "search".
     """
+
+    task = SEARCH
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
@@ -188,11 +143,9 @@ class PersonSearchEnv(ChronoEnv):
     def default_config(cls) -> dict:
         return {
             **super().default_config(),
-            "time_budget": 3600.0,
-            "look_seconds": 30.0,
+            **SEARCH.settings,
             "reward_scale": 1 / 60,
             "invalid_action_penalty": 1.0,
-            "max_steps": 1000,
             "person_seed": 0,
         }
 
@@ -201,19 +154,22 @@ class PersonSearchEnv(ChronoEnv):
             seed = self.config["person_seed"]
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
                 raise ValueError(f"config['person_seed'] must be an integer, got {seed!r}")
-            return synthetic_person_world(world, int(seed))
+            return with_synthetic_person(world, int(seed))
         return world
 
     def _start_times(self) -> np.ndarray:
-        """Clock-cell times at which someone is present and `time_budget` still fits."""
+        """Clock-cell times in the start window at which someone is present and
+        `time_budget` still fits."""
         clock = self.clock
         people = self.world.people(np.arange(len(self.world.nodes))[:, None], clock.times)
         fits = clock.times + self.settings.time_budget <= clock.end
-        candidates = clock.times[(people.sum(axis=0) > 0) & fits]
+        inside = self.settings.start_window.contains(clock.times)
+        candidates = clock.times[(people.sum(axis=0) > 0) & fits & inside]
         if candidates.size == 0:
             raise ValueError(
-                f"world {self.world.name!r} has no act-part time with someone present that "
-                f"leaves config['time_budget'] = {self.settings.time_budget} s"
+                f"world {self.world.name!r} has no act-part time with someone present in the "
+                f"start window ({self.settings.start_window}) that leaves "
+                f"config['time_budget'] = {self.settings.time_budget} s"
             )
         return readonly(candidates)
 

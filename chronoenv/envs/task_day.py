@@ -19,17 +19,19 @@ from chronoenv.envs.base import (
     reset_options,
     time_option,
     utc_label,
+    window_option,
 )
 from chronoenv.envs.goal_times import forecast_planner
+from chronoenv.envs.tasks import DAY
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
-    WEEKDAYS,
     EdgeTruth,
     EpisodeOver,
     TopoNavLayout,
     checked_action,
 )
-from chronoenv.timegrid import DAY, HOUR, seconds_of_week
+from chronoenv.timegrid import DAY as DAY_SECONDS
+from chronoenv.timegrid import HOUR, TimeWindow
 from chronoenv.world import World
 
 TASK_FIELDS = ("node", "opens", "closes", "duration", "priority")
@@ -53,22 +55,19 @@ class DaySettings:
     wait_seconds: float
     invalid_action_penalty: float
     max_steps: int
-    start_days: str
+    start_window: TimeWindow
 
     @classmethod
     def from_config(cls, config: Mapping) -> DaySettings:
         start_hour = non_negative_number(config, "start_hour")
         day_seconds = positive_number(config, "day_hours") * HOUR
-        if start_hour * HOUR + day_seconds > DAY:
+        if start_hour * HOUR + day_seconds > DAY_SECONDS:
             raise ValueError(
                 f"config['start_hour'] {start_hour} + config['day_hours'] must end by midnight"
             )
         window = _range(config, "window_hours", HOUR)
         if window[1] > day_seconds:
             raise ValueError("config['window_hours'] must lie within the day (day_hours)")
-        days = config["start_days"]
-        if days not in ("all", WEEKDAYS):
-            raise ValueError(f"config['start_days'] must be 'all' or 'weekdays', got {days!r}")
         return cls(
             n_tasks=positive_int(config, "n_tasks"),
             start_hour=start_hour,
@@ -79,7 +78,7 @@ class DaySettings:
             wait_seconds=positive_number(config, "wait_seconds"),
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
             max_steps=positive_int(config, "max_steps"),
-            start_days=days,
+            start_window=window_option(config, None, "start_days"),
         )
 
 
@@ -212,6 +211,8 @@ class TaskDayEnv(ChronoEnv):
     - v0: initial version.
     """
 
+    task = DAY
+
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
         self.settings = DaySettings.from_config(self.config)
@@ -245,29 +246,24 @@ class TaskDayEnv(ChronoEnv):
     def default_config(cls) -> dict:
         return {
             **super().default_config(),
-            "n_tasks": 6,
-            "start_hour": 8.0,
-            "day_hours": 10.0,
-            "window_hours": (0.25, 1.0),
-            "task_minutes": (5.0, 20.0),
-            "max_priority": 3,
+            **DAY.settings,
             "wait_seconds": 300.0,
             "invalid_action_penalty": 1.0,
             "max_steps": 200,
-            "start_days": WEEKDAYS,
         }
 
     def _day_starts(self) -> np.ndarray:
         clock, settings = self.clock, self.settings
-        midnights = np.arange(math.floor(clock.start / DAY) * DAY, clock.end, DAY)
+        midnights = np.arange(
+            math.floor(clock.start / DAY_SECONDS) * DAY_SECONDS, clock.end, DAY_SECONDS
+        )
         starts = midnights + settings.start_hour * HOUR
         fits = (starts >= clock.start) & (starts + settings.day_seconds <= clock.end)
-        if settings.start_days == WEEKDAYS:
-            fits &= seconds_of_week(starts) < 5 * DAY
+        fits &= settings.start_window.contains(starts)
         if not fits.any():
             raise ValueError(
                 f"no working day of {settings.day_seconds / HOUR} h from {settings.start_hour} h "
-                f"on {settings.start_days!r} fits in the act part of world {self.world.name!r}"
+                f"({settings.start_window}) fits in the act part of world {self.world.name!r}"
             )
         return starts[fits]
 
@@ -331,6 +327,11 @@ class TaskDayEnv(ChronoEnv):
             info["day_fraction"] = (self._time - self._start) / settings.day_seconds
             info["is_success"] = self._missed == 0
         return observation, reward, terminated, truncated, info
+
+    @property
+    def missed_priority(self) -> float:
+        """The priority of the day's tasks missed so far (all not done, once it ended)."""
+        return self._missed
 
     def _travel_to(self, target: int) -> bool:
         """Drive to `target` on the truth by the forecast planner's routes; True if reached

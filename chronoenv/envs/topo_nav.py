@@ -14,7 +14,6 @@ from chronoenv.envs.base import (
     TIME_FEATURES,
     ActClock,
     ChronoEnv,
-    derived,
     node_option,
     non_negative_number,
     positive_int,
@@ -23,18 +22,19 @@ from chronoenv.envs.base import (
     reset_options,
     time_option,
     utc_label,
+    window_option,
 )
 from chronoenv.envs.goal_times import GoalTimes, forecast_planner, goal_observations
+from chronoenv.envs.tasks import NAV
 from chronoenv.forecast import Forecast
-from chronoenv.timegrid import DAY, seconds_of_week
+from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
+from chronoenv.worlds import derived
 
 WAIT = -1  # slot_edge entry of the wait action
 INVALID = -2  # slot_edge entry of a slot beyond the node's out-degree
 CHUNK_CELLS = 1440  # truth cells drawn at once: a day of world-clock minutes
 START_OPTIONS = ("start_time", "start_node", "goal")
-ALL_DAYS, WEEKDAYS = "all", "weekdays"
-START_DAYS = (ALL_DAYS, WEEKDAYS)
 OUTCOMES = ("moved", "failed", "waited", "invalid", "reset")
 MOVED, FAILED, WAITED, INVALID_ACTION, RESET = range(len(OUTCOMES))
 
@@ -216,8 +216,7 @@ class TopoNavSettings:
     invalid_action_penalty: float
     max_steps: int
     render_edges: str
-    start_hours: tuple[float, float] | None
-    start_days: str
+    start_window: TimeWindow
     goal_shaping: float
 
     @classmethod
@@ -234,54 +233,25 @@ class TopoNavSettings:
             invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
             max_steps=positive_int(config, "max_steps"),
             render_edges=render_edges,
-            start_hours=_hours_option(config["start_hours"]),
-            start_days=_days_option(config["start_days"]),
+            start_window=window_option(config, "start_hours", "start_days"),
             goal_shaping=non_negative_number(config, "goal_shaping"),
         )
 
 
-def _hours_option(value) -> tuple[float, float] | None:
-    if value is None:
-        return None
-    try:
-        first, last = (float(h) for h in value)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"config['start_hours'] must be None or (first, last) UTC hours, got {value!r}"
-        ) from None
-    if not 0 <= first < last <= 24:
-        raise ValueError(
-            f"config['start_hours'] must satisfy 0 <= first < last <= 24, got {value!r}"
-        )
-    return first, last
-
-
-def _days_option(value) -> str:
-    if value not in START_DAYS:
-        raise ValueError(f"config['start_days'] must be one of {list(START_DAYS)}, got {value!r}")
-    return value
-
-
 def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None:
-    """The clock's cell times an episode may start at under `start_hours` and `start_days`
-    (None: any time).
+    """The clock's cell times an episode may start at in the start window (None: any time).
 
-    Doors of the synthetic office are closed at night and at weekends: starts drawn over
-    the whole week leave most goals unreachable, so tasks of the working day draw within
-    its hours.
+    Doors of the synthetic office are closed at night: starts drawn over the whole day
+    leave most goals unreachable, so tasks of the working day draw within its hours.
     """
-    if settings.start_hours is None and settings.start_days == ALL_DAYS:
+    window = settings.start_window
+    if window.always:
         return None
-    first, last = (0.0, 24.0) if settings.start_hours is None else settings.start_hours
-    week = seconds_of_week(clock.times)
-    hour = np.mod(week, DAY) / 3600
-    allowed = (hour >= first) & (hour < last) & (clock.times <= clock.end - settings.time_budget)
-    if settings.start_days == WEEKDAYS:
-        allowed &= week < 5 * DAY
+    allowed = window.contains(clock.times) & (clock.times <= clock.end - settings.time_budget)
     if not allowed.any():
         raise ValueError(
-            f"no act-part time within start_hours {settings.start_hours} on start_days "
-            f"{settings.start_days!r} leaves the time budget"
+            f"no act-part time within config['start_hours'] and config['start_days'] "
+            f"({window}) leaves the time budget"
         )
     return clock.times[allowed]
 
@@ -404,10 +374,11 @@ class TopoNavEnv(ChronoEnv):
     ## Starting State
     `reset(seed, options)` with options "start_time" (unix s inside the act part),
     "start_node" and "goal" (names or indices). Unset ones are drawn from `np_random`:
-    the time uniformly among the act part's clock cells within `start_hours` on
-    `start_days` that leave `time_budget` (by default weekdays 8-18 UTC, when the
-    synthetic office's doors are open: at night most goals cannot be reached), the start
-    among nodes that reach another node, the goal among the nodes the start reaches.
+    the time uniformly among the act part's clock cells in the start window
+    ("start_hours" on "start_days"; by default weekdays 08:00-18:00 UTC) that leave
+    `time_budget` (with "start_hours" None and "start_days" "all": uniformly in the act
+    part leaving `time_budget`), the start among nodes that reach another node, the goal
+    among the nodes the start reaches.
 
     ## Episode End
     Terminated when the robot reaches the goal. Truncated when `time_budget` seconds have
@@ -420,17 +391,22 @@ class TopoNavEnv(ChronoEnv):
     the base keys of `ChronoEnv` and "time_budget" (7200 s), "wait_seconds" (10),
     "reward_scale" (1/60), "invalid_action_penalty" (1.0), "max_steps" (2000),
     "render_edges" ("forecast" or "truth": what colours the edges in `render()`),
-    "start_hours" ((8, 18); None, or (first, last) UTC hours within which drawn episodes
-    start), "start_days" ("weekdays" or "all") and "goal_shaping" (1.0; >= 0, the weight
-    of the shaping, 0 for none).
-
-    ## Version History
-    - v0: the goal-aware observations ("goal_time", "action_goal_time",
-      "action_delay"), goal shaping, weekday working-hour starts, "is_success".
+    "start_hours" ((8, 18): the UTC hours [first, last) within which drawn episodes start;
+    None: any hour), "start_days" ("weekdays" or "all") and "goal_shaping" (1.0; >= 0,
+    the weight of the shaping, 0 for none). The task's entries (budget, waits, steps,
+    start window) are `chronoenv.envs.tasks.NAV.settings`, the ones `chronoenv compare`
+    runs its "nav" task with; the task cost is NAV's.
 
     `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
     "action_mask" and "outcome" ("moved", "failed", "waited", "invalid"; "reset").
+
+    ## Version History
+    - v0: the defaults are those of the compare task "nav" (before: a 3600 s budget, 60 s
+      waits, 1000 steps and starts at any hour of any day); the goal-aware observations
+      ("goal_time", "action_goal_time", "action_delay"), goal shaping and "is_success".
     """
+
+    task = NAV
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
@@ -460,14 +436,10 @@ class TopoNavEnv(ChronoEnv):
     def default_config(cls) -> dict:
         return {
             **super().default_config(),
-            "time_budget": 7200.0,
-            "wait_seconds": 10.0,
+            **NAV.settings,
             "reward_scale": 1 / 60,
             "invalid_action_penalty": 1.0,
-            "max_steps": 2000,
             "render_edges": "forecast",
-            "start_hours": (8.0, 18.0),
-            "start_days": WEEKDAYS,
             "goal_shaping": 1.0,
         }
 

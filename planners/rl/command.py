@@ -18,6 +18,7 @@ from pathlib import Path
 import gymnasium as gym
 
 from chronoenv.envs import ENV_IDS
+from chronoenv.envs.tasks import ENV_TASKS
 from planners.rl.agent import RandomAgent, RLAgent
 from planners.rl.algorithms import (
     ALGORITHMS,
@@ -27,7 +28,7 @@ from planners.rl.algorithms import (
     check_algorithm,
 )
 from planners.rl.baselines import planner_agent
-from planners.rl.evaluate import TASK_COSTS, evaluate_agent
+from planners.rl.evaluate import evaluate_agent
 from planners.rl.report import plot_learning_curve, policy_summary, write_json
 from planners.rl.train import (
     DEFAULT_TORCH_THREADS,
@@ -204,7 +205,7 @@ def evaluation_report(
     success_rate on the first CURVE_EPISODES episodes)."""
     report: dict = {
         "env_id": env_id,
-        "cost_unit": TASK_COSTS[env_id].unit,
+        "cost_unit": ENV_TASKS[env_id].cost_unit,
         "seeds": [seeds.start, seeds.stop - 1],
         "training": training,
     }

@@ -1,20 +1,20 @@
 """What `chronoenv train` shows a user: per policy the mean task cost with its 95 % interval
 and the success rate on the same seeded episodes (`evaluation.json`), and the learning
 curve (`learning_curve.png`: evaluation cost against timesteps, the planner and the random
-policy as lines). Both files are written atomically (a temporary file, then os.replace).
+policy as lines). Both files are written atomically (`chronoenv.atomic`).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
+
+from chronoenv.atomic import atomic_path, write_text
 
 CI_LEVEL = 0.95
 
@@ -44,23 +44,9 @@ def policy_summary(episodes: Sequence[Mapping]) -> dict:
     }
 
 
-def write_atomically(path: Path, write) -> None:
-    """Call `write(file)` on a binary temporary file beside `path`, then move it there."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as file:
-            write(file)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def write_json(path: Path, value) -> None:
     """`value` as indented JSON at `path`, atomically."""
-    text = json.dumps(value, indent=1, sort_keys=False) + "\n"
-    write_atomically(path, lambda file: file.write(text.encode("utf-8")))
+    write_text(path, json.dumps(value, indent=1) + "\n")
 
 
 def plot_learning_curve(
@@ -90,4 +76,5 @@ def plot_learning_curve(
     axes.set_title(title, fontsize=10)
     axes.legend(loc="upper right")
     figure.tight_layout()
-    write_atomically(path, lambda file: figure.savefig(file, format="png"))
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png")

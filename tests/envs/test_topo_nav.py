@@ -54,11 +54,19 @@ def tiny_world(dead_end: bool = False) -> World:
 TINY = tiny_world()
 
 
-UNSHAPED = {"goal_shaping": 0.0, "wait_seconds": 60.0}  # rewards are minus elapsed minutes
+# The settings the hand-computed cases below were worked out with (one-minute waits, any
+# start time, no shaping: rewards are minus elapsed minutes): not the registered defaults.
+TINY_SETTINGS = {
+    "time_budget": 3600.0,
+    "wait_seconds": 60.0,
+    "start_hours": None,
+    "start_days": "all",
+    "goal_shaping": 0.0,
+}
 
 
 def tiny_env(**config) -> TopoNavEnv:
-    return TopoNavEnv({"world": TINY, "predictor": "none", **UNSHAPED, **config})
+    return TopoNavEnv({"world": TINY, "predictor": "none", **TINY_SETTINGS, **config})
 
 
 def start(env, t, node="A", goal="C"):

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from chronoenv.envs import ENV_IDS
+from chronoenv.envs.tasks import ENV_TASKS
 from planners.agents import NavigationAgent
 from planners.rl import (
-    TASK_COSTS,
     RandomAgent,
     RLAgent,
     TrainingRecord,
@@ -94,7 +94,22 @@ class FirstMaskedAction:
 
 
 def test_every_registered_env_has_a_task_cost():
-    assert set(TASK_COSTS) == set(ENV_IDS)
+    assert set(ENV_TASKS) == set(ENV_IDS)
+
+
+def shift_bound_by_hand(terminal, start_time: float) -> float:
+    """Per slot, the most mean people (over the slot's minutes) at any one place, summed."""
+    settings, world = terminal.settings, terminal.world
+    minutes = int(settings.slot_seconds // world.clock.step)
+    total = 0.0
+    for slot in range(settings.n_slots):
+        t0 = start_time + slot * settings.slot_seconds
+        times = [t0 + k * world.clock.step for k in range(minutes)]
+        total += max(
+            float(np.mean(world.people([node] * minutes, times)))
+            for node in range(len(world.nodes))
+        )
+    return total
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -118,7 +133,10 @@ def test_episodes_match_a_hand_stepped_loop(env_id):
         # Elapsed time is the sum of the steps' durations.
         assert episode["elapsed"] == pytest.approx(elapsed) == pytest.approx(durations)
         if env_id == TERMINAL:
-            assert episode["cost"] == pytest.approx(-total)
+            assert episode["start_time"] in env.unwrapped.shift_starts
+            bound = shift_bound_by_hand(env.unwrapped, episode["start_time"])
+            assert episode["cost"] == pytest.approx(bound - total)
+            assert episode["cost"] >= 0
         elif env_id == DAY:
             assert episode["cost"] == pytest.approx(info["missed_priority"] + info["day_fraction"])
         else:
@@ -473,10 +491,11 @@ def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(
     assert record.env_id == NAV and record.algo == "maskable_ppo"  # the default algo
     assert record.timesteps == 256 and record.seed == 1 and record.n_envs == 4
     assert record.env_config == {**SMALL_OFFICE, "predictor": {"name": "hist", "bins": 24}}
-    assert record.algo_kwargs == {**DEFAULT_ALGO_KWARGS["maskable_ppo"], "n_steps": 16}
+    given = {"n_steps": 16, "batch_size": 64, "n_epochs": 1}
+    assert record.algo_kwargs == {**DEFAULT_ALGO_KWARGS["maskable_ppo"], **given}
     assert load_agent(out / "agent").agent.uses_masks
     evaluation = json.loads((out / "evaluation.json").read_text())
-    assert evaluation["cost_unit"] == TASK_COSTS[NAV].unit
+    assert evaluation["cost_unit"] == ENV_TASKS[NAV].cost_unit
     assert evaluation["seeds"] == [1_000_000, 1_000_003]
     config = {**SMALL_OFFICE, "predictor": {"name": "hist", "bins": 24}}
     seeds = range(1_000_000, 1_000_004)
