@@ -69,8 +69,9 @@ def plot_learning_curve(
         steps, costs = zip(*curve, strict=True)
         axes.plot(steps, costs, marker="o", label="agent")
     for (name, cost), style in zip(lines.items(), ("--", ":", "-."), strict=False):
-        axes.axhline(cost, linestyle=style, color="grey" if name == "random" else "black")
-        axes.annotate(name, (0, cost), xycoords=("axes fraction", "data"), va="bottom")
+        axes.axhline(
+            cost, linestyle=style, color="grey" if name == "random" else "black", label=name
+        )
     axes.set_xlabel("timesteps")
     axes.set_ylabel(f"mean evaluation cost ({unit})")
     axes.set_title(title, fontsize=10)
