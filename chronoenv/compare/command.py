@@ -4,6 +4,7 @@
     chronoenv compare [--world NAME | --data DIR] [--tasks nav,terminal,search,schedule]
                       [--models NAME[,NAME...]] [--seeds N] [--out OUT]
                       [--backend loky|dask|ray] [--scheduler ADDRESS] [--quick]
+                      [--agents DIR[,DIR...]]
 
 Without --world and --data the built-in synthetic office runs (no data needed); --data
 alone means the recorded Witham Wharf world. `--quick` is a small but meaningful default
@@ -72,6 +73,12 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--forecast-step", type=float, default=900.0, help="forecast bin (s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--no-render", action="store_true", help="no episode pictures")
+    parser.add_argument(
+        "--agents",
+        default=None,
+        help="comma-separated directories of `chronoenv train`: their agents as rows of their "
+        "env's task (the same episodes and metrics)",
+    )
 
 
 def _hours(text: str) -> list[float]:
@@ -138,6 +145,7 @@ def comparison_from_args(args: argparse.Namespace):
         episodes=args.episodes if args.episodes is not None else preset["episodes"],
         options={task: o for task, o in options.items() if o},
         forecast_step=args.forecast_step,
+        agents=[] if args.agents is None else [d for d in args.agents.split(",") if d.strip()],
     )
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from chronoenv.models import STATIC
 
+from .agents import agent_records, agent_row
 from .forecasts import world_of
 from .frames import render_episode
 from .metrics import TaskSummary, summarise
@@ -38,7 +39,9 @@ __all__ = ["Comparison", "ComparisonResult", "run_comparison"]
 class Comparison:
     """What to compare: `models` (spec dicts; the static and oracle rows are added) on
     `tasks` of `world`, `seeds` trials of `episodes` episodes each per (task, row).
-    `options` maps a task name to option overrides (see each task's `default_options`)."""
+    `options` maps a task name to option overrides (see each task's `default_options`).
+    `agents` are directories of `chronoenv train` whose agents are rows too
+    (`chronoenv.compare.agents`)."""
 
     world: WorldSpec = field(default_factory=WorldSpec)
     tasks: Sequence[str] = TASK_NAMES
@@ -47,6 +50,7 @@ class Comparison:
     episodes: int = 20
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     forecast_step: float = 900.0
+    agents: Sequence[str] = ()
 
     def rows(self) -> list[dict]:
         """The row specs: static, the models (duplicates dropped), oracle."""
@@ -121,7 +125,20 @@ def run_comparison(
     sweep = run_sweep(specs, out, backend, n_jobs, scheduler, progress, log=log)
     if sweep.skipped_lines:
         note(f"{sweep.skipped_lines} unreadable line(s) of trials.jsonl were skipped")
-    summaries = summarise(sweep.records)
+    agent_rows = [
+        record
+        for directory in comparison.agents
+        for record in agent_records(
+            directory,
+            comparison.world,
+            comparison.tasks,
+            comparison.seeds,
+            comparison.episodes,
+            comparison.options,
+            comparison.forecast_step,
+        )
+    ]
+    summaries = summarise([*sweep.records, *agent_rows])
     files = [
         write_csv(summaries, out / "summary.csv"),
         plot_error_vs_cost(summaries, out / "error_vs_cost.png"),
@@ -133,7 +150,8 @@ def run_comparison(
     world = world_of(comparison.world)
     header = [
         f"world {world.name!r}; tasks {', '.join(s.task for s in summaries)}; rows "
-        f"{', '.join(model_label(m) for m in comparison.rows())}",
+        f"{', '.join(model_label(m) for m in comparison.rows())}"
+        + "".join(f", {model_label(agent_row(d))}" for d in comparison.agents),
         f"{comparison.seeds} seed(s) x {comparison.episodes} episode(s) per (task, row); "
         f"forecast bins of {comparison.forecast_step:g} s; {sweep.ran} trial(s) and "
         f"{sweep.fitted} forecast(s) run now, {len(sweep.errors)} failed; "

@@ -22,8 +22,10 @@ class TqdmProgress(BaseCallback):
         self.bar = tqdm(total=total, desc=self.description, unit="step", file=self.file)
 
     def _on_step(self) -> bool:
-        self.bar.update(self.training_env.num_envs)
+        if self.bar is not None:
+            self.bar.update(self.training_env.num_envs)
         return True
 
     def _on_training_end(self) -> None:
-        self.bar.close()
+        if self.bar is not None:
+            self.bar.close()

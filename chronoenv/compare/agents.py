@@ -1,0 +1,91 @@
+"""Trained RL agents as rows of a comparison (`chronoenv compare --agents DIR[,DIR]`).
+
+A directory of `chronoenv train` (`DIR/agent.zip` and its JSON record) holds an agent of one
+env id; it becomes a row of that env's task (`chronoenv.envs.tasks.ENV_TASKS[id].name`):
+for every seed, the task's env is made with the agent's predictor (so it sees what it was
+trained on), it acts on the very episodes the model rows meet (`trial_episodes`), and its
+record has the trial records' form, model {"name": "agent", "dir": DIR's name}. Its
+prediction error is its predictor's. Agent rows are run again on every run (they are not
+stored in trials.jsonl).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from chronoenv.envs.tasks import ENV_TASKS
+
+from .forecasts import PRIMARY_ERROR, model_forecast, prediction_error
+from .specs import TrialSpec
+from .tasks import task_named
+from .trial import trial_episodes
+
+AGENT_ROW = "agent"
+
+__all__ = ["AGENT_ROW", "agent_records", "agent_row"]
+
+
+def agent_row(directory: str | Path) -> dict:
+    """The row's model spec of the agent saved in `directory`."""
+    return {"name": AGENT_ROW, "dir": Path(directory).name}
+
+
+def agent_records(
+    directory: str | Path,
+    world,
+    tasks,
+    seeds: int,
+    episodes: int,
+    options: Mapping[str, Mapping],
+    forecast_step: float,
+) -> list[dict]:
+    """One trial record per seed of the agent saved in `directory` on its env's task.
+
+    ValueError when the directory holds no agent or its task is not among `tasks`.
+    """
+    from planners.rl import load_agent  # the RL extra, only when agents are compared
+
+    path = Path(directory) / "agent"
+    try:
+        loaded = load_agent(path)
+    except FileNotFoundError as err:
+        raise ValueError(f"--agents: {err}") from err
+    env_id, predictor = loaded.record.env_id, loaded.record.predictor
+    name = ENV_TASKS[env_id].name
+    if name not in tasks:
+        raise ValueError(
+            f"--agents: the agent in {directory} is one of task {name!r}, not compared"
+        )
+    task = task_named(name)
+    task_options = task.options(options.get(name))
+    model = dict(predictor) if isinstance(predictor, Mapping) else {"name": predictor}
+    env = task.make_env(world, task_options, forecast_step, predictor=predictor)
+    try:
+        row = agent_row(directory)
+        task_world = env.unwrapped.world
+        judged = model_forecast(task_world, task.part, model, forecast_step)
+        errors = prediction_error(task_world, task.part, judged, task.window(task_options).contains)
+        records = []
+        for seed in range(seeds):
+            spec = TrialSpec(
+                world, name, row, task.planners[0], seed, episodes, task_options, forecast_step
+            )
+            results = [
+                task.run_episode(env, loaded.agent, episode, task_options)
+                for episode in trial_episodes(task, env, spec, task_options)
+            ]
+            records.append(
+                {
+                    "key": spec.key,
+                    "spec": spec.as_dict(),
+                    "status": "ok",
+                    "costs": [r.cost for r in results],
+                    "done": [r.done for r in results],
+                    "error_metric": PRIMARY_ERROR[task.part],
+                    "prediction_error": errors,
+                }
+            )
+    finally:
+        env.close()
+    return records
