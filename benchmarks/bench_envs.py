@@ -17,8 +17,8 @@ SINGLE_STEPS = 100_000
 VECTOR_ENVS = 64
 VECTOR_STEPS = {"sync": 300, "vector_entry_point": 3_000}  # steps of all N robots at once
 REPEAT = 3
-PPO_ENVS = 8
-PPO_STEPS = 16_384  # 8 rollouts of 8 envs x 256 steps, each followed by its update
+PPO_ENVS = (8, 32)  # SB3 steps N envs at once: Dummy- steps them one by one, native at once
+PPO_STEPS = 32_768  # whole rollouts of N envs x 256 steps, each followed by its update
 PPO_SETTINGS = {"n_steps": 256, "batch_size": 256, "n_epochs": 4}
 
 
@@ -131,26 +131,31 @@ def ppo_table() -> str:
 
     from planners.rl.vec_env import make_training_env
 
-    envs = {
-        "CartPole-v1 (DummyVecEnv, MlpPolicy)": (
-            make_vec_env("CartPole-v1", n_envs=PPO_ENVS, seed=0),
-            "MlpPolicy",
-        ),
-        "TopoNav-v0 (NativeVecEnv, MultiInputPolicy)": (
-            make_training_env(TOPO_NAV, FORECAST, PPO_ENVS, 0),
-            "MultiInputPolicy",
-        ),
-    }
-    best = dict.fromkeys(envs, 0.0)
-    for _ in range(REPEAT):  # interleaved, as above
-        for name, (env, policy) in envs.items():
-            best[name] = max(best[name], ppo_rate(env, policy))
-    cartpole = best[next(iter(envs))]
-    rows = [[name, f"{rate:,.0f}", f"{rate / cartpole:.2f}"] for name, rate in best.items()]
-    table = markdown_table(["SB3 PPO on", "timesteps/s", "vs CartPole"], rows)
+    rows = []
+    for n_envs in PPO_ENVS:
+        envs = {
+            "CartPole-v1 (DummyVecEnv, MlpPolicy)": (
+                make_vec_env("CartPole-v1", n_envs=n_envs, seed=0),
+                "MlpPolicy",
+            ),
+            "TopoNav-v0 (NativeVecEnv, MultiInputPolicy)": (
+                make_training_env(TOPO_NAV, FORECAST, n_envs, 0),
+                "MultiInputPolicy",
+            ),
+        }
+        best = dict.fromkeys(envs, 0.0)
+        for _ in range(REPEAT):  # interleaved, as above
+            for name, (env, policy) in envs.items():
+                best[name] = max(best[name], ppo_rate(env, policy))
+        cartpole = best[next(iter(envs))]
+        rows += [
+            [name, str(n_envs), f"{rate:,.0f}", f"{rate / cartpole:.2f}"]
+            for name, rate in best.items()
+        ]
+    table = markdown_table(["SB3 PPO on", "envs", "timesteps/s", "vs CartPole"], rows)
     return (
-        f"PPO {PPO_SETTINGS}, {PPO_ENVS} envs, {PPO_STEPS:,} timesteps per run (rollouts and "
-        f"updates), one torch thread; best of {REPEAT} interleaved runs.\n\n{table}"
+        f"PPO {PPO_SETTINGS}, {PPO_STEPS:,} timesteps per run (rollouts and updates), one "
+        f"torch thread; best of {REPEAT} interleaved runs per number of envs.\n\n{table}"
     )
 
 
