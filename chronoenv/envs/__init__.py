@@ -3,7 +3,8 @@
 - "chronoenv/TopoNav-v0": `chronoenv.envs.topo_nav.TopoNavEnv`, with the native vectorised
   `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv` as its `vector_entry_point`;
 - "chronoenv/InfoTerminal-v0": `chronoenv.envs.info_terminal.InfoTerminalEnv`;
-- "chronoenv/PersonSearch-v0": `chronoenv.envs.person_search.PersonSearchEnv`.
+- "chronoenv/PersonSearch-v0": `chronoenv.envs.person_search.PersonSearchEnv`;
+- "chronoenv/TaskDay-v0": `chronoenv.envs.task_day.TaskDayEnv`.
 
 Entry points are strings, so importing this package loads no env module, world or model.
 """
@@ -18,6 +19,7 @@ _ENTRY_POINTS = {
     ),
     "chronoenv/InfoTerminal-v0": ("chronoenv.envs.info_terminal:InfoTerminalEnv", None),
     "chronoenv/PersonSearch-v0": ("chronoenv.envs.person_search:PersonSearchEnv", None),
+    "chronoenv/TaskDay-v0": ("chronoenv.envs.task_day:TaskDayEnv", None),
 }
 ENV_IDS = tuple(_ENTRY_POINTS)
 

@@ -36,7 +36,8 @@ class Episode:
     episode_return : float
         The summed rewards.
     success : bool
-        The episode terminated (goal reached, person found, shift served).
+        The episode met its goal: the last info's "is_success" (goal reached, person
+        found, shift served, every task of the day done).
     elapsed : float
         Simulated seconds from the reset to the end.
     length : int
@@ -108,7 +109,8 @@ def rollout(
         length += 1
         if on_step is not None:
             on_step(env)
-    outcome = Outcome(start, total, bool(terminated), float(info["sim_time"]) - start)
+    success = bool(info.get("is_success", terminated))
+    outcome = Outcome(start, total, success, float(info["sim_time"]) - start)
     cost = float(task_env.task.cost(task_env, outcome))
     return Episode(
         outcome.start_time,

@@ -41,7 +41,7 @@ def evaluate_agent(
     -------
     One dict per seed: "seed", "return" (the summed rewards), "cost" (the task cost; unit
     in `ENV_TASKS[env_id].cost_unit`), "start_time", "length" (steps), "success"
-    (the episode terminated: goal reached, person found, shift served), "elapsed"
+    (the last info's "is_success": goal reached, person found, ...), "elapsed"
     (simulated seconds from the reset to the end) and "invalid_actions" (steps whose
     action the mask did not allow).
 

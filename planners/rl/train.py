@@ -2,9 +2,10 @@
 load them with their training record.
 
 The agent sees what the configured predictor forecasts (the env config's "predictor"
-entry, any `chronoenv.models` spec); the world's truth scores it. Training runs the envs in
-a `DummyVecEnv` of `n_envs` copies, each under SB3's `Monitor`, so episode returns reach the
-TensorBoard logs; the worlds and forecasts are built once per process and shared.
+entry, any `chronoenv.models` spec); the world's truth scores it. Training runs `n_envs`
+copies (`planners.rl.vec_env.make_training_env`: the env's native vector env in one process
+where it has one, else SB3's DummyVecEnv / SubprocVecEnv), monitored so that episode
+returns and success rates reach the TensorBoard logs.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import inspect
 import io
 import os
 import zipfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -74,6 +75,7 @@ def train_agent(
     save_path: str | os.PathLike | None = None,
     algo_kwargs: Mapping[str, Any] | None = None,
     torch_threads: int | None = DEFAULT_TORCH_THREADS,
+    callbacks: Sequence = (),
 ):
     """Train an agent of `algo` ("ppo", "dqn" or "maskable_ppo") with `MultiInputPolicy` on
     `env_id` for `timesteps` env steps; the trained SB3 model.
@@ -102,6 +104,8 @@ def train_agent(
         Further arguments of the algorithm's constructor (e.g. {"n_steps": 512}).
     torch_threads : int or None
         torch threads while training (restored after); None leaves torch's setting.
+    callbacks : sequence of SB3 callbacks
+        Called during `learn` (after the progress bar), e.g. `EvaluationCurve`.
 
     Raises
     ------
@@ -112,16 +116,15 @@ def train_agent(
         stable-baselines3 or sb3-contrib are not installed (the extra `rl`).
     """
     cls = algorithm_class(algo)  # first: a clear ImportError without the extra `rl`
-    from stable_baselines3.common.env_util import make_vec_env
-
     from planners.rl.progress import TqdmProgress
+    from planners.rl.vec_env import make_training_env
 
     config = training_config(env_id, env_config, predictor)
     timesteps = integer(timesteps, "timesteps", 1)
     seed = integer(seed, "seed", 0)
     n_envs = integer(n_envs, "n_envs", 1)
     kwargs = _algo_kwargs(cls, algo_kwargs)
-    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs={"config": config})
+    env = make_training_env(env_id, config, n_envs, seed)
     check_action_space(algo, env.action_space)
     with limited_torch_threads(torch_threads):
         model = cls(
@@ -132,8 +135,8 @@ def train_agent(
             tensorboard_log=None if log_dir is None else os.fspath(log_dir),
             **kwargs,
         )
-        callback = TqdmProgress(f"{algo} on {env_id}") if progress else None
-        model.learn(timesteps, callback=callback, tb_log_name=algo)
+        bar = [TqdmProgress(f"{algo} on {env_id}")] if progress else []
+        model.learn(timesteps, callback=[*bar, *callbacks], tb_log_name=algo)
     if save_path is not None:
         record = TrainingRecord(
             env_id=env_id,

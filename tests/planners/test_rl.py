@@ -32,12 +32,13 @@ from planners.rl import (
     train_agent,
     training_config,
 )
-from planners.rl.algorithms import check_action_space
+from planners.rl.algorithms import DEFAULT_ALGO_KWARGS, check_action_space
+from planners.rl.report import policy_summary
 from planners.td_dijkstra import TimeDependentPlanner
 
 SMALL_OFFICE = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}}
 PREDICTOR = "hist"  # fits in milliseconds
-NAV, TERMINAL, SEARCH = ENV_IDS
+NAV, TERMINAL, SEARCH, DAY = ENV_IDS
 # One PPO rollout and update of 64 steps: enough to build, train and save a real model.
 TINY = {
     "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
@@ -64,8 +65,8 @@ def tiny_models():
 
 
 def reference_episode(env, agent, seed):
-    """A naive episode loop: (return, elapsed seconds, steps, terminated, masked actions,
-    summed step durations)."""
+    """A naive episode loop: (return, elapsed seconds, steps, success, masked actions,
+    summed step durations, last info)."""
     obs, info = env.reset(seed=seed)
     start, total, steps, masked, durations = info["sim_time"], 0.0, 0, 0, 0.0
     while True:
@@ -76,7 +77,8 @@ def reference_episode(env, agent, seed):
         steps += 1
         durations += info["duration"]
         if terminated or truncated:
-            return total, info["sim_time"] - start, steps, terminated, masked, durations
+            success = info.get("is_success", terminated)
+            return total, info["sim_time"] - start, steps, success, masked, durations, info
 
 
 class FirstMaskedAction:
@@ -120,13 +122,13 @@ def test_episodes_match_a_hand_stepped_loop(env_id):
     env = gym.make(env_id, config=config)
     reference = RandomAgent(11)
     for seed, episode in zip(seeds, episodes, strict=True):
-        total, elapsed, steps, terminated, masked, durations = reference_episode(
+        total, elapsed, steps, success, masked, durations, info = reference_episode(
             env, reference, seed
         )
         assert episode["seed"] == seed
         assert episode["return"] == pytest.approx(total)
         assert episode["length"] == steps
-        assert episode["success"] == terminated
+        assert episode["success"] == success
         assert episode["invalid_actions"] == masked == 0
         # Elapsed time is the sum of the steps' durations.
         assert episode["elapsed"] == pytest.approx(elapsed) == pytest.approx(durations)
@@ -135,9 +137,11 @@ def test_episodes_match_a_hand_stepped_loop(env_id):
             bound = shift_bound_by_hand(env.unwrapped, episode["start_time"])
             assert episode["cost"] == pytest.approx(bound - total)
             assert episode["cost"] >= 0
+        elif env_id == DAY:
+            assert episode["cost"] == pytest.approx(info["missed_priority"] + info["day_fraction"])
         else:
-            assert episode["cost"] == pytest.approx(elapsed if terminated else budget)
-    if env_id != TERMINAL:
+            assert episode["cost"] == pytest.approx(elapsed if success else budget)
+    if env_id in (NAV, SEARCH):
         assert {e["success"] for e in episodes} == {True, False}
 
 
@@ -145,7 +149,7 @@ def test_masked_actions_are_counted_and_cost_the_penalty():
     # From a room (one edge out of three slots) every step takes a masked slot: the robot
     # stays for wait_seconds (60 s = 1 minute of reward) and pays the penalty (1), until
     # the 1200 s budget truncates the episode after 20 steps.
-    config = small_config(time_budget=1200.0, wait_seconds=60.0)
+    config = small_config(time_budget=1200.0, wait_seconds=60.0, goal_shaping=0.0)
     options = {"start_node": "Room0", "goal": "Room3"}
     (episode,) = evaluate_agent(FirstMaskedAction(), NAV, config, [0], options)
     assert episode["invalid_actions"] == episode["length"] == 20
@@ -466,39 +470,63 @@ def train_command(*argv: str) -> int:
     return run_train(parser.parse_args(list(argv)))
 
 
-def test_train_command_writes_the_agent_its_record_and_the_evaluation(tmp_path, capsys):
+def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(tmp_path, capsys):
     pytest.importorskip("sb3_contrib")
     out = tmp_path / "out"
     status = train_command(
-        SEARCH,
-        "--algo", "maskable_ppo",
+        NAV,
         "--timesteps", "256",
         "--predictor", '{"name": "hist", "bins": 24}',
         "--config", json.dumps(SMALL_OFFICE),
-        "--algo-kwargs", '{"n_steps": 128, "batch_size": 64, "n_epochs": 1}',
+        "--algo-kwargs", '{"n_steps": 16, "batch_size": 64, "n_epochs": 1}',
         "--seed", "1",
+        "--n-envs", "4",
         "--out", str(out),
         "--tensorboard", str(tmp_path / "tb"),
-        "--episodes", "3",
+        "--episodes", "4",
     )  # fmt: skip
     captured = capsys.readouterr()
     assert status == 0, captured.err
     record = read_record(out / "agent")
-    assert record.env_id == SEARCH and record.algo == "maskable_ppo"
-    assert record.timesteps == 256 and record.seed == 1
+    assert record.env_id == NAV and record.algo == "maskable_ppo"  # the default algo
+    assert record.timesteps == 256 and record.seed == 1 and record.n_envs == 4
     assert record.env_config == {**SMALL_OFFICE, "predictor": {"name": "hist", "bins": 24}}
+    given = {"n_steps": 16, "batch_size": 64, "n_epochs": 1}
+    assert record.algo_kwargs == {**DEFAULT_ALGO_KWARGS["maskable_ppo"], **given}
     assert load_agent(out / "agent").agent.uses_masks
     evaluation = json.loads((out / "evaluation.json").read_text())
-    assert [e["seed"] for e in evaluation["agent"]] == [e["seed"] for e in evaluation["random"]]
-    assert len(evaluation["agent"]) == 3
+    assert evaluation["cost_unit"] == ENV_TASKS[NAV].cost_unit
+    assert evaluation["seeds"] == [1_000_000, 1_000_003]
+    config = {**SMALL_OFFICE, "predictor": {"name": "hist", "bins": 24}}
+    seeds = range(1_000_000, 1_000_004)
+    rows = {line.split()[0]: line.split() for line in captured.out.splitlines()}
+    for name in ("agent", "random", "planner"):
+        summary = evaluation[name]
+        assert summary["episodes"] == len(summary["costs"]) == 4
+        assert summary["mean_cost"] == pytest.approx(np.mean(summary["costs"]))
+        low, high = summary["ci95"]
+        assert low <= summary["mean_cost"] <= high
+        assert float(rows[name][1]) == pytest.approx(summary["mean_cost"], abs=0.01)
+    # The same episodes: the random policy again gives the same costs.
+    again = evaluate_agent(RandomAgent(1), NAV, config, seeds)
+    assert [e["cost"] for e in again] == evaluation["random"]["costs"]
+    curve = evaluation["learning_curve"]
+    assert [point["timesteps"] for point in curve][-1] == 256 and len(curve) >= 2
+    assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(out.glob("*.tmp"))
+    assert evaluation["training"]["timesteps"] == 256
     assert any((tmp_path / "tb").rglob("events.out.tfevents.*"))
     assert "256/256" in captured.err  # the tqdm bar
-    lines = captured.out.splitlines()
-    assert "256 steps" in lines[0] and "steps/s" in lines[0]
-    rows = {line.split()[0]: line.split() for line in lines if line.startswith(("agent", "random"))}
-    for name in ("agent", "random"):
-        mean_cost = np.mean([e["cost"] for e in evaluation[name]])
-        assert float(rows[name][2]) == pytest.approx(mean_cost, abs=0.05)
+    assert "256 steps" in captured.out.splitlines()[0] and "steps/s" in captured.out
+
+
+def test_policy_summary_by_hand():
+    episodes = [{"cost": c, "success": c < 3, "return": -c, "length": 1} for c in (1.0, 2.0, 3.0)]
+    summary = policy_summary(episodes)
+    half = 4.302652729911275 * 1.0 / np.sqrt(3)  # t(0.975, 2) x sd / sqrt(n)
+    assert summary["mean_cost"] == 2.0 and summary["success_rate"] == pytest.approx(2 / 3)
+    np.testing.assert_allclose(summary["ci95"], [2.0 - half, 2.0 + half])
+    assert policy_summary(episodes[:1])["ci95"] is None
 
 
 @pytest.mark.parametrize(
@@ -524,6 +552,31 @@ def test_train_command_reports_bad_input(argv, message, tmp_path, capsys):
 
 
 @pytest.mark.slow
+def test_maskable_ppo_with_the_command_defaults_beats_the_random_policy_on_topo_nav():
+    pytest.importorskip("sb3_contrib")
+    # The small office, 40k steps on the native vector env (8 robots) with `chronoenv
+    # train`'s settings: about half a minute of training on one core.
+    model = train_agent(
+        NAV,
+        "maskable_ppo",
+        40_000,
+        PREDICTOR,
+        SMALL_OFFICE,
+        seed=0,
+        n_envs=8,
+        progress=False,
+        algo_kwargs=DEFAULT_ALGO_KWARGS["maskable_ppo"],
+    )
+    seeds = range(1_000_000, 1_000_040)
+    config = small_config()
+    agent = summarize(evaluate_agent(RLAgent(model), NAV, config, seeds))
+    random = summarize(evaluate_agent(RandomAgent(0), NAV, config, seeds))
+    assert agent["cost"] < random["cost"]
+    assert agent["success"] >= random["success"] - 0.1
+    assert agent["invalid_actions"] == 0
+
+
+@pytest.mark.slow
 def test_a_trained_agent_finds_the_person_far_sooner_than_the_random_policy():
     pytest.importorskip("sb3_contrib")
     # PersonSearch on the small office: the synthetic person works at a home place most of
@@ -546,3 +599,43 @@ def test_a_trained_agent_finds_the_person_far_sooner_than_the_random_policy():
     assert agent["cost"] < 0.5 * random["cost"]
     assert agent["success"] >= random["success"] - 0.05
     assert agent["invalid_actions"] == 0
+
+
+# The SB3 VecEnv over the native vector TopoNav ------------------------------------------
+
+
+def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from chronoenv.envs.topo_nav import TopoNavEnv
+    from planners.rl.vec_env import NativeVecEnv
+
+    n, config = 4, small_config(time_budget=900.0)
+    native = NativeVecEnv(
+        gym.make_vec(NAV, num_envs=n, vectorization_mode="vector_entry_point", config=config)
+    )
+    singles = DummyVecEnv([lambda: TopoNavEnv(config) for _ in range(n)])
+    native.seed(7), singles.seed(7)
+    obs, expected = native.reset(), singles.reset()
+    actions = np.random.default_rng(1).integers(0, native.action_space.n, (300, n))
+    ends = 0
+    for row in actions:
+        for key in expected:
+            np.testing.assert_array_equal(obs[key], expected[key], err_msg=key)
+        np.testing.assert_array_equal(
+            np.stack(native.env_method("action_masks")),
+            np.stack(singles.env_method("action_masks")),
+        )
+        obs, rewards, dones, infos = native.step(row)
+        expected, s_rewards, s_dones, s_infos = singles.step(row)
+        np.testing.assert_allclose(rewards, s_rewards, rtol=1e-6)
+        np.testing.assert_array_equal(dones, s_dones)
+        for info, s_info in zip(infos, s_infos, strict=True):
+            assert info["TimeLimit.truncated"] == s_info["TimeLimit.truncated"]
+            if "terminal_observation" in s_info:
+                assert info["is_success"] == s_info["is_success"]
+                for key, value in s_info["terminal_observation"].items():
+                    np.testing.assert_array_equal(info["terminal_observation"][key], value)
+        ends += int(dones.sum())
+    assert ends > 5  # the run crossed episode ends of several robots
