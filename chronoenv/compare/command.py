@@ -4,6 +4,7 @@
     chronoenv compare [--world NAME | --data DIR] [--tasks nav,terminal,search,schedule]
                       [--models NAME[,NAME...]] [--seeds N] [--out OUT]
                       [--backend loky|dask|ray] [--scheduler ADDRESS] [--quick]
+                      [--agents DIR[,DIR...]]
 
 Without --world and --data the built-in synthetic office runs (no data needed); --data
 alone means the recorded Witham Wharf world. `--quick` is a small but meaningful default
@@ -113,6 +114,12 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
         "by every attempt), daily (models updated each night with the robot's attempts), "
         "both (default) or none",
     )
+    parser.add_argument(
+        "--agents",
+        default=None,
+        help="comma-separated directories of `chronoenv train`: their agents as rows of their "
+        "env's task (the same episodes and metrics)",
+    )
 
 
 def _hours(text: str) -> list[float]:
@@ -181,6 +188,7 @@ def comparison_from_args(args: argparse.Namespace):
         forecast_step=args.forecast_step,
         relearn=_relearn(args.relearn),
         splits=args.splits,
+        agents=[] if args.agents is None else [d for d in args.agents.split(",") if d.strip()],
     )
 
 

@@ -16,6 +16,10 @@ registered env's defaults, and `chronoenv compare` runs its tasks with the same 
   busiest place without travelling. Shifts fall on weekdays.
 - "search" (PersonSearch): seconds until the person is found; the whole `time_budget` if
   never. Searches start on weekdays between 08:00 and 18:00 UTC.
+- "schedule" (TaskDay): the priority of the day's tasks not done in their windows plus the
+  fraction of the working day used (`TaskDayEnv.missed_priority`; one missed unit of
+  priority weighs more than the whole day's time, as in `chronoenv compare`'s "schedule"
+  task). Working days start at 08:00 UTC on weekdays and last 10 h.
 
 This module imports no env: the envs read their task from it.
 """
@@ -27,13 +31,14 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
-__all__ = ["ENV_TASKS", "NAV", "SEARCH", "TERMINAL", "EnvTask", "Outcome"]
+__all__ = ["DAY", "ENV_TASKS", "NAV", "SEARCH", "TERMINAL", "EnvTask", "Outcome"]
 
 
 @dataclass(frozen=True)
 class Outcome:
     """What a task's cost follows from: the episode's start (unix s), its return (summed
-    rewards), whether it met its goal (terminated), and its simulated seconds."""
+    rewards), whether it met its goal (the last info's "is_success"), and its simulated
+    seconds."""
 
     start_time: float
     episode_return: float
@@ -74,6 +79,11 @@ def seconds_or_budget(env: Any, outcome: Outcome) -> float:
 def shift_shortfall(env: Any, outcome: Outcome) -> float:
     """The shift's upper bound minus the episode's return: the person-slots missed."""
     return float(env.shift_bound(outcome.start_time)) - outcome.episode_return
+
+
+def missed_priority_and_day(env: Any, outcome: Outcome) -> float:
+    """The priority missed plus the fraction of the working day the episode used."""
+    return float(env.missed_priority) + outcome.elapsed / float(env.settings.day_seconds)
 
 
 WORKING_HOURS = (8.0, 18.0)
@@ -123,4 +133,21 @@ SEARCH = EnvTask(
     cost_unit="seconds to find the person",
     cost=seconds_or_budget,
 )
-ENV_TASKS: dict[str, EnvTask] = {task.env_id: task for task in (NAV, TERMINAL, SEARCH)}
+DAY = EnvTask(
+    env_id="chronoenv/TaskDay-v0",
+    name="schedule",
+    settings=MappingProxyType(
+        {
+            "n_tasks": 6,
+            "start_hour": 8.0,
+            "day_hours": 10.0,
+            "window_hours": [0.25, 1.0],
+            "task_minutes": [5.0, 20.0],
+            "max_priority": 3,
+            "start_days": "weekdays",
+        }
+    ),
+    cost_unit="missed priority + day fraction",
+    cost=missed_priority_and_day,
+)
+ENV_TASKS: dict[str, EnvTask] = {task.env_id: task for task in (NAV, TERMINAL, SEARCH, DAY)}

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from chronoenv.checks import non_negative_number, positive_int, positive_number
 from chronoenv.envs.base import (
@@ -22,6 +23,7 @@ from chronoenv.envs.base import (
     utc_label,
     window_option,
 )
+from chronoenv.envs.goal_times import GoalTimes, forecast_planner, goal_observations
 from chronoenv.envs.tasks import NAV
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeWindow
@@ -34,6 +36,23 @@ CHUNK_CELLS = 1440  # truth cells drawn at once: a day of world-clock minutes
 START_OPTIONS = ("start_time", "start_node", "goal")
 OUTCOMES = ("moved", "failed", "waited", "invalid", "reset")
 MOVED, FAILED, WAITED, INVALID_ACTION, RESET = range(len(OUTCOMES))
+
+
+class EpisodeOver(ResetNeeded, RuntimeError):
+    """step() after an episode ended (or before the first reset), as OrderEnforcing says."""
+
+
+def checked_action(action, n_actions: int) -> int:
+    """`action` as an int in [0, n_actions): an int, a numpy integer or a 0-d / one-element
+    integer array (what SB3 and `action_space.sample()` give); ValueError otherwise."""
+    value = action
+    if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iu":
+        value = value.reshape(()).item()
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"action must be an integer in [0, {n_actions}), got {action!r}")
+    if not 0 <= value < n_actions:
+        raise ValueError(f"action {action!r} is not in Discrete({n_actions})")
+    return int(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,6 +151,9 @@ class TopoNavLayout:
                 "time": spaces.Box(-1.0, 1.0, (TIME_FEATURES,), np.float32),
                 "edge_success": spaces.Box(0.0, 1.0, (self.max_degree,), np.float32),
                 "edge_duration": spaces.Box(0.0, 1.0, (self.max_degree,), np.float32),
+                "goal_time": spaces.Box(0.0, 1.0, (1,), np.float32),
+                "action_goal_time": spaces.Box(0.0, 1.0, (self.n_actions,), np.float32),
+                "action_delay": spaces.Box(0.0, 1.0, (self.n_actions,), np.float32),
                 "action_mask": spaces.MultiBinary(self.n_actions),
             }
         )
@@ -167,7 +189,16 @@ class EdgeTruth:
     def fill(self, robot: int, chunk: int, rng: np.random.Generator) -> None:
         """Draw the robot's truth for the cells of `chunk` from `rng`."""
         cells = slice(chunk * CHUNK_CELLS, min((chunk + 1) * CHUNK_CELLS, self.clock.count))
-        success, duration = self.world.traverse(self._edges, self.clock.times[cells, None], rng)
+        times = self.clock.times[cells, None]
+        success, duration = self.world.traverse(self._edges, times, rng)
+        bad = ~(np.isfinite(duration) & (duration >= 0))
+        if bad.any():
+            cell, edge = np.argwhere(bad)[0]
+            raise ValueError(
+                f"world {self.world.name!r}: an attempt of edge {self.world.edges[edge]} at "
+                f"{utc_label(float(times[cell, 0]))} lasts {duration[cell, edge]} s; attempt "
+                "durations must be finite and >= 0"
+            )
         self.success[robot, cells, :-1] = success
         self.duration[robot, cells, :-1] = duration
         self.duration[robot, cells, -1] = self.wait_seconds
@@ -207,6 +238,7 @@ class TopoNavSettings:
     reward_scale: float = 1 / 60
     invalid_action_penalty: float = 1.0
     render_edges: str = "forecast"
+    goal_shaping: float = 1.0
 
     @classmethod
     def from_config(cls, config: Mapping) -> TopoNavSettings:
@@ -225,6 +257,7 @@ class TopoNavSettings:
             reward_scale=option(config, "reward_scale", positive_number),
             invalid_action_penalty=option(config, "invalid_action_penalty", non_negative_number),
             render_edges=render_edges,
+            goal_shaping=option(config, "goal_shaping", non_negative_number),
         )
 
     @property
@@ -338,6 +371,17 @@ class TopoNavEnv(ChronoEnv):
       degree);
     - "edge_duration": `Box(0, 1, (max_out_degree,))`, the forecast attempt duration of
       each slot divided by the forecast's largest duration (`layout.duration_scale`);
+    - "goal_time": `Box(0, 1, (1,))`, the forecast time-to-goal from here now: the
+      time-dependent planner's (`planners.TimeDependentPlanner`, expected time with
+      retries, on the agent's forecast, never the truth) earliest arrival at the goal
+      minus the time, divided by `time_budget` (1 at or beyond it);
+    - "action_goal_time": `Box(0, 1, (max_out_degree + 1,))`, the same through each
+      action: leave now by the slot's edge (arriving after its planned cost) then the
+      planner's earliest arrival from its end; for the wait action, the planner's arrival
+      after waiting `wait_seconds`; divided by `time_budget`, 1 for invalid actions;
+    - "action_delay": `Box(0, 1, (max_out_degree + 1,))`, each action's planned seconds e
+      beyond the node's ("action_goal_time" - "goal_time" in seconds, >= 0: 0 for what
+      the planner does now) as e / (e + 30 s), so 1/2 at 30 s (1 for invalid actions);
     - "action_mask": `MultiBinary(max_out_degree + 1)`, 1 for valid actions.
     Every call returns fresh arrays (copies of precomputed tables), as Gymnasium requires.
     `env.unwrapped.layout` (`TopoNavLayout`) holds the slot -> edge table (`slot_edge`) and
@@ -345,7 +389,14 @@ class TopoNavEnv(ChronoEnv):
 
     ## Rewards
     `-reward_scale * seconds` the step took (default scale 1/60: minus elapsed minutes),
-    minus `invalid_action_penalty` for an invalid action.
+    minus `invalid_action_penalty` for an invalid action, plus the potential-based shaping
+    `goal_shaping * (phi(s') - phi(s))` with `phi(s) = -reward_scale * min(T(s),
+    time_budget)` and T(s) the forecast time-to-goal ("goal_time" in seconds; 0 at the
+    goal). Over an episode the shaping sums to `goal_shaping * (phi(end) - phi(start))`:
+    every route that reaches the goal from a start gains the same `goal_shaping *
+    reward_scale * T(start)`, so shaping (Ng et al., 1999) never changes which policy is
+    optimal; it only tells the agent at every step how much closer the plan says it got.
+    `goal_shaping` 0 turns it off.
 
     ## Starting State
     `reset(seed, options)` with options "start_time" (unix s inside the act part),
@@ -358,7 +409,9 @@ class TopoNavEnv(ChronoEnv):
 
     ## Episode End
     Terminated when the robot reaches the goal. Truncated when `time_budget` seconds have
-    passed since the start, when the act part ends, or after `max_steps` steps.
+    passed since the start, when the act part ends, or after `max_steps` steps. The last
+    step's info holds "is_success" (True when terminated). A step after the end (or before
+    the first reset) raises `EpisodeOver`, a `gymnasium.error.ResetNeeded`.
 
     ## Arguments
     `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
@@ -367,13 +420,15 @@ class TopoNavEnv(ChronoEnv):
     (budget, waits, steps, start window) are `chronoenv.envs.tasks.NAV.settings`, the ones
     `chronoenv compare` runs its "nav" task with (by default two-hour episodes that start
     on weekdays 08:00-18:00 UTC, waits of 10 s); the task cost is NAV's.
+    "goal_shaping" (default 1.0, >= 0) weighs the potential-based shaping (0: none).
 
     `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
     "action_mask" and "outcome" ("moved", "failed", "waited", "invalid"; "reset").
 
     ## Version History
     - v0: the defaults are those of the compare task "nav" (before: a 3600 s budget, 60 s
-      waits, 1000 steps and starts at any hour of any day).
+      waits, 1000 steps and starts at any hour of any day); the goal-aware observations
+      ("goal_time", "action_goal_time", "action_delay"), goal shaping and "is_success".
     """
 
     task = NAV
@@ -395,8 +450,12 @@ class TopoNavEnv(ChronoEnv):
         self._bin_of_cell = self.layout.bin_of_cell.tolist()
         self._success, self._duration = self.truth.success[0], self.truth.duration[0]
         self._filled = self.truth.filled[0]
+        planner = forecast_planner(self.world, self.forecast)
+        self.goal_times = GoalTimes(planner, 1, self.layout.n_actions, self.settings.wait_seconds)
         self._time, self._deadline = 0.0, -np.inf
         self._node = self._goal = self._steps = 0
+        self._done = False
+        self._potential = 0.0
         self._mask = self.layout.mask[0]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -416,20 +475,20 @@ class TopoNavEnv(ChronoEnv):
         self._time = start_time
         self._deadline = episode_deadline(start_time, self.clock, self.settings)
         self._steps = 0
+        self._done = False
         observation = self._observation()
+        self._potential = self._goal_potential()
         info = self._info(start_time, 0.0, self._mask.copy())
         info["outcome"] = OUTCOMES[RESET]
         return observation, info
 
     def step(self, action):
         t = self._time
-        if not t < self._deadline:
-            raise RuntimeError("step() outside an episode: call reset() first")
+        if self._done or not t < self._deadline:
+            raise EpisodeOver("step() outside an episode: call reset() first")
         clock = self.clock
         cell = int((t - clock.origin) // clock.step)
-        a = int(action)
-        if not 0 <= a <= self.layout.max_degree:
-            raise ValueError(f"action {action!r} is not in {self.action_space}")
+        a = checked_action(action, self.layout.n_actions)
         chunk = cell // CHUNK_CELLS
         if not self._filled[chunk]:
             self.truth.fill(0, chunk, self.np_random)
@@ -452,13 +511,25 @@ class TopoNavEnv(ChronoEnv):
             t >= self._deadline or self._steps >= self.settings.max_steps
         )
         observation = self._observation()
+        if self.settings.goal_shaping:
+            potential = self._goal_potential()
+            reward += self.settings.goal_shaping * (potential - self._potential)
+            self._potential = potential
         info = {
             "sim_time": t,
             "duration": duration,
             "action_mask": self._mask.copy(),
             "outcome": OUTCOMES[outcome],
         }
+        if terminated or truncated:
+            self._done = True
+            info["is_success"] = terminated
         return observation, reward, terminated, truncated, info
+
+    def _goal_potential(self) -> float:
+        """Minus the scaled forecast time-to-goal, capped at the budget (0 at the goal)."""
+        seconds = min(float(self.goal_times.node_seconds[0]), self.settings.time_budget)
+        return -self.settings.reward_scale * seconds
 
     def _observation(self) -> dict:
         node, clock = self._node, self.clock
@@ -467,12 +538,20 @@ class TopoNavEnv(ChronoEnv):
             cell = clock.count - 1
         b = self._bin_of_cell[cell]
         self._mask = mask = self.layout.mask[node]
+        goals = self.goal_times
+        goals.fill(np.array([node]), np.array([self._time]), np.array([self._goal]))
+        goal_time, action_goal_time, action_delay = goal_observations(
+            goals.node_seconds, goals.action_seconds, mask[None, :], self.settings.time_budget
+        )
         return {
             "node": node,
             "goal": self._goal,
             "time": clock.features[cell].copy(),
             "edge_success": self.layout.success_obs[node, b].copy(),
             "edge_duration": self.layout.duration_obs[node, b].copy(),
+            "goal_time": goal_time[0],
+            "action_goal_time": action_goal_time[0],
+            "action_delay": action_delay[0],
             "action_mask": mask.copy(),
         }
 
