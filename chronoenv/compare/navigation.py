@@ -39,6 +39,7 @@ import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
 from chronoenv.envs.rollout import rollout
+from chronoenv.envs.tasks import DAY as TASK_DAY
 from chronoenv.envs.tasks import NAV
 from chronoenv.timegrid import DAY, HOUR, TimeWindow
 from chronoenv.world import World
@@ -165,17 +166,11 @@ class ScheduleTask(Task):
     name = "schedule"
     part = "edges"
     planners = ("expected",)
-    cost_unit = "missed priority + day fraction"
+    cost_unit = TASK_DAY.cost_unit
     default_options: Mapping = {
-        "n_tasks": 8,
-        "start_hour": 8.0,
-        "day_hours": 10.0,
-        "window_hours": [0.25, 0.75],
-        "task_minutes": [5.0, 15.0],
-        "max_priority": 3,
+        **TASK_DAY.settings,
         "wait_seconds": NAV.settings["wait_seconds"],
         "max_steps": 5000,
-        "start_days": "weekdays",
         "relearn": list(RELEARN),
     }
 

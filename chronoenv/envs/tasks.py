@@ -138,11 +138,11 @@ DAY = EnvTask(
     name="schedule",
     settings=MappingProxyType(
         {
-            "n_tasks": 6,
+            "n_tasks": 8,
             "start_hour": 8.0,
             "day_hours": 10.0,
-            "window_hours": [0.25, 1.0],
-            "task_minutes": [5.0, 20.0],
+            "window_hours": [0.25, 0.75],
+            "task_minutes": [5.0, 15.0],
             "max_priority": 3,
             "start_days": "weekdays",
         }
