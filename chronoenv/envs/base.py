@@ -218,11 +218,17 @@ class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
 
 
 def check_action(space: spaces.Discrete, action: Any) -> int:
-    """`action` as an int if `space` contains it (an int or integer array of shape ()),
-    else ValueError: a float such as 1.7 or a string such as "0" is not an action."""
-    if not space.contains(action):
+    """`action` as an int if it is an integer that `space` contains: an int, a numpy integer
+    or a one-element integer array (what SB3 and `action_space.sample()` give); else
+    ValueError: a float such as 1.7, a string such as "0" or a bool is not an action."""
+    value = action
+    if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iu":
+        value = value.reshape(()).item()
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"action {action!r} is not in {space}: not an integer")
+    if not space.contains(value):
         raise ValueError(f"action {action!r} is not in {space}")
-    return int(action)
+    return int(value)
 
 
 def field_defaults(settings_class: type) -> dict[str, Any]:
