@@ -1,13 +1,15 @@
 """HyT-KM: the binned residual spectrum, the hypertime distance and weights, the search,
 robustness on degenerate data, persistence, and the recorded door."""
 
+import itertools
+
 import numpy as np
 import pytest
 from sklearn.base import clone
 
 from predictors import FreMEn, Mean, load
-from predictors._hypertime_clusters import angular_difference, fit_clusters, reference_weights
-from predictors.hyt_km import HyperTimeKM, TimeBins, residual_spectrum
+from predictors._hypertime_clusters import Points, fit_clusters, kmeans, reference_weights
+from predictors.hyt_km import HyperTimeKM, TimeBins, _Training, residual_spectrum
 from predictors.spectrum import frequency_grid_periods
 
 MONDAY = 1451865600.0  # 2016-01-04 00:00 UTC
@@ -81,18 +83,18 @@ def test_first_spectrum_check_values_on_the_door(greg_door):
 # Distance, weights, clusters
 
 
-def test_angular_difference_by_hand():
-    degrees = np.pi / 180
-    a = np.array([350.0, 10.0, 90.0, 180.0, 725.0]) * degrees
-    b = np.array([10.0, 350.0, 0.0, 0.0, 0.0]) * degrees
-    np.testing.assert_allclose(
-        angular_difference(a, b) / degrees, [-20.0, 20.0, 90.0, 180.0, 5.0], atol=1e-9
-    )
-    # Its magnitude is the paper's arc r * arccos(<u, v> / r^2) on the unit circle.
-    rng = np.random.default_rng(0)
-    a, b = rng.uniform(-20, 20, 500), rng.uniform(-20, 20, 500)
-    arc = np.arccos(np.clip(np.cos(a) * np.cos(b) + np.sin(a) * np.sin(b), -1, 1))
-    np.testing.assert_allclose(np.abs(angular_difference(a, b)), arc, atol=1e-7)
+def test_arcs_from_a_centre_by_hand():
+    # The authors' offset: arccos(<u, c>) with c an arithmetic mean of unit vectors, so
+    # |c| < 1 lengthens the arc; value coordinates subtract.
+    phases = np.array([[0.0], [np.pi / 2]])
+    points = Points.of(np.array([[1.0], [3.0]]), phases)
+    centre = Points(np.array([[2.0]]), np.array([[[0.5, 0.0]]]))
+    offsets = points.offsets(centre)
+    np.testing.assert_allclose(offsets[0], [[-1.0, np.arccos(0.5)], [1.0, np.pi / 2]])
+    # The mean of the two unit vectors is (0.5, 0.5), not renormalised.
+    mean = points.means(np.ones((1, 2)))
+    np.testing.assert_allclose(mean.units, [[[0.5, 0.5]]])
+    np.testing.assert_allclose(mean.values, [[2.0]])
 
 
 def test_reference_weight_formula():
@@ -100,41 +102,155 @@ def test_reference_weight_formula():
     np.testing.assert_allclose(reference_weights(d), [1, 1, 1, 0.25, 0.0625, 1e-4])
 
 
-def test_covariances_come_from_each_clusters_own_members():
+def two_groups(rng):
+    """Phases on one circle: 40 near 0 and 60 near pi."""
+    phases = np.concatenate([rng.normal(0.0, 0.1, 40), np.pi + rng.normal(0.0, 0.3, 60)])
+    return Points.of(np.zeros((100, 0)), phases[:, None])
+
+
+def test_kmeans_separates_two_groups_and_centres_are_member_means():
     rng = np.random.default_rng(1)
-    tight = rng.normal(0.0, 0.05, 400)
-    wide = np.pi + rng.normal(0.0, 0.3, 400)
-    points = np.concatenate([tight, wide])[:, None]
-    clusters = fit_clusters(points, 2, 0, np.array([1e-12]), rng, em_iterations=0)
-    order = np.argsort(np.cos(clusters.centres[:, 0]))[::-1]  # the cluster at 0 first
-    variances = clusters.covariances[order, 0, 0]
-    # Second moments about each group's own circular mean, computed here directly.
-    own = [
-        np.mean(np.angle(np.exp(1j * (g - np.angle(np.exp(1j * g).sum())))) ** 2)
-        for g in (tight, wide)
-    ]
-    np.testing.assert_allclose(variances, own, rtol=1e-4)
+    points = two_groups(rng)
+    centres, labels = kmeans(points, 2, np.random.default_rng(0))
+    assert sorted(np.bincount(labels).tolist()) == [40, 60]
+    for c in range(2):
+        np.testing.assert_allclose(centres.units[c], points.units[labels == c].mean(axis=0))
+
+
+@pytest.mark.parametrize("covariance", ["all", "members"])
+def test_covariance_of_all_events_or_of_the_members(covariance):
+    points = two_groups(np.random.default_rng(1))
+    clusters = fit_clusters(points, 2, np.zeros(1), np.random.default_rng(0), covariance)
+    centres, labels = kmeans(points, 2, np.random.default_rng(0))
+    for c in range(2):
+        # The arcs of the events from centre c, written out, and np.cov as the authors use it.
+        cosine = points.units[:, 0] @ centres.units[c, 0]
+        arcs = np.arccos(np.clip(cosine, -1, 1))
+        if covariance == "members":
+            arcs = arcs[labels == c]
+        expected = np.cov(arcs, bias=True) * (1 + 1e-6)
+        assert clusters.covariances[c, 0, 0] == pytest.approx(expected, rel=1e-9)
+    np.testing.assert_array_equal(clusters.counts, np.bincount(labels))
+
+
+def test_identical_points_cluster_without_a_singular_covariance():
+    points = Points.of(np.full((50, 1), 0.7), np.full((50, 2), 0.3))
+    floor = np.array([1e-4, 1e-6, 1e-8])
+    clusters = fit_clusters(points, 3, floor, np.random.default_rng(0), "all")
+    assert clusters.counts.sum() == 50
+    for covariance in clusters.covariances:
+        np.testing.assert_allclose(covariance, np.diag(floor), rtol=1e-5, atol=1e-15)
 
 
 def test_weights_and_gamma_against_a_hand_computation():
     t, y = weekday_door(2, noise=0.01)
+    t = np.delete(t, np.arange(3000, 4000))  # a gap: its cells still count in gamma
+    y = np.delete(y, np.arange(3000, 4000))
     model = HyperTimeKM(max_clusters=1, max_periods=2, random_state=0).fit(t, y)
     assert model.n_clusters_ == 1
-    centre, precision = model.centres_[0], model.precisions_[0]
+    centre = model.centres_[0].reshape(-1, 2)
+    precision = model.precisions_[0]
 
     def weight(time):
         phase = 2 * np.pi * np.fmod(time, model.periods_) / model.periods_
-        delta = np.arctan2(np.sin(phase - centre), np.cos(phase - centre))
-        distance = delta @ precision @ delta
+        cosine = np.cos(phase) * centre[:, 0] + np.sin(phase) * centre[:, 1]
+        arcs = np.arccos(np.clip(cosine, -1, 1))
+        distance = arcs @ precision @ arcs
         return min(1.0, 1.0 / distance) ** 2 if distance > 0 else 1.0
 
-    w = np.array([weight(time) for time in t])
-    # gamma = n_c / sum of the weight over the training samples; with one cluster n_c is
-    # the number of positives.
-    assert model.gammas_[0] == pytest.approx(y.sum() / w.sum(), rel=1e-9)
+    cells = t[0] + 60.0 * np.arange(round((t[-1] - t[0]) / 60) + 1)
+    total = sum(weight(time) for time in cells)
+    # gamma = n_c / sum of the weight over every cell of the span; one cluster: n_c = positives.
+    assert model.gammas_[0] == pytest.approx(y.sum() / total, rel=1e-9)
+    w = np.array([weight(time) for time in t[::50]])
     np.testing.assert_allclose(
-        model.predict(t), np.clip(y.sum() / w.sum() * w, 0, 1), rtol=1e-9, atol=1e-12
+        model.predict(t[::50]), np.clip(y.sum() / total * w, 0, 1), rtol=1e-9, atol=1e-12
     )
+
+
+# The authors' search, step by step
+
+
+def recorded_fits(monkeypatch):
+    """Every one fit of the search as (periods, k, remaining candidates)."""
+    calls = []
+    fit = _Training.fit
+
+    def spy(self, periods, k, remaining, rng):
+        calls.append((tuple(periods), k, set(remaining.tolist())))
+        return fit(self, periods, k, remaining, rng)
+
+    monkeypatch.setattr(_Training, "fit", spy)
+    return calls
+
+
+def two_openings_door(weeks):
+    """Open 09:00-09:30 and 15:00-15:30 on weekdays, every minute: two clusters a day."""
+    t = MONDAY + np.arange(0, weeks * WEEK, 60.0)
+    seconds, day = (t - MONDAY) % DAY, ((t - MONDAY) // DAY) % 7
+    morning = (seconds >= 9 * 3600) & (seconds < 9.5 * 3600)
+    afternoon = (seconds >= 15 * 3600) & (seconds < 15.5 * 3600)
+    return t, ((morning | afternoon) & (day < 5)).astype(float)
+
+
+def test_cluster_count_is_carried_over_to_the_next_period(monkeypatch):
+    calls = recorded_fits(monkeypatch)
+    t, y = two_openings_door(2)
+    model = HyperTimeKM(max_periods=2, final_restarts=0, random_state=0).fit(t, y)
+    first = [k for periods, k, _ in calls if len(periods) == 1]
+    second = [k for periods, k, _ in calls if len(periods) == 2]
+    assert first[0] == 1 and first == sorted(first)
+    # Three restarts per count; the counts tried go up by one.
+    assert all(first.count(k) == 3 for k in set(first))
+    accepted_k = max(first) - 1 if len(set(first)) > 1 else first[0]
+    if second:
+        assert second[0] == accepted_k >= 2
+    assert model.n_clusters_ >= 2
+
+
+def test_chosen_periods_leave_the_candidates(monkeypatch):
+    calls = recorded_fits(monkeypatch)
+    t, y = two_openings_door(2)
+    HyperTimeKM(max_periods=3, final_restarts=2, random_state=0).fit(t, y)
+    candidates = set(frequency_grid_periods(2419200.0, 168).tolist())
+    for periods, _, remaining in calls:
+        assert len(set(periods)) == len(periods)  # no period twice
+        # A tried period leaves too, also when it is rejected (the final fits see that).
+        assert remaining <= candidates - set(periods)
+    # Each new period is tried on top of the accepted ones, in order.
+    tried = [periods for periods, _, _ in calls]
+    for shorter, longer in itertools.pairwise(tried):
+        if len(longer) > len(shorter):
+            assert longer[: len(shorter)] == shorter
+
+
+def test_first_period_is_always_accepted_and_a_worse_one_stops_the_search():
+    t, y = weekday_door(2, noise=0.002)
+    model = HyperTimeKM(max_periods=4, random_state=0).fit(t, y)
+    errors = model.training_errors_
+    assert len(errors) == len(model.periods_) + 1
+    assert np.all(np.diff(errors[1:]) < 0)
+    # The constant model's diff: sqrt of the summed (y - positives / cells)^2 over the cells.
+    assert errors[0] == pytest.approx(np.sqrt(np.sum((y - y.sum() / t.size) ** 2)), rel=1e-12)
+
+
+def test_frequency_zero_strongest_gives_the_mean():
+    # Samples every 7.3 h on 60 s cells: the constant model predicts positives / cells, far
+    # below the observed rate, so the residual's mean (w = 0) is its strongest component.
+    t = MONDAY + np.arange(0, 4 * WEEK, 7.3 * 3600)
+    y = np.ones(t.size)
+    y[::5] = 0.0
+    model = HyperTimeKM().fit(t, y)
+    assert model.periods_.size == 0 and model.n_clusters_ == 0
+    np.testing.assert_allclose(model.predict(t), y.mean())
+
+
+def test_default_fits_are_deterministic():
+    t, y = two_openings_door(1)
+    a, b = HyperTimeKM().fit(t, y), HyperTimeKM().fit(t, y)
+    assert HyperTimeKM().random_state == 0
+    np.testing.assert_array_equal(a.predict(t), b.predict(t))
+    np.testing.assert_array_equal(a.centres_, b.centres_)
 
 
 # The model on synthetic doors
@@ -143,24 +259,14 @@ def test_weights_and_gamma_against_a_hand_computation():
 def test_synthetic_door_finds_the_day_and_beats_mean_and_fremen():
     t, y = weekday_door(4, noise=0.002)
     tq, yq = weekday_door(1, start=MONDAY + 4 * WEEK)
-    model = HyperTimeKM(random_state=0).fit(t, y)
+    baseline = min(mse(Mean().fit(t, y), tq, yq), mse(FreMEn(order=2).fit(t, y), tq, yq))
+    model = HyperTimeKM().fit(t, y)
     assert DAY in model.periods_
-    mse_hyt = mse(model, tq, yq)
-    assert mse_hyt < 0.5 * mse(Mean().fit(t, y), tq, yq)
-    assert mse_hyt < 0.5 * mse(FreMEn(order=2).fit(t, y), tq, yq)
-    p = model.predict(tq)
-    assert p[yq == 1].mean() > 0.5 > 0.01 > p[yq == 0].mean()
-
-
-def test_kept_periods_lower_the_training_error():
-    t, y = weekday_door(3, noise=0.002)
-    model = HyperTimeKM(max_periods=3, random_state=0).fit(t, y)
-    errors = model.training_errors_
-    assert 1 <= len(model.periods_) <= 3
-    assert len(errors) == len(model.periods_) + 1
-    assert np.all(np.diff(errors) < 0)
-    # The first error is the mean model's: the RMS of y - mean over one-sample bins.
-    assert errors[0] == pytest.approx(np.std(y), rel=1e-12)
+    assert mse(model, tq, yq) < 0.85 * baseline
+    # A 10-minute event: clusters as wide as all events (the authors') blur it, clusters
+    # with their members' covariance (the paper's text) do not.
+    members = HyperTimeKM(covariance="members").fit(t, y)
+    assert mse(members, tq, yq) < 0.5 * baseline
 
 
 def test_gamma_makes_the_training_mean_right():
@@ -311,7 +417,7 @@ def test_no_periods_allowed_gives_the_mean():
     model = HyperTimeKM(max_periods=0, random_state=0).fit(t, y)
     assert model.periods_.size == 0 and model.n_clusters_ == 0
     np.testing.assert_allclose(model.predict(t[:50]), y.mean())
-    assert model.training_errors_.tolist() == pytest.approx([np.std(y)])
+    assert model.training_errors_.tolist() == pytest.approx([np.sqrt(t.size) * np.std(y)])
 
 
 def test_one_positive_sample():
@@ -345,15 +451,6 @@ def test_events_with_identical_phases_get_the_floor_covariance():
     assert p[0] > 0.9 and p[1] < 0.01
 
 
-def test_identical_points_cluster_without_a_singular_covariance():
-    points = np.full((50, 3), 0.7)
-    floor = np.array([1e-4, 1e-6, 1e-8])
-    clusters = fit_clusters(points, 3, 1, floor, np.random.default_rng(0), em_iterations=5)
-    assert clusters.counts.sum() == pytest.approx(50)
-    for covariance in clusters.covariances:
-        np.testing.assert_allclose(covariance, np.diag(floor), rtol=1e-5, atol=1e-20)
-
-
 def test_random_states_with_many_periods_stay_finite():
     rng = np.random.default_rng(5)
     t = np.sort(rng.uniform(MONDAY, MONDAY + 10 * DAY, 40))
@@ -366,17 +463,12 @@ def test_random_states_with_many_periods_stay_finite():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("weight", ["reference", "gaussian"])
-def test_recorded_door_test_weeks(greg_door, weight):
+def test_recorded_door_test_weeks(greg_door):
     t, y, tests = greg_door
-    model = HyperTimeKM(weight=weight, random_state=0).fit(t, y)
+    model = HyperTimeKM().fit(t, y)
     errors = np.array([mse(model, tt, yy) for tt, yy in tests])
-    fremen5 = np.array([0.07338, 0.06825, 0.06963, 0.07329, 0.06363, 0.06249, 0.06393])
-    mean = np.array([0.10418, 0.08994, 0.07722, 0.08350, 0.08487, 0.06812, 0.07487])
-    print(f"\nHyT-KM ({weight}) periods {model.periods_.tolist()}, {model.n_clusters_} clusters")
+    print(f"\nHyT-KM periods {model.periods_.tolist()}, {model.n_clusters_} clusters")
     print("MSE per week  ", np.round(errors, 5).tolist())
-    print("HyT-KM - FreMEn_5", np.round(errors - fremen5, 5).tolist())
-    assert np.all(np.isfinite(errors))
-    assert 86400.0 in model.periods_
-    assert errors.sum() < mean.sum()
-    assert errors[0] < fremen5[0]  # the reconstruction of the training weeks
+    # The authors' steps reach .449-.455 over these files; FreMEn_5 0.4746.
+    assert model.periods_.tolist() == [86400.0, 604800.0]
+    assert errors.sum() <= 0.46
