@@ -7,9 +7,17 @@ from predictors.hyt_em import HyperTimeEM
 from predictors.hyt_km import HyperTimeKM
 from predictors.mean import Mean
 from predictors.spectrum import Spectrum, fremen_periods, frequency_grid_periods, spectrum
+from predictors.week_hist import WeekHist
 
 # Every estimator, once: chronoenv's model names, reproduce's grid and the tests derive from it.
-ESTIMATORS: tuple[type[TemporalModel], ...] = (Mean, Hist, FreMEn, HyperTimeEM, HyperTimeKM)
+ESTIMATORS: tuple[type[TemporalModel], ...] = (
+    Mean,
+    Hist,
+    WeekHist,
+    FreMEn,
+    HyperTimeEM,
+    HyperTimeKM,
+)
 
 __all__ = [
     "ESTIMATORS",
@@ -20,6 +28,7 @@ __all__ = [
     "Mean",
     "Spectrum",
     "TemporalModel",
+    "WeekHist",
     "fremen_periods",
     "frequency_grid_periods",
     "load",

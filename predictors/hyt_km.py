@@ -340,7 +340,7 @@ class HyperTimeKM(TemporalModel):
     >>> t = 1451865600.0 + np.arange(0, 14 * 86400, 600.0)
     >>> y = ((t % 86400) // 3600 == 9).astype(float)  # open 09:00-10:00 UTC
     >>> model = HyperTimeKM(time_step=600.0).fit(t, y)
-    >>> model.periods_[0]
+    >>> float(model.periods_[0])
     86400.0
     >>> bool(model.predict([t[0] + 9.5 * 3600])[0] > 0.5)
     True

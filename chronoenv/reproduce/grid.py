@@ -1,16 +1,40 @@
-"""The paper's parameter grid of every model (REFERENCE.md section 4)."""
+"""The parameter grid of every model: the paper's (section 4 of its protocol) plus WeekHist."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any
 
-from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
+from predictors import ESTIMATORS, FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean, WeekHist
 
 Candidate = tuple[str, Any, Any]
 
-MODEL_NAMES = ("Mean", "Hist", "FreMEn", "HyT-EM", "HyT-KM")
-_ALIASES = {name.lower(): name for name in MODEL_NAMES}
+SEED = 0  # every random model of the grid is seeded explicitly: reruns give the same rows
+HIST_BINS = (1, 4, 12, 24)
+FREMEN_ORDERS = (1, 2, 3, 4, 5)
+HYT_EM_COMPONENTS = (1, 2, 3, 4, 5)
+WEEK_HIST_SMOOTHING = (0, 1, 3, 6, 12)  # half-widths in 5-minute bins: none to +-1 h
+
+# Per estimator, its (parameter, estimator) pairs for a value type and a sampling step.
+_GRIDS: dict[type, Callable[[str, float], list[tuple[Any, Any]]]] = {
+    Mean: lambda vt, step: [(None, Mean(value_type=vt))],
+    Hist: lambda vt, step: [(n, Hist(bins=n, value_type=vt)) for n in HIST_BINS],
+    WeekHist: lambda vt, step: [
+        (h, WeekHist(smoothing=h, value_type=vt)) for h in WEEK_HIST_SMOOTHING
+    ],
+    FreMEn: lambda vt, step: [(m, FreMEn(order=m, value_type=vt)) for m in FREMEN_ORDERS],
+    # Three fits per round, the lowest training error kept (HyperTimeEM's docstring).
+    HyperTimeEM: lambda vt, step: [
+        (k, HyperTimeEM(n_components=k, value_type=vt, n_init=3, random_state=SEED))
+        for k in HYT_EM_COMPONENTS
+    ],
+    HyperTimeKM: lambda vt, step: [
+        (None, HyperTimeKM(value_type=vt, time_step=step, random_state=SEED))
+    ],
+}
+_BY_LABEL = {cls.label: cls for cls in ESTIMATORS}
+MODEL_NAMES = tuple(_BY_LABEL)
+_ALIASES = {name.lower(): name for name in MODEL_NAMES} | {c.name: c.label for c in ESTIMATORS}
 
 
 def resolve_models(models: Iterable[str] | None) -> list[str]:
@@ -26,22 +50,15 @@ def resolve_models(models: Iterable[str] | None) -> list[str]:
     return out
 
 
-def candidate_grid(value_type: str, models: Iterable[str] | None = None) -> list[Candidate]:
-    """(model name, parameter, unfitted estimator) for every point of the paper's grid."""
-    chosen = resolve_models(models)
+def candidate_grid(
+    value_type: str, models: Iterable[str] | None = None, time_step: float = 60.0
+) -> list[Candidate]:
+    """(model name, parameter, unfitted estimator) for every point of the grid.
+
+    `time_step` is the sampling interval of the data (HyT-KM's time cells).
+    """
     grid: list[Candidate] = []
-    if "Mean" in chosen:
-        grid.append(("Mean", None, Mean(value_type=value_type)))
-    if "Hist" in chosen:
-        grid += [("Hist", n, Hist(bins=n, value_type=value_type)) for n in (1, 4, 12, 24)]
-    if "FreMEn" in chosen:
-        grid += [("FreMEn", m, FreMEn(order=m, value_type=value_type)) for m in range(1, 6)]
-    if "HyT-EM" in chosen:
-        # Three fits per round, the lowest training error kept (HyperTimeEM's docstring).
-        grid += [
-            ("HyT-EM", k, HyperTimeEM(n_components=k, value_type=value_type, n_init=3))
-            for k in range(1, 6)
-        ]
-    if "HyT-KM" in chosen:
-        grid.append(("HyT-KM", None, HyperTimeKM(value_type=value_type)))
+    for label in resolve_models(models):
+        pairs = _GRIDS[_BY_LABEL[label]](value_type, time_step)
+        grid += [(label, parameter, estimator) for parameter, estimator in pairs]
     return grid

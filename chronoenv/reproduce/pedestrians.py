@@ -7,8 +7,9 @@ is the MSE between predicted and detected counts over all cells, reported as the
 relative to Mean. The binary_error column is the share of cells whose occupancy
 (count > 0) differs from the prediction's (p > 0.5).
 
-- Mean, Hist_n: per cell, the training mean count per time cell (over the day, or per
-  n-th of the day).
+- Mean, Hist_n, WeekHist_h: per cell, the training mean count per time cell (over the day,
+  per n-th of the day, or per 5 minutes of the week smoothed over +-h bins; with one
+  training day the test day's weekday is empty and WeekHist falls back to the cell's mean).
 - FreMEn_m: per cell on its counts per time cell, then rescaled so that the cell's predicted
   and observed training totals agree (the reference's rule); cells never visited predict 0.
 - HyT-EM_k: the intensity model (`HyperTimeEM(value_type="count")`) over
@@ -30,19 +31,21 @@ import numpy as np
 from tqdm import tqdm
 
 from chronoenv.data import Detections, load_pedestrians
-from chronoenv.reproduce.grid import resolve_models
+from chronoenv.reproduce.grid import WEEK_HIST_SMOOTHING, resolve_models
 from chronoenv.reproduce.report import ScenarioResult, summarise
 from predictors import HyperTimeEM
 from predictors.evaluation import Score, ScoreWriter, read_scores_csv
 from predictors.fremen import fit_per_series, predict_per_series
 from predictors.hist import day_bins
 from predictors.spectrum import DAY
+from predictors.week_hist import circular_smooth, week_bins
 
 CELL_SIZES = (0.05, 0.10, 0.20)  # metres
 TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
 HYT_COMPONENTS = (1, 2, 3, 4, 5)
 HIST_BINS = (1, 4, 12, 24)
 FREMEN_ORDERS = (1, 2, 3, 4, 5)
+WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
 
 
@@ -96,14 +99,19 @@ def recording_windows(d: Detections) -> tuple[tuple[float, float], tuple[float, 
     return (origin + start, origin + end), (origin + DAY + start, origin + DAY + end)
 
 
-def _static(train: CountGrid, test: CountGrid, bins: int) -> np.ndarray:
-    """Per-cell training mean count per time cell, per n-th of the day."""
-    train_bin, test_bin = day_bins(train.times, bins), day_bins(test.times, bins)
+def _static(train: CountGrid, test: CountGrid, bins: int, smoothing: int = -1) -> np.ndarray:
+    """Per-cell training mean count per time cell, per n-th of the day; with `smoothing`
+    >= 0, per n-th of the week, sums and counts smoothed over +-smoothing bins."""
+    binning = day_bins if smoothing < 0 else week_bins
+    train_bin, test_bin = binning(train.times, bins), binning(test.times, bins)
     sums = np.zeros((bins, train.counts.shape[1]))
     np.add.at(sums, train_bin, train.counts)
-    seen = np.bincount(train_bin, minlength=bins)
+    seen = np.bincount(train_bin, minlength=bins).astype(np.float64)
+    if smoothing > 0:
+        sums = np.apply_along_axis(circular_smooth, 0, sums, smoothing)
+        seen = circular_smooth(seen, smoothing)
     overall = train.counts.mean(axis=0)
-    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1)[:, None], overall)
+    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1e-300)[:, None], overall)
     return means[test_bin]
 
 
@@ -170,6 +178,11 @@ def run_pedestrians(
         candidates.append(("Mean", None, lambda tr, te: _static(tr, te, 1)))
     if "Hist" in chosen:
         candidates += [("Hist", n, lambda tr, te, n=n: _static(tr, te, n)) for n in HIST_BINS]
+    if "WeekHist" in chosen:
+        candidates += [
+            ("WeekHist", h, lambda tr, te, h=h: _static(tr, te, WEEK_BINS, h))
+            for h in WEEK_HIST_SMOOTHING
+        ]
     if "FreMEn" in chosen:
         candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
     candidates += [

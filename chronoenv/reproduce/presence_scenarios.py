@@ -71,7 +71,7 @@ def run_presence_scenario(
     progress: bool = True,
     log: Callable[[str], None] = print,
 ) -> list[ScenarioResult]:
-    candidates = candidate_grid("binary", models)
+    candidates = candidate_grid("binary", models, time_step=SAMPLE_STEP)
     results = []
     for folder, split in PRESENCE_DATASETS.items():
         if not (data / folder).is_dir():

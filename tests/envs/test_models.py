@@ -25,7 +25,16 @@ def test_static_and_oracle_are_what_build_forecast_takes():
     assert make_predictor("none") is None
     assert make_predictor({"name": "None"}) is None
     assert make_predictor("oracle") == "oracle"
-    assert set(PREDICTOR_NAMES) == {"none", "oracle", "mean", "hist", "fremen", "hyt-em", "hyt-km"}
+    assert set(PREDICTOR_NAMES) == {
+        "none",
+        "oracle",
+        "mean",
+        "hist",
+        "week-hist",
+        "fremen",
+        "hyt-em",
+        "hyt-km",
+    }
 
 
 def test_an_estimator_is_cloned():
