@@ -22,11 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     demo.add_argument("--models", default=None, help="comma-separated subset of the models")
 
     reproduce = commands.add_parser("reproduce", help="reproduce an experiment of the paper")
-    reproduce.add_argument("scenario", help="door, velocity")
-    reproduce.add_argument("--data", type=Path, default=None, help="datasets root (CHRONOENV_DATA)")
-    reproduce.add_argument("--out", type=Path, default=Path("results"), help="output directory")
-    reproduce.add_argument("--models", default=None, help="comma-separated subset of the models")
-    reproduce.add_argument("--no-progress", action="store_true")
+    _add_reproduce_arguments(reproduce)
 
     compare = commands.add_parser(
         "compare", help="rank temporal models by the task cost they cause"
@@ -59,14 +55,62 @@ def main(argv: list[str] | None = None) -> int:
             models = args.models.split(",") if args.models else None
             print(run_demo(weeks=args.weeks, seed=args.seed, models=models))
         elif args.command == "reproduce":
-            from chronoenv.reproduce import reproduce as run
-
-            models = args.models.split(",") if args.models else None
-            run(args.scenario, data_dir(args.data), args.out, models, not args.no_progress)
+            return _run_reproduce(args)
     except (ValueError, FileNotFoundError) as err:
         print(f"chronoenv {args.command}: error: {err}", file=sys.stderr)
         return 2
     return 0
+
+
+def _add_reproduce_arguments(parser: argparse.ArgumentParser) -> None:
+    from chronoenv.reproduce.report import PROTOCOLS, VALIDATION_FRACTION
+
+    scenarios = ("door", "velocity", "pedestrians", "presence", "all")
+    parser.add_argument(
+        "scenario",
+        choices=scenarios,
+        help="door (greg 2016, tom 2013), velocity (Witham edge), pedestrians (T-junction), "
+        "presence (Aruba, Witham office, Brayford), or all of them",
+    )
+    parser.add_argument("--data", type=Path, default=None, help="datasets root (CHRONOENV_DATA)")
+    parser.add_argument("--out", type=Path, default=Path("results"), help="output directory")
+    parser.add_argument("--models", default=None, help="comma-separated subset of the models")
+    parser.add_argument(
+        "--protocol",
+        choices=PROTOCOLS,
+        default="paper",
+        help="paper: parameters chosen on the test files (file 0 = the training set "
+        f"included); held-out: also chosen on the last {100 * VALIDATION_FRACTION:.0f} %% of the "
+        "training samples, file 0 excluded, reported beside the paper's",
+    )
+    parser.add_argument(
+        "--readme",
+        type=Path,
+        default=None,
+        help="splice OUT/README_table.md into this README between its table markers",
+    )
+    parser.add_argument("--no-progress", action="store_true")
+
+
+def _run_reproduce(args: argparse.Namespace) -> int:
+    from chronoenv.reproduce import reproduce
+    from chronoenv.reproduce.claims import TABLE_FILE, splice_table
+
+    models = args.models.split(",") if args.models else None
+    results = reproduce(
+        args.scenario,
+        data_dir(args.data),
+        args.out,
+        models,
+        not args.no_progress,
+        protocol=args.protocol,
+    )
+    if args.readme is not None:
+        splice_table(args.readme, (args.out / TABLE_FILE).read_text(encoding="utf-8"))
+    failures = [line for result in results for line in result.failures]
+    for line in failures:
+        print(f"chronoenv reproduce: model failed: {line}", file=sys.stderr)
+    return 1 if failures else 0
 
 
 def _add_train_arguments(parser: argparse.ArgumentParser) -> None:

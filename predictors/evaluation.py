@@ -18,9 +18,14 @@ Typical use, writing each score to disk as soon as it exists::
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import math
+import os
 import re
+import tempfile
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -243,14 +248,20 @@ def significance_graph(errors: Mapping[str, Any], alpha: float = 0.05) -> nx.DiG
     return graph
 
 
-def summary_table(scores: Iterable[Score], metric: Metric = "mse", max_files: int = 10) -> str:
-    """Markdown table: each model's best parameter, its per-file errors and sum, best first.
+def summary_table(
+    scores: Iterable[Score],
+    metric: Metric = "mse",
+    max_files: int = 10,
+    best: Mapping[str, Parameter] | None = None,
+) -> str:
+    """Markdown table: each model's parameter, its per-file errors and sum, best first.
 
-    With more than `max_files` files the per-file columns give way to the number of files,
-    the mean, the sum and the number of files on which the model is the best.
+    The parameters are `best` (default: `best_parameters(scores, metric)`). With more than
+    `max_files` files the per-file columns give way to the number of files, the mean, the
+    sum and the number of files on which the model is the best.
     """
     scores = list(scores)
-    best = best_parameters(scores, metric)
+    best = best_parameters(scores, metric) if best is None else best
     files, errors = best_model_errors(scores, best, metric)
     rows = sorted(
         (
@@ -295,7 +306,9 @@ class ScoreWriter:
     """Appends Scores to a CSV file row by row, flushing each, so a killed run keeps its rows.
 
     The columns are exactly `model,parameter,file,mse,binary_error`; the header is written when
-    the file is new or empty, and checked when it is not. Use as a context manager.
+    the file is new or empty, and checked when it is not. A last line cut by a killed run (no
+    newline at its end) is dropped with a warning first, the file rewritten atomically. Use
+    as a context manager.
     """
 
     def __init__(self, path: str | Path):
@@ -305,6 +318,13 @@ class ScoreWriter:
 
     def __enter__(self) -> ScoreWriter:
         has_rows = self.path.is_file() and self.path.stat().st_size > 0
+        if has_rows:
+            text = self.path.read_bytes()
+            kept = _without_cut_line(text, self.path)
+            if kept != text:
+                with atomic_write(self.path, "wb") as f:
+                    f.write(kept)
+            has_rows = bool(kept)
         if has_rows:
             _check_header(self.path)
         self._file = self.path.open("a", newline="", encoding="utf-8")
@@ -339,12 +359,16 @@ def read_scores_csv(path: str | Path) -> list[Score]:
     """The Scores of a file written by `ScoreWriter`.
 
     An empty parameter reads as None, an integer as int, a decimal number as float, anything
-    else as str. A malformed row is a ValueError naming the file and line.
+    else as str. A malformed row is a ValueError naming the file and line; a last line cut
+    by a killed run (no newline) is dropped with a warning, and an empty file has no scores.
     """
     path = Path(path)
+    text = _without_cut_line(path.read_bytes(), path).decode("utf-8")
+    scores: list[Score] = []
+    if not text:
+        return scores
     _check_header(path)
-    scores = []
-    with path.open(newline="", encoding="utf-8") as f:
+    with io.StringIO(text, newline="") as f:
         reader = csv.reader(f)
         next(reader)
         for row in reader:
@@ -571,5 +595,35 @@ def _parse_error(text: str, column: str, where: str) -> float:
 
 def _save(figure, path: str | Path) -> Path:
     path = Path(path)
-    figure.savefig(path, format="png", dpi=100)
+    with atomic_write(path, "wb") as f:
+        figure.savefig(f, format="png", dpi=100)
     return path
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | Path, mode: str = "w") -> Iterator:
+    """A file opened for writing that replaces `path` only when the block ends without an
+    error (a temporary file beside it, then `os.replace`): readers never see half a file."""
+    path = Path(path)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        encoding = None if "b" in mode else "utf-8"
+        with os.fdopen(handle, mode, encoding=encoding) as f:
+            yield f
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def _without_cut_line(text: bytes, path: Path) -> bytes:
+    """`text` without a last line that lacks its newline (a write cut by a kill), warning."""
+    if not text or text.endswith(b"\n"):
+        return text
+    start = text.rfind(b"\n") + 1
+    warnings.warn(
+        f"{path}: the last line {text[start:][:80]!r} was cut (no newline); dropped",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+    return text[:start]

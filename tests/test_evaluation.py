@@ -482,3 +482,22 @@ def test_door_protocol_reproduces_the_reference_table(greg_door):
     _, mean = per_file_errors(scores, "Mean", None)
     graph = significance_graph({"FreMEn_5": fremen_5, "Mean": mean})
     assert set(graph.edges) == {("FreMEn_5", "Mean")}
+
+
+def test_a_cut_last_line_is_dropped_with_a_warning(tmp_path):
+    path = tmp_path / "scores.csv"
+    whole = "model,parameter,file,mse,binary_error\nMean,,w0,0.1,0.2\n"
+    path.write_text(whole + "Mean,,w1,0.0")  # killed while writing the second row
+    with pytest.warns(RuntimeWarning, match="was cut"):
+        assert [s.file for s in read_scores_csv(path)] == ["w0"]
+    with pytest.warns(RuntimeWarning, match="was cut"), ScoreWriter(path) as writer:
+        writer.write(Score("Mean", None, "w1", 0.3, 0.4))
+    assert path.read_text().replace("\r\n", "\n") == whole + "Mean,,w1,0.3,0.4\n"
+    # A cut header: the file is started again.
+    path.write_text("model,param")
+    with pytest.warns(RuntimeWarning, match="was cut"):
+        assert read_scores_csv(path) == []
+    with pytest.warns(RuntimeWarning), ScoreWriter(path) as writer:
+        writer.write(SCORES[0])
+    assert len(read_scores_csv(path)) == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["scores.csv"]  # no temporary left

@@ -1,37 +1,45 @@
 """The reproduced experiments: splits, grids, resume, and the door end to end."""
 
 import csv
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from reference_values import DOOR_MSE
+from sklearn.base import BaseEstimator
 
 from chronoenv.cli import main
 from chronoenv.data import Detections, Presence
-from chronoenv.reproduce import reproduce
-from chronoenv.reproduce.grid import candidate_grid, resolve_models
+from chronoenv.reproduce import SCENARIOS, reproduce
+from chronoenv.reproduce.claims import BEGIN, END, results_table, splice_table, table_in
+from chronoenv.reproduce.grid import MODEL_NAMES, candidate_grid, resolve_models
 from chronoenv.reproduce.pedestrians import count_grid, recording_windows
 from chronoenv.reproduce.presence_scenarios import PresenceSplit, presence_tasks
 from chronoenv.reproduce.report import Task, run_protocol
-from predictors import Mean
+from predictors import ESTIMATORS, Mean
 
 MONDAY = 1704067200.0
 
 
 def write_split(folder, n_tests=2, weeks=2):
-    """A tiny door split in the shared datasets' layout."""
+    """A tiny door split in the shared datasets' layout: test_0 is the training set."""
     folder.mkdir(parents=True)
     t = MONDAY + np.arange(0, weeks * 604800, 600.0)
     y = ((t % 86400) // 3600 == 9).astype(int)
     np.savetxt(folder / "training_data.txt", np.column_stack([t, y]), fmt="%d")
     for i in range(n_tests):
-        tt = t[-1] + 600.0 * (1 + np.arange(144)) + i * 86400
+        tt = t if i == 0 else t[-1] + 600.0 * (1 + np.arange(144)) + i * 86400
         np.savetxt(folder / f"test_times_{i}.txt", tt, fmt="%d")
         np.savetxt(folder / f"test_data_{i}.txt", ((tt % 86400) // 3600 == 9).astype(int), fmt="%d")
 
 
 def test_model_names_and_grid():
-    assert resolve_models(["fremen", "HYT-em"]) == ["FreMEn", "HyT-EM"]
+    assert resolve_models(["fremen", "HYT-em", "week-hist"]) == ["FreMEn", "HyT-EM", "WeekHist"]
+    assert tuple(cls.label for cls in ESTIMATORS) == MODEL_NAMES
+    # Every estimator has a grid, and every random one is seeded.
+    for _, _, estimator in candidate_grid("binary"):
+        assert estimator.get_params().get("random_state", 0) is not None
     with pytest.raises(ValueError, match="unknown model 'lstm'"):
         resolve_models(["lstm"])
     grid = candidate_grid("binary", ["mean", "hist", "fremen"])
@@ -63,9 +71,9 @@ def test_protocol_resumes_without_refitting(tmp_path):
     task = Task((t, y), {"a": (t, y), "b": (t + 1, y)})
     candidates = [("Mean", None, CountingMean())]
     CountingMean.fits = 0
-    first = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    (first,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
     assert CountingMean.fits == 1
-    again = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    (again,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
     assert CountingMean.fits == 1
     assert [s.mse for s in again.scores] == [s.mse for s in first.scores]
     with (tmp_path / "mse.csv").open() as f:
@@ -162,3 +170,100 @@ def test_reproduce_door_on_the_shared_data(datasets, tmp_path):
     assert "against FreMEn_5" in summary.splitlines()[4]
     assert "significantly better" in summary.splitlines()[4]
     assert "not significantly" not in summary.splitlines()[4]
+
+
+class Constant(BaseEstimator):
+    """Predicts `value` whatever it was fitted on."""
+
+    def __init__(self, value=0.0):
+        self.value = value
+
+    def fit(self, X, y):
+        return self
+
+    def predict(self, X):
+        return np.full(len(X), self.value)
+
+
+class Failing(Constant):
+    def fit(self, X, y):
+        raise RuntimeError("boom\nsecond line")
+
+
+def test_held_out_protocol_on_a_known_answer(tmp_path):
+    # The last 20 % of the training samples are 1, the rest 0; the later test files are 0.
+    # The paper's protocol (file 0 = the training set counted) picks C_0.0; the validation
+    # block picks C_1.0, which is then scored on f1 and f2 only.
+    t = np.arange(100.0)
+    y = (t >= 80).astype(float)
+    zeros = np.zeros(20)
+    tests = {
+        "f0": (t, y),
+        "f1": (100 + np.arange(20.0), zeros),
+        "f2": (120 + np.arange(20.0), zeros),
+    }
+    task = Task((t, y), tests, reconstruction=frozenset({"f0"}))
+    candidates = [("C", 0.0, Constant(0.0)), ("C", 1.0, Constant(1.0))]
+    paper, held = run_protocol(
+        "tiny", candidates, [task], tmp_path, progress=False, n_jobs=1, protocol="held-out"
+    )
+    assert paper.best == {"C": 0.0} and paper.total("C") == pytest.approx(0.2)
+    assert held.name == "tiny (held-out)" and held.best == {"C": 1.0}
+    assert {s.file for s in held.scores} == {"f1", "f2"}
+    assert held.total("C") == pytest.approx(2.0)
+    with (tmp_path / "validation.csv").open() as f:
+        rows = {(r["parameter"], r["file"]): float(r["mse"]) for r in csv.DictReader(f)}
+    assert rows == {("0.0", "0:validation"): 1.0, ("1.0", "0:validation"): 0.0}
+
+
+def test_a_failing_model_is_reported_and_the_others_go_on(tmp_path):
+    t = np.arange(50.0)
+    task = Task((t, t % 2), {"a": (t, t % 2), "b": (t, t % 2)})
+    candidates = [("C", 0.5, Constant(0.5)), ("Bad", None, Failing())]
+    (result,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    assert result.best == {"C": 0.5}
+    assert result.failures == ["tiny: Bad: RuntimeError: boom"]
+
+
+def test_reproduce_exits_non_zero_with_one_line_per_failed_model(tmp_path, monkeypatch, capsys):
+    write_split(tmp_path / "data" / "greg_door_2016_min")
+    monkeypatch.setattr(
+        "chronoenv.reproduce.split_scenarios.candidate_grid",
+        lambda value_type, models: [("Mean", None, Mean()), ("Bad", None, Failing())],
+    )
+    argv = ["reproduce", "door", "--data", str(tmp_path / "data"), "--out", str(tmp_path)]
+    assert main([*argv, "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["chronoenv reproduce: model failed: greg_door_2016_min: Bad: RuntimeError: boom"]
+
+
+def test_help_lists_every_scenario(capsys):
+    with pytest.raises(SystemExit):
+        main(["reproduce", "--help"])
+    text = capsys.readouterr().out
+    for scenario in (*SCENARIOS, "all", "held-out"):
+        assert scenario in text
+
+
+def test_held_out_door_writes_claims_and_the_readme_table(tmp_path):
+    write_split(tmp_path / "data" / "greg_door_2016_min", n_tests=3)
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# r\n\n{BEGIN}\nold\n{END}\n\nafter\n")
+    argv = ["reproduce", "door", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "out")]
+    argv += ["--models", "mean,week-hist,fremen", "--protocol", "held-out", "--no-progress"]
+    assert main([*argv, "--readme", str(readme)]) == 0
+    claims = json.loads((tmp_path / "out" / "claims.json").read_text())
+    assert [row["protocol"] for row in claims["door"]] == ["paper", "held-out"]
+    held = claims["door"][1]
+    assert held["files"] == 2  # test_0, the training set itself, is left out
+    assert held["week_hist"]["week_hist"].startswith("WeekHist_")
+    table = (tmp_path / "out" / "README_table.md").read_text().strip()
+    assert table == results_table(claims)
+    assert table_in(readme) == table
+    assert readme.read_text().endswith("\n\nafter\n")
+    summary = (tmp_path / "out" / "door" / "summary.md").read_text()
+    assert "## greg_door_2016_min (held-out)" in summary
+    assert "Against the weekly histogram" in summary
+    with pytest.raises(ValueError, match="no table markers"):
+        splice_table(tmp_path / "out" / "README_table.md", table)
+

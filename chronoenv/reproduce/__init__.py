@@ -8,13 +8,15 @@ from pathlib import Path
 
 import numpy as np
 
+from chronoenv.reproduce.claims import write_claims
 from chronoenv.reproduce.pedestrians import run_pedestrians
 from chronoenv.reproduce.presence_scenarios import run_presence_scenario
-from chronoenv.reproduce.report import ScenarioResult, write_summary
+from chronoenv.reproduce.report import PROTOCOLS, VALIDATION_FRACTION, ScenarioResult, write_summary
 from chronoenv.reproduce.split_scenarios import SPLIT_SCENARIOS, run_split_scenario
 from predictors.evaluation import paired_t_test
 
 SCENARIOS = (*SPLIT_SCENARIOS, "pedestrians", "presence")
+ALL = "all"
 
 _TITLES = {
     "door": "Door states (binary): MSE per test file",
@@ -35,11 +37,12 @@ _FILE_NOTES = {
 def hypertime_against_fremen_5(result: ScenarioResult) -> str:
     """The paper's claim on a door: the best hypertime model against FreMEn_5."""
     hypertime = [m for m in ("HyT-EM", "HyT-KM") if m in result.best]
-    fremen = [s for s in result.scores if s.model == "FreMEn" and s.parameter == 5]
-    if not hypertime or not fremen:
+    labels = {s.label for s in result.scores}
+    if not hypertime or "FreMEn_5" not in labels:
         return ""
     best = min(hypertime, key=result.total)
     label = result.best_label(best)
+    fremen = [s for s in result.scores if s.label == "FreMEn_5"]
     files = [s.file for s in fremen]
     ours = {s.file: s.mse for s in result.scores if s.label == label}
     a = np.array([ours[f] for f in files])
@@ -59,25 +62,54 @@ def reproduce(
     models: Iterable[str] | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    protocol: str = "paper",
 ) -> list[ScenarioResult]:
-    """Run one scenario of the paper on the datasets under `data`; results go to OUT/SCENARIO."""
-    if scenario not in SCENARIOS:
-        raise ValueError(f"unknown scenario {scenario!r}; choose from {', '.join(SCENARIOS)}")
+    """Run one scenario of the paper (or `"all"` of them) on the datasets under `data`;
+    results go to OUT/SCENARIO, and OUT/claims.json gets this scenario's claims (with
+    `"all"`, also OUT/README_table.md, the README's results table).
+
+    `protocol="held-out"` adds, beside the paper's protocol, each model's parameter chosen
+    on a validation block (the last 20 % of the training samples), scored without the test
+    file that is the training set itself. A model that failed is in the results'
+    `failures`, one line each; the other models are reported.
+    """
+    if scenario not in (*SCENARIOS, ALL):
+        raise ValueError(
+            f"unknown scenario {scenario!r}; choose from {', '.join((*SCENARIOS, ALL))}"
+        )
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
     data, out = Path(data), Path(out)
+    if scenario == ALL:
+        results = []
+        for name in SCENARIOS:
+            results += reproduce(name, data, out, models, progress, log, protocol)
+        table = write_claims(out, None)
+        log(f"all: wrote {table}")
+        return results
     start = time.perf_counter()
     if scenario == "presence":
-        results = run_presence_scenario(data, out, models, progress, log)
+        results = run_presence_scenario(data, out, models, progress, log, protocol)
     elif scenario == "pedestrians":
-        results = run_pedestrians(data, out, models, progress, log)
+        results = run_pedestrians(data, out, models, progress, log, protocol)
     else:
-        results = run_split_scenario(scenario, data, out, models, progress, log)
+        results = run_split_scenario(scenario, data, out, models, progress, log, protocol)
     elapsed = time.perf_counter() - start
     note = (
-        f"Each model's parameter is the one with the lowest sum of MSE over the test files"
-        f"{_FILE_NOTES.get(scenario, '')}. Run time {elapsed:.0f} s."
+        f"Paper's protocol: each model's parameter is the one with the lowest sum of MSE over "
+        f"the test files{_FILE_NOTES.get(scenario, '')}."
     )
+    if protocol == "held-out":
+        note += (
+            f" Held-out protocol (sections marked so): each model's parameter is chosen on a "
+            f"validation block, the last {VALIDATION_FRACTION:.0%} of the training samples "
+            f"(the model fitted on the rest), and scored on the test files without the one "
+            f"that is the training set itself."
+        )
+    note += f" Run time {elapsed:.0f} s."
     if scenario == "door":
         note += "\n\n" + "\n".join(hypertime_against_fremen_5(r) for r in results)
     summary = write_summary(out / scenario / "summary.md", _TITLES[scenario], results, note)
+    write_claims(out, {scenario: results})
     log(f"{scenario}: wrote {summary} and {out / scenario / 'mse.csv'} ({elapsed:.0f} s)")
     return results

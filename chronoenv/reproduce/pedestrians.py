@@ -31,10 +31,16 @@ import numpy as np
 from tqdm import tqdm
 
 from chronoenv.data import Detections, load_pedestrians
-from chronoenv.reproduce.grid import WEEK_HIST_SMOOTHING, resolve_models
-from chronoenv.reproduce.report import ScenarioResult, summarise
+from chronoenv.reproduce.grid import SEED, WEEK_HIST_SMOOTHING, resolve_models
+from chronoenv.reproduce.report import (
+    SCORES_FILE,
+    VALIDATION_FILE,
+    VALIDATION_FRACTION,
+    ScenarioResult,
+    summarise,
+)
 from predictors import HyperTimeEM
-from predictors.evaluation import Score, ScoreWriter, read_scores_csv
+from predictors.evaluation import Score, ScoreWriter, best_parameters, read_scores_csv
 from predictors.fremen import fit_per_series, predict_per_series
 from predictors.hist import day_bins
 from predictors.spectrum import DAY
@@ -145,20 +151,65 @@ def run_pedestrians(
     models: Iterable[str] | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    protocol: str = "paper",
 ) -> list[ScenarioResult]:
+    """Score the models on day 2 (OUT/pedestrians/mse.csv); with `protocol="held-out"` also
+    choose each model's parameter on the last fifth of day 1's window, the models fitted on
+    the rest (rows in validation.csv)."""
     chosen = resolve_models(models)
     detections = load_pedestrians(data / NAME)
     learn, act = recording_windows(detections)
     out = out / "pedestrians"
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "mse.csv"
-    done = (
-        {(s.model, s.parameter, s.file) for s in read_scores_csv(path)} if path.exists() else set()
-    )
     grids = [(c, s) for c in CELL_SIZES for s in TIME_STEPS]
     files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in grids}
 
+    candidates, hyt_models, volume = _candidates(chosen, detections, learn, progress)
+    path = out / SCORES_FILE
+    _score_windows(path, candidates, detections, (learn, act), files, progress)
+    result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
+    figures = [plot_reduction(result, files, out / f"{NAME}_reduction.png")]
+    if hyt_models:
+        best_k = result.best["HyT-EM"]
+        figures.append(
+            plot_density(detections, act, hyt_models[best_k], volume, out / f"{NAME}_density.png")
+        )
+    log(f"pedestrians: learn {_hours(learn)}, test {_hours(act)}")
+    results = [
+        ScenarioResult(
+            result.name, result.scores, result.best, result.graph, [*result.figures, *figures]
+        )
+    ]
+    if protocol == "held-out":
+        fit_part, validation = validation_windows(learn)
+        held_out, _, _ = _candidates(chosen, detections, fit_part, progress)
+        validation_path = out / VALIDATION_FILE
+        _score_windows(
+            validation_path, held_out, detections, (fit_part, validation), files, progress
+        )
+        choice = best_parameters(read_scores_csv(validation_path))
+        results.append(
+            summarise(
+                f"{NAME} (held-out)", read_scores_csv(path), candidates, set(files), out, choice
+            )
+        )
+    return results
+
+
+def validation_windows(learn: tuple[float, float]) -> tuple[tuple, tuple]:
+    """Day 1's window cut into its first 80 % and the rest, on whole 30 minutes."""
+    step = max(TIME_STEPS)
+    cut = learn[0] + step * round((1 - VALIDATION_FRACTION) * (learn[1] - learn[0]) / step)
+    if not learn[0] < cut < learn[1]:
+        raise ValueError(f"the training window {_hours(learn)} is too short to hold out a block")
+    return (learn[0], cut), (cut, learn[1])
+
+
+def _candidates(chosen, detections: Detections, learn, progress: bool):
+    """(model, parameter, predict(train grid, test grid)) of every chosen model learned on
+    the window `learn`, the fitted HyT-EM models by k and their cell volume."""
     hyt_models = {}
+    volume = 0.0
     if "HyT-EM" in chosen:
         coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
         X = np.column_stack(
@@ -169,9 +220,13 @@ def run_pedestrians(
         )
         for k in tqdm(HYT_COMPONENTS, desc="HyT-EM fits", disable=not progress):
             hyt_models[k] = HyperTimeEM(
-                n_components=k, value_type="count", initial_periods=[DAY], max_periods=4
+                n_components=k,
+                value_type="count",
+                initial_periods=[DAY],
+                max_periods=4,
+                random_state=SEED,
             ).fit(X, coarse.counts.ravel())
-        coarse_volume = coarse.volume
+        volume = coarse.volume
 
     candidates = []
     if "Mean" in chosen:
@@ -186,35 +241,26 @@ def run_pedestrians(
     if "FreMEn" in chosen:
         candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
     candidates += [
-        ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], coarse_volume, te))
-        for k in hyt_models
+        ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], volume, te)) for k in hyt_models
     ]
+    return candidates, hyt_models, volume
+
+
+def _score_windows(path: Path, candidates, detections, windows, files, progress: bool) -> None:
+    """Score every candidate not yet in `path` on every grid, learning on windows[0] and
+    testing on windows[1]."""
+    done = (
+        {(s.model, s.parameter, s.file) for s in read_scores_csv(path)} if path.exists() else set()
+    )
     with ScoreWriter(path) as writer:
         for file, (cell, step) in tqdm(files.items(), desc="grids", disable=not progress):
             todo = [c for c in candidates if (c[0], c[1], file) not in done]
             if not todo:
                 continue
-            train = count_grid(detections, learn, cell, step)
-            test = count_grid(detections, act, cell, step)
+            train = count_grid(detections, windows[0], cell, step)
+            test = count_grid(detections, windows[1], cell, step)
             for model, parameter, predict in todo:
                 writer.write(_score(model, parameter, file, predict(train, test), test.counts))
-    result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
-    figures = [
-        plot_reduction(result, files, out / f"{NAME}_reduction.png"),
-    ]
-    if hyt_models:
-        best_k = result.best["HyT-EM"]
-        figures.append(
-            plot_density(
-                detections, act, hyt_models[best_k], coarse_volume, out / f"{NAME}_density.png"
-            )
-        )
-    log(f"pedestrians: learn {_hours(learn)}, test {_hours(act)}")
-    return [
-        ScenarioResult(
-            result.name, result.scores, result.best, result.graph, [*result.figures, *figures]
-        )
-    ]
 
 
 def plot_reduction(result: ScenarioResult, files: dict, path: Path) -> Path:

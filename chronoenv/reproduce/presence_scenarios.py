@@ -70,6 +70,7 @@ def run_presence_scenario(
     models: Iterable[str] | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    protocol: str = "paper",
 ) -> list[ScenarioResult]:
     candidates = candidate_grid("binary", models, time_step=SAMPLE_STEP)
     results = []
@@ -78,7 +79,9 @@ def run_presence_scenario(
             log(f"presence: {data / folder} not found, skipped")
             continue
         tasks = presence_tasks(split.loader(data / folder, origin=MONDAY_ORIGIN), split)
-        results.append(run_protocol(folder, candidates, tasks, out / "presence", progress))
+        results += run_protocol(
+            folder, candidates, tasks, out / "presence", progress, protocol=protocol
+        )
     if not results:
         raise FileNotFoundError(f"no presence dataset under {data}")
     return results

@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+import numpy as np
+
 from chronoenv.data import load_split
 from chronoenv.reproduce.grid import candidate_grid
 from chronoenv.reproduce.report import ScenarioResult, Task, run_protocol
@@ -23,6 +25,7 @@ def run_split_scenario(
     models: Iterable[str] | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    protocol: str = "paper",
 ) -> list[ScenarioResult]:
     """Score every candidate of `models` on each split of `scenario`; write OUT/SCENARIO/."""
     folders = SPLIT_SCENARIOS[scenario]
@@ -37,8 +40,17 @@ def run_split_scenario(
             f"{split.name}:{name}": (series.times, series.values)
             for name, series in zip(split.test_names, split.tests, strict=True)
         }
-        task = Task((split.train.times, split.train.values), tests)
-        results.append(run_protocol(split.name, candidates, [task], out / scenario, progress))
+        # The file that is the training set itself (the paper's test_0): a reconstruction.
+        reconstruction = frozenset(
+            name
+            for name, (times, values) in tests.items()
+            if np.array_equal(times, split.train.times)
+            and np.array_equal(values, split.train.values)
+        )
+        task = Task((split.train.times, split.train.values), tests, reconstruction)
+        results += run_protocol(
+            split.name, candidates, [task], out / scenario, progress, protocol=protocol
+        )
     if not results:
         raise FileNotFoundError(f"no dataset of scenario {scenario!r} under {data}")
     return results
