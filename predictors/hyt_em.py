@@ -22,6 +22,7 @@ from predictors.hypertime import hypertime_features
 from predictors.spectrum import fremen_periods, spectrum
 
 BINARY, VALUE, INTENSITY = "binary", "value", "intensity"
+MAX_MAGNITUDE = 1e150  # |y| and |position| above this overflow a covariance (squared: 1e300)
 
 
 @dataclass
@@ -137,6 +138,12 @@ class HyperTimeEM(TemporalModel):
     def fit(self, X, y) -> HyperTimeEM:
         times, positions, values = check_Xy(X, y)
         self._check_params()
+        for name, array in (("y", values), ("X's positions", positions)):
+            if array.size and np.abs(array).max() > MAX_MAGNITUDE:
+                raise ValueError(
+                    f"{name} holds values up to {np.abs(array).max():.3g}; HyperTimeEM squares "
+                    f"them in its covariances: rescale to at most {MAX_MAGNITUDE:.0e}"
+                )
         candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
         periods = [] if self.initial_periods is None else list(check_periods(self.initial_periods))
         self.value_type_ = resolve_value_type(self.value_type, values)
@@ -173,6 +180,9 @@ class HyperTimeEM(TemporalModel):
         if model is None:  # the initial periods cannot be fitted: fall back to none
             periods = []
             model, error = fit_round(periods)
+        if model is None:  # too few samples of a class or of occupied cells: the mean
+            model = self._constant(values)
+            error = error_of(model)
         errors = [error]
         while len(periods) < self.max_periods:
             residual = self._predict(model, times, positions) - values
@@ -200,7 +210,16 @@ class HyperTimeEM(TemporalModel):
         """
         check_is_fitted(self)
         times = check_array_1d(times, "times")
-        positions = np.asarray(positions, dtype=np.float64).reshape(-1, self.n_positions_)
+        positions = np.asarray(positions, dtype=np.float64)
+        if positions.ndim == 1 and self.n_positions_ == 1:
+            positions = positions[:, None]
+        if positions.ndim != 2 or positions.shape[1] != self.n_positions_:
+            raise ValueError(
+                f"positions must have shape (m, {self.n_positions_}) for a model fitted with "
+                f"{self.n_positions_} position column(s), got shape {positions.shape}"
+            )
+        if not np.isfinite(positions).all():
+            raise ValueError("positions holds a non-finite value")
         if self.kind_ == VALUE or not self.n_positions_ or not self.mixture_weights_.size:
             X = np.column_stack(
                 [np.repeat(times, len(positions)), np.tile(positions, (len(times), 1))]
@@ -281,6 +300,15 @@ class HyperTimeEM(TemporalModel):
         model.gamma = values.sum() / self._predict(model, times, positions).sum()
         return model
 
+    def _constant(self, values: np.ndarray) -> _Round:
+        """The model without mixtures: the class frequency, or the mean count per sample."""
+        if self.kind_ == BINARY:
+            positive = np.count_nonzero(values > 0.5)
+            return _Round(
+                BINARY, [], [], class_counts=np.array([values.size - positive, positive], float)
+            )
+        return _Round(self.kind_, [], [], gamma=float(values.mean()))
+
     def _fit(self, vectors: np.ndarray, rng, weights=None, ridge=None) -> Mixture:
         """A mixture over the distinct rows of `vectors`, weighted by multiplicity."""
         unique, inverse = np.unique(vectors.round(12), axis=0, return_inverse=True)
@@ -318,6 +346,8 @@ class HyperTimeEM(TemporalModel):
         if model.kind == BINARY:
             return np.clip(model.gamma * self._posterior(model, context), 0.0, 1.0)
         if model.kind == INTENSITY:
+            if not model.mixtures:
+                return np.full(context.shape[0], model.gamma)
             return model.gamma * np.exp(model.mixtures[0].log_density(context))
         z = _conditional_mean(model.mixtures[0], context)
         p = model.gamma * (model.value_mean + model.value_std * z)
