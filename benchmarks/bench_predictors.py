@@ -69,6 +69,35 @@ def door_models_table(data: Path) -> str:
     return f"Door training set, {t.size:,} samples.\n\n{table}"
 
 
+def hyt_em_against_sklearn_table(data: Path) -> str:
+    """HyT-EM_5's whole period search on the door against ONE scikit-learn GaussianMixture(5)
+    fit on as many samples of the final model's dimension (value + cos/sin per period), in
+    the same run, and HyT-KM's fit with the authors' settings."""
+    from sklearn.mixture import GaussianMixture
+
+    from predictors.hypertime import hypertime_features
+
+    train = np.loadtxt(data / "greg_door_2016_min" / "training_data.txt")
+    t, y = train[:, 0], train[:, 1]
+    model = HyperTimeEM(n_components=5)
+    search = best_time(lambda: model.fit(t, y), repeat=3)
+    features = np.column_stack([y, hypertime_features(t, model.periods_)])
+    mixture = GaussianMixture(5, random_state=0)
+    one_fit = best_time(lambda: mixture.fit(features), repeat=3)
+    km = HyperTimeKM()
+    km_fit = best_time(lambda: km.fit(t, y), repeat=1)
+    rows = [
+        [f"HyT-EM_5 period search ({len(model.periods_)} periods)", f"{search:.2f}", ""],
+        [
+            f"one sklearn GaussianMixture(5) on {features.shape[0]:,} x {features.shape[1]}-D",
+            f"{one_fit:.2f}",
+            f"{search / one_fit:.2f}",
+        ],
+        [f"HyT-KM (authors' search: {km.n_clusters_} clusters)", f"{km_fit:.2f}", ""],
+    ]
+    return markdown_table(["fit", "seconds (best of runs)", "HyT-EM_5 / sklearn"], rows)
+
+
 def forecast_table(data: Path) -> str:
     """Forecast tables of the Witham map (62 edges) over a week of 1-minute bins."""
     from chronoenv.data.recorded_worlds import witham_world
@@ -96,6 +125,10 @@ def run() -> str:
     data = Path(os.environ.get("CHRONOENV_DATA", Path(__file__).parents[2] / "shared" / "datasets"))
     if (data / "greg_door_2016_min").is_dir():
         sections.append("## Models on the door data\n\n" + door_models_table(data))
+        sections.append(
+            "## HyT-EM's search against one scikit-learn mixture\n\n"
+            + hyt_em_against_sklearn_table(data)
+        )
         sections.append("## Forecast of the Witham map\n\n" + forecast_table(data))
     else:
         sections.append(f"## Models on the door data\n\nskipped: no data at {data}")

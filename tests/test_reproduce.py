@@ -13,7 +13,12 @@ from chronoenv.data import Detections, Presence
 from chronoenv.reproduce import SCENARIOS, reproduce
 from chronoenv.reproduce.claims import BEGIN, END, results_table, splice_table, table_in
 from chronoenv.reproduce.grid import MODEL_NAMES, candidate_grid, resolve_models
-from chronoenv.reproduce.pedestrians import count_grid, recording_windows
+from chronoenv.reproduce.pedestrians import (
+    _scores,
+    count_grid,
+    recording_windows,
+    validation_windows,
+)
 from chronoenv.reproduce.presence_scenarios import PresenceSplit, presence_tasks
 from chronoenv.reproduce.report import Task, run_protocol
 from predictors import ESTIMATORS, Mean
@@ -266,3 +271,18 @@ def test_held_out_door_writes_claims_and_the_readme_table(tmp_path):
     with pytest.raises(ValueError, match="no table markers"):
         splice_table(tmp_path / "out" / "README_table.md", table)
 
+
+def test_pedestrian_scores_over_every_cell_and_over_cells_with_detections():
+    truth = np.array([[0.0, 2.0], [0.0, 1.0]])
+    predicted = np.array([[1.0, 1.0], [0.0, 0.0]])
+    every, detected = _scores("M", None, "g", predicted, truth)
+    assert every.mse == pytest.approx((1 + 1 + 0 + 1) / 4)
+    assert detected.mse == pytest.approx((1 + 1) / 2)  # the cells holding 2 and 1 people
+    assert detected.binary_error == pytest.approx(0.5)  # 1.0 > 0.5 is occupied, 0.0 is not
+
+
+def test_pedestrian_validation_window_is_the_last_fifth_on_whole_half_hours():
+    learn = (9.5 * 3600, 17.5 * 3600)  # 8 h: 6.5 h (13 half hours) to fit, 1.5 h to validate
+    assert validation_windows(learn) == ((9.5 * 3600, 16.0 * 3600), (16.0 * 3600, 17.5 * 3600))
+    with pytest.raises(ValueError, match="too short"):
+        validation_windows((0.0, 1800.0))

@@ -5,7 +5,10 @@ Day 1 of `lincoln_pedestrians` is learned, day 2 tested, over the hours both day
 cells of 5, 10 and 20 cm and 5, 10 and 30 min; a test "file" is one such grid, and its error
 is the MSE between predicted and detected counts over all cells, reported as the reduction
 relative to Mean. The binary_error column is the share of cells whose occupancy
-(count > 0) differs from the prediction's (p > 0.5).
+(count > 0) differs from the prediction's (p > 0.5). The paper's original code scored only
+the cells with detections in the test grid: that error is in mse_detected.csv (same
+columns) and reported as its own table. On every cell, a few static false detections (one
+cell: 2 detections on day 1, 2,660 on day 2) carry most of the squared error of every model.
 
 - Mean, Hist_n, WeekHist_h: per cell, the training mean count per time cell (over the day,
   per n-th of the day, or per 5 minutes of the week smoothed over +-h bins; with one
@@ -13,7 +16,10 @@ relative to Mean. The binary_error column is the share of cells whose occupancy
 - FreMEn_m: per cell on its counts per time cell, then rescaled so that the cell's predicted
   and observed training totals agree (the reference's rule); cells never visited predict 0.
 - HyT-EM_k: the intensity model (`HyperTimeEM(value_type="count")`) over
-  (x, y, 10 cos, 10 sin, ...) seeded with the period 86400, fitted once on the training
+  (x, y, 10 cos, 10 sin) with the period 86400 alone, as the paper's original code used it:
+  the period search would add sub-daily periods fitted on one 8-hour window, which do not
+  carry over to another day (measured: for k >= 2 almost no people predicted on day 2), so
+  one training day supports no period search (max_periods=1). Fitted once on the training
   counts of the coarsest grid and evaluated at every grid's cell centres, scaled by the
   ratio of cell volumes. The reference also seeded 604800; with a single training day that
   circle is known on a seventh of its length only, and day 2 falls outside it: the density
@@ -53,6 +59,7 @@ HIST_BINS = (1, 4, 12, 24)
 FREMEN_ORDERS = (1, 2, 3, 4, 5)
 WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
+DETECTED = " (cells with detections)"
 
 
 @dataclass(frozen=True)
@@ -139,10 +146,15 @@ def _hypertime(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray
     return model.predict_grid(test.times, test.centres) * (test.volume / volume)
 
 
-def _score(model: str, parameter, file: str, predicted: np.ndarray, truth: np.ndarray) -> Score:
-    mse = float(np.mean((predicted - truth) ** 2))
-    occupancy = float(np.mean((predicted > 0.5) != (truth > 0)))
-    return Score(model, parameter, file, mse, occupancy)
+def _scores(model: str, parameter, file: str, predicted, truth) -> tuple[Score, Score]:
+    """The Score over all cells, and over the cells with detections (the paper's code)."""
+    out = []
+    for cells in (np.ones(truth.shape, dtype=bool), truth > 0):
+        p, s = predicted[cells], truth[cells]
+        mse = float(np.mean((p - s) ** 2)) if s.size else 0.0
+        occupancy = float(np.mean((p > 0.5) != (s > 0))) if s.size else 0.0
+        out.append(Score(model, parameter, file, mse, occupancy))
+    return out[0], out[1]
 
 
 def run_pedestrians(
@@ -178,7 +190,10 @@ def run_pedestrians(
     results = [
         ScenarioResult(
             result.name, result.scores, result.best, result.graph, [*result.figures, *figures]
-        )
+        ),
+        summarise(
+            NAME + DETECTED, read_scores_csv(detected_path(path)), candidates, set(files), out
+        ),
     ]
     if protocol == "held-out":
         fit_part, validation = validation_windows(learn)
@@ -223,7 +238,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
                 n_components=k,
                 value_type="count",
                 initial_periods=[DAY],
-                max_periods=4,
+                max_periods=1,
                 random_state=SEED,
             ).fit(X, coarse.counts.ravel())
         volume = coarse.volume
@@ -248,11 +263,13 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
 
 def _score_windows(path: Path, candidates, detections, windows, files, progress: bool) -> None:
     """Score every candidate not yet in `path` on every grid, learning on windows[0] and
-    testing on windows[1]."""
-    done = (
-        {(s.model, s.parameter, s.file) for s in read_scores_csv(path)} if path.exists() else set()
-    )
-    with ScoreWriter(path) as writer:
+    testing on windows[1]; the error over the cells with detections goes beside it
+    (`detected_path`)."""
+    done = set()
+    if path.exists() and detected_path(path).exists():
+        done = {(s.model, s.parameter, s.file) for s in read_scores_csv(path)}
+        done &= {(s.model, s.parameter, s.file) for s in read_scores_csv(detected_path(path))}
+    with ScoreWriter(path) as writer, ScoreWriter(detected_path(path)) as on_detected:
         for file, (cell, step) in tqdm(files.items(), desc="grids", disable=not progress):
             todo = [c for c in candidates if (c[0], c[1], file) not in done]
             if not todo:
@@ -260,7 +277,14 @@ def _score_windows(path: Path, candidates, detections, windows, files, progress:
             train = count_grid(detections, windows[0], cell, step)
             test = count_grid(detections, windows[1], cell, step)
             for model, parameter, predict in todo:
-                writer.write(_score(model, parameter, file, predict(train, test), test.counts))
+                every, detected = _scores(model, parameter, file, predict(train, test), test.counts)
+                writer.write(every)
+                on_detected.write(detected)
+
+
+def detected_path(path: Path) -> Path:
+    """Where the scores over the cells with detections go beside `path`."""
+    return path.with_name(f"{path.stem}_detected{path.suffix}")
 
 
 def plot_reduction(result: ScenarioResult, files: dict, path: Path) -> Path:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -195,7 +196,7 @@ def summarise(
     best = best_parameters(scores) if best is None else dict(best)
     _, errors = best_model_errors(scores, best)
     graph = significance_graph(errors)
-    stem = name.replace(" (held-out)", "_held_out")
+    stem = re.sub(r"\W+", "_", name).strip("_")
     figures = [
         plot_errors(scores, best, out / f"{stem}_errors.png"),
         plot_significance(graph, out / f"{stem}_significance.png"),
