@@ -21,6 +21,7 @@ from chronoenv.reproduce.pedestrians import (
 )
 from chronoenv.reproduce.presence_scenarios import PresenceSplit, presence_tasks
 from chronoenv.reproduce.report import Task, run_protocol
+from chronoenv.reproduce.split_scenarios import is_training_period
 from predictors import ESTIMATORS, Mean
 
 MONDAY = 1704067200.0
@@ -286,3 +287,11 @@ def test_pedestrian_validation_window_is_the_last_fifth_on_whole_half_hours():
     assert validation_windows(learn) == ((9.5 * 3600, 16.0 * 3600), (16.0 * 3600, 17.5 * 3600))
     with pytest.raises(ValueError, match="too short"):
         validation_windows((0.0, 1800.0))
+
+
+def test_the_training_period_is_recognised_up_to_one_sampling_step():
+    t = np.arange(0.0, 6000.0, 60.0)
+    assert is_training_period(t, t)
+    assert is_training_period(t - 59.0, t)  # tom_door_2013_min's test_0
+    assert not is_training_period(t + 60.0, t)
+    assert not is_training_period(t[:-1], t)

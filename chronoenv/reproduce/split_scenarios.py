@@ -18,6 +18,16 @@ SPLIT_SCENARIOS = {
 }
 
 
+def is_training_period(times, train_times) -> bool:
+    """Whether a test file scores the training period itself (the paper's test_0, a
+    reconstruction score): sampled at the training times, up to less than one sampling step
+    (tom_door_2013_min's test_0 is 59 s off its training times, its states 99.6 % equal)."""
+    if times.shape != train_times.shape:
+        return False
+    step = float(np.median(np.diff(train_times))) if train_times.size > 1 else 0.0
+    return bool(np.max(np.abs(times - train_times)) < max(step, np.finfo(float).tiny))
+
+
 def run_split_scenario(
     scenario: str,
     data: Path,
@@ -40,12 +50,10 @@ def run_split_scenario(
             f"{split.name}:{name}": (series.times, series.values)
             for name, series in zip(split.test_names, split.tests, strict=True)
         }
-        # The file that is the training set itself (the paper's test_0): a reconstruction.
         reconstruction = frozenset(
             name
-            for name, (times, values) in tests.items()
-            if np.array_equal(times, split.train.times)
-            and np.array_equal(values, split.train.values)
+            for name, (times, _) in tests.items()
+            if is_training_period(times, split.train.times)
         )
         task = Task((split.train.times, split.train.values), tests, reconstruction)
         results += run_protocol(
