@@ -29,7 +29,7 @@ import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import IO, Any, Literal
 
 import networkx as nx
 import numpy as np
@@ -313,8 +313,8 @@ class ScoreWriter:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self._file = None
-        self._writer = None
+        self._file: IO[str] | None = None
+        self._writer: Any = None
 
     def __enter__(self) -> ScoreWriter:
         has_rows = self.path.is_file() and self.path.stat().st_size > 0
@@ -335,11 +335,12 @@ class ScoreWriter:
         return self
 
     def __exit__(self, *exc_info) -> None:
-        self._file.close()
+        if self._file is not None:
+            self._file.close()
         self._file = self._writer = None
 
     def write(self, score: Score) -> None:
-        if self._writer is None:
+        if self._writer is None or self._file is None:
             raise ValueError("ScoreWriter.write called outside its `with` block")
         parameter = "" if score.parameter is None else _format_parameter(score.parameter)
         self._writer.writerow(

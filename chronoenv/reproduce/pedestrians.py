@@ -32,6 +32,7 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -243,7 +244,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
             ).fit(X, coarse.counts.ravel())
         volume = coarse.volume
 
-    candidates = []
+    candidates: list[tuple[str, Any, Callable[..., np.ndarray]]] = []
     if "Mean" in chosen:
         candidates.append(("Mean", None, lambda tr, te: _static(tr, te, 1)))
     if "Hist" in chosen:
