@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -295,3 +296,9 @@ def test_the_training_period_is_recognised_up_to_one_sampling_step():
     assert is_training_period(t - 59.0, t)  # tom_door_2013_min's test_0
     assert not is_training_period(t + 60.0, t)
     assert not is_training_period(t[:-1], t)
+
+
+def test_readme_table_is_the_one_reproduce_all_generated():
+    # tests/data/reproduce_all_claims.json is OUT/claims.json of the run the README reports.
+    claims = json.loads((Path(__file__).parent / "data" / "reproduce_all_claims.json").read_text())
+    assert table_in(Path(__file__).parents[1] / "README.md") == results_table(claims)
