@@ -9,7 +9,7 @@ import numpy as np
 
 from benchmarks._timing import best_time, markdown_table
 from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
-from predictors.spectrum import frequency_grid_periods, spectrum
+from predictors.spectrum import fremen_periods, frequency_grid_periods, spectrum
 
 
 def plain_numpy_spectrum(t: np.ndarray, s: np.ndarray, periods: np.ndarray) -> np.ndarray:
@@ -81,7 +81,10 @@ def hyt_em_against_sklearn_table(data: Path) -> str:
     t, y = train[:, 0], train[:, 1]
     model = HyperTimeEM(n_components=5)
     search = best_time(lambda: model.fit(t, y), repeat=3)
-    features = np.column_stack([y, hypertime_features(t, model.periods_)])
+    # 9-D as in the paper's door model: the value and the 4 strongest FreMEn periods.
+    door_spectrum = spectrum(t, y, fremen_periods())
+    strongest = door_spectrum.periods[door_spectrum.strongest(4)]
+    features = np.column_stack([y, hypertime_features(t, strongest)])
     mixture = GaussianMixture(5, random_state=0)
     one_fit = best_time(lambda: mixture.fit(features), repeat=3)
     km = HyperTimeKM()

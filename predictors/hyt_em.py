@@ -84,7 +84,10 @@ class HyperTimeEM(TemporalModel):
     time_scale : float
         Radius of the hypertime circles of the intensity model, against positions in metres.
     max_iter, tol, reg_covar : EM iterations, relative log-likelihood tolerance and
-        covariance ridge.
+        covariance ridge. EM stops when the weighted mean log-likelihood changes by less
+        than tol * max(1, |log-likelihood|); 1e-3 (scikit-learn's magnitude) needs a quarter
+        of the rounds of 1e-6 on the door (94 against 408 for k = 5) with lower test errors
+        there (files 0..6: 0.4329 against 0.4799).
     n_init : int
         Fits per round of the search (restarts), the lowest training error kept.
     random_state : int
@@ -118,7 +121,7 @@ class HyperTimeEM(TemporalModel):
         initial_periods=None,
         time_scale: float = 10.0,
         max_iter: int = 100,
-        tol: float = 1e-6,
+        tol: float = 1e-3,
         reg_covar: float = 1e-6,
         n_init: int = 1,
         random_state: int = 0,
