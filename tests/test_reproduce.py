@@ -219,7 +219,13 @@ def test_held_out_protocol_on_a_known_answer(tmp_path):
     assert held.total("C") == pytest.approx(2.0)
     with (tmp_path / "validation.csv").open() as f:
         rows = {(r["parameter"], r["file"]): float(r["mse"]) for r in csv.DictReader(f)}
-    assert rows == {("0.0", "0:validation"): 1.0, ("1.0", "0:validation"): 0.0}
+    assert rows == {("0.0", "tiny:0:validation"): 1.0, ("1.0", "tiny:0:validation"): 0.0}
+    # A second dataset in the same folder keeps its own validation rows and choice.
+    other = Task((t, 1 - y), {"g0": (t, 1 - y), "g1": (100 + np.arange(20.0), zeros + 1)})
+    _, held_other = run_protocol(
+        "other", candidates, [other], tmp_path, progress=False, n_jobs=1, protocol="held-out"
+    )
+    assert held_other.best == {"C": 0.0}
 
 
 def test_a_failing_model_is_reported_and_the_others_go_on(tmp_path):

@@ -118,16 +118,22 @@ def run_protocol(
     results = [with_failures(paper, failures)]
     if protocol == "held-out":
         splits = [task.validation_split() for task in tasks]
+        # Named by dataset and task: datasets of one scenario share OUT/validation.csv.
         validation_tasks = [
-            Task(train, {f"{i}:{key}": pair for key, pair in tests.items()})
+            Task(train, {f"{name}:{i}:{key}": pair for key, pair in tests.items()})
             for i, (train, tests) in enumerate(splits)
         ]
         path = out / VALIDATION_FILE
         failures = _score_all(f"{name} validation", kept, validation_tasks, path, progress, n_jobs)
         kept = [c for c in kept if model_label(c[0], c[1]) not in failures]
         wanted = {(c[0], c[1]) for c in kept}
+        blocks = {file for task in validation_tasks for file in task.tests}
         chosen = best_parameters(
-            [s for s in read_scores_csv(path) if (s.model, s.parameter) in wanted]
+            [
+                s
+                for s in read_scores_csv(path)
+                if (s.model, s.parameter) in wanted and s.file in blocks
+            ]
         )
         reconstruction = {file for task in tasks for file in task.reconstruction}
         held = summarise(
