@@ -5,14 +5,21 @@ Day 1 of `lincoln_pedestrians` is learned, day 2 tested, over the hours both day
 cells of 5, 10 and 20 cm and 5, 10 and 30 min; a test "file" is one such grid, and its error
 is the MSE between predicted and detected counts over all cells, reported as the reduction
 relative to Mean. The binary_error column is the share of cells whose occupancy
-(count > 0) differs from the prediction's (p > 0.5).
+(count > 0) differs from the prediction's (p > 0.5). The paper's original code scored only
+the cells with detections in the test grid: that error is in mse_detected.csv (same
+columns) and reported as its own table. On every cell, a few static false detections (one
+cell: 2 detections on day 1, 2,660 on day 2) carry most of the squared error of every model.
 
-- Mean, Hist_n: per cell, the training mean count per time cell (over the day, or per
-  n-th of the day).
+- Mean, Hist_n, WeekHist_h: per cell, the training mean count per time cell (over the day,
+  per n-th of the day, or per 5 minutes of the week smoothed over +-h bins; with one
+  training day the test day's weekday is empty and WeekHist falls back to the cell's mean).
 - FreMEn_m: per cell on its counts per time cell, then rescaled so that the cell's predicted
   and observed training totals agree (the reference's rule); cells never visited predict 0.
 - HyT-EM_k: the intensity model (`HyperTimeEM(value_type="count")`) over
-  (x, y, 10 cos, 10 sin, ...) seeded with the period 86400, fitted once on the training
+  (x, y, 10 cos, 10 sin) with the period 86400 alone, as the paper's original code used it:
+  the period search would add sub-daily periods fitted on one 8-hour window, which do not
+  carry over to another day (measured: for k >= 2 almost no people predicted on day 2), so
+  one training day supports no period search (max_periods=1). Fitted once on the training
   counts of the coarsest grid and evaluated at every grid's cell centres, scaled by the
   ratio of cell volumes. The reference also seeded 604800; with a single training day that
   circle is known on a seventh of its length only, and day 2 falls outside it: the density
@@ -25,25 +32,39 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
 from chronoenv.data import Detections, load_pedestrians
-from chronoenv.reproduce.grid import resolve_models
-from chronoenv.reproduce.report import ScenarioResult, summarise
+from chronoenv.reproduce.grid import (
+    FREMEN_ORDERS,
+    HIST_BINS,
+    SEED,
+    WEEK_HIST_SMOOTHING,
+    resolve_models,
+)
+from chronoenv.reproduce.report import (
+    SCORES_FILE,
+    VALIDATION_FILE,
+    VALIDATION_FRACTION,
+    ScenarioResult,
+    summarise,
+)
 from predictors import HyperTimeEM
-from predictors.evaluation import Score, ScoreWriter, read_scores_csv
+from predictors.evaluation import Score, ScoreWriter, best_parameters, read_scores_csv
 from predictors.fremen import fit_per_series, predict_per_series
 from predictors.hist import day_bins
 from predictors.spectrum import DAY
+from predictors.week_hist import circular_smooth, week_bins
 
 CELL_SIZES = (0.05, 0.10, 0.20)  # metres
 TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
 HYT_COMPONENTS = (1, 2, 3, 4, 5)
-HIST_BINS = (1, 4, 12, 24)
-FREMEN_ORDERS = (1, 2, 3, 4, 5)
+WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
+DETECTED = " (cells with detections)"
 
 
 @dataclass(frozen=True)
@@ -96,14 +117,19 @@ def recording_windows(d: Detections) -> tuple[tuple[float, float], tuple[float, 
     return (origin + start, origin + end), (origin + DAY + start, origin + DAY + end)
 
 
-def _static(train: CountGrid, test: CountGrid, bins: int) -> np.ndarray:
-    """Per-cell training mean count per time cell, per n-th of the day."""
-    train_bin, test_bin = day_bins(train.times, bins), day_bins(test.times, bins)
+def _static(train: CountGrid, test: CountGrid, bins: int, smoothing: int = -1) -> np.ndarray:
+    """Per-cell training mean count per time cell, per n-th of the day; with `smoothing`
+    >= 0, per n-th of the week, sums and counts smoothed over +-smoothing bins."""
+    binning = day_bins if smoothing < 0 else week_bins
+    train_bin, test_bin = binning(train.times, bins), binning(test.times, bins)
     sums = np.zeros((bins, train.counts.shape[1]))
     np.add.at(sums, train_bin, train.counts)
-    seen = np.bincount(train_bin, minlength=bins)
+    seen = np.bincount(train_bin, minlength=bins).astype(np.float64)
+    if smoothing > 0:
+        sums = np.apply_along_axis(circular_smooth, 0, sums, smoothing)
+        seen = circular_smooth(seen, smoothing)
     overall = train.counts.mean(axis=0)
-    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1)[:, None], overall)
+    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1e-300)[:, None], overall)
     return means[test_bin]
 
 
@@ -125,10 +151,15 @@ def _hypertime(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray
     return model.predict_grid(test.times, test.centres) * (test.volume / volume)
 
 
-def _score(model: str, parameter, file: str, predicted: np.ndarray, truth: np.ndarray) -> Score:
-    mse = float(np.mean((predicted - truth) ** 2))
-    occupancy = float(np.mean((predicted > 0.5) != (truth > 0)))
-    return Score(model, parameter, file, mse, occupancy)
+def _scores(model: str, parameter, file: str, predicted, truth) -> tuple[Score, Score]:
+    """The Score over all cells, and over the cells with detections (the paper's code)."""
+    out = []
+    for cells in (np.ones(truth.shape, dtype=bool), truth > 0):
+        p, s = predicted[cells], truth[cells]
+        mse = float(np.mean((p - s) ** 2)) if s.size else 0.0
+        occupancy = float(np.mean((p > 0.5) != (s > 0))) if s.size else 0.0
+        out.append(Score(model, parameter, file, mse, occupancy))
+    return out[0], out[1]
 
 
 def run_pedestrians(
@@ -137,20 +168,68 @@ def run_pedestrians(
     models: Iterable[str] | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    protocol: str = "paper",
 ) -> list[ScenarioResult]:
+    """Score the models on day 2 (OUT/pedestrians/mse.csv); with `protocol="held-out"` also
+    choose each model's parameter on the last fifth of day 1's window, the models fitted on
+    the rest (rows in validation.csv)."""
     chosen = resolve_models(models)
     detections = load_pedestrians(data / NAME)
     learn, act = recording_windows(detections)
     out = out / "pedestrians"
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "mse.csv"
-    done = (
-        {(s.model, s.parameter, s.file) for s in read_scores_csv(path)} if path.exists() else set()
-    )
     grids = [(c, s) for c in CELL_SIZES for s in TIME_STEPS]
     files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in grids}
 
+    candidates, hyt_models, volume = _candidates(chosen, detections, learn, progress)
+    path = out / SCORES_FILE
+    _score_windows(path, candidates, detections, (learn, act), files, progress)
+    result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
+    figures = [plot_reduction(result, files, out / f"{NAME}_reduction.png")]
+    if hyt_models:
+        best_k = result.best["HyT-EM"]
+        figures.append(
+            plot_density(detections, act, hyt_models[best_k], volume, out / f"{NAME}_density.png")
+        )
+    log(f"pedestrians: learn {_hours(learn)}, test {_hours(act)}")
+    results = [
+        ScenarioResult(
+            result.name, result.scores, result.best, result.graph, [*result.figures, *figures]
+        ),
+        summarise(
+            NAME + DETECTED, read_scores_csv(detected_path(path)), candidates, set(files), out
+        ),
+    ]
+    if protocol == "held-out":
+        fit_part, validation = validation_windows(learn)
+        held_out, _, _ = _candidates(chosen, detections, fit_part, progress)
+        validation_path = out / VALIDATION_FILE
+        _score_windows(
+            validation_path, held_out, detections, (fit_part, validation), files, progress
+        )
+        choice = best_parameters(read_scores_csv(validation_path))
+        results.append(
+            summarise(
+                f"{NAME} (held-out)", read_scores_csv(path), candidates, set(files), out, choice
+            )
+        )
+    return results
+
+
+def validation_windows(learn: tuple[float, float]) -> tuple[tuple, tuple]:
+    """Day 1's window cut into its first 80 % and the rest, on whole 30 minutes."""
+    step = max(TIME_STEPS)
+    cut = learn[0] + step * round((1 - VALIDATION_FRACTION) * (learn[1] - learn[0]) / step)
+    if not learn[0] < cut < learn[1]:
+        raise ValueError(f"the training window {_hours(learn)} is too short to hold out a block")
+    return (learn[0], cut), (cut, learn[1])
+
+
+def _candidates(chosen, detections: Detections, learn, progress: bool):
+    """(model, parameter, predict(train grid, test grid)) of every chosen model learned on
+    the window `learn`, the fitted HyT-EM models by k and their cell volume."""
     hyt_models = {}
+    volume = 0.0
     if "HyT-EM" in chosen:
         coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
         X = np.column_stack(
@@ -161,47 +240,56 @@ def run_pedestrians(
         )
         for k in tqdm(HYT_COMPONENTS, desc="HyT-EM fits", disable=not progress):
             hyt_models[k] = HyperTimeEM(
-                n_components=k, value_type="count", initial_periods=[DAY], max_periods=4
+                n_components=k,
+                value_type="count",
+                initial_periods=[DAY],
+                max_periods=1,
+                random_state=SEED,
             ).fit(X, coarse.counts.ravel())
-        coarse_volume = coarse.volume
+        volume = coarse.volume
 
-    candidates = []
+    candidates: list[tuple[str, Any, Callable[..., np.ndarray]]] = []
     if "Mean" in chosen:
         candidates.append(("Mean", None, lambda tr, te: _static(tr, te, 1)))
     if "Hist" in chosen:
         candidates += [("Hist", n, lambda tr, te, n=n: _static(tr, te, n)) for n in HIST_BINS]
+    if "WeekHist" in chosen:
+        candidates += [
+            ("WeekHist", h, lambda tr, te, h=h: _static(tr, te, WEEK_BINS, h))
+            for h in WEEK_HIST_SMOOTHING
+        ]
     if "FreMEn" in chosen:
         candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
     candidates += [
-        ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], coarse_volume, te))
-        for k in hyt_models
+        ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], volume, te)) for k in hyt_models
     ]
-    with ScoreWriter(path) as writer:
+    return candidates, hyt_models, volume
+
+
+def _score_windows(path: Path, candidates, detections, windows, files, progress: bool) -> None:
+    """Score every candidate not yet in `path` on every grid, learning on windows[0] and
+    testing on windows[1]; the error over the cells with detections goes beside it
+    (`detected_path`)."""
+    done = set()
+    if path.exists() and detected_path(path).exists():
+        done = {(s.model, s.parameter, s.file) for s in read_scores_csv(path)}
+        done &= {(s.model, s.parameter, s.file) for s in read_scores_csv(detected_path(path))}
+    with ScoreWriter(path) as writer, ScoreWriter(detected_path(path)) as on_detected:
         for file, (cell, step) in tqdm(files.items(), desc="grids", disable=not progress):
             todo = [c for c in candidates if (c[0], c[1], file) not in done]
             if not todo:
                 continue
-            train = count_grid(detections, learn, cell, step)
-            test = count_grid(detections, act, cell, step)
+            train = count_grid(detections, windows[0], cell, step)
+            test = count_grid(detections, windows[1], cell, step)
             for model, parameter, predict in todo:
-                writer.write(_score(model, parameter, file, predict(train, test), test.counts))
-    result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
-    figures = [
-        plot_reduction(result, files, out / f"{NAME}_reduction.png"),
-    ]
-    if hyt_models:
-        best_k = result.best["HyT-EM"]
-        figures.append(
-            plot_density(
-                detections, act, hyt_models[best_k], coarse_volume, out / f"{NAME}_density.png"
-            )
-        )
-    log(f"pedestrians: learn {_hours(learn)}, test {_hours(act)}")
-    return [
-        ScenarioResult(
-            result.name, result.scores, result.best, result.graph, [*result.figures, *figures]
-        )
-    ]
+                every, detected = _scores(model, parameter, file, predict(train, test), test.counts)
+                writer.write(every)
+                on_detected.write(detected)
+
+
+def detected_path(path: Path) -> Path:
+    """Where the scores over the cells with detections go beside `path`."""
+    return path.with_name(f"{path.stem}_detected{path.suffix}")
 
 
 def plot_reduction(result: ScenarioResult, files: dict, path: Path) -> Path:
