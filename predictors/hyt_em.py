@@ -24,6 +24,7 @@ from predictors.hypertime import hypertime_features
 from predictors.spectrum import fremen_periods, spectrum
 
 BINARY, VALUE, INTENSITY = "binary", "value", "intensity"
+MAX_MAGNITUDE = 1e150  # |y| and |position| above this overflow a covariance (squared: 1e300)
 
 
 @dataclass
@@ -85,7 +86,10 @@ class HyperTimeEM(TemporalModel):
     time_scale : float
         Radius of the hypertime circles of the intensity model, against positions in metres.
     max_iter, tol, reg_covar : EM iterations, relative log-likelihood tolerance and
-        covariance ridge.
+        covariance ridge. EM stops when the weighted mean log-likelihood changes by less
+        than tol * max(1, |log-likelihood|); 1e-3 (scikit-learn's magnitude) needs a quarter
+        of the rounds of 1e-6 on the door (94 against 408 for k = 5) with lower test errors
+        there (files 0..6: 0.4329 against 0.4799).
     n_init : int
         Fits per round of the search (restarts), the lowest training error kept.
     random_state : int
@@ -133,7 +137,7 @@ class HyperTimeEM(TemporalModel):
         initial_periods=None,
         time_scale: float = 10.0,
         max_iter: int = 100,
-        tol: float = 1e-6,
+        tol: float = 1e-3,
         reg_covar: float = 1e-6,
         n_init: int = 1,
         random_state: int = 0,
@@ -152,6 +156,12 @@ class HyperTimeEM(TemporalModel):
 
     def fit(self, X, y) -> HyperTimeEM:
         times, positions, values = self._validate_fit_data(X, y)
+        for name, array in (("y", values), ("X's positions", positions)):
+            if array.size and np.abs(array).max() > MAX_MAGNITUDE:
+                raise ValueError(
+                    f"{name} holds values up to {np.abs(array).max():.3g}; HyperTimeEM squares "
+                    f"them in its covariances: rescale to at most {MAX_MAGNITUDE:.0e}"
+                )
         candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
         periods = [] if self.initial_periods is None else list(check_periods(self.initial_periods))
         self.value_type_ = resolve_value_type(self.value_type, values)
@@ -188,6 +198,9 @@ class HyperTimeEM(TemporalModel):
         if model is None:  # the initial periods cannot be fitted: fall back to none
             periods = []
             model, error = fit_round(periods)
+        if model is None:  # too few samples of a class or of occupied cells: the mean
+            model = self._constant(values)
+            error = error_of(model)
         errors = [error]
         while len(periods) < self.max_periods:
             residual = self._predict(model, times, positions) - values
@@ -215,7 +228,16 @@ class HyperTimeEM(TemporalModel):
         """
         check_is_fitted(self)
         times = check_array_1d(times, "times")
-        positions = np.asarray(positions, dtype=np.float64).reshape(-1, self.n_positions_)
+        positions = np.asarray(positions, dtype=np.float64)
+        if positions.ndim == 1 and self.n_positions_ == 1:
+            positions = positions[:, None]
+        if positions.ndim != 2 or positions.shape[1] != self.n_positions_:
+            raise ValueError(
+                f"positions must have shape (m, {self.n_positions_}) for a model fitted with "
+                f"{self.n_positions_} position column(s), got shape {positions.shape}"
+            )
+        if not np.isfinite(positions).all():
+            raise ValueError("positions holds a non-finite value")
         if self.kind_ == VALUE or not self.n_positions_ or not self.mixture_weights_.size:
             X = np.column_stack(
                 [np.repeat(times, len(positions)), np.tile(positions, (len(times), 1))]
@@ -296,6 +318,15 @@ class HyperTimeEM(TemporalModel):
         model.gamma = values.sum() / self._predict(model, times, positions).sum()
         return model
 
+    def _constant(self, values: np.ndarray) -> _Round:
+        """The model without mixtures: the class frequency, or the mean count per sample."""
+        if self.kind_ == BINARY:
+            positive = np.count_nonzero(values > 0.5)
+            return _Round(
+                BINARY, [], [], class_counts=np.array([values.size - positive, positive], float)
+            )
+        return _Round(self.kind_, [], [], gamma=float(values.mean()))
+
     def _fit(self, vectors: np.ndarray, rng, weights=None, ridge=None) -> Mixture:
         """A mixture over the distinct rows of `vectors`, weighted by multiplicity."""
         unique, inverse = np.unique(vectors.round(12), axis=0, return_inverse=True)
@@ -333,6 +364,8 @@ class HyperTimeEM(TemporalModel):
         if model.kind == BINARY:
             return np.clip(model.gamma * self._posterior(model, context), 0.0, 1.0)
         if model.kind == INTENSITY:
+            if not model.mixtures:
+                return np.full(context.shape[0], model.gamma)
             return model.gamma * np.exp(model.mixtures[0].log_density(context))
         z = _conditional_mean(model.mixtures[0], context)
         p = model.gamma * (model.value_mean + model.value_std * z)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+import numpy as np
+
 from chronoenv.data import load_split
 from chronoenv.reproduce.grid import candidate_grid
 from chronoenv.reproduce.report import ScenarioResult, Task, run_protocol
@@ -16,6 +18,16 @@ SPLIT_SCENARIOS = {
 }
 
 
+def is_training_period(times, train_times) -> bool:
+    """Whether a test file scores the training period itself (the paper's test_0, a
+    reconstruction score): sampled at the training times, up to less than one sampling step
+    (tom_door_2013_min's test_0 is 59 s off its training times, its states 99.6 % equal)."""
+    if times.shape != train_times.shape:
+        return False
+    step = float(np.median(np.diff(train_times))) if train_times.size > 1 else 0.0
+    return bool(np.max(np.abs(times - train_times)) < max(step, np.finfo(float).tiny))
+
+
 def run_split_scenario(
     scenario: str,
     data: Path,
@@ -23,6 +35,7 @@ def run_split_scenario(
     models: Iterable[str] | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    protocol: str = "paper",
 ) -> list[ScenarioResult]:
     """Score every candidate of `models` on each split of `scenario`; write OUT/SCENARIO/."""
     folders = SPLIT_SCENARIOS[scenario]
@@ -37,8 +50,15 @@ def run_split_scenario(
             f"{split.name}:{name}": (series.times, series.values)
             for name, series in zip(split.test_names, split.tests, strict=True)
         }
-        task = Task((split.train.times, split.train.values), tests)
-        results.append(run_protocol(split.name, candidates, [task], out / scenario, progress))
+        reconstruction = frozenset(
+            name
+            for name, (times, _) in tests.items()
+            if is_training_period(times, split.train.times)
+        )
+        task = Task((split.train.times, split.train.values), tests, reconstruction)
+        results += run_protocol(
+            split.name, candidates, [task], out / scenario, progress, protocol=protocol
+        )
     if not results:
         raise FileNotFoundError(f"no dataset of scenario {scenario!r} under {data}")
     return results
