@@ -24,7 +24,6 @@ from predictors.hypertime import hypertime_features
 from predictors.spectrum import fremen_periods, spectrum
 
 BINARY, VALUE, INTENSITY = "binary", "value", "intensity"
-MAX_MAGNITUDE = 1e150  # |y| and |position| above this overflow a covariance (squared: 1e300)
 
 
 @dataclass
@@ -156,12 +155,6 @@ class HyperTimeEM(TemporalModel):
 
     def fit(self, X, y) -> HyperTimeEM:
         times, positions, values = self._validate_fit_data(X, y)
-        for name, array in (("y", values), ("X's positions", positions)):
-            if array.size and np.abs(array).max() > MAX_MAGNITUDE:
-                raise ValueError(
-                    f"{name} holds values up to {np.abs(array).max():.3g}; HyperTimeEM squares "
-                    f"them in its covariances: rescale to at most {MAX_MAGNITUDE:.0e}"
-                )
         candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
         periods = [] if self.initial_periods is None else list(check_periods(self.initial_periods))
         self.value_type_ = resolve_value_type(self.value_type, values)

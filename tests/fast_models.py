@@ -8,6 +8,7 @@ from predictors import TemporalModel
 # Parameters that keep a fit under a second; estimators not listed use their defaults.
 FAST_PARAMS: dict[str, dict[str, object]] = {
     "Hist": {"bins": 12},
+    "WeekHist": {"bins": 168},
     "FreMEn": {"order": 3},
     "HyperTimeEM": {"n_components": 2, "max_periods": 2},
     "HyperTimeKM": {"max_periods": 1, "search_restarts": 1, "final_restarts": 1, "random_state": 0},

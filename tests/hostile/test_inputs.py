@@ -14,7 +14,7 @@ from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.model_selection import cross_val_score
 
-from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
+from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean, WeekHist
 
 MODELS = fast_models()
 IDS = [model_id(m) for m in MODELS]
@@ -145,7 +145,10 @@ def test_probabilities_exist_only_for_binary_fits(model):
     np.testing.assert_array_equal(binary.decision_function(t[:50]), proba[:, 1])
 
 
-@pytest.mark.parametrize("model", MODELS[:3], ids=IDS[:3])
+HISTOGRAMS_AND_FREMEN = [m for m in MODELS if isinstance(m, Mean | Hist | WeekHist | FreMEn)]
+
+
+@pytest.mark.parametrize("model", HISTOGRAMS_AND_FREMEN, ids=model_id)
 def test_roc_auc_scoring_gives_a_number_for_binary_states(model):
     rng = np.random.default_rng(0)
     t = np.sort(rng.uniform(START, START + 14 * 86400, 3000))
@@ -178,11 +181,6 @@ def test_partial_fit_keeps_the_value_type_of_the_first_call():
 # -- the cases inside the hypertime models
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AttributeError,
-    reason="HyT-EM fit: AttributeError when a class is rarer than n_components",
-)
 def test_hyt_em_with_positions_and_a_rare_class_fits_or_raises_a_clear_error():
     rng = np.random.default_rng(3)
     X = np.column_stack([START + rng.uniform(0, 7 * 86400, 40), rng.uniform(0, 5, (40, 2))])
@@ -206,9 +204,6 @@ def test_hyt_em_at_huge_values_fits_finite_or_refuses():
         HyperTimeEM(max_periods=2).fit(X, 1e300 * y)
 
 
-@pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason="HyT-KM does not standardise continuous y yet"
-)
 def test_hyt_km_continuous_predictions_follow_the_units_of_y():
     rng = np.random.default_rng(0)
     t = START + np.arange(0, 14 * 86400, 600.0)
@@ -218,11 +213,6 @@ def test_hyt_km_continuous_predictions_follow_the_units_of_y():
     np.testing.assert_allclose(millimetres / 1e3, metres, rtol=1e-6, atol=1e-9)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=pytest.fail.Exception,
-    reason="HyT-EM predict_grid reshapes positions of another width",
-)
 def test_hyt_em_predict_grid_refuses_positions_of_another_width():
     rng = np.random.default_rng(0)
     X = np.column_stack([START + rng.uniform(0, 7 * 86400, 200), rng.uniform(0, 5, (200, 2))])
@@ -306,19 +296,9 @@ SWEEP = settings(
 )
 
 # Found by this sweep inside the HyT-EM / HyT-KM bodies (their fixes belong to those models).
-KNOWN_MODEL_FAILURES = {
-    "HyperTimeEM": "AttributeError in fit on positions with a rare class (e.g. 4 samples, 1 "
-    "positive): the fallback round is None",
-}
 
 
-def _marked(model):
-    reason = KNOWN_MODEL_FAILURES.get(model_id(model))
-    marks = [pytest.mark.xfail(strict=True, raises=AttributeError, reason=reason)] if reason else []
-    return pytest.param(model, id=model_id(model), marks=marks)
-
-
-@pytest.mark.parametrize("model", [_marked(m) for m in MODELS])
+@pytest.mark.parametrize("model", MODELS, ids=IDS)
 @pytest.mark.slow
 def test_random_training_sets_fit_or_raise_and_never_predict_nan(model):
     @SWEEP

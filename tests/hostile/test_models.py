@@ -46,7 +46,7 @@ def test_hyt_em_huge_values_are_a_clear_error(where):
     t = MONDAY + np.arange(200) * 600.0
     y = 1e300 * (1 + np.cos(2 * np.pi * t / DAY)) if where == "y" else (t % DAY < 3600) * 1.0
     X = t if where == "y" else np.column_stack([t, np.full(200, 1e200)])
-    with pytest.raises(ValueError, match=r"rescale to at most 1e\+150"):
+    with pytest.raises(ValueError, match=r"values must lie within \+-1e\+150"):
         HyperTimeEM().fit(X, y)
 
 
