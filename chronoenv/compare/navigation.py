@@ -154,8 +154,12 @@ class NavTask(Task):
 
     def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
         reset = {k: episode[k] for k in ("start_time", "start_node", "goal")}
-        agent.forget()
+        planned = isinstance(agent, NavigationAgent)  # else a trained agent (--agents)
+        if planned:
+            agent.forget()
         result = rollout(env, agent, episode["seed"], reset, on_step(frames))
+        if not planned:
+            return EpisodeResult(result.cost, result.success)
         agent.observe(result.info)
         return EpisodeResult(result.cost, result.success, tuple(agent.attempts))
 

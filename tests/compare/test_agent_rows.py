@@ -39,7 +39,9 @@ def test_an_agent_row_meets_the_model_rows_episodes(agent_dir):
     (record,) = agent_records(agent_dir, SMALL, ["nav"], 1, 3, {}, 900.0)
     assert record["spec"]["model"] == {"name": "agent", "dir": agent_dir.name}
     model_row = run_trial(TrialSpec(SMALL, "nav", {"name": "hist"}, "expected", 0, 3, options))
-    assert record["prediction_error"] == model_row["prediction_error"]  # its predictor's
+    # its predictor's errors (the uniform ones: where the task looked depends on the episodes)
+    uniform = {k: v for k, v in model_row["prediction_error"].items() if not k.endswith("_used")}
+    assert record["prediction_error"] == uniform
     # By hand: the agent in an env showing its forecast, on the trial's episodes.
     env = task.make_env(SMALL, options, 900.0, predictor="hist")
     spec = TrialSpec(SMALL, "nav", {"name": "hist"}, "expected", 0, 3, options)
