@@ -143,7 +143,8 @@ class EdgeBelief:
         counts = (age >= 0) & (age <= self.horizon)
         weight = np.where(counts, np.exp(-np.where(counts, age, 0.0) / self.memory), 0.0)
         outcomes = np.asarray(self._outcomes[edge])
-        return (self.strength * prior + weight @ outcomes) / (self.strength + weight.sum(-1))
+        posterior = (self.strength * prior + weight @ outcomes) / (self.strength + weight.sum(-1))
+        return np.clip(posterior, 0.0, 1.0)  # a mean of values in [0, 1], up to rounding
 
     def edge_tables(self, edge: int, times, min_success: float) -> tuple[np.ndarray, np.ndarray]:
         """(belief p, mean attempt duration D') of `edge` at `times` (see the module doc);
