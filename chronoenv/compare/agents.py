@@ -5,7 +5,8 @@ env id; it becomes a row of that env's task (`chronoenv.envs.tasks.ENV_TASKS[id]
 for every seed, the task's env is made with the agent's predictor (so it sees what it was
 trained on), it acts on the very episodes the model rows meet (`trial_episodes`), and its
 record has the trial records' form, model {"name": "agent", "dir": DIR's name}. Its
-prediction error is its predictor's. Agent rows are run again on every run (they are not
+prediction error is its predictor's uniform one (an RL agent logs no attempts, so the error
+where the task looked is not measured for it). Agent rows are run again on every run (they are not
 stored in trials.jsonl).
 """
 

@@ -154,6 +154,9 @@ class NavTask(Task):
 
     def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
         reset = {k: episode[k] for k in ("start_time", "start_node", "goal")}
+        if not isinstance(agent, NavigationAgent):  # a trained agent row: it logs nothing
+            result = rollout(env, agent, episode["seed"], reset, on_step(frames))
+            return EpisodeResult(result.cost, result.success)
         agent.forget()
         result = rollout(env, agent, episode["seed"], reset, on_step(frames))
         agent.observe(result.info)

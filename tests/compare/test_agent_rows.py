@@ -39,7 +39,10 @@ def test_an_agent_row_meets_the_model_rows_episodes(agent_dir):
     (record,) = agent_records(agent_dir, SMALL, ["nav"], 1, 3, {}, 900.0)
     assert record["spec"]["model"] == {"name": "agent", "dir": agent_dir.name}
     model_row = run_trial(TrialSpec(SMALL, "nav", {"name": "hist"}, "expected", 0, 3, options))
-    assert record["prediction_error"] == model_row["prediction_error"]  # its predictor's
+    # its predictor's uniform errors; where-the-task-looked needs logged attempts, which an
+    # RL agent does not keep
+    assert record["prediction_error"].items() <= model_row["prediction_error"].items()
+    assert "success_mse_used" not in record["prediction_error"]
     # By hand: the agent in an env showing its forecast, on the trial's episodes.
     env = task.make_env(SMALL, options, 900.0, predictor="hist")
     spec = TrialSpec(SMALL, "nav", {"name": "hist"}, "expected", 0, 3, options)

@@ -13,6 +13,7 @@ from tiny_maps import SPLIT, tiny_map_world
 
 import chronoenv
 from chronoenv.envs.task_day import TaskDayEnv
+from chronoenv.envs.tasks import DAY
 from planners.rl import RandomAgent, evaluate_agent, summarize
 from planners.rl.baselines import DayAgent, planner_agent
 
@@ -108,7 +109,8 @@ def test_drawn_days_start_at_the_start_hour_on_weekdays():
         obs, info = env.reset(seed=seed)
         week = (info["sim_time"] - chronoenv.timegrid.MONDAY_ORIGIN) % (7 * 86400)
         assert week // 86400 < 5 and (week % 86400) == 8 * 3600
-        assert len(info["tasks"]) == 6 and env.observation_space.contains(obs)
+        assert len(info["tasks"]) == DAY.settings["n_tasks"]
+        assert env.observation_space.contains(obs)
 
 
 @pytest.mark.parametrize(
