@@ -85,9 +85,10 @@ class HyperTimeEM(TemporalModel):
         Radius of the hypertime circles of the intensity model, against positions in metres.
     max_iter, tol, reg_covar : EM iterations, relative log-likelihood tolerance and
         covariance ridge. EM stops when the weighted mean log-likelihood changes by less
-        than tol * max(1, |log-likelihood|); 1e-3 (scikit-learn's magnitude) needs a quarter
-        of the rounds of 1e-6 on the door (94 against 408 for k = 5) with lower test errors
-        there (files 0..6: 0.4329 against 0.4799).
+        than tol * max(1, |log-likelihood|). 1e-3 (scikit-learn's magnitude) needs a quarter
+        of the rounds on the door (94 against 408 for k = 5, files 0..6: 0.4329 against
+        0.4799), but in the door grid (3 restarts) k = 2 and 3 lose (best 0.4447 against
+        0.4354), so the default stays 1e-6.
     n_init : int
         Fits per round of the search (restarts), the lowest training error kept.
     random_state : int
@@ -121,7 +122,7 @@ class HyperTimeEM(TemporalModel):
         initial_periods=None,
         time_scale: float = 10.0,
         max_iter: int = 100,
-        tol: float = 1e-3,
+        tol: float = 1e-6,
         reg_covar: float = 1e-6,
         n_init: int = 1,
         random_state: int = 0,
