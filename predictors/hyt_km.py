@@ -28,7 +28,10 @@ from predictors.spectrum import Spectrum, fourier_sums, frequency_grid_periods
 FOUR_WEEKS = 2419200.0
 _CHUNK_FLOATS = 1 << 22  # bound on the (clusters x times x grid values) work arrays
 WEIGHTS = {"reference": reference_weights, "gaussian": gaussian_weights}
-NORMALISATIONS = ("cells", "samples")
+NORMALISATIONS = ("auto", "cells", "samples")
+# "auto" normalises over the cells when the samples occupy at least this share of the cells
+# of their span (sampled about once per time_step, as the authors' data), else over them.
+DENSE_SAMPLING = 0.5
 
 
 @dataclass(frozen=True)
@@ -305,9 +308,11 @@ class HyperTimeKM(TemporalModel):
         Each cluster's covariance from the offsets of all events (the authors' code) or of
         its members only (the paper's text); None: "all" for binary states, "members" for
         continuous values.
-    normalisation : {"cells", "samples"}
+    normalisation : {"auto", "cells", "samples"}
         What gamma_c sums the weight over: every cell of the span (the authors') or the
-        training samples.
+        training samples; "auto": the cells when the samples occupy at least half of the
+        cells of their span, else the samples (robot attempts at irregular times would
+        otherwise be predicted as events per cell).
     value_type : {"auto", "binary", "continuous"}
     random_state : int or None
         Seed of every random choice (initial centres of every restart); None draws a fresh
@@ -394,7 +399,7 @@ class HyperTimeKM(TemporalModel):
         value_bins: int = 100,
         weight: str = "reference",
         covariance: str | None = None,
-        normalisation: str = "cells",
+        normalisation: str = "auto",
         value_type: str = "auto",
         random_state: int | None = 0,
     ):
@@ -422,7 +427,11 @@ class HyperTimeKM(TemporalModel):
         mean, scale = _location_and_scale(values, binary)
         z = values if binary else (values - mean) / scale
         bins = TimeBins.from_times(times, float(self.time_step))
-        if self.normalisation == "cells":
+        normalisation = self.normalisation
+        if normalisation == "auto":
+            dense = bins.numbers.size >= DENSE_SAMPLING * bins.n_bins
+            normalisation = "cells" if dense else "samples"
+        if normalisation == "cells":
             multiplicity = np.ones(bins.n_bins)
         else:
             multiplicity = np.zeros(bins.n_bins)

@@ -472,3 +472,23 @@ def test_recorded_door_test_weeks(greg_door):
     # The authors' steps reach .449-.455 over these files; FreMEn_5 0.4746.
     assert model.periods_.tolist() == [86400.0, 604800.0]
     assert errors.sum() <= 0.46
+
+
+def test_auto_normalisation_follows_the_sampling_density():
+    rng = np.random.default_rng(0)
+    # Robot attempts at irregular times, ~1 per 20 min: normalised over the samples, the
+    # daily rhythm is found (over the cells it would read as events per minute cell).
+    t = np.sort(rng.uniform(1.7e9, 1.7e9 + 14 * 86400, 1000))
+    y = (rng.random(t.size) < np.where(t % 86400 < 43200, 0.9, 0.2)).astype(float)
+    sparse = HyperTimeKM().fit(t, y)
+    assert 86400.0 in sparse.periods_
+    morning, evening = sparse.predict(1.7e9 + 15 * 86400 + np.array([6.0, 18.0]) * 3600)
+    assert morning > 0.7 and evening < 0.4
+    samples = HyperTimeKM(normalisation="samples").fit(t, y)
+    np.testing.assert_array_equal(sparse.predict(t), samples.predict(t))
+    # One sample per minute cell: the authors' normalisation over every cell.
+    dense_t = 1.7e9 + 60.0 * np.arange(3 * 1440)
+    dense_y = (dense_t % 86400 < 43200).astype(float)
+    auto = HyperTimeKM(max_periods=1).fit(dense_t, dense_y).predict(dense_t[:100])
+    cells = HyperTimeKM(max_periods=1, normalisation="cells").fit(dense_t, dense_y)
+    np.testing.assert_array_equal(auto, cells.predict(dense_t[:100]))
