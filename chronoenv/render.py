@@ -62,7 +62,7 @@ class MapRenderer:
         axes.margins(0.08)
         self._title = self.figure.text(0.5, 0.97, "", ha="center", va="top", fontsize=8)
 
-    def _edge_segments(self) -> np.ndarray:
+    def _edge_segments(self) -> list[np.ndarray]:
         index = self.world.node_index
         ends = np.array([[index[u], index[v]] for u, v in self.world.edges])
         start, end = self._positions[ends[:, 0]], self._positions[ends[:, 1]]
@@ -73,7 +73,7 @@ class MapRenderer:
         right = np.column_stack([unit[:, 1], -unit[:, 0]])
         shift = right * EDGE_OFFSET * size
         trim = unit * NODE_MARGIN * size
-        return np.stack([start + shift + trim, end + shift - trim], axis=1)
+        return list(np.stack([start + shift + trim, end + shift - trim], axis=1))
 
     def draw(
         self,
@@ -102,7 +102,9 @@ class MapRenderer:
             values = _checked(node_values, n_nodes, "node_values")
             top = values.max()
             shade = values / top if top > 0 else np.zeros(n_nodes)
-            self._nodes.set_facecolor(NODE_COLOURS(0.15 + 0.85 * shade))
+            rgba = NODE_COLOURS(0.15 + 0.85 * shade)
+            # matplotlib's stubs omit the (n, 4) RGBA array set_facecolor documents and accepts
+            self._nodes.set_facecolor(rgba)  # type: ignore[arg-type]
         for marker, node, name in ((self._robot, robot, "robot"), (self._goal, goal, "goal")):
             if node is None:
                 marker.set_data([], [])

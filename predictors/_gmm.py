@@ -88,6 +88,8 @@ def fit_mixture(
         mixture, log_likelihood = _em(X, w, k, rng, max_iter, tol, reg_covar)
         if best is None or log_likelihood > best_ll:
             best, best_ll = mixture, log_likelihood
+    if best is None:
+        raise ValueError(f"n_init must be at least 1, got {n_init}")
     return best
 
 

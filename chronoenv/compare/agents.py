@@ -19,6 +19,7 @@ from chronoenv.envs.tasks import ENV_TASKS
 
 from .forecasts import PRIMARY_ERROR, model_forecast, prediction_error
 from .specs import TrialSpec
+from .task_base import env_world
 from .tasks import task_named
 from .trial import trial_episodes
 
@@ -64,7 +65,7 @@ def agent_records(
     env = task.make_env(world, task_options, forecast_step, predictor=predictor)
     try:
         row = agent_row(directory)
-        task_world = env.unwrapped.world
+        task_world = env_world(env)
         judged = model_forecast(task_world, task.part, model, forecast_step)
         errors = prediction_error(task_world, task.part, judged, task.window(task_options).contains)
         records = []

@@ -258,7 +258,7 @@ def _render_episodes(
         rows = [r for r in summary.rows if r.kind != "oracle" and r.cost is not None]
         if not rows:
             continue
-        best = min(rows, key=lambda r: (r.cost.mean, r.model != STATIC_LABEL)).model
+        best = min(rows, key=lambda r: (r.measured_cost.mean, r.model != STATIC_LABEL)).model
         spec = next(
             s
             for s in specs

@@ -148,6 +148,10 @@ def prediction_error(
         pairs = {"success": (forecast.success, truth.success)}
         durations = (forecast.duration, truth.duration)
     else:
+        if forecast.people is None or truth.people is None:
+            raise ValueError(
+                f"part 'people' needs people tables; {forecast.model!r} or the truth has none"
+            )
         pairs = {"people": (forecast.people, truth.people)}
         durations = None
     errors: dict[str, float] = {}

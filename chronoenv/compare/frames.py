@@ -24,7 +24,7 @@ from chronoenv.forecast import Forecast
 from chronoenv.render import EDGE_COLOURS
 
 from .specs import TrialSpec
-from .task_base import ORACLE, FrameRecorder
+from .task_base import ORACLE, FrameRecorder, env_world
 from .tasks import task_named
 from .trial import row_belief, trial_episodes
 
@@ -54,7 +54,7 @@ def render_episode(
     )
     try:
         agent = task.make_agent(
-            env, row_belief(spec, task, env.unwrapped.world, forecast), spec.planner, options
+            env, row_belief(spec, task, env_world(env), forecast), spec.planner, options
         )
         episodes = trial_episodes(task, env, spec, options)
         if not 0 <= index < len(episodes):

@@ -160,6 +160,13 @@ class Row:
             return self.model
         return "model"
 
+    @property
+    def measured_cost(self) -> Interval:
+        """`cost` of a row that has one; ValueError for a row without (all its trials failed)."""
+        if self.cost is None:
+            raise ValueError(f"row {self.model!r} of task {self.task!r} has no cost")
+        return self.cost
+
 
 @dataclass(frozen=True)
 class TaskSummary:

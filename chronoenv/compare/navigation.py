@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -123,7 +124,7 @@ class NavTask(Task):
     part = "edges"
     planners = tuple(RETRY_COSTS)
     cost_unit = NAV.cost_unit
-    default_options: Mapping = {**NAV.settings, "relearn": list(RELEARN)}
+    default_options: ClassVar[Mapping[str, Any]] = {**NAV.settings, "relearn": list(RELEARN)}
 
     def make_env(
         self, world: WorldSpec, options, step, render_mode=None, predictor=STATIC
@@ -170,7 +171,7 @@ class ScheduleTask(Task):
     part = "edges"
     planners = ("expected",)
     cost_unit = TASK_DAY.cost_unit
-    default_options: Mapping = {
+    default_options: ClassVar[Mapping[str, Any]] = {
         **TASK_DAY.settings,
         "wait_seconds": NAV.settings["wait_seconds"],
         "max_steps": 5000,

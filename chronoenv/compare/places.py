@@ -20,6 +20,7 @@ SEARCH, the envs' defaults). Costs (lower is better):
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -94,7 +95,7 @@ class TerminalTask(Task):
     part = "people"
     planners = ("shift", "greedy")
     cost_unit = TERMINAL.cost_unit
-    default_options: Mapping = TERMINAL.settings
+    default_options: ClassVar[Mapping[str, Any]] = TERMINAL.settings
 
     def window(self, options) -> TimeWindow:
         start = float(options["shift_start_hour"])
@@ -136,7 +137,7 @@ class SearchTask(Task):
     part = "people"
     planners = ("ratio",)
     cost_unit = SEARCH.cost_unit
-    default_options: Mapping = {**SEARCH.settings, "person_seed": 0}
+    default_options: ClassVar[Mapping[str, Any]] = {**SEARCH.settings, "person_seed": 0}
 
     def task_world(self, world: World, spec: WorldSpec, options: Mapping) -> World:
         """The world the env searches: the synthetic office gets its generated person."""

@@ -232,12 +232,14 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
         rows.sort(key=lambda r: r.kind != "model")
         labels: dict[str, tuple[tuple[float, float], list[str]]] = {}
         for row in rows:
-            point = (_error(row, used), row.cost.mean)
+            cost, error = row.measured_cost, _error(row, used)
+            assert error is not None, "rows without an error are filtered out above"
+            point = (error, cost.mean)
             same = f"{point[0]:.3g} {point[1]:.3g}"  # equal to the plot's eye
             labels.setdefault(same, (point, []))[1].append(row.model)
-            ax.errorbar(*point, yerr=_yerr(row.cost), fmt="o", color=_colour(row), capsize=3)
+            ax.errorbar(*point, yerr=_yerr(cost), fmt="o", color=_colour(row), capsize=3)
             if row.kind != "model":
-                ax.axhline(row.cost.mean, color=_colour(row), linestyle="--", linewidth=0.8)
+                ax.axhline(cost.mean, color=_colour(row), linestyle="--", linewidth=0.8)
         for i, (point, names) in enumerate(labels.values()):
             ax.annotate(
                 " = ".join(names),
@@ -285,9 +287,8 @@ def plot_costs(
         rows = [r for r in summary.rows if r.cost is not None]
         y = np.arange(len(rows))
         for i, row in enumerate(rows):
-            cost_ax.errorbar(
-                row.cost.mean, i, xerr=_yerr(row.cost), fmt="o", color=_colour(row), capsize=3
-            )
+            cost = row.measured_cost
+            cost_ax.errorbar(cost.mean, i, xerr=_yerr(cost), fmt="o", color=_colour(row), capsize=3)
             if row.saving is not None:
                 saving_ax.errorbar(
                     row.saving.mean,

@@ -52,6 +52,7 @@ __all__ = [
     "Task",
     "by_belief",
     "draw_times",
+    "env_world",
     "on_step",
     "reset_seeds",
 ]
@@ -69,6 +70,14 @@ class EpisodeResult:
     span: tuple[float, float] | None = None
 
 
+def env_world(env: gym.Env) -> World:
+    """The world `env` (a task's env, possibly wrapped) runs on; TypeError for another env."""
+    world = getattr(env.unwrapped, "world", None)
+    if not isinstance(world, World):
+        raise TypeError(f"env {env.unwrapped!r} has no world: not one of the task envs")
+    return world
+
+
 class FrameRecorder:
     """Renders an env at chosen moments of an episode: `record(env)` is called after the
     reset and after every step; moment k is rendered if k is in `keep` (every moment when
@@ -82,7 +91,12 @@ class FrameRecorder:
 
     def record(self, env: gym.Env) -> None:
         if self.keep is None or self.count in self.keep:
-            self.frames.append((self.count, env.render()))
+            frame = env.render()
+            if not isinstance(frame, np.ndarray):
+                raise TypeError(
+                    f"record needs an env rendering rgb_array, got {type(frame).__name__}"
+                )
+            self.frames.append((self.count, frame))
         self.count += 1
 
 

@@ -38,7 +38,7 @@ from .forecasts import (
 )
 from .relearn import NightlyRelearner
 from .specs import BASELINES, TrialSpec, canonical_json
-from .task_base import ORACLE, STATIC, Belief, EpisodeResult, Task
+from .task_base import ORACLE, STATIC, Belief, EpisodeResult, Task, env_world
 from .tasks import task_named
 
 Trial = Callable[[TrialSpec, Forecast | None], dict]
@@ -101,7 +101,7 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
     positive_int(spec.episodes, "episodes")
     env = task.make_env(spec.world, options, spec.forecast_step)
     try:
-        world = env.unwrapped.world
+        world = env_world(env)
         belief = row_belief(spec, task, world, forecast)
         episodes = trial_episodes(task, env, spec, options)
         if isinstance(belief, Forecast) and "daily" in options.get("relearn", ()):
@@ -140,7 +140,7 @@ def _run_by_day(
 ) -> list[EpisodeResult]:
     """The episodes in time order, the model updated each night with the attempts the
     robot made that day (`NightlyRelearner`); results in the episodes' order."""
-    relearner = NightlyRelearner(env.unwrapped.world, spec.model, forecast)
+    relearner = NightlyRelearner(env_world(env), spec.model, forecast)
     results: list[EpisodeResult | None] = [None] * len(episodes)
     agent = task.make_agent(env, forecast, spec.planner, options)
     day: int | None = None

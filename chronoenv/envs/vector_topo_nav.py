@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import ClassVar
+from typing import Any
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -51,7 +51,11 @@ class VectorTopoNavEnv(VectorEnv):
     "duration", "action_mask", "outcome". No rendering.
     """
 
-    metadata: ClassVar[dict] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    # gymnasium's VectorEnv declares `metadata` an instance attribute, so no ClassVar here
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": [],
+    }
 
     def __init__(
         self, num_envs: int = 1, config: Mapping | None = None, render_mode: str | None = None
