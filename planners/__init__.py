@@ -21,6 +21,7 @@ from planners.graph_arrays import GraphArrays
 from planners.oracle import oracle_planner, truth_forecast, truth_grid
 from planners.placement import (
     GreedyPlacement,
+    PlacementPolicy,
     RandomPlacement,
     RoulettePlacement,
     ShiftPlanner,
@@ -47,6 +48,7 @@ __all__ = [
     "Leg",
     "NavigationAgent",
     "PlaceAgent",
+    "PlacementPolicy",
     "RandomPlacement",
     "RetryCost",
     "RoulettePlacement",

@@ -27,7 +27,7 @@ from collections.abc import Hashable, Mapping, Sequence
 
 import numpy as np
 
-from planners.placement import ShiftPlanner
+from planners.placement import PlacementPolicy, ShiftPlanner
 from planners.search import SearchPolicy
 from planners.td_dijkstra import TimeDependentPlanner
 
@@ -156,8 +156,8 @@ class TerminalAgent(PlaceAgent):
     `planners.placement`, whose window should be the env's slot length).
     """
 
-    def __init__(self, policy):
-        if not hasattr(policy, "choose"):
+    def __init__(self, policy: PlacementPolicy):
+        if not isinstance(policy, PlacementPolicy):
             raise ValueError(f"policy must have a choose(times) method, got {type(policy)}")
         self.policy = policy
 

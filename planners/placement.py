@@ -26,8 +26,10 @@ presence the forecast mean is that probability itself (`counts=False`).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from chronoenv.checks import non_negative_number, positive_int, positive_number
 from chronoenv.forecast import Forecast
@@ -35,6 +37,14 @@ from chronoenv.world import World, check_indices
 from planners.oracle import truth_forecast
 from planners.static import static_forecast
 from planners.td_dijkstra import TimeDependentPlanner
+
+
+@runtime_checkable
+class PlacementPolicy(Protocol):
+    """A placement policy: `choose(times)` is the chosen node index per decision time (an
+    int for a scalar time), as `GreedyPlacement`, `RoulettePlacement`, `RandomPlacement`."""
+
+    def choose(self, times: ArrayLike) -> int | np.ndarray: ...
 
 
 def slot_means(forecast: Forecast, nodes, times, window: float = 0.0) -> np.ndarray:
@@ -112,7 +122,7 @@ def _row(times) -> np.ndarray:
     return np.atleast_1d(np.asarray(times, dtype=np.float64))[None, :]
 
 
-def _as_output(nodes: np.ndarray, times):
+def _as_output(nodes: np.ndarray, times: ArrayLike) -> int | np.ndarray:
     return int(nodes[0]) if np.ndim(times) == 0 else nodes
 
 
@@ -133,7 +143,7 @@ class GreedyPlacement:
         self.candidates = _candidates(candidates, people_table(forecast).shape[0])
         self.window = float(window)
 
-    def choose(self, times):
+    def choose(self, times: ArrayLike) -> int | np.ndarray:
         """The chosen node index per time (an int for a scalar time)."""
         people = slot_means(self.forecast, self.candidates[:, None], _row(times), self.window)
         return _as_output(self.candidates[np.argmax(people, axis=0)], times)
@@ -186,10 +196,10 @@ class RoulettePlacement:
         uniform = np.full_like(weight, 1.0 / weight.shape[0])
         return np.where(total > 0, weight / np.where(total > 0, total, 1.0), uniform)
 
-    def choose(self, times):
+    def choose(self, times: ArrayLike) -> int | np.ndarray:
         """A drawn node index per time (an int for a scalar time)."""
         cumulative = np.cumsum(self.weights(times), axis=0)
-        u = self.rng.random(cumulative.shape[1])
+        u = self.rng.random(int(cumulative.shape[1]))
         picked = (cumulative < u[None, :] * cumulative[-1]).sum(axis=0)
         return _as_output(self.candidates[np.minimum(picked, cumulative.shape[0] - 1)], times)
 
@@ -205,7 +215,7 @@ class RandomPlacement:
             raise ValueError("candidates must be a non-empty sequence of node indices")
         self.rng = rng
 
-    def choose(self, times):
+    def choose(self, times: ArrayLike) -> int | np.ndarray:
         n = np.atleast_1d(np.asarray(times, dtype=np.float64)).shape[0]
         return _as_output(self.candidates[self.rng.integers(0, self.candidates.size, n)], times)
 

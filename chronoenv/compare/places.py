@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
-from chronoenv.envs.rollout import rollout
+from chronoenv.envs.rollout import Agent, rollout
 from chronoenv.envs.tasks import SEARCH, TERMINAL
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeWindow
@@ -80,7 +80,7 @@ def draw_place_episodes(rng, candidates: np.ndarray, n_nodes: int, n: int) -> li
     ]
 
 
-def run_place_episode(env: gym.Env, agent, episode: Mapping, frames) -> EpisodeResult:
+def run_place_episode(env: gym.Env, agent: Agent, episode: Mapping, frames) -> EpisodeResult:
     """One episode of a place task from its start time and node, priced by the env's task."""
     reset = {"start_time": episode["start_time"], "start_node": episode["start_node"]}
     result = rollout(env, agent, episode["seed"], reset, on_step(frames))

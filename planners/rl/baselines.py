@@ -21,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from chronoenv.envs.rollout import Agent
 from planners.agents import NavigationAgent, SearchAgent, ShiftAgent, current_node
 from planners.placement import ShiftPlanner
 from planners.schedule import Task, schedule_day
@@ -67,7 +68,7 @@ class DayAgent:
         return int(open_tasks[plan.order[0]]) if plan.order else wait
 
 
-def planner_agent(env_id: str, env: gym.Env):
+def planner_agent(env_id: str, env: gym.Env) -> Agent:
     """The planner baseline of `env_id` for `env` (made with the agent's config)."""
     task: Any = env.unwrapped
     if env_id == TOPO_NAV:

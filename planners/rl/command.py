@@ -18,6 +18,7 @@ from pathlib import Path
 import gymnasium as gym
 
 from chronoenv.envs import ENV_IDS
+from chronoenv.envs.rollout import Agent
 from chronoenv.envs.tasks import ENV_TASKS
 from planners.rl.agent import RandomAgent, RLAgent
 from planners.rl.algorithms import (
@@ -147,7 +148,7 @@ def run_train(args: argparse.Namespace) -> int:
         )
         seconds = time.perf_counter() - started - curve.seconds
         with limited_torch_threads(args.torch_threads):
-            policies = {
+            policies: dict[str, Agent] = {
                 "agent": RLAgent(model),
                 "random": RandomAgent(args.seed),
                 "planner": planner_agent(args.env_id, env),

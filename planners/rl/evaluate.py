@@ -12,12 +12,12 @@ import gymnasium as gym
 import numpy as np
 
 from chronoenv.checks import integer
-from chronoenv.envs.rollout import rollout
+from chronoenv.envs.rollout import Agent, rollout
 from chronoenv.envs.tasks import ENV_TASKS
 
 
 def evaluate_agent(
-    agent,
+    agent: Agent,
     env_id: str,
     env_config: Mapping | None,
     seeds: Iterable[int],
@@ -27,7 +27,7 @@ def evaluate_agent(
 
     Parameters
     ----------
-    agent
+    agent : Agent
         Anything with `act(obs, info) -> int`.
     env_id, env_config
         A chronoenv env id and its config (`gymnasium.make(env_id, config=env_config)`),
