@@ -20,12 +20,13 @@ SEARCH, the envs' defaults). Costs (lower is better):
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
-from chronoenv.envs.rollout import rollout
+from chronoenv.envs.rollout import Agent, rollout
 from chronoenv.envs.tasks import SEARCH, TERMINAL
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeWindow
@@ -79,7 +80,7 @@ def draw_place_episodes(rng, candidates: np.ndarray, n_nodes: int, n: int) -> li
     ]
 
 
-def run_place_episode(env: gym.Env, agent, episode: Mapping, frames) -> EpisodeResult:
+def run_place_episode(env: gym.Env, agent: Agent, episode: Mapping, frames) -> EpisodeResult:
     """One episode of a place task from its start time and node, priced by the env's task."""
     reset = {"start_time": episode["start_time"], "start_node": episode["start_node"]}
     result = rollout(env, agent, episode["seed"], reset, on_step(frames))
@@ -94,7 +95,7 @@ class TerminalTask(Task):
     part = "people"
     planners = ("shift", "greedy")
     cost_unit = TERMINAL.cost_unit
-    default_options: Mapping = TERMINAL.settings
+    default_options: ClassVar[Mapping[str, Any]] = TERMINAL.settings
 
     def window(self, options) -> TimeWindow:
         start = float(options["shift_start_hour"])
@@ -136,7 +137,7 @@ class SearchTask(Task):
     part = "people"
     planners = ("ratio",)
     cost_unit = SEARCH.cost_unit
-    default_options: Mapping = {**SEARCH.settings, "person_seed": 0}
+    default_options: ClassVar[Mapping[str, Any]] = {**SEARCH.settings, "person_seed": 0}
 
     def task_world(self, world: World, spec: WorldSpec, options: Mapping) -> World:
         """The world the env searches: the synthetic office gets its generated person."""
