@@ -554,24 +554,24 @@ def test_train_command_reports_bad_input(argv, message, tmp_path, capsys):
 @pytest.mark.slow
 def test_maskable_ppo_with_the_command_defaults_beats_the_random_policy_on_topo_nav():
     pytest.importorskip("sb3_contrib")
-    # The small office, 40k steps on the native vector env (8 robots) with `chronoenv
-    # train`'s settings: about half a minute of training on one core.
+    # The default world (on the small office a random walk finds goals as fast as anything
+    # learnt in this budget), 100k steps on the native vector env (8 robots) with `chronoenv
+    # train`'s settings: about half a minute on one core. Measured: 853 s against 1139 s.
     model = train_agent(
         NAV,
         "maskable_ppo",
-        40_000,
+        100_000,
         PREDICTOR,
-        SMALL_OFFICE,
         seed=0,
         n_envs=8,
         progress=False,
         algo_kwargs=DEFAULT_ALGO_KWARGS["maskable_ppo"],
     )
     seeds = range(1_000_000, 1_000_040)
-    config = small_config()
+    config = {"predictor": PREDICTOR}
     agent = summarize(evaluate_agent(RLAgent(model), NAV, config, seeds))
     random = summarize(evaluate_agent(RandomAgent(0), NAV, config, seeds))
-    assert agent["cost"] < random["cost"]
+    assert agent["cost"] < 0.9 * random["cost"]
     assert agent["success"] >= random["success"] - 0.1
     assert agent["invalid_actions"] == 0
 
