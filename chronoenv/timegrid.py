@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chronoenv.checks import finite_number, positive_int, positive_number
 from predictors.spectrum import DAY, WEEK
 
 # A fixed Monday 00:00 UTC (2024-01-01): the default origin of recordings without absolute
@@ -79,6 +80,11 @@ class TimeWindow:
             ) from err
 
     @property
+    def hours(self) -> tuple[float, float]:
+        """(start_hour, end_hour)."""
+        return self.start_hour, self.end_hour
+
+    @property
     def always(self) -> bool:
         """True if the window holds every time."""
         return self == TimeWindow()
@@ -110,14 +116,9 @@ class TimeGrid:
     count: int
 
     def __post_init__(self):
-        if not math.isfinite(self.start):
-            raise ValueError(f"start must be a finite time, got {self.start!r}")
-        if not (math.isfinite(self.step) and self.step > 0):
-            raise ValueError(f"step must be a positive number of seconds, got {self.step!r}")
-        if isinstance(self.count, bool) or not isinstance(self.count, int | np.integer):
-            raise ValueError(f"count must be an integer, got {self.count!r}")
-        if self.count < 1:
-            raise ValueError(f"count must be at least 1, got {self.count}")
+        finite_number(self.start, "start")
+        positive_number(self.step, "step")
+        positive_int(self.count, "count")
         if self.count > MAX_BINS:
             raise ValueError(_too_many(self.count, self.step))
         object.__setattr__(self, "start", float(self.start))
@@ -133,8 +134,7 @@ class TimeGrid:
         """
         if not (math.isfinite(start) and math.isfinite(end)) or end <= start:
             raise ValueError(f"end must be a finite time after start, got [{start!r}, {end!r})")
-        if not (math.isfinite(step) and step > 0):
-            raise ValueError(f"step must be a positive number of seconds, got {step!r}")
+        positive_number(step, "step")
         bins = (end - start) / step - 1e-9
         if not bins <= MAX_BINS:  # also catches an overflow to inf
             raise ValueError(_too_many(bins, step))
@@ -191,5 +191,5 @@ class TimeGrid:
 def _too_many(bins: float, step: float) -> str:
     return (
         f"a grid of {bins:.4g} bins of {step:g} s is over the cap of {MAX_BINS} bins; use a "
-        "larger step"
+        "larger step or a shorter span"
     )

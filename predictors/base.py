@@ -31,6 +31,9 @@ MAX_CONTENT_BYTES = 64 * 2**20
 # Numeric arrays only: booleans, integers, floats and complex numbers.
 _ARRAY_KINDS = "biufc"
 _FITTED_VALUE_TYPES = ("binary", "continuous", "count")
+# Position columns a loaded model may declare (positions are points in 2-3 dimensions); it
+# bounds the probe `load` predicts at.
+_MAX_POSITIONS = 1024
 # Times at which `load` tries a model: two weeks of 20 min steps from 2016-03-01 00:00 UTC.
 _PROBE_TIMES = 1456790400.0 + 1200.0 * np.arange(1008)
 
@@ -85,7 +88,7 @@ class TemporalModel(RegressorMixin, BaseEstimator):
         # Column 0 is read as a time on circles of days and weeks: generic regression data,
         # whose features are not times, is not what these models are for.
         tags.regressor_tags.poor_score = True
-        tags.non_deterministic = self.get_params().get("random_state", 0) is None
+        tags.non_deterministic = getattr(self, "random_state", 0) is None
         return tags
 
     @available_if(_fitted_binary)
@@ -111,6 +114,10 @@ class TemporalModel(RegressorMixin, BaseEstimator):
         if not self.takes_positions:
             check_time_only(positions, type(self).__name__)
         return times, positions, values
+
+    def _check_fitted_shapes(self) -> None:
+        """Raise ValueError if fitted arrays disagree in shape (a loaded model is checked);
+        a subclass whose arrays must agree overrides it."""
 
     def _check_predict_X(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
         check_is_fitted(self)
@@ -157,10 +164,9 @@ def load(path: str | Path) -> TemporalModel:
     if not path.is_file():
         raise FileNotFoundError(f"no saved model at {path}")
     with path.open("rb") as f:
-        content = f.read(MAX_CONTENT_BYTES + 1)
-    if len(content) > MAX_CONTENT_BYTES:
-        raise ModelFileError(path, f"it is larger than the {_MIB} MiB a saved predictor may be")
-    arrays = _read_arrays(path, content)
+        if os.fstat(f.fileno()).st_size > MAX_CONTENT_BYTES:
+            raise ModelFileError(path, f"it is larger than the {_MIB} MiB a saved predictor may be")
+        arrays = _read_arrays(path, f)
     header = _read_header(path, arrays.pop(_HEADER_KEY, None))
     return _restore(path, header, arrays)
 
@@ -218,10 +224,10 @@ _PARSE_ERRORS = (
 )
 
 
-def _read_arrays(path: Path, content: bytes) -> dict[str, np.ndarray]:
+def _read_arrays(path: Path, file: IO[bytes]) -> dict[str, np.ndarray]:
     """The numeric arrays of an .npz archive, its unpacked size capped before reading."""
     try:
-        with zipfile.ZipFile(io.BytesIO(content)) as archive:
+        with zipfile.ZipFile(file) as archive:
             members = archive.infolist()
             unpacked = sum(member.file_size for member in members)
             if unpacked > MAX_CONTENT_BYTES:
@@ -235,9 +241,10 @@ def _read_arrays(path: Path, content: bytes) -> dict[str, np.ndarray]:
                 key = member.filename.removesuffix(".npy")
                 if key == member.filename or key in arrays:
                     raise ModelFileError(path, f"unexpected member {member.filename!r}")
-                # Reading stops at the declared size (checked above); a member whose data is
-                # longer or altered fails its CRC check.
-                raw = archive.read(member)
+                # Unpacking stops at the declared size (capped above), whatever the data
+                # holds; data longer than declared, or altered, fails its CRC check.
+                with archive.open(member) as stream:
+                    raw = stream.read(member.file_size)
                 array = np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
                 if array.dtype.kind not in _ARRAY_KINDS:
                     raise ModelFileError(path, f"{key!r} is not numeric ({array.dtype})")
@@ -299,9 +306,14 @@ def _restore(path: Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) 
     if model.value_type_ not in _FITTED_VALUE_TYPES:
         raise ModelFileError(path, f"value_type_ is {model.value_type_!r}")
     n_positions = model.n_positions_
-    if not isinstance(n_positions, int) or not 0 <= n_positions <= int(cls.takes_positions) * 2**16:
-        raise ModelFileError(path, f"n_positions_ is {n_positions!r}")
+    most = _MAX_POSITIONS if cls.takes_positions else 0
+    if not isinstance(n_positions, int) or not 0 <= n_positions <= most:
+        raise ModelFileError(path, f"n_positions_ is {n_positions!r}, not in [0, {most}]")
     model.n_features_in_ = 1 + n_positions
+    try:
+        model._check_fitted_shapes()
+    except ValueError as err:
+        raise ModelFileError(path, str(err)) from err
     _check_predicts(path, model)
     return model
 

@@ -27,9 +27,9 @@ import numpy as np
 from chronoenv.atomic import atomic_path, locked
 from chronoenv.data import data_dir
 from chronoenv.data._files import fingerprint
-from chronoenv.envs.base import SYNTHETIC
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeGrid
+from chronoenv.worlds import SYNTHETIC
 
 from .specs import WorldSpec
 
@@ -150,7 +150,7 @@ def _record(line: bytes) -> dict | None:
     """The trial record a line holds (a JSON object with a "key"), else None."""
     try:
         record = json.loads(line)
-    except (json.JSONDecodeError, UnicodeDecodeError):
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
         return None
     return record if isinstance(record, dict) and "key" in record else None
 

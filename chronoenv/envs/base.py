@@ -1,5 +1,5 @@
 """What every chronoenv task shares: config, world and forecast, the act-part clock, time
-features, the travel-time matrix, action masks, the info dict and the rendering hook.
+features, config checks, action checks and masks, the info dict and the rendering hook.
 
 Worlds, forecasts and the tables derived from them are built once per process
 (`chronoenv.worlds`): envs only read them, so many envs (a SyncVectorEnv of 64, say) share
@@ -10,23 +10,24 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import MISSING, dataclass, fields
 from datetime import UTC, datetime
-from typing import ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import gymnasium as gym
-import networkx as nx
 import numpy as np
+from gymnasium import spaces
 
+from chronoenv.checks import is_number, positive_number
 from chronoenv.envs.tasks import EnvTask
-from chronoenv.forecast import Forecast
 from chronoenv.timegrid import DAY, DAYS, WEEK, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, derived, forecast_for, resolve_world
 from predictors.hypertime import hypertime_features
 
 TIME_FEATURES = 4  # cos and sin of the day, cos and sin of the week
+T = TypeVar("T")
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,65 +69,6 @@ class ActClock:
         return int((t - self.origin) // self.step)
 
 
-def expected_travel_times(world: World) -> np.ndarray:
-    """(n_nodes, n_nodes) seconds of the fastest path between nodes (inf where none).
-
-    Each edge weighs its truth's expected attempt duration (`World.expected_traversal`)
-    averaged over the act part's whole hours: the static travel time of tasks that move
-    between places without modelling every attempt. Read-only; computed once per world.
-    """
-
-    def build() -> np.ndarray:
-        start, end = world.act_span
-        hours = np.arange(start, end, 3600.0)
-        edges = np.arange(len(world.edges))
-        _, duration = world.expected_traversal(edges[:, None], hours[None, :])
-        graph = nx.DiGraph()
-        graph.add_nodes_from(range(len(world.nodes)))
-        for (u, v), seconds in zip(world.edges, duration.mean(axis=1), strict=True):
-            graph.add_edge(world.node_index[u], world.node_index[v], seconds=float(seconds))
-        matrix = nx.floyd_warshall_numpy(graph, nodelist=range(len(world.nodes)), weight="seconds")
-        return readonly(np.asarray(matrix, dtype=np.float64))
-
-    return derived(world, "travel times", build)
-
-
-@dataclass(frozen=True, eq=False)
-class PlaceTables:
-    """The tables of tasks that move between places (nodes) by expected travel times.
-
-    `travel[m, n]`: seconds from node m to n (`expected_travel_times`, inf where no path);
-    `mask[m]`: the nodes reachable from m (itself included), int8; `people_obs[b]`: the
-    forecast people per node in bin b divided by `people_scale`, the forecast's largest
-    value, so in [0, 1] (float32). Read-only.
-    """
-
-    forecast: Forecast
-    travel: np.ndarray  # (n_nodes, n_nodes) float64
-    mask: np.ndarray  # (n_nodes, n_nodes) int8
-    people_obs: np.ndarray  # (n_bins, n_nodes) float32
-    people_scale: float
-
-    @classmethod
-    def of(cls, world: World, forecast: Forecast) -> PlaceTables:
-        if forecast.people is None:
-            raise ValueError(f"world {world.name!r} has no people process for this task")
-        tables = derived(world, ("place tables", id(forecast)), lambda: cls._build(world, forecast))
-        return tables if tables.forecast is forecast else cls._build(world, forecast)
-
-    @classmethod
-    def _build(cls, world: World, forecast: Forecast) -> PlaceTables:
-        travel = expected_travel_times(world)
-        scale = float(forecast.people.max()) or 1.0
-        people_obs = (forecast.people.T / scale).astype(np.float32)
-        mask = np.isfinite(travel).astype(np.int8)
-        return cls(forecast, travel, readonly(mask), readonly(people_obs), scale)
-
-    def travel_obs(self, scale: float) -> np.ndarray:
-        """travel / scale clipped to [0, 1] (1 where there is no path), float32, read-only."""
-        return readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
-
-
 def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str) -> dict:
     """The reset options as a dict; ValueError for a key not in `allowed` (naming `owner`)."""
     if options is None:
@@ -143,7 +85,7 @@ def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str)
 
 def time_option(value, clock: ActClock, name: str = "start_time") -> float:
     """A start time option: a finite unix time inside the act part, else ValueError."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+    if not is_number(value):
         raise ValueError(f"options[{name!r}] must be a unix time in seconds, got {value!r}")
     t = float(value)
     if not (math.isfinite(t) and clock.start <= t < clock.end):
@@ -168,8 +110,8 @@ class ChronoEnv(gym.Env, ABC):
     task) holds every key, a user `config` dict overrides some; an unknown key is an error.
     Base keys:
 
-    - "world": "synthetic" (default, built in, no data), a recorded world's name ("witham",
-      "aruba", "witham_activity", "brayford", "pedestrians") or a `chronoenv.World`;
+    - "world": a name of `chronoenv.worlds.WORLDS` ("synthetic", the default, is built in
+      and needs no data; the others are recorded) or a `chronoenv.World`;
     - "world_options": keyword arguments of the world's builder (e.g. {"seed": 1} or
       {"split": 0.6});
     - "data_dir": the recorded datasets' root (None: CHRONOENV_DATA, else ../shared/datasets);
@@ -178,13 +120,16 @@ class ChronoEnv(gym.Env, ABC):
     - "forecast_step": seconds per bin of the forecast tables (default 900).
 
     The world scores the agent; the forecast only feeds its observation. Subclasses set
-    `task` (their entry of `chronoenv.envs.tasks.ENV_TASKS`, whose settings they take as
-    defaults), `action_space`, `observation_space` and `_mask` (the current action mask),
-    and give `_render_scene()` for `render()`.
+    `task` (their entry of `chronoenv.envs.tasks.ENV_TASKS`) and `settings_class` (the
+    dataclass of their own keys, one field per key): `default_config()` is the base keys,
+    the task's settings and the dataclass's field defaults, each declared once. They set
+    `action_space`, `observation_space` and `_mask` (the current action mask), and give
+    `_render_scene()` for `render()`.
     """
 
-    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012 (gymnasium's)
     task: ClassVar[EnvTask]
+    settings_class: ClassVar[type]
     _mask: np.ndarray
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
@@ -199,20 +144,23 @@ class ChronoEnv(gym.Env, ABC):
             self.config["world"], self.config["data_dir"], self.config["world_options"]
         )
         self.world = self._task_world(world)
-        step = positive_number(self.config, "forecast_step")
+        step = option(self.config, "forecast_step", positive_number)
         self.forecast = forecast_for(self.world, self.config["predictor"], step)
         self.clock = ActClock.of(self.world)
         self._renderer = None
 
     @classmethod
     def default_config(cls) -> dict:
-        """Every configuration key with its default (see the class docstring)."""
+        """Every configuration key with its default: the base keys (see the class
+        docstring), the task's settings, and the defaults of `settings_class`'s fields."""
         return {
             "world": SYNTHETIC,
             "world_options": {},
             "data_dir": None,
             "predictor": "fremen",
             "forecast_step": 900.0,
+            **cls.task.settings,
+            **field_defaults(cls.settings_class),
         }
 
     @classmethod
@@ -264,37 +212,32 @@ class ChronoEnv(gym.Env, ABC):
         return {"sim_time": sim_time, "duration": duration, "action_mask": mask}
 
 
+class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
+    """A step outside an episode (after its end, or before the first reset), as Gymnasium's
+    `OrderEnforcing` wrapper raises it."""
+
+
+def check_action(space: spaces.Discrete, action: Any) -> int:
+    """`action` as an int if `space` contains it (an int or integer array of shape ()),
+    else ValueError: a float such as 1.7 or a string such as "0" is not an action."""
+    if not space.contains(action):
+        raise ValueError(f"action {action!r} is not in {space}")
+    return int(action)
+
+
+def field_defaults(settings_class: type) -> dict[str, Any]:
+    """The fields of a Settings dataclass that have defaults, with them."""
+    return {f.name: f.default for f in fields(settings_class) if f.default is not MISSING}
+
+
 def utc_label(t: float) -> str:
     """A unix time as a short UTC label for titles, e.g. "Mon 2024-01-15 09:30"."""
     return datetime.fromtimestamp(t, UTC).strftime("%a %Y-%m-%d %H:%M")
 
 
-def positive_number(config: Mapping, key: str) -> float:
-    """config[key] as a positive finite float, else ValueError naming the key."""
-    value = config[key]
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"config[{key!r}] must be a positive number, got {value!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"config[{key!r}] must be a positive number, got {value!r}")
-    return float(value)
-
-
-def non_negative_number(config: Mapping, key: str) -> float:
-    """config[key] as a finite float >= 0, else ValueError naming the key."""
-    value = config[key]
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"config[{key!r}] must be a number >= 0, got {value!r}")
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"config[{key!r}] must be a number >= 0, got {value!r}")
-    return float(value)
-
-
-def positive_int(config: Mapping, key: str) -> int:
-    """config[key] as a positive int, else ValueError naming the key."""
-    value = config[key]
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"config[{key!r}] must be a positive integer, got {value!r}")
-    return int(value)
+def option(config: Mapping, key: str, check: Callable[[Any, str], T]) -> T:
+    """config[key] through `check` (a `chronoenv.checks` function), the error naming the key."""
+    return check(config[key], f"config[{key!r}]")
 
 
 def window_option(config: Mapping, hours_key: str | None, days_key: str) -> TimeWindow:

@@ -72,13 +72,13 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         help="JSON object of algorithm arguments over the defaults "
         f"({json.dumps(DEFAULT_ALGO_KWARGS[PPO])} for the PPOs), e.g. '{{\"n_steps\": 512}}'",
     )
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="seeds the algorithm and the envs")
     parser.add_argument(
         "--n-envs",
         type=int,
         default=DEFAULT_N_ENVS,
-        help=f"envs stepped together (default {DEFAULT_N_ENVS}; one process where the env has a "
-        "native vector env, else one process each)",
+        help="envs stepped together (one process where the env has a native vector env, "
+        "else one process each)",
     )
     parser.add_argument(
         "--out", type=Path, default=Path("results") / "train", help="output directory"
