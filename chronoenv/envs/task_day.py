@@ -9,13 +9,14 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
+from chronoenv.checks import non_negative_number, positive_int, positive_number
 from chronoenv.envs.base import (
     TIME_FEATURES,
     ChronoEnv,
+    ResetNeeded,
+    check_action,
     node_option,
-    non_negative_number,
-    positive_int,
-    positive_number,
+    option,
     reset_options,
     time_option,
     utc_label,
@@ -26,9 +27,7 @@ from chronoenv.envs.tasks import DAY
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     EdgeTruth,
-    EpisodeOver,
     TopoNavLayout,
-    checked_action,
 )
 from chronoenv.timegrid import DAY as DAY_SECONDS
 from chronoenv.timegrid import HOUR, TimeWindow
@@ -44,52 +43,91 @@ MAX_TRIP_ATTEMPTS = 500
 
 @dataclass(frozen=True)
 class DaySettings:
-    """TaskDay's checked configuration values (see `TaskDayEnv`)."""
+    """TaskDay's keys, checked (see `TaskDayEnv`); defaults: DAY's settings and the fields'
+    defaults. Times in the config are hours and minutes; the properties give seconds.
+
+    Attributes
+    ----------
+    n_tasks : int
+    start_hour : float
+        UTC hour the working day starts.
+    day_hours : float
+        Length of the working day.
+    window_hours : (float, float)
+        Range of the tasks' window lengths.
+    task_minutes : (float, float)
+        Range of the tasks' durations.
+    max_priority : int
+        Priorities are drawn from 1..max_priority.
+    start_days : str
+        "weekdays" or "all": the days a working day may fall on.
+    wait_seconds : float
+        Seconds the wait action (and an invalid action) takes.
+    invalid_action_penalty : float
+    max_steps : int
+    """
 
     n_tasks: int
     start_hour: float
-    day_seconds: float
-    window_seconds: tuple[float, float]
-    task_seconds: tuple[float, float]
+    day_hours: float
+    window_hours: tuple[float, float]
+    task_minutes: tuple[float, float]
     max_priority: int
-    wait_seconds: float
-    invalid_action_penalty: float
-    max_steps: int
-    start_window: TimeWindow
+    start_days: str
+    wait_seconds: float = 300.0
+    invalid_action_penalty: float = 1.0
+    max_steps: int = 200
 
     @classmethod
     def from_config(cls, config: Mapping) -> DaySettings:
-        start_hour = non_negative_number(config, "start_hour")
-        day_seconds = positive_number(config, "day_hours") * HOUR
-        if start_hour * HOUR + day_seconds > DAY_SECONDS:
+        start_hour = option(config, "start_hour", non_negative_number)
+        day_hours = option(config, "day_hours", positive_number)
+        if start_hour + day_hours > DAY_SECONDS / HOUR:
             raise ValueError(
                 f"config['start_hour'] {start_hour} + config['day_hours'] must end by midnight"
             )
-        window = _range(config, "window_hours", HOUR)
-        if window[1] > day_seconds:
+        window = _range(config, "window_hours")
+        if window[1] > day_hours:
             raise ValueError("config['window_hours'] must lie within the day (day_hours)")
+        window_option(config, None, "start_days")
         return cls(
-            n_tasks=positive_int(config, "n_tasks"),
+            n_tasks=option(config, "n_tasks", positive_int),
             start_hour=start_hour,
-            day_seconds=day_seconds,
-            window_seconds=window,
-            task_seconds=_range(config, "task_minutes", 60.0),
-            max_priority=positive_int(config, "max_priority"),
-            wait_seconds=positive_number(config, "wait_seconds"),
-            invalid_action_penalty=non_negative_number(config, "invalid_action_penalty"),
-            max_steps=positive_int(config, "max_steps"),
-            start_window=window_option(config, None, "start_days"),
+            day_hours=day_hours,
+            window_hours=window,
+            task_minutes=_range(config, "task_minutes"),
+            max_priority=option(config, "max_priority", positive_int),
+            start_days=config["start_days"],
+            wait_seconds=option(config, "wait_seconds", positive_number),
+            invalid_action_penalty=option(config, "invalid_action_penalty", non_negative_number),
+            max_steps=option(config, "max_steps", positive_int),
         )
 
+    @property
+    def day_seconds(self) -> float:
+        return self.day_hours * HOUR
 
-def _range(config: Mapping, key: str, unit: float) -> tuple[float, float]:
+    @property
+    def window_seconds(self) -> tuple[float, float]:
+        return self.window_hours[0] * HOUR, self.window_hours[1] * HOUR
+
+    @property
+    def task_seconds(self) -> tuple[float, float]:
+        return self.task_minutes[0] * 60.0, self.task_minutes[1] * 60.0
+
+    @property
+    def start_window(self) -> TimeWindow:
+        return TimeWindow.of(None, self.start_days)
+
+
+def _range(config: Mapping, key: str) -> tuple[float, float]:
     try:
         low, high = (float(v) for v in config[key])
     except (TypeError, ValueError):
         raise ValueError(f"config[{key!r}] must be (low, high), got {config[key]!r}") from None
     if not (math.isfinite(low) and math.isfinite(high) and 0 < low <= high):
         raise ValueError(f"config[{key!r}] must satisfy 0 < low <= high, got {config[key]!r}")
-    return low * unit, high * unit
+    return low, high
 
 
 @dataclass(frozen=True)
@@ -212,6 +250,7 @@ class TaskDayEnv(ChronoEnv):
     """
 
     task = DAY
+    settings_class = DaySettings
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
@@ -241,16 +280,6 @@ class TaskDayEnv(ChronoEnv):
         self._done = True
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
-
-    @classmethod
-    def default_config(cls) -> dict:
-        return {
-            **super().default_config(),
-            **DAY.settings,
-            "wait_seconds": 300.0,
-            "invalid_action_penalty": 1.0,
-            "max_steps": 200,
-        }
 
     def _day_starts(self) -> np.ndarray:
         clock, settings = self.clock, self.settings
@@ -296,8 +325,8 @@ class TaskDayEnv(ChronoEnv):
 
     def step(self, action):
         if self._done:
-            raise EpisodeOver("step() outside an episode: call reset() first")
-        a = checked_action(action, self.settings.n_tasks + 1)
+            raise ResetNeeded("step() outside an episode: call reset() first")
+        a = check_action(self.action_space, action)
         t0, settings, tasks = self._time, self.settings, self.tasks
         reward = 0.0
         if a == settings.n_tasks or not self._mask[a]:

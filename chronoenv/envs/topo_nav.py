@@ -8,13 +8,14 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 from gymnasium import spaces
-from gymnasium.error import ResetNeeded
 
 from chronoenv.checks import non_negative_number, positive_int, positive_number
 from chronoenv.envs.base import (
     TIME_FEATURES,
     ActClock,
     ChronoEnv,
+    ResetNeeded,
+    check_action,
     node_option,
     option,
     readonly,
@@ -36,23 +37,6 @@ CHUNK_CELLS = 1440  # truth cells drawn at once: a day of world-clock minutes
 START_OPTIONS = ("start_time", "start_node", "goal")
 OUTCOMES = ("moved", "failed", "waited", "invalid", "reset")
 MOVED, FAILED, WAITED, INVALID_ACTION, RESET = range(len(OUTCOMES))
-
-
-class EpisodeOver(ResetNeeded, RuntimeError):
-    """step() after an episode ended (or before the first reset), as OrderEnforcing says."""
-
-
-def checked_action(action, n_actions: int) -> int:
-    """`action` as an int in [0, n_actions): an int, a numpy integer or a 0-d / one-element
-    integer array (what SB3 and `action_space.sample()` give); ValueError otherwise."""
-    value = action
-    if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iu":
-        value = value.reshape(()).item()
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ValueError(f"action must be an integer in [0, {n_actions}), got {action!r}")
-    if not 0 <= value < n_actions:
-        raise ValueError(f"action {action!r} is not in Discrete({n_actions})")
-    return int(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -411,7 +395,7 @@ class TopoNavEnv(ChronoEnv):
     Terminated when the robot reaches the goal. Truncated when `time_budget` seconds have
     passed since the start, when the act part ends, or after `max_steps` steps. The last
     step's info holds "is_success" (True when terminated). A step after the end (or before
-    the first reset) raises `EpisodeOver`, a `gymnasium.error.ResetNeeded`.
+    the first reset) raises `chronoenv.envs.base.ResetNeeded` (Gymnasium's `ResetNeeded`).
 
     ## Arguments
     `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
@@ -485,10 +469,10 @@ class TopoNavEnv(ChronoEnv):
     def step(self, action):
         t = self._time
         if self._done or not t < self._deadline:
-            raise EpisodeOver("step() outside an episode: call reset() first")
+            raise ResetNeeded("step() outside an episode: call reset() first")
         clock = self.clock
         cell = int((t - clock.origin) // clock.step)
-        a = checked_action(action, self.layout.n_actions)
+        a = check_action(self.action_space, action)
         chunk = cell // CHUNK_CELLS
         if not self._filled[chunk]:
             self.truth.fill(0, chunk, self.np_random)

@@ -130,8 +130,8 @@ def make_registered(env_id: str, **kwargs) -> gym.Env:
 
 def make_training_env(env_id: str, config: dict, n_envs: int, seed: int) -> VecEnv:
     """The SB3 VecEnv of `n_envs` copies of `env_id` an agent trains in, seeded seed + i,
-    with episode returns and lengths recorded (SB3's Monitor / VecMonitor; the native
-    vector envs' success rates too, info keyword "is_success").
+    with episode returns, lengths and success rates recorded (SB3's Monitor / VecMonitor
+    with info keyword "is_success": every chronoenv env ends its episodes with it).
 
     A `NativeVecEnv` over the id's native vector env where it has one; otherwise a
     `DummyVecEnv` for one env and a `SubprocVecEnv` (one process per env) for more.
@@ -152,4 +152,5 @@ def make_training_env(env_id: str, config: dict, n_envs: int, seed: int) -> VecE
         seed=seed,
         env_kwargs={"config": config},
         vec_env_cls=DummyVecEnv if n_envs == 1 else SubprocVecEnv,
+        monitor_kwargs={"info_keywords": ("is_success",)},
     )
