@@ -4,6 +4,7 @@ Gymnasium's SyncVectorEnv of the same TopoNav, and SB3 PPO training on both."""
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -19,7 +20,7 @@ VECTOR_STEPS = {"sync": 300, "vector_entry_point": 3_000}  # steps of all N robo
 REPEAT = 3
 PPO_ENVS = (8, 32)  # SB3 steps N envs at once: Dummy- steps them one by one, native at once
 PPO_STEPS = 32_768  # whole rollouts of N envs x 256 steps, each followed by its update
-PPO_SETTINGS = {"n_steps": 256, "batch_size": 256, "n_epochs": 4}
+PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "n_epochs": 4}
 
 
 def single_env_rate(env: gym.Env, actions: list[int]) -> float:

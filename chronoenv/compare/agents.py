@@ -13,7 +13,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import cast
 
+from chronoenv.envs.base import ChronoEnv
 from chronoenv.envs.tasks import ENV_TASKS
 
 from .forecasts import PRIMARY_ERROR, model_forecast, prediction_error
@@ -63,7 +65,7 @@ def agent_records(
     env = task.make_env(world, task_options, forecast_step, predictor=predictor)
     try:
         row = agent_row(directory)
-        task_world = env.unwrapped.world
+        task_world = cast(ChronoEnv, env.unwrapped).world
         judged = model_forecast(task_world, task.part, model, forecast_step)
         errors = prediction_error(task_world, task.part, judged, task.window(task_options).contains)
         records = []
