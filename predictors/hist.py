@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from numbers import Integral
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 import numpy as np
 from sklearn.utils._param_validation import Interval
@@ -19,39 +19,28 @@ def day_bins(times: np.ndarray, bins: int) -> np.ndarray:
     return (seconds * bins // DAY) % bins
 
 
-class Hist(TemporalModel):
-    """The mean of the training values in `bins` equal bins of the UTC day.
+class BinnedMean(TemporalModel):
+    """Base of the histogram baselines: the mean of the training values per bin of a cycle
+    (`_bin_index`), the per-bin sums and counts optionally smoothed (`_smooth`) before they
+    are divided. An empty bin predicts 0.5 for binary states (as the reference does) and the
+    overall training mean otherwise; binary predictions are clipped to [0.001, 0.999].
+    Subclasses set the parameter `bins` (and their own)."""
 
-    An empty bin predicts 0.5 for binary states (as the reference does) and the overall
-    training mean otherwise. Binary predictions are clipped to [0.001, 0.999].
-
-    Parameters
-    ----------
-    bins : int
-        Bins per day, 1..86400 (the door experiment uses 1, 4, 12 and 24); times fall into
-        bins by their whole UTC second, so more bins would stay empty.
-    value_type : {"auto", "binary", "continuous", "count"}
-    """
-
-    name: ClassVar[str] = "hist"
-    label: ClassVar[str] = "Hist"
-
+    bins: int
     _fitted_attributes = ("value_type_", "n_positions_", "counts_", "sums_", "bin_means_")
-    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
-        "bins": [Interval(Integral, 1, DAY, closed="both")],
-        "value_type": VALUE_TYPE_OPTIONS,
-    }
 
-    def __init__(self, bins: int = 24, *, value_type: str = "auto"):
-        self.bins = bins
-        self.value_type = value_type
+    def _bin_index(self, times: np.ndarray, bins: int) -> np.ndarray:
+        raise NotImplementedError
 
-    def fit(self, X: Any, y: Any) -> Hist:
+    def _smooth(self, values: np.ndarray) -> np.ndarray:
+        return values
+
+    def fit(self, X: Any, y: Any) -> Self:
         for name in ("counts_", "sums_"):
             self.__dict__.pop(name, None)
         return self.partial_fit(X, y)
 
-    def partial_fit(self, X: Any, y: Any) -> Hist:
+    def partial_fit(self, X: Any, y: Any) -> Self:
         """Add samples to the per-bin sums (the first call fixes the bins and value type)."""
         first = not hasattr(self, "counts_")
         times, _, values = self._validate_fit_data(X, y, reset=first)
@@ -68,13 +57,13 @@ class Hist(TemporalModel):
                     f"{self.counts_.shape[0]}; call fit to start again"
                 )
         bins = self.counts_.shape[0]
-        index = day_bins(times, bins)
+        index = self._bin_index(times, bins)
         self.counts_ += np.bincount(index, minlength=bins)
         self.sums_ += np.bincount(index, weights=values, minlength=bins)
+        counts = self._smooth(self.counts_.astype(np.float64))
+        sums = self._smooth(self.sums_)
         empty = 0.5 if self.value_type_ == "binary" else self.sums_.sum() / self.counts_.sum()
-        self.bin_means_ = np.divide(
-            self.sums_, self.counts_, out=np.full(bins, empty), where=self.counts_ > 0
-        )
+        self.bin_means_ = np.divide(sums, counts, out=np.full(bins, empty), where=counts > 0)
         return self
 
     def _check_fitted_shapes(self) -> None:
@@ -84,5 +73,42 @@ class Hist(TemporalModel):
 
     def predict(self, X: Any) -> np.ndarray:
         times, _ = self._check_predict_X(X)
-        p = self.bin_means_[day_bins(times, self.bin_means_.shape[0])]
+        p = self.bin_means_[self._bin_index(times, self.bin_means_.shape[0])]
         return clip_binary(p, self.value_type_, BASELINE_CLIP)
+
+
+class Hist(BinnedMean):
+    """The mean of the training values in `bins` equal bins of the UTC day.
+
+    An empty bin predicts 0.5 for binary states (as the reference does) and the overall
+    training mean otherwise. Binary predictions are clipped to [0.001, 0.999].
+
+    Parameters
+    ----------
+    bins : int
+        Bins per day, 1..86400 (the door experiment uses 1, 4, 12 and 24); times fall into
+        bins by their whole UTC second, so more bins would stay empty.
+    value_type : {"auto", "binary", "continuous", "count"}
+
+    Attributes
+    ----------
+    counts_, sums_ : ndarray (bins,)
+        Training samples and the sum of their values per bin.
+    bin_means_ : ndarray (bins,)
+        The prediction of every bin.
+    """
+
+    name: ClassVar[str] = "hist"
+    label: ClassVar[str] = "Hist"
+
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "bins": [Interval(Integral, 1, DAY, closed="both")],
+        "value_type": VALUE_TYPE_OPTIONS,
+    }
+
+    def __init__(self, bins: int = 24, *, value_type: str = "auto"):
+        self.bins = bins
+        self.value_type = value_type
+
+    def _bin_index(self, times: np.ndarray, bins: int) -> np.ndarray:
+        return day_bins(times, bins)

@@ -89,7 +89,7 @@ class DaySettings:
         window = _range(config, "window_hours")
         if window[1] > day_hours:
             raise ValueError("config['window_hours'] must lie within the day (day_hours)")
-        window_option(config, None, "start_days")
+        window_option(config, None, "start_days")  # checks the days
         return cls(
             n_tasks=option(config, "n_tasks", positive_int),
             start_hour=start_hour,
