@@ -50,15 +50,13 @@ def env() -> TopoNavEnv:
     return nav
 
 
-@pytest.mark.parametrize(
-    "action", [1.7, "0", None, np.array([0, 1]), np.array([0]), np.float64(0.0)]
-)
+@pytest.mark.parametrize("action", [1.7, "0", None, True, np.array([0, 1]), np.float64(0.0)])
 def test_actions_outside_the_space_are_refused(action):
     with pytest.raises(ValueError, match="action"):
         env().step(action)
 
 
-@pytest.mark.parametrize("action", [0, np.int64(0), np.array(0)])
+@pytest.mark.parametrize("action", [0, np.int64(0), np.array(0), np.array([0])])
 def test_integer_actions_of_every_form_are_taken(action):
     assert env().step(action)[2]  # A -> B reaches the goal
 
