@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,8 @@ import numpy as np
 
 from chronoenv.checks import positive_int
 from chronoenv.models import STATIC
+from chronoenv.timegrid import HOUR
+from chronoenv.worlds import SYNTHETIC
 
 from .agents import agent_records, agent_row
 from .forecasts import world_of
@@ -28,10 +31,12 @@ from .report import plot_costs, plot_error_vs_cost, write_csv, write_markdown
 from .specs import STATIC_LABEL, TrialSpec, WorldSpec, model_label
 from .store import FORECASTS_DIR, ForecastStore, data_fingerprint
 from .sweep import SweepResult, run_sweep
+from .task_base import RELEARN
 from .tasks import TASK_NAMES, task_named
 from .trial import forecast_key
 
 ORACLE_SPEC = {"name": "oracle"}
+COLUMN_INCHES = 3.5  # a paper's column
 
 __all__ = ["Comparison", "ComparisonResult", "run_comparison"]
 
@@ -51,7 +56,39 @@ class Comparison:
     episodes: int = 20
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     forecast_step: float = 900.0
+    relearn: Sequence[str] = RELEARN
+    splits: int = 1
     agents: Sequence[str] = ()
+
+    def worlds(self) -> list[WorldSpec]:
+        """The world of each learn/act split: `world` itself for one split; for K > 1
+        (rolling origin, recorded worlds) the world split at K successive times: the
+        quantiles 0.3 .. 0.7 (evenly spaced) of its recorded attempt times, else of its span,
+        each rounded to the hour."""
+        if isinstance(self.splits, bool) or not isinstance(self.splits, int) or self.splits < 1:
+            raise ValueError(f"splits must be a positive integer, got {self.splits!r}")
+        if self.splits == 1:
+            return [self.world]
+        if self.world.name == SYNTHETIC:
+            raise ValueError("splits apply to recorded worlds; the synthetic one has weeks")
+        world = world_of(self.world)
+        times = np.concatenate(
+            [world.traversal.samples(e, *world.span)[0] for e in range(len(world.edges))]
+        )
+        if times.size == 0:
+            times = np.linspace(*world.span, 1001)
+        levels = np.linspace(0.3, 0.7, self.splits)
+        splits = np.round(np.quantile(times, levels) / HOUR) * HOUR
+        name, options, root = self.world.name, self.world.options, self.world.data_dir
+        return [WorldSpec(name, {**options, "split": float(t)}, root) for t in splits]
+
+    def task_options(self, task) -> dict:
+        """The options of `task`: its defaults, "relearn" (where it learns) from `relearn`,
+        then the overrides of `options`."""
+        given = dict(self.options.get(task.name, {}))
+        if "relearn" in task.default_options:
+            given.setdefault("relearn", list(self.relearn))
+        return task.options(given)
 
     def rows(self) -> list[dict]:
         """The row specs: static, the models (duplicates dropped), oracle."""
@@ -75,28 +112,30 @@ def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> l
     if unknown:
         raise ValueError(f"options given for task {unknown[0]!r}, which is not compared")
     world = world_of(comparison.world)
+    worlds = comparison.worlds()
     specs = []
     for name in comparison.tasks:
         task = task_named(name)
-        options = task.options(comparison.options.get(name))
+        options = comparison.task_options(task)
         reason = task.unsupported(task.task_world(world, comparison.world, options))
         if reason is not None:
             log(f"skipping task {name!r}: {reason}")
             continue
-        for model in comparison.rows():
-            for seed in range(comparison.seeds):
-                specs.append(
-                    TrialSpec(
-                        comparison.world,
-                        name,
-                        model,
-                        task.planners[0],
-                        seed,
-                        comparison.episodes,
-                        options,
-                        comparison.forecast_step,
+        for split in worlds:
+            for model in comparison.rows():
+                for seed in range(comparison.seeds):
+                    specs.append(
+                        TrialSpec(
+                            split,
+                            name,
+                            model,
+                            task.planners[0],
+                            seed,
+                            comparison.episodes,
+                            options,
+                            comparison.forecast_step,
+                        )
                     )
-                )
     if not specs:
         raise ValueError(f"no task of {list(comparison.tasks)} can run on world {world.name!r}")
     return specs
@@ -143,6 +182,7 @@ def run_comparison(
         write_csv(summaries, out / "summary.csv"),
         plot_error_vs_cost(summaries, out / "error_vs_cost.png"),
         plot_costs(summaries, out / "cost_per_model.png"),
+        plot_costs(summaries, out / "cost_per_model_column.png", width=COLUMN_INCHES),
     ]
     if render:
         files += _render_episodes(specs, sweep.records, summaries, out, note)
@@ -156,7 +196,16 @@ def run_comparison(
         f"forecast bins of {comparison.forecast_step:g} s; {sweep.ran} trial(s) and "
         f"{sweep.fitted} forecast(s) run now, {len(sweep.errors)} failed; "
         f"{seconds:.0f} s (backend {backend})",
+        "learning of the model rows (nav, schedule): "
+        + (", ".join(comparison.relearn) or "none")
+        + "; the static and oracle rows never learn",
     ]
+    if comparison.splits > 1:
+        times = [_utc(w.options["split"]) for w in comparison.worlds()]
+        header.append(
+            f"{comparison.splits} learn/act splits (rolling origin) at {', '.join(times)} UTC; "
+            "costs pooled over them, episodes paired within each"
+        )
     files.insert(
         1,
         write_markdown(
@@ -166,9 +215,25 @@ def run_comparison(
             header + notes,
             sweep.errors,
             [f for f in files if f.suffix == ".png"],
+            _per_split(comparison, sweep.records),
         ),
     )
     return ComparisonResult(summaries, sweep, notes, files, seconds)
+
+
+def _per_split(comparison: Comparison, records: Sequence[Mapping]) -> list[tuple[str, list]]:
+    """With several splits, each split's own summaries, headed by its split time."""
+    if comparison.splits == 1:
+        return []
+    sections = []
+    for world in comparison.worlds():
+        mine = [r for r in records if r["spec"]["world"] == world.as_dict()]
+        sections.append((f"split at {_utc(world.options['split'])} UTC", summarise(mine)))
+    return sections
+
+
+def _utc(t: float) -> str:
+    return datetime.fromtimestamp(t, UTC).strftime("%Y-%m-%d %H:%M")
 
 
 def _render_episodes(
@@ -182,10 +247,11 @@ def _render_episodes(
     is not the oracle (the lowest mean cost): the episode where its cost differs most from
     the static planner's (the first one if they never differ)."""
     store = ForecastStore(out / FORECASTS_DIR)
+    shown = specs[0].world.as_dict()  # with several splits, the episodes of the first
     costs = {
         (r["spec"]["task"], model_label(r["spec"]["model"]), r["spec"]["seed"]): r["costs"]
         for r in records
-        if r.get("status") == "ok"
+        if r.get("status") == "ok" and r["spec"]["world"] == shown
     }
     paths = []
     for summary in summaries:
@@ -193,14 +259,21 @@ def _render_episodes(
         if not rows:
             continue
         best = min(rows, key=lambda r: (r.cost.mean, r.model != STATIC_LABEL)).model
-        spec = next(s for s in specs if s.task == summary.task and s.label == best and s.seed == 0)
+        spec = next(
+            s
+            for s in specs
+            if (s.task, s.label, s.seed, s.world) == (summary.task, best, 0, specs[0].world)
+        )
         ours = costs.get((summary.task, best, 0))
         static = costs.get((summary.task, STATIC_LABEL, 0))
-        index, context = 0, ""
+        index, context = 0, "; shown: the first episode (no static costs to compare)"
         if ours and static and len(ours) == len(static):
             index = int(np.argmax(np.abs(np.subtract(ours, static))))
             if best != STATIC_LABEL:
-                context = f"; the static planner's: {static[index]:.4g}"
+                context = (
+                    f"; the static planner's: {static[index]:.4g}. Shown because {best}, the "
+                    "cheapest row, differs most from static here"
+                )
         key = forecast_key(spec)
         try:
             paths.append(

@@ -15,9 +15,14 @@ Definitions (costs: lower is better; one cost per episode):
 - CVaR_a: the mean of the worst (1 - a) share of the episodes' costs, the boundary episode
   weighted by its fraction (for 15 episodes and a = 0.9: (x_15 + x_14 / 2) / 1.5 over the
   sorted costs).
+- prediction errors: each averaged over a row's trials (seeds, and learn/act splits).
 - Kendall tau (`scipy.stats.kendalltau`, tau-b) between the models' prediction errors and
   their mean costs, over the temporal models and the static row (the oracle's error is 0 by
-  definition and is left out); undefined with fewer than 2 rows or a constant column.
+  definition and is left out); undefined with fewer than 2 rows or a constant column. It is
+  computed on the error where the task looked (the "_used" metric of
+  `chronoenv.compare.forecasts.used_error`) when every ranked row has it, else on the
+  uniform one, and it is a finding only when the cost ranking itself is significant: some
+  model's saving vs static has an interval that excludes 0 (`TaskSummary.significant`).
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from .specs import STATIC_LABEL, model_label
+from .specs import STATIC_LABEL, canonical_json, model_label
 
 ORACLE_LABEL = "oracle"
 CVAR_LEVEL = 0.9
@@ -147,6 +152,7 @@ class Row:
     error_metric: str | None
     prediction_error: float | None
     prediction_error_all: float | None
+    prediction_error_used: float | None = None
 
     @property
     def kind(self) -> str:
@@ -157,11 +163,25 @@ class Row:
 
 @dataclass(frozen=True)
 class TaskSummary:
-    """The rows of one task and the Kendall tau of its models (None when undefined)."""
+    """The rows of one task, the Kendall tau of its models (None when undefined) and the
+    error it was computed on ("used" or "uniform")."""
 
     task: str
     rows: list[Row]
     kendall: tuple[float, float] | None
+    kendall_on: str = "uniform"
+
+    @property
+    def significant(self) -> bool:
+        """Some model's saving vs static has an interval that excludes 0."""
+        return any(
+            r.saving is not None
+            and r.saving.low is not None
+            and r.saving.high is not None
+            and (r.saving.low > 0 or r.saving.high < 0)
+            for r in self.rows
+            if r.kind == "model"
+        )
 
 
 def summarise(records: Iterable[Mapping]) -> list[TaskSummary]:
@@ -175,16 +195,29 @@ def summarise(records: Iterable[Mapping]) -> list[TaskSummary]:
     return [_task_summary(task, models) for task, models in groups.items()]
 
 
-def _episode_costs(records: Sequence[Mapping]) -> dict[tuple[int, int], tuple[float, bool]]:
-    """(seed, episode) -> (cost, done) over the successful records."""
+def _episode_costs(records: Sequence[Mapping]) -> dict[tuple[str, int, int], tuple[float, bool]]:
+    """(world options, seed, episode) -> (cost, done) over the successful records: episodes
+    pair across rows within one learn/act split, and pool over splits."""
     costs = {}
     for record in records:
         if record.get("status") != "ok":
             continue
-        seed = int(record["spec"]["seed"])
+        spec = record["spec"]
+        split = canonical_json(spec.get("world", {}).get("options", {}))
+        seed = int(spec["seed"])
         for i, (cost, done) in enumerate(zip(record["costs"], record["done"], strict=True)):
-            costs[seed, i] = (float(cost), bool(done))
+            costs[split, seed, i] = (float(cost), bool(done))
     return costs
+
+
+def _mean_errors(records: Sequence[Mapping]) -> dict[str, float] | None:
+    """Each prediction error averaged over the records that have it (over seeds, whose
+    episodes differ where the task looked, and over learn/act splits); None without records."""
+    if not records:
+        return None
+    errors = [r["prediction_error"] for r in records]
+    names = {name for e in errors for name in e}
+    return {name: float(np.mean([e[name] for e in errors if name in e])) for name in names}
 
 
 def _paired(costs: Mapping | None, baseline: Mapping | None) -> Interval | None:
@@ -210,7 +243,7 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         costs = episodes[label]
         ok = [r for r in records if r.get("status") == "ok"]
         values = [c for c, _ in costs.values()]
-        errors = ok[0]["prediction_error"] if ok else None
+        errors = _mean_errors(ok)
         metric = ok[0]["error_metric"] if ok else None
         regret = None if label == ORACLE_LABEL else _paired(costs, episodes.get(ORACLE_LABEL))
         saving = None
@@ -232,8 +265,9 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
                 regret=regret,
                 cvar=cvar(values) if values else None,
                 error_metric=metric,
-                prediction_error=None if errors is None else errors[metric],
-                prediction_error_all=None if errors is None else errors[f"{metric}_all"],
+                prediction_error=None if errors is None or metric is None else errors[metric],
+                prediction_error_all=None if errors is None else errors.get(f"{metric}_all"),
+                prediction_error_used=None if errors is None else errors.get(f"{metric}_used"),
             )
         )
     ranked = [
@@ -241,7 +275,12 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         for r in rows
         if r.model != ORACLE_LABEL and r.cost is not None and r.prediction_error is not None
     ]
-    kendall = None
+    kendall, on = None, "uniform"
     if len(ranked) >= 2:
-        kendall = kendall_tau([r.prediction_error for r in ranked], [r.cost.mean for r in ranked])
-    return TaskSummary(task, rows, kendall)
+        used = [r.prediction_error_used for r in ranked]
+        ranked_errors = [r.prediction_error for r in ranked]
+        if all(u is not None for u in used):
+            ranked_errors, on = used, "used"
+        ranked_costs = [r.cost.mean for r in ranked if r.cost is not None]
+        kendall = kendall_tau(ranked_errors, ranked_costs)
+    return TaskSummary(task, rows, kendall, on)

@@ -11,6 +11,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from chronoenv.atomic import atomic_path, write_text
 from chronoenv.markdown import markdown_table
 
 from .metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
@@ -38,6 +39,7 @@ CSV_COLUMNS = (
     "error_metric",
     "prediction_error",
     "prediction_error_all",
+    "prediction_error_used",
 )
 ROW_COLOURS = {STATIC_LABEL: "tab:red", ORACLE_LABEL: "tab:green"}
 
@@ -55,7 +57,7 @@ def _csv_value(value) -> str:
 def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
     """One line per (task, model) with the columns `CSV_COLUMNS` (empty: undefined)."""
     path = Path(path)
-    with path.open("w", newline="", encoding="utf-8") as file:
+    with atomic_path(path) as temporary, temporary.open("w", newline="", encoding="utf-8") as file:
         writer = csv.writer(file)
         writer.writerow(CSV_COLUMNS)
         for summary in summaries:
@@ -82,6 +84,7 @@ def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
                     row.error_metric,
                     row.prediction_error,
                     row.prediction_error_all,
+                    row.prediction_error_used,
                 )
                 writer.writerow([_csv_value(v) for v in values])
     return path
@@ -105,8 +108,9 @@ def task_table(summary: TaskSummary) -> str:
     lines = [
         f"## {summary.task}",
         "",
-        f"Cost: {task.cost_unit} (lower is better). Prediction error: {metric} in the task's "
-        "window (and over the whole act part).",
+        f"Cost: {task.cost_unit} (lower is better). Prediction error: {metric} where the "
+        "episodes looked (the cells of their attempts, or the places over their spans, by "
+        "visits), in the task's window, and over the whole act part.",
         "",
     ]
     header = [
@@ -117,7 +121,8 @@ def task_table(summary: TaskSummary) -> str:
         f"saving vs static [{level} CI]",
         f"regret vs oracle [{level} CI]",
         f"CVaR {CVAR_LEVEL:g}",
-        metric,
+        f"{metric} (used)",
+        "(window)",
         "(all)",
         "episodes",
         "failed trials",
@@ -131,6 +136,7 @@ def task_table(summary: TaskSummary) -> str:
             _paired(row.saving),
             _paired(row.regret),
             _number(row.cvar),
+            _number(row.prediction_error_used),
             _number(row.prediction_error),
             _number(row.prediction_error_all),
             "0" if row.cost is None else str(row.cost.n),
@@ -140,21 +146,25 @@ def task_table(summary: TaskSummary) -> str:
     ]
     lines += [markdown_table(header, rows), ""]
     models = sum(1 for r in summary.rows if r.model != ORACLE_LABEL and r.cost is not None)
-    if summary.kendall is None:
-        lines.append(f"Kendall tau (prediction error vs cost, {models} rows): undefined.")
-    else:
-        tau, p = summary.kendall
-        lines.append(
-            f"Kendall tau between the ranking by prediction error and by mean cost over "
-            f"{models} rows (models and static): tau = {tau:.3f} (p = {p:.3g})."
-        )
-        savings = [r.saving for r in summary.rows if r.kind == "model" and r.saving is not None]
-        if savings and not any(s.low is not None and (s.low > 0 or s.high < 0) for s in savings):
-            lines.append(
-                "No model's saving vs static differs from 0 at this level: the ranking by cost "
-                "is within the noise, and so is tau."
-            )
+    lines.append(tau_sentence(summary, models))
     return "\n".join(lines)
+
+
+def tau_sentence(summary: TaskSummary, models: int) -> str:
+    """The Kendall tau line of a task: a finding only when the cost ranking is significant."""
+    if summary.kendall is None:
+        return f"Kendall tau (prediction error vs cost, {models} rows): undefined."
+    tau, p = summary.kendall
+    stated = (
+        f"Kendall tau between the ranking by prediction error ({summary.kendall_on}) and by "
+        f"mean cost over {models} rows (models and static): tau = {tau:.3f} (p = {p:.3g})."
+    )
+    if summary.significant:
+        return stated
+    return (
+        "No model's saving vs static differs from 0 at this level: the ranking by cost is "
+        f"within the noise, so tau is no finding. ({stated})"
+    )
 
 
 def write_markdown(
@@ -164,13 +174,20 @@ def write_markdown(
     notes: Sequence[str] = (),
     failures: Sequence[Mapping] = (),
     figures: Sequence[Path] = (),
+    sections: Sequence[tuple[str, Sequence[TaskSummary]]] = (),
 ) -> Path:
-    """summary.md: the notes, a table per task, the failed trials and the figures."""
+    """summary.md: the notes, a table per task, the tables of each `sections` entry (a
+    heading and its summaries: one learn/act split, say), the failed trials and the
+    figures."""
     path = Path(path)
     parts = [f"# {title}", ""]
     parts += [f"- {note}" for note in notes]
     for summary in summaries:
         parts += ["", task_table(summary)]
+    for heading, section in sections:
+        for summary in section:
+            title = f"## {summary.task}"
+            parts += ["", task_table(summary).replace(title, f"{title}, {heading}", 1)]
     if failures:
         parts += ["", "## Failed trials", ""]
         for record in failures:
@@ -182,8 +199,7 @@ def write_markdown(
     if figures:
         parts += ["", "## Figures", ""]
         parts += [f"![{figure.stem}]({figure.name})" for figure in figures]
-    path.write_text("\n".join(parts) + "\n", encoding="utf-8")
-    return path
+    return write_text(path, "\n".join(parts) + "\n")
 
 
 def _panels(n: int, height: float = 3.6) -> tuple[Figure, list]:
@@ -209,13 +225,14 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
     shown = [s for s in summaries if any(r.cost is not None for r in s.rows)]
     figure, axes = _panels(max(1, len(shown)))
     for ax, summary in zip(axes, shown, strict=False):
-        rows = [r for r in summary.rows if r.cost is not None and r.prediction_error is not None]
+        used = summary.kendall_on == "used"
+        rows = [r for r in summary.rows if r.cost is not None and _error(r, used) is not None]
         metric = next((r.error_metric for r in rows if r.error_metric), "prediction error")
         # the baselines last, on top; rows on one point (static and mean, say) share a label
         rows.sort(key=lambda r: r.kind != "model")
         labels: dict[str, tuple[tuple[float, float], list[str]]] = {}
         for row in rows:
-            point = (row.prediction_error, row.cost.mean)
+            point = (_error(row, used), row.cost.mean)
             same = f"{point[0]:.3g} {point[1]:.3g}"  # equal to the plot's eye
             labels.setdefault(same, (point, []))[1].append(row.model)
             ax.errorbar(*point, yerr=_yerr(row.cost), fmt="o", color=_colour(row), capsize=3)
@@ -229,41 +246,86 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
                 textcoords="offset points",
                 fontsize=7,
             )
-        tau = "" if summary.kendall is None else f", Kendall tau {summary.kendall[0]:.2f}"
+        tau = ""
+        if summary.kendall is not None:
+            tau = f", Kendall tau {summary.kendall[0]:.2f}"
+            if not summary.significant:
+                tau += " (cost ranking not significant)"
         ax.set_title(f"{summary.task}{tau}", fontsize=9)
-        ax.set_xlabel(f"{metric} (task window)")
+        ax.set_xlabel(f"{metric} ({'where the task looked' if used else 'task window'})")
         ax.set_ylabel(f"mean cost: {TASKS[summary.task].cost_unit}", fontsize=8)
         ax.grid(alpha=0.3)
     figure.suptitle(f"Prediction error vs task cost per model ({CI_LEVEL:.0%} t-intervals)")
     return _save(figure, path)
 
 
-def plot_costs(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
-    """Per task: each row's mean cost with its interval, static in red, oracle in green."""
+def _error(row: Row, used: bool) -> float | None:
+    return row.prediction_error_used if used else row.prediction_error
+
+
+def plot_costs(
+    summaries: Sequence[TaskSummary], path: str | Path, width: float | None = None
+) -> Path:
+    """Per task: each row's mean cost with its interval (static in red, oracle in green), and
+    below it each row's saving vs static with its paired interval (the same episodes), a
+    dashed line at 0. `width` (inches) stacks the tasks in one column of that width (3.5 for
+    a paper's column); by default they stand side by side."""
     shown = [s for s in summaries if any(r.cost is not None for r in s.rows)]
-    figure, axes = _panels(max(1, len(shown)))
-    for ax, summary in zip(axes, shown, strict=False):
+    n = max(1, len(shown))
+    column = width is not None
+    size = (float(width), 2.6 * n) if width is not None else (4.6 * n, 5.2)
+    figure = Figure(figsize=size, dpi=150 if column else 100, layout="constrained")
+    FigureCanvasAgg(figure)
+    if column:
+        grid = figure.subplots(n, 2, squeeze=False)
+    else:
+        grid = figure.subplots(2, n, squeeze=False).T
+    small = 6 if column else 8
+    for (cost_ax, saving_ax), summary in zip(grid, shown, strict=False):
         rows = [r for r in summary.rows if r.cost is not None]
         y = np.arange(len(rows))
         for i, row in enumerate(rows):
-            ax.errorbar(
-                row.cost.mean,
-                i,
-                xerr=_yerr(row.cost),
-                fmt="o",
-                color=_colour(row),
-                capsize=3,
+            cost_ax.errorbar(
+                row.cost.mean, i, xerr=_yerr(row.cost), fmt="o", color=_colour(row), capsize=3
             )
-        ax.set_yticks(y, [r.model for r in rows], fontsize=8)
-        ax.invert_yaxis()
-        ax.set_title(summary.task, fontsize=9)
-        ax.set_xlabel(TASKS[summary.task].cost_unit, fontsize=8)
-        ax.grid(axis="x", alpha=0.3)
-    figure.suptitle(f"Task cost per model (mean, {CI_LEVEL:.0%} t-interval over episodes)")
+            if row.saving is not None:
+                saving_ax.errorbar(
+                    row.saving.mean,
+                    i,
+                    xerr=_yerr(row.saving),
+                    fmt="s",
+                    color=_colour(row),
+                    capsize=3,
+                )
+        for ax in (cost_ax, saving_ax):
+            ax.set_yticks(y, [r.model for r in rows], fontsize=small)
+            ax.invert_yaxis()
+            ax.grid(axis="x", alpha=0.3)
+            ax.tick_params(axis="x", labelsize=small)
+        saving_ax.axvline(0.0, color="black", linestyle="--", linewidth=0.8)
+        unit = TASKS[summary.task].cost_unit
+        if column:  # narrow: the saving panel shares the cost panel's row labels
+            saving_ax.tick_params(axis="y", labelleft=False)
+            cost_ax.set_title(f"{summary.task}: cost", fontsize=small + 1)
+            saving_ax.set_title("saving vs static", fontsize=small + 1)
+            cost_ax.set_xlabel(unit, fontsize=small - 1)
+            saving_ax.set_xlabel("paired, same unit", fontsize=small - 1)
+        else:
+            cost_ax.set_title(f"{summary.task}: mean cost", fontsize=small + 1)
+            saving_ax.set_title(f"{summary.task}: saving vs static (paired)", fontsize=small + 1)
+            cost_ax.set_xlabel(unit, fontsize=small)
+            saving_ax.set_xlabel(f"static minus row, {unit}", fontsize=small)
+    title = "Task cost and saving vs static per model"
+    figure.suptitle(
+        f"{title}\n({CI_LEVEL:.0%} t-intervals over episodes)"
+        if column
+        else f"{title} ({CI_LEVEL:.0%} t-intervals over episodes)",
+        fontsize=7 if column else 11,
+    )
     return _save(figure, path)
 
 
 def _save(figure: Figure, path: str | Path) -> Path:
-    path = Path(path)
-    figure.savefig(path)
-    return path
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format=Path(path).suffix.lstrip(".") or "png")
+    return Path(path)
