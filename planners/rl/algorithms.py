@@ -13,15 +13,17 @@ ALGORITHMS = (PPO, DQN, MASKABLE_PPO)
 POLICY = "MultiInputPolicy"  # the chronoenv observations are flat Dicts
 # `chronoenv train`'s settings of the PPOs (per env: n_steps x n_envs steps per update):
 # short rollouts and large minibatches, so that the updates of small networks do not
-# dominate the training time, a little entropy against an early collapse of the policy, and
-# a learning rate of 1e-3 (measured on TopoNav: 82 % of goals after 100k steps at SB3's
-# 3e-4 and 10 epochs; 92 % after 200k steps at 1e-3).
+# dominate the training time, a little entropy against an early collapse of the policy, a
+# learning rate of 1e-3, and a KL target that ends an update's epochs early. Measured on
+# TopoNav's building world, 200k steps, goals of the deterministic policy: lr 1e-3 alone 84 %
+# (mean 1489 s), with target_kl 0.02 90 % (1032 s), with 0.01 90 % (1127 s).
 _PPO_SETTINGS = {
     "n_steps": 256,
     "batch_size": 256,
     "n_epochs": 10,
     "learning_rate": 1e-3,
     "ent_coef": 0.01,
+    "target_kl": 0.02,
 }
 DEFAULT_ALGO_KWARGS: dict[str, dict] = {PPO: _PPO_SETTINGS, MASKABLE_PPO: _PPO_SETTINGS}
 
