@@ -28,6 +28,24 @@ AGENT_ROW = "agent"
 __all__ = ["AGENT_ROW", "agent_records", "agent_row"]
 
 
+class TrainedPolicy:
+    """A trained agent as the tasks drive their agents: it acts, and learns nothing while
+    it does (`forget` and `observe` do nothing; it logs no attempts)."""
+
+    def __init__(self, agent):
+        self.agent = agent
+        self.attempts: list = []
+
+    def act(self, obs, info) -> int:
+        return self.agent.act(obs, info)
+
+    def forget(self) -> None:
+        """Nothing to forget: the policy keeps no episode state."""
+
+    def observe(self, info) -> None:
+        """Nothing to learn from: the policy is fixed."""
+
+
 def agent_row(directory: str | Path) -> dict:
     """The row's model spec of the agent saved in `directory`."""
     return {"name": AGENT_ROW, "dir": Path(directory).name}
@@ -63,6 +81,7 @@ def agent_records(
     task_options = task.options(options.get(name))
     model = dict(predictor) if isinstance(predictor, Mapping) else {"name": predictor}
     env = task.make_env(world, task_options, forecast_step, predictor=predictor)
+    policy = TrainedPolicy(loaded.agent)
     try:
         row = agent_row(directory)
         task_world = cast(ChronoEnv, env.unwrapped).world
@@ -74,7 +93,7 @@ def agent_records(
                 world, name, row, task.planners[0], seed, episodes, task_options, forecast_step
             )
             results = [
-                task.run_episode(env, loaded.agent, episode, task_options)
+                task.run_episode(env, policy, episode, task_options)
                 for episode in trial_episodes(task, env, spec, task_options)
             ]
             records.append(

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from chronoenv.compare.agents import agent_records
+from chronoenv.compare.agents import TrainedPolicy, agent_records
 from chronoenv.compare.comparison import Comparison, run_comparison
 from chronoenv.compare.specs import TrialSpec, WorldSpec
 from chronoenv.compare.tasks import task_named
@@ -39,11 +39,12 @@ def test_an_agent_row_meets_the_model_rows_episodes(agent_dir):
     (record,) = agent_records(agent_dir, SMALL, ["nav"], 1, 3, {}, 900.0)
     assert record["spec"]["model"] == {"name": "agent", "dir": agent_dir.name}
     model_row = run_trial(TrialSpec(SMALL, "nav", {"name": "hist"}, "expected", 0, 3, options))
-    assert record["prediction_error"] == model_row["prediction_error"]  # its predictor's
+    for metric, value in record["prediction_error"].items():  # its predictor's errors
+        assert model_row["prediction_error"][metric] == value
     # By hand: the agent in an env showing its forecast, on the trial's episodes.
     env = task.make_env(SMALL, options, 900.0, predictor="hist")
     spec = TrialSpec(SMALL, "nav", {"name": "hist"}, "expected", 0, 3, options)
-    agent = load_agent(agent_dir / "agent").agent
+    agent = TrainedPolicy(load_agent(agent_dir / "agent").agent)
     costs = [
         task.run_episode(env, agent, episode, options).cost
         for episode in trial_episodes(task, env, spec, options)
