@@ -108,7 +108,7 @@ def test_drawn_days_start_at_the_start_hour_on_weekdays():
         obs, info = env.reset(seed=seed)
         week = (info["sim_time"] - chronoenv.timegrid.MONDAY_ORIGIN) % (7 * 86400)
         assert week // 86400 < 5 and (week % 86400) == 8 * 3600
-        assert len(info["tasks"]) == 6 and env.observation_space.contains(obs)
+        assert len(info["tasks"]) == env.settings.n_tasks and env.observation_space.contains(obs)
 
 
 @pytest.mark.parametrize(

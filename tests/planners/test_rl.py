@@ -556,7 +556,7 @@ def test_maskable_ppo_with_the_command_defaults_beats_the_random_policy_on_topo_
     pytest.importorskip("sb3_contrib")
     # The default world (on the small office a random walk finds goals as fast as anything
     # learnt in this budget), 100k steps on the native vector env (8 robots) with `chronoenv
-    # train`'s settings: about half a minute on one core. Measured: 853 s against 1139 s.
+    # train`'s settings: about half a minute on one core.
     model = train_agent(
         NAV,
         "maskable_ppo",
