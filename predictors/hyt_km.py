@@ -32,6 +32,8 @@ NORMALISATIONS = ("auto", "cells", "samples")
 # "auto" normalises over the cells when the samples occupy at least this share of the cells
 # of their span (sampled about once per time_step, as the authors' data), else over them.
 DENSE_SAMPLING = 0.5
+# The most time cells a fit may span (8 years of minutes: ~34 MB per float64 row).
+MAX_CELLS = 2**22
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,12 @@ class TimeBins:
         if not (np.isfinite(time_step) and time_step > 0):
             raise ValueError(f"time_step must be a positive number of seconds, got {time_step!r}")
         t0 = t.min()
+        cells = (t.max() - t0) / time_step + 1
+        if not cells <= MAX_CELLS:
+            raise ValueError(
+                f"the training times span {cells:.3g} cells of time_step = {time_step:g} s, "
+                f"more than the {MAX_CELLS} HyperTimeKM allocates: raise time_step"
+            )
         number = np.floor((t - t0) / time_step + 0.5).astype(np.int64)
         occupied, index = np.unique(number, return_inverse=True)
         return cls(t0 + occupied * time_step, index, int(occupied[-1]) + 1, occupied, time_step)

@@ -492,3 +492,9 @@ def test_auto_normalisation_follows_the_sampling_density():
     auto = HyperTimeKM(max_periods=1).fit(dense_t, dense_y).predict(dense_t[:100])
     cells = HyperTimeKM(max_periods=1, normalisation="cells").fit(dense_t, dense_y)
     np.testing.assert_array_equal(auto, cells.predict(dense_t[:100]))
+
+
+def test_a_span_of_too_many_cells_is_refused_before_allocating():
+    t = np.array([0.0, 9.0e15, 1.457e9])
+    with pytest.raises(ValueError, match="raise time_step"):
+        HyperTimeKM().fit(t, np.array([1.0, 0.0, 1.0]))

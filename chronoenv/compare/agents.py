@@ -5,8 +5,7 @@ env id; it becomes a row of that env's task (`chronoenv.envs.tasks.ENV_TASKS[id]
 for every seed, the task's env is made with the agent's predictor (so it sees what it was
 trained on), it acts on the very episodes the model rows meet (`trial_episodes`), and its
 record has the trial records' form, model {"name": "agent", "dir": DIR's name}. Its
-prediction error is its predictor's uniform one (an RL agent logs no attempts, so the error
-where the task looked is not measured for it). Agent rows are run again on every run (they are not
+prediction error is its predictor's. Agent rows are run again on every run (they are not
 stored in trials.jsonl).
 """
 
@@ -14,18 +13,37 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import cast
 
+from chronoenv.envs.base import ChronoEnv
 from chronoenv.envs.tasks import ENV_TASKS
 
 from .forecasts import PRIMARY_ERROR, model_forecast, prediction_error
 from .specs import TrialSpec
-from .task_base import env_world
 from .tasks import task_named
 from .trial import trial_episodes
 
 AGENT_ROW = "agent"
 
 __all__ = ["AGENT_ROW", "agent_records", "agent_row"]
+
+
+class TrainedPolicy:
+    """A trained agent as the tasks drive their agents: it acts, and learns nothing while
+    it does (`forget` and `observe` do nothing; it logs no attempts)."""
+
+    def __init__(self, agent):
+        self.agent = agent
+        self.attempts: list = []
+
+    def act(self, obs, info) -> int:
+        return self.agent.act(obs, info)
+
+    def forget(self) -> None:
+        """Nothing to forget: the policy keeps no episode state."""
+
+    def observe(self, info) -> None:
+        """Nothing to learn from: the policy is fixed."""
 
 
 def agent_row(directory: str | Path) -> dict:
@@ -63,9 +81,10 @@ def agent_records(
     task_options = task.options(options.get(name))
     model = dict(predictor) if isinstance(predictor, Mapping) else {"name": predictor}
     env = task.make_env(world, task_options, forecast_step, predictor=predictor)
+    policy = TrainedPolicy(loaded.agent)
     try:
         row = agent_row(directory)
-        task_world = env_world(env)
+        task_world = cast(ChronoEnv, env.unwrapped).world
         judged = model_forecast(task_world, task.part, model, forecast_step)
         errors = prediction_error(task_world, task.part, judged, task.window(task_options).contains)
         records = []
@@ -74,7 +93,7 @@ def agent_records(
                 world, name, row, task.planners[0], seed, episodes, task_options, forecast_step
             )
             results = [
-                task.run_episode(env, loaded.agent, episode, task_options)
+                task.run_episode(env, policy, episode, task_options)
                 for episode in trial_episodes(task, env, spec, task_options)
             ]
             records.append(

@@ -43,8 +43,29 @@ MAX_TRIP_ATTEMPTS = 500
 
 @dataclass(frozen=True)
 class DaySettings:
-    """TaskDay's checked configuration values (see `TaskDayEnv`), one field per config key;
-    the seconds and the start window the env works with are derived from them."""
+    """TaskDay's keys, checked (see `TaskDayEnv`); defaults: DAY's settings and the fields'
+    defaults. Times in the config are hours and minutes; the properties give seconds.
+
+    Attributes
+    ----------
+    n_tasks : int
+    start_hour : float
+        UTC hour the working day starts.
+    day_hours : float
+        Length of the working day.
+    window_hours : (float, float)
+        Range of the tasks' window lengths.
+    task_minutes : (float, float)
+        Range of the tasks' durations.
+    max_priority : int
+        Priorities are drawn from 1..max_priority.
+    start_days : str
+        "weekdays" or "all": the days a working day may fall on.
+    wait_seconds : float
+        Seconds the wait action (and an invalid action) takes.
+    invalid_action_penalty : float
+    max_steps : int
+    """
 
     n_tasks: int
     start_hour: float
@@ -61,7 +82,7 @@ class DaySettings:
     def from_config(cls, config: Mapping) -> DaySettings:
         start_hour = option(config, "start_hour", non_negative_number)
         day_hours = option(config, "day_hours", positive_number)
-        if start_hour + day_hours > 24:
+        if start_hour + day_hours > DAY_SECONDS / HOUR:
             raise ValueError(
                 f"config['start_hour'] {start_hour} + config['day_hours'] must end by midnight"
             )
