@@ -555,12 +555,12 @@ def test_train_command_reports_bad_input(argv, message, tmp_path, capsys):
 def test_maskable_ppo_with_the_command_defaults_beats_the_random_policy_on_topo_nav():
     pytest.importorskip("sb3_contrib")
     # The default world (on the small office a random walk finds goals as fast as anything
-    # learnt in this budget), 100k steps on the native vector env (8 robots) with `chronoenv
-    # train`'s settings: about half a minute on one core.
+    # learnt in this budget), 200k steps on the native vector env (8 robots) with `chronoenv
+    # train`'s settings: about a minute on one core. Measured: 866 s against 1533 s.
     model = train_agent(
         NAV,
         "maskable_ppo",
-        100_000,
+        200_000,
         PREDICTOR,
         seed=0,
         n_envs=8,
