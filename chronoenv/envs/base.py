@@ -21,6 +21,7 @@ from gymnasium import spaces
 
 from chronoenv.checks import is_number, positive_number
 from chronoenv.envs.tasks import EnvTask
+from chronoenv.forecast import ORACLE
 from chronoenv.timegrid import DAY, DAYS, WEEK, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, derived, forecast_for, resolve_world
@@ -234,6 +235,12 @@ def check_action(space: spaces.Discrete, action: Any) -> int:
 def field_defaults(settings_class: type) -> dict[str, Any]:
     """The fields of a Settings dataclass that have defaults, with them."""
     return {f.name: f.default for f in fields(settings_class) if f.default is not MISSING}
+
+
+def shading_label(what: str, model: str) -> str:
+    """What colours a rendered map, for its title: "edges: the truth" when `model` is the
+    oracle, else e.g. "people: fremen forecast"."""
+    return f"{what}: the truth" if model == ORACLE else f"{what}: {model} forecast"
 
 
 def utc_label(t: float) -> str:

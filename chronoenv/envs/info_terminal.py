@@ -14,6 +14,7 @@ from chronoenv.checks import non_negative_number, positive_number
 from chronoenv.envs.base import (
     option,
     readonly,
+    shading_label,
     utc_label,
     window_option,
 )
@@ -254,6 +255,6 @@ class InfoTerminalEnv(PlaceEnv):
             "robot": self._node,
             "title": (
                 f"{self.world.name}  {utc_label(t)}  slot {self._slot}/{self.settings.n_slots}"
-                f"\n{self.forecast.model}"
+                f"\n{shading_label('people', self.forecast.model)}"
             ),
         }

@@ -13,6 +13,7 @@ from chronoenv.checks import integer, non_negative_number, positive_int, positiv
 from chronoenv.envs.base import (
     option,
     readonly,
+    shading_label,
     utc_label,
     window_option,
 )
@@ -224,5 +225,8 @@ class PersonSearchEnv(PlaceEnv):
         return {
             "node_values": self.places.people[:, b],
             "robot": self._node,
-            "title": f"{self.world.name}  {utc_label(t)}\n{self.forecast.model}",
+            "title": (
+                f"{self.world.name}  {utc_label(t)}\n"
+                f"{shading_label('people', self.forecast.model)}"
+            ),
         }

@@ -20,13 +20,14 @@ from chronoenv.envs.base import (
     option,
     readonly,
     reset_options,
+    shading_label,
     time_option,
     utc_label,
     window_option,
 )
 from chronoenv.envs.goal_times import GoalTimes, forecast_planner, goal_observations
 from chronoenv.envs.tasks import NAV
-from chronoenv.forecast import Forecast
+from chronoenv.forecast import ORACLE, Forecast
 from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived
@@ -544,11 +545,13 @@ class TopoNavEnv(ChronoEnv):
         edges = np.arange(len(self.world.edges))
         if self.settings.render_edges == "truth":
             values, _ = self.world.expected_traversal(edges, np.full(edges.shape, t))
+            shown = ORACLE
         else:
             values, _ = self.forecast.edges_at(edges, t, clip=True)
+            shown = self.forecast.model
         return {
             "edge_values": values,
             "robot": self._node,
             "goal": self._goal,
-            "title": f"{self.world.name}  {utc_label(t)}\n{self.forecast.model}",
+            "title": f"{self.world.name}  {utc_label(t)}\n{shading_label('edges', shown)}",
         }

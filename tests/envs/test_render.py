@@ -74,3 +74,16 @@ def test_bad_scenes_raise(scene, message):
 def test_bad_size_raises():
     with pytest.raises(ValueError, match="width and height"):
         MapRenderer(WORLD, width=0)
+
+
+@pytest.mark.parametrize(
+    ("render_edges", "predictor", "subtitle"),
+    [("truth", "hist", "\nedges: the truth"), ("forecast", "hist", "\nedges: Hist(bins=24")],
+)
+def test_a_topo_nav_frame_names_what_colours_its_edges(render_edges, predictor, subtitle):
+    from chronoenv.envs.topo_nav import TopoNavEnv
+
+    config = {"world": WORLD, "predictor": predictor, "render_edges": render_edges}
+    env = TopoNavEnv({**config, "time_budget": 600.0, "start_hours": None, "start_days": "all"})
+    env.reset(seed=0, options={"start_time": WORLD.act_span[0], "start_node": "A", "goal": "C"})
+    assert subtitle in env._render_scene()["title"]
