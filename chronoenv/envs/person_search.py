@@ -226,7 +226,6 @@ class PersonSearchEnv(PlaceEnv):
             "node_values": self.places.people[:, b],
             "robot": self._node,
             "title": (
-                f"{self.world.name}  {utc_label(t)}\n"
-                f"{shading_label('people', self.forecast.model)}"
+                f"{self.world.name}  {utc_label(t)}\n{shading_label('people', self.forecast.model)}"
             ),
         }
