@@ -29,8 +29,8 @@ FOUR_WEEKS = 2419200.0
 _CHUNK_FLOATS = 1 << 22  # bound on the (clusters x times x grid values) work arrays
 WEIGHTS = {"reference": reference_weights, "gaussian": gaussian_weights}
 NORMALISATIONS = ("auto", "cells", "samples")
-# "auto" normalises over the cells when the samples occupy at least this share of the cells
-# of their span (sampled about once per time_step, as the authors' data), else over them.
+# "auto" normalises binary states over the samples when they occupy less than this share of
+# the cells of their span (the authors' data are sampled about once per time_step).
 DENSE_SAMPLING = 0.5
 # The most time cells a fit may span (8 years of minutes: ~34 MB per float64 row).
 MAX_CELLS = 2**22
@@ -318,9 +318,9 @@ class HyperTimeKM(TemporalModel):
         continuous values.
     normalisation : {"auto", "cells", "samples"}
         What gamma_c sums the weight over: every cell of the span (the authors') or the
-        training samples; "auto": the cells when the samples occupy at least half of the
-        cells of their span, else the samples (robot attempts at irregular times would
-        otherwise be predicted as events per cell).
+        training samples; "auto": the samples for binary states that occupy less than half
+        of the cells of their span (robot attempts at irregular times would otherwise be
+        predicted as events per cell), else the cells.
     value_type : {"auto", "binary", "continuous"}
     random_state : int or None
         Seed of every random choice (initial centres of every restart); None draws a fresh
@@ -437,8 +437,8 @@ class HyperTimeKM(TemporalModel):
         bins = TimeBins.from_times(times, float(self.time_step))
         normalisation = self.normalisation
         if normalisation == "auto":
-            dense = bins.numbers.size >= DENSE_SAMPLING * bins.n_bins
-            normalisation = "cells" if dense else "samples"
+            sparse = bins.numbers.size < DENSE_SAMPLING * bins.n_bins
+            normalisation = "samples" if binary and sparse else "cells"
         if normalisation == "cells":
             multiplicity = np.ones(bins.n_bins)
         else:

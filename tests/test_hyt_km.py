@@ -235,12 +235,13 @@ def test_first_period_is_always_accepted_and_a_worse_one_stops_the_search():
 
 
 def test_frequency_zero_strongest_gives_the_mean():
-    # Samples every 7.3 h on 60 s cells: the constant model predicts positives / cells, far
-    # below the observed rate, so the residual's mean (w = 0) is its strongest component.
+    # Samples every 7.3 h on 60 s cells, normalised over the cells as the authors do: the
+    # constant model predicts positives / cells, far below the observed rate, so the
+    # residual's mean (w = 0) is its strongest component.
     t = MONDAY + np.arange(0, 4 * WEEK, 7.3 * 3600)
     y = np.ones(t.size)
     y[::5] = 0.0
-    model = HyperTimeKM().fit(t, y)
+    model = HyperTimeKM(normalisation="cells").fit(t, y)
     assert model.periods_.size == 0 and model.n_clusters_ == 0
     np.testing.assert_allclose(model.predict(t), y.mean())
 
