@@ -394,29 +394,49 @@ def plot_errors(
     best: Mapping[str, Parameter] | None,
     path: str | Path,
     metric: Metric = "mse",
+    training_files: Iterable[str] = (),
 ) -> Path:
     """Grouped bar chart (PNG) of each model's per-file errors with its best parameter.
 
     `best` = None takes `best_parameters(scores)`. One group of bars per test file, one bar
-    per model, as in the paper's figures.
+    per model, as in the paper's figures. The files' common "dataset:" prefix goes to the
+    title once instead of into every tick; files in `training_files` (the training set
+    scored as a test file) are marked "(training set)" under their tick.
     """
     from matplotlib.figure import Figure
 
     files, errors = best_model_errors(scores, best, metric)
     if len(files) > 12:
         return _box_plot(files, errors, path, metric)
+    prefix, ticks = _common_prefix(files)
+    training = set(training_files)
+    ticks = [
+        f"{tick}\n(training set)" if file in training else tick
+        for file, tick in zip(files, ticks, strict=True)
+    ]
     width = 0.8 / len(errors)
     x = np.arange(len(files))
     figure = Figure(figsize=(max(6.0, 0.5 * len(files) * len(errors) + 2.0), 4.0))
     axes = figure.add_subplot()
     for rank, (label, values) in enumerate(errors.items()):
         axes.bar(x + (rank - (len(errors) - 1) / 2) * width, values, width, label=label)
-    axes.set_xticks(x, files)
+    axes.set_xticks(x, ticks)
     axes.set_xlabel("test file")
     axes.set_ylabel(metric.upper() if metric == "mse" else "binary error")
+    if prefix:
+        axes.set_title(prefix)
     axes.legend(fontsize="small", ncols=min(len(errors), 4))
     figure.tight_layout()
     return _save(figure, path)
+
+
+def _common_prefix(files: list[str]) -> tuple[str, list[str]]:
+    """(the "name:" prefix every file shares, or "", the files without it)."""
+    heads = {file.rpartition(":")[0] for file in files}
+    if len(heads) != 1 or not next(iter(heads)):
+        return "", list(files)
+    prefix = heads.pop()
+    return prefix, [file[len(prefix) + 1 :] for file in files]
 
 
 def _box_plot(files: list[str], errors: dict[str, np.ndarray], path, metric: Metric) -> Path:

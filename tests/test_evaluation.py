@@ -11,7 +11,7 @@ import pytest
 from reference_values import DOOR_MSE
 from sklearn.base import BaseEstimator
 
-from predictors import FreMEn, Hist, Mean
+from predictors import FreMEn, Hist, Mean, evaluation
 from predictors.evaluation import (
     Score,
     ScoreWriter,
@@ -458,6 +458,22 @@ def test_plots_write_png_files(tmp_path):
         assert data.startswith(PNG_SIGNATURE)
         assert len(data) > 1000
     assert graph.number_of_edges() > 0
+
+
+def test_error_bars_name_the_dataset_once_and_mark_the_training_set(tmp_path, monkeypatch):
+    figures = []
+    monkeypatch.setattr(
+        evaluation, "_save", lambda figure, path: figures.append(figure) or Path(path)
+    )
+    scores = [score("Mean", None, f"door:test_{i}", mse) for i, mse in enumerate((0.1, 0.2, 0.3))]
+    plot_errors(scores, None, tmp_path / "e.png", training_files={"door:test_0"})
+    (axes,) = figures[0].axes
+    assert [t.get_text() for t in axes.get_xticklabels()] == [
+        "test_0\n(training set)",
+        "test_1",
+        "test_2",
+    ]
+    assert axes.get_title() == "door"
 
 
 # --- the door experiment -----------------------------------------------------------------

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -113,8 +113,11 @@ def run_protocol(
     out.mkdir(parents=True, exist_ok=True)
     failures = _score_all(name, candidates, tasks, out / SCORES_FILE, progress, n_jobs)
     files = {file for task in tasks for file in task.tests}
+    reconstruction = {file for task in tasks for file in task.reconstruction}
     kept = [c for c in candidates if model_label(c[0], c[1]) not in failures]
-    paper = summarise(name, read_scores_csv(out / SCORES_FILE), kept, files, out)
+    paper = summarise(
+        name, read_scores_csv(out / SCORES_FILE), kept, files, out, training_files=reconstruction
+    )
     results = [with_failures(paper, failures)]
     if protocol == "held-out":
         splits = [task.validation_split() for task in tasks]
@@ -135,7 +138,6 @@ def run_protocol(
                 if (s.model, s.parameter) in wanted and s.file in blocks
             ]
         )
-        reconstruction = {file for task in tasks for file in task.reconstruction}
         held = summarise(
             f"{name} (held-out)",
             read_scores_csv(out / SCORES_FILE),
@@ -193,10 +195,17 @@ def _evaluate_or_failure(candidate, task: Task) -> tuple[str, list[Score], str |
 
 
 def summarise(
-    name: str, scores, candidates, files, out: Path, best: Mapping | None = None
+    name: str,
+    scores,
+    candidates,
+    files,
+    out: Path,
+    best: Mapping | None = None,
+    training_files: Iterable[str] = (),
 ) -> ScenarioResult:
     """The significance graph and figures over `files` of each model with its parameter
-    `best` (default: the paper's choice, the lowest sum over `files`)."""
+    `best` (default: the paper's choice, the lowest sum over `files`); the figure marks the
+    `training_files` (the training set scored as a test file)."""
     wanted = {(c[0], c[1]) for c in candidates}
     scores = [s for s in scores if s.file in files and (s.model, s.parameter) in wanted]
     best = best_parameters(scores) if best is None else dict(best)
@@ -204,7 +213,7 @@ def summarise(
     graph = significance_graph(errors)
     stem = re.sub(r"\W+", "_", name).strip("_")
     figures = [
-        plot_errors(scores, best, out / f"{stem}_errors.png"),
+        plot_errors(scores, best, out / f"{stem}_errors.png", training_files=training_files),
         plot_significance(graph, out / f"{stem}_significance.png"),
     ]
     return ScenarioResult(name, scores, best, graph, figures)
