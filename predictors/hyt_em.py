@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy.special import expit
 from scipy.stats import poisson
-from sklearn.utils._param_validation import Interval
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from predictors._gmm import Mixture, fit_mixture, log_sum_exp
@@ -46,6 +46,13 @@ class HyperTimeEM(TemporalModel):
     fit, take the strongest FreMEn period of the training residual (prediction - y) not yet
     in the model, extend the hypertime by its circle and refit, while the training error
     decreases and at most `max_periods` times; the last model whose error decreased is kept.
+    The training error of a mixture almost always decreases with another period, so on a
+    short recording the search keeps periods that only fit its noise. With
+    `selection="validation"` the search is run on the samples before the last
+    `validation_fraction` of the recording and judged by the squared error on that held-out
+    block: a period is kept only while it lowers the error on data it was not fitted on, and
+    when none does the model keeps no period (the class frequency or mean, as Mean; FreMEn_0).
+    The model with the chosen periods is then fitted again on all the samples.
 
     Three kinds of data, chosen by `value_type` and the columns of X:
 
@@ -94,6 +101,22 @@ class HyperTimeEM(TemporalModel):
         Fits per round of the search (restarts), the lowest training error kept.
     random_state : int
         Seed of the k-means++ initialisation.
+    selection : {"training", "validation"}
+        The search's stopping criterion: the squared error on the training data (the
+        paper's), or on a held-out block at the end of the training data.
+    validation_fraction : float
+        The share of the samples, the latest in time, held out by `selection="validation"`.
+
+    Attributes
+    ----------
+    periods_ : ndarray
+        The periods kept by the search.
+    training_errors_ : ndarray
+        The training squared error of each kept round (one entry, the final model's, with
+        `selection="validation"`).
+    selection_errors_ : ndarray
+        The search's criterion at each kept round: the training errors, or the squared
+        errors on the held-out block.
     """
 
     name: ClassVar[str] = "hyt-em"
@@ -106,6 +129,7 @@ class HyperTimeEM(TemporalModel):
         "kind_",
         "periods_",
         "training_errors_",
+        "selection_errors_",
         "class_counts_",
         "gamma_",
         "value_mean_",
@@ -126,6 +150,8 @@ class HyperTimeEM(TemporalModel):
         "reg_covar": [Interval(Real, 0, None, closed="neither")],
         "n_init": [Interval(Integral, 1, None, closed="left")],
         "random_state": [Interval(Integral, 0, None, closed="left"), None],
+        "selection": [StrOptions({"training", "validation"})],
+        "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
     }
 
     def __init__(
@@ -141,6 +167,8 @@ class HyperTimeEM(TemporalModel):
         reg_covar: float = 1e-6,
         n_init: int = 1,
         random_state: int = 0,
+        selection: str = "training",
+        validation_fraction: float = 0.2,
     ):
         self.n_components = n_components
         self.max_periods = max_periods
@@ -153,6 +181,8 @@ class HyperTimeEM(TemporalModel):
         self.reg_covar = reg_covar
         self.n_init = n_init
         self.random_state = random_state
+        self.selection = selection
+        self.validation_fraction = validation_fraction
 
     def fit(self, X, y) -> HyperTimeEM:
         times, positions, values = self._validate_fit_data(X, y)
@@ -170,45 +200,69 @@ class HyperTimeEM(TemporalModel):
             self.kind_
         ]
 
-        def error_of(model: _Round) -> float:
-            residual = self._predict(model, times, positions) - values
-            return float(residual @ residual)
-
         rng = np.random.default_rng(self.random_state)
+        data = (times, positions, values)
+        if self.selection == "validation":
+            fit_part, held_out = _split_last(data, self.validation_fraction)
+            periods, _, selection_errors = self._search(
+                fit_kind, candidates, periods, fit_part, held_out, rng
+            )
+            model, error = self._fit_round(fit_kind, periods, data, data, rng)
+            if model is None:  # the chosen periods cannot be fitted on all samples
+                model, error = self._fit_round(fit_kind, [], data, data, rng)
+            if model is None:
+                model = self._constant(values)
+                error = self._error(model, data)
+            errors = [error]
+        else:
+            periods, model, errors = self._search(fit_kind, candidates, periods, data, data, rng)
+            selection_errors = errors
+        self._store(model)
+        self.training_errors_ = np.asarray(errors)
+        self.selection_errors_ = np.asarray(selection_errors)
+        return self
 
-        def fit_round(periods) -> tuple[_Round | None, float]:
-            """The restart with the lowest training error (the criterion of the search)."""
-            best, best_error = None, np.inf
-            for _ in range(self.n_init if periods or self.n_positions_ else 1):
-                model = fit_kind(periods, times, positions, values, rng)
-                if model is None:
-                    return None, np.inf
-                error = error_of(model)
-                if error < best_error:
-                    best, best_error = model, error
-            return best, best_error
-
-        model, error = fit_round(periods)
+    def _search(self, fit_kind, candidates, periods, data, judged, rng):
+        """(periods, model, errors): the period search fitted on `data`, each round kept
+        while its squared error on `judged` (the training data, or a held-out block)
+        decreases."""
+        model, error = self._fit_round(fit_kind, periods, data, judged, rng)
         if model is None:  # the initial periods cannot be fitted: fall back to none
             periods = []
-            model, error = fit_round(periods)
+            model, error = self._fit_round(fit_kind, periods, data, judged, rng)
         if model is None:  # too few samples of a class or of occupied cells: the mean
-            model = self._constant(values)
-            error = error_of(model)
+            model = self._constant(data[2])
+            error = self._error(model, judged)
         errors = [error]
+        times, positions, values = data
         while len(periods) < self.max_periods:
             residual = self._predict(model, times, positions) - values
             ranked = spectrum(times, residual, candidates).strongest(1, exclude=periods)
             if ranked.size == 0:
                 break
             extended = [*periods, float(candidates[ranked[0]])]
-            candidate, error = fit_round(extended)
+            candidate, error = self._fit_round(fit_kind, extended, data, judged, rng)
             if candidate is None or not error < errors[-1]:
                 break
             periods, model, errors = extended, candidate, [*errors, error]
-        self._store(model)
-        self.training_errors_ = np.asarray(errors)
-        return self
+        return periods, model, errors
+
+    def _fit_round(self, fit_kind, periods, data, judged, rng) -> tuple[_Round | None, float]:
+        """The restart with the lowest squared error on `judged` (the search's criterion)."""
+        best, best_error = None, np.inf
+        for _ in range(self.n_init if periods or self.n_positions_ else 1):
+            model = fit_kind(periods, *data, rng)
+            if model is None:
+                return None, np.inf
+            error = self._error(model, judged)
+            if error < best_error:
+                best, best_error = model, error
+        return best, best_error
+
+    def _error(self, model: _Round, data) -> float:
+        times, positions, values = data
+        residual = self._predict(model, times, positions) - values
+        return float(residual @ residual)
 
     def predict(self, X) -> np.ndarray:
         times, positions = self._check_predict_X(X)
@@ -402,6 +456,16 @@ class HyperTimeEM(TemporalModel):
             self.mixture_weights_[i, :n] = m.weights
             self.mixture_means_[i, :n] = m.means
             self.mixture_covariances_[i, :n] = m.covariances
+
+
+def _split_last(data, fraction: float):
+    """(the samples before, the last `fraction` of the samples in time) of (times, positions,
+    values); at least one sample on each side."""
+    times = data[0]
+    order = np.argsort(times, kind="stable")
+    cut = min(max(int(np.floor((1 - fraction) * times.shape[0])), 1), times.shape[0] - 1)
+    head, tail = order[:cut], order[cut:]
+    return tuple(a[head] for a in data), tuple(a[tail] for a in data)
 
 
 def _cell_variance(vectors: np.ndarray) -> np.ndarray:

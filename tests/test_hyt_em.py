@@ -157,3 +157,28 @@ def test_predict_grid_equals_predict_on_the_stacked_pairs(value_type):
     np.testing.assert_allclose(
         model.predict_grid(times, cells), model.predict(stacked).reshape(4, 3), rtol=1e-9
     )
+
+
+# --- the held-out stopping rule ----------------------------------------------------------
+
+
+def test_validation_selection_keeps_no_period_on_pure_noise():
+    t = MONDAY + np.arange(0, 4 * 86400, 900.0)
+    y = (np.random.default_rng(3).random(t.size) < 0.3).astype(float)
+    trained = HyperTimeEM(n_components=5, max_periods=3).fit(t, y)
+    held_out = HyperTimeEM(n_components=5, max_periods=3, selection="validation").fit(t, y)
+    assert trained.periods_.size == 3  # the training error keeps fitting the noise
+    assert held_out.periods_.size == 0
+    np.testing.assert_allclose(held_out.predict(t[:5]), y.mean())
+
+
+def test_validation_selection_keeps_a_strong_daily_period():
+    t = MONDAY + np.arange(0, 14 * 86400, 600.0)
+    noise = np.random.default_rng(4).random(t.size) < 0.05
+    daytime = ((t - MONDAY) % 86400 >= 8 * 3600) & ((t - MONDAY) % 86400 < 18 * 3600)
+    y = (daytime ^ noise).astype(float)
+    model = HyperTimeEM(n_components=2, max_periods=3, selection="validation").fit(t, y)
+    assert model.periods_[0] == 86400
+    assert len(model.selection_errors_) == len(model.periods_) + 1
+    assert np.all(np.diff(model.selection_errors_) < 0)
+    assert model.training_errors_.shape == (1,)
