@@ -24,6 +24,7 @@ from predictors.hypertime import hypertime_features
 from predictors.spectrum import fremen_periods, spectrum
 
 BINARY, VALUE, INTENSITY = "binary", "value", "intensity"
+VALIDATION_BLOCKS = 5  # stretches of the recording with a held-out end each
 
 
 @dataclass
@@ -48,11 +49,12 @@ class HyperTimeEM(TemporalModel):
     decreases and at most `max_periods` times; the last model whose error decreased is kept.
     The training error of a mixture almost always decreases with another period, so on a
     short recording the search keeps periods that only fit its noise. With
-    `selection="validation"` the search is run on the samples before the last
-    `validation_fraction` of the recording and judged by the squared error on that held-out
-    block: a period is kept only while it lowers the error on data it was not fitted on, and
-    when none does the model keeps no period (the class frequency or mean, as Mean; FreMEn_0).
-    The model with the chosen periods is then fitted again on all the samples.
+    `selection="validation"` the recording is cut in time into 5 stretches, the last
+    `validation_fraction` of each is held out, the search is run on the rest, and of its
+    rounds (no period, the first period, the first two, ...) the one with the lowest squared
+    error on the held-out samples is kept: when no period helps on data the search did not
+    see, the model keeps none (the class frequency or mean, as Mean). The model with the
+    chosen periods is then fitted again on all the samples.
 
     Three kinds of data, chosen by `value_type` and the columns of X:
 
@@ -103,9 +105,10 @@ class HyperTimeEM(TemporalModel):
         Seed of the k-means++ initialisation.
     selection : {"training", "validation"}
         The search's stopping criterion: the squared error on the training data (the
-        paper's), or on a held-out block at the end of the training data.
+        paper's), or on held-out blocks of the training data.
     validation_fraction : float
-        The share of the samples, the latest in time, held out by `selection="validation"`.
+        The share of the samples held out by `selection="validation"` (the end of each of
+        5 stretches of the recording).
 
     Attributes
     ----------
@@ -115,8 +118,8 @@ class HyperTimeEM(TemporalModel):
         The training squared error of each kept round (one entry, the final model's, with
         `selection="validation"`).
     selection_errors_ : ndarray
-        The search's criterion at each kept round: the training errors, or the squared
-        errors on the held-out block.
+        The criterion that chose the periods, per round of the search: the training errors,
+        or the squared errors on the held-out samples (the lowest one chose the periods).
     """
 
     name: ClassVar[str] = "hyt-em"
@@ -203,37 +206,36 @@ class HyperTimeEM(TemporalModel):
         rng = np.random.default_rng(self.random_state)
         data = (times, positions, values)
         if self.selection == "validation":
-            fit_part, held_out = _split_last(data, self.validation_fraction)
-            periods, _, selection_errors = self._search(
-                fit_kind, candidates, periods, fit_part, held_out, rng
-            )
-            model, error = self._fit_round(fit_kind, periods, data, data, rng)
+            fit_part, held_out = _split_blocks(data, self.validation_fraction)
+            rounds, _ = self._search(fit_kind, candidates, periods, fit_part, rng)
+            selection_errors = [self._error(m, held_out) for m in rounds]
+            periods = rounds[int(np.argmin(selection_errors))].periods
+            model, error = self._fit_round(fit_kind, periods, data, rng)
             if model is None:  # the chosen periods cannot be fitted on all samples
-                model, error = self._fit_round(fit_kind, [], data, data, rng)
+                model, error = self._fit_round(fit_kind, [], data, rng)
             if model is None:
                 model = self._constant(values)
                 error = self._error(model, data)
             errors = [error]
         else:
-            periods, model, errors = self._search(fit_kind, candidates, periods, data, data, rng)
-            selection_errors = errors
+            rounds, errors = self._search(fit_kind, candidates, periods, data, rng)
+            model, selection_errors = rounds[-1], errors
         self._store(model)
         self.training_errors_ = np.asarray(errors)
         self.selection_errors_ = np.asarray(selection_errors)
         return self
 
-    def _search(self, fit_kind, candidates, periods, data, judged, rng):
-        """(periods, model, errors): the period search fitted on `data`, each round kept
-        while its squared error on `judged` (the training data, or a held-out block)
-        decreases."""
-        model, error = self._fit_round(fit_kind, periods, data, judged, rng)
+    def _search(self, fit_kind, candidates, periods, data, rng):
+        """(the model of each kept round, their training errors): the period search on
+        `data`, each round kept while its training error decreases."""
+        model, error = self._fit_round(fit_kind, periods, data, rng)
         if model is None:  # the initial periods cannot be fitted: fall back to none
             periods = []
-            model, error = self._fit_round(fit_kind, periods, data, judged, rng)
+            model, error = self._fit_round(fit_kind, periods, data, rng)
         if model is None:  # too few samples of a class or of occupied cells: the mean
             model = self._constant(data[2])
-            error = self._error(model, judged)
-        errors = [error]
+            error = self._error(model, data)
+        rounds, errors = [model], [error]
         times, positions, values = data
         while len(periods) < self.max_periods:
             residual = self._predict(model, times, positions) - values
@@ -241,20 +243,21 @@ class HyperTimeEM(TemporalModel):
             if ranked.size == 0:
                 break
             extended = [*periods, float(candidates[ranked[0]])]
-            candidate, error = self._fit_round(fit_kind, extended, data, judged, rng)
+            candidate, error = self._fit_round(fit_kind, extended, data, rng)
             if candidate is None or not error < errors[-1]:
                 break
-            periods, model, errors = extended, candidate, [*errors, error]
-        return periods, model, errors
+            periods, model = extended, candidate
+            rounds, errors = [*rounds, model], [*errors, error]
+        return rounds, errors
 
-    def _fit_round(self, fit_kind, periods, data, judged, rng) -> tuple[_Round | None, float]:
-        """The restart with the lowest squared error on `judged` (the search's criterion)."""
+    def _fit_round(self, fit_kind, periods, data, rng) -> tuple[_Round | None, float]:
+        """The restart with the lowest training error (the search's criterion)."""
         best, best_error = None, np.inf
         for _ in range(self.n_init if periods or self.n_positions_ else 1):
             model = fit_kind(periods, *data, rng)
             if model is None:
                 return None, np.inf
-            error = self._error(model, judged)
+            error = self._error(model, data)
             if error < best_error:
                 best, best_error = model, error
         return best, best_error
@@ -458,14 +461,21 @@ class HyperTimeEM(TemporalModel):
             self.mixture_covariances_[i, :n] = m.covariances
 
 
-def _split_last(data, fraction: float):
-    """(the samples before, the last `fraction` of the samples in time) of (times, positions,
-    values); at least one sample on each side."""
-    times = data[0]
-    order = np.argsort(times, kind="stable")
-    cut = min(max(int(np.floor((1 - fraction) * times.shape[0])), 1), times.shape[0] - 1)
-    head, tail = order[:cut], order[cut:]
-    return tuple(a[head] for a in data), tuple(a[tail] for a in data)
+def _split_blocks(data, fraction: float):
+    """(the samples kept, the samples held out) of (times, positions, values): the recording
+    cut in time into VALIDATION_BLOCKS stretches of equal sample count, the last `fraction`
+    of each stretch held out, so that the held-out samples cover the whole recording (a
+    single block at the end of one week would be its weekend alone)."""
+    order = np.argsort(data[0], kind="stable")
+    n = order.shape[0]
+    stretch = np.minimum(np.arange(n) * VALIDATION_BLOCKS // n, VALIDATION_BLOCKS - 1)
+    starts = np.searchsorted(stretch, np.arange(VALIDATION_BLOCKS))
+    ends = np.append(starts[1:], n)
+    cut = ends - np.rint(fraction * (ends - starts)).astype(np.int64)
+    held = np.arange(n) >= cut[stretch]
+    if held.all() or not held.any():
+        held = np.arange(n) == n - 1  # too few samples for blocks: the last one
+    return tuple(a[order[~held]] for a in data), tuple(a[order[held]] for a in data)
 
 
 def _cell_variance(vectors: np.ndarray) -> np.ndarray:

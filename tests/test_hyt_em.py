@@ -179,6 +179,7 @@ def test_validation_selection_keeps_a_strong_daily_period():
     y = (daytime ^ noise).astype(float)
     model = HyperTimeEM(n_components=2, max_periods=3, selection="validation").fit(t, y)
     assert model.periods_[0] == 86400
-    assert len(model.selection_errors_) == len(model.periods_) + 1
-    assert np.all(np.diff(model.selection_errors_) < 0)
+    errors = model.selection_errors_
+    assert np.argmin(errors) == len(model.periods_)
+    assert errors[1] < 0.5 * errors[0]  # the daily period halves the held-out error at least
     assert model.training_errors_.shape == (1,)
