@@ -104,8 +104,15 @@ class HyperTimeEM(TemporalModel):
     random_state : int
         Seed of the k-means++ initialisation.
     selection : {"training", "validation"}
-        The search's stopping criterion: the squared error on the training data (the
-        paper's), or on held-out blocks of the training data.
+        What chooses the periods: the training error (the paper's), or the error on
+        held-out samples. Measured with the reproduce grids (k = 1..5, 3 restarts, sum of
+        MSE of the best k, paper / held-out protocol), training -> validation: presence
+        Witham office 2.424 -> 2.004 / 2.665 -> 2.004 (Hist_24: 2.036), Brayford 3.657 ->
+        2.837 / 4.184 -> 2.837, Aruba 3.102 -> 3.123 / 3.102 -> 3.123; but door greg
+        0.4354 -> 0.4519 / 0.3744 -> 0.4102, tom 0.2148 -> 0.2048 / 0.1850 -> 0.2987,
+        velocity 0.0368 -> 0.0395 / 0.0299 -> 0.0300. The door loses, so the default stays
+        "training"; "validation" helps where the training error keeps periods that do not
+        carry over (the presence recordings of Witham office and Brayford).
     validation_fraction : float
         The share of the samples held out by `selection="validation"` (the end of each of
         5 stretches of the recording).
