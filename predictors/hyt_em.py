@@ -110,7 +110,10 @@ class HyperTimeEM(TemporalModel):
         Witham office 2.424 -> 2.004 / 2.665 -> 2.004 (Hist_24: 2.036), Brayford 3.657 ->
         2.837 / 4.184 -> 2.837, Aruba 3.102 -> 3.123 / 3.102 -> 3.123; but door greg
         0.4354 -> 0.4519 / 0.3744 -> 0.4102, tom 0.2148 -> 0.2048 / 0.1850 -> 0.2987,
-        velocity 0.0368 -> 0.0395 / 0.0299 -> 0.0300. The door loses, so the default stays
+        velocity 0.0368 -> 0.0395 / 0.0299 -> 0.0300. On the pedestrians (intensity
+        model, seeded with 86400, up to 5 periods, sum over the 9 grids) "validation" keeps
+        the daily period alone for every k (k = 3: 183.95, as max_periods=1) where
+        "training" adds sub-daily periods (184.50). The door loses, so the default stays
         "training"; "validation" helps where the training error keeps periods that do not
         carry over (the presence recordings of Witham office and Brayford).
     validation_fraction : float
