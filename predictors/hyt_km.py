@@ -556,7 +556,6 @@ class HyperTimeKM(TemporalModel):
         return low + (np.arange(self.value_bins) + 0.5) * step
 
 
-
 def _location_and_scale(values: np.ndarray, binary: bool) -> tuple[float, float]:
     """(mean, standard deviation) of y, computed without overflow; scale 1 for binary
     states or constant y."""
