@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy.special import expit
 from scipy.stats import poisson
-from sklearn.utils._param_validation import Interval
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from predictors._gmm import Mixture, fit_mixture, log_sum_exp
@@ -24,6 +24,7 @@ from predictors.hypertime import hypertime_features
 from predictors.spectrum import fremen_periods, spectrum
 
 BINARY, VALUE, INTENSITY = "binary", "value", "intensity"
+VALIDATION_BLOCKS = 5  # stretches of the recording with a held-out end each
 
 
 @dataclass
@@ -46,6 +47,14 @@ class HyperTimeEM(TemporalModel):
     fit, take the strongest FreMEn period of the training residual (prediction - y) not yet
     in the model, extend the hypertime by its circle and refit, while the training error
     decreases and at most `max_periods` times; the last model whose error decreased is kept.
+    The training error of a mixture almost always decreases with another period, so on a
+    short recording the search keeps periods that only fit its noise. With
+    `selection="validation"` the recording is cut in time into 5 stretches, the last
+    `validation_fraction` of each is held out, the search is run on the rest, and of its
+    rounds (no period, the first period, the first two, ...) the one with the lowest squared
+    error on the held-out samples is kept: when no period helps on data the search did not
+    see, the model keeps none (the class frequency or mean, as Mean). The model with the
+    chosen periods is then fitted again on all the samples.
 
     Three kinds of data, chosen by `value_type` and the columns of X:
 
@@ -94,6 +103,33 @@ class HyperTimeEM(TemporalModel):
         Fits per round of the search (restarts), the lowest training error kept.
     random_state : int
         Seed of the k-means++ initialisation.
+    selection : {"training", "validation"}
+        What chooses the periods: the training error (the paper's), or the error on
+        held-out samples. Measured with the reproduce grids (k = 1..5, 3 restarts, sum of
+        MSE of the best k, paper / held-out protocol), training -> validation: presence
+        Witham office 2.424 -> 2.004 / 2.665 -> 2.004 (Hist_24: 2.036), Brayford 3.657 ->
+        2.837 / 4.184 -> 2.837, Aruba 3.102 -> 3.123 / 3.102 -> 3.123; but door greg
+        0.4354 -> 0.4519 / 0.3744 -> 0.4102, tom 0.2148 -> 0.2048 / 0.1850 -> 0.2987,
+        velocity 0.0368 -> 0.0395 / 0.0299 -> 0.0300. On the pedestrians (intensity
+        model, seeded with 86400, up to 5 periods, sum over the 9 grids) "validation" keeps
+        the daily period alone for every k (k = 3: 183.95, as max_periods=1) where
+        "training" adds sub-daily periods (184.50). The door loses, so the default stays
+        "training"; "validation" helps where the training error keeps periods that do not
+        carry over (the presence recordings of Witham office and Brayford).
+    validation_fraction : float
+        The share of the samples held out by `selection="validation"` (the end of each of
+        5 stretches of the recording).
+
+    Attributes
+    ----------
+    periods_ : ndarray
+        The periods kept by the search.
+    training_errors_ : ndarray
+        The training squared error of each kept round (one entry, the final model's, with
+        `selection="validation"`).
+    selection_errors_ : ndarray
+        The criterion that chose the periods, per round of the search: the training errors,
+        or the squared errors on the held-out samples (the lowest one chose the periods).
     """
 
     name: ClassVar[str] = "hyt-em"
@@ -106,6 +142,7 @@ class HyperTimeEM(TemporalModel):
         "kind_",
         "periods_",
         "training_errors_",
+        "selection_errors_",
         "class_counts_",
         "gamma_",
         "value_mean_",
@@ -126,6 +163,8 @@ class HyperTimeEM(TemporalModel):
         "reg_covar": [Interval(Real, 0, None, closed="neither")],
         "n_init": [Interval(Integral, 1, None, closed="left")],
         "random_state": [Interval(Integral, 0, None, closed="left"), None],
+        "selection": [StrOptions({"training", "validation"})],
+        "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
     }
 
     def __init__(
@@ -141,6 +180,8 @@ class HyperTimeEM(TemporalModel):
         reg_covar: float = 1e-6,
         n_init: int = 1,
         random_state: int = 0,
+        selection: str = "training",
+        validation_fraction: float = 0.2,
     ):
         self.n_components = n_components
         self.max_periods = max_periods
@@ -153,6 +194,8 @@ class HyperTimeEM(TemporalModel):
         self.reg_covar = reg_covar
         self.n_init = n_init
         self.random_state = random_state
+        self.selection = selection
+        self.validation_fraction = validation_fraction
 
     def fit(self, X, y) -> HyperTimeEM:
         times, positions, values = self._validate_fit_data(X, y)
@@ -170,45 +213,69 @@ class HyperTimeEM(TemporalModel):
             self.kind_
         ]
 
-        def error_of(model: _Round) -> float:
-            residual = self._predict(model, times, positions) - values
-            return float(residual @ residual)
-
         rng = np.random.default_rng(self.random_state)
+        data = (times, positions, values)
+        if self.selection == "validation":
+            fit_part, held_out = _split_blocks(data, self.validation_fraction)
+            rounds, _ = self._search(fit_kind, candidates, periods, fit_part, rng)
+            selection_errors = [self._error(m, held_out) for m in rounds]
+            periods = rounds[int(np.argmin(selection_errors))].periods
+            model, error = self._fit_round(fit_kind, periods, data, rng)
+            if model is None:  # the chosen periods cannot be fitted on all samples
+                model, error = self._fit_round(fit_kind, [], data, rng)
+            if model is None:
+                model = self._constant(values)
+                error = self._error(model, data)
+            errors = [error]
+        else:
+            rounds, errors = self._search(fit_kind, candidates, periods, data, rng)
+            model, selection_errors = rounds[-1], errors
+        self._store(model)
+        self.training_errors_ = np.asarray(errors)
+        self.selection_errors_ = np.asarray(selection_errors)
+        return self
 
-        def fit_round(periods) -> tuple[_Round | None, float]:
-            """The restart with the lowest training error (the criterion of the search)."""
-            best, best_error = None, np.inf
-            for _ in range(self.n_init if periods or self.n_positions_ else 1):
-                model = fit_kind(periods, times, positions, values, rng)
-                if model is None:
-                    return None, np.inf
-                error = error_of(model)
-                if error < best_error:
-                    best, best_error = model, error
-            return best, best_error
-
-        model, error = fit_round(periods)
+    def _search(self, fit_kind, candidates, periods, data, rng):
+        """(the model of each kept round, their training errors): the period search on
+        `data`, each round kept while its training error decreases."""
+        model, error = self._fit_round(fit_kind, periods, data, rng)
         if model is None:  # the initial periods cannot be fitted: fall back to none
             periods = []
-            model, error = fit_round(periods)
+            model, error = self._fit_round(fit_kind, periods, data, rng)
         if model is None:  # too few samples of a class or of occupied cells: the mean
-            model = self._constant(values)
-            error = error_of(model)
-        errors = [error]
+            model = self._constant(data[2])
+            error = self._error(model, data)
+        rounds, errors = [model], [error]
+        times, positions, values = data
         while len(periods) < self.max_periods:
             residual = self._predict(model, times, positions) - values
             ranked = spectrum(times, residual, candidates).strongest(1, exclude=periods)
             if ranked.size == 0:
                 break
             extended = [*periods, float(candidates[ranked[0]])]
-            candidate, error = fit_round(extended)
+            candidate, error = self._fit_round(fit_kind, extended, data, rng)
             if candidate is None or not error < errors[-1]:
                 break
-            periods, model, errors = extended, candidate, [*errors, error]
-        self._store(model)
-        self.training_errors_ = np.asarray(errors)
-        return self
+            periods, model = extended, candidate
+            rounds, errors = [*rounds, model], [*errors, error]
+        return rounds, errors
+
+    def _fit_round(self, fit_kind, periods, data, rng) -> tuple[_Round | None, float]:
+        """The restart with the lowest training error (the search's criterion)."""
+        best, best_error = None, np.inf
+        for _ in range(self.n_init if periods or self.n_positions_ else 1):
+            model = fit_kind(periods, *data, rng)
+            if model is None:
+                return None, np.inf
+            error = self._error(model, data)
+            if error < best_error:
+                best, best_error = model, error
+        return best, best_error
+
+    def _error(self, model: _Round, data) -> float:
+        times, positions, values = data
+        residual = self._predict(model, times, positions) - values
+        return float(residual @ residual)
 
     def predict(self, X) -> np.ndarray:
         times, positions = self._check_predict_X(X)
@@ -402,6 +469,23 @@ class HyperTimeEM(TemporalModel):
             self.mixture_weights_[i, :n] = m.weights
             self.mixture_means_[i, :n] = m.means
             self.mixture_covariances_[i, :n] = m.covariances
+
+
+def _split_blocks(data, fraction: float):
+    """(the samples kept, the samples held out) of (times, positions, values): the recording
+    cut in time into VALIDATION_BLOCKS stretches of equal sample count, the last `fraction`
+    of each stretch held out, so that the held-out samples cover the whole recording (a
+    single block at the end of one week would be its weekend alone)."""
+    order = np.argsort(data[0], kind="stable")
+    n = order.shape[0]
+    stretch = np.minimum(np.arange(n) * VALIDATION_BLOCKS // n, VALIDATION_BLOCKS - 1)
+    starts = np.searchsorted(stretch, np.arange(VALIDATION_BLOCKS))
+    ends = np.append(starts[1:], n)
+    cut = ends - np.rint(fraction * (ends - starts)).astype(np.int64)
+    held = np.arange(n) >= cut[stretch]
+    if held.all() or not held.any():
+        held = np.arange(n) == n - 1  # too few samples for blocks: the last one
+    return tuple(a[order[~held]] for a in data), tuple(a[order[held]] for a in data)
 
 
 def _cell_variance(vectors: np.ndarray) -> np.ndarray:
