@@ -6,7 +6,9 @@ A file is keyed by a SHA-256 of
   act part and split, and every learn-part sample a forecast is fitted on (edge attempts,
   people counts);
 - the predictor (`chronoenv.models.predictor_key`: the class and every parameter);
-- the grid (start, step, count) and `CACHE_VERSION` (bumped when `build_forecast` changes).
+- the grid (start, step, count), `CACHE_VERSION` (the file format) and a digest of the code
+  that makes a forecast (every module of `predictors` and `chronoenv.forecast`), so that a
+  changed model is refitted, never served from an older version's file.
 
 Files are `.npz` written atomically (`chronoenv.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
@@ -18,12 +20,15 @@ from the world in well under a second.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 from pathlib import Path
 
 import numpy as np
 
+import predictors
+from chronoenv import forecast as forecast_module
 from chronoenv.atomic import atomic_path
 from chronoenv.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.models import make_predictor, predictor_key
@@ -63,9 +68,29 @@ def world_fingerprint(world: World) -> str:
     return digest.hexdigest()
 
 
+@functools.cache
+def code_fingerprint() -> str:
+    """SHA-256 of the source of every module that makes a forecast's numbers."""
+    digest = hashlib.sha256()
+    sources = [
+        *sorted(Path(predictors.__file__).parent.glob("*.py")),
+        Path(forecast_module.__file__),
+    ]
+    for source in sources:
+        digest.update(source.name.encode())
+        digest.update(source.read_bytes())
+    return digest.hexdigest()
+
+
 def cache_key(world: World, predictor, grid: TimeGrid) -> str:
     """The file name stem of a forecast of `world` by `predictor` over `grid`."""
-    parts = (CACHE_VERSION, world_fingerprint(world), predictor_key(predictor), grid.start)
+    parts = (
+        CACHE_VERSION,
+        code_fingerprint(),
+        world_fingerprint(world),
+        predictor_key(predictor),
+        grid.start,
+    )
     text = repr((*parts, grid.step, grid.count))
     return hashlib.sha256(text.encode()).hexdigest()
 

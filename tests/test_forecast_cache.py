@@ -71,3 +71,12 @@ def test_off_static_and_oracle_forecasts_write_nothing(cache, monkeypatch):
     assert forecast_cache.cache_directory() is None
     forecast_cache.cached_forecast(WORLD, "hist", GRID)
     assert not list(cache.iterdir())
+
+
+def test_a_change_of_the_model_code_is_refitted_not_served_from_the_old_file(cache, monkeypatch):
+    forecast_cache.cached_forecast(WORLD, "hist", GRID)
+    old = forecast_cache.cache_key(WORLD, "hist", GRID)
+    monkeypatch.setattr(forecast_cache, "code_fingerprint", lambda: "another version")
+    assert forecast_cache.cache_key(WORLD, "hist", GRID) != old
+    forecast_cache.cached_forecast(WORLD, "hist", GRID)
+    assert len(list(cache.glob("*.npz"))) == 2  # built again under the new key
