@@ -6,23 +6,21 @@
 - "chronoenv/PersonSearch-v0": `chronoenv.envs.person_search.PersonSearchEnv`;
 - "chronoenv/TaskDay-v0": `chronoenv.envs.task_day.TaskDayEnv`.
 
-Entry points are strings, so importing this package loads no env module, world or model.
+Each id, its entry points, settings and cost are one `EnvTask` of `chronoenv.envs.tasks`:
+a new env is its module and its entry there. Entry points are strings, so importing this
+package loads no env module, world or model.
 """
 
 from gymnasium.envs.registration import register, registry
 
-# Per env id: its entry point and its vector entry point (None: Gymnasium's vector envs).
-_ENTRY_POINTS = {
-    "chronoenv/TopoNav-v0": (
-        "chronoenv.envs.topo_nav:TopoNavEnv",
-        "chronoenv.envs.vector_topo_nav:VectorTopoNavEnv",
-    ),
-    "chronoenv/InfoTerminal-v0": ("chronoenv.envs.info_terminal:InfoTerminalEnv", None),
-    "chronoenv/PersonSearch-v0": ("chronoenv.envs.person_search:PersonSearchEnv", None),
-    "chronoenv/TaskDay-v0": ("chronoenv.envs.task_day:TaskDayEnv", None),
-}
-ENV_IDS = tuple(_ENTRY_POINTS)
+from chronoenv.envs.tasks import ENV_TASKS
 
-for _id, (_entry_point, _vector_entry_point) in _ENTRY_POINTS.items():
-    if _id not in registry:
-        register(id=_id, entry_point=_entry_point, vector_entry_point=_vector_entry_point)
+ENV_IDS = tuple(ENV_TASKS)
+
+for _task in ENV_TASKS.values():
+    if _task.env_id not in registry:
+        register(
+            id=_task.env_id,
+            entry_point=_task.entry_point,
+            vector_entry_point=_task.vector_entry_point,
+        )

@@ -56,19 +56,25 @@ class EnvTask:
         The Gymnasium id.
     name : str
         The task's name in `chronoenv compare`.
+    entry_point : str
+        "module:Class" of the env (a string: registering loads no env module).
     settings : Mapping
         The env config entries that define the task: the env's defaults.
     cost_unit : str
         What the cost measures.
     cost : callable
         `cost(env, outcome) -> float` on the env that ran the episode (unwrapped).
+    vector_entry_point : str or None
+        "module:Class" of a native vector env (None: Gymnasium's vector wrappers).
     """
 
     env_id: str
     name: str
+    entry_point: str
     settings: Mapping[str, Any]
     cost_unit: str
     cost: Callable[[Any, Outcome], float]
+    vector_entry_point: str | None = None
 
 
 def seconds_or_budget(env: Any, outcome: Outcome) -> float:
@@ -91,6 +97,8 @@ WORKING_HOURS = (8.0, 18.0)
 NAV = EnvTask(
     env_id="chronoenv/TopoNav-v0",
     name="nav",
+    entry_point="chronoenv.envs.topo_nav:TopoNavEnv",
+    vector_entry_point="chronoenv.envs.vector_topo_nav:VectorTopoNavEnv",
     settings=MappingProxyType(
         {
             "time_budget": 7200.0,
@@ -106,6 +114,7 @@ NAV = EnvTask(
 TERMINAL = EnvTask(
     env_id="chronoenv/InfoTerminal-v0",
     name="terminal",
+    entry_point="chronoenv.envs.info_terminal:InfoTerminalEnv",
     settings=MappingProxyType(
         {
             "shift_start_hour": 8.0,
@@ -121,6 +130,7 @@ TERMINAL = EnvTask(
 SEARCH = EnvTask(
     env_id="chronoenv/PersonSearch-v0",
     name="search",
+    entry_point="chronoenv.envs.person_search:PersonSearchEnv",
     settings=MappingProxyType(
         {
             "time_budget": 3600.0,
@@ -136,6 +146,7 @@ SEARCH = EnvTask(
 DAY = EnvTask(
     env_id="chronoenv/TaskDay-v0",
     name="schedule",
+    entry_point="chronoenv.envs.task_day:TaskDayEnv",
     settings=MappingProxyType(
         {
             "n_tasks": 8,

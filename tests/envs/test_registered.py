@@ -111,3 +111,18 @@ def test_toponav_on_the_witham_map(datasets):
     assert env.action_space.n == max(d for _, d in world.graph.out_degree) + 1
     obs, _ = env.reset(seed=0, options={"start_node": "LabDoor1", "goal": "LabDoor2"})
     assert obs["node"] == world.node_index["LabDoor1"]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_each_id_is_registered_from_its_task_and_its_env_reads_that_task(env_id):
+    from gymnasium.envs.registration import load_env_creator
+
+    from chronoenv.envs.tasks import ENV_TASKS
+
+    task = ENV_TASKS[env_id]
+    spec = gym.spec(env_id)
+    assert (spec.entry_point, spec.vector_entry_point) == (
+        task.entry_point,
+        task.vector_entry_point,
+    )
+    assert load_env_creator(task.entry_point).task is task
