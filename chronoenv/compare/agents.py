@@ -18,10 +18,10 @@ from typing import cast
 from chronoenv.envs.base import ChronoEnv
 from chronoenv.envs.tasks import ENV_TASKS
 
-from .forecasts import PRIMARY_ERROR, model_forecast, prediction_error
+from .forecasts import model_forecast, prediction_error
 from .specs import TrialSpec
 from .tasks import task_named
-from .trial import trial_episodes
+from .trial import ok_record, trial_episodes
 
 AGENT_ROW = "agent"
 
@@ -96,17 +96,7 @@ def agent_records(
                 task.run_episode(env, policy, episode, task_options)
                 for episode in trial_episodes(task, env, spec, task_options)
             ]
-            records.append(
-                {
-                    "key": spec.key,
-                    "spec": spec.as_dict(),
-                    "status": "ok",
-                    "costs": [r.cost for r in results],
-                    "done": [r.done for r in results],
-                    "error_metric": PRIMARY_ERROR[task.part],
-                    "prediction_error": errors,
-                }
-            )
+            records.append(ok_record(spec, task, results, errors))
     finally:
         env.close()
     return records

@@ -18,7 +18,7 @@ import os
 import time
 import traceback
 import zlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -124,6 +124,14 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
     errors.update(
         used_error(world, task.part, judged, used_cells(task.part, judged.grid, rows, results))
     )
+    return ok_record(spec, task, results, errors)
+
+
+def ok_record(
+    spec: TrialSpec, task: Task, results: Sequence[EpisodeResult], errors: Mapping
+) -> dict:
+    """The record of a finished trial: its spec, the episodes' costs and goals, and the
+    prediction errors of its row."""
     return {
         "key": spec.key,
         "spec": spec.as_dict(),
@@ -131,7 +139,7 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
         "costs": [r.cost for r in results],
         "done": [r.done for r in results],
         "error_metric": PRIMARY_ERROR[task.part],
-        "prediction_error": errors,
+        "prediction_error": dict(errors),
     }
 
 
