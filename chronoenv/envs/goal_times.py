@@ -19,9 +19,9 @@ import math
 import numba
 import numpy as np
 
-from chronoenv.envs.base import derived
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
+from chronoenv.worlds import derived
 from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
