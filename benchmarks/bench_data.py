@@ -9,8 +9,9 @@ from functools import partial
 from chronoenv.data import data_dir
 from chronoenv.data._parse import read_headed_table, scan_parse
 from chronoenv.data.pedestrians import _FIELDS, _HEADER
+from chronoenv.markdown import markdown_table
 
-from ._timing import best_time, markdown_table
+from ._timing import best_time
 
 # label: (file under the datasets root, its header lines' fields, its rows' fields)
 FILES = {
