@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import os
@@ -9,7 +10,7 @@ import uuid
 import warnings
 import zipfile
 import zlib
-from collections.abc import Callable
+from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any, ClassVar
 
@@ -149,7 +150,8 @@ class TemporalModel(RegressorMixin, BaseEstimator):
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz")
-        write_atomically(path, lambda f: np.savez(f, allow_pickle=False, **arrays))
+        with atomic_write(path, "wb") as f:
+            np.savez(f, allow_pickle=False, **arrays)
         return path
 
 
@@ -171,16 +173,20 @@ def load(path: str | Path) -> TemporalModel:
     return _restore(path, header, arrays)
 
 
-def write_atomically(path: Path, write: Callable[[IO[bytes]], object]) -> None:
-    """Call `write` on a new file beside `path`, flush it to disk, then rename it to `path`.
+@contextlib.contextmanager
+def atomic_write(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
+    """A new file beside `path`, opened in `mode` ("w" text as UTF-8, or "wb"), flushed to
+    disk and renamed to `path` when the block ends without an error.
 
     Readers see the old file or the complete new one, never a part; on any failure the
     partial file is removed and `path` is untouched.
     """
+    path = Path(path)
     temp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
     try:
-        with temp.open("xb") as f:
-            write(f)
+        encoding = None if "b" in mode else "utf-8"
+        with temp.open(mode.replace("w", "x"), encoding=encoding) as f:
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(temp, path)

@@ -18,13 +18,10 @@ Typical use, writing each score to disk as soon as it exists::
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import math
-import os
 import re
-import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
@@ -38,6 +35,7 @@ from sklearn.base import clone
 from tqdm import tqdm
 
 from predictors._validation import check_array_1d
+from predictors.base import atomic_write
 
 Parameter = int | float | str | None
 Candidate = tuple[str, Parameter, Any]
@@ -619,22 +617,6 @@ def _save(figure, path: str | Path) -> Path:
     with atomic_write(path, "wb") as f:
         figure.savefig(f, format="png", dpi=100)
     return path
-
-
-@contextlib.contextmanager
-def atomic_write(path: str | Path, mode: str = "w") -> Iterator:
-    """A file opened for writing that replaces `path` only when the block ends without an
-    error (a temporary file beside it, then `os.replace`): readers never see half a file."""
-    path = Path(path)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        encoding = None if "b" in mode else "utf-8"
-        with os.fdopen(handle, mode, encoding=encoding) as f:
-            yield f
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def _without_cut_line(text: bytes, path: Path) -> bytes:
