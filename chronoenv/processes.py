@@ -19,7 +19,6 @@ world applies it to attempts through a closed door.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -27,6 +26,7 @@ from datetime import UTC, datetime
 import numpy as np
 from scipy.special import ndtri
 
+from chronoenv.checks import positive_number
 from chronoenv.timegrid import HOUR, WEEK, TimeGrid, hour_of_week
 
 HOURS_PER_WEEK = WEEK // HOUR
@@ -335,13 +335,11 @@ class GriddedTraversal:
         duration_noise: float,
         failure_duration: float | None = None,
     ):
-        if failure_duration is not None and not (
-            math.isfinite(failure_duration) and failure_duration > 0
-        ):
-            raise ValueError(
-                f"failure_duration must be None or positive seconds, got {failure_duration!r}"
-            )
-        self.failure_duration = None if failure_duration is None else float(failure_duration)
+        self.failure_duration = (
+            None
+            if failure_duration is None
+            else positive_number(failure_duration, "failure_duration")
+        )
         self.success_probability = GridTable(grid, success_probability)
         self.mean_duration = GridTable(grid, mean_duration)
         if self.mean_duration.rows != self.success_probability.rows:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chronoenv.checks import finite_number, positive_int, positive_number
+from chronoenv.checks import finite_number, is_number, positive_int, positive_number
 from predictors.spectrum import DAY, WEEK
 
 # A fixed Monday 00:00 UTC (2024-01-01): the default origin of recordings without absolute
@@ -164,7 +164,7 @@ class TimeGrid:
         A time outside [start, end) raises ValueError naming it, unless `clip` is set, which
         maps it to the first or last bin.
         """
-        if isinstance(t, int | float | np.integer | np.floating) and not isinstance(t, bool):
+        if is_number(t):
             t = float(t)
             b = math.floor((t - self.start) / self.step) if math.isfinite(t) else None
             if b is not None and 0 <= b < self.count:

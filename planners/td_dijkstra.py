@@ -341,9 +341,8 @@ class TimeDependentPlanner:
         if belief is not None:
             self._base = self.tables
             self.tables = self._base.copy()
-            self._slots_of_edge = [
-                np.flatnonzero(self.arrays.edge_of_slot == e) for e in range(self.arrays.n_edges)
-            ]
+            # edge_of_slot is a permutation (one slot per edge): its inverse
+            self._slot_of_edge = np.argsort(self.arrays.edge_of_slot)
             self._repriced: set[int] = set()
             self._priced_at: tuple[int, float] | None = None
 
@@ -432,7 +431,7 @@ class TimeDependentPlanner:
         first, last = tables.bin(now), tables.bin(now + belief.horizon)
         times = np.maximum(tables.bin_starts[first : last + 1], now)
         for e in edges | self._repriced:
-            slots = self._slots_of_edge[e]
+            slots = self._slot_of_edge[e : e + 1]
             tables.cost[:, slots] = base.cost[:, slots]
             tables.best_later[:, slots] = base.best_later[:, slots]
             if e not in edges:

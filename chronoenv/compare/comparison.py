@@ -65,8 +65,7 @@ class Comparison:
         (rolling origin, recorded worlds) the world split at K successive times: the
         quantiles 0.3 .. 0.7 (evenly spaced) of its recorded attempt times, else of its span,
         each rounded to the hour."""
-        if isinstance(self.splits, bool) or not isinstance(self.splits, int) or self.splits < 1:
-            raise ValueError(f"splits must be a positive integer, got {self.splits!r}")
+        positive_int(self.splits, "splits")
         if self.splits == 1:
             return [self.world]
         if self.world.name == SYNTHETIC:

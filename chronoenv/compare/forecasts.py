@@ -175,11 +175,14 @@ def used_cells(
     every place at every moment)."""
     _check_part(part)
     counts = np.zeros((n_rows, grid.count))
+    if part == "edges":
+        attempts = [attempt[:2] for result in results for attempt in result.attempts]
+        if attempts:
+            edges, starts = np.array(attempts).T
+            np.add.at(counts, (edges.astype(np.int64), grid.index(starts, clip=True)), 1)
+        return counts
     for result in results:
-        if part == "edges":
-            for edge, start, _, _ in result.attempts:
-                counts[edge, grid.index(start, clip=True)] += 1
-        elif result.span is not None:
+        if result.span is not None:
             first, last = (grid.index(t, clip=True) for t in result.span)
             counts[:, first : last + 1] += 1
     return counts

@@ -39,7 +39,7 @@ from chronoenv.data import (
 )
 from chronoenv.data import data_dir as find_data_dir
 from chronoenv.processes import GridTable, NominalTraversal, RecordedTraversal
-from chronoenv.timegrid import HOUR, MONDAY_ORIGIN, TimeGrid, seconds_of_week
+from chronoenv.timegrid import HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
 from chronoenv.world import NOMINAL_SPEED, World
 
 # The edge of `witham_velocity`, 3 m long: its median successful duration calibrates the
@@ -69,7 +69,7 @@ WITHAM_PLACE_NODES = {
     "Entrance_Hall": "Ramp2",
     "Bathrooms": "WayPoint4",
 }
-WEEK_MINUTES = 10080
+WEEK_MINUTES = WEEK // 60
 
 __all__ = [
     "WITHAM_PLACE_NODES",

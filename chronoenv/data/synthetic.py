@@ -255,7 +255,7 @@ class _Building:
                 for end in (a, b):
                     self._join(end, name, self._door("room", j))
             else:
-                self._join(a if outside else b, name, self._door("room", j))
+                self._join(b, name, self._door("room", j))
 
     def _specials(self, per_wing: int) -> None:
         graph = self.graph

@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.checks import is_number, positive_number
+from chronoenv.checks import is_integer, is_number, positive_number
 from chronoenv.envs.tasks import EnvTask
 from chronoenv.forecast import ORACLE
 from chronoenv.timegrid import DAY, DAYS, WEEK, TimeWindow
@@ -225,7 +225,7 @@ def check_action(space: spaces.Discrete, action: Any) -> int:
     value = action
     if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iu":
         value = value.reshape(()).item()
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+    if not is_integer(value):
         raise ValueError(f"action {action!r} is not in {space}: not an integer")
     if not space.contains(value):
         raise ValueError(f"action {action!r} is not in {space}")

@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from chronoenv.envs.rollout import Agent
+from chronoenv.envs.tasks import DAY, NAV, SEARCH, TERMINAL
 from planners.agents import NavigationAgent, SearchAgent, ShiftAgent, current_node
 from planners.placement import ShiftPlanner
 from planners.schedule import Task, schedule_day
@@ -30,10 +31,7 @@ from planners.static import static_planner
 from planners.td_dijkstra import TimeDependentPlanner
 
 TOPO_NAV, INFO_TERMINAL, PERSON_SEARCH, TASK_DAY = (
-    "chronoenv/TopoNav-v0",
-    "chronoenv/InfoTerminal-v0",
-    "chronoenv/PersonSearch-v0",
-    "chronoenv/TaskDay-v0",
+    task.env_id for task in (NAV, TERMINAL, SEARCH, DAY)
 )
 
 
