@@ -23,6 +23,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +40,7 @@ ENV_VAR = "CHRONOENV_CACHE"
 OFF = "off"
 CACHE_VERSION = 1
 _TABLES = ("success", "duration", "people")
+_fingerprints: weakref.WeakKeyDictionary[World, str] = weakref.WeakKeyDictionary()
 
 
 def cache_directory() -> Path | None:
@@ -53,7 +55,13 @@ def cache_directory() -> Path | None:
 
 def world_fingerprint(world: World) -> str:
     """SHA-256 (hex) of what a forecast of `world` is built from: the map, the act part and
-    split, and every learn-part edge attempt and people count."""
+    split, and every learn-part edge attempt and people count (hashed once per world)."""
+    if world not in _fingerprints:
+        _fingerprints[world] = _hash_world(world)
+    return _fingerprints[world]
+
+
+def _hash_world(world: World) -> str:
     digest = hashlib.sha256()
     digest.update(repr((world.name, list(world.nodes), list(world.edges))).encode())
     digest.update(repr((world.act_span, world.split_time)).encode())

@@ -17,6 +17,7 @@ from chronoenv.envs.base import (
     check_action,
     node_option,
     option,
+    readonly,
     reset_options,
     time_option,
     utc_label,
@@ -27,7 +28,6 @@ from chronoenv.envs.tasks import DAY
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     EdgeTruth,
-    TopoNavLayout,
 )
 from chronoenv.timegrid import DAY as DAY_SECONDS
 from chronoenv.timegrid import HOUR, TimeWindow
@@ -255,7 +255,9 @@ class TaskDayEnv(ChronoEnv):
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
         self.settings = DaySettings.from_config(self.config)
-        self.layout = TopoNavLayout.of(self.world, self.forecast, self.clock)
+        # the nodes with an edge to another node: a day may start there
+        sources = {self.world.node_index[u] for u, v in self.world.edges if u != v}
+        self.start_nodes = readonly(np.array(sorted(sources), dtype=np.int64))
         self.planner = forecast_planner(self.world, self.forecast)
         self.day_starts = self._day_starts()
         k, n_nodes = self.settings.n_tasks, len(self.world.nodes)
@@ -309,13 +311,14 @@ class TaskDayEnv(ChronoEnv):
         if "start_node" in options:
             self._node = node_option(self.world, options["start_node"], "start_node")
         else:
-            nodes = self.layout.start_nodes
+            nodes = self.start_nodes
             self._node = int(nodes[int(u_node * nodes.size)])
         n_nodes, k = len(self.world.nodes), self.settings.n_tasks
         drawn = DayTasks.drawn(self.settings, n_nodes, start, self.np_random)
         self.tasks = (
             DayTasks.given(self.world, options["tasks"], k) if "tasks" in options else drawn
         )
+        self._task_dicts = self.tasks.as_dicts()  # the info's "tasks", fixed for the day
         self._start = self._time = start
         self._day_end = min(start + self.settings.day_seconds, self.clock.end)
         self._open[:] = True
@@ -421,7 +424,7 @@ class TaskDayEnv(ChronoEnv):
             "sim_time": self._time,
             "duration": duration,
             "action_mask": self._mask.copy(),
-            "tasks": self.tasks.as_dicts(),
+            "tasks": self._task_dicts,
             "open_tasks": self._open.copy(),
         }
 
