@@ -32,7 +32,6 @@ planner built on the belief (`TimeDependentPlanner(..., belief=...)`) reads it w
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 
 import numpy as np
 
@@ -91,11 +90,6 @@ class EdgeBelief:
             f"EdgeBelief({self.forecast.model!r}, strength={self.strength:g}, "
             f"memory={self.memory:g} s, {sum(map(len, self._times.values()))} attempts)"
         )
-
-    @property
-    def edges(self) -> Iterable[int]:
-        """The edges with observed attempts."""
-        return self._times.keys()
 
     @property
     def horizon(self) -> float:

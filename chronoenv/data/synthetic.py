@@ -314,7 +314,7 @@ class _RoomSchedule:
         )
 
 
-def _meetings(day: np.ndarray, hour: np.ndarray) -> dict[str, np.ndarray]:
+def meeting_times(day: np.ndarray, hour: np.ndarray) -> dict[str, np.ndarray]:
     """When the meeting room holds each of its meetings (bool per time)."""
     return {
         "all hands": (day == 0) & within(hour, 9.0, 10.0),
@@ -333,7 +333,7 @@ def _door_states(
     """Door open (bool, n_doors x n_times): the schedules, rooms' doors with random flips."""
     weekday_hours = (day < 5) & within(hour, 7.0, 19.0)
     works = ((day == 1) | (day == 3)) & within(hour, 13.5, 16.0)
-    meeting = np.logical_or.reduce(list(_meetings(day, hour).values()))
+    meeting = np.logical_or.reduce(list(meeting_times(day, hour).values()))
     room_states = schedule.working(day, hour)
     rows = []
     for doorway in building.doorways:
@@ -416,7 +416,7 @@ def _people(
         + within(hour, 8.0, 17.0) * 0.5
     )
     rate[building.kinds("kitchen")] = 0.05 + kitchen * weekday
-    meetings = _meetings(day, hour)
+    meetings = meeting_times(day, hour)
     all_hands = rng.uniform(8.0, 12.0)
     rate[building.kinds("meeting")] = (
         0.05 + meetings["all hands"] * all_hands + meetings["wednesday"] * 5.0

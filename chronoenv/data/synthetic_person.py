@@ -23,7 +23,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from chronoenv.data.synthetic import ENTRANCE, KITCHEN, MEETING, day_and_hour, within
+from chronoenv.data.synthetic import (
+    ENTRANCE,
+    KITCHEN,
+    MEETING,
+    day_and_hour,
+    meeting_times,
+    within,
+)
 from chronoenv.processes import GridTable
 from chronoenv.timegrid import DAY
 from chronoenv.world import World
@@ -88,6 +95,7 @@ def synthetic_person_presence(world: World, seed: int = 0) -> np.ndarray:
     errand_start, errand_length = daily(10.0, 15.25), daily(1 / 3, 0.75)
     errand_place = rng.integers(0, len(world.nodes), n_days)[day]
     monday, tuesday, wednesday, thursday, friday = (weekday == d for d in range(5))
+    meetings = meeting_times(weekday, hour)
     routine = [
         (hour < arrive + 5 / 60, ENTRANCE),
         (monday & within(hour, 14.0, 15.0), lab),
@@ -97,7 +105,7 @@ def synthetic_person_presence(world: World, seed: int = 0) -> np.ndarray:
         (friday & (within(hour, 9.5, 11.0) | within(hour, 14.5, 16.0)), colleague),
         (between(coffee, coffee_length) | between(lunch, lunch_length), KITCHEN),
         ((monday | wednesday | thursday) & between(afternoon, 0.25), KITCHEN),
-        ((monday & within(hour, 9.0, 10.0)) | (wednesday & within(hour, 14.0, 15.0)), MEETING),
+        (meetings["all hands"] | meetings["wednesday"], MEETING),
     ]
     at_work = (weekday < 5) & (hour >= arrive) & (hour < leave)
     place = np.where(at_work, index[home], -1)
