@@ -114,6 +114,19 @@ def derived(world: World, key: Hashable, build: Callable[[], Any]) -> Any:
     return table[key]
 
 
+def derived_for(world: World, name: str, forecast: Forecast, build: Callable[[], Any]) -> Any:
+    """`build()` once per (world, name, forecast), for objects that hold their `forecast`.
+
+    Forecasts are not hashable, so the key is the forecast's id; an entry left by a dead
+    forecast whose id a new one reuses is replaced, not served.
+    """
+    key = (name, id(forecast))
+    made = derived(world, key, build)
+    if made.forecast is not forecast:
+        made = _derived[world][key] = build()
+    return made
+
+
 def forecast_for(world: World, predictor: Any, step: float) -> Forecast:
     """The forecast of `predictor` (a `chronoenv.models` spec) over the act part in bins of
     `step` seconds; built once per (world, predictor, step) and process, and fitted models

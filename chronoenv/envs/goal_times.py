@@ -21,7 +21,7 @@ import numpy as np
 
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
-from chronoenv.worlds import derived
+from chronoenv.worlds import derived_for
 from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
@@ -32,9 +32,9 @@ DELAY_HALF = 30.0
 
 def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
     """The planner on `forecast` whose arrival times feed the observations (one per pair)."""
-    key = ("goal-time planner", id(forecast))
-    planner = derived(world, key, lambda: TimeDependentPlanner(world, forecast))
-    return planner if planner.forecast is forecast else TimeDependentPlanner(world, forecast)
+    return derived_for(
+        world, "goal-time planner", forecast, lambda: TimeDependentPlanner(world, forecast)
+    )
 
 
 class GoalTimes:

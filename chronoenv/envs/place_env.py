@@ -30,7 +30,7 @@ from chronoenv.envs.base import (
 )
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
-from chronoenv.worlds import derived
+from chronoenv.worlds import derived, derived_for
 
 START_OPTIONS = ("start_time", "start_node")
 
@@ -84,11 +84,9 @@ class PlaceTables:
             raise ValueError(f"world {world.name!r} has no people process for this task")
         people = forecast.people
 
-        def build() -> PlaceTables:
-            return cls._build(world, forecast, people)
-
-        tables = derived(world, ("place tables", id(forecast)), build)
-        return tables if tables.forecast is forecast else build()
+        return derived_for(
+            world, "place tables", forecast, lambda: cls._build(world, forecast, people)
+        )
 
     @classmethod
     def _build(cls, world: World, forecast: Forecast, people: np.ndarray) -> PlaceTables:

@@ -30,7 +30,7 @@ from chronoenv.envs.tasks import NAV
 from chronoenv.forecast import ORACLE, Forecast
 from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
-from chronoenv.worlds import derived
+from chronoenv.worlds import derived_for
 
 WAIT = -1  # slot_edge entry of the wait action
 INVALID = -2  # slot_edge entry of a slot beyond the node's out-degree
@@ -77,9 +77,9 @@ class TopoNavLayout:
 
     @classmethod
     def of(cls, world: World, forecast: Forecast, clock: ActClock) -> TopoNavLayout:
-        key = ("topo nav layout", id(forecast))
-        layout = derived(world, key, lambda: cls._build(world, forecast, clock))
-        return layout if layout.forecast is forecast else cls._build(world, forecast, clock)
+        return derived_for(
+            world, "topo nav layout", forecast, lambda: cls._build(world, forecast, clock)
+        )
 
     @classmethod
     def _build(cls, world: World, forecast: Forecast, clock: ActClock) -> TopoNavLayout:
