@@ -216,7 +216,15 @@ def paired_t_test(errors_a, errors_b) -> tuple[float, float]:
     return float(result.statistic), float(result.pvalue)
 
 
-def significance_graph(errors: Mapping[str, Any], alpha: float = 0.05) -> nx.DiGraph:
+ALPHA = 0.05  # the protocol's level of the one-sided paired t-tests
+
+
+def significance_word(p_value: float, alpha: float = ALPHA) -> str:
+    """ "significantly" if `p_value` < `alpha`, else "not significantly": how tables say it."""
+    return "significantly" if p_value < alpha else "not significantly"
+
+
+def significance_graph(errors: Mapping[str, Any], alpha: float = ALPHA) -> nx.DiGraph:
     """Models as nodes (attribute `sum`: their errors' sum), A -> B when A is significantly better.
 
     `errors` maps a model label to its per-file errors (all of the same length, files in the

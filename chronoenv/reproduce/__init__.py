@@ -13,7 +13,7 @@ from chronoenv.reproduce.pedestrians import run_pedestrians
 from chronoenv.reproduce.presence_scenarios import run_presence_scenario
 from chronoenv.reproduce.report import PROTOCOLS, VALIDATION_FRACTION, ScenarioResult, write_summary
 from chronoenv.reproduce.split_scenarios import SPLIT_SCENARIOS, run_split_scenario
-from predictors.evaluation import paired_t_test
+from predictors.evaluation import paired_t_test, significance_word
 
 SCENARIOS = (*SPLIT_SCENARIOS, "pedestrians", "presence")
 ALL = "all"
@@ -48,10 +48,10 @@ def hypertime_against_fremen_5(result: ScenarioResult) -> str:
     a = np.array([ours[f] for f in files])
     b = np.array([s.mse for s in fremen])
     _, p = paired_t_test(a, b)
-    verdict = "significantly better" if p < 0.05 else "not significantly better"
     return (
         f"{result.name}: the best hypertime model {label} (sum {a.sum():.5f}) against FreMEn_5 "
-        f"(sum {b.sum():.5f}): {verdict} (one-sided paired t-test, p = {p:.3g})."
+        f"(sum {b.sum():.5f}): {significance_word(p)} better (one-sided paired t-test, "
+        f"p = {p:.3g})."
     )
 
 

@@ -13,7 +13,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from chronoenv.reproduce.report import ScenarioResult, week_hist_comparison
-from predictors.evaluation import atomic_write
+from predictors.base import atomic_write
+from predictors.evaluation import significance_word
 
 CLAIMS_FILE = "claims.json"
 TABLE_FILE = "README_table.md"
@@ -107,8 +108,7 @@ def _comparison_cell(comparison: dict | None) -> str:
     p = comparison["p_value"]
     winner = comparison["winner"]
     loser = comparison["week_hist"] if winner == comparison["best"] else comparison["best"]
-    verdict = "significantly" if p < 0.05 else "not significantly"
-    return f"{winner} {verdict} better than {loser} (p = {p:.3g})"
+    return f"{winner} {significance_word(p)} better than {loser} (p = {p:.3g})"
 
 
 def _sum(item: tuple[str, float]) -> float:

@@ -12,10 +12,11 @@ import numpy as np
 from joblib import Parallel, delayed
 from tqdm import tqdm
 
+from predictors.base import atomic_write
 from predictors.evaluation import (
+    ALPHA,
     Score,
     ScoreWriter,
-    atomic_write,
     best_model_errors,
     best_parameters,
     evaluate,
@@ -26,6 +27,7 @@ from predictors.evaluation import (
     read_scores_csv,
     significance_graph,
     significance_table,
+    significance_word,
     summary_table,
 )
 
@@ -59,7 +61,7 @@ class ScenarioResult:
         claim = "" if comparison is None else comparison.sentence() + "\n\n"
         return (
             f"## {self.name}\n\n{summary_table(self.scores, best=self.best)}\n\n{claim}"
-            f"Significant relations (one-sided paired t-test, alpha = 0.05):\n\n"
+            f"Significant relations (one-sided paired t-test, alpha = {ALPHA}):\n\n"
             f"{significance_table(self.graph)}\n\n{figures}\n"
         )
 
@@ -241,10 +243,10 @@ class Comparison:
 
     @property
     def significant(self) -> bool:
-        return self.p_value < 0.05
+        return self.p_value < ALPHA
 
     def sentence(self) -> str:
-        verdict = "significantly" if self.significant else "not significantly"
+        verdict = significance_word(self.p_value)
         return (
             f"Against the weekly histogram: {self.label} (sum {self.total:.5f}) and "
             f"{self.week} (sum {self.week_total:.5f}): {self.winner} is {verdict} better than "
