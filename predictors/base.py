@@ -42,7 +42,9 @@ _PROBE_TIMES = 1456790400.0 + 1200.0 * np.arange(1008)
 BASELINE_CLIP = (0.001, 0.999)
 FREMEN_CLIP = (0.01, 0.99)
 
+# Every subclass by class name (what a saved file names), and the estimators by spec name.
 _REGISTRY: dict[str, type[TemporalModel]] = {}
+_ESTIMATORS: dict[str, type[TemporalModel]] = {}
 
 
 class ModelFileError(ValueError):
@@ -66,10 +68,15 @@ class TemporalModel(RegressorMixin, BaseEstimator):
     numpy arrays or JSON scalars) so that `save` / `load` can store them without pickle,
     their parameters' valid values in `_parameter_constraints` (scikit-learn's), and set
     `takes_positions` when X may carry position columns after the time.
+
+    A class that declares `name` in its own body is an estimator users can choose: it
+    declares `label` and `table_rank` beside it, and `estimators()` lists it; a subclass
+    that inherits its name (a test double, say) is not listed.
     """
 
     name: ClassVar[str]  # the spec name chronoenv accepts, e.g. "fremen"
     label: ClassVar[str]  # the name tables and figures show, e.g. "FreMEn"
+    table_rank: ClassVar[int]  # where tables and figures list the model: ascending
     takes_positions: ClassVar[bool] = False  # False: X is the time column alone
     _fitted_attributes: ClassVar[tuple[str, ...]] = ()
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {}
@@ -81,6 +88,8 @@ class TemporalModel(RegressorMixin, BaseEstimator):
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         _REGISTRY[cls.__name__] = cls
+        if "name" in vars(cls):
+            _declare_estimator(cls)
 
     def __sklearn_tags__(self) -> Tags:
         tags = super().__sklearn_tags__()
@@ -153,6 +162,31 @@ class TemporalModel(RegressorMixin, BaseEstimator):
         with atomic_write(path, "wb") as f:
             np.savez(f, allow_pickle=False, **arrays)
         return path
+
+
+def _declare_estimator(cls: type[TemporalModel]) -> None:
+    """Add `cls` to the estimators; TypeError if its declaration is incomplete or taken."""
+    for attribute, kind in (("name", str), ("label", str), ("table_rank", int)):
+        if not isinstance(vars(cls).get(attribute), kind):
+            raise TypeError(
+                f"{cls.__qualname__} declares a name, so it must declare {attribute!r} "
+                f"({kind.__name__}) in its own body too"
+            )
+    for other in _ESTIMATORS.values():
+        if (other.__module__, other.__qualname__) == (cls.__module__, cls.__qualname__):
+            continue  # the same class again: its module was imported once more
+        for attribute in ("name", "label"):
+            if getattr(other, attribute) == getattr(cls, attribute):
+                raise TypeError(
+                    f"{cls.__qualname__}'s {attribute} {getattr(cls, attribute)!r} is "
+                    f"{other.__qualname__}'s"
+                )
+    _ESTIMATORS[cls.name] = cls
+
+
+def estimators() -> tuple[type[TemporalModel], ...]:
+    """Every estimator declared so far (see `TemporalModel`), by `table_rank`, then label."""
+    return tuple(sorted(_ESTIMATORS.values(), key=lambda cls: (cls.table_rank, cls.label)))
 
 
 def load(path: str | Path) -> TemporalModel:

@@ -39,6 +39,7 @@ class FreMEn(TemporalModel):
 
     name: ClassVar[str] = "fremen"
     label: ClassVar[str] = "FreMEn"
+    table_rank: ClassVar[int] = 40
 
     _fitted_attributes = (
         "value_type_",

@@ -100,6 +100,7 @@ class Hist(BinnedMean):
 
     name: ClassVar[str] = "hist"
     label: ClassVar[str] = "Hist"
+    table_rank: ClassVar[int] = 20
 
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "bins": [Interval(Integral, 1, DAY, closed="both")],

@@ -134,6 +134,7 @@ class HyperTimeEM(TemporalModel):
 
     name: ClassVar[str] = "hyt-em"
     label: ClassVar[str] = "HyT-EM"
+    table_rank: ClassVar[int] = 50
     takes_positions: ClassVar[bool] = True
 
     _fitted_attributes = (

@@ -363,6 +363,7 @@ class HyperTimeKM(TemporalModel):
 
     name: ClassVar[str] = "hyt-km"
     label: ClassVar[str] = "HyT-KM"
+    table_rank: ClassVar[int] = 60
 
     _fitted_attributes = (
         "value_type_",

@@ -21,6 +21,7 @@ class Mean(TemporalModel):
 
     name: ClassVar[str] = "mean"
     label: ClassVar[str] = "Mean"
+    table_rank: ClassVar[int] = 10
 
     _fitted_attributes = ("value_type_", "n_positions_", "n_samples_", "sum_", "mean_")
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {"value_type": VALUE_TYPE_OPTIONS}

@@ -72,6 +72,7 @@ class WeekHist(BinnedMean):
 
     name: ClassVar[str] = "week-hist"
     label: ClassVar[str] = "WeekHist"
+    table_rank: ClassVar[int] = 30
 
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "bins": [Interval(Integral, 1, WEEK, closed="both")],

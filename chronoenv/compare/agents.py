@@ -1,7 +1,7 @@
 """Trained RL agents as rows of a comparison (`chronoenv compare --agents DIR[,DIR]`).
 
 A directory of `chronoenv train` (`DIR/agent.zip` and its JSON record) holds an agent of one
-env id; it becomes a row of that env's task (`chronoenv.envs.tasks.ENV_TASKS[id].name`):
+env id; it becomes a row of that env's task (`chronoenv.envs.ENV_TASKS[id].name`):
 for every seed, the task's env is made with the agent's predictor (so it sees what it was
 trained on), it acts on the very episodes the model rows meet (`trial_episodes`), and its
 record has the trial records' form, model {"name": "agent", "dir": DIR's name}. Its
@@ -15,8 +15,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import cast
 
+from chronoenv.envs import ENV_TASKS
 from chronoenv.envs.base import ChronoEnv
-from chronoenv.envs.tasks import ENV_TASKS
 
 from .forecasts import model_forecast, prediction_error
 from .specs import TrialSpec

@@ -32,7 +32,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from chronoenv.envs.tasks import NAV
+from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS
 
 TASKS = "nav,terminal,search,schedule"
 RELEARN_CHOICES = ("both", "episode", "daily", "none")
@@ -46,7 +46,7 @@ __all__ = ["FULL", "QUICK", "add_compare_arguments", "comparison_from_args", "ru
 
 def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of `chronoenv compare` to `parser` (run them with `run_compare`)."""
-    first, last = NAV.settings["start_hours"]
+    first, last = WORKING_HOURS
     parser.add_argument(
         "--world",
         default=None,
@@ -95,7 +95,7 @@ def add_compare_arguments(parser: argparse.ArgumentParser) -> None:
         "--days",
         choices=("weekdays", "all"),
         default=None,
-        help=f"the days episodes start on (None: the tasks' own, {NAV.settings['start_days']})",
+        help=f"the days episodes start on (None: the tasks' own, {START_DAYS})",
     )
     parser.add_argument("--forecast-step", type=float, default=900.0, help="forecast bin (s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")

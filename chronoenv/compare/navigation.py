@@ -5,7 +5,7 @@ Both read the edge part of a forecast through a `planners.TimeDependentPlanner` 
 time with retries, or its CVaR for the risk-averse "cvar" planner), and both run in the
 registered env "chronoenv/TopoNav-v0", whose act-part truth realises every attempt: the
 forecast only decides what the robot tries. Both run with the env task's settings
-(`chronoenv.envs.tasks.NAV`: the env's defaults); the planners plan continuous waits, and
+(`chronoenv.envs.topo_nav.TASK`: the env's defaults); the planners plan continuous waits, and
 the env's wait action lasts `wait_seconds` (10 s: 60 s overshot a door's opening by up to
 a minute, which made even the oracle slower than the static planner on the synthetic
 office).
@@ -17,7 +17,7 @@ attempts, `failure_seconds`); the belief starts afresh with every episode (and e
 scheduled day).
 
 Costs (lower is better):
-- nav: the env's task cost (`chronoenv.envs.tasks.NAV`): seconds from the start until the
+- nav: the env's task cost (`chronoenv.envs.topo_nav.TASK`): seconds from the start until the
   goal is reached; an episode that does not reach it within `time_budget` (or
   `max_steps`) costs `time_budget`.
 - schedule: the tasks are planned by `planners.schedule_day` on the row's planner, then
@@ -40,8 +40,8 @@ import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
 from chronoenv.envs.rollout import rollout
-from chronoenv.envs.tasks import DAY as TASK_DAY
-from chronoenv.envs.tasks import NAV
+from chronoenv.envs.task_day import TASK as TASK_DAY
+from chronoenv.envs.topo_nav import TASK as NAV
 from chronoenv.timegrid import DAY, HOUR, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived

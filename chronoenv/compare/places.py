@@ -3,8 +3,8 @@
 "chronoenv/PersonSearch-v0"). Both read the people part of a forecast; the robot moves by
 the env's expected travel times and the env's truth decides whom it meets.
 
-Both run with their env task's settings and cost (`chronoenv.envs.tasks`: TERMINAL and
-SEARCH, the envs' defaults). Costs (lower is better):
+Both run with their env task's settings and cost (the `TASK` of `chronoenv.envs.info_terminal`
+and of `chronoenv.envs.person_search`: the envs' defaults). Costs (lower is better):
 - terminal: person-slots missed: the shift's upper bound (per slot, the most people any
   place holds on average, ignoring travel) minus the env's return (people served minus the
   travel charge), >= 0 for every policy. Planners: "shift" (`planners.ShiftPlanner`, the
@@ -26,8 +26,9 @@ import gymnasium as gym
 import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
+from chronoenv.envs.info_terminal import TASK as TERMINAL
+from chronoenv.envs.person_search import TASK as SEARCH
 from chronoenv.envs.rollout import Agent, rollout
-from chronoenv.envs.tasks import SEARCH, TERMINAL
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World

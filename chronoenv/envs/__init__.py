@@ -1,26 +1,34 @@
 """The chronoenv Gymnasium environments, registered on import.
 
+Every module of this package that declares `TASK = EnvTask(...)` (see
+`chronoenv.envs.tasks`) is an env, registered under the task's id with its entry points:
+
 - "chronoenv/TopoNav-v0": `chronoenv.envs.topo_nav.TopoNavEnv`, with the native vectorised
   `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv` as its `vector_entry_point`;
 - "chronoenv/InfoTerminal-v0": `chronoenv.envs.info_terminal.InfoTerminalEnv`;
 - "chronoenv/PersonSearch-v0": `chronoenv.envs.person_search.PersonSearchEnv`;
 - "chronoenv/TaskDay-v0": `chronoenv.envs.task_day.TaskDayEnv`.
 
-Each id, its entry points, settings and cost are one `EnvTask` of `chronoenv.envs.tasks`:
-a new env is its module and its entry there. Entry points are strings, so importing this
-package loads no env module, world or model.
+A new env is its module and its test. The ids are read from the modules' source
+(`chronoenv.envs.discovery`), so importing this package loads no env module, world or
+model; `ENV_TASKS[env_id]` imports the env's module when it is first read.
 """
 
 from gymnasium.envs.registration import register, registry
 
-from chronoenv.envs.tasks import ENV_TASKS
+from chronoenv.envs.discovery import EnvTasks, declared_envs
 
-ENV_IDS = tuple(ENV_TASKS)
+_DECLARED = declared_envs(__name__, __path__)
 
-for _task in ENV_TASKS.values():
-    if _task.env_id not in registry:
+ENV_IDS = tuple(declaration.env_id for declaration in _DECLARED)
+ENV_TASKS = EnvTasks(_DECLARED)
+
+for _declaration in _DECLARED:
+    if _declaration.env_id not in registry:
         register(
-            id=_task.env_id,
-            entry_point=_task.entry_point,
-            vector_entry_point=_task.vector_entry_point,
+            id=_declaration.env_id,
+            entry_point=_declaration.entry_point,
+            vector_entry_point=_declaration.vector_entry_point,
         )
+
+__all__ = ["ENV_IDS", "ENV_TASKS"]

@@ -121,7 +121,7 @@ class ChronoEnv(gym.Env, ABC):
     - "forecast_step": seconds per bin of the forecast tables (default 900).
 
     The world scores the agent; the forecast only feeds its observation. Subclasses set
-    `task` (their entry of `chronoenv.envs.tasks.ENV_TASKS`) and `settings_class` (the
+    `task` (their module's `TASK`, an `chronoenv.envs.tasks.EnvTask`) and `settings_class` (the
     dataclass of their own keys, one field per key): `default_config()` is the base keys,
     the task's settings and the dataclass's field defaults, each declared once. They set
     `action_space`, `observation_space` and `_mask` (the current action mask), and give

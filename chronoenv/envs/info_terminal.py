@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -19,13 +20,31 @@ from chronoenv.envs.base import (
     window_option,
 )
 from chronoenv.envs.place_env import PlaceEnv, Visit
-from chronoenv.envs.tasks import TERMINAL
+from chronoenv.envs.tasks import START_DAYS, EnvTask, shift_shortfall
 from chronoenv.timegrid import DAY, HOUR, TimeWindow
+
+TASK = EnvTask(
+    env_id="chronoenv/InfoTerminal-v0",
+    name="terminal",
+    entry_point="chronoenv.envs.info_terminal:InfoTerminalEnv",
+    table_rank=20,
+    settings=MappingProxyType(
+        {
+            "shift_start_hour": 8.0,
+            "shift_hours": 10.0,
+            "slot_minutes": 30.0,
+            "travel_cost_per_second": 1 / 600,
+            "start_days": START_DAYS,
+        }
+    ),
+    cost_unit="person-slots missed",
+    cost=shift_shortfall,
+)
 
 
 @dataclass(frozen=True)
 class ShiftSettings:
-    """InfoTerminal's keys, checked (see `InfoTerminalEnv`); defaults: TERMINAL's settings
+    """InfoTerminal's keys, checked (see `InfoTerminalEnv`); defaults: `TASK`'s settings
     and the fields' defaults.
 
     Attributes
@@ -141,13 +160,19 @@ class InfoTerminalEnv(PlaceEnv):
     truncated: the shift always lies inside the act part. A step after the end raises
     `chronoenv.envs.base.ResetNeeded` (Gymnasium's `ResetNeeded`).
 
+    ## Task Cost
+    Person-slots missed: the shift's upper bound (the most people any place holds in each
+    slot, summed over the slots, ignoring travel: `shift_bound`) minus the return (people
+    served less the travel charge and penalties). It is >= 0 for every policy, 0 only for
+    one that always stands at the busiest place without travelling. Shifts fall on
+    weekdays.
+
     ## Arguments
     `gymnasium.make("chronoenv/InfoTerminal-v0", config={...})` with the base keys of
     `ChronoEnv` and the keys of `ShiftSettings`; `InfoTerminalEnv.default_config()` gives
-    every default. The task's keys and their defaults are
-    `chronoenv.envs.tasks.TERMINAL.settings`, the ones `chronoenv compare` runs its
-    "terminal" task with (by default a shift 08:00-18:00 UTC on a weekday in slots of 30
-    min); the task cost is TERMINAL's: `shift_bound` minus the return.
+    every default. The task's keys and their defaults are `TASK.settings`, the ones
+    `chronoenv compare` runs its "terminal" task with (by default a shift 08:00-18:00 UTC on
+    a weekday in slots of 30 min).
 
     `info` holds "sim_time" (unix s, the next slot's start), "duration" (the slot's seconds,
     0 at reset), "action_mask", after a step "people" (the slot's served people) and
@@ -159,7 +184,7 @@ class InfoTerminalEnv(PlaceEnv):
       (before: minus the return); `info["is_success"]` at the end.
     """
 
-    task = TERMINAL
+    task = TASK
     settings_class = ShiftSettings
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):

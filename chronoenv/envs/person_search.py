@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -18,15 +19,33 @@ from chronoenv.envs.base import (
     window_option,
 )
 from chronoenv.envs.place_env import PlaceEnv, Visit
-from chronoenv.envs.tasks import SEARCH
+from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS, EnvTask, seconds_or_budget
 from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, with_synthetic_person
 
+TASK = EnvTask(
+    env_id="chronoenv/PersonSearch-v0",
+    name="search",
+    entry_point="chronoenv.envs.person_search:PersonSearchEnv",
+    table_rank=30,
+    settings=MappingProxyType(
+        {
+            "time_budget": 3600.0,
+            "look_seconds": 30.0,
+            "max_steps": 1000,
+            "start_hours": WORKING_HOURS,
+            "start_days": START_DAYS,
+        }
+    ),
+    cost_unit="seconds to find the person",
+    cost=seconds_or_budget,
+)
+
 
 @dataclass(frozen=True)
 class SearchSettings:
-    """PersonSearch's keys, checked (see `PersonSearchEnv`); defaults: SEARCH's settings
+    """PersonSearch's keys, checked (see `PersonSearchEnv`); defaults: `TASK`'s settings
     and the fields' defaults.
 
     Attributes
@@ -130,13 +149,16 @@ class PersonSearchEnv(PlaceEnv):
     when the act part ends, or after `max_steps` steps. A step after the end raises
     `chronoenv.envs.base.ResetNeeded` (Gymnasium's `ResetNeeded`).
 
+    ## Task Cost
+    Seconds until the person is found; the whole `time_budget` if never. Searches start on
+    weekdays between 08:00 and 18:00 UTC.
+
     ## Arguments
     `gymnasium.make("chronoenv/PersonSearch-v0", config={...})` with the base keys of
     `ChronoEnv` and the keys of `SearchSettings`; `PersonSearchEnv.default_config()` gives
-    every default. The task's keys and their defaults are
-    `chronoenv.envs.tasks.SEARCH.settings`, the ones `chronoenv compare` runs its "search"
-    task with (by default searches of an hour that start on weekdays 08:00-18:00 UTC); the
-    task cost is SEARCH's.
+    every default. The task's keys and their defaults are `TASK.settings`, the ones
+    `chronoenv compare` runs its "search" task with (by default searches of an hour that
+    start on weekdays 08:00-18:00 UTC).
 
     `info` holds "sim_time", "duration", "action_mask", after a step "found", and at the
     episode's end "is_success" (the person was found).
@@ -147,7 +169,7 @@ class PersonSearchEnv(PlaceEnv):
       `info["is_success"]` at the end.
     """
 
-    task = SEARCH
+    task = TASK
     settings_class = SearchSettings
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):

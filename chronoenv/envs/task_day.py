@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 from gymnasium import spaces
@@ -24,7 +25,7 @@ from chronoenv.envs.base import (
     window_option,
 )
 from chronoenv.envs.goal_times import forecast_planner
-from chronoenv.envs.tasks import DAY
+from chronoenv.envs.tasks import START_DAYS, EnvTask, missed_priority_and_day
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     EdgeTruth,
@@ -32,6 +33,26 @@ from chronoenv.envs.topo_nav import (
 from chronoenv.timegrid import DAY as DAY_SECONDS
 from chronoenv.timegrid import HOUR, TimeWindow
 from chronoenv.world import World
+
+TASK = EnvTask(
+    env_id="chronoenv/TaskDay-v0",
+    name="schedule",
+    entry_point="chronoenv.envs.task_day:TaskDayEnv",
+    table_rank=40,
+    settings=MappingProxyType(
+        {
+            "n_tasks": 8,
+            "start_hour": 8.0,
+            "day_hours": 10.0,
+            "window_hours": [0.25, 0.75],
+            "task_minutes": [5.0, 15.0],
+            "max_priority": 3,
+            "start_days": START_DAYS,
+        }
+    ),
+    cost_unit="missed priority + day fraction",
+    cost=missed_priority_and_day,
+)
 
 TASK_FIELDS = ("node", "opens", "closes", "duration", "priority")
 DAY_OPTIONS = ("start_time", "start_node", "tasks")
@@ -43,7 +64,7 @@ MAX_TRIP_ATTEMPTS = 500
 
 @dataclass(frozen=True)
 class DaySettings:
-    """TaskDay's keys, checked (see `TaskDayEnv`); defaults: DAY's settings and the fields'
+    """TaskDay's keys, checked (see `TaskDayEnv`); defaults: `TASK`'s settings and the fields'
     defaults. Times in the config are hours and minutes; the properties give seconds.
 
     Attributes
@@ -236,6 +257,12 @@ class TaskDayEnv(ChronoEnv):
     or the day is over. Truncated after `max_steps` steps. The last info holds
     "is_success" (every task done), "missed_priority" and "day_fraction".
 
+    ## Task Cost
+    The priority of the day's tasks not done in their windows plus the fraction of the
+    working day used (`missed_priority`; one missed unit of priority weighs more than the
+    whole day's time, as in `chronoenv compare`'s "schedule" task). Working days start at
+    08:00 UTC on weekdays and last 10 h.
+
     ## Arguments
     The base keys of `ChronoEnv` and "n_tasks" (6), "start_hour" (8 UTC), "day_hours"
     (10), "window_hours" ((0.25, 1.0): window lengths), "task_minutes" ((5, 20)),
@@ -249,7 +276,7 @@ class TaskDayEnv(ChronoEnv):
     - v0: initial version.
     """
 
-    task = DAY
+    task = TASK
     settings_class = DaySettings
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):

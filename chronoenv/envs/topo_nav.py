@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import networkx as nx
 import numpy as np
@@ -26,11 +27,30 @@ from chronoenv.envs.base import (
     window_option,
 )
 from chronoenv.envs.goal_times import GoalTimes, forecast_planner, goal_observations
-from chronoenv.envs.tasks import NAV
+from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS, EnvTask, seconds_or_budget
 from chronoenv.forecast import ORACLE, Forecast
 from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
+
+TASK = EnvTask(
+    env_id="chronoenv/TopoNav-v0",
+    name="nav",
+    entry_point="chronoenv.envs.topo_nav:TopoNavEnv",
+    vector_entry_point="chronoenv.envs.vector_topo_nav:VectorTopoNavEnv",
+    table_rank=10,
+    settings=MappingProxyType(
+        {
+            "time_budget": 7200.0,
+            "wait_seconds": 10.0,
+            "max_steps": 2000,
+            "start_hours": WORKING_HOURS,
+            "start_days": START_DAYS,
+        }
+    ),
+    cost_unit="seconds to the goal",
+    cost=seconds_or_budget,
+)
 
 WAIT = -1  # slot_edge entry of the wait action
 INVALID = -2  # slot_edge entry of a slot beyond the node's out-degree
@@ -192,7 +212,7 @@ class EdgeTruth:
 
 @dataclass(frozen=True)
 class TopoNavSettings:
-    """TopoNav's keys, checked (see `TopoNavEnv`); defaults: NAV's settings and the fields'
+    """TopoNav's keys, checked (see `TopoNavEnv`); defaults: `TASK`'s settings and the fields'
     defaults.
 
     Attributes
@@ -398,13 +418,18 @@ class TopoNavEnv(ChronoEnv):
     step's info holds "is_success" (True when terminated). A step after the end (or before
     the first reset) raises `chronoenv.envs.base.ResetNeeded` (Gymnasium's `ResetNeeded`).
 
+    ## Task Cost
+    Seconds from the start to the goal; the whole `time_budget` when the episode ends
+    without reaching it (budget, the act part's end, `max_steps`). Episodes start on
+    weekdays between 08:00 and 18:00 UTC, when the synthetic office's doors are open.
+
     ## Arguments
     `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
     the base keys of `ChronoEnv` and the keys of `TopoNavSettings`;
     `TopoNavEnv.default_config()` gives every default. The task's keys and their defaults
-    (budget, waits, steps, start window) are `chronoenv.envs.tasks.NAV.settings`, the ones
-    `chronoenv compare` runs its "nav" task with (by default two-hour episodes that start
-    on weekdays 08:00-18:00 UTC, waits of 10 s); the task cost is NAV's.
+    (budget, waits, steps, start window) are `TASK.settings`, the ones `chronoenv compare`
+    runs its "nav" task with (by default two-hour episodes that start on weekdays
+    08:00-18:00 UTC, waits of 10 s).
     "goal_shaping" (default 1.0, >= 0) weighs the potential-based shaping (0: none).
 
     `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
@@ -416,7 +441,7 @@ class TopoNavEnv(ChronoEnv):
       ("goal_time", "action_goal_time", "action_delay"), goal shaping and "is_success".
     """
 
-    task = NAV
+    task = TASK
     settings_class = TopoNavSettings
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):

@@ -21,8 +21,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from chronoenv.envs.info_terminal import TASK as TERMINAL
+from chronoenv.envs.person_search import TASK as SEARCH
 from chronoenv.envs.rollout import Agent
-from chronoenv.envs.tasks import DAY, NAV, SEARCH, TERMINAL
+from chronoenv.envs.task_day import TASK as DAY
+from chronoenv.envs.topo_nav import TASK as NAV
 from planners.agents import NavigationAgent, SearchAgent, ShiftAgent, current_node
 from planners.placement import ShiftPlanner
 from planners.schedule import Task, schedule_day

@@ -17,9 +17,8 @@ from pathlib import Path
 
 import gymnasium as gym
 
-from chronoenv.envs import ENV_IDS
+from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.envs.rollout import Agent
-from chronoenv.envs.tasks import ENV_TASKS
 from planners.rl.agent import RandomAgent, RLAgent
 from planners.rl.algorithms import (
     ALGORITHMS,

@@ -1,7 +1,7 @@
 """Run any agent with `act(obs, info) -> int` (a planner adapter of `planners.agents`, an
 `RLAgent`, the `RandomAgent`) through the same seeded episodes of a chronoenv env, so their
 task costs compare directly. Each episode is `chronoenv.envs.rollout.rollout`; its cost is
-the env's task cost (`chronoenv.envs.tasks.ENV_TASKS`), the one `chronoenv compare` uses.
+the env's task cost (`chronoenv.envs.ENV_TASKS`), the one `chronoenv compare` uses.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import gymnasium as gym
 import numpy as np
 
 from chronoenv.checks import integer
+from chronoenv.envs import ENV_TASKS
 from chronoenv.envs.rollout import Agent, rollout
-from chronoenv.envs.tasks import ENV_TASKS
 
 
 def evaluate_agent(

@@ -117,7 +117,7 @@ def test_toponav_on_the_witham_map(datasets):
 def test_each_id_is_registered_from_its_task_and_its_env_reads_that_task(env_id):
     from gymnasium.envs.registration import load_env_creator
 
-    from chronoenv.envs.tasks import ENV_TASKS
+    from chronoenv.envs import ENV_TASKS
 
     task = ENV_TASKS[env_id]
     spec = gym.spec(env_id)

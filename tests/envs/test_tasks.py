@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from chronoenv.compare.tasks import TASKS
-from chronoenv.envs import ENV_IDS
+from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.envs.rollout import rollout
-from chronoenv.envs.tasks import ENV_TASKS, NAV
+from chronoenv.envs.topo_nav import TASK as NAV
 from chronoenv.timegrid import DAY, HOUR, seconds_of_week
 
 SMALL = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}

@@ -9,9 +9,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from chronoenv.envs import ENV_IDS
+from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.envs.base import ResetNeeded
-from chronoenv.envs.tasks import ENV_TASKS
 
 SMALL = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
 PLACE_ENVS = ["chronoenv/InfoTerminal-v0", "chronoenv/PersonSearch-v0"]

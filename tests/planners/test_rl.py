@@ -14,8 +14,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from chronoenv.envs import ENV_IDS
-from chronoenv.envs.tasks import ENV_TASKS
+from chronoenv.envs import ENV_IDS, ENV_TASKS
 from planners.agents import NavigationAgent
 from planners.rl import (
     RandomAgent,
