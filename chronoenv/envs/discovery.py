@@ -16,6 +16,7 @@ from __future__ import annotations
 import ast
 import importlib
 import pkgutil
+import re
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from importlib.abc import InspectLoader
@@ -31,6 +32,8 @@ _LITERAL_FIELDS: dict[str, tuple[type, ...]] = {
     "vector_entry_point": (str, type(None)),
     "table_rank": (int,),
 }
+_TASK_LINE = re.compile(r"^TASK\b", re.MULTILINE)
+_GOES_ON = ("", " ", "\t", ")", "]", "}")  # first characters of a statement's further lines
 
 
 @dataclass(frozen=True)
@@ -60,12 +63,12 @@ def declared_envs(package: str, path: Iterable[str]) -> tuple[Declaration, ...]:
         spec = info.module_finder.find_spec(module, None)
         if info.ispkg or spec is None or not isinstance(spec.loader, InspectLoader):
             continue
-        source = spec.loader.get_source(module)
-        if not source or "EnvTask(" not in source:
+        source = spec.loader.get_source(module) or ""
+        filename = spec.origin or module
+        statement = _task_statement(source, filename)
+        if statement is None:
             continue
-        declaration = _declaration(module, spec.origin or module, source)
-        if declaration is None:
-            continue
+        declaration = _declaration(module, f"{filename}:{statement.lineno}", statement)
         other = found.get(declaration.env_id)
         if other is not None:
             raise ValueError(
@@ -75,40 +78,66 @@ def declared_envs(package: str, path: Iterable[str]) -> tuple[Declaration, ...]:
     return tuple(sorted(found.values(), key=lambda d: (d.table_rank, d.env_id)))
 
 
-def _declaration(module: str, filename: str, source: str) -> Declaration | None:
-    """The module-level `TASK = EnvTask(...)` of `source`, or None if it has none."""
-    for node in ast.parse(source, filename).body:
-        value: ast.expr | None
+def _task_statement(source: str, filename: str) -> ast.Assign | ast.AnnAssign | None:
+    """The module-level statement of `source` that assigns TASK, or None.
+
+    A module-level statement starts in column 0, and a formatted one ends before the next
+    line that starts in column 0 with anything but a closing bracket: that much is parsed
+    (well under a millisecond; a whole large env module takes ~10 ms). A TASK line that
+    does not parse so sends the whole module to the parser.
+    """
+    matches = list(_TASK_LINE.finditer(source))
+    for match in matches:
+        lines = source[match.start() :].splitlines()
+        end = next((i for i, line in enumerate(lines) if i and line[:1] not in _GOES_ON), None)
+        try:
+            tree = ast.parse("\n".join(lines[:end]), filename)
+        except SyntaxError:
+            continue
+        ast.increment_lineno(tree, source.count("\n", 0, match.start()))
+        statement = _task_assignment(tree)
+        if statement is not None:
+            return statement
+    return _task_assignment(ast.parse(source, filename)) if matches else None
+
+
+def _task_assignment(tree: ast.Module) -> ast.Assign | ast.AnnAssign | None:
+    """The first statement of `tree` that assigns the name TASK."""
+    for node in tree.body:
         if isinstance(node, ast.Assign):
-            targets, value = node.targets, node.value
+            targets = node.targets
         elif isinstance(node, ast.AnnAssign):
-            targets, value = [node.target], node.value
+            targets = [node.target]
         else:
             continue
-        if not any(isinstance(target, ast.Name) and target.id == "TASK" for target in targets):
-            continue
-        where = f"{filename}:{node.lineno}"
-        if not (
-            isinstance(value, ast.Call)
-            and isinstance(value.func, ast.Name)
-            and value.func.id == EnvTask.__name__
-        ):
-            raise ValueError(f"{where}: TASK must be assigned an EnvTask(...) call")
-        fields = {keyword.arg: keyword.value for keyword in value.keywords}
-        literals: dict[str, Any] = {}
-        for name, kinds in _LITERAL_FIELDS.items():
-            literal = fields.get(name)
-            try:
-                literals[name] = None if literal is None else ast.literal_eval(literal)
-            except ValueError:
-                literals[name] = literal
-            if not isinstance(literals[name], kinds):
-                raise ValueError(
-                    f"{where}: EnvTask's {name} must be written as a literal "
-                    f"({' or '.join(kind.__name__ for kind in kinds)})"
-                )
-        return Declaration(module, **literals)
+        if any(isinstance(target, ast.Name) and target.id == "TASK" for target in targets):
+            return node
     return None
+
+
+def _declaration(module: str, where: str, statement: ast.Assign | ast.AnnAssign) -> Declaration:
+    """The literal fields of a `TASK = EnvTask(...)` statement; ValueError naming `where`."""
+    value = statement.value
+    if not (
+        isinstance(value, ast.Call)
+        and isinstance(value.func, ast.Name)
+        and value.func.id == EnvTask.__name__
+    ):
+        raise ValueError(f"{where}: TASK must be assigned an EnvTask(...) call")
+    fields = {keyword.arg: keyword.value for keyword in value.keywords}
+    literals: dict[str, Any] = {}
+    for name, kinds in _LITERAL_FIELDS.items():
+        literal = fields.get(name)
+        try:
+            literals[name] = None if literal is None else ast.literal_eval(literal)
+        except ValueError:
+            literals[name] = literal
+        if not isinstance(literals[name], kinds):
+            raise ValueError(
+                f"{where}: EnvTask's {name} must be written as a literal "
+                f"({' or '.join(kind.__name__ for kind in kinds)})"
+            )
+    return Declaration(module, **literals)
 
 
 class EnvTasks(Mapping[str, EnvTask]):
