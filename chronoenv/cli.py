@@ -24,8 +24,11 @@ class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:
-    """The parser of the `chronoenv` command (the train options only when argv is a train
-    command: they load the RL code)."""
+    """The parser of the `chronoenv` command.
+
+    The reproduce and train options are added only when argv is that command: they are
+    defined by the experiments and by the RL code, about a second each to import.
+    """
     parser = argparse.ArgumentParser(
         prog="chronoenv", description=__doc__, formatter_class=DefaultsHelpFormatter
     )
@@ -42,12 +45,13 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     demo.add_argument("--models", default=None, help="comma-separated subset of the models")
 
     reproduce = command("reproduce", "reproduce an experiment of the paper")
-    _add_reproduce_arguments(reproduce)
+    if argv[:1] == ["reproduce"]:
+        _add_reproduce_arguments(reproduce)
 
     add_compare_arguments(command("compare", "rank temporal models by the task cost they cause"))
     add_fetch_arguments(command("fetch", "download a dataset into the cache, checking sha256"))
     train = command("train", "train an RL agent on a registered env (extra rl)")
-    if argv[:1] == ["train"]:  # its options live beside the RL code, slow to import
+    if argv[:1] == ["train"]:
         _add_train_arguments(train)
     return parser
 
@@ -81,14 +85,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _add_reproduce_arguments(parser: argparse.ArgumentParser) -> None:
-    from chronoenv.reproduce.report import PROTOCOLS, VALIDATION_FRACTION
+    from chronoenv.reproduce import ALL, PROTOCOLS, SCENARIOS, VALIDATION_FRACTION
 
-    scenarios = ("door", "velocity", "pedestrians", "presence", "all")
     parser.add_argument(
         "scenario",
-        choices=scenarios,
-        help="door (greg 2016, tom 2013), velocity (Witham edge), pedestrians (T-junction), "
-        "presence (Aruba, Witham office, Brayford), or all of them",
+        choices=(*SCENARIOS, ALL),
+        help=f"the experiment to run ({ALL}: every one in turn)",
     )
     parser.add_argument("--data", type=Path, default=None, help="datasets root (CHRONOENV_DATA)")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output directory")

@@ -57,3 +57,23 @@ def test_python_m_chronoenv_runs_the_command():
     )
     assert done.returncode == 0, done.stderr
     assert "compare" in done.stdout
+
+
+def test_reproduce_offers_its_scenarios_and_other_commands_do_not_load_it(capsys):
+    from chronoenv.reproduce import ALL, SCENARIOS
+
+    assert f"{{{','.join((*SCENARIOS, ALL))}}}" in help_of(capsys, "reproduce")
+    probe = (
+        "import sys; from chronoenv.cli import build_parser; build_parser(sys.argv[1:]); "
+        "print(sorted(m for m in sys.modules if m.startswith(('chronoenv.reproduce', 'sklearn'))))"
+    )
+    for command in ("fetch", "compare", "demo"):
+        done = subprocess.run(
+            [sys.executable, "-c", probe, command],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=True,
+        )
+        assert done.stdout.strip() == "[]", command
