@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import os
-import uuid
 import warnings
 import zipfile
 import zlib
-from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any, ClassVar
 
@@ -22,6 +19,7 @@ from sklearn.utils.metaestimators import available_if
 from sklearn.utils.validation import check_is_fitted
 
 from predictors._validation import check_time_only, validate_X, validate_Xy
+from predictors.atomic import atomic_write
 
 FORMAT = "chronoenv-predictor"
 FORMAT_VERSION = 1
@@ -205,34 +203,6 @@ def load(path: str | Path) -> TemporalModel:
         arrays = _read_arrays(path, f)
     header = _read_header(path, arrays.pop(_HEADER_KEY, None))
     return _restore(path, header, arrays)
-
-
-@contextlib.contextmanager
-def atomic_write(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
-    """A new file beside `path`, opened in `mode` ("w" text as UTF-8, or "wb"), flushed to
-    disk and renamed to `path` when the block ends without an error.
-
-    Readers see the old file or the complete new one, never a part; on any failure the
-    partial file is removed and `path` is untouched.
-    """
-    path = Path(path)
-    temp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
-    try:
-        encoding = None if "b" in mode else "utf-8"
-        with temp.open(mode.replace("w", "x"), encoding=encoding) as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
-    if os.name == "posix":  # make the rename itself durable
-        directory = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(directory)
-        finally:
-            os.close(directory)
 
 
 def clip_binary(p: np.ndarray, value_type: str, bounds: tuple[float, float]) -> np.ndarray:

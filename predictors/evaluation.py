@@ -35,7 +35,7 @@ from sklearn.base import clone
 from tqdm import tqdm
 
 from predictors._validation import check_array_1d
-from predictors.base import atomic_write
+from predictors.atomic import atomic_write
 
 Parameter = int | float | str | None
 Candidate = tuple[str, Parameter, Any]

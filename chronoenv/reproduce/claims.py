@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from chronoenv.reproduce.report import ScenarioResult, week_hist_comparison
-from predictors.base import atomic_write
+from predictors.atomic import atomic_write
 from predictors.evaluation import significance_word
 
 CLAIMS_FILE = "claims.json"

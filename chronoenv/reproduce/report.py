@@ -12,7 +12,7 @@ import numpy as np
 from joblib import Parallel, delayed
 from tqdm import tqdm
 
-from predictors.base import atomic_write
+from predictors.atomic import atomic_write
 from predictors.evaluation import (
     ALPHA,
     Score,

@@ -24,6 +24,7 @@ from chronoenv.data.fetch import DownloadError, fetch
 from chronoenv.data.registry import Dataset, DatasetFile, sha256_of
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import MAX_BINS, TimeGrid
+from predictors.atomic import atomic_write
 
 GRID = TimeGrid(0.0, 900.0, 2)
 
@@ -42,6 +43,21 @@ def test_an_interrupted_atomic_write_leaves_the_old_file_and_no_temporary(tmp_pa
         raise KeyboardInterrupt
     assert target.read_text() == "old\n"
     assert [p.name for p in tmp_path.iterdir()] == ["summary.md"]
+
+
+def test_the_opened_atomic_write_is_the_same_writer(tmp_path):
+    target = tmp_path / "new" / "scores.csv"
+    with atomic_write(target) as file:
+        file.write("é,1\n")
+        assert not target.exists() and Path(file.name).suffix == ".csv"
+    assert target.read_bytes() == "é,1\n".encode()
+    with pytest.raises(ValueError, match="boom"), atomic_write(target, "wb") as file:
+        file.write(b"half")
+        raise ValueError("boom")
+    assert target.read_text(encoding="utf-8") == "é,1\n"
+    assert [p.name for p in target.parent.iterdir()] == ["scores.csv"]
+    with pytest.raises(ValueError, match="mode must be 'w' or 'wb'"), atomic_write(target, "a"):
+        pass
 
 
 def test_an_interrupted_forecast_save_keeps_the_saved_forecast(tmp_path, monkeypatch):
