@@ -3,8 +3,8 @@ between the static planner and the oracle, regret, CVaR, and the Kendall tau bet
 ranking by prediction error and the ranking by task cost.
 
 Definitions (costs: lower is better; one cost per episode):
-- t-interval at level L: mean +- t_{(1+L)/2, n-1} s / sqrt(n) (s the sample standard
-  deviation); undefined (None) for a single episode.
+- t-interval at level L (`chronoenv.stats.t_interval`): mean +- t_{(1+L)/2, n-1} s / sqrt(n)
+  (s the sample standard deviation); undefined (None) for a single episode.
 - gap closed G = (C_static - C_model) / (C_static - C_oracle) on mean costs: 0 is no better
   than the static planner, 1 as good as the oracle, negative worse than static. Undefined
   (None) when the oracle is not cheaper than the static planner (within `tolerance`,
@@ -34,13 +34,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from chronoenv.stats import CI_LEVEL, Interval, finite_sample, t_interval, unit_level
+
 from .specs import STATIC_LABEL, canonical_json, model_label
 
 ORACLE_LABEL = "oracle"
 CVAR_LEVEL = 0.9
-CI_LEVEL = 0.95
 
 __all__ = [
+    "CI_LEVEL",
     "Interval",
     "Row",
     "TaskSummary",
@@ -51,42 +53,6 @@ __all__ = [
     "summarise",
     "t_interval",
 ]
-
-
-@dataclass(frozen=True)
-class Interval:
-    """A mean and its confidence interval [low, high] (None when undefined) over n values."""
-
-    mean: float
-    low: float | None
-    high: float | None
-    n: int
-
-
-def _values(values, name: str) -> np.ndarray:
-    x = np.asarray(values, dtype=np.float64)
-    if x.ndim != 1 or x.size == 0:
-        raise ValueError(f"{name} must be a non-empty 1-D sequence, got shape {x.shape}")
-    if not np.isfinite(x).all():
-        raise ValueError(f"{name} holds a non-finite value")
-    return x
-
-
-def _level(level: float, name: str = "level") -> float:
-    if not (isinstance(level, int | float) and 0 < level < 1):
-        raise ValueError(f"{name} must be in (0, 1), got {level!r}")
-    return float(level)
-
-
-def t_interval(values, level: float = CI_LEVEL) -> Interval:
-    """The mean of `values` with its Student-t confidence interval at `level`."""
-    x = _values(values, "values")
-    level = _level(level)
-    mean = float(x.mean())
-    if x.size < 2:
-        return Interval(mean, None, None, 1)
-    half = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
-    return Interval(mean, mean - half, mean + half, int(x.size))
 
 
 def gap_closed(static: float, model: float, oracle: float, tolerance: float = 1e-9) -> float | None:
@@ -103,8 +69,8 @@ def gap_closed(static: float, model: float, oracle: float, tolerance: float = 1e
 def paired_difference(costs, baseline_costs, level: float = CI_LEVEL) -> Interval:
     """Mean of costs - baseline_costs over paired episodes, with its t-interval: the regret
     against the oracle as baseline, minus the saving against the static planner."""
-    costs = _values(costs, "costs")
-    baseline = _values(baseline_costs, "baseline_costs")
+    costs = finite_sample(costs, "costs")
+    baseline = finite_sample(baseline_costs, "baseline_costs")
     if costs.shape != baseline.shape:
         raise ValueError(f"costs {costs.shape} and baseline_costs {baseline.shape} must pair")
     return t_interval(costs - baseline, level)
@@ -112,8 +78,8 @@ def paired_difference(costs, baseline_costs, level: float = CI_LEVEL) -> Interva
 
 def cvar(values, level: float = CVAR_LEVEL) -> float:
     """The mean of the worst (1 - level) share of `values` (see the module doc)."""
-    x = np.sort(_values(values, "values"))
-    level = _level(level)
+    x = np.sort(finite_sample(values, "values"))
+    level = unit_level(level)
     tail = round((1.0 - level) * x.size, 9)  # the worst share, in episodes
     whole = math.floor(tail)
     fraction = tail - whole
@@ -125,8 +91,8 @@ def cvar(values, level: float = CVAR_LEVEL) -> float:
 
 def kendall_tau(errors, costs) -> tuple[float, float] | None:
     """(tau, p-value) between prediction errors and costs; None when undefined."""
-    x = _values(errors, "errors")
-    y = _values(costs, "costs")
+    x = finite_sample(errors, "errors")
+    y = finite_sample(costs, "costs")
     if x.shape != y.shape:
         raise ValueError(f"errors {x.shape} and costs {y.shape} must have the same length")
     if x.size < 2 or np.ptp(x) == 0 or np.ptp(y) == 0:

@@ -7,16 +7,13 @@ policy as lines). Both files are written atomically (`chronoenv.atomic`).
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from chronoenv.atomic import atomic_path, write_text
-
-CI_LEVEL = 0.95
+from chronoenv.stats import CI_LEVEL, t_interval
 
 
 def policy_summary(episodes: Sequence[Mapping]) -> dict:
@@ -24,18 +21,10 @@ def policy_summary(episodes: Sequence[Mapping]) -> dict:
     "episodes", "mean_return" and "mean_length" of `evaluate_agent` episodes."""
     if not episodes:
         raise ValueError("no episodes to summarize")
-    costs = np.array([float(e["cost"]) for e in episodes])
-    mean = float(costs.mean())
-    interval = None
-    if costs.size > 1:
-        sem = float(costs.std(ddof=1)) / math.sqrt(costs.size)
-        if sem > 0:
-            low, high = stats.t.interval(CI_LEVEL, costs.size - 1, loc=mean, scale=sem)
-            interval = [float(low), float(high)]
-        else:
-            interval = [mean, mean]
+    cost = t_interval([float(e["cost"]) for e in episodes], CI_LEVEL)
+    interval = None if cost.low is None or cost.high is None else [cost.low, cost.high]
     return {
-        "mean_cost": mean,
+        "mean_cost": cost.mean,
         "ci95": interval,
         "success_rate": float(np.mean([bool(e["success"]) for e in episodes])),
         "episodes": len(episodes),
