@@ -22,7 +22,7 @@ from gymnasium import spaces
 from chronoenv.checks import is_integer, is_number, positive_number
 from chronoenv.envs.tasks import EnvTask
 from chronoenv.forecast import ORACLE
-from chronoenv.timegrid import DAY, DAYS, WEEK, TimeWindow
+from chronoenv.timegrid import DAY, DAYS, HOUR, WEEK, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, derived, forecast_for, resolve_world
 from predictors.hypertime import hypertime_features
@@ -261,6 +261,25 @@ def window_option(config: Mapping, hours_key: str | None, days_key: str) -> Time
         raise ValueError(f"config[{days_key!r}] must be one of {DAYS}, got {days!r}")
     hours = None if hours_key is None else config[hours_key]
     return TimeWindow.of(hours, days, f"config[{hours_key!r}]")
+
+
+def daily_starts(
+    world: World, clock: ActClock, start_hour: float, seconds: float, window: TimeWindow, what: str
+) -> np.ndarray:
+    """The times, at `start_hour` UTC of each day, from which `seconds` (a shift, a working
+    day) lie wholly inside the act part, on the days `window` holds; read-only.
+
+    Raises ValueError, naming `what` and the world, when no day holds one.
+    """
+    starts = np.arange(math.floor(clock.start / DAY) * DAY, clock.end, DAY) + start_hour * HOUR
+    inside = (starts >= clock.start) & (starts + seconds <= clock.end) & window.contains(starts)
+    if not inside.any():
+        days = DAYS[0] if window.weekdays_only else DAYS[1]
+        raise ValueError(
+            f"the act part of world {world.name!r} holds no whole {what} of "
+            f"{seconds / HOUR:g} h from {start_hour:g} h UTC on the days {days!r}"
+        )
+    return readonly(starts[inside])
 
 
 def readonly(array: np.ndarray) -> np.ndarray:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -13,6 +12,7 @@ from gymnasium import spaces
 
 from chronoenv.checks import non_negative_number, positive_number
 from chronoenv.envs.base import (
+    daily_starts,
     option,
     readonly,
     shading_label,
@@ -21,7 +21,7 @@ from chronoenv.envs.base import (
 )
 from chronoenv.envs.place_env import PlaceEnv, Visit
 from chronoenv.envs.tasks import START_DAYS, EnvTask, shift_shortfall
-from chronoenv.timegrid import DAY, HOUR, TimeWindow
+from chronoenv.timegrid import HOUR, TimeWindow
 
 TASK = EnvTask(
     env_id="chronoenv/InfoTerminal-v0",
@@ -190,31 +190,20 @@ class InfoTerminalEnv(PlaceEnv):
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
         self.settings = ShiftSettings.from_config(self.config)
-        self.start_times = self.shift_starts = self._shift_starts()
+        self.start_times = self.shift_starts = daily_starts(
+            self.world,
+            self.clock,
+            self.settings.shift_start_hour,
+            self.settings.shift_seconds,
+            self.settings.start_window,
+            "shift",
+        )
         self._travel_obs = self.places.travel_obs(self.settings.slot_seconds)
         cells = max(1, round(self.settings.slot_seconds / self.clock.step))
         self._cell_offsets = readonly(self.clock.step * np.arange(cells, dtype=np.float64))
         self._slot = 0
         self._shift_start = float("nan")
         self._spaces()
-
-    def _shift_starts(self) -> np.ndarray:
-        """Start times of the whole shifts of the act part on the start days, one per day."""
-        first_day = math.floor(self.clock.start / DAY) * DAY
-        starts = np.arange(first_day, self.clock.end, DAY) + self.settings.shift_start_hour * HOUR
-        inside = (
-            (starts >= self.clock.start)
-            & (starts + self.settings.shift_seconds <= self.clock.end)
-            & self.settings.start_window.contains(starts)
-        )
-        if not inside.any():
-            hours, start_hour = self.settings.shift_hours, self.settings.shift_start_hour
-            raise ValueError(
-                f"the act part of world {self.world.name!r} holds no whole shift of {hours:g} h "
-                f"from {start_hour:g} h UTC on config['start_days'] "
-                f"{self.settings.start_days!r}"
-            )
-        return readonly(starts[inside])
 
     def shift_bound(self, start_time: float) -> float:
         """The most people a shift from `start_time` can serve: per slot, the truth's mean

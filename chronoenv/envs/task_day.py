@@ -16,6 +16,7 @@ from chronoenv.envs.base import (
     ChronoEnv,
     ResetNeeded,
     check_action,
+    daily_starts,
     node_option,
     option,
     readonly,
@@ -286,7 +287,15 @@ class TaskDayEnv(ChronoEnv):
         sources = {self.world.node_index[u] for u, v in self.world.edges if u != v}
         self.start_nodes = readonly(np.array(sorted(sources), dtype=np.int64))
         self.planner = forecast_planner(self.world, self.forecast)
-        self.day_starts = self._day_starts()
+        settings = self.settings
+        self.day_starts = daily_starts(
+            self.world,
+            self.clock,
+            settings.start_hour,
+            settings.day_seconds,
+            settings.start_window,
+            "working day",
+        )
         k, n_nodes = self.settings.n_tasks, len(self.world.nodes)
         self.action_space = spaces.Discrete(k + 1)
         unit = spaces.Box(0.0, 1.0, (k,), np.float32)
@@ -309,21 +318,6 @@ class TaskDayEnv(ChronoEnv):
         self._done = True
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
-
-    def _day_starts(self) -> np.ndarray:
-        clock, settings = self.clock, self.settings
-        midnights = np.arange(
-            math.floor(clock.start / DAY_SECONDS) * DAY_SECONDS, clock.end, DAY_SECONDS
-        )
-        starts = midnights + settings.start_hour * HOUR
-        fits = (starts >= clock.start) & (starts + settings.day_seconds <= clock.end)
-        fits &= settings.start_window.contains(starts)
-        if not fits.any():
-            raise ValueError(
-                f"no working day of {settings.day_seconds / HOUR} h from {settings.start_hour} h "
-                f"({settings.start_window}) fits in the act part of world {self.world.name!r}"
-            )
-        return starts[fits]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

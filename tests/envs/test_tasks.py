@@ -3,15 +3,18 @@ same settings, drawn episodes start in the task's window; one rollout prices an 
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 from chronoenv.compare.tasks import TASKS
 from chronoenv.envs import ENV_IDS, ENV_TASKS
+from chronoenv.envs.base import daily_starts
 from chronoenv.envs.rollout import rollout
 from chronoenv.envs.topo_nav import TASK as NAV
-from chronoenv.timegrid import DAY, HOUR, seconds_of_week
+from chronoenv.timegrid import DAY, HOUR, TimeWindow, seconds_of_week
 
 SMALL = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
 
@@ -78,3 +81,22 @@ def test_a_rollout_that_only_waits_costs_the_budget():
 def test_a_rollout_needs_a_chronoenv_env():
     with pytest.raises(TypeError, match="chronoenv env"):
         rollout(gym.make("CartPole-v1"), Waiter())
+
+
+def test_daily_starts_are_the_whole_days_of_the_act_part_on_the_window_days():
+    friday = 1457049600.0  # 2016-03-04 00:00 UTC, a Friday
+    clock = SimpleNamespace(start=friday + 9 * HOUR, end=friday + 4 * DAY + 12 * HOUR)
+    world = SimpleNamespace(name="w")
+    weekdays, every_day = TimeWindow.of(None, "weekdays"), TimeWindow.of(None, "all")
+    # Act part: Friday 09:00 to Tuesday 12:00. Friday 08:00 is before it; Tuesday 08:00 +
+    # 10 h ends after it.
+    assert daily_starts(world, clock, 8.0, 10 * HOUR, every_day, "shift").tolist() == [
+        friday + DAY + 8 * HOUR,
+        friday + 2 * DAY + 8 * HOUR,
+        friday + 3 * DAY + 8 * HOUR,
+    ]
+    starts = daily_starts(world, clock, 10.0, 2 * HOUR, weekdays, "shift")
+    assert starts.tolist() == [friday + 10 * HOUR, *(friday + d * DAY + 10 * HOUR for d in (3, 4))]
+    assert not starts.flags.writeable
+    with pytest.raises(ValueError, match="world 'w' holds no whole working day of 20 h"):
+        daily_starts(world, clock, 2.0, 20 * HOUR, weekdays, "working day")
