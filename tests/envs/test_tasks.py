@@ -98,5 +98,5 @@ def test_daily_starts_are_the_whole_days_of_the_act_part_on_the_window_days():
     starts = daily_starts(world, clock, 10.0, 2 * HOUR, weekdays, "shift")
     assert starts.tolist() == [friday + 10 * HOUR, *(friday + d * DAY + 10 * HOUR for d in (3, 4))]
     assert not starts.flags.writeable
-    with pytest.raises(ValueError, match="world 'w' holds no whole working day of 20 h"):
-        daily_starts(world, clock, 2.0, 20 * HOUR, weekdays, "working day")
+    with pytest.raises(ValueError, match="world 'w' holds no whole working day of 30 h"):
+        daily_starts(world, clock, 8.0, 30 * HOUR, weekdays, "working day")
