@@ -9,6 +9,7 @@ planner differ most).
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -60,11 +61,12 @@ class Comparison:
     splits: int = 1
     agents: Sequence[str] = ()
 
+    @functools.cached_property
     def worlds(self) -> list[WorldSpec]:
         """The world of each learn/act split: `world` itself for one split; for K > 1
         (rolling origin, recorded worlds) the world split at K successive times: the
         quantiles 0.3 .. 0.7 (evenly spaced) of its recorded attempt times, else of its span,
-        each rounded to the hour."""
+        each rounded to the hour. Computed once per comparison (it reads every attempt)."""
         positive_int(self.splits, "splits")
         if self.splits == 1:
             return [self.world]
@@ -111,7 +113,7 @@ def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> l
     if unknown:
         raise ValueError(f"options given for task {unknown[0]!r}, which is not compared")
     world = world_of(comparison.world)
-    worlds = comparison.worlds()
+    worlds = comparison.worlds
     specs = []
     for name in comparison.tasks:
         task = task_named(name)
@@ -200,7 +202,7 @@ def run_comparison(
         + "; the static and oracle rows never learn",
     ]
     if comparison.splits > 1:
-        times = [_utc(w.options["split"]) for w in comparison.worlds()]
+        times = [_utc(w.options["split"]) for w in comparison.worlds]
         header.append(
             f"{comparison.splits} learn/act splits (rolling origin) at {', '.join(times)} UTC; "
             "costs pooled over them, episodes paired within each"
@@ -225,7 +227,7 @@ def _per_split(comparison: Comparison, records: Sequence[Mapping]) -> list[tuple
     if comparison.splits == 1:
         return []
     sections = []
-    for world in comparison.worlds():
+    for world in comparison.worlds:
         mine = [r for r in records if r["spec"]["world"] == world.as_dict()]
         sections.append((f"split at {_utc(world.options['split'])} UTC", summarise(mine)))
     return sections

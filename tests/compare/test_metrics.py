@@ -201,8 +201,9 @@ def test_a_recorded_world_splits_at_successive_times(datasets):
 
     one = Comparison(world=WorldSpec("witham", {}, str(datasets)), tasks=["nav"], seeds=1)
     two = Comparison(world=one.world, tasks=["nav"], seeds=1, splits=2)
-    first, second = (w.options["split"] for w in two.worlds())
+    first, second = (w.options["split"] for w in two.worlds)
+    assert two.worlds is two.worlds  # read once per comparison
     assert first < second and first % 3600 == second % 3600 == 0
     assert len(trial_specs(two, log=lambda m: None)) == 2 * len(trial_specs(one, lambda m: None))
     with pytest.raises(ValueError, match="recorded"):
-        Comparison(splits=2).worlds()
+        assert Comparison(splits=2).worlds
