@@ -83,6 +83,7 @@ class EdgeBelief:
         self.memory = float(memory)
         self._times: dict[int, list[float]] = {}
         self._outcomes: dict[int, list[float]] = {}
+        self._latest = -math.inf
         self.version = 0
 
     def __repr__(self) -> str:
@@ -104,7 +105,7 @@ class EdgeBelief:
     @property
     def latest(self) -> float:
         """The time of the latest observed attempt (-inf when there is none)."""
-        return max((max(times) for times in self._times.values()), default=-math.inf)
+        return self._latest
 
     def observe(self, edge: int, time: float, success: bool) -> None:
         """Record an attempt on `edge` (index) started at `time` with its outcome."""
@@ -117,6 +118,7 @@ class EdgeBelief:
             raise ValueError(f"time must be a finite unix time, got {time!r}")
         self._times.setdefault(int(edge), []).append(float(time))
         self._outcomes.setdefault(int(edge), []).append(1.0 if success else 0.0)
+        self._latest = max(self._latest, float(time))
         self.version += 1
 
     def forget(self) -> None:
@@ -124,6 +126,7 @@ class EdgeBelief:
         if self._times:
             self._times.clear()
             self._outcomes.clear()
+            self._latest = -math.inf
             self.version += 1
 
     def success(self, edge: int, times) -> np.ndarray:

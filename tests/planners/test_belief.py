@@ -157,3 +157,14 @@ def test_a_door_closed_for_good_the_agent_stops_retrying_and_detours():
     stubborn = NavigationAgent(TimeDependentPlanner(world, forecast))
     reached, outcomes, seconds = run(stubborn, env, start)
     assert not reached and set(outcomes) == {"failed"} and seconds >= 3600.0
+
+
+def test_the_latest_attempt_is_the_latest_observed_time_until_forgotten():
+    world = door_world()
+    belief = EdgeBelief(open_door_forecast(world))
+    assert belief.latest == -math.inf
+    for edge, time in ((0, SPLIT + 50.0), (1, SPLIT + 90.0), (0, SPLIT + 70.0)):
+        belief.observe(edge, time, True)
+    assert belief.latest == SPLIT + 90.0  # the latest time, not the last observed
+    belief.forget()
+    assert belief.latest == -math.inf
