@@ -120,18 +120,18 @@ def test_a_planted_model_and_env_are_everywhere_with_no_other_file_touched(tmp_p
     assert "node" in seen["observation"]
 
 
-def test_importing_the_envs_loads_no_env_module():
-    probe = "import sys, chronoenv.envs; print(sorted(m for m in sys.modules if m.startswith(("
-    probe += "'chronoenv.', 'predictors', 'planners', 'sklearn'))))"
+def test_importing_the_envs_and_asking_for_an_id_loads_no_env_module():
+    probe = (
+        "import json, sys, chronoenv.envs as envs; assert 'chronoenv/TaskDay-v0' in "
+        "envs.ENV_TASKS; print(json.dumps(sorted(m for m in sys.modules if m.startswith(("
+        "'chronoenv.', 'predictors', 'planners', 'sklearn')))))"
+    )
     environment = {**os.environ, "PYTHONPATH": os.fspath(ROOT)}
     result = subprocess.run(
         [sys.executable, "-c", probe], env=environment, capture_output=True, text=True, check=True
     )
-    assert result.stdout.split() == [
-        "['chronoenv.envs',",
-        "'chronoenv.envs.discovery',",
-        "'chronoenv.envs.tasks']",
-    ]
+    loaded = ["chronoenv.envs", "chronoenv.envs.discovery", "chronoenv.envs.tasks"]
+    assert json.loads(result.stdout) == loaded
 
 
 def test_the_estimators_keep_their_table_order():
@@ -260,6 +260,7 @@ def test_the_task_table_reads_each_module_task_and_checks_its_id():
     from chronoenv.envs import topo_nav
 
     assert tasks["chronoenv/TopoNav-v0"] is topo_nav.TASK
+    assert "chronoenv/Nothing-v0" not in tasks
     with pytest.raises(KeyError):
         tasks["chronoenv/Nothing-v0"]
     wrong = EnvTasks([Declaration("chronoenv.envs.topo_nav", "chronoenv/Other-v0", "m:A", None, 1)])

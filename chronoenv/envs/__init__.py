@@ -1,13 +1,10 @@
 """The chronoenv Gymnasium environments, registered on import.
 
 Every module of this package that declares `TASK = EnvTask(...)` (see
-`chronoenv.envs.tasks`) is an env, registered under the task's id with its entry points:
-
-- "chronoenv/TopoNav-v0": `chronoenv.envs.topo_nav.TopoNavEnv`, with the native vectorised
-  `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv` as its `vector_entry_point`;
-- "chronoenv/InfoTerminal-v0": `chronoenv.envs.info_terminal.InfoTerminalEnv`;
-- "chronoenv/PersonSearch-v0": `chronoenv.envs.person_search.PersonSearchEnv`;
-- "chronoenv/TaskDay-v0": `chronoenv.envs.task_day.TaskDayEnv`.
+`chronoenv.envs.tasks`) is an env, registered under the task's id with its entry points;
+`ENV_IDS` lists the ids by the tasks' `table_rank`: "chronoenv/TopoNav-v0" (with the native
+vectorised `VectorTopoNavEnv` as its `vector_entry_point`), "chronoenv/InfoTerminal-v0",
+"chronoenv/PersonSearch-v0" and "chronoenv/TaskDay-v0" today.
 
 A new env is its module and its test. The ids are read from the modules' source
 (`chronoenv.envs.discovery`), so importing this package loads no env module, world or

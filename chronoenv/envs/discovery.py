@@ -153,6 +153,9 @@ class EnvTasks(Mapping[str, EnvTask]):
             raise ValueError(f"{self._modules[env_id]}.TASK is not the EnvTask of {env_id!r}")
         return task
 
+    def __contains__(self, env_id: object) -> bool:
+        return env_id in self._modules  # without importing the env's module
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._modules)
 
