@@ -1,26 +1,20 @@
 """Writing files atomically: a reader (or a crash) sees the old file or the new one, never a
-half-written one; and locking a folder against a second writer.
+half-written one.
 
 `atomic_path(path)` is the predictors' (`predictors.atomic`: a temporary path beside `path`,
 renamed onto it when the block ends without an error); `write_bytes` and `write_text` write
-a whole file through it.
-
-`locked(path)` holds an advisory `flock` on the file `path` (which names the holder: pid and
-host). The kernel drops the lock when its holder dies, so a lock file left by a killed
-process is simply taken over.
+a whole file through it. Importing this module imports `predictors` (scikit-learn, about a
+second): the lock of `chronoenv.locks` lives apart, for the commands that need only it.
 """
 
 from __future__ import annotations
 
 import os
-import socket
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 from predictors.atomic import atomic_path
 
-__all__ = ["atomic_path", "locked", "write_bytes", "write_text"]
+__all__ = ["atomic_path", "write_bytes", "write_text"]
 
 
 def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -33,30 +27,3 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 def write_text(path: str | os.PathLike, text: str) -> Path:
     """Write `text` (UTF-8) to `path` atomically; the path."""
     return write_bytes(path, text.encode("utf-8"))
-
-
-@contextmanager
-def locked(path: str | os.PathLike, wait: bool = True) -> Iterator[None]:
-    """Hold the lock file `path` (created if need be) inside the block.
-
-    With `wait`, block until a live holder releases it; without, raise BlockingIOError whose
-    message names the holder ("pid <n> on <host>").
-    """
-    import fcntl
-
-    with open(path, "a+", encoding="utf-8") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
-        except BlockingIOError:
-            handle.seek(0)
-            raise BlockingIOError(handle.read().strip() or "another process") from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
-        handle.flush()
-        try:
-            yield
-        finally:
-            handle.seek(0)
-            handle.truncate()
-            fcntl.flock(handle, fcntl.LOCK_UN)

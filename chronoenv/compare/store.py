@@ -24,11 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from chronoenv.atomic import atomic_path, locked
+from chronoenv.atomic import atomic_path
 from chronoenv.data import data_dir
 from chronoenv.data._files import fingerprint
 from chronoenv.data.synthetic import GENERATOR_VERSION
 from chronoenv.forecast import Forecast
+from chronoenv.locks import locked
 from chronoenv.timegrid import TimeGrid
 from chronoenv.worlds import SYNTHETIC
 
@@ -215,7 +216,7 @@ class ForecastStore:
 def output_lock(folder: str | Path) -> Iterator[Path]:
     """Hold the lock of the output folder `folder` (created if need be) inside the block.
 
-    The lock is `<folder>/.lock` (`chronoenv.atomic.locked`): a lock left by a killed run is
+    The lock is `<folder>/.lock` (`chronoenv.locks.locked`): a lock left by a killed run is
     taken over. OutputInUseError naming the holder when a live process holds it;
     ValueError when `folder` is not a folder one can write in.
     """

@@ -35,10 +35,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from chronoenv.atomic import locked
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.registry import REGISTRY, Dataset, DatasetFile, get_dataset, sha256_of
+from chronoenv.locks import locked
 
 CACHE_ENV_VAR = "CHRONOENV_CACHE"
 MIRROR_ENV_VAR = "CHRONOENV_MIRROR"
