@@ -20,11 +20,17 @@ SMALL = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predict
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_registered_defaults_are_the_task_settings_compare_runs(env_id):
+def test_registered_defaults_are_the_task_settings(env_id):
     env = gym.make(env_id, config=SMALL)
     task = ENV_TASKS[env_id]
     assert env.unwrapped.task is task
     assert {key: env.unwrapped.config[key] for key in task.settings} == dict(task.settings)
+
+
+# An env need not be a compare task; those that are run the env's settings and cost.
+@pytest.mark.parametrize("env_id", [i for i in ENV_IDS if ENV_TASKS[i].name in TASKS])
+def test_compare_runs_the_task_settings(env_id):
+    task = ENV_TASKS[env_id]
     compare = TASKS[task.name]
     options = compare.options()
     assert {key: options[key] for key in task.settings} == dict(task.settings)

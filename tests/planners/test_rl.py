@@ -32,12 +32,13 @@ from planners.rl import (
     training_config,
 )
 from planners.rl.algorithms import DEFAULT_ALGO_KWARGS, check_action_space
+from planners.rl.baselines import INFO_TERMINAL, PERSON_SEARCH, TASK_DAY, TOPO_NAV
 from planners.rl.report import policy_summary
 from planners.td_dijkstra import TimeDependentPlanner
 
 SMALL_OFFICE = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}}
 PREDICTOR = "hist"  # fits in milliseconds
-NAV, TERMINAL, SEARCH, DAY = ENV_IDS
+NAV, TERMINAL, SEARCH, DAY = TOPO_NAV, INFO_TERMINAL, PERSON_SEARCH, TASK_DAY
 # One PPO rollout and update of 64 steps: enough to build, train and save a real model.
 TINY = {
     "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
@@ -90,10 +91,6 @@ class FirstMaskedAction:
 
 
 # The episode runner -------------------------------------------------------------------
-
-
-def test_every_registered_env_has_a_task_cost():
-    assert set(ENV_TASKS) == set(ENV_IDS)
 
 
 def shift_bound_by_hand(terminal, start_time: float) -> float:
