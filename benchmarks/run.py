@@ -7,7 +7,7 @@ import importlib
 import platform
 from pathlib import Path
 
-SUITES = ["bench_predictors", "bench_planners", "bench_envs", "bench_data", "soak"]
+SUITES = ["bench_predictors", "bench_planners", "bench_envs", "bench_data", "bench_imports", "soak"]
 
 
 def main(argv: list[str] | None = None) -> None:
