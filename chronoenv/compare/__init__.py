@@ -5,8 +5,9 @@ Modules, one job each:
 - `forecasts`: the per-process cached worlds, part views and model forecasts, and the
   prediction error of a forecast against the truth;
 - `task_base`, `navigation` (nav, schedule), `places` (terminal, search), `tasks`: the
-  tasks, their episodes and agents; nav, terminal and search run with their env task's
-  settings and cost (`chronoenv.envs.tasks`) through `chronoenv.envs.rollout`;
+  tasks, their episodes and agents; nav, terminal and search run with their env's task
+  (settings and cost: the `TASK` of its module, `chronoenv.envs.ENV_TASKS`) through
+  `chronoenv.envs.rollout`;
 - `trial`: the pure trial function and its error-capturing wrapper;
 - `store`, `sweep`: trials.jsonl and saved forecasts; the resumable joblib/Dask/Ray runner;
 - `metrics`, `report`, `frames`: statistics, tables and figures, rendered episodes;

@@ -1,8 +1,8 @@
 """One episode of an agent in a chronoenv env: the loop every evaluation and comparison runs.
 
 `rollout` resets the env (seed, options), steps it with `agent.act(obs, info)` until the
-episode ends, and returns an `Episode`: its return, task cost (`chronoenv.envs.tasks`),
-success, simulated seconds, length and invalid actions.
+episode ends, and returns an `Episode`: its return, task cost (the env's `task.cost`, see
+`chronoenv.envs.tasks`), success, simulated seconds, length and invalid actions.
 """
 
 from __future__ import annotations
