@@ -127,11 +127,11 @@ def _declaration(module: str, where: str, statement: ast.Assign | ast.AnnAssign)
     fields = {keyword.arg: keyword.value for keyword in value.keywords}
     literals: dict[str, Any] = {}
     for name, kinds in _LITERAL_FIELDS.items():
-        literal = fields.get(name)
+        expression = fields.get(name)
         try:
-            literals[name] = None if literal is None else ast.literal_eval(literal)
-        except ValueError:
-            literals[name] = literal
+            literals[name] = None if expression is None else ast.literal_eval(expression)
+        except (ValueError, TypeError):
+            literals[name] = expression  # not a literal, so of none of the kinds
         if not isinstance(literals[name], kinds):
             raise ValueError(
                 f"{where}: EnvTask's {name} must be written as a literal "
