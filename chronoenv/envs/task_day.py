@@ -168,16 +168,22 @@ class DayTasks:
     @classmethod
     def drawn(cls, settings: DaySettings, n_nodes: int, start: float, rng) -> DayTasks:
         """Tasks at uniform nodes, windows of uniform length placed uniformly in the day,
-        uniform durations and integer priorities 1..max_priority."""
+        uniform durations and integer priorities 1..max_priority, listed by the opening of
+        their windows (as a day's plan reads; an agent then finds the next task due at a
+        low index instead of searching all of them)."""
         k = settings.n_tasks
         length = rng.uniform(*settings.window_seconds, k)
         opens = start + rng.uniform(0.0, 1.0, k) * (settings.day_seconds - length)
+        node = rng.integers(0, n_nodes, k)
+        duration = rng.uniform(*settings.task_seconds, k)
+        priority = rng.integers(1, settings.max_priority + 1, k).astype(np.float64)
+        order = np.argsort(opens, kind="stable")
         return cls(
-            node=rng.integers(0, n_nodes, k),
-            opens=opens,
-            closes=opens + length,
-            duration=rng.uniform(*settings.task_seconds, k),
-            priority=rng.integers(1, settings.max_priority + 1, k).astype(np.float64),
+            node=node[order],
+            opens=opens[order],
+            closes=(opens + length)[order],
+            duration=duration[order],
+            priority=priority[order],
         )
 
     def as_dicts(self) -> list[dict]:
@@ -229,7 +235,8 @@ class TaskDayEnv(ChronoEnv):
     "start_node" and "tasks" (n_tasks dicts with "node", "opens", "closes", "duration",
     "priority"). Unset ones are drawn from `np_random`: the day among the act part's
     days (weekdays by default, `start_days`) whose working day fits, the start node among
-    nodes that reach another, the tasks by `DayTasks.drawn`.
+    nodes that reach another, the tasks by `DayTasks.drawn` (listed by the opening of their
+    windows; given tasks keep their order).
 
     ## Episode End
     Terminated when no task is valid any more (all done or out of reach by the forecast)

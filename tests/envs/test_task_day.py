@@ -111,6 +111,14 @@ def test_drawn_days_start_at_the_start_hour_on_weekdays():
         assert len(info["tasks"]) == env.settings.n_tasks and env.observation_space.contains(obs)
 
 
+def test_drawn_tasks_are_listed_by_the_opening_of_their_windows():
+    env = TaskDayEnv(SMALL_OFFICE)
+    for seed in range(10):
+        _, info = env.reset(seed=seed)
+        opens = [task["opens"] for task in info["tasks"]]
+        assert opens == sorted(opens)
+
+
 @pytest.mark.parametrize(
     ("options", "message"),
     [
