@@ -1,5 +1,6 @@
 """Steps per second of the envs: TopoNav against CartPole, the native vector env against
-Gymnasium's SyncVectorEnv of the same TopoNav, and SB3 PPO training on both."""
+Gymnasium's SyncVectorEnv of the same TopoNav, SB3 PPO training on both, and TaskDay's steps
+and MaskablePPO training in one process against one process per env."""
 
 from __future__ import annotations
 
@@ -21,6 +22,10 @@ REPEAT = 3
 PPO_ENVS = (8, 32)  # SB3 steps N envs at once: Dummy- steps them one by one, native at once
 PPO_STEPS = 32_768  # whole rollouts of N envs x 256 steps, each followed by its update
 PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "n_epochs": 4}
+TASK_DAY = "chronoenv/TaskDay-v0"
+DAY_STEPS = 5_000  # one decision each: a trip and a task, or a wait
+DAY_ENVS = 4
+DAY_PPO_STEPS = 8_192  # 8 rollouts of 4 envs x 256 steps
 
 
 def single_env_rate(env: gym.Env, actions: list[int]) -> float:
@@ -160,12 +165,65 @@ def ppo_table() -> str:
     )
 
 
+def task_day_rate(env: gym.Env, steps: int, rng: np.random.Generator) -> float:
+    """Steps per second of TaskDay under uniformly random valid actions, resets included."""
+    _, info = env.reset(seed=0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        action = rng.choice(np.flatnonzero(info["action_mask"]))
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            _, info = env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def task_day_table() -> str:
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from planners.rl import limited_torch_threads
+    from planners.rl.algorithms import DEFAULT_ALGO_KWARGS, MASKABLE_PPO, POLICY
+    from planners.rl.vec_env import make_registered, make_training_env
+
+    env = gym.make(TASK_DAY, config=FORECAST)
+    rng = np.random.default_rng(0)
+    env_rate = max(task_day_rate(env, DAY_STEPS, rng) for _ in range(REPEAT))
+    env.close()
+    vec_envs = {
+        f"SubprocVecEnv ({DAY_ENVS} processes)": make_training_env(TASK_DAY, FORECAST, DAY_ENVS, 0),
+        "DummyVecEnv (one process)": DummyVecEnv(
+            [lambda: make_registered(TASK_DAY, config=FORECAST)] * DAY_ENVS
+        ),
+    }
+    best = dict.fromkeys(vec_envs, 0.0)
+    with limited_torch_threads(1):
+        for _ in range(REPEAT):  # interleaved, as above
+            for name, vec_env in vec_envs.items():
+                model = MaskablePPO(
+                    POLICY, vec_env, seed=0, device="cpu", **DEFAULT_ALGO_KWARGS[MASKABLE_PPO]
+                )
+                start = time.perf_counter()
+                model.learn(DAY_PPO_STEPS)
+                best[name] = max(best[name], DAY_PPO_STEPS / (time.perf_counter() - start))
+    for vec_env in vec_envs.values():
+        vec_env.close()
+    rows = [["TaskDay-v0, random valid actions", f"{env_rate:,.0f}"]]
+    rows += [[f"MaskablePPO on {name}", f"{rate:,.0f}"] for name, rate in best.items()]
+    table = markdown_table(["TaskDay-v0, FreMEn order 2 forecast", "steps/s"], rows)
+    return (
+        f"{DAY_STEPS:,} env steps per run; MaskablePPO with `chronoenv train`'s settings, "
+        f"{DAY_PPO_STEPS:,} timesteps per run on {DAY_ENVS} envs, one torch thread; best of "
+        f"{REPEAT} runs.\n\n{table}"
+    )
+
+
 def run() -> str:
     return "\n\n".join(
         [
             "## Environments: single-env steps per second\n\n" + single_env_table(),
             "## Environments: native vector env\n\n" + vector_env_table(),
             "## Environments: SB3 PPO training\n\n" + ppo_table(),
+            "## Environments: TaskDay steps and MaskablePPO training\n\n" + task_day_table(),
         ]
     )
 
