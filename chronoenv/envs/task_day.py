@@ -236,7 +236,8 @@ class TaskDayEnv(ChronoEnv):
     "priority"). Unset ones are drawn from `np_random`: the day among the act part's
     days (weekdays by default, `start_days`) whose working day fits, the start node among
     nodes that reach another, the tasks by `DayTasks.drawn` (listed by the opening of their
-    windows; given tasks keep their order).
+    windows; given tasks keep their order, so list them so for an agent trained on drawn
+    days).
 
     ## Episode End
     Terminated when no task is valid any more (all done or out of reach by the forecast)
