@@ -170,9 +170,11 @@ def test_the_day_scheduler_beats_the_random_policy():
 
 
 @pytest.mark.slow
-def test_maskable_ppo_with_the_command_settings_schedules_about_as_well_as_the_scheduler():
+def test_maskable_ppo_with_the_command_settings_schedules_about_as_well_as_the_scheduler(
+    tmp_path,
+):
     pytest.importorskip("sb3_contrib")
-    from planners.rl import RLAgent, train_agent
+    from planners.rl import load_agent, train_agent
     from planners.rl.algorithms import DEFAULT_ALGO_KWARGS
 
     # The default world, one env, 16k steps of `chronoenv train`'s settings (under a minute).
@@ -180,18 +182,20 @@ def test_maskable_ppo_with_the_command_settings_schedules_about_as_well_as_the_s
     # and random's 12.3 (0 %). Asserted: cost at most 1.5x the scheduler's and
     # success within 10 points.
     env_id, config = "chronoenv/TaskDay-v0", {"predictor": "hist"}
-    model = train_agent(
+    train_agent(
         env_id,
         "maskable_ppo",
         16_384,
         "hist",
         seed=0,
         progress=False,
+        save_path=tmp_path / "agent",
         algo_kwargs=DEFAULT_ALGO_KWARGS["maskable_ppo"],
     )
     seeds = range(1_000_000, 1_000_040)
     scheduler = planner_agent(env_id, gym.make(env_id, config=config))
-    agent = summarize(evaluate_agent(RLAgent(model), env_id, config, seeds))
+    trained = load_agent(tmp_path / "agent").agent  # acting as `chronoenv train` evaluates
+    agent = summarize(evaluate_agent(trained, env_id, config, seeds))
     planned = summarize(evaluate_agent(scheduler, env_id, config, seeds))
     random = summarize(evaluate_agent(RandomAgent(0), env_id, config, seeds))
     assert agent["cost"] <= 1.5 * planned["cost"] and agent["cost"] < 0.5 * random["cost"]
