@@ -5,6 +5,7 @@ and MaskablePPO training in one process against one process per env."""
 from __future__ import annotations
 
 import time
+from functools import partial
 from typing import Any
 
 import gymnasium as gym
@@ -179,21 +180,20 @@ def task_day_rate(env: gym.Env, steps: int, rng: np.random.Generator) -> float:
 
 def task_day_table() -> str:
     from sb3_contrib import MaskablePPO
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from planners.rl import limited_torch_threads
     from planners.rl.algorithms import DEFAULT_ALGO_KWARGS, MASKABLE_PPO, POLICY
-    from planners.rl.vec_env import make_registered, make_training_env
+    from planners.rl.vec_env import make_registered
 
     env = gym.make(TASK_DAY, config=FORECAST)
     rng = np.random.default_rng(0)
     env_rate = max(task_day_rate(env, DAY_STEPS, rng) for _ in range(REPEAT))
     env.close()
+    make = [partial(make_registered, TASK_DAY, config=FORECAST)] * DAY_ENVS
     vec_envs = {
-        f"SubprocVecEnv ({DAY_ENVS} processes)": make_training_env(TASK_DAY, FORECAST, DAY_ENVS, 0),
-        "DummyVecEnv (one process)": DummyVecEnv(
-            [lambda: make_registered(TASK_DAY, config=FORECAST)] * DAY_ENVS
-        ),
+        f"SubprocVecEnv ({DAY_ENVS} processes)": SubprocVecEnv(make),
+        "DummyVecEnv (one process)": DummyVecEnv(make),
     }
     best = dict.fromkeys(vec_envs, 0.0)
     with limited_torch_threads(1):
