@@ -273,10 +273,11 @@ class TaskDayEnv(ChronoEnv):
     08:00 UTC on weekdays and last 10 h.
 
     ## Arguments
-    The base keys of `ChronoEnv` and "n_tasks" (6), "start_hour" (8 UTC), "day_hours"
-    (10), "window_hours" ((0.25, 1.0): window lengths), "task_minutes" ((5, 20)),
-    "max_priority" (3), "wait_seconds" (300), "invalid_action_penalty" (1.0),
-    "max_steps" (200), "start_days" ("weekdays" or "all").
+    `gymnasium.make("chronoenv/TaskDay-v0", config={...})` with the base keys of
+    `ChronoEnv` and the keys of `DaySettings`; `TaskDayEnv.default_config()` gives every
+    default. The task's keys and their defaults are `TASK.settings`, the ones
+    `chronoenv compare` runs its "schedule" task with (by default 8 tasks in a working day
+    08:00-18:00 UTC on a weekday).
 
     `info` holds "sim_time", "duration" (seconds of the step, 0 at reset), "action_mask",
     "tasks" (the day's tasks as dicts) and "open_tasks" (bool per task: not yet closed).
