@@ -75,6 +75,7 @@ def hyt_em_against_sklearn_table(data: Path) -> str:
     fit on as many samples of the final model's dimension (value + cos/sin per period), in
     the same run, and HyT-KM's fit with the authors' settings."""
     from sklearn.mixture import GaussianMixture
+    from threadpoolctl import threadpool_limits
 
     from predictors.hypertime import hypertime_features
 
@@ -88,14 +89,19 @@ def hyt_em_against_sklearn_table(data: Path) -> str:
     features = np.column_stack([y, hypertime_features(t, strongest)])
     mixture = GaussianMixture(5, random_state=0)
     one_fit = best_time(lambda: mixture.fit(features), repeat=3)
+    # HyT-EM runs its products on one BLAS thread; the same for scikit-learn, for fairness.
+    with threadpool_limits(limits=1, user_api="blas"):
+        one_thread_fit = best_time(lambda: mixture.fit(features), repeat=3)
     km = HyperTimeKM()
     km_fit = best_time(lambda: km.fit(t, y), repeat=1)
+    sklearn_fit = f"one sklearn GaussianMixture(5) on {features.shape[0]:,} x {features.shape[1]}-D"
     rows = [
         [f"HyT-EM_5 period search ({len(model.periods_)} periods)", f"{search:.2f}", ""],
+        [sklearn_fit, f"{one_fit:.2f}", f"{search / one_fit:.2f}"],
         [
-            f"one sklearn GaussianMixture(5) on {features.shape[0]:,} x {features.shape[1]}-D",
-            f"{one_fit:.2f}",
-            f"{search / one_fit:.2f}",
+            f"{sklearn_fit}, one BLAS thread",
+            f"{one_thread_fit:.2f}",
+            f"{search / one_thread_fit:.2f}",
         ],
         [f"HyT-KM (authors' search: {km.n_clusters_} clusters)", f"{km_fit:.2f}", ""],
     ]

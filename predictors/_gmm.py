@@ -94,20 +94,83 @@ def fit_mixture(
 
 
 def _em(X, w, k, rng, max_iter, tol, reg_covar) -> tuple[Mixture, float]:
-    resp = _kmeans_responsibilities(X, w, k, rng)
-    mixture = _m_step(X, w, resp, reg_covar)
+    moments = _Moments.of(X, w)
+    mixture = moments.m_step(_kmeans_responsibilities(X, w, k, rng), reg_covar)
     previous = -np.inf
     log_likelihood = -np.inf
     for _ in range(max_iter):
-        log_joint = mixture.component_log_density(X)
-        log_norm = log_sum_exp(log_joint)
-        log_likelihood = float(w @ log_norm)
-        resp = np.exp(log_joint - log_norm[:, None])
-        mixture = _m_step(X, w, resp, reg_covar)
+        log_likelihood, resp = moments.e_step(mixture)
+        mixture = moments.m_step(resp, reg_covar)
         if abs(log_likelihood - previous) <= tol * max(1.0, abs(log_likelihood)):
             break
         previous = log_likelihood
     return mixture, log_likelihood
+
+
+@dataclass(frozen=True)
+class _Moments:
+    """The points as columns [1, x, x_i x_j (i <= j)], once per EM run, so that each E-step
+    and each M-step is ONE matrix product with k rows instead of k passes over (n, d).
+    Responsibilities are (k, n): reductions over the components run along whole rows.
+
+    log w_c + log N(x; mu_c, Sigma_c) is linear in these rows (x^T P x - 2 mu^T P x +
+    mu^T P mu with P the precision), and a component's mass, first and second moments are
+    sums of them weighted by its responsibilities. Hypertime coordinates lie in [-1, 1], so
+    expanding the quadratic form costs nothing measurable in accuracy.
+    """
+
+    columns: np.ndarray  # (1 + d + d(d+1)/2, n)
+    weighted_rows: np.ndarray  # (n, 1 + d + d(d+1)/2): the columns transposed, times w
+    X: np.ndarray
+    w: np.ndarray
+
+    @classmethod
+    def of(cls, X: np.ndarray, w: np.ndarray) -> _Moments:
+        i, j = np.triu_indices(X.shape[1])
+        columns = np.vstack([np.ones((1, X.shape[0])), X.T, X.T[i] * X.T[j]])
+        return cls(columns, np.ascontiguousarray((columns * w).T), X, w)
+
+    def e_step(self, mixture: Mixture) -> tuple[float, np.ndarray]:
+        """(weighted mean log-likelihood, responsibilities (k, n))."""
+        d = self.X.shape[1]
+        U = mixture.precision_cholesky
+        precision = U @ U.transpose(0, 2, 1)
+        linear = np.einsum("cde,ce->cd", precision, mixture.means)
+        log_det = np.log(np.diagonal(U, axis1=1, axis2=2)).sum(axis=1)
+        i, j = np.triu_indices(d)
+        quadratic = precision[:, i, j] * np.where(i == j, -0.5, -1.0)
+        at_mean = log_det - 0.5 * np.einsum("cd,cd->c", linear, mixture.means)
+        constant = np.log(mixture.weights) + at_mean - 0.5 * d * _LOG_2PI
+        coefficients = np.hstack([constant[:, None], linear, quadratic])
+        resp = coefficients @ self.columns
+        top = resp.max(axis=0)
+        resp -= top
+        np.exp(resp, out=resp)
+        total = resp.sum(axis=0)
+        resp /= total
+        log_likelihood = float(self.w @ (np.log(total) + top))
+        return log_likelihood, resp
+
+    def m_step(self, resp: np.ndarray, reg_covar) -> Mixture:
+        """Weighted M-step from responsibilities (k, n); an empty component is re-seeded on
+        the worst-explained point."""
+        d = self.X.shape[1]
+        sums = resp @ self.weighted_rows
+        mass = sums[:, 0]
+        empty = mass < 1e-12
+        safe = np.maximum(mass, 1e-300)[:, None]
+        means = sums[:, 1 : 1 + d] / safe
+        i, j = np.triu_indices(d)
+        second = np.empty((resp.shape[0], d, d))
+        second[:, i, j] = second[:, j, i] = sums[:, 1 + d :] / safe
+        covariances = second - means[:, :, None] * means[:, None, :]
+        if empty.any():
+            X, w = self.X, self.w
+            global_cov = np.cov(X.T, aweights=w).reshape(d, d) if X.shape[0] > 1 else np.eye(d)
+            worst = X[np.argmin(resp.max(axis=0))]
+            means[empty], covariances[empty], mass[empty] = worst, global_cov, 1e-3
+        covariances = _regularise(covariances, reg_covar)
+        return Mixture(weights=mass / mass.sum(), means=means, covariances=covariances)
 
 
 def log_sum_exp(a: np.ndarray) -> np.ndarray:
@@ -126,25 +189,6 @@ def _weighted_log_gaussians(X, weights, means, precision_cholesky) -> np.ndarray
     mahalanobis = np.einsum("nkd,nkd->nk", z, z)
     log_det = np.log(np.diagonal(precision_cholesky, axis1=1, axis2=2)).sum(axis=1)
     return (np.log(weights) + log_det - 0.5 * d * _LOG_2PI) - 0.5 * mahalanobis
-
-
-def _m_step(X: np.ndarray, w: np.ndarray, resp: np.ndarray, reg_covar) -> Mixture:
-    """Weighted M-step; an empty component is re-seeded on the worst-explained point."""
-    d = X.shape[1]
-    wr = resp * w[:, None]
-    mass = wr.sum(axis=0)
-    empty = mass < 1e-12
-    means = (wr.T @ X) / np.maximum(mass, 1e-300)[:, None]
-    covariances = np.empty((resp.shape[1], d, d))
-    for c in range(resp.shape[1]):
-        diff = X - means[c]
-        covariances[c] = (wr[:, c, None] * diff).T @ diff / max(mass[c], 1e-300)
-    if empty.any():
-        global_cov = np.cov(X.T, aweights=w).reshape(d, d) if X.shape[0] > 1 else np.eye(d)
-        worst = X[np.argmin(resp.max(axis=1))]
-        means[empty], covariances[empty], mass[empty] = worst, global_cov, 1e-3
-    covariances = _regularise(covariances, reg_covar)
-    return Mixture(weights=mass / mass.sum(), means=means, covariances=covariances)
 
 
 def _regularise(covariances: np.ndarray, reg_covar) -> np.ndarray:
@@ -174,49 +218,64 @@ def _kmeans_responsibilities(
     n_iter: int = 10,
     attempts: int = 10,
 ) -> np.ndarray:
-    """Hard assignments of weighted k-means as one-hot (n, k): the most compact of
+    """Hard assignments of weighted k-means as one-hot (k, n): the most compact of
     `attempts` k-means++ starts of `n_iter` Lloyd steps each (OpenCV's EM start)."""
+    points = _Points(X, w, (X * X).sum(1))
     best_labels, best_inertia = None, np.inf
     for _ in range(attempts):
-        labels, inertia = _lloyd(X, w, _kmeans_plus_plus(X, w, k, rng), n_iter)
+        labels, inertia = _lloyd(points, _kmeans_plus_plus(points, k, rng), n_iter)
         if inertia < best_inertia:
             best_labels, best_inertia = labels, inertia
-    resp = np.zeros((X.shape[0], k))
-    resp[np.arange(X.shape[0]), best_labels] = 1.0
+    resp = np.zeros((k, X.shape[0]))
+    resp[best_labels, np.arange(X.shape[0])] = 1.0
     return resp
 
 
-def _lloyd(X: np.ndarray, w: np.ndarray, centers: np.ndarray, n_iter: int):
+@dataclass(frozen=True)
+class _Points:
+    """Weighted points of k-means with their squared norms (computed once per start)."""
+
+    X: np.ndarray
+    w: np.ndarray
+    squared_norms: np.ndarray
+
+    def squared_distances(self, centers: np.ndarray) -> np.ndarray:
+        """|x - c|^2 for every point and centre: (n, len(centers))."""
+        d = self.squared_norms[:, None] - 2 * self.X @ centers.T
+        d += (centers * centers).sum(1)[None, :]
+        return np.maximum(d, 0.0, out=d)
+
+
+def _lloyd(points: _Points, centers: np.ndarray, n_iter: int):
     """Weighted Lloyd iterations from `centers`: (labels, weighted inertia)."""
-    k = centers.shape[0]
-    labels = np.full(X.shape[0], -1, dtype=np.int64)
+    X, w = points.X, points.w
+    (n, d), k = X.shape, centers.shape[0]
+    weighted = (w[:, None] * X).ravel()
+    labels = np.full(n, -1, dtype=np.int64)
     for _ in range(n_iter):
-        new_labels = _squared_distances(X, centers).argmin(axis=1)
+        new_labels = points.squared_distances(centers).argmin(axis=1)
         if np.array_equal(new_labels, labels):
             break
         labels = new_labels
         mass = np.bincount(labels, weights=w, minlength=k)
-        sums = np.stack([np.bincount(labels, weights=w * x, minlength=k) for x in X.T], axis=1)
+        cells = (labels[:, None] * d + np.arange(d)).ravel()
+        sums = np.bincount(cells, weights=weighted, minlength=k * d).reshape(k, d)
         occupied = mass > 0
         centers[occupied] = sums[occupied] / mass[occupied, None]
-    distances = _squared_distances(X, centers)
+    distances = points.squared_distances(centers)
     labels = distances.argmin(axis=1)
-    return labels, float(w @ distances[np.arange(X.shape[0]), labels])
+    return labels, float(w @ distances[np.arange(n), labels])
 
 
-def _kmeans_plus_plus(X: np.ndarray, w: np.ndarray, k: int, rng: np.random.Generator):
+def _kmeans_plus_plus(points: _Points, k: int, rng: np.random.Generator):
+    X, w = points.X, points.w
     centers = np.empty((k, X.shape[1]))
     centers[0] = X[rng.choice(X.shape[0], p=w)]
-    closest = _squared_distances(X, centers[:1])[:, 0]
+    closest = points.squared_distances(centers[:1])[:, 0]
     for c in range(1, k):
         score = w * closest
         total = score.sum()
         index = rng.choice(X.shape[0], p=score / total) if total > 0 else rng.integers(X.shape[0])
         centers[c] = X[index]
-        closest = np.minimum(closest, _squared_distances(X, centers[c : c + 1])[:, 0])
+        closest = np.minimum(closest, points.squared_distances(centers[c : c + 1])[:, 0])
     return centers
-
-
-def _squared_distances(X: np.ndarray, centers: np.ndarray) -> np.ndarray:
-    d = (X * X).sum(1)[:, None] - 2 * X @ centers.T + (centers * centers).sum(1)[None, :]
-    return np.maximum(d, 0.0)

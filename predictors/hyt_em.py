@@ -11,6 +11,7 @@ from scipy.special import expit
 from scipy.stats import poisson
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
+from threadpoolctl import threadpool_limits
 
 from predictors._gmm import Mixture, fit_mixture, log_sum_exp
 from predictors._validation import (
@@ -220,9 +221,9 @@ class HyperTimeEM(TemporalModel):
             rounds, _ = self._search(fit_kind, candidates, periods, fit_part, rng)
             selection_errors = [self._error(m, held_out) for m in rounds]
             periods = rounds[int(np.argmin(selection_errors))].periods
-            model, error = self._fit_round(fit_kind, periods, data, rng)
+            model, error, _ = self._fit_round(fit_kind, periods, data, rng)
             if model is None:  # the chosen periods cannot be fitted on all samples
-                model, error = self._fit_round(fit_kind, [], data, rng)
+                model, error, _ = self._fit_round(fit_kind, [], data, rng)
             if model is None:
                 model = self._constant(values)
                 error = self._error(model, data)
@@ -238,44 +239,51 @@ class HyperTimeEM(TemporalModel):
     def _search(self, fit_kind, candidates, periods, data, rng):
         """(the model of each kept round, their training errors): the period search on
         `data`, each round kept while its training error decreases."""
-        model, error = self._fit_round(fit_kind, periods, data, rng)
+        model, error, prediction = self._fit_round(fit_kind, periods, data, rng)
         if model is None:  # the initial periods cannot be fitted: fall back to none
             periods = []
-            model, error = self._fit_round(fit_kind, periods, data, rng)
-        if model is None:  # too few samples of a class or of occupied cells: the mean
-            model = self._constant(data[2])
-            error = self._error(model, data)
-        rounds, errors = [model], [error]
+            model, error, prediction = self._fit_round(fit_kind, periods, data, rng)
         times, positions, values = data
+        if model is None:  # too few samples of a class or of occupied cells: the mean
+            model = self._constant(values)
+            prediction = self._predict(model, times, positions)
+            error = _squared_error(prediction, values)
+        rounds, errors = [model], [error]
         while len(periods) < self.max_periods:
-            residual = self._predict(model, times, positions) - values
-            ranked = spectrum(times, residual, candidates).strongest(1, exclude=periods)
+            ranked = spectrum(times, prediction - values, candidates).strongest(1, exclude=periods)
             if ranked.size == 0:
                 break
             extended = [*periods, float(candidates[ranked[0]])]
-            candidate, error = self._fit_round(fit_kind, extended, data, rng)
+            candidate, error, prediction = self._fit_round(fit_kind, extended, data, rng)
             if candidate is None or not error < errors[-1]:
                 break
             periods, model = extended, candidate
             rounds, errors = [*rounds, model], [*errors, error]
         return rounds, errors
 
-    def _fit_round(self, fit_kind, periods, data, rng) -> tuple[_Round | None, float]:
-        """The restart with the lowest training error (the search's criterion)."""
-        best, best_error = None, np.inf
-        for _ in range(self.n_init if periods or self.n_positions_ else 1):
-            model = fit_kind(periods, *data, rng)
-            if model is None:
-                return None, np.inf
-            error = self._error(model, data)
-            if error < best_error:
-                best, best_error = model, error
-        return best, best_error
+    def _fit_round(
+        self, fit_kind, periods, data, rng
+    ) -> tuple[_Round | None, float, np.ndarray | None]:
+        """(model, training error, training prediction) of the restart with the lowest
+        training error (the search's criterion)."""
+        best, best_error, best_prediction = None, np.inf, None
+        # Products of (n, d) by (d, k or a few k) with d <= 13: a second BLAS thread gains
+        # nothing on them and costs several times the work when another process holds the
+        # other core.
+        with threadpool_limits(limits=1, user_api="blas"):
+            for _ in range(self.n_init if periods or self.n_positions_ else 1):
+                fitted = fit_kind(periods, *data, rng)
+                if fitted is None:
+                    return None, np.inf, None
+                model, prediction = fitted
+                error = _squared_error(prediction, data[2])
+                if error < best_error:
+                    best, best_error, best_prediction = model, error, prediction
+        return best, best_error, best_prediction
 
     def _error(self, model: _Round, data) -> float:
         times, positions, values = data
-        residual = self._predict(model, times, positions) - values
-        return float(residual @ residual)
+        return _squared_error(self._predict(model, times, positions), values)
 
     def predict(self, X) -> np.ndarray:
         times, positions = self._check_predict_X(X)
@@ -340,31 +348,43 @@ class HyperTimeEM(TemporalModel):
         log_p -= log_sum_exp(log_p)[:, None]
         return np.exp(log_p)
 
-    # -- one round of the search: periods -> a fitted _Round, or None when it cannot be fitted
+    # -- one round of the search: periods -> (a fitted _Round, its prediction on the training
+    # samples), or None when it cannot be fitted
 
-    def _binary(self, periods, times, positions, values, rng) -> _Round | None:
+    def _binary(self, periods, times, positions, values, rng) -> tuple[_Round, np.ndarray] | None:
         positive = values > 0.5
         counts = np.array([np.count_nonzero(~positive), np.count_nonzero(positive)], float)
         if counts.min() == 0 or not (periods or self.n_positions_):
-            return _Round(BINARY, periods, [], class_counts=counts)
+            model = _Round(BINARY, periods, [], class_counts=counts)
+            return model, self._predict(model, times, positions)
         if counts.min() <= self.n_components:
             return None
-        context = self._context(periods, times, positions)
-        mixtures = [self._fit(context[~positive], rng), self._fit(context[positive], rng)]
+        # Minute samples repeat few (position, hypertime) points: both mixtures are fitted,
+        # and the posterior evaluated, on the distinct points, each weighted by its count
+        # in the class.
+        points, inverse = _distinct(self._context(periods, times, positions))
+        per_class = [
+            np.bincount(inverse, weights=in_class, minlength=points.shape[0])
+            for in_class in (~positive, positive)
+        ]
+        mixtures = [self._fit_distinct(points[n > 0], n[n > 0], rng) for n in per_class]
         model = _Round(BINARY, periods, mixtures, class_counts=counts)
-        model.gamma = counts[1] / self._posterior(model, context).sum()
-        return model
+        posterior = self._posterior(model, points)
+        model.gamma = counts[1] / ((per_class[0] + per_class[1]) @ posterior)
+        return model, np.clip(model.gamma * posterior, 0.0, 1.0)[inverse]
 
-    def _value(self, periods, times, positions, values, rng) -> _Round:
+    def _value(self, periods, times, positions, values, rng) -> tuple[_Round, np.ndarray]:
         mean, std = values.mean(), values.std()
         std = std if std > 0 else 1.0
         vectors = np.column_stack([(values - mean) / std, self._context(periods, times, positions)])
         model = _Round(VALUE, periods, [self._fit(vectors, rng)], value_mean=mean, value_std=std)
         fitted_mean = self._predict(model, times, positions).mean()
         model.gamma = values.mean() / fitted_mean if fitted_mean != 0 else 1.0
-        return model
+        return model, self._predict(model, times, positions)
 
-    def _intensity(self, periods, times, positions, values, rng) -> _Round | None:
+    def _intensity(
+        self, periods, times, positions, values, rng
+    ) -> tuple[_Round, np.ndarray] | None:
         if np.any(values < 0):
             raise ValueError("y must hold non-negative counts for the intensity model")
         occupied = values > 0
@@ -377,7 +397,7 @@ class HyperTimeEM(TemporalModel):
             INTENSITY, periods, [self._fit(vectors[occupied], rng, values[occupied], ridge)]
         )
         model.gamma = values.sum() / self._predict(model, times, positions).sum()
-        return model
+        return model, self._predict(model, times, positions)
 
     def _constant(self, values: np.ndarray) -> _Round:
         """The model without mixtures: the class frequency, or the mean count per sample."""
@@ -390,12 +410,14 @@ class HyperTimeEM(TemporalModel):
 
     def _fit(self, vectors: np.ndarray, rng, weights=None, ridge=None) -> Mixture:
         """A mixture over the distinct rows of `vectors`, weighted by multiplicity."""
-        unique, inverse = np.unique(vectors.round(12), axis=0, return_inverse=True)
-        inverse = inverse.reshape(-1)
+        unique, inverse = _distinct(vectors)
         counts = np.bincount(inverse, weights=weights, minlength=unique.shape[0])
+        return self._fit_distinct(unique, counts.astype(float), rng, ridge)
+
+    def _fit_distinct(self, points: np.ndarray, counts: np.ndarray, rng, ridge=None) -> Mixture:
         return fit_mixture(
-            unique,
-            counts.astype(float),
+            points,
+            counts,
             self.n_components,
             rng,
             self.max_iter,
@@ -486,6 +508,27 @@ def _split_blocks(data, fraction: float):
     if held.all() or not held.any():
         held = np.arange(n) == n - 1  # too few samples for blocks: the last one
     return tuple(a[order[~held]] for a in data), tuple(a[order[held]] for a in data)
+
+
+def _squared_error(prediction: np.ndarray, values: np.ndarray) -> float:
+    residual = prediction - values
+    return float(residual @ residual)
+
+
+def _distinct(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(the distinct rows of `vectors` rounded to 1e-12, in lexicographic order; the index
+    of each row's distinct row) as np.unique(axis=0), by one lexsort instead of sorting
+    rows as records (several times slower)."""
+    rounded = vectors.round(12)
+    if rounded.shape[0] == 0:
+        return rounded, np.zeros(0, dtype=np.int64)
+    order = np.lexsort(rounded.T[::-1])
+    ordered = rounded[order]
+    new = np.ones(ordered.shape[0], dtype=bool)
+    new[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    inverse = np.empty(ordered.shape[0], dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], inverse
 
 
 def _cell_variance(vectors: np.ndarray) -> np.ndarray:
