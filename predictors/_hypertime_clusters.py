@@ -48,10 +48,13 @@ class Points:
         per period the arc arccos(<u, c>), or with `signed` the signed angle from the
         direction of c to u."""
         value = self.values[None, :, :] - centres.values[:, None, :]
-        cosine = np.einsum("npc,kpc->knp", self.units, centres.units)
+        # Products broadcast over (k, n, P): einsum over the length-2 axis took twice the
+        # whole of this method.
+        u_cos, u_sin = self.units[None, :, :, 0], self.units[None, :, :, 1]
+        c_cos, c_sin = centres.units[:, None, :, 0], centres.units[:, None, :, 1]
+        cosine = u_cos * c_cos + u_sin * c_sin
         if signed:
-            sine = np.einsum("npc,kpc->knp", self.units, centres.units[:, :, ::-1] * [-1, 1])
-            angle = np.arctan2(sine, cosine)
+            angle = np.arctan2(u_sin * c_cos - u_cos * c_sin, cosine)
         else:
             angle = np.arccos(np.clip(cosine, -1.0, 1.0))
         return np.concatenate([value, angle], axis=2)
@@ -165,13 +168,16 @@ def fit_clusters(
     centres, counts = Points(centres.values[keep], centres.units[keep]), counts[keep]
     labels = (np.cumsum(keep) - 1)[labels]
     delta = points.offsets(centres, signed)
-    if covariance == "all":
-        mask = np.ones((counts.shape[0], len(points)))
-    else:
-        mask = np.zeros((counts.shape[0], len(points)))
-        mask[labels, np.arange(len(points))] = 1.0
-    n = mask.sum(axis=1)
-    mean = np.einsum("kn,knd->kd", mask, delta) / n[:, None]
-    centred = (delta - mean[:, None, :]) * np.sqrt(mask)[:, :, None]
-    covariances = centred.transpose(0, 2, 1) @ centred / n[:, None, None]
+    covariances = np.stack(
+        [
+            _biased_covariance(delta[c] if covariance == "all" else delta[c, labels == c])
+            for c in range(len(counts))
+        ]
+    )
     return Clusters(centres, regularise(covariances, floor), counts)
+
+
+def _biased_covariance(offsets: np.ndarray) -> np.ndarray:
+    """np.cov(offsets.T, bias=True) of offsets (n, d), as a (d, d) matrix also for d = 1."""
+    centred = offsets - offsets.mean(axis=0)
+    return centred.T @ centred / offsets.shape[0]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from numbers import Integral, Real
 from typing import Any, ClassVar
 
@@ -179,6 +179,10 @@ class _Training:
     value_grid: np.ndarray | None  # continuous values: the z grid p(z | t) is taken over
     weight: str
     covariance: str
+    # The events in hypertime per set of periods: every restart of a search step uses them.
+    _events: dict[bytes, tuple[Points, np.ndarray]] = field(
+        default_factory=dict, repr=False, compare=False
+    )
 
     @property
     def n_events(self) -> int:
@@ -200,19 +204,28 @@ class _Training:
         diff = float(np.sqrt(np.sum(s**2)))
         return _Candidate(periods, mixture, diff, float(spectrum.amplitudes.sum()), spectrum)
 
+    def events(self, periods: np.ndarray) -> tuple[Points, np.ndarray]:
+        """(the events as points in the hypertime of `periods`, the smallest variance
+        allowed per dimension of their offsets), built once per set of periods."""
+        key = periods.tobytes()
+        if key not in self._events:
+            if self.binary:
+                events = self.times[self.values == 1]
+                points = Points.of(np.zeros((events.shape[0], 0)), angles(events, periods))
+                floor = np.empty(0)
+            else:
+                assert self.value_grid is not None  # continuous values always have one
+                points = Points.of(self.values[:, None], angles(self.times, periods))
+                floor = np.array([(self.value_grid[1] - self.value_grid[0]) ** 2 / 12])
+            # The variance of a uniform spread over one time cell, as an arc on each circle.
+            floor = np.concatenate([floor, (2 * np.pi * self.bins.step / periods) ** 2 / 12])
+            self._events[key] = points, floor
+        return self._events[key]
+
     def fit(self, periods: np.ndarray, k: int, remaining, rng) -> _Candidate:
         """One fit of k clusters with `periods` (the authors' `learning.py`,
         `iteration_step`, and `model.py`, `model_creation`)."""
-        if self.binary:
-            events = self.times[self.values == 1]
-            points = Points.of(np.zeros((events.shape[0], 0)), angles(events, periods))
-            floor = np.empty(0)
-        else:
-            assert self.value_grid is not None  # continuous values always have one
-            points = Points.of(self.values[:, None], angles(self.times, periods))
-            floor = np.array([(self.value_grid[1] - self.value_grid[0]) ** 2 / 12])
-        # The variance of a uniform spread over one time cell, as an arc on each circle.
-        floor = np.concatenate([floor, (2 * np.pi * self.bins.step / periods) ** 2 / 12])
+        points, floor = self.events(periods)
         signed = not self.binary
         clusters = fit_clusters(points, k, floor, rng, self.covariance, signed)
         k = clusters.counts.shape[0]
