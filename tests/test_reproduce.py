@@ -11,7 +11,7 @@ from sklearn.base import BaseEstimator
 
 from chronoenv.cli import main
 from chronoenv.data import Detections, Presence
-from chronoenv.reproduce import SCENARIOS, reproduce
+from chronoenv.reproduce import SCENARIOS, report, reproduce
 from chronoenv.reproduce.claims import BEGIN, END, results_table, splice_table, table_in
 from chronoenv.reproduce.grid import MODEL_NAMES, candidate_grid, resolve_models
 from chronoenv.reproduce.pedestrians import (
@@ -24,6 +24,7 @@ from chronoenv.reproduce.presence_scenarios import PresenceSplit, presence_tasks
 from chronoenv.reproduce.report import Task, run_protocol
 from chronoenv.reproduce.split_scenarios import is_training_period
 from predictors import ESTIMATORS, Mean
+from predictors.evaluation import read_scores_csv
 
 MONDAY = 1704067200.0
 
@@ -81,9 +82,27 @@ def test_protocol_resumes_without_refitting(tmp_path):
     assert CountingMean.fits == 1
     (again,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
     assert CountingMean.fits == 1
-    assert [s.mse for s in again.scores] == [s.mse for s in first.scores]
+    assert again.scores == first.scores  # read back from the file: the rows just written
     with (tmp_path / "mse.csv").open() as f:
         assert len(list(csv.reader(f))) == 3  # header + two files, no duplicates
+
+
+def test_protocol_parses_each_scores_file_once(tmp_path, monkeypatch):
+    t = np.arange(100.0)
+    y = (t % 10 == 0).astype(float)
+    task = Task((t, y), {"a": (t, y), "b": (t + 1, y)})
+    reads = []
+
+    def counting_read(path):
+        reads.append(Path(path).name)
+        return read_scores_csv(path)
+
+    monkeypatch.setattr(report, "read_scores_csv", counting_read)
+    for _ in range(2):  # the first run finds no file; the second resumes from both
+        run_protocol(
+            "tiny", [("Mean", None, Mean())], [task], tmp_path, False, 1, protocol="held-out"
+        )
+    assert sorted(reads) == ["mse.csv", "validation.csv"]
 
 
 def test_door_command_on_a_user_split(tmp_path):

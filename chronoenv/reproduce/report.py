@@ -113,13 +113,11 @@ def run_protocol(
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
     out.mkdir(parents=True, exist_ok=True)
-    failures = _score_all(name, candidates, tasks, out / SCORES_FILE, progress, n_jobs)
+    scores, failures = _score_all(name, candidates, tasks, out / SCORES_FILE, progress, n_jobs)
     files = {file for task in tasks for file in task.tests}
     reconstruction = {file for task in tasks for file in task.reconstruction}
     kept = [c for c in candidates if model_label(c[0], c[1]) not in failures]
-    paper = summarise(
-        name, read_scores_csv(out / SCORES_FILE), kept, files, out, training_files=reconstruction
-    )
+    paper = summarise(name, scores, kept, files, out, training_files=reconstruction)
     results = [with_failures(paper, failures)]
     if protocol == "held-out":
         splits = [task.validation_split() for task in tasks]
@@ -128,25 +126,17 @@ def run_protocol(
             Task(train, {f"{name}:{i}:{key}": pair for key, pair in tests.items()})
             for i, (train, tests) in enumerate(splits)
         ]
-        path = out / VALIDATION_FILE
-        failures = _score_all(f"{name} validation", kept, validation_tasks, path, progress, n_jobs)
+        validation, failures = _score_all(
+            f"{name} validation", kept, validation_tasks, out / VALIDATION_FILE, progress, n_jobs
+        )
         kept = [c for c in kept if model_label(c[0], c[1]) not in failures]
         wanted = {(c[0], c[1]) for c in kept}
         blocks = {file for task in validation_tasks for file in task.tests}
         chosen = best_parameters(
-            [
-                s
-                for s in read_scores_csv(path)
-                if (s.model, s.parameter) in wanted and s.file in blocks
-            ]
+            [s for s in validation if (s.model, s.parameter) in wanted and s.file in blocks]
         )
         held = summarise(
-            f"{name} (held-out)",
-            read_scores_csv(out / SCORES_FILE),
-            kept,
-            files - reconstruction,
-            out,
-            best=chosen,
+            f"{name} (held-out)", scores, kept, files - reconstruction, out, best=chosen
         )
         results.append(with_failures(held, failures))
     return results
@@ -159,10 +149,16 @@ def with_failures(result: ScenarioResult, failures: Mapping[str, str]) -> Scenar
     )
 
 
-def _score_all(name, candidates, tasks, path: Path, progress: bool, n_jobs: int) -> dict[str, str]:
-    """Score every (candidate, task) pair not yet in `path`; the reason of every failed
-    candidate, by label."""
-    done = _rows_on_file(path)
+def _score_all(
+    name, candidates, tasks, path: Path, progress: bool, n_jobs: int
+) -> tuple[list[Score], dict[str, str]]:
+    """Score every (candidate, task) pair not yet in `path`: (every score the file then
+    holds, read once and extended as rows are written; the reason of every failed
+    candidate, by label)."""
+    scores = read_scores_csv(path) if path.exists() else []
+    done: dict[tuple, set[str]] = {}
+    for score in scores:
+        done.setdefault((score.model, score.parameter), set()).add(score.file)
     todo = [
         (candidate, task)
         for task in tasks
@@ -175,14 +171,15 @@ def _score_all(name, candidates, tasks, path: Path, progress: bool, n_jobs: int)
             delayed(_evaluate_or_failure)(candidate, task) for candidate, task in todo
         )
         bar = tqdm(jobs, total=len(todo), desc=name, unit="fit", disable=not progress)
-        for label, scores, failure in bar:
+        for label, new, failure in bar:
             if failure is not None:
                 failures.setdefault(label, failure)
                 continue
-            for score in scores:
+            for score in new:
                 writer.write(score)
+            scores += new
             bar.set_postfix_str(label)
-    return failures
+    return scores, failures
 
 
 def _evaluate_or_failure(candidate, task: Task) -> tuple[str, list[Score], str | None]:
@@ -279,12 +276,3 @@ def write_summary(
     with atomic_write(path) as f:
         f.write(f"# {title}\n\n{note}\n\n{body}")
     return path
-
-
-def _rows_on_file(path: Path) -> dict[tuple, set[str]]:
-    """The test files already scored in `path`, per (model, parameter)."""
-    files: dict[tuple, set[str]] = {}
-    if path.exists():
-        for score in read_scores_csv(path):
-            files.setdefault((score.model, score.parameter), set()).add(score.file)
-    return files
