@@ -220,7 +220,7 @@ def _kmeans_responsibilities(
 ) -> np.ndarray:
     """Hard assignments of weighted k-means as one-hot (k, n): the most compact of
     `attempts` k-means++ starts of `n_iter` Lloyd steps each (OpenCV's EM start)."""
-    points = _Points(X, w, (X * X).sum(1))
+    points = _Points(X, w, (X * X).sum(1), 2 * X, (w[:, None] * X).T.copy())
     best_labels, best_inertia = None, np.inf
     for _ in range(attempts):
         labels, inertia = _lloyd(points, _kmeans_plus_plus(points, k, rng), n_iter)
@@ -233,15 +233,19 @@ def _kmeans_responsibilities(
 
 @dataclass(frozen=True)
 class _Points:
-    """Weighted points of k-means with their squared norms (computed once per start)."""
+    """Weighted points of k-means and what every Lloyd step needs of them, computed once
+    for all starts."""
 
     X: np.ndarray
     w: np.ndarray
-    squared_norms: np.ndarray
+    squared_norms: np.ndarray  # |x|^2
+    doubled: np.ndarray  # 2 x
+    weighted_columns: np.ndarray  # (d, n): w x, one row per coordinate
 
     def squared_distances(self, centers: np.ndarray) -> np.ndarray:
-        """|x - c|^2 for every point and centre: (n, len(centers))."""
-        d = self.squared_norms[:, None] - 2 * self.X @ centers.T
+        """|x|^2 - 2 x.c + |c|^2 for every point and centre, floored at 0: (n, k)."""
+        d = self.doubled @ centers.T
+        np.subtract(self.squared_norms[:, None], d, out=d)
         d += (centers * centers).sum(1)[None, :]
         return np.maximum(d, 0.0, out=d)
 
@@ -249,8 +253,7 @@ class _Points:
 def _lloyd(points: _Points, centers: np.ndarray, n_iter: int):
     """Weighted Lloyd iterations from `centers`: (labels, weighted inertia)."""
     X, w = points.X, points.w
-    (n, d), k = X.shape, centers.shape[0]
-    weighted = (w[:, None] * X).ravel()
+    n, k = X.shape[0], centers.shape[0]
     labels = np.full(n, -1, dtype=np.int64)
     for _ in range(n_iter):
         new_labels = points.squared_distances(centers).argmin(axis=1)
@@ -258,8 +261,9 @@ def _lloyd(points: _Points, centers: np.ndarray, n_iter: int):
             break
         labels = new_labels
         mass = np.bincount(labels, weights=w, minlength=k)
-        cells = (labels[:, None] * d + np.arange(d)).ravel()
-        sums = np.bincount(cells, weights=weighted, minlength=k * d).reshape(k, d)
+        sums = np.stack(
+            [np.bincount(labels, weights=x, minlength=k) for x in points.weighted_columns], axis=1
+        )
         occupied = mass > 0
         centers[occupied] = sums[occupied] / mass[occupied, None]
     distances = points.squared_distances(centers)
