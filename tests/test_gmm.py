@@ -97,3 +97,14 @@ def test_distinct_rows_match_numpy_unique():
     np.testing.assert_array_equal(unique, expected)
     np.testing.assert_array_equal(inverse, expected_inverse.reshape(-1))
     np.testing.assert_array_equal(unique[inverse], rows.round(12))
+
+
+def test_a_far_origin_moves_the_fit_and_nothing_else():
+    rng = np.random.default_rng(5)
+    X = np.vstack([rng.normal(-1, 0.05, size=(40, 2)), rng.normal(1, 0.05, size=(40, 2))])
+    w = rng.random(80)
+    near = fit_mixture(X, w, 2, np.random.default_rng(0))
+    far = fit_mixture(X + 1e6, w, 2, np.random.default_rng(0))
+    np.testing.assert_allclose(far.means - 1e6, near.means, atol=1e-9)
+    np.testing.assert_allclose(far.covariances, near.covariances, rtol=1e-6)
+    np.testing.assert_allclose(far.weights, near.weights, atol=1e-12)
