@@ -73,7 +73,8 @@ def door_models_table(data: Path) -> str:
 def hyt_em_against_sklearn_table(data: Path) -> str:
     """HyT-EM_5's whole period search on the door against ONE scikit-learn GaussianMixture(5)
     fit on as many samples of the final model's dimension (value + cos/sin per period), in
-    the same run, and HyT-KM's fit with the authors' settings."""
+    the same run, with scikit-learn's default BLAS threads and on one thread as HyT-EM runs,
+    and HyT-KM's fit with the authors' settings."""
     from sklearn.mixture import GaussianMixture
     from threadpoolctl import threadpool_limits
 
@@ -89,7 +90,7 @@ def hyt_em_against_sklearn_table(data: Path) -> str:
     features = np.column_stack([y, hypertime_features(t, strongest)])
     mixture = GaussianMixture(5, random_state=0)
     one_fit = best_time(lambda: mixture.fit(features), repeat=3)
-    # HyT-EM runs its products on one BLAS thread; the same for scikit-learn, for fairness.
+    # HyT-EM runs its products on one BLAS thread: scikit-learn so too, for a fair ratio.
     with threadpool_limits(limits=1, user_api="blas"):
         one_thread_fit = best_time(lambda: mixture.fit(features), repeat=3)
     km = HyperTimeKM()
