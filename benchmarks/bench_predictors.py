@@ -73,8 +73,10 @@ def door_models_table(data: Path) -> str:
 def hyt_em_against_sklearn_table(data: Path) -> str:
     """HyT-EM_5's whole period search on the door against ONE scikit-learn GaussianMixture(5)
     fit on as many samples of the final model's dimension (value + cos/sin per period), in
-    the same run, and HyT-KM's fit with the authors' settings."""
+    the same run, with scikit-learn's default BLAS threads and on one thread as HyT-EM runs,
+    and HyT-KM's fit with the authors' settings."""
     from sklearn.mixture import GaussianMixture
+    from threadpoolctl import threadpool_limits
 
     from predictors.hypertime import hypertime_features
 
@@ -88,14 +90,19 @@ def hyt_em_against_sklearn_table(data: Path) -> str:
     features = np.column_stack([y, hypertime_features(t, strongest)])
     mixture = GaussianMixture(5, random_state=0)
     one_fit = best_time(lambda: mixture.fit(features), repeat=3)
+    # HyT-EM runs its products on one BLAS thread: scikit-learn so too, for a fair ratio.
+    with threadpool_limits(limits=1, user_api="blas"):
+        one_thread_fit = best_time(lambda: mixture.fit(features), repeat=3)
     km = HyperTimeKM()
     km_fit = best_time(lambda: km.fit(t, y), repeat=1)
+    sklearn_fit = f"one sklearn GaussianMixture(5) on {features.shape[0]:,} x {features.shape[1]}-D"
     rows = [
         [f"HyT-EM_5 period search ({len(model.periods_)} periods)", f"{search:.2f}", ""],
+        [sklearn_fit, f"{one_fit:.2f}", f"{search / one_fit:.2f}"],
         [
-            f"one sklearn GaussianMixture(5) on {features.shape[0]:,} x {features.shape[1]}-D",
-            f"{one_fit:.2f}",
-            f"{search / one_fit:.2f}",
+            f"{sklearn_fit}, one BLAS thread",
+            f"{one_thread_fit:.2f}",
+            f"{search / one_thread_fit:.2f}",
         ],
         [f"HyT-KM (authors' search: {km.n_clusters_} clusters)", f"{km_fit:.2f}", ""],
     ]
