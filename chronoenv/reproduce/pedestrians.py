@@ -42,7 +42,6 @@ from chronoenv.reproduce.grid import (
     FREMEN_ORDERS,
     HIST_BINS,
     SEED,
-    WEEK_HIST_SMOOTHING,
     resolve_models,
 )
 from chronoenv.reproduce.report import (
@@ -52,12 +51,13 @@ from chronoenv.reproduce.report import (
     ScenarioResult,
     summarise,
 )
+from chronoenv.reproduce.static_detections import fit_two_part
 from predictors import HyperTimeEM
 from predictors.evaluation import Score, ScoreWriter, best_parameters, read_scores_csv
 from predictors.fremen import fit_per_series, predict_per_series
 from predictors.hist import day_bins
 from predictors.spectrum import DAY
-from predictors.week_hist import circular_smooth, week_bins
+from predictors.week_hist import week_bins
 
 CELL_SIZES = (0.05, 0.10, 0.20)  # metres
 TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
@@ -65,6 +65,8 @@ HYT_COMPONENTS = (1, 2, 3, 4, 5)
 WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
 DETECTED = " (cells with detections)"
+TWO_PART = "HyT-EM+static"
+Binning = Callable[[np.ndarray, int], np.ndarray]  # times, bins -> bin of each time
 
 
 @dataclass(frozen=True)
@@ -117,19 +119,17 @@ def recording_windows(d: Detections) -> tuple[tuple[float, float], tuple[float, 
     return (origin + start, origin + end), (origin + DAY + start, origin + DAY + end)
 
 
-def _static(train: CountGrid, test: CountGrid, bins: int, smoothing: int = -1) -> np.ndarray:
-    """Per-cell training mean count per time cell, per n-th of the day; with `smoothing`
-    >= 0, per n-th of the week, sums and counts smoothed over +-smoothing bins."""
-    binning = day_bins if smoothing < 0 else week_bins
+def _static(
+    train: CountGrid, test: CountGrid, bins: int, binning: Binning = day_bins
+) -> np.ndarray:
+    """Per-cell training mean count per time cell, per n-th of the day (or of the week with
+    `binning=week_bins`); a bin the training window never saw gets the cell's mean."""
     train_bin, test_bin = binning(train.times, bins), binning(test.times, bins)
     sums = np.zeros((bins, train.counts.shape[1]))
     np.add.at(sums, train_bin, train.counts)
     seen = np.bincount(train_bin, minlength=bins).astype(np.float64)
-    if smoothing > 0:
-        sums = np.apply_along_axis(circular_smooth, 0, sums, smoothing)
-        seen = circular_smooth(seen, smoothing)
     overall = train.counts.mean(axis=0)
-    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1e-300)[:, None], overall)
+    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1)[:, None], overall)
     return means[test_bin]
 
 
@@ -149,6 +149,13 @@ def _fremen(train: CountGrid, test: CountGrid, order: int) -> np.ndarray:
 
 def _hypertime(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray:
     return model.predict_grid(test.times, test.centres) * (test.volume / volume)
+
+
+def _two_part(
+    dynamic: HyperTimeEM, static: HyperTimeEM, volume: float, test: CountGrid
+) -> np.ndarray:
+    """The two-part intensity's counts: its dynamic part plus its time-constant part."""
+    return _hypertime(dynamic, volume, test) + _hypertime(static, volume, test)
 
 
 def _scores(model: str, parameter, file: str, predicted, truth) -> tuple[Score, Score]:
@@ -229,6 +236,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
     """(model, parameter, predict(train grid, test grid)) of every chosen model learned on
     the window `learn`, the fitted HyT-EM models by k and their cell volume."""
     hyt_models = {}
+    two_part: dict[int, tuple[HyperTimeEM, HyperTimeEM]] = {}
     volume = 0.0
     if "HyT-EM" in chosen:
         coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
@@ -246,6 +254,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
                 max_periods=1,
                 random_state=SEED,
             ).fit(X, coarse.counts.ravel())
+            two_part[k] = fit_two_part(hyt_models[k], X, coarse.counts.ravel())
         volume = coarse.volume
 
     candidates: list[tuple[str, Any, Callable[..., np.ndarray]]] = []
@@ -254,14 +263,19 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
     if "Hist" in chosen:
         candidates += [("Hist", n, lambda tr, te, n=n: _static(tr, te, n)) for n in HIST_BINS]
     if "WeekHist" in chosen:
-        candidates += [
-            ("WeekHist", h, lambda tr, te, h=h: _static(tr, te, WEEK_BINS, h))
-            for h in WEEK_HIST_SMOOTHING
-        ]
+        candidates.append(("WeekHist", 0, lambda tr, te: _static(tr, te, WEEK_BINS, week_bins)))
     if "FreMEn" in chosen:
         candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
     candidates += [
         ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], volume, te)) for k in hyt_models
+    ]
+    candidates += [
+        (
+            TWO_PART,
+            k,
+            lambda tr, te, k=k: _two_part(*two_part[k], volume, te),
+        )
+        for k in two_part
     ]
     return candidates, hyt_models, volume
 

@@ -1,0 +1,82 @@
+"""Static detections: the Poisson excess test and the two-part intensity built on it."""
+
+import numpy as np
+import pytest
+
+from chronoenv.reproduce.static_detections import fit_two_part, static_excess
+from predictors import HyperTimeEM
+
+DAY = 86400.0
+
+
+def test_only_counts_the_rates_make_implausible_are_static():
+    counts = np.array([[0.0, 1.0, 10.0], [2.0, 0.0, 3.0]])
+    rates = np.ones_like(counts)
+    # Bonferroni bound 0.05 / 6: P(N >= 10 | 1) = 1.1e-7 is below it, P(N >= 3 | 1) = 0.080
+    # and P(N >= 2 | 1) = 0.26 are not.
+    np.testing.assert_array_equal(static_excess(counts, rates), [[0, 0, 9], [0, 0, 0]])
+    # a looser alpha: P(N >= 3 | 1) = 0.0803 < 0.5 / 6 = 0.0833
+    np.testing.assert_allclose(static_excess(counts, rates, alpha=0.5), [[0, 0, 9], [0, 0, 2]])
+
+
+def test_a_count_where_the_rate_is_zero_is_all_static():
+    np.testing.assert_array_equal(static_excess(np.array([0.0, 1.0]), np.zeros(2)), [0.0, 1.0])
+
+
+@pytest.mark.parametrize(
+    ("counts", "rates", "alpha", "message"),
+    [
+        (np.ones(2), np.ones(3), 0.05, "same shape"),
+        (np.array([-1.0, 0.0]), np.ones(2), 0.05, "counts"),
+        (np.ones(2), np.array([np.nan, 1.0]), 0.05, "rates"),
+        (np.ones(2), np.ones(2), 1.0, "alpha"),
+    ],
+)
+def test_bad_input_names_the_argument(counts, rates, alpha, message):
+    with pytest.raises(ValueError, match=message):
+        static_excess(counts, rates, alpha)
+
+
+def _grid_with_a_burst():
+    """Counts on 12 x 12 cells of 20 cm over 16 half hours: people along a corridor (x
+    around 1 m) busiest at midday, and one cell holding 300 extra detections in one half
+    hour (a thing that stood still)."""
+    rng = np.random.default_rng(0)
+    times = 9 * 3600.0 + 1800.0 * (np.arange(16) + 0.5)
+    axis = 0.2 * (np.arange(12) + 0.5)
+    cx, cy = np.meshgrid(axis, axis)
+    centres = np.column_stack([cx.ravel(), cy.ravel()])
+    hour = (times % DAY) / 3600
+    rate = (
+        3.0 * np.exp(-((hour - 13) ** 2) / 8)[:, None] * np.exp(-((centres[:, 0] - 1.1) ** 2) / 0.1)
+    )
+    counts = rng.poisson(rate).astype(float)
+    burst = 11 * 12 + 2  # the cell at (0.5, 2.3) m, far from the corridor
+    counts[14, burst] += 300.0
+    X = np.column_stack([np.repeat(times, len(centres)), np.tile(centres, (len(times), 1))])
+    return X, counts, burst, times, centres
+
+
+def test_the_two_part_intensity_spreads_a_burst_evenly_over_the_day():
+    X, counts, burst, times, centres = _grid_with_a_burst()
+    model = HyperTimeEM(
+        n_components=2, value_type="count", initial_periods=[DAY], max_periods=1
+    ).fit(X, counts.ravel())
+    dynamic, static = fit_two_part(model, X, counts.ravel())
+    excess = static_excess(counts.ravel(), model.predict(X))
+    # the burst is found and holds almost all the excess (the rest: a few people at the
+    # window's ends, where the daily Gaussians' tails fall faster than the true profile)
+    assert excess.reshape(counts.shape)[14, burst] > 250
+    assert excess.reshape(counts.shape)[14, burst] > 0.9 * excess.sum()
+    assert static.periods_.size == 0
+    static_counts = static.predict_grid(times, centres)
+    # time-constant, holding the excess (its calibration keeps the total), most at the burst
+    np.testing.assert_allclose(static_counts, np.broadcast_to(static_counts[0], counts.shape))
+    assert static_counts.sum() == pytest.approx(excess.sum())
+    assert static_counts[0].argmax() == burst
+    # the dynamic part keeps the people along the corridor; the burst no longer pulls it
+    dynamic_counts = dynamic.predict_grid(times, centres)
+    assert dynamic_counts.sum() == pytest.approx(counts.sum() - excess.sum())
+    assert centres[dynamic_counts.sum(axis=0).argmax(), 0] == pytest.approx(1.1)
+    fitted_on_all = model.predict_grid(times, centres)
+    assert dynamic_counts[14, burst] < 0.1 * fitted_on_all[14, burst]
