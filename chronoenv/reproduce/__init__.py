@@ -29,7 +29,12 @@ _TITLES = {
 _FILE_NOTES = {
     "door": " (test_0 is the training set itself: a reconstruction score)",
     "velocity": " (test_0 is the training set itself: a reconstruction score)",
-    "pedestrians": " (grids of cell size x time step; see chronoenv/reproduce/pedestrians.py)",
+    "pedestrians": (
+        " (grids of cell size x time step; see chronoenv/reproduce/pedestrians.py). With one "
+        "training day the weekly histogram has no data on the test day's weekday and predicts "
+        "each cell's training mean, as Mean, whatever its smoothing: it is scored once "
+        "(WeekHist_0)"
+    ),
     "presence": " of every place (see chronoenv/reproduce/presence_scenarios.py for the splits)",
 }
 

@@ -10,9 +10,11 @@ the cells with detections in the test grid: that error is in mse_detected.csv (s
 columns) and reported as its own table. On every cell, a few static false detections (one
 cell: 2 detections on day 1, 2,660 on day 2) carry most of the squared error of every model.
 
-- Mean, Hist_n, WeekHist_h: per cell, the training mean count per time cell (over the day,
-  per n-th of the day, or per 5 minutes of the week smoothed over +-h bins; with one
-  training day the test day's weekday is empty and WeekHist falls back to the cell's mean).
+- Mean, Hist_n: per cell, the training mean count per time cell (over the day, or per n-th
+  of the day).
+- WeekHist_0: per cell, the training mean per 5 minutes of the week. With one training day
+  the test day's weekday holds no data, so WeekHist predicts each cell's mean (as Mean)
+  whatever its smoothing: it is scored once, unsmoothed.
 - FreMEn_m: per cell on its counts per time cell, then rescaled so that the cell's predicted
   and observed training totals agree (the reference's rule); cells never visited predict 0.
 - HyT-EM_k: the intensity model (`HyperTimeEM(value_type="count")`) over
@@ -24,6 +26,10 @@ cell: 2 detections on day 1, 2,660 on day 2) carry most of the squared error of 
   ratio of cell volumes. The reference also seeded 604800; with a single training day that
   circle is known on a seventh of its length only, and day 2 falls outside it: the density
   there is ~0 (measured: predictions of ~0 everywhere), so it is not seeded here.
+- HyT-EM+static_k: the two-part intensity of `chronoenv.reproduce.static_detections`, from
+  HyT-EM_k: its dynamic part (HyT-EM_k's settings) fitted on the counts less the bursts a
+  Poisson test against HyT-EM_k flags, plus a time-constant mixture of k Gaussians over
+  space fitted on those bursts' excess.
 """
 
 from __future__ import annotations

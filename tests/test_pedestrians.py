@@ -1,8 +1,10 @@
-"""Static detections: the Poisson excess test and the two-part intensity built on it."""
+"""Pedestrians: the static-detections test, the two-part intensity, the weekly histogram."""
 
 import numpy as np
 import pytest
 
+from chronoenv.data import Detections
+from chronoenv.reproduce.pedestrians import _candidates, count_grid, recording_windows
 from chronoenv.reproduce.static_detections import fit_two_part, static_excess
 from predictors import HyperTimeEM
 
@@ -80,3 +82,19 @@ def test_the_two_part_intensity_spreads_a_burst_evenly_over_the_day():
     assert centres[dynamic_counts.sum(axis=0).argmax(), 0] == pytest.approx(1.1)
     fitted_on_all = model.predict_grid(times, centres)
     assert dynamic_counts[14, burst] < 0.1 * fitted_on_all[14, burst]
+
+
+def test_with_one_training_day_the_weekly_histogram_is_scored_once_and_equals_mean():
+    rng = np.random.default_rng(1)
+    times = np.concatenate([rng.uniform(9, 17, 300), rng.uniform(33, 41, 300)]) * 3600
+    d = Detections(times, rng.uniform(0, 1, (600, 2)), (0.0, 2 * DAY), (0.0, 1.0), (0.0, 1.0))
+    learn, act = recording_windows(d)
+    candidates, _, _ = _candidates(["Mean", "WeekHist"], d, learn, progress=False)
+    assert [(model, parameter) for model, parameter, _ in candidates] == [
+        ("Mean", None),
+        ("WeekHist", 0),
+    ]
+    train, test = count_grid(d, learn, 0.2, 600.0), count_grid(d, act, 0.2, 600.0)
+    mean, week = (predict(train, test) for _, _, predict in candidates)
+    np.testing.assert_array_equal(week, mean)
+    np.testing.assert_allclose(mean[0], train.counts.mean(axis=0))
