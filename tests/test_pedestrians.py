@@ -89,7 +89,7 @@ def test_with_one_training_day_the_weekly_histogram_is_scored_once_and_equals_me
     times = np.concatenate([rng.uniform(9, 17, 300), rng.uniform(33, 41, 300)]) * 3600
     d = Detections(times, rng.uniform(0, 1, (600, 2)), (0.0, 2 * DAY), (0.0, 1.0), (0.0, 1.0))
     learn, act = recording_windows(d)
-    candidates, _, _ = _candidates(["Mean", "WeekHist"], d, learn, progress=False)
+    candidates, _, _, _ = _candidates(["Mean", "WeekHist"], d, learn, progress=False)
     assert [(model, parameter) for model, parameter, _ in candidates] == [
         ("Mean", None),
         ("WeekHist", 0),

@@ -194,7 +194,7 @@ def run_pedestrians(
     grids = [(c, s) for c in CELL_SIZES for s in TIME_STEPS]
     files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in grids}
 
-    candidates, hyt_models, volume = _candidates(chosen, detections, learn, progress)
+    candidates, hyt_models, two_part, volume = _candidates(chosen, detections, learn, progress)
     path = out / SCORES_FILE
     _score_windows(path, candidates, detections, (learn, act), files, progress)
     result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
@@ -203,6 +203,11 @@ def run_pedestrians(
         best_k = result.best["HyT-EM"]
         figures.append(
             plot_density(detections, act, hyt_models[best_k], volume, out / f"{NAME}_density.png")
+        )
+    if two_part:
+        static = two_part[result.best[TWO_PART]][1]
+        figures.append(
+            plot_static(detections, (learn, act), static, volume, out / f"{NAME}_static.png")
         )
     log(f"pedestrians: learn {_hours(learn)}, test {_hours(act)}")
     results = [
@@ -215,7 +220,7 @@ def run_pedestrians(
     ]
     if protocol == "held-out":
         fit_part, validation = validation_windows(learn)
-        held_out, _, _ = _candidates(chosen, detections, fit_part, progress)
+        held_out, _, _, _ = _candidates(chosen, detections, fit_part, progress)
         validation_path = out / VALIDATION_FILE
         _score_windows(
             validation_path, held_out, detections, (fit_part, validation), files, progress
@@ -240,7 +245,8 @@ def validation_windows(learn: tuple[float, float]) -> tuple[tuple, tuple]:
 
 def _candidates(chosen, detections: Detections, learn, progress: bool):
     """(model, parameter, predict(train grid, test grid)) of every chosen model learned on
-    the window `learn`, the fitted HyT-EM models by k and their cell volume."""
+    the window `learn`, the fitted HyT-EM models and two-part intensities by k, and their
+    cell volume."""
     hyt_models = {}
     two_part: dict[int, tuple[HyperTimeEM, HyperTimeEM]] = {}
     volume = 0.0
@@ -283,7 +289,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
         )
         for k in two_part
     ]
-    return candidates, hyt_models, volume
+    return candidates, hyt_models, two_part, volume
 
 
 def _score_windows(path: Path, candidates, detections, windows, files, progress: bool) -> None:
@@ -359,6 +365,48 @@ def plot_density(d: Detections, window, model: HyperTimeEM, volume: float, path:
             axes.set_title(f"{what}, {int(hour):02d}:{round(60 * (hour % 1)):02d} UTC")
             figure.colorbar(image, ax=axes, shrink=0.8, label="people per 20 cm cell, 30 min")
     figure.suptitle(f"People at the T-junction, test day (HyT-EM_{model.n_components})")
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    return path
+
+
+def plot_static(d: Detections, windows, static: HyperTimeEM, volume: float, path: Path) -> Path:
+    """The two-part intensity's time-constant part beside the detections of both days."""
+    from matplotlib.colors import LogNorm
+    from matplotlib.figure import Figure
+
+    cell, step = 0.2, 1800.0
+    days = [count_grid(d, window, cell, step) for window in windows]
+    shape = (
+        round((d.y_range[1] - d.y_range[0]) / cell),
+        round((d.x_range[1] - d.x_range[0]) / cell),
+    )
+    static_counts = _hypertime(static, volume, days[0])
+    panels = [
+        (static_counts[0], "static part, per half hour"),
+        (days[0].counts.sum(axis=0) / days[0].counts.shape[0], "day 1 (learned), per half hour"),
+        (days[1].counts.sum(axis=0) / days[1].counts.shape[0], "day 2 (tested), per half hour"),
+    ]
+    top = max(values.max() for values, _ in panels)
+    figure = Figure(figsize=(13, 4.2))
+    for j, (values, what) in enumerate(panels):
+        axes = figure.add_subplot(1, 3, j + 1)
+        image = axes.imshow(
+            np.maximum(values, 1e-3).reshape(shape),
+            origin="lower",
+            extent=(*d.x_range, *d.y_range),
+            cmap="magma",
+            norm=LogNorm(1e-3, top),
+        )
+        axes.set_title(what)
+        axes.set_xlabel("x (m)")
+        axes.set_ylabel("y (m)")
+        figure.colorbar(image, ax=axes, shrink=0.8, label="detections per 20 cm cell")
+    figure.suptitle(
+        f"{TWO_PART}_{static.n_components}: its time-constant part holds "
+        f"{static_counts.sum():,.0f} of day 1's {days[0].counts.sum():,.0f} detections\n"
+        "(the counts the Poisson test flagged); the mean detections per half hour beside it"
+    )
     figure.tight_layout()
     figure.savefig(path, dpi=90)
     return path

@@ -16,7 +16,14 @@ flagged with probability at most ALPHA over the whole grid, the excess count - r
 static, the rest dynamic. Each part is then fitted to its own counts, so a burst of
 detections at the end of the training day can no longer pull a Gaussian of the dynamic
 part to that time and place, and the static part spreads the bursts' detections evenly over
-the day (their expectation when their timing is unknown).
+the day (their expectation when their timing is unknown). The test flags whatever the
+dynamic mixture cannot explain: besides the bursts, the busiest cells of the corridors,
+which are narrower than k Gaussians can follow; the static part holds those too, as a
+time-constant map.
+
+A constant per cell (each cell's own flagged excess spread over the day) does not carry
+over to another day: the bursts' cells of one day are mostly not those of the next. The
+static part is therefore smooth over space, a mixture fitted like the dynamic one.
 """
 
 from __future__ import annotations
