@@ -1,0 +1,122 @@
+"""Checks of the pedestrians' static part outside the scenario: a smooth static part
+against a constant per cell, on day 2 and on splits of day 1 alone.
+
+    python experiments/pedestrians_static_checks.py [DATA]
+
+DATA is the datasets root (default $CHRONOENV_DATA). For each split (learn window -> scored
+window) and k = 1..5, the sum over the scenario's 9 grids of the MSE over every cell of:
+HyT-EM_k; HyT-EM+static_k (the scenario's two-part intensity); and HyT-EM_k plus a constant
+per cell (the detections the Poisson test flagged, each cell's own share spread evenly over
+the learn window). The splits: day 1 -> day 2 (the scenario), the first 80 % of day 1 ->
+the rest (the held-out protocol's validation block), and each half of day 1 -> the other.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from chronoenv.data import Detections, load_pedestrians
+from chronoenv.markdown import markdown_table
+from chronoenv.reproduce.grid import SEED
+from chronoenv.reproduce.pedestrians import (
+    CELL_SIZES,
+    HYT_COMPONENTS,
+    NAME,
+    TIME_STEPS,
+    CountGrid,
+    count_grid,
+    recording_windows,
+    validation_windows,
+)
+from chronoenv.reproduce.static_detections import fit_two_part, static_excess
+from predictors import HyperTimeEM
+from predictors.spectrum import DAY
+
+GRIDS = [(cell, step) for cell in CELL_SIZES for step in TIME_STEPS]
+
+
+def splits(d: Detections) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
+    learn, act = recording_windows(d)
+    step = max(TIME_STEPS)
+    middle = learn[0] + step * round((learn[1] - learn[0]) / (2 * step))
+    return {
+        "day 1 -> day 2": (learn, act),
+        "day 1's first 80 % -> the rest": validation_windows(learn),
+        "first half -> second half": ((learn[0], middle), (middle, learn[1])),
+        "second half -> first half": ((middle, learn[1]), (learn[0], middle)),
+    }
+
+
+def cell_constant(
+    d: Detections, learn: tuple[float, float], share: np.ndarray, grid: CountGrid
+) -> np.ndarray:
+    """Per cell of `grid`, the flagged detections of `learn` per time cell: each detection
+    weighted by the flagged share of its (20 cm, 30 min) block, `share`."""
+    coarse, step = max(CELL_SIZES), max(TIME_STEPS)
+    inside = (d.times >= learn[0]) & (d.times < learn[1])
+    times, positions = d.times[inside], d.positions[inside]
+
+    def cells(size: float) -> tuple[np.ndarray, int]:
+        n = round((d.x_range[1] - d.x_range[0]) / size)
+        m = round((d.y_range[1] - d.y_range[0]) / size)
+        ix = np.minimum(((positions[:, 0] - d.x_range[0]) / size).astype(np.int64), n - 1)
+        iy = np.minimum(((positions[:, 1] - d.y_range[0]) / size).astype(np.int64), m - 1)
+        return iy * n + ix, n * m
+
+    block, _ = cells(coarse)
+    weights = share[((times - learn[0]) // step).astype(np.int64), block]
+    fine, size = cells(grid.cell)
+    n_times = round((learn[1] - learn[0]) / grid.step)
+    return np.bincount(fine, weights=weights, minlength=size) / n_times
+
+
+def check(d: Detections, learn, scored, k: int) -> tuple[float, float, float]:
+    coarse = count_grid(d, learn, max(CELL_SIZES), max(TIME_STEPS))
+    X = np.column_stack(
+        [
+            np.repeat(coarse.times, coarse.centres.shape[0]),
+            np.tile(coarse.centres, (coarse.times.shape[0], 1)),
+        ]
+    )
+    model = HyperTimeEM(
+        n_components=k, value_type="count", initial_periods=[DAY], max_periods=1, random_state=SEED
+    ).fit(X, coarse.counts.ravel())
+    dynamic, static = fit_two_part(model, X, coarse.counts.ravel())
+    excess = static_excess(coarse.counts, model.predict_grid(coarse.times, coarse.centres))
+    share = np.divide(excess, coarse.counts, out=np.zeros_like(excess), where=coarse.counts > 0)
+    sums = np.zeros(3)
+    for cell, step in GRIDS:
+        test = count_grid(d, scored, cell, step)
+        scale = test.volume / coarse.volume
+
+        def at(m: HyperTimeEM, test: CountGrid = test, scale: float = scale) -> np.ndarray:
+            return m.predict_grid(test.times, test.centres) * scale
+
+        alone = at(model)
+        for i, predicted in enumerate(
+            [alone, at(dynamic) + at(static), alone + cell_constant(d, learn, share, test)]
+        ):
+            sums[i] += np.mean((predicted - test.counts) ** 2)
+    return float(sums[0]), float(sums[1]), float(sums[2])
+
+
+def main(argv: list[str]) -> int:
+    root = Path(argv[0] if argv else os.environ.get("CHRONOENV_DATA", "../shared/datasets"))
+    d = load_pedestrians(root / NAME)
+    rows = []
+    jobs = [(name, w, k) for name, w in splits(d).items() for k in HYT_COMPONENTS]
+    for name, (learn, scored), k in tqdm(jobs, desc="checks"):
+        alone, two_part, constant = check(d, learn, scored, k)
+        rows.append([name, str(k), f"{alone:.4f}", f"{two_part:.4f}", f"{constant:.4f}"])
+    header = ["split", "k", "HyT-EM_k", "HyT-EM+static_k", "HyT-EM_k + constant per cell"]
+    print(markdown_table(header, rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
