@@ -4,9 +4,17 @@ import numpy as np
 import pytest
 
 from chronoenv.data import Detections
-from chronoenv.reproduce.pedestrians import _candidates, count_grid, recording_windows
+from chronoenv.reproduce.pedestrians import (
+    HYT_COMPONENTS,
+    TWO_PART,
+    _candidates,
+    count_grid,
+    recording_windows,
+    run_pedestrians,
+)
 from chronoenv.reproduce.static_detections import fit_two_part, static_excess
 from predictors import HyperTimeEM
+from predictors.evaluation import read_scores_csv
 
 DAY = 86400.0
 
@@ -98,3 +106,43 @@ def test_with_one_training_day_the_weekly_histogram_is_scored_once_and_equals_me
     mean, week = (predict(train, test) for _, _, predict in candidates)
     np.testing.assert_array_equal(week, mean)
     np.testing.assert_allclose(mean[0], train.counts.mean(axis=0))
+
+
+def test_the_scenario_scores_the_two_part_intensity_beside_hyt_em(tmp_path):
+    """A small two-day recording: people along a line x = 0.5 m busiest at midday, and a
+    thing standing still at (0.15, 0.85) m for the last half hour of day 1."""
+    rng = np.random.default_rng(2)
+    hours = np.concatenate([rng.normal(13, 2, 400), rng.normal(37, 2, 400)])
+    hours = hours[(hours % 24 > 8.6) & (hours % 24 < 17.9)]
+    walking = np.column_stack([rng.normal(0.5, 0.05, hours.size), rng.uniform(0, 1, hours.size)])
+    standing = 17.0 + rng.uniform(0, 0.5, 300)
+    times = np.concatenate([hours, standing, [8.6, 17.9, 32.6, 41.9]]) * 3600
+    positions = np.vstack([walking, np.tile([0.15, 0.85], (300, 1)), np.full((4, 2), 0.5)]).clip(
+        0, 1
+    )
+    folder = tmp_path / "lincoln_pedestrians"
+    folder.mkdir()
+    header = f"0 {2 * DAY:.0f}\n0 1\n0 1\n"
+    rows = "\n".join(f"{t:.0f} {x:.4f} {y:.4f}" for t, (x, y) in zip(times, positions, strict=True))
+    (folder / "two_days.txt").write_text(header + rows + "\n")
+
+    results = run_pedestrians(
+        tmp_path,
+        tmp_path / "out",
+        models=["HyT-EM"],
+        progress=False,
+        log=lambda line: None,
+        protocol="held-out",
+    )
+    out = tmp_path / "out" / "pedestrians"
+    for name in ("mse.csv", "mse_detected.csv", "validation.csv"):
+        rows_by_model = {(s.model, s.parameter) for s in read_scores_csv(out / name)}
+        assert rows_by_model == {(m, k) for m in ("HyT-EM", TWO_PART) for k in HYT_COMPONENTS}
+    assert len(read_scores_csv(out / "mse.csv")) == 2 * len(HYT_COMPONENTS) * 9
+    assert [r.name for r in results] == [
+        "lincoln_pedestrians",
+        "lincoln_pedestrians (cells with detections)",
+        "lincoln_pedestrians (held-out)",
+    ]
+    assert (out / "lincoln_pedestrians_static.png").stat().st_size > 0
+    assert not (out / "lincoln_pedestrians_reduction.png").exists()  # no Mean to relate to

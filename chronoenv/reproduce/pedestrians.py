@@ -29,7 +29,7 @@ cell: 2 detections on day 1, 2,660 on day 2) carry most of the squared error of 
 - HyT-EM+static_k: the two-part intensity of `chronoenv.reproduce.static_detections`, from
   HyT-EM_k: its dynamic part (HyT-EM_k's settings) fitted on the counts less the bursts a
   Poisson test against HyT-EM_k flags, plus a time-constant mixture of k Gaussians over
-  space fitted on those bursts' excess.
+  space fitted on those bursts' excess. Scored whenever HyT-EM is.
 """
 
 from __future__ import annotations
@@ -198,7 +198,9 @@ def run_pedestrians(
     path = out / SCORES_FILE
     _score_windows(path, candidates, detections, (learn, act), files, progress)
     result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
-    figures = [plot_reduction(result, files, out / f"{NAME}_reduction.png")]
+    figures = []
+    if "Mean" in result.best:  # the reduction is relative to Mean
+        figures.append(plot_reduction(result, files, out / f"{NAME}_reduction.png"))
     if hyt_models:
         best_k = result.best["HyT-EM"]
         figures.append(
