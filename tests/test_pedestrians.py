@@ -135,7 +135,7 @@ def test_the_scenario_scores_the_two_part_intensity_beside_hyt_em(tmp_path):
         protocol="held-out",
     )
     out = tmp_path / "out" / "pedestrians"
-    for name in ("mse.csv", "mse_detected.csv", "validation.csv"):
+    for name in ("mse.csv", "mse_detected.csv", "validation.csv", "validation_detected.csv"):
         rows_by_model = {(s.model, s.parameter) for s in read_scores_csv(out / name)}
         assert rows_by_model == {(m, k) for m in ("HyT-EM", TWO_PART) for k in HYT_COMPONENTS}
     assert len(read_scores_csv(out / "mse.csv")) == 2 * len(HYT_COMPONENTS) * 9
@@ -143,6 +143,7 @@ def test_the_scenario_scores_the_two_part_intensity_beside_hyt_em(tmp_path):
         "lincoln_pedestrians",
         "lincoln_pedestrians (cells with detections)",
         "lincoln_pedestrians (held-out)",
+        "lincoln_pedestrians (cells with detections) (held-out)",
     ]
     assert (out / "lincoln_pedestrians_static.png").stat().st_size > 0
     assert not (out / "lincoln_pedestrians_reduction.png").exists()  # no Mean to relate to

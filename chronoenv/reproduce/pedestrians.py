@@ -183,9 +183,10 @@ def run_pedestrians(
     log: Callable[[str], None] = print,
     protocol: str = "paper",
 ) -> list[ScenarioResult]:
-    """Score the models on day 2 (OUT/pedestrians/mse.csv); with `protocol="held-out"` also
-    choose each model's parameter on the last fifth of day 1's window, the models fitted on
-    the rest (rows in validation.csv)."""
+    """Score the models on day 2 (OUT/pedestrians/mse.csv, and mse_detected.csv over the
+    cells with detections); with `protocol="held-out"` also choose each model's parameter on
+    the last fifth of day 1's window, the models fitted on the rest (rows in validation.csv
+    and validation_detected.csv), for either error."""
     chosen = resolve_models(models)
     detections = load_pedestrians(data / NAME)
     learn, act = recording_windows(detections)
@@ -227,12 +228,21 @@ def run_pedestrians(
         _score_windows(
             validation_path, held_out, detections, (fit_part, validation), files, progress
         )
-        choice = best_parameters(read_scores_csv(validation_path))
-        results.append(
-            summarise(
-                f"{NAME} (held-out)", read_scores_csv(path), candidates, set(files), out, choice
+        for name, scores, validation_scores in (
+            (NAME, path, validation_path),
+            (NAME + DETECTED, detected_path(path), detected_path(validation_path)),
+        ):
+            choice = best_parameters(read_scores_csv(validation_scores))
+            results.append(
+                summarise(
+                    f"{name} (held-out)",
+                    read_scores_csv(scores),
+                    candidates,
+                    set(files),
+                    out,
+                    choice,
+                )
             )
-        )
     return results
 
 
