@@ -47,6 +47,19 @@ def test_bad_input_names_the_argument(counts, rates, alpha, message):
         static_excess(counts, rates, alpha)
 
 
+def test_counts_the_model_explains_leave_the_static_part_empty():
+    rng = np.random.default_rng(0)
+    cells = np.array(np.meshgrid(np.arange(3.0), np.arange(3.0))).reshape(2, -1).T
+    X = np.column_stack([np.repeat(1800.0 * np.arange(4), 9), np.tile(cells, (4, 1))])
+    y = rng.poisson(1.0, 36).astype(float)
+    model = HyperTimeEM(
+        n_components=2, value_type="count", initial_periods=[DAY], max_periods=1
+    ).fit(X, y)
+    dynamic, static = fit_two_part(model, X, y)
+    np.testing.assert_array_equal(static.predict(X), np.zeros(36))
+    np.testing.assert_allclose(dynamic.predict(X), model.predict(X))
+
+
 def _grid_with_a_burst():
     """Counts on 12 x 12 cells of 20 cm over 16 half hours: people along a corridor (x
     around 1 m) busiest at midday, and one cell holding 300 extra detections in one half
