@@ -77,12 +77,7 @@ def cell_constant(
 
 def check(d: Detections, learn, scored, k: int) -> tuple[float, float, float]:
     coarse = count_grid(d, learn, max(CELL_SIZES), max(TIME_STEPS))
-    X = np.column_stack(
-        [
-            np.repeat(coarse.times, coarse.centres.shape[0]),
-            np.tile(coarse.centres, (coarse.times.shape[0], 1)),
-        ]
-    )
+    X = coarse.samples()
     model = HyperTimeEM(
         n_components=k, value_type="count", initial_periods=[DAY], max_periods=1, random_state=SEED
     ).fit(X, coarse.counts.ravel())

@@ -160,3 +160,12 @@ def test_the_scenario_scores_the_two_part_intensity_beside_hyt_em(tmp_path):
     ]
     assert (out / "lincoln_pedestrians_static.png").stat().st_size > 0
     assert not (out / "lincoln_pedestrians_reduction.png").exists()  # no Mean to relate to
+
+
+def test_grid_samples_follow_the_order_of_the_counts():
+    positions = np.array([[0.05, 0.15], [0.15, 0.05]])
+    d = Detections(np.array([100.0, 700.0]), positions, (0.0, 1200.0), (0.0, 0.2), (0.0, 0.2))
+    grid = count_grid(d, (0.0, 1200.0), cell=0.1, step=600.0)
+    X, y = grid.samples(), grid.counts.ravel()
+    np.testing.assert_allclose(X[y > 0], [[300.0, 0.05, 0.15], [900.0, 0.15, 0.05]])
+    assert X.shape == (8, 3)

@@ -89,6 +89,15 @@ class CountGrid:
     def volume(self) -> float:
         return self.cell * self.cell * self.step
 
+    def samples(self) -> np.ndarray:
+        """(time, x, y) of every (time cell, space cell), in the order of counts.ravel()."""
+        return np.column_stack(
+            [
+                np.repeat(self.times, self.centres.shape[0]),
+                np.tile(self.centres, (self.times.shape[0], 1)),
+            ]
+        )
+
 
 def count_grid(d: Detections, window: tuple[float, float], cell: float, step: float) -> CountGrid:
     """Counts of the detections inside [window) on a grid of `cell` metres x `step` s."""
@@ -264,12 +273,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
     volume = 0.0
     if "HyT-EM" in chosen:
         coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
-        X = np.column_stack(
-            [
-                np.repeat(coarse.times, coarse.centres.shape[0]),
-                np.tile(coarse.centres, (coarse.times.shape[0], 1)),
-            ]
-        )
+        X = coarse.samples()
         for k in tqdm(HYT_COMPONENTS, desc="HyT-EM fits", disable=not progress):
             hyt_models[k] = HyperTimeEM(
                 n_components=k,
