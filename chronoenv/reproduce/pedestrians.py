@@ -10,9 +10,11 @@ the cells with detections in the test grid: that error is in mse_detected.csv (s
 columns) and reported as its own table. On every cell, a few static false detections (one
 cell: 2 detections on day 1, 2,660 on day 2) carry most of the squared error of every model.
 
-- Mean, Hist_n, WeekHist_h: per cell, the training mean count per time cell (over the day,
-  per n-th of the day, or per 5 minutes of the week smoothed over +-h bins; with one
-  training day the test day's weekday is empty and WeekHist falls back to the cell's mean).
+- Mean, Hist_n: per cell, the training mean count per time cell (over the day, or per n-th
+  of the day).
+- WeekHist_0: per cell, the training mean per 5 minutes of the week. With one training day
+  the test day's weekday holds no data, so WeekHist predicts each cell's mean (as Mean)
+  whatever its smoothing: it is scored once, unsmoothed.
 - FreMEn_m: per cell on its counts per time cell, then rescaled so that the cell's predicted
   and observed training totals agree (the reference's rule); cells never visited predict 0.
 - HyT-EM_k: the intensity model (`HyperTimeEM(value_type="count")`) over
@@ -24,6 +26,10 @@ cell: 2 detections on day 1, 2,660 on day 2) carry most of the squared error of 
   ratio of cell volumes. The reference also seeded 604800; with a single training day that
   circle is known on a seventh of its length only, and day 2 falls outside it: the density
   there is ~0 (measured: predictions of ~0 everywhere), so it is not seeded here.
+- HyT-EM+static_k: the two-part intensity of `chronoenv.reproduce.static_detections`, from
+  HyT-EM_k: its dynamic part (HyT-EM_k's settings) fitted on the counts less the bursts a
+  Poisson test against HyT-EM_k flags, plus a time-constant mixture of k Gaussians over
+  space fitted on those bursts' excess. Scored whenever HyT-EM is.
 """
 
 from __future__ import annotations
@@ -42,7 +48,6 @@ from chronoenv.reproduce.grid import (
     FREMEN_ORDERS,
     HIST_BINS,
     SEED,
-    WEEK_HIST_SMOOTHING,
     resolve_models,
 )
 from chronoenv.reproduce.report import (
@@ -52,12 +57,13 @@ from chronoenv.reproduce.report import (
     ScenarioResult,
     summarise,
 )
+from chronoenv.reproduce.static_detections import fit_two_part
 from predictors import HyperTimeEM
 from predictors.evaluation import Score, ScoreWriter, best_parameters, read_scores_csv
 from predictors.fremen import fit_per_series, predict_per_series
 from predictors.hist import day_bins
 from predictors.spectrum import DAY
-from predictors.week_hist import circular_smooth, week_bins
+from predictors.week_hist import week_bins
 
 CELL_SIZES = (0.05, 0.10, 0.20)  # metres
 TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
@@ -65,6 +71,8 @@ HYT_COMPONENTS = (1, 2, 3, 4, 5)
 WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
 DETECTED = " (cells with detections)"
+TWO_PART = "HyT-EM+static"
+Binning = Callable[[np.ndarray, int], np.ndarray]  # times, bins -> bin of each time
 
 
 @dataclass(frozen=True)
@@ -80,6 +88,15 @@ class CountGrid:
     @property
     def volume(self) -> float:
         return self.cell * self.cell * self.step
+
+    def samples(self) -> np.ndarray:
+        """(time, x, y) of every (time cell, space cell), in the order of counts.ravel()."""
+        return np.column_stack(
+            [
+                np.repeat(self.times, self.centres.shape[0]),
+                np.tile(self.centres, (self.times.shape[0], 1)),
+            ]
+        )
 
 
 def count_grid(d: Detections, window: tuple[float, float], cell: float, step: float) -> CountGrid:
@@ -117,19 +134,17 @@ def recording_windows(d: Detections) -> tuple[tuple[float, float], tuple[float, 
     return (origin + start, origin + end), (origin + DAY + start, origin + DAY + end)
 
 
-def _static(train: CountGrid, test: CountGrid, bins: int, smoothing: int = -1) -> np.ndarray:
-    """Per-cell training mean count per time cell, per n-th of the day; with `smoothing`
-    >= 0, per n-th of the week, sums and counts smoothed over +-smoothing bins."""
-    binning = day_bins if smoothing < 0 else week_bins
+def _static(
+    train: CountGrid, test: CountGrid, bins: int, binning: Binning = day_bins
+) -> np.ndarray:
+    """Per-cell training mean count per time cell, per n-th of the day (or of the week with
+    `binning=week_bins`); a bin the training window never saw gets the cell's mean."""
     train_bin, test_bin = binning(train.times, bins), binning(test.times, bins)
     sums = np.zeros((bins, train.counts.shape[1]))
     np.add.at(sums, train_bin, train.counts)
     seen = np.bincount(train_bin, minlength=bins).astype(np.float64)
-    if smoothing > 0:
-        sums = np.apply_along_axis(circular_smooth, 0, sums, smoothing)
-        seen = circular_smooth(seen, smoothing)
     overall = train.counts.mean(axis=0)
-    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1e-300)[:, None], overall)
+    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1)[:, None], overall)
     return means[test_bin]
 
 
@@ -151,6 +166,13 @@ def _hypertime(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray
     return model.predict_grid(test.times, test.centres) * (test.volume / volume)
 
 
+def _two_part(
+    dynamic: HyperTimeEM, static: HyperTimeEM, volume: float, test: CountGrid
+) -> np.ndarray:
+    """The two-part intensity's counts: its dynamic part plus its time-constant part."""
+    return _hypertime(dynamic, volume, test) + _hypertime(static, volume, test)
+
+
 def _scores(model: str, parameter, file: str, predicted, truth) -> tuple[Score, Score]:
     """The Score over all cells, and over the cells with detections (the paper's code)."""
     out = []
@@ -170,9 +192,10 @@ def run_pedestrians(
     log: Callable[[str], None] = print,
     protocol: str = "paper",
 ) -> list[ScenarioResult]:
-    """Score the models on day 2 (OUT/pedestrians/mse.csv); with `protocol="held-out"` also
-    choose each model's parameter on the last fifth of day 1's window, the models fitted on
-    the rest (rows in validation.csv)."""
+    """Score the models on day 2 (OUT/pedestrians/mse.csv, and mse_detected.csv over the
+    cells with detections); with `protocol="held-out"` also choose each model's parameter on
+    the last fifth of day 1's window, the models fitted on the rest (rows in validation.csv
+    and validation_detected.csv), for either error."""
     chosen = resolve_models(models)
     detections = load_pedestrians(data / NAME)
     learn, act = recording_windows(detections)
@@ -181,15 +204,22 @@ def run_pedestrians(
     grids = [(c, s) for c in CELL_SIZES for s in TIME_STEPS]
     files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in grids}
 
-    candidates, hyt_models, volume = _candidates(chosen, detections, learn, progress)
+    candidates, hyt_models, two_part, volume = _candidates(chosen, detections, learn, progress)
     path = out / SCORES_FILE
     _score_windows(path, candidates, detections, (learn, act), files, progress)
     result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
-    figures = [plot_reduction(result, files, out / f"{NAME}_reduction.png")]
+    figures = []
+    if "Mean" in result.best:  # the reduction is relative to Mean
+        figures.append(plot_reduction(result, files, out / f"{NAME}_reduction.png"))
     if hyt_models:
         best_k = result.best["HyT-EM"]
         figures.append(
             plot_density(detections, act, hyt_models[best_k], volume, out / f"{NAME}_density.png")
+        )
+    if two_part:
+        static = two_part[result.best[TWO_PART]][1]
+        figures.append(
+            plot_static(detections, (learn, act), static, volume, out / f"{NAME}_static.png")
         )
     log(f"pedestrians: learn {_hours(learn)}, test {_hours(act)}")
     results = [
@@ -202,17 +232,26 @@ def run_pedestrians(
     ]
     if protocol == "held-out":
         fit_part, validation = validation_windows(learn)
-        held_out, _, _ = _candidates(chosen, detections, fit_part, progress)
+        held_out, _, _, _ = _candidates(chosen, detections, fit_part, progress)
         validation_path = out / VALIDATION_FILE
         _score_windows(
             validation_path, held_out, detections, (fit_part, validation), files, progress
         )
-        choice = best_parameters(read_scores_csv(validation_path))
-        results.append(
-            summarise(
-                f"{NAME} (held-out)", read_scores_csv(path), candidates, set(files), out, choice
+        for name, scores, validation_scores in (
+            (NAME, path, validation_path),
+            (NAME + DETECTED, detected_path(path), detected_path(validation_path)),
+        ):
+            choice = best_parameters(read_scores_csv(validation_scores))
+            results.append(
+                summarise(
+                    f"{name} (held-out)",
+                    read_scores_csv(scores),
+                    candidates,
+                    set(files),
+                    out,
+                    choice,
+                )
             )
-        )
     return results
 
 
@@ -227,17 +266,14 @@ def validation_windows(learn: tuple[float, float]) -> tuple[tuple, tuple]:
 
 def _candidates(chosen, detections: Detections, learn, progress: bool):
     """(model, parameter, predict(train grid, test grid)) of every chosen model learned on
-    the window `learn`, the fitted HyT-EM models by k and their cell volume."""
+    the window `learn`, the fitted HyT-EM models and two-part intensities by k, and their
+    cell volume."""
     hyt_models = {}
+    two_part: dict[int, tuple[HyperTimeEM, HyperTimeEM]] = {}
     volume = 0.0
     if "HyT-EM" in chosen:
         coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
-        X = np.column_stack(
-            [
-                np.repeat(coarse.times, coarse.centres.shape[0]),
-                np.tile(coarse.centres, (coarse.times.shape[0], 1)),
-            ]
-        )
+        X = coarse.samples()
         for k in tqdm(HYT_COMPONENTS, desc="HyT-EM fits", disable=not progress):
             hyt_models[k] = HyperTimeEM(
                 n_components=k,
@@ -246,6 +282,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
                 max_periods=1,
                 random_state=SEED,
             ).fit(X, coarse.counts.ravel())
+            two_part[k] = fit_two_part(hyt_models[k], X, coarse.counts.ravel())
         volume = coarse.volume
 
     candidates: list[tuple[str, Any, Callable[..., np.ndarray]]] = []
@@ -254,16 +291,21 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
     if "Hist" in chosen:
         candidates += [("Hist", n, lambda tr, te, n=n: _static(tr, te, n)) for n in HIST_BINS]
     if "WeekHist" in chosen:
-        candidates += [
-            ("WeekHist", h, lambda tr, te, h=h: _static(tr, te, WEEK_BINS, h))
-            for h in WEEK_HIST_SMOOTHING
-        ]
+        candidates.append(("WeekHist", 0, lambda tr, te: _static(tr, te, WEEK_BINS, week_bins)))
     if "FreMEn" in chosen:
         candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
     candidates += [
         ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], volume, te)) for k in hyt_models
     ]
-    return candidates, hyt_models, volume
+    candidates += [
+        (
+            TWO_PART,
+            k,
+            lambda tr, te, k=k: _two_part(*two_part[k], volume, te),
+        )
+        for k in two_part
+    ]
+    return candidates, hyt_models, two_part, volume
 
 
 def _score_windows(path: Path, candidates, detections, windows, files, progress: bool) -> None:
@@ -339,6 +381,48 @@ def plot_density(d: Detections, window, model: HyperTimeEM, volume: float, path:
             axes.set_title(f"{what}, {int(hour):02d}:{round(60 * (hour % 1)):02d} UTC")
             figure.colorbar(image, ax=axes, shrink=0.8, label="people per 20 cm cell, 30 min")
     figure.suptitle(f"People at the T-junction, test day (HyT-EM_{model.n_components})")
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    return path
+
+
+def plot_static(d: Detections, windows, static: HyperTimeEM, volume: float, path: Path) -> Path:
+    """The two-part intensity's time-constant part beside the detections of both days."""
+    from matplotlib.colors import LogNorm
+    from matplotlib.figure import Figure
+
+    cell, step = 0.2, 1800.0
+    days = [count_grid(d, window, cell, step) for window in windows]
+    shape = (
+        round((d.y_range[1] - d.y_range[0]) / cell),
+        round((d.x_range[1] - d.x_range[0]) / cell),
+    )
+    static_counts = _hypertime(static, volume, days[0])
+    panels = [
+        (static_counts[0], "static part, per half hour"),
+        (days[0].counts.sum(axis=0) / days[0].counts.shape[0], "day 1 (learned), per half hour"),
+        (days[1].counts.sum(axis=0) / days[1].counts.shape[0], "day 2 (tested), per half hour"),
+    ]
+    top = max(values.max() for values, _ in panels)
+    figure = Figure(figsize=(13, 4.2))
+    for j, (values, what) in enumerate(panels):
+        axes = figure.add_subplot(1, 3, j + 1)
+        image = axes.imshow(
+            np.maximum(values, 1e-3).reshape(shape),
+            origin="lower",
+            extent=(*d.x_range, *d.y_range),
+            cmap="magma",
+            norm=LogNorm(1e-3, top),
+        )
+        axes.set_title(what)
+        axes.set_xlabel("x (m)")
+        axes.set_ylabel("y (m)")
+        figure.colorbar(image, ax=axes, shrink=0.8, label="detections per 20 cm cell")
+    figure.suptitle(
+        f"{TWO_PART}_{static.n_components}: its time-constant part holds "
+        f"{static_counts.sum():,.0f} of day 1's {days[0].counts.sum():,.0f} detections\n"
+        "(the counts the Poisson test flagged); the mean detections per half hour beside it"
+    )
     figure.tight_layout()
     figure.savefig(path, dpi=90)
     return path
