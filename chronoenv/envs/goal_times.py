@@ -26,7 +26,8 @@ from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
 # DELAY_HALF seconds behind it, towards 1 beyond. A 10 s wait and a 20 min detour both stay
-# distinguishable from the best action and from each other.
+# distinguishable from the best action and from each other. "stay" scales the seconds since
+# the last move alike.
 DELAY_HALF = 30.0
 
 
@@ -130,3 +131,10 @@ def goal_observations(
         action_goal_time.astype(np.float32),
         action_delay.astype(np.float32),
     )
+
+
+def stay_observation(seconds: np.ndarray) -> np.ndarray:
+    """The float32 "stay" observation (N, 1) of N robots that last moved `seconds` ago:
+    s / (s + DELAY_HALF), 0 on arrival, towards 1 the longer a robot waits or retries."""
+    seconds = np.asarray(seconds, dtype=np.float64)
+    return (seconds / (seconds + DELAY_HALF)).astype(np.float32)[:, None]

@@ -25,7 +25,12 @@ from chronoenv.envs.base import (
     utc_label,
     window_option,
 )
-from chronoenv.envs.goal_times import GoalTimes, forecast_planner, goal_observations
+from chronoenv.envs.goal_times import (
+    GoalTimes,
+    forecast_planner,
+    goal_observations,
+    stay_observation,
+)
 from chronoenv.envs.tasks import NAV
 from chronoenv.forecast import ORACLE, Forecast
 from chronoenv.timegrid import TimeWindow
@@ -139,6 +144,7 @@ class TopoNavLayout:
                 "goal_time": spaces.Box(0.0, 1.0, (1,), np.float32),
                 "action_goal_time": spaces.Box(0.0, 1.0, (self.n_actions,), np.float32),
                 "action_delay": spaces.Box(0.0, 1.0, (self.n_actions,), np.float32),
+                "stay": spaces.Box(0.0, 1.0, (1,), np.float32),
                 "action_mask": spaces.MultiBinary(self.n_actions),
             }
         )
@@ -367,6 +373,11 @@ class TopoNavEnv(ChronoEnv):
     - "action_delay": `Box(0, 1, (max_out_degree + 1,))`, each action's planned seconds e
       beyond the node's ("action_goal_time" - "goal_time" in seconds, >= 0: 0 for what
       the planner does now) as e / (e + 30 s), so 1/2 at 30 s (1 for invalid actions);
+    - "stay": `Box(0, 1, (1,))`, the seconds s since the robot last moved (reached its node
+      or began the episode) as s / (s + 30 s): 0 on arrival, 1/4 after a 10 s wait, 2/3
+      after a failed 60 s attempt. The rest of the observation hardly changes while the
+      robot waits or retries in place, so without it a deterministic policy that waits (or
+      retries a closed door) once does so until the budget ends;
     - "action_mask": `MultiBinary(max_out_degree + 1)`, 1 for valid actions.
     Every call returns fresh arrays (copies of precomputed tables), as Gymnasium requires.
     `env.unwrapped.layout` (`TopoNavLayout`) holds the slot -> edge table (`slot_edge`) and
@@ -413,7 +424,8 @@ class TopoNavEnv(ChronoEnv):
     ## Version History
     - v0: the defaults are those of the compare task "nav" (before: a 3600 s budget, 60 s
       waits, 1000 steps and starts at any hour of any day); the goal-aware observations
-      ("goal_time", "action_goal_time", "action_delay"), goal shaping and "is_success".
+      ("goal_time", "action_goal_time", "action_delay", "stay"), goal shaping and
+      "is_success".
     """
 
     task = NAV
@@ -438,6 +450,7 @@ class TopoNavEnv(ChronoEnv):
         planner = forecast_planner(self.world, self.forecast)
         self.goal_times = GoalTimes(planner, 1, self.layout.n_actions, self.settings.wait_seconds)
         self._time, self._deadline = 0.0, -np.inf
+        self._moved_at = 0.0  # when the robot last moved (or the episode began)
         self._node = self._goal = self._steps = 0
         self._done = False
         self._potential = 0.0
@@ -457,7 +470,7 @@ class TopoNavEnv(ChronoEnv):
             options,
             self._allowed_starts,
         )
-        self._time = start_time
+        self._time = self._moved_at = start_time
         self._deadline = episode_deadline(start_time, self.clock, self.settings)
         self._steps = 0
         self._done = False
@@ -483,6 +496,7 @@ class TopoNavEnv(ChronoEnv):
         reward = -self.settings.reward_scale * duration
         if self._success[cell, column]:
             self._node = self._edge_target[column]
+            self._moved_at = t + duration
             outcome = MOVED
         else:
             outcome = self._stay_outcome[node][a]
@@ -537,6 +551,7 @@ class TopoNavEnv(ChronoEnv):
             "goal_time": goal_time[0],
             "action_goal_time": action_goal_time[0],
             "action_delay": action_delay[0],
+            "stay": stay_observation([self._time - self._moved_at])[0],
             "action_mask": mask.copy(),
         }
 

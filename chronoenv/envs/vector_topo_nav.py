@@ -11,7 +11,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from chronoenv.envs.base import reset_options
-from chronoenv.envs.goal_times import GoalTimes, goal_observations
+from chronoenv.envs.goal_times import GoalTimes, goal_observations, stay_observation
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     INVALID_ACTION,
@@ -100,6 +100,7 @@ class VectorTopoNavEnv(VectorEnv):
         self._node = np.zeros(num_envs, dtype=np.int64)
         self._goal = np.zeros(num_envs, dtype=np.int64)
         self._time = np.zeros(num_envs)
+        self._moved_at = np.zeros(num_envs)
         self._deadline = np.zeros(num_envs)
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self._done = np.zeros(num_envs, dtype=bool)
@@ -176,6 +177,7 @@ class VectorTopoNavEnv(VectorEnv):
             outcome[resetting] = RESET
         self._node = np.where(moved, self._edge_target.take(column), self._node)
         self._time += duration
+        self._moved_at = np.where(moved, self._time, self._moved_at)
         self._steps += 1
         self._steps[resetting] = 0
         terminated = self._node == self._goal  # never at a reset: goals differ from starts
@@ -226,7 +228,7 @@ class VectorTopoNavEnv(VectorEnv):
                 options,
                 self._template._allowed_starts,
             )
-            self._time[robot] = start_time
+            self._time[robot] = self._moved_at[robot] = start_time
             self._deadline[robot] = episode_deadline(start_time, self.clock, self.settings)
             self._node[robot], self._goal[robot] = start, goal
         self._steps[robots] = 0
@@ -252,6 +254,7 @@ class VectorTopoNavEnv(VectorEnv):
             "goal_time": goal_time,
             "action_goal_time": action_goal_time,
             "action_delay": action_delay,
+            "stay": stay_observation(self._time - self._moved_at),
             "action_mask": mask,
         }
 

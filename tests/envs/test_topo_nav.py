@@ -389,6 +389,19 @@ def test_time_to_goal_features_equal_the_planner_on_the_agents_forecast():
         np.testing.assert_allclose(obs["action_goal_time"], expected, rtol=1e-6)
 
 
+def test_stay_counts_the_seconds_since_the_last_move():
+    env = map_env()  # waits of 10 s; A -> B fails (30 s) until SPLIT + 3600 s, then moves
+    obs, _ = env.reset(
+        seed=0, options={"start_time": SPLIT + 3560.0, "start_node": "A", "goal": "C"}
+    )
+    assert obs["stay"][0] == 0.0
+    stays = []
+    for action in (0, 2, 0, 1):  # fail, wait, move to B, move to C (the goal)
+        obs, *_ = env.step(action)
+        stays.append(float(obs["stay"][0]))
+    np.testing.assert_allclose(stays, [30 / 60, 40 / 70, 0.0, 0.0], rtol=1e-6)
+
+
 def route_returns(env, t0, actions):
     """(return, reached) of the actions from A at t0 towards C."""
     env.reset(seed=0, options={"start_time": t0, "start_node": "A", "goal": "C"})
