@@ -7,6 +7,7 @@ import inspect
 from collections.abc import Mapping
 
 import numpy as np
+from gymnasium import spaces
 
 
 def action_mask(info: Mapping) -> np.ndarray:
@@ -23,16 +24,25 @@ class RLAgent:
     `action_masks` (sb3-contrib's MaskablePPO) gets `info["action_mask"]` and never takes a
     masked action; PPO and DQN act on the observation alone (the env penalises an invalid
     action).
+
+    `flatten_from`, the env's observation space, for a model trained on its flattened
+    observations (`planners.rl.train_agent(..., flatten=True)`): each observation is
+    flattened (`gymnasium.spaces.flatten`) before the model sees it.
     """
 
-    def __init__(self, model, deterministic: bool = True):
+    def __init__(self, model, deterministic: bool = True, flatten_from: spaces.Space | None = None):
         if not callable(getattr(model, "predict", None)):
             raise ValueError(f"model must have a predict method, got {type(model).__name__}")
+        if flatten_from is not None and not isinstance(flatten_from, spaces.Space):
+            raise ValueError(f"flatten_from must be a gymnasium Space, got {flatten_from!r}")
         self.model = model
         self.deterministic = bool(deterministic)
+        self.flatten_from = flatten_from
         self.uses_masks = "action_masks" in inspect.signature(model.predict).parameters
 
     def act(self, obs, info: Mapping) -> int:
+        if self.flatten_from is not None:
+            obs = spaces.flatten(self.flatten_from, obs)
         if self.uses_masks:
             action, _ = self.model.predict(
                 obs, deterministic=self.deterministic, action_masks=action_mask(info)

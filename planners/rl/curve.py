@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 
+from gymnasium.spaces import Space
 from stable_baselines3.common.callbacks import BaseCallback
 
 from planners.rl.agent import RLAgent
@@ -16,20 +17,30 @@ class EvaluationCurve(BaseCallback):
     """Evaluates the model (deterministic actions) on `seeds` of `env_id` made with
     `config` every `every` timesteps and at the end of training; `points` holds the
     (timesteps, mean task cost, success rate) of each evaluation, `seconds` the time they
-    took (to tell the training's own speed)."""
+    took (to tell the training's own speed). `flatten_from` as in `RLAgent`: the env's
+    observation space for a model trained on flattened observations."""
 
-    def __init__(self, env_id: str, config: Mapping, seeds: Sequence[int], every: int):
+    def __init__(
+        self,
+        env_id: str,
+        config: Mapping,
+        seeds: Sequence[int],
+        every: int,
+        flatten_from: Space | None = None,
+    ):
         super().__init__()
         if every < 1:
             raise ValueError(f"every must be a positive number of timesteps, got {every}")
         self.env_id, self.config, self.seeds, self.every = env_id, dict(config), seeds, every
+        self.flatten_from = flatten_from
         self.points: list[tuple[int, float, float]] = []
         self._next = every
         self.seconds = 0.0
 
     def _evaluate(self) -> None:
         started = time.perf_counter()
-        episodes = evaluate_agent(RLAgent(self.model), self.env_id, self.config, self.seeds)
+        agent = RLAgent(self.model, flatten_from=self.flatten_from)
+        episodes = evaluate_agent(agent, self.env_id, self.config, self.seeds)
         summary = summarize(episodes)
         self.points.append((int(self.num_timesteps), summary["cost"], summary["success"]))
         self.seconds += time.perf_counter() - started

@@ -39,7 +39,9 @@ class TrainingRecord:
     """How an agent was trained: `env_config` is the whole config its env was made with
     (`gymnasium.make(env_id, config=env_config)`), `predictor` that config's predictor
     entry, `timesteps` the environment steps it was trained for (all envs together), and
-    `algo_kwargs` the extra arguments of the algorithm's constructor."""
+    `algo_kwargs` the extra arguments of the algorithm's constructor, `flatten` whether it
+    saw the env's observations flattened (`train_agent`'s `flatten`; records from before
+    the option: False)."""
 
     env_id: str
     algo: str
@@ -49,6 +51,7 @@ class TrainingRecord:
     seed: int
     n_envs: int = 1
     algo_kwargs: dict = field(default_factory=dict)
+    flatten: bool = False
 
     def to_json(self) -> str:
         """The record as JSON; ValueError naming the first field JSON cannot hold (a World
@@ -89,6 +92,11 @@ class TrainingRecord:
                     f"{source}: training record key {key!r} must be a JSON "
                     f"{_JSON_NAMES[kind]}, got {value!r:.60}"
                 )
+        if not isinstance(data.get("flatten", False), bool):
+            raise ValueError(
+                f"{source}: training record key 'flatten' must be a JSON boolean, got "
+                f"{data['flatten']!r:.60}"
+            )
         record = cls(**data)
         try:
             check_algorithm(record.algo)

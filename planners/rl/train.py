@@ -25,7 +25,8 @@ from chronoenv.checks import integer
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
 from planners.rl.agent import RLAgent
-from planners.rl.algorithms import DQN, POLICY, algorithm_class, check_action_space
+from planners.rl.algorithms import DQN, algorithm_class, check_action_space
+from planners.rl.flat import policy_name
 from planners.rl.record import TrainingRecord, model_file, read_record, sidecar_file
 
 # Small policy networks train about 4x faster on one torch thread than on two threads that
@@ -76,9 +77,10 @@ def train_agent(
     algo_kwargs: Mapping[str, Any] | None = None,
     torch_threads: int | None = DEFAULT_TORCH_THREADS,
     callbacks: Sequence = (),
+    flatten: bool = True,
 ):
-    """Train an agent of `algo` ("ppo", "dqn" or "maskable_ppo") with `MultiInputPolicy` on
-    `env_id` for `timesteps` env steps; the trained SB3 model.
+    """Train an agent of `algo` ("ppo", "dqn" or "maskable_ppo") on `env_id` for
+    `timesteps` env steps; the trained SB3 model.
 
     Parameters
     ----------
@@ -106,6 +108,11 @@ def train_agent(
         torch threads while training (restored after); None leaves torch's setting.
     callbacks : sequence of SB3 callbacks
         Called during `learn` (after the progress bar), e.g. `EvaluationCurve`.
+    flatten : bool
+        Train on the flattened Dict observations with `MlpPolicy` (`planners.rl.flat`: the
+        same network as `MultiInputPolicy` on the Dict, fed faster); False: the Dict with
+        `MultiInputPolicy`. An `RLAgent` of a flattened model needs `flatten_from` (the
+        env's observation space); `load_agent` sets it from the record.
 
     Raises
     ------
@@ -124,11 +131,11 @@ def train_agent(
     seed = integer(seed, "seed", 0)
     n_envs = integer(n_envs, "n_envs", 1)
     kwargs = _algo_kwargs(cls, algo_kwargs)
-    env = make_training_env(env_id, config, n_envs, seed)
+    env = make_training_env(env_id, config, n_envs, seed, flatten=bool(flatten))
     check_action_space(algo, env.action_space)
     with limited_torch_threads(torch_threads):
         model = cls(
-            POLICY,
+            policy_name(env.observation_space),
             env,
             seed=seed,
             device="cpu",
@@ -147,6 +154,7 @@ def train_agent(
             seed=seed,
             n_envs=n_envs,
             algo_kwargs=kwargs,
+            flatten=bool(flatten),
         )
         save_agent(model, save_path, record)
     return model
@@ -200,7 +208,7 @@ def load_agent(path: str | os.PathLike, deterministic: bool = True) -> LoadedAge
     if not archive.is_file():
         raise FileNotFoundError(f"no saved model {archive} beside its record {sidecar_file(path)}")
     weights = policy_weights(archive)
-    model = _untrained_model(record)
+    model, observation_space = _untrained_model(record)
     try:
         model.policy.load_state_dict(weights, strict=True)
     except (RuntimeError, TypeError, ValueError) as err:
@@ -208,7 +216,8 @@ def load_agent(path: str | os.PathLike, deterministic: bool = True) -> LoadedAge
             f"{archive}: its policy weights do not fit the {record.algo} policy of "
             f"{sidecar_file(path)}: {str(err).splitlines()[0]}"
         ) from err
-    return LoadedAgent(RLAgent(model, deterministic=deterministic), record)
+    flatten_from = observation_space if record.flatten else None
+    return LoadedAgent(RLAgent(model, deterministic, flatten_from), record)
 
 
 def policy_weights(archive: str | os.PathLike) -> dict:
@@ -252,11 +261,13 @@ def policy_weights(archive: str | os.PathLike) -> dict:
     return dict(weights)
 
 
-def _untrained_model(record: TrainingRecord):
+def _untrained_model(record: TrainingRecord) -> tuple[Any, Any]:
     """A fresh model of the record's algorithm, arguments and env spaces (the weights are
-    loaded into it). DQN's replay buffer, not saved and not needed to act, gets one slot
-    instead of its training size; its exploration rate is the one its training ended with."""
+    loaded into it), and the env's own observation space. DQN's replay buffer, not saved
+    and not needed to act, gets one slot instead of its training size; its exploration
+    rate is the one its training ended with."""
     import gymnasium as gym
+    from gymnasium.wrappers import FlattenObservation
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     if record.env_id not in ENV_IDS:  # gym.make would import the module a "mod:Env" id names
@@ -265,9 +276,17 @@ def _untrained_model(record: TrainingRecord):
     kwargs = dict(record.algo_kwargs)
     if record.algo == DQN:
         kwargs["buffer_size"] = 1
-    env = DummyVecEnv([lambda: gym.make(record.env_id, config=record.env_config)])
+    single = gym.make(record.env_id, config=record.env_config)
+    observation_space = single.observation_space
+    env = DummyVecEnv([lambda: FlattenObservation(single) if record.flatten else single])
     try:
-        model = cls(POLICY, env, seed=record.seed, device="cpu", **_algo_kwargs(cls, kwargs))
+        model = cls(
+            policy_name(env.observation_space),
+            env,
+            seed=record.seed,
+            device="cpu",
+            **_algo_kwargs(cls, kwargs),
+        )
     except (TypeError, KeyError, AssertionError) as err:  # SB3 checks some arguments by assert
         raise ValueError(
             f"the training record's algo_kwargs do not build a {cls.__name__}: {err}"
@@ -276,7 +295,7 @@ def _untrained_model(record: TrainingRecord):
         env.close()
     if record.algo == DQN:
         model.exploration_rate = model.exploration_schedule(0.0)
-    return model
+    return model, observation_space
 
 
 @contextmanager

@@ -7,6 +7,10 @@ SB3 resets an env in the step that ends its episode and keeps the final observat
 NEXT_STEP autoreset). The adapter bridges the two by resetting the finished robots at once
 with the native env's `options={"reset_mask": done}`, so it steps exactly like SB3's
 `DummyVecEnv` of N single envs seeded seed + i.
+
+With `flatten`, observations reach SB3 as one float32 vector per robot
+(`planners.rl.flat`): the same numbers `MultiInputPolicy` would build from the Dict, fed to
+`MlpPolicy` without SB3's key-by-key buffers and tensors.
 """
 
 from __future__ import annotations
@@ -18,6 +22,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from planners.rl.flat import BatchFlattener
+from planners.rl.workers import has_native_vector_env, worker_processes
 
 ACTION_MASKS = "action_masks"
 
@@ -35,9 +42,12 @@ class NativeVecEnv(VecEnv):
     - `env_method("action_masks")` answers each robot's valid actions (sb3-contrib's
       MaskablePPO asks for them); `get_attr` reads an attribute of the vector env, the
       same for every robot. No rendering.
+
+    With `flatten` True, the observations (terminal ones included) are the flat float32
+    vectors of `planners.rl.flat.BatchFlattener` and `observation_space` their Box.
     """
 
-    def __init__(self, vector_env: gym.vector.VectorEnv):
+    def __init__(self, vector_env: gym.vector.VectorEnv, flatten: bool = False):
         for name in ("single_observation_space", "single_action_space", "num_envs"):
             if not hasattr(vector_env, name):
                 raise ValueError(f"vector_env must be a Gymnasium VectorEnv, it has no {name}")
@@ -47,9 +57,11 @@ class NativeVecEnv(VecEnv):
         self.vector_env = vector_env
         self._actions: np.ndarray | None = None
         self._mask = np.zeros((vector_env.num_envs, int(space.n)), dtype=np.bool_)
-        super().__init__(
-            vector_env.num_envs, vector_env.single_observation_space, vector_env.single_action_space
-        )
+        observation_space = vector_env.single_observation_space
+        self._flattener = BatchFlattener(observation_space) if flatten else None
+        if self._flattener is not None:
+            observation_space = self._flattener.space
+        super().__init__(vector_env.num_envs, observation_space, vector_env.single_action_space)
 
     def reset(self):
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
@@ -59,7 +71,7 @@ class NativeVecEnv(VecEnv):
         self._reset_options()
         self._mask = np.asarray(info["action_mask"]).astype(bool)
         self.reset_infos = [{"sim_time": float(info["sim_time"][i])} for i in range(self.num_envs)]
-        return obs
+        return self._observations(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions).reshape(self.num_envs).astype(np.int64)
@@ -70,6 +82,7 @@ class NativeVecEnv(VecEnv):
         obs, rewards, terminated, truncated, info = self.vector_env.step(self._actions)
         self._actions = None
         dones = terminated | truncated
+        obs = self._observations(obs)
         infos: list[dict[str, Any]] = [
             {"TimeLimit.truncated": bool(truncated[i] and not terminated[i])}
             for i in range(self.num_envs)
@@ -77,12 +90,22 @@ class NativeVecEnv(VecEnv):
         mask = info["action_mask"]
         if dones.any():
             for i in np.flatnonzero(dones).tolist():
-                infos[i]["terminal_observation"] = {key: value[i] for key, value in obs.items()}
+                infos[i]["terminal_observation"] = self._row(obs, i)
                 infos[i]["is_success"] = bool(terminated[i])
             obs, reset_info = self.vector_env.reset(options={"reset_mask": dones})
+            obs = self._observations(obs)
             mask = reset_info["action_mask"]
         self._mask = np.asarray(mask).astype(bool)
         return obs, np.asarray(rewards, dtype=np.float32), dones, infos
+
+    def _observations(self, obs):
+        return obs if self._flattener is None else self._flattener.flatten(obs)
+
+    @staticmethod
+    def _row(obs, i: int):
+        if isinstance(obs, np.ndarray):
+            return obs[i]
+        return {key: value[i] for key, value in obs.items()}
 
     def close(self) -> None:
         self.vector_env.close()
@@ -115,11 +138,6 @@ class NativeVecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
 
-def has_native_vector_env(env_id: str) -> bool:
-    """True when `env_id` is registered with a `vector_entry_point`."""
-    return gym.spec(env_id).vector_entry_point is not None
-
-
 def make_registered(env_id: str, **kwargs) -> gym.Env:
     """`gymnasium.make(env_id, **kwargs)` with the chronoenv ids registered first (in a
     SubprocVecEnv worker, which starts without them)."""
@@ -128,14 +146,21 @@ def make_registered(env_id: str, **kwargs) -> gym.Env:
     return gym.make(env_id, **kwargs)
 
 
-def make_training_env(env_id: str, config: dict, n_envs: int, seed: int) -> VecEnv:
+def make_training_env(
+    env_id: str, config: dict, n_envs: int, seed: int, flatten: bool = True
+) -> VecEnv:
     """The SB3 VecEnv of `n_envs` copies of `env_id` an agent trains in, seeded seed + i,
     with episode returns, lengths and success rates recorded (SB3's Monitor / VecMonitor
     with info keyword "is_success": every chronoenv env ends its episodes with it).
 
-    A `NativeVecEnv` over the id's native vector env where it has one; otherwise a
-    `DummyVecEnv` for one env and a `SubprocVecEnv` (one process per env) for more.
+    A `NativeVecEnv` over the id's native vector env where it has one. Otherwise a
+    `SubprocVecEnv` (one process per env) when there are at least two envs and a core for
+    each, else a `DummyVecEnv` (envs stepped one by one in this process; see
+    `planners.rl.workers`). With `flatten`
+    (the default) the Dict observations reach SB3 flat (`planners.rl.flat`; Gymnasium's
+    `FlattenObservation` on a single env).
     """
+    from gymnasium.wrappers import FlattenObservation
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
@@ -143,7 +168,7 @@ def make_training_env(env_id: str, config: dict, n_envs: int, seed: int) -> VecE
         vector = gym.make_vec(
             env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", config=config
         )
-        env = VecMonitor(NativeVecEnv(vector), info_keywords=("is_success",))
+        env = VecMonitor(NativeVecEnv(vector, flatten=flatten), info_keywords=("is_success",))
         env.seed(seed)
         return env
     return make_vec_env(
@@ -151,6 +176,7 @@ def make_training_env(env_id: str, config: dict, n_envs: int, seed: int) -> VecE
         n_envs=n_envs,
         seed=seed,
         env_kwargs={"config": config},
-        vec_env_cls=DummyVecEnv if n_envs == 1 else SubprocVecEnv,
+        vec_env_cls=SubprocVecEnv if worker_processes(n_envs) else DummyVecEnv,
         monitor_kwargs={"info_keywords": ("is_success",)},
+        wrapper_class=FlattenObservation if flatten else None,
     )

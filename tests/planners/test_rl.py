@@ -51,6 +51,12 @@ def small_config(**extra) -> dict:
     return {**SMALL_OFFICE, "predictor": PREDICTOR, **extra}
 
 
+def nav_agent(model, **kwargs) -> RLAgent:
+    """The RLAgent of a model `train_agent` trained on the small office's flat observations."""
+    space = gym.make(NAV, config=small_config()).observation_space
+    return RLAgent(model, flatten_from=space, **kwargs)
+
+
 @pytest.fixture(scope="module")
 def tiny_models():
     """A model per algorithm on the small office, trained for 64 steps."""
@@ -321,7 +327,7 @@ def test_a_record_with_objects_json_cannot_hold_is_refused():
 @pytest.mark.parametrize("algo", list(TINY))
 def test_save_and_load_give_the_same_model_and_actions(algo, tiny_models, tmp_path):
     model = tiny_models[algo]
-    record = TrainingRecord(NAV, algo, PREDICTOR, small_config(), 64, 3, 1, TINY[algo])
+    record = TrainingRecord(NAV, algo, PREDICTOR, small_config(), 64, 3, 1, TINY[algo], True)
     archive, sidecar = save_agent(model, tmp_path / "run" / "agent", record)
     assert archive == tmp_path / "run" / "agent.zip" and archive.is_file()
     assert sidecar == tmp_path / "run" / "agent.json"
@@ -332,7 +338,7 @@ def test_save_and_load_give_the_same_model_and_actions(algo, tiny_models, tmp_pa
     assert before.keys() == after.keys()
     assert all(np.array_equal(before[k].numpy(), after[k].numpy()) for k in before)
     env = gym.make(NAV, config=small_config())
-    original, walker = RLAgent(model), RandomAgent(1)
+    original, walker = nav_agent(model), RandomAgent(1)
     obs, info = env.reset(seed=9)
     for _ in range(60):
         assert loaded.agent.act(obs, info) == original.act(obs, info)
@@ -369,8 +375,8 @@ def test_train_agent_saves_what_it_trained(tmp_path):
 
 
 def test_maskable_agent_takes_only_the_one_action_a_mask_allows(tiny_models):
-    agent = RLAgent(tiny_models["maskable_ppo"])
-    assert agent.uses_masks and not RLAgent(tiny_models["ppo"]).uses_masks
+    agent = nav_agent(tiny_models["maskable_ppo"])
+    assert agent.uses_masks and not nav_agent(tiny_models["ppo"]).uses_masks
     env = gym.make(NAV, config=small_config())
     obs, info = env.reset(seed=0)
     n = env.action_space.n
@@ -381,7 +387,7 @@ def test_maskable_agent_takes_only_the_one_action_a_mask_allows(tiny_models):
 
 
 def test_maskable_agent_never_takes_a_masked_action_in_episodes(tiny_models):
-    agent = RLAgent(tiny_models["maskable_ppo"], deterministic=False)
+    agent = nav_agent(tiny_models["maskable_ppo"], deterministic=False)
     episodes = evaluate_agent(agent, NAV, small_config(time_budget=1200.0), range(6))
     assert sum(e["length"] for e in episodes) > 50
     assert all(e["invalid_actions"] == 0 for e in episodes)
@@ -604,25 +610,43 @@ def test_a_trained_agent_finds_the_person_far_sooner_than_the_random_policy():
 # The SB3 VecEnv over the native vector TopoNav ------------------------------------------
 
 
-def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step():
+def assert_same_observations(obs, expected):
+    """Dict observations key by key, flat ones (float32 against Gymnasium's float64) whole."""
+    if isinstance(expected, np.ndarray):
+        assert obs.dtype == np.float32 and obs.shape == expected.shape
+        np.testing.assert_array_equal(obs, expected)
+        return
+    assert obs.keys() == expected.keys()
+    for key in expected:
+        np.testing.assert_array_equal(obs[key], expected[key], err_msg=key)
+
+
+@pytest.mark.parametrize("flatten", [False, True])
+def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step(flatten):
     pytest.importorskip("stable_baselines3")
+    from gymnasium.wrappers import FlattenObservation
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from chronoenv.envs.topo_nav import TopoNavEnv
     from planners.rl.vec_env import NativeVecEnv
 
+    def single():
+        env = TopoNavEnv(config)
+        return FlattenObservation(env) if flatten else env
+
     n, config = 4, small_config(time_budget=900.0)
     native = NativeVecEnv(
-        gym.make_vec(NAV, num_envs=n, vectorization_mode="vector_entry_point", config=config)
+        gym.make_vec(NAV, num_envs=n, vectorization_mode="vector_entry_point", config=config),
+        flatten=flatten,
     )
-    singles = DummyVecEnv([lambda: TopoNavEnv(config) for _ in range(n)])
+    singles = DummyVecEnv([single for _ in range(n)])
+    assert native.observation_space.shape == singles.observation_space.shape
     native.seed(7), singles.seed(7)
     obs, expected = native.reset(), singles.reset()
     actions = np.random.default_rng(1).integers(0, native.action_space.n, (300, n))
     ends = 0
     for row in actions:
-        for key in expected:
-            np.testing.assert_array_equal(obs[key], expected[key], err_msg=key)
+        assert_same_observations(obs, expected)
         np.testing.assert_array_equal(
             np.stack(native.env_method("action_masks")),
             np.stack(singles.env_method("action_masks")),
@@ -635,7 +659,42 @@ def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step():
             assert info["TimeLimit.truncated"] == s_info["TimeLimit.truncated"]
             if "terminal_observation" in s_info:
                 assert info["is_success"] == s_info["is_success"]
-                for key, value in s_info["terminal_observation"].items():
-                    np.testing.assert_array_equal(info["terminal_observation"][key], value)
+                assert_same_observations(
+                    info["terminal_observation"], s_info["terminal_observation"]
+                )
         ends += int(dones.sum())
     assert ends > 5  # the run crossed episode ends of several robots
+
+
+def test_batch_flattener_rows_are_gymnasiums_flatten_of_each_observation():
+    from planners.rl.flat import BatchFlattener
+
+    venv = gym.make_vec(
+        NAV, num_envs=3, vectorization_mode="vector_entry_point", config=small_config()
+    )
+    flattener = BatchFlattener(venv.single_observation_space)
+    obs, _ = venv.reset(seed=0)
+    for _ in range(20):
+        flat = flattener.flatten(obs)
+        assert flat.dtype == np.float32 and flattener.space.contains(flat[0])
+        for i in range(3):
+            row = {key: value[i] for key, value in obs.items()}
+            np.testing.assert_array_equal(
+                flat[i], gym.spaces.flatten(venv.single_observation_space, row)
+            )
+        obs, *_ = venv.step(venv.action_space.sample())
+    with pytest.raises(ValueError, match="only a Dict observation space"):
+        BatchFlattener(gym.spaces.Box(0, 1, (2,)))
+    with pytest.raises(ValueError, match="key 'x': cannot flatten a Graph"):
+        BatchFlattener(gym.spaces.Dict({"x": gym.spaces.Graph(gym.spaces.Discrete(2), None)}))
+
+
+def test_training_processes_follow_the_cores(monkeypatch):
+    from planners.rl import workers
+
+    monkeypatch.setattr(workers.os, "cpu_count", lambda: 2)
+    assert workers.default_n_envs(NAV) == 8  # a native vector env: one process
+    assert workers.default_n_envs(SEARCH) == 2
+    assert [workers.worker_processes(n) for n in (1, 2, 3, 8)] == [False, True, False, False]
+    monkeypatch.setattr(workers.os, "cpu_count", lambda: None)
+    assert workers.default_n_envs(SEARCH) == 1 and not workers.worker_processes(2)
