@@ -551,7 +551,7 @@ class TopoNavEnv(ChronoEnv):
             "goal_time": goal_time[0],
             "action_goal_time": action_goal_time[0],
             "action_delay": action_delay[0],
-            "stay": stay_observation([self._time - self._moved_at])[0],
+            "stay": stay_observation(np.array([self._time - self._moved_at]))[0],
             "action_mask": mask.copy(),
         }
 
