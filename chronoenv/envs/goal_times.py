@@ -119,18 +119,40 @@ def goal_observations(
     action's seconds e beyond the node's as e / (e + DELAY_HALF)), each 1 for masked
     actions and an unreachable goal.
     """
-    valid = mask.astype(bool) & np.isfinite(action_seconds)
-    excess = np.full(action_seconds.shape, np.inf)
-    np.subtract(action_seconds, node_seconds[:, None], out=excess, where=valid)
-    goal_time = np.minimum(node_seconds / horizon, 1.0)[:, None]
-    action_goal_time = np.where(valid, np.minimum(action_seconds / horizon, 1.0), 1.0)
-    excess = np.where(valid, np.maximum(excess, 0.0), 0.0)  # rounding can leave -1e-12
-    action_delay = np.where(valid, excess / (excess + DELAY_HALF), 1.0)
-    return (
-        goal_time.astype(np.float32),
-        action_goal_time.astype(np.float32),
-        action_delay.astype(np.float32),
+    n, n_actions = action_seconds.shape
+    goal_time = np.empty((n, 1), dtype=np.float32)
+    action_goal_time = np.empty((n, n_actions), dtype=np.float32)
+    action_delay = np.empty((n, n_actions), dtype=np.float32)
+    _fill_goal_features(
+        node_seconds,
+        action_seconds,
+        np.ascontiguousarray(mask, dtype=np.int8),
+        float(horizon),
+        goal_time,
+        action_goal_time,
+        action_delay,
     )
+    return goal_time, action_goal_time, action_delay
+
+
+@numba.njit(cache=True)
+def _fill_goal_features(
+    node_seconds, action_seconds, mask, horizon, goal_time, action_goal_time, action_delay
+):
+    # One compiled pass instead of a dozen array operations: the vector env calls it on
+    # every step. Values are computed in float64 and stored as float32.
+    for r in range(action_seconds.shape[0]):
+        node = node_seconds[r]
+        goal_time[r, 0] = min(node / horizon, 1.0)
+        for a in range(action_seconds.shape[1]):
+            seconds = action_seconds[r, a]
+            if mask[r, a] != 0 and math.isfinite(seconds):
+                action_goal_time[r, a] = min(seconds / horizon, 1.0)
+                excess = max(seconds - node, 0.0)  # rounding can leave -1e-12
+                action_delay[r, a] = excess / (excess + DELAY_HALF)
+            else:
+                action_goal_time[r, a] = 1.0
+                action_delay[r, a] = 1.0
 
 
 def stay_observation(seconds: np.ndarray) -> np.ndarray:

@@ -84,8 +84,7 @@ class NativeVecEnv(VecEnv):
         dones = terminated | truncated
         obs = self._observations(obs)
         infos: list[dict[str, Any]] = [
-            {"TimeLimit.truncated": bool(truncated[i] and not terminated[i])}
-            for i in range(self.num_envs)
+            {"TimeLimit.truncated": cut} for cut in (truncated & ~terminated).tolist()
         ]
         mask = info["action_mask"]
         if dones.any():
