@@ -9,6 +9,29 @@ from collections.abc import Mapping
 import numpy as np
 from gymnasium import spaces
 
+from chronoenv.envs.tasks import NAV
+
+# The envs whose trained agents act by sampling their policy unless told otherwise (see
+# `samples_by_default`).
+SAMPLING_ENVS = frozenset({NAV.env_id})
+
+
+def samples_by_default(env_id: str) -> bool:
+    """True when an agent of `env_id` samples its policy by default (`chronoenv train`'s
+    evaluation, `load_agent`), False when it takes the most probable action.
+
+    TopoNav samples. Its observation hides whether a door is open, and waiting or retrying
+    in place leaves it all but unchanged, so a deterministic memoryless policy that once
+    prefers to wait (or to retry a closed door) does so until the budget ends: a slight
+    preference that costs the trained, sampling policy a 10 s wait costs the argmax
+    policy the episode. Measured on the default TopoNav, 200k steps of `chronoenv train`,
+    the 100 evaluation episodes, over eight settings and seeds: argmax 963 to 2467 s
+    (67-91 % goals), sampled 599 to 676 s (94-95 %), the planner 646 s (95 %). (The
+    rl-baselines3-zoo samples by default on MiniGrid's partially observed grids and on
+    Atari for this kind of reason.)
+    """
+    return env_id in SAMPLING_ENVS
+
 
 def action_mask(info: Mapping) -> np.ndarray:
     """info["action_mask"] as bool; ValueError when the env gave none."""
@@ -28,9 +51,20 @@ class RLAgent:
     `flatten_from`, the env's observation space, for a model trained on its flattened
     observations (`planners.rl.train_agent(..., flatten=True)`): each observation is
     flattened (`gymnasium.spaces.flatten`) before the model sees it.
+
+    With `deterministic` False, a PPO or MaskablePPO agent samples its action from the
+    policy's (masked) probabilities with its own `np.random.default_rng(seed)`, so the same
+    agent on the same episodes acts the same; a DQN agent is epsilon-greedy at the
+    exploration rate its training ended with (SB3's `predict`).
     """
 
-    def __init__(self, model, deterministic: bool = True, flatten_from: spaces.Space | None = None):
+    def __init__(
+        self,
+        model,
+        deterministic: bool = True,
+        flatten_from: spaces.Space | None = None,
+        seed: int | None = 0,
+    ):
         if not callable(getattr(model, "predict", None)):
             raise ValueError(f"model must have a predict method, got {type(model).__name__}")
         if flatten_from is not None and not isinstance(flatten_from, spaces.Space):
@@ -39,10 +73,15 @@ class RLAgent:
         self.deterministic = bool(deterministic)
         self.flatten_from = flatten_from
         self.uses_masks = "action_masks" in inspect.signature(model.predict).parameters
+        self.rng = np.random.default_rng(seed)
+        policy = getattr(model, "policy", None)
+        self._samples = not self.deterministic and hasattr(policy, "get_distribution")
 
     def act(self, obs, info: Mapping) -> int:
         if self.flatten_from is not None:
             obs = spaces.flatten(self.flatten_from, obs)
+        if self._samples:
+            return self._sample(obs, info)
         if self.uses_masks:
             action, _ = self.model.predict(
                 obs, deterministic=self.deterministic, action_masks=action_mask(info)
@@ -50,6 +89,19 @@ class RLAgent:
         else:
             action, _ = self.model.predict(obs, deterministic=self.deterministic)
         return int(action)
+
+    def _sample(self, obs, info: Mapping) -> int:
+        import torch
+
+        policy = self.model.policy
+        tensor, _ = policy.obs_to_tensor(obs)
+        with torch.no_grad():
+            if self.uses_masks:
+                distribution = policy.get_distribution(tensor, action_masks=action_mask(info))
+            else:
+                distribution = policy.get_distribution(tensor)
+        probabilities = distribution.distribution.probs[0].numpy().astype(np.float64)
+        return int(self.rng.choice(probabilities.size, p=probabilities / probabilities.sum()))
 
 
 class RandomAgent:

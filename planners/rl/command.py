@@ -20,7 +20,7 @@ import gymnasium as gym
 from chronoenv.envs import ENV_IDS
 from chronoenv.envs.rollout import Agent
 from chronoenv.envs.tasks import ENV_TASKS
-from planners.rl.agent import RandomAgent, RLAgent
+from planners.rl.agent import RandomAgent, RLAgent, samples_by_default
 from planners.rl.algorithms import (
     ALGORITHMS,
     DEFAULT_ALGO_KWARGS,
@@ -94,6 +94,23 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_TORCH_THREADS,
         help=f"torch threads (default {DEFAULT_TORCH_THREADS}: small networks train faster)",
     )
+    policy = parser.add_mutually_exclusive_group()
+    policy.add_argument(
+        "--deterministic",
+        dest="deterministic",
+        action="store_const",
+        const=True,
+        default=None,
+        help="evaluate the agent's most probable actions",
+    )
+    policy.add_argument(
+        "--stochastic",
+        dest="deterministic",
+        action="store_const",
+        const=False,
+        help="evaluate the agent sampling its policy (seeded by --seed); default for "
+        "TopoNav (see planners.rl.agent.samples_by_default), else --deterministic",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -115,6 +132,11 @@ def run_train(args: argparse.Namespace) -> int:
         }
         config = training_config(args.env_id, env_config, predictor)
         n_envs = default_n_envs(args.env_id) if args.n_envs is None else args.n_envs
+        deterministic = (
+            not samples_by_default(args.env_id)
+            if args.deterministic is None
+            else args.deterministic
+        )
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         if args.timesteps < 1:
@@ -132,6 +154,8 @@ def run_train(args: argparse.Namespace) -> int:
             seeds[:CURVE_EPISODES],
             max(args.timesteps // CURVE_POINTS, 1),
             flatten_from=env.observation_space,
+            deterministic=deterministic,
+            seed=args.seed,
         )
         started = time.perf_counter()
         model = train_agent(
@@ -152,7 +176,7 @@ def run_train(args: argparse.Namespace) -> int:
         seconds = time.perf_counter() - started - curve.seconds
         with limited_torch_threads(args.torch_threads):
             policies: dict[str, Agent] = {
-                "agent": RLAgent(model, flatten_from=env.observation_space),
+                "agent": RLAgent(model, deterministic, env.observation_space, args.seed),
                 "random": RandomAgent(args.seed),
                 "planner": planner_agent(args.env_id, env),
             }
@@ -173,6 +197,7 @@ def run_train(args: argparse.Namespace) -> int:
         "steps_per_second": steps / seconds,
     }
     report = evaluation_report(args.env_id, seeds, episodes, curve.points, training)
+    report["agent"]["deterministic"] = deterministic
     write_json(args.out / EVALUATION_NAME, report)
     unit = report["cost_unit"]
     plot_learning_curve(
@@ -184,6 +209,7 @@ def run_train(args: argparse.Namespace) -> int:
     )
     print(
         f"{args.env_id}: {args.algo}, predictor {json.dumps(predictor)}, "
+        f"{'deterministic' if deterministic else 'sampled'} actions, "
         f"{steps} steps in {seconds:.1f} s ({steps / seconds:.0f} steps/s, evaluations excluded)"
     )
     print(f"saved {args.out / AGENT_NAME}.zip, .json, {EVALUATION_NAME} and {CURVE_NAME}")

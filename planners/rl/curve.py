@@ -17,8 +17,8 @@ class EvaluationCurve(BaseCallback):
     """Evaluates the model (deterministic actions) on `seeds` of `env_id` made with
     `config` every `every` timesteps and at the end of training; `points` holds the
     (timesteps, mean task cost, success rate) of each evaluation, `seconds` the time they
-    took (to tell the training's own speed). `flatten_from` as in `RLAgent`: the env's
-    observation space for a model trained on flattened observations."""
+    took (to tell the training's own speed). `flatten_from`, `deterministic` and `seed` as
+    in `RLAgent`."""
 
     def __init__(
         self,
@@ -27,19 +27,22 @@ class EvaluationCurve(BaseCallback):
         seeds: Sequence[int],
         every: int,
         flatten_from: Space | None = None,
+        deterministic: bool = True,
+        seed: int | None = 0,
     ):
         super().__init__()
         if every < 1:
             raise ValueError(f"every must be a positive number of timesteps, got {every}")
         self.env_id, self.config, self.seeds, self.every = env_id, dict(config), seeds, every
         self.flatten_from = flatten_from
+        self.deterministic, self.seed = deterministic, seed
         self.points: list[tuple[int, float, float]] = []
         self._next = every
         self.seconds = 0.0
 
     def _evaluate(self) -> None:
         started = time.perf_counter()
-        agent = RLAgent(self.model, flatten_from=self.flatten_from)
+        agent = RLAgent(self.model, self.deterministic, self.flatten_from, self.seed)
         episodes = evaluate_agent(agent, self.env_id, self.config, self.seeds)
         summary = summarize(episodes)
         self.points.append((int(self.num_timesteps), summary["cost"], summary["success"]))

@@ -24,7 +24,7 @@ from chronoenv.atomic import atomic_path, write_text
 from chronoenv.checks import integer
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
-from planners.rl.agent import RLAgent
+from planners.rl.agent import RLAgent, samples_by_default
 from planners.rl.algorithms import DQN, algorithm_class, check_action_space
 from planners.rl.flat import policy_name
 from planners.rl.record import TrainingRecord, model_file, read_record, sidecar_file
@@ -190,8 +190,11 @@ class LoadedAgent:
     record: TrainingRecord
 
 
-def load_agent(path: str | os.PathLike, deterministic: bool = True) -> LoadedAgent:
-    """The agent saved at `path` (`<path>.zip` and `<path>.json`, with or without ".zip").
+def load_agent(path: str | os.PathLike, deterministic: bool | None = None) -> LoadedAgent:
+    """The agent saved at `path` (`<path>.zip` and `<path>.json`, with or without ".zip"),
+    acting deterministically or by sampling its policy (`RLAgent`, seeded by the record's
+    seed as `chronoenv train` evaluates it; None: as `planners.rl.agent.samples_by_default`
+    says for its env).
 
     Nothing in the archive is unpickled: SB3's own `load` would unpickle (cloudpickle) the
     entries of its "data" member, so a crafted file could run code. Here the model is
@@ -217,7 +220,9 @@ def load_agent(path: str | os.PathLike, deterministic: bool = True) -> LoadedAge
             f"{sidecar_file(path)}: {str(err).splitlines()[0]}"
         ) from err
     flatten_from = observation_space if record.flatten else None
-    return LoadedAgent(RLAgent(model, deterministic, flatten_from), record)
+    if deterministic is None:
+        deterministic = not samples_by_default(record.env_id)
+    return LoadedAgent(RLAgent(model, deterministic, flatten_from, record.seed), record)
 
 
 def policy_weights(archive: str | os.PathLike) -> dict:

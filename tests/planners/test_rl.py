@@ -331,7 +331,8 @@ def test_save_and_load_give_the_same_model_and_actions(algo, tiny_models, tmp_pa
     archive, sidecar = save_agent(model, tmp_path / "run" / "agent", record)
     assert archive == tmp_path / "run" / "agent.zip" and archive.is_file()
     assert sidecar == tmp_path / "run" / "agent.json"
-    loaded = load_agent(archive)  # with or without ".zip"
+    loaded = load_agent(archive, deterministic=True)  # with or without ".zip"
+    assert not load_agent(archive).agent.deterministic  # TopoNav agents sample by default
     assert loaded.record == record
     assert type(loaded.agent.model) is type(model)
     before, after = model.policy.state_dict(), loaded.agent.model.policy.state_dict()
@@ -391,6 +392,29 @@ def test_maskable_agent_never_takes_a_masked_action_in_episodes(tiny_models):
     episodes = evaluate_agent(agent, NAV, small_config(time_budget=1200.0), range(6))
     assert sum(e["length"] for e in episodes) > 50
     assert all(e["invalid_actions"] == 0 for e in episodes)
+
+
+def test_a_sampling_agent_draws_the_policys_probabilities_from_its_seed(tiny_models):
+    import torch
+
+    model = tiny_models["maskable_ppo"]
+    env = gym.make(NAV, config=small_config())
+    obs, info = env.reset(seed=4)
+    flat = gym.spaces.flatten(env.observation_space, obs)
+    with torch.no_grad():
+        tensor, _ = model.policy.obs_to_tensor(flat)
+        probabilities = (
+            model.policy.get_distribution(tensor, action_masks=info["action_mask"])
+            .distribution.probs[0]
+            .numpy()
+        )
+    agent = nav_agent(model, deterministic=False, seed=5)
+    draws = np.array([agent.act(obs, info) for _ in range(4000)])
+    frequencies = np.bincount(draws, minlength=probabilities.size) / draws.size
+    np.testing.assert_allclose(frequencies, probabilities, atol=0.03)
+    assert np.all(frequencies[np.asarray(info["action_mask"]) == 0] == 0)
+    again = nav_agent(model, deterministic=False, seed=5)
+    assert [again.act(obs, info) for _ in range(50)] == draws[:50].tolist()
 
 
 def test_bad_training_input_raises(tmp_path, tiny_models):
@@ -524,6 +548,10 @@ def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(
     assert any((tmp_path / "tb").rglob("events.out.tfevents.*"))
     assert "256/256" in captured.err  # the tqdm bar
     assert "256 steps" in captured.out.splitlines()[0] and "steps/s" in captured.out
+    # TopoNav's agent samples its policy, seeded by --seed: the saved agent acts the same.
+    assert evaluation["agent"]["deterministic"] is False
+    loaded = evaluate_agent(load_agent(out / "agent").agent, NAV, config, seeds)
+    assert [e["cost"] for e in loaded] == evaluation["agent"]["costs"]
 
 
 def test_policy_summary_by_hand():
@@ -575,7 +603,9 @@ def test_maskable_ppo_with_the_command_defaults_beats_the_random_policy_on_topo_
     )
     seeds = range(1_000_000, 1_000_040)
     config = {"predictor": PREDICTOR}
-    agent = summarize(evaluate_agent(RLAgent(model), NAV, config, seeds))
+    space = gym.make(NAV, config=config).observation_space
+    sampling = RLAgent(model, deterministic=False, flatten_from=space)
+    agent = summarize(evaluate_agent(sampling, NAV, config, seeds))
     random = summarize(evaluate_agent(RandomAgent(0), NAV, config, seeds))
     assert agent["cost"] < 0.9 * random["cost"]
     assert agent["success"] >= random["success"] - 0.1
@@ -599,7 +629,8 @@ def test_a_trained_agent_finds_the_person_far_sooner_than_the_random_policy():
     )
     seeds = range(100, 130)
     config = small_config()
-    agent = summarize(evaluate_agent(RLAgent(model), SEARCH, config, seeds))
+    space = gym.make(SEARCH, config=config).observation_space
+    agent = summarize(evaluate_agent(RLAgent(model, flatten_from=space), SEARCH, config, seeds))
     random = summarize(evaluate_agent(RandomAgent(0), SEARCH, config, seeds))
     # Measured: 63 s against 251 s to find the person; assert half of random's time.
     assert agent["cost"] < 0.5 * random["cost"]
