@@ -114,14 +114,15 @@ def vector_env_table() -> str:
     )
 
 
-def ppo_rate(env, policy: str) -> float:
+def ppo_rate(env) -> float:
     """Timesteps per second of SB3 PPO learning PPO_STEPS in `env` (one torch thread)."""
     from stable_baselines3 import PPO
 
     from planners.rl import limited_torch_threads
+    from planners.rl.flat import policy_name
 
     with limited_torch_threads(1):
-        model = PPO(policy, env, seed=0, device="cpu", **PPO_SETTINGS)
+        model = PPO(policy_name(env.observation_space), env, seed=0, device="cpu", **PPO_SETTINGS)
         start = time.perf_counter()
         model.learn(PPO_STEPS)
         return PPO_STEPS / (time.perf_counter() - start)
@@ -135,19 +136,20 @@ def ppo_table() -> str:
     rows = []
     for n_envs in PPO_ENVS:
         envs = {
-            "CartPole-v1 (DummyVecEnv, MlpPolicy)": (
-                make_vec_env("CartPole-v1", n_envs=n_envs, seed=0),
-                "MlpPolicy",
+            "CartPole-v1 (DummyVecEnv, MlpPolicy)": make_vec_env(
+                "CartPole-v1", n_envs=n_envs, seed=0
             ),
-            "TopoNav-v0 (NativeVecEnv, MultiInputPolicy)": (
-                make_training_env(TOPO_NAV, FORECAST, n_envs, 0),
-                "MultiInputPolicy",
+            "TopoNav-v0 (NativeVecEnv, flat observations, MlpPolicy: `chronoenv train`)": (
+                make_training_env(TOPO_NAV, FORECAST, n_envs, 0)
+            ),
+            "TopoNav-v0 (NativeVecEnv, Dict observations, MultiInputPolicy)": (
+                make_training_env(TOPO_NAV, FORECAST, n_envs, 0, flatten=False)
             ),
         }
         best = dict.fromkeys(envs, 0.0)
         for _ in range(REPEAT):  # interleaved, as above
-            for name, (env, policy) in envs.items():
-                best[name] = max(best[name], ppo_rate(env, policy))
+            for name, env in envs.items():
+                best[name] = max(best[name], ppo_rate(env))
         cartpole = best[next(iter(envs))]
         rows += [
             [name, str(n_envs), f"{rate:,.0f}", f"{rate / cartpole:.2f}"]

@@ -25,7 +25,7 @@ def samples_by_default(env_id: str) -> bool:
     prefers to wait (or to retry a closed door) does so until the budget ends: a slight
     preference that costs the trained, sampling policy a 10 s wait costs the argmax
     policy the episode. Measured on the default TopoNav, 200k steps of `chronoenv train`,
-    the 100 evaluation episodes, over eight settings and seeds: argmax 963 to 2467 s
+    the 100 evaluation episodes, nine trainings (settings, seeds): argmax 963 to 2467 s
     (67-91 % goals), sampled 599 to 676 s (94-95 %), the planner 646 s (95 %). (The
     rl-baselines3-zoo samples by default on MiniGrid's partially observed grids and on
     Atari for this kind of reason.)

@@ -37,13 +37,13 @@ from planners.rl.train import (
     train_agent,
     training_config,
 )
-from planners.rl.workers import DEFAULT_N_ENVS, default_n_envs
 
 AGENT_NAME = "agent"  # <out>/agent.zip, <out>/agent.json
 EVALUATION_NAME = "evaluation.json"
 CURVE_NAME = "learning_curve.png"
 CURVE_POINTS = 10  # evaluations along the training
 CURVE_EPISODES = 20  # the first evaluation episodes, used for the curve
+DEFAULT_N_ENVS = 8
 # Evaluation episodes are seeded apart from training's (seed + i), and alike for every
 # training seed, so agents trained with different seeds meet the same episodes.
 FIRST_EVALUATION_SEED = 1_000_000
@@ -77,9 +77,9 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--n-envs",
         type=int,
-        default=None,
-        help=f"envs stepped together (default: {DEFAULT_N_ENVS} in one process where the env "
-        "has a native vector env, else one per core in a process each)",
+        default=DEFAULT_N_ENVS,
+        help=f"envs stepped together in one process (default {DEFAULT_N_ENVS}): the env's "
+        "native vector env where it has one, else SB3's DummyVecEnv",
     )
     parser.add_argument(
         "--out", type=Path, default=Path("results") / "train", help="output directory"
@@ -131,7 +131,6 @@ def run_train(args: argparse.Namespace) -> int:
             **_json_object(args.algo_kwargs, "--algo-kwargs"),
         }
         config = training_config(args.env_id, env_config, predictor)
-        n_envs = default_n_envs(args.env_id) if args.n_envs is None else args.n_envs
         deterministic = (
             not samples_by_default(args.env_id)
             if args.deterministic is None
@@ -141,9 +140,8 @@ def run_train(args: argparse.Namespace) -> int:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         if args.timesteps < 1:
             raise ValueError(f"--timesteps must be at least 1, got {args.timesteps}")
-        # Builds (and caches, on disk too) the world and forecast before any training env
-        # or worker process does, so a bad config fails before training, the workers read
-        # the cached forecast, and the timing below is the training's.
+        # Builds (and caches) the world and forecast, so a bad config fails before training
+        # and the timing below is the training's.
         env = gym.make(args.env_id, config=config)
         from planners.rl.curve import EvaluationCurve  # needs stable-baselines3
 
@@ -165,7 +163,7 @@ def run_train(args: argparse.Namespace) -> int:
             predictor=predictor,
             env_config=env_config,
             seed=args.seed,
-            n_envs=n_envs,
+            n_envs=args.n_envs,
             log_dir=args.tensorboard,
             progress=not args.no_progress,
             save_path=args.out / AGENT_NAME,
@@ -192,7 +190,7 @@ def run_train(args: argparse.Namespace) -> int:
     training = {
         "algo": args.algo,
         "timesteps": steps,
-        "n_envs": n_envs,
+        "n_envs": args.n_envs,
         "seconds": seconds,
         "steps_per_second": steps / seconds,
     }

@@ -4,7 +4,7 @@ load them with their training record.
 The agent sees what the configured predictor forecasts (the env config's "predictor"
 entry, any `chronoenv.models` spec); the world's truth scores it. Training runs `n_envs`
 copies (`planners.rl.vec_env.make_training_env`: the env's native vector env in one process
-where it has one, else SB3's DummyVecEnv / SubprocVecEnv), monitored so that episode
+where it has one, else SB3's DummyVecEnv), monitored so that episode
 returns and success rates reach the TensorBoard logs.
 """
 

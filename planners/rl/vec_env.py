@@ -24,7 +24,6 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from planners.rl.flat import BatchFlattener
-from planners.rl.workers import has_native_vector_env, worker_processes
 
 ACTION_MASKS = "action_masks"
 
@@ -137,6 +136,11 @@ class NativeVecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
 
+def has_native_vector_env(env_id: str) -> bool:
+    """True when `env_id` is registered with a `vector_entry_point`."""
+    return gym.spec(env_id).vector_entry_point is not None
+
+
 def make_registered(env_id: str, **kwargs) -> gym.Env:
     """`gymnasium.make(env_id, **kwargs)` with the chronoenv ids registered first (in a
     SubprocVecEnv worker, which starts without them)."""
@@ -152,16 +156,19 @@ def make_training_env(
     with episode returns, lengths and success rates recorded (SB3's Monitor / VecMonitor
     with info keyword "is_success": every chronoenv env ends its episodes with it).
 
-    A `NativeVecEnv` over the id's native vector env where it has one. Otherwise a
-    `SubprocVecEnv` (one process per env) when there are at least two envs and a core for
-    each, else a `DummyVecEnv` (envs stepped one by one in this process; see
-    `planners.rl.workers`). With `flatten`
+    A `NativeVecEnv` over the id's native vector env where it has one, else a `DummyVecEnv`
+    (the copies stepped one after the other in this process). The chronoenv envs step in
+    well under a millisecond, so SB3's `SubprocVecEnv` (a worker process per copy) only
+    adds start-up and a round trip per step. Measured on 2 shared cores with the command's
+    MaskablePPO settings, 8 copies, 16,384 steps: PersonSearch 1,682 steps/s in worker
+    processes (19.5 s to start them) against 3,361 in one process (0.1 s); TaskDay 1,063
+    (19.5 s) against 1,880; InfoTerminal 1,377 (33.5 s) against 1,811. With `flatten`
     (the default) the Dict observations reach SB3 flat (`planners.rl.flat`; Gymnasium's
     `FlattenObservation` on a single env).
     """
     from gymnasium.wrappers import FlattenObservation
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     if has_native_vector_env(env_id):
         vector = gym.make_vec(
@@ -175,7 +182,7 @@ def make_training_env(
         n_envs=n_envs,
         seed=seed,
         env_kwargs={"config": config},
-        vec_env_cls=SubprocVecEnv if worker_processes(n_envs) else DummyVecEnv,
+        vec_env_cls=DummyVecEnv,
         monitor_kwargs={"info_keywords": ("is_success",)},
         wrapper_class=FlattenObservation if flatten else None,
     )

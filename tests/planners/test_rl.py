@@ -720,12 +720,23 @@ def test_batch_flattener_rows_are_gymnasiums_flatten_of_each_observation():
         BatchFlattener(gym.spaces.Dict({"x": gym.spaces.Graph(gym.spaces.Discrete(2), None)}))
 
 
-def test_training_processes_follow_the_cores(monkeypatch):
-    from planners.rl import workers
+def test_training_envs_step_in_this_process_with_flat_observations():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
-    monkeypatch.setattr(workers.os, "cpu_count", lambda: 2)
-    assert workers.default_n_envs(NAV) == 8  # a native vector env: one process
-    assert workers.default_n_envs(SEARCH) == 2
-    assert [workers.worker_processes(n) for n in (1, 2, 3, 8)] == [False, True, False, False]
-    monkeypatch.setattr(workers.os, "cpu_count", lambda: None)
-    assert workers.default_n_envs(SEARCH) == 1 and not workers.worker_processes(2)
+    from planners.rl.vec_env import NativeVecEnv, make_training_env
+
+    search = make_training_env(SEARCH, small_config(), 3, 0)
+    assert isinstance(search, DummyVecEnv) and search.num_envs == 3
+    single = gym.make(SEARCH, config=small_config()).observation_space
+    assert search.observation_space == gym.spaces.flatten_space(single)
+    nav = make_training_env(NAV, small_config(), 3, 0)
+    assert isinstance(nav.venv, NativeVecEnv) and nav.num_envs == 3  # under VecMonitor
+    assert (
+        nav.observation_space.shape
+        == gym.spaces.flatten_space(nav.venv.vector_env.single_observation_space).shape
+    )
+    assert isinstance(
+        make_training_env(NAV, small_config(), 3, 0, flatten=False).observation_space,
+        gym.spaces.Dict,
+    )
