@@ -23,6 +23,13 @@ PPO_STEPS = 32_768  # whole rollouts of N envs x 256 steps, each followed by its
 PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "n_epochs": 4}
 
 
+def actions_of(space: gym.Space) -> int:
+    """The number of actions of a Discrete space (both benchmarked envs have one)."""
+    if not isinstance(space, gym.spaces.Discrete):
+        raise ValueError(f"the benchmark needs a Discrete action space, got {space}")
+    return int(space.n)
+
+
 def single_env_rate(env: gym.Env, actions: list[int]) -> float:
     """Steps per second of `env` under the given actions, resetting at every episode end."""
     step, reset = env.step, env.reset
@@ -50,7 +57,7 @@ def single_env_table() -> str:
     }
     rng = np.random.default_rng(0)
     actions = {
-        name: rng.integers(0, env.action_space.n, SINGLE_STEPS).tolist()
+        name: rng.integers(0, actions_of(env.action_space), SINGLE_STEPS).tolist()
         for name, env in envs.items()
     }
     cold, best = {}, dict.fromkeys(envs, 0.0)
@@ -83,7 +90,7 @@ def vector_env_table() -> str:
             TOPO_NAV, num_envs=VECTOR_ENVS, vectorization_mode=mode, config=FORECAST
         )
         actions[mode] = np.random.default_rng(0).integers(
-            0, envs[mode].single_action_space.n, (steps, VECTOR_ENVS)
+            0, actions_of(envs[mode].single_action_space), (steps, VECTOR_ENVS)
         )
         envs[mode].reset(seed=0)
         cold[mode] = vector_env_rate(envs[mode], actions[mode])
