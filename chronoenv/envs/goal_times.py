@@ -9,7 +9,9 @@ the agent's own forecast answers, for a robot at node u ready at time t with goa
 - for the wait action: wait `wait_seconds`, then the planned earliest arrival from u.
 
 No action can plan an earlier arrival than the node's own (FIFO), so the excess of an
-action over it is >= 0, and 0 for the action the planner takes now.
+action over it is >= 0, and 0 for the action the planner takes now. The observations of
+TopoNav built from these seconds (`goal_observations`) and its "stay" feature (seconds
+since the last move, `stay_observation`) share one scale of seconds (DELAY_HALF).
 """
 
 from __future__ import annotations

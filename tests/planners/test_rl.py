@@ -590,7 +590,8 @@ def test_maskable_ppo_with_the_command_defaults_beats_the_random_policy_on_topo_
     pytest.importorskip("sb3_contrib")
     # The default world (on the small office a random walk finds goals as fast as anything
     # learnt in this budget), 200k steps on the native vector env (8 robots) with `chronoenv
-    # train`'s settings: about a minute on one core. Measured: 866 s against 1533 s.
+    # train`'s settings: about a minute on one core. Measured (sampling the policy, as
+    # `chronoenv train` evaluates TopoNav agents): 564 s against 1533 s.
     model = train_agent(
         NAV,
         "maskable_ppo",
