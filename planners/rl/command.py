@@ -194,8 +194,7 @@ def run_train(args: argparse.Namespace) -> int:
         "seconds": seconds,
         "steps_per_second": steps / seconds,
     }
-    report = evaluation_report(args.env_id, seeds, episodes, curve.points, training)
-    report["agent"]["deterministic"] = deterministic
+    report = evaluation_report(args.env_id, seeds, episodes, curve.points, training, deterministic)
     write_json(args.out / EVALUATION_NAME, report)
     unit = report["cost_unit"]
     plot_learning_curve(
@@ -224,13 +223,14 @@ def run_train(args: argparse.Namespace) -> int:
 
 
 def evaluation_report(
-    env_id: str, seeds: range, episodes: dict, curve: list, training: dict
+    env_id: str, seeds: range, episodes: dict, curve: list, training: dict, deterministic: bool
 ) -> dict:
     """The content of `evaluation.json`: "env_id", "cost_unit" (the task's), "seeds"
     ([first, last]), "training" (algo, timesteps, n_envs, seconds, steps_per_second),
     one `policy_summary` per policy ("agent", "random", "planner", on the same episodes)
-    each with its episodes' "costs", and "learning_curve" (timesteps, mean_cost,
-    success_rate on the first CURVE_EPISODES episodes)."""
+    each with its episodes' "costs" ("agent" also with "deterministic": whether it took
+    its most probable actions or sampled its policy), and "learning_curve" (timesteps,
+    mean_cost, success_rate on the first CURVE_EPISODES episodes)."""
     report: dict = {
         "env_id": env_id,
         "cost_unit": ENV_TASKS[env_id].cost_unit,
@@ -239,6 +239,7 @@ def evaluation_report(
     }
     for name, runs in episodes.items():
         report[name] = {**policy_summary(runs), "costs": [float(e["cost"]) for e in runs]}
+    report["agent"]["deterministic"] = deterministic
     report["learning_curve"] = [
         {"timesteps": step, "mean_cost": cost, "success_rate": success}
         for step, cost, success in curve
