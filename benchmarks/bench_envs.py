@@ -29,6 +29,13 @@ DAY_ENVS = 4
 DAY_PPO_STEPS = 8_192  # 8 rollouts of 4 envs x 256 steps
 
 
+def actions_of(space: gym.Space) -> int:
+    """The number of actions of a Discrete space (both benchmarked envs have one)."""
+    if not isinstance(space, gym.spaces.Discrete):
+        raise ValueError(f"the benchmark needs a Discrete action space, got {space}")
+    return int(space.n)
+
+
 def single_env_rate(env: gym.Env, actions: list[int]) -> float:
     """Steps per second of `env` under the given actions, resetting at every episode end."""
     step, reset = env.step, env.reset
@@ -56,7 +63,7 @@ def single_env_table() -> str:
     }
     rng = np.random.default_rng(0)
     actions = {
-        name: rng.integers(0, env.action_space.n, SINGLE_STEPS).tolist()
+        name: rng.integers(0, actions_of(env.action_space), SINGLE_STEPS).tolist()
         for name, env in envs.items()
     }
     cold, best = {}, dict.fromkeys(envs, 0.0)
@@ -89,7 +96,7 @@ def vector_env_table() -> str:
             TOPO_NAV, num_envs=VECTOR_ENVS, vectorization_mode=mode, config=FORECAST
         )
         actions[mode] = np.random.default_rng(0).integers(
-            0, envs[mode].single_action_space.n, (steps, VECTOR_ENVS)
+            0, actions_of(envs[mode].single_action_space), (steps, VECTOR_ENVS)
         )
         envs[mode].reset(seed=0)
         cold[mode] = vector_env_rate(envs[mode], actions[mode])
@@ -120,14 +127,15 @@ def vector_env_table() -> str:
     )
 
 
-def ppo_rate(env, policy: str) -> float:
+def ppo_rate(env) -> float:
     """Timesteps per second of SB3 PPO learning PPO_STEPS in `env` (one torch thread)."""
     from stable_baselines3 import PPO
 
     from planners.rl import limited_torch_threads
+    from planners.rl.flat import policy_name
 
     with limited_torch_threads(1):
-        model = PPO(policy, env, seed=0, device="cpu", **PPO_SETTINGS)
+        model = PPO(policy_name(env.observation_space), env, seed=0, device="cpu", **PPO_SETTINGS)
         start = time.perf_counter()
         model.learn(PPO_STEPS)
         return PPO_STEPS / (time.perf_counter() - start)
@@ -141,19 +149,20 @@ def ppo_table() -> str:
     rows = []
     for n_envs in PPO_ENVS:
         envs = {
-            "CartPole-v1 (DummyVecEnv, MlpPolicy)": (
-                make_vec_env("CartPole-v1", n_envs=n_envs, seed=0),
-                "MlpPolicy",
+            "CartPole-v1 (DummyVecEnv, MlpPolicy)": make_vec_env(
+                "CartPole-v1", n_envs=n_envs, seed=0
             ),
-            "TopoNav-v0 (NativeVecEnv, MultiInputPolicy)": (
-                make_training_env(TOPO_NAV, FORECAST, n_envs, 0),
-                "MultiInputPolicy",
+            "TopoNav-v0 (NativeVecEnv, flat observations, MlpPolicy: `chronoenv train`)": (
+                make_training_env(TOPO_NAV, FORECAST, n_envs, 0)
+            ),
+            "TopoNav-v0 (NativeVecEnv, Dict observations, MultiInputPolicy)": (
+                make_training_env(TOPO_NAV, FORECAST, n_envs, 0, flatten=False)
             ),
         }
         best = dict.fromkeys(envs, 0.0)
         for _ in range(REPEAT):  # interleaved, as above
-            for name, (env, policy) in envs.items():
-                best[name] = max(best[name], ppo_rate(env, policy))
+            for name, env in envs.items():
+                best[name] = max(best[name], ppo_rate(env))
         cartpole = best[next(iter(envs))]
         rows += [
             [name, str(n_envs), f"{rate:,.0f}", f"{rate / cartpole:.2f}"]

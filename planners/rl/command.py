@@ -19,7 +19,7 @@ import gymnasium as gym
 
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.envs.rollout import Agent
-from planners.rl.agent import RandomAgent, RLAgent
+from planners.rl.agent import RandomAgent, RLAgent, samples_by_default
 from planners.rl.algorithms import (
     ALGORITHMS,
     DEFAULT_ALGO_KWARGS,
@@ -77,8 +77,8 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         "--n-envs",
         type=int,
         default=DEFAULT_N_ENVS,
-        help="envs stepped together (one process where the env has a native vector env, "
-        "else one process each)",
+        help=f"envs stepped together in one process (default {DEFAULT_N_ENVS}): the env's "
+        "native vector env where it has one, else SB3's DummyVecEnv",
     )
     parser.add_argument(
         "--out", type=Path, default=Path("results") / "train", help="output directory"
@@ -92,6 +92,23 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=DEFAULT_TORCH_THREADS,
         help=f"torch threads (default {DEFAULT_TORCH_THREADS}: small networks train faster)",
+    )
+    policy = parser.add_mutually_exclusive_group()
+    policy.add_argument(
+        "--deterministic",
+        dest="deterministic",
+        action="store_const",
+        const=True,
+        default=None,
+        help="evaluate the agent's most probable actions",
+    )
+    policy.add_argument(
+        "--stochastic",
+        dest="deterministic",
+        action="store_const",
+        const=False,
+        help="evaluate the agent sampling its policy (seeded by --seed); default for "
+        "TopoNav (see planners.rl.agent.samples_by_default), else --deterministic",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -113,6 +130,11 @@ def run_train(args: argparse.Namespace) -> int:
             **_json_object(args.algo_kwargs, "--algo-kwargs"),
         }
         config = training_config(args.env_id, env_config, predictor)
+        deterministic = (
+            not samples_by_default(args.env_id)
+            if args.deterministic is None
+            else args.deterministic
+        )
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         if args.timesteps < 1:
@@ -128,6 +150,9 @@ def run_train(args: argparse.Namespace) -> int:
             config,
             seeds[:CURVE_EPISODES],
             max(args.timesteps // CURVE_POINTS, 1),
+            flatten_from=env.observation_space,
+            deterministic=deterministic,
+            seed=args.seed,
         )
         started = time.perf_counter()
         model = train_agent(
@@ -148,7 +173,7 @@ def run_train(args: argparse.Namespace) -> int:
         seconds = time.perf_counter() - started - curve.seconds
         with limited_torch_threads(args.torch_threads):
             policies: dict[str, Agent] = {
-                "agent": RLAgent(model),
+                "agent": RLAgent(model, deterministic, env.observation_space, args.seed),
                 "random": RandomAgent(args.seed),
                 "planner": planner_agent(args.env_id, env),
             }
@@ -168,7 +193,7 @@ def run_train(args: argparse.Namespace) -> int:
         "seconds": seconds,
         "steps_per_second": steps / seconds,
     }
-    report = evaluation_report(args.env_id, seeds, episodes, curve.points, training)
+    report = evaluation_report(args.env_id, seeds, episodes, curve.points, training, deterministic)
     write_json(args.out / EVALUATION_NAME, report)
     unit = report["cost_unit"]
     plot_learning_curve(
@@ -180,6 +205,7 @@ def run_train(args: argparse.Namespace) -> int:
     )
     print(
         f"{args.env_id}: {args.algo}, predictor {json.dumps(predictor)}, "
+        f"{'deterministic' if deterministic else 'sampled'} actions, "
         f"{steps} steps in {seconds:.1f} s ({steps / seconds:.0f} steps/s, evaluations excluded)"
     )
     print(f"saved {args.out / AGENT_NAME}.zip, .json, {EVALUATION_NAME} and {CURVE_NAME}")
@@ -196,13 +222,14 @@ def run_train(args: argparse.Namespace) -> int:
 
 
 def evaluation_report(
-    env_id: str, seeds: range, episodes: dict, curve: list, training: dict
+    env_id: str, seeds: range, episodes: dict, curve: list, training: dict, deterministic: bool
 ) -> dict:
     """The content of `evaluation.json`: "env_id", "cost_unit" (the task's), "seeds"
     ([first, last]), "training" (algo, timesteps, n_envs, seconds, steps_per_second),
     one `policy_summary` per policy ("agent", "random", "planner", on the same episodes)
-    each with its episodes' "costs", and "learning_curve" (timesteps, mean_cost,
-    success_rate on the first CURVE_EPISODES episodes)."""
+    each with its episodes' "costs" ("agent" also with "deterministic": whether it took
+    its most probable actions or sampled its policy), and "learning_curve" (timesteps,
+    mean_cost, success_rate on the first CURVE_EPISODES episodes)."""
     report: dict = {
         "env_id": env_id,
         "cost_unit": ENV_TASKS[env_id].cost_unit,
@@ -211,6 +238,7 @@ def evaluation_report(
     }
     for name, runs in episodes.items():
         report[name] = {**policy_summary(runs), "costs": [float(e["cost"]) for e in runs]}
+    report["agent"]["deterministic"] = deterministic
     report["learning_curve"] = [
         {"timesteps": step, "mean_cost": cost, "success_rate": success}
         for step, cost, success in curve

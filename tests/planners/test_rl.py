@@ -51,6 +51,12 @@ def small_config(**extra) -> dict:
     return {**SMALL_OFFICE, "predictor": PREDICTOR, **extra}
 
 
+def nav_agent(model, **kwargs) -> RLAgent:
+    """The RLAgent of a model `train_agent` trained on the small office's flat observations."""
+    space = gym.make(NAV, config=small_config()).observation_space
+    return RLAgent(model, flatten_from=space, **kwargs)
+
+
 @pytest.fixture(scope="module")
 def tiny_models():
     """A model per algorithm on the small office, trained for 64 steps."""
@@ -317,18 +323,19 @@ def test_a_record_with_objects_json_cannot_hold_is_refused():
 @pytest.mark.parametrize("algo", list(TINY))
 def test_save_and_load_give_the_same_model_and_actions(algo, tiny_models, tmp_path):
     model = tiny_models[algo]
-    record = TrainingRecord(NAV, algo, PREDICTOR, small_config(), 64, 3, 1, TINY[algo])
+    record = TrainingRecord(NAV, algo, PREDICTOR, small_config(), 64, 3, 1, TINY[algo], True)
     archive, sidecar = save_agent(model, tmp_path / "run" / "agent", record)
     assert archive == tmp_path / "run" / "agent.zip" and archive.is_file()
     assert sidecar == tmp_path / "run" / "agent.json"
-    loaded = load_agent(archive)  # with or without ".zip"
+    loaded = load_agent(archive, deterministic=True)  # with or without ".zip"
+    assert not load_agent(archive).agent.deterministic  # TopoNav agents sample by default
     assert loaded.record == record
     assert type(loaded.agent.model) is type(model)
     before, after = model.policy.state_dict(), loaded.agent.model.policy.state_dict()
     assert before.keys() == after.keys()
     assert all(np.array_equal(before[k].numpy(), after[k].numpy()) for k in before)
     env = gym.make(NAV, config=small_config())
-    original, walker = RLAgent(model), RandomAgent(1)
+    original, walker = nav_agent(model), RandomAgent(1)
     obs, info = env.reset(seed=9)
     for _ in range(60):
         assert loaded.agent.act(obs, info) == original.act(obs, info)
@@ -365,8 +372,8 @@ def test_train_agent_saves_what_it_trained(tmp_path):
 
 
 def test_maskable_agent_takes_only_the_one_action_a_mask_allows(tiny_models):
-    agent = RLAgent(tiny_models["maskable_ppo"])
-    assert agent.uses_masks and not RLAgent(tiny_models["ppo"]).uses_masks
+    agent = nav_agent(tiny_models["maskable_ppo"])
+    assert agent.uses_masks and not nav_agent(tiny_models["ppo"]).uses_masks
     env = gym.make(NAV, config=small_config())
     obs, info = env.reset(seed=0)
     n = env.action_space.n
@@ -377,10 +384,33 @@ def test_maskable_agent_takes_only_the_one_action_a_mask_allows(tiny_models):
 
 
 def test_maskable_agent_never_takes_a_masked_action_in_episodes(tiny_models):
-    agent = RLAgent(tiny_models["maskable_ppo"], deterministic=False)
+    agent = nav_agent(tiny_models["maskable_ppo"], deterministic=False)
     episodes = evaluate_agent(agent, NAV, small_config(time_budget=1200.0), range(6))
     assert sum(e["length"] for e in episodes) > 50
     assert all(e["invalid_actions"] == 0 for e in episodes)
+
+
+def test_a_sampling_agent_draws_the_policys_probabilities_from_its_seed(tiny_models):
+    import torch
+
+    model = tiny_models["maskable_ppo"]
+    env = gym.make(NAV, config=small_config())
+    obs, info = env.reset(seed=4)
+    flat = gym.spaces.flatten(env.observation_space, obs)
+    with torch.no_grad():
+        tensor, _ = model.policy.obs_to_tensor(flat)
+        probabilities = (
+            model.policy.get_distribution(tensor, action_masks=info["action_mask"])
+            .distribution.probs[0]
+            .numpy()
+        )
+    agent = nav_agent(model, deterministic=False, seed=5)
+    draws = np.array([agent.act(obs, info) for _ in range(4000)])
+    frequencies = np.bincount(draws, minlength=probabilities.size) / draws.size
+    np.testing.assert_allclose(frequencies, probabilities, atol=0.03)
+    assert np.all(frequencies[np.asarray(info["action_mask"]) == 0] == 0)
+    again = nav_agent(model, deterministic=False, seed=5)
+    assert [again.act(obs, info) for _ in range(50)] == draws[:50].tolist()
 
 
 def test_bad_training_input_raises(tmp_path, tiny_models):
@@ -514,6 +544,10 @@ def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(
     assert any((tmp_path / "tb").rglob("events.out.tfevents.*"))
     assert "256/256" in captured.err  # the tqdm bar
     assert "256 steps" in captured.out.splitlines()[0] and "steps/s" in captured.out
+    # TopoNav's agent samples its policy, seeded by --seed: the saved agent acts the same.
+    assert evaluation["agent"]["deterministic"] is False
+    loaded = evaluate_agent(load_agent(out / "agent").agent, NAV, config, seeds)
+    assert [e["cost"] for e in loaded] == evaluation["agent"]["costs"]
 
 
 def test_policy_summary_by_hand():
@@ -552,7 +586,8 @@ def test_maskable_ppo_with_the_command_defaults_beats_the_random_policy_on_topo_
     pytest.importorskip("sb3_contrib")
     # The default world (on the small office a random walk finds goals as fast as anything
     # learnt in this budget), 200k steps on the native vector env (8 robots) with `chronoenv
-    # train`'s settings: about a minute on one core. Measured: 866 s against 1533 s.
+    # train`'s settings: about a minute on one core. Measured (sampling the policy, as
+    # `chronoenv train` evaluates TopoNav agents): 564 s against 1533 s.
     model = train_agent(
         NAV,
         "maskable_ppo",
@@ -565,7 +600,9 @@ def test_maskable_ppo_with_the_command_defaults_beats_the_random_policy_on_topo_
     )
     seeds = range(1_000_000, 1_000_040)
     config = {"predictor": PREDICTOR}
-    agent = summarize(evaluate_agent(RLAgent(model), NAV, config, seeds))
+    space = gym.make(NAV, config=config).observation_space
+    sampling = RLAgent(model, deterministic=False, flatten_from=space)
+    agent = summarize(evaluate_agent(sampling, NAV, config, seeds))
     random = summarize(evaluate_agent(RandomAgent(0), NAV, config, seeds))
     assert agent["cost"] < 0.9 * random["cost"]
     assert agent["success"] >= random["success"] - 0.1
@@ -589,7 +626,8 @@ def test_a_trained_agent_finds_the_person_far_sooner_than_the_random_policy():
     )
     seeds = range(100, 130)
     config = small_config()
-    agent = summarize(evaluate_agent(RLAgent(model), SEARCH, config, seeds))
+    space = gym.make(SEARCH, config=config).observation_space
+    agent = summarize(evaluate_agent(RLAgent(model, flatten_from=space), SEARCH, config, seeds))
     random = summarize(evaluate_agent(RandomAgent(0), SEARCH, config, seeds))
     # Measured: 63 s against 251 s to find the person; assert half of random's time.
     assert agent["cost"] < 0.5 * random["cost"]
@@ -600,25 +638,43 @@ def test_a_trained_agent_finds_the_person_far_sooner_than_the_random_policy():
 # The SB3 VecEnv over the native vector TopoNav ------------------------------------------
 
 
-def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step():
+def assert_same_observations(obs, expected):
+    """Dict observations key by key, flat ones (float32 against Gymnasium's float64) whole."""
+    if isinstance(expected, np.ndarray):
+        assert obs.dtype == np.float32 and obs.shape == expected.shape
+        np.testing.assert_array_equal(obs, expected)
+        return
+    assert obs.keys() == expected.keys()
+    for key in expected:
+        np.testing.assert_array_equal(obs[key], expected[key], err_msg=key)
+
+
+@pytest.mark.parametrize("flatten", [False, True])
+def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step(flatten):
     pytest.importorskip("stable_baselines3")
+    from gymnasium.wrappers import FlattenObservation
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from chronoenv.envs.topo_nav import TopoNavEnv
     from planners.rl.vec_env import NativeVecEnv
 
+    def single():
+        env = TopoNavEnv(config)
+        return FlattenObservation(env) if flatten else env
+
     n, config = 4, small_config(time_budget=900.0)
     native = NativeVecEnv(
-        gym.make_vec(NAV, num_envs=n, vectorization_mode="vector_entry_point", config=config)
+        gym.make_vec(NAV, num_envs=n, vectorization_mode="vector_entry_point", config=config),
+        flatten=flatten,
     )
-    singles = DummyVecEnv([lambda: TopoNavEnv(config) for _ in range(n)])
+    singles = DummyVecEnv([single for _ in range(n)])
+    assert native.observation_space.shape == singles.observation_space.shape
     native.seed(7), singles.seed(7)
     obs, expected = native.reset(), singles.reset()
     actions = np.random.default_rng(1).integers(0, native.action_space.n, (300, n))
     ends = 0
     for row in actions:
-        for key in expected:
-            np.testing.assert_array_equal(obs[key], expected[key], err_msg=key)
+        assert_same_observations(obs, expected)
         np.testing.assert_array_equal(
             np.stack(native.env_method("action_masks")),
             np.stack(singles.env_method("action_masks")),
@@ -631,7 +687,53 @@ def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step():
             assert info["TimeLimit.truncated"] == s_info["TimeLimit.truncated"]
             if "terminal_observation" in s_info:
                 assert info["is_success"] == s_info["is_success"]
-                for key, value in s_info["terminal_observation"].items():
-                    np.testing.assert_array_equal(info["terminal_observation"][key], value)
+                assert_same_observations(
+                    info["terminal_observation"], s_info["terminal_observation"]
+                )
         ends += int(dones.sum())
     assert ends > 5  # the run crossed episode ends of several robots
+
+
+def test_batch_flattener_rows_are_gymnasiums_flatten_of_each_observation():
+    from planners.rl.flat import BatchFlattener
+
+    venv = gym.make_vec(
+        NAV, num_envs=3, vectorization_mode="vector_entry_point", config=small_config()
+    )
+    flattener = BatchFlattener(venv.single_observation_space)
+    obs, _ = venv.reset(seed=0)
+    for _ in range(20):
+        flat = flattener.flatten(obs)
+        assert flat.dtype == np.float32 and flattener.space.contains(flat[0])
+        for i in range(3):
+            row = {key: value[i] for key, value in obs.items()}
+            np.testing.assert_array_equal(
+                flat[i], gym.spaces.flatten(venv.single_observation_space, row)
+            )
+        obs, *_ = venv.step(venv.action_space.sample())
+    with pytest.raises(ValueError, match="only a Dict observation space"):
+        BatchFlattener(gym.spaces.Box(0, 1, (2,)))
+    with pytest.raises(ValueError, match="key 'x': cannot flatten a Graph"):
+        BatchFlattener(gym.spaces.Dict({"x": gym.spaces.Graph(gym.spaces.Discrete(2), None)}))
+
+
+def test_training_envs_step_in_this_process_with_flat_observations():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from planners.rl.vec_env import NativeVecEnv, make_training_env
+
+    search = make_training_env(SEARCH, small_config(), 3, 0)
+    assert isinstance(search, DummyVecEnv) and search.num_envs == 3
+    single = gym.make(SEARCH, config=small_config()).observation_space
+    assert search.observation_space == gym.spaces.flatten_space(single)
+    nav = make_training_env(NAV, small_config(), 3, 0)
+    assert isinstance(nav.venv, NativeVecEnv) and nav.num_envs == 3  # under VecMonitor
+    assert (
+        nav.observation_space.shape
+        == gym.spaces.flatten_space(nav.venv.vector_env.single_observation_space).shape
+    )
+    assert isinstance(
+        make_training_env(NAV, small_config(), 3, 0, flatten=False).observation_space,
+        gym.spaces.Dict,
+    )
