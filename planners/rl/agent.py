@@ -9,7 +9,7 @@ from collections.abc import Mapping
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.envs.tasks import NAV
+from chronoenv.envs.topo_nav import TASK as NAV
 
 # The envs whose trained agents act by sampling their policy unless told otherwise (see
 # `samples_by_default`).
