@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.envs.rollout import Agent
@@ -199,9 +200,14 @@ def run_train(args: argparse.Namespace) -> int:
     plot_learning_curve(
         args.out / CURVE_NAME,
         [(step, cost) for step, cost, _ in curve.points],
-        {name: report[name]["mean_cost"] for name in ("planner", "random")},
+        # The lines on the curve's own episodes: a mean over all of them would not compare.
+        {
+            name: float(np.mean(report[name]["costs"][:CURVE_EPISODES]))
+            for name in ("planner", "random")
+        },
         unit,
-        f"{args.algo} on {args.env_id} ({json.dumps(predictor)} forecast)",
+        f"{args.algo} on {args.env_id} ({json.dumps(predictor)} forecast), "
+        f"the first {min(CURVE_EPISODES, args.episodes)} evaluation episodes",
     )
     print(
         f"{args.env_id}: {args.algo}, predictor {json.dumps(predictor)}, "

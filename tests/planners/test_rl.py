@@ -496,9 +496,22 @@ def train_command(*argv: str) -> int:
     return run_train(parser.parse_args(list(argv)))
 
 
-def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(tmp_path, capsys):
+def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(
+    tmp_path, capsys, monkeypatch
+):
     pytest.importorskip("sb3_contrib")
+    import planners.rl.command as command
+
     out = tmp_path / "out"
+    # The curve's episodes are the first two of four: its baseline lines must be theirs.
+    monkeypatch.setattr(command, "CURVE_EPISODES", 2)
+    plotted = {}
+    draw = command.plot_learning_curve
+    monkeypatch.setattr(
+        command,
+        "plot_learning_curve",
+        lambda path, curve, lines, *rest: (plotted.update(lines), draw(path, curve, lines, *rest)),
+    )
     status = train_command(
         NAV,
         "--timesteps", "256",
@@ -538,6 +551,8 @@ def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(
     assert [e["cost"] for e in again] == evaluation["random"]["costs"]
     curve = evaluation["learning_curve"]
     assert [point["timesteps"] for point in curve][-1] == 256 and len(curve) >= 2
+    for name in ("planner", "random"):
+        assert plotted[name] == pytest.approx(np.mean(evaluation[name]["costs"][:2]))
     assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not list(out.glob("*.tmp"))
     assert evaluation["training"]["timesteps"] == 256
