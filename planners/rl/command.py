@@ -143,6 +143,7 @@ def run_train(args: argparse.Namespace) -> int:
         # Builds (and caches) the world and forecast, so a bad config fails before training
         # and the timing below is the training's.
         env = gym.make(args.env_id, config=config)
+        planner = planner_agent(args.env_id, env)  # an env without one fails before training
         from planners.rl.curve import EvaluationCurve  # needs stable-baselines3
 
         seeds = range(FIRST_EVALUATION_SEED, FIRST_EVALUATION_SEED + args.episodes)
@@ -176,7 +177,7 @@ def run_train(args: argparse.Namespace) -> int:
             policies: dict[str, Agent] = {
                 "agent": RLAgent(model, deterministic, env.observation_space, args.seed),
                 "random": RandomAgent(args.seed),
-                "planner": planner_agent(args.env_id, env),
+                "planner": planner,
             }
             episodes = {
                 name: evaluate_agent(agent, args.env_id, config, seeds)

@@ -752,3 +752,24 @@ def test_training_envs_step_in_this_process_with_flat_observations():
         make_training_env(NAV, small_config(), 3, 0, flatten=False).observation_space,
         gym.spaces.Dict,
     )
+
+
+def test_train_command_without_a_planner_baseline_fails_before_training(
+    tmp_path, capsys, monkeypatch
+):
+    import planners.rl.command as command
+
+    def no_planner(env_id, env):
+        raise ValueError(f"no planner baseline for env id {env_id!r}")
+
+    def train_agent(*args, **kwargs):
+        raise AssertionError("trained although the evaluation could not run")
+
+    monkeypatch.setattr(command, "planner_agent", no_planner)
+    monkeypatch.setattr(command, "train_agent", train_agent)
+    status = train_command(
+        NAV, "--timesteps", "256", "--config", json.dumps(SMALL_OFFICE), "--out", str(tmp_path)
+    )
+    assert status == 2
+    assert "no planner baseline for env id" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())

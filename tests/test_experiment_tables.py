@@ -1,0 +1,49 @@
+"""The README's generated tables: experiments/rl_table.py on a hand-written evaluation."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_script(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "experiments" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def evaluation(ci95):
+    policy = {"mean_cost": 622.71, "ci95": ci95, "success_rate": 0.95}
+    return {
+        "env_id": "chronoenv/TopoNav-v0",
+        "cost_unit": "seconds to the goal",
+        "training": {"timesteps": 200704, "n_envs": 8, "seconds": 67.7, "steps_per_second": 2965},
+        "agent": policy,
+        "planner": {**policy, "mean_cost": 646.2, "success_rate": 1.0},
+        "random": {**policy, "mean_cost": 1502.4, "success_rate": 0.0},
+    }
+
+
+def test_rl_table_rows_from_evaluation_json(tmp_path):
+    rl_table = load_script("rl_table")
+    for name, ci95 in (("a", [304.33, 941.0]), ("b", None)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "evaluation.json").write_text(json.dumps(evaluation(ci95)))
+    lines = rl_table.rl_table([tmp_path / "a", tmp_path / "b"]).splitlines()
+    assert lines[0] == "| " + " | ".join(rl_table.HEADER) + " |"
+    assert lines[2] == (
+        "| `chronoenv/TopoNav-v0` | seconds to the goal | 200,704 (8 envs) "
+        "| 622.7 [304.3, 941] (95%) | 646.2 [304.3, 941] (100%) | 1502 [304.3, 941] (0%) "
+        "| 68 s (2965 steps/s) |"
+    )
+    assert "| 622.7 (95%) |" in lines[3]  # one episode: no interval
+
+
+def test_rl_table_names_a_run_without_an_evaluation(tmp_path):
+    rl_table = load_script("rl_table")
+    with pytest.raises(SystemExit, match=r"evaluation\.json"):
+        rl_table.rl_table([tmp_path])
