@@ -207,7 +207,7 @@ def run_train(args: argparse.Namespace) -> int:
             for name in ("planner", "random")
         },
         unit,
-        f"{args.algo} on {args.env_id} ({json.dumps(predictor)} forecast), "
+        f"{args.algo} on {args.env_id} ({json.dumps(predictor)} forecast)\n"
         f"the first {min(CURVE_EPISODES, args.episodes)} evaluation episodes",
     )
     print(
