@@ -17,6 +17,7 @@ since the last move, `stay_observation`) share one scale of seconds (DELAY_HALF)
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -40,6 +41,18 @@ def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
     )
 
 
+class GoalPlan(NamedTuple):
+    """The planner's arrays and the wait the compiled passes read (see `GoalTimes.plan`)."""
+
+    indptr: np.ndarray
+    targets: np.ndarray
+    cost: np.ndarray
+    best_later: np.ndarray
+    grid_start: float
+    step: float
+    wait: float
+
+
 class GoalTimes:
     """Fills the time-to-goal tables of N robots from one planner.
 
@@ -54,58 +67,53 @@ class GoalTimes:
         self.node_seconds = np.zeros(n_robots)
         self.action_seconds = np.full((n_robots, n_actions), np.inf)
 
-    def fill(self, nodes: np.ndarray, times: np.ndarray, goals: np.ndarray) -> None:
+    def plan(self) -> GoalPlan:
+        """The planner's current arrays, for `robot_goal_seconds`."""
         a, t = self.planner.arrays, self.planner.tables
-        _fill_goal_seconds(
-            a.indptr,
-            a.targets,
-            t.cost,
-            t.best_later,
-            t.grid.start,
-            t.grid.step,
-            nodes,
-            times,
-            goals,
-            self.wait,
-            self.node_seconds,
-            self.action_seconds,
+        return GoalPlan(
+            a.indptr, a.targets, t.cost, t.best_later, t.grid.start, t.grid.step, self.wait
         )
+
+    def fill(self, nodes: np.ndarray, times: np.ndarray, goals: np.ndarray) -> None:
+        _fill_goal_seconds(self.plan(), nodes, times, goals, self.node_seconds, self.action_seconds)
 
 
 @numba.njit(cache=True)
-def _fill_goal_seconds(
-    indptr, targets, cost, best_later, grid_start, step, nodes, times, goals, wait, node_out, out
-):
-    n_nodes = indptr.shape[0] - 1
-    n_bins = cost.shape[0]
-    wait_action = out.shape[1] - 1
-    arrival = np.empty(n_nodes)
-    via = np.empty(n_nodes, dtype=np.int64)
+def _fill_goal_seconds(plan, nodes, times, goals, node_out, out):
+    arrival = np.empty(plan.indptr.shape[0] - 1)
+    via = np.empty(arrival.shape[0], dtype=np.int64)
     for r in range(nodes.shape[0]):
-        u, t, g = nodes[r], times[r], goals[r]
-        out[r, :] = np.inf
-        if u == g:
-            node_out[r] = 0.0
-            out[r, :] = 0.0
-            continue
-        earliest_arrivals(
-            indptr, targets, cost, best_later, grid_start, step, u, t, g, arrival, via
-        )
-        node_out[r] = arrival[g] - t
-        b = min(max(math.floor((t - grid_start) / step), 0), n_bins - 1)
-        for s in range(indptr[u], indptr[u + 1]):
-            there = t + cost[b, s]
-            v = targets[s]
-            if v != g:
-                earliest_arrivals(
-                    indptr, targets, cost, best_later, grid_start, step, v, there, g, arrival, via
-                )
-                there = arrival[g]
-            out[r, s - indptr[u]] = there - t
-        earliest_arrivals(
-            indptr, targets, cost, best_later, grid_start, step, u, t + wait, g, arrival, via
-        )
-        out[r, wait_action] = arrival[g] - t
+        node_out[r] = robot_goal_seconds(plan, nodes[r], times[r], goals[r], arrival, via, out[r])
+
+
+@numba.njit(cache=True)
+def robot_goal_seconds(plan, u, t, g, arrival, via, out):
+    """One robot's row of `GoalTimes`: writes `out[a]`, the seconds to goal `g` through each
+    action at node `u` at time `t`, and returns the node's seconds (`arrival` and `via` are
+    scratch arrays of one entry per node)."""
+    indptr, targets, cost, best_later = plan.indptr, plan.targets, plan.cost, plan.best_later
+    grid_start, step = plan.grid_start, plan.step
+    out[:] = np.inf
+    if u == g:
+        out[:] = 0.0
+        return 0.0
+    earliest_arrivals(indptr, targets, cost, best_later, grid_start, step, u, t, g, arrival, via)
+    node_seconds = arrival[g] - t
+    b = min(max(math.floor((t - grid_start) / step), 0), cost.shape[0] - 1)
+    for s in range(indptr[u], indptr[u + 1]):
+        there = t + cost[b, s]
+        v = targets[s]
+        if v != g:
+            earliest_arrivals(
+                indptr, targets, cost, best_later, grid_start, step, v, there, g, arrival, via
+            )
+            there = arrival[g]
+        out[s - indptr[u]] = there - t
+    earliest_arrivals(
+        indptr, targets, cost, best_later, grid_start, step, u, t + plan.wait, g, arrival, via
+    )
+    out[out.shape[0] - 1] = arrival[g] - t
+    return node_seconds
 
 
 def goal_observations(
@@ -141,20 +149,34 @@ def goal_observations(
 def _fill_goal_features(
     node_seconds, action_seconds, mask, horizon, goal_time, action_goal_time, action_delay
 ):
-    # One compiled pass instead of a dozen array operations: the vector env calls it on
-    # every step. Values are computed in float64 and stored as float32.
     for r in range(action_seconds.shape[0]):
-        node = node_seconds[r]
-        goal_time[r, 0] = min(node / horizon, 1.0)
-        for a in range(action_seconds.shape[1]):
-            seconds = action_seconds[r, a]
-            if mask[r, a] != 0 and math.isfinite(seconds):
-                action_goal_time[r, a] = min(seconds / horizon, 1.0)
-                excess = max(seconds - node, 0.0)  # rounding can leave -1e-12
-                action_delay[r, a] = excess / (excess + DELAY_HALF)
-            else:
-                action_goal_time[r, a] = 1.0
-                action_delay[r, a] = 1.0
+        robot_goal_features(
+            node_seconds[r],
+            action_seconds[r],
+            mask[r],
+            horizon,
+            goal_time[r],
+            action_goal_time[r],
+            action_delay[r],
+        )
+
+
+@numba.njit(cache=True)
+def robot_goal_features(
+    node_seconds, action_seconds, mask, horizon, goal_time, action_goal_time, action_delay
+):
+    """One robot's rows of `goal_observations`, computed in float64 and stored in the given
+    (float32) arrays: `goal_time` (1,), `action_goal_time` and `action_delay` (A,)."""
+    goal_time[0] = min(node_seconds / horizon, 1.0)
+    for a in range(action_seconds.shape[0]):
+        seconds = action_seconds[a]
+        if mask[a] != 0 and math.isfinite(seconds):
+            action_goal_time[a] = min(seconds / horizon, 1.0)
+            excess = max(seconds - node_seconds, 0.0)  # rounding can leave -1e-12
+            action_delay[a] = excess / (excess + DELAY_HALF)
+        else:
+            action_goal_time[a] = 1.0
+            action_delay[a] = 1.0
 
 
 def stay_observation(seconds: np.ndarray) -> np.ndarray:

@@ -1,17 +1,24 @@
-"""TopoNav for N robots at once, stepped with numpy: the native vector env of the id."""
+"""TopoNav for N robots at once, stepped by one compiled pass: the native vector env of the id."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
+import numba
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from chronoenv.envs.base import reset_options
-from chronoenv.envs.goal_times import GoalTimes, goal_observations, stay_observation
+from chronoenv.envs.flat_space import flat_box, flat_slices
+from chronoenv.envs.goal_times import (
+    DELAY_HALF,
+    GoalTimes,
+    robot_goal_features,
+    robot_goal_seconds,
+)
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     INVALID_ACTION,
@@ -26,6 +33,54 @@ from chronoenv.envs.topo_nav import (
 )
 
 OUTCOME_NAMES = np.array(OUTCOMES)
+
+
+class NavTables(NamedTuple):
+    """What the compiled step reads and never writes: the layout's per-(node, action)
+    tables flattened to node * n_actions + action, the robots' truth, the clock, the
+    settings, and where each observation key starts in a flat observation."""
+
+    column: np.ndarray
+    stay_outcome: np.ndarray
+    penalty: np.ndarray
+    edge_target: np.ndarray
+    mask: np.ndarray  # (n_nodes, n_actions) int8
+    truth_success: np.ndarray  # (n_robots, clock cells, n_edges + 1)
+    truth_duration: np.ndarray
+    bin_of_cell: np.ndarray
+    features: np.ndarray  # (clock cells, time features) float32
+    success_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
+    duration_obs: np.ndarray
+    origin: float
+    step: float
+    cells: int
+    reward_scale: float
+    time_budget: float
+    max_steps: int
+    goal_shaping: float
+    at_node: int
+    at_goal: int
+    at_time: int
+    at_edge_success: int
+    at_edge_duration: int
+    at_goal_time: int
+    at_action_goal_time: int
+    at_action_delay: int
+    at_stay: int
+    at_action_mask: int
+
+
+class Robots(NamedTuple):
+    """The robots' state, one entry per robot, changed in place by the compiled step."""
+
+    node: np.ndarray
+    goal: np.ndarray
+    time: np.ndarray
+    moved_at: np.ndarray  # when the robot last moved (or its episode began)
+    deadline: np.ndarray
+    steps: np.ndarray
+    done: np.ndarray
+    potential: np.ndarray  # the goal-shaping potential of the robot's observation
 
 
 class VectorTopoNavEnv(VectorEnv):
@@ -58,12 +113,18 @@ class VectorTopoNavEnv(VectorEnv):
     }
 
     def __init__(
-        self, num_envs: int = 1, config: Mapping | None = None, render_mode: str | None = None
+        self,
+        num_envs: int = 1,
+        config: Mapping | None = None,
+        render_mode: str | None = None,
+        flatten: bool = False,
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if render_mode is not None:
             raise ValueError(f"VectorTopoNavEnv does not render, got render_mode={render_mode!r}")
+        if not isinstance(flatten, bool):
+            raise TypeError(f"flatten must be a bool, got {flatten!r}")
         # One single env holds the shared configuration, world, forecast and tables.
         self._template = TopoNavEnv(config)
         self.config = self._template.config
@@ -72,43 +133,63 @@ class VectorTopoNavEnv(VectorEnv):
         self.settings = self._template.settings
         self.num_envs = num_envs
         self.render_mode = None
+        self.flatten = flatten
         self.single_action_space = self._template.action_space
-        self.single_observation_space = self._template.observation_space
+        self.dict_observation_space = self._template.observation_space
+        self.single_observation_space = (
+            flat_box(self.dict_observation_space) if flatten else self.dict_observation_space
+        )
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.truth = EdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
-        self._robots = np.arange(num_envs)
-        # Flat views and per-(node, action) tables: one `take` per look-up in `step`.
-        layout = self.layout
-        self._n_actions = layout.n_actions
-        self._n_bins = self.forecast.grid.count
-        self._column = layout.column.ravel()
-        self._stay_outcome = layout.stay_outcome.ravel()
-        self._penalty = (layout.stay_outcome == INVALID_ACTION).ravel() * (
-            self.settings.invalid_action_penalty
+        self._all = np.arange(num_envs)
+        self._n_actions = self.layout.n_actions
+        self._slices = flat_slices(self.dict_observation_space)
+        self._tables = self._nav_tables()
+        self.robots = Robots(
+            node=np.zeros(num_envs, dtype=np.int64),
+            goal=np.zeros(num_envs, dtype=np.int64),
+            time=np.zeros(num_envs),
+            moved_at=np.zeros(num_envs),
+            deadline=np.zeros(num_envs),
+            steps=np.zeros(num_envs, dtype=np.int64),
+            done=np.zeros(num_envs, dtype=bool),
+            potential=np.zeros(num_envs),
         )
-        self._success = self.truth.success.reshape(-1)
-        self._duration = self.truth.duration.reshape(-1)
-        self._filled = self.truth.filled.reshape(-1)
-        self._n_columns = layout.n_edges + 1
-        self._truth_base = self._robots * (self.clock.count * self._n_columns)
-        self._chunk_base = self._robots * self.truth.filled.shape[1]
-        self._edge_target = layout.edge_target
-        self._success_obs = layout.success_obs.reshape(-1, layout.max_degree)
-        self._duration_obs = layout.duration_obs.reshape(-1, layout.max_degree)
-        self._node = np.zeros(num_envs, dtype=np.int64)
-        self._goal = np.zeros(num_envs, dtype=np.int64)
-        self._time = np.zeros(num_envs)
-        self._moved_at = np.zeros(num_envs)
-        self._deadline = np.zeros(num_envs)
-        self._steps = np.zeros(num_envs, dtype=np.int64)
-        self._done = np.zeros(num_envs, dtype=bool)
-        self._potential = np.zeros(num_envs)
+        # Every robot's last observation, flattened (`spaces.flatten` of its Dict).
+        self._flat = np.zeros(
+            (num_envs, flat_box(self.dict_observation_space).shape[0]), np.float32
+        )
         self.goal_times = GoalTimes(
             self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
         )
         self._started = False
+
+    def _nav_tables(self) -> NavTables:
+        layout, clock, settings, at = self.layout, self.clock, self.settings, self._slices
+        return NavTables(
+            column=layout.column.ravel(),
+            stay_outcome=layout.stay_outcome.ravel(),
+            penalty=(layout.stay_outcome == INVALID_ACTION).ravel()
+            * settings.invalid_action_penalty,
+            edge_target=layout.edge_target,
+            mask=layout.mask,
+            truth_success=self.truth.success,
+            truth_duration=self.truth.duration,
+            bin_of_cell=layout.bin_of_cell,
+            features=clock.features,
+            success_obs=layout.success_obs,
+            duration_obs=layout.duration_obs,
+            origin=float(clock.origin),
+            step=float(clock.step),
+            cells=int(clock.count),
+            reward_scale=float(settings.reward_scale),
+            time_budget=float(settings.time_budget),
+            max_steps=int(settings.max_steps),
+            goal_shaping=float(settings.goal_shaping),
+            **{f"at_{key}": columns.start for key, columns in at.items()},
+        )
 
     def reset(
         self,
@@ -122,7 +203,7 @@ class VectorTopoNavEnv(VectorEnv):
         mask = options.pop("reset_mask", None)
         options = reset_options(options, START_OPTIONS, type(self).__name__)
         if mask is None:
-            robots = self._robots
+            robots = self._all
         else:
             if not self._started:
                 raise ValueError("options['reset_mask'] needs a first reset of every robot")
@@ -135,12 +216,20 @@ class VectorTopoNavEnv(VectorEnv):
             robots = np.flatnonzero(mask)
         self._reset_robots(robots, seeds, options)
         self._started = True
+        # The other robots' rows of the flat buffer hold their unchanged observations.
+        _observe_robots(
+            self._tables,
+            self.goal_times.plan(),
+            self.robots,
+            robots,
+            self._flat,
+            self.goal_times.node_seconds,
+            self.goal_times.action_seconds,
+        )
         included = np.zeros(self.num_envs, dtype=bool)
         included[robots] = True
         outcome = np.full(self.num_envs, RESET)
-        observation = self._observation()
-        self._potential[robots] = self._goal_potential()[robots]
-        return observation, self._infos(np.zeros(self.num_envs), outcome, included)
+        return self._observation(), self._infos(np.zeros(self.num_envs), outcome, included)
 
     def step(self, actions):
         if not self._started:
@@ -152,54 +241,36 @@ class VectorTopoNavEnv(VectorEnv):
             )
         if actions.min() < 0 or actions.max() >= self._n_actions:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
-        resetting = np.flatnonzero(self._done)
-        if resetting.size:
-            self._reset_robots(resetting, [None] * self.num_envs, {})
-        clock = self.clock
-        cell = ((self._time - clock.origin) // clock.step).astype(np.int64)
-        chunk = cell // CHUNK_CELLS
-        filled = self._filled.take(self._chunk_base + chunk)
-        if not filled.all():
-            filled[resetting] = True  # a robot being reset draws nothing in this step
-            for robot in np.flatnonzero(~filled):
-                self.truth.fill(robot, chunk[robot], self._rngs[robot])
-        slot = self._node * self._n_actions + actions
-        column = self._column.take(slot)
-        at = self._truth_base + cell * self._n_columns + column
-        moved = self._success.take(at)
-        duration = self._duration.take(at)
-        reward = -self.settings.reward_scale * duration - self._penalty.take(slot)
-        outcome = self._stay_outcome.take(slot)
-        outcome[moved] = MOVED
-        if resetting.size:
-            moved[resetting] = False
-            duration[resetting] = reward[resetting] = 0.0
-            outcome[resetting] = RESET
-        self._node = np.where(moved, self._edge_target.take(column), self._node)
-        self._time += duration
-        self._moved_at = np.where(moved, self._time, self._moved_at)
-        self._steps += 1
-        self._steps[resetting] = 0
-        terminated = self._node == self._goal  # never at a reset: goals differ from starts
-        truncated = (self._time >= self._deadline) | (self._steps >= self.settings.max_steps)
-        truncated &= ~terminated
-        truncated[resetting] = False
-        self._done = terminated | truncated
-        observation = self._observation()
-        if self.settings.goal_shaping:
-            potential = self._goal_potential()
-            shaping = self.settings.goal_shaping * (potential - self._potential)
-            shaping[resetting] = 0.0
-            reward += shaping
-            self._potential = potential
+        robots, tables = self.robots, self._tables
+        resetting = robots.done.copy()
+        if resetting.any():
+            self._reset_robots(np.flatnonzero(resetting), [None] * self.num_envs, {})
+        chunks = _chunks_to_draw(self.truth.filled, robots.time, resetting, tables)
+        if chunks.max() >= 0:
+            for robot in np.flatnonzero(chunks >= 0):
+                self.truth.fill(robot, chunks[robot], self._rngs[robot])
+        reward, duration = np.empty(self.num_envs), np.empty(self.num_envs)
+        outcome = np.empty(self.num_envs, dtype=np.int64)
+        terminated = np.empty(self.num_envs, dtype=bool)
+        truncated = np.empty(self.num_envs, dtype=bool)
+        _step_robots(
+            tables,
+            self.goal_times.plan(),
+            robots,
+            actions,
+            resetting,
+            self._flat,
+            self.goal_times.node_seconds,
+            self.goal_times.action_seconds,
+            reward,
+            duration,
+            outcome,
+            terminated,
+            truncated,
+        )
         infos = self._infos(duration, outcome, np.ones(self.num_envs, dtype=bool))
-        infos["is_success"], infos["_is_success"] = terminated.copy(), self._done.copy()
-        return observation, reward, terminated, truncated, infos
-
-    def _goal_potential(self) -> np.ndarray:
-        """Each robot's `TopoNavEnv._goal_potential`."""
-        seconds = np.minimum(self.goal_times.node_seconds, self.settings.time_budget)
-        return -self.settings.reward_scale * seconds
+        infos["is_success"], infos["_is_success"] = terminated.copy(), robots.done.copy()
+        return self._observation(), reward, terminated, truncated, infos
 
     def _seeds(self, seed) -> list[int | None]:
         if seed is None:
@@ -212,6 +283,7 @@ class VectorTopoNavEnv(VectorEnv):
         return seeds
 
     def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
+        state = self.robots
         for robot in robots:
             seed = seeds[robot]
             if seed is not None:
@@ -228,41 +300,30 @@ class VectorTopoNavEnv(VectorEnv):
                 options,
                 self._template._allowed_starts,
             )
-            self._time[robot] = self._moved_at[robot] = start_time
-            self._deadline[robot] = episode_deadline(start_time, self.clock, self.settings)
-            self._node[robot], self._goal[robot] = start, goal
-        self._steps[robots] = 0
-        self._done[robots] = False
+            state.time[robot] = state.moved_at[robot] = start_time
+            state.deadline[robot] = episode_deadline(start_time, self.clock, self.settings)
+            state.node[robot], state.goal[robot] = start, goal
+        state.steps[robots] = 0
+        state.done[robots] = False
 
-    def _observation(self) -> dict:
-        clock, node = self.clock, self._node
-        cell = ((self._time - clock.origin) // clock.step).astype(np.int64)
-        np.minimum(cell, clock.count - 1, out=cell)
-        at = node * self._n_bins + self.layout.bin_of_cell.take(cell)
-        mask = self.layout.mask.take(node, axis=0)
-        goals = self.goal_times
-        goals.fill(node, self._time, self._goal)
-        goal_time, action_goal_time, action_delay = goal_observations(
-            goals.node_seconds, goals.action_seconds, mask, self.settings.time_budget
-        )
-        return {
-            "node": node.copy(),
-            "goal": self._goal.copy(),
-            "time": clock.features.take(cell, axis=0),
-            "edge_success": self._success_obs.take(at, axis=0),
-            "edge_duration": self._duration_obs.take(at, axis=0),
-            "goal_time": goal_time,
-            "action_goal_time": action_goal_time,
-            "action_delay": action_delay,
-            "stay": stay_observation(self._time - self._moved_at),
-            "action_mask": mask,
-        }
+    def _observation(self) -> np.ndarray | dict:
+        """Fresh arrays of every robot's observation: the flat rows, or the Dict built
+        from their slices."""
+        if self.flatten:
+            return self._flat.copy()
+        observation = {}
+        for key, space in self.dict_observation_space.spaces.items():
+            if key in ("node", "goal"):
+                observation[key] = getattr(self.robots, key).copy()
+            else:
+                observation[key] = self._flat[:, self._slices[key]].astype(space.dtype)
+        return observation
 
     def _infos(self, duration: np.ndarray, outcome: np.ndarray, included: np.ndarray) -> dict:
         values = {
-            "sim_time": self._time.copy(),
+            "sim_time": self.robots.time.copy(),
             "duration": duration,
-            "action_mask": self.layout.mask.take(self._node, axis=0),
+            "action_mask": self.layout.mask.take(self.robots.node, axis=0),
             "outcome": OUTCOME_NAMES.take(outcome),
         }
         infos = {}
@@ -270,3 +331,134 @@ class VectorTopoNavEnv(VectorEnv):
             infos[key] = value
             infos[f"_{key}"] = included.copy()
         return infos
+
+
+@numba.njit(cache=True)
+def _clock_cell(tables, t):
+    return int((t - tables.origin) // tables.step)
+
+
+@numba.njit(cache=True)
+def _chunks_to_draw(filled, times, resetting, tables):
+    """Per robot the truth chunk its step reads when not drawn yet, else -1 (also for a
+    robot reset in this step: it draws nothing)."""
+    chunks = np.full(times.shape[0], -1)
+    for r in range(times.shape[0]):
+        chunk = _clock_cell(tables, times[r]) // CHUNK_CELLS
+        if not resetting[r] and not filled[r, chunk]:
+            chunks[r] = chunk
+    return chunks
+
+
+@numba.njit(cache=True)
+def _step_robots(
+    tables,
+    plan,
+    robots,
+    actions,
+    resetting,
+    flat,
+    node_seconds,
+    action_seconds,
+    reward,
+    duration,
+    outcome,
+    terminated,
+    truncated,
+):
+    """One step of every robot, exactly `TopoNavEnv.step` per robot, in place.
+
+    A robot not `resetting`: its action's truth in its clock cell (success and duration)
+    moves it or not, its time advances, the step is counted; reward minus the scaled
+    duration, minus the penalty of an invalid action. A robot reset in this step ignores
+    its action: duration and reward 0, outcome RESET. Then for every robot: terminated at
+    its goal, truncated (unless terminated or reset) at its deadline or `max_steps`, its
+    observation written to its row of `flat` (and its goal seconds), and the goal
+    shaping `goal_shaping * (potential - previous potential)` added to the reward of a
+    robot not reset.
+    """
+    n_actions = tables.mask.shape[1]
+    arrival = np.empty(plan.indptr.shape[0] - 1)
+    via = np.empty(arrival.shape[0], dtype=np.int64)
+    for r in range(actions.shape[0]):
+        if resetting[r]:
+            duration[r] = reward[r] = 0.0
+            outcome[r] = RESET
+        else:
+            cell = _clock_cell(tables, robots.time[r])
+            slot = robots.node[r] * n_actions + actions[r]
+            column = tables.column[slot]
+            seconds = tables.truth_duration[r, cell, column]
+            reward[r] = -tables.reward_scale * seconds - tables.penalty[slot]
+            robots.time[r] += seconds
+            if tables.truth_success[r, cell, column]:
+                robots.node[r] = tables.edge_target[column]
+                robots.moved_at[r] = robots.time[r]
+                outcome[r] = MOVED
+            else:
+                outcome[r] = tables.stay_outcome[slot]
+            robots.steps[r] += 1
+            duration[r] = seconds
+        terminated[r] = robots.node[r] == robots.goal[r]  # never at a reset: goal != start
+        truncated[r] = (
+            not terminated[r]
+            and not resetting[r]
+            and (robots.time[r] >= robots.deadline[r] or robots.steps[r] >= tables.max_steps)
+        )
+        robots.done[r] = terminated[r] or truncated[r]
+        potential = _observe_robot(
+            tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], arrival, via
+        )
+        if tables.goal_shaping != 0.0:
+            if not resetting[r]:
+                reward[r] += tables.goal_shaping * (potential - robots.potential[r])
+            robots.potential[r] = potential
+
+
+@numba.njit(cache=True)
+def _observe_robots(tables, plan, robots, which, flat, node_seconds, action_seconds):
+    """The observations (rows of `flat`), goal seconds and potentials of robots `which`."""
+    arrival = np.empty(plan.indptr.shape[0] - 1)
+    via = np.empty(arrival.shape[0], dtype=np.int64)
+    for r in which:
+        robots.potential[r] = _observe_robot(
+            tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], arrival, via
+        )
+
+
+@numba.njit(cache=True)
+def _observe_robot(tables, plan, robots, r, row, node_seconds, action_seconds, arrival, via):
+    """Write robot r's observation into `row` as `spaces.flatten` lays it out (exactly
+    `TopoNavEnv._observation`), its goal seconds into `node_seconds[r]` and
+    `action_seconds`; return its goal-shaping potential (`TopoNavEnv._goal_potential`)."""
+    node, goal, t = robots.node[r], robots.goal[r], robots.time[r]
+    n_nodes, n_actions = tables.mask.shape
+    max_degree = n_actions - 1
+    cell = min(_clock_cell(tables, t), tables.cells - 1)
+    b = tables.bin_of_cell[cell]
+    row[tables.at_node : tables.at_node + n_nodes] = 0.0
+    row[tables.at_node + node] = 1.0
+    row[tables.at_goal : tables.at_goal + n_nodes] = 0.0
+    row[tables.at_goal + goal] = 1.0
+    features = tables.features[cell]
+    row[tables.at_time : tables.at_time + features.shape[0]] = features
+    row[tables.at_edge_success : tables.at_edge_success + max_degree] = tables.success_obs[node, b]
+    edge_duration = tables.duration_obs[node, b]
+    row[tables.at_edge_duration : tables.at_edge_duration + max_degree] = edge_duration
+    mask = tables.mask[node]
+    for a in range(n_actions):
+        row[tables.at_action_mask + a] = mask[a]
+    seconds = robot_goal_seconds(plan, node, t, goal, arrival, via, action_seconds)
+    node_seconds[r] = seconds
+    robot_goal_features(
+        seconds,
+        action_seconds,
+        mask,
+        tables.time_budget,
+        row[tables.at_goal_time : tables.at_goal_time + 1],
+        row[tables.at_action_goal_time : tables.at_action_goal_time + n_actions],
+        row[tables.at_action_delay : tables.at_action_delay + n_actions],
+    )
+    stay = t - robots.moved_at[r]
+    row[tables.at_stay] = stay / (stay + DELAY_HALF)
+    return -tables.reward_scale * min(seconds, tables.time_budget)

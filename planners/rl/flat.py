@@ -15,6 +15,8 @@ from collections.abc import Mapping
 import numpy as np
 from gymnasium import spaces
 
+from chronoenv.envs.flat_space import flat_box
+
 FLAT_POLICY, DICT_POLICY = "MlpPolicy", "MultiInputPolicy"
 
 
@@ -41,12 +43,7 @@ class BatchFlattener:
 
     def __init__(self, space: spaces.Space):
         self.dict_space = check_flattenable(space)
-        flat = spaces.flatten_space(self.dict_space)
-        if not isinstance(flat, spaces.Box):  # a Dict of these spaces flattens to a Box
-            raise ValueError(f"the observation space flattens to {flat}, not a Box")
-        self.space = spaces.Box(
-            flat.low.astype(np.float32), flat.high.astype(np.float32), flat.shape, np.float32
-        )
+        self.space = flat_box(self.dict_space)
         self._eye = {
             key: np.eye(int(sub.n), dtype=np.float32)
             for key, sub in self.dict_space.spaces.items()

@@ -172,9 +172,13 @@ def make_training_env(
 
     if has_native_vector_env(env_id):
         vector = gym.make_vec(
-            env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", config=config
+            env_id,
+            num_envs=n_envs,
+            vectorization_mode="vector_entry_point",
+            config=config,
+            flatten=flatten,
         )
-        env = VecMonitor(NativeVecEnv(vector, flatten=flatten), info_keywords=("is_success",))
+        env = VecMonitor(NativeVecEnv(vector), info_keywords=("is_success",))
         env.seed(seed)
         return env
     return make_vec_env(
