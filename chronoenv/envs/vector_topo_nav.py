@@ -245,7 +245,9 @@ class VectorTopoNavEnv(VectorEnv):
         resetting = robots.done.copy()
         if resetting.any():
             self._reset_robots(np.flatnonzero(resetting), [None] * self.num_envs, {})
-        chunks = _chunks_to_draw(self.truth.filled, robots.time, resetting, tables)
+        chunks = _chunks_to_draw(
+            self.truth.filled, robots.time, resetting, tables.origin, tables.step
+        )
         if chunks.max() >= 0:
             for robot in np.flatnonzero(chunks >= 0):
                 self.truth.fill(robot, chunks[robot], self._rngs[robot])
@@ -334,17 +336,19 @@ class VectorTopoNavEnv(VectorEnv):
 
 
 @numba.njit(cache=True)
-def _clock_cell(tables, t):
-    return int((t - tables.origin) // tables.step)
+def _clock_cell(origin, step, t):
+    """The world-clock cell of time `t` (as `(t - clock.origin) // clock.step`)."""
+    return int((t - origin) // step)
 
 
 @numba.njit(cache=True)
-def _chunks_to_draw(filled, times, resetting, tables):
+def _chunks_to_draw(filled, times, resetting, origin, step):
     """Per robot the truth chunk its step reads when not drawn yet, else -1 (also for a
-    robot reset in this step: it draws nothing)."""
+    robot reset in this step: it draws nothing). Scalars rather than `NavTables`: numba
+    types a named tuple argument on every call."""
     chunks = np.full(times.shape[0], -1)
     for r in range(times.shape[0]):
-        chunk = _clock_cell(tables, times[r]) // CHUNK_CELLS
+        chunk = _clock_cell(origin, step, times[r]) // CHUNK_CELLS
         if not resetting[r] and not filled[r, chunk]:
             chunks[r] = chunk
     return chunks
@@ -385,7 +389,7 @@ def _step_robots(
             duration[r] = reward[r] = 0.0
             outcome[r] = RESET
         else:
-            cell = _clock_cell(tables, robots.time[r])
+            cell = _clock_cell(tables.origin, tables.step, robots.time[r])
             slot = robots.node[r] * n_actions + actions[r]
             column = tables.column[slot]
             seconds = tables.truth_duration[r, cell, column]
@@ -434,7 +438,7 @@ def _observe_robot(tables, plan, robots, r, row, node_seconds, action_seconds, a
     node, goal, t = robots.node[r], robots.goal[r], robots.time[r]
     n_nodes, n_actions = tables.mask.shape
     max_degree = n_actions - 1
-    cell = min(_clock_cell(tables, t), tables.cells - 1)
+    cell = min(_clock_cell(tables.origin, tables.step, t), tables.cells - 1)
     b = tables.bin_of_cell[cell]
     row[tables.at_node : tables.at_node + n_nodes] = 0.0
     row[tables.at_node + node] = 1.0

@@ -148,3 +148,29 @@ def test_misuse_raises():
         venv.reset(options={"reset_mask": np.array([1, 0])})
     with pytest.raises(ValueError, match="render_mode"):
         VectorTopoNavEnv(2, CONFIG, render_mode="rgb_array")
+
+
+def test_flat_observations_are_gymnasiums_flatten_of_the_dict_ones():
+    flat_env = gym.make_vec(
+        "chronoenv/TopoNav-v0",
+        num_envs=3,
+        vectorization_mode="vector_entry_point",
+        config=CONFIG,
+        flatten=True,
+    )
+    dict_env = VectorTopoNavEnv(3, CONFIG)
+    space = dict_env.single_observation_space
+    assert flat_env.single_observation_space.shape == (gym.spaces.flatdim(space),)
+    flat, _ = flat_env.reset(seed=4)
+    obs, _ = dict_env.reset(seed=4)
+    actions = np.random.default_rng(2).integers(0, dict_env.single_action_space.n, (200, 3))
+    for row in actions:
+        assert flat.dtype == np.float32 and flat_env.observation_space.contains(flat)
+        for i in range(3):
+            expected = gym.spaces.flatten(space, {key: value[i] for key, value in obs.items()})
+            np.testing.assert_array_equal(flat[i], expected)
+        flat, flat_reward, *_ = flat_env.step(row)
+        obs, reward, *_ = dict_env.step(row)
+        np.testing.assert_array_equal(flat_reward, reward)
+    with pytest.raises(TypeError, match="flatten"):
+        VectorTopoNavEnv(2, CONFIG, flatten=1)
