@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import partial
 from typing import Any, NamedTuple
 
 import numba
@@ -45,6 +46,7 @@ class NavTables(NamedTuple):
     penalty: np.ndarray
     edge_target: np.ndarray
     mask: np.ndarray  # (n_nodes, n_actions) int8
+    truth_filled: np.ndarray  # (n_robots, truth chunks): which chunks are drawn
     truth_success: np.ndarray  # (n_robots, clock cells, n_edges + 1)
     truth_duration: np.ndarray
     bin_of_cell: np.ndarray
@@ -164,6 +166,7 @@ class VectorTopoNavEnv(VectorEnv):
         self.goal_times = GoalTimes(
             self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
         )
+        self._chunks = np.full(num_envs, -1)  # the truth chunks a step finds undrawn
         self._started = False
 
     def _nav_tables(self) -> NavTables:
@@ -175,6 +178,7 @@ class VectorTopoNavEnv(VectorEnv):
             * settings.invalid_action_penalty,
             edge_target=layout.edge_target,
             mask=layout.mask,
+            truth_filled=self.truth.filled,
             truth_success=self.truth.success,
             truth_duration=self.truth.duration,
             bin_of_cell=layout.bin_of_cell,
@@ -245,31 +249,32 @@ class VectorTopoNavEnv(VectorEnv):
         resetting = robots.done.copy()
         if resetting.any():
             self._reset_robots(np.flatnonzero(resetting), [None] * self.num_envs, {})
-        chunks = _chunks_to_draw(
-            self.truth.filled, robots.time, resetting, tables.origin, tables.step
-        )
-        if chunks.max() >= 0:
-            for robot in np.flatnonzero(chunks >= 0):
-                self.truth.fill(robot, chunks[robot], self._rngs[robot])
-        reward, duration = np.empty(self.num_envs), np.empty(self.num_envs)
-        outcome = np.empty(self.num_envs, dtype=np.int64)
-        terminated = np.empty(self.num_envs, dtype=bool)
-        truncated = np.empty(self.num_envs, dtype=bool)
-        _step_robots(
+        n = self.num_envs
+        reward, duration = np.empty(n), np.empty(n)
+        outcome = np.empty(n, dtype=np.int64)
+        terminated, truncated = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        goals = self.goal_times
+        step = partial(
+            _step_robots,
             tables,
-            self.goal_times.plan(),
+            goals.plan(),
             robots,
             actions,
             resetting,
+            self._chunks,
             self._flat,
-            self.goal_times.node_seconds,
-            self.goal_times.action_seconds,
+            goals.node_seconds,
+            goals.action_seconds,
             reward,
             duration,
             outcome,
             terminated,
             truncated,
         )
+        if not step():  # a robot's truth chunk is not drawn yet: nothing changed
+            for robot in np.flatnonzero(self._chunks >= 0):
+                self.truth.fill(robot, self._chunks[robot], self._rngs[robot])
+            step()
         infos = self._infos(duration, outcome, np.ones(self.num_envs, dtype=bool))
         infos["is_success"], infos["_is_success"] = terminated.copy(), robots.done.copy()
         return self._observation(), reward, terminated, truncated, infos
@@ -342,25 +347,13 @@ def _clock_cell(origin, step, t):
 
 
 @numba.njit(cache=True)
-def _chunks_to_draw(filled, times, resetting, origin, step):
-    """Per robot the truth chunk its step reads when not drawn yet, else -1 (also for a
-    robot reset in this step: it draws nothing). Scalars rather than `NavTables`: numba
-    types a named tuple argument on every call."""
-    chunks = np.full(times.shape[0], -1)
-    for r in range(times.shape[0]):
-        chunk = _clock_cell(origin, step, times[r]) // CHUNK_CELLS
-        if not resetting[r] and not filled[r, chunk]:
-            chunks[r] = chunk
-    return chunks
-
-
-@numba.njit(cache=True)
 def _step_robots(
     tables,
     plan,
     robots,
     actions,
     resetting,
+    chunks,
     flat,
     node_seconds,
     action_seconds,
@@ -370,7 +363,11 @@ def _step_robots(
     terminated,
     truncated,
 ):
-    """One step of every robot, exactly `TopoNavEnv.step` per robot, in place.
+    """One step of every robot, exactly `TopoNavEnv.step` per robot, in place; False
+    (having changed nothing) when a robot's truth chunk is not drawn yet.
+
+    `chunks[r]` is the truth chunk robot r's step reads when not drawn yet, else -1 (also
+    for a robot reset in this step: it draws nothing).
 
     A robot not `resetting`: its action's truth in its clock cell (success and duration)
     moves it or not, its time advances, the step is counted; reward minus the scaled
@@ -381,6 +378,13 @@ def _step_robots(
     shaping `goal_shaping * (potential - previous potential)` added to the reward of a
     robot not reset.
     """
+    missing = False
+    for r in range(actions.shape[0]):
+        chunk = _clock_cell(tables.origin, tables.step, robots.time[r]) // CHUNK_CELLS
+        chunks[r] = -1 if resetting[r] or tables.truth_filled[r, chunk] else chunk
+        missing |= chunks[r] >= 0
+    if missing:
+        return False
     n_actions = tables.mask.shape[1]
     arrival = np.empty(plan.indptr.shape[0] - 1)
     via = np.empty(arrival.shape[0], dtype=np.int64)
@@ -417,6 +421,7 @@ def _step_robots(
             if not resetting[r]:
                 reward[r] += tables.goal_shaping * (potential - robots.potential[r])
             robots.potential[r] = potential
+    return True
 
 
 @numba.njit(cache=True)
