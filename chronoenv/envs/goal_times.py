@@ -75,11 +75,15 @@ class GoalTimes:
         )
 
     def fill(self, nodes: np.ndarray, times: np.ndarray, goals: np.ndarray) -> None:
-        _fill_goal_seconds(self.plan(), nodes, times, goals, self.node_seconds, self.action_seconds)
+        _fill_goal_seconds(
+            tuple(self.plan()), nodes, times, goals, self.node_seconds, self.action_seconds
+        )
 
 
 @numba.njit(cache=True)
-def _fill_goal_seconds(plan, nodes, times, goals, node_out, out):
+def _fill_goal_seconds(plan_values, nodes, times, goals, node_out, out):
+    # A plain tuple crosses into numba quickly; a named one is typed field by field per call.
+    plan = GoalPlan(*plan_values)
     arrival = np.empty(plan.indptr.shape[0] - 1)
     via = np.empty(arrival.shape[0], dtype=np.int64)
     for r in range(nodes.shape[0]):

@@ -16,6 +16,7 @@ from chronoenv.envs.base import reset_options
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     DELAY_HALF,
+    GoalPlan,
     GoalTimes,
     robot_goal_features,
     robot_goal_seconds,
@@ -148,7 +149,8 @@ class VectorTopoNavEnv(VectorEnv):
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
-        self._tables = self._nav_tables()
+        # The kernels take plain tuples (quick to pass to numba) and name their fields again.
+        self._table_values = tuple(self._nav_tables())
         self.robots = Robots(
             node=np.zeros(num_envs, dtype=np.int64),
             goal=np.zeros(num_envs, dtype=np.int64),
@@ -159,6 +161,7 @@ class VectorTopoNavEnv(VectorEnv):
             done=np.zeros(num_envs, dtype=bool),
             potential=np.zeros(num_envs),
         )
+        self._robot_values = tuple(self.robots)
         # Every robot's last observation, flattened (`spaces.flatten` of its Dict).
         self._flat = np.zeros(
             (num_envs, flat_box(self.dict_observation_space).shape[0]), np.float32
@@ -222,9 +225,9 @@ class VectorTopoNavEnv(VectorEnv):
         self._started = True
         # The other robots' rows of the flat buffer hold their unchanged observations.
         _observe_robots(
-            self._tables,
-            self.goal_times.plan(),
-            self.robots,
+            self._table_values,
+            tuple(self.goal_times.plan()),
+            self._robot_values,
             robots,
             self._flat,
             self.goal_times.node_seconds,
@@ -245,7 +248,7 @@ class VectorTopoNavEnv(VectorEnv):
             )
         if actions.min() < 0 or actions.max() >= self._n_actions:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
-        robots, tables = self.robots, self._tables
+        robots = self.robots
         resetting = robots.done.copy()
         if resetting.any():
             self._reset_robots(np.flatnonzero(resetting), [None] * self.num_envs, {})
@@ -256,9 +259,9 @@ class VectorTopoNavEnv(VectorEnv):
         goals = self.goal_times
         step = partial(
             _step_robots,
-            tables,
-            goals.plan(),
-            robots,
+            self._table_values,
+            tuple(goals.plan()),
+            self._robot_values,
             actions,
             resetting,
             self._chunks,
@@ -348,9 +351,9 @@ def _clock_cell(origin, step, t):
 
 @numba.njit(cache=True)
 def _step_robots(
-    tables,
-    plan,
-    robots,
+    table_values,
+    plan_values,
+    robot_values,
     actions,
     resetting,
     chunks,
@@ -378,6 +381,8 @@ def _step_robots(
     shaping `goal_shaping * (potential - previous potential)` added to the reward of a
     robot not reset.
     """
+    tables, plan = NavTables(*table_values), GoalPlan(*plan_values)
+    robots = Robots(*robot_values)
     missing = False
     for r in range(actions.shape[0]):
         chunk = _clock_cell(tables.origin, tables.step, robots.time[r]) // CHUNK_CELLS
@@ -425,8 +430,12 @@ def _step_robots(
 
 
 @numba.njit(cache=True)
-def _observe_robots(tables, plan, robots, which, flat, node_seconds, action_seconds):
+def _observe_robots(
+    table_values, plan_values, robot_values, which, flat, node_seconds, action_seconds
+):
     """The observations (rows of `flat`), goal seconds and potentials of robots `which`."""
+    tables, plan = NavTables(*table_values), GoalPlan(*plan_values)
+    robots = Robots(*robot_values)
     arrival = np.empty(plan.indptr.shape[0] - 1)
     via = np.empty(arrival.shape[0], dtype=np.int64)
     for r in which:
