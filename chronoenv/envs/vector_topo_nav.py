@@ -107,6 +107,13 @@ class VectorTopoNavEnv(VectorEnv):
     applied to every robot reset, and "reset_mask" (bool array of shape (N,)) to reset only
     some robots. Infos hold arrays of N values with Gymnasium's "_key" masks: "sim_time",
     "duration", "action_mask", "outcome". No rendering.
+
+    `flatten=True` (`make_vec(..., flatten=True)`): observations are an (N, D) float32
+    array whose rows are `gymnasium.spaces.flatten` of the Dict observations (what
+    `FlattenObservation` gives a single env; `dict_observation_space` keeps the Dict), for
+    SB3's `MlpPolicy`. One compiled pass (`_step_robots`) steps every robot and writes its
+    observation straight into such a row; the Dict observations are copies of the rows'
+    slices.
     """
 
     # gymnasium's VectorEnv declares `metadata` an instance attribute, so no ClassVar here

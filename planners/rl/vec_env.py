@@ -163,8 +163,9 @@ def make_training_env(
     MaskablePPO settings, 8 copies, 16,384 steps: PersonSearch 1,682 steps/s in worker
     processes (19.5 s to start them) against 3,361 in one process (0.1 s); TaskDay 1,063
     (19.5 s) against 1,880; InfoTerminal 1,377 (33.5 s) against 1,811. With `flatten`
-    (the default) the Dict observations reach SB3 flat (`planners.rl.flat`; Gymnasium's
-    `FlattenObservation` on a single env).
+    (the default) the Dict observations reach SB3 flat: the native vector env made with
+    `flatten=True` writes them so itself, a single env is wrapped in Gymnasium's
+    `FlattenObservation`.
     """
     from gymnasium.wrappers import FlattenObservation
     from stable_baselines3.common.env_util import make_vec_env
