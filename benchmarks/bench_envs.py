@@ -1,10 +1,12 @@
 """Steps per second of the envs: TopoNav against CartPole, the native vector env against
-Gymnasium's SyncVectorEnv of the same TopoNav, SB3 PPO training on both, and TaskDay's steps
-and MaskablePPO training in one process against one process per env."""
+Gymnasium's SyncVectorEnv of the same TopoNav, an SB3 VecEnv step and SB3 PPO training on
+TopoNav and CartPole, and TaskDay's steps and MaskablePPO training in one process against
+one process per env."""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from functools import partial
 from typing import Any
 
@@ -20,6 +22,7 @@ SINGLE_STEPS = 100_000
 VECTOR_ENVS = 64
 VECTOR_STEPS = {"sync": 300, "vector_entry_point": 3_000}  # steps of all N robots at once
 REPEAT = 3
+VEC_STEPS = 3_000  # SB3 VecEnv steps (of all envs at once) per run
 PPO_ENVS = (8, 32)  # SB3 steps N envs at once: Dummy- steps them one by one, native at once
 PPO_STEPS = 32_768  # whole rollouts of N envs x 256 steps, each followed by its update
 PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "n_epochs": 4}
@@ -127,6 +130,51 @@ def vector_env_table() -> str:
     )
 
 
+def vec_env_step_microseconds(env, actions: np.ndarray) -> float:
+    """Microseconds per `step` of an SB3 VecEnv (all its envs at once) under `actions`."""
+    step = env.step
+    start = time.perf_counter()
+    for row in actions:
+        step(row)
+    return (time.perf_counter() - start) / len(actions) * 1e6
+
+
+def vec_env_step_table() -> str:
+    """The SB3 VecEnvs of `ppo_table`, stepped alone: what one step of N envs costs."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from planners.rl.vec_env import make_training_env
+
+    rows = []
+    for n_envs in PPO_ENVS:
+        envs = {
+            "CartPole-v1 (DummyVecEnv)": make_vec_env("CartPole-v1", n_envs=n_envs, seed=0),
+            "TopoNav-v0 (NativeVecEnv, flat observations)": make_training_env(
+                TOPO_NAV, FORECAST, n_envs, 0
+            ),
+        }
+        actions = {}
+        for name, env in envs.items():
+            env.reset()
+            actions[name] = np.random.default_rng(0).integers(
+                0, actions_of(env.action_space), (VEC_STEPS, n_envs)
+            )
+            vec_env_step_microseconds(env, actions[name])  # TopoNav draws its truth tables
+        best = dict.fromkeys(envs, np.inf)
+        for _ in range(REPEAT):  # interleaved, as above
+            for name, env in envs.items():
+                best[name] = min(best[name], vec_env_step_microseconds(env, actions[name]))
+        cartpole = best[next(iter(envs))]
+        rows += [
+            [name, str(n_envs), f"{us:,.1f}", f"{cartpole / us:.2f}"] for name, us in best.items()
+        ]
+    table = markdown_table(["SB3 VecEnv", "envs", "us per step", "speed vs CartPole"], rows)
+    return (
+        f"{VEC_STEPS:,} steps of all envs at once per run, random actions, resets included; "
+        f"best of {REPEAT} interleaved runs after a first run.\n\n{table}"
+    )
+
+
 def ppo_rate(env) -> float:
     """Timesteps per second of SB3 PPO learning PPO_STEPS in `env` (one torch thread)."""
     from stable_baselines3 import PPO
@@ -199,7 +247,9 @@ def task_day_table() -> str:
     rng = np.random.default_rng(0)
     env_rate = max(task_day_rate(env, DAY_STEPS, rng) for _ in range(REPEAT))
     env.close()
-    make = [partial(make_registered, TASK_DAY, config=FORECAST)] * DAY_ENVS
+    make: list[Callable[[], gym.Env]] = [
+        partial(make_registered, TASK_DAY, config=FORECAST)
+    ] * DAY_ENVS
     vec_envs = {
         f"SubprocVecEnv ({DAY_ENVS} processes)": SubprocVecEnv(make),
         "DummyVecEnv (one process)": DummyVecEnv(make),
@@ -231,6 +281,7 @@ def run() -> str:
         [
             "## Environments: single-env steps per second\n\n" + single_env_table(),
             "## Environments: native vector env\n\n" + vector_env_table(),
+            "## Environments: SB3 VecEnv steps\n\n" + vec_env_step_table(),
             "## Environments: SB3 PPO training\n\n" + ppo_table(),
             "## Environments: TaskDay steps and MaskablePPO training\n\n" + task_day_table(),
         ]

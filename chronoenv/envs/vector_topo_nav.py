@@ -145,7 +145,7 @@ class VectorTopoNavEnv(VectorEnv):
         self.render_mode = None
         self.flatten = flatten
         self.single_action_space = self._template.action_space
-        self.dict_observation_space = self._template.observation_space
+        self.dict_observation_space = self.layout.observation_space()
         self.single_observation_space = (
             flat_box(self.dict_observation_space) if flatten else self.dict_observation_space
         )
