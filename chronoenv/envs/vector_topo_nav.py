@@ -255,6 +255,7 @@ class VectorTopoNavEnv(VectorEnv):
             )
         if actions.min() < 0 or actions.max() >= self._n_actions:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
+        actions = actions.astype(np.int64, copy=False)  # one compiled kernel for any int type
         robots = self.robots
         resetting = robots.done.copy()
         if resetting.any():

@@ -174,3 +174,16 @@ def test_flat_observations_are_gymnasiums_flatten_of_the_dict_ones():
         np.testing.assert_array_equal(flat_reward, reward)
     with pytest.raises(TypeError, match="flatten"):
         VectorTopoNavEnv(2, CONFIG, flatten=1)
+
+
+def test_actions_of_any_integer_type_step_alike():
+    results = []
+    for dtype in (np.int64, np.uint8, np.uint64, np.int32):
+        venv = VectorTopoNavEnv(3, CONFIG)
+        venv.reset(seed=3)
+        obs, reward, *_ = venv.step(np.array([0, 1, venv.single_action_space.n - 1], dtype=dtype))
+        results.append((obs, reward))
+    for obs, reward in results[1:]:
+        np.testing.assert_array_equal(reward, results[0][1])
+        for key, value in obs.items():
+            np.testing.assert_array_equal(value, results[0][0][key], err_msg=key)
