@@ -175,17 +175,22 @@ def vec_env_step_table() -> str:
     )
 
 
-def ppo_rate(env) -> float:
-    """Timesteps per second of SB3 PPO learning PPO_STEPS in `env` (one torch thread)."""
+def ppo_model(env):
+    """SB3 PPO with the benchmark's settings on `env`, seeded 0."""
     from stable_baselines3 import PPO
 
-    from planners.rl import limited_torch_threads
     from planners.rl.flat import policy_name
 
+    return PPO(policy_name(env.observation_space), env, seed=0, device="cpu", **PPO_SETTINGS)
+
+
+def ppo_rate(model) -> float:
+    """Timesteps per second of `model` learning PPO_STEPS more (one torch thread)."""
+    from planners.rl import limited_torch_threads
+
     with limited_torch_threads(1):
-        model = PPO(policy_name(env.observation_space), env, seed=0, device="cpu", **PPO_SETTINGS)
         start = time.perf_counter()
-        model.learn(PPO_STEPS)
+        model.learn(PPO_STEPS, reset_num_timesteps=False)
         return PPO_STEPS / (time.perf_counter() - start)
 
 
@@ -207,19 +212,26 @@ def ppo_table() -> str:
                 make_training_env(TOPO_NAV, FORECAST, n_envs, 0, flatten=False)
             ),
         }
-        best = dict.fromkeys(envs, 0.0)
+        models = {name: ppo_model(env) for name, env in envs.items()}
+        cold = {name: ppo_rate(model) for name, model in models.items()}
+        best = dict.fromkeys(models, 0.0)
         for _ in range(REPEAT):  # interleaved, as above
-            for name, env in envs.items():
-                best[name] = max(best[name], ppo_rate(env))
-        cartpole = best[next(iter(envs))]
+            for name, model in models.items():
+                best[name] = max(best[name], ppo_rate(model))
+        cartpole = best[next(iter(models))]
         rows += [
-            [name, str(n_envs), f"{rate:,.0f}", f"{rate / cartpole:.2f}"]
+            [name, str(n_envs), f"{cold[name]:,.0f}", f"{rate:,.0f}", f"{rate / cartpole:.2f}"]
             for name, rate in best.items()
         ]
-    table = markdown_table(["SB3 PPO on", "envs", "timesteps/s", "vs CartPole"], rows)
+    table = markdown_table(
+        ["SB3 PPO on", "envs", "first run timesteps/s", "timesteps/s", "vs CartPole"], rows
+    )
     return (
         f"PPO {PPO_SETTINGS}, {PPO_STEPS:,} timesteps per run (rollouts and updates), one "
-        f"torch thread; best of {REPEAT} interleaved runs per number of envs.\n\n{table}"
+        f"torch thread; one model per env learning on run after run: best of {REPEAT} "
+        "interleaved runs after a first run (in which TopoNav's robots also draw most of "
+        "their per-minute truth tables, a day of cells at a time; a training run draws "
+        f"each robot's days once).\n\n{table}"
     )
 
 
