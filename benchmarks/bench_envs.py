@@ -6,7 +6,7 @@ one process per env."""
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import partial
 from typing import Any
 
@@ -39,6 +39,19 @@ def actions_of(space: gym.Space) -> int:
     return int(space.n)
 
 
+def interleaved_best(
+    runs: Mapping[str, Callable[[], float]], better: Callable[..., float] = max
+) -> dict[str, float]:
+    """The `better` (max for rates, min for times) of REPEAT calls of each run, the runs
+    interleaved, so that a busy moment of the machine hits every run alike."""
+    best: dict[str, float] = {}
+    for _ in range(REPEAT):
+        for name, run in runs.items():
+            value = run()
+            best[name] = better(best[name], value) if name in best else value
+    return best
+
+
 def single_env_rate(env: gym.Env, actions: list[int]) -> float:
     """Steps per second of `env` under the given actions, resetting at every episode end."""
     step, reset = env.step, env.reset
@@ -69,14 +82,13 @@ def single_env_table() -> str:
         name: rng.integers(0, actions_of(env.action_space), SINGLE_STEPS).tolist()
         for name, env in envs.items()
     }
-    cold, best = {}, dict.fromkeys(envs, 0.0)
+    cold = {}
     for name, env in envs.items():
         env.reset(seed=0)
         cold[name] = single_env_rate(env, actions[name])
-    # Interleaved repeats, so that a busy moment of the machine hits both alike.
-    for _ in range(REPEAT):
-        for name, env in envs.items():
-            best[name] = max(best[name], single_env_rate(env, actions[name]))
+    best = interleaved_best(
+        {name: partial(single_env_rate, env, actions[name]) for name, env in envs.items()}
+    )
     cartpole = best["CartPole-v1"]
     rows = [
         [name, f"{cold[name]:,.0f}", f"{best[name]:,.0f}", f"{best[name] / cartpole:.2f}"]
@@ -103,10 +115,9 @@ def vector_env_table() -> str:
         )
         envs[mode].reset(seed=0)
         cold[mode] = vector_env_rate(envs[mode], actions[mode])
-    best = dict.fromkeys(envs, 0.0)
-    for _ in range(REPEAT):
-        for mode, env in envs.items():
-            best[mode] = max(best[mode], vector_env_rate(env, actions[mode]))
+    best = interleaved_best(
+        {mode: partial(vector_env_rate, env, actions[mode]) for mode, env in envs.items()}
+    )
     for env in envs.values():
         env.close()
     names = {"sync": "SyncVectorEnv", "vector_entry_point": "VectorTopoNavEnv"}
@@ -160,10 +171,13 @@ def vec_env_step_table() -> str:
                 0, actions_of(env.action_space), (VEC_STEPS, n_envs)
             )
             vec_env_step_microseconds(env, actions[name])  # TopoNav draws its truth tables
-        best = dict.fromkeys(envs, np.inf)
-        for _ in range(REPEAT):  # interleaved, as above
-            for name, env in envs.items():
-                best[name] = min(best[name], vec_env_step_microseconds(env, actions[name]))
+        best = interleaved_best(
+            {
+                name: partial(vec_env_step_microseconds, env, actions[name])
+                for name, env in envs.items()
+            },
+            min,
+        )
         cartpole = best[next(iter(envs))]
         rows += [
             [name, str(n_envs), f"{us:,.1f}", f"{cartpole / us:.2f}"] for name, us in best.items()
@@ -214,10 +228,7 @@ def ppo_table() -> str:
         }
         models = {name: ppo_model(env) for name, env in envs.items()}
         cold = {name: ppo_rate(model) for name, model in models.items()}
-        best = dict.fromkeys(models, 0.0)
-        for _ in range(REPEAT):  # interleaved, as above
-            for name, model in models.items():
-                best[name] = max(best[name], ppo_rate(model))
+        best = interleaved_best({name: partial(ppo_rate, model) for name, model in models.items()})
         cartpole = best[next(iter(models))]
         rows += [
             [name, str(n_envs), f"{cold[name]:,.0f}", f"{rate:,.0f}", f"{rate / cartpole:.2f}"]
@@ -266,16 +277,19 @@ def task_day_table() -> str:
         f"SubprocVecEnv ({DAY_ENVS} processes)": SubprocVecEnv(make),
         "DummyVecEnv (one process)": DummyVecEnv(make),
     }
-    best = dict.fromkeys(vec_envs, 0.0)
+
+    def maskable_ppo_rate(vec_env) -> float:
+        model = MaskablePPO(
+            POLICY, vec_env, seed=0, device="cpu", **DEFAULT_ALGO_KWARGS[MASKABLE_PPO]
+        )
+        start = time.perf_counter()
+        model.learn(DAY_PPO_STEPS)
+        return DAY_PPO_STEPS / (time.perf_counter() - start)
+
     with limited_torch_threads(1):
-        for _ in range(REPEAT):  # interleaved, as above
-            for name, vec_env in vec_envs.items():
-                model = MaskablePPO(
-                    POLICY, vec_env, seed=0, device="cpu", **DEFAULT_ALGO_KWARGS[MASKABLE_PPO]
-                )
-                start = time.perf_counter()
-                model.learn(DAY_PPO_STEPS)
-                best[name] = max(best[name], DAY_PPO_STEPS / (time.perf_counter() - start))
+        best = interleaved_best(
+            {name: partial(maskable_ppo_rate, vec_env) for name, vec_env in vec_envs.items()}
+        )
     for vec_env in vec_envs.values():
         vec_env.close()
     rows = [["TaskDay-v0, random valid actions", f"{env_rate:,.0f}"]]
