@@ -30,8 +30,9 @@ _JSON_TYPES: dict[str, type] = {
     "seed": int,
     "n_envs": int,
     "algo_kwargs": dict,
+    "flatten": bool,
 }
-_JSON_NAMES = {str: "string", dict: "object", int: "integer"}
+_JSON_NAMES = {str: "string", dict: "object", int: "integer", bool: "boolean"}
 
 
 @dataclass(frozen=True)
@@ -86,17 +87,15 @@ class TrainingRecord:
         if unknown:
             raise ValueError(f"{source}: unknown training record key {unknown[0]!r}")
         for key, kind in _JSON_TYPES.items():
-            value = data.get(key, {})
-            if not isinstance(value, kind) or isinstance(value, bool):
+            if key not in data:  # a key with a default (the missing others raised above)
+                continue
+            value = data[key]
+            # bool is an int in Python, not in JSON: true is no integer, 1 no boolean.
+            if not isinstance(value, kind) or isinstance(value, bool) != (kind is bool):
                 raise ValueError(
                     f"{source}: training record key {key!r} must be a JSON "
                     f"{_JSON_NAMES[kind]}, got {value!r:.60}"
                 )
-        if not isinstance(data.get("flatten", False), bool):
-            raise ValueError(
-                f"{source}: training record key 'flatten' must be a JSON boolean, got "
-                f"{data['flatten']!r:.60}"
-            )
         record = cls(**data)
         try:
             check_algorithm(record.algo)

@@ -197,6 +197,8 @@ def test_an_oversized_or_binary_sidecar_is_refused(saved, tmp_path):
         ("timesteps", 1.5),
         ("seed", True),
         ("env_id", 7),
+        ("flatten", 1),
+        ("n_envs", False),
     ],
 )
 def test_sidecar_values_of_the_wrong_type_are_named(saved, tmp_path, key, value):

@@ -290,6 +290,15 @@ def test_training_record_round_trips_through_json():
     assert again.algo_kwargs == {"learning_starts": 16}
 
 
+def test_a_record_without_its_defaulted_keys_takes_the_defaults():
+    good = json.loads(
+        TrainingRecord(NAV, "ppo", "fremen", {"predictor": "fremen"}, 64, 0).to_json()
+    )
+    older = {k: v for k, v in good.items() if k not in ("n_envs", "algo_kwargs", "flatten")}
+    record = TrainingRecord.from_json(json.dumps(older))
+    assert (record.n_envs, record.algo_kwargs, record.flatten) == (1, {}, False)
+
+
 def test_broken_training_records_name_the_file():
     good = json.loads(
         TrainingRecord(NAV, "ppo", "fremen", {"predictor": "fremen"}, 64, 0).to_json()
