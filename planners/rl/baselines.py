@@ -53,15 +53,10 @@ class DayAgent:
         wait = mask.shape[0] - 1
         open_tasks = np.flatnonzero(np.asarray(info["open_tasks"]) & mask[:wait])
         nodes = self.planner.arrays.nodes
+        day = [info["tasks"][i] for i in open_tasks.tolist()]
         tasks = [
-            Task(
-                nodes[int(info["tasks"][i]["node"])],
-                info["tasks"][i]["opens"],
-                info["tasks"][i]["closes"],
-                info["tasks"][i]["duration"],
-                info["tasks"][i]["priority"],
-            )
-            for i in open_tasks.tolist()
+            Task(nodes[int(t["node"])], t["opens"], t["closes"], t["duration"], t["priority"])
+            for t in day
         ]
         if not tasks:
             return wait
