@@ -66,8 +66,9 @@ class ActClock:
         return cls(origin, clock.step, count, start, end, readonly(times), readonly(features))
 
     def cell(self, t: float) -> int:
-        """The cell holding time t (not checked against the act part)."""
-        return int((t - self.origin) // self.step)
+        """The cell holding time t; the last cell for a t at or after the act part's end (an
+        episode's final time). t before the act part is not checked."""
+        return min(int((t - self.origin) // self.step), self.count - 1)
 
 
 def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str) -> dict:

@@ -214,7 +214,7 @@ class PlaceEnv(ChronoEnv):
         return observation, reward, visit.terminated, visit.truncated, info
 
     def _observation(self) -> dict:
-        cell = min(self.clock.cell(self.sim_time), self.clock.count - 1)
+        cell = self.clock.cell(self.sim_time)
         self._mask = self.places.mask[self._node]
         return {
             "node": self._node,

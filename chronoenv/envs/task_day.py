@@ -410,7 +410,7 @@ class TaskDayEnv(ChronoEnv):
             if leg.depart > t:
                 self._time = min(leg.depart, self._day_end)
                 continue
-            cell = min(clock.cell(t), clock.count - 1)
+            cell = clock.cell(t)
             chunk = cell // CHUNK_CELLS
             if not truth.filled[0, chunk]:
                 truth.fill(0, chunk, self.np_random)
@@ -437,7 +437,7 @@ class TaskDayEnv(ChronoEnv):
             "travel": np.clip(travel / day, 0.0, 1.0),
             "slack": np.clip(slack / day, 0.0, 1.0),
         }
-        cell = min(self.clock.cell(t), self.clock.count - 1)
+        cell = self.clock.cell(t)
         return {
             "node": self._node,
             "time": self.clock.features[cell].copy(),
