@@ -70,6 +70,11 @@ class ActClock:
         episode's final time). t before the act part is not checked."""
         return min(int((t - self.origin) // self.step), self.count - 1)
 
+    def deadline(self, start: float, seconds: float) -> float:
+        """When an episode started at `start` that may last `seconds` ends: then, or at the
+        act part's end."""
+        return min(start + seconds, self.end)
+
 
 def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str) -> dict:
     """The reset options as a dict; ValueError for a key not in `allowed` (naming `owner`)."""

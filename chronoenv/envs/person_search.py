@@ -213,7 +213,7 @@ class PersonSearchEnv(PlaceEnv):
 
     def _begin(self, start_time: float) -> None:
         self._time = start_time
-        self._deadline = min(start_time + self.settings.time_budget, self.clock.end)
+        self._deadline = self.clock.deadline(start_time, self.settings.time_budget)
         self._steps = 0
         self._last_look[:] = -np.inf
 

@@ -350,7 +350,7 @@ class TaskDayEnv(ChronoEnv):
         )
         self._task_dicts = self.tasks.as_dicts()  # the info's "tasks", fixed for the day
         self._start = self._time = start
-        self._day_end = min(start + self.settings.day_seconds, self.clock.end)
+        self._day_end = self.clock.deadline(start, self.settings.day_seconds)
         self._open[:] = True
         self._steps, self._done, self._missed = 0, False, 0.0
         observation = self._observation()

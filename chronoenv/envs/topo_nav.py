@@ -339,11 +339,6 @@ def episode_start(
     return start_time, start, goal
 
 
-def episode_deadline(start_time: float, clock: ActClock, settings: TopoNavSettings) -> float:
-    """When an episode started at `start_time` is truncated: its budget or the act part's end."""
-    return min(start_time + settings.time_budget, clock.end)
-
-
 def check_topo_nav(world: World, clock: ActClock, settings: TopoNavSettings) -> None:
     """Construction-time checks of a TopoNav world: room for an episode, a goal to reach."""
     if clock.end - clock.start <= settings.time_budget:
@@ -496,7 +491,7 @@ class TopoNavEnv(ChronoEnv):
             self._allowed_starts,
         )
         self._time = self._moved_at = start_time
-        self._deadline = episode_deadline(start_time, self.clock, self.settings)
+        self._deadline = self.clock.deadline(start_time, self.settings.time_budget)
         self._steps = 0
         self._done = False
         observation = self._observation()

@@ -30,7 +30,6 @@ from chronoenv.envs.topo_nav import (
     START_OPTIONS,
     EdgeTruth,
     TopoNavEnv,
-    episode_deadline,
     episode_start,
 )
 
@@ -319,7 +318,7 @@ class VectorTopoNavEnv(VectorEnv):
                 self._template._allowed_starts,
             )
             state.time[robot] = state.moved_at[robot] = start_time
-            state.deadline[robot] = episode_deadline(start_time, self.clock, self.settings)
+            state.deadline[robot] = self.clock.deadline(start_time, self.settings.time_budget)
             state.node[robot], state.goal[robot] = start, goal
         state.steps[robots] = 0
         state.done[robots] = False
