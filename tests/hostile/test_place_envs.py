@@ -33,10 +33,16 @@ def test_actions_outside_the_space_raise(env_id, action):
 
 @pytest.mark.parametrize("env_id", PLACE_ENVS)
 def test_integer_arrays_are_actions(env_id):
-    env = make(env_id)
+    env, plain = make(env_id), make(env_id)
     obs, _ = env.reset(seed=0)
-    env.step(np.int64(obs["node"]))
-    env.step(np.array(obs["node"]))
+    plain.reset(seed=0)
+    node = int(obs["node"])
+    for action in (np.int64(node), np.array(node)):
+        got, reward, *_, info = env.step(action)
+        want, plain_reward, *_, plain_info = plain.step(node)
+        assert (reward, info["sim_time"]) == (plain_reward, plain_info["sim_time"])
+        for key, value in want.items():
+            np.testing.assert_array_equal(got[key], value)
 
 
 @pytest.mark.parametrize("env_id", PLACE_ENVS)
