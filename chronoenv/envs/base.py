@@ -76,6 +76,12 @@ class ActClock:
         return min(start + seconds, self.end)
 
 
+def uniform_pick(values: np.ndarray, u: float) -> Any:
+    """The element of `values` that a uniform draw u in [0, 1) picks: each with chance
+    1 / values.size (how the envs draw an episode's start among allowed values)."""
+    return values[int(u * values.size)]
+
+
 def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str) -> dict:
     """The reset options as a dict; ValueError for a key not in `allowed` (naming `owner`)."""
     if options is None:

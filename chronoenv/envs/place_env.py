@@ -27,6 +27,7 @@ from chronoenv.envs.base import (
     readonly,
     reset_options,
     time_option,
+    uniform_pick,
 )
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
@@ -184,7 +185,7 @@ class PlaceEnv(ChronoEnv):
             start = time_option(options["start_time"], self.clock)
             self._check_start(start)
         else:
-            start = float(self.start_times[int(u_time * self.start_times.size)])
+            start = float(uniform_pick(self.start_times, u_time))
         if "start_node" in options:
             self._node = node_option(self.world, options["start_node"], "start_node")
         else:

@@ -22,6 +22,7 @@ from chronoenv.envs.base import (
     readonly,
     reset_options,
     time_option,
+    uniform_pick,
     utc_label,
     window_option,
 )
@@ -337,12 +338,11 @@ class TaskDayEnv(ChronoEnv):
         if "start_time" in options:
             start = time_option(options["start_time"], self.clock)
         else:
-            start = float(self.day_starts[int(u_day * self.day_starts.size)])
+            start = float(uniform_pick(self.day_starts, u_day))
         if "start_node" in options:
             self._node = node_option(self.world, options["start_node"], "start_node")
         else:
-            nodes = self.start_nodes
-            self._node = int(nodes[int(u_node * nodes.size)])
+            self._node = int(uniform_pick(self.start_nodes, u_node))
         n_nodes, k = len(self.world.nodes), self.settings.n_tasks
         drawn = DayTasks.drawn(self.settings, n_nodes, start, self.np_random)
         self.tasks = (

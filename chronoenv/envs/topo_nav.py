@@ -23,6 +23,7 @@ from chronoenv.envs.base import (
     reset_options,
     shading_label,
     time_option,
+    uniform_pick,
     utc_label,
     window_option,
 )
@@ -315,13 +316,13 @@ def episode_start(
     if "start_time" in options:
         start_time = time_option(options["start_time"], clock)
     elif allowed_starts is not None:
-        start_time = float(allowed_starts[int(u_time * allowed_starts.size)])
+        start_time = float(uniform_pick(allowed_starts, u_time))
     else:
         start_time = clock.start + float(u_time) * (clock.end - time_budget - clock.start)
     if "start_node" in options:
         start = node_option(world, options["start_node"], "start_node")
     else:
-        start = int(layout.start_nodes[int(u_start * layout.start_nodes.size)])
+        start = int(uniform_pick(layout.start_nodes, u_start))
     reachable = layout.reachable[start]
     if "goal" in options:
         goal = node_option(world, options["goal"], "goal")
@@ -335,7 +336,7 @@ def episode_start(
     else:
         if reachable.size == 0:
             raise ValueError(f"no node can be reached from the start node {world.nodes[start]!r}")
-        goal = int(reachable[int(u_goal * reachable.size)])
+        goal = int(uniform_pick(reachable, u_goal))
     return start_time, start, goal
 
 
