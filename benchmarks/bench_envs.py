@@ -63,13 +63,19 @@ def single_env_rate(env: gym.Env, actions: list[int]) -> float:
     return len(actions) / (time.perf_counter() - start)
 
 
-def vector_env_rate(env: gym.vector.VectorEnv, actions: np.ndarray) -> float:
-    """Robot steps per second of a vector env (autoreset does the resets)."""
+def stepping_seconds(env, actions: np.ndarray) -> float:
+    """Seconds of `env.step(row)` for every row of `actions` (all of a vector env's robots
+    at once; its autoreset does the resets)."""
     step = env.step
     start = time.perf_counter()
     for row in actions:
         step(row)
-    return actions.size / (time.perf_counter() - start)
+    return time.perf_counter() - start
+
+
+def vector_env_rate(env: gym.vector.VectorEnv, actions: np.ndarray) -> float:
+    """Robot steps per second of a vector env (autoreset does the resets)."""
+    return actions.size / stepping_seconds(env, actions)
 
 
 def single_env_table() -> str:
@@ -143,11 +149,7 @@ def vector_env_table() -> str:
 
 def vec_env_step_microseconds(env, actions: np.ndarray) -> float:
     """Microseconds per `step` of an SB3 VecEnv (all its envs at once) under `actions`."""
-    step = env.step
-    start = time.perf_counter()
-    for row in actions:
-        step(row)
-    return (time.perf_counter() - start) / len(actions) * 1e6
+    return stepping_seconds(env, actions) / len(actions) * 1e6
 
 
 def vec_env_step_table() -> str:
