@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from sklearn.base import BaseEstimator
+from stub_models import Constant
 from tiny_maps import tiny_graph
 
 from chronoenv.data.synthetic import synthetic_world
@@ -29,17 +30,6 @@ class LastValue(BaseEstimator):
 
     def predict(self, X):
         return np.full(np.asarray(X).shape[0], self.value_)
-
-
-class Constant(BaseEstimator):
-    def __init__(self, value=0.0):
-        self.value = value
-
-    def fit(self, X, y):
-        return self
-
-    def predict(self, X):
-        return np.full(np.asarray(X).shape[0], self.value)
 
 
 def table_world() -> World:

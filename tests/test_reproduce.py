@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from reference_values import DOOR_MSE
-from sklearn.base import BaseEstimator
+from stub_models import Constant
 
 from chronoenv.cli import main
 from chronoenv.data import Detections, Presence
@@ -195,19 +195,6 @@ def test_reproduce_door_on_the_shared_data(datasets, tmp_path):
     assert "against FreMEn_5" in summary.splitlines()[4]
     assert "significantly better" in summary.splitlines()[4]
     assert "not significantly" not in summary.splitlines()[4]
-
-
-class Constant(BaseEstimator):
-    """Predicts `value` whatever it was fitted on."""
-
-    def __init__(self, value=0.0):
-        self.value = value
-
-    def fit(self, X, y):
-        return self
-
-    def predict(self, X):
-        return np.full(len(X), self.value)
 
 
 class Failing(Constant):
