@@ -31,6 +31,7 @@ from chronoenv.reproduce.pedestrians import (
     CountGrid,
     count_grid,
     recording_windows,
+    space_cells,
     validation_windows,
 )
 from chronoenv.reproduce.static_detections import fit_two_part, static_excess
@@ -61,18 +62,11 @@ def cell_constant(
     inside = (d.times >= learn[0]) & (d.times < learn[1])
     times, positions = d.times[inside], d.positions[inside]
 
-    def cells(size: float) -> tuple[np.ndarray, int]:
-        n = round((d.x_range[1] - d.x_range[0]) / size)
-        m = round((d.y_range[1] - d.y_range[0]) / size)
-        ix = np.minimum(((positions[:, 0] - d.x_range[0]) / size).astype(np.int64), n - 1)
-        iy = np.minimum(((positions[:, 1] - d.y_range[0]) / size).astype(np.int64), m - 1)
-        return iy * n + ix, n * m
-
-    block, _ = cells(coarse)
+    block = space_cells(d, positions, coarse)
     weights = share[((times - learn[0]) // step).astype(np.int64), block]
-    fine, size = cells(grid.cell)
+    fine = space_cells(d, positions, grid.cell)
     n_times = round((learn[1] - learn[0]) / grid.step)
-    return np.bincount(fine, weights=weights, minlength=size) / n_times
+    return np.bincount(fine, weights=weights, minlength=grid.centres.shape[0]) / n_times
 
 
 def check(d: Detections, learn, scored, k: int) -> tuple[float, float, float]:

@@ -99,16 +99,29 @@ class CountGrid:
         )
 
 
-def count_grid(d: Detections, window: tuple[float, float], cell: float, step: float) -> CountGrid:
-    """Counts of the detections inside [window) on a grid of `cell` metres x `step` s."""
+def space_shape(d: Detections, cell: float) -> tuple[int, int]:
+    """(rows, columns) of the grid of `cell`-metre squares over the recorded area."""
     nx = math.ceil((d.x_range[1] - d.x_range[0]) / cell - 1e-9)
     ny = math.ceil((d.y_range[1] - d.y_range[0]) / cell - 1e-9)
+    return ny, nx
+
+
+def space_cells(d: Detections, positions: np.ndarray, cell: float) -> np.ndarray:
+    """The cell of `space_shape(d, cell)` holding each position (n, 2), as a row-major index."""
+    ny, nx = space_shape(d, cell)
+    ix = np.minimum(((positions[:, 0] - d.x_range[0]) / cell).astype(np.int64), nx - 1)
+    iy = np.minimum(((positions[:, 1] - d.y_range[0]) / cell).astype(np.int64), ny - 1)
+    return iy * nx + ix
+
+
+def count_grid(d: Detections, window: tuple[float, float], cell: float, step: float) -> CountGrid:
+    """Counts of the detections inside [window) on a grid of `cell` metres x `step` s."""
+    ny, nx = space_shape(d, cell)
     nt = round((window[1] - window[0]) / step)
     inside = (d.times >= window[0]) & (d.times < window[0] + nt * step)
-    ix = np.minimum(((d.positions[inside, 0] - d.x_range[0]) / cell).astype(np.int64), nx - 1)
-    iy = np.minimum(((d.positions[inside, 1] - d.y_range[0]) / cell).astype(np.int64), ny - 1)
     it = ((d.times[inside] - window[0]) // step).astype(np.int64)
-    flat = np.bincount((it * ny + iy) * nx + ix, minlength=nt * nx * ny)
+    cells = space_cells(d, d.positions[inside], cell)
+    flat = np.bincount(it * (nx * ny) + cells, minlength=nt * nx * ny)
     cx, cy = np.meshgrid(
         d.x_range[0] + cell * (np.arange(nx) + 0.5), d.y_range[0] + cell * (np.arange(ny) + 0.5)
     )
@@ -364,10 +377,7 @@ def plot_density(d: Detections, window, model: HyperTimeEM, volume: float, path:
     cell, step = 0.2, 1800.0
     test = count_grid(d, window, cell, step)
     picks = np.linspace(0, test.times.shape[0] - 1, 3).round().astype(int)
-    shape = (
-        round((d.y_range[1] - d.y_range[0]) / cell),
-        round((d.x_range[1] - d.x_range[0]) / cell),
-    )
+    shape = space_shape(d, cell)
     extent = (*d.x_range, *d.y_range)
     predicted = _hypertime(model, volume, test)
     figure = Figure(figsize=(12, 7.5))
@@ -393,10 +403,7 @@ def plot_static(d: Detections, windows, static: HyperTimeEM, volume: float, path
 
     cell, step = 0.2, 1800.0
     days = [count_grid(d, window, cell, step) for window in windows]
-    shape = (
-        round((d.y_range[1] - d.y_range[0]) / cell),
-        round((d.x_range[1] - d.x_range[0]) / cell),
-    )
+    shape = space_shape(d, cell)
     static_counts = _hypertime(static, volume, days[0])
     panels = [
         (static_counts[0], "static part, per half hour"),
