@@ -22,23 +22,22 @@ from tqdm import tqdm
 
 from chronoenv.data import Detections, load_pedestrians
 from chronoenv.markdown import markdown_table
-from chronoenv.reproduce.grid import SEED
 from chronoenv.reproduce.pedestrians import (
     CELL_SIZES,
+    GRIDS,
     HYT_COMPONENTS,
     NAME,
     TIME_STEPS,
     CountGrid,
     count_grid,
+    hypertime_counts,
+    hypertime_model,
     recording_windows,
     space_cells,
+    two_part_counts,
     validation_windows,
 )
 from chronoenv.reproduce.static_detections import fit_two_part, static_excess
-from predictors import HyperTimeEM
-from predictors.spectrum import DAY
-
-GRIDS = [(cell, step) for cell in CELL_SIZES for step in TIME_STEPS]
 
 
 def splits(d: Detections) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
@@ -72,23 +71,20 @@ def cell_constant(
 def check(d: Detections, learn, scored, k: int) -> tuple[float, float, float]:
     coarse = count_grid(d, learn, max(CELL_SIZES), max(TIME_STEPS))
     X = coarse.samples()
-    model = HyperTimeEM(
-        n_components=k, value_type="count", initial_periods=[DAY], max_periods=1, random_state=SEED
-    ).fit(X, coarse.counts.ravel())
+    model = hypertime_model(k).fit(X, coarse.counts.ravel())
     dynamic, static = fit_two_part(model, X, coarse.counts.ravel())
     excess = static_excess(coarse.counts, model.predict_grid(coarse.times, coarse.centres))
     share = np.divide(excess, coarse.counts, out=np.zeros_like(excess), where=coarse.counts > 0)
     sums = np.zeros(3)
     for cell, step in GRIDS:
         test = count_grid(d, scored, cell, step)
-        scale = test.volume / coarse.volume
-
-        def at(m: HyperTimeEM, test: CountGrid = test, scale: float = scale) -> np.ndarray:
-            return m.predict_grid(test.times, test.centres) * scale
-
-        alone = at(model)
+        alone = hypertime_counts(model, coarse.volume, test)
         for i, predicted in enumerate(
-            [alone, at(dynamic) + at(static), alone + cell_constant(d, learn, share, test)]
+            [
+                alone,
+                two_part_counts(dynamic, static, coarse.volume, test),
+                alone + cell_constant(d, learn, share, test),
+            ]
         ):
             sums[i] += np.mean((predicted - test.counts) ** 2)
     return float(sums[0]), float(sums[1]), float(sums[2])

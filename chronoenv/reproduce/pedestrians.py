@@ -68,6 +68,7 @@ from predictors.week_hist import week_bins
 CELL_SIZES = (0.05, 0.10, 0.20)  # metres
 TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
 HYT_COMPONENTS = (1, 2, 3, 4, 5)
+GRIDS = tuple((cell, step) for cell in CELL_SIZES for step in TIME_STEPS)
 WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
 DETECTED = " (cells with detections)"
@@ -175,15 +176,24 @@ def _fremen(train: CountGrid, test: CountGrid, order: int) -> np.ndarray:
     return out
 
 
-def _hypertime(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray:
+def hypertime_model(k: int) -> HyperTimeEM:
+    """The scenario's unfitted HyT-EM with `k` components: counts over space x one daily
+    period."""
+    return HyperTimeEM(
+        n_components=k, value_type="count", initial_periods=[DAY], max_periods=1, random_state=SEED
+    )
+
+
+def hypertime_counts(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray:
+    """The counts per cell of `test` of an intensity HyT-EM fitted on cells of `volume`."""
     return model.predict_grid(test.times, test.centres) * (test.volume / volume)
 
 
-def _two_part(
+def two_part_counts(
     dynamic: HyperTimeEM, static: HyperTimeEM, volume: float, test: CountGrid
 ) -> np.ndarray:
     """The two-part intensity's counts: its dynamic part plus its time-constant part."""
-    return _hypertime(dynamic, volume, test) + _hypertime(static, volume, test)
+    return hypertime_counts(dynamic, volume, test) + hypertime_counts(static, volume, test)
 
 
 def _scores(model: str, parameter, file: str, predicted, truth) -> tuple[Score, Score]:
@@ -214,8 +224,7 @@ def run_pedestrians(
     learn, act = recording_windows(detections)
     out = out / "pedestrians"
     out.mkdir(parents=True, exist_ok=True)
-    grids = [(c, s) for c in CELL_SIZES for s in TIME_STEPS]
-    files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in grids}
+    files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in GRIDS}
 
     candidates, hyt_models, two_part, volume = _candidates(chosen, detections, learn, progress)
     path = out / SCORES_FILE
@@ -288,13 +297,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
         coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
         X = coarse.samples()
         for k in tqdm(HYT_COMPONENTS, desc="HyT-EM fits", disable=not progress):
-            hyt_models[k] = HyperTimeEM(
-                n_components=k,
-                value_type="count",
-                initial_periods=[DAY],
-                max_periods=1,
-                random_state=SEED,
-            ).fit(X, coarse.counts.ravel())
+            hyt_models[k] = hypertime_model(k).fit(X, coarse.counts.ravel())
             two_part[k] = fit_two_part(hyt_models[k], X, coarse.counts.ravel())
         volume = coarse.volume
 
@@ -308,13 +311,14 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
     if "FreMEn" in chosen:
         candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
     candidates += [
-        ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], volume, te)) for k in hyt_models
+        ("HyT-EM", k, lambda tr, te, k=k: hypertime_counts(hyt_models[k], volume, te))
+        for k in hyt_models
     ]
     candidates += [
         (
             TWO_PART,
             k,
-            lambda tr, te, k=k: _two_part(*two_part[k], volume, te),
+            lambda tr, te, k=k: two_part_counts(*two_part[k], volume, te),
         )
         for k in two_part
     ]
@@ -379,7 +383,7 @@ def plot_density(d: Detections, window, model: HyperTimeEM, volume: float, path:
     picks = np.linspace(0, test.times.shape[0] - 1, 3).round().astype(int)
     shape = space_shape(d, cell)
     extent = (*d.x_range, *d.y_range)
-    predicted = _hypertime(model, volume, test)
+    predicted = hypertime_counts(model, volume, test)
     figure = Figure(figsize=(12, 7.5))
     for j, b in enumerate(picks):
         hour = (test.times[b] % DAY) / 3600
@@ -404,7 +408,7 @@ def plot_static(d: Detections, windows, static: HyperTimeEM, volume: float, path
     cell, step = 0.2, 1800.0
     days = [count_grid(d, window, cell, step) for window in windows]
     shape = space_shape(d, cell)
-    static_counts = _hypertime(static, volume, days[0])
+    static_counts = hypertime_counts(static, volume, days[0])
     panels = [
         (static_counts[0], "static part, per half hour"),
         (days[0].counts.sum(axis=0) / days[0].counts.shape[0], "day 1 (learned), per half hour"),
