@@ -229,7 +229,8 @@ def run_pedestrians(
     candidates, hyt_models, two_part, volume = _candidates(chosen, detections, learn, progress)
     path = out / SCORES_FILE
     _score_windows(path, candidates, detections, (learn, act), files, progress)
-    result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
+    scores = {NAME: read_scores_csv(path), NAME + DETECTED: read_scores_csv(detected_path(path))}
+    result = summarise(NAME, scores[NAME], candidates, set(files), out)
     figures = []
     if "Mean" in result.best:  # the reduction is relative to Mean
         figures.append(plot_reduction(result, files, out / f"{NAME}_reduction.png"))
@@ -248,9 +249,7 @@ def run_pedestrians(
         ScenarioResult(
             result.name, result.scores, result.best, result.graph, [*result.figures, *figures]
         ),
-        summarise(
-            NAME + DETECTED, read_scores_csv(detected_path(path)), candidates, set(files), out
-        ),
+        summarise(NAME + DETECTED, scores[NAME + DETECTED], candidates, set(files), out),
     ]
     if protocol == "held-out":
         fit_part, validation = validation_windows(learn)
@@ -259,20 +258,13 @@ def run_pedestrians(
         _score_windows(
             validation_path, held_out, detections, (fit_part, validation), files, progress
         )
-        for name, scores, validation_scores in (
-            (NAME, path, validation_path),
-            (NAME + DETECTED, detected_path(path), detected_path(validation_path)),
+        for name, validation_scores in (
+            (NAME, validation_path),
+            (NAME + DETECTED, detected_path(validation_path)),
         ):
             choice = best_parameters(read_scores_csv(validation_scores))
             results.append(
-                summarise(
-                    f"{name} (held-out)",
-                    read_scores_csv(scores),
-                    candidates,
-                    set(files),
-                    out,
-                    choice,
-                )
+                summarise(f"{name} (held-out)", scores[name], candidates, set(files), out, choice)
             )
     return results
 
