@@ -22,10 +22,10 @@ from tqdm import tqdm
 
 from chronoenv.data import Detections, load_pedestrians
 from chronoenv.markdown import markdown_table
+from chronoenv.reproduce.grid import HYT_EM_COMPONENTS
 from chronoenv.reproduce.pedestrians import (
     CELL_SIZES,
     GRIDS,
-    HYT_COMPONENTS,
     NAME,
     TIME_STEPS,
     CountGrid,
@@ -94,7 +94,7 @@ def main(argv: list[str]) -> int:
     root = Path(argv[0] if argv else os.environ.get("CHRONOENV_DATA", "../shared/datasets"))
     d = load_pedestrians(root / NAME)
     rows = []
-    jobs = [(name, w, k) for name, w in splits(d).items() for k in HYT_COMPONENTS]
+    jobs = [(name, w, k) for name, w in splits(d).items() for k in HYT_EM_COMPONENTS]
     for name, (learn, scored), k in tqdm(jobs, desc="checks"):
         alone, two_part, constant = check(d, learn, scored, k)
         rows.append([name, str(k), f"{alone:.4f}", f"{two_part:.4f}", f"{constant:.4f}"])

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from chronoenv.data import Detections
+from chronoenv.reproduce.grid import HYT_EM_COMPONENTS
 from chronoenv.reproduce.pedestrians import (
-    HYT_COMPONENTS,
     TWO_PART,
     _candidates,
     count_grid,
@@ -150,8 +150,8 @@ def test_the_scenario_scores_the_two_part_intensity_beside_hyt_em(tmp_path):
     out = tmp_path / "out" / "pedestrians"
     for name in ("mse.csv", "mse_detected.csv", "validation.csv", "validation_detected.csv"):
         rows_by_model = {(s.model, s.parameter) for s in read_scores_csv(out / name)}
-        assert rows_by_model == {(m, k) for m in ("HyT-EM", TWO_PART) for k in HYT_COMPONENTS}
-    assert len(read_scores_csv(out / "mse.csv")) == 2 * len(HYT_COMPONENTS) * 9
+        assert rows_by_model == {(m, k) for m in ("HyT-EM", TWO_PART) for k in HYT_EM_COMPONENTS}
+    assert len(read_scores_csv(out / "mse.csv")) == 2 * len(HYT_EM_COMPONENTS) * 9
     assert [r.name for r in results] == [
         "lincoln_pedestrians",
         "lincoln_pedestrians (cells with detections)",

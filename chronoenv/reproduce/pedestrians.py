@@ -47,6 +47,7 @@ from chronoenv.data import Detections, load_pedestrians
 from chronoenv.reproduce.grid import (
     FREMEN_ORDERS,
     HIST_BINS,
+    HYT_EM_COMPONENTS,
     SEED,
     resolve_models,
 )
@@ -67,7 +68,6 @@ from predictors.week_hist import week_bins
 
 CELL_SIZES = (0.05, 0.10, 0.20)  # metres
 TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
-HYT_COMPONENTS = (1, 2, 3, 4, 5)
 GRIDS = tuple((cell, step) for cell in CELL_SIZES for step in TIME_STEPS)
 WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
@@ -288,7 +288,7 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
     if "HyT-EM" in chosen:
         coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
         X = coarse.samples()
-        for k in tqdm(HYT_COMPONENTS, desc="HyT-EM fits", disable=not progress):
+        for k in tqdm(HYT_EM_COMPONENTS, desc="HyT-EM fits", disable=not progress):
             hyt_models[k] = hypertime_model(k).fit(X, coarse.counts.ravel())
             two_part[k] = fit_two_part(hyt_models[k], X, coarse.counts.ravel())
         volume = coarse.volume
