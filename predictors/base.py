@@ -131,6 +131,14 @@ class TemporalModel(RegressorMixin, BaseEstimator):
         check_is_fitted(self)
         return validate_X(self, X, reset=False)
 
+    def _binary_distribution(self, X: Any, grid: np.ndarray) -> np.ndarray:
+        """`predict_distribution` of a model of binary states: [1 - p, p] per sample, for
+        `grid` = [0, 1] only."""
+        if not np.array_equal(grid, [0.0, 1.0]):
+            raise ValueError(f"grid must be [0, 1] for binary states, got {grid.tolist()}")
+        p = self.predict(X)
+        return np.column_stack([1.0 - p, p])
+
     def save(self, path: str | Path) -> Path:
         """Write the fitted model to `path` (.npz): arrays plus a versioned JSON header.
 

@@ -332,10 +332,7 @@ class HyperTimeEM(TemporalModel):
         times, positions = self._check_predict_X(X)
         grid = check_array_1d(grid, "grid")
         if self.kind_ == BINARY:
-            if not np.array_equal(grid, [0.0, 1.0]):
-                raise ValueError(f"grid must be [0, 1] for binary states, got {grid.tolist()}")
-            p = self.predict(X)
-            return np.column_stack([1.0 - p, p])
+            return self._binary_distribution(X, grid)
         if self.kind_ == INTENSITY:
             log_p = poisson.logpmf(np.round(grid)[None, :], self.predict(X)[:, None])
         else:

@@ -510,10 +510,7 @@ class HyperTimeKM(TemporalModel):
         check_is_fitted(self)
         grid = check_array_1d(grid, "grid")
         if self.value_type_ == "binary":
-            if not np.array_equal(grid, [0.0, 1.0]):
-                raise ValueError(f"grid must be [0, 1] for binary states, got {grid.tolist()}")
-            p = self.predict(X)
-            return np.column_stack([1.0 - p, p])
+            return self._binary_distribution(X, grid)
         times, _ = self._check_predict_X(X)
         if self.n_clusters_ == 0:
             out = np.zeros((times.shape[0], grid.shape[0]))
