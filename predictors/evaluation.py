@@ -332,7 +332,8 @@ class ScoreWriter:
                     f.write(kept)
             has_rows = bool(kept)
         if has_rows:
-            _check_header(self.path)
+            with self.path.open(newline="", encoding="utf-8") as f:
+                _check_header(self.path, next(csv.reader(f), None))
         self._file = self.path.open("a", newline="", encoding="utf-8")
         self._writer = csv.writer(self._file)
         if not has_rows:
@@ -374,10 +375,9 @@ def read_scores_csv(path: str | Path) -> list[Score]:
     scores: list[Score] = []
     if not text:
         return scores
-    _check_header(path)
     with io.StringIO(text, newline="") as f:
         reader = csv.reader(f)
-        next(reader)
+        _check_header(path, next(reader, None))
         for row in reader:
             where = f"{path}, line {reader.line_num}"
             if len(row) != len(CSV_COLUMNS):
@@ -588,9 +588,8 @@ def _node_sum(graph: nx.DiGraph) -> Callable[[str], float]:
     return lambda node: graph.nodes[node].get("sum", math.inf)
 
 
-def _check_header(path: Path) -> None:
-    with path.open(newline="", encoding="utf-8") as f:
-        header = next(csv.reader(f), None)
+def _check_header(path: Path, header: list[str] | None) -> None:
+    """ValueError naming `path` unless `header`, its first CSV row, is CSV_COLUMNS."""
     if header is None or tuple(header) != CSV_COLUMNS:
         raise ValueError(f"{path}, line 1: expected the header {','.join(CSV_COLUMNS)}")
 
