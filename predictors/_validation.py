@@ -51,7 +51,7 @@ def validate_X(estimator: Any, X: Any, *, reset: bool) -> tuple[np.ndarray, np.n
     if not reset and not sparse.issparse(arr):
         if arr.dtype.kind == "f":  # NaN is the first thing to report
             _check_finite(arr, "X")
-        _check_n_features(estimator, arr, one_d=np.asarray(X).ndim == 1)
+        _check_n_features(estimator, arr, X)
     checked = validate_data(
         estimator, arr, reset=reset, dtype=np.float64, ensure_all_finite=False, **_MINIMA
     )
@@ -221,7 +221,8 @@ def _split_times(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return times, positions
 
 
-def _check_n_features(estimator: Any, arr: np.ndarray, *, one_d: bool) -> None:
+def _check_n_features(estimator: Any, arr: np.ndarray, X: Any) -> None:
+    """ValueError unless `arr`, the 2-D form of `X`, has the fitted number of columns."""
     expected = getattr(estimator, "n_features_in_", None)
     if expected is None or arr.shape[1] == expected:
         return
@@ -229,7 +230,7 @@ def _check_n_features(estimator: Any, arr: np.ndarray, *, one_d: bool) -> None:
         f"X has {arr.shape[1]} features, but {type(estimator).__name__} is expecting "
         f"{expected} features as input: the time, then {expected - 1} position column(s)"
     )
-    if one_d:
+    if np.ndim(X) == 1:  # only on failure: a second conversion of a list X
         message += f"; a 1-D X holds times only. Reshape your data to shape (n, {expected})"
     raise ValueError(message)
 
