@@ -259,12 +259,9 @@ def week_hist_comparison(result: ScenarioResult) -> Comparison | None:
         return None
     best = min(others, key=result.total)
     label, week = result.best_label(best), result.best_label("WeekHist")
-    by_label: dict[str, dict[str, float]] = {}
-    for s in result.scores:
-        by_label.setdefault(s.label, {})[s.file] = s.mse
-    files = list(by_label[week])
-    a = np.array([by_label[label][f] for f in files])
-    b = np.array([by_label[week][f] for f in files])
+    pair = {best: result.best[best], "WeekHist": result.best["WeekHist"]}
+    files, errors = best_model_errors(result.scores, pair)
+    a, b = errors[label], errors[week]
     _, p = paired_t_test(a, b) if a.sum() <= b.sum() else paired_t_test(b, a)
     return Comparison(label, float(a.sum()), week, float(b.sum()), p, len(files))
 
