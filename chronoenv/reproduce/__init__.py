@@ -6,14 +6,12 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-import numpy as np
-
 from chronoenv.reproduce.claims import write_claims
 from chronoenv.reproduce.pedestrians import run_pedestrians
 from chronoenv.reproduce.presence_scenarios import run_presence_scenario
 from chronoenv.reproduce.report import PROTOCOLS, VALIDATION_FRACTION, ScenarioResult, write_summary
 from chronoenv.reproduce.split_scenarios import SPLIT_SCENARIOS, run_split_scenario
-from predictors.evaluation import paired_t_test, significance_word
+from predictors.evaluation import best_model_errors, paired_t_test, significance_word
 
 SCENARIOS = (*SPLIT_SCENARIOS, "pedestrians", "presence")
 ALL = "all"
@@ -47,11 +45,8 @@ def hypertime_against_fremen_5(result: ScenarioResult) -> str:
         return ""
     best = min(hypertime, key=result.total)
     label = result.best_label(best)
-    fremen = [s for s in result.scores if s.label == "FreMEn_5"]
-    files = [s.file for s in fremen]
-    ours = {s.file: s.mse for s in result.scores if s.label == label}
-    a = np.array([ours[f] for f in files])
-    b = np.array([s.mse for s in fremen])
+    _, errors = best_model_errors(result.scores, {best: result.best[best], "FreMEn": 5})
+    a, b = errors[label], errors["FreMEn_5"]
     _, p = paired_t_test(a, b)
     return (
         f"{result.name}: the best hypertime model {label} (sum {a.sum():.5f}) against FreMEn_5 "
