@@ -22,22 +22,22 @@ from tqdm import tqdm
 
 from chronoenv.data import Detections, load_pedestrians
 from chronoenv.markdown import markdown_table
-from chronoenv.reproduce.grid import SEED
+from chronoenv.reproduce.grid import HYT_EM_COMPONENTS
 from chronoenv.reproduce.pedestrians import (
     CELL_SIZES,
-    HYT_COMPONENTS,
+    GRIDS,
     NAME,
     TIME_STEPS,
     CountGrid,
     count_grid,
+    hypertime_counts,
+    hypertime_model,
     recording_windows,
+    space_cells,
+    two_part_counts,
     validation_windows,
 )
 from chronoenv.reproduce.static_detections import fit_two_part, static_excess
-from predictors import HyperTimeEM
-from predictors.spectrum import DAY
-
-GRIDS = [(cell, step) for cell in CELL_SIZES for step in TIME_STEPS]
 
 
 def splits(d: Detections) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
@@ -61,40 +61,30 @@ def cell_constant(
     inside = (d.times >= learn[0]) & (d.times < learn[1])
     times, positions = d.times[inside], d.positions[inside]
 
-    def cells(size: float) -> tuple[np.ndarray, int]:
-        n = round((d.x_range[1] - d.x_range[0]) / size)
-        m = round((d.y_range[1] - d.y_range[0]) / size)
-        ix = np.minimum(((positions[:, 0] - d.x_range[0]) / size).astype(np.int64), n - 1)
-        iy = np.minimum(((positions[:, 1] - d.y_range[0]) / size).astype(np.int64), m - 1)
-        return iy * n + ix, n * m
-
-    block, _ = cells(coarse)
+    block = space_cells(d, positions, coarse)
     weights = share[((times - learn[0]) // step).astype(np.int64), block]
-    fine, size = cells(grid.cell)
+    fine = space_cells(d, positions, grid.cell)
     n_times = round((learn[1] - learn[0]) / grid.step)
-    return np.bincount(fine, weights=weights, minlength=size) / n_times
+    return np.bincount(fine, weights=weights, minlength=grid.centres.shape[0]) / n_times
 
 
 def check(d: Detections, learn, scored, k: int) -> tuple[float, float, float]:
     coarse = count_grid(d, learn, max(CELL_SIZES), max(TIME_STEPS))
     X = coarse.samples()
-    model = HyperTimeEM(
-        n_components=k, value_type="count", initial_periods=[DAY], max_periods=1, random_state=SEED
-    ).fit(X, coarse.counts.ravel())
+    model = hypertime_model(k).fit(X, coarse.counts.ravel())
     dynamic, static = fit_two_part(model, X, coarse.counts.ravel())
     excess = static_excess(coarse.counts, model.predict_grid(coarse.times, coarse.centres))
     share = np.divide(excess, coarse.counts, out=np.zeros_like(excess), where=coarse.counts > 0)
     sums = np.zeros(3)
     for cell, step in GRIDS:
         test = count_grid(d, scored, cell, step)
-        scale = test.volume / coarse.volume
-
-        def at(m: HyperTimeEM, test: CountGrid = test, scale: float = scale) -> np.ndarray:
-            return m.predict_grid(test.times, test.centres) * scale
-
-        alone = at(model)
+        alone = hypertime_counts(model, coarse.volume, test)
         for i, predicted in enumerate(
-            [alone, at(dynamic) + at(static), alone + cell_constant(d, learn, share, test)]
+            [
+                alone,
+                two_part_counts(dynamic, static, coarse.volume, test),
+                alone + cell_constant(d, learn, share, test),
+            ]
         ):
             sums[i] += np.mean((predicted - test.counts) ** 2)
     return float(sums[0]), float(sums[1]), float(sums[2])
@@ -104,7 +94,7 @@ def main(argv: list[str]) -> int:
     root = Path(argv[0] if argv else os.environ.get("CHRONOENV_DATA", "../shared/datasets"))
     d = load_pedestrians(root / NAME)
     rows = []
-    jobs = [(name, w, k) for name, w in splits(d).items() for k in HYT_COMPONENTS]
+    jobs = [(name, w, k) for name, w in splits(d).items() for k in HYT_EM_COMPONENTS]
     for name, (learn, scored), k in tqdm(jobs, desc="checks"):
         alone, two_part, constant = check(d, learn, scored, k)
         rows.append([name, str(k), f"{alone:.4f}", f"{two_part:.4f}", f"{constant:.4f}"])

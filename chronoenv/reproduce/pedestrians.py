@@ -47,6 +47,7 @@ from chronoenv.data import Detections, load_pedestrians
 from chronoenv.reproduce.grid import (
     FREMEN_ORDERS,
     HIST_BINS,
+    HYT_EM_COMPONENTS,
     SEED,
     resolve_models,
 )
@@ -67,7 +68,7 @@ from predictors.week_hist import week_bins
 
 CELL_SIZES = (0.05, 0.10, 0.20)  # metres
 TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
-HYT_COMPONENTS = (1, 2, 3, 4, 5)
+GRIDS = tuple((cell, step) for cell in CELL_SIZES for step in TIME_STEPS)
 WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
 DETECTED = " (cells with detections)"
@@ -99,16 +100,29 @@ class CountGrid:
         )
 
 
-def count_grid(d: Detections, window: tuple[float, float], cell: float, step: float) -> CountGrid:
-    """Counts of the detections inside [window) on a grid of `cell` metres x `step` s."""
+def space_shape(d: Detections, cell: float) -> tuple[int, int]:
+    """(rows, columns) of the grid of `cell`-metre squares over the recorded area."""
     nx = math.ceil((d.x_range[1] - d.x_range[0]) / cell - 1e-9)
     ny = math.ceil((d.y_range[1] - d.y_range[0]) / cell - 1e-9)
+    return ny, nx
+
+
+def space_cells(d: Detections, positions: np.ndarray, cell: float) -> np.ndarray:
+    """The cell of `space_shape(d, cell)` holding each position (n, 2), as a row-major index."""
+    ny, nx = space_shape(d, cell)
+    ix = np.minimum(((positions[:, 0] - d.x_range[0]) / cell).astype(np.int64), nx - 1)
+    iy = np.minimum(((positions[:, 1] - d.y_range[0]) / cell).astype(np.int64), ny - 1)
+    return iy * nx + ix
+
+
+def count_grid(d: Detections, window: tuple[float, float], cell: float, step: float) -> CountGrid:
+    """Counts of the detections inside [window) on a grid of `cell` metres x `step` s."""
+    ny, nx = space_shape(d, cell)
     nt = round((window[1] - window[0]) / step)
     inside = (d.times >= window[0]) & (d.times < window[0] + nt * step)
-    ix = np.minimum(((d.positions[inside, 0] - d.x_range[0]) / cell).astype(np.int64), nx - 1)
-    iy = np.minimum(((d.positions[inside, 1] - d.y_range[0]) / cell).astype(np.int64), ny - 1)
     it = ((d.times[inside] - window[0]) // step).astype(np.int64)
-    flat = np.bincount((it * ny + iy) * nx + ix, minlength=nt * nx * ny)
+    cells = space_cells(d, d.positions[inside], cell)
+    flat = np.bincount(it * (nx * ny) + cells, minlength=nt * nx * ny)
     cx, cy = np.meshgrid(
         d.x_range[0] + cell * (np.arange(nx) + 0.5), d.y_range[0] + cell * (np.arange(ny) + 0.5)
     )
@@ -162,15 +176,24 @@ def _fremen(train: CountGrid, test: CountGrid, order: int) -> np.ndarray:
     return out
 
 
-def _hypertime(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray:
+def hypertime_model(k: int) -> HyperTimeEM:
+    """The scenario's unfitted HyT-EM with `k` components: counts over space x one daily
+    period."""
+    return HyperTimeEM(
+        n_components=k, value_type="count", initial_periods=[DAY], max_periods=1, random_state=SEED
+    )
+
+
+def hypertime_counts(model: HyperTimeEM, volume: float, test: CountGrid) -> np.ndarray:
+    """The counts per cell of `test` of an intensity HyT-EM fitted on cells of `volume`."""
     return model.predict_grid(test.times, test.centres) * (test.volume / volume)
 
 
-def _two_part(
+def two_part_counts(
     dynamic: HyperTimeEM, static: HyperTimeEM, volume: float, test: CountGrid
 ) -> np.ndarray:
     """The two-part intensity's counts: its dynamic part plus its time-constant part."""
-    return _hypertime(dynamic, volume, test) + _hypertime(static, volume, test)
+    return hypertime_counts(dynamic, volume, test) + hypertime_counts(static, volume, test)
 
 
 def _scores(model: str, parameter, file: str, predicted, truth) -> tuple[Score, Score]:
@@ -201,13 +224,13 @@ def run_pedestrians(
     learn, act = recording_windows(detections)
     out = out / "pedestrians"
     out.mkdir(parents=True, exist_ok=True)
-    grids = [(c, s) for c in CELL_SIZES for s in TIME_STEPS]
-    files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in grids}
+    files = {f"{round(c * 100)}cm_{round(s / 60)}min": (c, s) for c, s in GRIDS}
 
     candidates, hyt_models, two_part, volume = _candidates(chosen, detections, learn, progress)
     path = out / SCORES_FILE
     _score_windows(path, candidates, detections, (learn, act), files, progress)
-    result = summarise(NAME, read_scores_csv(path), candidates, set(files), out)
+    scores = {NAME: read_scores_csv(path), NAME + DETECTED: read_scores_csv(detected_path(path))}
+    result = summarise(NAME, scores[NAME], candidates, set(files), out)
     figures = []
     if "Mean" in result.best:  # the reduction is relative to Mean
         figures.append(plot_reduction(result, files, out / f"{NAME}_reduction.png"))
@@ -226,9 +249,7 @@ def run_pedestrians(
         ScenarioResult(
             result.name, result.scores, result.best, result.graph, [*result.figures, *figures]
         ),
-        summarise(
-            NAME + DETECTED, read_scores_csv(detected_path(path)), candidates, set(files), out
-        ),
+        summarise(NAME + DETECTED, scores[NAME + DETECTED], candidates, set(files), out),
     ]
     if protocol == "held-out":
         fit_part, validation = validation_windows(learn)
@@ -237,20 +258,13 @@ def run_pedestrians(
         _score_windows(
             validation_path, held_out, detections, (fit_part, validation), files, progress
         )
-        for name, scores, validation_scores in (
-            (NAME, path, validation_path),
-            (NAME + DETECTED, detected_path(path), detected_path(validation_path)),
+        for name, validation_scores in (
+            (NAME, validation_path),
+            (NAME + DETECTED, detected_path(validation_path)),
         ):
             choice = best_parameters(read_scores_csv(validation_scores))
             results.append(
-                summarise(
-                    f"{name} (held-out)",
-                    read_scores_csv(scores),
-                    candidates,
-                    set(files),
-                    out,
-                    choice,
-                )
+                summarise(f"{name} (held-out)", scores[name], candidates, set(files), out, choice)
             )
     return results
 
@@ -274,14 +288,8 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
     if "HyT-EM" in chosen:
         coarse = count_grid(detections, learn, max(CELL_SIZES), max(TIME_STEPS))
         X = coarse.samples()
-        for k in tqdm(HYT_COMPONENTS, desc="HyT-EM fits", disable=not progress):
-            hyt_models[k] = HyperTimeEM(
-                n_components=k,
-                value_type="count",
-                initial_periods=[DAY],
-                max_periods=1,
-                random_state=SEED,
-            ).fit(X, coarse.counts.ravel())
+        for k in tqdm(HYT_EM_COMPONENTS, desc="HyT-EM fits", disable=not progress):
+            hyt_models[k] = hypertime_model(k).fit(X, coarse.counts.ravel())
             two_part[k] = fit_two_part(hyt_models[k], X, coarse.counts.ravel())
         volume = coarse.volume
 
@@ -295,13 +303,14 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
     if "FreMEn" in chosen:
         candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
     candidates += [
-        ("HyT-EM", k, lambda tr, te, k=k: _hypertime(hyt_models[k], volume, te)) for k in hyt_models
+        ("HyT-EM", k, lambda tr, te, k=k: hypertime_counts(hyt_models[k], volume, te))
+        for k in hyt_models
     ]
     candidates += [
         (
             TWO_PART,
             k,
-            lambda tr, te, k=k: _two_part(*two_part[k], volume, te),
+            lambda tr, te, k=k: two_part_counts(*two_part[k], volume, te),
         )
         for k in two_part
     ]
@@ -364,12 +373,9 @@ def plot_density(d: Detections, window, model: HyperTimeEM, volume: float, path:
     cell, step = 0.2, 1800.0
     test = count_grid(d, window, cell, step)
     picks = np.linspace(0, test.times.shape[0] - 1, 3).round().astype(int)
-    shape = (
-        round((d.y_range[1] - d.y_range[0]) / cell),
-        round((d.x_range[1] - d.x_range[0]) / cell),
-    )
+    shape = space_shape(d, cell)
     extent = (*d.x_range, *d.y_range)
-    predicted = _hypertime(model, volume, test)
+    predicted = hypertime_counts(model, volume, test)
     figure = Figure(figsize=(12, 7.5))
     for j, b in enumerate(picks):
         hour = (test.times[b] % DAY) / 3600
@@ -393,11 +399,8 @@ def plot_static(d: Detections, windows, static: HyperTimeEM, volume: float, path
 
     cell, step = 0.2, 1800.0
     days = [count_grid(d, window, cell, step) for window in windows]
-    shape = (
-        round((d.y_range[1] - d.y_range[0]) / cell),
-        round((d.x_range[1] - d.x_range[0]) / cell),
-    )
-    static_counts = _hypertime(static, volume, days[0])
+    shape = space_shape(d, cell)
+    static_counts = hypertime_counts(static, volume, days[0])
     panels = [
         (static_counts[0], "static part, per half hour"),
         (days[0].counts.sum(axis=0) / days[0].counts.shape[0], "day 1 (learned), per half hour"),
