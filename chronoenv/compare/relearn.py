@@ -52,7 +52,10 @@ class NightlyRelearner:
         self.incremental = hasattr(self.template, "partial_fit")
         self.forecast = forecast
         self._fitted: dict[tuple[int, str], Any] = {}
-        self._seen: dict[int, list[Attempt]] = {}
+        # Per edge tried: (times, durations, success) of its learn-part attempts followed by
+        # every attempt the robot made on it so far, and how many of them are the learn part.
+        self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._learn_size: dict[int, int] = {}
 
     def night(self, attempts: Iterable[Attempt]) -> Forecast:
         """The forecast after a night's update with the day's `attempts`."""
@@ -62,42 +65,45 @@ class NightlyRelearner:
         if not by_edge:
             return self.forecast
         success, duration = self.forecast.success.copy(), self.forecast.duration.copy()
-        quantities = ("success", "duration") if self.incremental else ("success",)
         for e, new in by_edge.items():
-            self._seen.setdefault(e, []).extend(new)
-            learn_t, learn_d, learn_s = self.world.edge_samples(e)
-            seen = self._seen[e]
-            for quantity in quantities:
-                table = success if quantity == "success" else duration
-                learn = learn_s.astype(np.float64) if quantity == "success" else learn_d
-                column = 3 if quantity == "success" else 2
-                new_t = np.array([a[1] for a in new])
-                new_y = np.array([float(a[column]) for a in new])
-                all_t = np.concatenate([learn_t, [a[1] for a in seen]])
-                all_y = np.concatenate([learn, [float(a[column]) for a in seen]])
-                table[e] = self._row(e, quantity, (learn_t, learn), (new_t, new_y), (all_t, all_y))
+            if e not in self._samples:
+                times, durations, succeeded = self.world.edge_samples(e)
+                self._samples[e] = (times, durations, succeeded.astype(np.float64))
+                self._learn_size[e] = times.size
+            day_t, day_d, day_s = np.array([a[1:] for a in new], dtype=np.float64).T
+            seen_t, seen_d, seen_s = self._samples[e]
+            times, durations, successes = self._samples[e] = (
+                np.concatenate([seen_t, day_t]),
+                np.concatenate([seen_d, day_d]),
+                np.concatenate([seen_s, day_s]),
+            )
+            success[e] = self._row(e, "success", times, successes, len(new))
+            if self.incremental:
+                duration[e] = self._row(e, "duration", times, durations, len(new))
         self.forecast = Forecast(
             self.forecast.grid, success, duration, self.forecast.people, self.forecast.model
         )
         return self.forecast
 
-    def _row(self, e: int, quantity: str, learn, new, everything) -> np.ndarray:
-        """Edge e's new row of `quantity` over the forecast's grid."""
-        times, values = everything
+    def _row(
+        self, e: int, quantity: str, times: np.ndarray, values: np.ndarray, n_new: int
+    ) -> np.ndarray:
+        """Edge e's new row of `quantity` over the forecast's grid from its samples `times`,
+        `values`, the last `n_new` of them the day's attempts."""
         grid = self.forecast.grid
         if values.size < MIN_SAMPLES:
             return np.full(grid.count, values.mean())
         if self.incremental:
             key = (e, quantity)
+            fitted = values.size - n_new
             if key not in self._fitted:
                 # The learn part, or everything seen when it is too short to fit on.
-                first = learn if learn[1].size >= MIN_SAMPLES else everything
-                self._fitted[key] = clone(self.template).fit(first[0][:, None], first[1])
-                if first is everything:
-                    new = (np.empty(0), np.empty(0))
+                learned = self._learn_size[e]
+                fitted = learned if learned >= MIN_SAMPLES else values.size
+                self._fitted[key] = clone(self.template).fit(times[:fitted, None], values[:fitted])
             estimator = self._fitted[key]
-            if new[1].size:
-                estimator.partial_fit(new[0][:, None], new[1])
+            if fitted < values.size:
+                estimator.partial_fit(times[fitted:, None], values[fitted:])
         else:
             estimator = clone(self.template).fit(times[:, None], values)
         low, high = (0.0, 1.0) if quantity == "success" else (values.min(), values.max())
