@@ -213,30 +213,6 @@ class EndlessBody(http.server.BaseHTTPRequestHandler):
         pass
 
 
-def test_a_server_sending_an_endless_body_is_stopped_at_the_registered_size(tmp_path, monkeypatch):
-    for var in ("http_proxy", "HTTP_PROXY", "all_proxy", "ALL_PROXY"):
-        monkeypatch.delenv(var, raising=False)
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), EndlessBody)
-    thread = threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True)
-    thread.start()
-    try:
-        files = (DatasetFile("five.txt", 5, "0" * 64),)
-        registry = {"toy": Dataset("toy", files, None, "a 5-byte file")}
-        with pytest.raises(DownloadError, match="exceeds the registered size of 5 bytes"):
-            fetch(
-                "toy",
-                tmp_path / "cache",
-                f"http://127.0.0.1:{server.server_address[1]}",
-                progress=False,
-                registry=registry,
-            )
-    finally:
-        server.shutdown()
-        server.server_close()
-    leftovers = [p for p in (tmp_path / "cache" / "toy").rglob("*") if p.is_file()]
-    assert leftovers == []
-
-
 def test_a_dataset_folder_that_is_a_symlink_out_of_the_cache_is_refused(tmp_path):
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
@@ -297,25 +273,30 @@ class GzipBomb(http.server.BaseHTTPRequestHandler):
         pass
 
 
-def test_a_gzip_bomb_is_stopped_at_the_registered_size(tmp_path, monkeypatch):
+@pytest.mark.parametrize("handler", [EndlessBody, GzipBomb], ids=["endless body", "gzip bomb"])
+def test_a_server_sending_too_much_is_stopped_at_the_registered_size(
+    tmp_path, monkeypatch, handler
+):
     for var in ("http_proxy", "HTTP_PROXY", "all_proxy", "ALL_PROXY"):
         monkeypatch.delenv(var, raising=False)
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), GzipBomb)
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
     try:
         files = (DatasetFile("five.txt", 5, "0" * 64),)
+        registry = {"toy": Dataset("toy", files, None, "a 5-byte file")}
         with pytest.raises(DownloadError, match="exceeds the registered size of 5 bytes"):
             fetch(
                 "toy",
                 tmp_path / "cache",
                 f"http://127.0.0.1:{server.server_address[1]}",
                 progress=False,
-                registry={"toy": Dataset("toy", files, None, "")},
+                registry=registry,
             )
     finally:
         server.shutdown()
         server.server_close()
-    assert not [p for p in (tmp_path / "cache" / "toy").rglob("*") if p.is_file()]
+    leftovers = [p for p in (tmp_path / "cache" / "toy").rglob("*") if p.is_file()]
+    assert leftovers == []
 
 
 def test_two_concurrent_fetches_of_one_dataset_both_end_with_the_right_files(tmp_path):
