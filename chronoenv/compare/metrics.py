@@ -254,6 +254,6 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         ranked_errors = [r.prediction_error for r in ranked]
         if all(u is not None for u in used):
             ranked_errors, on = used, "used"
-        ranked_costs = [r.cost.mean for r in ranked if r.cost is not None]
+        ranked_costs = [r.measured_cost.mean for r in ranked]
         kendall = kendall_tau(ranked_errors, ranked_costs)
     return TaskSummary(task, rows, kendall, on)
