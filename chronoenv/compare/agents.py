@@ -13,13 +13,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import cast
 
 from chronoenv.envs import ENV_TASKS
-from chronoenv.envs.base import ChronoEnv
 
 from .forecasts import model_forecast, prediction_error
 from .specs import TrialSpec
+from .task_base import env_world
 from .tasks import task_named
 from .trial import ok_record, trial_episodes
 
@@ -84,7 +83,7 @@ def agent_records(
     policy = TrainedPolicy(loaded.agent)
     try:
         row = agent_row(directory)
-        task_world = cast(ChronoEnv, env.unwrapped).world
+        task_world = env_world(env)
         judged = model_forecast(task_world, task.part, model, forecast_step)
         errors = prediction_error(task_world, task.part, judged, task.window(task_options).contains)
         records = []
