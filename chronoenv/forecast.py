@@ -29,6 +29,8 @@ from chronoenv.world import World, check_indices
 
 STATIC = "static"
 ORACLE = "oracle"
+# Fewest samples an element needs for a temporal model; fewer take their mean.
+MIN_SAMPLES = 10
 
 
 @dataclass(frozen=True)
@@ -96,7 +98,7 @@ class Forecast:
         return self.people
 
 
-def build_forecast(world: World, model, grid: TimeGrid, min_samples: int = 10) -> Forecast:
+def build_forecast(world: World, model, grid: TimeGrid, min_samples: int = MIN_SAMPLES) -> Forecast:
     """Forecast tables of `world` over `grid` from `model`.
 
     `model`: an unfitted scikit-learn-style predictor (fit(X, y), predict(X), X's column 0

@@ -22,12 +22,11 @@ from typing import Any
 import numpy as np
 from sklearn.base import clone
 
-from chronoenv.forecast import Forecast
+from chronoenv.forecast import MIN_SAMPLES, Forecast
 from chronoenv.world import World
 
 from .forecasts import make_estimator
 
-MIN_SAMPLES = 10
 Attempt = tuple[int, float, float, bool]  # edge, start time, duration, success
 
 __all__ = ["NightlyRelearner"]
