@@ -34,6 +34,8 @@ from chronoenv.envs.topo_nav import (
 )
 
 OUTCOME_NAMES = np.array(OUTCOMES)
+# What `_step_robots` answers instead of the number of robots whose episodes ended.
+MISSING_TRUTH, BAD_ACTIONS = -1, -2
 
 
 class NavTables(NamedTuple):
@@ -96,10 +98,20 @@ class VectorTopoNavEnv(VectorEnv):
     generator, drawn from in the same order (three uniforms per episode start, a day of
     truth cells when an attempt first needs it).
 
-    Autoreset: NEXT_STEP (Gymnasium 1.x's default, as in its SyncVectorEnv). The step that
-    ends a robot's episode returns its final observation; the next step resets it, ignores
-    its action, and returns the new episode's first observation with reward 0, terminated
-    and truncated False and info["outcome"] "reset".
+    Autoreset (`autoreset_mode`, as Gymnasium's SyncVectorEnv takes it):
+
+    - NEXT_STEP (the default, Gymnasium 1.x's): the step that ends a robot's episode
+      returns its final observation and info["is_success"]; the next step resets it,
+      ignores its action, and returns the new episode's first observation with reward 0,
+      terminated and truncated False and info["outcome"] "reset".
+    - SAME_STEP (what SB3's VecEnvs do): the step that ends a robot's episode also resets
+      it. It returns the step's reward, terminated and truncated, the new episode's first
+      observation, and that reset's info; info["final_obs"] (an object array: the robot's
+      final observation, None for the others) and info["final_info"] (the step's info,
+      "is_success" included) hold what the ended episode's last step gave, each with its
+      "_final_obs" / "_final_info" mask.
+
+    Either way robot i draws what a single env reset after every episode end draws.
 
     `reset(seed, options)`: `seed` an int (robot i gets seed + i), a list of N seeds or
     None; `options` the start options of `TopoNavEnv` ("start_time", "start_node", "goal")
@@ -127,6 +139,7 @@ class VectorTopoNavEnv(VectorEnv):
         config: Mapping | None = None,
         render_mode: str | None = None,
         flatten: bool = False,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -134,6 +147,14 @@ class VectorTopoNavEnv(VectorEnv):
             raise ValueError(f"VectorTopoNavEnv does not render, got render_mode={render_mode!r}")
         if not isinstance(flatten, bool):
             raise TypeError(f"flatten must be a bool, got {flatten!r}")
+        modes = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+        if autoreset_mode not in modes + tuple(mode.value for mode in modes):
+            raise ValueError(
+                f"autoreset_mode must be AutoresetMode.NEXT_STEP or SAME_STEP, got "
+                f"{autoreset_mode!r}"
+            )
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         # One single env holds the shared configuration, world, forecast and tables.
         self._template = TopoNavEnv(config)
         self.config = self._template.config
@@ -175,7 +196,10 @@ class VectorTopoNavEnv(VectorEnv):
         self.goal_times = GoalTimes(
             self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
         )
+        self._plan_values = tuple(self.goal_times.plan())  # the planner never changes
         self._chunks = np.full(num_envs, -1)  # the truth chunks a step finds undrawn
+        self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
+        self._any_done = False
         self._started = False
 
     def _nav_tables(self) -> NavTables:
@@ -227,18 +251,9 @@ class VectorTopoNavEnv(VectorEnv):
                     f"with a True value, got {mask!r}"
                 )
             robots = np.flatnonzero(mask)
-        self._reset_robots(robots, seeds, options)
+        self._restart(robots, seeds, options)
+        self._any_done = bool(self.robots.done.any())  # robots a reset_mask left out
         self._started = True
-        # The other robots' rows of the flat buffer hold their unchanged observations.
-        _observe_robots(
-            self._table_values,
-            tuple(self.goal_times.plan()),
-            self._robot_values,
-            robots,
-            self._flat,
-            self.goal_times.node_seconds,
-            self.goal_times.action_seconds,
-        )
         included = np.zeros(self.num_envs, dtype=bool)
         included[robots] = True
         outcome = np.full(self.num_envs, RESET)
@@ -252,13 +267,10 @@ class VectorTopoNavEnv(VectorEnv):
             raise ValueError(
                 f"actions must be {self.num_envs} integers, got {actions.dtype} {actions.shape}"
             )
-        if actions.min() < 0 or actions.max() >= self._n_actions:
-            raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
         actions = actions.astype(np.int64, copy=False)  # one compiled kernel for any int type
-        robots = self.robots
-        resetting = robots.done.copy()
-        if resetting.any():
-            self._reset_robots(np.flatnonzero(resetting), [None] * self.num_envs, {})
+        resetting = self._resetting  # all False in SAME_STEP
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            np.copyto(resetting, self.robots.done)
         n = self.num_envs
         reward, duration = np.empty(n), np.empty(n)
         outcome = np.empty(n, dtype=np.int64)
@@ -267,7 +279,7 @@ class VectorTopoNavEnv(VectorEnv):
         step = partial(
             _step_robots,
             self._table_values,
-            tuple(goals.plan()),
+            self._plan_values,
             self._robot_values,
             actions,
             resetting,
@@ -281,13 +293,51 @@ class VectorTopoNavEnv(VectorEnv):
             terminated,
             truncated,
         )
-        if not step():  # a robot's truth chunk is not drawn yet: nothing changed
+        ended = step()
+        if ended == MISSING_TRUTH:  # nothing changed: draw the chunks, then step
             for robot in np.flatnonzero(self._chunks >= 0):
                 self.truth.fill(robot, self._chunks[robot], self._rngs[robot])
-            step()
-        infos = self._infos(duration, outcome, np.ones(self.num_envs, dtype=bool))
-        infos["is_success"], infos["_is_success"] = terminated.copy(), robots.done.copy()
+            ended = step()
+        if ended == BAD_ACTIONS:
+            raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
+        if self._any_done and self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            self._restart(np.flatnonzero(resetting), [None] * n, {})
+        infos = self._infos(duration, outcome, np.ones(n, dtype=bool))
+        self._any_done = ended > 0
+        if self._any_done:
+            done = self.robots.done.copy()
+            infos["is_success"], infos["_is_success"] = terminated.copy(), done
+            if self.autoreset_mode == AutoresetMode.SAME_STEP:
+                infos = self._reset_ended(done, duration, outcome, infos)
         return self._observation(), reward, terminated, truncated, infos
+
+    def _reset_ended(
+        self, done: np.ndarray, duration: np.ndarray, outcome: np.ndarray, infos: dict
+    ) -> dict:
+        """SAME_STEP: reset the robots `done` now. The step's infos become their
+        "final_info" (beside their "final_obs"); the reset's infos take their places."""
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        observation = self._observation()
+        ended = np.flatnonzero(done)
+        for robot in ended.tolist():
+            final_obs[robot] = self._row(observation, robot)
+        final_info = {key: value for key, value in infos.items() if not key.startswith("_")}
+        final_info.update({f"_{key}": done for key in list(final_info)})
+        self._restart(ended, [None] * self.num_envs, {})
+        self._any_done = False
+        restarted = self._infos(
+            np.where(done, 0.0, duration), np.where(done, RESET, outcome), infos["_sim_time"]
+        )
+        restarted.update(
+            final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done
+        )
+        return restarted
+
+    @staticmethod
+    def _row(observation: np.ndarray | dict, robot: int) -> np.ndarray | dict:
+        if isinstance(observation, np.ndarray):
+            return observation[robot]
+        return {key: value[robot] for key, value in observation.items()}
 
     def _seeds(self, seed) -> list[int | None]:
         if seed is None:
@@ -298,6 +348,19 @@ class VectorTopoNavEnv(VectorEnv):
         if len(seeds) != self.num_envs:
             raise ValueError(f"seed must be an int or {self.num_envs} seeds, got {len(seeds)}")
         return seeds
+
+    def _restart(self, robots: np.ndarray, seeds: list, options: dict) -> None:
+        """Reset `robots` and observe them (the other robots' rows keep their observations)."""
+        self._reset_robots(robots, seeds, options)
+        _observe_robots(
+            self._table_values,
+            self._plan_values,
+            self._robot_values,
+            robots,
+            self._flat,
+            self.goal_times.node_seconds,
+            self.goal_times.action_seconds,
+        )
 
     def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         state = self.robots
@@ -373,67 +436,70 @@ def _step_robots(
     terminated,
     truncated,
 ):
-    """One step of every robot, exactly `TopoNavEnv.step` per robot, in place; False
-    (having changed nothing) when a robot's truth chunk is not drawn yet.
+    """One step of every robot, exactly `TopoNavEnv.step` per robot, in place: the number
+    of robots whose episodes it ended. Having changed nothing, BAD_ACTIONS when an action is
+    out of range, MISSING_TRUTH when a robot's truth chunk is not drawn yet.
 
     `chunks[r]` is the truth chunk robot r's step reads when not drawn yet, else -1 (also
     for a robot reset in this step: it draws nothing).
 
-    A robot not `resetting`: its action's truth in its clock cell (success and duration)
-    moves it or not, its time advances, the step is counted; reward minus the scaled
-    duration, minus the penalty of an invalid action. A robot reset in this step ignores
-    its action: duration and reward 0, outcome RESET. Then for every robot: terminated at
-    its goal, truncated (unless terminated or reset) at its deadline or `max_steps`, its
-    observation written to its row of `flat` (and its goal seconds), and the goal
-    shaping `goal_shaping * (potential - previous potential)` added to the reward of a
-    robot not reset.
+    A robot `resetting` (NEXT_STEP: its episode ended in the last step) ignores its action:
+    duration and reward 0, outcome RESET, neither terminated nor truncated; the caller resets
+    and observes it after this pass. Every other robot: its action's truth in its clock cell
+    (success and duration) moves it or not, its time advances, the step is counted; reward
+    minus the scaled duration, minus the penalty of an invalid action; terminated at its
+    goal, else truncated at its deadline or `max_steps`; its observation written to its row
+    of `flat` (and its goal seconds), and the goal shaping
+    `goal_shaping * (potential - previous potential)` added to its reward.
     """
     tables, plan = NavTables(*table_values), GoalPlan(*plan_values)
     robots = Robots(*robot_values)
+    n_actions = tables.mask.shape[1]
     missing = False
     for r in range(actions.shape[0]):
+        if actions[r] < 0 or actions[r] >= n_actions:
+            return BAD_ACTIONS
         chunk = _clock_cell(tables.origin, tables.step, robots.time[r]) // CHUNK_CELLS
         chunks[r] = -1 if resetting[r] or tables.truth_filled[r, chunk] else chunk
         missing |= chunks[r] >= 0
     if missing:
-        return False
-    n_actions = tables.mask.shape[1]
+        return MISSING_TRUTH
+    ended = 0
     arrival = np.empty(plan.indptr.shape[0] - 1)
     via = np.empty(arrival.shape[0], dtype=np.int64)
     for r in range(actions.shape[0]):
         if resetting[r]:
             duration[r] = reward[r] = 0.0
             outcome[r] = RESET
+            terminated[r] = truncated[r] = False
+            continue
+        cell = _clock_cell(tables.origin, tables.step, robots.time[r])
+        slot = robots.node[r] * n_actions + actions[r]
+        column = tables.column[slot]
+        seconds = tables.truth_duration[r, cell, column]
+        reward[r] = -tables.reward_scale * seconds - tables.penalty[slot]
+        robots.time[r] += seconds
+        if tables.truth_success[r, cell, column]:
+            robots.node[r] = tables.edge_target[column]
+            robots.moved_at[r] = robots.time[r]
+            outcome[r] = MOVED
         else:
-            cell = _clock_cell(tables.origin, tables.step, robots.time[r])
-            slot = robots.node[r] * n_actions + actions[r]
-            column = tables.column[slot]
-            seconds = tables.truth_duration[r, cell, column]
-            reward[r] = -tables.reward_scale * seconds - tables.penalty[slot]
-            robots.time[r] += seconds
-            if tables.truth_success[r, cell, column]:
-                robots.node[r] = tables.edge_target[column]
-                robots.moved_at[r] = robots.time[r]
-                outcome[r] = MOVED
-            else:
-                outcome[r] = tables.stay_outcome[slot]
-            robots.steps[r] += 1
-            duration[r] = seconds
-        terminated[r] = robots.node[r] == robots.goal[r]  # never at a reset: goal != start
-        truncated[r] = (
-            not terminated[r]
-            and not resetting[r]
-            and (robots.time[r] >= robots.deadline[r] or robots.steps[r] >= tables.max_steps)
+            outcome[r] = tables.stay_outcome[slot]
+        robots.steps[r] += 1
+        duration[r] = seconds
+        terminated[r] = robots.node[r] == robots.goal[r]
+        truncated[r] = not terminated[r] and (
+            robots.time[r] >= robots.deadline[r] or robots.steps[r] >= tables.max_steps
         )
         robots.done[r] = terminated[r] or truncated[r]
+        ended += robots.done[r]
         potential = _observe_robot(
             tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], arrival, via
         )
         if tables.goal_shaping != 0.0:
-            if not resetting[r]:
-                reward[r] += tables.goal_shaping * (potential - robots.potential[r])
+            reward[r] += tables.goal_shaping * (potential - robots.potential[r])
             robots.potential[r] = potential
-    return True
+    return ended
 
 
 @numba.njit(cache=True)

@@ -3,10 +3,10 @@ process with numpy (as `gymnasium.make_vec(..., vectorization_mode="vector_entry
 gives), for PPO / MaskablePPO.
 
 SB3 resets an env in the step that ends its episode and keeps the final observation in
-`info["terminal_observation"]`; the native envs reset in the next step (Gymnasium's
-NEXT_STEP autoreset). The adapter bridges the two by resetting the finished robots at once
-with the native env's `options={"reset_mask": done}`, so it steps exactly like SB3's
-`DummyVecEnv` of N single envs seeded seed + i.
+`info["terminal_observation"]`: Gymnasium's SAME_STEP autoreset, which the adapter asks of
+the native env (`make_vec(..., autoreset_mode=AutoresetMode.SAME_STEP)`), so it steps
+exactly like SB3's `DummyVecEnv` of N single envs seeded seed + i, in one call of the
+native env per step.
 
 With `flatten`, observations reach SB3 as one float32 vector per robot
 (`planners.rl.flat`): the same numbers `MultiInputPolicy` would build from the Dict, fed to
@@ -21,6 +21,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from planners.rl.flat import BatchFlattener
@@ -29,9 +30,9 @@ ACTION_MASKS = "action_masks"
 
 
 class NativeVecEnv(VecEnv):
-    """SB3 `VecEnv` over a Gymnasium `VectorEnv` whose `reset` takes
-    `options={"reset_mask": bool array}` and whose infos hold "action_mask" (the chronoenv
-    vector envs, e.g. `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv`).
+    """SB3 `VecEnv` over a Gymnasium `VectorEnv` with SAME_STEP autoreset whose infos hold
+    "action_mask" and, at episode ends, "final_obs" and "final_info"["is_success"] (the
+    chronoenv vector envs made so, e.g. `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv`).
 
     - `reset()` uses the seeds of `seed(s)` (robot i: s + i) and the options of
       `set_options`, once, as SB3's VecEnvs do;
@@ -50,6 +51,12 @@ class NativeVecEnv(VecEnv):
         for name in ("single_observation_space", "single_action_space", "num_envs"):
             if not hasattr(vector_env, name):
                 raise ValueError(f"vector_env must be a Gymnasium VectorEnv, it has no {name}")
+        mode = vector_env.metadata.get("autoreset_mode")
+        if mode != AutoresetMode.SAME_STEP:
+            raise ValueError(
+                "vector_env must reset in the step that ends an episode, as SB3's VecEnvs do "
+                f"(autoreset_mode AutoresetMode.SAME_STEP), got {mode}"
+            )
         space = vector_env.single_action_space
         if not isinstance(space, gym.spaces.Discrete):
             raise ValueError(f"NativeVecEnv needs a Discrete action space, got {space}")
@@ -68,7 +75,7 @@ class NativeVecEnv(VecEnv):
         obs, info = self.vector_env.reset(seed=seeds, options=options)
         self._reset_seeds()
         self._reset_options()
-        self._mask = np.asarray(info["action_mask"]).astype(bool)
+        self._mask = info["action_mask"]
         self.reset_infos = [{"sim_time": float(info["sim_time"][i])} for i in range(self.num_envs)]
         return self._observations(obs)
 
@@ -80,30 +87,31 @@ class NativeVecEnv(VecEnv):
             raise RuntimeError("step_wait() without step_async(actions)")
         obs, rewards, terminated, truncated, info = self.vector_env.step(self._actions)
         self._actions = None
-        dones = terminated | truncated
-        obs = self._observations(obs)
         infos: list[dict[str, Any]] = [
             {"TimeLimit.truncated": cut} for cut in (truncated & ~terminated).tolist()
         ]
-        mask = info["action_mask"]
-        if dones.any():
-            for i in np.flatnonzero(dones).tolist():
-                infos[i]["terminal_observation"] = self._row(obs, i)
-                infos[i]["is_success"] = bool(terminated[i])
-            obs, reset_info = self.vector_env.reset(options={"reset_mask": dones})
-            obs = self._observations(obs)
-            mask = reset_info["action_mask"]
-        self._mask = np.asarray(mask).astype(bool)
-        return obs, np.asarray(rewards, dtype=np.float32), dones, infos
+        if "_final_obs" in info:
+            final_obs, success = info["final_obs"], info["final_info"]["is_success"]
+            for i in np.flatnonzero(info["_final_obs"]).tolist():
+                infos[i]["terminal_observation"] = self._terminal_observation(final_obs[i])
+                infos[i]["is_success"] = bool(success[i])
+        self._mask = info["action_mask"]
+        return (
+            self._observations(obs),
+            np.asarray(rewards, dtype=np.float32),
+            terminated | truncated,
+            infos,
+        )
 
     def _observations(self, obs):
         return obs if self._flattener is None else self._flattener.flatten(obs)
 
-    @staticmethod
-    def _row(obs, i: int):
-        if isinstance(obs, np.ndarray):
-            return obs[i]
-        return {key: value[i] for key, value in obs.items()}
+    def _terminal_observation(self, obs):
+        if self._flattener is None:
+            return obs
+        return self._flattener.flatten(
+            {key: np.asarray(value)[None] for key, value in obs.items()}
+        )[0]
 
     def close(self) -> None:
         self.vector_env.close()
@@ -127,7 +135,8 @@ class NativeVecEnv(VecEnv):
             raise AttributeError(
                 f"NativeVecEnv answers env_method({ACTION_MASKS!r}) only, not {method_name!r}"
             )
-        return [self._mask[i].copy() for i in self._get_indices(indices)]
+        masks = np.asarray(self._mask).astype(bool)  # a copy the caller may change
+        return [masks[i] for i in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
@@ -176,6 +185,7 @@ def make_training_env(
             env_id,
             num_envs=n_envs,
             vectorization_mode="vector_entry_point",
+            autoreset_mode=AutoresetMode.SAME_STEP,
             config=config,
             flatten=flatten,
         )

@@ -86,6 +86,56 @@ def test_autoreset_is_next_step():
     np.testing.assert_array_equal(info["duration"], [0.0, 0.0])
 
 
+def test_same_step_autoreset_matches_single_envs_reset_at_each_end():
+    venv = VectorTopoNavEnv(N, CONFIG, autoreset_mode=AutoresetMode.SAME_STEP)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    envs = [TopoNavEnv(CONFIG) for _ in range(N)]
+    obs, info = venv.reset(seed=30)
+    for i, env in enumerate(envs):
+        assert_robot_matches(obs, info, i, *env.reset(seed=30 + i))
+    actions = np.random.default_rng(3).integers(0, venv.single_action_space.n, (400, N))
+    ends = 0
+    for row in actions:
+        obs, reward, terminated, truncated, info = venv.step(row)
+        for i, env in enumerate(envs):
+            s_obs, s_reward, s_terminated, s_truncated, s_info = env.step(row[i])
+            assert reward[i] == s_reward
+            assert (terminated[i], truncated[i]) == (s_terminated, s_truncated)
+            if not (s_terminated or s_truncated):
+                assert_robot_matches(obs, info, i, s_obs, s_info)
+                assert not info.get("_final_obs", np.zeros(N, dtype=bool))[i]
+                continue
+            ends += 1
+            assert info["_final_obs"][i] and info["_final_info"][i]
+            for key, value in s_obs.items():
+                np.testing.assert_array_equal(info["final_obs"][i][key], value, err_msg=key)
+            final = info["final_info"]
+            for key in ("sim_time", "duration", "action_mask", "outcome", "is_success"):
+                assert final[f"_{key}"][i] and np.all(final[key][i] == s_info[key]), key
+            assert "is_success" not in info  # the robots' infos are their resets' now
+            assert_robot_matches(obs, info, i, *env.reset())
+    assert ends > 10
+
+
+def test_a_refused_step_changes_nothing_even_when_it_would_reset_robots():
+    config = {**CONFIG, "max_steps": 2}
+    venv, reference = VectorTopoNavEnv(3, config), VectorTopoNavEnv(3, config)
+    wait = np.full(3, venv.single_action_space.n - 1)
+    for env in (venv, reference):
+        env.reset(seed=6)
+        env.step(wait)
+        env.step(wait)  # max_steps: every episode ends, the next step resets
+    with pytest.raises(ValueError, match="actions"):
+        venv.step(np.array([0, 0, 99]))
+    for _ in range(5):
+        obs, reward, *_, info = venv.step(wait)
+        expected, expected_reward, *_, expected_info = reference.step(wait)
+        np.testing.assert_array_equal(reward, expected_reward)
+        np.testing.assert_array_equal(info["sim_time"], expected_info["sim_time"])
+        for key, value in expected.items():
+            np.testing.assert_array_equal(obs[key], value, err_msg=key)
+
+
 def test_reset_mask_resets_only_the_chosen_robots():
     venv = VectorTopoNavEnv(3, CONFIG)
     venv.reset(seed=1)
@@ -148,6 +198,8 @@ def test_misuse_raises():
         venv.reset(options={"reset_mask": np.array([1, 0])})
     with pytest.raises(ValueError, match="render_mode"):
         VectorTopoNavEnv(2, CONFIG, render_mode="rgb_array")
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        VectorTopoNavEnv(2, CONFIG, autoreset_mode=AutoresetMode.DISABLED)
 
 
 def test_flat_observations_are_gymnasiums_flatten_of_the_dict_ones():

@@ -13,6 +13,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from planners.agents import NavigationAgent
@@ -688,7 +689,13 @@ def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step(fla
 
     n, config = 4, small_config(time_budget=900.0)
     native = NativeVecEnv(
-        gym.make_vec(NAV, num_envs=n, vectorization_mode="vector_entry_point", config=config),
+        gym.make_vec(
+            NAV,
+            num_envs=n,
+            vectorization_mode="vector_entry_point",
+            autoreset_mode=AutoresetMode.SAME_STEP,
+            config=config,
+        ),
         flatten=flatten,
     )
     singles = DummyVecEnv([single for _ in range(n)])
@@ -716,6 +723,17 @@ def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step(fla
                 )
         ends += int(dones.sum())
     assert ends > 5  # the run crossed episode ends of several robots
+
+
+def test_native_vec_env_needs_a_vector_env_that_resets_in_the_ending_step():
+    pytest.importorskip("stable_baselines3")
+    from planners.rl.vec_env import NativeVecEnv
+
+    next_step = gym.make_vec(
+        NAV, num_envs=2, vectorization_mode="vector_entry_point", config=small_config()
+    )
+    with pytest.raises(ValueError, match="SAME_STEP"):
+        NativeVecEnv(next_step)
 
 
 def test_batch_flattener_rows_are_gymnasiums_flatten_of_each_observation():
