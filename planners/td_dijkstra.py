@@ -108,13 +108,57 @@ def earliest_arrivals(
     Stops once `goal` is settled (NO_GOAL: settle every node). A binary heap with lazy
     deletion; at most one push per improving relaxation.
     """
-    n_nodes = indptr.shape[0] - 1
+    heap_keys, heap_items = search_heap(targets.shape[0])
+    earliest_arrivals_in(
+        indptr,
+        targets,
+        cost,
+        best_later,
+        grid_start,
+        step,
+        source,
+        start_time,
+        goal,
+        arrival,
+        via,
+        heap_keys,
+        heap_items,
+    )
+
+
+@numba.njit(cache=True)
+def search_heap(n_slots):
+    """Room for the heap (keys, items) of `earliest_arrivals_in` on a graph of `n_slots`
+    edges: one push per improving relaxation, so at most n_slots + 1 entries."""
+    return np.empty(n_slots + 1), np.empty(n_slots + 1, dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def earliest_arrivals_in(
+    indptr,
+    targets,
+    cost,
+    best_later,
+    grid_start,
+    step,
+    source,
+    start_time,
+    goal,
+    arrival,
+    via,
+    keys,
+    items,
+):
+    """`earliest_arrivals` with its heap in the given arrays (`search_heap`), for callers
+    that search many times.
+
+    A node is settled when its heap entry holding its arrival is popped; every other entry
+    of a node is stale (pushes only improve, so an older entry has a later key). FIFO costs
+    (no later departure arrives earlier) keep settled nodes from improving.
+    """
     n_bins = cost.shape[0]
     arrival[:] = np.inf
     via[:] = -1
-    settled = np.zeros(n_nodes, dtype=np.bool_)
-    keys = np.empty(targets.shape[0] + 1)
-    items = np.empty(targets.shape[0] + 1, dtype=np.int64)
     arrival[source] = start_time
     keys[0], items[0], size = start_time, source, 1
     while size > 0:
@@ -133,17 +177,14 @@ def earliest_arrivals(
             keys[i], items[i] = keys[child], items[child]
             i = child
         keys[i], items[i] = key, item
-        if settled[u]:
-            continue
-        settled[u] = True
+        if t > arrival[u]:
+            continue  # stale
         if u == goal:
             break
         b = math.floor((t - grid_start) / step)
         b = min(max(b, 0), n_bins - 1)
         for s in range(indptr[u], indptr[u + 1]):
             v = targets[s]
-            if settled[v]:
-                continue
             a = min(t + cost[b, s], best_later[b, s])
             if a < arrival[v]:
                 arrival[v] = a

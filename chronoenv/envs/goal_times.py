@@ -25,7 +25,7 @@ import numpy as np
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
-from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals
+from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals_in, search_heap
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
 # DELAY_HALF seconds behind it, towards 1 beyond. A 10 s wait and a 20 min detour both stay
@@ -84,37 +84,72 @@ class GoalTimes:
 def _fill_goal_seconds(plan_values, nodes, times, goals, node_out, out):
     # A plain tuple crosses into numba quickly; a named one is typed field by field per call.
     plan = GoalPlan(*plan_values)
-    arrival = np.empty(plan.indptr.shape[0] - 1)
-    via = np.empty(arrival.shape[0], dtype=np.int64)
+    scratch = goal_search_scratch(plan)
     for r in range(nodes.shape[0]):
-        node_out[r] = robot_goal_seconds(plan, nodes[r], times[r], goals[r], arrival, via, out[r])
+        node_out[r] = robot_goal_seconds(plan, nodes[r], times[r], goals[r], scratch, out[r])
 
 
 @numba.njit(cache=True)
-def robot_goal_seconds(plan, u, t, g, arrival, via, out):
+def goal_search_scratch(plan):
+    """The arrays `robot_goal_seconds` searches in: (arrival, via) per node, the heap."""
+    n_nodes = plan.indptr.shape[0] - 1
+    keys, items = search_heap(plan.targets.shape[0])
+    return np.empty(n_nodes), np.empty(n_nodes, dtype=np.int64), keys, items
+
+
+@numba.njit(cache=True)
+def robot_goal_seconds(plan, u, t, g, scratch, out):
     """One robot's row of `GoalTimes`: writes `out[a]`, the seconds to goal `g` through each
-    action at node `u` at time `t`, and returns the node's seconds (`arrival` and `via` are
-    scratch arrays of one entry per node)."""
+    action at node `u` at time `t`, and returns the node's seconds (searching in the arrays
+    of `goal_search_scratch`)."""
     indptr, targets, cost, best_later = plan.indptr, plan.targets, plan.cost, plan.best_later
     grid_start, step = plan.grid_start, plan.step
+    arrival, via, keys, items = scratch
     out[:] = np.inf
     if u == g:
         out[:] = 0.0
         return 0.0
-    earliest_arrivals(indptr, targets, cost, best_later, grid_start, step, u, t, g, arrival, via)
+    earliest_arrivals_in(
+        indptr, targets, cost, best_later, grid_start, step, u, t, g, arrival, via, keys, items
+    )
     node_seconds = arrival[g] - t
     b = min(max(math.floor((t - grid_start) / step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
         there = t + cost[b, s]
         v = targets[s]
         if v != g:
-            earliest_arrivals(
-                indptr, targets, cost, best_later, grid_start, step, v, there, g, arrival, via
+            earliest_arrivals_in(
+                indptr,
+                targets,
+                cost,
+                best_later,
+                grid_start,
+                step,
+                v,
+                there,
+                g,
+                arrival,
+                via,
+                keys,
+                items,
             )
             there = arrival[g]
         out[s - indptr[u]] = there - t
-    earliest_arrivals(
-        indptr, targets, cost, best_later, grid_start, step, u, t + plan.wait, g, arrival, via
+    after_wait = t + plan.wait
+    earliest_arrivals_in(
+        indptr,
+        targets,
+        cost,
+        best_later,
+        grid_start,
+        step,
+        u,
+        after_wait,
+        g,
+        arrival,
+        via,
+        keys,
+        items,
     )
     out[out.shape[0] - 1] = arrival[g] - t
     return node_seconds

@@ -18,6 +18,7 @@ from chronoenv.envs.goal_times import (
     DELAY_HALF,
     GoalPlan,
     GoalTimes,
+    goal_search_scratch,
     robot_goal_features,
     robot_goal_seconds,
 )
@@ -465,8 +466,7 @@ def _step_robots(
     if missing:
         return MISSING_TRUTH
     ended = 0
-    arrival = np.empty(plan.indptr.shape[0] - 1)
-    via = np.empty(arrival.shape[0], dtype=np.int64)
+    scratch = goal_search_scratch(plan)
     for r in range(actions.shape[0]):
         if resetting[r]:
             duration[r] = reward[r] = 0.0
@@ -494,7 +494,7 @@ def _step_robots(
         robots.done[r] = terminated[r] or truncated[r]
         ended += robots.done[r]
         potential = _observe_robot(
-            tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], arrival, via
+            tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], scratch
         )
         if tables.goal_shaping != 0.0:
             reward[r] += tables.goal_shaping * (potential - robots.potential[r])
@@ -509,16 +509,15 @@ def _observe_robots(
     """The observations (rows of `flat`), goal seconds and potentials of robots `which`."""
     tables, plan = NavTables(*table_values), GoalPlan(*plan_values)
     robots = Robots(*robot_values)
-    arrival = np.empty(plan.indptr.shape[0] - 1)
-    via = np.empty(arrival.shape[0], dtype=np.int64)
+    scratch = goal_search_scratch(plan)
     for r in which:
         robots.potential[r] = _observe_robot(
-            tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], arrival, via
+            tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], scratch
         )
 
 
 @numba.njit(cache=True)
-def _observe_robot(tables, plan, robots, r, row, node_seconds, action_seconds, arrival, via):
+def _observe_robot(tables, plan, robots, r, row, node_seconds, action_seconds, scratch):
     """Write robot r's observation into `row` as `spaces.flatten` lays it out (exactly
     `TopoNavEnv._observation`), its goal seconds into `node_seconds[r]` and
     `action_seconds`; return its goal-shaping potential (`TopoNavEnv._goal_potential`)."""
@@ -539,7 +538,7 @@ def _observe_robot(tables, plan, robots, r, row, node_seconds, action_seconds, a
     mask = tables.mask[node]
     for a in range(n_actions):
         row[tables.at_action_mask + a] = mask[a]
-    seconds = robot_goal_seconds(plan, node, t, goal, arrival, via, action_seconds)
+    seconds = robot_goal_seconds(plan, node, t, goal, scratch, action_seconds)
     node_seconds[r] = seconds
     robot_goal_features(
         seconds,
