@@ -1,0 +1,68 @@
+"""The time-to-goal tables of TopoNav against one plain search per action."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chronoenv.envs.goal_times import GoalTimes
+from chronoenv.envs.topo_nav import TopoNavEnv
+from planners.td_dijkstra import NO_GOAL, earliest_arrivals
+
+# Doors closed for hours at a time, so many planned routes wait before they leave.
+CONFIG = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
+
+
+def searched_seconds(plan, u, t, g):
+    """(node seconds, seconds per action) to goal g from u at t, by the definition: one
+    search from u at t; per slot, leave now, then a search from its target; for the wait
+    action, a search from u after the wait."""
+    n_nodes = plan.indptr.shape[0] - 1
+    arrival, via = np.empty(n_nodes), np.empty(n_nodes, dtype=np.int64)
+
+    def arrive(source, start):
+        if source == g:
+            return start
+        earliest_arrivals(
+            plan.indptr,
+            plan.targets,
+            plan.cost,
+            plan.best_later,
+            plan.grid_start,
+            plan.step,
+            source,
+            start,
+            NO_GOAL,
+            arrival,
+            via,
+        )
+        return arrival[g]
+
+    b = min(max(int((t - plan.grid_start) // plan.step), 0), plan.cost.shape[0] - 1)
+    slots = range(plan.indptr[u], plan.indptr[u + 1])
+    actions = [arrive(plan.targets[s], t + plan.cost[b, s]) - t for s in slots]
+    return arrive(u, t) - t, actions, arrive(u, t + plan.wait) - t
+
+
+def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
+    env = TopoNavEnv(CONFIG)
+    clock, n_actions = env.clock, env.layout.n_actions
+    goal_times = GoalTimes(env.goal_times.planner, 1, n_actions, env.settings.wait_seconds)
+    plan = goal_times.plan()
+    rng = np.random.default_rng(0)
+    n_nodes = env.layout.n_nodes
+    waited = 0
+    for _ in range(3000):
+        u, g = rng.integers(0, n_nodes, 2)
+        t = rng.uniform(clock.start, clock.end)
+        goal_times.fill(np.array([u]), np.array([t]), np.array([g]))
+        node, slots, wait = searched_seconds(plan, u, t, g)
+        if u == g:
+            np.testing.assert_array_equal(goal_times.action_seconds[0], 0.0)
+            continue
+        assert goal_times.node_seconds[0] == node
+        row = goal_times.action_seconds[0]
+        np.testing.assert_array_equal(row[: len(slots)], slots)
+        assert np.all(np.isinf(row[len(slots) : -1]))
+        assert row[-1] == wait
+        waited += bool(np.isfinite(node) and min(slots, default=np.inf) > node)
+    assert waited > 100  # routes that wait at their start were among the cases
