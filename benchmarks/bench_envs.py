@@ -24,7 +24,8 @@ VECTOR_STEPS = {"sync": 300, "vector_entry_point": 3_000}  # steps of all N robo
 REPEAT = 3
 VEC_STEPS = 3_000  # SB3 VecEnv steps (of all envs at once) per run
 PPO_ENVS = (8, 32)  # SB3 steps N envs at once: Dummy- steps them one by one, native at once
-PPO_STEPS = 32_768  # whole rollouts of N envs x 256 steps, each followed by its update
+PPO_STEPS = 16_384  # whole rollouts of N envs x 256 steps, each followed by its update
+PPO_ROUNDS = 7  # each round runs every model once; ratios are taken within a round
 PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "n_epochs": 4}
 TASK_DAY = "chronoenv/TaskDay-v0"
 DAY_STEPS = 5_000  # one decision each: a trip and a task, or a wait
@@ -50,6 +51,16 @@ def interleaved_best(
             value = run()
             best[name] = better(best[name], value) if name in best else value
     return best
+
+
+def interleaved_rounds(runs: Mapping[str, Callable[[], float]], rounds: int) -> dict[str, list]:
+    """Each run's values over `rounds` rounds, every round calling each run once in turn,
+    so values of one round met the same state of the machine."""
+    values: dict[str, list] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, run in runs.items():
+            values[name].append(run())
+    return values
 
 
 def single_env_rate(env: gym.Env, actions: list[int]) -> float:
@@ -191,6 +202,55 @@ def vec_env_step_table() -> str:
     )
 
 
+ZERO_COST_EPISODE = 64  # steps per episode of the zero-cost VecEnv's copies
+
+
+def zero_cost_vec_env(like, n_envs: int):
+    """An SB3 VecEnv with the spaces of `like` whose steps cost (almost) nothing: fixed
+    observations, zero rewards, copy i's episodes ending every ZERO_COST_EPISODE steps
+    (offset by i). PPO on it measures what the policy, the rollouts and the updates cost
+    with those spaces alone: the speed no env with them can pass."""
+    from stable_baselines3.common.vec_env import VecEnv
+
+    class ZeroCostVecEnv(VecEnv):
+        def __init__(self) -> None:
+            self.render_mode = None
+            super().__init__(n_envs, like.observation_space, like.action_space)
+            self._obs = np.stack([like.observation_space.sample() for _ in range(n_envs)])
+            self._steps = np.arange(n_envs)
+
+        def reset(self):
+            return self._obs.copy()
+
+        def step_async(self, actions) -> None:
+            self._steps += 1
+
+        def step_wait(self):
+            dones = self._steps % ZERO_COST_EPISODE == 0
+            infos = [{"TimeLimit.truncated": False} for _ in range(n_envs)]
+            for i in np.flatnonzero(dones):
+                infos[i]["terminal_observation"] = self._obs[i]
+            return self._obs.copy(), np.zeros(n_envs, np.float32), dones, infos
+
+        def close(self) -> None:
+            pass
+
+        def get_attr(self, attr_name, indices=None):
+            return [getattr(self, attr_name)] * n_envs
+
+        def set_attr(self, attr_name, value, indices=None) -> None:
+            raise AttributeError(attr_name)
+
+        def env_method(self, method_name, *args, indices=None, **kwargs):
+            raise AttributeError(method_name)
+
+        def env_is_wrapped(self, wrapper_class, indices=None):
+            return [False] * n_envs
+
+    like.observation_space.seed(0)
+    return ZeroCostVecEnv()
+
+
 def ppo_model(env):
     """SB3 PPO with the benchmark's settings on `env`, seeded 0."""
     from stable_baselines3 import PPO
@@ -217,34 +277,59 @@ def ppo_table() -> str:
 
     rows = []
     for n_envs in PPO_ENVS:
+        cartpole = make_vec_env("CartPole-v1", n_envs=n_envs, seed=0)
+        topo_nav = make_training_env(TOPO_NAV, FORECAST, n_envs, 0)
+        shapes = "; ".join(
+            f"{name}: {env.observation_space.shape[0]} inputs, {env.action_space.n} actions"
+            for name, env in (("TopoNav", topo_nav), ("CartPole", cartpole))
+        )
         envs = {
-            "CartPole-v1 (DummyVecEnv, MlpPolicy)": make_vec_env(
-                "CartPole-v1", n_envs=n_envs, seed=0
-            ),
+            "CartPole-v1 (DummyVecEnv, MlpPolicy)": cartpole,
             "TopoNav-v0 (NativeVecEnv, flat observations, MlpPolicy: `chronoenv train`)": (
-                make_training_env(TOPO_NAV, FORECAST, n_envs, 0)
+                topo_nav
             ),
             "TopoNav-v0 (NativeVecEnv, Dict observations, MultiInputPolicy)": (
                 make_training_env(TOPO_NAV, FORECAST, n_envs, 0, flatten=False)
             ),
+            "zero-cost VecEnv, CartPole-v1's spaces": zero_cost_vec_env(cartpole, n_envs),
+            "zero-cost VecEnv, TopoNav-v0's flat spaces": zero_cost_vec_env(topo_nav, n_envs),
         }
         models = {name: ppo_model(env) for name, env in envs.items()}
         cold = {name: ppo_rate(model) for name, model in models.items()}
-        best = interleaved_best({name: partial(ppo_rate, model) for name, model in models.items()})
-        cartpole = best[next(iter(models))]
-        rows += [
-            [name, str(n_envs), f"{cold[name]:,.0f}", f"{rate:,.0f}", f"{rate / cartpole:.2f}"]
-            for name, rate in best.items()
-        ]
+        rates = interleaved_rounds(
+            {name: partial(ppo_rate, model) for name, model in models.items()}, PPO_ROUNDS
+        )
+        baseline = np.array(rates[next(iter(models))])
+        for name, values in rates.items():
+            ratios = np.array(values) / baseline
+            rows.append(
+                [
+                    name,
+                    str(n_envs),
+                    f"{cold[name]:,.0f}",
+                    f"{np.median(values):,.0f}",
+                    f"{np.median(ratios):.2f} [{ratios.min():.2f}, {ratios.max():.2f}]",
+                ]
+            )
     table = markdown_table(
-        ["SB3 PPO on", "envs", "first run timesteps/s", "timesteps/s", "vs CartPole"], rows
+        [
+            "SB3 PPO on",
+            "envs",
+            "first run timesteps/s",
+            "timesteps/s (median)",
+            "vs CartPole: median [min, max]",
+        ],
+        rows,
     )
     return (
         f"PPO {PPO_SETTINGS}, {PPO_STEPS:,} timesteps per run (rollouts and updates), one "
-        f"torch thread; one model per env learning on run after run: best of {REPEAT} "
-        "interleaved runs after a first run (in which TopoNav's robots also draw most of "
-        "their per-minute truth tables, a day of cells at a time; a training run draws "
-        f"each robot's days once).\n\n{table}"
+        "torch thread. One model per env learns on from run to run: a first run, then "
+        f"{PPO_ROUNDS} rounds, each running every model once. A ratio compares two runs of one "
+        "round, so the machine's slow spells hit both. (In the first run TopoNav's robots "
+        "also draw most of their per-minute truth tables, a day of cells at a time; a "
+        "training run draws each robot's days once.) The zero-cost VecEnvs cost next to "
+        "nothing per step: their rows are the most PPO can do with each env's spaces "
+        f"({shapes}).\n\n{table}"
     )
 
 

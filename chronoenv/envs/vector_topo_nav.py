@@ -273,9 +273,9 @@ class VectorTopoNavEnv(VectorEnv):
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             np.copyto(resetting, self.robots.done)
         n = self.num_envs
-        reward, duration = np.empty(n), np.empty(n)
+        reward, duration = np.empty((2, n))
         outcome = np.empty(n, dtype=np.int64)
-        terminated, truncated = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        terminated, truncated = np.empty((2, n), dtype=bool)
         goals = self.goal_times
         step = partial(
             _step_robots,
@@ -407,10 +407,10 @@ class VectorTopoNavEnv(VectorEnv):
             "action_mask": self.layout.mask.take(self.robots.node, axis=0),
             "outcome": OUTCOME_NAMES.take(outcome),
         }
+        masks = np.repeat(included[None], len(values), axis=0)  # one mask per key, one copy
         infos = {}
-        for key, value in values.items():
-            infos[key] = value
-            infos[f"_{key}"] = included.copy()
+        for key, value, mask in zip(values, values.values(), masks, strict=True):
+            infos[key], infos[f"_{key}"] = value, mask
         return infos
 
 
