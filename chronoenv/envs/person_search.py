@@ -10,17 +10,16 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.checks import integer, non_negative_number, positive_int, positive_number
+from chronoenv.checks import integer, positive_number
 from chronoenv.envs.base import (
     option,
     readonly,
     shading_label,
     utc_label,
-    window_option,
 )
 from chronoenv.envs.place_env import PlaceEnv, Visit
+from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS, EnvTask, seconds_or_budget
-from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, with_synthetic_person
 
@@ -43,57 +42,30 @@ TASK = EnvTask(
 )
 
 
-@dataclass(frozen=True)
-class SearchSettings:
-    """PersonSearch's keys, checked (see `PersonSearchEnv`); defaults: `TASK`'s settings
-    and the fields' defaults.
+@dataclass(frozen=True, kw_only=True)
+class SearchSettings(EpisodeSettings):
+    """PersonSearch's keys, checked (see `PersonSearchEnv`): those of `EpisodeSettings`
+    (an episode is a search) and its own; defaults: `TASK`'s settings and the fields'
+    defaults.
 
     Attributes
     ----------
-    time_budget : float
-        Seconds a search may last.
     look_seconds : float
         Seconds of a look at a place.
-    max_steps : int
-        Steps a search may last.
-    start_hours : (float, float) or None
-        UTC hours [first, last) within which drawn searches start (None: any hour).
-    start_days : str
-        "weekdays" or "all": the days drawn searches start on.
-    reward_scale : float
-        Reward per second of the step (minus; 1/60: minus minutes).
-    invalid_action_penalty : float
-        Charged for an invalid action.
     person_seed : int
         The generated person's seed (the synthetic world only).
     """
 
-    time_budget: float
     look_seconds: float
-    max_steps: int
-    start_hours: tuple[float, float] | None
-    start_days: str
-    reward_scale: float = 1 / 60
-    invalid_action_penalty: float = 1.0
     person_seed: int = 0
 
     @classmethod
     def from_config(cls, config: Mapping) -> SearchSettings:
-        window = window_option(config, "start_hours", "start_days")
         return cls(
-            time_budget=option(config, "time_budget", positive_number),
+            **cls.episode_fields(config),
             look_seconds=option(config, "look_seconds", positive_number),
-            max_steps=option(config, "max_steps", positive_int),
-            start_hours=None if config["start_hours"] is None else window.hours,
-            start_days=config["start_days"],
-            reward_scale=option(config, "reward_scale", positive_number),
-            invalid_action_penalty=option(config, "invalid_action_penalty", non_negative_number),
             person_seed=person_seed(config),
         )
-
-    @property
-    def start_window(self) -> TimeWindow:
-        return TimeWindow.of(self.start_hours, self.start_days)
 
 
 def person_seed(config: Mapping) -> int:

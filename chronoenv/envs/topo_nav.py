@@ -10,7 +10,7 @@ import networkx as nx
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.checks import non_negative_number, positive_int, positive_number
+from chronoenv.checks import non_negative_number, positive_number
 from chronoenv.envs.base import (
     TIME_FEATURES,
     ActClock,
@@ -25,7 +25,6 @@ from chronoenv.envs.base import (
     time_option,
     uniform_pick,
     utc_label,
-    window_option,
 )
 from chronoenv.envs.goal_times import (
     GoalTimes,
@@ -33,9 +32,9 @@ from chronoenv.envs.goal_times import (
     goal_observations,
     stay_observation,
 )
+from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS, EnvTask, seconds_or_budget
 from chronoenv.forecast import ORACLE, Forecast
-from chronoenv.timegrid import TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
 
@@ -217,38 +216,22 @@ class EdgeTruth:
         self.filled[robot, chunk] = True
 
 
-@dataclass(frozen=True)
-class TopoNavSettings:
-    """TopoNav's keys, checked (see `TopoNavEnv`); defaults: `TASK`'s settings and the fields'
-    defaults.
+@dataclass(frozen=True, kw_only=True)
+class TopoNavSettings(EpisodeSettings):
+    """TopoNav's keys, checked (see `TopoNavEnv`): those of `EpisodeSettings` and its own;
+    defaults: `TASK`'s settings and the fields' defaults.
 
     Attributes
     ----------
-    time_budget : float
-        Seconds an episode may last.
     wait_seconds : float
         Seconds the wait action (and an invalid action) takes.
-    max_steps : int
-        Steps an episode may last.
-    start_hours : (float, float) or None
-        UTC hours [first, last) within which drawn episodes start (None: any hour).
-    start_days : str
-        "weekdays" or "all": the days drawn episodes start on.
-    reward_scale : float
-        Reward per second of the step (minus; 1/60: minus minutes).
-    invalid_action_penalty : float
-        Charged for an invalid action.
     render_edges : str
         "forecast" or "truth": what colours the edges in `render()`.
+    goal_shaping : float
+        Weight of the potential-based goal shaping (0: none).
     """
 
-    time_budget: float
     wait_seconds: float
-    max_steps: int
-    start_hours: tuple[float, float] | None
-    start_days: str
-    reward_scale: float = 1 / 60
-    invalid_action_penalty: float = 1.0
     render_edges: str = "forecast"
     goal_shaping: float = 1.0
 
@@ -259,22 +242,12 @@ class TopoNavSettings:
             raise ValueError(
                 f"config['render_edges'] must be 'forecast' or 'truth', got {render_edges!r}"
             )
-        window = window_option(config, "start_hours", "start_days")
         return cls(
-            time_budget=option(config, "time_budget", positive_number),
+            **cls.episode_fields(config),
             wait_seconds=option(config, "wait_seconds", positive_number),
-            max_steps=option(config, "max_steps", positive_int),
-            start_hours=None if config["start_hours"] is None else window.hours,
-            start_days=config["start_days"],
-            reward_scale=option(config, "reward_scale", positive_number),
-            invalid_action_penalty=option(config, "invalid_action_penalty", non_negative_number),
             render_edges=render_edges,
             goal_shaping=option(config, "goal_shaping", non_negative_number),
         )
-
-    @property
-    def start_window(self) -> TimeWindow:
-        return TimeWindow.of(self.start_hours, self.start_days)
 
 
 def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None:
