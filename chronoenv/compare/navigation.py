@@ -31,7 +31,6 @@ Costs (lower is better):
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -39,10 +38,11 @@ import gymnasium as gym
 import numpy as np
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
+from chronoenv.envs.base import daily_starts, fitting_starts
 from chronoenv.envs.rollout import rollout
 from chronoenv.envs.task_day import TASK as TASK_DAY
 from chronoenv.envs.topo_nav import TASK as NAV
-from chronoenv.timegrid import DAY, HOUR, TimeWindow
+from chronoenv.timegrid import HOUR, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived
 from planners import (
@@ -134,10 +134,9 @@ class NavTask(Task):
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         nav = env.unwrapped
-        clock, layout = nav.clock, nav.layout
-        fits = clock.times + nav.settings.time_budget <= clock.end
-        inside = nav.settings.start_window.contains(clock.times)
-        times = draw_times(rng, clock.times[fits & inside], n)
+        clock, layout, settings = nav.clock, nav.layout, nav.settings
+        fits = fitting_starts(clock.times, clock, settings.start_window, settings.time_budget)
+        times = draw_times(rng, clock.times[fits], n)
         starts = layout.start_nodes[rng.integers(0, layout.start_nodes.size, n)]
         episodes = []
         for t, start, seed in zip(times, starts, reset_seeds(rng, n), strict=True):
@@ -195,11 +194,10 @@ class ScheduleTask(Task):
         nav = env.unwrapped
         clock, layout = nav.clock, nav.layout
         day = float(options["day_hours"]) * HOUR
-        midnights = np.arange(math.floor(clock.start / DAY) * DAY, clock.end, DAY)
-        starts = midnights + float(options["start_hour"]) * HOUR
-        window = self.window(options)
-        fits = (starts >= clock.start) & (starts + day <= clock.end) & window.contains(starts)
-        times = draw_times(rng, starts[fits], n, "working day")
+        starts = daily_starts(
+            nav.world, clock, float(options["start_hour"]), day, self.window(options), "working day"
+        )
+        times = draw_times(rng, starts, n)
         low_window, high_window = (float(h) * HOUR for h in options["window_hours"])
         low_task, high_task = (float(m) * 60.0 for m in options["task_minutes"])
         if not 0 < low_window <= high_window <= day:

@@ -233,12 +233,10 @@ def by_belief(
     raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
 
 
-def draw_times(
-    rng: np.random.Generator, candidates: np.ndarray, n: int, what: str = "episode"
-) -> np.ndarray:
+def draw_times(rng: np.random.Generator, candidates: np.ndarray, n: int) -> np.ndarray:
     """`n` times drawn uniformly (with replacement) from `candidates`; ValueError if empty."""
     if candidates.size == 0:
-        raise ValueError(f"no {what} start time fits the task's window in the act part")
+        raise ValueError("no episode start time fits the task's window in the act part")
     return candidates[rng.integers(0, candidates.size, n)]
 
 

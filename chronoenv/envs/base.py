@@ -275,6 +275,14 @@ def window_option(config: Mapping, hours_key: str | None, days_key: str) -> Time
     return TimeWindow.of(hours, days, f"config[{hours_key!r}]")
 
 
+def fitting_starts(
+    times: np.ndarray, clock: ActClock, window: TimeWindow, seconds: float
+) -> np.ndarray:
+    """Which of `times` an episode of `seconds` may start at (bool per time): in `window`,
+    with the whole episode inside the act part."""
+    return (times >= clock.start) & (times + seconds <= clock.end) & window.contains(times)
+
+
 def daily_starts(
     world: World, clock: ActClock, start_hour: float, seconds: float, window: TimeWindow, what: str
 ) -> np.ndarray:
@@ -284,7 +292,7 @@ def daily_starts(
     Raises ValueError, naming `what` and the world, when no day holds one.
     """
     starts = np.arange(math.floor(clock.start / DAY) * DAY, clock.end, DAY) + start_hour * HOUR
-    inside = (starts >= clock.start) & (starts + seconds <= clock.end) & window.contains(starts)
+    inside = fitting_starts(starts, clock, window, seconds)
     if not inside.any():
         days = DAYS[0] if window.weekdays_only else DAYS[1]
         raise ValueError(

@@ -12,6 +12,7 @@ from gymnasium import spaces
 
 from chronoenv.checks import integer, positive_number
 from chronoenv.envs.base import (
+    fitting_starts,
     option,
     readonly,
     shading_label,
@@ -162,11 +163,10 @@ class PersonSearchEnv(PlaceEnv):
     def _start_times(self) -> np.ndarray:
         """Clock-cell times in the start window at which someone is present and
         `time_budget` still fits."""
-        clock = self.clock
+        clock, settings = self.clock, self.settings
         people = self.world.people(np.arange(len(self.world.nodes))[:, None], clock.times)
-        fits = clock.times + self.settings.time_budget <= clock.end
-        inside = self.settings.start_window.contains(clock.times)
-        candidates = clock.times[(people.sum(axis=0) > 0) & fits & inside]
+        fits = fitting_starts(clock.times, clock, settings.start_window, settings.time_budget)
+        candidates = clock.times[(people.sum(axis=0) > 0) & fits]
         if candidates.size == 0:
             raise ValueError(
                 f"world {self.world.name!r} has no act-part time with someone present in the "

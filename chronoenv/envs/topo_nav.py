@@ -17,6 +17,7 @@ from chronoenv.envs.base import (
     ChronoEnv,
     ResetNeeded,
     check_action,
+    fitting_starts,
     node_option,
     option,
     readonly,
@@ -259,7 +260,7 @@ def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None
     window = settings.start_window
     if window.always:
         return None
-    allowed = window.contains(clock.times) & (clock.times <= clock.end - settings.time_budget)
+    allowed = fitting_starts(clock.times, clock, window, settings.time_budget)
     if not allowed.any():
         raise ValueError(
             f"no act-part time within config['start_hours'] and config['start_days'] "
