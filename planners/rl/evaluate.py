@@ -15,6 +15,8 @@ from chronoenv.checks import integer
 from chronoenv.envs import ENV_TASKS
 from chronoenv.envs.rollout import Agent, rollout
 
+SUMMARY_KEYS = ("return", "cost", "length", "success", "elapsed", "invalid_actions")
+
 
 def evaluate_agent(
     agent: Agent,
@@ -70,11 +72,15 @@ def evaluate_agent(
 def summarize(episodes: Sequence[Mapping]) -> dict:
     """Means over episodes of `evaluate_agent`: "return", "cost", "length", "success" (the
     rate), "elapsed", "invalid_actions"; and "episodes", their number."""
+    return {"episodes": len(episodes), **episode_means(episodes, SUMMARY_KEYS)}
+
+
+def episode_means(episodes: Sequence[Mapping], keys: Sequence[str]) -> dict[str, float]:
+    """The mean of each of `keys` over episodes of `evaluate_agent` (a bool counts 0 or 1),
+    as `numpy.mean` of the key's values; ValueError when there are no episodes."""
     if not episodes:
         raise ValueError("no episodes to summarize")
-    keys = ("return", "cost", "length", "success", "elapsed", "invalid_actions")
-    table = np.array([[float(e[key]) for key in keys] for e in episodes])
-    return {"episodes": len(episodes), **dict(zip(keys, table.mean(axis=0).tolist(), strict=True))}
+    return {key: float(np.mean([float(e[key]) for e in episodes])) for key in keys}
 
 
 def _seeds(seeds: Iterable[int]) -> list[int]:

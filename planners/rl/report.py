@@ -10,26 +10,25 @@ import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import numpy as np
-
 from chronoenv.atomic import atomic_path, write_text
 from chronoenv.stats import CI_LEVEL, t_interval
+from planners.rl.evaluate import episode_means
 
 
 def policy_summary(episodes: Sequence[Mapping]) -> dict:
     """ "mean_cost", "ci95" ([low, high], Student-t; None for one episode), "success_rate",
-    "episodes", "mean_return" and "mean_length" of `evaluate_agent` episodes."""
-    if not episodes:
-        raise ValueError("no episodes to summarize")
+    "episodes", "mean_return" and "mean_length" of `evaluate_agent` episodes: the means of
+    `planners.rl.evaluate.episode_means`, and the cost's as its interval's centre."""
+    means = episode_means(episodes, ("success", "return", "length"))
     cost = t_interval([float(e["cost"]) for e in episodes], CI_LEVEL)
     interval = None if cost.low is None or cost.high is None else [cost.low, cost.high]
     return {
         "mean_cost": cost.mean,
         "ci95": interval,
-        "success_rate": float(np.mean([bool(e["success"]) for e in episodes])),
+        "success_rate": means["success"],
         "episodes": len(episodes),
-        "mean_return": float(np.mean([float(e["return"]) for e in episodes])),
-        "mean_length": float(np.mean([float(e["length"]) for e in episodes])),
+        "mean_return": means["return"],
+        "mean_length": means["length"],
     }
 
 

@@ -583,6 +583,23 @@ def test_policy_summary_by_hand():
     assert policy_summary(episodes[:1])["ci95"] is None
 
 
+def test_the_train_summary_and_summarize_agree_on_the_same_episodes():
+    # 20 costs whose sum in row order and numpy's pairwise sum differ in the last bit: the
+    # curve's mean (summarize) and the report's (policy_summary) are one mean.
+    costs = np.random.default_rng(0).uniform(0.0, 7200.0, 20).tolist()
+    episodes = [
+        {"return": -c / 60, "cost": c, "length": 3, "success": c < 3600, "elapsed": c,
+         "invalid_actions": 0}
+        for c in costs
+    ]  # fmt: skip
+    summary, report = summarize(episodes), policy_summary(episodes)
+    assert summary["cost"] == report["mean_cost"] == float(np.mean(costs))
+    assert summary["return"] == report["mean_return"]
+    assert summary["success"] == report["success_rate"] == np.mean([c < 3600 for c in costs])
+    assert summary["length"] == report["mean_length"] == 3.0
+    assert summary["episodes"] == report["episodes"] == 20
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
