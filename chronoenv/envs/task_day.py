@@ -344,6 +344,8 @@ class TaskDayEnv(ChronoEnv):
         else:
             self._node = int(uniform_pick(self.start_nodes, u_node))
         n_nodes, k = len(self.world.nodes), self.settings.n_tasks
+        # Drawn even when given, so the truth's later draws from np_random do not depend on
+        # the options: a drawn day given back as options replays the same day.
         drawn = DayTasks.drawn(self.settings, n_nodes, start, self.np_random)
         self.tasks = (
             DayTasks.given(self.world, options["tasks"], k) if "tasks" in options else drawn

@@ -119,6 +119,31 @@ def test_drawn_tasks_are_listed_by_the_opening_of_their_windows():
         assert opens == sorted(opens)
 
 
+def first_valid_task_day(env: TaskDayEnv, seed: int, options: dict | None) -> list:
+    """(reward, sim_time, node) of each step doing the first valid task (else waiting)."""
+    obs, info = env.reset(seed=seed, options=options)
+    steps, done = [], False
+    while not done:
+        valid = np.flatnonzero(info["action_mask"][:-1])
+        action = int(valid[0]) if valid.size else env.settings.n_tasks
+        obs, reward, terminated, truncated, info = env.step(action)
+        steps.append((reward, info["sim_time"], int(obs["node"])))
+        done = terminated or truncated
+    return steps
+
+
+def test_a_drawn_day_given_back_as_options_replays_the_same_day():
+    env = TaskDayEnv(SMALL_OFFICE)
+    for seed in range(4):
+        obs, info = env.reset(seed=seed)
+        day = {
+            "start_time": info["sim_time"],
+            "start_node": int(obs["node"]),
+            "tasks": info["tasks"],
+        }
+        assert first_valid_task_day(env, seed, day) == first_valid_task_day(env, seed, None)
+
+
 @pytest.mark.parametrize(
     ("options", "message"),
     [
