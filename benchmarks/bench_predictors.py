@@ -109,6 +109,25 @@ def hyt_em_against_sklearn_table(data: Path) -> str:
     return markdown_table(["fit", "seconds (best of runs)", "HyT-EM_5 / sklearn"], rows)
 
 
+def predict_distribution_table(data: Path) -> str:
+    """predict_distribution of the continuous models fitted on the Witham edge velocity:
+    p(speed | t) on a grid of 101 speeds at 10,000 times."""
+    from chronoenv.data.series import load_split
+
+    train = load_split(data / "witham_velocity").train
+    times = np.linspace(train.times.min(), train.times.max(), 10_000)
+    grid = np.linspace(0.0, 1.2 * train.values.max(), 101)
+    models = [(f"HyT-EM_{k}", HyperTimeEM(n_components=k)) for k in (1, 3, 5)]
+    models.append(("HyT-KM", HyperTimeKM()))
+    rows = []
+    for name, model in models:
+        model.fit(train.times, train.values)
+        seconds = best_time(lambda: model.predict_distribution(times, grid))  # noqa: B023
+        rows.append([name, f"{seconds * 1e3:.1f}"])
+    table = markdown_table(["model", "predict_distribution (ms)"], rows)
+    return f"{times.size:,} times x {grid.size} speeds.\n\n{table}"
+
+
 def forecast_table(data: Path) -> str:
     """Forecast tables of the Witham map (62 edges) over a week of 1-minute bins."""
     from chronoenv.data.recorded_worlds import witham_world
@@ -143,4 +162,9 @@ def run() -> str:
         sections.append("## Forecast of the Witham map\n\n" + forecast_table(data))
     else:
         sections.append(f"## Models on the door data\n\nskipped: no data at {data}")
+    velocity = "## Distributions of the Witham edge velocity\n\n"
+    if (data / "witham_velocity").is_dir():
+        sections.append(velocity + predict_distribution_table(data))
+    else:
+        sections.append(f"{velocity}skipped: no data at {data}")
     return "\n\n".join(sections)

@@ -339,10 +339,8 @@ class HyperTimeEM(TemporalModel):
             mixture = self._mixtures()[0]
             context = self._context(self.periods_, times, positions)
             z = (grid - self.value_mean_) / self.value_std_
-            log_p = np.empty((times.shape[0], grid.shape[0]))
-            for j, value in enumerate(z):
-                vectors = np.column_stack([np.full(times.shape[0], value), context])
-                log_p[:, j] = mixture.log_density(vectors)
+            # The vectors are [z, context]: every (grid value, sample) pair at once.
+            log_p = mixture.log_density_product(z[:, None], context).T
         log_p -= log_sum_exp(log_p)[:, None]
         return np.exp(log_p)
 

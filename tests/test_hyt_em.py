@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.stats import multivariate_normal
 
 from predictors import FreMEn, HyperTimeEM, Mean
 
@@ -41,10 +42,15 @@ def test_gamma_calibrates_the_training_mean():
     assert model.predict(t).mean() == pytest.approx(y.mean(), rel=1e-3)
 
 
-def test_continuous_speed_with_a_daily_rhythm():
+def daily_speed(n_samples):
+    """A speed of 0.4 +- 0.15 over the day, with noise, at random times of 3 weeks."""
     rng = np.random.default_rng(0)
-    t = np.sort(rng.uniform(MONDAY, MONDAY + 21 * 86400, 2000))
-    speed = 0.4 + 0.15 * np.cos(2 * np.pi * t / 86400) + 0.02 * rng.normal(size=t.size)
+    t = np.sort(rng.uniform(MONDAY, MONDAY + 21 * 86400, n_samples))
+    return t, 0.4 + 0.15 * np.cos(2 * np.pi * t / 86400) + 0.02 * rng.normal(size=t.size)
+
+
+def test_continuous_speed_with_a_daily_rhythm():
+    t, speed = daily_speed(2000)
     model = HyperTimeEM(n_components=3, max_periods=2).fit(t, speed)
     assert model.value_type_ == "continuous" and model.periods_[0] == 86400
     tq = np.linspace(MONDAY + 21 * 86400, MONDAY + 28 * 86400, 400)
@@ -56,6 +62,33 @@ def test_continuous_speed_with_a_daily_rhythm():
     # The grid mean follows the rhythm as the closed-form mean does.
     grid_mean = distribution @ grid
     assert np.corrcoef(grid_mean, truth)[0, 1] > 0.95
+
+
+@pytest.mark.parametrize("max_periods", [0, 2])
+def test_continuous_distribution_is_the_normalised_mixture_density(max_periods):
+    t, speed = daily_speed(500)
+    model = HyperTimeEM(n_components=3, max_periods=max_periods).fit(t, speed)
+    assert model.periods_.size == max_periods
+    tq = MONDAY + 21 * 86400 + np.array([0.0, 3 * 3600, 11.5 * 3600, 20 * 3600])
+    grid = np.linspace(0.1, 0.7, 13)
+    # One density of the mixture over (z, cos, sin, ...) per (time, value), by scipy.
+    weights, means, covariances = (
+        model.mixture_weights_[0],
+        model.mixture_means_[0],
+        model.mixture_covariances_[0],
+    )
+    expected = np.empty((tq.size, grid.size))
+    for i, time in enumerate(tq):
+        phases = [2 * np.pi * (time % period) / period for period in model.periods_]
+        hypertime = [f(phase) for phase in phases for f in (np.cos, np.sin)]
+        for j, value in enumerate(grid):
+            x = [(value - model.value_mean_) / model.value_std_, *hypertime]
+            expected[i, j] = sum(
+                w * multivariate_normal(m, c).pdf(x)
+                for w, m, c in zip(weights, means, covariances, strict=True)
+            )
+    expected /= expected.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(model.predict_distribution(tq, grid), expected, rtol=1e-9)
 
 
 def test_binary_distribution_is_the_probability():
