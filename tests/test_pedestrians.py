@@ -7,13 +7,15 @@ from chronoenv.data import Detections
 from chronoenv.reproduce.grid import HYT_EM_COMPONENTS
 from chronoenv.reproduce.pedestrians import (
     TWO_PART,
+    CountGrid,
     _candidates,
+    _per_cell,
     count_grid,
     recording_windows,
     run_pedestrians,
 )
 from chronoenv.reproduce.static_detections import fit_two_part, static_excess
-from predictors import HyperTimeEM
+from predictors import Hist, HyperTimeEM
 from predictors.evaluation import read_scores_csv
 
 DAY = 86400.0
@@ -119,6 +121,18 @@ def test_with_one_training_day_the_weekly_histogram_is_scored_once_and_equals_me
     mean, week = (predict(train, test) for _, _, predict in candidates)
     np.testing.assert_array_equal(week, mean)
     np.testing.assert_allclose(mean[0], train.counts.mean(axis=0))
+
+
+def test_a_histogram_per_cell_is_the_cell_mean_per_bin_or_overall():
+    """Hist_4 (6-hour bins): training time cells in bins 0, 0, 1; test time cells in bins
+    0, 1 and 2, which the training window never saw (the cell's mean)."""
+    centres = np.zeros((2, 2))
+    train = CountGrid(
+        np.array([1.0, 2.0, 7.0]) * 3600, centres, np.array([[1.0, 0], [3, 0], [5, 2]]), 0.1, 60
+    )
+    test = CountGrid(np.array([1.5, 8.0, 13.0]) * 3600, centres, np.zeros((3, 2)), 0.1, 60)
+    predicted = _per_cell(Hist(4, value_type="count"), train, test)
+    np.testing.assert_allclose(predicted, [[2.0, 0.0], [5.0, 2.0], [3.0, 2 / 3]], rtol=1e-15)
 
 
 def test_the_scenario_scores_the_two_part_intensity_beside_hyt_em(tmp_path):

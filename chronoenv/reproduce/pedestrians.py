@@ -59,12 +59,11 @@ from chronoenv.reproduce.report import (
     summarise,
 )
 from chronoenv.reproduce.static_detections import fit_two_part
-from predictors import HyperTimeEM
+from predictors import Hist, HyperTimeEM, Mean, WeekHist
 from predictors.evaluation import Score, ScoreWriter, best_parameters, read_scores_csv
 from predictors.fremen import fit_per_series, predict_per_series
-from predictors.hist import day_bins
+from predictors.hist import BinnedMean
 from predictors.spectrum import DAY
-from predictors.week_hist import week_bins
 
 CELL_SIZES = (0.05, 0.10, 0.20)  # metres
 TIME_STEPS = (300.0, 600.0, 1800.0)  # seconds
@@ -73,7 +72,6 @@ WEEK_BINS = 2016
 NAME = "lincoln_pedestrians"
 DETECTED = " (cells with detections)"
 TWO_PART = "HyT-EM+static"
-Binning = Callable[[np.ndarray, int], np.ndarray]  # times, bins -> bin of each time
 
 
 @dataclass(frozen=True)
@@ -148,18 +146,20 @@ def recording_windows(d: Detections) -> tuple[tuple[float, float], tuple[float, 
     return (origin + start, origin + end), (origin + DAY + start, origin + DAY + end)
 
 
-def _static(
-    train: CountGrid, test: CountGrid, bins: int, binning: Binning = day_bins
-) -> np.ndarray:
-    """Per-cell training mean count per time cell, per n-th of the day (or of the week with
-    `binning=week_bins`); a bin the training window never saw gets the cell's mean."""
-    train_bin, test_bin = binning(train.times, bins), binning(test.times, bins)
-    sums = np.zeros((bins, train.counts.shape[1]))
-    np.add.at(sums, train_bin, train.counts)
-    seen = np.bincount(train_bin, minlength=bins).astype(np.float64)
-    overall = train.counts.mean(axis=0)
-    means = np.where(seen[:, None] > 0, sums / np.maximum(seen, 1)[:, None], overall)
-    return means[test_bin]
+def _per_cell(model: Mean | BinnedMean, train: CountGrid, test: CountGrid) -> np.ndarray:
+    """Per cell, `model` (Mean, Hist or an unsmoothed WeekHist, with value_type="count")
+    fitted on the cell's training counts, at the test times.
+
+    Each of these predicts at a time the mean of some of the training values: those of its
+    bin, or all of them for a bin the training window never saw. Fitted on each unit vector
+    over the training times, `model` shows which: the training times of a non-zero
+    prediction. Every cell's predictions are then the sum of its counts at those times over
+    their number, one product for all cells, and for integer counts exactly the model's
+    own means (the sums are exact, the division is the model's).
+    """
+    units = np.eye(train.times.size)
+    averaged = np.column_stack([model.fit(train.times, u).predict(test.times) for u in units]) > 0
+    return (averaged @ train.counts) / averaged.sum(axis=1, keepdims=True)
 
 
 def _fremen(train: CountGrid, test: CountGrid, order: int) -> np.ndarray:
@@ -293,13 +293,17 @@ def _candidates(chosen, detections: Detections, learn, progress: bool):
             two_part[k] = fit_two_part(hyt_models[k], X, coarse.counts.ravel())
         volume = coarse.volume
 
-    candidates: list[tuple[str, Any, Callable[..., np.ndarray]]] = []
+    baselines: list[tuple[str, Any, Mean | BinnedMean]] = []
     if "Mean" in chosen:
-        candidates.append(("Mean", None, lambda tr, te: _static(tr, te, 1)))
+        baselines.append(("Mean", None, Mean(value_type="count")))
     if "Hist" in chosen:
-        candidates += [("Hist", n, lambda tr, te, n=n: _static(tr, te, n)) for n in HIST_BINS]
+        baselines += [("Hist", n, Hist(n, value_type="count")) for n in HIST_BINS]
     if "WeekHist" in chosen:
-        candidates.append(("WeekHist", 0, lambda tr, te: _static(tr, te, WEEK_BINS, week_bins)))
+        baselines.append(("WeekHist", 0, WeekHist(WEEK_BINS, value_type="count")))
+    candidates: list[tuple[str, Any, Callable[..., np.ndarray]]] = [
+        (name, parameter, lambda tr, te, m=model: _per_cell(m, tr, te))
+        for name, parameter, model in baselines
+    ]
     if "FreMEn" in chosen:
         candidates += [("FreMEn", m, lambda tr, te, m=m: _fremen(tr, te, m)) for m in FREMEN_ORDERS]
     candidates += [
