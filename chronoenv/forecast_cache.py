@@ -24,6 +24,7 @@ import functools
 import hashlib
 import os
 import weakref
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -66,14 +67,16 @@ def _hash_world(world: World) -> str:
     digest.update(repr((world.name, list(world.nodes), list(world.edges))).encode())
     digest.update(repr((world.act_span, world.split_time)).encode())
     digest.update(repr([world.length(e) for e in range(len(world.edges))]).encode())
-    for e in range(len(world.edges)):
-        for array in world.edge_samples(e):
-            digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+    digest.update(_as_floats(world.edge_samples(e) for e in range(len(world.edges))).data)
     if world.has_people:
-        for n in range(len(world.nodes)):
-            for array in world.people_samples(n):
-                digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+        digest.update(_as_floats(world.people_samples(n) for n in range(len(world.nodes))).data)
     return digest.hexdigest()
+
+
+def _as_floats(samples: Iterable[tuple[np.ndarray, ...]]) -> np.ndarray:
+    """Every array of every element's samples, one after another, as one float64 array:
+    hashed in one update, the same bytes as one update per array."""
+    return np.concatenate([a for arrays in samples for a in arrays], dtype=np.float64)
 
 
 @functools.cache

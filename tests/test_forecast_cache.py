@@ -3,6 +3,8 @@ files load without pickle, a broken file is rebuilt, "off" turns the cache off."
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 import pytest
 
@@ -80,3 +82,18 @@ def test_a_change_of_the_model_code_is_refitted_not_served_from_the_old_file(cac
     assert forecast_cache.cache_key(WORLD, "hist", GRID) != old
     forecast_cache.cached_forecast(WORLD, "hist", GRID)
     assert len(list(cache.glob("*.npz"))) == 2  # built again under the new key
+
+
+def test_the_world_fingerprint_hashes_the_map_then_each_sample_array_in_turn():
+    """One SHA-256 update per piece, as the keys of files already cached were made."""
+    digest = hashlib.sha256()
+    digest.update(repr((WORLD.name, list(WORLD.nodes), list(WORLD.edges))).encode())
+    digest.update(repr((WORLD.act_span, WORLD.split_time)).encode())
+    digest.update(repr([WORLD.length(e) for e in range(len(WORLD.edges))]).encode())
+    samples = [WORLD.edge_samples(e) for e in range(len(WORLD.edges))]
+    samples += [WORLD.people_samples(n) for n in range(len(WORLD.nodes))]
+    for arrays in samples:
+        for array in arrays:
+            digest.update(np.asarray(array, dtype=np.float64).tobytes())
+    assert WORLD.has_people
+    assert forecast_cache.world_fingerprint(WORLD) == digest.hexdigest()
