@@ -9,39 +9,40 @@ static and the 95 % paired interval ("*": the interval lies above 0).
 
 from __future__ import annotations
 
-import csv
 import sys
 from collections import defaultdict
 from pathlib import Path
 
+from chronoenv.compare.metrics import ORACLE_LABEL
+from chronoenv.compare.report import SummaryLine, read_csv
+from chronoenv.compare.specs import STATIC_LABEL
 from chronoenv.markdown import markdown_table
 
-ENDS = ("static", "oracle")
+ENDS = (STATIC_LABEL, ORACLE_LABEL)
 
 
-def short(value: str) -> str:
-    """Three significant digits, as the README shows them."""
-    return f"{float(value):.3g}"
+def short(value: float | None) -> str:
+    """Three significant digits, as the README shows them ("n/a": undefined)."""
+    return "n/a" if value is None else f"{value:.3g}"
 
 
 def quick_table(summary: Path) -> str:
-    with summary.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    by_task: dict[str, dict[str, dict[str, str]]] = defaultdict(dict)
-    for row in rows:
-        by_task[row["task"]][row["model"]] = row
-    models = [m for m in dict.fromkeys(row["model"] for row in rows) if m not in ENDS]
-    lines = []
+    lines = read_csv(summary)
+    by_task: dict[str, dict[str, SummaryLine]] = defaultdict(dict)
+    for line in lines:
+        by_task[line.task][line.model] = line
+    models = [m for m in dict.fromkeys(line.model for line in lines) if m not in ENDS]
+    rows = []
     for task, cells in by_task.items():
-        line = [task, short(cells["static"]["mean_cost"]), short(cells["oracle"]["mean_cost"])]
+        row = [task, *(short(cells[end].mean_cost) for end in ENDS)]
         for model in models:
-            row = cells[model]
-            low, high = row["saving_ci_low"], row["saving_ci_high"]
-            star = "*" if float(low) > 0 else ""
-            saving = f"{short(row['saving'])} [{short(low)}, {short(high)}]"
-            line.append(f"{short(row['mean_cost'])} ({saving}){star}")
-        lines.append(line)
-    return markdown_table(["task", *ENDS, *models], lines)
+            cell = cells[model]
+            low, high = cell.saving_ci_low, cell.saving_ci_high
+            star = "*" if low is not None and low > 0 else ""
+            saving = f"{short(cell.saving)} [{short(low)}, {short(high)}]"
+            row.append(f"{short(cell.mean_cost)} ({saving}){star}")
+        rows.append(row)
+    return markdown_table(["task", *ENDS, *models], rows)
 
 
 if __name__ == "__main__":

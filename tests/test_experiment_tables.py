@@ -1,16 +1,21 @@
-"""The README's generated tables: experiments/rl_table.py on a hand-written evaluation."""
+"""The README's generated tables: experiments/rl_table.py on a hand-written evaluation,
+experiments/quick_table.py on a hand-written summary.csv."""
 
+import csv
 import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 
+from chronoenv.compare.report import CSV_COLUMNS
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def load_script(name: str):
     spec = importlib.util.spec_from_file_location(name, ROOT / "experiments" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -47,3 +52,23 @@ def test_rl_table_names_a_run_without_an_evaluation(tmp_path):
     rl_table = load_script("rl_table")
     with pytest.raises(SystemExit, match=r"evaluation\.json"):
         rl_table.rl_table([tmp_path])
+
+
+def test_quick_table_rows_from_a_summary_csv(tmp_path):
+    quick_table = load_script("quick_table")
+    keys = ("model", "mean_cost", "saving", "saving_ci_low", "saving_ci_high")
+    values = [
+        ("static", "544.2", "", "", ""),
+        ("oracle", "409.04", "", "", ""),
+        ("hist", "433.3", "110.9", "2.961", "219.6"),
+        ("mean", "456.1", "88.41", "-9.551", "186.2"),
+    ]
+    with (tmp_path / "summary.csv").open("w", newline="") as file:
+        writer = csv.DictWriter(file, CSV_COLUMNS, restval="")
+        writer.writeheader()
+        for line in values:
+            fields = dict(zip(keys, line, strict=True))
+            writer.writerow({"task": "nav", "trials": 1, "failed_trials": 0, **fields})
+    table = quick_table.quick_table(tmp_path / "summary.csv").splitlines()
+    assert table[0] == "| task | static | oracle | hist | mean |"
+    assert table[2] == "| nav | 544 | 409 | 433 (111 [2.96, 220])* | 456 (88.4 [-9.55, 186]) |"

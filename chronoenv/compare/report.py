@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import csv
 from collections.abc import Mapping, Sequence
+from dataclasses import astuple, dataclass, fields
 from pathlib import Path
+from typing import Any, get_args, get_type_hints
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -18,40 +20,80 @@ from .metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
 from .specs import STATIC_LABEL
 from .tasks import TASKS
 
-CSV_COLUMNS = (
-    "task",
-    "model",
-    "trials",
-    "failed_trials",
-    "episodes",
-    "mean_cost",
-    "ci_low",
-    "ci_high",
-    "done_rate",
-    "gap_closed",
-    "saving",
-    "saving_ci_low",
-    "saving_ci_high",
-    "regret",
-    "regret_ci_low",
-    "regret_ci_high",
-    "cvar90",
-    "error_metric",
-    "prediction_error",
-    "prediction_error_all",
-    "prediction_error_used",
-)
 ROW_COLOURS = {STATIC_LABEL: "tab:red", ORACLE_LABEL: "tab:green"}
 
-__all__ = ["plot_costs", "plot_error_vs_cost", "task_table", "write_csv", "write_markdown"]
+__all__ = [
+    "CSV_COLUMNS",
+    "SummaryLine",
+    "plot_costs",
+    "plot_error_vs_cost",
+    "read_csv",
+    "task_table",
+    "write_csv",
+    "write_markdown",
+]
 
 
 def _number(value: float | None, digits: int = 4) -> str:
     return "n/a" if value is None else f"{value + 0.0:.{digits}g}"  # + 0.0: no "-0"
 
 
-def _csv_value(value) -> str:
-    return "" if value is None else str(value)
+@dataclass(frozen=True)
+class SummaryLine:
+    """One line of summary.csv: a (task, model) row's numbers, None where undefined (an
+    empty field). The fields are the file's columns, in order."""
+
+    task: str
+    model: str
+    trials: int
+    failed_trials: int
+    episodes: int | None
+    mean_cost: float | None
+    ci_low: float | None
+    ci_high: float | None
+    done_rate: float | None
+    gap_closed: float | None
+    saving: float | None
+    saving_ci_low: float | None
+    saving_ci_high: float | None
+    regret: float | None
+    regret_ci_low: float | None
+    regret_ci_high: float | None
+    cvar90: float | None
+    error_metric: str | None
+    prediction_error: float | None
+    prediction_error_all: float | None
+    prediction_error_used: float | None
+
+    @classmethod
+    def of(cls, row: Row) -> SummaryLine:
+        cost, saving, regret = row.cost, row.saving, row.regret
+        return cls(
+            row.task,
+            row.model,
+            row.trials,
+            row.failed_trials,
+            None if cost is None else cost.n,
+            None if cost is None else cost.mean,
+            None if cost is None else cost.low,
+            None if cost is None else cost.high,
+            row.done_rate,
+            row.gap_closed,
+            None if saving is None else saving.mean,
+            None if saving is None else saving.low,
+            None if saving is None else saving.high,
+            None if regret is None else regret.mean,
+            None if regret is None else regret.low,
+            None if regret is None else regret.high,
+            row.cvar,
+            row.error_metric,
+            row.prediction_error,
+            row.prediction_error_all,
+            row.prediction_error_used,
+        )
+
+
+CSV_COLUMNS = tuple(f.name for f in fields(SummaryLine))
 
 
 def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
@@ -62,32 +104,43 @@ def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
         writer.writerow(CSV_COLUMNS)
         for summary in summaries:
             for row in summary.rows:
-                cost, saving, regret = row.cost, row.saving, row.regret
-                values = (
-                    row.task,
-                    row.model,
-                    row.trials,
-                    row.failed_trials,
-                    None if cost is None else cost.n,
-                    None if cost is None else cost.mean,
-                    None if cost is None else cost.low,
-                    None if cost is None else cost.high,
-                    row.done_rate,
-                    row.gap_closed,
-                    None if saving is None else saving.mean,
-                    None if saving is None else saving.low,
-                    None if saving is None else saving.high,
-                    None if regret is None else regret.mean,
-                    None if regret is None else regret.low,
-                    None if regret is None else regret.high,
-                    row.cvar,
-                    row.error_metric,
-                    row.prediction_error,
-                    row.prediction_error_all,
-                    row.prediction_error_used,
-                )
-                writer.writerow([_csv_value(v) for v in values])
+                line = SummaryLine.of(row)
+                writer.writerow(["" if v is None else str(v) for v in astuple(line)])
     return path
+
+
+def read_csv(path: str | Path) -> list[SummaryLine]:
+    """The lines of a summary.csv written by `write_csv`; ValueError naming the file and
+    line for another header, a short line or a value of the wrong type."""
+    path = Path(path)
+    hints = get_type_hints(SummaryLine)
+    with path.open(newline="", encoding="utf-8") as file:
+        reader = csv.reader(file)
+        header = tuple(next(reader, ()))
+        if header != CSV_COLUMNS:
+            raise ValueError(f"{path}:1: expected the columns {','.join(CSV_COLUMNS)}")
+        lines = []
+        for number, values in enumerate(reader, start=2):
+            if len(values) != len(CSV_COLUMNS):
+                raise ValueError(
+                    f"{path}:{number}: expected {len(CSV_COLUMNS)} values, got {len(values)}"
+                )
+            parsed = []
+            for column, value in zip(CSV_COLUMNS, values, strict=True):
+                try:
+                    parsed.append(_parse(value, hints[column]))
+                except ValueError as err:
+                    raise ValueError(f"{path}:{number}: column {column}: {err}") from err
+            lines.append(SummaryLine(*parsed))
+    return lines
+
+
+def _parse(text: str, hint: Any) -> Any:
+    """`text` as the type `hint` (str, int or float, or one of them | None: "" is None)."""
+    kinds = get_args(hint) or (hint,)
+    if text == "" and type(None) in kinds:
+        return None
+    return kinds[0](text)
 
 
 def _interval(mean: float, low: float | None, high: float | None) -> str:

@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import csv
 
+import pytest
+
 from chronoenv.compare.metrics import summarise
-from chronoenv.compare.report import CSV_COLUMNS, task_table, write_csv, write_markdown
+from chronoenv.compare.report import (
+    CSV_COLUMNS,
+    SummaryLine,
+    read_csv,
+    task_table,
+    write_csv,
+    write_markdown,
+)
 
 
 def record(model: str, costs, error: float) -> dict:
@@ -54,3 +63,23 @@ def test_csv_and_markdown(tmp_path):
     text = write_markdown([summary], tmp_path / "s.md", "Title", ["a note"], [failure]).read_text()
     assert text.startswith("# Title") and "- a note" in text
     assert "search / hyt-km / seed 3: forecast raised ValueError: no samples" in text
+
+
+def test_read_csv_gives_back_the_lines_written(tmp_path):
+    (summary,) = summaries([5.0, 6.0, 7.0, 8.5])
+    lines = read_csv(write_csv([summary], tmp_path / "s.csv"))
+    assert lines == [SummaryLine.of(row) for row in summary.rows]
+    static = next(line for line in lines if line.model == "static")
+    assert static.saving is None and static.mean_cost == 13.0 and static.episodes == 4
+
+
+def test_read_csv_names_the_file_line_and_column_of_a_bad_value(tmp_path):
+    (summary,) = summaries([5.0, 6.0, 7.0, 8.5])
+    path = write_csv([summary], tmp_path / "s.csv")
+    header, first, *rest = path.read_text().splitlines()
+    path.write_text("\n".join([header, first.replace(",13.0,", ",many,", 1), *rest]))
+    with pytest.raises(ValueError, match=r"s\.csv:2: column mean_cost: could not convert"):
+        read_csv(path)
+    path.write_text("task,model\nsearch,hist\n")
+    with pytest.raises(ValueError, match=r"s\.csv:1: expected the columns task,model,trials"):
+        read_csv(path)
