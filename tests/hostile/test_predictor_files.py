@@ -322,30 +322,30 @@ def _zip_bomb(path, unpacked_bytes, declared_bytes=None):
     return path
 
 
+def peak_memory_of_a_refused_load(path, match: str) -> int:
+    """The peak of the memory Python allocated (bytes) while `predictors.load(path)` raised
+    a ModelFileError matching `match`."""
+    tracemalloc.start()
+    try:
+        with pytest.raises(ModelFileError, match=match):
+            predictors.load(path)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
 def test_a_zip_bomb_is_refused_before_it_is_unpacked(tmp_path):
     bomb = _zip_bomb(tmp_path / "bomb.npz", 2**30)
     assert bomb.stat().st_size < 1.1 * 2**20  # ~1 MB unpacking to 1 GiB
     with zipfile.ZipFile(bomb) as archive:  # a well-formed archive
         assert archive.infolist()[0].file_size == 2**30
-    tracemalloc.start()
-    try:
-        with pytest.raises(ModelFileError, match=r"bomb\.npz.*unpack to 1073741824 bytes.*64 MiB"):
-            predictors.load(bomb)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    peak = peak_memory_of_a_refused_load(bomb, r"bomb\.npz.*unpack to 1073741824 bytes.*64 MiB")
     assert peak < 4 * 2**20
 
 
 def test_a_zip_bomb_that_understates_its_size_stops_at_the_stated_size(tmp_path):
     bomb = _zip_bomb(tmp_path / "liar.npz", 2**30, declared_bytes=2**20)
-    tracemalloc.start()
-    try:
-        with pytest.raises(ModelFileError, match=r"liar\.npz.*BadZipFile"):
-            predictors.load(bomb)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    peak = peak_memory_of_a_refused_load(bomb, r"liar\.npz.*BadZipFile")
     assert peak < 8 * 2**20  # the stated MiB, a few times over while it is unpacked
 
 
