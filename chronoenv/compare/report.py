@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from chronoenv.atomic import atomic_path, write_text
 from chronoenv.markdown import markdown_table
+from chronoenv.stats import Interval
 
 from .metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
 from .specs import STATIC_LABEL
@@ -67,30 +68,30 @@ class SummaryLine:
 
     @classmethod
     def of(cls, row: Row) -> SummaryLine:
-        cost, saving, regret = row.cost, row.saving, row.regret
         return cls(
             row.task,
             row.model,
             row.trials,
             row.failed_trials,
-            None if cost is None else cost.n,
-            None if cost is None else cost.mean,
-            None if cost is None else cost.low,
-            None if cost is None else cost.high,
+            None if row.cost is None else row.cost.n,
+            *_mean_low_high(row.cost),
             row.done_rate,
             row.gap_closed,
-            None if saving is None else saving.mean,
-            None if saving is None else saving.low,
-            None if saving is None else saving.high,
-            None if regret is None else regret.mean,
-            None if regret is None else regret.low,
-            None if regret is None else regret.high,
+            *_mean_low_high(row.saving),
+            *_mean_low_high(row.regret),
             row.cvar,
             row.error_metric,
             row.prediction_error,
             row.prediction_error_all,
             row.prediction_error_used,
         )
+
+
+def _mean_low_high(
+    interval: Interval | None,
+) -> tuple[float | None, float | None, float | None]:
+    """(mean, low, high) of an interval; all None for none."""
+    return (None, None, None) if interval is None else (interval.mean, interval.low, interval.high)
 
 
 CSV_COLUMNS = tuple(f.name for f in fields(SummaryLine))
