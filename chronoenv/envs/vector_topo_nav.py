@@ -304,12 +304,13 @@ class VectorTopoNavEnv(VectorEnv):
         if self._any_done and self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._restart(np.flatnonzero(resetting), [None] * n, {})
         infos = self._infos(duration, outcome, np.ones(n, dtype=bool))
-        self._any_done = ended > 0
-        if self._any_done:
+        if ended > 0:
             done = self.robots.done.copy()
             infos["is_success"], infos["_is_success"] = terminated.copy(), done
             if self.autoreset_mode == AutoresetMode.SAME_STEP:
                 infos = self._reset_ended(done, duration, outcome, infos)
+        # NEXT_STEP: the robots whose episodes ended reset in the next step.
+        self._any_done = ended > 0 and self.autoreset_mode == AutoresetMode.NEXT_STEP
         return self._observation(), reward, terminated, truncated, infos
 
     def _reset_ended(
@@ -323,14 +324,15 @@ class VectorTopoNavEnv(VectorEnv):
         for robot in ended.tolist():
             final_obs[robot] = self._row(observation, robot)
         final_info = {key: value for key, value in infos.items() if not key.startswith("_")}
-        final_info.update({f"_{key}": done for key in list(final_info)})
+        final_info.update({f"_{key}": done.copy() for key in list(final_info)})
         self._restart(ended, [None] * self.num_envs, {})
-        self._any_done = False
         restarted = self._infos(
-            np.where(done, 0.0, duration), np.where(done, RESET, outcome), infos["_sim_time"]
+            np.where(done, 0.0, duration),
+            np.where(done, RESET, outcome),
+            np.ones(self.num_envs, dtype=bool),
         )
         restarted.update(
-            final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done
+            final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done.copy()
         )
         return restarted
 
