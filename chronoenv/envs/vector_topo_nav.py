@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from functools import partial
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import numba
 import numpy as np
@@ -37,6 +37,8 @@ from chronoenv.envs.topo_nav import (
 OUTCOME_NAMES = np.array(OUTCOMES)
 # What `_step_robots` answers instead of the number of robots whose episodes ended.
 MISSING_TRUTH, BAD_ACTIONS = -1, -2
+NO_ROBOTS = np.empty(0, dtype=np.int64)
+NO_ROBOTS.flags.writeable = False
 
 
 class NavTables(NamedTuple):
@@ -200,7 +202,7 @@ class VectorTopoNavEnv(VectorEnv):
         self._plan_values = tuple(self.goal_times.plan())  # the planner never changes
         self._chunks = np.full(num_envs, -1)  # the truth chunks a step finds undrawn
         self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
-        self._any_done = False
+        self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
         self._started = False
 
     def _nav_tables(self) -> NavTables:
@@ -253,7 +255,7 @@ class VectorTopoNavEnv(VectorEnv):
                 )
             robots = np.flatnonzero(mask)
         self._restart(robots, seeds, options)
-        self._any_done = bool(self.robots.done.any())  # robots a reset_mask left out
+        self._ended = np.flatnonzero(self.robots.done)  # robots a reset_mask left out
         self._started = True
         included = np.zeros(self.num_envs, dtype=bool)
         included[robots] = True
@@ -261,6 +263,39 @@ class VectorTopoNavEnv(VectorEnv):
         return self._observation(), self._infos(np.zeros(self.num_envs), outcome, included)
 
     def step(self, actions):
+        reward, duration, outcome, terminated, truncated = self._advance(actions)
+        infos = self._infos(duration, outcome, np.ones(self.num_envs, dtype=bool))
+        if self._ended.size:
+            done = self.robots.done.copy()
+            infos["is_success"], infos["_is_success"] = terminated.copy(), done
+            if self.autoreset_mode == AutoresetMode.SAME_STEP:
+                infos = self._same_step_infos(done, duration, outcome, infos)
+        return self._observation(), reward, terminated, truncated, infos
+
+    def step_batch(self, actions):
+        """`step` without Gymnasium's info dict, for a SAME_STEP env (what
+        `planners.rl.vec_env.NativeVecEnv` hands to SB3): (observations, rewards,
+        terminated, truncated, ended, final_obs) where `ended` holds the robots whose
+        episodes this step ended (and reset) and `final_obs` their final observations, one
+        row (or one entry of each key) per ended robot."""
+        if self.autoreset_mode != AutoresetMode.SAME_STEP:
+            raise RuntimeError("step_batch() needs autoreset_mode AutoresetMode.SAME_STEP")
+        reward, _, _, terminated, truncated = self._advance(actions)
+        ended = self._ended
+        final_obs = self._observation(ended)
+        if ended.size:
+            self._restart(ended, [None] * self.num_envs, {})
+        return self._observation(), reward, terminated, truncated, ended, final_obs
+
+    def action_masks(self) -> np.ndarray:
+        """Every robot's valid actions now, (num_envs, n_actions) bool (sb3-contrib's name)."""
+        return self.layout.mask.take(self.robots.node, axis=0).astype(bool)
+
+    def _advance(self, actions) -> tuple[np.ndarray, ...]:
+        """Step every robot (`_step_robots`): (reward, duration, outcome, terminated,
+        truncated). Draws the truth chunks the step needs first, resets the robots a
+        NEXT_STEP step resets after it, and keeps in `_ended` the robots whose episodes it
+        ended. A refused step changes nothing."""
         if not self._started:
             raise RuntimeError("step() before reset(): call reset() first")
         actions = np.asarray(actions)
@@ -269,10 +304,10 @@ class VectorTopoNavEnv(VectorEnv):
                 f"actions must be {self.num_envs} integers, got {actions.dtype} {actions.shape}"
             )
         actions = actions.astype(np.int64, copy=False)  # one compiled kernel for any int type
+        n, next_step = self.num_envs, self.autoreset_mode == AutoresetMode.NEXT_STEP
         resetting = self._resetting  # all False in SAME_STEP
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+        if next_step:
             np.copyto(resetting, self.robots.done)
-        n = self.num_envs
         reward, duration = np.empty((2, n))
         outcome = np.empty(n, dtype=np.int64)
         terminated, truncated = np.empty((2, n), dtype=bool)
@@ -296,31 +331,25 @@ class VectorTopoNavEnv(VectorEnv):
         )
         ended = step()
         if ended == MISSING_TRUTH:  # nothing changed: draw the chunks, then step
-            for robot in np.flatnonzero(self._chunks >= 0):
-                self.truth.fill(robot, self._chunks[robot], self._rngs[robot])
+            for robot in np.flatnonzero(self._chunks >= 0).tolist():
+                rng = cast(np.random.Generator, self._rngs[robot])  # set by the first reset
+                self.truth.fill(robot, int(self._chunks[robot]), rng)
             ended = step()
         if ended == BAD_ACTIONS:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
-        if self._any_done and self.autoreset_mode == AutoresetMode.NEXT_STEP:
+        if next_step and self._ended.size:
             self._restart(np.flatnonzero(resetting), [None] * n, {})
-        infos = self._infos(duration, outcome, np.ones(n, dtype=bool))
-        if ended > 0:
-            done = self.robots.done.copy()
-            infos["is_success"], infos["_is_success"] = terminated.copy(), done
-            if self.autoreset_mode == AutoresetMode.SAME_STEP:
-                infos = self._reset_ended(done, duration, outcome, infos)
-        # NEXT_STEP: the robots whose episodes ended reset in the next step.
-        self._any_done = ended > 0 and self.autoreset_mode == AutoresetMode.NEXT_STEP
-        return self._observation(), reward, terminated, truncated, infos
+        self._ended = np.flatnonzero(self.robots.done) if ended else NO_ROBOTS
+        return reward, duration, outcome, terminated, truncated
 
-    def _reset_ended(
+    def _same_step_infos(
         self, done: np.ndarray, duration: np.ndarray, outcome: np.ndarray, infos: dict
     ) -> dict:
         """SAME_STEP: reset the robots `done` now. The step's infos become their
         "final_info" (beside their "final_obs"); the reset's infos take their places."""
         final_obs = np.full(self.num_envs, None, dtype=object)
         observation = self._observation()
-        ended = np.flatnonzero(done)
+        ended = self._ended
         for robot in ended.tolist():
             final_obs[robot] = self._row(observation, robot)
         final_info = {key: value for key, value in infos.items() if not key.startswith("_")}
@@ -389,17 +418,19 @@ class VectorTopoNavEnv(VectorEnv):
         state.steps[robots] = 0
         state.done[robots] = False
 
-    def _observation(self) -> np.ndarray | dict:
-        """Fresh arrays of every robot's observation: the flat rows, or the Dict built
-        from their slices."""
+    def _observation(self, robots: np.ndarray | None = None) -> np.ndarray | dict:
+        """Fresh arrays of the observations of `robots` (default: every robot), the flat
+        rows or the Dict built from their slices."""
+        which = slice(None) if robots is None else robots
+        flat = self._flat[which].copy()
         if self.flatten:
-            return self._flat.copy()
+            return flat
         observation = {}
         for key, space in self.dict_observation_space.spaces.items():
             if key in ("node", "goal"):
-                observation[key] = getattr(self.robots, key).copy()
+                observation[key] = getattr(self.robots, key)[which].copy()
             else:
-                observation[key] = self._flat[:, self._slices[key]].astype(space.dtype)
+                observation[key] = flat[:, self._slices[key]].astype(space.dtype)
         return observation
 
     def _infos(self, duration: np.ndarray, outcome: np.ndarray, included: np.ndarray) -> dict:

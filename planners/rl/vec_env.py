@@ -5,8 +5,8 @@ gives), for PPO / MaskablePPO.
 SB3 resets an env in the step that ends its episode and keeps the final observation in
 `info["terminal_observation"]`: Gymnasium's SAME_STEP autoreset, which the adapter asks of
 the native env (`make_vec(..., autoreset_mode=AutoresetMode.SAME_STEP)`), so it steps
-exactly like SB3's `DummyVecEnv` of N single envs seeded seed + i, in one call of the
-native env per step.
+exactly like SB3's `DummyVecEnv` of N single envs seeded seed + i. Each step is one call of
+the native env's `step_batch`, which skips Gymnasium's info dict (SB3 reads none of it).
 
 With `flatten`, observations reach SB3 as one float32 vector per robot
 (`planners.rl.flat`): the same numbers `MultiInputPolicy` would build from the Dict, fed to
@@ -30,9 +30,10 @@ ACTION_MASKS = "action_masks"
 
 
 class NativeVecEnv(VecEnv):
-    """SB3 `VecEnv` over a Gymnasium `VectorEnv` with SAME_STEP autoreset whose infos hold
-    "action_mask" and, at episode ends, "final_obs" and "final_info"["is_success"] (the
-    chronoenv vector envs made so, e.g. `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv`).
+    """SB3 `VecEnv` over a chronoenv vector env with SAME_STEP autoreset (e.g.
+    `chronoenv.envs.vector_topo_nav.VectorTopoNavEnv`): a Gymnasium `VectorEnv` that also
+    answers `step_batch(actions)` (observations, rewards, terminated, truncated, the
+    robots whose episodes ended, their final observations) and `action_masks()`.
 
     - `reset()` uses the seeds of `seed(s)` (robot i: s + i) and the options of
       `set_options`, once, as SB3's VecEnvs do;
@@ -48,9 +49,11 @@ class NativeVecEnv(VecEnv):
     """
 
     def __init__(self, vector_env: gym.vector.VectorEnv, flatten: bool = False):
-        for name in ("single_observation_space", "single_action_space", "num_envs"):
-            if not hasattr(vector_env, name):
-                raise ValueError(f"vector_env must be a Gymnasium VectorEnv, it has no {name}")
+        if not isinstance(vector_env, gym.vector.VectorEnv):
+            raise ValueError(f"vector_env must be a Gymnasium VectorEnv, got {vector_env!r}")
+        for name in ("step_batch", "action_masks"):
+            if not callable(getattr(vector_env, name, None)):
+                raise ValueError(f"vector_env must be a chronoenv vector env, it has no {name}()")
         mode = vector_env.metadata.get("autoreset_mode")
         if mode != AutoresetMode.SAME_STEP:
             raise ValueError(
@@ -60,9 +63,8 @@ class NativeVecEnv(VecEnv):
         space = vector_env.single_action_space
         if not isinstance(space, gym.spaces.Discrete):
             raise ValueError(f"NativeVecEnv needs a Discrete action space, got {space}")
-        self.vector_env = vector_env
+        self.vector_env: Any = vector_env  # a VectorEnv with step_batch and action_masks
         self._actions: np.ndarray | None = None
-        self._mask = np.zeros((vector_env.num_envs, int(space.n)), dtype=np.bool_)
         observation_space = vector_env.single_observation_space
         self._flattener = BatchFlattener(observation_space) if flatten else None
         if self._flattener is not None:
@@ -75,7 +77,6 @@ class NativeVecEnv(VecEnv):
         obs, info = self.vector_env.reset(seed=seeds, options=options)
         self._reset_seeds()
         self._reset_options()
-        self._mask = info["action_mask"]
         self.reset_infos = [{"sim_time": float(info["sim_time"][i])} for i in range(self.num_envs)]
         return self._observations(obs)
 
@@ -85,17 +86,17 @@ class NativeVecEnv(VecEnv):
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async(actions)")
-        obs, rewards, terminated, truncated, info = self.vector_env.step(self._actions)
+        step = self.vector_env.step_batch(self._actions)
+        obs, rewards, terminated, truncated, ended, final_obs = step
         self._actions = None
         infos: list[dict[str, Any]] = [
             {"TimeLimit.truncated": cut} for cut in (truncated & ~terminated).tolist()
         ]
-        if "_final_obs" in info:
-            final_obs, success = info["final_obs"], info["final_info"]["is_success"]
-            for i in np.flatnonzero(info["_final_obs"]).tolist():
-                infos[i]["terminal_observation"] = self._terminal_observation(final_obs[i])
-                infos[i]["is_success"] = bool(success[i])
-        self._mask = info["action_mask"]
+        if ended.size:
+            final_obs = self._observations(final_obs)
+            for k, i in enumerate(ended.tolist()):
+                infos[i]["terminal_observation"] = self._row(final_obs, k)
+                infos[i]["is_success"] = bool(terminated[i])
         return (
             self._observations(obs),
             np.asarray(rewards, dtype=np.float32),
@@ -106,12 +107,11 @@ class NativeVecEnv(VecEnv):
     def _observations(self, obs):
         return obs if self._flattener is None else self._flattener.flatten(obs)
 
-    def _terminal_observation(self, obs):
-        if self._flattener is None:
-            return obs
-        return self._flattener.flatten(
-            {key: np.asarray(value)[None] for key, value in obs.items()}
-        )[0]
+    @staticmethod
+    def _row(obs, i: int):
+        if isinstance(obs, np.ndarray):
+            return obs[i]
+        return {key: value[i] for key, value in obs.items()}
 
     def close(self) -> None:
         self.vector_env.close()
@@ -135,7 +135,7 @@ class NativeVecEnv(VecEnv):
             raise AttributeError(
                 f"NativeVecEnv answers env_method({ACTION_MASKS!r}) only, not {method_name!r}"
             )
-        masks = np.asarray(self._mask).astype(bool)  # a copy the caller may change
+        masks = self.vector_env.action_masks()
         return [masks[i] for i in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:

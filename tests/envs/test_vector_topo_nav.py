@@ -117,6 +117,32 @@ def test_same_step_autoreset_matches_single_envs_reset_at_each_end():
     assert ends > 10
 
 
+def test_step_batch_gives_the_steps_arrays_without_the_info_dict():
+    batch = VectorTopoNavEnv(N, CONFIG, autoreset_mode=AutoresetMode.SAME_STEP)
+    full = VectorTopoNavEnv(N, CONFIG, autoreset_mode=AutoresetMode.SAME_STEP)
+    batch.reset(seed=8), full.reset(seed=8)
+    actions = np.random.default_rng(4).integers(0, batch.single_action_space.n, (300, N))
+    ends = 0
+    for row in actions:
+        obs, reward, terminated, truncated, ended, final_obs = batch.step_batch(row)
+        expected, s_reward, s_terminated, s_truncated, info = full.step(row)
+        np.testing.assert_array_equal(reward, s_reward)
+        np.testing.assert_array_equal(terminated, s_terminated)
+        np.testing.assert_array_equal(truncated, s_truncated)
+        np.testing.assert_array_equal(ended, np.flatnonzero(info.get("_final_obs", [])))
+        for key, value in expected.items():
+            np.testing.assert_array_equal(obs[key], value, err_msg=key)
+            for k, robot in enumerate(ended):
+                np.testing.assert_array_equal(final_obs[key][k], info["final_obs"][robot][key])
+        np.testing.assert_array_equal(
+            batch.action_masks(), np.asarray(info["action_mask"], dtype=bool)
+        )
+        ends += ended.size
+    assert ends > 10
+    with pytest.raises(RuntimeError, match="SAME_STEP"):
+        VectorTopoNavEnv(2, CONFIG).step_batch(np.array([0, 0]))
+
+
 def test_a_refused_step_changes_nothing_even_when_it_would_reset_robots():
     config = {**CONFIG, "max_steps": 2}
     venv, reference = VectorTopoNavEnv(3, config), VectorTopoNavEnv(3, config)
