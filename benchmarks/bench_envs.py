@@ -260,14 +260,38 @@ def ppo_model(env):
     return PPO(policy_name(env.observation_space), env, seed=0, device="cpu", **PPO_SETTINGS)
 
 
-def ppo_rate(model) -> float:
-    """Timesteps per second of `model` learning PPO_STEPS more (one torch thread)."""
+def step_timer(env):
+    """`env` in an SB3 VecEnvWrapper that adds up the seconds its `step_wait` takes."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class StepTimer(VecEnvWrapper):
+        seconds, steps = 0.0, 0
+
+        def reset(self):
+            return self.venv.reset()
+
+        def step_wait(self):
+            start = time.perf_counter()
+            result = self.venv.step_wait()
+            self.seconds += time.perf_counter() - start
+            self.steps += 1
+            return result
+
+    return StepTimer(env)
+
+
+def ppo_rate(model) -> tuple[float, float]:
+    """(timesteps per second, microseconds per env step) of `model` learning PPO_STEPS
+    more (one torch thread), its env in a `step_timer`."""
     from planners.rl import limited_torch_threads
 
+    timer = model.get_env()
+    timer.seconds, timer.steps = 0.0, 0
     with limited_torch_threads(1):
         start = time.perf_counter()
         model.learn(PPO_STEPS, reset_num_timesteps=False)
-        return PPO_STEPS / (time.perf_counter() - start)
+        rate = PPO_STEPS / (time.perf_counter() - start)
+    return rate, timer.seconds / timer.steps * 1e6
 
 
 def ppo_table() -> str:
@@ -294,21 +318,23 @@ def ppo_table() -> str:
             "zero-cost VecEnv, CartPole-v1's spaces": zero_cost_vec_env(cartpole, n_envs),
             "zero-cost VecEnv, TopoNav-v0's flat spaces": zero_cost_vec_env(topo_nav, n_envs),
         }
-        models = {name: ppo_model(env) for name, env in envs.items()}
-        cold = {name: ppo_rate(model) for name, model in models.items()}
-        rates = interleaved_rounds(
+        models = {name: ppo_model(step_timer(env)) for name, env in envs.items()}
+        cold = {name: ppo_rate(model)[0] for name, model in models.items()}
+        runs = interleaved_rounds(
             {name: partial(ppo_rate, model) for name, model in models.items()}, PPO_ROUNDS
         )
-        baseline = np.array(rates[next(iter(models))])
-        for name, values in rates.items():
-            ratios = np.array(values) / baseline
+        baseline = np.array(runs[next(iter(models))])[:, 0]
+        for name, values in runs.items():
+            rates, env_us = np.array(values).T
+            ratios = rates / baseline
             rows.append(
                 [
                     name,
                     str(n_envs),
                     f"{cold[name]:,.0f}",
-                    f"{np.median(values):,.0f}",
+                    f"{np.median(rates):,.0f}",
                     f"{np.median(ratios):.2f} [{ratios.min():.2f}, {ratios.max():.2f}]",
+                    f"{np.median(env_us):,.1f}",
                 ]
             )
     table = markdown_table(
@@ -318,6 +344,7 @@ def ppo_table() -> str:
             "first run timesteps/s",
             "timesteps/s (median)",
             "vs CartPole: median [min, max]",
+            "env step in PPO, us (median)",
         ],
         rows,
     )
@@ -329,7 +356,8 @@ def ppo_table() -> str:
         "also draw most of their per-minute truth tables, a day of cells at a time; a "
         "training run draws each robot's days once.) The zero-cost VecEnvs cost next to "
         "nothing per step: their rows are the most PPO can do with each env's spaces "
-        f"({shapes}).\n\n{table}"
+        f"({shapes}). The last column is the median time of one SB3 step of all envs "
+        f"inside PPO's rollouts.\n\n{table}"
     )
 
 
