@@ -53,7 +53,7 @@ def interleaved_best(
     return best
 
 
-def interleaved_rounds(runs: Mapping[str, Callable[[], float]], rounds: int) -> dict[str, list]:
+def interleaved_rounds(runs: Mapping[str, Callable[[], Any]], rounds: int) -> dict[str, list]:
     """Each run's values over `rounds` rounds, every round calling each run once in turn,
     so values of one round met the same state of the machine."""
     values: dict[str, list] = {name: [] for name in runs}
@@ -304,7 +304,8 @@ def ppo_table() -> str:
         cartpole = make_vec_env("CartPole-v1", n_envs=n_envs, seed=0)
         topo_nav = make_training_env(TOPO_NAV, FORECAST, n_envs, 0)
         shapes = "; ".join(
-            f"{name}: {env.observation_space.shape[0]} inputs, {env.action_space.n} actions"
+            f"{name}: {gym.spaces.flatdim(env.observation_space)} inputs, "
+            f"{actions_of(env.action_space)} actions"
             for name, env in (("TopoNav", topo_nav), ("CartPole", cartpole))
         )
         envs = {
