@@ -86,8 +86,9 @@ class NativeVecEnv(VecEnv):
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async(actions)")
-        step = self.vector_env.step_batch(self._actions)
-        obs, rewards, terminated, truncated, ended, final_obs = step
+        obs, rewards, terminated, truncated, ended, final_obs = self.vector_env.step_batch(
+            self._actions
+        )
         self._actions = None
         infos: list[dict[str, Any]] = [
             {"TimeLimit.truncated": cut} for cut in (truncated & ~terminated).tolist()
