@@ -120,7 +120,10 @@ class VectorTopoNavEnv(VectorEnv):
     None; `options` the start options of `TopoNavEnv` ("start_time", "start_node", "goal")
     applied to every robot reset, and "reset_mask" (bool array of shape (N,)) to reset only
     some robots. Infos hold arrays of N values with Gymnasium's "_key" masks: "sim_time",
-    "duration", "action_mask", "outcome". No rendering.
+    "duration", "action_mask", "outcome". No rendering. Besides Gymnasium's interface,
+    `step_batch(actions)` steps a SAME_STEP env without building the info dict (for SB3's
+    `planners.rl.vec_env.NativeVecEnv`) and `action_masks()` answers every robot's valid
+    actions.
 
     `flatten=True` (`make_vec(..., flatten=True)`): observations are an (N, D) float32
     array whose rows are `gymnasium.spaces.flatten` of the Dict observations (what
