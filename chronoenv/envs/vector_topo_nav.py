@@ -34,7 +34,7 @@ from chronoenv.envs.topo_nav import (
     episode_start,
 )
 
-OUTCOME_NAMES = np.array(OUTCOMES)
+OUTCOME_NAMES = np.array(OUTCOMES, dtype=object)  # as SyncVectorEnv batches strings
 # What `_step_robots` answers instead of the number of robots whose episodes ended.
 MISSING_TRUTH, BAD_ACTIONS = -1, -2
 NO_ROBOTS = np.empty(0, dtype=np.int64)
@@ -111,8 +111,9 @@ class VectorTopoNavEnv(VectorEnv):
       it. It returns the step's reward, terminated and truncated, the new episode's first
       observation, and that reset's info; info["final_obs"] (an object array: the robot's
       final observation, None for the others) and info["final_info"] (the step's info,
-      "is_success" included) hold what the ended episode's last step gave, each with its
-      "_final_obs" / "_final_info" mask.
+      "is_success" included; 0 or None for the other robots) hold what the ended
+      episode's last step gave, each with its "_final_obs" / "_final_info" mask: key for
+      key, dtype for dtype what a SyncVectorEnv of single envs gives.
 
     Either way robot i draws what a single env reset after every episode end draws.
 
@@ -352,7 +353,9 @@ class VectorTopoNavEnv(VectorEnv):
         ended = self._ended
         for robot in ended.tolist():
             final_obs[robot] = self._row(observation, robot)
-        final_info = {key: value for key, value in infos.items() if not key.startswith("_")}
+        final_info = {
+            key: _masked(value, done) for key, value in infos.items() if not key.startswith("_")
+        }
         final_info.update({f"_{key}": done.copy() for key in list(final_info)})
         self._restart(ended, [None] * self.num_envs, {})
         restarted = self._infos(
@@ -445,6 +448,14 @@ class VectorTopoNavEnv(VectorEnv):
         for key, value, mask in zip(values, values.values(), masks, strict=True):
             infos[key], infos[f"_{key}"] = value, mask
         return infos
+
+
+def _masked(value: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """`value` where `mask` holds, else what SyncVectorEnv leaves there: 0 (None in an
+    object array)."""
+    kept = np.full_like(value, None) if value.dtype == object else np.zeros_like(value)
+    kept[mask] = value[mask]
+    return kept
 
 
 @numba.njit(cache=True)

@@ -265,3 +265,37 @@ def test_actions_of_any_integer_type_step_alike():
         np.testing.assert_array_equal(reward, results[0][1])
         for key, value in obs.items():
             np.testing.assert_array_equal(value, results[0][0][key], err_msg=key)
+
+
+def assert_same_infos(native: dict, reference: dict, where: str) -> None:
+    """Infos equal key by key: the same keys, masks, dtypes and values (also where a mask
+    is False), "final_obs" entry by entry and "final_info" as infos themselves."""
+    assert sorted(native) == sorted(reference), where
+    for key, expected in reference.items():
+        value = native[key]
+        if key == "final_info":
+            assert_same_infos(value, expected, f"{where} final_info")
+        elif key == "final_obs":
+            for robot, (got, want) in enumerate(zip(value, expected, strict=True)):
+                assert (got is None) == (want is None), f"{where} final_obs[{robot}]"
+                for name in () if want is None else want:
+                    np.testing.assert_array_equal(got[name], want[name], err_msg=name)
+        else:
+            assert value.dtype == expected.dtype, f"{where} {key}"
+            np.testing.assert_array_equal(value, expected, err_msg=f"{where} {key}")
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_infos_are_those_of_a_sync_vector_env_of_single_envs(mode):
+    native = VectorTopoNavEnv(N, CONFIG, autoreset_mode=mode)
+    reference = gym.vector.SyncVectorEnv(
+        [lambda: TopoNavEnv(CONFIG) for _ in range(N)], autoreset_mode=mode
+    )
+    assert_same_infos(native.reset(seed=40)[1], reference.reset(seed=40)[1], "reset")
+    actions = np.random.default_rng(5).integers(0, native.single_action_space.n, (300, N))
+    ends = 0
+    for t, row in enumerate(actions):
+        *_, terminated, truncated, info = native.step(row)
+        assert_same_infos(info, reference.step(row)[4], f"step {t}")
+        ends += int(np.sum(terminated | truncated))
+    assert ends > 10
