@@ -3,8 +3,8 @@ the random policy and the env's planner (`planners.rl.baselines`) on the same se
 episodes, and write what a user reads: `evaluation.json` and `learning_curve.png`.
 
 `chronoenv train ENV_ID --algo maskable_ppo --timesteps N --predictor fremen [--seed S]
-[--out DIR] [--n-envs N] [--episodes E] [--tensorboard DIR]`. `add_train_arguments` /
-`run_train` are wired into `chronoenv.cli`.
+[--out DIR [--overwrite]] [--n-envs N] [--episodes E] [--tensorboard DIR]`.
+`add_train_arguments` / `run_train` are wired into `chronoenv.cli`.
 """
 
 from __future__ import annotations
@@ -84,6 +84,11 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", type=Path, default=Path("results") / "train", help="output directory"
     )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the agent and evaluation an earlier training left in --out",
+    )
     parser.add_argument("--tensorboard", type=Path, default=None, help="TensorBoard log dir")
     parser.add_argument(
         "--episodes", type=int, default=100, help="evaluation episodes per policy (default 100)"
@@ -140,6 +145,7 @@ def run_train(args: argparse.Namespace) -> int:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         if args.timesteps < 1:
             raise ValueError(f"--timesteps must be at least 1, got {args.timesteps}")
+        _check_out(args.out, args.overwrite)
         # Builds (and caches) the world and forecast, so a bad config fails before training
         # and the timing below is the training's.
         env = gym.make(args.env_id, config=config)
@@ -251,6 +257,23 @@ def evaluation_report(
         for step, cost, success in curve
     ]
     return report
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    """ValueError, before training, for an --out that is not a directory, or that holds
+    what an earlier training wrote and `overwrite` is False."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a directory")
+    written = [
+        name
+        for name in (f"{AGENT_NAME}.zip", f"{AGENT_NAME}.json", EVALUATION_NAME, CURVE_NAME)
+        if (out / name).exists()
+    ]
+    if written and not overwrite:
+        raise ValueError(
+            f"--out {out} already holds {', '.join(written)} of an earlier training; "
+            "pass --overwrite to replace them, or choose another directory"
+        )
 
 
 def _predictor(text: str):

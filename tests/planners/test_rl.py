@@ -620,6 +620,35 @@ def test_train_command_reports_bad_input(argv, message, tmp_path, capsys):
     assert not (tmp_path / "agent.zip").exists()
 
 
+def test_train_command_refuses_an_out_that_is_a_file_before_training(tmp_path, capsys):
+    out = tmp_path / "results"
+    out.write_text("notes")
+    assert train_command(NAV, "--timesteps", "16", "--out", str(out)) == 2
+    assert "is a file, not a directory" in capsys.readouterr().err
+    assert out.read_text() == "notes"
+
+
+def test_train_command_keeps_an_earlier_training_unless_told_to_overwrite(
+    tmp_path, capsys, monkeypatch
+):
+    import planners.rl.command as command
+
+    (tmp_path / "evaluation.json").write_text("{}")
+    (tmp_path / "agent.zip").write_bytes(b"earlier")
+
+    def train_agent(*args, **kwargs):
+        raise ValueError("trained")  # reached only past the check of --out
+
+    monkeypatch.setattr(command, "train_agent", train_agent)
+    argv = (NAV, "--timesteps", "16", "--config", json.dumps(SMALL_OFFICE), "--out", str(tmp_path))
+    assert train_command(*argv) == 2
+    err = capsys.readouterr().err
+    assert "already holds agent.zip, evaluation.json" in err and "--overwrite" in err
+    assert (tmp_path / "agent.zip").read_bytes() == b"earlier"
+    assert train_command(*argv, "--overwrite") == 2
+    assert "error: trained" in capsys.readouterr().err
+
+
 # Learning -----------------------------------------------------------------------------
 
 
