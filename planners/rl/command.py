@@ -30,6 +30,7 @@ from planners.rl.algorithms import (
 )
 from planners.rl.baselines import planner_agent
 from planners.rl.evaluate import evaluate_agent
+from planners.rl.record import AGENT_NAME
 from planners.rl.report import plot_learning_curve, policy_summary, write_json
 from planners.rl.train import (
     DEFAULT_TORCH_THREADS,
@@ -38,7 +39,6 @@ from planners.rl.train import (
     training_config,
 )
 
-AGENT_NAME = "agent"  # <out>/agent.zip, <out>/agent.json
 EVALUATION_NAME = "evaluation.json"
 CURVE_NAME = "learning_curve.png"
 CURVE_POINTS = 10  # evaluations along the training

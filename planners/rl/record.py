@@ -19,6 +19,7 @@ import numpy as np
 from planners.rl.algorithms import check_algorithm
 
 MODEL_SUFFIX, SIDECAR_SUFFIX = ".zip", ".json"
+AGENT_NAME = "agent"  # what `chronoenv train` saves in its --out: agent.zip, agent.json
 # A sidecar is a few hundred bytes; a larger one is not read (it is not a training record).
 SIDECAR_BYTES_MAX = 1 << 20
 # The JSON types of the record's fields ("predictor" is any model spec).
@@ -110,6 +111,16 @@ def model_file(path: str | os.PathLike) -> Path:
     return path if path.suffix == MODEL_SUFFIX else path.with_name(path.name + MODEL_SUFFIX)
 
 
+def saved_agent(path: str | os.PathLike) -> Path:
+    """Where the agent a user names is saved (the path `model_file` and `sidecar_file`
+    take): `path` itself, without the ".json" of its sidecar, or, for a directory
+    (`chronoenv train`'s --out), its AGENT_NAME."""
+    path = Path(path)
+    if path.is_dir():
+        return path / AGENT_NAME
+    return path.with_suffix("") if path.suffix == SIDECAR_SUFFIX else path
+
+
 def sidecar_file(path: str | os.PathLike) -> Path:
     """The JSON sidecar beside the agent saved at `path`: `agent.zip` -> `agent.json`."""
     return model_file(path).with_suffix(SIDECAR_SUFFIX)
@@ -117,7 +128,9 @@ def sidecar_file(path: str | os.PathLike) -> Path:
 
 def read_record(path: str | os.PathLike) -> TrainingRecord:
     """The record in the sidecar of the agent at `path`; FileNotFoundError if it has none,
-    ValueError (naming it) if it is over SIDECAR_BYTES_MAX, not UTF-8 or not a record."""
+    ValueError (naming it) if it is over SIDECAR_BYTES_MAX, not UTF-8 or not a record.
+    `path` is as `saved_agent` reads it."""
+    path = saved_agent(path)
     source = sidecar_file(path)
     if not source.is_file():
         raise FileNotFoundError(f"no training record {source} beside the agent {path}")

@@ -27,7 +27,13 @@ from chronoenv.models import make_predictor
 from planners.rl.agent import RLAgent, samples_by_default
 from planners.rl.algorithms import DQN, algorithm_class, check_action_space
 from planners.rl.flat import policy_name
-from planners.rl.record import TrainingRecord, model_file, read_record, sidecar_file
+from planners.rl.record import (
+    TrainingRecord,
+    model_file,
+    read_record,
+    saved_agent,
+    sidecar_file,
+)
 
 # Small policy networks train about 4x faster on one torch thread than on two threads that
 # compete with the env for the cores (measured on 2 cores with PPO on PersonSearch).
@@ -191,7 +197,8 @@ class LoadedAgent:
 
 
 def load_agent(path: str | os.PathLike, deterministic: bool | None = None) -> LoadedAgent:
-    """The agent saved at `path` (`<path>.zip` and `<path>.json`, with or without ".zip"),
+    """The agent saved at `path` (`<path>.zip` and `<path>.json`, with or without ".zip",
+    or given by its ".json" or by the --out directory of `chronoenv train`),
     acting deterministically or by sampling its policy (`RLAgent`, seeded by the record's
     seed as `chronoenv train` evaluates it; None: as `planners.rl.agent.samples_by_default`
     says for its env).
@@ -206,6 +213,7 @@ def load_agent(path: str | os.PathLike, deterministic: bool | None = None) -> Lo
     archive that is not a zip, has no (or an oversized) "policy.pth", holds anything but
     tensors there, or weights that do not fit the policy the record describes.
     """
+    path = saved_agent(path)
     record = read_record(path)
     archive = model_file(path)
     if not archive.is_file():

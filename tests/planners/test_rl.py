@@ -354,6 +354,22 @@ def test_save_and_load_give_the_same_model_and_actions(algo, tiny_models, tmp_pa
             obs, info = env.reset()
 
 
+def test_an_agent_loads_from_its_out_directory_or_its_record_as_from_its_path(
+    tiny_models, tmp_path
+):
+    model = tiny_models["maskable_ppo"]
+    record = TrainingRecord(NAV, "maskable_ppo", PREDICTOR, small_config(), 64, 3)
+    save_agent(model, tmp_path / "agent", record)
+    expected = model.policy.state_dict()
+    for given in (tmp_path, tmp_path / "agent.json", str(tmp_path / "agent")):
+        loaded = load_agent(given)
+        assert loaded.record == record == read_record(given)
+        weights = loaded.agent.model.policy.state_dict()
+        assert all(np.array_equal(weights[k].numpy(), expected[k].numpy()) for k in expected)
+    with pytest.raises(FileNotFoundError, match="no training record"):
+        load_agent(tmp_path / "evaluation.json")
+
+
 def test_train_agent_saves_what_it_trained(tmp_path):
     pytest.importorskip("stable_baselines3")
     model = train_agent(
