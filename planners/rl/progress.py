@@ -5,6 +5,9 @@ from __future__ import annotations
 from typing import TextIO
 
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.type_aliases import TrainFrequencyUnit
 from tqdm import tqdm
 
 
@@ -18,7 +21,7 @@ class TqdmProgress(BaseCallback):
         self.bar: tqdm | None = None
 
     def _on_training_start(self) -> None:
-        total = self.locals["total_timesteps"] - self.model.num_timesteps
+        total = steps_to_run(self.model, self.locals["total_timesteps"] - self.model.num_timesteps)
         self.bar = tqdm(total=total, desc=self.description, unit="step", file=self.file)
 
     def _on_step(self) -> bool:
@@ -29,3 +32,15 @@ class TqdmProgress(BaseCallback):
     def _on_training_end(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def steps_to_run(model, remaining: int) -> int:
+    """The env steps `model.learn` takes to do `remaining` more: SB3 stops at the first
+    whole round past them, a round being a rollout of `n_steps` per env (PPO), a collection
+    of `train_freq` steps per env (DQN, counted in steps), else one step of every env."""
+    round_steps = model.n_envs
+    if isinstance(model, OnPolicyAlgorithm):
+        round_steps *= model.n_steps
+    elif isinstance(model, OffPolicyAlgorithm) and model.train_freq.unit == TrainFrequencyUnit.STEP:
+        round_steps *= model.train_freq.frequency
+    return -(-remaining // round_steps) * round_steps

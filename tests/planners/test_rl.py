@@ -397,6 +397,21 @@ def test_train_agent_saves_what_it_trained(tmp_path):
     assert record.algo_kwargs == {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
 
 
+@pytest.mark.parametrize(
+    ("algo", "algo_kwargs", "steps"),
+    [
+        ("ppo", {"n_steps": 16, "batch_size": 48, "n_epochs": 1}, 144),  # 3 rollouts of 48
+        ("dqn", {"learning_starts": 4, "train_freq": 4}, 108),  # 9 collections of 12
+    ],
+)
+def test_the_progress_bar_counts_to_the_steps_training_takes(algo, algo_kwargs, steps, capsys):
+    pytest.importorskip("stable_baselines3")
+    kwargs = {"n_envs": 3, "algo_kwargs": algo_kwargs}
+    model = train_agent(NAV, algo, 100, PREDICTOR, SMALL_OFFICE, progress=True, **kwargs)
+    assert model.num_timesteps == steps
+    assert f"{steps}/{steps}" in capsys.readouterr().err
+
+
 def test_maskable_agent_takes_only_the_one_action_a_mask_allows(tiny_models):
     agent = nav_agent(tiny_models["maskable_ppo"])
     assert agent.uses_masks and not nav_agent(tiny_models["ppo"]).uses_masks
