@@ -7,7 +7,7 @@ from typing import TextIO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
-from stable_baselines3.common.type_aliases import TrainFrequencyUnit
+from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
 from tqdm import tqdm
 
 
@@ -41,6 +41,8 @@ def steps_to_run(model, remaining: int) -> int:
     round_steps = model.n_envs
     if isinstance(model, OnPolicyAlgorithm):
         round_steps *= model.n_steps
-    elif isinstance(model, OffPolicyAlgorithm) and model.train_freq.unit == TrainFrequencyUnit.STEP:
-        round_steps *= model.train_freq.frequency
+    elif isinstance(model, OffPolicyAlgorithm):
+        every = model.train_freq  # a TrainFreq once the model is set up
+        if isinstance(every, TrainFreq) and every.unit == TrainFrequencyUnit.STEP:
+            round_steps *= every.frequency
     return -(-remaining // round_steps) * round_steps
