@@ -14,14 +14,14 @@ import inspect
 import io
 import os
 import zipfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from chronoenv.atomic import atomic_path, write_text
-from chronoenv.checks import integer
+from chronoenv.checks import integer, is_integer, is_number
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
 from planners.rl.agent import RLAgent, samples_by_default
@@ -39,6 +39,8 @@ from planners.rl.record import (
 # compete with the env for the cores (measured on 2 cores with PPO on PersonSearch).
 DEFAULT_TORCH_THREADS = 1
 _SET_BY_TRAINING = ("policy", "env", "seed", "device", "tensorboard_log")
+# Arguments that size a round of training: below 1 SB3 fails only once training runs.
+_ROUND_SIZES = ("n_steps", "batch_size", "n_epochs", "buffer_size")
 # The member of SB3's archive that holds the policy's state dict, and the most it may
 # inflate to (a policy of MultiInputPolicy's size is well under 1 MB).
 POLICY_MEMBER = "policy.pth"
@@ -140,7 +142,9 @@ def train_agent(
     env = make_training_env(env_id, config, n_envs, seed, flatten=bool(flatten))
     check_action_space(algo, env.action_space)
     with limited_torch_threads(torch_threads):
-        model = cls(
+        model = build_model(
+            cls,
+            "algo_kwargs",
             policy_name(env.observation_space),
             env,
             seed=seed,
@@ -293,17 +297,15 @@ def _untrained_model(record: TrainingRecord) -> tuple[Any, Any]:
     observation_space = single.observation_space
     env = DummyVecEnv([lambda: FlattenObservation(single) if record.flatten else single])
     try:
-        model = cls(
+        model = build_model(
+            cls,
+            "the training record's algo_kwargs",
             policy_name(env.observation_space),
             env,
             seed=record.seed,
             device="cpu",
             **_algo_kwargs(cls, kwargs),
         )
-    except (TypeError, KeyError, AssertionError) as err:  # SB3 checks some arguments by assert
-        raise ValueError(
-            f"the training record's algo_kwargs do not build a {cls.__name__}: {err}"
-        ) from err
     finally:
         env.close()
     if record.algo == DQN:
@@ -329,6 +331,15 @@ def limited_torch_threads(threads: int | None) -> Iterator[None]:
         torch.set_num_threads(before)
 
 
+def build_model(cls: type, what: str, *args, **kwargs) -> Any:
+    """`cls(*args, **kwargs)`, an SB3 algorithm; ValueError naming `what` (where the
+    arguments came from) when the constructor refuses them."""
+    try:
+        return cls(*args, **kwargs)
+    except (TypeError, KeyError, ValueError, AssertionError) as err:  # SB3 asserts some
+        raise ValueError(f"{what} do not build a {cls.__name__}: {err}") from err
+
+
 def _algo_kwargs(cls: type, algo_kwargs: Mapping | None) -> dict:
     """`algo_kwargs` as a dict, checked against the constructor of `cls`."""
     if algo_kwargs is None:
@@ -345,4 +356,31 @@ def _algo_kwargs(cls: type, algo_kwargs: Mapping | None) -> dict:
             f"algo_kwargs: {cls.__name__} has no argument {unknown[0]!r}; its arguments: "
             f"{sorted(known)}"
         )
+    parameters = inspect.signature(cls).parameters
+    for key, value in algo_kwargs.items():
+        _check_algo_value(f"algo_kwargs[{key!r}]", value, parameters[key].annotation)
+        if key in _ROUND_SIZES and is_integer(value) and value < 1:
+            raise ValueError(f"algo_kwargs[{key!r}] must be at least 1, got {value}")
     return dict(algo_kwargs)
+
+
+def _check_algo_value(name: str, value: Any, annotation: Any) -> None:
+    """ValueError for a value SB3 would take and fail on in the middle of training: not
+    an int, a number (or a schedule) or a bool where the constructor's annotation says so.
+    Other arguments are left to the constructor (`build_model`)."""
+    if annotation in _VALUE_KINDS:
+        what, fits = _VALUE_KINDS[annotation]
+        if not fits(value):
+            raise ValueError(f"{name} must be {what}, got {value!r}")
+
+
+# The annotations of SB3's constructors `_check_algo_value` reads, with what they take.
+_VALUE_KINDS: dict[Any, tuple[str, Callable[[Any], bool]]] = {
+    int: ("an integer", is_integer),
+    float: ("a number", is_number),
+    float | Callable[[float], float]: (
+        "a number or a schedule",
+        lambda value: is_number(value) or callable(value),
+    ),
+    bool: ("true or false", lambda value: isinstance(value, bool)),
+}

@@ -454,6 +454,24 @@ def test_a_sampling_agent_draws_the_policys_probabilities_from_its_seed(tiny_mod
     assert [again.act(obs, info) for _ in range(50)] == draws[:50].tolist()
 
 
+@pytest.mark.parametrize(
+    ("algo", "algo_kwargs", "message"),
+    [
+        ("maskable_ppo", {"learning_rate": "fast"}, r"\['learning_rate'\] must be a number or a"),
+        ("maskable_ppo", {"n_steps": 0}, r"\['n_steps'\] must be at least 1, got 0"),
+        ("ppo", {"batch_size": 1.5}, r"\['batch_size'\] must be an integer, got 1.5"),
+        ("ppo", {"normalize_advantage": 1}, r"\['normalize_advantage'\] must be true or false"),
+        ("dqn", {"train_freq": [4, "step"]}, "algo_kwargs do not build a DQN"),
+        ("maskable_ppo", {"policy_kwargs": {"bogus": 1}}, "do not build a MaskablePPO"),
+        ("ppo", {"policy_kwargs": {"net_arch": "x"}}, "algo_kwargs do not build a PPO"),
+    ],
+)
+def test_algo_kwargs_sb3_would_fail_on_are_refused_before_training(algo, algo_kwargs, message):
+    pytest.importorskip("sb3_contrib")
+    with pytest.raises(ValueError, match=message):
+        train_agent(NAV, algo, 64, PREDICTOR, SMALL_OFFICE, progress=False, algo_kwargs=algo_kwargs)
+
+
 def test_bad_training_input_raises(tmp_path, tiny_models):
     with pytest.raises(ValueError, match="unknown algo 'a2c'"):
         train_agent(NAV, "a2c", 64, progress=False)
