@@ -36,7 +36,8 @@ class NativeVecEnv(VecEnv):
     robots whose episodes ended, their final observations) and `action_masks()`.
 
     - `reset()` uses the seeds of `seed(s)` (robot i: s + i) and the options of
-      `set_options`, once, as SB3's VecEnvs do;
+      `set_options` (one dict for every robot, or one per robot), once, as SB3's VecEnvs
+      do;
     - `step_wait()` answers (obs, rewards, dones, infos) with per-robot info dicts holding
       "TimeLimit.truncated", and at an episode end "terminal_observation" and
       "is_success";
@@ -73,12 +74,26 @@ class NativeVecEnv(VecEnv):
 
     def reset(self):
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
-        options = self._options[0] if self._options and self._options[0] else None
-        obs, info = self.vector_env.reset(seed=seeds, options=options)
+        (options, _), *others = self._option_groups()
+        obs, info = self.vector_env.reset(seed=seeds, options=options or None)
+        for options, robots in others:  # reset again, with their own options
+            obs, info = self.vector_env.reset(seed=seeds, options={**options, "reset_mask": robots})
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{"sim_time": float(info["sim_time"][i])} for i in range(self.num_envs)]
         return self._observations(obs)
+
+    def _option_groups(self) -> list[tuple[dict, np.ndarray]]:
+        """The robots' reset options (`set_options`: one dict, or one per robot) as
+        (options, bool mask of the robots that have them), in the order of first use."""
+        groups: list[tuple[dict, np.ndarray]] = []
+        for robot, options in enumerate(self._options):
+            robots = next((mask for known, mask in groups if known == options), None)
+            if robots is None:
+                robots = np.zeros(self.num_envs, dtype=bool)
+                groups.append((options, robots))
+            robots[robot] = True
+        return groups
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions).reshape(self.num_envs).astype(np.int64)

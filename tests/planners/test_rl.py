@@ -820,6 +820,36 @@ def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step(fla
     assert ends > 5  # the run crossed episode ends of several robots
 
 
+def test_native_vec_env_resets_each_robot_with_its_own_options():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from chronoenv.envs.topo_nav import TopoNavEnv
+    from planners.rl.vec_env import NativeVecEnv
+
+    config = small_config()
+    native = NativeVecEnv(
+        gym.make_vec(
+            NAV,
+            num_envs=3,
+            vectorization_mode="vector_entry_point",
+            autoreset_mode=AutoresetMode.SAME_STEP,
+            config=config,
+        )
+    )
+    singles = DummyVecEnv([lambda: TopoNavEnv(config) for _ in range(3)])
+    options = [{"start_node": 2, "goal": 0}, {}, {"start_node": 2, "goal": 0}]
+    for venv in (native, singles):
+        venv.seed(4)
+        venv.set_options(options)
+    obs, expected = native.reset(), singles.reset()
+    assert obs["node"].tolist() == [2, expected["node"][1], 2]
+    for _ in range(30):
+        assert_same_observations(obs, expected)
+        actions = np.stack(singles.env_method("action_masks")).argmax(axis=1)
+        obs, expected = native.step(actions)[0], singles.step(actions)[0]
+
+
 def test_native_vec_env_needs_a_vector_env_that_resets_in_the_ending_step():
     pytest.importorskip("stable_baselines3")
     from planners.rl.vec_env import NativeVecEnv
