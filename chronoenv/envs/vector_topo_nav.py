@@ -12,7 +12,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from chronoenv.envs.base import reset_options
+from chronoenv.envs.base import ResetNeeded, reset_options
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     DELAY_HALF,
@@ -121,7 +121,8 @@ class VectorTopoNavEnv(VectorEnv):
     None; `options` the start options of `TopoNavEnv` ("start_time", "start_node", "goal")
     applied to every robot reset, and "reset_mask" (bool array of shape (N,)) to reset only
     some robots. Infos hold arrays of N values with Gymnasium's "_key" masks: "sim_time",
-    "duration", "action_mask", "outcome". No rendering.
+    "duration", "action_mask", "outcome". No rendering. A step before the first reset
+    raises Gymnasium's `ResetNeeded`, as a SyncVectorEnv does.
 
     `flatten=True` (`make_vec(..., flatten=True)`): observations are an (N, D) float32
     array whose rows are `gymnasium.spaces.flatten` of the Dict observations (what
@@ -298,7 +299,7 @@ class VectorTopoNavEnv(VectorEnv):
         NEXT_STEP step resets after it, and keeps in `_ended` the robots whose episodes it
         ended. A refused step changes nothing."""
         if not self._started:
-            raise RuntimeError("step() before reset(): call reset() first")
+            raise ResetNeeded("step() before reset(): call reset() first")
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs,) or actions.dtype.kind not in "iu":
             raise ValueError(

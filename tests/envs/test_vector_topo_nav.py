@@ -213,7 +213,7 @@ def test_misuse_raises():
     with pytest.raises(ValueError, match="num_envs"):
         VectorTopoNavEnv(0, CONFIG)
     venv = VectorTopoNavEnv(2, CONFIG)
-    with pytest.raises(RuntimeError, match="reset"):
+    with pytest.raises(gym.error.ResetNeeded, match="reset"):  # as a SyncVectorEnv's
         venv.step(np.array([0, 0]))
     with pytest.raises(ValueError, match="seed"):
         venv.reset(seed=[1, 2, 3])
