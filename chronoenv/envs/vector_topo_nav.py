@@ -12,7 +12,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from chronoenv.envs.base import reset_options
+from chronoenv.envs.base import ResetNeeded, reset_options
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     DELAY_HALF,
@@ -34,7 +34,7 @@ from chronoenv.envs.topo_nav import (
     episode_start,
 )
 
-OUTCOME_NAMES = np.array(OUTCOMES)
+OUTCOME_NAMES = np.array(OUTCOMES, dtype=object)  # as SyncVectorEnv batches strings
 # What `_step_robots` answers instead of the number of robots whose episodes ended.
 MISSING_TRUTH, BAD_ACTIONS = -1, -2
 NO_ROBOTS = np.empty(0, dtype=np.int64)
@@ -111,8 +111,9 @@ class VectorTopoNavEnv(VectorEnv):
       it. It returns the step's reward, terminated and truncated, the new episode's first
       observation, and that reset's info; info["final_obs"] (an object array: the robot's
       final observation, None for the others) and info["final_info"] (the step's info,
-      "is_success" included) hold what the ended episode's last step gave, each with its
-      "_final_obs" / "_final_info" mask.
+      "is_success" included; 0 or None for the other robots) hold what the ended
+      episode's last step gave, each with its "_final_obs" / "_final_info" mask: key for
+      key, dtype for dtype what a SyncVectorEnv of single envs gives.
 
     Either way robot i draws what a single env reset after every episode end draws.
 
@@ -120,10 +121,11 @@ class VectorTopoNavEnv(VectorEnv):
     None; `options` the start options of `TopoNavEnv` ("start_time", "start_node", "goal")
     applied to every robot reset, and "reset_mask" (bool array of shape (N,)) to reset only
     some robots. Infos hold arrays of N values with Gymnasium's "_key" masks: "sim_time",
-    "duration", "action_mask", "outcome". No rendering. Besides Gymnasium's interface,
-    `step_batch(actions)` steps a SAME_STEP env without building the info dict (for SB3's
-    `planners.rl.vec_env.NativeVecEnv`) and `action_masks()` answers every robot's valid
-    actions.
+    "duration", "action_mask", "outcome". No rendering. A step before the first reset
+    raises Gymnasium's `ResetNeeded`, as a SyncVectorEnv does. Besides Gymnasium's
+    interface, `step_batch(actions)` steps a SAME_STEP env without building the info dict
+    (for SB3's `planners.rl.vec_env.NativeVecEnv`) and `action_masks()` answers every
+    robot's valid actions.
 
     `flatten=True` (`make_vec(..., flatten=True)`): observations are an (N, D) float32
     array whose rows are `gymnasium.spaces.flatten` of the Dict observations (what
@@ -300,7 +302,7 @@ class VectorTopoNavEnv(VectorEnv):
         NEXT_STEP step resets after it, and keeps in `_ended` the robots whose episodes it
         ended. A refused step changes nothing."""
         if not self._started:
-            raise RuntimeError("step() before reset(): call reset() first")
+            raise ResetNeeded("step() before reset(): call reset() first")
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs,) or actions.dtype.kind not in "iu":
             raise ValueError(
@@ -355,7 +357,9 @@ class VectorTopoNavEnv(VectorEnv):
         ended = self._ended
         for robot in ended.tolist():
             final_obs[robot] = self._row(observation, robot)
-        final_info = {key: value for key, value in infos.items() if not key.startswith("_")}
+        final_info = {
+            key: _masked(value, done) for key, value in infos.items() if not key.startswith("_")
+        }
         final_info.update({f"_{key}": done.copy() for key in list(final_info)})
         self._restart(ended, [None] * self.num_envs, {})
         restarted = self._infos(
@@ -448,6 +452,14 @@ class VectorTopoNavEnv(VectorEnv):
         for key, value, mask in zip(values, values.values(), masks, strict=True):
             infos[key], infos[f"_{key}"] = value, mask
         return infos
+
+
+def _masked(value: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """`value` where `mask` holds, else what SyncVectorEnv leaves there: 0 (None in an
+    object array)."""
+    kept = np.full_like(value, None) if value.dtype == object else np.zeros_like(value)
+    kept[mask] = value[mask]
+    return kept
 
 
 @numba.njit(cache=True)

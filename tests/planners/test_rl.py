@@ -354,6 +354,22 @@ def test_save_and_load_give_the_same_model_and_actions(algo, tiny_models, tmp_pa
             obs, info = env.reset()
 
 
+def test_an_agent_loads_from_its_out_directory_or_its_record_as_from_its_path(
+    tiny_models, tmp_path
+):
+    model = tiny_models["maskable_ppo"]
+    record = TrainingRecord(NAV, "maskable_ppo", PREDICTOR, small_config(), 64, 3)
+    save_agent(model, tmp_path / "agent", record)
+    expected = model.policy.state_dict()
+    for given in (tmp_path, tmp_path / "agent.json", str(tmp_path / "agent")):
+        loaded = load_agent(given)
+        assert loaded.record == record == read_record(given)
+        weights = loaded.agent.model.policy.state_dict()
+        assert all(np.array_equal(weights[k].numpy(), expected[k].numpy()) for k in expected)
+    with pytest.raises(FileNotFoundError, match="no training record"):
+        load_agent(tmp_path / "evaluation.json")
+
+
 def test_train_agent_saves_what_it_trained(tmp_path):
     pytest.importorskip("stable_baselines3")
     model = train_agent(
@@ -379,6 +395,21 @@ def test_train_agent_saves_what_it_trained(tmp_path):
         2,
     )
     assert record.algo_kwargs == {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
+
+
+@pytest.mark.parametrize(
+    ("algo", "algo_kwargs", "steps"),
+    [
+        ("ppo", {"n_steps": 16, "batch_size": 48, "n_epochs": 1}, 144),  # 3 rollouts of 48
+        ("dqn", {"learning_starts": 4, "train_freq": 4}, 108),  # 9 collections of 12
+    ],
+)
+def test_the_progress_bar_counts_to_the_steps_training_takes(algo, algo_kwargs, steps, capsys):
+    pytest.importorskip("stable_baselines3")
+    kwargs = {"n_envs": 3, "algo_kwargs": algo_kwargs}
+    model = train_agent(NAV, algo, 100, PREDICTOR, SMALL_OFFICE, progress=True, **kwargs)
+    assert model.num_timesteps == steps
+    assert f"{steps}/{steps}" in capsys.readouterr().err
 
 
 def test_maskable_agent_takes_only_the_one_action_a_mask_allows(tiny_models):
@@ -421,6 +452,24 @@ def test_a_sampling_agent_draws_the_policys_probabilities_from_its_seed(tiny_mod
     assert np.all(frequencies[np.asarray(info["action_mask"]) == 0] == 0)
     again = nav_agent(model, deterministic=False, seed=5)
     assert [again.act(obs, info) for _ in range(50)] == draws[:50].tolist()
+
+
+@pytest.mark.parametrize(
+    ("algo", "algo_kwargs", "message"),
+    [
+        ("maskable_ppo", {"learning_rate": "fast"}, r"\['learning_rate'\] must be a number or a"),
+        ("maskable_ppo", {"n_steps": 0}, r"\['n_steps'\] must be at least 1, got 0"),
+        ("ppo", {"batch_size": 1.5}, r"\['batch_size'\] must be an integer, got 1.5"),
+        ("ppo", {"normalize_advantage": 1}, r"\['normalize_advantage'\] must be true or false"),
+        ("dqn", {"train_freq": [4, "step"]}, "algo_kwargs do not build a DQN"),
+        ("maskable_ppo", {"policy_kwargs": {"bogus": 1}}, "do not build a MaskablePPO"),
+        ("ppo", {"policy_kwargs": {"net_arch": "x"}}, "algo_kwargs do not build a PPO"),
+    ],
+)
+def test_algo_kwargs_sb3_would_fail_on_are_refused_before_training(algo, algo_kwargs, message):
+    pytest.importorskip("sb3_contrib")
+    with pytest.raises(ValueError, match=message):
+        train_agent(NAV, algo, 64, PREDICTOR, SMALL_OFFICE, progress=False, algo_kwargs=algo_kwargs)
 
 
 def test_bad_training_input_raises(tmp_path, tiny_models):
@@ -620,6 +669,35 @@ def test_train_command_reports_bad_input(argv, message, tmp_path, capsys):
     assert not (tmp_path / "agent.zip").exists()
 
 
+def test_train_command_refuses_an_out_that_is_a_file_before_training(tmp_path, capsys):
+    out = tmp_path / "results"
+    out.write_text("notes")
+    assert train_command(NAV, "--timesteps", "16", "--out", str(out)) == 2
+    assert "is a file, not a directory" in capsys.readouterr().err
+    assert out.read_text() == "notes"
+
+
+def test_train_command_keeps_an_earlier_training_unless_told_to_overwrite(
+    tmp_path, capsys, monkeypatch
+):
+    import planners.rl.command as command
+
+    (tmp_path / "evaluation.json").write_text("{}")
+    (tmp_path / "agent.zip").write_bytes(b"earlier")
+
+    def train_agent(*args, **kwargs):
+        raise ValueError("trained")  # reached only past the check of --out
+
+    monkeypatch.setattr(command, "train_agent", train_agent)
+    argv = (NAV, "--timesteps", "16", "--config", json.dumps(SMALL_OFFICE), "--out", str(tmp_path))
+    assert train_command(*argv) == 2
+    err = capsys.readouterr().err
+    assert "already holds agent.zip, evaluation.json" in err and "--overwrite" in err
+    assert (tmp_path / "agent.zip").read_bytes() == b"earlier"
+    assert train_command(*argv, "--overwrite") == 2
+    assert "error: trained" in capsys.readouterr().err
+
+
 # Learning -----------------------------------------------------------------------------
 
 
@@ -740,6 +818,36 @@ def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step(fla
                 )
         ends += int(dones.sum())
     assert ends > 5  # the run crossed episode ends of several robots
+
+
+def test_native_vec_env_resets_each_robot_with_its_own_options():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from chronoenv.envs.topo_nav import TopoNavEnv
+    from planners.rl.vec_env import NativeVecEnv
+
+    config = small_config()
+    native = NativeVecEnv(
+        gym.make_vec(
+            NAV,
+            num_envs=3,
+            vectorization_mode="vector_entry_point",
+            autoreset_mode=AutoresetMode.SAME_STEP,
+            config=config,
+        )
+    )
+    singles = DummyVecEnv([lambda: TopoNavEnv(config) for _ in range(3)])
+    options = [{"start_node": 2, "goal": 0}, {}, {"start_node": 2, "goal": 0}]
+    for venv in (native, singles):
+        venv.seed(4)
+        venv.set_options(options)
+    obs, expected = native.reset(), singles.reset()
+    assert obs["node"].tolist() == [2, expected["node"][1], 2]
+    for _ in range(30):
+        assert_same_observations(obs, expected)
+        actions = np.stack(singles.env_method("action_masks")).argmax(axis=1)
+        obs, expected = native.step(actions)[0], singles.step(actions)[0]
 
 
 def test_native_vec_env_needs_a_vector_env_that_resets_in_the_ending_step():
