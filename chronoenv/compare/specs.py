@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from chronoenv.models import ORACLE, PREDICTOR_NAMES, STATIC
+from chronoenv.models import ORACLE, PREDICTOR_NAMES, STATIC, make_predictor
 
 STATIC_LABEL = "static"
 BASELINES = (STATIC, ORACLE)
@@ -43,8 +43,9 @@ def canonical_json(value: Any) -> str:
 def parse_model(text: str) -> dict:
     """A model spec dict from `name` or `name:key=value:key=value` (values Python literals).
 
-    "static" is accepted for "none". Raises ValueError for an unknown name or a malformed
-    parameter.
+    "static" is accepted for "none". Raises ValueError for an unknown name, a malformed
+    parameter, a parameter the model does not have or a value it does not accept, so that a
+    typo stops the command before any trial runs.
     """
     if not isinstance(text, str) or not text.strip():
         raise ValueError(f"a model must be a non-empty name, got {text!r}")
@@ -65,6 +66,11 @@ def parse_model(text: str) -> dict:
             raise ValueError(f"model {text!r}: value {value!r} is not a Python literal") from err
     if name in BASELINES and len(spec) > 1:
         raise ValueError(f"model {name!r} takes no parameters, got {text!r}")
+    if name not in BASELINES:
+        try:
+            make_predictor(spec)._validate_params()
+        except (ValueError, TypeError) as err:
+            raise ValueError(f"model {text!r}: {err}") from err
     return spec
 
 

@@ -31,6 +31,9 @@ def test_model_specs_from_text():
         ("fremen:order", "key=value"),
         ("fremen:order=three", "literal"),
         ("oracle:x=1", "takes no parameters"),
+        ("fremen:bogus=1", "has no parameter 'bogus'"),
+        ("fremen:order=-1", "'order' parameter"),
+        ("hist:bins='24'", "'bins' parameter"),
         ("", "non-empty"),
     ],
 )
