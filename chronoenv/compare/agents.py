@@ -23,8 +23,9 @@ from .tasks import task_named
 from .trial import ok_record, trial_episodes
 
 AGENT_ROW = "agent"
+AGENT_FILE = "agent"  # DIR/agent.zip and DIR/agent.json, as `chronoenv train` saves them
 
-__all__ = ["AGENT_ROW", "agent_records", "agent_row"]
+__all__ = ["AGENT_ROW", "agent_records", "agent_row", "agent_task"]
 
 
 class TrainedPolicy:
@@ -50,6 +51,35 @@ def agent_row(directory: str | Path) -> dict:
     return {"name": AGENT_ROW, "dir": Path(directory).name}
 
 
+def agent_task(directory: str | Path, tasks) -> str:
+    """The name of the task the agent saved in `directory` is a row of.
+
+    Reads the agent's JSON record only, so that every --agents directory is checked before
+    any trial runs. ValueError naming the directory when it holds no saved agent (record and
+    model), when its env is not a registered one, or when its task is not among `tasks`.
+    """
+    from planners.rl.record import model_file, read_record
+
+    path = Path(directory) / AGENT_FILE
+    try:
+        record = read_record(path)
+        if not model_file(path).is_file():
+            raise FileNotFoundError(f"no saved model {model_file(path)} beside its record")
+    except FileNotFoundError as err:
+        raise ValueError(f"--agents: {err}") from err
+    if record.env_id not in ENV_TASKS:
+        raise ValueError(
+            f"--agents: the agent in {directory} is one of env {record.env_id!r}, not of "
+            f"{', '.join(ENV_TASKS)}"
+        )
+    name = ENV_TASKS[record.env_id].name
+    if name not in tasks:
+        raise ValueError(
+            f"--agents: the agent in {directory} is one of task {name!r}, not compared"
+        )
+    return name
+
+
 def agent_records(
     directory: str | Path,
     world,
@@ -65,17 +95,9 @@ def agent_records(
     """
     from planners.rl import load_agent  # the RL extra, only when agents are compared
 
-    path = Path(directory) / "agent"
-    try:
-        loaded = load_agent(path)
-    except FileNotFoundError as err:
-        raise ValueError(f"--agents: {err}") from err
-    env_id, predictor = loaded.record.env_id, loaded.record.predictor
-    name = ENV_TASKS[env_id].name
-    if name not in tasks:
-        raise ValueError(
-            f"--agents: the agent in {directory} is one of task {name!r}, not compared"
-        )
+    name = agent_task(directory, tasks)
+    loaded = load_agent(Path(directory) / AGENT_FILE)
+    predictor = loaded.record.predictor
     task = task_named(name)
     task_options = task.options(options.get(name))
     model = dict(predictor) if isinstance(predictor, Mapping) else {"name": predictor}

@@ -68,3 +68,12 @@ def test_an_agent_of_a_task_not_compared_is_refused(agent_dir):
         agent_records(agent_dir, SMALL, ["search"], 1, 2, {}, 900.0)
     with pytest.raises(ValueError, match="--agents"):
         agent_records(agent_dir / "missing", SMALL, ["nav"], 1, 2, {}, 900.0)
+
+
+def test_a_directory_without_an_agent_stops_the_comparison_before_any_trial(tmp_path):
+    comparison = Comparison(
+        world=SMALL, tasks=["nav"], models=[], seeds=1, episodes=1, agents=[str(tmp_path / "x")]
+    )
+    with pytest.raises(ValueError, match=r"--agents: no training record .*x/agent\.json"):
+        run_comparison(comparison, tmp_path / "out", n_jobs=1, progress=False, render=False)
+    assert not (tmp_path / "out" / "trials.jsonl").exists()
