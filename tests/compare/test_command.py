@@ -9,6 +9,7 @@ import matplotlib.image
 import pytest
 
 from chronoenv.cli import main
+from predictors import Hist
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -89,11 +90,15 @@ def test_options_no_trial_can_run_with_are_refused_up_front(tmp_path, capsys, ar
     assert not out.exists()  # refused before the run began
 
 
-def test_a_run_with_failed_trials_exits_1_with_one_line_per_kind(tmp_path, capsys):
-    argv = ["compare", "--tasks", "nav", "--models", "hist:bins=0", "--seeds", "2"]
+def test_a_run_with_failed_trials_exits_1_with_one_line_per_kind(tmp_path, capsys, monkeypatch):
+    def planted_failure(self, X, y):
+        raise ValueError("the bins cannot be filled\n(a second line)")
+
+    monkeypatch.setattr(Hist, "fit", planted_failure)  # --jobs 1 fits in this process
+    argv = ["compare", "--tasks", "nav", "--models", "hist", "--seeds", "2"]
     argv += ["--episodes", "1", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]
     assert main([*argv, "--no-render"]) == 1
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1
     assert err[0].startswith("chronoenv compare: 2 trial(s) failed at the forecast stage: ")
-    assert "bins" in err[0]
+    assert err[0].endswith("ValueError: the bins cannot be filled")
