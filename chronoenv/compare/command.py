@@ -141,7 +141,8 @@ def _hours(text: str) -> list[float]:
 
 def _check_counts(args: argparse.Namespace) -> None:
     """ValueError naming the option when a count or the forecast step cannot run."""
-    for option, value in (("--seeds", args.seeds), ("--episodes", args.episodes)):
+    counts = (("--seeds", args.seeds), ("--episodes", args.episodes), ("--splits", args.splits))
+    for option, value in counts:
         if value is not None and value < 1:
             raise ValueError(f"{option} must be at least 1, got {value}")
     if args.jobs == 0:
@@ -171,6 +172,11 @@ def comparison_from_args(args: argparse.Namespace):
         names = [cls.name for cls in ESTIMATORS if cls.name not in preset["skip"]]
     else:
         names = [m for m in args.models.split(",") if m.strip()]
+        if not names:
+            raise ValueError(
+                f"--models names no model, got {args.models!r}; --models static compares the "
+                "static planner and the oracle alone"
+            )
     models = [parse_model(m) for m in names]
     options: dict[str, dict] = {task: {} for task in tasks}
     for task in tasks:

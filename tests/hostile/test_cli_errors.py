@@ -71,6 +71,8 @@ def test_a_full_disk_is_a_one_line_error(tmp_path, capsys, monkeypatch):
     ("argv", "message"),
     [
         (["--episodes", "0"], "--episodes must be at least 1"),
+        (["--splits", "0"], "--splits must be at least 1"),
+        (["--models", ","], "--models names no model"),
         (["--hours", "20-8"], "0 <= START < END <= 24"),
         (["--hours=-3-4"], "--hours must be START-END"),
         (["--forecast-step", "0"], "--forecast-step must be a positive number"),
