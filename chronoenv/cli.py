@@ -74,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "demo":
             from chronoenv.demo import run_demo
 
+            if args.weeks < 1:
+                raise ValueError(f"--weeks must be at least 1 training week, got {args.weeks}")
             models = args.models.split(",") if args.models else None
             print(run_demo(weeks=args.weeks, seed=args.seed, models=models))
         elif args.command == "reproduce":
@@ -114,8 +116,13 @@ def _add_reproduce_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _run_reproduce(args: argparse.Namespace) -> int:
     from chronoenv.reproduce import reproduce
-    from chronoenv.reproduce.claims import TABLE_FILE, splice_table
+    from chronoenv.reproduce.claims import TABLE_FILE, splice_table, table_in
 
+    if args.readme is not None:  # checked before the run, which may take minutes
+        try:
+            table_in(args.readme)
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--readme: {err}") from err
     models = args.models.split(",") if args.models else None
     results = reproduce(
         args.scenario,

@@ -77,3 +77,25 @@ def test_reproduce_offers_its_scenarios_and_other_commands_do_not_load_it(capsys
             check=True,
         )
         assert done.stdout.strip() == "[]", command
+
+
+def test_demo_without_training_weeks_names_the_option(capsys):
+    assert main(["demo", "--weeks", "0"]) == 2
+    assert capsys.readouterr().err == (
+        "chronoenv demo: error: --weeks must be at least 1 training week, got 0\n"
+    )
+
+
+@pytest.mark.parametrize(("readme", "message"), [(None, "No such file"), ("no markers", "markers")])
+def test_a_readme_that_cannot_take_the_table_stops_reproduce_before_the_run(
+    tmp_path, capsys, readme, message
+):
+    path = tmp_path / "README.md"
+    if readme is not None:
+        path.write_text(readme, encoding="utf-8")
+    out = tmp_path / "out"
+    argv = ["reproduce", "door", "--data", str(tmp_path), "--out", str(out), "--readme", str(path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("chronoenv reproduce: error: --readme: ") and message in err, err
+    assert not out.exists()
