@@ -14,9 +14,9 @@ next one, and a destination that a symbolic link leads out of the cache is refus
 
 The cache is `cache_dir`, else CHRONOENV_CACHE, else `~/.cache/chronoenv`. Files come from
 `<mirror>/<name>/<path>` when a mirror is given (`--mirror` / `base_url`, or
-CHRONOENV_MIRROR; `file://` URLs work too), else from the dataset's upstream URL in the
-registry. `verify(name, folder)` checks a copy you already have. `add_fetch_arguments` /
-`run_fetch` are the `chronoenv fetch` command.
+CHRONOENV_MIRROR; `file://` URLs and plain local directories work too), else from the
+dataset's upstream URL in the registry. `verify(name, folder)` checks a copy you already
+have. `add_fetch_arguments` / `run_fetch` are the `chronoenv fetch` command.
 """
 
 from __future__ import annotations
@@ -106,9 +106,12 @@ def file_url(dataset: Dataset, file: DatasetFile, base_url: str | None = None) -
     """The URL `file` of `dataset` is downloaded from.
 
     `<base_url>/<name>/<path>` with a mirror (`base_url`, else CHRONOENV_MIRROR), else
-    `<upstream>/<path>`. ValueError when there is neither a mirror nor an upstream URL.
+    `<upstream>/<path>`. A mirror without a URL scheme is a local directory (its `file://`
+    URL). ValueError when there is neither a mirror nor an upstream URL.
     """
     mirror = base_url or os.environ.get(MIRROR_ENV_VAR)
+    if mirror and not urllib.parse.urlsplit(mirror).scheme:
+        mirror = Path(mirror).expanduser().resolve().as_uri()
     path = urllib.parse.quote(file.path)
     if mirror:
         return f"{mirror.rstrip('/')}/{urllib.parse.quote(dataset.name)}/{path}"
@@ -351,7 +354,8 @@ def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--mirror",
         default=None,
-        help=f"base URL laid out as <mirror>/<dataset>/<file> (default ${MIRROR_ENV_VAR})",
+        help="base URL or local directory laid out as <mirror>/<dataset>/<file> (default "
+        f"${MIRROR_ENV_VAR})",
     )
     parser.add_argument(
         "--verify",

@@ -212,6 +212,17 @@ def test_fetch_reads_a_file_url_mirror(tmp_path):
     assert (folder / "sub" / "big.bin").read_bytes() == CONTENTS["sub/big.bin"]
 
 
+def test_a_mirror_given_as_a_local_directory_is_read_as_its_file_url(tmp_path, monkeypatch):
+    write_tree(tmp_path / "local" / NAME, CONTENTS)
+    monkeypatch.chdir(tmp_path)
+    for cache, mirror in (("a", str(tmp_path / "local")), ("b", "local")):  # "b": from the cwd
+        folder = fetch(
+            NAME, tmp_path / cache, mirror, progress=False, registry=toy_registry(CONTENTS)
+        )
+        assert folder == tmp_path / cache / NAME
+        assert (folder / "sub" / "big.bin").read_bytes() == CONTENTS["sub/big.bin"]
+
+
 def test_progress_bar_is_drawn_on_stderr_only_when_asked(tmp_path, mirror, capsys):
     base_url, _ = mirror
     registry = toy_registry(CONTENTS)
