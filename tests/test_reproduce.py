@@ -87,6 +87,21 @@ def test_protocol_resumes_without_refitting(tmp_path):
         assert len(list(csv.reader(f))) == 3  # header + two files, no duplicates
 
 
+def test_a_run_killed_between_a_models_rows_resumes_without_duplicates(tmp_path):
+    t = np.arange(100.0)
+    y = (t % 10 == 0).astype(float)
+    task = Task((t, y), {"a": (t, y), "b": (t + 1, y)})
+    candidates = [("Mean", None, Mean())]
+    (first,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    path = tmp_path / "mse.csv"
+    header, row_a, _ = path.read_text().splitlines(keepends=True)
+    path.write_text(header + row_a)  # killed after the first of the model's two rows
+    (again,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    assert sorted(again.scores, key=str) == sorted(first.scores, key=str)
+    with path.open() as f:
+        assert sorted(row[2] for row in list(csv.reader(f))[1:]) == ["a", "b"]
+
+
 def test_protocol_parses_each_scores_file_once(tmp_path, monkeypatch):
     t = np.arange(100.0)
     y = (t % 10 == 0).astype(float)

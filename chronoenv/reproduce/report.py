@@ -103,7 +103,8 @@ def run_protocol(
     significance over all files of all tasks.
 
     A (candidate, task) pair whose rows are already all in the file is not fitted again, so
-    an interrupted run resumes where it stopped. A candidate that raises is reported in the
+    an interrupted run resumes where it stopped; a pair a kill left with some of its rows
+    is fitted again and only its missing rows are added. A candidate that raises is reported in the
     result's `failures` (one line each) and left out; the others go on. With
     `protocol="held-out"` a second result follows: each model's parameter chosen by its
     summed MSE on the validation blocks (`Task.validation_split`, fitted again without
@@ -175,6 +176,7 @@ def _score_all(
             if failure is not None:
                 failures.setdefault(label, failure)
                 continue
+            new = [s for s in new if s.file not in done.get((s.model, s.parameter), set())]
             for score in new:
                 writer.write(score)
             scores += new
