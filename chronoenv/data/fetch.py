@@ -344,7 +344,11 @@ def _reason(error: object, timeout: float) -> str:
 def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of `chronoenv fetch` to `parser` (run them with `run_fetch`)."""
     parser.add_argument("names", nargs="*", metavar="DATASET", help="datasets to download")
-    parser.add_argument("--list", action="store_true", help="list the known datasets and exit")
+    parser.add_argument(
+        "--list",
+        action="store_true",
+        help="list the known datasets (with DATASET names: their files, sizes and sha256) and exit",
+    )
     parser.add_argument(
         "--cache-dir",
         type=Path,
@@ -373,18 +377,16 @@ def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
 def run_fetch(args: argparse.Namespace) -> int:
     """Run `chronoenv fetch` from the options of `add_fetch_arguments`; the exit status.
 
-    Prints one line per dataset on stdout (its folder, or the listing); an error prints
+    Prints one line per dataset on stdout (its folder, or the listing; `--list` with names
+    adds a line per file: its path, size and sha256); an error prints
     `chronoenv fetch: error: ...` on stderr and returns 2.
     """
-    if args.list:
-        for dataset in REGISTRY.values():
-            source = dataset.upstream or f"no upstream URL yet (use --mirror or {MIRROR_ENV_VAR})"
-            print(
-                f"{dataset.name}: {len(dataset.files)} files, {dataset.size} bytes; "
-                f"{dataset.description}; {source}"
-            )
-        return 0
     try:
+        if args.list:
+            datasets = [get_dataset(name) for name in args.names] or REGISTRY.values()
+            for dataset in datasets:
+                _print_listing(dataset, files=bool(args.names))
+            return 0
         if not args.names:
             raise ValueError(f"name a dataset or use --list; known: {', '.join(REGISTRY)}")
         for name in args.names:
@@ -399,3 +401,15 @@ def run_fetch(args: argparse.Namespace) -> int:
         print(f"chronoenv fetch: error: {error}", file=sys.stderr)
         return 2
     return 0
+
+
+def _print_listing(dataset: Dataset, files: bool) -> None:
+    """One line on `dataset`; with `files`, then one line per file: path, bytes, sha256."""
+    source = dataset.upstream or f"no upstream URL yet (use --mirror or {MIRROR_ENV_VAR})"
+    print(
+        f"{dataset.name}: {len(dataset.files)} files, {dataset.size} bytes; "
+        f"{dataset.description}; {source}"
+    )
+    if files:
+        for file in dataset.files:
+            print(f"  {file.path} {file.size} {file.sha256}")

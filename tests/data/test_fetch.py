@@ -552,6 +552,16 @@ def test_command_lists_the_datasets(capsys):
     assert [line.split(":")[0] for line in lines] == list(REGISTRY)
 
 
+def test_command_lists_the_files_and_checksums_of_a_named_dataset(capsys):
+    assert run_fetch(parse(["--list", "brayford_presence"])) == 0
+    header, *rows = capsys.readouterr().out.splitlines()
+    assert header.startswith("brayford_presence: 8 files, 16128 bytes; ")
+    dataset = REGISTRY["brayford_presence"]
+    assert rows == [f"  {f.path} {f.size} {f.sha256}" for f in dataset.files]
+    assert run_fetch(parse(["--list", "brayford_presense"])) == 2
+    assert "unknown dataset 'brayford_presense'" in capsys.readouterr().err
+
+
 def test_command_reports_errors_with_status_2(tmp_path, capsys):
     assert run_fetch(parse(["nope", "--cache-dir", str(tmp_path)])) == 2
     assert capsys.readouterr().err.startswith("chronoenv fetch: error: unknown dataset 'nope'")
