@@ -27,7 +27,10 @@ def short(value: float | None) -> str:
 
 
 def quick_table(summary: Path) -> str:
-    lines = read_csv(summary)
+    try:
+        lines = read_csv(summary)
+    except (OSError, ValueError) as err:
+        raise SystemExit(f"{summary}: not a summary.csv of chronoenv compare ({err})") from err
     by_task: dict[str, dict[str, SummaryLine]] = defaultdict(dict)
     for line in lines:
         by_task[line.task][line.model] = line

@@ -72,3 +72,11 @@ def test_quick_table_rows_from_a_summary_csv(tmp_path):
     table = quick_table.quick_table(tmp_path / "summary.csv").splitlines()
     assert table[0] == "| task | static | oracle | hist | mean |"
     assert table[2] == "| nav | 544 | 409 | 433 (111 [2.96, 220])* | 456 (88.4 [-9.55, 186]) |"
+
+
+def test_quick_table_names_a_missing_or_foreign_summary(tmp_path):
+    quick_table = load_script("quick_table")
+    (tmp_path / "notes.csv").write_text("a,b\n1,2\n")
+    for path in (tmp_path / "missing.csv", tmp_path / "notes.csv"):
+        with pytest.raises(SystemExit, match=rf"{path.name}: not a summary\.csv"):
+            quick_table.quick_table(path)
