@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
             print(run_demo(weeks=args.weeks, seed=args.seed, models=models))
         elif args.command == "reproduce":
             return _run_reproduce(args)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, OSError) as err:  # an --out that is a file, a full disk included
         print(f"chronoenv {args.command}: error: {err}", file=sys.stderr)
         return 2
     return 0

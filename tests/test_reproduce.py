@@ -154,6 +154,17 @@ def test_missing_data_is_a_clear_error(tmp_path, capsys):
         reproduce("doors", tmp_path, tmp_path)
 
 
+def test_an_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
+    write_split(tmp_path / "data" / "greg_door_2016_min")
+    (tmp_path / "out").write_text("mine")
+    argv = ["reproduce", "door", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "out")]
+    assert main([*argv, "--models", "mean", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("chronoenv reproduce: error: ") and err.count("\n") == 1, err
+    assert str(tmp_path / "out") in err
+    assert (tmp_path / "out").read_text() == "mine"
+
+
 def test_presence_tasks_cut_days_per_place():
     minutes = 6 * 1440
     location = (np.arange(minutes) // 60) % 2  # alternate places every hour
