@@ -43,6 +43,8 @@ from chronoenv.locks import locked
 CACHE_ENV_VAR = "CHRONOENV_CACHE"
 MIRROR_ENV_VAR = "CHRONOENV_MIRROR"
 DEFAULT_CACHE = Path("~/.cache/chronoenv")
+# The value of CHRONOENV_CACHE that turns chronoenv's forecast cache off.
+_CACHE_OFF = "off"
 # Seconds to wait for the connection and then for each read; a stalled server raises.
 DEFAULT_TIMEOUT_S = 30.0
 _CHUNK_BYTES = 1 << 16
@@ -98,8 +100,18 @@ class ChecksumError(ValueError):
 
 
 def default_cache_dir() -> Path:
-    """CHRONOENV_CACHE when it is set, else `~/.cache/chronoenv`."""
-    return Path(os.environ.get(CACHE_ENV_VAR) or DEFAULT_CACHE).expanduser()
+    """CHRONOENV_CACHE when it is set, else `~/.cache/chronoenv`.
+
+    ValueError when CHRONOENV_CACHE is "off": the forecast cache reads that value of the same
+    variable as "do not cache", which gives a download no folder (it is not one named "off").
+    """
+    value = os.environ.get(CACHE_ENV_VAR)
+    if value == _CACHE_OFF:
+        raise ValueError(
+            f"{CACHE_ENV_VAR}={_CACHE_OFF} turns caching off, but a dataset is downloaded into "
+            "a cache folder: give one with --cache-dir DIR (cache_dir=)"
+        )
+    return Path(value or DEFAULT_CACHE).expanduser()
 
 
 def file_url(dataset: Dataset, file: DatasetFile, base_url: str | None = None) -> str:

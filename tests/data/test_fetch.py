@@ -192,6 +192,18 @@ def test_fetch_uses_the_environment_variables_for_mirror_and_cache(tmp_path, mir
     assert (folder / "sub" / "big.bin").read_bytes() == CONTENTS["sub/big.bin"]
 
 
+def test_a_cache_turned_off_asks_for_a_folder_rather_than_writing_to_off(tmp_path, monkeypatch):
+    write_tree(tmp_path / "local" / NAME, CONTENTS)
+    monkeypatch.setenv(CACHE_ENV_VAR, "off")
+    monkeypatch.chdir(tmp_path)
+    mirror = (tmp_path / "local").as_uri()
+    with pytest.raises(ValueError, match="--cache-dir"):
+        fetch(NAME, None, mirror, progress=False, registry=toy_registry(CONTENTS))
+    assert not (tmp_path / "off").exists()
+    folder = fetch(NAME, tmp_path / "c", mirror, progress=False, registry=toy_registry(CONTENTS))
+    assert folder == tmp_path / "c" / NAME
+
+
 def test_fetch_takes_files_from_the_upstream_url_without_a_mirror(tmp_path, mirror):
     base_url, requests = mirror
     registry = toy_registry(CONTENTS, upstream=f"{base_url}/{NAME}")
