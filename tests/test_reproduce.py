@@ -165,6 +165,23 @@ def test_an_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
     assert (tmp_path / "out").read_text() == "mine"
 
 
+@pytest.mark.parametrize(
+    ("scenario", "folders"),
+    [
+        ("door", "greg_door_2016_min, tom_door_2013_min"),
+        ("presence", "activity_aruba, activity_witham, brayford_presence"),
+    ],
+)
+def test_a_dataset_folder_given_as_the_data_root_says_what_the_root_holds(
+    tmp_path, capsys, scenario, folders
+):
+    write_split(tmp_path / "greg_door_2016_min")  # the folder `chronoenv fetch` prints
+    argv = ["reproduce", scenario, "--data", str(tmp_path / "greg_door_2016_min")]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert f"(looked for {folders}): the data root (--data) is the folder that holds" in err
+
+
 def test_presence_tasks_cut_days_per_place():
     minutes = 6 * 1440
     location = (np.arange(minutes) // 60) % 2  # alternate places every hour

@@ -83,5 +83,8 @@ def run_presence_scenario(
             folder, candidates, tasks, out / "presence", progress, protocol=protocol
         )
     if not results:
-        raise FileNotFoundError(f"no presence dataset under {data}")
+        raise FileNotFoundError(
+            f"no presence dataset under {data} (looked for {', '.join(PRESENCE_DATASETS)}): "
+            "the data root (--data) is the folder that holds the dataset folders"
+        )
     return results

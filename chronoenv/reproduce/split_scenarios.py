@@ -60,5 +60,8 @@ def run_split_scenario(
             split.name, candidates, [task], out / scenario, progress, protocol=protocol
         )
     if not results:
-        raise FileNotFoundError(f"no dataset of scenario {scenario!r} under {data}")
+        raise FileNotFoundError(
+            f"no dataset of scenario {scenario!r} under {data} (looked for {', '.join(folders)}): "
+            "the data root (--data) is the folder that holds the dataset folders"
+        )
     return results
