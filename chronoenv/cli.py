@@ -111,7 +111,7 @@ def _add_reproduce_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="splice OUT/README_table.md into this README between its table markers",
     )
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
 def _run_reproduce(args: argparse.Namespace) -> int:

@@ -46,6 +46,16 @@ def test_every_option_with_a_default_shows_it(name):
         assert "default" in text, f"{name} {action.option_strings[0]}: {text!r}"
 
 
+@pytest.mark.parametrize("name", COMMANDS)
+def test_every_option_says_what_it_does(name):
+    if name == "train":
+        pytest.importorskip("stable_baselines3")
+    parser = build_parser([name])
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    undocumented = [a.dest for a in commands.choices[name]._actions if not a.help]
+    assert undocumented == [], name
+
+
 def test_python_m_chronoenv_runs_the_command():
     done = subprocess.run(
         [sys.executable, "-m", "chronoenv", "--help"],
