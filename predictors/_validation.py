@@ -98,7 +98,8 @@ def validate_Xy(
 
 
 def as_unix_seconds(X: Any) -> Any:
-    """X with datetime64 times (any unit) as float unix seconds; other input unchanged.
+    """X with datetime64 times (any unit) as float unix seconds, text as numbers (a
+    ValueError naming X when it is not); other input unchanged.
 
     Python datetime objects are refused rather than guessed at: a naive one has no time
     zone and an aware one may not be UTC.
@@ -121,6 +122,14 @@ def as_unix_seconds(X: Any) -> Any:
         raise TypeError(
             "X holds timedelta64 values; column 0 must be a time: unix seconds or datetime64"
         )
+    if arr.dtype.kind in "US":
+        try:
+            return arr.astype(np.float64)
+        except ValueError as err:
+            raise ValueError(
+                f"X must hold numbers, times in unix seconds (or numpy datetime64): {err}; "
+                "convert dates in text with np.asarray(dates, dtype='datetime64[s]')"
+            ) from err
     if arr.dtype.kind == "O" and any(isinstance(v, datetime.date) for v in arr.flat):
         raise TypeError(
             "X holds Python datetime objects; pass numpy datetime64 times (UTC) or unix "

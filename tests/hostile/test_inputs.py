@@ -92,7 +92,7 @@ def test_absurd_sizes_are_refused_before_allocating():
         (np.array([1.0, 2.0]) + 1j, [0.0, 1.0], ValueError, "Complex data not supported"),
         ([1.0, 2.0], np.array([0.0, 1.0]) + 1j, ValueError, "y holds complex numbers"),
         (sparse.csr_matrix(np.ones((2, 1))), [0.0, 1.0], TypeError, "Sparse data"),
-        (["noon", "midnight"], [0.0, 1.0], ValueError, "could not convert string"),
+        (["noon", "midnight"], [0.0, 1.0], ValueError, "X must hold numbers.*could not convert"),
         ([1.0, 2.0], ["open", "closed"], ValueError, "y must hold numbers"),
         ([1.0, 2.0], None, ValueError, "requires y to be passed"),
         ([1.0, 2.0], np.zeros((2, 2)), ValueError, r"y must be 1-D"),
