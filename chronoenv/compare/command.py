@@ -161,6 +161,7 @@ def comparison_from_args(args: argparse.Namespace):
 
     from .comparison import Comparison
     from .specs import WorldSpec, parse_model
+    from .tasks import task_named
 
     _check_counts(args)
     preset = QUICK if args.quick else FULL
@@ -178,9 +179,16 @@ def comparison_from_args(args: argparse.Namespace):
                 "static planner and the oracle alone"
             )
     models = [parse_model(m) for m in names]
+    # The tasks whose episodes start at a drawn hour of a window (nav and search).
+    hour_tasks = [t for t in tasks if "start_hours" in task_named(t).default_options]
+    if args.hours is not None and not hour_tasks:
+        raise ValueError(
+            f"--hours sets the hours episodes start in, which none of --tasks {','.join(tasks)} "
+            "draws"
+        )
     options: dict[str, dict] = {task: {} for task in tasks}
     for task in tasks:
-        if args.hours is not None and task in ("nav", "search"):
+        if args.hours is not None and task in hour_tasks:
             options[task]["start_hours"] = _hours(args.hours)
         if args.days is not None:
             options[task]["start_days"] = args.days

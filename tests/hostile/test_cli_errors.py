@@ -72,6 +72,7 @@ def test_a_full_disk_is_a_one_line_error(tmp_path, capsys, monkeypatch):
     [
         (["--episodes", "0"], "--episodes must be at least 1"),
         (["--splits", "0"], "--splits must be at least 1"),
+        (["--tasks", "terminal", "--hours", "8-10"], "none of --tasks terminal draws"),
         (["--models", ","], "--models names no model"),
         (["--hours", "20-8"], "0 <= START < END <= 24"),
         (["--hours=-3-4"], "--hours must be START-END"),
