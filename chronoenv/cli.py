@@ -76,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
 
             if args.weeks < 1:
                 raise ValueError(f"--weeks must be at least 1 training week, got {args.weeks}")
+            if args.seed < 0:
+                raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
             models = args.models.split(",") if args.models else None
             print(run_demo(weeks=args.weeks, seed=args.seed, models=models))
         elif args.command == "reproduce":

@@ -89,11 +89,16 @@ def test_reproduce_offers_its_scenarios_and_other_commands_do_not_load_it(capsys
         assert done.stdout.strip() == "[]", command
 
 
-def test_demo_without_training_weeks_names_the_option(capsys):
-    assert main(["demo", "--weeks", "0"]) == 2
-    assert capsys.readouterr().err == (
-        "chronoenv demo: error: --weeks must be at least 1 training week, got 0\n"
-    )
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--weeks", "0"], "--weeks must be at least 1 training week, got 0"),
+        (["--seed", "-1"], "--seed must be a non-negative integer, got -1"),
+    ],
+)
+def test_demo_options_that_cannot_run_name_the_option(capsys, argv, message):
+    assert main(["demo", *argv]) == 2
+    assert capsys.readouterr().err == f"chronoenv demo: error: {message}\n"
 
 
 @pytest.mark.parametrize(("readme", "message"), [(None, "No such file"), ("no markers", "markers")])
