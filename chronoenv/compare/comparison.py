@@ -80,6 +80,12 @@ class Comparison:
             times = np.linspace(*world.span, 1001)
         levels = np.linspace(0.3, 0.7, self.splits)
         splits = np.round(np.quantile(times, levels) / HOUR) * HOUR
+        if np.unique(splits).size < splits.size:
+            raise ValueError(
+                f"splits={self.splits} puts split times within an hour of each other on world "
+                f"{world.name!r}: its attempts from the 30 % to the 70 % quantile span "
+                f"{(splits[-1] - splits[0]) / HOUR:.0f} h; choose fewer splits"
+            )
         name, options, root = self.world.name, self.world.options, self.world.data_dir
         return [WorldSpec(name, {**options, "split": float(t)}, root) for t in splits]
 

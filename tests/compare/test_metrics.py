@@ -207,3 +207,5 @@ def test_a_recorded_world_splits_at_successive_times(datasets):
     assert len(trial_specs(two, log=lambda m: None)) == 2 * len(trial_specs(one, lambda m: None))
     with pytest.raises(ValueError, match="recorded"):
         assert Comparison(splits=2).worlds
+    with pytest.raises(ValueError, match="splits=100000 puts split times within an hour"):
+        assert Comparison(world=one.world, tasks=["nav"], seeds=1, splits=100_000).worlds
