@@ -95,8 +95,10 @@ def test_a_run_killed_between_a_models_rows_resumes_without_duplicates(tmp_path)
     (first,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
     path = tmp_path / "mse.csv"
     header, row_a, _ = path.read_text().splitlines(keepends=True)
-    path.write_text(header + row_a)  # killed after the first of the model's two rows
-    (again,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    path.write_text(header + row_a + row_a[:7])  # killed while writing the second row
+    with pytest.warns(RuntimeWarning, match="was cut") as warned:
+        (again,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    assert len(warned) == 1
     assert sorted(again.scores, key=str) == sorted(first.scores, key=str)
     with path.open() as f:
         assert sorted(row[2] for row in list(csv.reader(f))[1:]) == ["a", "b"]

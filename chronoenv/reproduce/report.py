@@ -156,18 +156,19 @@ def _score_all(
     """Score every (candidate, task) pair not yet in `path`: (every score the file then
     holds, read once and extended as rows are written; the reason of every failed
     candidate, by label)."""
-    scores = read_scores_csv(path) if path.exists() else []
-    done: dict[tuple, set[str]] = {}
-    for score in scores:
-        done.setdefault((score.model, score.parameter), set()).add(score.file)
-    todo = [
-        (candidate, task)
-        for task in tasks
-        for candidate in candidates
-        if not set(task.tests) <= done.get((candidate[0], candidate[1]), set())
-    ]
     failures: dict[str, str] = {}
-    with ScoreWriter(path) as writer:
+    resumed = path.exists()
+    with ScoreWriter(path) as writer:  # first: it drops a line cut by a kill, warning once
+        scores = read_scores_csv(path) if resumed else []
+        done: dict[tuple, set[str]] = {}
+        for score in scores:
+            done.setdefault((score.model, score.parameter), set()).add(score.file)
+        todo = [
+            (candidate, task)
+            for task in tasks
+            for candidate in candidates
+            if not set(task.tests) <= done.get((candidate[0], candidate[1]), set())
+        ]
         jobs = Parallel(n_jobs=n_jobs, return_as="generator")(
             delayed(_evaluate_or_failure)(candidate, task) for candidate, task in todo
         )
