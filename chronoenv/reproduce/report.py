@@ -158,7 +158,8 @@ def _score_all(
     candidate, by label)."""
     failures: dict[str, str] = {}
     resumed = path.exists()
-    with ScoreWriter(path) as writer:  # first: it drops a line cut by a kill, warning once
+    # The writer first: it drops a line cut by a kill (warning once), then the file is read.
+    with ScoreWriter(path) as writer:
         scores = read_scores_csv(path) if resumed else []
         done: dict[tuple, set[str]] = {}
         for score in scores:
