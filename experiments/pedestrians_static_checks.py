@@ -3,7 +3,8 @@ against a constant per cell, on day 2 and on splits of day 1 alone.
 
     python experiments/pedestrians_static_checks.py [DATA]
 
-DATA is the datasets root (default $CHRONOENV_DATA). For each split (learn window -> scored
+DATA is the datasets root (default $CHRONOENV_DATA, else ../shared/datasets beside the
+checkout). For each split (learn window -> scored
 window) and k = 1..5, the sum over the scenario's 9 grids of the MSE over every cell of:
 HyT-EM_k; HyT-EM+static_k (the scenario's two-part intensity); and HyT-EM_k plus a constant
 per cell (the detections the Poisson test flagged, each cell's own share spread evenly over
@@ -13,14 +14,12 @@ the rest (the held-out protocol's validation block), and each half of day 1 -> t
 
 from __future__ import annotations
 
-import os
 import sys
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from chronoenv.data import Detections, load_pedestrians
+from chronoenv.data import Detections, data_dir, load_pedestrians
 from chronoenv.markdown import markdown_table
 from chronoenv.reproduce.grid import HYT_EM_COMPONENTS
 from chronoenv.reproduce.pedestrians import (
@@ -91,8 +90,12 @@ def check(d: Detections, learn, scored, k: int) -> tuple[float, float, float]:
 
 
 def main(argv: list[str]) -> int:
-    root = Path(argv[0] if argv else os.environ.get("CHRONOENV_DATA", "../shared/datasets"))
-    d = load_pedestrians(root / NAME)
+    if len(argv) > 1:
+        sys.exit("usage: python experiments/pedestrians_static_checks.py [DATA]")
+    try:
+        d = load_pedestrians(data_dir(argv[0] if argv else None) / NAME)
+    except (OSError, ValueError) as err:  # DataNotFoundError included
+        sys.exit(f"pedestrians_static_checks.py: {err}")
     rows = []
     jobs = [(name, w, k) for name, w in splits(d).items() for k in HYT_EM_COMPONENTS]
     for name, (learn, scored), k in tqdm(jobs, desc="checks"):

@@ -1,9 +1,10 @@
 """The README's generated tables: experiments/rl_table.py on a hand-written evaluation,
-experiments/quick_table.py on a hand-written summary.csv."""
+experiments/quick_table.py on a hand-written summary.csv; the experiments' bad arguments."""
 
 import csv
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -80,3 +81,11 @@ def test_quick_table_names_a_missing_or_foreign_summary(tmp_path):
     for path in (tmp_path / "missing.csv", tmp_path / "notes.csv"):
         with pytest.raises(SystemExit, match=rf"{path.name}: not a summary\.csv"):
             quick_table.quick_table(path)
+
+
+def test_pedestrian_checks_name_a_data_root_without_the_detections(tmp_path):
+    checks = load_script("pedestrians_static_checks")
+    with pytest.raises(SystemExit, match=re.escape(str(tmp_path / "lincoln_pedestrians"))):
+        checks.main([str(tmp_path)])
+    with pytest.raises(SystemExit, match="usage"):
+        checks.main([str(tmp_path), "extra"])
