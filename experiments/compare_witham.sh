@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Temporal models ranked by task cost on the recorded Witham Wharf navigation world
-# (the map has no people: the terminal and search tasks are skipped). Extra options are
+# Temporal models ranked by task cost on the recorded Witham Wharf navigation world, on the
+# tasks its recorded edge attempts drive (nav, schedule; its people from activity_witham
+# also run terminal and search: --tasks nav,terminal,search,schedule). Extra options are
 # passed on, e.g. --models hist,fremen or --backend dask --scheduler tcp://host:8786.
 set -euo pipefail
 cd "$(dirname "$0")/.."
