@@ -43,6 +43,7 @@ def write_split(folder, n_tests=2, weeks=2):
 
 def test_model_names_and_grid():
     assert resolve_models(["fremen", "HYT-em", "week-hist"]) == ["FreMEn", "HyT-EM", "WeekHist"]
+    assert resolve_models(["week_hist", "HyT_KM"]) == ["WeekHist", "HyT-KM"]  # as compare
     assert tuple(cls.label for cls in ESTIMATORS) == MODEL_NAMES
     # Every estimator has a grid, and every random one is seeded.
     for _, _, estimator in candidate_grid("binary"):

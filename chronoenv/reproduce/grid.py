@@ -22,12 +22,13 @@ _ALIASES = {name.lower(): name for name in MODEL_NAMES} | {c.name: c.label for c
 
 
 def resolve_models(models: Iterable[str] | None) -> list[str]:
-    """Canonical model names from user input like "fremen,hyt-em" (case-insensitive)."""
+    """Canonical model names from user input like "fremen,hyt-em" (case-insensitive, "_"
+    as "-", as `chronoenv compare --models` reads them)."""
     if models is None:
         return list(MODEL_NAMES)
     out = []
     for name in models:
-        key = name.strip().lower()
+        key = name.strip().lower().replace("_", "-")
         if key not in _ALIASES:
             raise ValueError(f"unknown model {name!r}; choose from {', '.join(MODEL_NAMES)}")
         out.append(_ALIASES[key])
