@@ -65,8 +65,9 @@ def reproduce(
     protocol: str = "paper",
 ) -> list[ScenarioResult]:
     """Run one scenario of the paper (or `"all"` of them) on the datasets under `data`;
-    results go to OUT/SCENARIO, and OUT/claims.json gets this scenario's claims (with
-    `"all"`, also OUT/README_table.md, the README's results table).
+    results go to OUT/SCENARIO, OUT/claims.json gets this scenario's claims (merged with
+    those of scenarios run before into the same OUT), and OUT/README_table.md, the README's
+    results table, is written from that file.
 
     `protocol="held-out"` adds, beside the paper's protocol, each model's parameter chosen
     on a validation block (the last 20 % of the training samples), scored without the test
