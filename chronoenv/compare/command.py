@@ -167,6 +167,11 @@ def comparison_from_args(args: argparse.Namespace):
     preset = QUICK if args.quick else FULL
     name = args.world or ("witham" if args.data is not None else SYNTHETIC)
     recorded = name in WORLDS and WORLDS[name].recorded
+    if args.data is not None and name in WORLDS and not recorded:
+        raise ValueError(
+            f"--data is the root of recorded datasets, but world {name!r} is generated and "
+            "reads none: drop --data, or choose a recorded world (e.g. --world witham)"
+        )
     root = str(data_dir(args.data).resolve()) if recorded else None
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     if args.models is None:

@@ -81,6 +81,7 @@ def test_a_full_disk_is_a_one_line_error(tmp_path, capsys, monkeypatch):
         (["--forecast-step", "1e-9"], "over the cap of 16777216 bins"),
         (["--models", "hist:bins=__import__('os').getpid()"], "is not a Python literal"),
         (["--data", "/nonexistent/chronoenv"], "/nonexistent/chronoenv"),
+        (["--world", "synthetic", "--data", "/nonexistent"], "world 'synthetic' is generated"),
     ],
 )
 def test_options_that_cannot_run_are_refused_before_the_run(tmp_path, capsys, argv, message):
