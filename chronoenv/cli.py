@@ -74,11 +74,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "demo":
             from chronoenv.demo import run_demo
 
+            if args.weeks < 1:
+                raise ValueError(f"--weeks must be at least 1 training week, got {args.weeks}")
+            if args.seed < 0:
+                raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
             models = args.models.split(",") if args.models else None
             print(run_demo(weeks=args.weeks, seed=args.seed, models=models))
         elif args.command == "reproduce":
             return _run_reproduce(args)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, OSError) as err:  # an --out that is a file, a full disk included
         print(f"chronoenv {args.command}: error: {err}", file=sys.stderr)
         return 2
     return 0
@@ -109,13 +113,18 @@ def _add_reproduce_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="splice OUT/README_table.md into this README between its table markers",
     )
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
 def _run_reproduce(args: argparse.Namespace) -> int:
     from chronoenv.reproduce import reproduce
-    from chronoenv.reproduce.claims import TABLE_FILE, splice_table
+    from chronoenv.reproduce.claims import TABLE_FILE, splice_table, table_in
 
+    if args.readme is not None:  # checked before the run, which may take minutes
+        try:
+            table_in(args.readme)
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--readme: {err}") from err
     models = args.models.split(",") if args.models else None
     results = reproduce(
         args.scenario,

@@ -46,6 +46,16 @@ def test_every_option_with_a_default_shows_it(name):
         assert "default" in text, f"{name} {action.option_strings[0]}: {text!r}"
 
 
+@pytest.mark.parametrize("name", COMMANDS)
+def test_every_option_says_what_it_does(name):
+    if name == "train":
+        pytest.importorskip("stable_baselines3")
+    parser = build_parser([name])
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    undocumented = [a.dest for a in commands.choices[name]._actions if not a.help]
+    assert undocumented == [], name
+
+
 def test_python_m_chronoenv_runs_the_command():
     done = subprocess.run(
         [sys.executable, "-m", "chronoenv", "--help"],
@@ -77,3 +87,30 @@ def test_reproduce_offers_its_scenarios_and_other_commands_do_not_load_it(capsys
             check=True,
         )
         assert done.stdout.strip() == "[]", command
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--weeks", "0"], "--weeks must be at least 1 training week, got 0"),
+        (["--seed", "-1"], "--seed must be a non-negative integer, got -1"),
+    ],
+)
+def test_demo_options_that_cannot_run_name_the_option(capsys, argv, message):
+    assert main(["demo", *argv]) == 2
+    assert capsys.readouterr().err == f"chronoenv demo: error: {message}\n"
+
+
+@pytest.mark.parametrize(("readme", "message"), [(None, "No such file"), ("no markers", "markers")])
+def test_a_readme_that_cannot_take_the_table_stops_reproduce_before_the_run(
+    tmp_path, capsys, readme, message
+):
+    path = tmp_path / "README.md"
+    if readme is not None:
+        path.write_text(readme, encoding="utf-8")
+    out = tmp_path / "out"
+    argv = ["reproduce", "door", "--data", str(tmp_path), "--out", str(out), "--readme", str(path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("chronoenv reproduce: error: --readme: ") and message in err, err
+    assert not out.exists()

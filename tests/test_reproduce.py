@@ -43,6 +43,7 @@ def write_split(folder, n_tests=2, weeks=2):
 
 def test_model_names_and_grid():
     assert resolve_models(["fremen", "HYT-em", "week-hist"]) == ["FreMEn", "HyT-EM", "WeekHist"]
+    assert resolve_models(["week_hist", "HyT_KM"]) == ["WeekHist", "HyT-KM"]  # as compare
     assert tuple(cls.label for cls in ESTIMATORS) == MODEL_NAMES
     # Every estimator has a grid, and every random one is seeded.
     for _, _, estimator in candidate_grid("binary"):
@@ -85,6 +86,23 @@ def test_protocol_resumes_without_refitting(tmp_path):
     assert again.scores == first.scores  # read back from the file: the rows just written
     with (tmp_path / "mse.csv").open() as f:
         assert len(list(csv.reader(f))) == 3  # header + two files, no duplicates
+
+
+def test_a_run_killed_between_a_models_rows_resumes_without_duplicates(tmp_path):
+    t = np.arange(100.0)
+    y = (t % 10 == 0).astype(float)
+    task = Task((t, y), {"a": (t, y), "b": (t + 1, y)})
+    candidates = [("Mean", None, Mean())]
+    (first,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    path = tmp_path / "mse.csv"
+    header, row_a, _ = path.read_text().splitlines(keepends=True)
+    path.write_text(header + row_a + row_a[:7])  # killed while writing the second row
+    with pytest.warns(RuntimeWarning, match="was cut") as warned:
+        (again,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
+    assert len(warned) == 1
+    assert sorted(again.scores, key=str) == sorted(first.scores, key=str)
+    with path.open() as f:
+        assert sorted(row[2] for row in list(csv.reader(f))[1:]) == ["a", "b"]
 
 
 def test_protocol_parses_each_scores_file_once(tmp_path, monkeypatch):
@@ -137,6 +155,34 @@ def test_missing_data_is_a_clear_error(tmp_path, capsys):
     assert "witham_velocity" in capsys.readouterr().err
     with pytest.raises(ValueError, match="unknown scenario"):
         reproduce("doors", tmp_path, tmp_path)
+
+
+def test_an_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
+    write_split(tmp_path / "data" / "greg_door_2016_min")
+    (tmp_path / "out").write_text("mine")
+    argv = ["reproduce", "door", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "out")]
+    assert main([*argv, "--models", "mean", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("chronoenv reproduce: error: ") and err.count("\n") == 1, err
+    assert str(tmp_path / "out") in err
+    assert (tmp_path / "out").read_text() == "mine"
+
+
+@pytest.mark.parametrize(
+    ("scenario", "folders"),
+    [
+        ("door", "greg_door_2016_min, tom_door_2013_min"),
+        ("presence", "activity_aruba, activity_witham, brayford_presence"),
+    ],
+)
+def test_a_dataset_folder_given_as_the_data_root_says_what_the_root_holds(
+    tmp_path, capsys, scenario, folders
+):
+    write_split(tmp_path / "greg_door_2016_min")  # the folder `chronoenv fetch` prints
+    argv = ["reproduce", scenario, "--data", str(tmp_path / "greg_door_2016_min")]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert f"(looked for {folders}): the data root (--data) is the folder that holds" in err
 
 
 def test_presence_tasks_cut_days_per_place():

@@ -141,7 +141,8 @@ def _hours(text: str) -> list[float]:
 
 def _check_counts(args: argparse.Namespace) -> None:
     """ValueError naming the option when a count or the forecast step cannot run."""
-    for option, value in (("--seeds", args.seeds), ("--episodes", args.episodes)):
+    counts = (("--seeds", args.seeds), ("--episodes", args.episodes), ("--splits", args.splits))
+    for option, value in counts:
         if value is not None and value < 1:
             raise ValueError(f"{option} must be at least 1, got {value}")
     if args.jobs == 0:
@@ -160,21 +161,39 @@ def comparison_from_args(args: argparse.Namespace):
 
     from .comparison import Comparison
     from .specs import WorldSpec, parse_model
+    from .tasks import task_named
 
     _check_counts(args)
     preset = QUICK if args.quick else FULL
     name = args.world or ("witham" if args.data is not None else SYNTHETIC)
     recorded = name in WORLDS and WORLDS[name].recorded
+    if args.data is not None and name in WORLDS and not recorded:
+        raise ValueError(
+            f"--data is the root of recorded datasets, but world {name!r} is generated and "
+            "reads none: drop --data, or choose a recorded world (e.g. --world witham)"
+        )
     root = str(data_dir(args.data).resolve()) if recorded else None
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     if args.models is None:
         names = [cls.name for cls in ESTIMATORS if cls.name not in preset["skip"]]
     else:
         names = [m for m in args.models.split(",") if m.strip()]
+        if not names:
+            raise ValueError(
+                f"--models names no model, got {args.models!r}; --models static compares the "
+                "static planner and the oracle alone"
+            )
     models = [parse_model(m) for m in names]
+    # The tasks whose episodes start at a drawn hour of a window (nav and search).
+    hour_tasks = [t for t in tasks if "start_hours" in task_named(t).default_options]
+    if args.hours is not None and not hour_tasks:
+        raise ValueError(
+            f"--hours sets the hours episodes start in, which none of --tasks {','.join(tasks)} "
+            "draws"
+        )
     options: dict[str, dict] = {task: {} for task in tasks}
     for task in tasks:
-        if args.hours is not None and task in ("nav", "search"):
+        if args.hours is not None and task in hour_tasks:
             options[task]["start_hours"] = _hours(args.hours)
         if args.days is not None:
             options[task]["start_days"] = args.days

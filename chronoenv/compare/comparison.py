@@ -24,7 +24,7 @@ from chronoenv.models import STATIC
 from chronoenv.timegrid import HOUR
 from chronoenv.worlds import SYNTHETIC
 
-from .agents import agent_records, agent_row
+from .agents import agent_records, agent_row, agent_task
 from .forecasts import world_of
 from .frames import render_episode
 from .metrics import TaskSummary, summarise
@@ -80,6 +80,12 @@ class Comparison:
             times = np.linspace(*world.span, 1001)
         levels = np.linspace(0.3, 0.7, self.splits)
         splits = np.round(np.quantile(times, levels) / HOUR) * HOUR
+        if np.unique(splits).size < splits.size:
+            raise ValueError(
+                f"splits={self.splits} puts split times within an hour of each other on world "
+                f"{world.name!r}: its attempts from the 30 % to the 70 % quantile span "
+                f"{(splits[-1] - splits[0]) / HOUR:.0f} h; choose fewer splits"
+            )
         name, options, root = self.world.name, self.world.options, self.world.data_dir
         return [WorldSpec(name, {**options, "split": float(t)}, root) for t in splits]
 
@@ -162,6 +168,8 @@ def run_comparison(
         log(message)
 
     specs = trial_specs(comparison, note)
+    for directory in comparison.agents:  # a wrong directory stops the run before any trial
+        agent_task(directory, comparison.tasks)
     sweep = run_sweep(specs, out, backend, n_jobs, scheduler, progress, log=log)
     if sweep.skipped_lines:
         note(f"{sweep.skipped_lines} unreadable line(s) of trials.jsonl were skipped")

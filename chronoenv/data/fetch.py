@@ -14,9 +14,9 @@ next one, and a destination that a symbolic link leads out of the cache is refus
 
 The cache is `cache_dir`, else CHRONOENV_CACHE, else `~/.cache/chronoenv`. Files come from
 `<mirror>/<name>/<path>` when a mirror is given (`--mirror` / `base_url`, or
-CHRONOENV_MIRROR; `file://` URLs work too), else from the dataset's upstream URL in the
-registry. `verify(name, folder)` checks a copy you already have. `add_fetch_arguments` /
-`run_fetch` are the `chronoenv fetch` command.
+CHRONOENV_MIRROR; `file://` URLs and plain local directories work too), else from the
+dataset's upstream URL in the registry. `verify(name, folder)` checks a copy you already
+have. `add_fetch_arguments` / `run_fetch` are the `chronoenv fetch` command.
 """
 
 from __future__ import annotations
@@ -43,6 +43,8 @@ from chronoenv.locks import locked
 CACHE_ENV_VAR = "CHRONOENV_CACHE"
 MIRROR_ENV_VAR = "CHRONOENV_MIRROR"
 DEFAULT_CACHE = Path("~/.cache/chronoenv")
+# The value of CHRONOENV_CACHE that turns chronoenv's forecast cache off.
+_CACHE_OFF = "off"
 # Seconds to wait for the connection and then for each read; a stalled server raises.
 DEFAULT_TIMEOUT_S = 30.0
 _CHUNK_BYTES = 1 << 16
@@ -98,17 +100,30 @@ class ChecksumError(ValueError):
 
 
 def default_cache_dir() -> Path:
-    """CHRONOENV_CACHE when it is set, else `~/.cache/chronoenv`."""
-    return Path(os.environ.get(CACHE_ENV_VAR) or DEFAULT_CACHE).expanduser()
+    """CHRONOENV_CACHE when it is set, else `~/.cache/chronoenv`.
+
+    ValueError when CHRONOENV_CACHE is "off": the forecast cache reads that value of the same
+    variable as "do not cache", which gives a download no folder (it is not one named "off").
+    """
+    value = os.environ.get(CACHE_ENV_VAR)
+    if value == _CACHE_OFF:
+        raise ValueError(
+            f"{CACHE_ENV_VAR}={_CACHE_OFF} turns caching off, but a dataset is downloaded into "
+            "a cache folder: give one with --cache-dir DIR (cache_dir=)"
+        )
+    return Path(value or DEFAULT_CACHE).expanduser()
 
 
 def file_url(dataset: Dataset, file: DatasetFile, base_url: str | None = None) -> str:
     """The URL `file` of `dataset` is downloaded from.
 
     `<base_url>/<name>/<path>` with a mirror (`base_url`, else CHRONOENV_MIRROR), else
-    `<upstream>/<path>`. ValueError when there is neither a mirror nor an upstream URL.
+    `<upstream>/<path>`. A mirror without a URL scheme is a local directory (its `file://`
+    URL). ValueError when there is neither a mirror nor an upstream URL.
     """
     mirror = base_url or os.environ.get(MIRROR_ENV_VAR)
+    if mirror and not urllib.parse.urlsplit(mirror).scheme:
+        mirror = Path(mirror).expanduser().resolve().as_uri()
     path = urllib.parse.quote(file.path)
     if mirror:
         return f"{mirror.rstrip('/')}/{urllib.parse.quote(dataset.name)}/{path}"
@@ -341,7 +356,11 @@ def _reason(error: object, timeout: float) -> str:
 def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of `chronoenv fetch` to `parser` (run them with `run_fetch`)."""
     parser.add_argument("names", nargs="*", metavar="DATASET", help="datasets to download")
-    parser.add_argument("--list", action="store_true", help="list the known datasets and exit")
+    parser.add_argument(
+        "--list",
+        action="store_true",
+        help="list the known datasets (with DATASET names: their files, sizes and sha256) and exit",
+    )
     parser.add_argument(
         "--cache-dir",
         type=Path,
@@ -351,7 +370,8 @@ def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--mirror",
         default=None,
-        help=f"base URL laid out as <mirror>/<dataset>/<file> (default ${MIRROR_ENV_VAR})",
+        help="base URL or local directory laid out as <mirror>/<dataset>/<file> (default "
+        f"${MIRROR_ENV_VAR})",
     )
     parser.add_argument(
         "--verify",
@@ -369,18 +389,16 @@ def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
 def run_fetch(args: argparse.Namespace) -> int:
     """Run `chronoenv fetch` from the options of `add_fetch_arguments`; the exit status.
 
-    Prints one line per dataset on stdout (its folder, or the listing); an error prints
+    Prints one line per dataset on stdout (its folder, or the listing; `--list` with names
+    adds a line per file: its path, size and sha256); an error prints
     `chronoenv fetch: error: ...` on stderr and returns 2.
     """
-    if args.list:
-        for dataset in REGISTRY.values():
-            source = dataset.upstream or f"no upstream URL yet (use --mirror or {MIRROR_ENV_VAR})"
-            print(
-                f"{dataset.name}: {len(dataset.files)} files, {dataset.size} bytes; "
-                f"{dataset.description}; {source}"
-            )
-        return 0
     try:
+        if args.list:
+            datasets = [get_dataset(name) for name in args.names] or REGISTRY.values()
+            for dataset in datasets:
+                _print_listing(dataset, files=bool(args.names))
+            return 0
         if not args.names:
             raise ValueError(f"name a dataset or use --list; known: {', '.join(REGISTRY)}")
         for name in args.names:
@@ -395,3 +413,15 @@ def run_fetch(args: argparse.Namespace) -> int:
         print(f"chronoenv fetch: error: {error}", file=sys.stderr)
         return 2
     return 0
+
+
+def _print_listing(dataset: Dataset, files: bool) -> None:
+    """One line on `dataset`; with `files`, then one line per file: path, bytes, sha256."""
+    source = dataset.upstream or f"no upstream URL yet (use --mirror or {MIRROR_ENV_VAR})"
+    print(
+        f"{dataset.name}: {len(dataset.files)} files, {dataset.size} bytes; "
+        f"{dataset.description}; {source}"
+    )
+    if files:
+        for file in dataset.files:
+            print(f"  {file.path} {file.size} {file.sha256}")

@@ -103,7 +103,8 @@ def run_protocol(
     significance over all files of all tasks.
 
     A (candidate, task) pair whose rows are already all in the file is not fitted again, so
-    an interrupted run resumes where it stopped. A candidate that raises is reported in the
+    an interrupted run resumes where it stopped; a pair a kill left with some of its rows
+    is fitted again and only its missing rows are added. A candidate that raises is reported in the
     result's `failures` (one line each) and left out; the others go on. With
     `protocol="held-out"` a second result follows: each model's parameter chosen by its
     summed MSE on the validation blocks (`Task.validation_split`, fitted again without
@@ -155,18 +156,20 @@ def _score_all(
     """Score every (candidate, task) pair not yet in `path`: (every score the file then
     holds, read once and extended as rows are written; the reason of every failed
     candidate, by label)."""
-    scores = read_scores_csv(path) if path.exists() else []
-    done: dict[tuple, set[str]] = {}
-    for score in scores:
-        done.setdefault((score.model, score.parameter), set()).add(score.file)
-    todo = [
-        (candidate, task)
-        for task in tasks
-        for candidate in candidates
-        if not set(task.tests) <= done.get((candidate[0], candidate[1]), set())
-    ]
     failures: dict[str, str] = {}
+    resumed = path.exists()
+    # The writer first: it drops a line cut by a kill (warning once), then the file is read.
     with ScoreWriter(path) as writer:
+        scores = read_scores_csv(path) if resumed else []
+        done: dict[tuple, set[str]] = {}
+        for score in scores:
+            done.setdefault((score.model, score.parameter), set()).add(score.file)
+        todo = [
+            (candidate, task)
+            for task in tasks
+            for candidate in candidates
+            if not set(task.tests) <= done.get((candidate[0], candidate[1]), set())
+        ]
         jobs = Parallel(n_jobs=n_jobs, return_as="generator")(
             delayed(_evaluate_or_failure)(candidate, task) for candidate, task in todo
         )
@@ -175,6 +178,7 @@ def _score_all(
             if failure is not None:
                 failures.setdefault(label, failure)
                 continue
+            new = [s for s in new if s.file not in done.get((s.model, s.parameter), set())]
             for score in new:
                 writer.write(score)
             scores += new

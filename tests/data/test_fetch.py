@@ -192,6 +192,18 @@ def test_fetch_uses_the_environment_variables_for_mirror_and_cache(tmp_path, mir
     assert (folder / "sub" / "big.bin").read_bytes() == CONTENTS["sub/big.bin"]
 
 
+def test_a_cache_turned_off_asks_for_a_folder_rather_than_writing_to_off(tmp_path, monkeypatch):
+    write_tree(tmp_path / "local" / NAME, CONTENTS)
+    monkeypatch.setenv(CACHE_ENV_VAR, "off")
+    monkeypatch.chdir(tmp_path)
+    mirror = (tmp_path / "local").as_uri()
+    with pytest.raises(ValueError, match="--cache-dir"):
+        fetch(NAME, None, mirror, progress=False, registry=toy_registry(CONTENTS))
+    assert not (tmp_path / "off").exists()
+    folder = fetch(NAME, tmp_path / "c", mirror, progress=False, registry=toy_registry(CONTENTS))
+    assert folder == tmp_path / "c" / NAME
+
+
 def test_fetch_takes_files_from_the_upstream_url_without_a_mirror(tmp_path, mirror):
     base_url, requests = mirror
     registry = toy_registry(CONTENTS, upstream=f"{base_url}/{NAME}")
@@ -210,6 +222,17 @@ def test_fetch_reads_a_file_url_mirror(tmp_path):
         registry=toy_registry(CONTENTS),
     )
     assert (folder / "sub" / "big.bin").read_bytes() == CONTENTS["sub/big.bin"]
+
+
+def test_a_mirror_given_as_a_local_directory_is_read_as_its_file_url(tmp_path, monkeypatch):
+    write_tree(tmp_path / "local" / NAME, CONTENTS)
+    monkeypatch.chdir(tmp_path)
+    for cache, mirror in (("a", str(tmp_path / "local")), ("b", "local")):  # "b": from the cwd
+        folder = fetch(
+            NAME, tmp_path / cache, mirror, progress=False, registry=toy_registry(CONTENTS)
+        )
+        assert folder == tmp_path / cache / NAME
+        assert (folder / "sub" / "big.bin").read_bytes() == CONTENTS["sub/big.bin"]
 
 
 def test_progress_bar_is_drawn_on_stderr_only_when_asked(tmp_path, mirror, capsys):
@@ -539,6 +562,16 @@ def test_command_lists_the_datasets(capsys):
     assert run_fetch(parse(["--list"])) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0] for line in lines] == list(REGISTRY)
+
+
+def test_command_lists_the_files_and_checksums_of_a_named_dataset(capsys):
+    assert run_fetch(parse(["--list", "brayford_presence"])) == 0
+    header, *rows = capsys.readouterr().out.splitlines()
+    assert header.startswith("brayford_presence: 8 files, 16128 bytes; ")
+    dataset = REGISTRY["brayford_presence"]
+    assert rows == [f"  {f.path} {f.size} {f.sha256}" for f in dataset.files]
+    assert run_fetch(parse(["--list", "brayford_presense"])) == 2
+    assert "unknown dataset 'brayford_presense'" in capsys.readouterr().err
 
 
 def test_command_reports_errors_with_status_2(tmp_path, capsys):

@@ -71,6 +71,9 @@ def test_a_full_disk_is_a_one_line_error(tmp_path, capsys, monkeypatch):
     ("argv", "message"),
     [
         (["--episodes", "0"], "--episodes must be at least 1"),
+        (["--splits", "0"], "--splits must be at least 1"),
+        (["--tasks", "terminal", "--hours", "8-10"], "none of --tasks terminal draws"),
+        (["--models", ","], "--models names no model"),
         (["--hours", "20-8"], "0 <= START < END <= 24"),
         (["--hours=-3-4"], "--hours must be START-END"),
         (["--forecast-step", "0"], "--forecast-step must be a positive number"),
@@ -78,6 +81,7 @@ def test_a_full_disk_is_a_one_line_error(tmp_path, capsys, monkeypatch):
         (["--forecast-step", "1e-9"], "over the cap of 16777216 bins"),
         (["--models", "hist:bins=__import__('os').getpid()"], "is not a Python literal"),
         (["--data", "/nonexistent/chronoenv"], "/nonexistent/chronoenv"),
+        (["--world", "synthetic", "--data", "/nonexistent"], "world 'synthetic' is generated"),
     ],
 )
 def test_options_that_cannot_run_are_refused_before_the_run(tmp_path, capsys, argv, message):
