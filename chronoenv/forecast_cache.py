@@ -12,17 +12,16 @@ A file is keyed by a SHA-256 of
 
 Files are `.npz` written atomically (`chronoenv.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
-does not load or does not fit its key is rebuilt. The cache lives in the directory of the
-environment variable CHRONOENV_CACHE (default: ~/.cache/chronoenv/forecasts); "off"
-turns it off. The static ("none") and "oracle" forecasts are not cached: they are built
-from the world in well under a second.
+does not load or does not fit its key is rebuilt. The cache lives in the "forecasts"
+folder of chronoenv's cache folder (`chronoenv.cache_root`: CHRONOENV_CACHE, default
+~/.cache/chronoenv); CHRONOENV_CACHE=off turns it off. The static ("none") and
+"oracle" forecasts are not cached: they are built from the world in well under a second.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
-import os
 import weakref
 from collections.abc import Iterable
 from pathlib import Path
@@ -32,13 +31,12 @@ import numpy as np
 import predictors
 from chronoenv import forecast as forecast_module
 from chronoenv.atomic import atomic_path
+from chronoenv.cache_root import cache_root
 from chronoenv.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.models import make_predictor, predictor_key
 from chronoenv.timegrid import TimeGrid
 from chronoenv.world import World
 
-ENV_VAR = "CHRONOENV_CACHE"
-OFF = "off"
 CACHE_VERSION = 1
 _TABLES = ("success", "duration", "people")
 _fingerprints: weakref.WeakKeyDictionary[World, str] = weakref.WeakKeyDictionary()
@@ -46,12 +44,8 @@ _fingerprints: weakref.WeakKeyDictionary[World, str] = weakref.WeakKeyDictionary
 
 def cache_directory() -> Path | None:
     """Where forecasts are cached (None: caching is off)."""
-    value = os.environ.get(ENV_VAR)
-    if value == OFF:
-        return None
-    if value:
-        return Path(value).expanduser()
-    return Path.home() / ".cache" / "chronoenv" / "forecasts"
+    root = cache_root()
+    return None if root is None else root / "forecasts"
 
 
 def world_fingerprint(world: World) -> str:

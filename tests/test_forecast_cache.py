@@ -8,7 +8,7 @@ import hashlib
 import numpy as np
 import pytest
 
-from chronoenv import forecast_cache
+from chronoenv import cache_root, forecast_cache
 from chronoenv.data.synthetic import synthetic_world
 from chronoenv.forecast import build_forecast
 from chronoenv.models import make_predictor
@@ -20,8 +20,9 @@ GRID = TimeGrid.covering(*WORLD.act_span, 3600.0)
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    monkeypatch.setenv(forecast_cache.ENV_VAR, str(tmp_path))
-    return tmp_path
+    monkeypatch.setenv(cache_root.ENV_VAR, str(tmp_path))
+    (tmp_path / "forecasts").mkdir()
+    return tmp_path / "forecasts"
 
 
 def refuse_to_build(*args, **kwargs):
@@ -69,7 +70,7 @@ def test_a_broken_file_is_rebuilt_and_replaced(cache):
 def test_off_static_and_oracle_forecasts_write_nothing(cache, monkeypatch):
     forecast_cache.cached_forecast(WORLD, "none", GRID)
     forecast_cache.cached_forecast(WORLD, "oracle", GRID)
-    monkeypatch.setenv(forecast_cache.ENV_VAR, forecast_cache.OFF)
+    monkeypatch.setenv(cache_root.ENV_VAR, cache_root.OFF)
     assert forecast_cache.cache_directory() is None
     forecast_cache.cached_forecast(WORLD, "hist", GRID)
     assert not list(cache.iterdir())
@@ -97,3 +98,15 @@ def test_the_world_fingerprint_hashes_the_map_then_each_sample_array_in_turn():
             digest.update(np.asarray(array, dtype=np.float64).tobytes())
     assert WORLD.has_people
     assert forecast_cache.world_fingerprint(WORLD) == digest.hexdigest()
+
+
+def test_forecasts_and_downloads_share_the_cache_folder_without_mixing(tmp_path, monkeypatch):
+    from chronoenv.data.fetch import default_cache_dir
+
+    monkeypatch.setenv(cache_root.ENV_VAR, str(tmp_path))
+    assert default_cache_dir() == tmp_path  # datasets in its dataset folders
+    assert forecast_cache.cache_directory() == tmp_path / "forecasts"
+    monkeypatch.delenv(cache_root.ENV_VAR)
+    home_cache = cache_root.DEFAULT.expanduser()
+    assert default_cache_dir() == home_cache
+    assert forecast_cache.cache_directory() == home_cache / "forecasts"

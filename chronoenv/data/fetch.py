@@ -35,16 +35,16 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from chronoenv.cache_root import DEFAULT as DEFAULT_CACHE
+from chronoenv.cache_root import ENV_VAR as CACHE_ENV_VAR
+from chronoenv.cache_root import OFF as CACHE_OFF
+from chronoenv.cache_root import cache_root
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.registry import REGISTRY, Dataset, DatasetFile, get_dataset, sha256_of
 from chronoenv.locks import locked
 
-CACHE_ENV_VAR = "CHRONOENV_CACHE"
 MIRROR_ENV_VAR = "CHRONOENV_MIRROR"
-DEFAULT_CACHE = Path("~/.cache/chronoenv")
-# The value of CHRONOENV_CACHE that turns chronoenv's forecast cache off.
-_CACHE_OFF = "off"
 # Seconds to wait for the connection and then for each read; a stalled server raises.
 DEFAULT_TIMEOUT_S = 30.0
 _CHUNK_BYTES = 1 << 16
@@ -105,13 +105,13 @@ def default_cache_dir() -> Path:
     ValueError when CHRONOENV_CACHE is "off": the forecast cache reads that value of the same
     variable as "do not cache", which gives a download no folder (it is not one named "off").
     """
-    value = os.environ.get(CACHE_ENV_VAR)
-    if value == _CACHE_OFF:
+    root = cache_root()
+    if root is None:
         raise ValueError(
-            f"{CACHE_ENV_VAR}={_CACHE_OFF} turns caching off, but a dataset is downloaded into "
+            f"{CACHE_ENV_VAR}={CACHE_OFF} turns caching off, but a dataset is downloaded into "
             "a cache folder: give one with --cache-dir DIR (cache_dir=)"
         )
-    return Path(value or DEFAULT_CACHE).expanduser()
+    return root
 
 
 def file_url(dataset: Dataset, file: DatasetFile, base_url: str | None = None) -> str:
