@@ -72,10 +72,15 @@ def main(argv: list[str] | None = None) -> int:
         return run_train(args)
     try:
         if args.command == "demo":
-            from chronoenv.demo import run_demo
+            from chronoenv.demo import MAX_TRAINING_WEEKS, TEST_WEEKS, run_demo
 
             if args.weeks < 1:
                 raise ValueError(f"--weeks must be at least 1 training week, got {args.weeks}")
+            if args.weeks > MAX_TRAINING_WEEKS:
+                raise ValueError(
+                    f"--weeks must be at most {MAX_TRAINING_WEEKS} training weeks (the demo "
+                    f"tests on the {TEST_WEEKS} after them), got {args.weeks}"
+                )
             if args.seed < 0:
                 raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
             models = args.models.split(",") if args.models else None

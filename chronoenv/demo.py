@@ -6,16 +6,19 @@ import time
 
 import numpy as np
 
-from chronoenv.data.synthetic import synthetic_door_series
+from chronoenv.data.synthetic import MAX_WEEKS, synthetic_door_series
 from chronoenv.markdown import markdown_table
 from chronoenv.reproduce.grid import candidate_grid
 from predictors.evaluation import best_model_errors, best_parameters, evaluate
 from predictors.spectrum import WEEK
 
+TEST_WEEKS = 2  # "week+1" and "week+2"
+MAX_TRAINING_WEEKS = MAX_WEEKS - TEST_WEEKS
+
 
 def run_demo(weeks: int = 4, seed: int = 0, models=None) -> str:
     """Train on `weeks` generated weeks, test on the two weeks after; a Markdown table."""
-    times, states = synthetic_door_series(weeks=weeks + 2, seed=seed)
+    times, states = synthetic_door_series(weeks=weeks + TEST_WEEKS, seed=seed)
     split = times[0] + weeks * WEEK
     learn, act = times < split, times >= split
     tests = {
