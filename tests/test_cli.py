@@ -95,7 +95,8 @@ def test_reproduce_offers_its_scenarios_and_other_commands_do_not_load_it(capsys
         (["--weeks", "0"], "--weeks must be at least 1 training week, got 0"),
         (
             ["--weeks", "51"],
-            "--weeks must be at most 50 training weeks (the demo tests on the 2 after them), got 51",
+            "--weeks must be at most 50 training weeks (the demo tests on the 2 after them), "
+            "got 51",
         ),
         (["--seed", "-1"], "--seed must be a non-negative integer, got -1"),
     ],
