@@ -401,6 +401,8 @@ def run_fetch(args: argparse.Namespace) -> int:
             return 0
         if not args.names:
             raise ValueError(f"name a dataset or use --list; known: {', '.join(REGISTRY)}")
+        if not args.timeout > 0:
+            raise ValueError(f"--timeout must be > 0 seconds, got {args.timeout}")
         for name in args.names:
             if args.verify is not None:
                 folder = verify(name, args.verify / name)
@@ -415,11 +417,15 @@ def run_fetch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def _print_listing(dataset: Dataset, files: bool) -> None:
     """One line on `dataset`; with `files`, then one line per file: path, bytes, sha256."""
     source = dataset.upstream or f"no upstream URL yet (use --mirror or {MIRROR_ENV_VAR})"
     print(
-        f"{dataset.name}: {len(dataset.files)} files, {dataset.size} bytes; "
+        f"{dataset.name}: {_count(len(dataset.files), 'file')}, {dataset.size} bytes; "
         f"{dataset.description}; {source}"
     )
     if files:

@@ -31,8 +31,8 @@ def data_dir(path: PathLike | None = None) -> Path:
     candidate, source = _candidate(path)
     if not candidate.is_dir():
         raise DataNotFoundError(
-            f"no recorded-data directory: tried {candidate} ({source}); pass a path or set "
-            f"{ENV_VAR}"
+            f"no recorded-data directory: tried {candidate} ({source}); pass a path (--data "
+            f"on the command line) or set {ENV_VAR}"
         )
     return candidate
 

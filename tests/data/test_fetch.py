@@ -574,6 +574,13 @@ def test_command_lists_the_files_and_checksums_of_a_named_dataset(capsys):
     assert "unknown dataset 'brayford_presense'" in capsys.readouterr().err
 
 
+def test_a_listing_counts_one_file_in_the_singular(capsys):
+    from chronoenv.data.fetch import _print_listing
+
+    _print_listing(toy_registry({"notes.txt": CONTENTS["notes.txt"]})[NAME], files=False)
+    assert capsys.readouterr().out.startswith("toy: 1 file, 12 bytes; ")
+
+
 def test_command_reports_errors_with_status_2(tmp_path, capsys):
     assert run_fetch(parse(["nope", "--cache-dir", str(tmp_path)])) == 2
     assert capsys.readouterr().err.startswith("chronoenv fetch: error: unknown dataset 'nope'")

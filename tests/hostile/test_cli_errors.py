@@ -126,7 +126,7 @@ def test_fetch_refuses_a_cache_that_is_a_file_and_a_nan_timeout(tmp_path, capsys
     assert main([*argv, "--mirror", "file:///nowhere", "--no-progress"]) == 2
     one_error_line(capsys, "chronoenv fetch: error: ")
     assert main([*argv, "--timeout", "nan"]) == 2
-    one_error_line(capsys, "timeout must be > 0 seconds, got nan")
+    one_error_line(capsys, "--timeout must be > 0 seconds, got nan")
 
 
 @pytest.mark.slow
