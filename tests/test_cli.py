@@ -29,13 +29,18 @@ def test_the_top_help_lists_every_command(capsys):
         assert f"\n    {name}" in text
 
 
-@pytest.mark.parametrize("name", COMMANDS)
-def test_every_option_with_a_default_shows_it(name):
+def command_parser(name: str) -> argparse.ArgumentParser:
+    """The parser of one command (train's needs stable-baselines3)."""
     if name == "train":
         pytest.importorskip("stable_baselines3")
     parser = build_parser([name])
     commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    sub = commands.choices[name]
+    return commands.choices[name]
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_every_option_with_a_default_shows_it(name):
+    sub = command_parser(name)
     formatter = sub._get_formatter()
     for action in sub._actions:
         if not action.option_strings or action.default in (None, argparse.SUPPRESS):
@@ -48,11 +53,7 @@ def test_every_option_with_a_default_shows_it(name):
 
 @pytest.mark.parametrize("name", COMMANDS)
 def test_every_option_says_what_it_does(name):
-    if name == "train":
-        pytest.importorskip("stable_baselines3")
-    parser = build_parser([name])
-    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    undocumented = [a.dest for a in commands.choices[name]._actions if not a.help]
+    undocumented = [a.dest for a in command_parser(name)._actions if not a.help]
     assert undocumented == [], name
 
 
