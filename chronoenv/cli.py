@@ -56,6 +56,19 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     return parser
 
 
+def model_names(value: str | None) -> list[str] | None:
+    """The names of a --models option (None: every model); ValueError when it names none."""
+    if value is None:
+        return None
+    names = [name.strip() for name in value.split(",") if name.strip()]
+    if not names:
+        raise ValueError(
+            f"--models names no model ({value!r}): give comma-separated names, or leave "
+            "--models out for every model"
+        )
+    return names
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(argv).parse_args(argv)
@@ -83,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
             if args.seed < 0:
                 raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
-            models = args.models.split(",") if args.models else None
+            models = model_names(args.models)
             print(run_demo(weeks=args.weeks, seed=args.seed, models=models))
         elif args.command == "reproduce":
             return _run_reproduce(args)
@@ -130,7 +143,7 @@ def _run_reproduce(args: argparse.Namespace) -> int:
             table_in(args.readme)
         except (OSError, ValueError) as err:
             raise ValueError(f"--readme: {err}") from err
-    models = args.models.split(",") if args.models else None
+    models = model_names(args.models)
     results = reproduce(
         args.scenario,
         data_dir(args.data),

@@ -100,6 +100,11 @@ def test_reproduce_offers_its_scenarios_and_other_commands_do_not_load_it(capsys
             "got 51",
         ),
         (["--seed", "-1"], "--seed must be a non-negative integer, got -1"),
+        (
+            ["--models", " , "],
+            "--models names no model (' , '): give comma-separated names, or leave --models "
+            "out for every model",
+        ),
     ],
 )
 def test_demo_options_that_cannot_run_name_the_option(capsys, argv, message):

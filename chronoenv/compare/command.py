@@ -165,7 +165,9 @@ def comparison_from_args(args: argparse.Namespace):
 
     _check_counts(args)
     preset = QUICK if args.quick else FULL
-    name = args.world or ("witham" if args.data is not None else SYNTHETIC)
+    # Names are matched as --models names are: case and surrounding spaces aside.
+    name = args.world.strip().lower() if args.world else None
+    name = name or ("witham" if args.data is not None else SYNTHETIC)
     recorded = name in WORLDS and WORLDS[name].recorded
     if args.data is not None and name in WORLDS and not recorded:
         raise ValueError(
@@ -173,7 +175,7 @@ def comparison_from_args(args: argparse.Namespace):
             "reads none: drop --data, or choose a recorded world (e.g. --world witham)"
         )
     root = str(data_dir(args.data).resolve()) if recorded else None
-    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    tasks = [t.strip().lower() for t in args.tasks.split(",") if t.strip()]
     if args.models is None:
         names = [cls.name for cls in ESTIMATORS if cls.name not in preset["skip"]]
     else:

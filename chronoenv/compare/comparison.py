@@ -30,7 +30,7 @@ from .frames import render_episode
 from .metrics import TaskSummary, summarise
 from .report import plot_costs, plot_error_vs_cost, write_csv, write_markdown
 from .specs import STATIC_LABEL, TrialSpec, WorldSpec, model_label
-from .store import FORECASTS_DIR, ForecastStore, data_fingerprint
+from .store import FORECASTS_DIR, TRIALS_FILE, ForecastStore, data_fingerprint
 from .sweep import SweepResult, run_sweep
 from .task_base import RELEARN
 from .tasks import TASK_NAMES, task_named
@@ -227,6 +227,9 @@ def run_comparison(
             _per_split(comparison, sweep.records),
         ),
     )
+    trials = out / TRIALS_FILE
+    if trials.exists():  # the log every trial appends to, read back on a rerun
+        files.append(trials)
     return ComparisonResult(summaries, sweep, notes, files, seconds)
 
 

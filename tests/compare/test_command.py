@@ -35,6 +35,9 @@ def test_compare_writes_every_output(tmp_path, capsys):
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "## nav" in printed and "## terminal" in printed and "hist(bins=12)" in printed
+    wrote = next(line for line in printed.splitlines() if line.startswith("wrote "))
+    for name in ("summary.csv", "summary.md", "error_vs_cost.png", "trials.jsonl"):
+        assert str(out / name) in wrote, name
     lines = (out / "trials.jsonl").read_text().splitlines()
     assert len(lines) == 2 * 4  # 2 tasks x (static, mean, hist, oracle) x 1 seed
     assert all(json.loads(line)["status"] == "ok" for line in lines)
@@ -102,3 +105,13 @@ def test_a_run_with_failed_trials_exits_1_with_one_line_per_kind(tmp_path, capsy
     assert len(err) == 1
     assert err[0].startswith("chronoenv compare: 2 trial(s) failed at the forecast stage: ")
     assert err[0].endswith("ValueError: the bins cannot be filled")
+
+
+def test_world_and_task_names_are_matched_as_model_names_are():
+    from chronoenv.cli import build_parser
+    from chronoenv.compare.command import comparison_from_args
+
+    argv = ["compare", "--world", " Synthetic ", "--tasks", "NAV, Terminal", "--models", "Mean"]
+    comparison = comparison_from_args(build_parser(argv).parse_args(argv))
+    assert comparison.world.name == "synthetic"
+    assert list(comparison.tasks) == ["nav", "terminal"]
