@@ -374,9 +374,12 @@ class HyperTimeEM(TemporalModel):
         std = std if std > 0 else 1.0
         vectors = np.column_stack([(values - mean) / std, self._context(periods, times, positions)])
         model = _Round(VALUE, periods, [self._fit(vectors, rng)], value_mean=mean, value_std=std)
-        fitted_mean = self._predict(model, times, positions).mean()
+        # Predicted once with gamma = 1: scaling that prediction is the prediction with gamma
+        # (for counts the clip at 0 commutes with gamma >= 0).
+        prediction = self._predict(model, times, positions)
+        fitted_mean = prediction.mean()
         model.gamma = values.mean() / fitted_mean if fitted_mean != 0 else 1.0
-        return model, self._predict(model, times, positions)
+        return model, model.gamma * prediction
 
     def _intensity(
         self, periods, times, positions, values, rng
@@ -392,8 +395,9 @@ class HyperTimeEM(TemporalModel):
         model = _Round(
             INTENSITY, periods, [self._fit(vectors[occupied], rng, values[occupied], ridge)]
         )
-        model.gamma = values.sum() / self._predict(model, times, positions).sum()
-        return model, self._predict(model, times, positions)
+        prediction = self._predict(model, times, positions)  # with gamma = 1, as in _value
+        model.gamma = values.sum() / prediction.sum()
+        return model, model.gamma * prediction
 
     def _constant(self, values: np.ndarray) -> _Round:
         """The model without mixtures: the class frequency, or the mean count per sample."""
