@@ -128,12 +128,13 @@ class _Moments:
     weighted_rows: np.ndarray  # (n, 1 + d + d(d+1)/2): the columns transposed, times w
     X: np.ndarray
     w: np.ndarray
+    upper: tuple[np.ndarray, np.ndarray]  # (i, j) of the pairs i <= j, in the columns' order
 
     @classmethod
     def of(cls, X: np.ndarray, w: np.ndarray) -> _Moments:
-        i, j = np.triu_indices(X.shape[1])
+        i, j = upper = np.triu_indices(X.shape[1])
         columns = np.vstack([np.ones((1, X.shape[0])), X.T, X.T[i] * X.T[j]])
-        return cls(columns, np.ascontiguousarray((columns * w).T), X, w)
+        return cls(columns, np.ascontiguousarray((columns * w).T), X, w, upper)
 
     def e_step(self, mixture: Mixture) -> tuple[float, np.ndarray]:
         """(weighted mean log-likelihood, responsibilities (k, n))."""
@@ -142,7 +143,7 @@ class _Moments:
         precision = U @ U.transpose(0, 2, 1)
         linear = np.einsum("cde,ce->cd", precision, mixture.means)
         log_det = np.log(np.diagonal(U, axis1=1, axis2=2)).sum(axis=1)
-        i, j = np.triu_indices(d)
+        i, j = self.upper
         quadratic = precision[:, i, j] * np.where(i == j, -0.5, -1.0)
         at_mean = log_det - 0.5 * np.einsum("cd,cd->c", linear, mixture.means)
         constant = np.log(mixture.weights) + at_mean - 0.5 * d * _LOG_2PI
@@ -165,7 +166,7 @@ class _Moments:
         empty = mass < 1e-12
         safe = np.maximum(mass, 1e-300)[:, None]
         means = sums[:, 1 : 1 + d] / safe
-        i, j = np.triu_indices(d)
+        i, j = self.upper
         second = np.empty((resp.shape[0], d, d))
         second[:, i, j] = second[:, j, i] = sums[:, 1 + d :] / safe
         covariances = second - means[:, :, None] * means[:, None, :]
