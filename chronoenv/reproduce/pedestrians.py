@@ -407,8 +407,10 @@ def plot_static(d: Detections, windows, static: HyperTimeEM, volume: float, path
     static_counts = hypertime_counts(static, volume, days[0])
     panels = [
         (static_counts[0], "static part, per half hour"),
-        (days[0].counts.sum(axis=0) / days[0].counts.shape[0], "day 1 (learned), per half hour"),
-        (days[1].counts.sum(axis=0) / days[1].counts.shape[0], "day 2 (tested), per half hour"),
+        *(
+            (day.counts.mean(axis=0), f"{what}, per half hour")
+            for day, what in zip(days, ("day 1 (learned)", "day 2 (tested)"), strict=True)
+        ),
     ]
     top = max(values.max() for values, _ in panels)
     figure = Figure(figsize=(13, 4.2))
