@@ -209,6 +209,7 @@ class VectorTopoNavEnv(VectorEnv):
         self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
         self._started = False
+        self._no_observations = self._observation(NO_ROBOTS)  # no robot's episode ended
 
     def _nav_tables(self) -> NavTables:
         layout, clock, settings, at = self.layout, self.clock, self.settings, self._slices
@@ -286,15 +287,25 @@ class VectorTopoNavEnv(VectorEnv):
         if self.autoreset_mode != AutoresetMode.SAME_STEP:
             raise RuntimeError("step_batch() needs autoreset_mode AutoresetMode.SAME_STEP")
         reward, _, _, terminated, truncated = self._advance(actions)
-        ended = self._ended
-        final_obs = self._observation(ended)
-        if ended.size:
-            self._restart(ended, [None] * self.num_envs, {})
+        ended, final_obs = self._ended, self._reset_ended()
         return self._observation(), reward, terminated, truncated, ended, final_obs
 
     def action_masks(self) -> np.ndarray:
         """Every robot's valid actions now, (num_envs, n_actions) bool (sb3-contrib's name)."""
-        return self.layout.mask.take(self.robots.node, axis=0).astype(bool)
+        return self._mask_rows().astype(bool)
+
+    def _mask_rows(self) -> np.ndarray:
+        return self.layout.mask.take(self.robots.node, axis=0)
+
+    def _reset_ended(self) -> np.ndarray | dict:
+        """SAME_STEP: reset the robots whose episodes the step ended; their final
+        observations, one row (or one entry of each key) per robot."""
+        ended = self._ended
+        if not ended.size:
+            return self._no_observations
+        final_obs = self._observation(ended)
+        self._restart(ended, [None] * self.num_envs, {})
+        return final_obs
 
     def _advance(self, actions) -> tuple[np.ndarray, ...]:
         """Step every robot (`_step_robots`): (reward, duration, outcome, terminated,
@@ -353,15 +364,14 @@ class VectorTopoNavEnv(VectorEnv):
         """SAME_STEP: reset the robots `done` now. The step's infos become their
         "final_info" (beside their "final_obs"); the reset's infos take their places."""
         final_obs = np.full(self.num_envs, None, dtype=object)
-        observation = self._observation()
         ended = self._ended
-        for robot in ended.tolist():
-            final_obs[robot] = self._row(observation, robot)
+        final_rows = self._reset_ended()
+        for k, robot in enumerate(ended.tolist()):
+            final_obs[robot] = self._row(final_rows, k)
         final_info = {
             key: _masked(value, done) for key, value in infos.items() if not key.startswith("_")
         }
         final_info.update({f"_{key}": done.copy() for key in list(final_info)})
-        self._restart(ended, [None] * self.num_envs, {})
         restarted = self._infos(
             np.where(done, 0.0, duration),
             np.where(done, RESET, outcome),
@@ -444,7 +454,7 @@ class VectorTopoNavEnv(VectorEnv):
         values = {
             "sim_time": self.robots.time.copy(),
             "duration": duration,
-            "action_mask": self.layout.mask.take(self.robots.node, axis=0),
+            "action_mask": self._mask_rows(),
             "outcome": OUTCOME_NAMES.take(outcome),
         }
         masks = np.repeat(included[None], len(values), axis=0)  # one mask per key, one copy
