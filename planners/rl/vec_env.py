@@ -174,6 +174,21 @@ def make_registered(env_id: str, **kwargs) -> gym.Env:
     return gym.make(env_id, **kwargs)
 
 
+def same_step_vector_env(
+    env_id: str, n_envs: int, config: dict, flatten: bool = False
+) -> gym.vector.VectorEnv:
+    """The native vector env of `env_id` with SAME_STEP autoreset, what `NativeVecEnv`
+    takes."""
+    return gym.make_vec(
+        env_id,
+        num_envs=n_envs,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        config=config,
+        flatten=flatten,
+    )
+
+
 def make_training_env(
     env_id: str, config: dict, n_envs: int, seed: int, flatten: bool = True
 ) -> VecEnv:
@@ -197,14 +212,7 @@ def make_training_env(
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     if has_native_vector_env(env_id):
-        vector = gym.make_vec(
-            env_id,
-            num_envs=n_envs,
-            vectorization_mode="vector_entry_point",
-            autoreset_mode=AutoresetMode.SAME_STEP,
-            config=config,
-            flatten=flatten,
-        )
+        vector = same_step_vector_env(env_id, n_envs, config, flatten=flatten)
         env = VecMonitor(NativeVecEnv(vector), info_keywords=("is_success",))
         env.seed(seed)
         return env

@@ -13,7 +13,6 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode
 
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from planners.agents import NavigationAgent
@@ -776,23 +775,14 @@ def test_native_vec_env_matches_a_dummy_vec_env_of_single_envs_step_for_step(fla
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from chronoenv.envs.topo_nav import TopoNavEnv
-    from planners.rl.vec_env import NativeVecEnv
+    from planners.rl.vec_env import NativeVecEnv, same_step_vector_env
 
     def single():
         env = TopoNavEnv(config)
         return FlattenObservation(env) if flatten else env
 
     n, config = 4, small_config(time_budget=900.0)
-    native = NativeVecEnv(
-        gym.make_vec(
-            NAV,
-            num_envs=n,
-            vectorization_mode="vector_entry_point",
-            autoreset_mode=AutoresetMode.SAME_STEP,
-            config=config,
-        ),
-        flatten=flatten,
-    )
+    native = NativeVecEnv(same_step_vector_env(NAV, n, config), flatten=flatten)
     singles = DummyVecEnv([single for _ in range(n)])
     assert native.observation_space.shape == singles.observation_space.shape
     native.seed(7), singles.seed(7)
@@ -825,18 +815,10 @@ def test_native_vec_env_resets_each_robot_with_its_own_options():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from chronoenv.envs.topo_nav import TopoNavEnv
-    from planners.rl.vec_env import NativeVecEnv
+    from planners.rl.vec_env import NativeVecEnv, same_step_vector_env
 
     config = small_config()
-    native = NativeVecEnv(
-        gym.make_vec(
-            NAV,
-            num_envs=3,
-            vectorization_mode="vector_entry_point",
-            autoreset_mode=AutoresetMode.SAME_STEP,
-            config=config,
-        )
-    )
+    native = NativeVecEnv(same_step_vector_env(NAV, 3, config))
     singles = DummyVecEnv([lambda: TopoNavEnv(config) for _ in range(3)])
     options = [{"start_node": 2, "goal": 0}, {}, {"start_node": 2, "goal": 0}]
     for venv in (native, singles):
