@@ -42,7 +42,7 @@ def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
 
 
 class GoalPlan(NamedTuple):
-    """The planner's arrays and the wait the compiled passes read (see `GoalTimes.plan`)."""
+    """The planner's arrays and the wait the compiled passes read (`GoalTimes.plan`)."""
 
     indptr: np.ndarray
     targets: np.ndarray
@@ -66,17 +66,16 @@ class GoalTimes:
         self.wait = float(wait)
         self.node_seconds = np.zeros(n_robots)
         self.action_seconds = np.full((n_robots, n_actions), np.inf)
-
-    def plan(self) -> GoalPlan:
-        """The planner's current arrays, for `robot_goal_seconds`."""
-        a, t = self.planner.arrays, self.planner.tables
-        return GoalPlan(
+        # The planner's arrays, for `robot_goal_seconds`: updated in place, never replaced.
+        a, t = planner.arrays, planner.tables
+        self.plan = GoalPlan(
             a.indptr, a.targets, t.cost, t.best_later, t.grid.start, t.grid.step, self.wait
         )
+        self.plan_values = tuple(self.plan)  # what the compiled passes take
 
     def fill(self, nodes: np.ndarray, times: np.ndarray, goals: np.ndarray) -> None:
         _fill_goal_seconds(
-            tuple(self.plan()), nodes, times, goals, self.node_seconds, self.action_seconds
+            self.plan_values, nodes, times, goals, self.node_seconds, self.action_seconds
         )
 
 

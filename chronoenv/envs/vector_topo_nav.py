@@ -204,7 +204,6 @@ class VectorTopoNavEnv(VectorEnv):
         self.goal_times = GoalTimes(
             self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
         )
-        self._plan_values = tuple(self.goal_times.plan())  # the planner never changes
         self._chunks = np.full(num_envs, -1)  # the truth chunks a step finds undrawn
         self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
@@ -331,7 +330,7 @@ class VectorTopoNavEnv(VectorEnv):
         step = partial(
             _step_robots,
             self._table_values,
-            self._plan_values,
+            self.goal_times.plan_values,
             self._robot_values,
             actions,
             resetting,
@@ -403,7 +402,7 @@ class VectorTopoNavEnv(VectorEnv):
         self._reset_robots(robots, seeds, options)
         _observe_robots(
             self._table_values,
-            self._plan_values,
+            self.goal_times.plan_values,
             self._robot_values,
             robots,
             self._flat,

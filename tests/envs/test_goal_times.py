@@ -47,7 +47,7 @@ def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
     env = TopoNavEnv(CONFIG)
     clock, n_actions = env.clock, env.layout.n_actions
     goal_times = GoalTimes(env.goal_times.planner, 1, n_actions, env.settings.wait_seconds)
-    plan = goal_times.plan()
+    plan = goal_times.plan
     rng = np.random.default_rng(0)
     n_nodes = env.layout.n_nodes
     waited = 0
