@@ -99,42 +99,14 @@ def _fill_best_later(cost, bin_starts, best_later):
 
 
 @numba.njit(cache=True)
-def earliest_arrivals(
-    indptr, targets, cost, best_later, grid_start, step, source, start_time, goal, arrival, via
-):
-    """Fill `arrival` (earliest arrival per node, inf if unreached) and `via` (the slot of the
-    last edge to each node, -1 for none) from `source` ready at `start_time`.
-
-    Stops once `goal` is settled (NO_GOAL: settle every node). A binary heap with lazy
-    deletion; at most one push per improving relaxation.
-    """
-    heap_keys, heap_items = search_heap(targets.shape[0])
-    earliest_arrivals_in(
-        indptr,
-        targets,
-        cost,
-        best_later,
-        grid_start,
-        step,
-        source,
-        start_time,
-        goal,
-        arrival,
-        via,
-        heap_keys,
-        heap_items,
-    )
-
-
-@numba.njit(cache=True)
 def search_heap(n_slots):
-    """Room for the heap (keys, items) of `earliest_arrivals_in` on a graph of `n_slots`
+    """Room for the heap (keys, items) of `earliest_arrivals` on a graph of `n_slots`
     edges: one push per improving relaxation, so at most n_slots + 1 entries."""
     return np.empty(n_slots + 1), np.empty(n_slots + 1, dtype=np.int64)
 
 
 @numba.njit(cache=True)
-def earliest_arrivals_in(
+def earliest_arrivals(
     indptr,
     targets,
     cost,
@@ -146,16 +118,21 @@ def earliest_arrivals_in(
     goal,
     arrival,
     via,
-    keys,
-    items,
+    keys=None,
+    items=None,
 ):
-    """`earliest_arrivals` with its heap in the given arrays (`search_heap`), for callers
-    that search many times.
+    """Fill `arrival` (earliest arrival per node, inf if unreached) and `via` (the slot of the
+    last edge to each node, -1 for none) from `source` ready at `start_time`.
 
+    Stops once `goal` is settled (NO_GOAL: settle every node). A binary heap with lazy
+    deletion; at most one push per improving relaxation. Its arrays are `keys` and `items`
+    when given (`search_heap`, for callers that search many times), else allocated here.
     A node is settled when its heap entry holding its arrival is popped; every other entry
     of a node is stale (pushes only improve, so an older entry has a later key). FIFO costs
     (no later departure arrives earlier) keep settled nodes from improving.
     """
+    if keys is None or items is None:
+        keys, items = search_heap(targets.shape[0])
     n_bins = cost.shape[0]
     arrival[:] = np.inf
     via[:] = -1

@@ -25,7 +25,7 @@ import numpy as np
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
-from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals_in, search_heap
+from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals, search_heap
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
 # DELAY_HALF seconds behind it, towards 1 beyond. A 10 s wait and a 20 min detour both stay
@@ -108,7 +108,7 @@ def robot_goal_seconds(plan, u, t, g, scratch, out):
     if u == g:
         out[:] = 0.0
         return 0.0
-    earliest_arrivals_in(
+    earliest_arrivals(
         indptr, targets, cost, best_later, grid_start, step, u, t, g, arrival, via, keys, items
     )
     node_seconds = arrival[g] - t
@@ -117,7 +117,7 @@ def robot_goal_seconds(plan, u, t, g, scratch, out):
         there = t + cost[b, s]
         v = targets[s]
         if v != g:
-            earliest_arrivals_in(
+            earliest_arrivals(
                 indptr,
                 targets,
                 cost,
@@ -135,7 +135,7 @@ def robot_goal_seconds(plan, u, t, g, scratch, out):
             there = arrival[g]
         out[s - indptr[u]] = there - t
     after_wait = t + plan.wait
-    earliest_arrivals_in(
+    earliest_arrivals(
         indptr,
         targets,
         cost,
