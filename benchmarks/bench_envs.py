@@ -40,19 +40,6 @@ def actions_of(space: gym.Space) -> int:
     return int(space.n)
 
 
-def interleaved_best(
-    runs: Mapping[str, Callable[[], float]], better: Callable[..., float] = max
-) -> dict[str, float]:
-    """The `better` (max for rates, min for times) of REPEAT calls of each run, the runs
-    interleaved, so that a busy moment of the machine hits every run alike."""
-    best: dict[str, float] = {}
-    for _ in range(REPEAT):
-        for name, run in runs.items():
-            value = run()
-            best[name] = better(best[name], value) if name in best else value
-    return best
-
-
 def interleaved_rounds(runs: Mapping[str, Callable[[], Any]], rounds: int) -> dict[str, list]:
     """Each run's values over `rounds` rounds, every round calling each run once in turn,
     so values of one round met the same state of the machine."""
@@ -61,6 +48,14 @@ def interleaved_rounds(runs: Mapping[str, Callable[[], Any]], rounds: int) -> di
         for name, run in runs.items():
             values[name].append(run())
     return values
+
+
+def interleaved_best(
+    runs: Mapping[str, Callable[[], float]], better: Callable[..., float] = max
+) -> dict[str, float]:
+    """The `better` (max for rates, min for times) of REPEAT interleaved calls of each run
+    (`interleaved_rounds`), so that a busy moment of the machine hits every run alike."""
+    return {name: better(values) for name, values in interleaved_rounds(runs, REPEAT).items()}
 
 
 def single_env_rate(env: gym.Env, actions: list[int]) -> float:
