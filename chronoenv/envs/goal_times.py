@@ -25,7 +25,7 @@ import numpy as np
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
-from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals_in, search_heap
+from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals, search_heap
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
 # DELAY_HALF seconds behind it, towards 1 beyond. A 10 s wait and a 20 min detour both stay
@@ -42,7 +42,7 @@ def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
 
 
 class GoalPlan(NamedTuple):
-    """The planner's arrays and the wait the compiled passes read (see `GoalTimes.plan`)."""
+    """The planner's arrays and the wait the compiled passes read (`GoalTimes.plan`)."""
 
     indptr: np.ndarray
     targets: np.ndarray
@@ -66,17 +66,16 @@ class GoalTimes:
         self.wait = float(wait)
         self.node_seconds = np.zeros(n_robots)
         self.action_seconds = np.full((n_robots, n_actions), np.inf)
-
-    def plan(self) -> GoalPlan:
-        """The planner's current arrays, for `robot_goal_seconds`."""
-        a, t = self.planner.arrays, self.planner.tables
-        return GoalPlan(
+        # The planner's arrays, for `robot_goal_seconds`: updated in place, never replaced.
+        a, t = planner.arrays, planner.tables
+        self.plan = GoalPlan(
             a.indptr, a.targets, t.cost, t.best_later, t.grid.start, t.grid.step, self.wait
         )
+        self.plan_values = tuple(self.plan)  # what the compiled passes take
 
     def fill(self, nodes: np.ndarray, times: np.ndarray, goals: np.ndarray) -> None:
         _fill_goal_seconds(
-            tuple(self.plan()), nodes, times, goals, self.node_seconds, self.action_seconds
+            self.plan_values, nodes, times, goals, self.node_seconds, self.action_seconds
         )
 
 
@@ -109,7 +108,7 @@ def robot_goal_seconds(plan, u, t, g, scratch, out):
     if u == g:
         out[:] = 0.0
         return 0.0
-    earliest_arrivals_in(
+    earliest_arrivals(
         indptr, targets, cost, best_later, grid_start, step, u, t, g, arrival, via, keys, items
     )
     node_seconds = arrival[g] - t
@@ -118,7 +117,7 @@ def robot_goal_seconds(plan, u, t, g, scratch, out):
         there = t + cost[b, s]
         v = targets[s]
         if v != g:
-            earliest_arrivals_in(
+            earliest_arrivals(
                 indptr,
                 targets,
                 cost,
@@ -136,7 +135,7 @@ def robot_goal_seconds(plan, u, t, g, scratch, out):
             there = arrival[g]
         out[s - indptr[u]] = there - t
     after_wait = t + plan.wait
-    earliest_arrivals_in(
+    earliest_arrivals(
         indptr,
         targets,
         cost,
