@@ -349,14 +349,14 @@ def _algo_kwargs(cls: type, algo_kwargs: Mapping | None) -> dict:
     for key in algo_kwargs:
         if key in _SET_BY_TRAINING:
             raise ValueError(f"algo_kwargs[{key!r}] is set by train_agent; give it there")
-    known = set(inspect.signature(cls).parameters) - set(_SET_BY_TRAINING)
+    parameters = inspect.signature(cls).parameters
+    known = set(parameters) - set(_SET_BY_TRAINING)
     unknown = sorted(set(algo_kwargs) - known, key=str)
     if unknown:
         raise ValueError(
             f"algo_kwargs: {cls.__name__} has no argument {unknown[0]!r}; its arguments: "
             f"{sorted(known)}"
         )
-    parameters = inspect.signature(cls).parameters
     for key, value in algo_kwargs.items():
         _check_algo_value(f"algo_kwargs[{key!r}]", value, parameters[key].annotation)
         if key in _ROUND_SIZES and is_integer(value) and value < 1:
