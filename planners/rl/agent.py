@@ -33,6 +33,12 @@ def samples_by_default(env_id: str) -> bool:
     return env_id in SAMPLING_ENVS
 
 
+def acts_deterministically(env_id: str, deterministic: bool | None) -> bool:
+    """`deterministic`, or for None whether an agent of `env_id` takes its most probable
+    actions by default (not `samples_by_default`)."""
+    return not samples_by_default(env_id) if deterministic is None else bool(deterministic)
+
+
 def action_mask(info: Mapping) -> np.ndarray:
     """info["action_mask"] as bool; ValueError when the env gave none."""
     if "action_mask" not in info:

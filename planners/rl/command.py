@@ -20,7 +20,7 @@ import numpy as np
 
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.envs.rollout import Agent
-from planners.rl.agent import RandomAgent, RLAgent, samples_by_default
+from planners.rl.agent import RandomAgent, RLAgent, acts_deterministically
 from planners.rl.algorithms import (
     ALGORITHMS,
     DEFAULT_ALGO_KWARGS,
@@ -136,11 +136,7 @@ def run_train(args: argparse.Namespace) -> int:
             **_json_object(args.algo_kwargs, "--algo-kwargs"),
         }
         config = training_config(args.env_id, env_config, predictor)
-        deterministic = (
-            not samples_by_default(args.env_id)
-            if args.deterministic is None
-            else args.deterministic
-        )
+        deterministic = acts_deterministically(args.env_id, args.deterministic)
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         if args.timesteps < 1:

@@ -24,7 +24,7 @@ from chronoenv.atomic import atomic_path, write_text
 from chronoenv.checks import integer, is_integer, is_number
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
-from planners.rl.agent import RLAgent, samples_by_default
+from planners.rl.agent import RLAgent, acts_deterministically
 from planners.rl.algorithms import DQN, algorithm_class, check_action_space
 from planners.rl.flat import policy_name
 from planners.rl.record import (
@@ -232,8 +232,7 @@ def load_agent(path: str | os.PathLike, deterministic: bool | None = None) -> Lo
             f"{sidecar_file(path)}: {str(err).splitlines()[0]}"
         ) from err
     flatten_from = observation_space if record.flatten else None
-    if deterministic is None:
-        deterministic = not samples_by_default(record.env_id)
+    deterministic = acts_deterministically(record.env_id, deterministic)
     return LoadedAgent(RLAgent(model, deterministic, flatten_from, record.seed), record)
 
 
