@@ -30,7 +30,7 @@ from planners.rl.algorithms import (
 )
 from planners.rl.baselines import planner_agent
 from planners.rl.evaluate import evaluate_agent
-from planners.rl.record import AGENT_NAME
+from planners.rl.record import AGENT_NAME, model_file, sidecar_file
 from planners.rl.report import plot_learning_curve, policy_summary, write_json
 from planners.rl.train import (
     DEFAULT_TORCH_THREADS,
@@ -260,11 +260,9 @@ def _check_out(out: Path, overwrite: bool) -> None:
     what an earlier training wrote and `overwrite` is False."""
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file, not a directory")
-    written = [
-        name
-        for name in (f"{AGENT_NAME}.zip", f"{AGENT_NAME}.json", EVALUATION_NAME, CURVE_NAME)
-        if (out / name).exists()
-    ]
+    agent = out / AGENT_NAME
+    outputs = (model_file(agent), sidecar_file(agent), out / EVALUATION_NAME, out / CURVE_NAME)
+    written = [path.name for path in outputs if path.exists()]
     if written and not overwrite:
         raise ValueError(
             f"--out {out} already holds {', '.join(written)} of an earlier training; "
