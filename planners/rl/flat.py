@@ -44,13 +44,9 @@ class BatchFlattener:
     def __init__(self, space: spaces.Space):
         self.dict_space = check_flattenable(space)
         self.space = flat_box(self.dict_space)
-        self._eye = {
-            key: np.eye(int(sub.n), dtype=np.float32)
-            for key, sub in self.dict_space.spaces.items()
-            if isinstance(sub, spaces.Discrete)
-        }
-        self._start = {
-            key: int(sub.start)
+        # Each Discrete key's one-hot rows, and the value its first row stands for.
+        self._one_hot = {
+            key: (np.eye(int(sub.n), dtype=np.float32), int(sub.start))
             for key, sub in self.dict_space.spaces.items()
             if isinstance(sub, spaces.Discrete)
         }
@@ -59,8 +55,9 @@ class BatchFlattener:
         parts = []
         for key in self.dict_space.spaces:
             value = np.asarray(batch[key])
-            if key in self._eye:
-                parts.append(self._eye[key].take(value - self._start[key], axis=0))
+            if key in self._one_hot:
+                rows, start = self._one_hot[key]
+                parts.append(rows.take(value - start, axis=0))
             else:
                 parts.append(value.reshape(value.shape[0], -1))
         return np.concatenate(parts, axis=1, dtype=np.float32)
