@@ -14,11 +14,11 @@ from planners.rl.evaluate import evaluate_agent, summarize
 
 
 class EvaluationCurve(BaseCallback):
-    """Evaluates the model (deterministic actions) on `seeds` of `env_id` made with
-    `config` every `every` timesteps and at the end of training; `points` holds the
-    (timesteps, mean task cost, success rate) of each evaluation, `seconds` the time they
-    took (to tell the training's own speed). `flatten_from`, `deterministic` and `seed` as
-    in `RLAgent`."""
+    """Evaluates the model on `seeds` of `env_id` made with `config` every `every`
+    timesteps and at the end of training, as an `RLAgent` (`flatten_from`, `deterministic`
+    and `seed` as there: most probable or sampled actions); `points` holds the (timesteps,
+    mean task cost, success rate) of each evaluation, `seconds` the time they took (to
+    tell the training's own speed)."""
 
     def __init__(
         self,
