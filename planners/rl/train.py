@@ -24,7 +24,7 @@ from chronoenv.atomic import atomic_path, write_text
 from chronoenv.checks import integer, is_integer, is_number
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
-from planners.rl.agent import RLAgent, samples_by_default
+from planners.rl.agent import RLAgent, acts_deterministically
 from planners.rl.algorithms import DQN, algorithm_class, check_action_space
 from planners.rl.flat import policy_name
 from planners.rl.record import (
@@ -232,8 +232,7 @@ def load_agent(path: str | os.PathLike, deterministic: bool | None = None) -> Lo
             f"{sidecar_file(path)}: {str(err).splitlines()[0]}"
         ) from err
     flatten_from = observation_space if record.flatten else None
-    if deterministic is None:
-        deterministic = not samples_by_default(record.env_id)
+    deterministic = acts_deterministically(record.env_id, deterministic)
     return LoadedAgent(RLAgent(model, deterministic, flatten_from, record.seed), record)
 
 
@@ -349,14 +348,14 @@ def _algo_kwargs(cls: type, algo_kwargs: Mapping | None) -> dict:
     for key in algo_kwargs:
         if key in _SET_BY_TRAINING:
             raise ValueError(f"algo_kwargs[{key!r}] is set by train_agent; give it there")
-    known = set(inspect.signature(cls).parameters) - set(_SET_BY_TRAINING)
+    parameters = inspect.signature(cls).parameters
+    known = set(parameters) - set(_SET_BY_TRAINING)
     unknown = sorted(set(algo_kwargs) - known, key=str)
     if unknown:
         raise ValueError(
             f"algo_kwargs: {cls.__name__} has no argument {unknown[0]!r}; its arguments: "
             f"{sorted(known)}"
         )
-    parameters = inspect.signature(cls).parameters
     for key, value in algo_kwargs.items():
         _check_algo_value(f"algo_kwargs[{key!r}]", value, parameters[key].annotation)
         if key in _ROUND_SIZES and is_integer(value) and value < 1:
