@@ -174,9 +174,8 @@ class VectorTopoNavEnv(VectorEnv):
         self.flatten = flatten
         self.single_action_space = self._template.action_space
         self.dict_observation_space = self.layout.observation_space()
-        self.single_observation_space = (
-            flat_box(self.dict_observation_space) if flatten else self.dict_observation_space
-        )
+        flat_space = flat_box(self.dict_observation_space)
+        self.single_observation_space = flat_space if flatten else self.dict_observation_space
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.truth = EdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
@@ -198,9 +197,7 @@ class VectorTopoNavEnv(VectorEnv):
         )
         self._robot_values = tuple(self.robots)
         # Every robot's last observation, flattened (`spaces.flatten` of its Dict).
-        self._flat = np.zeros(
-            (num_envs, flat_box(self.dict_observation_space).shape[0]), np.float32
-        )
+        self._flat = np.zeros((num_envs, *flat_space.shape), np.float32)
         self.goal_times = GoalTimes(
             self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
         )
