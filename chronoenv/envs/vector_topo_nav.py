@@ -411,17 +411,19 @@ class VectorTopoNavEnv(VectorEnv):
         state = self.robots
         for robot in robots:
             seed = seeds[robot]
+            rng = self._rngs[robot]
             if seed is not None:
-                self._rngs[robot], _ = seeding.np_random(seed)
+                rng, _ = seeding.np_random(seed)
                 self.truth.forget(robot)
-            elif self._rngs[robot] is None:
-                self._rngs[robot], _ = seeding.np_random()
+            elif rng is None:
+                rng, _ = seeding.np_random()
+            self._rngs[robot] = rng
             start_time, start, goal = episode_start(
                 self.world,
                 self.layout,
                 self.clock,
                 self.settings.time_budget,
-                self._rngs[robot].random(3),
+                rng.random(3),
                 options,
                 self._template._allowed_starts,
             )

@@ -375,7 +375,7 @@ def _check_algo_value(name: str, value: Any, annotation: Any) -> None:
 
 # The annotations of SB3's constructors `_check_algo_value` reads, with what they take.
 _VALUE_KINDS: dict[Any, tuple[str, Callable[[Any], bool]]] = {
-    int: ("an integer", is_integer),
+    int: ("an integer", lambda value: is_integer(value)),
     float: ("a number", is_number),
     float | Callable[[float], float]: (
         "a number or a schedule",
