@@ -3,30 +3,26 @@
 Every candidate (a model name, its parameter and an unfitted scikit-learn estimator) is fitted
 once on the training set and scored on every test file by MSE and by the binary error. Each
 model's parameter is the one with the lowest sum of MSE over the files; models are compared by
-paired one-sided t-tests on their per-file errors, drawn as a graph with an arrow A -> B when
-A's errors are significantly lower. Nothing here knows which model it scores: any object with
-`fit(X, y)` returning itself and `predict(X)` will do.
+paired one-sided t-tests on their per-file errors, a graph with an arrow A -> B when A's
+errors are significantly lower. Nothing here knows which model it scores: any object with
+`fit(X, y)` returning itself and `predict(X)` will do. Everything here returns data; reading
+and writing score files, figures and tables belong to the application
+(`chronoenv.reproduce`).
 
-Typical use, writing each score to disk as soon as it exists::
+Typical use::
 
-    with ScoreWriter("scores.csv") as writer:
-        scores = evaluate(candidates, (X, y), tests, on_score=writer.write)
+    scores = evaluate(candidates, (X, y), tests)
     files, errors = best_model_errors(scores)
     graph = significance_graph(errors)
-    print(summary_table(scores), significance_table(graph), sep="\\n\\n")
+    print(ranked_models(graph), graph.edges(data="p_value"))
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-import re
-import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
-from pathlib import Path
-from typing import IO, Any, Literal
+from typing import Any, Literal
 
 import networkx as nx
 import numpy as np
@@ -35,19 +31,16 @@ from sklearn.base import clone
 from tqdm import tqdm
 
 from predictors._validation import check_array_1d
-from predictors.atomic import atomic_write
 
 Parameter = int | float | str | None
 Candidate = tuple[str, Parameter, Any]
 Metric = Literal["mse", "binary_error"]
 
-CSV_COLUMNS = ("model", "parameter", "file", "mse", "binary_error")
 METRICS = ("mse", "binary_error")
 
 # Per-file differences within this fraction of the errors' magnitude are floating-point noise
 # (e.g. Hist_1 against Mean): they count as equal rather than as a significant difference.
 _NOISE = 1e-12
-_INTEGER = re.compile(r"[+-]?\d+")
 
 
 def mse(predicted, truth) -> float:
@@ -219,11 +212,6 @@ def paired_t_test(errors_a, errors_b) -> tuple[float, float]:
 ALPHA = 0.05  # the protocol's level of the one-sided paired t-tests
 
 
-def significance_word(p_value: float, alpha: float = ALPHA) -> str:
-    """ "significantly" if `p_value` < `alpha`, else "not significantly": how tables say it."""
-    return "significantly" if p_value < alpha else "not significantly"
-
-
 def significance_graph(errors: Mapping[str, Any], alpha: float = ALPHA) -> nx.DiGraph:
     """Models as nodes (attribute `sum`: their errors' sum), A -> B when A is significantly better.
 
@@ -254,234 +242,9 @@ def significance_graph(errors: Mapping[str, Any], alpha: float = ALPHA) -> nx.Di
     return graph
 
 
-def summary_table(
-    scores: Iterable[Score],
-    metric: Metric = "mse",
-    max_files: int = 10,
-    best: Mapping[str, Parameter] | None = None,
-) -> str:
-    """Markdown table: each model's parameter, its per-file errors and sum, best first.
-
-    The parameters are `best` (default: `best_parameters(scores, metric)`). With more than
-    `max_files` files the per-file columns give way to the number of files, the mean, the
-    sum and the number of files on which the model is the best.
-    """
-    scores = list(scores)
-    best = best_parameters(scores, metric) if best is None else best
-    files, errors = best_model_errors(scores, best, metric)
-    rows = sorted(
-        (
-            (model, parameter, errors[model_label(model, parameter)])
-            for model, parameter in best.items()
-        ),
-        key=lambda row: math.fsum(row[2]),
-    )
-    if len(files) > max_files:
-        winners = np.argmin(np.array([values for *_, values in rows]), axis=0)
-        lines = [
-            "| model | parameter | files | mean | sum | best on files |",
-            "|---|---|---|---|---|---|",
-        ]
-        for rank, (model, parameter, values) in enumerate(rows):
-            cells = [model, "" if parameter is None else str(parameter), str(len(values))]
-            cells += [f"{np.mean(values):.5f}", f"{math.fsum(values):.5f}"]
-            cells.append(str(int(np.count_nonzero(winners == rank))))
-            lines.append("| " + " | ".join(cells) + " |")
-        return "\n".join(lines)
-    lines = [
-        "| " + " | ".join(["model", "parameter", *files, "sum"]) + " |",
-        "|" + "---|" * (len(files) + 3),
-    ]
-    for model, parameter, values in rows:
-        cells = [model, "" if parameter is None else str(parameter)]
-        cells += [f"{value:.5f}" for value in values] + [f"{math.fsum(values):.5f}"]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def significance_table(graph: nx.DiGraph) -> str:
-    """Markdown table of the relations "better than worse (p-value)", best models first."""
-    order = {label: rank for rank, label in enumerate(sorted(graph, key=_node_sum(graph)))}
-    edges = sorted(graph.edges(data="p_value"), key=lambda e: (order[e[0]], order[e[1]]))
-    lines = ["| better | worse | p-value |", "|---|---|---|"]
-    lines += [f"| {a} | {b} | {p:.3g} |" for a, b, p in edges]
-    return "\n".join(lines)
-
-
-class ScoreWriter:
-    """Appends Scores to a CSV file row by row, flushing each, so a killed run keeps its rows.
-
-    The columns are exactly `model,parameter,file,mse,binary_error`; the header is written when
-    the file is new or empty, and checked when it is not. A last line cut by a killed run (no
-    newline at its end) is dropped with a warning first, the file rewritten atomically. Use
-    as a context manager.
-    """
-
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
-        self._file: IO[str] | None = None
-        self._writer: Any = None
-
-    def __enter__(self) -> ScoreWriter:
-        has_rows = self.path.is_file() and self.path.stat().st_size > 0
-        if has_rows:
-            text = self.path.read_bytes()
-            kept = _without_cut_line(text, self.path)
-            if kept != text:
-                with atomic_write(self.path, "wb") as f:
-                    f.write(kept)
-            has_rows = bool(kept)
-        if has_rows:
-            with self.path.open(newline="", encoding="utf-8") as f:
-                _check_header(self.path, next(csv.reader(f), None))
-        self._file = self.path.open("a", newline="", encoding="utf-8")
-        self._writer = csv.writer(self._file)
-        if not has_rows:
-            self._writer.writerow(CSV_COLUMNS)
-            self._file.flush()
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        if self._file is not None:
-            self._file.close()
-        self._file = self._writer = None
-
-    def write(self, score: Score) -> None:
-        if self._writer is None or self._file is None:
-            raise ValueError("ScoreWriter.write called outside its `with` block")
-        parameter = "" if score.parameter is None else _format_parameter(score.parameter)
-        self._writer.writerow(
-            [score.model, parameter, score.file, repr(score.mse), repr(score.binary_error)]
-        )
-        self._file.flush()
-
-
-def write_scores_csv(scores: Iterable[Score], path: str | Path) -> None:
-    """Append `scores` (a list, or the generator of `iter_scores`) to the CSV file `path`."""
-    with ScoreWriter(path) as writer:
-        for score in scores:
-            writer.write(score)
-
-
-def read_scores_csv(path: str | Path) -> list[Score]:
-    """The Scores of a file written by `ScoreWriter`.
-
-    An empty parameter reads as None, an integer as int, a decimal number as float, anything
-    else as str. A malformed row is a ValueError naming the file and line; a last line cut
-    by a killed run (no newline) is dropped with a warning, and an empty file has no scores.
-    """
-    path = Path(path)
-    text = _without_cut_line(path.read_bytes(), path).decode("utf-8")
-    scores: list[Score] = []
-    if not text:
-        return scores
-    with io.StringIO(text, newline="") as f:
-        reader = csv.reader(f)
-        _check_header(path, next(reader, None))
-        for row in reader:
-            where = f"{path}, line {reader.line_num}"
-            if len(row) != len(CSV_COLUMNS):
-                raise ValueError(f"{where}: expected {len(CSV_COLUMNS)} columns, got {len(row)}")
-            model, parameter, file, mse_text, binary_text = row
-            scores.append(
-                Score(
-                    model=model,
-                    parameter=_parse_parameter(parameter),
-                    file=file,
-                    mse=_parse_error(mse_text, "mse", where),
-                    binary_error=_parse_error(binary_text, "binary_error", where),
-                )
-            )
-    return scores
-
-
-def plot_errors(
-    scores: Iterable[Score],
-    best: Mapping[str, Parameter] | None,
-    path: str | Path,
-    metric: Metric = "mse",
-    training_files: Iterable[str] = (),
-) -> Path:
-    """Grouped bar chart (PNG) of each model's per-file errors with its best parameter.
-
-    `best` = None takes `best_parameters(scores)`. One group of bars per test file, one bar
-    per model, as in the paper's figures. The files' common "dataset:" prefix goes to the
-    title once instead of into every tick; files in `training_files` (the training set
-    scored as a test file) are marked "(training set)" under their tick.
-    """
-    from matplotlib.figure import Figure
-
-    files, errors = best_model_errors(scores, best, metric)
-    if len(files) > 12:
-        return _box_plot(files, errors, path, metric)
-    prefix, ticks = _common_prefix(files)
-    training = set(training_files)
-    ticks = [
-        f"{tick}\n(training set)" if file in training else tick
-        for file, tick in zip(files, ticks, strict=True)
-    ]
-    width = 0.8 / len(errors)
-    x = np.arange(len(files))
-    figure = Figure(figsize=(max(6.0, 0.5 * len(files) * len(errors) + 2.0), 4.0))
-    axes = figure.add_subplot()
-    for rank, (label, values) in enumerate(errors.items()):
-        axes.bar(x + (rank - (len(errors) - 1) / 2) * width, values, width, label=label)
-    axes.set_xticks(x, ticks)
-    axes.set_xlabel("test file")
-    axes.set_ylabel(metric.upper() if metric == "mse" else "binary error")
-    if prefix:
-        axes.set_title(prefix)
-    axes.legend(fontsize="small", ncols=min(len(errors), 4))
-    figure.tight_layout()
-    return _save(figure, path)
-
-
-def _common_prefix(files: list[str]) -> tuple[str, list[str]]:
-    """(the "name:" prefix every file shares, or "", the files without it)."""
-    heads = {file.rpartition(":")[0] for file in files}
-    if len(heads) != 1 or not next(iter(heads)):
-        return "", list(files)
-    prefix = heads.pop()
-    return prefix, [file[len(prefix) + 1 :] for file in files]
-
-
-def _box_plot(files: list[str], errors: dict[str, np.ndarray], path, metric: Metric) -> Path:
-    """Per-model distribution of the per-file errors, for more files than bars can show."""
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(max(6.0, 1.2 * len(errors) + 2.0), 4.0))
-    axes = figure.add_subplot()
-    labels = sorted(errors, key=lambda label: np.sum(errors[label]))
-    axes.boxplot([errors[label] for label in labels], tick_labels=labels)
-    axes.set_ylabel(metric.upper() if metric == "mse" else "binary error")
-    axes.set_title(f"error per test file ({len(files)} files)")
-    figure.tight_layout()
-    return _save(figure, path)
-
-
-def plot_significance(graph: nx.DiGraph, path: str | Path) -> Path:
-    """The significance graph as a PNG: models on a circle, best first, arrows A -> B."""
-    from matplotlib.figure import Figure
-
-    if graph.number_of_nodes() == 0:
-        raise ValueError("graph has no nodes: nothing to draw")
-    nodes = sorted(graph, key=_node_sum(graph))
-    position = nx.circular_layout(nodes)
-    figure = Figure(figsize=(6.0, 6.0))
-    axes = figure.add_subplot()
-    labels = {
-        node: f"{node}\n{graph.nodes[node]['sum']:.4g}" if "sum" in graph.nodes[node] else node
-        for node in nodes
-    }
-    nx.draw_networkx_nodes(graph, position, ax=axes, node_size=2200, node_color="#dde8f5")
-    nx.draw_networkx_labels(graph, position, labels, ax=axes, font_size=8)
-    nx.draw_networkx_edges(
-        graph, position, ax=axes, arrows=True, arrowsize=18, node_size=2200, width=1.2
-    )
-    axes.set_title("A -> B: A's errors are significantly lower\nnodes: model, sum of errors")
-    axes.margins(0.2)
-    axes.set_axis_off()
-    return _save(figure, path)
+def ranked_models(graph: nx.DiGraph) -> list[str]:
+    """The models of a significance graph, lowest sum of errors first (no sum: last)."""
+    return sorted(graph, key=lambda node: graph.nodes[node].get("sum", math.inf))
 
 
 def _scores(
@@ -582,58 +345,3 @@ def _index(
     if not table:
         raise ValueError("scores is empty")
     return table, list(files)
-
-
-def _node_sum(graph: nx.DiGraph) -> Callable[[str], float]:
-    return lambda node: graph.nodes[node].get("sum", math.inf)
-
-
-def _check_header(path: Path, header: list[str] | None) -> None:
-    """ValueError naming `path` unless `header`, its first CSV row, is CSV_COLUMNS."""
-    if header is None or tuple(header) != CSV_COLUMNS:
-        raise ValueError(f"{path}, line 1: expected the header {','.join(CSV_COLUMNS)}")
-
-
-def _format_parameter(parameter: int | float | str) -> str:
-    return repr(parameter) if isinstance(parameter, float) else str(parameter)
-
-
-def _parse_parameter(text: str) -> Parameter:
-    if text == "":
-        return None
-    if _INTEGER.fullmatch(text):
-        return int(text)
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
-def _parse_error(text: str, column: str, where: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ValueError(f"{where}: {column} is not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{where}: {column} is not finite: {text!r}")
-    return value
-
-
-def _save(figure, path: str | Path) -> Path:
-    path = Path(path)
-    with atomic_write(path, "wb") as f:
-        figure.savefig(f, format="png", dpi=100)
-    return path
-
-
-def _without_cut_line(text: bytes, path: Path) -> bytes:
-    """`text` without a last line that lacks its newline (a write cut by a kill), warning."""
-    if not text or text.endswith(b"\n"):
-        return text
-    start = text.rfind(b"\n") + 1
-    warnings.warn(
-        f"{path}: the last line {text[start:][:80]!r} was cut (no newline); dropped",
-        RuntimeWarning,
-        stacklevel=3,
-    )
-    return text[:start]

@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
-import csv
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from protocol_examples import SCORES, score, t_cdf_2_dof
 from reference_values import DOOR_MSE
 from sklearn.base import BaseEstimator
 
-from predictors import FreMEn, Hist, Mean, evaluation
+from predictors import FreMEn, Hist, Mean
 from predictors.evaluation import (
-    Score,
-    ScoreWriter,
     best_model_errors,
     best_parameters,
     binary_error,
@@ -24,16 +21,8 @@ from predictors.evaluation import (
     mse,
     paired_t_test,
     per_file_errors,
-    plot_errors,
-    plot_significance,
-    read_scores_csv,
     significance_graph,
-    significance_table,
-    summary_table,
-    write_scores_csv,
 )
-
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 class Constant(BaseEstimator):
@@ -78,10 +67,6 @@ TESTS = {
 }
 
 
-def score(model, parameter, file, error, binary=0.0):
-    return Score(model=model, parameter=parameter, file=file, mse=error, binary_error=binary)
-
-
 # --- per-file errors ---------------------------------------------------------------------
 
 
@@ -111,10 +96,6 @@ def test_error_functions_reject_bad_input(function, predicted, truth, message):
 
 
 # --- paired t-test -----------------------------------------------------------------------
-
-
-def t_cdf_2_dof(t: float) -> float:
-    return 0.5 + t / (2 * math.sqrt(2 + t * t))
 
 
 def test_paired_t_test_by_hand():
@@ -301,21 +282,7 @@ def test_evaluate_rejects_bad_input(candidates, train, tests, rounding, message)
         evaluate(candidates, train, tests, progress=False, rounding=rounding)
 
 
-# --- parameter choice and tables ---------------------------------------------------------
-
-
-SCORES = [
-    score("FreMEn", 1, "w0", 0.30, 0.2),
-    score("FreMEn", 1, "w1", 0.30, 0.2),
-    score("FreMEn", 2, "w0", 0.10, 0.4),
-    score("FreMEn", 2, "w1", 0.20, 0.4),  # sum 0.30: best by MSE
-    score("FreMEn", 3, "w0", 0.20, 0.1),
-    score("FreMEn", 3, "w1", 0.10, 0.1),  # sum 0.30 too: the tie goes to order 2
-    score("Mean", None, "w0", 0.50, 0.5),
-    score("Mean", None, "w1", 0.40, 0.5),
-    score("Hist", 4, "w1", 0.35, 0.3),  # files in another order: w1 first
-    score("Hist", 4, "w0", 0.25, 0.3),
-]
+# --- parameter choice --------------------------------------------------------------------
 
 
 def test_best_parameters_by_lowest_sum_first_on_ties():
@@ -359,121 +326,9 @@ def test_best_model_errors_pairs_the_files():
         best_model_errors([*SCORES[:8], score("Other", None, "w0", 0.1)])
 
 
-def test_summary_table_sorted_by_sum():
-    assert summary_table(SCORES).splitlines() == [
-        "| model | parameter | w0 | w1 | sum |",
-        "|---|---|---|---|---|",
-        "| FreMEn | 2 | 0.10000 | 0.20000 | 0.30000 |",
-        "| Hist | 4 | 0.25000 | 0.35000 | 0.60000 |",
-        "| Mean |  | 0.50000 | 0.40000 | 0.90000 |",
-    ]
-
-
-def test_significance_table_lists_the_relations_best_first():
-    errors = {"C": [3.0, 4.0, 6.0], "A": [0.0, 0.0, 0.0], "B": [1.0, 2.0, 3.0]}
-    lines = significance_table(significance_graph(errors)).splitlines()
-    assert lines[:2] == ["| better | worse | p-value |", "|---|---|---|"]
-    pairs = [tuple(cell.strip() for cell in line.strip("|").split("|")[:2]) for line in lines[2:]]
-    assert pairs == [("A", "B"), ("A", "C"), ("B", "C")]
-    # A -> B is the hand case d = [-1, -2, -3]
-    assert lines[2] == f"| A | B | {t_cdf_2_dof(-2 * math.sqrt(3)):.3g} |"
-
-
 def test_model_label():
     assert model_label("FreMEn", 5) == "FreMEn_5"
     assert model_label("Mean", None) == "Mean"
-
-
-# --- CSV ---------------------------------------------------------------------------------
-
-
-def test_csv_round_trip(tmp_path):
-    scores = [
-        score("Mean", None, "w0", 0.1041812345678901, 0.11814),
-        score("FreMEn", 5, "w0", 0.07338, 0.1),
-        score("HyT-EM", 0.5, "file, with comma", 1 / 3, 2 / 3),
-        score("HyT-KM", "auto", "w1", 0.0, 1.0),
-    ]
-    path = tmp_path / "scores.csv"
-    write_scores_csv(scores, path)
-    back = read_scores_csv(path)
-    assert back == scores
-    assert [type(s.parameter) for s in back] == [type(None), int, float, str]
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
-    assert rows[0] == ["model", "parameter", "file", "mse", "binary_error"]
-    assert rows[1][:3] == ["Mean", "", "w0"]
-
-
-def test_score_writer_flushes_each_row_and_appends(tmp_path):
-    path = tmp_path / "scores.csv"
-    with ScoreWriter(path) as writer:
-        writer.write(SCORES[0])
-        writer.write(SCORES[1])
-        assert read_scores_csv(path) == SCORES[:2]  # before closing
-    write_scores_csv(SCORES[2:3], path)
-    assert read_scores_csv(path) == SCORES[:3]
-    assert path.read_text().count("model,parameter") == 1
-
-
-def test_evaluate_writes_incrementally(tmp_path):
-    path = tmp_path / "scores.csv"
-    with ScoreWriter(path) as writer:
-        scores = evaluate([("Echo", None, Echo())], TRAIN, TESTS, False, on_score=writer.write)
-    assert read_scores_csv(path) == scores
-
-
-def test_read_scores_csv_names_the_bad_line(tmp_path):
-    path = tmp_path / "scores.csv"
-    path.write_text("model,parameter,file,mse,binary_error\nMean,,w0,0.1,0.2\nMean,,w1,oops,0.2\n")
-    with pytest.raises(ValueError, match=r"scores.csv, line 3: mse is not a number"):
-        read_scores_csv(path)
-    path.write_text("model,parameter,file,mse,binary_error\nMean,,w0,0.1\n")
-    with pytest.raises(ValueError, match="line 2: expected 5 columns"):
-        read_scores_csv(path)
-    path.write_text("model,mse\nMean,0.1\n")
-    with pytest.raises(ValueError, match="line 1: expected the header"):
-        read_scores_csv(path)
-    with pytest.raises(ValueError, match="line 1: expected the header"), ScoreWriter(path):
-        pass
-
-
-def test_score_writer_outside_with_block(tmp_path):
-    with pytest.raises(ValueError, match="outside its `with` block"):
-        ScoreWriter(tmp_path / "x.csv").write(SCORES[0])
-
-
-# --- plots -------------------------------------------------------------------------------
-
-
-def test_plots_write_png_files(tmp_path):
-    bars = plot_errors(SCORES, best_parameters(SCORES), tmp_path / "errors.png")
-    _, errors = best_model_errors(SCORES)
-    graph = significance_graph(
-        {**errors, "Worse": errors["Mean"] + np.array([0.1, 0.2])}, alpha=0.5
-    )
-    drawing = plot_significance(graph, tmp_path / "graph.png")
-    for path in (bars, drawing):
-        data = Path(path).read_bytes()
-        assert data.startswith(PNG_SIGNATURE)
-        assert len(data) > 1000
-    assert graph.number_of_edges() > 0
-
-
-def test_error_bars_name_the_dataset_once_and_mark_the_training_set(tmp_path, monkeypatch):
-    figures = []
-    monkeypatch.setattr(
-        evaluation, "_save", lambda figure, path: figures.append(figure) or Path(path)
-    )
-    scores = [score("Mean", None, f"door:test_{i}", mse) for i, mse in enumerate((0.1, 0.2, 0.3))]
-    plot_errors(scores, None, tmp_path / "e.png", training_files={"door:test_0"})
-    (axes,) = figures[0].axes
-    assert [t.get_text() for t in axes.get_xticklabels()] == [
-        "test_0\n(training set)",
-        "test_1",
-        "test_2",
-    ]
-    assert axes.get_title() == "door"
 
 
 # --- the door experiment -----------------------------------------------------------------
@@ -498,22 +353,3 @@ def test_door_protocol_reproduces_the_reference_table(greg_door):
     _, mean = per_file_errors(scores, "Mean", None)
     graph = significance_graph({"FreMEn_5": fremen_5, "Mean": mean})
     assert set(graph.edges) == {("FreMEn_5", "Mean")}
-
-
-def test_a_cut_last_line_is_dropped_with_a_warning(tmp_path):
-    path = tmp_path / "scores.csv"
-    whole = "model,parameter,file,mse,binary_error\nMean,,w0,0.1,0.2\n"
-    path.write_text(whole + "Mean,,w1,0.0")  # killed while writing the second row
-    with pytest.warns(RuntimeWarning, match="was cut"):
-        assert [s.file for s in read_scores_csv(path)] == ["w0"]
-    with pytest.warns(RuntimeWarning, match="was cut"), ScoreWriter(path) as writer:
-        writer.write(Score("Mean", None, "w1", 0.3, 0.4))
-    assert path.read_text().replace("\r\n", "\n") == whole + "Mean,,w1,0.3,0.4\n"
-    # A cut header: the file is started again.
-    path.write_text("model,param")
-    with pytest.warns(RuntimeWarning, match="was cut"):
-        assert read_scores_csv(path) == []
-    with pytest.warns(RuntimeWarning), ScoreWriter(path) as writer:
-        writer.write(SCORES[0])
-    assert len(read_scores_csv(path)) == 1
-    assert [p.name for p in tmp_path.iterdir()] == ["scores.csv"]  # no temporary left

@@ -14,9 +14,9 @@ from chronoenv.reproduce.pedestrians import (
     recording_windows,
     run_pedestrians,
 )
+from chronoenv.reproduce.scores_csv import read_scores_csv
 from chronoenv.reproduce.static_detections import fit_two_part, static_excess
 from predictors import Hist, HyperTimeEM
-from predictors.evaluation import read_scores_csv
 
 DAY = 86400.0
 

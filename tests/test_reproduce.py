@@ -22,9 +22,9 @@ from chronoenv.reproduce.pedestrians import (
 )
 from chronoenv.reproduce.presence_scenarios import PresenceSplit, presence_tasks
 from chronoenv.reproduce.report import Task, run_protocol
+from chronoenv.reproduce.scores_csv import read_scores_csv
 from chronoenv.reproduce.split_scenarios import is_training_period
 from predictors import ESTIMATORS, Mean
-from predictors.evaluation import read_scores_csv
 
 MONDAY = 1704067200.0
 

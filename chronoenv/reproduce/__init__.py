@@ -11,7 +11,8 @@ from chronoenv.reproduce.pedestrians import run_pedestrians
 from chronoenv.reproduce.presence_scenarios import run_presence_scenario
 from chronoenv.reproduce.report import PROTOCOLS, VALIDATION_FRACTION, ScenarioResult, write_summary
 from chronoenv.reproduce.split_scenarios import SPLIT_SCENARIOS, run_split_scenario
-from predictors.evaluation import best_model_errors, paired_t_test, significance_word
+from chronoenv.reproduce.tables import significance_word
+from predictors.evaluation import best_model_errors, paired_t_test
 
 SCENARIOS = (*SPLIT_SCENARIOS, "pedestrians", "presence")
 ALL = "all"

@@ -13,8 +13,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from chronoenv.reproduce.report import ScenarioResult, week_hist_comparison
+from chronoenv.reproduce.tables import significance_word
 from predictors.atomic import atomic_write
-from predictors.evaluation import significance_word
 
 CLAIMS_FILE = "claims.json"
 TABLE_FILE = "README_table.md"

@@ -58,9 +58,10 @@ from chronoenv.reproduce.report import (
     ScenarioResult,
     summarise,
 )
+from chronoenv.reproduce.scores_csv import ScoreWriter, read_scores_csv
 from chronoenv.reproduce.static_detections import fit_two_part
 from predictors import Hist, HyperTimeEM, Mean, WeekHist
-from predictors.evaluation import Score, ScoreWriter, best_parameters, read_scores_csv
+from predictors.evaluation import Score, best_parameters
 from predictors.fremen import fit_per_series, predict_per_series
 from predictors.hist import BinnedMean
 from predictors.spectrum import DAY

@@ -12,23 +12,19 @@ import numpy as np
 from joblib import Parallel, delayed
 from tqdm import tqdm
 
+from chronoenv.reproduce.figures import plot_errors, plot_significance
+from chronoenv.reproduce.scores_csv import ScoreWriter, read_scores_csv
+from chronoenv.reproduce.tables import significance_table, significance_word, summary_table
 from predictors.atomic import atomic_write
 from predictors.evaluation import (
     ALPHA,
     Score,
-    ScoreWriter,
     best_model_errors,
     best_parameters,
     evaluate,
     model_label,
     paired_t_test,
-    plot_errors,
-    plot_significance,
-    read_scores_csv,
     significance_graph,
-    significance_table,
-    significance_word,
-    summary_table,
 )
 
 SCORES_FILE = "mse.csv"
