@@ -1,6 +1,7 @@
-"""A new model is its module (and its test), a new env its module (and its test): planted in
-a copy of the packages, each is listed, specified, gridded and made with no other file
-touched. The registries' rules: what a declaration must hold, and how it is refused."""
+"""A new model is its module (and its test), a new env its module (and its test) and its
+line in the registration table: planted in a copy of the packages, each is listed,
+specified, gridded and made with no other file touched. The registries' rules: what a
+declaration must hold, and how it is refused."""
 
 from __future__ import annotations
 
@@ -9,14 +10,13 @@ import os
 import shutil
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 from typing import ClassVar
 
 import pytest
 
 import chronoenv.envs
-from chronoenv.envs.discovery import Declaration, EnvTasks, declared_envs
+from chronoenv.envs import Registration
 from predictors import ESTIMATORS, Mean, base
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,7 +47,6 @@ TASK = EnvTask(
     env_id="chronoenv/Planted-v0",
     name="planted",
     entry_point="chronoenv.envs.planted_env:PlantedEnv",
-    table_rank=15,
     settings=NAV.settings,
     cost_unit="seconds to the goal",
     cost=seconds_or_budget,
@@ -57,6 +56,10 @@ TASK = EnvTask(
 class PlantedEnv(TopoNavEnv):
     task = TASK
 '''
+
+PLANTED_REGISTRATION = (
+    '    Registration("chronoenv/Planted-v0", "chronoenv.envs.planted_env:PlantedEnv"),\n'
+)
 
 PROBE = """
 import json
@@ -93,6 +96,9 @@ def test_a_planted_model_and_env_are_everywhere_with_no_other_file_touched(tmp_p
         )
     (tmp_path / "predictors" / "planted_mean.py").write_text(PLANTED_MODEL, encoding="utf-8")
     (tmp_path / "chronoenv" / "envs" / "planted_env.py").write_text(PLANTED_ENV, encoding="utf-8")
+    add_line_after(
+        tmp_path / "chronoenv" / "envs" / "__init__.py", "    ),\n", PLANTED_REGISTRATION
+    )
     environment = {**os.environ, "PYTHONPATH": os.fspath(tmp_path)}
     result = subprocess.run(
         [sys.executable, "-c", PROBE],
@@ -120,6 +126,13 @@ def test_a_planted_model_and_env_are_everywhere_with_no_other_file_touched(tmp_p
     assert "node" in seen["observation"]
 
 
+def add_line_after(path: Path, anchor: str, line: str) -> None:
+    """Insert `line` after the first line of `path` that is `anchor`."""
+    text = path.read_text(encoding="utf-8")
+    assert anchor in text, f"{anchor!r} not in {path}"
+    path.write_text(text.replace(anchor, anchor + line, 1), encoding="utf-8")
+
+
 def test_importing_the_envs_and_asking_for_an_id_loads_no_env_module():
     probe = (
         "import json, sys, chronoenv.envs as envs; assert 'chronoenv/TaskDay-v0' in "
@@ -130,7 +143,7 @@ def test_importing_the_envs_and_asking_for_an_id_loads_no_env_module():
     result = subprocess.run(
         [sys.executable, "-c", probe], env=environment, capture_output=True, text=True, check=True
     )
-    loaded = ["chronoenv.envs", "chronoenv.envs.discovery", "chronoenv.envs.tasks"]
+    loaded = ["chronoenv.envs", "chronoenv.envs.tasks"]
     assert json.loads(result.stdout) == loaded
 
 
@@ -193,67 +206,6 @@ def test_an_incomplete_or_taken_declaration_is_refused(fresh_registry):
     assert base.estimators() == ESTIMATORS
 
 
-def declaration(env_id: str = "x/A-v0", rank: str = "1", entry: str = '"m:A"') -> str:
-    return textwrap.dedent(
-        f"""
-        from chronoenv.envs.tasks import EnvTask
-
-        TASK = EnvTask(
-            env_id={env_id!r},
-            name="a",
-            entry_point={entry},
-            table_rank={rank},
-            settings={{}},
-            cost_unit="s",
-            cost=len,
-        )
-        """
-    )
-
-
-def plant(folder: Path, **modules: str) -> list[str]:
-    for name, source in modules.items():
-        (folder / f"{name}.py").write_text(source, encoding="utf-8")
-    return [os.fspath(folder)]
-
-
-def test_declarations_are_read_in_rank_order_and_modules_without_one_skipped(tmp_path):
-    path = plant(
-        tmp_path,
-        late=declaration("x/Late-v0", "20"),
-        early=declaration("x/Early-v0", "5", '"x.early:Early"'),
-        helper="TASKS = 1\nvalue = 'TASK = EnvTask(' \n",
-    )
-    found = declared_envs("x", path)
-    assert [(d.module, d.env_id, d.entry_point, d.table_rank) for d in found] == [
-        ("x.early", "x/Early-v0", "x.early:Early", 5),
-        ("x.late", "x/Late-v0", "m:A", 20),
-    ]
-    assert found[0].vector_entry_point is None
-
-
-@pytest.mark.parametrize(
-    ("source", "message"),
-    [
-        (declaration(rank="RANK"), r"bad\.py:4: EnvTask's table_rank must be written as a literal"),
-        (declaration(entry="ENTRY"), r"bad\.py:4: EnvTask's entry_point must be written"),
-        (declaration(rank='"1"'), "table_rank must be written as a literal \\(int\\)"),
-        ("TASK = make_task()\n", r"bad\.py:1: TASK must be assigned an EnvTask\(...\) call"),
-    ],
-)
-def test_a_declaration_that_is_not_literal_is_refused_naming_file_and_line(
-    tmp_path, source, message
-):
-    with pytest.raises(ValueError, match=message):
-        declared_envs("x", plant(tmp_path, bad=source))
-
-
-def test_two_modules_with_one_env_id_are_refused(tmp_path):
-    path = plant(tmp_path, one=declaration("x/Same-v0"), two=declaration("x/Same-v0"))
-    with pytest.raises(ValueError, match=r"x\.one and x\.two both declare the env id 'x/Same-v0'"):
-        declared_envs("x", path)
-
-
 def test_the_task_table_reads_each_module_task_and_checks_its_id():
     tasks = chronoenv.envs.ENV_TASKS
     assert list(tasks) == list(chronoenv.envs.ENV_IDS) and len(tasks) == 4
@@ -263,6 +215,24 @@ def test_the_task_table_reads_each_module_task_and_checks_its_id():
     assert "chronoenv/Nothing-v0" not in tasks
     with pytest.raises(KeyError):
         tasks["chronoenv/Nothing-v0"]
-    wrong = EnvTasks([Declaration("chronoenv.envs.topo_nav", "chronoenv/Other-v0", "m:A", None, 1)])
-    with pytest.raises(ValueError, match=r"topo_nav\.TASK is not the EnvTask of"):
-        wrong["chronoenv/Other-v0"]
+    other_id = Registration("chronoenv/Other-v0", "chronoenv.envs.topo_nav:TopoNavEnv")
+    no_vector = Registration("chronoenv/TopoNav-v0", "chronoenv.envs.topo_nav:TopoNavEnv")
+    no_task = Registration("chronoenv/Tasks-v0", "chronoenv.envs.tasks:EnvTask")
+    for wrong in (other_id, no_vector, no_task):
+        with pytest.raises(ValueError, match=r"\.TASK is not the EnvTask of .* as registered"):
+            chronoenv.envs.EnvTasks([wrong])[wrong.id]
+
+
+def test_the_table_registers_every_id_with_its_entry_points():
+    import gymnasium as gym
+
+    for registration in chronoenv.envs.REGISTRATIONS:
+        spec = gym.spec(registration.id)
+        assert spec.entry_point == registration.entry_point
+        assert spec.vector_entry_point == registration.vector_entry_point
+    assert chronoenv.envs.ENV_IDS == (
+        "chronoenv/TopoNav-v0",
+        "chronoenv/InfoTerminal-v0",
+        "chronoenv/PersonSearch-v0",
+        "chronoenv/TaskDay-v0",
+    )

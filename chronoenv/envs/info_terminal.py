@@ -27,7 +27,6 @@ TASK = EnvTask(
     env_id="chronoenv/InfoTerminal-v0",
     name="terminal",
     entry_point="chronoenv.envs.info_terminal:InfoTerminalEnv",
-    table_rank=20,
     settings=MappingProxyType(
         {
             "shift_start_hour": 8.0,

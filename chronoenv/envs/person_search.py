@@ -28,7 +28,6 @@ TASK = EnvTask(
     env_id="chronoenv/PersonSearch-v0",
     name="search",
     entry_point="chronoenv.envs.person_search:PersonSearchEnv",
-    table_rank=30,
     settings=MappingProxyType(
         {
             "time_budget": 3600.0,

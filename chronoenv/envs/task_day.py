@@ -40,7 +40,6 @@ TASK = EnvTask(
     env_id="chronoenv/TaskDay-v0",
     name="schedule",
     entry_point="chronoenv.envs.task_day:TaskDayEnv",
-    table_rank=40,
     settings=MappingProxyType(
         {
             "n_tasks": 8,

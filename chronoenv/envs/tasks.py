@@ -2,13 +2,13 @@
 (its id, settings and cost) and the cost functions the tasks use.
 
 An env module declares its task once, at module level, as `TASK = EnvTask(...)`:
-`chronoenv.envs` registers every module of the package that does (`chronoenv.envs.discovery`)
-and lists them in `ENV_TASKS`. A task's `settings` are the env config entries that define it
-(time budget, waits, when episodes start); they are the registered env's defaults, and
-`chronoenv compare` runs its tasks with the same values, so `chronoenv train`,
-`evaluate_agent` and `compare` score the same task the same way. Its `cost` (lower is
-better, in `cost_unit`) follows from an episode's `Outcome`; each env's docstring says what
-its cost is.
+`chronoenv.envs` registers each env from its table `REGISTRATIONS` and lists the tasks in
+`ENV_TASKS`, which checks each declaration against its registration. A task's `settings`
+are the env config entries that define it (time budget, waits, when episodes start); they
+are the registered env's defaults, and `chronoenv compare` runs its tasks with the same
+values, so `chronoenv train`, `evaluate_agent` and `compare` score the same task the same
+way. Its `cost` (lower is better, in `cost_unit`) follows from an episode's `Outcome`; each
+env's docstring says what its cost is.
 
 This module imports no env: the envs read their `EnvTask` from it.
 """
@@ -52,8 +52,9 @@ class Outcome:
 class EnvTask:
     """The task of a registered env (see the module doc).
 
-    `env_id`, `entry_point`, `vector_entry_point` and `table_rank` are written as literals
-    in the declaration: `chronoenv.envs` reads them without importing the env module.
+    `env_id`, `entry_point` and `vector_entry_point` repeat the env's line in
+    `chronoenv.envs.REGISTRATIONS`; `chronoenv.envs.ENV_TASKS` refuses a declaration that
+    disagrees with it.
 
     Attributes
     ----------
@@ -63,8 +64,6 @@ class EnvTask:
         The task's name in `chronoenv compare`.
     entry_point : str
         "module:Class" of the env.
-    table_rank : int
-        Where lists of the envs (`ENV_IDS`) and compare's tables put it: ascending.
     settings : Mapping
         The env config entries that define the task: the env's defaults.
     cost_unit : str
@@ -78,7 +77,6 @@ class EnvTask:
     env_id: str
     name: str
     entry_point: str
-    table_rank: int
     settings: Mapping[str, Any]
     cost_unit: str
     cost: Callable[[Any, Outcome], float]

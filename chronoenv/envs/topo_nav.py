@@ -44,7 +44,6 @@ TASK = EnvTask(
     name="nav",
     entry_point="chronoenv.envs.topo_nav:TopoNavEnv",
     vector_entry_point="chronoenv.envs.vector_topo_nav:VectorTopoNavEnv",
-    table_rank=10,
     settings=MappingProxyType(
         {
             "time_budget": 7200.0,
