@@ -103,7 +103,7 @@ def build_forecast(world: World, model, grid: TimeGrid, min_samples: int = MIN_S
 
     `model`: an unfitted scikit-learn-style predictor (fit(X, y), predict(X), X's column 0
     the unix time), cloned per element and quantity and fitted on the learn part; None or
-    "none" for the static forecast (per-element learn-part means); "oracle" for the truth
+    "static" for the static forecast (per-element learn-part means); "oracle" for the truth
     (`World.expected_traversal` and `World.people`) averaged over each bin's act-part
     minutes (the world's clock), for envs that show the oracle and for oracle planners.
     """
@@ -112,11 +112,12 @@ def build_forecast(world: World, model, grid: TimeGrid, min_samples: int = MIN_S
     positive_int(min_samples, "min_samples")
     if isinstance(model, str) and model == ORACLE:
         return _oracle(world, grid)
-    if model is None or (isinstance(model, str) and model == "none"):
+    if model is None or (isinstance(model, str) and model == STATIC):
         fit, name = None, STATIC
     elif isinstance(model, str) or not (hasattr(model, "fit") and hasattr(model, "predict")):
         raise ValueError(
-            f"model must be a predictor with fit/predict, None, 'none' or 'oracle'; got {model!r}"
+            f"model must be a predictor with fit/predict, None, {STATIC!r} or {ORACLE!r}; "
+            f"got {model!r}"
         )
     else:
         with sklearn.config_context(print_changed_only=False):

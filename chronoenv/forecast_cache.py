@@ -14,7 +14,7 @@ Files are `.npz` written atomically (`chronoenv.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
 does not load or does not fit its key is rebuilt. The cache lives in the "forecasts"
 folder of chronoenv's cache folder (`chronoenv.cache_root`: CHRONOENV_CACHE, default
-~/.cache/chronoenv); CHRONOENV_CACHE=off turns it off. The static ("none") and
+~/.cache/chronoenv); CHRONOENV_CACHE=off turns it off. The static ("static") and
 "oracle" forecasts are not cached: they are built from the world in well under a second.
 """
 

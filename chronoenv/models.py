@@ -2,10 +2,11 @@
 
 A spec is a name with parameters (`make_predictor("fremen", order=2)`), the same as a dict
 (`{"name": "fremen", "order": 2}`), or an estimator with `fit` / `predict` (cloned). Two
-names are not predictors but the two ends of what an agent may believe: "none" (or None), the
-static forecast of per-element learn-part means, and "oracle", the truth of the act part.
+names are not predictors but the two ends of what an agent may believe: "static" (or None),
+the static forecast of per-element learn-part means, and "oracle", the truth of the act part.
 `make_predictor` returns what `chronoenv.forecast.build_forecast` takes for them: None and
-"oracle".
+"oracle". "none", the static model's earlier spelling, is still read as "static" (env
+configs, saved agents and `trials.jsonl` lines that hold it keep working).
 """
 
 from __future__ import annotations
@@ -15,20 +16,35 @@ from collections.abc import Hashable, Mapping
 import numpy as np
 from sklearn.base import clone
 
-from chronoenv.forecast import ORACLE
+from chronoenv.forecast import ORACLE, STATIC
 from predictors import ESTIMATORS
 
-STATIC = "none"
+LEGACY_NAMES = {"none": STATIC}
 
-__all__ = ["ORACLE", "PREDICTOR_NAMES", "STATIC", "make_predictor", "predictor_key"]
+__all__ = [
+    "LEGACY_NAMES",
+    "ORACLE",
+    "PREDICTOR_NAMES",
+    "STATIC",
+    "canonical_name",
+    "make_predictor",
+    "predictor_key",
+]
 
 
 _CLASSES: dict[str, type] = {cls.name: cls for cls in ESTIMATORS}
 PREDICTOR_NAMES = (STATIC, ORACLE, *_CLASSES)
 
 
+def canonical_name(name: str) -> str:
+    """A predictor name as `PREDICTOR_NAMES` spells it: lower case, "-" for "_", and the
+    static model's earlier spelling "none" as "static"."""
+    canonical = name.strip().lower().replace("_", "-")
+    return LEGACY_NAMES.get(canonical, canonical)
+
+
 def make_predictor(spec=STATIC, **params):
-    """The estimator (unfitted) a spec names; None for "none", "oracle" for "oracle".
+    """The estimator (unfitted) a spec names; None for "static", "oracle" for "oracle".
 
     Parameters
     ----------
@@ -42,7 +58,7 @@ def make_predictor(spec=STATIC, **params):
     ------
     ValueError
         An unknown name, a parameter the estimator does not have, or parameters given to
-        "none", "oracle" or an estimator object.
+        "static", "oracle" or an estimator object.
     """
     if spec is not None and not isinstance(spec, str | Mapping):
         if not (hasattr(spec, "fit") and hasattr(spec, "predict")):
@@ -71,7 +87,7 @@ def make_predictor(spec=STATIC, **params):
 def predictor_key(spec=STATIC, **params) -> Hashable:
     """A hashable key of the predictor a spec makes, equal for equal predictors.
 
-    "none", "oracle", or (class name, sorted (parameter, value) pairs) with every parameter,
+    "static", "oracle", or (class name, sorted (parameter, value) pairs) with every parameter,
     arrays compared by content: a cache key for forecasts.
     """
     model = make_predictor(spec, **params)
@@ -109,7 +125,7 @@ def _name_and_params(spec, params: dict) -> tuple[str, dict]:
         name, merged = spec, dict(params)
     if not isinstance(name, str):
         raise ValueError(f"predictor name must be a string, got {name!r}")
-    canonical = name.strip().lower().replace("_", "-")
+    canonical = canonical_name(name)
     if canonical not in PREDICTOR_NAMES:
         raise ValueError(f"unknown predictor {name!r}; known: {list(PREDICTOR_NAMES)}")
     return canonical, merged

@@ -15,10 +15,10 @@ from pathlib import Path
 
 from chronoenv.compare.metrics import ORACLE_LABEL
 from chronoenv.compare.report import SummaryLine, read_csv
-from chronoenv.compare.specs import STATIC_LABEL
 from chronoenv.markdown import markdown_table
+from chronoenv.models import STATIC
 
-ENDS = (STATIC_LABEL, ORACLE_LABEL)
+ENDS = (STATIC, ORACLE_LABEL)
 
 
 def short(value: float | None) -> str:

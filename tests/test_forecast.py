@@ -75,7 +75,7 @@ def test_static_forecast_uses_learn_means_and_priors():
     np.testing.assert_allclose(forecast.success[2], 8 / 15)
     np.testing.assert_allclose(forecast.duration[2], 8.0)
     np.testing.assert_allclose(forecast.people[:, 0], [1.0, 2.0, 0.0])
-    assert build_forecast(table_world(), "none", ACT_HOUR).model == "static"
+    assert build_forecast(table_world(), "static", ACT_HOUR).model == "static"
 
 
 def test_model_is_fitted_on_each_elements_learn_samples():

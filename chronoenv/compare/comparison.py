@@ -29,7 +29,7 @@ from .forecasts import world_of
 from .frames import render_episode
 from .metrics import TaskSummary, summarise
 from .report import plot_costs, plot_error_vs_cost, write_csv, write_markdown
-from .specs import STATIC_LABEL, TrialSpec, WorldSpec, model_label
+from .specs import TrialSpec, WorldSpec, model_label
 from .store import FORECASTS_DIR, TRIALS_FILE, ForecastStore, data_fingerprint
 from .sweep import SweepResult, run_sweep
 from .task_base import RELEARN
@@ -270,18 +270,18 @@ def _render_episodes(
         rows = [r for r in summary.rows if r.kind != "oracle" and r.cost is not None]
         if not rows:
             continue
-        best = min(rows, key=lambda r: (r.measured_cost.mean, r.model != STATIC_LABEL)).model
+        best = min(rows, key=lambda r: (r.measured_cost.mean, r.model != STATIC)).model
         spec = next(
             s
             for s in specs
             if (s.task, s.label, s.seed, s.world) == (summary.task, best, 0, specs[0].world)
         )
         ours = costs.get((summary.task, best, 0))
-        static = costs.get((summary.task, STATIC_LABEL, 0))
+        static = costs.get((summary.task, STATIC, 0))
         index, context = 0, "; shown: the first episode (no static costs to compare)"
         if ours and static and len(ours) == len(static):
             index = int(np.argmax(np.abs(np.subtract(ours, static))))
-            if best != STATIC_LABEL:
+            if best != STATIC:
                 context = (
                     f"; the static planner's: {static[index]:.4g}. Shown because {best}, the "
                     "cheapest row, differs most from static here"

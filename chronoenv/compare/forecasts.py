@@ -99,7 +99,7 @@ def part_view(world: World, part: str) -> World:
 
 
 def make_estimator(model: Mapping):
-    """The unfitted estimator of a model spec (None for "none", "oracle" for "oracle").
+    """The unfitted estimator of a model spec (None for "static", "oracle" for "oracle").
 
     An estimator whose `random_state` is None gets 0, so that a trial is reproducible.
     """
@@ -112,7 +112,7 @@ def make_estimator(model: Mapping):
 
 
 def model_forecast(world: World, part: str, model: Mapping, step: float) -> Forecast:
-    """The forecast of `model` (a spec; "none" gives per-element learn-part means) for
+    """The forecast of `model` (a spec; "static" gives per-element learn-part means) for
     `part` of `world` on `act_grid(world, step)`; built once per process."""
     view = part_view(world, part)
     key = ("compare forecast", canonical_json(dict(model)), float(step))

@@ -34,9 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from chronoenv.models import STATIC
 from chronoenv.stats import CI_LEVEL, Interval, finite_sample, t_interval, unit_level
 
-from .specs import STATIC_LABEL, canonical_json, model_label
+from .specs import canonical_json, model_label
 
 ORACLE_LABEL = "oracle"
 CVAR_LEVEL = 0.9
@@ -122,7 +123,7 @@ class Row:
 
     @property
     def kind(self) -> str:
-        if self.model in (STATIC_LABEL, ORACLE_LABEL):
+        if self.model in (STATIC, ORACLE_LABEL):
             return self.model
         return "model"
 
@@ -210,7 +211,7 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         for label, costs in episodes.items()
         if costs
     }
-    static, oracle = means.get(STATIC_LABEL), means.get(ORACLE_LABEL)
+    static, oracle = means.get(STATIC), means.get(ORACLE_LABEL)
     rows = []
     for label, records in models.items():
         costs = episodes[label]
@@ -220,8 +221,8 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         metric = ok[0]["error_metric"] if ok else None
         regret = None if label == ORACLE_LABEL else _paired(costs, episodes.get(ORACLE_LABEL))
         saving = None
-        if label != STATIC_LABEL:
-            saving = _paired(episodes.get(STATIC_LABEL), costs)
+        if label != STATIC:
+            saving = _paired(episodes.get(STATIC), costs)
         gap = None
         if values and static is not None and oracle is not None:
             gap = gap_closed(static, means[label], oracle)

@@ -15,13 +15,13 @@ from matplotlib.figure import Figure
 
 from chronoenv.atomic import atomic_path, write_text
 from chronoenv.markdown import markdown_table
+from chronoenv.models import STATIC
 from chronoenv.stats import Interval
 
 from .metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
-from .specs import STATIC_LABEL
 from .tasks import TASKS
 
-ROW_COLOURS = {STATIC_LABEL: "tab:red", ORACLE_LABEL: "tab:green"}
+ROW_COLOURS = {STATIC: "tab:red", ORACLE_LABEL: "tab:green"}
 
 __all__ = [
     "CSV_COLUMNS",

@@ -8,7 +8,9 @@ in `trials.jsonl`.
 Model specs are `chronoenv.models` dicts: {"name": "fremen", "order": 3}. On the command line
 they are written `fremen` or `hyt-em:n_components=3:max_periods=3` (values are Python
 literals), so that a comma can separate models.
-Two rows are not models: "none" (the static planner, labelled "static") and "oracle".
+Two rows are not models: "static" (the static planner) and "oracle". A spec or a
+`trials.jsonl` record that spells the static model "none", as earlier versions did, is read
+as "static".
 """
 
 from __future__ import annotations
@@ -19,17 +21,23 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from chronoenv.models import ORACLE, PREDICTOR_NAMES, STATIC, make_predictor
+from chronoenv.models import (
+    LEGACY_NAMES,
+    ORACLE,
+    PREDICTOR_NAMES,
+    STATIC,
+    canonical_name,
+    make_predictor,
+)
 
-STATIC_LABEL = "static"
 BASELINES = (STATIC, ORACLE)
 
 __all__ = [
     "BASELINES",
-    "STATIC_LABEL",
     "TrialSpec",
     "WorldSpec",
     "canonical_json",
+    "current_record",
     "model_label",
     "parse_model",
 ]
@@ -43,18 +51,16 @@ def canonical_json(value: Any) -> str:
 def parse_model(text: str) -> dict:
     """A model spec dict from `name` or `name:key=value:key=value` (values Python literals).
 
-    "static" is accepted for "none". Raises ValueError for an unknown name, a malformed
-    parameter, a parameter the model does not have or a value it does not accept, so that a
-    typo stops the command before any trial runs.
+    Names are read as `chronoenv.models.canonical_name` spells them. Raises ValueError for
+    an unknown name, a malformed parameter, a parameter the model does not have or a value
+    it does not accept, so that a typo stops the command before any trial runs.
     """
     if not isinstance(text, str) or not text.strip():
         raise ValueError(f"a model must be a non-empty name, got {text!r}")
     name, *params = text.strip().split(":")
-    name = name.strip().lower().replace("_", "-")
-    if name == STATIC_LABEL:
-        name = STATIC
+    name = canonical_name(name)
     if name not in PREDICTOR_NAMES:
-        raise ValueError(f"unknown model {text!r}; known: {[*PREDICTOR_NAMES, STATIC_LABEL]}")
+        raise ValueError(f"unknown model {text!r}; known: {list(PREDICTOR_NAMES)}")
     spec: dict[str, Any] = {"name": name}
     for item in filter(None, (p.strip() for p in params)):
         key, sep, value = item.partition("=")
@@ -77,8 +83,6 @@ def parse_model(text: str) -> dict:
 def model_label(spec: Mapping) -> str:
     """A short name of a model spec: "static", "oracle", "fremen", "fremen(order=3)"."""
     name = spec["name"]
-    if name == STATIC:
-        return STATIC_LABEL
     params = ",".join(f"{k}={spec[k]!r}" for k in sorted(spec) if k != "name")
     return f"{name}({params})" if params else name
 
@@ -121,6 +125,11 @@ class TrialSpec:
     options: Mapping[str, Any] = field(default_factory=dict)
     forecast_step: float = 900.0
 
+    def __post_init__(self) -> None:
+        name = self.model.get("name")
+        if isinstance(name, str) and name in LEGACY_NAMES:
+            object.__setattr__(self, "model", {**self.model, "name": LEGACY_NAMES[name]})
+
     @property
     def label(self) -> str:
         return model_label(self.model)
@@ -156,3 +165,26 @@ class TrialSpec:
         spec = self.as_dict()
         spec["world"] = self.world.identity()
         return canonical_json(spec)
+
+
+def current_record(record: dict) -> dict:
+    """A `trials.jsonl` record with the static model's earlier spelling ("none", in its spec
+    and its key) written as today, so that a sweep written before resumes; other records
+    unchanged."""
+    spec = record.get("spec")
+    if not isinstance(spec, dict) or not isinstance(spec.get("model"), dict):
+        return record
+    model = spec["model"]
+    old = model.get("name")
+    if not isinstance(old, str) or old not in LEGACY_NAMES:
+        return record
+    new = LEGACY_NAMES[old]
+    key = record.get("key")
+    if isinstance(key, str):  # a baseline's model is its name alone: {"name": ...}
+        key = key.replace(_model_json(old), _model_json(new))
+    return {**record, "key": key, "spec": {**spec, "model": {**model, "name": new}}}
+
+
+def _model_json(name: str) -> str:
+    """How a trial key (canonical JSON) writes a model spec that is only its name."""
+    return f'"model":{canonical_json({"name": name})}'

@@ -33,7 +33,7 @@ from chronoenv.locks import locked
 from chronoenv.timegrid import TimeGrid
 from chronoenv.worlds import SYNTHETIC
 
-from .specs import WorldSpec
+from .specs import WorldSpec, current_record
 
 TRIALS_FILE = "trials.jsonl"
 FORECASTS_DIR = "forecasts"
@@ -120,7 +120,7 @@ class TrialLog:
                 if record is None:
                     self.skipped_lines += 1
                 else:
-                    records.append(record)
+                    records.append(current_record(record))
         return records
 
     def latest(self, wanted: Mapping[str, str] | Iterable[str] | None = None) -> dict[str, dict]:

@@ -128,7 +128,7 @@ class ChronoEnv(gym.Env, ABC):
     - "world_options": keyword arguments of the world's builder (e.g. {"seed": 1} or
       {"split": 0.6});
     - "data_dir": the recorded datasets' root (None: CHRONOENV_DATA, else ../shared/datasets);
-    - "predictor": what the agent believes, a `chronoenv.models` spec: "none" (static),
+    - "predictor": what the agent believes, a `chronoenv.models` spec: "static",
       "oracle" (the truth), or a model such as "fremen" or {"name": "hist", "bins": 24};
     - "forecast_step": seconds per bin of the forecast tables (default 900).
 

@@ -96,7 +96,7 @@ def train_agent(
         A chronoenv env id (`chronoenv.envs.ENV_IDS`).
     predictor : str, dict or estimator
         What the agent's observations forecast, a `chronoenv.models` spec ("fremen",
-        {"name": "hist", "bins": 24}, "none", "oracle", ...); becomes the env config's
+        {"name": "hist", "bins": 24}, "static", "oracle", ...); becomes the env config's
         "predictor" entry (see `training_config`).
     env_config : dict, optional
         The rest of the env config (world, world_options, task keys).

@@ -109,8 +109,8 @@ def record(model: str, seed: int, costs, error: float, status: str = "ok") -> di
 
 def test_summary_of_a_constructed_comparison():
     records = [
-        record("none", 0, [10.0, 20.0], 0.3),
-        record("none", 1, [30.0, 40.0], 0.3),
+        record("static", 0, [10.0, 20.0], 0.3),
+        record("static", 1, [30.0, 40.0], 0.3),
         record("oracle", 0, [2.0, 4.0], 0.0),
         record("oracle", 1, [6.0, 8.0], 0.0),
         record("hist", 0, [6.0, 12.0], 0.1),
@@ -183,8 +183,8 @@ def test_episodes_pair_within_a_split_and_pool_over_splits():
         return rec
 
     records = [
-        at(1.0, record("none", 0, [10.0, 20.0], 0.3)),
-        at(2.0, record("none", 0, [30.0, 40.0], 0.3)),
+        at(1.0, record("static", 0, [10.0, 20.0], 0.3)),
+        at(2.0, record("static", 0, [30.0, 40.0], 0.3)),
         at(1.0, record("hist", 0, [9.0, 18.0], 0.1)),
         at(2.0, record("hist", 0, [26.0, 40.0], 0.1)),
     ]

@@ -31,7 +31,7 @@ def record(model: str, costs, error: float) -> dict:
 def summaries(model_costs):
     return summarise(
         [
-            record("none", [10.0, 12.0, 14.0, 16.0], 0.3),
+            record("static", [10.0, 12.0, 14.0, 16.0], 0.3),
             record("hist", model_costs, 0.1),
             record("fremen", [10.0, 12.0, 14.0, 16.5], 0.2),
             record("oracle", [1.0, 1.0, 1.0, 1.0], 0.0),

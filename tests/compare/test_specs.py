@@ -15,7 +15,8 @@ from chronoenv.compare.tasks import TASK_NAMES
 def test_model_specs_from_text():
     assert parse_model("fremen") == {"name": "fremen"}
     assert parse_model(" HyT_EM ") == {"name": "hyt-em"}
-    assert parse_model("static") == {"name": "none"}
+    assert parse_model("static") == {"name": "static"}
+    assert parse_model("none") == {"name": "static"}  # the earlier spelling
     assert parse_model("hyt-em:n_components=3:max_periods=2") == {
         "name": "hyt-em",
         "n_components": 3,
@@ -43,7 +44,7 @@ def test_bad_model_specs_are_named(text, message):
 
 
 def test_labels():
-    assert model_label({"name": "none"}) == "static"
+    assert model_label({"name": "static"}) == "static"
     assert model_label({"name": "oracle"}) == "oracle"
     assert model_label({"name": "hist", "bins": 12}) == "hist(bins=12)"
     assert model_label({"name": "hyt-em", "n_components": 3, "max_periods": 2}) == (

@@ -27,7 +27,7 @@ def flaky_trial(spec, forecast):
     return run_trial(spec, forecast)
 
 
-def specs(models=("none", "oracle", "mean"), seeds=(0, 1)) -> list[TrialSpec]:
+def specs(models=("static", "oracle", "mean"), seeds=(0, 1)) -> list[TrialSpec]:
     options = TASKS["nav"].options()
     return [
         TrialSpec(WorldSpec(), "nav", {"name": m}, "expected", seed, 2, options)
@@ -66,6 +66,24 @@ def test_an_interrupted_run_resumes_from_a_partial_file(tmp_path):
     assert all(r["status"] == "ok" for r in result.records)
     for line in path.read_text().splitlines():
         json.loads(line)  # every line is whole again
+
+
+def test_a_file_written_with_the_static_model_spelled_none_resumes(tmp_path):
+    first = sweep(tmp_path)
+    path = tmp_path / TRIALS_FILE
+    old_lines = []
+    for line in path.read_text().splitlines():
+        record = json.loads(line)
+        if record["spec"]["model"] == {"name": "static"}:  # as earlier versions wrote it
+            record["spec"]["model"] = {"name": "none"}
+            key = {**json.loads(record["key"]), "model": {"name": "none"}}
+            record["key"] = json.dumps(key, sort_keys=True, separators=(",", ":"))
+        old_lines.append(json.dumps(record) + "\n")
+    assert sum('"none"' in line for line in old_lines) == 2
+    path.write_text("".join(old_lines))
+    again = sweep(tmp_path)
+    assert CALLS == [] and again.ran == 0
+    assert again.records == first.records
 
 
 def test_a_raising_trial_is_recorded_and_the_others_finish(tmp_path):

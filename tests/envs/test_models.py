@@ -22,11 +22,12 @@ def test_names_with_parameters_make_the_estimators():
 
 def test_static_and_oracle_are_what_build_forecast_takes():
     assert make_predictor(None) is None
-    assert make_predictor("none") is None
+    assert make_predictor("static") is None
+    assert make_predictor("none") is None  # the earlier spelling
     assert make_predictor({"name": "None"}) is None
     assert make_predictor("oracle") == "oracle"
     assert set(PREDICTOR_NAMES) == {
-        "none",
+        "static",
         "oracle",
         "mean",
         "hist",
@@ -66,7 +67,7 @@ def test_keys_are_equal_for_equal_predictors_only():
     assert predictor_key("fremen", order=2) != predictor_key("fremen", order=3)
     assert predictor_key("fremen") != predictor_key("hist")
     assert predictor_key(Hist(bins=6)) == predictor_key("hist", bins=6)
-    assert predictor_key(None) == predictor_key("none") == "none"
+    assert predictor_key(None) == predictor_key("none") == predictor_key("static") == "static"
     periods = np.array([86400.0, 604800.0])
     key = predictor_key("fremen", periods=periods)
     assert key == predictor_key("fremen", periods=periods.copy())
