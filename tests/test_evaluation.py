@@ -25,7 +25,7 @@ from predictors.evaluation import (
 )
 
 
-class Constant(BaseEstimator):
+class CountingConstant(BaseEstimator):
     """Predicts `value` everywhere; counts every fit over all instances (clones included)."""
 
     fit_calls = 0
@@ -195,12 +195,12 @@ def test_significance_graph_rejects_bad_input():
 
 
 def test_evaluate_fits_each_candidate_once_and_scores_by_hand():
-    Constant.fit_calls = 0
-    low, high = Constant(0.25), Constant(0.75)
+    CountingConstant.fit_calls = 0
+    low, high = CountingConstant(0.25), CountingConstant(0.75)
     candidates = [("Const", 0.25, low), ("Const", 0.75, high), ("Echo", None, Echo())]
     scores = evaluate(candidates, TRAIN, TESTS, progress=False)
 
-    assert Constant.fit_calls == 2  # once per candidate, not once per file
+    assert CountingConstant.fit_calls == 2  # once per candidate, not once per file
     assert not hasattr(low, "fitted_")  # the caller's estimator is cloned, not fitted
     assert [(s.model, s.parameter, s.file) for s in scores] == [
         ("Const", 0.25, "a"),
@@ -235,7 +235,7 @@ def test_evaluate_rounds_predictions_before_scoring():
 
 
 def test_evaluate_stores_numpy_parameters_as_python_numbers():
-    candidates = [("Const", k, Constant(0.5)) for k in np.arange(1, 3)]
+    candidates = [("Const", k, CountingConstant(0.5)) for k in np.arange(1, 3)]
     scores = evaluate(candidates, TRAIN, TESTS, progress=False)
     assert [type(s.parameter) for s in scores] == [int] * 4
     assert best_parameters(scores) == {"Const": 1}
@@ -249,13 +249,13 @@ def test_evaluate_reports_each_score_as_it_comes():
 
 
 def test_iter_scores_checks_at_once_and_fits_lazily():
-    Constant.fit_calls = 0
-    generator = iter_scores([("Const", 1, Constant(0.5))], TRAIN, TESTS, progress=False)
-    assert Constant.fit_calls == 0
+    CountingConstant.fit_calls = 0
+    generator = iter_scores([("Const", 1, CountingConstant(0.5))], TRAIN, TESTS, progress=False)
+    assert CountingConstant.fit_calls == 0
     first = next(generator)
-    assert (first.file, Constant.fit_calls) == ("a", 1)
+    assert (first.file, CountingConstant.fit_calls) == ("a", 1)
     with pytest.raises(ValueError, match="tests must be a non-empty mapping"):
-        iter_scores([("Const", 1, Constant(0.5))], TRAIN, {})
+        iter_scores([("Const", 1, CountingConstant(0.5))], TRAIN, {})
 
 
 def test_evaluate_shows_a_progress_bar(capsys):

@@ -219,7 +219,7 @@ def summarise(
 
 
 @dataclass(frozen=True)
-class Comparison:
+class WeekHistComparison:
     """The best model other than WeekHist against WeekHist, over the same files: the
     one-sided paired t-test in the direction of the lower sum."""
 
@@ -252,8 +252,8 @@ class Comparison:
         )
 
 
-def week_hist_comparison(result: ScenarioResult) -> Comparison | None:
-    """The Comparison of `result`; None without WeekHist or another model."""
+def week_hist_comparison(result: ScenarioResult) -> WeekHistComparison | None:
+    """The WeekHistComparison of `result`; None without WeekHist or another model."""
     others = [m for m in result.best if m != "WeekHist"]
     if "WeekHist" not in result.best or not others:
         return None
@@ -263,7 +263,7 @@ def week_hist_comparison(result: ScenarioResult) -> Comparison | None:
     files, errors = best_model_errors(result.scores, pair)
     a, b = errors[label], errors[week]
     _, p = paired_t_test(a, b) if a.sum() <= b.sum() else paired_t_test(b, a)
-    return Comparison(label, float(a.sum()), week, float(b.sum()), p, len(files))
+    return WeekHistComparison(label, float(a.sum()), week, float(b.sum()), p, len(files))
 
 
 def write_summary(
