@@ -12,7 +12,8 @@ A file is keyed by a SHA-256 of
 
 Files are `.npz` written atomically (`chronoenv.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
-does not load or does not fit its key is rebuilt. The cache lives in the "forecasts"
+does not load or does not fit its key is rebuilt (with a warning when it is not a regular
+file). The cache lives in the "forecasts"
 folder of chronoenv's cache folder (`chronoenv.cache_root`: CHRONOENV_CACHE, default
 ~/.cache/chronoenv); CHRONOENV_CACHE=off turns it off. The static ("none") and
 "oracle" forecasts are not cached: they are built from the world in well under a second.
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import warnings
 import weakref
 from collections.abc import Iterable
 from pathlib import Path
@@ -30,7 +32,7 @@ import numpy as np
 
 import predictors
 from chronoenv import forecast as forecast_module
-from chronoenv.atomic import atomic_path
+from chronoenv.atomic import UnsafeFileError, atomic_path, open_regular
 from chronoenv.cache_root import cache_root
 from chronoenv.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.models import make_predictor, predictor_key
@@ -115,16 +117,24 @@ def cached_forecast(world: World, predictor, grid: TimeGrid) -> Forecast:
     return forecast
 
 
+class CacheFileWarning(UserWarning):
+    """A forecast cache entry was not a regular file; the forecast is built again."""
+
+
 def read_forecast(path: Path, grid: TimeGrid) -> Forecast | None:
     """The forecast in the cache file `path` over `grid`; None if it is missing, does not
-    load without pickle, or does not fit the grid."""
+    load without pickle, or does not fit the grid, and with a CacheFileWarning when it is
+    not a regular file (a FIFO there would hang the read: it is opened without blocking)."""
     try:
-        with np.load(path, allow_pickle=False) as data:
+        with open_regular(path) as file, np.load(file, allow_pickle=False) as data:
             stored = data["grid"]
             if stored.shape != (3,) or tuple(stored) != (grid.start, grid.step, grid.count):
                 return None
             people = data["people"] if "people" in data.files else None
             return Forecast(grid, data["success"], data["duration"], people, str(data["model"]))
+    except UnsafeFileError as err:
+        warnings.warn(f"{err}: building the forecast again", CacheFileWarning, stacklevel=2)
+        return None
     except (OSError, ValueError, KeyError):
         return None
 

@@ -1,6 +1,12 @@
 """A sweep's files: `trials.jsonl` (one record per finished trial, appended and flushed as it
 finishes), the model forecasts (`forecasts/<hash>.npz`, each written atomically), and the
-lock that keeps a second run out of an output folder in use.
+lock that keeps a second run out of an output folder in use (`chronoenv.locks.output_lock`,
+the lock of every command's output folder).
+
+`trials.jsonl` is opened without following a symbolic link and must be a regular file of its
+own (`chronoenv.atomic.open_regular`): a link to a user's file is refused, not appended to. A
+forecast file that is not a regular file (a FIFO would hang the read) is computed again, with
+a CacheFileWarning.
 
 Records and forecasts carry the fingerprint of the data they were computed from
 (`data_fingerprint`: the files' paths, sizes and modification times), so that a run on other
@@ -18,18 +24,18 @@ import json
 import os
 import warnings
 import zipfile
-from collections.abc import Iterable, Iterator, Mapping
-from contextlib import ExitStack, contextmanager
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
 
-from chronoenv.atomic import atomic_path
+from chronoenv.atomic import UnsafeFileError, atomic_path, open_regular
 from chronoenv.data import data_dir
 from chronoenv.data._files import fingerprint
 from chronoenv.data.synthetic import GENERATOR_VERSION
 from chronoenv.forecast import Forecast
-from chronoenv.locks import locked
+from chronoenv.forecast_cache import CacheFileWarning
+from chronoenv.locks import LOCK_FILE, OutputInUseError, output_lock
 from chronoenv.timegrid import TimeGrid
 from chronoenv.worlds import SYNTHETIC
 
@@ -37,7 +43,6 @@ from .specs import WorldSpec
 
 TRIALS_FILE = "trials.jsonl"
 FORECASTS_DIR = "forecasts"
-LOCK_FILE = ".lock"
 
 __all__ = [
     "FORECASTS_DIR",
@@ -54,10 +59,6 @@ __all__ = [
 
 class TruncatedLineWarning(UserWarning):
     """An append-only log ended in a cut line (an interrupted write), which was dropped."""
-
-
-class OutputInUseError(ValueError):
-    """Another live process holds the lock of an output folder."""
 
 
 def data_fingerprint(world: WorldSpec) -> str:
@@ -84,17 +85,16 @@ class TrialLog:
         """Drop a cut last line (one without its final newline that is not a whole JSON
         object) with a TruncatedLineWarning; True if one was dropped. A whole last record
         that only lacks its newline gets it."""
-        if not self.path.exists() or self.path.stat().st_size == 0:
+        if not self.path.exists() and not self.path.is_symlink():
             return False
-        data = self.path.read_bytes()
-        if data.endswith(b"\n"):
-            return False
-        start = data.rfind(b"\n") + 1
-        if _record(data[start:]) is not None:
-            with self.path.open("ab") as file:
+        with self._open("r+b") as file:
+            data = file.read()
+            if not data or data.endswith(b"\n"):
+                return False
+            start = data.rfind(b"\n") + 1
+            if _record(data[start:]) is not None:
                 file.write(b"\n")
-            return False
-        with self.path.open("r+b") as file:
+                return False
             file.truncate(start)
         line = data.count(b"\n") + 1
         warnings.warn(
@@ -109,10 +109,10 @@ class TrialLog:
         """Every complete record in file order; lines that do not parse are skipped and
         counted in `skipped_lines`."""
         self.skipped_lines = 0
-        if not self.path.exists():
+        if not self.path.exists() and not self.path.is_symlink():
             return []
         records = []
-        with self.path.open("rb") as file:
+        with self._open("rb") as file:
             for line in file:
                 if not line.strip():
                     continue
@@ -143,10 +143,15 @@ class TrialLog:
         """Write one record as a line, flushed and synced to disk."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         line = json.dumps(record, allow_nan=False) + "\n"
-        with self.path.open("a", encoding="utf-8") as file:
+        with self._open("a") as file:
             file.write(line)
             file.flush()
             os.fsync(file.fileno())
+
+    def _open(self, mode: str):
+        """The log opened in `mode`, refused (UnsafeFileError) unless it is a regular file of
+        its own: no symbolic or hard link, no FIFO."""
+        return open_regular(self.path, mode, follow_symlinks=False)
 
 
 def _record(line: bytes) -> dict | None:
@@ -176,7 +181,7 @@ class ForecastStore:
         if not path.exists():
             return None
         try:
-            with np.load(path, allow_pickle=False) as saved:
+            with open_regular(path) as file, np.load(file, allow_pickle=False) as saved:
                 if str(saved["key"]) != key or str(saved["data"]) != data:
                     return None
                 start, step, count = saved["grid"]
@@ -188,6 +193,9 @@ class ForecastStore:
                     people,
                     str(saved["model"]),
                 )
+        except UnsafeFileError as err:
+            warnings.warn(f"{err}: computing the forecast again", CacheFileWarning, stacklevel=2)
+            return None
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
             return None
 
@@ -210,30 +218,3 @@ class ForecastStore:
                 model=np.array(forecast.model),
             )
         return path
-
-
-@contextmanager
-def output_lock(folder: str | Path) -> Iterator[Path]:
-    """Hold the lock of the output folder `folder` (created if need be) inside the block.
-
-    The lock is `<folder>/.lock` (`chronoenv.locks.locked`): a lock left by a killed run is
-    taken over. OutputInUseError naming the holder when a live process holds it;
-    ValueError when `folder` is not a folder one can write in.
-    """
-    folder = Path(folder)
-    with ExitStack() as stack:
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            stack.enter_context(locked(folder / LOCK_FILE, wait=False))
-        except FileExistsError:
-            raise ValueError(f"--out {folder} exists and is not a directory") from None
-        except NotADirectoryError:
-            raise ValueError(f"--out {folder}: a parent of it is a file, not a directory") from None
-        except PermissionError as err:
-            raise ValueError(f"--out {folder} is not writable: {err.strerror}") from None
-        except BlockingIOError as err:
-            raise OutputInUseError(
-                f"--out {folder} is in use by {err} (lock {folder / LOCK_FILE}); wait for it to "
-                "finish or choose another --out"
-            ) from None
-        yield folder
