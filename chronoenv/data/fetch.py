@@ -1,16 +1,20 @@
 """Download a registered dataset into a local cache, checking every file's size and sha256.
 
 `fetch(name)` puts the files of `name` in `<cache>/<name>/` and returns that folder, ready for
-the loaders. The cache is kept by `pooch`: it knows each file's sha256 (from the registry),
-keeps the files that match, and downloads the others into a temporary file in their folder
-that is moved into place only once its hash matches, so an interrupted or rejected transfer
-never leaves a file at the final path (and a failed fetch resumes where it stopped). The
-downloader pooch is given here adds what pooch lacks: it stops a body at the registered size
-(a server cannot fill the disk), checks the size and the sha256 as the bytes arrive (the
-error names the file, both sizes and both digests), bounds every wait by `timeout`, reads
-`file://` mirrors, and draws one progress bar over the dataset. One fetch of a dataset runs
-at a time (a lock beside its folder); temporary files a killed fetch left are removed by the
-next one, and a destination that a symbolic link leads out of the cache is refused.
+the loaders. A file already there is kept when its size and then its sha256 (from the
+registry) match; the others are downloaded into a temporary file beside them
+(`chronoenv.atomic.atomic_path`) that is moved into place only once its hash matches, so an
+interrupted or rejected transfer never leaves a file at the final path (and a failed fetch
+resumes where it stopped). The download stops a body at the registered size (a server
+cannot fill the disk), checks the size and the sha256 as the bytes arrive (the error names
+the file, both sizes and both digests), bounds every wait by `timeout`, reads `file://`
+mirrors (regular files only: a FIFO there is refused, not waited on), and draws one progress
+bar over the dataset. One fetch of a dataset runs at a time (`chronoenv.locks.output_lock`
+on `<cache>/.<name>.lock`, the lock every command takes); the temporary files a killed fetch
+left are removed by the next one (only names of `atomic_path`'s pattern for a registered
+file: a user's own files in the folder are never touched), and a destination that a
+symbolic link leads out of the cache is refused. `verify` compares each file's size before
+it hashes it.
 
 The cache is `cache_dir`, else CHRONOENV_CACHE, else `~/.cache/chronoenv`. Files come from
 `<mirror>/<name>/<path>` when a mirror is given (`--mirror` / `base_url`, or
@@ -23,13 +27,11 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import logging
 import os
 import sys
 import urllib.parse
 import urllib.request
 from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,14 +44,12 @@ from chronoenv.cache_root import cache_root
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.registry import REGISTRY, Dataset, DatasetFile, get_dataset, sha256_of
-from chronoenv.locks import locked
+from chronoenv.locks import output_lock
 
 MIRROR_ENV_VAR = "CHRONOENV_MIRROR"
 # Seconds to wait for the connection and then for each read; a stalled server raises.
 DEFAULT_TIMEOUT_S = 30.0
 _CHUNK_BYTES = 1 << 16
-# pooch's temporary downloads (tempfile's prefix) in a dataset folder.
-_POOCH_TEMP_PREFIX = "tmp"
 
 
 class DownloadError(OSError):
@@ -73,9 +73,14 @@ class Mismatch:
     expected_size: int
     actual_size: int
     expected_sha256: str
-    actual_sha256: str
+    actual_sha256: str | None  # None: not computed, the sizes differ
 
     def __str__(self) -> str:
+        if self.actual_sha256 is None:
+            return (
+                f"{self.path}: size mismatch: expected {self.expected_size} bytes (sha256 "
+                f"{self.expected_sha256}), got {self.actual_size} (not hashed)"
+            )
         sizes = (
             ""
             if self.expected_size == self.actual_size
@@ -157,7 +162,7 @@ def fetch(
     when a transfer fails or sends more than the registered size; ChecksumError naming the
     file with the expected and actual size and sha256 when the content is wrong.
     """
-    import pooch
+    from predictors.atomic import atomic_path, remove_temporaries  # see chronoenv.locks.locked
 
     if not timeout > 0:
         raise ValueError(f"timeout must be > 0 seconds, got {timeout}")
@@ -167,16 +172,8 @@ def fetch(
     urls = {file.path: file_url(dataset, file, base_url) for file in dataset.files}
     folder.mkdir(parents=True, exist_ok=True)
     _check_inside(root, folder, dataset.files)
-    cache = pooch.create(
-        path=folder,
-        base_url="",
-        registry={file.path: f"sha256:{file.sha256}" for file in dataset.files},
-        urls=urls,
-        retry_if_failed=0,
-    )
     with (
-        locked(root / f".{dataset.name}.lock"),
-        _quiet(pooch.get_logger()),
+        output_lock(root, lock_name=f".{dataset.name}.lock", option="--cache-dir", wait=True),
         tqdm(
             total=dataset.size,
             desc=dataset.name,
@@ -186,11 +183,14 @@ def fetch(
             disable=not progress,
         ) as bar,
     ):
-        _remove_leftovers(folder, dataset.files)
         done = 0
         for file in dataset.files:
+            destination = folder / file.path
+            remove_temporaries(destination)
             bar.set_postfix_str(file.path, refresh=False)
-            cache.fetch(file.path, downloader=_Downloader(file, folder / file.path, timeout, bar))
+            if not _holds(destination, file):
+                with atomic_path(destination) as temporary:
+                    _Downloader(file, destination, timeout, bar)(urls[file.path], temporary)
             done += file.size
             bar.update(done - bar.n)  # a file kept from the cache counts as fetched
     return folder
@@ -225,16 +225,25 @@ def verify(
 
 
 def _mismatch(path: Path, file: DatasetFile) -> Mismatch | None:
-    """None when the existing file `path` holds `file`'s registered content, else how not."""
+    """None when the existing file `path` holds `file`'s registered content, else how not;
+    the size is compared first, and a file of another size is not hashed."""
     size = path.stat().st_size
+    if size != file.size:
+        return Mismatch(path, file.size, size, file.sha256, None)
     actual = sha256_of(path)
-    if size == file.size and actual == file.sha256:
+    if actual == file.sha256:
         return None
     return Mismatch(path, file.size, size, file.sha256, actual)
 
 
+def _holds(path: Path, file: DatasetFile) -> bool:
+    """Whether `path` is a regular file with `file`'s registered size and sha256 (anything
+    else there is replaced by the download)."""
+    return path.is_file() and not path.is_symlink() and _mismatch(path, file) is None
+
+
 class _Downloader:
-    """What pooch calls to download `file`: `(url, temporary path, pooch)`.
+    """Downloads `file` (to be moved to `destination`): `(url, temporary path)`.
 
     Streams the body into the temporary file, hashing it, and stops with DownloadError as
     soon as it would exceed the registered size; then checks size and sha256 (ChecksumError).
@@ -246,7 +255,7 @@ class _Downloader:
         self.timeout = timeout
         self.bar = bar
 
-    def __call__(self, url: str, output_file: str, pooch: object) -> None:
+    def __call__(self, url: str, output_file: Path) -> None:
         digest = hashlib.sha256()
         received = 0
         with open(output_file, "wb") as sink:
@@ -303,9 +312,11 @@ class _Downloader:
 
 
 def _file_chunks(url: str) -> Iterator[bytes]:
+    from predictors.atomic import open_regular  # see chronoenv.locks.locked
+
     path = Path(urllib.request.url2pathname(urllib.parse.urlsplit(url).path))
     try:
-        with path.open("rb") as source:
+        with open_regular(path) as source:
             while chunk := source.read(_CHUNK_BYTES):
                 yield chunk
     except OSError as error:
@@ -322,27 +333,6 @@ def _check_inside(root: Path, folder: Path, files: Sequence[DatasetFile]) -> Non
                 f"{path} leads out of the cache {root} (to {path.resolve()}, through a "
                 "symbolic link): refusing to write there"
             )
-
-
-def _remove_leftovers(folder: Path, files: Sequence[DatasetFile]) -> None:
-    """Remove the temporary downloads a killed fetch left in the dataset's folders (no other
-    fetch of the dataset runs: the caller holds its lock)."""
-    registered = {file.path for file in files}
-    for parent in {(folder / file.path).parent for file in files}:
-        for path in parent.glob(f"{_POOCH_TEMP_PREFIX}*"):
-            if path.is_file() and path.relative_to(folder).as_posix() not in registered:
-                path.unlink()
-
-
-@contextmanager
-def _quiet(logger: logging.Logger) -> Iterator[None]:
-    """pooch logs every download at INFO on stderr; the progress bar says it already."""
-    level = logger.level
-    logger.setLevel(logging.WARNING)
-    try:
-        yield
-    finally:
-        logger.setLevel(level)
 
 
 def _reason(error: object, timeout: float) -> str:

@@ -90,9 +90,12 @@ class Dataset:
 
 
 def sha256_of(path: PathLike) -> str:
-    """The sha256 hex digest of a file's content, read in chunks."""
+    """The sha256 hex digest of a file's content, read in chunks; UnsafeFileError (an
+    OSError) when it is not a regular file (a FIFO would hang the read)."""
+    from predictors.atomic import open_regular  # see chronoenv.locks.locked
+
     digest = hashlib.sha256()
-    with open(path, "rb") as stream:
+    with open_regular(path) as stream:
         while chunk := stream.read(_CHUNK_BYTES):
             digest.update(chunk)
     return digest.hexdigest()

@@ -361,7 +361,12 @@ def test_a_closed_port_raises_cannot_connect(tmp_path):
 def test_temporary_files_of_a_killed_fetch_are_removed_by_the_next(tmp_path, mirror):
     base_url, _ = mirror
     folder = tmp_path / "cache" / NAME
-    write_tree(folder, {"tmpk1ll3d": b"half a download", "sub/tmpx": b"half"})
+    # The names atomic_path gives the temporary files of notes.txt and sub/big.bin.
+    leftovers = {
+        ".notes.4242.0123abcd.tmp.txt": b"half a download",
+        "sub/.big.7.deadbeef.tmp.bin": b"h",
+    }
+    write_tree(folder, leftovers)
     fetch(NAME, tmp_path / "cache", base_url, progress=False, registry=toy_registry(CONTENTS))
     assert files_under(folder) == set(CONTENTS)
 
@@ -430,17 +435,21 @@ def test_verify_lists_missing_files(tmp_path):
         verify(NAME, tmp_path / "nowhere", registry=toy_registry(CONTENTS))
 
 
-def test_verify_lists_every_altered_file_with_both_digests(tmp_path):
+def test_verify_lists_every_altered_file_with_both_digests_or_sizes(tmp_path):
     altered = {"notes.txt": b"changed", "sub/big.bin": CONTENTS["sub/big.bin"][:-1] + b"!"}
     folder = write_tree(tmp_path / "copy", {**CONTENTS, **altered})
     with pytest.raises(ChecksumError) as info:
         verify(NAME, folder, registry=toy_registry(CONTENTS))
     assert [m.path for m in info.value.mismatches] == [folder / "notes.txt", folder / "sub/big.bin"]
     message = str(info.value)
-    for path, data in altered.items():
-        assert sha256(data) in message
-        assert sha256(CONTENTS[path]) in message
-    assert "expected 12 bytes, got 7" in message
+    assert sha256(altered["sub/big.bin"]) in message  # same size: hashed
+    assert sha256(CONTENTS["sub/big.bin"]) in message
+    # Another size: not hashed at all.
+    assert (
+        f"size mismatch: expected 12 bytes (sha256 {sha256(CONTENTS['notes.txt'])}), got 7"
+        in message
+    )
+    assert sha256(altered["notes.txt"]) not in message
     copy = pickle.loads(pickle.dumps(info.value))
     assert str(copy) == message
 
