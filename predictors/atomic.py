@@ -140,8 +140,9 @@ def open_regular(
     follow_symlinks: bool = True,
     max_bytes: int | None = None,
 ) -> IO[Any]:
-    """`path` opened in `mode` ("rb", "r", "ab", "a", "r+b" or "a+"; text as UTF-8; the
-    appending modes create the file) once it is known to be a regular file.
+    """`path` opened in `mode` ("rb", "r", "ab", "a", "r+b" or "a+"; text as UTF-8 with
+    newlines untranslated, as `csv` wants; the appending modes create the file) once it is
+    known to be a regular file.
 
     It is opened non-blocking (a FIFO opens at once instead of waiting for a writer) and
     checked on the descriptor, so no swap between a check and the open can slip past.
@@ -166,8 +167,9 @@ def open_regular(
     try:
         _check_regular(path, os.fstat(fd), not follow_symlinks, max_bytes)
         os.set_blocking(fd, True)
-        encoding = None if "b" in mode else "utf-8"
-        return os.fdopen(fd, mode, encoding=encoding)
+        if "b" in mode:
+            return os.fdopen(fd, mode)
+        return os.fdopen(fd, mode, encoding="utf-8", newline="")
     except BaseException:
         os.close(fd)
         raise

@@ -35,7 +35,7 @@ from sklearn.base import clone
 from tqdm import tqdm
 
 from predictors._validation import check_array_1d
-from predictors.atomic import atomic_write
+from predictors.atomic import atomic_write, open_regular
 
 Parameter = int | float | str | None
 Candidate = tuple[str, Parameter, Any]
@@ -334,7 +334,8 @@ class ScoreWriter:
         if has_rows:
             with self.path.open(newline="", encoding="utf-8") as f:
                 _check_header(self.path, next(csv.reader(f), None))
-        self._file = self.path.open("a", newline="", encoding="utf-8")
+        # Appended in place: never through a symbolic link to a user's file.
+        self._file = open_regular(self.path, "a", follow_symlinks=False)
         self._writer = csv.writer(self._file)
         if not has_rows:
             self._writer.writerow(CSV_COLUMNS)

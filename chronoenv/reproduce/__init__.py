@@ -6,6 +6,7 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from chronoenv.locks import output_lock
 from chronoenv.reproduce.claims import write_claims
 from chronoenv.reproduce.pedestrians import run_pedestrians
 from chronoenv.reproduce.presence_scenarios import run_presence_scenario
@@ -72,7 +73,9 @@ def reproduce(
     `protocol="held-out"` adds, beside the paper's protocol, each model's parameter chosen
     on a validation block (the last 20 % of the training samples), scored without the test
     file that is the training set itself. A model that failed is in the results'
-    `failures`, one line each; the other models are reported.
+    `failures`, one line each; the other models are reported. The run holds OUT's lock
+    (`chronoenv.locks.output_lock`): a second run on the same OUT is refused with
+    OutputInUseError while this one runs.
     """
     if scenario not in (*SCENARIOS, ALL):
         raise ValueError(
@@ -81,13 +84,27 @@ def reproduce(
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
     data, out = Path(data), Path(out)
-    if scenario == ALL:
+    with output_lock(out):
+        if scenario != ALL:
+            return _reproduce(scenario, data, out, models, progress, log, protocol)
         results = []
         for name in SCENARIOS:
-            results += reproduce(name, data, out, models, progress, log, protocol)
+            results += _reproduce(name, data, out, models, progress, log, protocol)
         table = write_claims(out, None)
         log(f"all: wrote {table}")
         return results
+
+
+def _reproduce(
+    scenario: str,
+    data: Path,
+    out: Path,
+    models: Iterable[str] | None,
+    progress: bool,
+    log: Callable[[str], None],
+    protocol: str,
+) -> list[ScenarioResult]:
+    """One scenario of `reproduce` (its output folder's lock held)."""
     start = time.perf_counter()
     if scenario == "presence":
         results = run_presence_scenario(data, out, models, progress, log, protocol)
