@@ -123,7 +123,7 @@ def remove_temporaries(path: str | os.PathLike) -> list[Path]:
         rf"\.{re.escape(final.stem)}\.[0-9]+\.[0-9a-f]{{{2 * _TOKEN_BYTES}}}"
         rf"{re.escape(TEMP_MARK + final.suffix)}"
     )
-    removed = []
+    removed: list[Path] = []
     if not final.parent.is_dir():
         return removed
     for candidate in final.parent.iterdir():

@@ -18,8 +18,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from chronoenv.atomic import committed_together
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.envs.rollout import Agent
+from chronoenv.locks import output_lock
 from planners.rl.agent import RandomAgent, RLAgent, acts_deterministically
 from planners.rl.algorithms import (
     ALGORITHMS,
@@ -126,69 +128,83 @@ def run_train(args: argparse.Namespace) -> int:
     `<out>/evaluation.json` and `<out>/learning_curve.png` (see `evaluation_report`), and
     prints the training speed and each policy's mean cost with its 95 % interval and
     success rate. An error prints `chronoenv train: error: ...` on stderr and returns 2.
+
+    The run holds --out's lock (`chronoenv.locks.output_lock`: a second training into it is
+    refused while this one runs), and the four files are committed together when it ends
+    (`chronoenv.atomic.committed_together`): interrupted, it leaves the earlier agent, record,
+    evaluation and curve as they were.
     """
     try:
         check_algorithm(args.algo)
         env_config = _json_object(args.config, "--config")
         predictor = _predictor(args.predictor)
-        algo_kwargs = {
-            **DEFAULT_ALGO_KWARGS.get(args.algo, {}),
-            **_json_object(args.algo_kwargs, "--algo-kwargs"),
-        }
-        config = training_config(args.env_id, env_config, predictor)
-        deterministic = acts_deterministically(args.env_id, args.deterministic)
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         if args.timesteps < 1:
             raise ValueError(f"--timesteps must be at least 1, got {args.timesteps}")
-        _check_out(args.out, args.overwrite)
-        # Builds (and caches) the world and forecast, so a bad config fails before training
-        # and the timing below is the training's.
-        env = gym.make(args.env_id, config=config)
-        planner = planner_agent(args.env_id, env)  # an env without one fails before training
-        from planners.rl.curve import EvaluationCurve  # needs stable-baselines3
-
-        seeds = range(FIRST_EVALUATION_SEED, FIRST_EVALUATION_SEED + args.episodes)
-        curve = EvaluationCurve(
-            args.env_id,
-            config,
-            seeds[:CURVE_EPISODES],
-            max(args.timesteps // CURVE_POINTS, 1),
-            flatten_from=env.observation_space,
-            deterministic=deterministic,
-            seed=args.seed,
-        )
-        started = time.perf_counter()
-        model = train_agent(
-            args.env_id,
-            algo=args.algo,
-            timesteps=args.timesteps,
-            predictor=predictor,
-            env_config=env_config,
-            seed=args.seed,
-            n_envs=args.n_envs,
-            log_dir=args.tensorboard,
-            progress=not args.no_progress,
-            save_path=args.out / AGENT_NAME,
-            algo_kwargs=algo_kwargs,
-            torch_threads=args.torch_threads,
-            callbacks=[curve],
-        )
-        seconds = time.perf_counter() - started - curve.seconds
-        with limited_torch_threads(args.torch_threads):
-            policies: dict[str, Agent] = {
-                "agent": RLAgent(model, deterministic, env.observation_space, args.seed),
-                "random": RandomAgent(args.seed),
-                "planner": planner,
-            }
-            episodes = {
-                name: evaluate_agent(agent, args.env_id, config, seeds)
-                for name, agent in policies.items()
-            }
-        env.close()
+        training_config(args.env_id, env_config, predictor)
+        with output_lock(args.out), committed_together(args.out) as staging:
+            _check_out(args.out, args.overwrite)
+            _train_into(staging, args, env_config, predictor)
     except (ValueError, FileNotFoundError, ImportError) as err:
         print(f"chronoenv train: error: {err}", file=sys.stderr)
         return 2
+    _print_results(args, predictor)
+    return 0
+
+
+def _train_into(staging: Path, args: argparse.Namespace, env_config: dict, predictor) -> None:
+    """`run_train`'s training and evaluation, its files written into `staging`."""
+    algo_kwargs = {
+        **DEFAULT_ALGO_KWARGS.get(args.algo, {}),
+        **_json_object(args.algo_kwargs, "--algo-kwargs"),
+    }
+    config = training_config(args.env_id, env_config, predictor)
+    deterministic = acts_deterministically(args.env_id, args.deterministic)
+    # Builds (and caches) the world and forecast, so a bad config fails before training
+    # and the timing below is the training's.
+    env = gym.make(args.env_id, config=config)
+    planner = planner_agent(args.env_id, env)  # an env without one fails before training
+    from planners.rl.curve import EvaluationCurve  # needs stable-baselines3
+
+    seeds = range(FIRST_EVALUATION_SEED, FIRST_EVALUATION_SEED + args.episodes)
+    curve = EvaluationCurve(
+        args.env_id,
+        config,
+        seeds[:CURVE_EPISODES],
+        max(args.timesteps // CURVE_POINTS, 1),
+        flatten_from=env.observation_space,
+        deterministic=deterministic,
+        seed=args.seed,
+    )
+    started = time.perf_counter()
+    model = train_agent(
+        args.env_id,
+        algo=args.algo,
+        timesteps=args.timesteps,
+        predictor=predictor,
+        env_config=env_config,
+        seed=args.seed,
+        n_envs=args.n_envs,
+        log_dir=args.tensorboard,
+        progress=not args.no_progress,
+        save_path=staging / AGENT_NAME,
+        algo_kwargs=algo_kwargs,
+        torch_threads=args.torch_threads,
+        callbacks=[curve],
+    )
+    seconds = time.perf_counter() - started - curve.seconds
+    with limited_torch_threads(args.torch_threads):
+        policies: dict[str, Agent] = {
+            "agent": RLAgent(model, deterministic, env.observation_space, args.seed),
+            "random": RandomAgent(args.seed),
+            "planner": planner,
+        }
+        episodes = {
+            name: evaluate_agent(agent, args.env_id, config, seeds)
+            for name, agent in policies.items()
+        }
+    env.close()
     steps = int(model.num_timesteps)
     training = {
         "algo": args.algo,
@@ -198,10 +214,10 @@ def run_train(args: argparse.Namespace) -> int:
         "steps_per_second": steps / seconds,
     }
     report = evaluation_report(args.env_id, seeds, episodes, curve.points, training, deterministic)
-    write_json(args.out / EVALUATION_NAME, report)
+    write_json(staging / EVALUATION_NAME, report)
     unit = report["cost_unit"]
     plot_learning_curve(
-        args.out / CURVE_NAME,
+        staging / CURVE_NAME,
         [(step, cost) for step, cost, _ in curve.points],
         # The lines on the curve's own episodes: a mean over all of them would not compare.
         {
@@ -212,22 +228,29 @@ def run_train(args: argparse.Namespace) -> int:
         f"{args.algo} on {args.env_id} ({json.dumps(predictor)} forecast)\n"
         f"the first {min(CURVE_EPISODES, args.episodes)} evaluation episodes",
     )
+
+
+def _print_results(args: argparse.Namespace, predictor) -> None:
+    """What `run_train` prints once its files are in --out (read back from them)."""
+    report = json.loads((args.out / EVALUATION_NAME).read_text(encoding="utf-8"))
+    training = report["training"]
+    steps, seconds = training["timesteps"], training["seconds"]
+    first, last = report["seeds"]
     print(
         f"{args.env_id}: {args.algo}, predictor {json.dumps(predictor)}, "
-        f"{'deterministic' if deterministic else 'sampled'} actions, "
+        f"{'deterministic' if report['agent']['deterministic'] else 'sampled'} actions, "
         f"{steps} steps in {seconds:.1f} s ({steps / seconds:.0f} steps/s, evaluations excluded)"
     )
     print(f"saved {args.out / AGENT_NAME}.zip, .json, {EVALUATION_NAME} and {CURVE_NAME}")
-    print(f"{args.episodes} episodes (seeds {seeds.start}..{seeds.stop - 1}); cost: {unit}")
+    print(f"{args.episodes} episodes (seeds {first}..{last}); cost: {report['cost_unit']}")
     print(f"{'policy':<8}{'cost':>12}{'95% interval':>26}{'success':>9}")
-    for name in policies:
+    for name in ("agent", "random", "planner"):
         row = report[name]
         interval = row["ci95"] or [row["mean_cost"]] * 2
         print(
             f"{name:<8}{row['mean_cost']:>12.2f}{f'[{interval[0]:.2f}, {interval[1]:.2f}]':>26}"
             f"{row['success_rate']:>9.0%}"
         )
-    return 0
 
 
 def evaluation_report(
@@ -256,10 +279,8 @@ def evaluation_report(
 
 
 def _check_out(out: Path, overwrite: bool) -> None:
-    """ValueError, before training, for an --out that is not a directory, or that holds
-    what an earlier training wrote and `overwrite` is False."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file, not a directory")
+    """ValueError, before training, for an --out that holds what an earlier training wrote
+    when `overwrite` is False (one that is not a directory `output_lock` refuses)."""
     agent = out / AGENT_NAME
     outputs = (model_file(agent), sidecar_file(agent), out / EVALUATION_NAME, out / CURVE_NAME)
     written = [path.name for path in outputs if path.exists()]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from chronoenv.atomic import atomic_path, write_text
+from chronoenv.atomic import committed_together, write_text
 from chronoenv.checks import integer, is_integer, is_number
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
@@ -172,8 +172,9 @@ def train_agent(
 
 def save_agent(model: Any, path: str | os.PathLike, record: TrainingRecord) -> tuple[Path, Path]:
     """Save `model` as `<path>.zip` (SB3's format) and `record` as its JSON sidecar
-    `<path>.json`; the two paths. Parent folders are created; each file is written
-    atomically (an interrupted save leaves the previous agent whole).
+    `<path>.json`; the two paths. Parent folders are created; the two files are committed
+    together (`chronoenv.atomic.committed_together`: an interrupted save leaves the
+    previous agent and its record whole, never the new model beside the old record).
 
     ValueError, before anything is written, when `record` cannot be JSON (a World object or
     an estimator in it) or names another algorithm than `model`'s.
@@ -185,9 +186,9 @@ def save_agent(model: Any, path: str | os.PathLike, record: TrainingRecord) -> t
             f"record.algo is {record.algo!r} but the model is a {type(model).__name__}"
         )
     archive, sidecar = model_file(path), sidecar_file(path)
-    with atomic_path(archive) as temporary:
-        model.save(temporary)
-    write_text(sidecar, text + "\n")
+    with committed_together(archive.parent) as staging:
+        model.save(staging / archive.name)
+        write_text(staging / sidecar.name, text + "\n")
     return archive, sidecar
 
 

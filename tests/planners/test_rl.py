@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from chronoenv.envs import ENV_IDS, ENV_TASKS
+from chronoenv.locks import LOCK_FILE
 from planners.agents import NavigationAgent
 from planners.rl import (
     RandomAgent,
@@ -672,7 +673,7 @@ def test_train_command_refuses_an_out_that_is_a_file_before_training(tmp_path, c
     out = tmp_path / "results"
     out.write_text("notes")
     assert train_command(NAV, "--timesteps", "16", "--out", str(out)) == 2
-    assert "is a file, not a directory" in capsys.readouterr().err
+    assert "exists and is not a directory" in capsys.readouterr().err
     assert out.read_text() == "notes"
 
 
@@ -906,4 +907,4 @@ def test_train_command_without_a_planner_baseline_fails_before_training(
     )
     assert status == 2
     assert "no planner baseline for env id" in capsys.readouterr().err
-    assert not list(tmp_path.iterdir())
+    assert [path.name for path in tmp_path.iterdir()] == [LOCK_FILE]  # nothing but the lock
