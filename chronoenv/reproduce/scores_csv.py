@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any
 
-from chronoenv.atomic import write_bytes
+from chronoenv.atomic import open_regular, write_bytes
 from predictors.evaluation import Parameter, Score
 
 CSV_COLUMNS = ("model", "parameter", "file", "mse", "binary_error")
@@ -46,7 +46,8 @@ class ScoreWriter:
         if has_rows:
             with self.path.open(newline="", encoding="utf-8") as f:
                 _check_header(self.path, next(csv.reader(f), None))
-        self._file = self.path.open("a", newline="", encoding="utf-8")
+        # Appended in place: never through a symbolic link to a user's file.
+        self._file = open_regular(self.path, "a", follow_symlinks=False)
         self._writer = csv.writer(self._file)
         if not has_rows:
             self._writer.writerow(CSV_COLUMNS)
