@@ -12,7 +12,8 @@ A file is keyed by a SHA-256 of
 
 Files are `.npz` written atomically (`chronoenv.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
-does not load or does not fit its key is rebuilt. The cache lives in the "forecasts"
+does not load or does not fit its key is rebuilt (with a `CacheEntryWarning` when it
+is damaged). The cache lives in the "forecasts"
 folder of chronoenv's cache folder (`chronoenv.cache_root`: CHRONOENV_CACHE, default
 ~/.cache/chronoenv); CHRONOENV_CACHE=off turns it off. The static ("none") and
 "oracle" forecasts are not cached: they are built from the world in well under a second.
@@ -22,8 +23,9 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import warnings
 import weakref
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +38,13 @@ from chronoenv.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.models import make_predictor, predictor_key
 from chronoenv.timegrid import TimeGrid
 from chronoenv.world import World
+from predictors.base import read_npz
 
 CACHE_VERSION = 1
+# The most a cache entry may unpack to (its tables: elements x bins float64 each), checked
+# before anything is inflated: 2 GiB holds three tables of 2,000 elements over a year of
+# 15-minute bins.
+MAX_ENTRY_BYTES = 2 * 2**30
 _TABLES = ("success", "duration", "people")
 _fingerprints: weakref.WeakKeyDictionary[World, str] = weakref.WeakKeyDictionary()
 
@@ -109,6 +116,8 @@ def cached_forecast(world: World, predictor, grid: TimeGrid) -> Forecast:
         return build_forecast(world, model, grid)
     path = directory / f"{cache_key(world, predictor, grid)}.npz"
     forecast = read_forecast(path, grid)
+    if forecast is not None and not _fits_world(path, forecast, world):
+        forecast = None
     if forecast is None:
         forecast = build_forecast(world, model, grid)
         write_forecast(path, forecast)
@@ -116,17 +125,100 @@ def cached_forecast(world: World, predictor, grid: TimeGrid) -> Forecast:
 
 
 def read_forecast(path: Path, grid: TimeGrid) -> Forecast | None:
-    """The forecast in the cache file `path` over `grid`; None if it is missing, does not
-    load without pickle, or does not fit the grid."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            stored = data["grid"]
-            if stored.shape != (3,) or tuple(stored) != (grid.start, grid.step, grid.count):
-                return None
-            people = data["people"] if "people" in data.files else None
-            return Forecast(grid, data["success"], data["duration"], people, str(data["model"]))
-    except (OSError, ValueError, KeyError):
+    """The forecast in the cache file `path` over `grid`; None if it is missing or holds
+    another grid, and None with a `CacheEntryWarning` if it is not a valid forecast file
+    (`forecast_from_file`)."""
+    arrays = cache_arrays(path)
+    if arrays is None:
         return None
+    stored = arrays.get("grid")
+    if stored is not None and stored.shape == (3,) and tuple(stored) != grid_key(grid):
+        return None
+    return forecast_from_file(path, arrays)
+
+
+class CacheEntryWarning(UserWarning):
+    """A cache entry did not load as a valid forecast: it is computed again."""
+
+
+def cache_arrays(path: Path) -> dict[str, np.ndarray] | None:
+    """The arrays of the cache file `path` (`predictors.base.read_npz`: no pickle, no
+    encrypted or oversized member); None if there is no file, None with a
+    `CacheEntryWarning` naming it if it does not load."""
+    if not path.exists():
+        return None
+    try:
+        with path.open("rb") as file:
+            return read_npz(file, MAX_ENTRY_BYTES)
+    except (OSError, ValueError) as err:
+        _discard(path, str(err))
+        return None
+
+
+def forecast_from_file(path: Path, arrays: Mapping[str, np.ndarray]) -> Forecast | None:
+    """The Forecast the arrays of the cache file `path` hold ("grid": start, step and bin
+    count; tables of real floats, one column per bin; "model": its name), None with a
+    `CacheEntryWarning` naming the file when they are not one."""
+    try:
+        return _forecast(arrays)
+    except (KeyError, ValueError) as err:
+        _discard(path, str(err))
+        return None
+
+
+def grid_key(grid: TimeGrid) -> tuple[float, float, float]:
+    """How a grid is stored in a cache file (its "grid" array)."""
+    return (grid.start, grid.step, grid.count)
+
+
+def _forecast(arrays: Mapping[str, np.ndarray]) -> Forecast:
+    stored = _real(arrays, "grid")
+    if stored.shape != (3,) or not float(stored[2]).is_integer():
+        raise ValueError(f"its grid is {stored.tolist()!r:.80}, not (start, step, bins)")
+    grid = TimeGrid(float(stored[0]), float(stored[1]), int(stored[2]))
+    model = arrays["model"]
+    if model.dtype.kind != "U" or model.shape != ():
+        raise ValueError(f"its model is a {model.dtype} array, not a name")
+    people = _real(arrays, "people") if _has_people(arrays) else None
+    return Forecast(grid, _real(arrays, "success"), _real(arrays, "duration"), people, str(model))
+
+
+def _has_people(arrays: Mapping[str, np.ndarray]) -> bool:
+    """Whether the file holds a people table: "people", unless a 0-d boolean "has_people"
+    (compare's forecast files) says False."""
+    flag = arrays.get("has_people")
+    if flag is not None and (flag.dtype.kind != "b" or flag.shape != ()):
+        raise ValueError(f"its has_people is a {flag.dtype} array of shape {flag.shape}")
+    return "people" in arrays and (flag is None or bool(flag))
+
+
+def _real(arrays: Mapping[str, np.ndarray], name: str) -> np.ndarray:
+    """`arrays[name]` as float64; ValueError unless it holds real floating numbers."""
+    array = arrays[name]
+    if array.dtype.kind != "f":
+        raise ValueError(f"its {name} holds {array.dtype} values, not real numbers")
+    return array.astype(np.float64, copy=False)
+
+
+def _fits_world(path: Path, forecast: Forecast, world: World) -> bool:
+    """Whether `forecast` has a row per edge (and per node) of `world`; False with a
+    `CacheEntryWarning` naming `path` otherwise."""
+    rows = {"success": (forecast.success, len(world.edges))}
+    if forecast.people is not None:
+        rows["people"] = (forecast.people, len(world.nodes))
+    for name, (table, expected) in rows.items():
+        if table.shape[0] != expected:
+            _discard(path, f"its {name} has {table.shape[0]} rows, the world {expected}")
+            return False
+    return True
+
+
+def _discard(path: Path, reason: str) -> None:
+    warnings.warn(
+        f"{path}: not a valid forecast cache entry ({reason}); it is computed again",
+        CacheEntryWarning,
+        stacklevel=3,
+    )
 
 
 def write_forecast(path: Path, forecast: Forecast) -> None:
@@ -138,7 +230,7 @@ def write_forecast(path: Path, forecast: Forecast) -> None:
     with atomic_path(path) as temporary:
         np.savez(
             temporary,
-            grid=np.array([grid.start, grid.step, grid.count], dtype=np.float64),
+            grid=np.array(grid_key(grid), dtype=np.float64),
             model=np.array(forecast.model),
             **arrays,
         )

@@ -21,6 +21,10 @@ MAX_ABS_TIME = 2.0**53
 # Squares of larger values (training errors, variances) overflow float64 once summed.
 MAX_ABS_VALUE = 1e150
 
+# A period spans at least this many float64 steps of the times it is evaluated at, so that
+# its phase is resolved to 1/16 of a cycle.
+MIN_STEPS_PER_PERIOD = 16
+
 _MINIMA = {"ensure_min_samples": 1, "ensure_min_features": 1}
 _EPOCH = np.datetime64(0, "s")
 _SECOND = np.timedelta64(1, "s")
@@ -152,6 +156,19 @@ def check_periods(periods: Any, name: str = "periods") -> np.ndarray:
         bad = arr[arr <= 0][0]
         raise ValueError(f"{name} must be positive (seconds), got {bad!r}")
     return arr
+
+
+def check_periods_resolved(periods: np.ndarray, times: np.ndarray, name: str = "periods") -> None:
+    """ValueError naming `name` when a period is below the time resolution of `times`:
+    shorter than MIN_STEPS_PER_PERIOD float64 steps at the largest |time|, where its phase
+    2 pi t / T is no longer resolved (a period of 5e-324 s gives NaN, not a model)."""
+    shortest = MIN_STEPS_PER_PERIOD * float(np.spacing(np.abs(times).max()))
+    too_short = periods < shortest
+    if too_short.any():
+        raise ValueError(
+            f"{name} holds {float(periods[too_short][0])!r} s, below the time resolution of the "
+            f"training times: a period must be at least {shortest:.3g} s there"
+        )
 
 
 def resolve_value_type(value_type: str, values: np.ndarray) -> str:

@@ -27,8 +27,13 @@ _HEADER_KEY = "__header__"
 # A saved model holds a few arrays of at most ~1e5 floats; more unpacked content is refused
 # before it is read (a zip bomb of 1 MB would unpack to ~1 GB).
 MAX_CONTENT_BYTES = 64 * 2**20
-# Numeric arrays only: booleans, integers, floats and complex numbers.
-_ARRAY_KINDS = "biufc"
+# The dtype of a fitted array unless its class declares another in `_fitted_dtypes`.
+_DEFAULT_DTYPE = np.dtype(np.float64)
+# JSON integers of a header beyond int64 are refused: no model parameter or count is as large.
+_MAX_HEADER_INTEGER = 2**63 - 1
+# Floats a model may touch to predict one time (`_work_per_time`): the probe of `load`
+# allocates that many per probe time, so the bound keeps it near 130 MB whatever the file says.
+MAX_WORK_PER_TIME = 2**14
 _FITTED_VALUE_TYPES = ("binary", "continuous", "count")
 # Position columns a loaded model may declare (positions are points in 2-3 dimensions); it
 # bounds the probe `load` predicts at.
@@ -77,6 +82,8 @@ class TemporalModel(RegressorMixin, BaseEstimator):
     table_rank: ClassVar[int]  # where tables and figures list the model: ascending
     takes_positions: ClassVar[bool] = False  # False: X is the time column alone
     _fitted_attributes: ClassVar[tuple[str, ...]] = ()
+    # The dtype of each fitted array that is not float64 (e.g. integer counts).
+    _fitted_dtypes: ClassVar[dict[str, np.dtype]] = {}
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {}
 
     value_type_: str
@@ -126,6 +133,15 @@ class TemporalModel(RegressorMixin, BaseEstimator):
     def _check_fitted_shapes(self) -> None:
         """Raise ValueError if fitted arrays disagree in shape (a loaded model is checked);
         a subclass whose arrays must agree overrides it."""
+
+    def _work_per_time(self) -> int:
+        """How many floats predicting one time touches: here every element of the fitted
+        arrays; a model that reads only a few of them (a bin, its components) says so."""
+        return sum(
+            int(np.size(getattr(self, name)))
+            for name in self._fitted_attributes
+            if isinstance(getattr(self, name), np.ndarray)
+        )
 
     def _check_predict_X(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
         check_is_fitted(self)
@@ -224,7 +240,8 @@ def clip_binary(p: np.ndarray, value_type: str, bounds: tuple[float, float]) -> 
 
 _MIB = MAX_CONTENT_BYTES // 2**20
 # What a damaged zip or .npy member can raise while being parsed (NotImplementedError: an
-# unknown compression method; RecursionError: a deeply nested .npy header).
+# unknown compression method; RecursionError: a deeply nested .npy header; RuntimeError:
+# zipfile's refusal of an encrypted member).
 _PARSE_ERRORS = (
     zipfile.BadZipFile,
     zlib.error,
@@ -239,47 +256,86 @@ _PARSE_ERRORS = (
     RecursionError,
     NotImplementedError,
     MemoryError,
+    RuntimeError,
 )
 
 
-def _read_arrays(path: Path, file: IO[bytes]) -> dict[str, np.ndarray]:
-    """The numeric arrays of an .npz archive, its unpacked size capped before reading."""
+def read_npz(file: IO[bytes] | str | Path, max_bytes: int) -> dict[str, np.ndarray]:
+    """The arrays of an .npz archive, read without pickle; ValueError with the reason when
+    it is not one: a damaged zip or member, an encrypted or oversized member (the unpacked
+    total is capped at `max_bytes` before anything is inflated), a duplicate name.
+
+    Shared by every reader of saved arrays (models, forecast caches), which check the
+    arrays' dtypes and shapes for what they hold.
+    """
     try:
         with zipfile.ZipFile(file) as archive:
             members = archive.infolist()
-            unpacked = sum(member.file_size for member in members)
-            if unpacked > MAX_CONTENT_BYTES:
-                raise ModelFileError(
-                    path,
-                    f"its content would unpack to {unpacked} bytes, above the {_MIB} MiB a "
-                    "saved predictor may hold",
-                )
-            arrays: dict[str, np.ndarray] = {}
             for member in members:
-                key = member.filename.removesuffix(".npy")
-                if key == member.filename or key in arrays:
-                    raise ModelFileError(path, f"unexpected member {member.filename!r}")
-                # Unpacking stops at the declared size (capped above), whatever the data
-                # holds; data longer than declared, or altered, fails its CRC check.
-                with archive.open(member) as stream:
-                    raw = stream.read(member.file_size)
-                array = np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
-                if array.dtype.kind not in _ARRAY_KINDS:
-                    raise ModelFileError(path, f"{key!r} is not numeric ({array.dtype})")
-                arrays[key] = array
-    except ModelFileError:
+                problem = zip_member_problem(member)
+                if problem:
+                    raise _Refused(problem)
+            unpacked = sum(member.file_size for member in members)
+            if unpacked > max_bytes:
+                raise _Refused(
+                    f"its content would unpack to {unpacked} bytes, above the "
+                    f"{max_bytes // 2**20} MiB allowed"
+                )
+            return {
+                member.filename.removesuffix(".npy"): _read_member(archive, member)
+                for member in _unique(members)
+            }
+    except _Refused:
         raise
     except _PARSE_ERRORS as err:
-        raise ModelFileError(path, f"{type(err).__name__}: {err}") from err
-    return arrays
+        raise ValueError(f"{type(err).__name__}: {err}") from err
+
+
+class _Refused(ValueError):
+    """An archive `read_npz` refuses for a reason of its own (not a parse error)."""
+
+
+def zip_member_problem(member: zipfile.ZipInfo) -> str | None:
+    """Why the zip member `member` may not be read (encrypted), or None."""
+    if member.flag_bits & 0x1:  # bit 0 of the general purpose flags: encrypted
+        return f"its member {member.filename!r} is encrypted"
+    return None
+
+
+def _unique(members: list[zipfile.ZipInfo]) -> list[zipfile.ZipInfo]:
+    """`members`, each an .npy of its own name; ValueError for anything else."""
+    seen: set[str] = set()
+    for member in members:
+        key = member.filename.removesuffix(".npy")
+        if key == member.filename or key in seen:
+            raise _Refused(f"unexpected member {member.filename!r}")
+        seen.add(key)
+    return members
+
+
+def _read_member(archive: zipfile.ZipFile, member: zipfile.ZipInfo) -> np.ndarray:
+    # Unpacking stops at the declared size (capped by the caller), whatever the data holds;
+    # data longer than declared, or altered, fails its CRC check.
+    with archive.open(member) as stream:
+        raw = stream.read(member.file_size)
+    return np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
+
+
+def _read_arrays(path: Path, file: IO[bytes]) -> dict[str, np.ndarray]:
+    """The arrays of a saved model (`read_npz`), as ModelFileError naming `path`."""
+    try:
+        return read_npz(file, MAX_CONTENT_BYTES)
+    except ValueError as err:
+        raise ModelFileError(path, str(err)) from err
 
 
 def _read_header(path: Path, raw: np.ndarray | None) -> dict[str, Any]:
     if raw is None:
         raise ModelFileError(path, "it has no header")
     try:
-        header = json.loads(raw.tobytes().decode())
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
+        # ValueError: besides bad JSON, an integer of more digits than Python converts.
+        header = json.loads(raw.tobytes().decode(), parse_int=_header_integer)
+    except (UnicodeDecodeError, ValueError, RecursionError) as err:
         raise ModelFileError(path, f"its header is corrupt: {type(err).__name__}: {err}") from err
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise ModelFileError(path, f"its header does not declare the format {FORMAT!r}")
@@ -296,6 +352,13 @@ def _read_header(path: Path, raw: np.ndarray | None) -> dict[str, Any]:
         if not isinstance(header[key], dict):
             raise ModelFileError(path, f"its header's {key!r} is not a mapping")
     return header
+
+
+def _header_integer(text: str) -> int:
+    """A JSON integer of a header; ValueError beyond int64 (checked before converting)."""
+    if len(text.lstrip("-")) > 19 or abs(value := int(text)) > _MAX_HEADER_INTEGER:
+        raise ValueError(f"the integer {text[:20]}... is beyond int64")
+    return value
 
 
 def _restore(path: Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> TemporalModel:
@@ -317,10 +380,7 @@ def _restore(path: Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) 
     if missing:
         raise ModelFileError(path, f"it lacks the fitted attributes {sorted(missing)}")
     for key in cls._fitted_attributes:
-        value = stored[key]
-        if not _is_stored_value(value):
-            raise ModelFileError(path, f"{key} holds {type(value).__name__} {value!r:.80}")
-        setattr(model, key, value)
+        setattr(model, key, _stored_value(path, key, stored[key], cls._fitted_dtypes))
     if model.value_type_ not in _FITTED_VALUE_TYPES:
         raise ModelFileError(path, f"value_type_ is {model.value_type_!r}")
     n_positions = model.n_positions_
@@ -332,17 +392,33 @@ def _restore(path: Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) 
         model._check_fitted_shapes()
     except ValueError as err:
         raise ModelFileError(path, str(err)) from err
+    work = model._work_per_time()
+    if work > MAX_WORK_PER_TIME:
+        raise ModelFileError(
+            path,
+            f"predicting one time would take {work} floats (its components x bins), above "
+            f"the {MAX_WORK_PER_TIME} a predictor may need",
+        )
     _check_predicts(path, model)
     return model
 
 
-def _is_stored_value(value: object) -> bool:
-    """A finite numeric array, or a JSON scalar (finite if a float)."""
+def _stored_value(path: Path, key: str, value: object, dtypes: dict[str, np.dtype]) -> object:
+    """`value` as the fitted attribute `key`: an array of its declared dtype (`dtypes`,
+    else float64; finite if floating), or a JSON scalar (finite if a float)."""
     if isinstance(value, np.ndarray):
-        return value.dtype.kind in "biu" or bool(np.isfinite(value).all())
-    if isinstance(value, float):
-        return bool(np.isfinite(value))
-    return value is None or isinstance(value, str | int)
+        dtype = dtypes.get(key, _DEFAULT_DTYPE)
+        if value.dtype.kind != dtype.kind:
+            raise ModelFileError(path, f"{key} holds {value.dtype} values, not {dtype}")
+        value = value.astype(dtype, copy=False)
+        if dtype.kind in "fc" and not np.isfinite(value).all():
+            raise ModelFileError(path, f"{key} holds non-finite values")
+        return value
+    if isinstance(value, float) and not np.isfinite(value):
+        raise ModelFileError(path, f"{key} holds {value!r}")
+    if value is None or isinstance(value, str | int | float):
+        return value
+    raise ModelFileError(path, f"{key} holds {type(value).__name__} {value!r:.80}")
 
 
 def _check_predicts(path: Path, model: TemporalModel) -> None:

@@ -8,7 +8,12 @@ from typing import Any, ClassVar
 import numpy as np
 from sklearn.utils._param_validation import Interval
 
-from predictors._validation import VALUE_TYPE_OPTIONS, check_periods, resolve_value_type
+from predictors._validation import (
+    VALUE_TYPE_OPTIONS,
+    check_periods,
+    check_periods_resolved,
+    resolve_value_type,
+)
 from predictors.base import FREMEN_CLIP, TemporalModel, clip_binary
 from predictors.hypertime import angles
 from predictors.spectrum import fourier_sums, fremen_periods, spectrum
@@ -53,6 +58,7 @@ class FreMEn(TemporalModel):
         "amplitudes_",
         "phases_",
     )
+    _fitted_dtypes: ClassVar[dict[str, np.dtype]] = {"sums_": np.dtype(np.complex128)}
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "order": [Interval(Integral, 0, None, closed="left")],
         "periods": ["array-like", None],
@@ -83,6 +89,7 @@ class FreMEn(TemporalModel):
         else:
             self._check_order(self.candidate_periods_.shape[0])
             resolve_value_type(self.value_type_, values)
+        check_periods_resolved(self.candidate_periods_, times)
         weights = np.column_stack([values, np.ones_like(values)])
         self.sums_ += fourier_sums(times, weights, self.candidate_periods_)
         self.n_samples_ += int(values.shape[0])
@@ -119,6 +126,14 @@ class FreMEn(TemporalModel):
         shapes = {self.periods_.shape, self.amplitudes_.shape, self.phases_.shape}
         if len(shapes) > 1 or self.periods_.ndim != 1:
             raise ValueError(f"periods_, amplitudes_ and phases_ differ in shape: {sorted(shapes)}")
+        if self.periods_.shape[0] != min(self.order, n_candidates):
+            raise ValueError(
+                f"it holds {self.periods_.shape[0]} components, but order is {self.order} "
+                f"of {n_candidates} candidate periods"
+            )
+
+    def _work_per_time(self) -> int:
+        return int(self.periods_.size)  # the chosen components; the candidates are not read
 
     def _check_order(self, n_candidates: int) -> None:
         if self.order > n_candidates:
@@ -136,6 +151,7 @@ def fit_per_series(
     """
     candidates = fremen_periods() if periods is None else check_periods(periods)
     values = np.asarray(values, dtype=np.float64)
+    check_periods_resolved(candidates, np.asarray(times, dtype=np.float64))
     result = spectrum(times, values, candidates)
     if not 0 <= order <= candidates.shape[0]:
         raise ValueError(f"order={order} must lie in [0, {candidates.shape[0]}]")

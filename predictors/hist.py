@@ -28,6 +28,7 @@ class BinnedMean(TemporalModel):
 
     bins: int
     _fitted_attributes = ("value_type_", "n_positions_", "counts_", "sums_", "bin_means_")
+    _fitted_dtypes: ClassVar[dict[str, np.dtype]] = {"counts_": np.dtype(np.int64)}
 
     def _bin_index(self, times: np.ndarray, bins: int) -> np.ndarray:
         raise NotImplementedError
@@ -70,6 +71,9 @@ class BinnedMean(TemporalModel):
         shapes = {self.counts_.shape, self.sums_.shape, self.bin_means_.shape}
         if len(shapes) > 1 or self.counts_.ndim != 1:
             raise ValueError(f"counts_, sums_ and bin_means_ differ in shape: {sorted(shapes)}")
+
+    def _work_per_time(self) -> int:
+        return 1  # one bin
 
     def predict(self, X: Any) -> np.ndarray:
         times, _ = self._check_predict_X(X)

@@ -18,6 +18,7 @@ from predictors._validation import (
     VALUE_TYPE_OPTIONS,
     check_array_1d,
     check_periods,
+    check_periods_resolved,
     resolve_value_type,
 )
 from predictors.base import TemporalModel
@@ -203,6 +204,8 @@ class HyperTimeEM(TemporalModel):
         times, positions, values = self._validate_fit_data(X, y)
         candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
         periods = [] if self.initial_periods is None else list(check_periods(self.initial_periods))
+        check_periods_resolved(candidates, times)
+        check_periods_resolved(np.asarray(periods), times, "initial_periods")
         self.value_type_ = resolve_value_type(self.value_type, values)
         self.n_positions_ = positions.shape[1]
         if self.value_type_ == "binary":

@@ -17,7 +17,6 @@ import hashlib
 import json
 import os
 import warnings
-import zipfile
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
@@ -29,8 +28,8 @@ from chronoenv.data import data_dir
 from chronoenv.data._files import fingerprint
 from chronoenv.data.synthetic import GENERATOR_VERSION
 from chronoenv.forecast import Forecast
+from chronoenv.forecast_cache import cache_arrays, forecast_from_file
 from chronoenv.locks import locked
-from chronoenv.timegrid import TimeGrid
 from chronoenv.worlds import SYNTHETIC
 
 from .specs import WorldSpec
@@ -158,6 +157,11 @@ def _record(line: bytes) -> dict | None:
     return record if isinstance(record, dict) and "key" in record else None
 
 
+def _text(array: np.ndarray | None) -> str | None:
+    """The string a 0-d text array holds, else None."""
+    return str(array) if array is not None and array.dtype.kind == "U" and not array.shape else None
+
+
 class ForecastStore:
     """Model forecasts saved as npz under `folder`, one file per (forecast key, data
     fingerprint)."""
@@ -171,25 +175,15 @@ class ForecastStore:
 
     def load(self, key: str, data: str = "") -> Forecast | None:
         """The saved forecast of `key` computed from data `data`, or None if there is none
-        (or it is unreadable: it is then computed again)."""
+        (or it is not a valid forecast file: it is then computed again, with a
+        `chronoenv.forecast_cache.CacheEntryWarning`)."""
         path = self.path(key, data)
-        if not path.exists():
+        saved = cache_arrays(path)
+        if saved is None:
             return None
-        try:
-            with np.load(path, allow_pickle=False) as saved:
-                if str(saved["key"]) != key or str(saved["data"]) != data:
-                    return None
-                start, step, count = saved["grid"]
-                people = saved["people"] if bool(saved["has_people"]) else None
-                return Forecast(
-                    TimeGrid(float(start), float(step), int(count)),
-                    saved["success"],
-                    saved["duration"],
-                    people,
-                    str(saved["model"]),
-                )
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        if _text(saved.get("key")) != key or _text(saved.get("data")) != data:
             return None
+        return forecast_from_file(path, saved)
 
     def save(self, key: str, forecast: Forecast, data: str = "") -> Path:
         """Write the forecast atomically (a temporary file renamed into place)."""

@@ -176,8 +176,11 @@ def test_unreadable_headers_are_refused(tmp_path, header, message):
     [
         (lambda a: a.update(bin_means_=np.full(3, 0.5)), "differ in shape"),
         (lambda a: a.update(counts_=np.ones((24, 1), int)), "differ in shape"),
-        (lambda a: a.update(bin_means_=np.full(24, np.nan)), "bin_means_ holds ndarray"),
-        (lambda a: a.update(bin_means_=np.array(["open"] * 24)), "'bin_means_' is not numeric"),
+        (lambda a: a.update(bin_means_=np.full(24, np.nan)), "bin_means_ holds non-finite values"),
+        (
+            lambda a: a.update(bin_means_=np.array(["open"] * 24)),
+            "bin_means_ holds <U4 values, not float64",
+        ),
         (lambda a: a.pop("counts_"), r"lacks the fitted attributes \['counts_'\]"),
     ],
     ids=["wrong-length", "wrong-rank", "nan", "text", "missing-array"],
@@ -272,7 +275,9 @@ def test_members_that_are_not_arrays_are_refused(saved_hist, tmp_path):
 def test_structured_arrays_are_refused(tmp_path):
     header, arrays = contents(Mean().fit(*door_like(200)).save(tmp_path / "mean.npz"))
     arrays["sum_"] = np.zeros(2, dtype=[("a", "f8"), ("b", "i4")])
-    refused(write(tmp_path / "structured.npz", header, arrays), "'sum_' is not numeric")
+    refused(
+        write(tmp_path / "structured.npz", header, arrays), r"sum_ holds .* values, not float64"
+    )
 
 
 def _zip_bomb(path, unpacked_bytes, declared_bytes=None):
