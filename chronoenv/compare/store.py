@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import warnings
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
@@ -32,7 +33,7 @@ from chronoenv.forecast_cache import cache_arrays, forecast_from_file
 from chronoenv.locks import locked
 from chronoenv.worlds import SYNTHETIC
 
-from .specs import WorldSpec
+from .specs import WorldSpec, canonical_json
 
 TRIALS_FILE = "trials.jsonl"
 FORECASTS_DIR = "forecasts"
@@ -42,17 +43,23 @@ __all__ = [
     "FORECASTS_DIR",
     "LOCK_FILE",
     "TRIALS_FILE",
+    "BadRecordWarning",
     "ForecastStore",
     "OutputInUseError",
     "TrialLog",
     "TruncatedLineWarning",
     "data_fingerprint",
     "output_lock",
+    "record_problem",
 ]
 
 
 class TruncatedLineWarning(UserWarning):
     """An append-only log ended in a cut line (an interrupted write), which was dropped."""
+
+
+class BadRecordWarning(UserWarning):
+    """A line of trials.jsonl is not a valid trial record: it is skipped (its trial reruns)."""
 
 
 class OutputInUseError(ValueError):
@@ -71,12 +78,14 @@ def data_fingerprint(world: WorldSpec) -> str:
 class TrialLog:
     """The append-only JSON-lines file of trial records at `path`.
 
+    `check` (e.g. `record_problem`) says what is wrong with a record, None when nothing is.
     `wanted` arguments map trial keys to the data fingerprint their records must carry
     (their "data" entry; a record without one carries ""): a record of other data is ignored.
     """
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, check: Callable[[Mapping], str | None] | None = None):
         self.path = Path(path)
+        self.check = check
         self.skipped_lines = 0
 
     def repair(self) -> bool:
@@ -106,20 +115,28 @@ class TrialLog:
 
     def records(self) -> list[dict]:
         """Every complete record in file order; lines that do not parse are skipped and
-        counted in `skipped_lines`."""
+        counted in `skipped_lines`, and so are records `check` finds a problem in, each
+        with a BadRecordWarning naming file:line."""
         self.skipped_lines = 0
         if not self.path.exists():
             return []
         records = []
         with self.path.open("rb") as file:
-            for line in file:
+            for number, line in enumerate(file, 1):
                 if not line.strip():
                     continue
                 record = _record(line)
                 if record is None:
                     self.skipped_lines += 1
-                else:
+                elif (problem := self.check and self.check(record)) is None:
                     records.append(record)
+                else:
+                    self.skipped_lines += 1
+                    warnings.warn(
+                        f"{self.path}:{number}: {problem}; skipped, its trial runs again",
+                        BadRecordWarning,
+                        stacklevel=2,
+                    )
         return records
 
     def latest(self, wanted: Mapping[str, str] | Iterable[str] | None = None) -> dict[str, dict]:
@@ -160,6 +177,98 @@ def _record(line: bytes) -> dict | None:
 def _text(array: np.ndarray | None) -> str | None:
     """The string a 0-d text array holds, else None."""
     return str(array) if array is not None and array.dtype.kind == "U" and not array.shape else None
+
+
+def record_problem(record: Mapping) -> str | None:
+    """What is wrong with a trial record read back from trials.jsonl, or None when every
+    field the summaries read has its type: a spec whose canonical form is the record's
+    key, "data" text, and an "ok" record's costs (finite numbers), done flags (as many),
+    error metric and prediction errors, or an "error" record's error."""
+    problem = _fields_problem(record, _RECORD_FIELDS) or _spec_problem(record)
+    if problem:
+        return problem
+    status = record.get("status")
+    if status == "ok":
+        problem = _fields_problem(record, _OK_FIELDS)
+        if problem is None and len(record["costs"]) != len(record["done"]):
+            problem = f"{len(record['costs'])} costs but {len(record['done'])} done flags"
+        return problem
+    if status == "error":
+        return _fields_problem(record.get("error"), _ERROR_FIELDS, "error")
+    return f"status {status!r:.40} is neither 'ok' nor 'error'"
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_list_of(check: Callable[[object], bool]) -> Callable[[object], bool]:
+    return lambda value: isinstance(value, list) and all(check(v) for v in value)
+
+
+# field -> (what it must be, its check); a field that may be absent is marked optional.
+_Field = tuple[str, Callable[[object], bool], bool]
+_RECORD_FIELDS: dict[str, _Field] = {
+    "key": ("text", lambda v: isinstance(v, str), False),
+    "spec": ("an object", lambda v: isinstance(v, dict), False),
+    "data": ("text", lambda v: isinstance(v, str), True),
+}
+_OK_FIELDS: dict[str, _Field] = {
+    "costs": ("a list of finite numbers", _is_list_of(_is_number), False),
+    "done": ("a list of true/false", _is_list_of(lambda v: isinstance(v, bool)), False),
+    "error_metric": ("text", lambda v: isinstance(v, str), False),
+    "prediction_error": (
+        "an object of finite numbers",
+        lambda v: isinstance(v, dict) and all(_is_number(e) for e in v.values()),
+        False,
+    ),
+}
+_ERROR_FIELDS: dict[str, _Field] = {
+    "type": ("text", lambda v: isinstance(v, str), False),
+    "message": ("text", lambda v: isinstance(v, str), False),
+    "stage": ("text", lambda v: isinstance(v, str), True),
+}
+_SPEC_FIELDS: dict[str, _Field] = {
+    "world": ("an object", lambda v: isinstance(v, dict), False),
+    "task": ("text", lambda v: isinstance(v, str), False),
+    "model": (
+        "an object with a name",
+        lambda v: isinstance(v, dict) and isinstance(v.get("name"), str),
+        False,
+    ),
+    "planner": ("text", lambda v: isinstance(v, str), False),
+    "seed": ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool), False),
+    "episodes": ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool), False),
+}
+
+
+def _fields_problem(value: object, expected: Mapping[str, _Field], where: str = "") -> str | None:
+    """The first field of `value` (an object) missing or not as `expected` says."""
+    prefix = f"{where}." if where else ""
+    if not isinstance(value, dict):
+        return f"{where or 'the record'} is not an object"
+    for name, (what, check, optional) in expected.items():
+        if name not in value:
+            if optional:
+                continue
+            return f"it has no {prefix}{name}"
+        if not check(value[name]):
+            return f"its {prefix}{name} must be {what}, got {value[name]!r:.60}"
+    return None
+
+
+def _spec_problem(record: Mapping) -> str | None:
+    """Why the record's spec is not the trial its key names, or None."""
+    spec = record["spec"]
+    problem = _fields_problem(spec, _SPEC_FIELDS, "spec")
+    if problem:
+        return problem
+    world = spec["world"]
+    identity = {**spec, "world": {"name": world.get("name"), "options": world.get("options", {})}}
+    identity.pop("data_dir", None)
+    if canonical_json(identity) != record["key"]:
+        return "its spec is not the trial its key names"
+    return None
 
 
 class ForecastStore:

@@ -35,7 +35,14 @@ from tqdm import tqdm
 from chronoenv.forecast import Forecast
 
 from .specs import TrialSpec
-from .store import FORECASTS_DIR, TRIALS_FILE, ForecastStore, TrialLog, data_fingerprint
+from .store import (
+    FORECASTS_DIR,
+    TRIALS_FILE,
+    ForecastStore,
+    TrialLog,
+    data_fingerprint,
+    record_problem,
+)
 from .trial import Trial, build_forecast_for, execute, failure, forecast_key, run_trial
 
 BACKENDS = ("loky", "dask", "ray")
@@ -119,7 +126,7 @@ def run_sweep(
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    trials = TrialLog(out / TRIALS_FILE)
+    trials = TrialLog(out / TRIALS_FILE, record_problem)
     trials.repair()
     unique = list({spec.key: spec for spec in specs}.values())
     roots = {(s.world.name, s.world.data_dir): s.world for s in unique}  # a fingerprint per root

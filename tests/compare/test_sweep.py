@@ -97,7 +97,12 @@ def test_a_failing_forecast_fails_its_trials_only(tmp_path):
 def stub_trial(spec, forecast):
     """A trial that reads no world: what is run, not what it gives, is under test."""
     CALLS.append(spec.key)
-    return {"key": spec.key, "spec": spec.as_dict(), "status": "ok"}
+    return {
+        "key": spec.key,
+        "spec": spec.as_dict(),
+        "status": "ok",
+        **{"costs": [], "done": [], "error_metric": "mse", "prediction_error": {}},
+    }
 
 
 def test_a_run_on_other_data_into_the_same_out_runs_its_own_trials(tmp_path):
