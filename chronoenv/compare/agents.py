@@ -25,7 +25,7 @@ from .trial import ok_record, trial_episodes
 AGENT_ROW = "agent"
 AGENT_FILE = "agent"  # DIR/agent.zip and DIR/agent.json, as `chronoenv train` saves them
 
-__all__ = ["AGENT_ROW", "agent_records", "agent_row", "agent_task"]
+__all__ = ["AGENT_ROW", "agent_records", "agent_row", "agent_task", "check_agent"]
 
 
 class TrainedPolicy:
@@ -78,6 +78,38 @@ def agent_task(directory: str | Path, tasks) -> str:
             f"--agents: the agent in {directory} is one of task {name!r}, not compared"
         )
     return name
+
+
+def check_agent(
+    directory: str | Path,
+    world,
+    tasks,
+    options: Mapping[str, Mapping],
+    forecast_step: float,
+) -> str | None:
+    """Check the agent saved in `directory` against the env of its task on `world`, before
+    any trial runs (`planners.rl.agent.agent_env_mismatch`): its files load (finite
+    weights, a policy of bounded size), and its spaces and world config are the env's.
+
+    ValueError, one line naming the directory, for any mismatch; for an agent trained on
+    another seed of the world, the line for summary.md (else None).
+    """
+    from planners.rl import load_agent  # the RL extra, only when agents are compared
+    from planners.rl.agent import agent_env_mismatch
+
+    name = agent_task(directory, tasks)
+    try:
+        loaded = load_agent(Path(directory) / AGENT_FILE)
+    except ValueError as err:
+        raise ValueError(f"--agents {directory}: {err}") from err
+    task = task_named(name)
+    env = task.make_env(
+        world, task.options(options.get(name)), forecast_step, predictor=loaded.record.predictor
+    )
+    try:
+        return agent_env_mismatch(loaded.record, loaded.agent.spaces, env, str(directory))
+    finally:
+        env.close()
 
 
 def agent_records(

@@ -24,7 +24,7 @@ from chronoenv.models import STATIC
 from chronoenv.timegrid import HOUR
 from chronoenv.worlds import SYNTHETIC
 
-from .agents import agent_records, agent_row, agent_task
+from .agents import agent_records, agent_row, check_agent
 from .forecasts import world_of
 from .frames import render_episode
 from .metrics import TaskSummary, summarise
@@ -168,8 +168,16 @@ def run_comparison(
         log(message)
 
     specs = trial_specs(comparison, note)
-    for directory in comparison.agents:  # a wrong directory stops the run before any trial
-        agent_task(directory, comparison.tasks)
+    for directory in comparison.agents:  # a wrong agent stops the run before any trial
+        seed_note = check_agent(
+            directory,
+            comparison.world,
+            comparison.tasks,
+            comparison.options,
+            comparison.forecast_step,
+        )
+        if seed_note:
+            note(seed_note)
     sweep = run_sweep(specs, out, backend, n_jobs, scheduler, progress, log=log)
     if sweep.skipped_lines:
         note(f"{sweep.skipped_lines} unreadable line(s) of trials.jsonl were skipped")

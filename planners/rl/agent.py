@@ -83,6 +83,13 @@ class RLAgent:
         policy = getattr(model, "policy", None)
         self._samples = not self.deterministic and hasattr(policy, "get_distribution")
 
+    @property
+    def spaces(self) -> tuple[spaces.Space, spaces.Space]:
+        """The (observation, action) spaces of the env the agent acts in (before any
+        flattening)."""
+        observed = self.model.observation_space if self.flatten_from is None else self.flatten_from
+        return observed, self.model.action_space
+
     def act(self, obs, info: Mapping) -> int:
         if self.flatten_from is not None:
             obs = spaces.flatten(self.flatten_from, obs)
@@ -122,3 +129,59 @@ class RandomAgent:
         if valid.size == 0:
             raise ValueError("the action mask allows no action")
         return int(valid[self.rng.integers(valid.size)])
+
+
+# The world keys of an env config that decide the world an agent acts in ("data_dir" only
+# says where its files lie); the world's seed is told apart from the rest of its options.
+_WORLD_KEYS = ("world", "world_options")
+_SEED = "seed"
+_DEFAULT_WORLD_SEED = 0  # the world builders' default seed
+
+
+def agent_env_mismatch(record, agent_spaces: tuple, env, where: str) -> str | None:
+    """Check the agent of training record `record` against the env it is to act in.
+
+    `agent_spaces` are the (observation, action) spaces it was trained on; `env` the env
+    (its config and spaces) it will act in. ValueError, one line naming `where` (the agent
+    folder), when the spaces or the world config (besides its seed) differ; for a world of
+    another seed, the line to report (an agent may be compared on a seed it did not see),
+    else None.
+    """
+    ours, theirs = _world(record.env_config), _world(env.unwrapped.config)
+    for key in _WORLD_KEYS:
+        if ours[key] != theirs[key]:
+            raise ValueError(
+                f"--agents {where}: trained on {key} {ours[key]!r:.120}, compared on "
+                f"{theirs[key]!r:.120}"
+            )
+    for what, trained, compared in zip(
+        ("observation", "action"),
+        agent_spaces,
+        (env.observation_space, env.action_space),
+        strict=True,
+    ):
+        if trained != compared:
+            raise ValueError(
+                f"--agents {where}: its {what} space {_short(trained)} is not the env's "
+                f"{_short(compared)}"
+            )
+    if ours[_SEED] != theirs[_SEED]:
+        return (
+            f"agent {where} was trained on world seed {ours[_SEED]!r}, compared on seed "
+            f"{theirs[_SEED]!r}"
+        )
+    return None
+
+
+def _world(config: Mapping) -> dict:
+    """The world of an env config: its name, its options without the seed, and the seed."""
+    options = dict(config.get("world_options") or {})
+    seed = options.pop(_SEED, _DEFAULT_WORLD_SEED)
+    return {"world": config.get("world", "synthetic"), "world_options": options, _SEED: seed}
+
+
+def _short(space: spaces.Space) -> str:
+    """A space in a few words: a Dict by its keys and shapes."""
+    if isinstance(space, spaces.Dict):
+        return "{" + ", ".join(f"{k}: {getattr(s, 'shape', '?')}" for k, s in space.items()) + "}"
+    return str(space)[:120]

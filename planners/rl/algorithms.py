@@ -6,6 +6,9 @@ when an algorithm's class is asked for, so `import planners.rl` works without th
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Mapping
+
 from gymnasium import spaces
 
 PPO, DQN, MASKABLE_PPO = "ppo", "dqn", "maskable_ppo"
@@ -58,3 +61,31 @@ def algorithm_class(algo: str) -> type:
         MASKABLE_PPO: sb3_contrib.MaskablePPO,
     }
     return classes[algo]
+
+
+# The most weights a policy of a training record may have (64 MiB of float32), checked
+# from its net_arch before the policy is built: chronoenv train's networks have ~10k.
+MAX_POLICY_WEIGHTS = 2**24
+
+
+def check_policy_size(algo_kwargs: Mapping, observation_space: spaces.Space, where: str) -> None:
+    """ValueError naming `where` when `algo_kwargs["policy_kwargs"]["net_arch"]` is not a
+    list of layer widths (or a dict of such lists) or would make a policy of more than
+    MAX_POLICY_WEIGHTS weights on `observation_space`'s flat size."""
+    net_arch = (algo_kwargs.get("policy_kwargs") or {}).get("net_arch")
+    if net_arch is None:
+        return
+    heads = net_arch.values() if isinstance(net_arch, Mapping) else [net_arch]
+    inputs, weights = spaces.flatdim(observation_space), 0
+    for layers in heads:
+        if not isinstance(layers, list | tuple) or not all(
+            isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in layers
+        ):
+            raise ValueError(f"{where}: net_arch {net_arch!r:.80} is not a list of layer widths")
+        widths = [inputs, *layers]
+        weights += sum((a + 1) * b for a, b in itertools.pairwise(widths))
+    if weights > MAX_POLICY_WEIGHTS:
+        raise ValueError(
+            f"{where}: net_arch {net_arch!r:.80} makes a policy of about {weights} weights, over "
+            f"the cap of {MAX_POLICY_WEIGHTS}"
+        )

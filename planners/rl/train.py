@@ -25,7 +25,7 @@ from chronoenv.checks import integer, is_integer, is_number
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
 from chronoenv.models import make_predictor
 from planners.rl.agent import RLAgent, acts_deterministically
-from planners.rl.algorithms import DQN, algorithm_class, check_action_space
+from planners.rl.algorithms import DQN, algorithm_class, check_action_space, check_policy_size
 from planners.rl.flat import policy_name
 from planners.rl.record import (
     TrainingRecord,
@@ -34,6 +34,7 @@ from planners.rl.record import (
     saved_agent,
     sidecar_file,
 )
+from predictors.base import zip_member_problem
 
 # Small policy networks train about 4x faster on one torch thread than on two threads that
 # compete with the env for the cores (measured on 2 cores with PPO on PersonSearch).
@@ -215,7 +216,9 @@ def load_agent(path: str | os.PathLike, deterministic: bool | None = None) -> Lo
 
     FileNotFoundError when either file is missing; ValueError for a broken sidecar, or an
     archive that is not a zip, has no (or an oversized) "policy.pth", holds anything but
-    tensors there, or weights that do not fit the policy the record describes.
+    tensors there, non-finite weights, an encrypted member, a net_arch over
+    `MAX_POLICY_WEIGHTS` (checked before the policy is built) or weights that do not fit the
+    policy the record describes.
     """
     path = saved_agent(path)
     record = read_record(path)
@@ -223,7 +226,7 @@ def load_agent(path: str | os.PathLike, deterministic: bool | None = None) -> Lo
     if not archive.is_file():
         raise FileNotFoundError(f"no saved model {archive} beside its record {sidecar_file(path)}")
     weights = policy_weights(archive)
-    model, observation_space = _untrained_model(record)
+    model, observation_space = _untrained_model(record, sidecar_file(path))
     try:
         model.policy.load_state_dict(weights, strict=True)
     except (RuntimeError, TypeError, ValueError) as err:
@@ -252,6 +255,9 @@ def policy_weights(archive: str | os.PathLike) -> dict:
                 info = members.getinfo(POLICY_MEMBER)
             except KeyError:
                 raise ValueError(f"{archive}: no {POLICY_MEMBER!r} in the archive") from None
+            problem = zip_member_problem(info)
+            if problem:
+                raise ValueError(f"{archive}: {problem}")
             if info.file_size > POLICY_BYTES_MAX:
                 raise ValueError(
                     f"{archive}: {POLICY_MEMBER} is {info.file_size} bytes uncompressed, over "
@@ -259,7 +265,8 @@ def policy_weights(archive: str | os.PathLike) -> dict:
                 )
             with members.open(info) as member:
                 data = member.read(POLICY_BYTES_MAX + 1)
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError) as err:
+    # RuntimeError: zipfile's refusal of an encrypted or unsupported member
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, RuntimeError) as err:
         raise ValueError(f"{archive}: not a readable agent archive (zip): {err}") from err
     if len(data) > POLICY_BYTES_MAX:  # the header lied about the size
         raise ValueError(f"{archive}: {POLICY_MEMBER} is over the cap of {POLICY_BYTES_MAX}")
@@ -274,10 +281,13 @@ def policy_weights(archive: str | os.PathLike) -> dict:
         isinstance(key, str) and isinstance(value, torch.Tensor) for key, value in weights.items()
     ):
         raise ValueError(f"{archive}: {POLICY_MEMBER} is not a state dict of named tensors")
+    for name, tensor in weights.items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise ValueError(f"{archive}: its weight {name!r} holds non-finite values")
     return dict(weights)
 
 
-def _untrained_model(record: TrainingRecord) -> tuple[Any, Any]:
+def _untrained_model(record: TrainingRecord, source: Path) -> tuple[Any, Any]:
     """A fresh model of the record's algorithm, arguments and env spaces (the weights are
     loaded into it), and the env's own observation space. DQN's replay buffer, not saved
     and not needed to act, gets one slot instead of its training size; its exploration
@@ -296,6 +306,7 @@ def _untrained_model(record: TrainingRecord) -> tuple[Any, Any]:
     observation_space = single.observation_space
     env = DummyVecEnv([lambda: FlattenObservation(single) if record.flatten else single])
     try:
+        check_policy_size(kwargs, observation_space, str(source))
         model = build_model(
             cls,
             "the training record's algo_kwargs",

@@ -151,7 +151,7 @@ def test_an_interrupted_save_leaves_the_previous_agent(saved, tmp_path, monkeypa
 
     target = copy_agent(saved, tmp_path, {})
     before = target.with_suffix(".zip").read_bytes()
-    model, _ = _untrained_model(read_record(target))
+    model, _ = _untrained_model(read_record(target), target.with_suffix(".json"))
 
     def crash(path, *args, **kwargs):
         Path(path).write_bytes(b"half")
