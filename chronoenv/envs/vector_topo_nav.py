@@ -90,6 +90,22 @@ class Robots(NamedTuple):
     potential: np.ndarray  # the goal-shaping potential of the robot's observation
 
 
+# Caps checked before anything is allocated: the robots of one vector env, and the floats
+# of one batch of their observations (num_envs x the flat observation's size; 2**27 float32
+# is 512 MiB, and the env keeps a few such batches).
+MAX_NUM_ENVS = 2**16
+MAX_BATCH_FLOATS = 2**27
+
+
+def _check_batch_size(num_envs: int, observation_size: int) -> None:
+    if num_envs * observation_size > MAX_BATCH_FLOATS:
+        raise ValueError(
+            f"num_envs={num_envs} robots of {observation_size} observation floats each would "
+            f"be {num_envs * observation_size} floats per batch, over the cap of "
+            f"{MAX_BATCH_FLOATS}: use fewer robots or a smaller world"
+        )
+
+
 class VectorTopoNavEnv(VectorEnv):
     """`num_envs` TopoNav robots on one world, stepped together with numpy.
 
@@ -127,6 +143,10 @@ class VectorTopoNavEnv(VectorEnv):
     (for SB3's `planners.rl.vec_env.NativeVecEnv`) and `action_masks()` answers every
     robot's valid actions.
 
+    Sizes are capped before allocating: `num_envs` <= MAX_NUM_ENVS (65536), and
+    `num_envs` x the flat observation's size <= MAX_BATCH_FLOATS (2**27); a ValueError
+    names `num_envs` otherwise.
+
     `flatten=True` (`make_vec(..., flatten=True)`): observations are an (N, D) float32
     array whose rows are `gymnasium.spaces.flatten` of the Dict observations (what
     `FlattenObservation` gives a single env; `dict_observation_space` keeps the Dict), for
@@ -151,6 +171,8 @@ class VectorTopoNavEnv(VectorEnv):
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if num_envs > MAX_NUM_ENVS:
+            raise ValueError(f"num_envs is {num_envs}, over the cap of {MAX_NUM_ENVS} robots")
         if render_mode is not None:
             raise ValueError(f"VectorTopoNavEnv does not render, got render_mode={render_mode!r}")
         if not isinstance(flatten, bool):
@@ -175,6 +197,7 @@ class VectorTopoNavEnv(VectorEnv):
         self.single_action_space = self._template.action_space
         self.dict_observation_space = self.layout.observation_space()
         flat_space = flat_box(self.dict_observation_space)
+        _check_batch_size(num_envs, flat_space.shape[0])
         self.single_observation_space = flat_space if flatten else self.dict_observation_space
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)

@@ -8,8 +8,10 @@ import json
 import time
 import tracemalloc
 
+import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium import spaces
 
 import predictors
 from chronoenv import cache_root, forecast_cache
@@ -17,12 +19,15 @@ from chronoenv.compare.specs import TrialSpec, WorldSpec
 from chronoenv.compare.store import TRIALS_FILE, BadRecordWarning, ForecastStore, record_problem
 from chronoenv.compare.sweep import run_sweep
 from chronoenv.data.synthetic import synthetic_world
+from chronoenv.envs import vector_topo_nav
+from chronoenv.envs.vector_topo_nav import MAX_NUM_ENVS
 from chronoenv.forecast import Forecast
 from chronoenv.forecast_cache import CacheEntryWarning
 from chronoenv.timegrid import TimeGrid
 from predictors import FreMEn, HyperTimeEM, ModelFileError
 from predictors.base import MAX_WORK_PER_TIME
 
+SMALL_NAV = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "none"}
 HOURLY = 1.45e9 + 3600.0 * np.arange(24 * 14)
 DOOR = (np.cos(2 * np.pi * HOURLY / 86400) > 0).astype(float)
 
@@ -263,3 +268,23 @@ def test_a_genuine_record_has_no_problem(tmp_path):
     sweep(tmp_path)
     assert record_problem(json.loads((tmp_path / TRIALS_FILE).read_text())) is None
     assert sweep(tmp_path).ran == 0 and RUNS == []
+
+
+# Sizes checked before allocating.
+@pytest.mark.parametrize("num_envs", [10**7, MAX_NUM_ENVS + 1])
+def test_a_vector_env_of_too_many_robots_is_refused_before_allocating(num_envs):
+    tracemalloc.start()
+    with pytest.raises(ValueError, match=f"num_envs is {num_envs}, over the cap of {MAX_NUM_ENVS}"):
+        gym.make_vec("chronoenv/TopoNav-v0", num_envs=num_envs, config=SMALL_NAV)
+    assert tracemalloc.get_traced_memory()[1] < 50 * 2**20
+    tracemalloc.stop()
+
+
+def test_a_vector_env_whose_observations_exceed_the_batch_cap_is_refused(monkeypatch):
+    one = gym.make_vec("chronoenv/TopoNav-v0", num_envs=1, config=SMALL_NAV)
+    size = spaces.flatdim(one.single_observation_space)
+    one.close()
+    monkeypatch.setattr(vector_topo_nav, "MAX_BATCH_FLOATS", 3 * size)
+    gym.make_vec("chronoenv/TopoNav-v0", num_envs=3, config=SMALL_NAV).close()
+    with pytest.raises(ValueError, match=rf"num_envs=4 robots of {size} observation floats"):
+        gym.make_vec("chronoenv/TopoNav-v0", num_envs=4, config=SMALL_NAV)
