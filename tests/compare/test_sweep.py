@@ -101,7 +101,10 @@ def stub_trial(spec, forecast):
         "key": spec.key,
         "spec": spec.as_dict(),
         "status": "ok",
-        **{"costs": [], "done": [], "error_metric": "mse", "prediction_error": {}},
+        "costs": [10.0] * spec.episodes,
+        "done": [True] * spec.episodes,
+        "error_metric": "mse",
+        "prediction_error": {"mse": 0.1},
     }
 
 

@@ -26,6 +26,7 @@ from chronoenv.forecast_cache import CacheEntryWarning
 from chronoenv.timegrid import TimeGrid
 from predictors import FreMEn, HyperTimeEM, ModelFileError
 from predictors.base import MAX_WORK_PER_TIME
+from tests.compare.test_sweep import CALLS, stub_trial
 
 SMALL_NAV = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "none"}
 HOURLY = 1.45e9 + 3600.0 * np.arange(24 * 14)
@@ -208,28 +209,12 @@ def test_a_cache_entry_of_another_world_size_is_rebuilt(tmp_path, monkeypatch):
 
 
 # trials.jsonl: records with fields of the wrong type are named and their trials rerun.
-RUNS: list[str] = []
-
-
-def counting_trial(spec, forecast):
-    RUNS.append(spec.key)
-    return {
-        "key": spec.key,
-        "spec": spec.as_dict(),
-        "status": "ok",
-        "costs": [10.0] * spec.episodes,
-        "done": [True] * spec.episodes,
-        "error_metric": "mse",
-        "prediction_error": {"mse": 0.1},
-    }
-
-
 SPEC = TrialSpec(WorldSpec(), "nav", {"name": "none"}, "static", 0, 2)
 
 
 def sweep(out):
-    RUNS.clear()
-    return run_sweep([SPEC], out, n_jobs=1, progress=False, trial=counting_trial, log=print)
+    CALLS.clear()
+    return run_sweep([SPEC], out, n_jobs=1, progress=False, trial=stub_trial, log=print)
 
 
 @pytest.mark.parametrize(
@@ -253,21 +238,21 @@ def sweep(out):
     ],
 )
 def test_a_record_of_wrong_field_types_is_named_and_its_trial_rerun(tmp_path, edit, named):
-    assert sweep(tmp_path).ran == 1 and len(RUNS) == 1
+    assert sweep(tmp_path).ran == 1 and len(CALLS) == 1
     log = tmp_path / TRIALS_FILE
     record = json.loads(log.read_text())
     edit(record)
     log.write_text(json.dumps(record) + "\n")
     with pytest.warns(BadRecordWarning, match=rf"trials\.jsonl:1: .*{named}"):
         again = sweep(tmp_path)
-    assert again.ran == 1 and [SPEC.key] == RUNS and again.skipped_lines == 1
+    assert again.ran == 1 and [SPEC.key] == CALLS and again.skipped_lines == 1
     assert again.records[0]["costs"] == [10.0, 10.0]
 
 
 def test_a_genuine_record_has_no_problem(tmp_path):
     sweep(tmp_path)
     assert record_problem(json.loads((tmp_path / TRIALS_FILE).read_text())) is None
-    assert sweep(tmp_path).ran == 0 and RUNS == []
+    assert sweep(tmp_path).ran == 0 and CALLS == []
 
 
 # Sizes checked before allocating.
