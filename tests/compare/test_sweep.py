@@ -115,7 +115,15 @@ def test_a_failing_forecast_fails_its_trials_only(tmp_path):
 def stub_trial(spec, forecast):
     """A trial that reads no world: what is run, not what it gives, is under test."""
     CALLS.append(spec.key)
-    return {"key": spec.key, "spec": spec.as_dict(), "status": "ok"}
+    return {
+        "key": spec.key,
+        "spec": spec.as_dict(),
+        "status": "ok",
+        "costs": [10.0] * spec.episodes,
+        "done": [True] * spec.episodes,
+        "error_metric": "mse",
+        "prediction_error": {"mse": 0.1},
+    }
 
 
 def test_a_run_on_other_data_into_the_same_out_runs_its_own_trials(tmp_path):

@@ -26,7 +26,7 @@ from chronoenv.compare.store import ForecastStore, TrialLog
 from chronoenv.data.fetch import ChecksumError, DownloadError, fetch, verify
 from chronoenv.data.registry import Dataset, DatasetFile
 from chronoenv.forecast import Forecast
-from chronoenv.forecast_cache import CacheFileWarning, read_forecast
+from chronoenv.forecast_cache import CacheEntryWarning, read_forecast
 from chronoenv.locks import LOCK_FILE, OutputInUseError, locked, output_lock
 from chronoenv.timegrid import TimeGrid
 from predictors.atomic import UnsafeFileError, atomic_path, open_regular, remove_temporaries
@@ -148,7 +148,7 @@ def forecast() -> Forecast:
 def test_a_fifo_in_place_of_a_saved_forecast_is_recomputed_with_a_warning(tmp_path):
     store = ForecastStore(tmp_path)
     os.mkfifo(store.path("key"))
-    with no_hang(), pytest.warns(CacheFileWarning, match="FIFO"):
+    with no_hang(), pytest.warns(CacheEntryWarning, match="FIFO"):
         assert store.load("key") is None
     store.save("key", forecast())  # replaces the FIFO
     loaded = store.load("key")
@@ -157,7 +157,7 @@ def test_a_fifo_in_place_of_a_saved_forecast_is_recomputed_with_a_warning(tmp_pa
 
 def test_a_fifo_in_place_of_a_forecast_cache_entry_is_rebuilt_with_a_warning(tmp_path):
     os.mkfifo(tmp_path / "entry.npz")
-    with no_hang(), pytest.warns(CacheFileWarning, match="FIFO"):
+    with no_hang(), pytest.warns(CacheEntryWarning, match="FIFO"):
         assert read_forecast(tmp_path / "entry.npz", TimeGrid(0.0, 60.0, 3)) is None
 
 
