@@ -16,16 +16,14 @@ The cache is `cache_dir`, else CHRONOENV_CACHE, else `~/.cache/chronoenv`. Files
 `<mirror>/<name>/<path>` when a mirror is given (`--mirror` / `base_url`, or
 CHRONOENV_MIRROR; `file://` URLs and plain local directories work too), else from the
 dataset's upstream URL in the registry. `verify(name, folder)` checks a copy you already
-have. `add_fetch_arguments` / `run_fetch` are the `chronoenv fetch` command.
+have; `listing(dataset)` describes one. The `chronoenv fetch` command is in `chronoenv.cli`.
 """
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import logging
 import os
-import sys
 import urllib.parse
 import urllib.request
 from collections.abc import Iterator, Mapping, Sequence
@@ -35,13 +33,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from chronoenv.cache_root import DEFAULT as DEFAULT_CACHE
 from chronoenv.cache_root import ENV_VAR as CACHE_ENV_VAR
 from chronoenv.cache_root import OFF as CACHE_OFF
 from chronoenv.cache_root import cache_root
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data.errors import DataNotFoundError
-from chronoenv.data.registry import REGISTRY, Dataset, DatasetFile, get_dataset, sha256_of
+from chronoenv.data.registry import Dataset, DatasetFile, get_dataset, sha256_of
 from chronoenv.locks import locked
 
 MIRROR_ENV_VAR = "CHRONOENV_MIRROR"
@@ -353,81 +350,17 @@ def _reason(error: object, timeout: float) -> str:
     return str(error) or type(error).__name__
 
 
-def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the options of `chronoenv fetch` to `parser` (run them with `run_fetch`)."""
-    parser.add_argument("names", nargs="*", metavar="DATASET", help="datasets to download")
-    parser.add_argument(
-        "--list",
-        action="store_true",
-        help="list the known datasets (with DATASET names: their files, sizes and sha256) and exit",
-    )
-    parser.add_argument(
-        "--cache-dir",
-        type=Path,
-        default=None,
-        help=f"cache root (default ${CACHE_ENV_VAR} or {DEFAULT_CACHE})",
-    )
-    parser.add_argument(
-        "--mirror",
-        default=None,
-        help="base URL or local directory laid out as <mirror>/<dataset>/<file> (default "
-        f"${MIRROR_ENV_VAR})",
-    )
-    parser.add_argument(
-        "--verify",
-        type=Path,
-        default=None,
-        metavar="ROOT",
-        help="check the copies in ROOT/<dataset>/ against the registry instead of downloading",
-    )
-    parser.add_argument(
-        "--timeout", type=float, default=DEFAULT_TIMEOUT_S, help="seconds per connection/read"
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def run_fetch(args: argparse.Namespace) -> int:
-    """Run `chronoenv fetch` from the options of `add_fetch_arguments`; the exit status.
-
-    Prints one line per dataset on stdout (its folder, or the listing; `--list` with names
-    adds a line per file: its path, size and sha256); an error prints
-    `chronoenv fetch: error: ...` on stderr and returns 2.
-    """
-    try:
-        if args.list:
-            datasets = [get_dataset(name) for name in args.names] or REGISTRY.values()
-            for dataset in datasets:
-                _print_listing(dataset, files=bool(args.names))
-            return 0
-        if not args.names:
-            raise ValueError(f"name a dataset or use --list; known: {', '.join(REGISTRY)}")
-        if not args.timeout > 0:
-            raise ValueError(f"--timeout must be > 0 seconds, got {args.timeout}")
-        for name in args.names:
-            if args.verify is not None:
-                folder = verify(name, args.verify / name)
-            else:
-                folder = fetch(
-                    name, args.cache_dir, args.mirror, not args.no_progress, timeout=args.timeout
-                )
-            print(folder)
-    except (ValueError, OSError) as error:
-        print(f"chronoenv fetch: error: {error}", file=sys.stderr)
-        return 2
-    return 0
-
-
 def _count(n: int, noun: str) -> str:
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
-def _print_listing(dataset: Dataset, files: bool) -> None:
+def listing(dataset: Dataset, files: bool = False) -> list[str]:
     """One line on `dataset`; with `files`, then one line per file: path, bytes, sha256."""
     source = dataset.upstream or f"no upstream URL yet (use --mirror or {MIRROR_ENV_VAR})"
-    print(
+    lines = [
         f"{dataset.name}: {_count(len(dataset.files), 'file')}, {dataset.size} bytes; "
         f"{dataset.description}; {source}"
-    )
+    ]
     if files:
-        for file in dataset.files:
-            print(f"  {file.path} {file.size} {file.sha256}")
+        lines += [f"  {file.path} {file.size} {file.sha256}" for file in dataset.files]
+    return lines

@@ -9,7 +9,7 @@ is trained or loaded, so this package and `evaluate_agent` work without them.
 
 from planners.rl.agent import RandomAgent, RLAgent
 from planners.rl.algorithms import ALGORITHMS
-from planners.rl.command import add_train_arguments, run_train
+from planners.rl.command import run_train
 from planners.rl.evaluate import evaluate_agent, summarize
 from planners.rl.record import TrainingRecord, read_record
 from planners.rl.train import (
@@ -27,7 +27,6 @@ __all__ = [
     "RLAgent",
     "RandomAgent",
     "TrainingRecord",
-    "add_train_arguments",
     "evaluate_agent",
     "limited_torch_threads",
     "load_agent",

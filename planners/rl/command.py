@@ -3,29 +3,26 @@ the random policy and the env's planner (`planners.rl.baselines`) on the same se
 episodes, and write what a user reads: `evaluation.json` and `learning_curve.png`.
 
 `chronoenv train ENV_ID --algo maskable_ppo --timesteps N --predictor fremen [--seed S]
-[--out DIR [--overwrite]] [--n-envs N] [--episodes E] [--tensorboard DIR]`.
-`add_train_arguments` / `run_train` are wired into `chronoenv.cli`.
+[--out DIR [--overwrite]] [--n-envs N] [--episodes E] [--tensorboard DIR]`: its options are
+in `chronoenv.cli`, which calls `run_train` with plain arguments.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
-from chronoenv.envs import ENV_IDS, ENV_TASKS
+from chronoenv.envs import ENV_TASKS
 from chronoenv.envs.rollout import Agent
 from planners.rl.agent import RandomAgent, RLAgent, acts_deterministically
 from planners.rl.algorithms import (
-    ALGORITHMS,
     DEFAULT_ALGO_KWARGS,
     MASKABLE_PPO,
-    PPO,
     check_algorithm,
 )
 from planners.rl.baselines import planner_agent
@@ -39,195 +36,163 @@ from planners.rl.train import (
     training_config,
 )
 
+if TYPE_CHECKING:
+    from planners.rl.curve import EvaluationCurve
+
 EVALUATION_NAME = "evaluation.json"
 CURVE_NAME = "learning_curve.png"
 CURVE_POINTS = 10  # evaluations along the training
 CURVE_EPISODES = 20  # the first evaluation episodes, used for the curve
 DEFAULT_N_ENVS = 8
+POLICIES = ("agent", "random", "planner")  # as evaluated and reported
 # Evaluation episodes are seeded apart from training's (seed + i), and alike for every
 # training seed, so agents trained with different seeds meet the same episodes.
 FIRST_EVALUATION_SEED = 1_000_000
 
 
-def add_train_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the options of `chronoenv train` to `parser` (run them with `run_train`)."""
-    parser.add_argument("env_id", metavar="ENV_ID", help=f"one of {', '.join(ENV_IDS)}")
-    parser.add_argument(
-        "--algo", default=MASKABLE_PPO, help=f"{', '.join(ALGORITHMS)} (default {MASKABLE_PPO})"
-    )
-    parser.add_argument("--timesteps", type=int, default=10_000, help="env steps (default 10000)")
-    parser.add_argument(
-        "--predictor",
-        default="fremen",
-        help="what the agent forecasts: a name (default fremen) or a JSON spec such as "
-        '\'{"name": "hist", "bins": 24}\'',
-    )
-    parser.add_argument(
-        "--config",
-        default=None,
-        help='JSON object of the env config, e.g. \'{"world_options": {"n_rooms": 4}}\'',
-    )
-    parser.add_argument(
-        "--algo-kwargs",
-        default=None,
-        help="JSON object of algorithm arguments over the defaults "
-        f"({json.dumps(DEFAULT_ALGO_KWARGS[PPO])} for the PPOs), e.g. '{{\"n_steps\": 512}}'",
-    )
-    parser.add_argument("--seed", type=int, default=0, help="seeds the algorithm and the envs")
-    parser.add_argument(
-        "--n-envs",
-        type=int,
-        default=DEFAULT_N_ENVS,
-        help=f"envs stepped together in one process (default {DEFAULT_N_ENVS}): the env's "
-        "native vector env where it has one, else SB3's DummyVecEnv",
-    )
-    parser.add_argument(
-        "--out", type=Path, default=Path("results") / "train", help="output directory"
-    )
-    parser.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace the agent and evaluation an earlier training left in --out",
-    )
-    parser.add_argument("--tensorboard", type=Path, default=None, help="TensorBoard log dir")
-    parser.add_argument(
-        "--episodes", type=int, default=100, help="evaluation episodes per policy (default 100)"
-    )
-    parser.add_argument(
-        "--torch-threads",
-        type=int,
-        default=DEFAULT_TORCH_THREADS,
-        help=f"torch threads (default {DEFAULT_TORCH_THREADS}: small networks train faster)",
-    )
-    policy = parser.add_mutually_exclusive_group()
-    policy.add_argument(
-        "--deterministic",
-        dest="deterministic",
-        action="store_const",
-        const=True,
-        default=None,
-        help="evaluate the agent's most probable actions",
-    )
-    policy.add_argument(
-        "--stochastic",
-        dest="deterministic",
-        action="store_const",
-        const=False,
-        help="evaluate the agent sampling its policy (seeded by --seed); default for "
-        "TopoNav (see planners.rl.agent.samples_by_default), else --deterministic",
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def run_train(args: argparse.Namespace) -> int:
-    """Run `chronoenv train` from the options of `add_train_arguments`; the exit status.
-
-    Writes `<out>/agent.zip`, `<out>/agent.json` (the training record),
-    `<out>/evaluation.json` and `<out>/learning_curve.png` (see `evaluation_report`), and
-    prints the training speed and each policy's mean cost with its 95 % interval and
-    success rate. An error prints `chronoenv train: error: ...` on stderr and returns 2.
+def run_train(
+    env_id: str,
+    *,
+    algo: str = MASKABLE_PPO,
+    timesteps: int = 10_000,
+    predictor: str | dict = "fremen",
+    env_config: dict | None = None,
+    algo_kwargs: dict | None = None,
+    seed: int = 0,
+    n_envs: int = DEFAULT_N_ENVS,
+    out: Path = Path("results") / "train",
+    overwrite: bool = False,
+    tensorboard: Path | None = None,
+    episodes: int = 100,
+    torch_threads: int = DEFAULT_TORCH_THREADS,
+    deterministic: bool | None = None,
+    progress: bool = True,
+) -> int:
+    """Run `chronoenv train`: train an `algo` agent on `env_id` (`algo_kwargs` over
+    `DEFAULT_ALGO_KWARGS`), evaluate it, the random policy and the env's planner on
+    `episodes` seeded episodes, write `<out>/agent.zip`, `agent.json` (the training
+    record), `evaluation.json` (`evaluation_report`) and `learning_curve.png`, print the
+    speed and each policy's mean cost, 95 % interval and success rate; 0. `deterministic`
+    None: the env's default (`planners.rl.agent.acts_deterministically`). Bad arguments
+    raise ValueError before training; a missing extra ImportError.
     """
-    try:
-        check_algorithm(args.algo)
-        env_config = _json_object(args.config, "--config")
-        predictor = _predictor(args.predictor)
-        algo_kwargs = {
-            **DEFAULT_ALGO_KWARGS.get(args.algo, {}),
-            **_json_object(args.algo_kwargs, "--algo-kwargs"),
+    check_algorithm(algo)
+    env_config = env_config or {}
+    algo_kwargs = {**DEFAULT_ALGO_KWARGS.get(algo, {}), **(algo_kwargs or {})}
+    config = training_config(env_id, env_config, predictor)
+    deterministic = acts_deterministically(env_id, deterministic)
+    for option, count in (("--episodes", episodes), ("--timesteps", timesteps)):
+        if count < 1:
+            raise ValueError(f"{option} must be at least 1, got {count}")
+    _check_out(out, overwrite)
+    # Builds (and caches) the world and forecast, so a bad config fails before training
+    # and the timing below is the training's.
+    env = gym.make(env_id, config=config)
+    planner = planner_agent(env_id, env)  # an env without one fails before training
+    seeds = range(FIRST_EVALUATION_SEED, FIRST_EVALUATION_SEED + episodes)
+    model, curve, seconds = _train(
+        env_id,
+        env.observation_space,
+        config,
+        seeds,
+        deterministic,
+        algo=algo,
+        timesteps=timesteps,
+        predictor=predictor,
+        env_config=env_config,
+        seed=seed,
+        n_envs=n_envs,
+        log_dir=tensorboard,
+        progress=progress,
+        save_path=out / AGENT_NAME,
+        algo_kwargs=algo_kwargs,
+        torch_threads=torch_threads,
+    )
+    policies: tuple[Agent, ...] = (
+        RLAgent(model, deterministic, env.observation_space, seed),
+        RandomAgent(seed),
+        planner,
+    )
+    with limited_torch_threads(torch_threads):
+        runs = {
+            name: evaluate_agent(agent, env_id, config, seeds)
+            for name, agent in zip(POLICIES, policies, strict=True)
         }
-        config = training_config(args.env_id, env_config, predictor)
-        deterministic = acts_deterministically(args.env_id, args.deterministic)
-        if args.episodes < 1:
-            raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
-        if args.timesteps < 1:
-            raise ValueError(f"--timesteps must be at least 1, got {args.timesteps}")
-        _check_out(args.out, args.overwrite)
-        # Builds (and caches) the world and forecast, so a bad config fails before training
-        # and the timing below is the training's.
-        env = gym.make(args.env_id, config=config)
-        planner = planner_agent(args.env_id, env)  # an env without one fails before training
-        from planners.rl.curve import EvaluationCurve  # needs stable-baselines3
-
-        seeds = range(FIRST_EVALUATION_SEED, FIRST_EVALUATION_SEED + args.episodes)
-        curve = EvaluationCurve(
-            args.env_id,
-            config,
-            seeds[:CURVE_EPISODES],
-            max(args.timesteps // CURVE_POINTS, 1),
-            flatten_from=env.observation_space,
-            deterministic=deterministic,
-            seed=args.seed,
-        )
-        started = time.perf_counter()
-        model = train_agent(
-            args.env_id,
-            algo=args.algo,
-            timesteps=args.timesteps,
-            predictor=predictor,
-            env_config=env_config,
-            seed=args.seed,
-            n_envs=args.n_envs,
-            log_dir=args.tensorboard,
-            progress=not args.no_progress,
-            save_path=args.out / AGENT_NAME,
-            algo_kwargs=algo_kwargs,
-            torch_threads=args.torch_threads,
-            callbacks=[curve],
-        )
-        seconds = time.perf_counter() - started - curve.seconds
-        with limited_torch_threads(args.torch_threads):
-            policies: dict[str, Agent] = {
-                "agent": RLAgent(model, deterministic, env.observation_space, args.seed),
-                "random": RandomAgent(args.seed),
-                "planner": planner,
-            }
-            episodes = {
-                name: evaluate_agent(agent, args.env_id, config, seeds)
-                for name, agent in policies.items()
-            }
-        env.close()
-    except (ValueError, FileNotFoundError, ImportError) as err:
-        print(f"chronoenv train: error: {err}", file=sys.stderr)
-        return 2
+    env.close()
     steps = int(model.num_timesteps)
-    training = {
-        "algo": args.algo,
-        "timesteps": steps,
-        "n_envs": args.n_envs,
-        "seconds": seconds,
-        "steps_per_second": steps / seconds,
-    }
-    report = evaluation_report(args.env_id, seeds, episodes, curve.points, training, deterministic)
-    write_json(args.out / EVALUATION_NAME, report)
-    unit = report["cost_unit"]
+    training = {"algo": algo, "timesteps": steps, "n_envs": n_envs, "seconds": seconds}
+    training["steps_per_second"] = steps / seconds
+    report = evaluation_report(env_id, seeds, runs, curve.points, training, deterministic)
+    about = f"{algo}, predictor {json.dumps(predictor)}"
+    _write_outputs(out, report, curve.points, f"{algo} on {env_id} ({about} forecast)")
+    _print_summary(report, about, out)
+    return 0
+
+
+def _train(
+    env_id: str,
+    observation_space: gym.Space,
+    config: dict,
+    seeds: range,
+    deterministic: bool,
+    **options: Any,
+) -> tuple[Any, EvaluationCurve, float]:
+    """`train_agent(env_id, **options)` with its learning curve on the first evaluation
+    `seeds`: the model, the curve and the seconds training took (evaluations excluded)."""
+    from planners.rl.curve import EvaluationCurve  # needs stable-baselines3
+
+    timesteps, seed = options["timesteps"], options["seed"]
+    curve = EvaluationCurve(
+        env_id,
+        config,
+        seeds[:CURVE_EPISODES],
+        max(timesteps // CURVE_POINTS, 1),
+        flatten_from=observation_space,
+        deterministic=deterministic,
+        seed=seed,
+    )
+    started = time.perf_counter()
+    model = train_agent(env_id, callbacks=[curve], **options)
+    return model, curve, time.perf_counter() - started - curve.seconds
+
+
+def _write_outputs(out: Path, report: dict, curve: list, title: str) -> None:
+    """`evaluation.json` and the learning curve's figure."""
+    write_json(out / EVALUATION_NAME, report)
     plot_learning_curve(
-        args.out / CURVE_NAME,
-        [(step, cost) for step, cost, _ in curve.points],
+        out / CURVE_NAME,
+        [(step, cost) for step, cost, _ in curve],
         # The lines on the curve's own episodes: a mean over all of them would not compare.
         {
             name: float(np.mean(report[name]["costs"][:CURVE_EPISODES]))
             for name in ("planner", "random")
         },
-        unit,
-        f"{args.algo} on {args.env_id} ({json.dumps(predictor)} forecast)\n"
-        f"the first {min(CURVE_EPISODES, args.episodes)} evaluation episodes",
+        report["cost_unit"],
+        f"{title}\nthe first {min(CURVE_EPISODES, report['agent']['episodes'])} evaluation "
+        "episodes",
     )
+
+
+def _print_summary(report: dict, about: str, out: Path) -> None:
+    """What training took and the table of each policy's mean cost, 95 % interval and
+    success rate."""
+    training, (first, last) = report["training"], report["seeds"]
+    actions = "deterministic" if report["agent"]["deterministic"] else "sampled"
     print(
-        f"{args.env_id}: {args.algo}, predictor {json.dumps(predictor)}, "
-        f"{'deterministic' if deterministic else 'sampled'} actions, "
-        f"{steps} steps in {seconds:.1f} s ({steps / seconds:.0f} steps/s, evaluations excluded)"
+        f"{report['env_id']}: {about}, {actions} actions, {training['timesteps']} steps in "
+        f"{training['seconds']:.1f} s ({training['steps_per_second']:.0f} steps/s, "
+        "evaluations excluded)"
     )
-    print(f"saved {args.out / AGENT_NAME}.zip, .json, {EVALUATION_NAME} and {CURVE_NAME}")
-    print(f"{args.episodes} episodes (seeds {seeds.start}..{seeds.stop - 1}); cost: {unit}")
+    print(f"saved {out / AGENT_NAME}.zip, .json, {EVALUATION_NAME} and {CURVE_NAME}")
+    print(f"{last - first + 1} episodes (seeds {first}..{last}); cost: {report['cost_unit']}")
     print(f"{'policy':<8}{'cost':>12}{'95% interval':>26}{'success':>9}")
-    for name in policies:
+    for name in POLICIES:
         row = report[name]
         interval = row["ci95"] or [row["mean_cost"]] * 2
         print(
             f"{name:<8}{row['mean_cost']:>12.2f}{f'[{interval[0]:.2f}, {interval[1]:.2f}]':>26}"
             f"{row['success_rate']:>9.0%}"
         )
-    return 0
 
 
 def evaluation_report(
@@ -268,21 +233,3 @@ def _check_out(out: Path, overwrite: bool) -> None:
             f"--out {out} already holds {', '.join(written)} of an earlier training; "
             "pass --overwrite to replace them, or choose another directory"
         )
-
-
-def _predictor(text: str):
-    """A --predictor value: a JSON object when it starts with "{", else a name."""
-    return _json_object(text, "--predictor") if text.lstrip().startswith("{") else text
-
-
-def _json_object(text: str | None, option: str) -> dict:
-    """The JSON object in `text` (None: {}), else ValueError naming the option."""
-    if text is None:
-        return {}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{option}: not JSON ({err.msg} at column {err.colno})") from err
-    if not isinstance(value, dict):
-        raise ValueError(f"{option} must be a JSON object, got {text!r}")
-    return value

@@ -108,10 +108,10 @@ def test_a_run_with_failed_trials_exits_1_with_one_line_per_kind(tmp_path, capsy
 
 
 def test_world_and_task_names_are_matched_as_model_names_are():
-    from chronoenv.cli import build_parser
-    from chronoenv.compare.command import comparison_from_args
+    from chronoenv.compare.command import comparison_from_options
 
-    argv = ["compare", "--world", " Synthetic ", "--tasks", "NAV, Terminal", "--models", "Mean"]
-    comparison = comparison_from_args(build_parser(argv).parse_args(argv))
+    comparison = comparison_from_options(
+        world=" Synthetic ", tasks=["NAV", " Terminal"], models=["Mean"]
+    )
     assert comparison.world.name == "synthetic"
     assert list(comparison.tasks) == ["nav", "terminal"]

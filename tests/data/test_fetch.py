@@ -4,7 +4,6 @@ dataset served as a mirror. Nothing here talks to any other host."""
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import http.server
 import pickle
@@ -17,15 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from chronoenv.cli import main
 from chronoenv.data import DataNotFoundError
 from chronoenv.data.fetch import (
     CACHE_ENV_VAR,
     MIRROR_ENV_VAR,
     ChecksumError,
     DownloadError,
-    add_fetch_arguments,
     fetch,
-    run_fetch,
     verify,
 )
 from chronoenv.data.registry import (
@@ -528,10 +526,8 @@ def test_fetch_of_a_real_dataset_through_a_local_mirror_equals_the_original(
 # ---------------------------------------------------------------- the command
 
 
-def parse(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="chronoenv fetch")
-    add_fetch_arguments(parser)
-    return parser.parse_args(argv)
+def run_fetch(argv: list[str]) -> int:
+    return main(["fetch", *argv])
 
 
 def test_command_fetches_and_prints_the_folder(tmp_path, datasets, serve, capsys):
@@ -544,7 +540,7 @@ def test_command_fetches_and_prints_the_folder(tmp_path, datasets, serve, capsys
         str(tmp_path),
         "--no-progress",
     ]
-    assert run_fetch(parse(argv)) == 0
+    assert run_fetch(argv) == 0
     out, err = capsys.readouterr()
     assert out == f"{tmp_path / 'brayford_presence'}\n"
     assert err == ""
@@ -554,35 +550,35 @@ def test_command_fetches_and_prints_the_folder(tmp_path, datasets, serve, capsys
 
 
 def test_command_verifies_a_copy(datasets, capsys):
-    assert run_fetch(parse(["witham_velocity", "--verify", str(datasets)])) == 0
+    assert run_fetch(["witham_velocity", "--verify", str(datasets)]) == 0
     assert capsys.readouterr().out == f"{datasets / 'witham_velocity'}\n"
 
 
 def test_command_lists_the_datasets(capsys):
-    assert run_fetch(parse(["--list"])) == 0
+    assert run_fetch(["--list"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0] for line in lines] == list(REGISTRY)
 
 
 def test_command_lists_the_files_and_checksums_of_a_named_dataset(capsys):
-    assert run_fetch(parse(["--list", "brayford_presence"])) == 0
+    assert run_fetch(["--list", "brayford_presence"]) == 0
     header, *rows = capsys.readouterr().out.splitlines()
     assert header.startswith("brayford_presence: 8 files, 16128 bytes; ")
     dataset = REGISTRY["brayford_presence"]
     assert rows == [f"  {f.path} {f.size} {f.sha256}" for f in dataset.files]
-    assert run_fetch(parse(["--list", "brayford_presense"])) == 2
+    assert run_fetch(["--list", "brayford_presense"]) == 2
     assert "unknown dataset 'brayford_presense'" in capsys.readouterr().err
 
 
 def test_a_listing_counts_one_file_in_the_singular(capsys):
-    from chronoenv.data.fetch import _print_listing
+    from chronoenv.data.fetch import listing
 
-    _print_listing(toy_registry({"notes.txt": CONTENTS["notes.txt"]})[NAME], files=False)
-    assert capsys.readouterr().out.startswith("toy: 1 file, 12 bytes; ")
+    lines = listing(toy_registry({"notes.txt": CONTENTS["notes.txt"]})[NAME])
+    assert len(lines) == 1 and lines[0].startswith("toy: 1 file, 12 bytes; ")
 
 
 def test_command_reports_errors_with_status_2(tmp_path, capsys):
-    assert run_fetch(parse(["nope", "--cache-dir", str(tmp_path)])) == 2
+    assert run_fetch(["nope", "--cache-dir", str(tmp_path)]) == 2
     assert capsys.readouterr().err.startswith("chronoenv fetch: error: unknown dataset 'nope'")
-    assert run_fetch(parse([])) == 2
+    assert run_fetch([]) == 2
     assert "--list" in capsys.readouterr().err

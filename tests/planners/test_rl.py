@@ -4,7 +4,6 @@ in which a trained agent beats the random policy."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -14,18 +13,17 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from chronoenv.cli import main
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from planners.agents import NavigationAgent
 from planners.rl import (
     RandomAgent,
     RLAgent,
     TrainingRecord,
-    add_train_arguments,
     evaluate_agent,
     limited_torch_threads,
     load_agent,
     read_record,
-    run_train,
     save_agent,
     summarize,
     train_agent,
@@ -549,9 +547,7 @@ def test_planners_rl_imports_and_evaluates_without_stable_baselines3():
 
 
 def train_command(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="chronoenv train")
-    add_train_arguments(parser)
-    return run_train(parser.parse_args(list(argv)))
+    return main(["train", *argv])
 
 
 def test_train_command_writes_the_agent_its_record_the_evaluation_and_the_curve(
