@@ -101,10 +101,10 @@ def _say(command: str, text: str) -> None:
 
 
 def _reason(error: BaseException) -> str:
-    """An error's message; for an OSError its first line (which names the path when the
-    error has one)."""
+    """An error's message: the first line (an OSError's names its path), but the whole of a
+    ValueError's, whose lines each say something (a ChecksumError's: one per file)."""
     text = str(error).strip() or type(error).__name__
-    return text.splitlines()[0] if isinstance(error, OSError) else text
+    return text if isinstance(error, ValueError) else text.splitlines()[0]
 
 
 def model_names(value: str | None) -> list[str] | None:

@@ -6,7 +6,8 @@ crosses file systems; same suffix, so writers that infer the format from it, suc
 `np.savez`, `savefig` or stable-baselines3's `save`, behave as for `path`); when the block
 ends, the file written there is synced to disk and renamed onto `path` with `os.replace`,
 and the rename itself is made durable. If the block raises (or is interrupted), the
-temporary file is removed and `path` is left as it was. `atomic_write(path, mode)` is the
+temporary file is removed and `path` is left as it was; an OSError that names no file (a
+write onto a full disk) is raised again naming `path`. `atomic_write(path, mode)` is the
 same with the temporary file opened.
 """
 
@@ -40,6 +41,12 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         yield temporary
         _sync(temporary)
         os.replace(temporary, final)
+    except OSError as error:
+        temporary.unlink(missing_ok=True)
+        if error.filename is None and error.errno is not None:
+            # A write's error (a full disk) names no file: name the one being written.
+            raise OSError(error.errno, error.strerror, str(final)) from error
+        raise
     except BaseException:
         # Also on KeyboardInterrupt: no temporary file may stay behind.
         temporary.unlink(missing_ok=True)

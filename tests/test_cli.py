@@ -125,3 +125,27 @@ def test_a_readme_that_cannot_take_the_table_stops_reproduce_before_the_run(
     err = capsys.readouterr().err
     assert err.startswith("chronoenv reproduce: error: --readme: ") and message in err, err
     assert not out.exists()
+
+
+def test_argparse_and_sys_argv_live_only_in_the_command_line_module():
+    # The library layers take plain Python arguments: none parses options or sys.argv.
+    found = [
+        f"{path.relative_to(ROOT)}: {word}"
+        for package in ("chronoenv", "planners", "predictors")
+        for path in sorted((ROOT / package).rglob("*.py"))
+        if path != ROOT / "chronoenv" / "cli.py"
+        for word in ("argparse", "sys.argv")
+        if word in path.read_text(encoding="utf-8")
+    ]
+    assert found == []
+
+
+def test_every_command_takes_debug_before_or_after_it():
+    for name in COMMANDS:
+        if name == "train":
+            pytest.importorskip("stable_baselines3")
+        argv = {"reproduce": ["door"], "train": ["chronoenv/TopoNav-v0"]}.get(name, [])
+        parser = build_parser([name])
+        assert parser.parse_args(["--debug", name, *argv]).debug is True
+        assert parser.parse_args([name, *argv, "--debug"]).debug is True
+        assert parser.parse_args([name, *argv]).debug is False
