@@ -24,7 +24,7 @@ from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS
 INTERRUPTED = "interrupted; rerun the same command to resume"
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, what a shell reports for a process Ctrl-C ended
-DEBUG_HELP = "show the traceback of an error or an interruption instead of one line"
+DEBUG_HELP = "on an error or Ctrl-C, show the traceback instead of one line"
 
 
 class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):

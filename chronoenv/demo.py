@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -16,7 +17,7 @@ TEST_WEEKS = 2  # "week+1" and "week+2"
 MAX_TRAINING_WEEKS = MAX_WEEKS - TEST_WEEKS
 
 
-def run_demo(weeks: int = 4, seed: int = 0, models=None) -> str:
+def run_demo(weeks: int = 4, seed: int = 0, models: Sequence[str] | None = None) -> str:
     """Train on `weeks` generated weeks, test on the two weeks after; a Markdown table."""
     times, states = synthetic_door_series(weeks=weeks + TEST_WEEKS, seed=seed)
     split = times[0] + weeks * WEEK
