@@ -76,5 +76,5 @@ def test_a_spec_survives_json_and_its_key_ignores_the_data_directory():
 
 
 def test_the_command_line_names_the_registered_tasks_and_backends():
-    assert tuple(TASKS.split(",")) == TASK_NAMES
+    assert TASKS == TASK_NAMES
     assert BACKENDS == SWEEP_BACKENDS
