@@ -83,10 +83,23 @@ def committed_together(folder: str | os.PathLike) -> Iterator[Path]:
             if not (staging / name).is_file() or (staging / name).is_symlink():
                 raise ValueError(f"{staging / name}: only files can be committed together")
         write_text(staging / MANIFEST, json.dumps(names))
+    except OSError as error:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise _named_in(error, staging, folder) from error
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
     _move_in(staging, folder)
+
+
+def _named_in(error: OSError, staging: Path, folder: Path) -> OSError:
+    """`error` naming the file of `folder` a user would look for, where it names one in
+    `staging` (or in a staging folder nested in it)."""
+    if not isinstance(error.filename, str) or not Path(error.filename).is_relative_to(staging):
+        return error
+    parts = Path(error.filename).relative_to(staging).parts
+    final = folder.joinpath(*(part for part in parts if not _STAGING_NAME.fullmatch(part)))
+    return OSError(error.errno, error.strerror, str(final))
 
 
 def recover_staged(folder: str | os.PathLike) -> None:

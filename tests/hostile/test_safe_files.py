@@ -312,8 +312,7 @@ def test_ctrl_c_after_train_overwrite_saved_the_agent_leaves_the_old_training(
     config = json.dumps({"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}})
     argv = ["train", "chronoenv/TopoNav-v0", "--timesteps", "16", "--config", config]
     argv += ["--predictor", "hist"]
-    with pytest.raises(KeyboardInterrupt):
-        main([*argv, "--out", str(tmp_path), "--overwrite", "--no-progress"])
+    assert main([*argv, "--out", str(tmp_path), "--overwrite", "--no-progress"]) == 130
     assert {name: text for name, text in group_of(tmp_path).items() if name != LOCK_FILE} == (
         dict.fromkeys(("agent.zip", "agent.json", "evaluation.json"), "old")
     )
