@@ -9,6 +9,7 @@ from planners.agents import (
     SearchAgent,
     ShiftAgent,
     TerminalAgent,
+    current_node,
 )
 from planners.belief import EdgeBelief
 from planners.edge_costs import (
@@ -30,7 +31,13 @@ from planners.placement import (
     static_best_placement,
     travel_matrix,
 )
-from planners.schedule import Schedule, Task, exact_schedule, heuristic_schedule, schedule_day
+from planners.schedule import (
+    Schedule,
+    TimedTask,
+    exact_schedule,
+    heuristic_schedule,
+    schedule_day,
+)
 from planners.search import (
     SearchPlan,
     SearchPolicy,
@@ -60,9 +67,10 @@ __all__ = [
     "SearchPolicy",
     "ShiftAgent",
     "ShiftPlanner",
-    "Task",
     "TerminalAgent",
     "TimeDependentPlanner",
+    "TimedTask",
+    "current_node",
     "exact_schedule",
     "expected_retry_time",
     "heuristic_schedule",

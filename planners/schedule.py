@@ -1,7 +1,7 @@
 """A day of tasks: which to do, in what order, with time windows, under time-dependent travel.
 
-A `Task` sits at a map node and must run for `duration` seconds entirely inside its window
-[opens, closes]; the robot may wait (for the window to open, or anywhere on the way). Travel
+A `TimedTask` sits at a map node and must run for `duration` seconds entirely inside its
+window [opens, closes]; the robot may wait (for the window to open, or anywhere on the way). Travel
 between task nodes is the planner's earliest arrival (time-dependent, waits included), so
 arriving earlier never makes the rest of a schedule later (FIFO). A schedule is judged by
 the total priority of the tasks it completes, then by its end time (earlier is better).
@@ -32,7 +32,7 @@ _PRIORITY_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
-class Task:
+class TimedTask:
     """Run `duration` seconds at `node` inside [opens, closes]; worth `priority` if done."""
 
     node: Hashable
@@ -76,13 +76,13 @@ class Schedule:
 class _TaskArrays:
     """Tasks as arrays for the compiled loops, with the planner's tables."""
 
-    def __init__(self, planner: TimeDependentPlanner, tasks: Sequence[Task], start: Hashable):
+    def __init__(self, planner: TimeDependentPlanner, tasks: Sequence[TimedTask], start: Hashable):
         if not isinstance(planner, TimeDependentPlanner):
             raise ValueError(f"planner must be a TimeDependentPlanner, got {type(planner)}")
         tasks = list(tasks)
         for i, task in enumerate(tasks):
-            if not isinstance(task, Task):
-                raise ValueError(f"tasks[{i}] must be a Task, got {type(task).__name__}")
+            if not isinstance(task, TimedTask):
+                raise ValueError(f"tasks[{i}] must be a TimedTask, got {type(task).__name__}")
         index_of = planner.arrays.index_of_node
         self.planner = planner
         self.tasks = tasks
@@ -210,7 +210,7 @@ def _better(priority: float, end: float, best_priority: float, best_end: float) 
 
 
 def exact_schedule(
-    planner: TimeDependentPlanner, tasks: Sequence[Task], start: Hashable, start_time: float
+    planner: TimeDependentPlanner, tasks: Sequence[TimedTask], start: Hashable, start_time: float
 ) -> Schedule:
     """The optimal schedule (most priority, then earliest end) by DP over subsets."""
     arrays = _TaskArrays(planner, tasks, start)
@@ -252,7 +252,7 @@ def exact_schedule(
 
 def heuristic_schedule(
     planner: TimeDependentPlanner,
-    tasks: Sequence[Task],
+    tasks: Sequence[TimedTask],
     start: Hashable,
     start_time: float,
     max_rounds: int = 50,
@@ -341,7 +341,7 @@ class _LocalSearch:
 
 def schedule_day(
     planner: TimeDependentPlanner,
-    tasks: Sequence[Task],
+    tasks: Sequence[TimedTask],
     start: Hashable,
     start_time: float,
     exact_limit: int = 10,

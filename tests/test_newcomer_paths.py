@@ -39,7 +39,7 @@ class PlantedMean(Mean):
 PLANTED_ENV = '''
 """A planted env: TopoNav under a new id."""
 
-from chronoenv.envs.tasks import EnvTask, seconds_or_budget
+from chronoenv.envs.tasks import EnvTask
 from chronoenv.envs.topo_nav import TASK as NAV
 from chronoenv.envs.topo_nav import TopoNavEnv
 
@@ -50,7 +50,7 @@ TASK = EnvTask(
     table_rank=15,
     settings=NAV.settings,
     cost_unit="seconds to the goal",
-    cost=seconds_or_budget,
+    cost=NAV.cost,
 )
 
 

@@ -15,11 +15,11 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from chronoenv.envs import ENV_TASKS
+from chronoenv.tasks.base import env_world
 
 from .forecasts import model_forecast, prediction_error
 from .specs import TrialSpec
-from .task_base import env_world
-from .tasks import task_named
+from .tasks import make_env, task_named
 from .trial import ok_record, trial_episodes
 
 AGENT_ROW = "agent"
@@ -101,7 +101,7 @@ def agent_records(
     task = task_named(name)
     task_options = task.options(options.get(name))
     model = dict(predictor) if isinstance(predictor, Mapping) else {"name": predictor}
-    env = task.make_env(world, task_options, forecast_step, predictor=predictor)
+    env = make_env(task, world, task_options, forecast_step, predictor=predictor)
     policy = TrainedPolicy(loaded.agent)
     try:
         row = agent_row(directory)

@@ -32,7 +32,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS
+from chronoenv.tasks.base import START_DAYS, WORKING_HOURS
 
 TASKS = "nav,terminal,search,schedule"
 RELEARN_CHOICES = ("both", "episode", "daily", "none")
@@ -214,8 +214,8 @@ def comparison_from_args(args: argparse.Namespace):
 
 
 def _relearn(choice: str) -> tuple[str, ...]:
-    """The learning modes of a --relearn choice (see `chronoenv.compare.task_base.RELEARN`)."""
-    from .task_base import RELEARN
+    """The learning modes of a --relearn choice (see `chronoenv.tasks.base.RELEARN`)."""
+    from chronoenv.tasks.base import RELEARN
 
     return {"both": RELEARN, "none": ()}.get(choice, (choice,))
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from chronoenv.checks import positive_int
 from chronoenv.models import STATIC
+from chronoenv.tasks.base import RELEARN
 from chronoenv.timegrid import HOUR
 from chronoenv.worlds import SYNTHETIC
 
@@ -32,7 +33,6 @@ from .report import plot_costs, plot_error_vs_cost, write_csv, write_markdown
 from .specs import STATIC_LABEL, TrialSpec, WorldSpec, model_label
 from .store import FORECASTS_DIR, TRIALS_FILE, ForecastStore, data_fingerprint
 from .sweep import SweepResult, run_sweep
-from .task_base import RELEARN
 from .tasks import TASK_NAMES, task_named
 from .trial import forecast_key
 
@@ -124,7 +124,7 @@ def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> l
     for name in comparison.tasks:
         task = task_named(name)
         options = comparison.task_options(task)
-        reason = task.unsupported(task.task_world(world, comparison.world, options))
+        reason = task.unsupported(task.task_world(world, comparison.world.name, options))
         if reason is not None:
             log(f"skipping task {name!r}: {reason}")
             continue

@@ -28,12 +28,12 @@ import numpy as np
 from chronoenv.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.models import make_predictor
 from chronoenv.processes import NominalTraversal
+from chronoenv.tasks.base import EpisodeResult
 from chronoenv.timegrid import TimeGrid
 from chronoenv.world import World
 from chronoenv.worlds import derived, resolve_world
 
 from .specs import WorldSpec, canonical_json
-from .task_base import EpisodeResult
 
 PARTS = ("edges", "people")
 PRIMARY_ERROR = {"edges": "success_mse", "people": "people_mse"}

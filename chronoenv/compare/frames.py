@@ -22,10 +22,10 @@ from chronoenv.atomic import atomic_path
 from chronoenv.checks import positive_int
 from chronoenv.forecast import Forecast
 from chronoenv.render import EDGE_COLOURS
+from chronoenv.tasks.base import ORACLE, FrameRecorder, env_world
 
 from .specs import TrialSpec
-from .task_base import ORACLE, FrameRecorder, env_world
-from .tasks import task_named
+from .tasks import make_env, task_named
 from .trial import row_belief, trial_episodes
 
 __all__ = ["pick_frames", "render_episode"]
@@ -49,8 +49,8 @@ def render_episode(
     side by side as a PNG at `path`; `context` is added to the title."""
     task = task_named(spec.task)
     options = task.options(spec.options)
-    env = task.make_env(
-        spec.world, options, spec.forecast_step, render_mode="rgb_array", predictor=ORACLE
+    env = make_env(
+        task, spec.world, options, spec.forecast_step, render_mode="rgb_array", predictor=ORACLE
     )
     try:
         agent = task.make_agent(

@@ -1,22 +1,46 @@
-"""The tasks of `chronoenv compare` by name (see `navigation` and `places` for each one's
-episodes, agents and cost)."""
+"""The tasks of `chronoenv compare` by name (each defined once in `chronoenv.tasks`), and the
+env a task's trials run in: the task's registered env, with the task's options."""
 
 from __future__ import annotations
 
-from .navigation import NavTask, ScheduleTask
-from .places import SearchTask, TerminalTask
-from .task_base import Task
+from collections.abc import Mapping
 
-TASKS: dict[str, Task] = {
-    task.name: task for task in (NavTask(), TerminalTask(), SearchTask(), ScheduleTask())
-}
-TASK_NAMES = tuple(TASKS)
+import gymnasium as gym
 
-__all__ = ["TASKS", "TASK_NAMES", "task_named"]
+from chronoenv.envs import ENV_IDS, ENV_TASKS
+from chronoenv.models import STATIC
+from chronoenv.tasks import TASK_NAMES, TASKS, TaskDefinition, task_named
+
+from .specs import WorldSpec
+
+__all__ = ["TASKS", "TASK_NAMES", "env_id_of", "make_env", "task_named"]
 
 
-def task_named(name: str) -> Task:
-    """The task called `name`; ValueError naming the known ones otherwise."""
-    if name not in TASKS:
-        raise ValueError(f"unknown task {name!r}; tasks: {', '.join(TASK_NAMES)}")
-    return TASKS[name]
+def env_id_of(task: TaskDefinition) -> str:
+    """The id of the registered env that runs `task`."""
+    for env_id in ENV_IDS:
+        if ENV_TASKS[env_id].name == task.name:
+            return env_id
+    raise ValueError(f"no registered env runs task {task.name!r}")
+
+
+def make_env(
+    task: TaskDefinition,
+    world: WorldSpec,
+    options: Mapping,
+    step: float,
+    render_mode: str | None = None,
+    predictor=STATIC,
+) -> gym.Env:
+    """The task's registered env on `world` with the task's `options`, showing `predictor`'s
+    forecast (default static: the agents plan on their own belief, and the env's truth
+    scores them)."""
+    config = {
+        "world": world.name,
+        "world_options": dict(world.options),
+        "data_dir": world.data_dir,
+        "predictor": predictor,
+        "forecast_step": step,
+        **task.env_settings(options),
+    }
+    return gym.make(env_id_of(task), config=config, render_mode=render_mode)

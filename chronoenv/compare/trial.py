@@ -24,6 +24,7 @@ import numpy as np
 
 from chronoenv.checks import positive_int
 from chronoenv.forecast import Forecast
+from chronoenv.tasks.base import ORACLE, STATIC, Belief, EpisodeResult, TaskDefinition, env_world
 from chronoenv.timegrid import DAY
 
 from .forecasts import (
@@ -38,8 +39,7 @@ from .forecasts import (
 )
 from .relearn import NightlyRelearner
 from .specs import BASELINES, TrialSpec, canonical_json
-from .task_base import ORACLE, STATIC, Belief, EpisodeResult, Task, env_world
-from .tasks import task_named
+from .tasks import make_env, task_named
 
 Trial = Callable[[TrialSpec, Forecast | None], dict]
 
@@ -60,7 +60,7 @@ def forecast_key(spec: TrialSpec) -> str | None:
     if spec.model["name"] in BASELINES:
         return None
     task = task_named(spec.task)
-    scope = task.forecast_scope(spec.world, task.options(spec.options))
+    scope = task.forecast_scope(spec.world.name, task.options(spec.options))
     return canonical_json(
         {
             "world": spec.world.identity(),
@@ -77,11 +77,11 @@ def build_forecast_for(spec: TrialSpec) -> Forecast:
         raise ValueError(f"model {spec.model['name']!r} is a baseline row: it has no forecast")
     task = task_named(spec.task)
     options = task.options(spec.options)
-    world = task.task_world(world_of(spec.world), spec.world, options)
+    world = task.task_world(world_of(spec.world), spec.world.name, options)
     return model_forecast(world, task.part, spec.model, spec.forecast_step)
 
 
-def trial_episodes(task: Task, env, spec: TrialSpec, options: Mapping) -> list[dict]:
+def trial_episodes(task: TaskDefinition, env, spec: TrialSpec, options: Mapping) -> list[dict]:
     """The episodes of a (task, seed): the same for every model and planner."""
     rng = np.random.default_rng([spec.seed, zlib.crc32(task.name.encode())])
     return task.draw_episodes(env, rng, spec.episodes, options)
@@ -99,7 +99,7 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
     options = task.options(spec.options)
     task.check_planner(spec.planner)
     positive_int(spec.episodes, "episodes")
-    env = task.make_env(spec.world, options, spec.forecast_step)
+    env = make_env(task, spec.world, options, spec.forecast_step)
     try:
         world = env_world(env)
         belief = row_belief(spec, task, world, forecast)
@@ -128,7 +128,7 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
 
 
 def ok_record(
-    spec: TrialSpec, task: Task, results: Sequence[EpisodeResult], errors: Mapping
+    spec: TrialSpec, task: TaskDefinition, results: Sequence[EpisodeResult], errors: Mapping
 ) -> dict:
     """The record of a finished trial: its spec, the episodes' costs and goals, and the
     prediction errors of its row."""
@@ -144,7 +144,7 @@ def ok_record(
 
 
 def _run_by_day(
-    task: Task, env, spec: TrialSpec, options: Mapping, forecast: Forecast, episodes: list
+    task: TaskDefinition, env, spec: TrialSpec, options: Mapping, forecast: Forecast, episodes: list
 ) -> list[EpisodeResult]:
     """The episodes in time order, the model updated each night with the attempts the
     robot made that day (`NightlyRelearner`); results in the episodes' order."""
@@ -200,7 +200,7 @@ def _where(error: BaseException) -> str:
     return f"{frame.filename}:{frame.lineno} in {frame.name}"
 
 
-def row_belief(spec: TrialSpec, task: Task, world, forecast: Forecast | None) -> Belief:
+def row_belief(spec: TrialSpec, task: TaskDefinition, world, forecast: Forecast | None) -> Belief:
     """The belief of the trial's row: STATIC, ORACLE, or the model's forecast (built, or
     `forecast` checked against the task world)."""
     name = spec.model["name"]

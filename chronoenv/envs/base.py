@@ -22,6 +22,7 @@ from gymnasium import spaces
 from chronoenv.checks import is_integer, is_number, positive_number
 from chronoenv.envs.tasks import EnvTask
 from chronoenv.forecast import ORACLE
+from chronoenv.tasks.base import fitting_starts
 from chronoenv.timegrid import DAY, DAYS, HOUR, WEEK, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, derived, forecast_for, resolve_world
@@ -273,14 +274,6 @@ def window_option(config: Mapping, hours_key: str | None, days_key: str) -> Time
         raise ValueError(f"config[{days_key!r}] must be one of {DAYS}, got {days!r}")
     hours = None if hours_key is None else config[hours_key]
     return TimeWindow.of(hours, days, f"config[{hours_key!r}]")
-
-
-def fitting_starts(
-    times: np.ndarray, clock: ActClock, window: TimeWindow, seconds: float
-) -> np.ndarray:
-    """Which of `times` an episode of `seconds` may start at (bool per time): in `window`,
-    with the whole episode inside the act part."""
-    return (times >= clock.start) & (times + seconds <= clock.end) & window.contains(times)
 
 
 def daily_starts(

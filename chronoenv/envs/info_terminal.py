@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -20,25 +19,20 @@ from chronoenv.envs.base import (
     window_option,
 )
 from chronoenv.envs.place_env import PlaceEnv, Visit
-from chronoenv.envs.tasks import START_DAYS, EnvTask, shift_shortfall
+from chronoenv.envs.tasks import EnvTask
+from chronoenv.tasks import TerminalTask
 from chronoenv.timegrid import HOUR, TimeWindow
+
+TERMINAL = TerminalTask()
 
 TASK = EnvTask(
     env_id="chronoenv/InfoTerminal-v0",
-    name="terminal",
     entry_point="chronoenv.envs.info_terminal:InfoTerminalEnv",
     table_rank=20,
-    settings=MappingProxyType(
-        {
-            "shift_start_hour": 8.0,
-            "shift_hours": 10.0,
-            "slot_minutes": 30.0,
-            "travel_cost_per_second": 1 / 600,
-            "start_days": START_DAYS,
-        }
-    ),
-    cost_unit="person-slots missed",
-    cost=shift_shortfall,
+    name=TERMINAL.name,
+    settings=TERMINAL.settings,
+    cost_unit=TERMINAL.cost_unit,
+    cost=TERMINAL.cost,
 )
 
 

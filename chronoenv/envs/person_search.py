@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -20,26 +19,21 @@ from chronoenv.envs.base import (
 )
 from chronoenv.envs.place_env import PlaceEnv, Visit
 from chronoenv.envs.settings import EpisodeSettings
-from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS, EnvTask, seconds_or_budget
+from chronoenv.envs.tasks import EnvTask
+from chronoenv.tasks import SearchTask
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, with_synthetic_person
 
+SEARCH = SearchTask()
+
 TASK = EnvTask(
     env_id="chronoenv/PersonSearch-v0",
-    name="search",
     entry_point="chronoenv.envs.person_search:PersonSearchEnv",
     table_rank=30,
-    settings=MappingProxyType(
-        {
-            "time_budget": 3600.0,
-            "look_seconds": 30.0,
-            "max_steps": 1000,
-            "start_hours": WORKING_HOURS,
-            "start_days": START_DAYS,
-        }
-    ),
-    cost_unit="seconds to find the person",
-    cost=seconds_or_budget,
+    name=SEARCH.name,
+    settings=SEARCH.settings,
+    cost_unit=SEARCH.cost_unit,
+    cost=SEARCH.cost,
 )
 
 

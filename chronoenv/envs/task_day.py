@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import numpy as np
 from gymnasium import spaces
@@ -27,33 +26,27 @@ from chronoenv.envs.base import (
     window_option,
 )
 from chronoenv.envs.goal_times import forecast_planner
-from chronoenv.envs.tasks import START_DAYS, EnvTask, missed_priority_and_day
+from chronoenv.envs.tasks import EnvTask
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     EdgeTruth,
 )
+from chronoenv.tasks import DayScheduleTask
 from chronoenv.timegrid import DAY as DAY_SECONDS
 from chronoenv.timegrid import HOUR, TimeWindow
 from chronoenv.world import World
+from planners.td_dijkstra import TimeDependentPlanner
+
+DAY_SCHEDULE = DayScheduleTask()
 
 TASK = EnvTask(
     env_id="chronoenv/TaskDay-v0",
-    name="schedule",
     entry_point="chronoenv.envs.task_day:TaskDayEnv",
     table_rank=40,
-    settings=MappingProxyType(
-        {
-            "n_tasks": 8,
-            "start_hour": 8.0,
-            "day_hours": 10.0,
-            "window_hours": [0.25, 0.75],
-            "task_minutes": [5.0, 15.0],
-            "max_priority": 3,
-            "start_days": START_DAYS,
-        }
-    ),
-    cost_unit="missed priority + day fraction",
-    cost=missed_priority_and_day,
+    name=DAY_SCHEDULE.name,
+    settings=DAY_SCHEDULE.settings,
+    cost_unit=DAY_SCHEDULE.cost_unit,
+    cost=DAY_SCHEDULE.cost,
 )
 
 TASK_FIELDS = ("node", "opens", "closes", "duration", "priority")
@@ -86,8 +79,8 @@ class DaySettings:
         "weekdays" or "all": the days a working day may fall on.
     wait_seconds : float
         Seconds the wait action (and an invalid action) takes.
-    invalid_action_penalty : float
     max_steps : int
+    invalid_action_penalty : float
     """
 
     n_tasks: int
@@ -97,9 +90,9 @@ class DaySettings:
     task_minutes: tuple[float, float]
     max_priority: int
     start_days: str
-    wait_seconds: float = 300.0
+    wait_seconds: float
+    max_steps: int
     invalid_action_penalty: float = 1.0
-    max_steps: int = 200
 
     @classmethod
     def from_config(cls, config: Mapping) -> DaySettings:
@@ -265,7 +258,8 @@ class TaskDayEnv(ChronoEnv):
     ## Episode End
     Terminated when no task is valid any more (all done or out of reach by the forecast)
     or the day is over. Truncated after `max_steps` steps. The last info holds
-    "is_success" (every task done), "missed_priority" and "day_fraction".
+    "is_success" (every task done), "missed_priority", "day_fraction" and "attempts" (the
+    day's edge attempts: (edge, start time, seconds, success)).
 
     ## Task Cost
     The priority of the day's tasks not done in their windows plus the fraction of the
@@ -283,8 +277,12 @@ class TaskDayEnv(ChronoEnv):
     `info` holds "sim_time", "duration" (seconds of the step, 0 at reset), "action_mask",
     "tasks" (the day's tasks as dicts) and "open_tasks" (bool per task: not yet closed).
 
+    The task (rules, episodes, cost, planner agent) is `chronoenv.tasks.day`'s
+    `DayScheduleTask`; `use_planner` sets the planner the robot's routes follow.
+
     ## Version History
-    - v0: initial version.
+    - v0: initial version; `info["attempts"]` at the end and `use_planner` added (the
+      rules are unchanged).
     """
 
     task = TASK
@@ -296,7 +294,8 @@ class TaskDayEnv(ChronoEnv):
         # the nodes with an edge to another node: a day may start there
         sources = {self.world.node_index[u] for u, v in self.world.edges if u != v}
         self.start_nodes = readonly(np.array(sorted(sources), dtype=np.int64))
-        self.planner = forecast_planner(self.world, self.forecast)
+        self.planner = self._own_planner = forecast_planner(self.world, self.forecast)
+        self._attempts: list[tuple[int, float, float, bool]] = []
         settings = self.settings
         self.day_starts = daily_starts(
             self.world,
@@ -355,6 +354,9 @@ class TaskDayEnv(ChronoEnv):
         self._day_end = self.clock.deadline(start, self.settings.day_seconds)
         self._open[:] = True
         self._steps, self._done, self._missed = 0, False, 0.0
+        self._attempts = []
+        if self.planner.belief is not None:
+            self.planner.belief.forget()
         observation = self._observation()
         return observation, self._step_info(0.0)
 
@@ -390,7 +392,17 @@ class TaskDayEnv(ChronoEnv):
             info["missed_priority"] = self._missed
             info["day_fraction"] = (self._time - self._start) / settings.day_seconds
             info["is_success"] = self._missed == 0
+            info["attempts"] = list(self._attempts)
         return observation, reward, terminated, truncated, info
+
+    def use_planner(self, planner: TimeDependentPlanner | None) -> None:
+        """Plan the robot's routes, the observation's travel times and the mask with
+        `planner` from the next reset on (None: the configured predictor's planner). With an
+        `EdgeBelief` the planner's belief is revised after every attempt and forgotten at
+        every reset. `chronoenv compare` sets its row's planner so."""
+        if planner is not None and not isinstance(planner, TimeDependentPlanner):
+            raise ValueError(f"planner must be a TimeDependentPlanner or None, got {planner!r}")
+        self.planner = self._own_planner if planner is None else planner
 
     @property
     def missed_priority(self) -> float:
@@ -417,7 +429,11 @@ class TaskDayEnv(ChronoEnv):
             if not truth.filled[0, chunk]:
                 truth.fill(0, chunk, self.np_random)
             self._time = t + float(truth.duration[0, cell, leg.edge])
-            if truth.success[0, cell, leg.edge]:
+            success = bool(truth.success[0, cell, leg.edge])
+            self._attempts.append((int(leg.edge), t, self._time - t, success))
+            if self.planner.belief is not None:
+                self.planner.belief.observe(int(leg.edge), t, success)
+            if success:
                 self._node = leg.target
         return self._node == target
 

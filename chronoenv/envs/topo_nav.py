@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import networkx as nx
 import numpy as np
@@ -34,28 +33,23 @@ from chronoenv.envs.goal_times import (
     stay_observation,
 )
 from chronoenv.envs.settings import EpisodeSettings
-from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS, EnvTask, seconds_or_budget
+from chronoenv.envs.tasks import EnvTask
 from chronoenv.forecast import ORACLE, Forecast
+from chronoenv.tasks import NavigationTask
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
 
+NAVIGATION = NavigationTask()
+
 TASK = EnvTask(
     env_id="chronoenv/TopoNav-v0",
-    name="nav",
     entry_point="chronoenv.envs.topo_nav:TopoNavEnv",
     vector_entry_point="chronoenv.envs.vector_topo_nav:VectorTopoNavEnv",
     table_rank=10,
-    settings=MappingProxyType(
-        {
-            "time_budget": 7200.0,
-            "wait_seconds": 10.0,
-            "max_steps": 2000,
-            "start_hours": WORKING_HOURS,
-            "start_days": START_DAYS,
-        }
-    ),
-    cost_unit="seconds to the goal",
-    cost=seconds_or_budget,
+    name=NAVIGATION.name,
+    settings=NAVIGATION.settings,
+    cost_unit=NAVIGATION.cost_unit,
+    cost=NAVIGATION.cost,
 )
 
 WAIT = -1  # slot_edge entry of the wait action

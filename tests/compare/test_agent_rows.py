@@ -8,7 +8,7 @@ import pytest
 from chronoenv.compare.agents import TrainedPolicy, agent_records
 from chronoenv.compare.comparison import Comparison, run_comparison
 from chronoenv.compare.specs import TrialSpec, WorldSpec
-from chronoenv.compare.tasks import task_named
+from chronoenv.compare.tasks import make_env, task_named
 from chronoenv.compare.trial import run_trial, trial_episodes
 from planners.rl import load_agent, train_agent
 
@@ -42,7 +42,7 @@ def test_an_agent_row_meets_the_model_rows_episodes(agent_dir):
     for metric, value in record["prediction_error"].items():  # its predictor's errors
         assert model_row["prediction_error"][metric] == value
     # By hand: the agent in an env showing its forecast, on the trial's episodes.
-    env = task.make_env(SMALL, options, 900.0, predictor="hist")
+    env = make_env(task, SMALL, options, 900.0, predictor="hist")
     spec = TrialSpec(SMALL, "nav", {"name": "hist"}, "expected", 0, 3, options)
     agent = TrainedPolicy(load_agent(agent_dir / "agent").agent)
     costs = [

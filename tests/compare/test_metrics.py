@@ -17,9 +17,9 @@ from chronoenv.compare.metrics import (
     summarise,
     t_interval,
 )
-from chronoenv.compare.task_base import EpisodeResult
 from chronoenv.forecast import Forecast
 from chronoenv.processes import GriddedTraversal
+from chronoenv.tasks.base import EpisodeResult
 from chronoenv.timegrid import TimeGrid
 from chronoenv.world import World
 

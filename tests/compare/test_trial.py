@@ -10,7 +10,7 @@ import pytest
 
 from chronoenv.compare.forecasts import act_grid, part_truth, part_view, prediction_error, world_of
 from chronoenv.compare.specs import TrialSpec, WorldSpec
-from chronoenv.compare.tasks import TASKS
+from chronoenv.compare.tasks import TASKS, make_env
 from chronoenv.compare.trial import (
     build_forecast_for,
     execute,
@@ -58,7 +58,7 @@ def test_every_planner_of_every_task_runs(task, planner):
 
 def test_every_row_of_a_task_runs_the_same_episodes():
     task = TASKS["nav"]
-    env = task.make_env(WORLD, task.options(), 900.0)
+    env = make_env(task, WORLD, task.options(), 900.0)
     try:
         rows = [spec("nav", model) for model in ("none", "oracle", "fremen")]
         episodes = [trial_episodes(task, env, s, s.options) for s in rows]
@@ -92,8 +92,8 @@ def test_nav_costs_are_the_time_to_the_goal_or_the_budget():
 
 def test_a_schedule_costs_its_missed_priority_and_day_fraction():
     task = TASKS["schedule"]
-    options = task.options()
-    env = task.make_env(WORLD, options, 900.0)
+    options = task.options({"n_tasks": 2})
+    env = make_env(task, WORLD, options, 900.0)
     try:
         world = env.unwrapped.world
         start = world.split_time + 8 * HOUR  # Monday 08:00 of the act part
@@ -103,11 +103,22 @@ def test_a_schedule_costs_its_missed_priority_and_day_fraction():
             "start_node": node,
             "seed": 0,
             # A fits (600 s wait, 300 s work); B's window is shorter than its work
-            "node": [node, node],
-            "opens": [start + 600.0, start + 600.0],
-            "closes": [start + 1800.0, start + 700.0],
-            "duration": [300.0, 300.0],
-            "priority": [1, 2],
+            "tasks": [
+                {
+                    "node": node,
+                    "opens": start + 600.0,
+                    "closes": start + 1800.0,
+                    "duration": 300.0,
+                    "priority": 1,
+                },
+                {
+                    "node": node,
+                    "opens": start + 600.0,
+                    "closes": start + 700.0,
+                    "duration": 300.0,
+                    "priority": 2,
+                },
+            ],
         }
         agent = task.make_agent(env, "oracle", "expected", options)
         result = task.run_episode(env, agent, episode, options)

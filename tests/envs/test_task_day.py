@@ -14,7 +14,8 @@ from tiny_maps import SPLIT, tiny_map_world
 import chronoenv
 from chronoenv.envs.task_day import TaskDayEnv
 from planners.rl import RandomAgent, evaluate_agent, summarize
-from planners.rl.baselines import DayAgent, planner_agent
+from chronoenv.tasks.day import DayAgent
+from planners.rl.baselines import planner_agent
 
 WORLD = tiny_map_world()
 T0 = SPLIT + 7200.0  # every edge is open from here on

@@ -13,7 +13,7 @@ import pytest
 from chronoenv.forecast import Forecast
 from chronoenv.timegrid import TimeGrid
 from planners.schedule import (
-    Task,
+    TimedTask,
     exact_schedule,
     heuristic_schedule,
     schedule_day,
@@ -39,14 +39,16 @@ def random_planner(seed: int, n: int = 6) -> TimeDependentPlanner:
     return TimeDependentPlanner(graph, forecast)
 
 
-def random_tasks(rng: np.random.Generator, count: int, n_nodes: int, slack: float) -> list[Task]:
+def random_tasks(
+    rng: np.random.Generator, count: int, n_nodes: int, slack: float
+) -> list[TimedTask]:
     tasks = []
     for _ in range(count):
         opens = float(rng.uniform(0, 6000))
         duration = float(rng.uniform(60, 900))
         closes = opens + duration + float(rng.uniform(0, slack))
         node = int(rng.integers(0, n_nodes))
-        tasks.append(Task(node, opens, closes, duration, float(rng.integers(1, 5))))
+        tasks.append(TimedTask(node, opens, closes, duration, float(rng.integers(1, 5))))
     return tasks
 
 
@@ -123,20 +125,20 @@ def test_heuristic_is_close_to_the_optimum_on_average():
 
 def test_wide_windows_fit_every_task_and_a_conflict_keeps_the_higher_priority():
     planner = random_planner(0)
-    loose = [Task(node, 0.0, 1e6, 60.0, 1.0) for node in range(6)]
+    loose = [TimedTask(node, 0.0, 1e6, 60.0, 1.0) for node in range(6)]
     for schedule in (
         exact_schedule(planner, loose, 0, 0.0),
         heuristic_schedule(planner, loose, 0, 0.0),
     ):
         assert sorted(schedule.order) == list(range(6))
     # Two tasks that both need [0, 600] at node 0, where the robot stands.
-    clash = [Task(0, 0.0, 600.0, 600.0, 1.0), Task(0, 0.0, 600.0, 600.0, 3.0)]
+    clash = [TimedTask(0, 0.0, 600.0, 600.0, 1.0), TimedTask(0, 0.0, 600.0, 600.0, 3.0)]
     for scheduler in (exact_schedule, heuristic_schedule, schedule_day):
         schedule = scheduler(planner, clash, 0, 0.0)
         assert schedule.order == (1,) and schedule.priority == 3.0
         assert schedule.starts == (0.0,) and schedule.end == 600.0
     # Nothing fits: the empty schedule ends where it starts.
-    late = [Task(3, 0.0, 1.0, 60.0)]
+    late = [TimedTask(3, 0.0, 1.0, 60.0)]
     empty = exact_schedule(planner, late, 0, 50.0)
     assert empty.order == () and empty.priority == 0.0 and empty.end == 50.0
 
@@ -154,12 +156,12 @@ def test_schedule_day_switches_to_the_heuristic_beyond_the_limit():
 
 def test_task_validation():
     with pytest.raises(ValueError, match="closes"):
-        Task(0, 10.0, 5.0, 1.0)
+        TimedTask(0, 10.0, 5.0, 1.0)
     with pytest.raises(ValueError, match="duration"):
-        Task(0, 0.0, 5.0, -1.0)
+        TimedTask(0, 0.0, 5.0, -1.0)
     with pytest.raises(ValueError, match="priority"):
-        Task(0, 0.0, 5.0, 1.0, 0.0)
+        TimedTask(0, 0.0, 5.0, 1.0, 0.0)
     with pytest.raises(ValueError, match="finite"):
-        Task(0, 0.0, math.inf, 1.0)
+        TimedTask(0, 0.0, math.inf, 1.0)
     with pytest.raises(ValueError, match="tasks\\[0\\]"):
         exact_schedule(random_planner(0), [(0, 0.0, 1.0, 1.0)], 0, 0.0)

@@ -1,10 +1,16 @@
-"""What every compared task shares: its options, its time window, the seeded episodes, and the
-belief an agent plans on.
+"""What every task shares: its rules (the settings its env runs with), its options, its time
+window, its cost, the seeded episodes, and the belief an agent plans on.
 
-A task (`Task` subclass) knows which world it runs on and which part of a forecast it reads,
-makes its registered env, draws episodes from a seed (the same episodes for every row of a
-comparison: the costs are paired), builds the agent of a row, and runs one episode to its
-cost (lower is better). Episodes are plain dicts of JSON values.
+A task (`TaskDefinition` subclass, one module per task in this package) is defined once: its
+`settings` are the rules (time budgets, waits, step limits, when episodes start) that its
+registered env takes as defaults and `chronoenv compare` runs with; its `cost` prices an
+episode's `Outcome` (lower is better) in every evaluation; it knows which world it runs on
+and which part of a forecast it reads, draws episodes from a seed (the same episodes for
+every row of a comparison: the costs are paired), builds the planner agent of a belief (the
+baseline of `chronoenv train` and the rows of `chronoenv compare`), and runs one episode in
+its env to its cost. Episodes are plain dicts of JSON values. This package imports no env:
+the envs (`chronoenv.envs`) read their task from it, and the tasks drive an env only through
+its Gymnasium interface and the attributes their docstrings name.
 
 A row's belief is `STATIC` (the static planner: no temporal model), `ORACLE` (the act-part
 truth) or a `Forecast` of a model; `by_belief` is the one dispatch on it. A task's episodes
@@ -29,8 +35,6 @@ from chronoenv.timegrid import DAYS, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived
 
-from .specs import WorldSpec
-
 Belief = str | Forecast  # STATIC, ORACLE or a model's forecast
 SEED_BOUND = 2**31 - 1
 # How the model rows' agents learn as they act (option "relearn" of the tasks that observe
@@ -40,22 +44,44 @@ SEED_BOUND = 2**31 - 1
 # never learn: they are the two ends the models are judged between.
 RELEARN = ("episode", "daily")
 T = TypeVar("T")
+# Hours (UTC) in which the synthetic office's doors are open: when searches and navigation
+# episodes start.
+WORKING_HOURS = (8.0, 18.0)
+# The days every task's episodes start on (its "start_days" setting).
+START_DAYS = "weekdays"
 
 __all__ = [
     "ORACLE",
     "RELEARN",
     "SEED_BOUND",
+    "START_DAYS",
     "STATIC",
+    "WORKING_HOURS",
     "Belief",
     "EpisodeResult",
     "FrameRecorder",
-    "Task",
+    "Outcome",
+    "TaskDefinition",
     "by_belief",
     "draw_times",
     "env_world",
+    "fitting_starts",
     "on_step",
     "reset_seeds",
+    "seconds_or_budget",
 ]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a task's cost follows from: the episode's start (unix s), its return (summed
+    rewards), whether it met its goal (the last info's "is_success"), and its simulated
+    seconds."""
+
+    start_time: float
+    episode_return: float
+    success: bool
+    elapsed: float
 
 
 @dataclass(frozen=True)
@@ -101,24 +127,36 @@ class FrameRecorder:
 
 
 def on_step(frames: FrameRecorder | None) -> Callable[[gym.Env], None] | None:
-    """The per-step callback of `chronoenv.envs.rollout.rollout` that records `frames`."""
+    """The per-step callback of `chronoenv.tasks.rollout.rollout` that records `frames`."""
     return None if frames is None else frames.record
 
 
-class Task(ABC):
-    """A task of the comparison (see the module doc). Subclasses set the class attributes
-    and implement the abstract methods; options are `default_options` updated by a spec's.
+class TaskDefinition(ABC):
+    """A task (see the module doc). Subclasses set the class attributes and implement the
+    abstract methods; options are `default_options` (the `settings` and the compare-only
+    `extra_options`) updated by a spec's.
     """
 
     name: ClassVar[str]
     part: ClassVar[str]  # the forecast part the agents read: "edges" or "people"
     planners: ClassVar[tuple[str, ...]]  # the first is the default
-    default_options: ClassVar[Mapping[str, Any]]
+    settings: ClassVar[Mapping[str, Any]]  # the rules: the env's config defaults
+    extra_options: ClassVar[Mapping[str, Any]] = {}
     cost_unit: ClassVar[str]
+
+    @property
+    def default_options(self) -> dict[str, Any]:
+        return {**self.settings, **self.extra_options}
+
+    @staticmethod
+    @abstractmethod
+    def cost(env: Any, outcome: Outcome) -> float:
+        """The episode's cost (lower is better, in `cost_unit`) on the env that ran it
+        (unwrapped)."""
 
     def options(self, given: Mapping | None = None) -> dict:
         """`default_options` updated by `given`; ValueError for an unknown key."""
-        merged = dict(self.default_options)
+        merged = self.default_options
         unknown = sorted(set(given or {}) - set(merged))
         if unknown:
             raise ValueError(
@@ -138,6 +176,10 @@ class Task(ABC):
             )
         return merged
 
+    def env_settings(self, options: Mapping) -> dict:
+        """The env config entries of `options`: the task's settings."""
+        return {key: options[key] for key in self.settings}
+
     def check_planner(self, planner: str) -> None:
         if planner not in self.planners:
             raise ValueError(
@@ -149,11 +191,12 @@ class Task(ABC):
         options)."""
         return TimeWindow.of(options["start_hours"], options["start_days"], "option 'start_hours'")
 
-    def task_world(self, world: World, spec: WorldSpec, options: Mapping) -> World:
-        """The world the task's env runs on, from the spec's world (default: the same)."""
+    def task_world(self, world: World, world_name: str, options: Mapping) -> World:
+        """The world the task's env runs on, from the world built from the name
+        `world_name` (default: the same)."""
         return world
 
-    def forecast_scope(self, world: WorldSpec, options: Mapping) -> dict:
+    def forecast_scope(self, world_name: str, options: Mapping) -> dict:
         """What decides the forecast a model makes for this task, beyond the world, model
         and step: the part, and whatever changes `task_world`. Equal scopes share one fit."""
         return {"part": self.part}
@@ -170,37 +213,14 @@ class Task(ABC):
             )
         return None
 
-    @staticmethod
-    def env_config(world: WorldSpec, step: float, predictor: str = STATIC) -> dict:
-        """The base env config: the world, and the forecast the env shows in its
-        observation and rendering (default static: the agents plan on their own belief,
-        and the env's truth scores them)."""
-        return {
-            "world": world.name,
-            "world_options": dict(world.options),
-            "data_dir": world.data_dir,
-            "predictor": predictor,
-            "forecast_step": step,
-        }
-
-    @abstractmethod
-    def make_env(
-        self,
-        world: WorldSpec,
-        options: Mapping,
-        step: float,
-        render_mode: str | None = None,
-        predictor: str = STATIC,
-    ) -> gym.Env:
-        """The task's registered env on `world`, showing `predictor`'s forecast."""
-
     @abstractmethod
     def draw_episodes(self, env: gym.Env, rng: np.random.Generator, n: int, options: Mapping):
-        """`n` episodes (dicts of JSON values) drawn from `rng`."""
+        """`n` episodes (dicts of JSON values) drawn from `rng` for the task's `env`."""
 
     @abstractmethod
     def make_agent(self, env: gym.Env, belief: Belief, planner: str, options: Mapping):
-        """The agent of a row: planner `planner` on `belief`, for `env`."""
+        """The planner agent of `belief` for `env`: planner `planner`, learning as
+        `options.get("relearn")` says (not at all without it)."""
 
     @abstractmethod
     def run_episode(
@@ -212,6 +232,11 @@ class Task(ABC):
         frames: FrameRecorder | None = None,
     ) -> EpisodeResult:
         """Run one episode; `frames.record(env)` after the reset and after every step."""
+
+
+def seconds_or_budget(env: Any, outcome: Outcome) -> float:
+    """The episode's seconds if it met its goal, else the env's whole time budget."""
+    return outcome.elapsed if outcome.success else float(env.settings.time_budget)
 
 
 def by_belief(
@@ -231,6 +256,12 @@ def by_belief(
         build = static if belief == STATIC else oracle
         return derived(world, (belief, key), build)
     raise ValueError(f"belief must be a Forecast, {STATIC!r} or {ORACLE!r}; got {belief!r}")
+
+
+def fitting_starts(times: np.ndarray, clock: Any, window: TimeWindow, seconds: float) -> np.ndarray:
+    """Which of `times` an episode of `seconds` may start at (bool per time): in `window`,
+    with the whole episode inside the act part [clock.start, clock.end)."""
+    return (times >= clock.start) & (times + seconds <= clock.end) & window.contains(times)
 
 
 def draw_times(rng: np.random.Generator, candidates: np.ndarray, n: int) -> np.ndarray:

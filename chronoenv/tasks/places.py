@@ -1,0 +1,49 @@
+"""What the tasks that send a robot to places by the people forecast share (the info terminal,
+`terminal`, and person search, `search`): the people belief of a row, the episodes (a start
+time, a start node, a reset seed) and one episode run in the env, priced by its task."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import gymnasium as gym
+import numpy as np
+
+from chronoenv.forecast import Forecast
+from chronoenv.world import World
+from planners import static_forecast, truth_forecast
+
+from .base import Belief, EpisodeResult, by_belief, on_step, reset_seeds
+from .rollout import Agent, rollout
+
+__all__ = ["draw_place_episodes", "people_belief", "run_place_episode"]
+
+
+def people_belief(world: World, belief: Belief) -> Forecast:
+    """The people forecast of a belief: learn-part means, the truth, or the model's."""
+    return by_belief(
+        world,
+        belief,
+        "people forecast",
+        lambda forecast: forecast,
+        lambda: static_forecast(world),
+        lambda: truth_forecast(world),
+    )
+
+
+def draw_place_episodes(rng, candidates: np.ndarray, n_nodes: int, n: int) -> list[dict]:
+    """n episodes: a start time drawn from `candidates`, a start node, a reset seed."""
+    times = candidates[rng.integers(0, candidates.size, n)]
+    nodes = rng.integers(0, n_nodes, n).tolist()
+    return [
+        {"start_time": float(t), "start_node": node, "seed": seed}
+        for t, node, seed in zip(times, nodes, reset_seeds(rng, n), strict=True)
+    ]
+
+
+def run_place_episode(env: gym.Env, agent: Agent, episode: Mapping, frames) -> EpisodeResult:
+    """One episode of a place task from its start time and node, priced by the env's task."""
+    reset = {"start_time": episode["start_time"], "start_node": episode["start_node"]}
+    result = rollout(env, agent, episode["seed"], reset, on_step(frames))
+    span = (result.start_time, result.start_time + result.elapsed)
+    return EpisodeResult(result.cost, result.success, span=span)
