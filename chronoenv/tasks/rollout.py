@@ -92,7 +92,7 @@ def rollout(
     TypeError
         `env` is not a chronoenv env (its unwrapped env has no `task` with a `cost`).
     """
-    task_env = env.unwrapped
+    task_env: Any = env.unwrapped
     if not callable(getattr(getattr(task_env, "task", None), "cost", None)):
         raise TypeError(f"env must be a chronoenv env, got {type(task_env).__name__}")
     obs, info = env.reset(seed=seed, options=None if options is None else dict(options))

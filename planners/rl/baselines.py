@@ -24,6 +24,7 @@ from chronoenv.envs.info_terminal import TASK as TERMINAL
 from chronoenv.envs.person_search import TASK as SEARCH
 from chronoenv.envs.task_day import TASK as DAY
 from chronoenv.envs.topo_nav import TASK as NAV
+from chronoenv.forecast import Forecast
 from chronoenv.tasks import task_named
 from chronoenv.tasks.rollout import Agent
 
@@ -37,4 +38,7 @@ def planner_agent(env_id: str, env: gym.Env) -> Agent:
     if env_id not in ENV_TASKS:
         raise ValueError(f"no planner baseline for env id {env_id!r}")
     task = task_named(ENV_TASKS[env_id].name)
-    return task.make_agent(env, env.unwrapped.forecast, task.planners[0], {})
+    forecast = getattr(env.unwrapped, "forecast", None)
+    if not isinstance(forecast, Forecast):
+        raise TypeError(f"env {env.unwrapped!r} has no forecast: not a chronoenv env")
+    return task.make_agent(env, forecast, task.planners[0], {})

@@ -13,8 +13,8 @@ from tiny_maps import SPLIT, tiny_map_world
 
 import chronoenv
 from chronoenv.envs.task_day import TaskDayEnv
-from planners.rl import RandomAgent, evaluate_agent, summarize
 from chronoenv.tasks.day import DayAgent
+from planners.rl import RandomAgent, evaluate_agent, summarize
 from planners.rl.baselines import planner_agent
 
 WORLD = tiny_map_world()
