@@ -15,8 +15,8 @@ from chronoenv.forecast import Forecast, build_forecast
 from chronoenv.markdown import markdown_table
 from chronoenv.timegrid import TimeGrid
 from planners import (
-    Task,
     TimeDependentPlanner,
+    TimedTask,
     exact_schedule,
     heuristic_schedule,
     oracle_planner,
@@ -181,12 +181,12 @@ def schedule_table() -> str:
     rng = np.random.default_rng(3)
     t0 = world.split_time + 8 * 3600
 
-    def tasks(count: int) -> list[Task]:
+    def tasks(count: int) -> list[TimedTask]:
         out = []
         for _ in range(count):
             opens = t0 + rng.uniform(0, 8 * 3600)
             out.append(
-                Task(
+                TimedTask(
                     world.nodes[int(rng.integers(len(world.nodes)))],
                     opens,
                     opens + rng.uniform(900, 4 * 3600),

@@ -32,7 +32,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from chronoenv.tasks.base import START_DAYS, WORKING_HOURS
+from chronoenv.tasks.hours import START_DAYS, WORKING_HOURS
 
 TASKS = "nav,terminal,search,schedule"
 RELEARN_CHOICES = ("both", "episode", "daily", "none")

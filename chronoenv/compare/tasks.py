@@ -9,7 +9,7 @@ import gymnasium as gym
 
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.models import STATIC
-from chronoenv.tasks import TASK_NAMES, TASKS, TaskDefinition, task_named
+from chronoenv.tasks.catalog import TASK_NAMES, TASKS, TaskDefinition, task_named
 
 from .specs import WorldSpec
 

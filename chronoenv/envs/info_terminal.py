@@ -20,7 +20,7 @@ from chronoenv.envs.base import (
 )
 from chronoenv.envs.place_env import PlaceEnv, Visit
 from chronoenv.envs.tasks import EnvTask
-from chronoenv.tasks import TerminalTask
+from chronoenv.tasks.terminal import TerminalTask
 from chronoenv.timegrid import HOUR, TimeWindow
 
 TERMINAL = TerminalTask()

@@ -20,7 +20,7 @@ from chronoenv.envs.base import (
 from chronoenv.envs.place_env import PlaceEnv, Visit
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.envs.tasks import EnvTask
-from chronoenv.tasks import SearchTask
+from chronoenv.tasks.search import SearchTask
 from chronoenv.world import World
 from chronoenv.worlds import SYNTHETIC, with_synthetic_person
 

@@ -31,7 +31,7 @@ from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     EdgeTruth,
 )
-from chronoenv.tasks import DayScheduleTask
+from chronoenv.tasks.day import DayScheduleTask
 from chronoenv.timegrid import DAY as DAY_SECONDS
 from chronoenv.timegrid import HOUR, TimeWindow
 from chronoenv.world import World

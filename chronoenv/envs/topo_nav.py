@@ -35,7 +35,7 @@ from chronoenv.envs.goal_times import (
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.envs.tasks import EnvTask
 from chronoenv.forecast import ORACLE, Forecast
-from chronoenv.tasks import NavigationTask
+from chronoenv.tasks.navigation import NavigationTask
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
 

@@ -1,36 +1,9 @@
-"""The tasks, each defined once (its rules, episodes, cost and planner agents): navigation
-(`NavigationTask`, "nav"), the info terminal (`TerminalTask`, "terminal"), person search
-(`SearchTask`, "search") and the day schedule (`DayScheduleTask`, "schedule"). Their
-Gymnasium envs (`chronoenv.envs`), `chronoenv compare`'s rows and the RL baselines
-(`planners.rl.baselines`) all run these definitions; see `chronoenv.tasks.base`."""
+"""The tasks, each defined once (its rules, episodes, cost and planner agents), one module per
+task: navigation (`navigation.NavigationTask`, "nav"), the info terminal
+(`terminal.TerminalTask`, "terminal"), person search (`search.SearchTask`, "search") and the
+day schedule (`day.DayScheduleTask`, "schedule"); `catalog.TASKS` lists them by name and
+`base` holds what they share. Their Gymnasium envs (`chronoenv.envs`), `chronoenv compare`'s
+rows and the RL baselines (`planners.rl.baselines`) all run these definitions.
 
-from __future__ import annotations
-
-from .base import TaskDefinition
-from .day import DayScheduleTask
-from .navigation import NavigationTask
-from .search import SearchTask
-from .terminal import TerminalTask
-
-TASKS: dict[str, TaskDefinition] = {
-    task.name: task for task in (NavigationTask(), TerminalTask(), SearchTask(), DayScheduleTask())
-}
-TASK_NAMES = tuple(TASKS)
-
-__all__ = [
-    "TASKS",
-    "TASK_NAMES",
-    "DayScheduleTask",
-    "NavigationTask",
-    "SearchTask",
-    "TaskDefinition",
-    "TerminalTask",
-    "task_named",
-]
-
-
-def task_named(name: str) -> TaskDefinition:
-    """The task called `name`; ValueError naming the known ones otherwise."""
-    if name not in TASKS:
-        raise ValueError(f"unknown task {name!r}; tasks: {', '.join(TASK_NAMES)}")
-    return TASKS[name]
+Importing this package (or `chronoenv.tasks.hours`) loads no task, world or model.
+"""

@@ -35,6 +35,8 @@ from chronoenv.timegrid import DAYS, TimeWindow
 from chronoenv.world import World
 from chronoenv.worlds import derived
 
+from .hours import START_DAYS, WORKING_HOURS
+
 Belief = str | Forecast  # STATIC, ORACLE or a model's forecast
 SEED_BOUND = 2**31 - 1
 # How the model rows' agents learn as they act (option "relearn" of the tasks that observe
@@ -44,11 +46,6 @@ SEED_BOUND = 2**31 - 1
 # never learn: they are the two ends the models are judged between.
 RELEARN = ("episode", "daily")
 T = TypeVar("T")
-# Hours (UTC) in which the synthetic office's doors are open: when searches and navigation
-# episodes start.
-WORKING_HOURS = (8.0, 18.0)
-# The days every task's episodes start on (its "start_days" setting).
-START_DAYS = "weekdays"
 
 __all__ = [
     "ORACLE",

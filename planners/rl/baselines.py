@@ -25,7 +25,7 @@ from chronoenv.envs.person_search import TASK as SEARCH
 from chronoenv.envs.task_day import TASK as DAY
 from chronoenv.envs.topo_nav import TASK as NAV
 from chronoenv.forecast import Forecast
-from chronoenv.tasks import task_named
+from chronoenv.tasks.catalog import task_named
 from chronoenv.tasks.rollout import Agent
 
 TOPO_NAV, INFO_TERMINAL, PERSON_SEARCH, TASK_DAY = (

@@ -13,7 +13,7 @@ from chronoenv.compare.tasks import env_id_of, make_env
 from chronoenv.compare.trial import run_trial, trial_episodes
 from chronoenv.envs import ENV_IDS, ENV_TASKS
 from chronoenv.models import STATIC
-from chronoenv.tasks import TASK_NAMES, task_named
+from chronoenv.tasks.catalog import TASK_NAMES, task_named
 from chronoenv.tasks.day import DayAgent
 from chronoenv.tasks.rollout import rollout
 

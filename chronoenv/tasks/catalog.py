@@ -1,0 +1,32 @@
+"""The tasks by name: `TASKS`, `TASK_NAMES` and `task_named`."""
+
+from __future__ import annotations
+
+from .base import TaskDefinition
+from .day import DayScheduleTask
+from .navigation import NavigationTask
+from .search import SearchTask
+from .terminal import TerminalTask
+
+TASKS: dict[str, TaskDefinition] = {
+    task.name: task for task in (NavigationTask(), TerminalTask(), SearchTask(), DayScheduleTask())
+}
+TASK_NAMES = tuple(TASKS)
+
+__all__ = [
+    "TASKS",
+    "TASK_NAMES",
+    "DayScheduleTask",
+    "NavigationTask",
+    "SearchTask",
+    "TaskDefinition",
+    "TerminalTask",
+    "task_named",
+]
+
+
+def task_named(name: str) -> TaskDefinition:
+    """The task called `name`; ValueError naming the known ones otherwise."""
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; tasks: {', '.join(TASK_NAMES)}")
+    return TASKS[name]
