@@ -17,4 +17,4 @@ def test_the_layers_run_one_way(monkeypatch, capsys):
     status = lint_imports(config_filename="pyproject.toml", no_cache=True, no_logo=True)
     report = capsys.readouterr().out
     assert status == EXIT_STATUS_SUCCESS, report
-    assert "2 kept, 0 broken" in report
+    assert "3 kept, 0 broken" in report
