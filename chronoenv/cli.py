@@ -19,7 +19,7 @@ from chronoenv.cache_root import DEFAULT as DEFAULT_CACHE
 from chronoenv.cache_root import ENV_VAR as CACHE_ENV_VAR
 from chronoenv.compare.command import BACKENDS, FULL, QUICK, RELEARN_CHOICES, TASKS
 from chronoenv.data.fetch import DEFAULT_TIMEOUT_S, MIRROR_ENV_VAR
-from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS
+from chronoenv.tasks.hours import START_DAYS, WORKING_HOURS
 
 INTERRUPTED = "interrupted; rerun the same command to resume"
 EXIT_ERROR = 2

@@ -127,8 +127,8 @@ def comparison_from_options(
 
 
 def _relearn(choice: str) -> tuple[str, ...]:
-    """The learning modes of a --relearn choice (see `chronoenv.compare.task_base.RELEARN`)."""
-    from .task_base import RELEARN
+    """The learning modes of a --relearn choice (see `chronoenv.tasks.base.RELEARN`)."""
+    from chronoenv.tasks.base import RELEARN
 
     if choice not in RELEARN_CHOICES:
         raise ValueError(f"relearn must be one of {', '.join(RELEARN_CHOICES)}, got {choice!r}")
