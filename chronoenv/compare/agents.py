@@ -104,7 +104,11 @@ def check_agent(
         raise ValueError(f"--agents {directory}: {err}") from err
     task = task_named(name)
     env = make_env(
-        task, world, task.options(options.get(name)), forecast_step, loaded.record.predictor
+        task,
+        world,
+        task.options(options.get(name)),
+        forecast_step,
+        predictor=loaded.record.predictor,
     )
     try:
         return agent_env_mismatch(loaded.record, loaded.agent.spaces, env, str(directory))
