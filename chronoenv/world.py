@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Hashable
 from datetime import UTC, datetime
+from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
 import networkx as nx
 import numpy as np
@@ -48,6 +49,8 @@ class World:
         Metres per second, for durations of edges known only by their length.
     resolution : float
         Seconds per bin of `clock`, the grid of door states and of oracle averages.
+    timezone : str
+        The building's IANA time zone (e.g. "Europe/London"), for time of day and week.
     """
 
     def __init__(
@@ -61,6 +64,7 @@ class World:
         name: str = "world",
         nominal_speed: float = NOMINAL_SPEED,
         resolution: float = 60.0,
+        timezone: str = "UTC",
     ):
         if not isinstance(graph, nx.DiGraph):
             raise ValueError(f"graph must be a networkx.DiGraph, got {type(graph).__name__}")
@@ -75,6 +79,7 @@ class World:
         if not start < split_time < end:
             raise ValueError(f"split_time {split_time!r} must lie inside the span ({start}, {end})")
         positive_number(nominal_speed, "nominal_speed")
+        self.timezone = checked_timezone(timezone)
         self.graph = graph
         self.name = name
         self.nodes: list[Hashable] = list(graph.nodes)
@@ -279,6 +284,17 @@ class World:
                 f"world {self.name!r}"
             )
         return t
+
+
+def checked_timezone(timezone: str) -> str:
+    """`timezone` when it names an IANA time zone; ValueError naming it otherwise."""
+    try:
+        ZoneInfo(timezone)
+    except (ZoneInfoNotFoundError, ValueError, TypeError):
+        raise ValueError(
+            f"timezone {timezone!r} is not an IANA time zone (e.g. 'Europe/London', 'UTC')"
+        ) from None
+    return timezone
 
 
 def check_indices(values, count: int, name: str) -> np.ndarray:

@@ -4,6 +4,10 @@ Every loader takes a file or directory path given by the user; `data_dir()` find
 of the shared datasets (`data_root()`: where it is looked for). Missing data raises
 DataNotFoundError (a FileNotFoundError), malformed data DataFormatError (a ValueError)
 whose message starts with `<path>:<line>:`.
+
+A world folder (`world_folder`: world.toml, nodes.csv, edges.csv, traversals.csv,
+people.csv) is read by `load_world` and written by `write_world_folder` / `export_world`;
+its errors are WorldFolderError (a DataFormatError) naming file, line and column.
 """
 
 from chronoenv.data.edges import EdgeAttempts, EdgeLogs, load_edge_logs
@@ -14,6 +18,17 @@ from chronoenv.data.presence import Presence, load_brayford, load_minute_presenc
 from chronoenv.data.registry import REGISTRY, get_dataset
 from chronoenv.data.root import data_dir, data_root
 from chronoenv.data.series import Series, Split, load_split
+from chronoenv.data.world_csv import WorldFolderError
+from chronoenv.data.world_folder import (
+    WorldFolder,
+    WorldFolderWarning,
+    WorldParts,
+    edge_id,
+    load_world,
+    read_world_folder,
+    world_fingerprint,
+)
+from chronoenv.data.world_write import export_world, write_world_folder
 
 __all__ = [
     "REGISTRY",
@@ -27,8 +42,14 @@ __all__ = [
     "Presence",
     "Series",
     "Split",
+    "WorldFolder",
+    "WorldFolderError",
+    "WorldFolderWarning",
+    "WorldParts",
     "data_dir",
     "data_root",
+    "edge_id",
+    "export_world",
     "fetch",
     "get_dataset",
     "load_brayford",
@@ -36,5 +57,9 @@ __all__ = [
     "load_minute_presence",
     "load_pedestrians",
     "load_split",
+    "load_world",
+    "read_world_folder",
     "verify",
+    "world_fingerprint",
+    "write_world_folder",
 ]

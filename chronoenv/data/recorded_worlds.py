@@ -76,6 +76,8 @@ __all__ = [
     "aruba_world",
     "brayford_world",
     "pedestrians_world",
+    "recorded_span",
+    "replay_world",
     "witham_activity_world",
     "witham_office_world",
     "witham_world",
@@ -108,13 +110,45 @@ def witham_world(
         length = float(np.median(a.durations[a.success])) * speed if a.success.any() else None
         graph.add_edge(u, v, length=length)
     _layout(graph)
-    times = np.concatenate([a.times for a in attempts])
-    span = (math.floor(times.min() / HOUR) * HOUR, (math.floor(times.max() / HOUR) + 1) * HOUR)
+    return replay_world(
+        graph,
+        [(a.times, a.durations, a.success) for a in attempts],
+        split,
+        window,
+        name="witham_wharf",
+        nominal_speed=speed,
+    )
+
+
+def recorded_span(times: np.ndarray) -> tuple[float, float]:
+    """From the hour of the first attempt to the hour after the last (unix seconds)."""
+    return math.floor(times.min() / HOUR) * HOUR, (math.floor(times.max() / HOUR) + 1) * HOUR
+
+
+def replay_world(
+    graph: nx.DiGraph,
+    attempts: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    split: float | None = None,
+    window: float = 600.0,
+    *,
+    name: str,
+    nominal_speed: float = NOMINAL_SPEED,
+    people: GridTable | None = None,
+    timezone: str = "UTC",
+) -> World:
+    """A World replaying recorded (times, durations, success) attempts, one per graph edge.
+
+    The span is `recorded_span` of all attempts; the default `split` (None) is the whole hour
+    nearest the median attempt time; each edge's stand-in is its reverse edge, and `window`
+    is the no-attempt rule's reach (`RecordedTraversal`). `people` must be on the clock
+    `TimeGrid.covering(*recorded_span(...), 60)`.
+    """
+    edges = list(graph.edges)
+    times = np.concatenate([a[0] for a in attempts])
+    span = recorded_span(times)
     index = {edge: i for i, edge in enumerate(edges)}
     reverse = [index.get((v, u), -1) for u, v in edges]
-    traversal = RecordedTraversal(
-        [(a.times, a.durations, a.success) for a in attempts], window, stand_in=reverse
-    )
+    traversal = RecordedTraversal(attempts, window, stand_in=reverse)
     if split is None:
         split = round(float(np.median(times)) / HOUR) * HOUR
     return World(
@@ -122,8 +156,10 @@ def witham_world(
         span,
         _split_time(split, span),
         traversal,
-        name="witham_wharf",
-        nominal_speed=speed,
+        people=people,
+        name=name,
+        nominal_speed=nominal_speed,
+        timezone=timezone,
     )
 
 

@@ -1,0 +1,524 @@
+"""A world on disk: a folder any building (a user's or a built-in one) is written in.
+
+Format 1 (`FORMAT_VERSION`):
+
+- `world.toml`: `format = 1`, `name`, `timezone` (IANA, e.g. "Europe/London"; default "UTC"),
+  optional `description`, optional `nominal_speed_m_s` (the robot's speed for edges known
+  only by their length; default 0.5) and an optional `[tasks]` table: `start_node` (default
+  the first node of nodes.csv), `goal_nodes` and `terminal_nodes` (lists of node names;
+  default every node).
+- `nodes.csv`: `node,x,y`, positions in metres; a name is any non-empty text (spaces,
+  underscores, dots; quote it if it holds a comma).
+- `edges.csv`: `from,to[,length_m][,oneway]`, one row per corridor, traversable both ways
+  unless `oneway` is 1/true. An empty `length_m` (or no such column) is the distance between
+  the node positions; `unknown` is a length the map does not know.
+- `traversals.csv`: the robot's log `start,from,to,duration_s,success`: `start` in unix
+  seconds or ISO 8601 with a UTC offset, `success` 1/0 or true/false, `duration_s` the time
+  to arrive for a success and the time lost before giving up for a failure. Out-of-order
+  rows are sorted (stably); repeated rows are kept, with a warning that counts them.
+- `people.csv` (optional): `time,node,count`, how many people were seen at a node (0: looked
+  and saw nobody).
+
+`load_world` builds the World the way `recorded_worlds.witham_world` is built: every attempt
+of the log replayed on its directed edge, the reverse edge as stand-in. Files are read once,
+as bytes; `WorldFolder.fingerprint` is the sha256 of exactly those bytes, so anything keyed on
+it describes what was read even if the folder changes afterwards. Nothing is written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import tomllib
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from chronoenv.data._files import PathLike, require_dir
+from chronoenv.data.world_csv import (
+    CsvTable,
+    WorldFolderError,
+    flag_cell,
+    node_cell,
+    number_cell,
+    read_csv,
+    time_cell,
+    unknown_node_message,
+)
+from chronoenv.processes import GridTable, align_by_weeks
+from chronoenv.timegrid import TimeGrid
+from chronoenv.world import NOMINAL_SPEED, World, checked_timezone
+
+FORMAT_VERSION = 1
+WORLD_FILE, NODES_FILE, EDGES_FILE = "world.toml", "nodes.csv", "edges.csv"
+TRAVERSALS_FILE, PEOPLE_FILE = "traversals.csv", "people.csv"
+NODE_COLUMNS = ("node", "x", "y")
+EDGE_COLUMNS, EDGE_OPTIONAL = ("from", "to"), ("length_m", "oneway")
+TRAVERSAL_COLUMNS = ("start", "from", "to", "duration_s", "success")
+PEOPLE_COLUMNS = ("time", "node", "count")
+UNKNOWN_LENGTH = "unknown"
+WORLD_KEYS = ("format", "name", "timezone", "description", "nominal_speed_m_s", "tasks")
+TASK_KEYS = ("start_node", "goal_nodes", "terminal_nodes")
+# The World's clock, on which people observations are laid (seconds per bin).
+CLOCK_STEP = 60.0
+# A people observation stands for its node until 1.5 sampling intervals have passed.
+PEOPLE_REACH = 1.5
+
+Edge = tuple[str, str]
+
+
+class WorldFolderWarning(UserWarning):
+    """Something in a world folder was accepted but deserves a look (e.g. repeated rows)."""
+
+
+def edge_id(start: str, end: str) -> str:
+    """The id of the directed edge start -> end in every output: `start--end`."""
+    return f"{start}--{end}"
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """One row of edges.csv; `length_m` None where the map does not know it."""
+
+    start: str
+    end: str
+    length_m: float | None
+    oneway: bool = False
+
+    @property
+    def directed(self) -> list[Edge]:
+        forward = (self.start, self.end)
+        return [forward] if self.oneway else [forward, (self.end, self.start)]
+
+
+@dataclass(frozen=True)
+class TraversalLog:
+    """The robot's attempts, in time order: start (unix s), edge ends, duration (s), success."""
+
+    start: np.ndarray
+    origin: tuple[str, ...]
+    target: tuple[str, ...]
+    duration: np.ndarray
+    success: np.ndarray
+
+    def __len__(self) -> int:
+        return self.start.shape[0]
+
+    def of_edges(self, edges: Sequence[Edge]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """(times, durations, success) per edge of `edges`, each in time order."""
+        index = {edge: i for i, edge in enumerate(edges)}
+        rows = np.array([index[e] for e in zip(self.origin, self.target, strict=True)], dtype=int)
+        order = np.lexsort((self.start, rows))
+        bounds = np.searchsorted(rows[order], np.arange(len(edges) + 1))
+        return [
+            (self.start[part], self.duration[part], self.success[part])
+            for part in (order[a:b] for a, b in itertools.pairwise(bounds))
+        ]
+
+
+@dataclass(frozen=True)
+class PeopleLog:
+    """Observations of people: time (unix s), node, count."""
+
+    time: np.ndarray
+    node: tuple[str, ...]
+    count: np.ndarray
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """`[tasks]` of world.toml; None is the default (first node; every node)."""
+
+    start_node: str | None = None
+    goal_nodes: tuple[str, ...] | None = None
+    terminal_nodes: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class WorldParts:
+    """What a world folder holds, in memory: what `write_world_folder` writes."""
+
+    name: str
+    nodes: dict[str, tuple[float, float]]
+    corridors: tuple[Corridor, ...]
+    traversals: TraversalLog
+    people: PeopleLog | None = None
+    timezone: str = "UTC"
+    description: str = ""
+    nominal_speed: float = NOMINAL_SPEED
+    tasks: TaskSettings = field(default_factory=TaskSettings)
+
+    @property
+    def edges(self) -> list[Edge]:
+        """The directed edges, in edges.csv's order (a two-way row: forward, then back)."""
+        return [edge for corridor in self.corridors for edge in corridor.directed]
+
+
+@dataclass(frozen=True)
+class WorldFolder:
+    """A world folder as read: its parts, the sha256 of the files read and the warnings."""
+
+    path: Path
+    parts: WorldParts
+    fingerprint: str
+    warnings: tuple[str, ...]
+
+
+def read_world_folder(path: PathLike, allow_empty_log: bool = False) -> WorldFolder:
+    """Read and validate the folder `path`; WorldFolderError at the first problem.
+
+    `allow_empty_log` accepts a traversals.csv without attempts (a map still waiting for its
+    log, e.g. just imported from Open-RMF); `load_world` needs attempts.
+    """
+    folder = require_dir(path, "world")
+    files = _FolderFiles(folder)
+    notes: list[str] = []
+    settings_bytes = files.read(WORLD_FILE)
+    settings = _read_settings(folder / WORLD_FILE, settings_bytes)
+    nodes = _read_nodes(folder / NODES_FILE, files.read(NODES_FILE))
+    corridors = _read_edges(folder / EDGES_FILE, files.read(EDGES_FILE), nodes)
+    edges = {edge for corridor in corridors for edge in corridor.directed}
+    traversals = _read_traversals(
+        folder / TRAVERSALS_FILE, files.read(TRAVERSALS_FILE), nodes, edges, notes
+    )
+    if len(traversals) == 0 and not allow_empty_log:
+        raise WorldFolderError(
+            folder / TRAVERSALS_FILE,
+            "has no attempts: a world needs the robot's log, rows of "
+            + ",".join(TRAVERSAL_COLUMNS),
+        )
+    people_bytes = files.read_optional(PEOPLE_FILE)
+    people = None
+    if people_bytes is not None:
+        people = _read_people(folder / PEOPLE_FILE, people_bytes, nodes, notes)
+    tasks = _task_settings(folder / WORLD_FILE, settings_bytes, settings.pop("tasks", {}), nodes)
+    parts = WorldParts(
+        name=settings["name"],
+        nodes=nodes,
+        corridors=corridors,
+        traversals=traversals,
+        people=people,
+        timezone=settings["timezone"],
+        description=settings["description"],
+        nominal_speed=settings["nominal_speed_m_s"],
+        tasks=tasks,
+    )
+    return WorldFolder(folder, parts, files.digest.hexdigest(), tuple(notes))
+
+
+def world_fingerprint(path: PathLike) -> str:
+    """The sha256 of the files a world folder's reading takes (and that only)."""
+    return read_world_folder(path, allow_empty_log=True).fingerprint
+
+
+def load_world(path: PathLike, split: float | None = None, window: float = 600.0) -> World:
+    """The World of the folder `path` (see the module's docstring for the format).
+
+    `split` is where the learn part ends: a fraction of the span in (0, 1) or a unix time
+    inside it; None (the default) is the whole hour nearest the median attempt, as for
+    Witham Wharf. The folder's warnings are issued as WorldFolderWarning.
+    """
+    # Here, not at the top: recorded_worlds imports chronoenv.data, which imports this module.
+    from chronoenv.data.recorded_worlds import recorded_span, replay_world
+
+    read = read_world_folder(path)
+    for note in read.warnings:
+        warnings.warn(note, WorldFolderWarning, stacklevel=2)
+    parts = read.parts
+    graph = world_graph(parts)
+    span = recorded_span(parts.traversals.start)
+    people = None
+    if parts.people is not None:
+        clock = TimeGrid.covering(*span, CLOCK_STEP)
+        people = people_table(read.path / PEOPLE_FILE, parts.people, list(graph.nodes), clock)
+    return replay_world(
+        graph,
+        parts.traversals.of_edges(list(graph.edges)),
+        split,
+        window,
+        name=parts.name,
+        nominal_speed=parts.nominal_speed,
+        people=people,
+        timezone=parts.timezone,
+    )
+
+
+def world_graph(parts: WorldParts) -> nx.DiGraph:
+    """The map: nodes with `pos`, directed edges with `length` (None: unknown)."""
+    graph = nx.DiGraph()
+    for node, pos in parts.nodes.items():
+        graph.add_node(node, pos=pos)
+    for corridor in parts.corridors:
+        for start, end in corridor.directed:
+            graph.add_edge(start, end, length=corridor.length_m)
+    return graph
+
+
+def people_table(path: Path, people: PeopleLog, nodes: list[str], clock: TimeGrid) -> GridTable:
+    """The observations on `clock`: each bin takes the node's latest observation within
+    1.5 of the log's median sampling intervals, else the same time of week in another week
+    (`align_by_weeks`); a node never observed counts 0 (read_world_folder warns of it)."""
+    times = np.unique(people.time)
+    if times.shape[0] < 2:
+        raise WorldFolderError(path, "needs observations at two times at least")
+    reach = PEOPLE_REACH * float(np.median(np.diff(times)))
+    node_of_row = np.array(people.node, dtype=object)
+    values = np.zeros((len(nodes), clock.count))
+    for row, node in enumerate(nodes):
+        seen = node_of_row == node
+        if not seen.any():
+            continue
+        order = np.argsort(people.time[seen], kind="stable")
+        try:
+            values[row] = align_by_weeks(
+                people.time[seen][order], people.count[seen][order], clock, reach
+            )
+        except ValueError as error:
+            raise WorldFolderError(path, f"node {node!r}: {error}") from None
+    return GridTable(clock, values)
+
+
+class _FolderFiles:
+    """Reads a folder's files once each, as bytes, hashing name and content of each."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.digest = hashlib.sha256(f"world-folder {FORMAT_VERSION}\n".encode())
+
+    def read_optional(self, name: str) -> bytes | None:
+        """The file's bytes, or None when it does not exist."""
+        if not (self.folder / name).exists():
+            self.digest.update(f"{name} absent\n".encode())
+            return None
+        return self.read(name)
+
+    def read(self, name: str) -> bytes:
+        path = self.folder / name
+        if not path.is_file():
+            raise WorldFolderError(path, "is missing: a world folder needs this regular file")
+        data = path.read_bytes()
+        self.digest.update(f"{name} {len(data)}\n".encode())
+        self.digest.update(data)
+        return data
+
+
+def _read_settings(path: Path, data: bytes) -> dict:
+    try:
+        settings = tomllib.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise WorldFolderError(path, f"is not valid TOML: {error}") from None
+    for key in settings:
+        if key not in WORLD_KEYS:
+            raise _key_error(
+                path, data, key, f"unknown key {key!r}; valid: {', '.join(WORLD_KEYS)}"
+            )
+    if settings.get("format") != FORMAT_VERSION:
+        raise _key_error(
+            path,
+            data,
+            "format",
+            f"expected format = {FORMAT_VERSION}, got {settings.get('format')!r}",
+        )
+    settings.setdefault("name", path.parent.name)
+    settings.setdefault("timezone", "UTC")
+    settings.setdefault("description", "")
+    settings.setdefault("nominal_speed_m_s", NOMINAL_SPEED)
+    for key in ("name", "timezone", "description"):
+        if not isinstance(settings[key], str):
+            raise _key_error(path, data, key, f"{key} must be a string")
+    speed = settings["nominal_speed_m_s"]
+    if isinstance(speed, bool) or not isinstance(speed, int | float) or not 0 < speed < math.inf:
+        raise _key_error(path, data, "nominal_speed_m_s", "must be a positive number (m/s)")
+    try:
+        checked_timezone(settings["timezone"])
+    except ValueError as error:
+        raise _key_error(path, data, "timezone", str(error)) from None
+    return settings
+
+
+def _key_error(path: Path, data: bytes, key: str, problem: str) -> WorldFolderError:
+    """An error at the line where `key` is set (if it is)."""
+    for number, line in enumerate(data.decode("utf-8").splitlines(), start=1):
+        if line.strip().split("=")[0].strip() == key:
+            return WorldFolderError(path, problem, number, line.index(key) + 1)
+    return WorldFolderError(path, problem)
+
+
+def _task_settings(
+    path: Path, data: bytes, tasks: object, nodes: dict[str, tuple[float, float]]
+) -> TaskSettings:
+    if not isinstance(tasks, dict):
+        raise WorldFolderError(path, "tasks must be a table ([tasks])")
+    for key, value in tasks.items():
+        if key not in TASK_KEYS:
+            raise _key_error(path, data, key, f"unknown key {key!r}; valid: {', '.join(TASK_KEYS)}")
+        names = [value] if key == "start_node" else value
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise _key_error(path, data, key, f"{key} must be a node name or a list of them")
+        for name in names:
+            if name not in nodes:
+                raise _key_error(path, data, key, f"{key}: {unknown_node_message(name, nodes)}")
+    goals, terminals = tasks.get("goal_nodes"), tasks.get("terminal_nodes")
+    return TaskSettings(
+        start_node=tasks.get("start_node"),
+        goal_nodes=None if goals is None else tuple(goals),
+        terminal_nodes=None if terminals is None else tuple(terminals),
+    )
+
+
+def _read_nodes(path: Path, data: bytes) -> dict[str, tuple[float, float]]:
+    table = read_csv(path, data, NODE_COLUMNS)
+    nodes: dict[str, tuple[float, float]] = {}
+    lines: dict[str, int] = {}
+    for row in table.rows:
+        name = row.cells["node"]
+        if not name:
+            raise table.error(row, "node", "expected a node name, got an empty cell")
+        if name in nodes:
+            raise table.error(row, "node", f"node {name!r} is already on line {lines[name]}")
+        nodes[name] = (number_cell(table, row, "x"), number_cell(table, row, "y"))
+        lines[name] = row.line
+    if not nodes:
+        raise WorldFolderError(path, "has no nodes")
+    return nodes
+
+
+def _read_edges(
+    path: Path, data: bytes, nodes: dict[str, tuple[float, float]]
+) -> tuple[Corridor, ...]:
+    table = read_csv(path, data, EDGE_COLUMNS, EDGE_OPTIONAL)
+    corridors = []
+    line_of: dict[Edge, int] = {}
+    for row in table.rows:
+        corridor = _corridor(table, row, nodes)
+        for edge in corridor.directed:
+            if edge in line_of:
+                raise table.error(
+                    row, "to", f"the edge {edge_id(*edge)} is already on line {line_of[edge]}"
+                )
+            line_of[edge] = row.line
+        corridors.append(corridor)
+    if not corridors:
+        raise WorldFolderError(path, "has no edges")
+    _check_connected(path, nodes, corridors)
+    return tuple(corridors)
+
+
+def _corridor(table: CsvTable, row, nodes: dict[str, tuple[float, float]]) -> Corridor:
+    start = node_cell(table, row, "from", nodes)
+    end = node_cell(table, row, "to", nodes)
+    if start == end:
+        raise table.error(row, "to", f"an edge must join two nodes, got {start!r} twice")
+    length_cell = row.cells.get("length_m", "")
+    length: float | None
+    if length_cell == UNKNOWN_LENGTH:
+        length = None
+    elif length_cell:
+        length = number_cell(table, row, "length_m")
+        if length <= 0:
+            raise table.error(row, "length_m", f"expected a positive length, got {length_cell!r}")
+    else:
+        length = math.dist(nodes[start], nodes[end])
+        if length == 0:
+            raise table.error(row, "from", f"{start!r} and {end!r} share a position: give length_m")
+    oneway = table.has("oneway") and bool(row.cells["oneway"]) and flag_cell(table, row, "oneway")
+    return Corridor(start, end, length, oneway)
+
+
+def _check_connected(path: Path, nodes, corridors: list[Corridor]) -> None:
+    graph = nx.Graph()
+    graph.add_nodes_from(nodes)
+    graph.add_edges_from((c.start, c.end) for c in corridors)
+    if nx.is_connected(graph):
+        return
+    parts = sorted(nx.connected_components(graph), key=len, reverse=True)
+    shown = "; ".join(
+        "{" + ", ".join(sorted(part)[:5]) + (", ..." if len(part) > 5 else "") + "}"
+        for part in parts[:4]
+    )
+    raise WorldFolderError(
+        path,
+        f"the map falls apart into {len(parts)} components: {shown}. Join them with edges "
+        "(or remove the unreachable nodes from nodes.csv)",
+    )
+
+
+def _read_traversals(
+    path: Path, data: bytes, nodes, edges: set[Edge], notes: list[str]
+) -> TraversalLog:
+    table = read_csv(path, data, TRAVERSAL_COLUMNS)
+    n = len(table.rows)
+    start, duration = np.empty(n), np.empty(n)
+    success = np.empty(n, dtype=bool)
+    origin, target = [], []
+    for i, row in enumerate(table.rows):
+        a, b = node_cell(table, row, "from", nodes), node_cell(table, row, "to", nodes)
+        if (a, b) not in edges:
+            raise table.error(row, "to", f"no edge from {a!r} to {b!r} in edges.csv")
+        origin.append(a)
+        target.append(b)
+        start[i] = time_cell(table, row, "start")
+        duration[i] = number_cell(table, row, "duration_s", minimum=0.0)
+        success[i] = flag_cell(table, row, "success")
+    order = _sorted_order(path, start, notes)
+    _note_repeats(path, [start, duration, success], [origin, target], notes)
+    return TraversalLog(
+        start[order],
+        tuple(origin[i] for i in order),
+        tuple(target[i] for i in order),
+        duration[order],
+        success[order],
+    )
+
+
+def _read_people(path: Path, data: bytes, nodes, notes: list[str]) -> PeopleLog:
+    table = read_csv(path, data, PEOPLE_COLUMNS)
+    n = len(table.rows)
+    times, counts = np.empty(n), np.empty(n)
+    names = []
+    first_line: dict[tuple[float, str], tuple[int, float]] = {}
+    for i, row in enumerate(table.rows):
+        names.append(node_cell(table, row, "node", nodes))
+        times[i] = time_cell(table, row, "time")
+        counts[i] = number_cell(table, row, "count", minimum=0.0)
+        seen = first_line.setdefault((times[i], names[i]), (row.line, counts[i]))
+        if seen[1] != counts[i]:
+            raise table.error(
+                row,
+                "count",
+                f"node {names[i]!r} has count {seen[1]:g} at this time on line {seen[0]}",
+            )
+    if n == 0:
+        raise WorldFolderError(path, "has no observations (remove the file if there are none)")
+    order = _sorted_order(path, times, notes)
+    _note_repeats(path, [times, counts], [names], notes)
+    unseen = [node for node in nodes if node not in set(names)]
+    if unseen:
+        notes.append(
+            f"{path}: {len(unseen)} node(s) never observed, counted as 0 people: "
+            + ", ".join(repr(node) for node in unseen[:5])
+            + (", ..." if len(unseen) > 5 else "")
+        )
+    return PeopleLog(times[order], tuple(names[i] for i in order), counts[order])
+
+
+def _sorted_order(path: Path, times: np.ndarray, notes: list[str]) -> np.ndarray:
+    """The stable time order of the rows, with a note when the file was not in it."""
+    late = int((np.diff(times) < 0).sum())
+    if late:
+        notes.append(f"{path}: {late} row(s) earlier than the row before them; sorted by time")
+    return np.argsort(times, kind="stable")
+
+
+def _note_repeats(
+    path: Path, numbers: list[np.ndarray], names: list[list[str]], notes: list[str]
+) -> None:
+    rows = list(zip(*(a.tolist() for a in numbers), *names, strict=True))
+    repeats = len(rows) - len(set(rows))
+    if repeats:
+        notes.append(f"{path}: {repeats} row(s) repeat an earlier row exactly; kept")

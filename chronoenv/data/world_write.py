@@ -1,0 +1,259 @@
+"""Writing world folders (format of `chronoenv.data.world_folder`), and the built-in worlds
+exported in it.
+
+A folder is written whole into a temporary folder beside `out` and renamed into place, so a
+reader (or a crash) sees no folder, the old one or the new one, never a half-written one.
+Numbers are written with `repr`, so reading them back gives the same float64 values.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from chronoenv.data._files import PathLike
+from chronoenv.data.world_folder import (
+    EDGES_FILE,
+    FORMAT_VERSION,
+    NODES_FILE,
+    PEOPLE_FILE,
+    TRAVERSAL_COLUMNS,
+    TRAVERSALS_FILE,
+    UNKNOWN_LENGTH,
+    WORLD_FILE,
+    Corridor,
+    PeopleLog,
+    TraversalLog,
+    WorldParts,
+)
+from chronoenv.world import World
+
+# Time zones of the built-in worlds: Witham Wharf is in Lincoln (UK).
+WITHAM_TIMEZONE = "Europe/London"
+EXPORTABLE = ("synthetic", "witham")
+
+
+def write_world_folder(world: World | WorldParts, out: PathLike, overwrite: bool = False) -> Path:
+    """Write `world` (a World, or the parts of a folder) as the world folder `out`.
+
+    A World gives its map, lengths, every recorded attempt of its traversal process (doors
+    applied: an attempt through a closed door is a failure) and its people table, one row
+    per node and bin. An existing `out` is replaced only with `overwrite`.
+    """
+    parts = world if isinstance(world, WorldParts) else parts_of_world(world)
+    target = Path(out).expanduser()
+    if target.exists() and not overwrite:
+        raise FileExistsError(f"{target} exists; pass overwrite=True to replace it")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    try:
+        staging.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would hide the folder from others
+        for name, text in folder_texts(parts).items():
+            with open(staging / name, "w", encoding="utf-8", newline="") as file:
+                file.write(text)
+                file.flush()
+                os.fsync(file.fileno())
+        _move_into_place(staging, target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return target
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _move_into_place(staging: Path, target: Path) -> None:
+    if not target.exists():
+        staging.rename(target)
+        return
+    retired = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
+    target.rename(retired / target.name)
+    staging.rename(target)
+    shutil.rmtree(retired, ignore_errors=True)
+
+
+def folder_texts(parts: WorldParts) -> dict[str, str]:
+    """The text of each file of the folder of `parts`, by file name."""
+    texts = {
+        WORLD_FILE: _world_toml(parts),
+        NODES_FILE: _csv(
+            ("node", "x", "y"), ((n, repr(x), repr(y)) for n, (x, y) in parts.nodes.items())
+        ),
+        EDGES_FILE: _csv(("from", "to", "length_m", "oneway"), map(_edge_row, parts.corridors)),
+        TRAVERSALS_FILE: _csv(TRAVERSAL_COLUMNS, _traversal_rows(parts.traversals)),
+    }
+    if parts.people is not None:
+        texts[PEOPLE_FILE] = _csv(("time", "node", "count"), _people_rows(parts.people))
+    return texts
+
+
+def _world_toml(parts: WorldParts) -> str:
+    lines = [
+        f"format = {FORMAT_VERSION}",
+        f"name = {_toml_string(parts.name)}",
+        f"timezone = {_toml_string(parts.timezone)}",
+    ]
+    if parts.description:
+        lines.append(f"description = {_toml_string(parts.description)}")
+    lines.append(f"nominal_speed_m_s = {parts.nominal_speed!r}")
+    tasks = parts.tasks
+    task_lines = []
+    if tasks.start_node is not None:
+        task_lines.append(f"start_node = {_toml_string(tasks.start_node)}")
+    for key, names in (("goal_nodes", tasks.goal_nodes), ("terminal_nodes", tasks.terminal_nodes)):
+        if names is not None:
+            task_lines.append(f"{key} = [{', '.join(_toml_string(n) for n in names)}]")
+    if task_lines:
+        lines += ["", "[tasks]", *task_lines]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_string(text: str) -> str:
+    # A JSON string is a TOML basic string (the same escapes).
+    return json.dumps(text, ensure_ascii=False)
+
+
+def _csv(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def _edge_row(corridor: Corridor) -> tuple[str, str, str, str]:
+    length = UNKNOWN_LENGTH if corridor.length_m is None else repr(corridor.length_m)
+    return corridor.start, corridor.end, length, "1" if corridor.oneway else "0"
+
+
+def _traversal_rows(log: TraversalLog) -> Iterable[tuple[str, str, str, str, str]]:
+    for start, a, b, duration, success in zip(
+        log.start.tolist(),
+        log.origin,
+        log.target,
+        log.duration.tolist(),
+        log.success.tolist(),
+        strict=True,
+    ):
+        yield repr(start), a, b, repr(duration), "1" if success else "0"
+
+
+def _people_rows(people: PeopleLog) -> Iterable[tuple[str, str, str]]:
+    for time, node, count in zip(
+        people.time.tolist(), people.node, people.count.tolist(), strict=True
+    ):
+        yield repr(time), node, repr(count)
+
+
+def parts_of_world(world: World, description: str = "") -> WorldParts:
+    """The folder content of `world` (see `write_world_folder`)."""
+    nodes = {str(n): _position(world, n) for n in world.nodes}
+    return WorldParts(
+        name=world.name,
+        nodes=nodes,
+        corridors=_corridors(world),
+        traversals=_logged_attempts(world),
+        people=_people_log(world),
+        timezone=world.timezone,
+        description=description,
+        nominal_speed=world.nominal_speed,
+    )
+
+
+def _position(world: World, node) -> tuple[float, float]:
+    x, y = world.graph.nodes[node]["pos"]
+    return float(x), float(y)
+
+
+def _corridors(world: World) -> tuple[Corridor, ...]:
+    """One two-way row for an edge whose reverse follows it with the same length (so the
+    folder's edge order is the world's), else a one-way row."""
+    corridors = []
+    edges = world.edges
+    e = 0
+    while e < len(edges):
+        (u, v), length = edges[e], world.length(e)
+        paired = e + 1 < len(edges) and edges[e + 1] == (v, u) and world.length(e + 1) == length
+        corridors.append(Corridor(str(u), str(v), length, oneway=not paired))
+        e += 2 if paired else 1
+    return tuple(corridors)
+
+
+def _logged_attempts(world: World) -> TraversalLog:
+    """Every attempt the traversal process recorded, with the world's doors applied."""
+    columns: list[list[np.ndarray]] = [[], [], []]
+    names: list[tuple[str, str]] = []
+    failure = world.traversal.failure_duration
+    for e, (u, v) in enumerate(world.edges):
+        times, durations, success = world.traversal.samples(e, *world.span)
+        closed = ~world.doors.open(np.full(times.shape, e), times)
+        if failure is not None:
+            durations = np.where(closed, failure, durations)
+        for column, values in zip(columns, (times, durations, success & ~closed), strict=True):
+            column.append(values)
+        names += [(str(u), str(v))] * times.shape[0]
+    times, durations, success = (np.concatenate(c) for c in columns)
+    order = np.argsort(times, kind="stable")
+    return TraversalLog(
+        times[order],
+        tuple(names[i][0] for i in order),
+        tuple(names[i][1] for i in order),
+        durations[order],
+        success[order].astype(bool),
+    )
+
+
+def _people_log(world: World) -> PeopleLog | None:
+    table = world.people_table
+    if table is None:
+        return None
+    bins = table.grid.times
+    inside = (bins >= world.span[0]) & (bins < world.span[1])
+    rows, columns = np.nonzero(np.broadcast_to(inside, table.values.shape))
+    order = np.lexsort((rows, columns))
+    rows, columns = rows[order], columns[order]
+    return PeopleLog(
+        bins[columns],
+        tuple(str(world.nodes[r]) for r in rows.tolist()),
+        table.values[rows, columns].astype(np.float64),
+    )
+
+
+def export_world(
+    name: str, out: PathLike, data: PathLike | None = None, overwrite: bool = False
+) -> Path:
+    """Write the built-in world `name` ("synthetic" or "witham") as the world folder `out`.
+
+    "witham" is `recorded_worlds.witham_world(data)` (its attempts, lengths and layout), in
+    the Europe/London time zone. "synthetic" is `synthetic.default_world()`: its map, the
+    robot's log over the whole span (doors applied) and its people per minute; its doors
+    and per-minute traversal tables are not carried (the folder replays the log instead).
+    """
+    # Here, not at the top: both builders import chronoenv.data, which imports this module.
+    from chronoenv.data.recorded_worlds import witham_world
+    from chronoenv.data.synthetic import default_world
+
+    if name == "witham":
+        world = witham_world(None if data is None else Path(data))
+        parts = parts_of_world(world, "Witham Wharf office (STRANDS), recorded in 2014")
+        parts = dataclasses.replace(parts, timezone=WITHAM_TIMEZONE)
+    elif name == "synthetic":
+        parts = parts_of_world(default_world(), "the built-in generated office building")
+    else:
+        raise ValueError(
+            f"world {name!r} cannot be exported; choose one of {', '.join(EXPORTABLE)}"
+        )
+    return write_world_folder(parts, out, overwrite=overwrite)
