@@ -139,7 +139,8 @@ def replay_world(
     """A World replaying recorded (times, durations, success) attempts, one per graph edge.
 
     The span is `recorded_span` of all attempts; the default `split` (None) is the whole hour
-    nearest the median attempt time; each edge's stand-in is its reverse edge, and `window`
+    nearest the median attempt time (the middle of the span if that hour is one of its ends);
+    each edge's stand-in is its reverse edge, and `window`
     is the no-attempt rule's reach (`RecordedTraversal`). `people` must be on the clock
     `TimeGrid.covering(*recorded_span(...), 60)`.
     """
@@ -151,6 +152,8 @@ def replay_world(
     traversal = RecordedTraversal(attempts, window, stand_in=reverse)
     if split is None:
         split = round(float(np.median(times)) / HOUR) * HOUR
+        if not span[0] < split < span[1]:  # a log of a few hours: its hour is the span's edge
+            split = (span[0] + span[1]) / 2
     return World(
         graph,
         span,

@@ -235,7 +235,14 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
     people = None
     if parts.people is not None:
         clock = TimeGrid.covering(*span, CLOCK_STEP)
-        people = people_table(read.path / PEOPLE_FILE, parts.people, list(graph.nodes), clock)
+        people, held = people_table(read.path / PEOPLE_FILE, parts.people, list(graph.nodes), clock)
+        if held:
+            warnings.warn(
+                f"{read.path / PEOPLE_FILE}: {len(held)} node(s) hold their last observation "
+                f"where no week has one nearby: {', '.join(map(repr, held[:5]))}",
+                WorldFolderWarning,
+                stacklevel=2,
+            )
     return replay_world(
         graph,
         parts.traversals.of_edges(list(graph.edges)),
@@ -259,28 +266,35 @@ def world_graph(parts: WorldParts) -> nx.DiGraph:
     return graph
 
 
-def people_table(path: Path, people: PeopleLog, nodes: list[str], clock: TimeGrid) -> GridTable:
-    """The observations on `clock`: each bin takes the node's latest observation within
-    1.5 of the log's median sampling intervals, else the same time of week in another week
-    (`align_by_weeks`); a node never observed counts 0 (read_world_folder warns of it)."""
+def people_table(
+    path: Path, people: PeopleLog, nodes: list[str], clock: TimeGrid
+) -> tuple[GridTable, list[str]]:
+    """(the observations on `clock`, the nodes whose last observation was held).
+
+    Each bin takes the node's latest observation within 1.5 of the log's median sampling
+    intervals, else the same time of week in another week (`align_by_weeks`); a node whose
+    log leaves some time of week unanswered holds its latest observation (of any age, week
+    shifted) instead. A node never observed counts 0 (read_world_folder warns of it).
+    """
     times = np.unique(people.time)
     if times.shape[0] < 2:
         raise WorldFolderError(path, "needs observations at two times at least")
     reach = PEOPLE_REACH * float(np.median(np.diff(times)))
     node_of_row = np.array(people.node, dtype=object)
     values = np.zeros((len(nodes), clock.count))
+    held: list[str] = []
     for row, node in enumerate(nodes):
         seen = node_of_row == node
         if not seen.any():
             continue
         order = np.argsort(people.time[seen], kind="stable")
+        times, counts = people.time[seen][order], people.count[seen][order]
         try:
-            values[row] = align_by_weeks(
-                people.time[seen][order], people.count[seen][order], clock, reach
-            )
-        except ValueError as error:
-            raise WorldFolderError(path, f"node {node!r}: {error}") from None
-    return GridTable(clock, values)
+            values[row] = align_by_weeks(times, counts, clock, reach)
+        except ValueError:
+            values[row] = align_by_weeks(times, counts, clock, math.inf)
+            held.append(node)
+    return GridTable(clock, values), held
 
 
 class _FolderFiles:
