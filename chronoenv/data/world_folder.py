@@ -155,8 +155,9 @@ class WorldParts:
 
     @property
     def edges(self) -> list[Edge]:
-        """The directed edges, in edges.csv's order (a two-way row: forward, then back)."""
-        return [edge for corridor in self.corridors for edge in corridor.directed]
+        """The directed edges in the World's order (networkx's: grouped by start node in
+        nodes.csv order, each group in edges.csv order)."""
+        return list(world_graph(self).edges)
 
 
 @dataclass(frozen=True)

@@ -164,7 +164,7 @@ def parts_of_world(world: World, description: str = "") -> WorldParts:
     return WorldParts(
         name=world.name,
         nodes=nodes,
-        corridors=_corridors(world),
+        corridors=_corridors(world, nodes),
         traversals=_logged_attempts(world),
         people=_people_log(world),
         timezone=world.timezone,
@@ -178,18 +178,34 @@ def _position(world: World, node) -> tuple[float, float]:
     return float(x), float(y)
 
 
-def _corridors(world: World) -> tuple[Corridor, ...]:
-    """One two-way row for an edge whose reverse follows it with the same length (so the
-    folder's edge order is the world's), else a one-way row."""
-    corridors = []
-    edges = world.edges
-    e = 0
-    while e < len(edges):
-        (u, v), length = edges[e], world.length(e)
-        paired = e + 1 < len(edges) and edges[e + 1] == (v, u) and world.length(e + 1) == length
-        corridors.append(Corridor(str(u), str(v), length, oneway=not paired))
-        e += 2 if paired else 1
-    return tuple(corridors)
+def _corridors(world: World, nodes: dict[str, tuple[float, float]]) -> tuple[Corridor, ...]:
+    lengths = {(str(u), str(v)): world.length(e) for e, (u, v) in enumerate(world.edges)}
+    return corridors_keeping_order(lengths, nodes)
+
+
+def corridors_keeping_order(
+    lengths: dict[tuple[str, str], float | None], nodes: dict[str, tuple[float, float]]
+) -> tuple[Corridor, ...]:
+    """edges.csv rows for directed edges (with their lengths, in the World order wanted):
+    two-way rows for the edges whose reverse has the same length if they give that order
+    back (edge indices must not move), else one one-way row per edge."""
+    paired: list[Corridor] = []
+    written: set[tuple[str, str]] = set()
+    for (u, v), length in lengths.items():
+        if (u, v) in written:
+            continue
+        both = (v, u) in lengths and lengths[(v, u)] == length
+        written.update({(u, v), (v, u)} if both else {(u, v)})
+        paired.append(Corridor(u, v, length, oneway=not both))
+    probe = WorldParts("probe", nodes, tuple(paired), no_attempts())
+    if probe.edges == list(lengths):
+        return tuple(paired)
+    return tuple(Corridor(u, v, length, oneway=True) for (u, v), length in lengths.items())
+
+
+def no_attempts() -> TraversalLog:
+    """An empty log (a map whose traversals.csv waits for the robot's attempts)."""
+    return TraversalLog(np.empty(0), (), (), np.empty(0), np.empty(0, dtype=bool))
 
 
 def _logged_attempts(world: World) -> TraversalLog:

@@ -229,6 +229,7 @@ def test_repeated_rows_are_kept_warned_and_counted(tmp_path):
     assert world.traversal.samples(0, *world.span)[0].shape == (3,)
 
 
+@pytest.mark.filterwarnings("ignore::chronoenv.data.WorldFolderWarning")
 def test_reading_and_checking_write_nothing(tmp_path):
     folder = write_folder(
         tmp_path, people_csv="time,node,count\n1704096000,Lab 1,2\n1704099600,Lab 1,0\n"

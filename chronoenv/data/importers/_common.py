@@ -12,6 +12,7 @@ from chronoenv.data._files import PathLike
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.world_csv import WorldFolderError
 from chronoenv.data.world_folder import Corridor
+from chronoenv.data.world_write import corridors_keeping_order
 
 
 def read_yaml(path: PathLike) -> tuple[Path, object]:
@@ -43,17 +44,7 @@ def number(source: Path, value: object, what: str) -> float:
 def corridors_of(
     edges: list[tuple[str, str]], nodes: dict[str, tuple[float, float]]
 ) -> tuple[Corridor, ...]:
-    """edges.csv rows of directed `edges` (in their order): a pair both ways is one two-way
-    row where the first of the two appears; a length is the distance of the positions
-    (unknown where they share one)."""
-    present = set(edges)
-    corridors = []
-    written: set[tuple[str, str]] = set()
-    for start, end in edges:
-        if (start, end) in written:
-            continue
-        both = (end, start) in present
-        written.update({(start, end), (end, start)} if both else {(start, end)})
-        length = math.dist(nodes[start], nodes[end]) or None
-        corridors.append(Corridor(start, end, length, oneway=not both))
-    return tuple(corridors)
+    """edges.csv rows of directed `edges` (grouped by start node, in the order wanted), each
+    as long as the distance of its ends' positions (unknown where they share one)."""
+    lengths = {(a, b): math.dist(nodes[a], nodes[b]) or None for a, b in edges}
+    return corridors_keeping_order(lengths, nodes)

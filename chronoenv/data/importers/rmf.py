@@ -13,10 +13,9 @@ from pathlib import Path
 
 from chronoenv.data._files import PathLike
 from chronoenv.data.importers._common import corridors_of, number, read_yaml
-from chronoenv.data.importers.strands import _empty_log
 from chronoenv.data.world_csv import WorldFolderError
 from chronoenv.data.world_folder import WorldParts
-from chronoenv.data.world_write import write_world_folder
+from chronoenv.data.world_write import no_attempts, write_world_folder
 
 
 def import_rmf(
@@ -41,11 +40,13 @@ def import_rmf(
             raise WorldFolderError(source, f"level {level!r}: expected vertices and lanes")
         names = _vertices(source, str(level), graph.get("vertices") or [], nodes)
         edges += _lanes(source, str(level), graph.get("lanes") or [], names, edges)
+    order = {node: i for i, node in enumerate(nodes)}
+    edges.sort(key=lambda edge: order[edge[0]])  # the World's order: grouped by start node
     parts = WorldParts(
         name=name or str(document.get("building_name") or source.stem),
         nodes=nodes,
         corridors=corridors_of(edges, nodes),
-        traversals=_empty_log(),
+        traversals=no_attempts(),
         timezone=timezone,
         description=f"imported from the Open-RMF nav graph {source.name}",
     )

@@ -22,7 +22,7 @@ from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.importers._common import corridors_of, number, read_yaml
 from chronoenv.data.world_csv import WorldFolderError, unknown_node_message
 from chronoenv.data.world_folder import TraversalLog, WorldFolderWarning, WorldParts, edge_id
-from chronoenv.data.world_write import write_world_folder
+from chronoenv.data.world_write import no_attempts, write_world_folder
 
 SUCCESS_STATUS = "success"
 NO_NODE = "none"
@@ -42,7 +42,7 @@ def import_strands(
     source, document = read_yaml(tmap_yaml)
     nodes, edges = _map(source, document)
     log = (
-        _empty_log() if stats is None else _statistics(Path(stats).expanduser(), nodes, set(edges))
+        no_attempts() if stats is None else _statistics(Path(stats).expanduser(), nodes, set(edges))
     )
     parts = WorldParts(
         name=name or source.stem,
@@ -158,7 +158,3 @@ def _attempt(path: Path, where: str, record: dict, nodes, edges) -> tuple:
     if duration < 0:
         raise WorldFolderError(path, f"{where}: operation_time {duration:g} s is negative")
     return start, origin, target, duration, record.get("status") == SUCCESS_STATUS
-
-
-def _empty_log() -> TraversalLog:
-    return TraversalLog(np.empty(0), (), (), np.empty(0), np.empty(0, dtype=bool))
