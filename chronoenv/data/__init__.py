@@ -10,6 +10,9 @@ people.csv) is read by `load_world` and written by `write_world_folder` / `expor
 its errors are WorldFolderError (a DataFormatError) naming file, line and column.
 """
 
+import importlib
+from typing import TYPE_CHECKING
+
 from chronoenv.data.edges import EdgeAttempts, EdgeLogs, load_edge_logs
 from chronoenv.data.errors import DataFormatError, DataNotFoundError
 from chronoenv.data.fetch import ChecksumError, DownloadError, fetch, verify
@@ -18,17 +21,46 @@ from chronoenv.data.presence import Presence, load_brayford, load_minute_presenc
 from chronoenv.data.registry import REGISTRY, get_dataset
 from chronoenv.data.root import data_dir, data_root
 from chronoenv.data.series import Series, Split, load_split
-from chronoenv.data.world_csv import WorldFolderError
-from chronoenv.data.world_folder import (
-    WorldFolder,
-    WorldFolderWarning,
-    WorldParts,
-    edge_id,
-    load_world,
-    read_world_folder,
-    world_fingerprint,
-)
-from chronoenv.data.world_write import export_world, write_world_folder
+
+if TYPE_CHECKING:
+    from chronoenv.data.world_csv import WorldFolderError
+    from chronoenv.data.world_folder import (
+        WorldFolder,
+        WorldFolderWarning,
+        WorldParts,
+        edge_id,
+        load_world,
+        read_world_folder,
+        world_fingerprint,
+    )
+    from chronoenv.data.world_write import export_world, write_world_folder
+
+# The world-folder names are loaded on first use: they need the World (and so predictors
+# and scikit-learn, about a second), which `chronoenv fetch` must not pay for.
+_WORLD_MODULES = {
+    "WorldFolderError": "world_csv",
+    **dict.fromkeys(
+        (
+            "WorldFolder",
+            "WorldFolderWarning",
+            "WorldParts",
+            "edge_id",
+            "load_world",
+            "read_world_folder",
+            "world_fingerprint",
+        ),
+        "world_folder",
+    ),
+    "export_world": "world_write",
+    "write_world_folder": "world_write",
+}
+
+
+def __getattr__(name: str):
+    if name in _WORLD_MODULES:
+        return getattr(importlib.import_module(f"chronoenv.data.{_WORLD_MODULES[name]}"), name)
+    raise AttributeError(f"module 'chronoenv.data' has no attribute {name!r}")
+
 
 __all__ = [
     "REGISTRY",
