@@ -1,4 +1,7 @@
-"""Run every benchmark and write a Markdown report: `python -m benchmarks.run [--out FILE]`."""
+"""Run every benchmark and write a Markdown report: `python -m benchmarks.run [--out FILE]`.
+
+Suites in FIGURES also draw a figure, written beside the report under the name given there.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +10,16 @@ import importlib
 import platform
 from pathlib import Path
 
-SUITES = ["bench_predictors", "bench_planners", "bench_envs", "bench_data", "bench_imports", "soak"]
+SUITES = [
+    "bench_predictors",
+    "bench_planners",
+    "bench_envs",
+    "bench_data",
+    "bench_imports",
+    "soak",
+    "bench_scaling",
+]
+FIGURES = {"bench_scaling": "scaling.png"}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -22,7 +34,11 @@ def main(argv: list[str] | None = None) -> None:
     )
     args.out.write_text(header)
     for name in args.only or SUITES:
-        report = importlib.import_module(f"benchmarks.{name}").run()
+        suite = importlib.import_module(f"benchmarks.{name}")
+        if name in FIGURES:
+            report = suite.run(figure=args.out.parent / FIGURES[name])
+        else:
+            report = suite.run()
         print(report, flush=True)
         with args.out.open("a") as f:
             f.write("\n" + report + "\n")
