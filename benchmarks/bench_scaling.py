@@ -300,7 +300,12 @@ def measured_point(kind: str, nodes: int, weeks: int) -> dict[str, Any]:
     environment = {**os.environ, "CHRONOENV_CACHE": "off"}
     command = [sys.executable, "-m", "benchmarks.bench_scaling", kind, str(nodes), str(weeks)]
     done = subprocess.run(
-        command, capture_output=True, text=True, env=environment, timeout=POINT_TIMEOUT
+        command,
+        capture_output=True,
+        text=True,
+        env=environment,
+        cwd=Path(__file__).resolve().parents[1],  # where `benchmarks` imports from
+        timeout=POINT_TIMEOUT,
     )
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed:\n{done.stderr[-2000:]}")
