@@ -24,7 +24,14 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from planners.td_dijkstra import NO_GOAL, TimeDependentPlanner, checked_time, earliest_arrivals
+from planners.td_dijkstra import (
+    NO_GOAL,
+    CompiledGraph,
+    TimeDependentPlanner,
+    checked_time,
+    earliest_arrivals,
+    search_scratch,
+)
 
 MAX_EXACT_TASKS = 14
 # Priorities that differ by less than this (relative) are equal: the end time decides.
@@ -92,13 +99,12 @@ class _TaskArrays:
         self.closes = np.array([t.closes for t in tasks], dtype=np.float64)
         self.duration = np.array([t.duration for t in tasks], dtype=np.float64)
         self.priority = np.array([t.priority for t in tasks], dtype=np.float64)
-        a, c = planner.arrays, planner.tables
-        self.graph = (a.indptr, a.targets, c.cost, c.best_later, c.grid.start, c.grid.step)
+        self.graph = tuple(planner.compiled)  # a plain tuple: see `CompiledGraph`
 
     def end_of(self, order: Sequence[int], start_time: float) -> float:
         """End time of running `order` (task indices), inf if a window is missed."""
         return _sequence_end(
-            *self.graph,
+            self.graph,
             self.node,
             self.opens,
             self.closes,
@@ -122,30 +128,13 @@ class _TaskArrays:
 
 
 @numba.njit(cache=True)
-def _sequence_end(
-    indptr,
-    targets,
-    cost,
-    best_later,
-    grid_start,
-    step,
-    node,
-    opens,
-    closes,
-    duration,
-    order,
-    start_node,
-    start_time,
-):
-    n_nodes = indptr.shape[0] - 1
-    arrival = np.empty(n_nodes)
-    via = np.empty(n_nodes, dtype=np.int64)
+def _sequence_end(graph_values, node, opens, closes, duration, order, start_node, start_time):
+    graph = CompiledGraph(*graph_values)
+    scratch = search_scratch(graph)
     t, at = start_time, start_node
     for i in order:
-        earliest_arrivals(
-            indptr, targets, cost, best_later, grid_start, step, at, t, node[i], arrival, via
-        )
-        t = max(arrival[node[i]], opens[i]) + duration[i]
+        earliest_arrivals(graph, at, t, node[i], scratch)
+        t = max(scratch.arrival[node[i]], opens[i]) + duration[i]
         if not t <= closes[i]:
             return np.inf
         at = node[i]
@@ -153,21 +142,17 @@ def _sequence_end(
 
 
 @numba.njit(cache=True)
-def _subset_ends(
-    indptr, targets, cost, best_later, grid_start, step, node, opens, closes, duration, start, t0
-):
+def _subset_ends(graph_values, node, opens, closes, duration, start, t0):
     """ends[mask, last]: earliest end of doing the tasks of `mask` ending with `last` (inf if
     infeasible); previous[mask, last]: the task before `last` (-1 for the first).
     """
+    graph = CompiledGraph(*graph_values)
     n = node.shape[0]
-    n_nodes = indptr.shape[0] - 1
     ends = np.full((1 << n, n), np.inf)
     previous = np.full((1 << n, n), -1, dtype=np.int64)
-    arrival = np.empty(n_nodes)
-    via = np.empty(n_nodes, dtype=np.int64)
-    earliest_arrivals(
-        indptr, targets, cost, best_later, grid_start, step, start, t0, NO_GOAL, arrival, via
-    )
+    scratch = search_scratch(graph)
+    arrival = scratch.arrival
+    earliest_arrivals(graph, start, t0, NO_GOAL, scratch)
     for i in range(n):
         end = max(arrival[node[i]], opens[i]) + duration[i]
         if end <= closes[i]:
@@ -177,19 +162,7 @@ def _subset_ends(
             t = ends[mask, last]
             if not t < np.inf:
                 continue
-            earliest_arrivals(
-                indptr,
-                targets,
-                cost,
-                best_later,
-                grid_start,
-                step,
-                node[last],
-                t,
-                NO_GOAL,
-                arrival,
-                via,
-            )
+            earliest_arrivals(graph, node[last], t, NO_GOAL, scratch)
             for nxt in range(n):
                 bit = 1 << nxt
                 if mask & bit:
@@ -224,7 +197,7 @@ def exact_schedule(
     if n == 0:
         return arrays.schedule((), start_time)
     ends, previous = _subset_ends(
-        *arrays.graph,
+        arrays.graph,
         arrays.node,
         arrays.opens,
         arrays.closes,

@@ -98,41 +98,91 @@ def _fill_best_later(cost, bin_starts, best_later):
             best_later[b, s] = min(best_later[b + 1, s], bin_starts[b + 1] + cost[b + 1, s])
 
 
-@numba.njit(cache=True)
-def search_heap(n_slots):
-    """Room for the heap (keys, items) of `earliest_arrivals` on a graph of `n_slots`
-    edges: one push per improving relaxation, so at most n_slots + 1 entries."""
-    return np.empty(n_slots + 1), np.empty(n_slots + 1, dtype=np.int64)
+class CompiledGraph(NamedTuple):
+    """A map and its cost tables as the compiled searches read them: the one structure
+    every kernel takes instead of a list of arrays (`TimeDependentPlanner.compiled`).
+
+    The CSR arrays of `GraphArrays` (indptr, targets, sources, edge_of_slot) and the
+    tables of `CostTables` (cost, best_later, bin_starts), with the grid's start and step.
+    A planner's belief reprices `cost` and `best_later` in place, so one CompiledGraph
+    stays valid for the planner's life.
+
+    Numba types a NamedTuple argument field by field at every call (about 3 us), a plain
+    tuple in C (about 0.5 us): Python hands the kernels `tuple(graph)` (`values`) and they
+    name the fields again with `CompiledGraph(*values)`, so the order is this class's by
+    construction. A tuple of any other arity does not compile.
+    """
+
+    indptr: np.ndarray  # (n_nodes + 1,) int64
+    targets: np.ndarray  # (n_slots,) int64
+    sources: np.ndarray  # (n_slots,) int64
+    edge_of_slot: np.ndarray  # (n_slots,) int64
+    cost: np.ndarray  # (bins, n_slots) float64
+    best_later: np.ndarray  # (bins, n_slots) float64
+    bin_starts: np.ndarray  # (bins,) float64
+    grid_start: float
+    step: float
+
+    @classmethod
+    def of(cls, arrays: GraphArrays, tables: CostTables) -> CompiledGraph:
+        """The arrays of `arrays` and `tables` (shared, not copied), checked to agree."""
+        slots = arrays.targets.shape[0]
+        if tables.cost.shape != tables.best_later.shape or tables.cost.shape[1:] != (slots,):
+            raise ValueError(
+                f"cost tables {tables.cost.shape} / {tables.best_later.shape} do not fit a map "
+                f"of {slots} edge slots"
+            )
+        return cls(
+            indptr=arrays.indptr,
+            targets=arrays.targets,
+            sources=arrays.sources,
+            edge_of_slot=arrays.edge_of_slot,
+            cost=tables.cost,
+            best_later=tables.best_later,
+            bin_starts=tables.bin_starts,
+            grid_start=float(tables.grid.start),
+            step=float(tables.grid.step),
+        )
+
+
+class SearchScratch(NamedTuple):
+    """The arrays one search fills (`arrival` and `via` per node) and its heap (`keys`,
+    `items`), reusable from search to search (`search_scratch`)."""
+
+    arrival: np.ndarray  # (n_nodes,) float64: earliest arrival, inf if unreached
+    via: np.ndarray  # (n_nodes,) int64: the slot of the last edge to each node, -1 for none
+    keys: np.ndarray  # (n_slots + 1,) float64
+    items: np.ndarray  # (n_slots + 1,) int64
 
 
 @numba.njit(cache=True)
-def earliest_arrivals(
-    indptr,
-    targets,
-    cost,
-    best_later,
-    grid_start,
-    step,
-    source,
-    start_time,
-    goal,
-    arrival,
-    via,
-    keys=None,
-    items=None,
-):
-    """Fill `arrival` (earliest arrival per node, inf if unreached) and `via` (the slot of the
-    last edge to each node, -1 for none) from `source` ready at `start_time`.
+def search_scratch(graph):
+    """Room for `earliest_arrivals` on `graph`: one push per improving relaxation, so the
+    heap holds at most n_slots + 1 entries."""
+    n_nodes, n_slots = graph.indptr.shape[0] - 1, graph.targets.shape[0]
+    return SearchScratch(
+        np.empty(n_nodes),
+        np.empty(n_nodes, dtype=np.int64),
+        np.empty(n_slots + 1),
+        np.empty(n_slots + 1, dtype=np.int64),
+    )
+
+
+@numba.njit(cache=True)
+def earliest_arrivals(graph, source, start_time, goal, scratch):
+    """Fill `scratch.arrival` (earliest arrival per node, inf if unreached) and
+    `scratch.via` (the slot of the last edge to each node, -1 for none) from `source` ready
+    at `start_time` on `graph` (a CompiledGraph).
 
     Stops once `goal` is settled (NO_GOAL: settle every node). A binary heap with lazy
-    deletion; at most one push per improving relaxation. Its arrays are `keys` and `items`
-    when given (`search_heap`, for callers that search many times), else allocated here.
-    A node is settled when its heap entry holding its arrival is popped; every other entry
-    of a node is stale (pushes only improve, so an older entry has a later key). FIFO costs
-    (no later departure arrives earlier) keep settled nodes from improving.
+    deletion in `scratch.keys` / `scratch.items`; at most one push per improving
+    relaxation. A node is settled when its heap entry holding its arrival is popped; every
+    other entry of a node is stale (pushes only improve, so an older entry has a later key).
+    FIFO costs (no later departure arrives earlier) keep settled nodes from improving.
     """
-    if keys is None or items is None:
-        keys, items = search_heap(targets.shape[0])
+    indptr, targets, cost, best_later = graph.indptr, graph.targets, graph.cost, graph.best_later
+    grid_start, step = graph.grid_start, graph.step
+    arrival, via, keys, items = scratch
     n_bins = cost.shape[0]
     arrival[:] = np.inf
     via[:] = -1
@@ -179,13 +229,23 @@ def earliest_arrivals(
 
 
 @numba.njit(cache=True)
-def _departure(cost, best_later, bin_starts, grid_start, step, slot, ready):
+def arrivals_of_values(graph_values, source, start_time, goal):
+    """`earliest_arrivals` called from Python with `tuple(graph)`: (arrival, via)."""
+    graph = CompiledGraph(*graph_values)
+    scratch = search_scratch(graph)
+    earliest_arrivals(graph, source, start_time, goal, scratch)
+    return scratch.arrival, scratch.via
+
+
+@numba.njit(cache=True)
+def _departure(graph, slot, ready):
     """(time, bin) to leave by `slot` when ready at `ready`: the earliest departure among
     those arriving earliest (no wait unless waiting arrives strictly earlier).
     """
+    cost, bin_starts = graph.cost, graph.bin_starts
     n_bins = cost.shape[0]
-    b = min(max(math.floor((ready - grid_start) / step), 0), n_bins - 1)
-    best = best_later[b, slot]
+    b = min(max(math.floor((ready - graph.grid_start) / graph.step), 0), n_bins - 1)
+    best = graph.best_later[b, slot]
     if not best < ready + cost[b, slot]:
         return ready, b
     # The same sums as `_fill_best_later`, so the minimum is met exactly.
@@ -196,30 +256,15 @@ def _departure(cost, best_later, bin_starts, grid_start, step, slot, ready):
 
 
 @numba.njit(cache=True)
-def earliest_route(
-    indptr,
-    targets,
-    sources,
-    edge_of_slot,
-    cost,
-    best_later,
-    bin_starts,
-    grid_start,
-    step,
-    source,
-    start_time,
-    goal,
-):
-    """Search to `goal`, then trace the route back. Per leg, the int columns (slot, edge,
-    action, source, target) and the float columns (departure, arrival), the `Leg` fields;
-    no rows when the goal is `source`, None when it is unreachable.
+def earliest_route(graph, source, start_time, goal):
+    """Search `graph` (a CompiledGraph) to `goal`, then trace the route back. Per leg, the
+    int columns (slot, edge, action, source, target) and the float columns (departure,
+    arrival), the `Leg` fields; no rows when the goal is `source`, None when it is
+    unreachable.
     """
-    n_nodes = indptr.shape[0] - 1
-    arrival = np.empty(n_nodes)
-    via = np.empty(n_nodes, dtype=np.int64)
-    earliest_arrivals(
-        indptr, targets, cost, best_later, grid_start, step, source, start_time, goal, arrival, via
-    )
+    scratch = search_scratch(graph)
+    earliest_arrivals(graph, source, start_time, goal, scratch)
+    arrival, via, sources = scratch.arrival, scratch.via, graph.sources
     if not arrival[goal] < np.inf:
         return None
     n_legs = 0
@@ -233,15 +278,21 @@ def earliest_route(
     for i in range(n_legs - 1, -1, -1):
         slot = via[v]
         v = sources[slot]
-        ints[i, 0], ints[i, 1], ints[i, 2] = slot, edge_of_slot[slot], slot - indptr[v]
-        ints[i, 3], ints[i, 4] = v, targets[slot]
+        ints[i, 0], ints[i, 1], ints[i, 2] = slot, graph.edge_of_slot[slot], slot - graph.indptr[v]
+        ints[i, 3], ints[i, 4] = v, graph.targets[slot]
     ready = start_time
     for i in range(n_legs):
-        depart, b = _departure(cost, best_later, bin_starts, grid_start, step, ints[i, 0], ready)
+        depart, b = _departure(graph, ints[i, 0], ready)
         floats[i, 0] = depart
-        floats[i, 1] = depart + cost[b, ints[i, 0]]
+        floats[i, 1] = depart + graph.cost[b, ints[i, 0]]
         ready = floats[i, 1]
     return ints, floats
+
+
+@numba.njit(cache=True)
+def route_of_values(graph_values, source, start_time, goal):
+    """`earliest_route` called from Python with `tuple(graph)`."""
+    return earliest_route(CompiledGraph(*graph_values), source, start_time, goal)
 
 
 class Leg(NamedTuple):
@@ -363,6 +414,8 @@ class TimeDependentPlanner:
             self._slot_of_edge = np.argsort(self.arrays.edge_of_slot)
             self._repriced: set[int] = set()
             self._priced_at: tuple[int, float] | None = None
+        self.compiled = CompiledGraph.of(self.arrays, self.tables)
+        self._compiled_values = tuple(self.compiled)  # what the kernels take from Python
 
     def __repr__(self) -> str:
         return (
@@ -386,23 +439,9 @@ class TimeDependentPlanner:
         s, g = self.arrays.index_of_node(source), self.arrays.index_of_node(goal)
         start_time = checked_time(start_time)
         self._reprice(start_time)
-        a, t = self.arrays, self.tables
-        columns = earliest_route(
-            a.indptr,
-            a.targets,
-            a.sources,
-            a.edge_of_slot,
-            t.cost,
-            t.best_later,
-            t.bin_starts,
-            t.grid.start,
-            t.grid.step,
-            s,
-            start_time,
-            g,
-        )
+        columns = route_of_values(self._compiled_values, s, start_time, g)
         if columns is None:
-            raise ValueError(f"node {a.nodes[g]!r} is not reachable from {source!r}")
+            raise ValueError(f"node {self.arrays.nodes[g]!r} is not reachable from {source!r}")
         return Route(s, g, start_time, *columns)
 
     def retime(self, route: Route) -> Route:
@@ -419,23 +458,7 @@ class TimeDependentPlanner:
     def _search(self, s: int, start_time: float, goal: int) -> tuple[np.ndarray, np.ndarray]:
         start_time = checked_time(start_time)
         self._reprice(start_time)
-        a, t = self.arrays, self.tables
-        arrival = np.empty(a.n_nodes)
-        via = np.empty(a.n_nodes, dtype=np.int64)
-        earliest_arrivals(
-            a.indptr,
-            a.targets,
-            t.cost,
-            t.best_later,
-            t.grid.start,
-            t.grid.step,
-            s,
-            start_time,
-            goal,
-            arrival,
-            via,
-        )
-        return arrival, via
+        return arrivals_of_values(self._compiled_values, s, start_time, goal)
 
     def _reprice(self, now: float) -> None:
         """Bring the tables to the belief at `now`: the edges tried within the belief's

@@ -25,7 +25,12 @@ import numpy as np
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
-from planners.td_dijkstra import TimeDependentPlanner, earliest_arrivals, search_heap
+from planners.td_dijkstra import (
+    CompiledGraph,
+    TimeDependentPlanner,
+    earliest_arrivals,
+    search_scratch,
+)
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
 # DELAY_HALF seconds behind it, towards 1 beyond. A 10 s wait and a 20 min detour both stay
@@ -42,15 +47,28 @@ def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
 
 
 class GoalPlan(NamedTuple):
-    """The planner's arrays and the wait the compiled passes read (`GoalTimes.plan`)."""
+    """What the compiled goal-time passes read: the planner's `CompiledGraph` and the
+    wait action's seconds. From Python they take `values()` (plain tuples, quick to pass;
+    see `CompiledGraph`) and rebuild it with `goal_plan_of`."""
 
-    indptr: np.ndarray
-    targets: np.ndarray
-    cost: np.ndarray
-    best_later: np.ndarray
-    grid_start: float
-    step: float
+    graph: CompiledGraph
     wait: float
+
+    def values(self) -> tuple:
+        return tuple(self.graph), self.wait
+
+
+@numba.njit(cache=True)
+def goal_plan_of(values):
+    """The GoalPlan of `GoalPlan.values()`, inside compiled code."""
+    return GoalPlan(CompiledGraph(*values[0]), values[1])
+
+
+class GoalSeconds(NamedTuple):
+    """N robots' time-to-goal tables, written by `robot_goal_seconds`."""
+
+    node: np.ndarray  # (N,) the node's planned seconds to the goal
+    action: np.ndarray  # (N, n_actions) the same through each action, the wait action last
 
 
 class GoalTimes:
@@ -64,93 +82,52 @@ class GoalTimes:
     def __init__(self, planner: TimeDependentPlanner, n_robots: int, n_actions: int, wait: float):
         self.planner = planner
         self.wait = float(wait)
-        self.node_seconds = np.zeros(n_robots)
-        self.action_seconds = np.full((n_robots, n_actions), np.inf)
+        self.seconds = GoalSeconds(np.zeros(n_robots), np.full((n_robots, n_actions), np.inf))
+        self.node_seconds, self.action_seconds = self.seconds
         # The planner's arrays, for `robot_goal_seconds`: updated in place, never replaced.
-        a, t = planner.arrays, planner.tables
-        self.plan = GoalPlan(
-            a.indptr, a.targets, t.cost, t.best_later, t.grid.start, t.grid.step, self.wait
-        )
-        self.plan_values = tuple(self.plan)  # what the compiled passes take
+        self.plan = GoalPlan(planner.compiled, self.wait)
+        self.plan_values = self.plan.values()  # what the compiled passes take
 
     def fill(self, nodes: np.ndarray, times: np.ndarray, goals: np.ndarray) -> None:
-        _fill_goal_seconds(
-            self.plan_values, nodes, times, goals, self.node_seconds, self.action_seconds
+        _fill_goal_seconds(self.plan_values, nodes, times, goals, tuple(self.seconds))
+
+
+@numba.njit(cache=True)
+def _fill_goal_seconds(plan_values, nodes, times, goals, seconds_values):
+    plan, seconds = goal_plan_of(plan_values), GoalSeconds(*seconds_values)
+    scratch = search_scratch(plan.graph)
+    for r in range(nodes.shape[0]):
+        seconds.node[r] = robot_goal_seconds(
+            plan, nodes[r], times[r], goals[r], scratch, seconds.action[r]
         )
 
 
 @numba.njit(cache=True)
-def _fill_goal_seconds(plan_values, nodes, times, goals, node_out, out):
-    # A plain tuple crosses into numba quickly; a named one is typed field by field per call.
-    plan = GoalPlan(*plan_values)
-    scratch = goal_search_scratch(plan)
-    for r in range(nodes.shape[0]):
-        node_out[r] = robot_goal_seconds(plan, nodes[r], times[r], goals[r], scratch, out[r])
-
-
-@numba.njit(cache=True)
-def goal_search_scratch(plan):
-    """The arrays `robot_goal_seconds` searches in: (arrival, via) per node, the heap."""
-    n_nodes = plan.indptr.shape[0] - 1
-    keys, items = search_heap(plan.targets.shape[0])
-    return np.empty(n_nodes), np.empty(n_nodes, dtype=np.int64), keys, items
+def _arrival_at(graph, u, t, g, scratch):
+    """The planned earliest arrival at `g` from `u` ready at `t` (`t` itself when u is g)."""
+    if u == g:
+        return t
+    earliest_arrivals(graph, u, t, g, scratch)
+    return scratch.arrival[g]
 
 
 @numba.njit(cache=True)
 def robot_goal_seconds(plan, u, t, g, scratch, out):
     """One robot's row of `GoalTimes`: writes `out[a]`, the seconds to goal `g` through each
-    action at node `u` at time `t`, and returns the node's seconds (searching in the arrays
-    of `goal_search_scratch`)."""
-    indptr, targets, cost, best_later = plan.indptr, plan.targets, plan.cost, plan.best_later
-    grid_start, step = plan.grid_start, plan.step
-    arrival, via, keys, items = scratch
+    action at node `u` at time `t`, and returns the node's seconds (searching in `scratch`,
+    a `SearchScratch` of the plan's graph)."""
+    graph = plan.graph
     out[:] = np.inf
     if u == g:
         out[:] = 0.0
         return 0.0
-    earliest_arrivals(
-        indptr, targets, cost, best_later, grid_start, step, u, t, g, arrival, via, keys, items
-    )
-    node_seconds = arrival[g] - t
-    b = min(max(math.floor((t - grid_start) / step), 0), cost.shape[0] - 1)
+    node_seconds = _arrival_at(graph, u, t, g, scratch) - t
+    indptr, cost = graph.indptr, graph.cost
+    b = min(max(math.floor((t - graph.grid_start) / graph.step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
-        there = t + cost[b, s]
-        v = targets[s]
-        if v != g:
-            earliest_arrivals(
-                indptr,
-                targets,
-                cost,
-                best_later,
-                grid_start,
-                step,
-                v,
-                there,
-                g,
-                arrival,
-                via,
-                keys,
-                items,
-            )
-            there = arrival[g]
+        there = _arrival_at(graph, graph.targets[s], t + cost[b, s], g, scratch)
         out[s - indptr[u]] = there - t
-    after_wait = t + plan.wait
-    earliest_arrivals(
-        indptr,
-        targets,
-        cost,
-        best_later,
-        grid_start,
-        step,
-        u,
-        after_wait,
-        g,
-        arrival,
-        via,
-        keys,
-        items,
-    )
-    out[out.shape[0] - 1] = arrival[g] - t
+    out[out.shape[0] - 1] = _arrival_at(graph, u, t + plan.wait, g, scratch) - t
     return node_seconds
 
 
@@ -168,53 +145,58 @@ def goal_observations(
     actions and an unreachable goal.
     """
     n, n_actions = action_seconds.shape
-    goal_time = np.empty((n, 1), dtype=np.float32)
-    action_goal_time = np.empty((n, n_actions), dtype=np.float32)
-    action_delay = np.empty((n, n_actions), dtype=np.float32)
+    features = GoalFeatures(
+        np.empty((n, 1), dtype=np.float32),
+        np.empty((n, n_actions), dtype=np.float32),
+        np.empty((n, n_actions), dtype=np.float32),
+    )
     _fill_goal_features(
-        node_seconds,
-        action_seconds,
+        (node_seconds, action_seconds),
         np.ascontiguousarray(mask, dtype=np.int8),
         float(horizon),
-        goal_time,
-        action_goal_time,
-        action_delay,
+        tuple(features),
     )
-    return goal_time, action_goal_time, action_delay
+    return features
+
+
+class GoalFeatures(NamedTuple):
+    """The goal observations of N robots (`goal_observations`), float32 in [0, 1]."""
+
+    goal_time: np.ndarray  # (N, 1)
+    action_goal_time: np.ndarray  # (N, n_actions)
+    action_delay: np.ndarray  # (N, n_actions)
 
 
 @numba.njit(cache=True)
-def _fill_goal_features(
-    node_seconds, action_seconds, mask, horizon, goal_time, action_goal_time, action_delay
-):
-    for r in range(action_seconds.shape[0]):
+def _fill_goal_features(seconds_values, mask, horizon, features_values):
+    seconds, features = GoalSeconds(*seconds_values), GoalFeatures(*features_values)
+    for r in range(seconds.action.shape[0]):
         robot_goal_features(
-            node_seconds[r],
-            action_seconds[r],
+            seconds.node[r],
+            seconds.action[r],
             mask[r],
             horizon,
-            goal_time[r],
-            action_goal_time[r],
-            action_delay[r],
+            GoalFeatures(
+                features.goal_time[r], features.action_goal_time[r], features.action_delay[r]
+            ),
         )
 
 
 @numba.njit(cache=True)
-def robot_goal_features(
-    node_seconds, action_seconds, mask, horizon, goal_time, action_goal_time, action_delay
-):
-    """One robot's rows of `goal_observations`, computed in float64 and stored in the given
-    (float32) arrays: `goal_time` (1,), `action_goal_time` and `action_delay` (A,)."""
-    goal_time[0] = min(node_seconds / horizon, 1.0)
+def robot_goal_features(node_seconds, action_seconds, mask, horizon, out):
+    """One robot's rows of `goal_observations` into `out` (a GoalFeatures of its rows:
+    `goal_time` (1,), `action_goal_time` and `action_delay` (A,)), computed in float64 and
+    stored in the given (float32) arrays."""
+    out.goal_time[0] = min(node_seconds / horizon, 1.0)
     for a in range(action_seconds.shape[0]):
         seconds = action_seconds[a]
         if mask[a] != 0 and math.isfinite(seconds):
-            action_goal_time[a] = min(seconds / horizon, 1.0)
+            out.action_goal_time[a] = min(seconds / horizon, 1.0)
             excess = max(seconds - node_seconds, 0.0)  # rounding can leave -1e-12
-            action_delay[a] = excess / (excess + DELAY_HALF)
+            out.action_delay[a] = excess / (excess + DELAY_HALF)
         else:
-            action_goal_time[a] = 1.0
-            action_delay[a] = 1.0
+            out.action_goal_time[a] = 1.0
+            out.action_delay[a] = 1.0
 
 
 def stay_observation(seconds: np.ndarray) -> np.ndarray:

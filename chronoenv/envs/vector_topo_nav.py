@@ -16,9 +16,9 @@ from chronoenv.envs.base import ResetNeeded, reset_options
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     DELAY_HALF,
-    GoalPlan,
+    GoalFeatures,
     GoalTimes,
-    goal_search_scratch,
+    goal_plan_of,
     robot_goal_features,
     robot_goal_seconds,
 )
@@ -33,6 +33,7 @@ from chronoenv.envs.topo_nav import (
     TopoNavEnv,
     episode_start,
 )
+from planners.td_dijkstra import search_scratch
 
 OUTCOME_NAMES = np.array(OUTCOMES, dtype=object)  # as SyncVectorEnv batches strings
 # What `_step_robots` answers instead of the number of robots whose episodes ended.
@@ -88,6 +89,19 @@ class Robots(NamedTuple):
     steps: np.ndarray
     done: np.ndarray
     potential: np.ndarray  # the goal-shaping potential of the robot's observation
+    observation: np.ndarray  # (N, D) float32: `spaces.flatten` of each robot's last one
+    node_seconds: np.ndarray  # (N,) the `GoalTimes` tables of the last observations
+    action_seconds: np.ndarray  # (N, n_actions)
+
+
+class StepResult(NamedTuple):
+    """What one step gives each robot, written by `_step_robots`."""
+
+    reward: np.ndarray
+    duration: np.ndarray
+    outcome: np.ndarray  # int64 codes, indices into OUTCOMES
+    terminated: np.ndarray
+    truncated: np.ndarray
 
 
 class VectorTopoNavEnv(VectorEnv):
@@ -183,8 +197,12 @@ class VectorTopoNavEnv(VectorEnv):
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
-        # The kernels take plain tuples (quick to pass to numba) and name their fields again.
+        # The kernels take plain tuples (quick to pass to numba, see
+        # `planners.td_dijkstra.CompiledGraph`) and name their fields again.
         self._table_values = tuple(self._nav_tables())
+        self.goal_times = GoalTimes(
+            self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
+        )
         self.robots = Robots(
             node=np.zeros(num_envs, dtype=np.int64),
             goal=np.zeros(num_envs, dtype=np.int64),
@@ -194,13 +212,12 @@ class VectorTopoNavEnv(VectorEnv):
             steps=np.zeros(num_envs, dtype=np.int64),
             done=np.zeros(num_envs, dtype=bool),
             potential=np.zeros(num_envs),
+            observation=np.zeros((num_envs, *flat_space.shape), np.float32),
+            node_seconds=self.goal_times.node_seconds,
+            action_seconds=self.goal_times.action_seconds,
         )
         self._robot_values = tuple(self.robots)
-        # Every robot's last observation, flattened (`spaces.flatten` of its Dict).
-        self._flat = np.zeros((num_envs, *flat_space.shape), np.float32)
-        self.goal_times = GoalTimes(
-            self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
-        )
+        self._flat = self.robots.observation
         self._chunks = np.full(num_envs, -1)  # the truth chunks a step finds undrawn
         self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
@@ -321,9 +338,8 @@ class VectorTopoNavEnv(VectorEnv):
         if next_step:
             np.copyto(resetting, self.robots.done)
         reward, duration = np.empty((2, n))
-        outcome = np.empty(n, dtype=np.int64)
         terminated, truncated = np.empty((2, n), dtype=bool)
-        goals = self.goal_times
+        result = StepResult(reward, duration, np.empty(n, dtype=np.int64), terminated, truncated)
         step = partial(
             _step_robots,
             self._table_values,
@@ -332,14 +348,7 @@ class VectorTopoNavEnv(VectorEnv):
             actions,
             resetting,
             self._chunks,
-            self._flat,
-            goals.node_seconds,
-            goals.action_seconds,
-            reward,
-            duration,
-            outcome,
-            terminated,
-            truncated,
+            tuple(result),
         )
         ended = step()
         if ended == MISSING_TRUTH:  # nothing changed: draw the chunks, then step
@@ -352,7 +361,7 @@ class VectorTopoNavEnv(VectorEnv):
         if next_step and self._ended.size:
             self._restart(np.flatnonzero(resetting), [None] * n, {})
         self._ended = np.flatnonzero(self.robots.done) if ended else NO_ROBOTS
-        return reward, duration, outcome, terminated, truncated
+        return result
 
     def _same_step_infos(
         self, done: np.ndarray, duration: np.ndarray, outcome: np.ndarray, infos: dict
@@ -397,15 +406,7 @@ class VectorTopoNavEnv(VectorEnv):
     def _restart(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         """Reset `robots` and observe them (the other robots' rows keep their observations)."""
         self._reset_robots(robots, seeds, options)
-        _observe_robots(
-            self._table_values,
-            self.goal_times.plan_values,
-            self._robot_values,
-            robots,
-            self._flat,
-            self.goal_times.node_seconds,
-            self.goal_times.action_seconds,
-        )
+        _observe_robots(self._table_values, self.goal_times.plan_values, self._robot_values, robots)
 
     def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         state = self.robots
@@ -477,22 +478,7 @@ def _clock_cell(origin, step, t):
 
 
 @numba.njit(cache=True)
-def _step_robots(
-    table_values,
-    plan_values,
-    robot_values,
-    actions,
-    resetting,
-    chunks,
-    flat,
-    node_seconds,
-    action_seconds,
-    reward,
-    duration,
-    outcome,
-    terminated,
-    truncated,
-):
+def _step_robots(table_values, plan_values, robot_values, actions, resetting, chunks, result):
     """One step of every robot, exactly `TopoNavEnv.step` per robot, in place: the number
     of robots whose episodes it ended. Having changed nothing, BAD_ACTIONS when an action is
     out of range, MISSING_TRUTH when a robot's truth chunk is not drawn yet.
@@ -506,11 +492,12 @@ def _step_robots(
     (success and duration) moves it or not, its time advances, the step is counted; reward
     minus the scaled duration, minus the penalty of an invalid action; terminated at its
     goal, else truncated at its deadline or `max_steps`; its observation written to its row
-    of `flat` (and its goal seconds), and the goal shaping
+    of `robots.observation` (and its goal seconds), and the goal shaping
     `goal_shaping * (potential - previous potential)` added to its reward.
     """
-    tables, plan = NavTables(*table_values), GoalPlan(*plan_values)
+    tables, plan = NavTables(*table_values), goal_plan_of(plan_values)
     robots = Robots(*robot_values)
+    reward, duration, outcome, terminated, truncated = result
     n_actions = tables.mask.shape[1]
     missing = False
     for r in range(actions.shape[0]):
@@ -522,7 +509,7 @@ def _step_robots(
     if missing:
         return MISSING_TRUTH
     ended = 0
-    scratch = goal_search_scratch(plan)
+    scratch = search_scratch(plan.graph)
     for r in range(actions.shape[0]):
         if resetting[r]:
             duration[r] = reward[r] = 0.0
@@ -549,9 +536,7 @@ def _step_robots(
         )
         robots.done[r] = terminated[r] or truncated[r]
         ended += robots.done[r]
-        potential = _observe_robot(
-            tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], scratch
-        )
+        potential = _observe_robot(tables, plan, robots, r, scratch)
         if tables.goal_shaping != 0.0:
             reward[r] += tables.goal_shaping * (potential - robots.potential[r])
             robots.potential[r] = potential
@@ -559,25 +544,23 @@ def _step_robots(
 
 
 @numba.njit(cache=True)
-def _observe_robots(
-    table_values, plan_values, robot_values, which, flat, node_seconds, action_seconds
-):
-    """The observations (rows of `flat`), goal seconds and potentials of robots `which`."""
-    tables, plan = NavTables(*table_values), GoalPlan(*plan_values)
+def _observe_robots(table_values, plan_values, robot_values, which):
+    """The observations, goal seconds and potentials of robots `which`."""
+    tables, plan = NavTables(*table_values), goal_plan_of(plan_values)
     robots = Robots(*robot_values)
-    scratch = goal_search_scratch(plan)
+    scratch = search_scratch(plan.graph)
     for r in which:
-        robots.potential[r] = _observe_robot(
-            tables, plan, robots, r, flat[r], node_seconds, action_seconds[r], scratch
-        )
+        robots.potential[r] = _observe_robot(tables, plan, robots, r, scratch)
 
 
 @numba.njit(cache=True)
-def _observe_robot(tables, plan, robots, r, row, node_seconds, action_seconds, scratch):
-    """Write robot r's observation into `row` as `spaces.flatten` lays it out (exactly
-    `TopoNavEnv._observation`), its goal seconds into `node_seconds[r]` and
-    `action_seconds`; return its goal-shaping potential (`TopoNavEnv._goal_potential`)."""
+def _observe_robot(tables, plan, robots, r, scratch):
+    """Write robot r's observation into its row of `robots.observation` as
+    `spaces.flatten` lays it out (exactly `TopoNavEnv._observation`) and its goal seconds
+    into `robots.node_seconds[r]` and `robots.action_seconds[r]`; return its goal-shaping
+    potential (`TopoNavEnv._goal_potential`)."""
     node, goal, t = robots.node[r], robots.goal[r], robots.time[r]
+    row, action_seconds = robots.observation[r], robots.action_seconds[r]
     n_nodes, n_actions = tables.mask.shape
     max_degree = n_actions - 1
     cell = min(_clock_cell(tables.origin, tables.step, t), tables.cells - 1)
@@ -595,16 +578,13 @@ def _observe_robot(tables, plan, robots, r, row, node_seconds, action_seconds, s
     for a in range(n_actions):
         row[tables.at_action_mask + a] = mask[a]
     seconds = robot_goal_seconds(plan, node, t, goal, scratch, action_seconds)
-    node_seconds[r] = seconds
-    robot_goal_features(
-        seconds,
-        action_seconds,
-        mask,
-        tables.time_budget,
+    robots.node_seconds[r] = seconds
+    features = GoalFeatures(
         row[tables.at_goal_time : tables.at_goal_time + 1],
         row[tables.at_action_goal_time : tables.at_action_goal_time + n_actions],
         row[tables.at_action_delay : tables.at_action_delay + n_actions],
     )
+    robot_goal_features(seconds, action_seconds, mask, tables.time_budget, features)
     stay = t - robots.moved_at[r]
     row[tables.at_stay] = stay / (stay + DELAY_HALF)
     return -tables.reward_scale * min(seconds, tables.time_budget)

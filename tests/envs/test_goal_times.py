@@ -6,7 +6,7 @@ import numpy as np
 
 from chronoenv.envs.goal_times import GoalTimes
 from chronoenv.envs.topo_nav import TopoNavEnv
-from planners.td_dijkstra import NO_GOAL, earliest_arrivals
+from planners.td_dijkstra import NO_GOAL, arrivals_of_values
 
 # Doors closed for hours at a time, so many planned routes wait before they leave.
 CONFIG = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
@@ -16,30 +16,17 @@ def searched_seconds(plan, u, t, g):
     """(node seconds, seconds per action) to goal g from u at t, by the definition: one
     search from u at t; per slot, leave now, then a search from its target; for the wait
     action, a search from u after the wait."""
-    n_nodes = plan.indptr.shape[0] - 1
-    arrival, via = np.empty(n_nodes), np.empty(n_nodes, dtype=np.int64)
+    graph = plan.graph
 
     def arrive(source, start):
         if source == g:
             return start
-        earliest_arrivals(
-            plan.indptr,
-            plan.targets,
-            plan.cost,
-            plan.best_later,
-            plan.grid_start,
-            plan.step,
-            source,
-            start,
-            NO_GOAL,
-            arrival,
-            via,
-        )
+        arrival, _ = arrivals_of_values(tuple(graph), source, start, NO_GOAL)
         return arrival[g]
 
-    b = min(max(int((t - plan.grid_start) // plan.step), 0), plan.cost.shape[0] - 1)
-    slots = range(plan.indptr[u], plan.indptr[u + 1])
-    actions = [arrive(plan.targets[s], t + plan.cost[b, s]) - t for s in slots]
+    b = min(max(int((t - graph.grid_start) // graph.step), 0), graph.cost.shape[0] - 1)
+    slots = range(graph.indptr[u], graph.indptr[u + 1])
+    actions = [arrive(graph.targets[s], t + graph.cost[b, s]) - t for s in slots]
     return arrive(u, t) - t, actions, arrive(u, t + plan.wait) - t
 
 

@@ -319,3 +319,46 @@ def test_risk_averse_cost_prefers_the_reliable_route():
     cvar = TimeDependentPlanner(triangle(), forecast, RetryCost("cvar", 0.5))
     assert cvar.plan("a", "c", 0.0).nodes == [0, 1, 2]
     assert cvar.travel_time("a", "c", 0.0) == pytest.approx(25.0)
+
+
+# --- the compiled-graph structure the kernels take --------------------------------------------
+
+
+def test_the_kernels_refuse_a_structure_that_is_not_a_compiled_graph():
+    from numba.core.errors import TypingError
+
+    from chronoenv.envs.goal_times import GoalPlan
+    from planners.td_dijkstra import earliest_route, route_of_values
+
+    duration = [[5, 5, 5], [30, 30, 30], [30, 30, 1]]
+    planner = TimeDependentPlanner(triangle(), forecast_of(np.ones((3, 3)), duration))
+    graph = planner.compiled
+    assert earliest_route(graph, 0, 0.0, 2) is not None  # the right structure routes
+    wrong = {
+        "a GoalPlan": (earliest_route, GoalPlan(graph, 10.0)),
+        "the plain tuple": (earliest_route, tuple(graph)),
+        "a GoalPlan's values": (route_of_values, GoalPlan(graph, 10.0).values()),
+        "a tuple one field short": (route_of_values, tuple(graph)[1:]),
+    }
+    for name, (kernel, structure) in wrong.items():
+        with pytest.raises((TypingError, TypeError)):  # a compile-time error, never a route
+            kernel(structure, 0, 0.0, 2)
+            pytest.fail(f"{name} routed")
+
+
+def test_a_compiled_graph_refuses_tables_of_another_map():
+    from planners.td_dijkstra import CompiledGraph
+
+    duration = [[5, 5, 5], [30, 30, 30], [30, 30, 1]]
+    planner = TimeDependentPlanner(triangle(), forecast_of(np.ones((3, 3)), duration))
+    square = nx.DiGraph([("a", "b"), ("b", "c"), ("c", "d"), ("d", "a")])
+    with pytest.raises(ValueError, match="do not fit a map of 4 edge slots"):
+        CompiledGraph.of(GraphArrays.from_graph(square), planner.tables)
+
+
+def test_the_compiled_graph_shares_the_tables_a_belief_reprices():
+    duration = [[5, 5, 5], [30, 30, 30], [30, 30, 1]]
+    planner = TimeDependentPlanner(triangle(), forecast_of(np.ones((3, 3)), duration))
+    assert planner.compiled.cost is planner.tables.cost
+    assert planner.compiled.best_later is planner.tables.best_later
+    assert planner.compiled.indptr is planner.arrays.indptr
