@@ -10,8 +10,8 @@ the agent's own forecast answers, for a robot at node u ready at time t with goa
 
 No action can plan an earlier arrival than the node's own (FIFO), so the excess of an
 action over it is >= 0, and 0 for the action the planner takes now. The observations of
-TopoNav built from these seconds (`goal_observations`) and its "stay" feature (seconds
-since the last move, `stay_observation`) share one scale of seconds (DELAY_HALF).
+TopoNav built from these seconds (`robot_goal_features`) and its "stay" feature (seconds
+since the last move) share one scale of seconds (DELAY_HALF).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from chronoenv.world import World
 from chronoenv.worlds import derived_for
 from planners.td_dijkstra import (
     CompiledGraph,
+    SearchScratch,
     TimeDependentPlanner,
     earliest_arrivals,
     search_scratch,
@@ -71,35 +72,59 @@ class GoalSeconds(NamedTuple):
     action: np.ndarray  # (N, n_actions) the same through each action, the wait action last
 
 
-class GoalTimes:
-    """Fills the time-to-goal tables of N robots from one planner.
+class GoalFeatures(NamedTuple):
+    """The goal observations of N robots, float32 in [0, 1] (`robot_goal_features`)."""
 
-    `fill(nodes, times, goals)` writes `node_seconds[r]` (the node's planned seconds to the
-    goal) and `action_seconds[r, a]` (through action a: its outgoing slots, then the wait
-    action last; inf beyond the node's degree and where the goal is unreachable).
+    goal_time: np.ndarray  # (N, 1)
+    action_goal_time: np.ndarray  # (N, n_actions)
+    action_delay: np.ndarray  # (N, n_actions)
+
+
+class GoalTimes:
+    """One robot's goal-aware observation from one planner, refilled in place.
+
+    `observe(node, t, goal, mask, stay_seconds)` writes `seconds` (`node[0]`: the node's
+    planned seconds to the goal; `action[0, a]`: through action a, its outgoing slots, then
+    the wait action last; inf beyond the node's degree and where the goal is unreachable),
+    `features` (their observations, `robot_goal_features`) and `stay` (the "stay"
+    observation of `stay_seconds`), in one compiled call.
     """
 
-    def __init__(self, planner: TimeDependentPlanner, n_robots: int, n_actions: int, wait: float):
+    def __init__(self, planner: TimeDependentPlanner, n_actions: int, wait: float, horizon: float):
         self.planner = planner
-        self.wait = float(wait)
-        self.seconds = GoalSeconds(np.zeros(n_robots), np.full((n_robots, n_actions), np.inf))
-        self.node_seconds, self.action_seconds = self.seconds
-        # The planner's arrays, for `robot_goal_seconds`: updated in place, never replaced.
-        self.plan = GoalPlan(planner.compiled, self.wait)
-        self.plan_values = self.plan.values()  # what the compiled passes take
+        self.plan = GoalPlan(planner.compiled, float(wait))
+        self.seconds = GoalSeconds(np.zeros(1), np.full((1, n_actions), np.inf))
+        self.features = GoalFeatures(
+            np.zeros((1, 1), dtype=np.float32),
+            np.zeros((1, n_actions), dtype=np.float32),
+            np.zeros((1, n_actions), dtype=np.float32),
+        )
+        self.stay = np.zeros((1, 1), dtype=np.float32)
+        # Plain tuples, quick to pass (see `CompiledGraph`); the arrays are updated in place.
+        self._values = (
+            self.plan.values(),
+            tuple(self.seconds),
+            tuple(self.features),
+            self.stay,
+            tuple(search_scratch(planner.compiled)),
+            float(horizon),
+        )
 
-    def fill(self, nodes: np.ndarray, times: np.ndarray, goals: np.ndarray) -> None:
-        _fill_goal_seconds(self.plan_values, nodes, times, goals, tuple(self.seconds))
+    def observe(self, node: int, t: float, goal: int, mask: np.ndarray, stay_seconds: float):
+        _observe_goal(self._values, node, t, goal, mask, stay_seconds)
 
 
 @numba.njit(cache=True)
-def _fill_goal_seconds(plan_values, nodes, times, goals, seconds_values):
-    plan, seconds = goal_plan_of(plan_values), GoalSeconds(*seconds_values)
-    scratch = search_scratch(plan.graph)
-    for r in range(nodes.shape[0]):
-        seconds.node[r] = robot_goal_seconds(
-            plan, nodes[r], times[r], goals[r], scratch, seconds.action[r]
-        )
+def _observe_goal(values, node, t, goal, mask, stay_seconds):
+    plan, seconds = goal_plan_of(values[0]), GoalSeconds(*values[1])
+    features, stay = GoalFeatures(*values[2]), values[3]
+    scratch, horizon = SearchScratch(*values[4]), values[5]
+    node_seconds = robot_goal_seconds(plan, node, t, goal, scratch, seconds.action[0])
+    seconds.node[0] = node_seconds
+    goal_time, action_goal_time, action_delay = features
+    row = GoalFeatures(goal_time[0], action_goal_time[0], action_delay[0])
+    robot_goal_features(node_seconds, seconds.action[0], mask, horizon, row)
+    stay[0, 0] = stay_seconds / (stay_seconds + DELAY_HALF)
 
 
 @numba.njit(cache=True)
@@ -131,57 +156,6 @@ def robot_goal_seconds(plan, u, t, g, scratch, out):
     return node_seconds
 
 
-def goal_observations(
-    node_seconds: np.ndarray,
-    action_seconds: np.ndarray,
-    mask: np.ndarray,
-    horizon: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The float32 observations of N robots' time-to-goal tables, each in [0, 1].
-
-    ("goal_time" (N, 1): the node's seconds / `horizon`, clipped to 1; "action_goal_time"
-    (N, A): each action's seconds / `horizon`, clipped to 1; "action_delay" (N, A): each
-    action's seconds e beyond the node's as e / (e + DELAY_HALF)), each 1 for masked
-    actions and an unreachable goal.
-    """
-    n, n_actions = action_seconds.shape
-    features = GoalFeatures(
-        np.empty((n, 1), dtype=np.float32),
-        np.empty((n, n_actions), dtype=np.float32),
-        np.empty((n, n_actions), dtype=np.float32),
-    )
-    _fill_goal_features(
-        (node_seconds, action_seconds),
-        np.ascontiguousarray(mask, dtype=np.int8),
-        float(horizon),
-        tuple(features),
-    )
-    return features
-
-
-class GoalFeatures(NamedTuple):
-    """The goal observations of N robots (`goal_observations`), float32 in [0, 1]."""
-
-    goal_time: np.ndarray  # (N, 1)
-    action_goal_time: np.ndarray  # (N, n_actions)
-    action_delay: np.ndarray  # (N, n_actions)
-
-
-@numba.njit(cache=True)
-def _fill_goal_features(seconds_values, mask, horizon, features_values):
-    seconds, features = GoalSeconds(*seconds_values), GoalFeatures(*features_values)
-    for r in range(seconds.action.shape[0]):
-        robot_goal_features(
-            seconds.node[r],
-            seconds.action[r],
-            mask[r],
-            horizon,
-            GoalFeatures(
-                features.goal_time[r], features.action_goal_time[r], features.action_delay[r]
-            ),
-        )
-
-
 @numba.njit(cache=True)
 def robot_goal_features(node_seconds, action_seconds, mask, horizon, out):
     """One robot's rows of `goal_observations` into `out` (a GoalFeatures of its rows:
@@ -197,10 +171,3 @@ def robot_goal_features(node_seconds, action_seconds, mask, horizon, out):
         else:
             out.action_goal_time[a] = 1.0
             out.action_delay[a] = 1.0
-
-
-def stay_observation(seconds: np.ndarray) -> np.ndarray:
-    """The float32 "stay" observation (N, 1) of N robots that last moved `seconds` ago:
-    s / (s + DELAY_HALF), 0 on arrival, towards 1 the longer a robot waits or retries."""
-    seconds = np.asarray(seconds, dtype=np.float64)
-    return (seconds / (seconds + DELAY_HALF)).astype(np.float32)[:, None]

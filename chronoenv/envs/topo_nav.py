@@ -27,12 +27,7 @@ from chronoenv.envs.base import (
     uniform_pick,
     utc_label,
 )
-from chronoenv.envs.goal_times import (
-    GoalTimes,
-    forecast_planner,
-    goal_observations,
-    stay_observation,
-)
+from chronoenv.envs.goal_times import GoalTimes, forecast_planner
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.envs.tasks import START_DAYS, WORKING_HOURS, EnvTask, seconds_or_budget
 from chronoenv.forecast import ORACLE, Forecast
@@ -443,7 +438,10 @@ class TopoNavEnv(ChronoEnv):
         self._success, self._duration = self.truth.success[0], self.truth.duration[0]
         self._filled = self.truth.filled[0]
         planner = forecast_planner(self.world, self.forecast)
-        self.goal_times = GoalTimes(planner, 1, self.layout.n_actions, self.settings.wait_seconds)
+        self.goal_times = GoalTimes(
+            planner, self.layout.n_actions, self.settings.wait_seconds, self.settings.time_budget
+        )
+        self._n_actions = self.layout.n_actions
         self._time, self._deadline = 0.0, -np.inf
         self._moved_at = 0.0  # when the robot last moved (or the episode began)
         self._node = self._goal = self._steps = 0
@@ -481,7 +479,10 @@ class TopoNavEnv(ChronoEnv):
             raise ResetNeeded("step() outside an episode: call reset() first")
         clock = self.clock
         cell = int((t - clock.origin) // clock.step)
-        a = check_action(self.action_space, action)
+        if type(action) is int and 0 <= action < self._n_actions:
+            a = action  # the common case, without the space's checks
+        else:
+            a = check_action(self.action_space, action)
         chunk = cell // CHUNK_CELLS
         if not self._filled[chunk]:
             self.truth.fill(0, chunk, self.np_random)
@@ -522,7 +523,7 @@ class TopoNavEnv(ChronoEnv):
 
     def _goal_potential(self) -> float:
         """Minus the scaled forecast time-to-goal, capped at the budget (0 at the goal)."""
-        seconds = min(float(self.goal_times.node_seconds[0]), self.settings.time_budget)
+        seconds = min(float(self.goal_times.seconds.node[0]), self.settings.time_budget)
         return -self.settings.reward_scale * seconds
 
     def _observation(self) -> dict:
@@ -533,20 +534,18 @@ class TopoNavEnv(ChronoEnv):
         b = self._bin_of_cell[cell]
         self._mask = mask = self.layout.mask[node]
         goals = self.goal_times
-        goals.fill(np.array([node]), np.array([self._time]), np.array([self._goal]))
-        goal_time, action_goal_time, action_delay = goal_observations(
-            goals.node_seconds, goals.action_seconds, mask[None, :], self.settings.time_budget
-        )
+        goals.observe(node, self._time, self._goal, mask, self._time - self._moved_at)
+        features = goals.features
         return {
             "node": node,
             "goal": self._goal,
             "time": clock.features[cell].copy(),
             "edge_success": self.layout.success_obs[node, b].copy(),
             "edge_duration": self.layout.duration_obs[node, b].copy(),
-            "goal_time": goal_time[0],
-            "action_goal_time": action_goal_time[0],
-            "action_delay": action_delay[0],
-            "stay": stay_observation(np.array([self._time - self._moved_at]))[0],
+            "goal_time": features.goal_time[0].copy(),
+            "action_goal_time": features.action_goal_time[0].copy(),
+            "action_delay": features.action_delay[0].copy(),
+            "stay": goals.stay[0].copy(),
             "action_mask": mask.copy(),
         }
 

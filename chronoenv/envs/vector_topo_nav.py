@@ -17,7 +17,7 @@ from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     DELAY_HALF,
     GoalFeatures,
-    GoalTimes,
+    GoalPlan,
     goal_plan_of,
     robot_goal_features,
     robot_goal_seconds,
@@ -90,7 +90,7 @@ class Robots(NamedTuple):
     done: np.ndarray
     potential: np.ndarray  # the goal-shaping potential of the robot's observation
     observation: np.ndarray  # (N, D) float32: `spaces.flatten` of each robot's last one
-    node_seconds: np.ndarray  # (N,) the `GoalTimes` tables of the last observations
+    node_seconds: np.ndarray  # (N,) the `GoalSeconds` of the last observations
     action_seconds: np.ndarray  # (N, n_actions)
 
 
@@ -200,9 +200,8 @@ class VectorTopoNavEnv(VectorEnv):
         # The kernels take plain tuples (quick to pass to numba, see
         # `planners.td_dijkstra.CompiledGraph`) and name their fields again.
         self._table_values = tuple(self._nav_tables())
-        self.goal_times = GoalTimes(
-            self._template.goal_times.planner, num_envs, self._n_actions, self.settings.wait_seconds
-        )
+        planner = self._template.goal_times.planner
+        self._plan_values = GoalPlan(planner.compiled, self.settings.wait_seconds).values()
         self.robots = Robots(
             node=np.zeros(num_envs, dtype=np.int64),
             goal=np.zeros(num_envs, dtype=np.int64),
@@ -213,8 +212,8 @@ class VectorTopoNavEnv(VectorEnv):
             done=np.zeros(num_envs, dtype=bool),
             potential=np.zeros(num_envs),
             observation=np.zeros((num_envs, *flat_space.shape), np.float32),
-            node_seconds=self.goal_times.node_seconds,
-            action_seconds=self.goal_times.action_seconds,
+            node_seconds=np.zeros(num_envs),
+            action_seconds=np.full((num_envs, self._n_actions), np.inf),
         )
         self._robot_values = tuple(self.robots)
         self._flat = self.robots.observation
@@ -343,7 +342,7 @@ class VectorTopoNavEnv(VectorEnv):
         step = partial(
             _step_robots,
             self._table_values,
-            self.goal_times.plan_values,
+            self._plan_values,
             self._robot_values,
             actions,
             resetting,
@@ -406,7 +405,7 @@ class VectorTopoNavEnv(VectorEnv):
     def _restart(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         """Reset `robots` and observe them (the other robots' rows keep their observations)."""
         self._reset_robots(robots, seeds, options)
-        _observe_robots(self._table_values, self.goal_times.plan_values, self._robot_values, robots)
+        _observe_robots(self._table_values, self._plan_values, self._robot_values, robots)
 
     def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         state = self.robots

@@ -33,7 +33,9 @@ def searched_seconds(plan, u, t, g):
 def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
     env = TopoNavEnv(CONFIG)
     clock, n_actions = env.clock, env.layout.n_actions
-    goal_times = GoalTimes(env.goal_times.planner, 1, n_actions, env.settings.wait_seconds)
+    goal_times = GoalTimes(
+        env.goal_times.planner, n_actions, env.settings.wait_seconds, env.settings.time_budget
+    )
     plan = goal_times.plan
     rng = np.random.default_rng(0)
     n_nodes = env.layout.n_nodes
@@ -41,13 +43,13 @@ def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
     for _ in range(3000):
         u, g = rng.integers(0, n_nodes, 2)
         t = rng.uniform(clock.start, clock.end)
-        goal_times.fill(np.array([u]), np.array([t]), np.array([g]))
+        goal_times.observe(int(u), t, int(g), env.layout.mask[u], 0.0)
         node, slots, wait = searched_seconds(plan, u, t, g)
         if u == g:
-            np.testing.assert_array_equal(goal_times.action_seconds[0], 0.0)
+            np.testing.assert_array_equal(goal_times.seconds.action[0], 0.0)
             continue
-        assert goal_times.node_seconds[0] == node
-        row = goal_times.action_seconds[0]
+        assert goal_times.seconds.node[0] == node
+        row = goal_times.seconds.action[0]
         np.testing.assert_array_equal(row[: len(slots)], slots)
         assert np.all(np.isinf(row[len(slots) : -1]))
         assert row[-1] == wait
