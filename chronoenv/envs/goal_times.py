@@ -21,13 +21,14 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 from chronoenv.forecast import Forecast
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
 from planners.td_dijkstra import (
     CompiledGraph,
-    SearchScratch,
     TimeDependentPlanner,
     earliest_arrivals,
     search_scratch,
@@ -80,17 +81,57 @@ class GoalFeatures(NamedTuple):
     action_delay: np.ndarray  # (N, n_actions)
 
 
+@structref.register
+class GoalStateType(types.StructRef):
+    """The numba type of a `GoalState`."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class GoalState(structref.StructRefProxy):
+    """Everything `GoalTimes.observe` reads and writes, behind one reference.
+
+    A call unboxes each array it is given (about 0.15 us apiece, some 20 here) and a plain
+    tuple of them is typed element by element; a StructRef crosses as one pointer, its
+    fields typed by name (a kernel given another structure does not compile).
+    """
+
+    def __new__(cls, plan, masks, horizon, seconds, features, stay, scratch):
+        return structref.StructRefProxy.__new__(
+            cls, plan, masks, horizon, seconds, features, stay, scratch
+        )
+
+
+structref.define_proxy(
+    GoalState,
+    GoalStateType,
+    ["plan", "masks", "horizon", "seconds", "features", "stay", "scratch"],
+)
+
+
+@numba.njit(cache=True)
+def _new_goal_state(plan_values, masks, horizon, seconds_values, features_values, stay):
+    plan = goal_plan_of(plan_values)
+    seconds, features = GoalSeconds(*seconds_values), GoalFeatures(*features_values)
+    return GoalState(plan, masks, horizon, seconds, features, stay, search_scratch(plan.graph))
+
+
 class GoalTimes:
     """One robot's goal-aware observation from one planner, refilled in place.
 
-    `observe(node, t, goal, mask, stay_seconds)` writes `seconds` (`node[0]`: the node's
-    planned seconds to the goal; `action[0, a]`: through action a, its outgoing slots, then
-    the wait action last; inf beyond the node's degree and where the goal is unreachable),
-    `features` (their observations, `robot_goal_features`) and `stay` (the "stay"
-    observation of `stay_seconds`), in one compiled call.
+    `observe(node, t, goal, stay_seconds)` writes `seconds` (`node[0]`: the node's planned
+    seconds to the goal; `action[0, a]`: through action a, its outgoing slots, then the
+    wait action last; inf beyond the node's degree and where the goal is unreachable),
+    `features` (their observations, `robot_goal_features`, with `masks[node]` the node's
+    valid actions) and `stay` (the "stay" observation of `stay_seconds`), in one compiled
+    call.
     """
 
-    def __init__(self, planner: TimeDependentPlanner, n_actions: int, wait: float, horizon: float):
+    def __init__(
+        self, planner: TimeDependentPlanner, masks: np.ndarray, wait: float, horizon: float
+    ):
+        n_actions = masks.shape[1]
         self.planner = planner
         self.plan = GoalPlan(planner.compiled, float(wait))
         self.seconds = GoalSeconds(np.zeros(1), np.full((1, n_actions), np.inf))
@@ -100,31 +141,28 @@ class GoalTimes:
             np.zeros((1, n_actions), dtype=np.float32),
         )
         self.stay = np.zeros((1, 1), dtype=np.float32)
-        # Plain tuples, quick to pass (see `CompiledGraph`); the arrays are updated in place.
-        self._values = (
+        self._state = _new_goal_state(
             self.plan.values(),
+            np.ascontiguousarray(masks, dtype=np.int8),
+            float(horizon),
             tuple(self.seconds),
             tuple(self.features),
             self.stay,
-            tuple(search_scratch(planner.compiled)),
-            float(horizon),
         )
 
-    def observe(self, node: int, t: float, goal: int, mask: np.ndarray, stay_seconds: float):
-        _observe_goal(self._values, node, t, goal, mask, stay_seconds)
+    def observe(self, node: int, t: float, goal: int, stay_seconds: float) -> None:
+        _observe_goal(self._state, node, t, goal, stay_seconds)
 
 
 @numba.njit(cache=True)
-def _observe_goal(values, node, t, goal, mask, stay_seconds):
-    plan, seconds = goal_plan_of(values[0]), GoalSeconds(*values[1])
-    features, stay = GoalFeatures(*values[2]), values[3]
-    scratch, horizon = SearchScratch(*values[4]), values[5]
-    node_seconds = robot_goal_seconds(plan, node, t, goal, scratch, seconds.action[0])
+def _observe_goal(state, node, t, goal, stay_seconds):
+    seconds = state.seconds
+    node_seconds = robot_goal_seconds(state.plan, node, t, goal, state.scratch, seconds.action[0])
     seconds.node[0] = node_seconds
-    goal_time, action_goal_time, action_delay = features
+    goal_time, action_goal_time, action_delay = state.features
     row = GoalFeatures(goal_time[0], action_goal_time[0], action_delay[0])
-    robot_goal_features(node_seconds, seconds.action[0], mask, horizon, row)
-    stay[0, 0] = stay_seconds / (stay_seconds + DELAY_HALF)
+    robot_goal_features(node_seconds, seconds.action[0], state.masks[node], state.horizon, row)
+    state.stay[0, 0] = stay_seconds / (stay_seconds + DELAY_HALF)
 
 
 @numba.njit(cache=True)

@@ -439,7 +439,7 @@ class TopoNavEnv(ChronoEnv):
         self._filled = self.truth.filled[0]
         planner = forecast_planner(self.world, self.forecast)
         self.goal_times = GoalTimes(
-            planner, self.layout.n_actions, self.settings.wait_seconds, self.settings.time_budget
+            planner, self.layout.mask, self.settings.wait_seconds, self.settings.time_budget
         )
         self._n_actions = self.layout.n_actions
         self._time, self._deadline = 0.0, -np.inf
@@ -534,7 +534,7 @@ class TopoNavEnv(ChronoEnv):
         b = self._bin_of_cell[cell]
         self._mask = mask = self.layout.mask[node]
         goals = self.goal_times
-        goals.observe(node, self._time, self._goal, mask, self._time - self._moved_at)
+        goals.observe(node, self._time, self._goal, self._time - self._moved_at)
         features = goals.features
         return {
             "node": node,

@@ -32,9 +32,9 @@ def searched_seconds(plan, u, t, g):
 
 def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
     env = TopoNavEnv(CONFIG)
-    clock, n_actions = env.clock, env.layout.n_actions
+    clock = env.clock
     goal_times = GoalTimes(
-        env.goal_times.planner, n_actions, env.settings.wait_seconds, env.settings.time_budget
+        env.goal_times.planner, env.layout.mask, env.settings.wait_seconds, env.settings.time_budget
     )
     plan = goal_times.plan
     rng = np.random.default_rng(0)
@@ -43,7 +43,7 @@ def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
     for _ in range(3000):
         u, g = rng.integers(0, n_nodes, 2)
         t = rng.uniform(clock.start, clock.end)
-        goal_times.observe(int(u), t, int(g), env.layout.mask[u], 0.0)
+        goal_times.observe(int(u), t, int(g), 0.0)
         node, slots, wait = searched_seconds(plan, u, t, g)
         if u == g:
             np.testing.assert_array_equal(goal_times.seconds.action[0], 0.0)
