@@ -1,4 +1,4 @@
-"""Steps per second of the envs: TopoNav against CartPole, the native vector env against
+"""Steps per second of the envs: each registered env against CartPole, the native vector env against
 Gymnasium's SyncVectorEnv of the same TopoNav, an SB3 VecEnv step and SB3 PPO training on
 TopoNav and CartPole, and TaskDay's steps and MaskablePPO training in one process against
 one process per env."""
@@ -13,7 +13,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import chronoenv  # noqa: F401  (registers the ids)
+from chronoenv.envs import ENV_IDS  # (importing chronoenv registers the ids)
 from chronoenv.markdown import markdown_table
 
 TOPO_NAV = "chronoenv/TopoNav-v0"
@@ -31,6 +31,8 @@ TASK_DAY = "chronoenv/TaskDay-v0"
 DAY_STEPS = 5_000  # one decision each: a trip and a task, or a wait
 DAY_ENVS = 4
 DAY_PPO_STEPS = 8_192  # 8 rollouts of 4 envs x 256 steps
+VALID_STEPS = 20_000  # steps per env and round of `valid_action_table`
+VALID_ROUNDS = 5
 
 
 def actions_of(space: gym.Space) -> int:
@@ -82,6 +84,77 @@ def stepping_seconds(env, actions: np.ndarray) -> float:
 def vector_env_rate(env: gym.vector.VectorEnv, actions: np.ndarray) -> float:
     """Robot steps per second of a vector env (autoreset does the resets)."""
     return actions.size / stepping_seconds(env, actions)
+
+
+class ValidActionRun:
+    """Steps of one env under uniformly random valid actions, resuming where the last run
+    stopped: the valid actions of an `info["action_mask"]` (all actions without one) are
+    listed once per mask seen, so picking one costs a dict look-up."""
+
+    def __init__(self, env: gym.Env, steps: int, seed: int = 0):
+        self.env = env
+        self.uniforms = np.random.default_rng(seed).random(steps).tolist()
+        self.all_actions = list(range(actions_of(env.action_space)))
+        self.valid: dict[bytes, list[int]] = {}
+        _, self.info = env.reset(seed=seed)
+
+    def rate(self) -> float:
+        """Steps per second of one run of `steps` steps, resets included."""
+        step, reset, info, valid = self.env.step, self.env.reset, self.info, self.valid
+        start = time.perf_counter()
+        for u in self.uniforms:
+            mask = info.get("action_mask")
+            if mask is None:
+                choices = self.all_actions
+            else:
+                key = mask.tobytes()
+                choices = valid.get(key) or valid.setdefault(key, np.flatnonzero(mask).tolist())
+            _, _, terminated, truncated, info = step(choices[int(u * len(choices))])
+            if terminated or truncated:
+                _, info = reset()
+        rate = len(self.uniforms) / (time.perf_counter() - start)
+        self.info = info
+        return rate
+
+
+def valid_action_table() -> str:
+    """Every registered env against CartPole-v1 in the same rounds, valid random actions."""
+    ids = ["CartPole-v1", *ENV_IDS]
+    runs = {}
+    for env_id in ids:
+        env = gym.make(env_id) if env_id == "CartPole-v1" else gym.make(env_id, config=FORECAST)
+        runs[env_id] = ValidActionRun(env, VALID_STEPS)
+        runs[env_id].rate()  # a first run: compiled kernels, drawn truth tables
+    rates = {
+        name: np.array(v)
+        for name, v in interleaved_rounds(
+            {name: run.rate for name, run in runs.items()}, VALID_ROUNDS
+        ).items()
+    }
+    rows = []
+    for env_id, values in rates.items():
+        ratios = values / rates["CartPole-v1"]
+        rows.append(
+            [
+                env_id,
+                f"{np.median(values):,.0f} [{values.min():,.0f}, {values.max():,.0f}]",
+                f"{np.median(ratios):.2f} [{ratios.min():.2f}, {ratios.max():.2f}]",
+            ]
+        )
+    table = markdown_table(
+        [
+            "env (gym.make, valid random actions)",
+            "steps/s: median [min, max]",
+            "vs CartPole-v1: median [min, max]",
+        ],
+        rows,
+    )
+    return (
+        f"{VALID_STEPS:,} steps per env and round, resets included, after a first run; "
+        f"{VALID_ROUNDS} rounds, each running every env once, so a ratio compares runs of one "
+        "round (the machine's busy spells hit both). chronoenv envs with the FreMEn order 2 "
+        f"forecast and their checker wrappers, as `gym.make` gives them.\n\n{table}"
+    )
 
 
 def single_env_table() -> str:
@@ -417,6 +490,7 @@ def run() -> str:
     return "\n\n".join(
         [
             "## Environments: single-env steps per second\n\n" + single_env_table(),
+            "## Environments: every env against CartPole, valid actions\n\n" + valid_action_table(),
             "## Environments: native vector env\n\n" + vector_env_table(),
             "## Environments: SB3 VecEnv steps\n\n" + vec_env_step_table(),
             "## Environments: SB3 PPO training\n\n" + ppo_table(),

@@ -233,15 +233,19 @@ class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
 def check_action(space: spaces.Discrete, action: Any) -> int:
     """`action` as an int if it is an integer that `space` contains: an int, a numpy integer
     or a one-element integer array (what SB3 and `action_space.sample()` give); else
-    ValueError: a float such as 1.7, a string such as "0" or a bool is not an action."""
+    ValueError: a float such as 1.7, a string such as "0" or a bool is not an action.
+    O(1): the bounds are compared directly (`Discrete.contains` costs some 5 us a step)."""
     value = action
-    if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iu":
-        value = value.reshape(()).item()
-    if not is_integer(value):
-        raise ValueError(f"action {action!r} is not in {space}: not an integer")
-    if not space.contains(value):
+    if type(value) is not int:
+        if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iu":
+            value = value.reshape(()).item()
+        if not is_integer(value):
+            raise ValueError(f"action {action!r} is not in {space}: not an integer")
+        value = int(value)
+    start = int(space.start)
+    if not start <= value < start + int(space.n):
         raise ValueError(f"action {action!r} is not in {space}")
-    return int(value)
+    return value
 
 
 def field_defaults(settings_class: type) -> dict[str, Any]:

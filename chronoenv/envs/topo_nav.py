@@ -441,7 +441,6 @@ class TopoNavEnv(ChronoEnv):
         self.goal_times = GoalTimes(
             planner, self.layout.mask, self.settings.wait_seconds, self.settings.time_budget
         )
-        self._n_actions = self.layout.n_actions
         self._time, self._deadline = 0.0, -np.inf
         self._moved_at = 0.0  # when the robot last moved (or the episode began)
         self._node = self._goal = self._steps = 0
@@ -479,10 +478,7 @@ class TopoNavEnv(ChronoEnv):
             raise ResetNeeded("step() outside an episode: call reset() first")
         clock = self.clock
         cell = int((t - clock.origin) // clock.step)
-        if type(action) is int and 0 <= action < self._n_actions:
-            a = action  # the common case, without the space's checks
-        else:
-            a = check_action(self.action_space, action)
+        a = check_action(self.action_space, action)
         chunk = cell // CHUNK_CELLS
         if not self._filled[chunk]:
             self.truth.fill(0, chunk, self.np_random)

@@ -92,3 +92,17 @@ def test_an_endless_attempt_is_a_clear_error():
     vector.reset(seed=0, options=START)
     with pytest.raises(ValueError, match="lasts inf s"):
         vector.step(np.array([0, 0]))
+
+
+def test_the_action_check_accepts_what_the_discrete_space_contains():
+    from chronoenv.envs.base import check_action
+
+    space = gym.spaces.Discrete(4, start=-1)
+    for value in range(-3, 5):
+        for action in (value, np.int64(value), np.uint8(value % 256), np.array(value)):
+            integer = int(action)
+            if space.contains(integer):
+                assert check_action(space, action) == integer
+            else:
+                with pytest.raises(ValueError, match="is not in Discrete"):
+                    check_action(space, action)
