@@ -78,17 +78,13 @@ class GraphArrays:
 
     def index_of_node(self, node: Hashable) -> int:
         """A node's index, given by name (or already by index)."""
-        index = self.node_index.get(node) if _hashable(node) else None
+        try:
+            index = self.node_index.get(node)
+        except TypeError:  # unhashable: not a name
+            index = None
         if index is not None:
             return index
         if is_integer(node) and 0 <= node < self.n_nodes:
             return int(node)
         raise ValueError(f"unknown node {node!r}: not a node name or index of this map")
 
-
-def _hashable(value) -> bool:
-    try:
-        hash(value)
-    except TypeError:
-        return False
-    return True
