@@ -87,4 +87,3 @@ class GraphArrays:
         if is_integer(node) and 0 <= node < self.n_nodes:
             return int(node)
         raise ValueError(f"unknown node {node!r}: not a node name or index of this map")
-
