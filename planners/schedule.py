@@ -26,7 +26,7 @@ import numpy as np
 
 from planners.td_dijkstra import (
     NO_GOAL,
-    CompiledGraph,
+    SearchGraph,
     TimeDependentPlanner,
     checked_time,
     earliest_arrivals,
@@ -99,7 +99,7 @@ class _TaskArrays:
         self.closes = np.array([t.closes for t in tasks], dtype=np.float64)
         self.duration = np.array([t.duration for t in tasks], dtype=np.float64)
         self.priority = np.array([t.priority for t in tasks], dtype=np.float64)
-        self.graph = tuple(planner.compiled)  # a plain tuple: see `CompiledGraph`
+        self.graph = tuple(planner.search_graph)  # a plain tuple: see `CompiledGraph`
 
     def end_of(self, order: Sequence[int], start_time: float) -> float:
         """End time of running `order` (task indices), inf if a window is missed."""
@@ -129,7 +129,7 @@ class _TaskArrays:
 
 @numba.njit(cache=True)
 def _sequence_end(graph_values, node, opens, closes, duration, order, start_node, start_time):
-    graph = CompiledGraph(*graph_values)
+    graph = SearchGraph(*graph_values)
     scratch = search_scratch(graph)
     t, at = start_time, start_node
     for i in order:
@@ -146,7 +146,7 @@ def _subset_ends(graph_values, node, opens, closes, duration, start, t0):
     """ends[mask, last]: earliest end of doing the tasks of `mask` ending with `last` (inf if
     infeasible); previous[mask, last]: the task before `last` (-1 for the first).
     """
-    graph = CompiledGraph(*graph_values)
+    graph = SearchGraph(*graph_values)
     n = node.shape[0]
     ends = np.full((1 << n, n), np.inf)
     previous = np.full((1 << n, n), -1, dtype=np.int64)

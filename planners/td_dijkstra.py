@@ -99,18 +99,19 @@ def _fill_best_later(cost, bin_starts, best_later):
 
 
 class CompiledGraph(NamedTuple):
-    """A map and its cost tables as the compiled searches read them: the one structure
-    every kernel takes instead of a list of arrays (`TimeDependentPlanner.compiled`).
+    """A map and its cost tables as the compiled kernels read them, one structure instead
+    of a list of arrays (`TimeDependentPlanner.compiled`; the searches take its fields of
+    `SearchGraph`).
 
     The CSR arrays of `GraphArrays` (indptr, targets, sources, edge_of_slot) and the
     tables of `CostTables` (cost, best_later, bin_starts), with the grid's start and step.
     A planner's belief reprices `cost` and `best_later` in place, so one CompiledGraph
     stays valid for the planner's life.
 
-    Numba types a NamedTuple argument field by field at every call (about 3 us), a plain
-    tuple in C (about 0.5 us): Python hands the kernels `tuple(graph)` (`values`) and they
-    name the fields again with `CompiledGraph(*values)`, so the order is this class's by
-    construction. A tuple of any other arity does not compile.
+    Numba types a NamedTuple argument in Python, field by field, at every call: some 2.5 us
+    more than a plain tuple, which it types in C. So Python hands the kernels
+    `tuple(graph)` and they name the fields again with `CompiledGraph(*values)`: the order
+    is this class's by construction, and a tuple of another arity does not compile.
     """
 
     indptr: np.ndarray  # (n_nodes + 1,) int64
@@ -145,6 +146,32 @@ class CompiledGraph(NamedTuple):
         )
 
 
+class SearchGraph(NamedTuple):
+    """The fields of a `CompiledGraph` that `earliest_arrivals` reads (`search_graph_of`):
+    the searches' callers pass it from Python, a few arrays fewer to unbox per call."""
+
+    indptr: np.ndarray
+    targets: np.ndarray
+    cost: np.ndarray
+    best_later: np.ndarray
+    grid_start: float
+    step: float
+
+    @classmethod
+    def of(cls, graph: CompiledGraph) -> SearchGraph:
+        return cls(
+            graph.indptr, graph.targets, graph.cost, graph.best_later, graph.grid_start, graph.step
+        )
+
+
+@numba.njit(cache=True)
+def search_graph_of(graph):
+    """`SearchGraph.of` inside compiled code."""
+    return SearchGraph(
+        graph.indptr, graph.targets, graph.cost, graph.best_later, graph.grid_start, graph.step
+    )
+
+
 class SearchScratch(NamedTuple):
     """The arrays one search fills (`arrival` and `via` per node) and its heap (`keys`,
     `items`), reusable from search to search (`search_scratch`)."""
@@ -157,8 +184,8 @@ class SearchScratch(NamedTuple):
 
 @numba.njit(cache=True)
 def search_scratch(graph):
-    """Room for `earliest_arrivals` on `graph`: one push per improving relaxation, so the
-    heap holds at most n_slots + 1 entries."""
+    """Room for `earliest_arrivals` on `graph` (a SearchGraph or CompiledGraph): one push
+    per improving relaxation, so the heap holds at most n_slots + 1 entries."""
     n_nodes, n_slots = graph.indptr.shape[0] - 1, graph.targets.shape[0]
     return SearchScratch(
         np.empty(n_nodes),
@@ -172,7 +199,7 @@ def search_scratch(graph):
 def earliest_arrivals(graph, source, start_time, goal, scratch):
     """Fill `scratch.arrival` (earliest arrival per node, inf if unreached) and
     `scratch.via` (the slot of the last edge to each node, -1 for none) from `source` ready
-    at `start_time` on `graph` (a CompiledGraph).
+    at `start_time` on `graph` (a SearchGraph).
 
     Stops once `goal` is settled (NO_GOAL: settle every node). A binary heap with lazy
     deletion in `scratch.keys` / `scratch.items`; at most one push per improving
@@ -229,12 +256,14 @@ def earliest_arrivals(graph, source, start_time, goal, scratch):
 
 
 @numba.njit(cache=True)
-def arrivals_of_values(graph_values, source, start_time, goal):
-    """`earliest_arrivals` called from Python with `tuple(graph)`: (arrival, via)."""
-    graph = CompiledGraph(*graph_values)
-    scratch = search_scratch(graph)
-    earliest_arrivals(graph, source, start_time, goal, scratch)
-    return scratch.arrival, scratch.via
+def arrivals_of_values(graph_values, source, start_time, goal, arrival, via):
+    """`earliest_arrivals` called from Python with `tuple(search_graph)`, filling the
+    caller's `arrival` and `via` (numpy allocates them quicker than numba hands its arrays
+    back)."""
+    graph = SearchGraph(*graph_values)
+    n_slots = graph.targets.shape[0]
+    keys, items = np.empty(n_slots + 1), np.empty(n_slots + 1, dtype=np.int64)
+    earliest_arrivals(graph, source, start_time, goal, SearchScratch(arrival, via, keys, items))
 
 
 @numba.njit(cache=True)
@@ -263,7 +292,7 @@ def earliest_route(graph, source, start_time, goal):
     unreachable.
     """
     scratch = search_scratch(graph)
-    earliest_arrivals(graph, source, start_time, goal, scratch)
+    earliest_arrivals(search_graph_of(graph), source, start_time, goal, scratch)
     arrival, via, sources = scratch.arrival, scratch.via, graph.sources
     if not arrival[goal] < np.inf:
         return None
@@ -415,7 +444,10 @@ class TimeDependentPlanner:
             self._repriced: set[int] = set()
             self._priced_at: tuple[int, float] | None = None
         self.compiled = CompiledGraph.of(self.arrays, self.tables)
-        self._compiled_values = tuple(self.compiled)  # what the kernels take from Python
+        self.search_graph = SearchGraph.of(self.compiled)
+        # What the kernels take from Python (see `CompiledGraph`).
+        self._compiled_values = tuple(self.compiled)
+        self._search_values = tuple(self.search_graph)
 
     def __repr__(self) -> str:
         return (
@@ -458,7 +490,10 @@ class TimeDependentPlanner:
     def _search(self, s: int, start_time: float, goal: int) -> tuple[np.ndarray, np.ndarray]:
         start_time = checked_time(start_time)
         self._reprice(start_time)
-        return arrivals_of_values(self._compiled_values, s, start_time, goal)
+        arrival = np.empty(self.arrays.n_nodes)
+        via = np.empty(self.arrays.n_nodes, dtype=np.int64)
+        arrivals_of_values(self._search_values, s, start_time, goal, arrival, via)
+        return arrival, via
 
     def _reprice(self, now: float) -> None:
         """Bring the tables to the belief at `now`: the edges tried within the belief's

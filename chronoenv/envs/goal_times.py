@@ -28,7 +28,7 @@ from chronoenv.forecast import Forecast
 from chronoenv.world import World
 from chronoenv.worlds import derived_for
 from planners.td_dijkstra import (
-    CompiledGraph,
+    SearchGraph,
     TimeDependentPlanner,
     earliest_arrivals,
     search_scratch,
@@ -49,11 +49,11 @@ def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
 
 
 class GoalPlan(NamedTuple):
-    """What the compiled goal-time passes read: the planner's `CompiledGraph` and the
+    """What the compiled goal-time passes read: the planner's `SearchGraph` and the
     wait action's seconds. From Python they take `values()` (plain tuples, quick to pass;
     see `CompiledGraph`) and rebuild it with `goal_plan_of`."""
 
-    graph: CompiledGraph
+    graph: SearchGraph
     wait: float
 
     def values(self) -> tuple:
@@ -63,7 +63,7 @@ class GoalPlan(NamedTuple):
 @numba.njit(cache=True)
 def goal_plan_of(values):
     """The GoalPlan of `GoalPlan.values()`, inside compiled code."""
-    return GoalPlan(CompiledGraph(*values[0]), values[1])
+    return GoalPlan(SearchGraph(*values[0]), values[1])
 
 
 class GoalSeconds(NamedTuple):
@@ -133,7 +133,7 @@ class GoalTimes:
     ):
         n_actions = masks.shape[1]
         self.planner = planner
-        self.plan = GoalPlan(planner.compiled, float(wait))
+        self.plan = GoalPlan(planner.search_graph, float(wait))
         self.seconds = GoalSeconds(np.zeros(1), np.full((1, n_actions), np.inf))
         self.features = GoalFeatures(
             np.zeros((1, 1), dtype=np.float32),

@@ -201,7 +201,7 @@ class VectorTopoNavEnv(VectorEnv):
         # `planners.td_dijkstra.CompiledGraph`) and name their fields again.
         self._table_values = tuple(self._nav_tables())
         planner = self._template.goal_times.planner
-        self._plan_values = GoalPlan(planner.compiled, self.settings.wait_seconds).values()
+        self._plan_values = GoalPlan(planner.search_graph, self.settings.wait_seconds).values()
         self.robots = Robots(
             node=np.zeros(num_envs, dtype=np.int64),
             goal=np.zeros(num_envs, dtype=np.int64),

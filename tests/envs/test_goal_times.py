@@ -17,11 +17,13 @@ def searched_seconds(plan, u, t, g):
     search from u at t; per slot, leave now, then a search from its target; for the wait
     action, a search from u after the wait."""
     graph = plan.graph
+    n_nodes = graph.indptr.shape[0] - 1
 
     def arrive(source, start):
         if source == g:
             return start
-        arrival, _ = arrivals_of_values(tuple(graph), source, start, NO_GOAL)
+        arrival, via = np.empty(n_nodes), np.empty(n_nodes, dtype=np.int64)
+        arrivals_of_values(tuple(graph), source, start, NO_GOAL, arrival, via)
         return arrival[g]
 
     b = min(max(int((t - graph.grid_start) // graph.step), 0), graph.cost.shape[0] - 1)
