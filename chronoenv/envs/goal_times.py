@@ -141,14 +141,27 @@ class GoalTimes:
             np.zeros((1, n_actions), dtype=np.float32),
         )
         self.stay = np.zeros((1, 1), dtype=np.float32)
-        self._state = _new_goal_state(
+        self.masks = np.ascontiguousarray(masks, dtype=np.int8)
+        self.horizon = float(horizon)
+        self._state = self._new_state()
+
+    def _new_state(self) -> GoalState:
+        return _new_goal_state(
             self.plan.values(),
-            np.ascontiguousarray(masks, dtype=np.int8),
-            float(horizon),
+            self.masks,
+            self.horizon,
             tuple(self.seconds),
             tuple(self.features),
             self.stay,
         )
+
+    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
+    def __getstate__(self) -> dict:
+        return {key: value for key, value in self.__dict__.items() if key != "_state"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._state = self._new_state()
 
     def observe(self, node: int, t: float, goal: int, stay_seconds: float) -> None:
         _observe_goal(self._state, node, t, goal, stay_seconds)

@@ -57,3 +57,23 @@ def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
         assert row[-1] == wait
         waited += bool(np.isfinite(node) and min(slots, default=np.inf) > node)
     assert waited > 100  # routes that wait at their start were among the cases
+
+
+def test_a_pickled_goal_times_observes_as_the_original():
+    import pickle
+
+    env = TopoNavEnv(CONFIG)
+    original = env.goal_times
+    copy = pickle.loads(pickle.dumps(original))
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        u, g = (int(x) for x in rng.integers(0, env.layout.n_nodes, 2))
+        t, stay = rng.uniform(env.clock.start, env.clock.end), rng.uniform(0, 100)
+        original.observe(u, t, g, stay)
+        copy.observe(u, t, g, stay)
+        for mine, theirs in zip(
+            [*original.seconds, *original.features, original.stay],
+            [*copy.seconds, *copy.features, copy.stay],
+            strict=True,
+        ):
+            np.testing.assert_array_equal(mine, theirs)
