@@ -6,12 +6,11 @@ from __future__ import annotations
 
 from functools import partial
 
+from benchmarks._timing import best_time
 from chronoenv.data import data_dir
 from chronoenv.data._parse import read_headed_table, scan_parse
 from chronoenv.data.pedestrians import _FIELDS, _HEADER
-from chronoenv.markdown import markdown_table
-
-from ._timing import best_time
+from chronoenv.utils.markdown import markdown_table
 
 # label: (file under the datasets root, its header lines' fields, its rows' fields)
 FILES = {

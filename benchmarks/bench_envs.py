@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 from chronoenv.envs import ENV_IDS  # (importing chronoenv registers the ids)
-from chronoenv.markdown import markdown_table
+from chronoenv.utils.markdown import markdown_table
 
 TOPO_NAV = "chronoenv/TopoNav-v0"
 FORECAST = {"predictor": {"name": "fremen", "order": 2}}

@@ -13,11 +13,11 @@ import sys
 import time
 from pathlib import Path
 
-from chronoenv.markdown import markdown_table
+from chronoenv.utils.markdown import markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 REPEAT = 5
-PARSER = "import sys; from chronoenv.cli import build_parser; build_parser(sys.argv[1:])"
+PARSER = "import sys; from chronoenv.app.cli import build_parser; build_parser(sys.argv[1:])"
 CASES: dict[str, list[str]] = {
     "python -c pass (the interpreter alone)": ["-c", "pass"],
     "import chronoenv.envs": ["-c", "import chronoenv.envs"],

@@ -10,10 +10,10 @@ import networkx as nx
 import numpy as np
 
 from benchmarks._timing import best_time
+from chronoenv.core.forecast import Forecast, build_forecast
+from chronoenv.core.timegrid import TimeGrid
 from chronoenv.data import data_root
-from chronoenv.forecast import Forecast, build_forecast
-from chronoenv.markdown import markdown_table
-from chronoenv.timegrid import TimeGrid
+from chronoenv.utils.markdown import markdown_table
 from planners import (
     TimeDependentPlanner,
     TimedTask,

@@ -8,7 +8,7 @@ import numpy as np
 
 from benchmarks._timing import best_time
 from chronoenv.data import data_root
-from chronoenv.markdown import markdown_table
+from chronoenv.utils.markdown import markdown_table
 from predictors import FreMEn, Hist, HyperTimeEM, HyperTimeKM, Mean
 from predictors.spectrum import fremen_periods, frequency_grid_periods, spectrum
 
@@ -130,9 +130,9 @@ def predict_distribution_table(data: Path) -> str:
 
 def forecast_table(data: Path) -> str:
     """Forecast tables of the Witham map (62 edges) over a week of 1-minute bins."""
+    from chronoenv.core.forecast import build_forecast
+    from chronoenv.core.timegrid import TimeGrid
     from chronoenv.data.recorded_worlds import witham_world
-    from chronoenv.forecast import build_forecast
-    from chronoenv.timegrid import TimeGrid
 
     world = witham_world(data)
     grid = TimeGrid(world.act_span[0], 60.0, 7 * 1440)

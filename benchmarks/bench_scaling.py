@@ -35,13 +35,13 @@ from scipy.sparse.csgraph import dijkstra, minimum_spanning_tree
 
 from benchmarks._timing import best_time
 from benchmarks.bench_envs import interleaved_rounds
-from chronoenv.atomic import atomic_path
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.processes import GriddedTraversal
+from chronoenv.core.timegrid import DAY, MONDAY_ORIGIN, WEEK, TimeGrid
+from chronoenv.core.world import NOMINAL_SPEED, World
 from chronoenv.data.synthetic import DURATION_NOISE, FAILURE_TIMEOUT, _attempts
-from chronoenv.forecast import Forecast
-from chronoenv.markdown import markdown_table
-from chronoenv.processes import GriddedTraversal
-from chronoenv.timegrid import DAY, MONDAY_ORIGIN, WEEK, TimeGrid
-from chronoenv.world import NOMINAL_SPEED, World
+from chronoenv.utils.atomic import atomic_path
+from chronoenv.utils.markdown import markdown_table
 from planners import TimeDependentPlanner
 from planners.edge_costs import RetryCost
 
@@ -256,10 +256,10 @@ def compare_point(nodes: int, weeks: int) -> dict[str, float]:
     The world is registered under WORLD_NAME in this process only, which is why the
     comparison runs with n_jobs=1: worker processes would not see it.
     """
-    from chronoenv.compare.comparison import Comparison, run_comparison
-    from chronoenv.compare.forecasts import world_of
-    from chronoenv.compare.specs import WorldSpec
-    from chronoenv.worlds import WORLDS, WorldBuilder
+    from chronoenv.app.compare.comparison import Comparison, run_comparison
+    from chronoenv.app.compare.forecasts import world_of
+    from chronoenv.app.compare.specs import WorldSpec
+    from chronoenv.data.worlds import WORLDS, WorldBuilder
 
     WORLDS[WORLD_NAME] = WorldBuilder(scaling_world, recorded=False)
     with tempfile.TemporaryDirectory(prefix="bench_scaling_") as scratch:

@@ -18,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 import chronoenv  # noqa: F401  (registers the ids)
-from chronoenv.markdown import markdown_table
+from chronoenv.utils.markdown import markdown_table
 
 TOPO_NAV = "chronoenv/TopoNav-v0"
 CONFIG = {"predictor": {"name": "fremen", "order": 2}}

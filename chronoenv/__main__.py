@@ -2,6 +2,6 @@
 
 import sys
 
-from chronoenv.cli import main
+from chronoenv.app.cli import main
 
 sys.exit(main())

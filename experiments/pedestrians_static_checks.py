@@ -19,10 +19,8 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
-from chronoenv.data import Detections, data_dir, load_pedestrians
-from chronoenv.markdown import markdown_table
-from chronoenv.reproduce.grid import HYT_EM_COMPONENTS
-from chronoenv.reproduce.pedestrians import (
+from chronoenv.app.reproduce.grid import HYT_EM_COMPONENTS
+from chronoenv.app.reproduce.pedestrian_scenarios import (
     CELL_SIZES,
     GRIDS,
     NAME,
@@ -36,7 +34,9 @@ from chronoenv.reproduce.pedestrians import (
     two_part_counts,
     validation_windows,
 )
-from chronoenv.reproduce.static_detections import fit_two_part, static_excess
+from chronoenv.app.reproduce.static_detections import fit_two_part, static_excess
+from chronoenv.data import Detections, data_dir, load_pedestrians
+from chronoenv.utils.markdown import markdown_table
 
 
 def splits(d: Detections) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:

@@ -13,10 +13,10 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-from chronoenv.compare.metrics import ORACLE_LABEL
-from chronoenv.compare.report import SummaryLine, read_csv
-from chronoenv.markdown import markdown_table
-from chronoenv.models import STATIC
+from chronoenv.app.compare.metrics import ORACLE_LABEL
+from chronoenv.app.compare.summary import SummaryLine, read_csv
+from chronoenv.core.models import STATIC
+from chronoenv.utils.markdown import markdown_table
 
 ENDS = (STATIC, ORACLE_LABEL)
 

@@ -16,7 +16,7 @@ import sys
 from collections.abc import Mapping
 from pathlib import Path
 
-from chronoenv.markdown import markdown_table
+from chronoenv.utils.markdown import markdown_table
 
 POLICIES = ("agent", "planner", "random")
 HEADER = ["env", "cost", "timesteps", "MaskablePPO", "planner", "random", "training"]

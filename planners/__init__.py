@@ -38,7 +38,7 @@ from planners.schedule import (
     heuristic_schedule,
     schedule_day,
 )
-from planners.search import (
+from planners.search_order import (
     SearchPlan,
     SearchPolicy,
     oracle_search_policy,

@@ -28,7 +28,7 @@ from collections.abc import Hashable, Mapping, Sequence
 import numpy as np
 
 from planners.placement import PlacementPolicy, ShiftPlanner
-from planners.search import SearchPolicy
+from planners.search_order import SearchPolicy
 from planners.td_dijkstra import TimeDependentPlanner
 
 

@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from chronoenv.forecast import Forecast
+from chronoenv.core.forecast import Forecast
 
 DEFAULT_STRENGTH = 1.0
 DEFAULT_MEMORY = 900.0

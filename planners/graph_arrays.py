@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-from chronoenv.checks import is_integer
-from chronoenv.world import World
+from chronoenv.core.world import World
+from chronoenv.utils.checks import is_integer
 
 
 @dataclass(frozen=True, eq=False)

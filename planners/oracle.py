@@ -11,9 +11,9 @@ earlier.
 
 from __future__ import annotations
 
-from chronoenv.forecast import ORACLE, Forecast, build_forecast
-from chronoenv.timegrid import TimeGrid
-from chronoenv.world import World
+from chronoenv.core.forecast import ORACLE, Forecast, build_forecast
+from chronoenv.core.timegrid import TimeGrid
+from chronoenv.core.world import World
 from planners.edge_costs import RetryCost
 from planners.td_dijkstra import TimeDependentPlanner
 

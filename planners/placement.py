@@ -31,9 +31,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chronoenv.checks import non_negative_number, positive_int, positive_number
-from chronoenv.forecast import Forecast
-from chronoenv.world import World, check_indices
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.world import World, check_indices
+from chronoenv.utils.checks import non_negative_number, positive_int, positive_number
 from planners.oracle import truth_forecast
 from planners.static import static_forecast
 from planners.td_dijkstra import TimeDependentPlanner

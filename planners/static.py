@@ -2,14 +2,14 @@
 
 Every edge costs its learn-part mean attempt duration over its learn-part success rate (the
 expected time with retries, `planners.edge_costs`), the same at every time: Dijkstra on those
-weights. Edges without learn-part attempts take the priors of `chronoenv.forecast`.
+weights. Edges without learn-part attempts take the priors of `chronoenv.core.forecast`.
 """
 
 from __future__ import annotations
 
-from chronoenv.forecast import STATIC, Forecast, build_forecast
-from chronoenv.timegrid import TimeGrid
-from chronoenv.world import World
+from chronoenv.core.forecast import STATIC, Forecast, build_forecast
+from chronoenv.core.timegrid import TimeGrid
+from chronoenv.core.world import World
 from planners.edge_costs import RetryCost
 from planners.td_dijkstra import TimeDependentPlanner
 

@@ -33,9 +33,9 @@ import networkx as nx
 import numba
 import numpy as np
 
-from chronoenv.forecast import Forecast
-from chronoenv.timegrid import TimeGrid
-from chronoenv.world import World
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.timegrid import TimeGrid
+from chronoenv.core.world import World
 from planners.belief import EdgeBelief
 from planners.edge_costs import RetryCost
 from planners.graph_arrays import GraphArrays

@@ -19,7 +19,7 @@ from sklearn.utils.metaestimators import available_if
 from sklearn.utils.validation import check_is_fitted
 
 from predictors._validation import check_time_only, validate_X, validate_Xy
-from predictors.atomic import atomic_write
+from predictors.safe_files import atomic_write
 
 FORMAT = "chronoenv-predictor"
 FORMAT_VERSION = 1

@@ -7,7 +7,7 @@ paired one-sided t-tests on their per-file errors, a graph with an arrow A -> B 
 errors are significantly lower. Nothing here knows which model it scores: any object with
 `fit(X, y)` returning itself and `predict(X)` will do. Everything here returns data; reading
 and writing score files, figures and tables belong to the application
-(`chronoenv.reproduce`).
+(`chronoenv.app.reproduce`).
 
 Typical use::
 

@@ -39,7 +39,7 @@ class PlantedMean(Mean):
 PLANTED_ENV = '''
 """A planted env: TopoNav under a new id."""
 
-from chronoenv.envs.tasks import EnvTask
+from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.topo_nav import TASK as NAV
 from chronoenv.envs.topo_nav import TopoNavEnv
 
@@ -68,9 +68,9 @@ import gymnasium as gym
 
 import chronoenv.envs
 import predictors
-from chronoenv.compare.specs import parse_model
-from chronoenv.models import make_predictor
-from chronoenv.reproduce.grid import MODEL_NAMES, candidate_grid
+from chronoenv.app.compare.specs import parse_model
+from chronoenv.core.models import make_predictor
+from chronoenv.app.reproduce.grid import MODEL_NAMES, candidate_grid
 
 small = {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}
 config = {"world_options": small, "predictor": "planted-mean"}
@@ -143,7 +143,7 @@ def test_importing_the_envs_and_asking_for_an_id_loads_no_env_module():
     result = subprocess.run(
         [sys.executable, "-c", probe], env=environment, capture_output=True, text=True, check=True
     )
-    loaded = ["chronoenv.envs", "chronoenv.envs.tasks"]
+    loaded = ["chronoenv.envs", "chronoenv.envs.env_task"]
     assert json.loads(result.stdout) == loaded
 
 
@@ -217,7 +217,7 @@ def test_the_task_table_reads_each_module_task_and_checks_its_id():
         tasks["chronoenv/Nothing-v0"]
     other_id = Registration("chronoenv/Other-v0", "chronoenv.envs.topo_nav:TopoNavEnv")
     no_vector = Registration("chronoenv/TopoNav-v0", "chronoenv.envs.topo_nav:TopoNavEnv")
-    no_task = Registration("chronoenv/Tasks-v0", "chronoenv.envs.tasks:EnvTask")
+    no_task = Registration("chronoenv/Tasks-v0", "chronoenv.envs.env_task:EnvTask")
     for wrong in (other_id, no_vector, no_task):
         with pytest.raises(ValueError, match=r"\.TASK is not the EnvTask of .* as registered"):
             chronoenv.envs.EnvTasks([wrong])[wrong.id]

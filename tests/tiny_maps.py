@@ -3,9 +3,9 @@
 import networkx as nx
 import numpy as np
 
-from chronoenv.processes import GriddedTraversal
-from chronoenv.timegrid import DAY, MONDAY_ORIGIN, TimeGrid
-from chronoenv.world import World
+from chronoenv.core.processes import GriddedTraversal
+from chronoenv.core.timegrid import DAY, MONDAY_ORIGIN, TimeGrid
+from chronoenv.core.world import World
 
 SPLIT = MONDAY_ORIGIN + DAY  # `tiny_map_world`: learn part Monday, act part Tuesday
 MAP_SECONDS = {("A", "B"): 30.0, ("B", "A"): 30.0, ("B", "C"): 40.0}

@@ -3,13 +3,13 @@
 `fetch(name)` puts the files of `name` in `<cache>/<name>/` and returns that folder, ready for
 the loaders. A file already there is kept when its size and then its sha256 (from the
 registry) match; the others are downloaded into a temporary file beside them
-(`chronoenv.atomic.atomic_path`) that is moved into place only once its hash matches, so an
+(`chronoenv.utils.atomic.atomic_path`) that is moved into place only once its hash matches, so an
 interrupted or rejected transfer never leaves a file at the final path (and a failed fetch
 resumes where it stopped). The download stops a body at the registered size (a server
 cannot fill the disk), checks the size and the sha256 as the bytes arrive (the error names
 the file, both sizes and both digests), bounds every wait by `timeout`, reads `file://`
 mirrors (regular files only: a FIFO there is refused, not waited on), and draws one progress
-bar over the dataset. One fetch of a dataset runs at a time (`chronoenv.locks.output_lock`
+bar over the dataset. One fetch of a dataset runs at a time (`chronoenv.utils.locks.output_lock`
 on `<cache>/.<name>.lock`, the lock every command takes); the temporary files a killed fetch
 left are removed by the next one (only names of `atomic_path`'s pattern for a registered
 file: a user's own files in the folder are never touched), and a destination that a
@@ -20,7 +20,7 @@ The cache is `cache_dir`, else CHRONOENV_CACHE, else `~/.cache/chronoenv`. Files
 `<mirror>/<name>/<path>` when a mirror is given (`--mirror` / `base_url`, or
 CHRONOENV_MIRROR; `file://` URLs and plain local directories work too), else from the
 dataset's upstream URL in the registry. `verify(name, folder)` checks a copy you already
-have; `listing(dataset)` describes one. The `chronoenv fetch` command is in `chronoenv.cli`.
+have; `listing(dataset)` describes one. The `chronoenv fetch` command is in `chronoenv.app.cli`.
 """
 
 from __future__ import annotations
@@ -35,13 +35,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from chronoenv.cache_root import ENV_VAR as CACHE_ENV_VAR
-from chronoenv.cache_root import OFF as CACHE_OFF
-from chronoenv.cache_root import cache_root
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.registry import Dataset, DatasetFile, get_dataset, sha256_of
-from chronoenv.locks import output_lock
+from chronoenv.utils.cache_root import ENV_VAR as CACHE_ENV_VAR
+from chronoenv.utils.cache_root import OFF as CACHE_OFF
+from chronoenv.utils.cache_root import cache_root
+from chronoenv.utils.locks import output_lock
 
 MIRROR_ENV_VAR = "CHRONOENV_MIRROR"
 # Seconds to wait for the connection and then for each read; a stalled server raises.
@@ -159,7 +159,10 @@ def fetch(
     when a transfer fails or sends more than the registered size; ChecksumError naming the
     file with the expected and actual size and sha256 when the content is wrong.
     """
-    from predictors.atomic import atomic_path, remove_temporaries  # see chronoenv.locks.locked
+    from predictors.safe_files import (  # see chronoenv.utils.locks.locked
+        atomic_path,
+        remove_temporaries,
+    )
 
     if not timeout > 0:
         raise ValueError(f"timeout must be > 0 seconds, got {timeout}")
@@ -309,7 +312,7 @@ class _Downloader:
 
 
 def _file_chunks(url: str) -> Iterator[bytes]:
-    from predictors.atomic import open_regular  # see chronoenv.locks.locked
+    from predictors.safe_files import open_regular  # see chronoenv.utils.locks.locked
 
     path = Path(urllib.request.url2pathname(urllib.parse.urlsplit(url).path))
     try:

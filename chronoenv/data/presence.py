@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from chronoenv.checks import finite_number, is_integer
 from chronoenv.data._files import PathLike, numbered_files, require_dir
 from chronoenv.data._parse import check_rows, read_lines, read_table
 from chronoenv.data.errors import DataFormatError, DataNotFoundError
+from chronoenv.utils.checks import finite_number, is_integer
 
 MINUTE = 60.0
 BRAYFORD_STEP = 600.0

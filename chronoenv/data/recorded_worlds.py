@@ -5,7 +5,7 @@ CHRONOENV_DATA, else ../shared/datasets), and `split`: a fraction of the recorde
 (0, 1), or a unix time inside it, where the learn part ends and the act part begins.
 
 - `witham_world`: the Witham Wharf office map (`witham_wharf_edges`), every recorded attempt
-  replayed by the no-attempt rule of `chronoenv.processes.RecordedTraversal`; an edge the
+  replayed by the no-attempt rule of `chronoenv.core.processes.RecordedTraversal`; an edge the
   robot never tried replays its reverse edge (the same doorway or corridor the other way),
   and an edge without either takes the map's pooled success rate.
 - `witham_office_world`: the Witham Wharf map of `witham_world` with the office's people of
@@ -30,6 +30,9 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
+from chronoenv.core.processes import GridTable, NominalTraversal, RecordedTraversal
+from chronoenv.core.timegrid import HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
+from chronoenv.core.world import NOMINAL_SPEED, World
 from chronoenv.data import (
     Presence,
     load_brayford,
@@ -38,9 +41,6 @@ from chronoenv.data import (
     load_pedestrians,
 )
 from chronoenv.data import data_dir as find_data_dir
-from chronoenv.processes import GridTable, NominalTraversal, RecordedTraversal
-from chronoenv.timegrid import HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
-from chronoenv.world import NOMINAL_SPEED, World
 
 # The edge of `witham_velocity`, 3 m long: its median successful duration calibrates the
 # robot's speed, and every edge's length is estimated as its median successful duration

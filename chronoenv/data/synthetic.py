@@ -62,10 +62,10 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from chronoenv.checks import finite_number, integer, positive_number
-from chronoenv.processes import Doors, GriddedTraversal, GridTable, lognormal_factor
-from chronoenv.timegrid import DAY, HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
-from chronoenv.world import NOMINAL_SPEED, World
+from chronoenv.core.processes import Doors, GriddedTraversal, GridTable, lognormal_factor
+from chronoenv.core.timegrid import DAY, HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
+from chronoenv.core.world import NOMINAL_SPEED, World
+from chronoenv.utils.checks import finite_number, integer, positive_number
 
 MINUTE = 60.0
 CORRIDOR_SPACING = 6.0

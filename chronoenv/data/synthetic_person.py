@@ -23,6 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from chronoenv.core.processes import GridTable
+from chronoenv.core.timegrid import DAY
+from chronoenv.core.world import World
 from chronoenv.data.synthetic import (
     ENTRANCE,
     KITCHEN,
@@ -31,9 +34,6 @@ from chronoenv.data.synthetic import (
     meeting_times,
     within,
 )
-from chronoenv.processes import GridTable
-from chronoenv.timegrid import DAY
-from chronoenv.world import World
 
 __all__ = ["synthetic_person_presence", "synthetic_person_world"]
 

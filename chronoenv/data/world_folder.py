@@ -39,6 +39,9 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
+from chronoenv.core.processes import GridTable, align_by_weeks
+from chronoenv.core.timegrid import TimeGrid
+from chronoenv.core.world import NOMINAL_SPEED, World, checked_timezone
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data.world_csv import (
     CsvTable,
@@ -50,9 +53,6 @@ from chronoenv.data.world_csv import (
     time_cell,
     unknown_node_message,
 )
-from chronoenv.processes import GridTable, align_by_weeks
-from chronoenv.timegrid import TimeGrid
-from chronoenv.world import NOMINAL_SPEED, World, checked_timezone
 
 FORMAT_VERSION = 1
 WORLD_FILE, NODES_FILE, EDGES_FILE = "world.toml", "nodes.csv", "edges.csv"

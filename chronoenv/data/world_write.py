@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from chronoenv.core.world import World
 from chronoenv.data._files import PathLike
 from chronoenv.data.world_folder import (
     EDGES_FILE,
@@ -35,7 +36,6 @@ from chronoenv.data.world_folder import (
     TraversalLog,
     WorldParts,
 )
-from chronoenv.world import World
 
 # Time zones of the built-in worlds: Witham Wharf is in Lincoln (UK).
 WITHAM_TIMEZONE = "Europe/London"

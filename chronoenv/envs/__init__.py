@@ -4,7 +4,7 @@
 `gymnasium.register` call (the id, the entry point, and the native vector env where there
 is one). `ENV_IDS` lists its ids in table order, the order lists and compare's tables show
 them in; `ENV_TASKS[env_id]` is the `TASK = EnvTask(...)` that the module of the env's
-entry point declares (see `chronoenv.envs.tasks`), imported when it is first read, so
+entry point declares (see `chronoenv.envs.env_task`), imported when it is first read, so
 importing this package loads no env module, world or model.
 
 A new env is its module, its test and its line in `REGISTRATIONS`.
@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 from gymnasium.envs.registration import register, registry
 
-from chronoenv.envs.tasks import EnvTask
+from chronoenv.envs.env_task import EnvTask
 
 
 class Registration(NamedTuple):

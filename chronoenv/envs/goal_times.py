@@ -24,9 +24,9 @@ import numpy as np
 from numba.core import types
 from numba.experimental import structref
 
-from chronoenv.forecast import Forecast
-from chronoenv.world import World
-from chronoenv.worlds import derived_for
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.world import World
+from chronoenv.data.worlds import derived_for
 from planners.td_dijkstra import (
     SearchGraph,
     TimeDependentPlanner,

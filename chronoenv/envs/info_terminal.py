@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.checks import non_negative_number, positive_number
-from chronoenv.envs.base import (
+from chronoenv.core.timegrid import HOUR, TimeWindow
+from chronoenv.envs.common import (
     daily_starts,
     option,
     readonly,
@@ -18,10 +18,10 @@ from chronoenv.envs.base import (
     utc_label,
     window_option,
 )
+from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.place_env import PlaceEnv, Visit
-from chronoenv.envs.tasks import EnvTask
 from chronoenv.tasks.terminal import TerminalTask
-from chronoenv.timegrid import HOUR, TimeWindow
+from chronoenv.utils.checks import non_negative_number, positive_number
 
 TERMINAL = TerminalTask()
 
@@ -151,7 +151,7 @@ class InfoTerminalEnv(PlaceEnv):
     Terminated after the shift's last slot: the shift is the task (the observation shows
     how much of it is left), so its end is a terminal state, not a time limit. Never
     truncated: the shift always lies inside the act part. A step after the end raises
-    `chronoenv.envs.base.ResetNeeded` (Gymnasium's `ResetNeeded`).
+    `chronoenv.envs.common.ResetNeeded` (Gymnasium's `ResetNeeded`).
 
     ## Task Cost
     Person-slots missed: the shift's upper bound (the most people any place holds in each

@@ -9,20 +9,20 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.checks import integer, positive_number
-from chronoenv.envs.base import (
+from chronoenv.core.world import World
+from chronoenv.data.worlds import SYNTHETIC, with_synthetic_person
+from chronoenv.envs.common import (
     fitting_starts,
     option,
     readonly,
     shading_label,
     utc_label,
 )
+from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.place_env import PlaceEnv, Visit
 from chronoenv.envs.settings import EpisodeSettings
-from chronoenv.envs.tasks import EnvTask
 from chronoenv.tasks.search import SearchTask
-from chronoenv.world import World
-from chronoenv.worlds import SYNTHETIC, with_synthetic_person
+from chronoenv.utils.checks import integer, positive_number
 
 SEARCH = SearchTask()
 
@@ -113,7 +113,7 @@ class PersonSearchEnv(PlaceEnv):
     ## Episode End
     Terminated when the person is found. Truncated when `time_budget` seconds have passed,
     when the act part ends, or after `max_steps` steps. A step after the end raises
-    `chronoenv.envs.base.ResetNeeded` (Gymnasium's `ResetNeeded`).
+    `chronoenv.envs.common.ResetNeeded` (Gymnasium's `ResetNeeded`).
 
     ## Task Cost
     Seconds until the person is found; the whole `time_budget` if never. Searches start on

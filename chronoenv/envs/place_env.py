@@ -18,7 +18,10 @@ import networkx as nx
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.envs.base import (
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.world import World
+from chronoenv.data.worlds import derived, derived_for
+from chronoenv.envs.common import (
     TIME_FEATURES,
     ChronoEnv,
     ResetNeeded,
@@ -29,9 +32,6 @@ from chronoenv.envs.base import (
     time_option,
     uniform_pick,
 )
-from chronoenv.forecast import Forecast
-from chronoenv.world import World
-from chronoenv.worlds import derived, derived_for
 
 START_OPTIONS = ("start_time", "start_node")
 

@@ -8,9 +8,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from chronoenv.checks import non_negative_number, positive_int, positive_number
-from chronoenv.envs.base import option, window_option
-from chronoenv.timegrid import TimeWindow
+from chronoenv.core.timegrid import TimeWindow
+from chronoenv.envs.common import option, window_option
+from chronoenv.utils.checks import non_negative_number, positive_int, positive_number
 
 
 # kw_only: a task's own fields without defaults may follow these fields with defaults.

@@ -9,8 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.checks import non_negative_number, positive_int, positive_number
-from chronoenv.envs.base import (
+from chronoenv.core.timegrid import DAY as DAY_SECONDS
+from chronoenv.core.timegrid import HOUR, TimeWindow
+from chronoenv.core.world import World
+from chronoenv.envs.common import (
     TIME_FEATURES,
     ChronoEnv,
     ResetNeeded,
@@ -25,16 +27,14 @@ from chronoenv.envs.base import (
     utc_label,
     window_option,
 )
+from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import forecast_planner
-from chronoenv.envs.tasks import EnvTask
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     EdgeTruth,
 )
 from chronoenv.tasks.day import DayScheduleTask
-from chronoenv.timegrid import DAY as DAY_SECONDS
-from chronoenv.timegrid import HOUR, TimeWindow
-from chronoenv.world import World
+from chronoenv.utils.checks import non_negative_number, positive_int, positive_number
 from planners.td_dijkstra import TimeDependentPlanner
 
 DAY_SCHEDULE = DayScheduleTask()

@@ -9,8 +9,10 @@ import networkx as nx
 import numpy as np
 from gymnasium import spaces
 
-from chronoenv.checks import non_negative_number, positive_number
-from chronoenv.envs.base import (
+from chronoenv.core.forecast import ORACLE, Forecast
+from chronoenv.core.world import World
+from chronoenv.data.worlds import derived_for
+from chronoenv.envs.common import (
     TIME_FEATURES,
     ActClock,
     ChronoEnv,
@@ -26,13 +28,11 @@ from chronoenv.envs.base import (
     uniform_pick,
     utc_label,
 )
+from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import GoalTimes, forecast_planner
 from chronoenv.envs.settings import EpisodeSettings
-from chronoenv.envs.tasks import EnvTask
-from chronoenv.forecast import ORACLE, Forecast
 from chronoenv.tasks.navigation import NavigationTask
-from chronoenv.world import World
-from chronoenv.worlds import derived_for
+from chronoenv.utils.checks import non_negative_number, positive_number
 
 NAVIGATION = NavigationTask()
 
@@ -385,7 +385,7 @@ class TopoNavEnv(ChronoEnv):
     Terminated when the robot reaches the goal. Truncated when `time_budget` seconds have
     passed since the start, when the act part ends, or after `max_steps` steps. The last
     step's info holds "is_success" (True when terminated). A step after the end (or before
-    the first reset) raises `chronoenv.envs.base.ResetNeeded` (Gymnasium's `ResetNeeded`).
+    the first reset) raises `chronoenv.envs.common.ResetNeeded` (Gymnasium's `ResetNeeded`).
 
     ## Task Cost
     Seconds from the start to the goal; the whole `time_budget` when the episode ends

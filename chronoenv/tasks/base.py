@@ -14,7 +14,7 @@ its Gymnasium interface and the attributes their docstrings name.
 
 A row's belief is `STATIC` (the static planner: no temporal model), `ORACLE` (the act-part
 truth) or a `Forecast` of a model; `by_belief` is the one dispatch on it. A task's episodes
-start in its `chronoenv.timegrid.TimeWindow` (options "start_hours" and "start_days", the
+start in its `chronoenv.core.timegrid.TimeWindow` (options "start_hours" and "start_days", the
 env config keys of the same meaning).
 """
 
@@ -28,14 +28,13 @@ from typing import Any, ClassVar, TypeVar
 import gymnasium as gym
 import numpy as np
 
-from chronoenv.forecast import Forecast
-from chronoenv.models import ORACLE, STATIC
-from chronoenv.processes import NominalTraversal
-from chronoenv.timegrid import DAYS, TimeWindow
-from chronoenv.world import World
-from chronoenv.worlds import derived
-
-from .hours import START_DAYS, WORKING_HOURS
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.models import ORACLE, STATIC
+from chronoenv.core.processes import NominalTraversal
+from chronoenv.core.timegrid import DAYS, TimeWindow
+from chronoenv.core.world import World
+from chronoenv.data.worlds import derived
+from chronoenv.tasks.hours import START_DAYS, WORKING_HOURS
 
 Belief = str | Forecast  # STATIC, ORACLE or a model's forecast
 SEED_BOUND = 2**31 - 1

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from .base import TaskDefinition
-from .day import DayScheduleTask
-from .navigation import NavigationTask
-from .search import SearchTask
-from .terminal import TerminalTask
+from chronoenv.tasks.base import TaskDefinition
+from chronoenv.tasks.day import DayScheduleTask
+from chronoenv.tasks.navigation import NavigationTask
+from chronoenv.tasks.search import SearchTask
+from chronoenv.tasks.terminal import TerminalTask
 
 TASKS: dict[str, TaskDefinition] = {
     task.name: task for task in (NavigationTask(), TerminalTask(), SearchTask(), DayScheduleTask())

@@ -25,10 +25,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from chronoenv.timegrid import TimeWindow
-from planners import TimeDependentPlanner, TimedTask, current_node, schedule_day
-
-from .base import (
+from chronoenv.core.timegrid import TimeWindow
+from chronoenv.tasks.base import (
     RELEARN,
     START_DAYS,
     EpisodeResult,
@@ -38,8 +36,9 @@ from .base import (
     on_step,
     reset_seeds,
 )
-from .navigation import RETRY_COSTS, learns, row_planner
-from .rollout import rollout
+from chronoenv.tasks.navigation import RETRY_COSTS, learns, row_planner
+from chronoenv.tasks.rollout import rollout
+from planners import TimeDependentPlanner, TimedTask, current_node, schedule_day
 
 __all__ = ["DayAgent", "DayScheduleTask", "missed_priority_and_day"]
 

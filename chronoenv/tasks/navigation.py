@@ -25,18 +25,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from chronoenv.world import World
-from chronoenv.worlds import derived
-from planners import (
-    EdgeBelief,
-    NavigationAgent,
-    RetryCost,
-    TimeDependentPlanner,
-    oracle_planner,
-    static_planner,
-)
-
-from .base import (
+from chronoenv.core.world import World
+from chronoenv.data.worlds import derived
+from chronoenv.tasks.base import (
     RELEARN,
     START_DAYS,
     WORKING_HOURS,
@@ -50,7 +41,15 @@ from .base import (
     reset_seeds,
     seconds_or_budget,
 )
-from .rollout import rollout
+from chronoenv.tasks.rollout import rollout
+from planners import (
+    EdgeBelief,
+    NavigationAgent,
+    RetryCost,
+    TimeDependentPlanner,
+    oracle_planner,
+    static_planner,
+)
 
 RETRY_COSTS = {"expected": RetryCost(), "cvar": RetryCost("cvar", 0.9)}
 

@@ -9,12 +9,11 @@ from collections.abc import Mapping
 import gymnasium as gym
 import numpy as np
 
-from chronoenv.forecast import Forecast
-from chronoenv.world import World
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.world import World
+from chronoenv.tasks.base import Belief, EpisodeResult, by_belief, on_step, reset_seeds
+from chronoenv.tasks.rollout import Agent, rollout
 from planners import static_forecast, truth_forecast
-
-from .base import Belief, EpisodeResult, by_belief, on_step, reset_seeds
-from .rollout import Agent, rollout
 
 __all__ = ["draw_place_episodes", "people_belief", "run_place_episode"]
 

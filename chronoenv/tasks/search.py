@@ -16,18 +16,10 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any, ClassVar
 
-from chronoenv.forecast import Forecast
-from chronoenv.world import World
-from chronoenv.worlds import SYNTHETIC, derived, with_synthetic_person
-from planners import (
-    SearchAgent,
-    SearchPolicy,
-    oracle_search_policy,
-    static_planner,
-    static_search_policy,
-)
-
-from .base import (
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.world import World
+from chronoenv.data.worlds import SYNTHETIC, derived, with_synthetic_person
+from chronoenv.tasks.base import (
     START_DAYS,
     WORKING_HOURS,
     EpisodeResult,
@@ -35,7 +27,14 @@ from .base import (
     by_belief,
     seconds_or_budget,
 )
-from .places import draw_place_episodes, run_place_episode
+from chronoenv.tasks.places import draw_place_episodes, run_place_episode
+from planners import (
+    SearchAgent,
+    SearchPolicy,
+    oracle_search_policy,
+    static_planner,
+    static_search_policy,
+)
 
 __all__ = ["SearchTask", "search_policy"]
 

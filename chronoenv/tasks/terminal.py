@@ -16,12 +16,11 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any, ClassVar
 
-from chronoenv.forecast import Forecast
-from chronoenv.timegrid import TimeWindow
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.timegrid import TimeWindow
+from chronoenv.tasks.base import START_DAYS, EpisodeResult, Outcome, TaskDefinition
+from chronoenv.tasks.places import draw_place_episodes, people_belief, run_place_episode
 from planners import GreedyPlacement, ShiftAgent, ShiftPlanner, TerminalAgent
-
-from .base import START_DAYS, EpisodeResult, Outcome, TaskDefinition
-from .places import draw_place_episodes, people_belief, run_place_episode
 
 __all__ = ["TerminalTask", "shift_agent", "shift_shortfall"]
 

@@ -9,7 +9,6 @@ is trained or loaded, so this package and `evaluate_agent` work without them.
 
 from planners.rl.agent import RandomAgent, RLAgent
 from planners.rl.algorithms import ALGORITHMS
-from planners.rl.command import run_train
 from planners.rl.evaluate import evaluate_agent, summarize
 from planners.rl.record import TrainingRecord, read_record
 from planners.rl.train import (
@@ -31,7 +30,6 @@ __all__ = [
     "limited_torch_threads",
     "load_agent",
     "read_record",
-    "run_train",
     "save_agent",
     "summarize",
     "train_agent",

@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from chronoenv.core.forecast import Forecast
 from chronoenv.envs import ENV_TASKS
 from chronoenv.envs.info_terminal import TASK as TERMINAL
 from chronoenv.envs.person_search import TASK as SEARCH
 from chronoenv.envs.task_day import TASK as DAY
 from chronoenv.envs.topo_nav import TASK as NAV
-from chronoenv.forecast import Forecast
 from chronoenv.tasks.catalog import task_named
 from chronoenv.tasks.rollout import Agent
 

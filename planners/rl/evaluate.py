@@ -1,6 +1,6 @@
 """Run any agent with `act(obs, info) -> int` (a planner adapter of `planners.agents`, an
 `RLAgent`, the `RandomAgent`) through the same seeded episodes of a chronoenv env, so their
-task costs compare directly. Each episode is `chronoenv.envs.rollout.rollout`; its cost is
+task costs compare directly. Each episode is `chronoenv.tasks.rollout.rollout`; its cost is
 the env's task cost (`chronoenv.envs.ENV_TASKS`), the one `chronoenv compare` uses.
 """
 
@@ -11,9 +11,9 @@ from collections.abc import Iterable, Mapping, Sequence
 import gymnasium as gym
 import numpy as np
 
-from chronoenv.checks import integer
 from chronoenv.envs import ENV_TASKS
-from chronoenv.envs.rollout import Agent, rollout
+from chronoenv.tasks.rollout import Agent, rollout
+from chronoenv.utils.checks import integer
 
 SUMMARY_KEYS = ("return", "cost", "length", "success", "elapsed", "invalid_actions")
 

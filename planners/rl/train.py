@@ -2,7 +2,7 @@
 load them with their training record.
 
 The agent sees what the configured predictor forecasts (the env config's "predictor"
-entry, any `chronoenv.models` spec); the world's truth scores it. Training runs `n_envs`
+entry, any `chronoenv.core.models` spec); the world's truth scores it. Training runs `n_envs`
 copies (`planners.rl.vec_env.make_training_env`: the env's native vector env in one process
 where it has one, else SB3's DummyVecEnv), monitored so that episode
 returns and success rates reach the TensorBoard logs.
@@ -20,10 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from chronoenv.atomic import committed_together, write_text
-from chronoenv.checks import integer, is_integer, is_number
+from chronoenv.core.models import make_predictor
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
-from chronoenv.models import make_predictor
+from chronoenv.utils.atomic import committed_together, write_text
+from chronoenv.utils.checks import integer, is_integer, is_number
 from planners.rl.agent import RLAgent, acts_deterministically
 from planners.rl.algorithms import DQN, algorithm_class, check_action_space, check_policy_size
 from planners.rl.flat import policy_name
@@ -54,7 +54,7 @@ def training_config(env_id: str, env_config: Mapping | None = None, predictor="f
 
     Raises ValueError for an id that is not a chronoenv env, a config that is not a dict,
     a config that sets "predictor" itself (the `predictor` argument does), or a predictor
-    spec `chronoenv.models.make_predictor` rejects. The rest of the config is checked when
+    spec `chronoenv.core.models.make_predictor` rejects. The rest of the config is checked when
     the env is made.
     """
     if env_id not in ENV_IDS:
@@ -96,7 +96,7 @@ def train_agent(
     env_id : str
         A chronoenv env id (`chronoenv.envs.ENV_IDS`).
     predictor : str, dict or estimator
-        What the agent's observations forecast, a `chronoenv.models` spec ("fremen",
+        What the agent's observations forecast, a `chronoenv.core.models` spec ("fremen",
         {"name": "hist", "bins": 24}, "static", "oracle", ...); becomes the env config's
         "predictor" entry (see `training_config`).
     env_config : dict, optional
@@ -174,7 +174,7 @@ def train_agent(
 def save_agent(model: Any, path: str | os.PathLike, record: TrainingRecord) -> tuple[Path, Path]:
     """Save `model` as `<path>.zip` (SB3's format) and `record` as its JSON sidecar
     `<path>.json`; the two paths. Parent folders are created; the two files are committed
-    together (`chronoenv.atomic.committed_together`: an interrupted save leaves the
+    together (`chronoenv.utils.atomic.committed_together`: an interrupted save leaves the
     previous agent and its record whole, never the new model beside the old record).
 
     ValueError, before anything is written, when `record` cannot be JSON (a World object or

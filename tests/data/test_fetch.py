@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chronoenv.cli import main
+from chronoenv.app.cli import main
 from chronoenv.data import DataNotFoundError
 from chronoenv.data.fetch import (
     CACHE_ENV_VAR,

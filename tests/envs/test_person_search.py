@@ -6,10 +6,10 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from chronoenv.core.processes import GriddedTraversal, GridTable
+from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
+from chronoenv.core.world import World
 from chronoenv.envs.person_search import PersonSearchEnv
-from chronoenv.processes import GriddedTraversal, GridTable
-from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid
-from chronoenv.world import World
 
 DAY, HOUR = 86400.0, 3600.0
 SPLIT = MONDAY_ORIGIN + DAY  # act part: Tuesday

@@ -107,7 +107,7 @@ def test_drawn_days_start_at_the_start_hour_on_weekdays():
     env = TaskDayEnv(SMALL_OFFICE)
     for seed in range(10):
         obs, info = env.reset(seed=seed)
-        week = (info["sim_time"] - chronoenv.timegrid.MONDAY_ORIGIN) % (7 * 86400)
+        week = (info["sim_time"] - chronoenv.core.timegrid.MONDAY_ORIGIN) % (7 * 86400)
         assert week // 86400 < 5 and (week % 86400) == 8 * 3600
         assert len(info["tasks"]) == env.settings.n_tasks and env.observation_space.contains(obs)
 

@@ -11,10 +11,10 @@ import pytest
 from tiny_maps import SPLIT, tiny_map_world
 
 import chronoenv  # noqa: F401  (registers the ids)
+from chronoenv.core.processes import GriddedTraversal
+from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
+from chronoenv.core.world import World
 from chronoenv.envs.topo_nav import TopoNavEnv
-from chronoenv.processes import GriddedTraversal
-from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid
-from chronoenv.world import World
 from planners.td_dijkstra import TimeDependentPlanner
 
 DAY, WEEK = 86400.0, 604800.0

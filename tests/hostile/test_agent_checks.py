@@ -16,9 +16,9 @@ import pytest
 pytest.importorskip("sb3_contrib")
 import torch
 
-from chronoenv.compare.comparison import Comparison, run_comparison
-from chronoenv.compare.specs import WorldSpec
-from chronoenv.compare.store import TRIALS_FILE
+from chronoenv.app.compare.comparison import Comparison, run_comparison
+from chronoenv.app.compare.specs import WorldSpec
+from chronoenv.app.compare.store import TRIALS_FILE
 from planners.rl import load_agent, train_agent
 from planners.rl.algorithms import MAX_POLICY_WEIGHTS
 from tests.hostile.test_read_back import encrypted_flag

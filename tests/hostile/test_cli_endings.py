@@ -17,10 +17,10 @@ from pathlib import Path
 
 import pytest
 
-from chronoenv.cli import main
+from chronoenv.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-CLI = "import sys; from chronoenv.cli import main; sys.exit(main(sys.argv[1:]))"
+CLI = "import sys; from chronoenv.app.cli import main; sys.exit(main(sys.argv[1:]))"
 INTERRUPTED = "interrupted; rerun the same command to resume"
 TINY = ["--tasks", "nav", "--models", "mean", "--seeds", "1", "--episodes", "1", "--jobs", "1"]
 TINY += ["--no-progress", "--no-render"]
@@ -31,11 +31,11 @@ TINY_TRAIN += ["--episodes", "1", "--no-progress"]
 
 # Each command's argv and the library function it calls (patched to fail).
 COMMANDS = {
-    "demo": (["demo"], "chronoenv.demo", "run_demo"),
-    "reproduce": (["reproduce", "door"], "chronoenv.reproduce", "reproduce"),
-    "compare": (["compare", *TINY], "chronoenv.compare.command", "run_compare"),
+    "demo": (["demo"], "chronoenv.app.demo", "run_demo"),
+    "reproduce": (["reproduce", "door"], "chronoenv.app.reproduce", "reproduce"),
+    "compare": (["compare", *TINY], "chronoenv.app.compare.command", "run_compare"),
     "fetch": (["fetch", "brayford_presence"], "chronoenv.data.fetch", "fetch"),
-    "train": (["train", "chronoenv/TopoNav-v0"], "planners.rl.command", "run_train"),
+    "train": (["train", "chronoenv/TopoNav-v0"], "chronoenv.app.train_command", "run_train"),
 }
 
 

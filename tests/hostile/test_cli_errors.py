@@ -14,13 +14,13 @@ from pathlib import Path
 
 import pytest
 
-from chronoenv.cli import main
-from chronoenv.compare.store import LOCK_FILE, ForecastStore, TrialLog
+from chronoenv.app.cli import main
+from chronoenv.app.compare.store import LOCK_FILE, ForecastStore, TrialLog
 
 # The smallest real run: one task, the static row, one seed of one episode.
 TINY = ["--tasks", "nav", "--models", "mean", "--seeds", "1", "--episodes", "1", "--jobs", "1"]
 TINY += ["--no-progress", "--no-render"]
-CLI = "import sys; from chronoenv.cli import main; sys.exit(main(sys.argv[1:]))"
+CLI = "import sys; from chronoenv.app.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
 def compare(out: Path, *extra: str) -> int:
@@ -92,7 +92,7 @@ def test_options_that_cannot_run_are_refused_before_the_run(tmp_path, capsys, ar
 
 
 HOLD = (
-    "import sys, time; from chronoenv.compare.store import output_lock\n"
+    "import sys, time; from chronoenv.app.compare.store import output_lock\n"
     "with output_lock(sys.argv[1]):\n    print('held', flush=True); time.sleep(60)\n"
 )
 

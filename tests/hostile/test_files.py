@@ -15,16 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chronoenv.atomic import atomic_path, write_text
-from chronoenv.compare.store import ForecastStore, TrialLog, TruncatedLineWarning
+from chronoenv.app.compare.store import ForecastStore, TrialLog, TruncatedLineWarning
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.timegrid import MAX_BINS, TimeGrid
 from chronoenv.data import DataFormatError, DataNotFoundError
 from chronoenv.data._files import fingerprint
 from chronoenv.data._parse import read_table
 from chronoenv.data.fetch import DownloadError, fetch
 from chronoenv.data.registry import Dataset, DatasetFile, sha256_of
-from chronoenv.forecast import Forecast
-from chronoenv.timegrid import MAX_BINS, TimeGrid
-from predictors.atomic import atomic_write
+from chronoenv.utils.atomic import atomic_path, write_text
+from predictors.safe_files import atomic_write
 
 GRID = TimeGrid(0.0, 900.0, 2)
 

@@ -10,10 +10,10 @@ import pytest
 from gymnasium.error import ResetNeeded
 
 import chronoenv  # noqa: F401  (registers the ids)
+from chronoenv.core.processes import GriddedTraversal
+from chronoenv.core.timegrid import DAY, MONDAY_ORIGIN, TimeGrid
+from chronoenv.core.world import World
 from chronoenv.envs.topo_nav import TopoNavEnv
-from chronoenv.processes import GriddedTraversal
-from chronoenv.timegrid import DAY, MONDAY_ORIGIN, TimeGrid
-from chronoenv.world import World
 
 SPLIT = MONDAY_ORIGIN + DAY
 
@@ -95,7 +95,7 @@ def test_an_endless_attempt_is_a_clear_error():
 
 
 def test_the_action_check_accepts_what_the_discrete_space_contains():
-    from chronoenv.envs.base import check_action
+    from chronoenv.envs.common import check_action
 
     space = gym.spaces.Discrete(4, start=-1)
     for value in range(-3, 5):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from chronoenv.envs import ENV_IDS, ENV_TASKS
-from chronoenv.envs.base import ResetNeeded
+from chronoenv.envs.common import ResetNeeded
 
 SMALL = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
 PLACE_ENVS = ["chronoenv/InfoTerminal-v0", "chronoenv/PersonSearch-v0"]

@@ -14,19 +14,20 @@ import pytest
 from gymnasium import spaces
 
 import predictors
-from chronoenv import cache_root, forecast_cache
-from chronoenv.compare.specs import TrialSpec, WorldSpec
-from chronoenv.compare.store import TRIALS_FILE, BadRecordWarning, ForecastStore, record_problem
-from chronoenv.compare.sweep import run_sweep
+from chronoenv.app.compare.specs import TrialSpec, WorldSpec
+from chronoenv.app.compare.store import TRIALS_FILE, BadRecordWarning, ForecastStore, record_problem
+from chronoenv.app.compare.sweep import run_sweep
+from chronoenv.core import forecast_cache
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.forecast_cache import CacheEntryWarning
+from chronoenv.core.timegrid import TimeGrid
 from chronoenv.data.synthetic import synthetic_world
 from chronoenv.envs import vector_topo_nav
 from chronoenv.envs.vector_topo_nav import MAX_NUM_ENVS
-from chronoenv.forecast import Forecast
-from chronoenv.forecast_cache import CacheEntryWarning
-from chronoenv.timegrid import TimeGrid
+from chronoenv.utils import cache_root
 from predictors import FreMEn, HyperTimeEM, ModelFileError
 from predictors.base import MAX_WORK_PER_TIME
-from tests.compare.test_sweep import CALLS, stub_trial
+from tests.app.compare.test_sweep import CALLS, stub_trial
 
 SMALL_NAV = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "none"}
 HOURLY = 1.45e9 + 3600.0 * np.arange(24 * 14)
@@ -146,7 +147,7 @@ def test_a_period_of_a_few_resolution_steps_is_still_a_model():
         HyperTimeEM(initial_periods=[shortest / 2]).fit(HOURLY, DOOR)
 
 
-# Forecast caches: compare's store and the shared cache of chronoenv.forecast_cache.
+# Forecast caches: compare's store and the shared cache of chronoenv.core.forecast_cache.
 GRID = TimeGrid(1.45e9, 3600.0, 24)
 TABLES = np.full((3, 24), 0.5)
 

@@ -20,16 +20,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chronoenv.atomic import MANIFEST, STAGING_PREFIX, committed_together, recover_staged
-from chronoenv.cli import main
-from chronoenv.compare.store import ForecastStore, TrialLog
+from chronoenv.app.cli import main
+from chronoenv.app.compare.store import ForecastStore, TrialLog
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.forecast_cache import CacheEntryWarning, read_forecast
+from chronoenv.core.timegrid import TimeGrid
 from chronoenv.data.fetch import ChecksumError, DownloadError, fetch, verify
 from chronoenv.data.registry import Dataset, DatasetFile
-from chronoenv.forecast import Forecast
-from chronoenv.forecast_cache import CacheEntryWarning, read_forecast
-from chronoenv.locks import LOCK_FILE, OutputInUseError, locked, output_lock
-from chronoenv.timegrid import TimeGrid
-from predictors.atomic import UnsafeFileError, atomic_path, open_regular, remove_temporaries
+from chronoenv.utils.atomic import MANIFEST, STAGING_PREFIX, committed_together, recover_staged
+from chronoenv.utils.locks import LOCK_FILE, OutputInUseError, locked, output_lock
+from predictors.safe_files import UnsafeFileError, atomic_path, open_regular, remove_temporaries
 
 USER_TEXT = "a user's own notes\n"
 NAME = "toy"
@@ -299,7 +299,7 @@ def test_ctrl_c_after_train_overwrite_saved_the_agent_leaves_the_old_training(
     tmp_path, monkeypatch
 ):
     pytest.importorskip("stable_baselines3")
-    import planners.rl.command as command
+    import chronoenv.app.train_command as command
 
     write_group(tmp_path, "old")
 
@@ -322,7 +322,7 @@ def test_ctrl_c_after_train_overwrite_saved_the_agent_leaves_the_old_training(
 # One lock for every command that writes an output folder -----------------------------------
 
 HOLD = (
-    "import sys, time; from chronoenv.locks import output_lock\n"
+    "import sys, time; from chronoenv.utils.locks import output_lock\n"
     "with output_lock(sys.argv[1]):\n    print('held', flush=True); time.sleep(60)\n"
 )
 
@@ -356,7 +356,7 @@ def test_a_second_reproduce_on_one_out_is_refused_and_a_rerun_after_does_not_fai
 
 
 def test_reproduce_inside_a_held_lock_is_refused(tmp_path):
-    from chronoenv.reproduce import reproduce
+    from chronoenv.app.reproduce import reproduce
 
     with output_lock(tmp_path), pytest.raises(OutputInUseError, match="in use by pid"):
         reproduce("door", tmp_path / "data", tmp_path)

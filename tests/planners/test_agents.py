@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
-from chronoenv.forecast import Forecast
-from chronoenv.timegrid import TimeGrid
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.timegrid import TimeGrid
 from planners.agents import (
     NavigationAgent,
     PlaceAgent,
@@ -20,7 +20,7 @@ from planners.agents import (
 )
 from planners.oracle import oracle_planner
 from planners.placement import GreedyPlacement, RandomPlacement, ShiftPlanner, travel_matrix
-from planners.search import SearchPolicy
+from planners.search_order import SearchPolicy
 from planners.static import static_planner
 from planners.td_dijkstra import TimeDependentPlanner
 

@@ -9,11 +9,11 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.processes import Doors, GriddedTraversal, GridTable
+from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
+from chronoenv.core.world import World
 from chronoenv.envs.topo_nav import TopoNavEnv
-from chronoenv.forecast import Forecast
-from chronoenv.processes import Doors, GriddedTraversal, GridTable
-from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid
-from chronoenv.world import World
 from planners.agents import NavigationAgent
 from planners.belief import EdgeBelief
 from planners.td_dijkstra import TimeDependentPlanner, _fill_best_later

@@ -7,10 +7,10 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from chronoenv.forecast import build_forecast
-from chronoenv.processes import Doors, GriddedTraversal, GridTable, NominalTraversal
-from chronoenv.timegrid import MONDAY_ORIGIN, TimeGrid
-from chronoenv.world import World
+from chronoenv.core.forecast import build_forecast
+from chronoenv.core.processes import Doors, GriddedTraversal, GridTable, NominalTraversal
+from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
+from chronoenv.core.world import World
 from planners.edge_costs import RetryCost
 from planners.oracle import oracle_planner, truth_forecast, truth_grid
 from planners.static import static_planner

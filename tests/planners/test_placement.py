@@ -8,9 +8,9 @@ import itertools
 import numpy as np
 import pytest
 
+from chronoenv.core.forecast import Forecast, build_forecast
+from chronoenv.core.timegrid import TimeGrid
 from chronoenv.data.synthetic import synthetic_world
-from chronoenv.forecast import Forecast, build_forecast
-from chronoenv.timegrid import TimeGrid
 from planners.oracle import truth_forecast
 from planners.placement import (
     GreedyPlacement,

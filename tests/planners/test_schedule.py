@@ -10,8 +10,8 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from chronoenv.forecast import Forecast
-from chronoenv.timegrid import TimeGrid
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.timegrid import TimeGrid
 from planners.schedule import (
     TimedTask,
     exact_schedule,

@@ -9,11 +9,11 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from chronoenv.core.forecast import Forecast, build_forecast
+from chronoenv.core.timegrid import TimeGrid
 from chronoenv.data.synthetic import synthetic_world
-from chronoenv.forecast import Forecast, build_forecast
-from chronoenv.timegrid import TimeGrid
 from planners.oracle import oracle_planner, truth_forecast
-from planners.search import (
+from planners.search_order import (
     SearchPlan,
     SearchPolicy,
     expected_time_to_find,

@@ -11,8 +11,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from chronoenv.forecast import Forecast
-from chronoenv.timegrid import TimeGrid
+from chronoenv.core.forecast import Forecast
+from chronoenv.core.timegrid import TimeGrid
 from planners.edge_costs import RetryCost
 from planners.graph_arrays import GraphArrays
 from planners.td_dijkstra import TimeDependentPlanner

@@ -7,12 +7,12 @@ from __future__ import annotations
 import gymnasium as gym
 import pytest
 
-from chronoenv.compare.agents import agent_records
-from chronoenv.compare.specs import TrialSpec, WorldSpec
-from chronoenv.compare.tasks import env_id_of, make_env
-from chronoenv.compare.trial import run_trial, trial_episodes
+from chronoenv.app.compare.agent_rows import agent_records
+from chronoenv.app.compare.specs import TrialSpec, WorldSpec
+from chronoenv.app.compare.task_envs import env_id_of, make_env
+from chronoenv.app.compare.trial import run_trial, trial_episodes
+from chronoenv.core.models import STATIC
 from chronoenv.envs import ENV_IDS, ENV_TASKS
-from chronoenv.models import STATIC
 from chronoenv.tasks.catalog import TASK_NAMES, task_named
 from chronoenv.tasks.day import DayAgent
 from chronoenv.tasks.rollout import rollout

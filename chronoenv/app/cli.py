@@ -1,0 +1,564 @@
+"""The `chronoenv` command: demo, reproduce, compare, fetch, train (`chronoenv COMMAND -h`
+for each one's options and their defaults)."""
+
+# The one command-line module: `COMMANDS` is the table of commands, each with its options
+# and a small function that turns the parsed options into plain Python arguments of the
+# library. `main` ends every command the same way: Ctrl-C is one line and status 130, a bad
+# option or a failing disk one line and status 2; `--debug` shows the traceback instead.
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
+
+from chronoenv.app.compare.command import BACKENDS, FULL, QUICK, RELEARN_CHOICES, TASKS
+from chronoenv.data.fetch import DEFAULT_TIMEOUT_S, MIRROR_ENV_VAR
+from chronoenv.tasks.hours import START_DAYS, WORKING_HOURS
+from chronoenv.utils.cache_root import DEFAULT as DEFAULT_CACHE
+from chronoenv.utils.cache_root import ENV_VAR as CACHE_ENV_VAR
+
+INTERRUPTED = "interrupted; rerun the same command to resume"
+EXIT_ERROR = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, what a shell reports for a process Ctrl-C ended
+DEBUG_HELP = "on an error or Ctrl-C, show the traceback instead of one line"
+
+
+class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Adds "(default: ...)" to every option's help that does not say its default already;
+    options whose default is None or a flag's False say in their help what happens."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default is None or action.default is False:
+            return text
+        return super()._get_help_string(action) or text
+
+
+class Command(NamedTuple):
+    """A `chronoenv` command: its one-line help, what adds its options to its parser, and
+    what runs it from the parsed options (the exit status). A `lazy` command's options are
+    added only when the command is run: they come from modules that take a second to
+    import."""
+
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+    lazy: bool = False
+
+
+def build_parser(argv: list[str]) -> argparse.ArgumentParser:
+    """The parser of the `chronoenv` command (`argv`: the arguments it will parse, which
+    tell whether a lazy command's options are needed)."""
+    parser = argparse.ArgumentParser(
+        prog="chronoenv", description=__doc__, formatter_class=DefaultsHelpFormatter
+    )
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    named = next((arg for arg in argv if not arg.startswith("-")), None)
+    for name, command in COMMANDS.items():
+        sub = commands.add_parser(
+            name,
+            help=command.help,
+            description=command.help,
+            formatter_class=DefaultsHelpFormatter,
+        )
+        if not command.lazy or name == named:
+            command.add_arguments(sub)
+        # Also after the command; SUPPRESS keeps a --debug given before it.
+        sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run `chronoenv` on `argv` (None: sys.argv); the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv).parse_args(argv)
+    run = COMMANDS[args.command].run
+    if args.debug:
+        return run(args)
+    try:
+        return run(args)
+    except KeyboardInterrupt:
+        _say(args.command, INTERRUPTED)
+        return EXIT_INTERRUPTED
+    except (ValueError, OSError, ImportError) as error:  # a full disk and a bad option alike
+        _say(args.command, f"error: {_reason(error)}")
+        return EXIT_ERROR
+    except Exception as error:  # a bug: still one line, the traceback behind --debug
+        _say(
+            args.command,
+            f"error: {type(error).__name__}: {_reason(error)} (rerun with --debug to see where)",
+        )
+        return EXIT_ERROR
+
+
+def _say(command: str, text: str) -> None:
+    print(f"chronoenv {command}: {text}", file=sys.stderr)
+
+
+def _reason(error: BaseException) -> str:
+    """An error's message: the first line (an OSError's names its path), but the whole of a
+    ValueError's, whose lines each say something (a ChecksumError's: one per file)."""
+    text = str(error).strip() or type(error).__name__
+    return text if isinstance(error, ValueError) else text.splitlines()[0]
+
+
+def model_names(value: str | None) -> list[str] | None:
+    """The names of a --models option (None: every model); ValueError when it names none."""
+    if value is None:
+        return None
+    names = [name.strip() for name in value.split(",") if name.strip()]
+    if not names:
+        raise ValueError(
+            f"--models names no model ({value!r}): give comma-separated names, or leave "
+            "--models out for every model"
+        )
+    return names
+
+
+# ---------------------------------------------------------------------------- demo
+
+
+def _add_demo_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--weeks", type=int, default=4, help="training weeks")
+    parser.add_argument("--seed", type=int, default=0, help="the generated door's seed")
+    parser.add_argument("--models", default=None, help="comma-separated subset of the models")
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from chronoenv.app.demo import MAX_TRAINING_WEEKS, TEST_WEEKS, run_demo
+
+    if args.weeks < 1:
+        raise ValueError(f"--weeks must be at least 1 training week, got {args.weeks}")
+    if args.weeks > MAX_TRAINING_WEEKS:
+        raise ValueError(
+            f"--weeks must be at most {MAX_TRAINING_WEEKS} training weeks (the demo "
+            f"tests on the {TEST_WEEKS} after them), got {args.weeks}"
+        )
+    if args.seed < 0:
+        raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
+    print(run_demo(weeks=args.weeks, seed=args.seed, models=model_names(args.models)))
+    return 0
+
+
+# ----------------------------------------------------------------------- reproduce
+
+
+def _add_reproduce_arguments(parser: argparse.ArgumentParser) -> None:
+    from chronoenv.app.reproduce import ALL, PROTOCOLS, SCENARIOS, VALIDATION_FRACTION
+
+    parser.add_argument(
+        "scenario",
+        choices=(*SCENARIOS, ALL),
+        help=f"the experiment to run ({ALL}: every one in turn)",
+    )
+    parser.add_argument("--data", type=Path, default=None, help="datasets root (CHRONOENV_DATA)")
+    parser.add_argument("--out", type=Path, default=Path("results"), help="output directory")
+    parser.add_argument("--models", default=None, help="comma-separated subset of the models")
+    parser.add_argument(
+        "--protocol",
+        choices=PROTOCOLS,
+        default="paper",
+        help="paper: parameters chosen on the test files (file 0 = the training set "
+        f"included); held-out: also chosen on the last {100 * VALIDATION_FRACTION:.0f} %% of the "
+        "training samples, file 0 excluded, reported beside the paper's",
+    )
+    parser.add_argument(
+        "--readme",
+        type=Path,
+        default=None,
+        help="splice OUT/README_table.md into this README between its table markers",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def _run_reproduce(args: argparse.Namespace) -> int:
+    from chronoenv.app.reproduce import reproduce
+    from chronoenv.app.reproduce.claims import TABLE_FILE, splice_table, table_in
+    from chronoenv.data import data_dir
+
+    if args.readme is not None:  # checked before the run, which may take minutes
+        try:
+            table_in(args.readme)
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--readme: {err}") from err
+    results = reproduce(
+        args.scenario,
+        data_dir(args.data),
+        args.out,
+        model_names(args.models),
+        not args.no_progress,
+        protocol=args.protocol,
+    )
+    if args.readme is not None:
+        splice_table(args.readme, (args.out / TABLE_FILE).read_text(encoding="utf-8"))
+    failures = [line for result in results for line in result.failures]
+    for line in failures:
+        _say("reproduce", f"model failed: {line}")
+    return 1 if failures else 0
+
+
+# ------------------------------------------------------------------------- compare
+
+
+def _add_compare_arguments(parser: argparse.ArgumentParser) -> None:
+    """What `chronoenv compare` compares (`_add_compare_run_arguments`: how it runs)."""
+    first, last = WORKING_HOURS
+    parser.add_argument(
+        "--world",
+        default=None,
+        help="a world of chronoenv.data.worlds.WORLDS, e.g. synthetic or witham (None: "
+        "synthetic, or witham with --data)",
+    )
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=None,
+        help="recorded datasets root (None: $CHRONOENV_DATA); alone it means --world witham",
+    )
+    parser.add_argument("--tasks", default=",".join(TASKS), help="comma-separated tasks")
+    parser.add_argument(
+        "--models",
+        default=None,
+        help="comma-separated models, parameters as name:key=value (None: every estimator; "
+        "--quick: all but hyt-km)",
+    )
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help=f"trials per (task, model) (None: {FULL['seeds']}; --quick: {QUICK['seeds']})",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help=f"episodes per trial (None: {FULL['episodes']}; --quick: {QUICK['episodes']})",
+    )
+    _add_compare_run_arguments(parser)
+    parser.add_argument(
+        "--hours",
+        default=None,
+        help=f"UTC hours START-END when nav and search start (None: the tasks' own, {first:g}-"
+        f"{last:g})",
+    )
+    parser.add_argument(
+        "--days",
+        choices=("weekdays", "all"),
+        default=None,
+        help=f"the days episodes start on (None: the tasks' own, {START_DAYS})",
+    )
+    parser.add_argument("--forecast-step", type=float, default=900.0, help="forecast bin (s)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument("--no-render", action="store_true", help="no episode pictures")
+    parser.add_argument(
+        "--splits",
+        type=int,
+        default=1,
+        help="recorded worlds: K learn/act split times (rolling origin), costs pooled (1)",
+    )
+    parser.add_argument(
+        "--relearn",
+        choices=RELEARN_CHOICES,
+        default="both",
+        help="how the model rows learn as they act: within each episode (a belief revised "
+        "by every attempt), daily (models updated each night with the robot's attempts), "
+        "both (default) or none",
+    )
+    parser.add_argument(
+        "--agents",
+        default=None,
+        help="comma-separated directories of `chronoenv train`: their agents as rows of their "
+        "env's task (the same episodes and metrics)",
+    )
+
+
+def _add_compare_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=Path("results/compare"), help="output dir")
+    parser.add_argument("--backend", choices=BACKENDS, default="loky", help="where trials run")
+    parser.add_argument(
+        "--scheduler", default=None, help="Dask scheduler / Ray address (None: local)"
+    )
+    parser.add_argument("--jobs", type=int, default=-1, help="local parallel jobs (-1: all)")
+    parser.add_argument("--quick", action="store_true", help="the small default (minutes)")
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    from chronoenv.app.compare.command import comparison_from_options, run_compare
+
+    comparison = comparison_from_options(
+        world=args.world,
+        data=args.data,
+        tasks=args.tasks.split(","),
+        models=_compare_models(args.models),
+        seeds=args.seeds,
+        episodes=args.episodes,
+        start_hours=None if args.hours is None else _hours(args.hours),
+        start_days=args.days,
+        forecast_step=args.forecast_step,
+        splits=args.splits,
+        relearn=args.relearn,
+        agents=[] if args.agents is None else [d for d in args.agents.split(",") if d.strip()],
+        quick=args.quick,
+    )
+    return run_compare(
+        comparison,
+        args.out,
+        backend=args.backend,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+        render=not args.no_render,
+    )
+
+
+def _compare_models(value: str | None) -> list[str] | None:
+    """The model specs of compare's --models (None: the preset's)."""
+    if value is None:
+        return None
+    names = [m for m in value.split(",") if m.strip()]
+    if not names:
+        raise ValueError(
+            f"--models names no model, got {value!r}; --models static compares the "
+            "static planner and the oracle alone"
+        )
+    return names
+
+
+def _hours(text: str) -> list[float]:
+    """START-END as [start, end] with 0 <= start < end <= 24 (a window within one day)."""
+    start, sep, end = text.partition("-")
+    try:
+        if not sep:
+            raise ValueError
+        hours = [float(start), float(end)]
+    except ValueError:
+        raise ValueError(f"--hours must be START-END in hours, e.g. 8-18; got {text!r}") from None
+    if not 0 <= hours[0] < hours[1] <= 24:
+        raise ValueError(
+            f"--hours must be START-END with 0 <= START < END <= 24 (a window within a day), "
+            f"got {text!r}"
+        )
+    return hours
+
+
+# --------------------------------------------------------------------------- fetch
+
+
+def _add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("names", nargs="*", metavar="DATASET", help="datasets to download")
+    parser.add_argument(
+        "--list",
+        action="store_true",
+        help="list the known datasets (with DATASET names: their files, sizes and sha256) and exit",
+    )
+    parser.add_argument(
+        "--cache-dir",
+        type=Path,
+        default=None,
+        help=f"cache root (default ${CACHE_ENV_VAR} or {DEFAULT_CACHE})",
+    )
+    parser.add_argument(
+        "--mirror",
+        default=None,
+        help="base URL or local directory laid out as <mirror>/<dataset>/<file> (default "
+        f"${MIRROR_ENV_VAR})",
+    )
+    parser.add_argument(
+        "--verify",
+        type=Path,
+        default=None,
+        metavar="ROOT",
+        help="check the copies in ROOT/<dataset>/ against the registry instead of downloading",
+    )
+    parser.add_argument(
+        "--timeout", type=float, default=DEFAULT_TIMEOUT_S, help="seconds per connection/read"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _run_fetch(args: argparse.Namespace) -> int:
+    """One line per dataset on stdout: its folder, or its listing (`--list` with names adds
+    a line per file: its path, size and sha256)."""
+    from chronoenv.data.fetch import fetch, listing, verify
+    from chronoenv.data.registry import REGISTRY, get_dataset
+
+    if args.list:
+        datasets = [get_dataset(name) for name in args.names] or REGISTRY.values()
+        for dataset in datasets:
+            print("\n".join(listing(dataset, files=bool(args.names))))
+        return 0
+    if not args.names:
+        raise ValueError(f"name a dataset or use --list; known: {', '.join(REGISTRY)}")
+    if not args.timeout > 0:
+        raise ValueError(f"--timeout must be > 0 seconds, got {args.timeout}")
+    for name in args.names:
+        if args.verify is not None:
+            folder = verify(name, args.verify / name)
+        else:
+            folder = fetch(
+                name, args.cache_dir, args.mirror, not args.no_progress, timeout=args.timeout
+            )
+        print(folder)
+    return 0
+
+
+# --------------------------------------------------------------------------- train
+
+
+def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    """What `chronoenv train` trains (`_add_train_run_arguments`: how it trains and
+    evaluates). The defaults are the RL code's, which needs the optional extra `rl`."""
+    try:
+        from chronoenv.envs import ENV_IDS
+        from planners.rl.algorithms import ALGORITHMS, DEFAULT_ALGO_KWARGS, MASKABLE_PPO, PPO
+    except ImportError as err:  # pragma: no cover - without stable-baselines3
+        parser.set_defaults(_missing=str(err))
+        return
+    parser.add_argument("env_id", metavar="ENV_ID", help=f"one of {', '.join(ENV_IDS)}")
+    parser.add_argument(
+        "--algo", default=MASKABLE_PPO, help=f"{', '.join(ALGORITHMS)} (default {MASKABLE_PPO})"
+    )
+    parser.add_argument("--timesteps", type=int, default=10_000, help="env steps (default 10000)")
+    parser.add_argument(
+        "--predictor",
+        default="fremen",
+        help="what the agent forecasts: a name (default fremen) or a JSON spec such as "
+        '\'{"name": "hist", "bins": 24}\'',
+    )
+    parser.add_argument(
+        "--config",
+        default=None,
+        help='JSON object of the env config, e.g. \'{"world_options": {"n_rooms": 4}}\'',
+    )
+    parser.add_argument(
+        "--algo-kwargs",
+        default=None,
+        help="JSON object of algorithm arguments over the defaults "
+        f"({json.dumps(DEFAULT_ALGO_KWARGS[PPO])} for the PPOs), e.g. '{{\"n_steps\": 512}}'",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seeds the algorithm and the envs")
+    _add_train_run_arguments(parser)
+
+
+def _add_train_run_arguments(parser: argparse.ArgumentParser) -> None:
+    from chronoenv.app.train_command import DEFAULT_N_ENVS
+    from planners.rl.train import DEFAULT_TORCH_THREADS
+
+    parser.add_argument(
+        "--n-envs",
+        type=int,
+        default=DEFAULT_N_ENVS,
+        help=f"envs stepped together in one process (default {DEFAULT_N_ENVS}): the env's "
+        "native vector env where it has one, else SB3's DummyVecEnv",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("results") / "train", help="output directory"
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the agent and evaluation an earlier training left in --out",
+    )
+    parser.add_argument("--tensorboard", type=Path, default=None, help="TensorBoard log dir")
+    parser.add_argument(
+        "--episodes", type=int, default=100, help="evaluation episodes per policy (default 100)"
+    )
+    parser.add_argument(
+        "--torch-threads",
+        type=int,
+        default=DEFAULT_TORCH_THREADS,
+        help=f"torch threads (default {DEFAULT_TORCH_THREADS}: small networks train faster)",
+    )
+    policy = parser.add_mutually_exclusive_group()
+    policy.add_argument(
+        "--deterministic",
+        dest="deterministic",
+        action="store_const",
+        const=True,
+        default=None,
+        help="evaluate the agent's most probable actions",
+    )
+    policy.add_argument(
+        "--stochastic",
+        dest="deterministic",
+        action="store_const",
+        const=False,
+        help="evaluate the agent sampling its policy (seeded by --seed); default for "
+        "TopoNav (see planners.rl.agent.samples_by_default), else --deterministic",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _run_train(args: argparse.Namespace) -> int:
+    if hasattr(args, "_missing"):
+        print(f"chronoenv train needs the extra rl ({args._missing})", file=sys.stderr)
+        return EXIT_ERROR
+    from chronoenv.app.train_command import run_train
+
+    predictor = args.predictor
+    if predictor.lstrip().startswith("{"):
+        predictor = _json_object(predictor, "--predictor")
+    return run_train(
+        args.env_id,
+        algo=args.algo,
+        timesteps=args.timesteps,
+        predictor=predictor,
+        env_config=_json_object(args.config, "--config"),
+        algo_kwargs=_json_object(args.algo_kwargs, "--algo-kwargs"),
+        seed=args.seed,
+        n_envs=args.n_envs,
+        out=args.out,
+        overwrite=args.overwrite,
+        tensorboard=args.tensorboard,
+        episodes=args.episodes,
+        torch_threads=args.torch_threads,
+        deterministic=args.deterministic,
+        progress=not args.no_progress,
+    )
+
+
+def _json_object(text: str | None, option: str) -> dict:
+    """The JSON object in `text` (None: {}), else ValueError naming the option."""
+    if text is None:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{option}: not JSON ({err.msg} at column {err.colno})") from err
+    if not isinstance(value, dict):
+        raise ValueError(f"{option} must be a JSON object, got {text!r}")
+    return value
+
+
+COMMANDS: dict[str, Command] = {
+    "demo": Command(
+        "fit every model on a generated door and print errors", _add_demo_arguments, _run_demo
+    ),
+    "reproduce": Command(
+        "reproduce an experiment of the paper",
+        _add_reproduce_arguments,
+        _run_reproduce,
+        lazy=True,
+    ),
+    "compare": Command(
+        "rank temporal models by the task cost they cause", _add_compare_arguments, _run_compare
+    ),
+    "fetch": Command(
+        "download a dataset into the cache, checking sha256", _add_fetch_arguments, _run_fetch
+    ),
+    "train": Command(
+        "train an RL agent on a registered env (extra rl)",
+        _add_train_arguments,
+        _run_train,
+        lazy=True,
+    ),
+}
+
+
+if __name__ == "__main__":
+    sys.exit(main())
