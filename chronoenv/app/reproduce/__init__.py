@@ -12,6 +12,7 @@ from chronoenv.app.reproduce.presence_scenarios import run_presence_scenario
 from chronoenv.app.reproduce.scenario_report import (
     PROTOCOLS,
     VALIDATION_FRACTION,
+    ReproduceRun,
     ScenarioResult,
     write_summary,
 )
@@ -115,12 +116,13 @@ def _reproduce(
 ) -> list[ScenarioResult]:
     """One scenario of `reproduce` (its output folder's lock held)."""
     start = time.perf_counter()
+    run = ReproduceRun(data, out, models, progress, log, protocol)
     if scenario == "presence":
-        results = run_presence_scenario(data, out, models, progress, log, protocol)
+        results = run_presence_scenario(run)
     elif scenario == "pedestrians":
-        results = run_pedestrians(data, out, models, progress, log, protocol)
+        results = run_pedestrians(run)
     else:
-        results = run_split_scenario(scenario, data, out, models, progress, log, protocol)
+        results = run_split_scenario(scenario, run)
     elapsed = time.perf_counter() - start
     note = (
         f"Paper's protocol: each model's parameter is the one with the lowest sum of MSE over "

@@ -35,7 +35,7 @@ cell: 2 detections on day 1, 2,660 on day 2) carry most of the squared error of 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -54,6 +54,7 @@ from chronoenv.app.reproduce.scenario_report import (
     SCORES_FILE,
     VALIDATION_FILE,
     VALIDATION_FRACTION,
+    ReproduceRun,
     ScenarioResult,
     summarise,
 )
@@ -208,18 +209,19 @@ def _scores(model: str, parameter, file: str, predicted, truth) -> tuple[Score, 
     return out[0], out[1]
 
 
-def run_pedestrians(
-    data: Path,
-    out: Path,
-    models: Iterable[str] | None = None,
-    progress: bool = True,
-    log: Callable[[str], None] = print,
-    protocol: str = "paper",
-) -> list[ScenarioResult]:
+def run_pedestrians(run: ReproduceRun) -> list[ScenarioResult]:
     """Score the models on day 2 (OUT/pedestrians/mse.csv, and mse_detected.csv over the
     cells with detections); with `protocol="held-out"` also choose each model's parameter on
     the last fifth of day 1's window, the models fitted on the rest (rows in validation.csv
     and validation_detected.csv), for either error."""
+    data, models, progress, log, protocol = (
+        run.data,
+        run.models,
+        run.progress,
+        run.log,
+        run.protocol,
+    )
+    out = run.out
     chosen = resolve_models(models)
     detections = load_pedestrians(data / NAME)
     learn, act = recording_windows(detections)

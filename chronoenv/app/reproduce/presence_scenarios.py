@@ -9,14 +9,18 @@ all (place, test file) pairs of the dataset.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from chronoenv.app.reproduce.grid import candidate_grid
-from chronoenv.app.reproduce.scenario_report import ScenarioResult, Task, run_protocol
+from chronoenv.app.reproduce.scenario_report import (
+    FileSplit,
+    ReproduceRun,
+    ScenarioResult,
+    run_protocol,
+)
 from chronoenv.core.timegrid import MONDAY_ORIGIN
 from chronoenv.data import Presence, load_brayford, load_minute_presence
 from predictors.spectrum import DAY
@@ -40,7 +44,7 @@ PRESENCE_DATASETS = {
 }
 
 
-def presence_tasks(presence: Presence, split: PresenceSplit) -> list[Task]:
+def presence_tasks(presence: Presence, split: PresenceSplit) -> list[FileSplit]:
     """One task per place: its training series and its test files."""
     keep = np.isclose(np.mod(presence.times - presence.times[0], SAMPLE_STEP), 0.0)
     times, states = presence.times[keep], presence.presence[keep].astype(np.float64)
@@ -60,31 +64,24 @@ def presence_tasks(presence: Presence, split: PresenceSplit) -> list[Task]:
             f"{place}:{unit}_{i + 1}": (times[file_index == i], states[file_index == i, p])
             for i in range(n_files)
         }
-        tasks.append(Task((times[learn], states[learn, p]), tests))
+        tasks.append(FileSplit((times[learn], states[learn, p]), tests))
     return tasks
 
 
-def run_presence_scenario(
-    data: Path,
-    out: Path,
-    models: Iterable[str] | None = None,
-    progress: bool = True,
-    log: Callable[[str], None] = print,
-    protocol: str = "paper",
-) -> list[ScenarioResult]:
-    candidates = candidate_grid("binary", models, time_step=SAMPLE_STEP)
+def run_presence_scenario(run: ReproduceRun) -> list[ScenarioResult]:
+    candidates = candidate_grid("binary", run.models, time_step=SAMPLE_STEP)
     results = []
     for folder, split in PRESENCE_DATASETS.items():
-        if not (data / folder).is_dir():
-            log(f"presence: {data / folder} not found, skipped")
+        if not (run.data / folder).is_dir():
+            run.log(f"presence: {run.data / folder} not found, skipped")
             continue
-        tasks = presence_tasks(split.loader(data / folder, origin=MONDAY_ORIGIN), split)
+        tasks = presence_tasks(split.loader(run.data / folder, origin=MONDAY_ORIGIN), split)
         results += run_protocol(
-            folder, candidates, tasks, out / "presence", progress, protocol=protocol
+            folder, candidates, tasks, run.out / "presence", run.progress, protocol=run.protocol
         )
     if not results:
         raise FileNotFoundError(
-            f"no presence dataset under {data} (looked for {', '.join(PRESENCE_DATASETS)}): "
+            f"no presence dataset under {run.data} (looked for {', '.join(PRESENCE_DATASETS)}): "
             "the data root (--data) is the folder that holds the dataset folders"
         )
     return results

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +31,20 @@ SCORES_FILE = "mse.csv"
 VALIDATION_FILE = "validation.csv"
 VALIDATION_FRACTION = 0.2  # the held-out protocol's validation block: the last 20 % of samples
 PROTOCOLS = ("paper", "held-out")
+
+
+@dataclass(frozen=True)
+class ReproduceRun:
+    """What every scenario of `reproduce` runs with: the data root holding the dataset
+    folders, the output root (each scenario writes OUT/SCENARIO/), the models (None: all),
+    whether to show progress, where to log a line, and the protocol ("paper" or "held-out")."""
+
+    data: Path
+    out: Path
+    models: Iterable[str] | None = None
+    progress: bool = True
+    log: Callable[[str], None] = print
+    protocol: str = "paper"
 
 
 @dataclass(frozen=True)
@@ -63,7 +77,7 @@ class ScenarioResult:
 
 
 @dataclass(frozen=True)
-class Task:
+class FileSplit:
     """A training set (X, y) and its test files (name -> (X, y)); file names are unique
     across the tasks of one dataset."""
 
@@ -88,7 +102,7 @@ class Task:
 def run_protocol(
     name: str,
     candidates: Sequence[tuple],
-    tasks: Sequence[Task],
+    tasks: Sequence[FileSplit],
     out: Path,
     progress: bool = True,
     n_jobs: int = -1,
@@ -103,7 +117,7 @@ def run_protocol(
     is fitted again and only its missing rows are added. A candidate that raises is reported in the
     result's `failures` (one line each) and left out; the others go on. With
     `protocol="held-out"` a second result follows: each model's parameter chosen by its
-    summed MSE on the validation blocks (`Task.validation_split`, fitted again without
+    summed MSE on the validation blocks (`FileSplit.validation_split`, fitted again without
     them, rows in OUT/validation.csv), scored on the test files that are not the training
     set itself.
     """
@@ -120,7 +134,7 @@ def run_protocol(
         splits = [task.validation_split() for task in tasks]
         # Named by dataset and task: datasets of one scenario share OUT/validation.csv.
         validation_tasks = [
-            Task(train, {f"{name}:{i}:{key}": pair for key, pair in tests.items()})
+            FileSplit(train, {f"{name}:{i}:{key}": pair for key, pair in tests.items()})
             for i, (train, tests) in enumerate(splits)
         ]
         validation, failures = _score_all(
@@ -182,7 +196,7 @@ def _score_all(
     return scores, failures
 
 
-def _evaluate_or_failure(candidate, task: Task) -> tuple[str, list[Score], str | None]:
+def _evaluate_or_failure(candidate, task: FileSplit) -> tuple[str, list[Score], str | None]:
     """(label, scores, None), or (label, [], "ErrorType: message") when the fit or a
     prediction raised."""
     label = model_label(candidate[0], candidate[1])

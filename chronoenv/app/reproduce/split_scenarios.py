@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
-from pathlib import Path
-
 import numpy as np
 
 from chronoenv.app.reproduce.grid import candidate_grid
-from chronoenv.app.reproduce.scenario_report import ScenarioResult, Task, run_protocol
+from chronoenv.app.reproduce.scenario_report import (
+    FileSplit,
+    ReproduceRun,
+    ScenarioResult,
+    run_protocol,
+)
 from chronoenv.data import load_split
 
 # Dataset folders of each scenario, as in the shared datasets' README.
@@ -28,24 +30,16 @@ def is_training_period(times, train_times) -> bool:
     return bool(np.max(np.abs(times - train_times)) < max(step, np.finfo(float).tiny))
 
 
-def run_split_scenario(
-    scenario: str,
-    data: Path,
-    out: Path,
-    models: Iterable[str] | None = None,
-    progress: bool = True,
-    log: Callable[[str], None] = print,
-    protocol: str = "paper",
-) -> list[ScenarioResult]:
-    """Score every candidate of `models` on each split of `scenario`; write OUT/SCENARIO/."""
+def run_split_scenario(scenario: str, run: ReproduceRun) -> list[ScenarioResult]:
+    """Score every candidate of `run.models` on each split of `scenario`; write OUT/SCENARIO/."""
     folders = SPLIT_SCENARIOS[scenario]
-    candidates = candidate_grid("binary" if scenario == "door" else "continuous", models)
+    candidates = candidate_grid("binary" if scenario == "door" else "continuous", run.models)
     results = []
     for folder in folders:
-        if not (data / folder).is_dir() and len(folders) > 1:
-            log(f"{scenario}: {data / folder} not found, skipped")
+        if not (run.data / folder).is_dir() and len(folders) > 1:
+            run.log(f"{scenario}: {run.data / folder} not found, skipped")
             continue
-        split = load_split(data / folder)
+        split = load_split(run.data / folder)
         tests = {
             f"{split.name}:{name}": (series.times, series.values)
             for name, series in zip(split.test_names, split.tests, strict=True)
@@ -55,13 +49,14 @@ def run_split_scenario(
             for name, (times, _) in tests.items()
             if is_training_period(times, split.train.times)
         )
-        task = Task((split.train.times, split.train.values), tests, reconstruction)
+        task = FileSplit((split.train.times, split.train.values), tests, reconstruction)
         results += run_protocol(
-            split.name, candidates, [task], out / scenario, progress, protocol=protocol
+            split.name, candidates, [task], run.out / scenario, run.progress, protocol=run.protocol
         )
     if not results:
         raise FileNotFoundError(
-            f"no dataset of scenario {scenario!r} under {data} (looked for {', '.join(folders)}): "
+            f"no dataset of scenario {scenario!r} under {run.data} "
+            f"(looked for {', '.join(folders)}): "
             "the data root (--data) is the folder that holds the dataset folders"
         )
     return results

@@ -13,6 +13,7 @@ from chronoenv.app.reproduce.pedestrian_scenarios import (
     recording_windows,
     run_pedestrians,
 )
+from chronoenv.app.reproduce.scenario_report import ReproduceRun
 from chronoenv.app.reproduce.scores_csv import read_scores_csv
 from chronoenv.app.reproduce.static_detections import fit_two_part, static_excess
 from chronoenv.data import Detections
@@ -153,7 +154,7 @@ def test_the_scenario_scores_the_two_part_intensity_beside_hyt_em(tmp_path):
     rows = "\n".join(f"{t:.0f} {x:.4f} {y:.4f}" for t, (x, y) in zip(times, positions, strict=True))
     (folder / "two_days.txt").write_text(header + rows + "\n")
 
-    results = run_pedestrians(
+    run = ReproduceRun(
         tmp_path,
         tmp_path / "out",
         models=["HyT-EM"],
@@ -161,6 +162,7 @@ def test_the_scenario_scores_the_two_part_intensity_beside_hyt_em(tmp_path):
         log=lambda line: None,
         protocol="held-out",
     )
+    results = run_pedestrians(run)
     out = tmp_path / "out" / "pedestrians"
     for name in ("mse.csv", "mse_detected.csv", "validation.csv", "validation_detected.csv"):
         rows_by_model = {(s.model, s.parameter) for s in read_scores_csv(out / name)}

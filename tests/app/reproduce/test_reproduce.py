@@ -21,7 +21,7 @@ from chronoenv.app.reproduce.pedestrian_scenarios import (
     validation_windows,
 )
 from chronoenv.app.reproduce.presence_scenarios import PresenceSplit, presence_tasks
-from chronoenv.app.reproduce.scenario_report import Task, run_protocol
+from chronoenv.app.reproduce.scenario_report import FileSplit, run_protocol
 from chronoenv.app.reproduce.scores_csv import read_scores_csv
 from chronoenv.app.reproduce.split_scenarios import is_training_period
 from chronoenv.data import Detections, Presence
@@ -77,7 +77,7 @@ class CountingMean(Mean):
 def test_protocol_resumes_without_refitting(tmp_path):
     t = np.arange(100.0)
     y = (t % 10 == 0).astype(float)
-    task = Task((t, y), {"a": (t, y), "b": (t + 1, y)})
+    task = FileSplit((t, y), {"a": (t, y), "b": (t + 1, y)})
     candidates = [("Mean", None, CountingMean())]
     CountingMean.fits = 0
     (first,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
@@ -92,7 +92,7 @@ def test_protocol_resumes_without_refitting(tmp_path):
 def test_a_run_killed_between_a_models_rows_resumes_without_duplicates(tmp_path):
     t = np.arange(100.0)
     y = (t % 10 == 0).astype(float)
-    task = Task((t, y), {"a": (t, y), "b": (t + 1, y)})
+    task = FileSplit((t, y), {"a": (t, y), "b": (t + 1, y)})
     candidates = [("Mean", None, Mean())]
     (first,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
     path = tmp_path / "mse.csv"
@@ -109,7 +109,7 @@ def test_a_run_killed_between_a_models_rows_resumes_without_duplicates(tmp_path)
 def test_protocol_parses_each_scores_file_once(tmp_path, monkeypatch):
     t = np.arange(100.0)
     y = (t % 10 == 0).astype(float)
-    task = Task((t, y), {"a": (t, y), "b": (t + 1, y)})
+    task = FileSplit((t, y), {"a": (t, y), "b": (t + 1, y)})
     reads = []
 
     def counting_read(path):
@@ -261,7 +261,7 @@ def test_held_out_protocol_on_a_known_answer(tmp_path):
         "f1": (100 + np.arange(20.0), zeros),
         "f2": (120 + np.arange(20.0), zeros),
     }
-    task = Task((t, y), tests, reconstruction=frozenset({"f0"}))
+    task = FileSplit((t, y), tests, reconstruction=frozenset({"f0"}))
     candidates = [("C", 0.0, Constant(0.0)), ("C", 1.0, Constant(1.0))]
     paper, held = run_protocol(
         "tiny", candidates, [task], tmp_path, progress=False, n_jobs=1, protocol="held-out"
@@ -274,7 +274,7 @@ def test_held_out_protocol_on_a_known_answer(tmp_path):
         rows = {(r["parameter"], r["file"]): float(r["mse"]) for r in csv.DictReader(f)}
     assert rows == {("0.0", "tiny:0:validation"): 1.0, ("1.0", "tiny:0:validation"): 0.0}
     # A second dataset in the same folder keeps its own validation rows and choice.
-    other = Task((t, 1 - y), {"g0": (t, 1 - y), "g1": (100 + np.arange(20.0), zeros + 1)})
+    other = FileSplit((t, 1 - y), {"g0": (t, 1 - y), "g1": (100 + np.arange(20.0), zeros + 1)})
     _, held_other = run_protocol(
         "other", candidates, [other], tmp_path, progress=False, n_jobs=1, protocol="held-out"
     )
@@ -283,7 +283,7 @@ def test_held_out_protocol_on_a_known_answer(tmp_path):
 
 def test_a_failing_model_is_reported_and_the_others_go_on(tmp_path):
     t = np.arange(50.0)
-    task = Task((t, t % 2), {"a": (t, t % 2), "b": (t, t % 2)})
+    task = FileSplit((t, t % 2), {"a": (t, t % 2), "b": (t, t % 2)})
     candidates = [("C", 0.5, Constant(0.5)), ("Bad", None, Failing())]
     (result,) = run_protocol("tiny", candidates, [task], tmp_path, progress=False, n_jobs=1)
     assert result.best == {"C": 0.5}
