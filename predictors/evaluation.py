@@ -55,7 +55,7 @@ def binary_error(predicted, truth) -> float:
     return float(np.mean(((p > 0.5) - s) ** 2))
 
 
-def model_label(model: str, parameter: Parameter) -> str:
+def candidate_label(model: str, parameter: Parameter) -> str:
     """The name of a model with its parameter as the paper writes it: "FreMEn_5", "Mean"."""
     return model if parameter is None else f"{model}_{parameter}"
 
@@ -72,7 +72,7 @@ class Score:
 
     @property
     def label(self) -> str:
-        return model_label(self.model, self.parameter)
+        return candidate_label(self.model, self.parameter)
 
 
 def iter_scores(
@@ -131,8 +131,8 @@ def best_parameters(scores: Iterable[Score], metric: Metric = "mse") -> dict[str
         first = table[(model, best[model][0])]
         if by_file.keys() != first.keys():
             raise ValueError(
-                f"{model_label(model, parameter)} was scored on the files {sorted(by_file)} "
-                f"but {model_label(model, best[model][0])} on {sorted(first)}: their sums "
+                f"{candidate_label(model, parameter)} was scored on the files {sorted(by_file)} "
+                f"but {candidate_label(model, best[model][0])} on {sorted(first)}: their sums "
                 "are not comparable"
             )
         if total < best[model][1]:
@@ -148,7 +148,7 @@ def per_file_errors(
     _check_metric(metric)
     by_file = table.get((model, parameter))
     if by_file is None:
-        raise ValueError(f"scores hold no results for {model_label(model, parameter)}")
+        raise ValueError(f"scores hold no results for {candidate_label(model, parameter)}")
     present = [file for file in files if file in by_file]
     return present, np.array([getattr(by_file[file], metric) for file in present])
 
@@ -172,11 +172,11 @@ def best_model_errors(
         these, values = per_file_errors(scores, model, parameter, metric)
         if files is not None and these != files:
             raise ValueError(
-                f"{model_label(model, parameter)} was scored on the files {these} but the "
+                f"{candidate_label(model, parameter)} was scored on the files {these} but the "
                 f"other models on {files}; paired tests need the same files"
             )
         files = these
-        errors[model_label(model, parameter)] = values
+        errors[candidate_label(model, parameter)] = values
     if files is None:
         raise ValueError("best is empty: no model to report")
     return files, errors
@@ -260,9 +260,9 @@ def _scores(
     for candidate in bar:
         model, parameter, estimator = _check_candidate(candidate)
         if (model, parameter) in seen:
-            raise ValueError(f"candidates hold {model_label(model, parameter)} twice")
+            raise ValueError(f"candidates hold {candidate_label(model, parameter)} twice")
         seen.add((model, parameter))
-        bar.set_postfix_str(model_label(model, parameter))
+        bar.set_postfix_str(candidate_label(model, parameter))
         fitted = clone(estimator).fit(X_train, y_train)
         for file, (X, truth) in truths.items():
             predicted = np.asarray(fitted.predict(X), dtype=np.float64)
@@ -272,7 +272,7 @@ def _scores(
                 errors = mse(predicted, truth), binary_error(predicted, truth)
             except ValueError as err:
                 raise ValueError(
-                    f"the prediction of {model_label(model, parameter)} on {file!r}: {err}"
+                    f"the prediction of {candidate_label(model, parameter)} on {file!r}: {err}"
                 ) from err
             yield Score(model, parameter, file, *errors)
 

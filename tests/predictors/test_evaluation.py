@@ -15,9 +15,9 @@ from predictors.evaluation import (
     best_model_errors,
     best_parameters,
     binary_error,
+    candidate_label,
     evaluate,
     iter_scores,
-    model_label,
     mse,
     paired_t_test,
     per_file_errors,
@@ -326,9 +326,9 @@ def test_best_model_errors_pairs_the_files():
         best_model_errors([*SCORES[:8], score("Other", None, "w0", 0.1)])
 
 
-def test_model_label():
-    assert model_label("FreMEn", 5) == "FreMEn_5"
-    assert model_label("Mean", None) == "Mean"
+def test_candidate_label():
+    assert candidate_label("FreMEn", 5) == "FreMEn_5"
+    assert candidate_label("Mean", None) == "Mean"
 
 
 # --- the door experiment -----------------------------------------------------------------

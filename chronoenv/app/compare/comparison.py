@@ -23,7 +23,7 @@ from chronoenv.app.compare.agent_rows import agent_records, agent_row, check_age
 from chronoenv.app.compare.forecasts import world_of
 from chronoenv.app.compare.frames import render_episode
 from chronoenv.app.compare.metrics import TaskSummary, summarise
-from chronoenv.app.compare.specs import TrialSpec, WorldSpec, model_label
+from chronoenv.app.compare.specs import TrialSpec, WorldSpec, spec_label
 from chronoenv.app.compare.store import FORECASTS_DIR, TRIALS_FILE, ForecastStore, data_fingerprint
 from chronoenv.app.compare.summary import plot_costs, plot_error_vs_cost, write_csv, write_markdown
 from chronoenv.app.compare.sweep import SweepResult, run_sweep
@@ -98,7 +98,7 @@ class Comparison:
 
     def rows(self) -> list[dict]:
         """The row specs: static, the models (duplicates dropped), oracle."""
-        rows = {model_label(m): dict(m) for m in ({"name": STATIC}, *self.models, ORACLE_SPEC)}
+        rows = {spec_label(m): dict(m) for m in ({"name": STATIC}, *self.models, ORACLE_SPEC)}
         return list(rows.values())
 
 
@@ -206,8 +206,8 @@ def run_comparison(
     world = world_of(comparison.world)
     header = [
         f"world {world.name!r}; tasks {', '.join(s.task for s in summaries)}; rows "
-        f"{', '.join(model_label(m) for m in comparison.rows())}"
-        + "".join(f", {model_label(agent_row(d))}" for d in comparison.agents),
+        f"{', '.join(spec_label(m) for m in comparison.rows())}"
+        + "".join(f", {spec_label(agent_row(d))}" for d in comparison.agents),
         f"{comparison.seeds} seed(s) x {comparison.episodes} episode(s) per (task, row); "
         f"forecast bins of {comparison.forecast_step:g} s; {sweep.ran} trial(s) and "
         f"{sweep.fitted} forecast(s) run now, {len(sweep.errors)} failed; "
@@ -268,7 +268,7 @@ def _render_episodes(
     store = ForecastStore(out / FORECASTS_DIR)
     shown = specs[0].world.as_dict()  # with several splits, the episodes of the first
     costs = {
-        (r["spec"]["task"], model_label(r["spec"]["model"]), r["spec"]["seed"]): r["costs"]
+        (r["spec"]["task"], spec_label(r["spec"]["model"]), r["spec"]["seed"]): r["costs"]
         for r in records
         if r.get("status") == "ok" and r["spec"]["world"] == shown
     }

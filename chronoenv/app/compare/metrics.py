@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from chronoenv.app.compare.specs import canonical_json, model_label
+from chronoenv.app.compare.specs import canonical_json, spec_label
 from chronoenv.core.models import STATIC
 from chronoenv.utils.stats import CI_LEVEL, Interval, finite_sample, t_interval, unit_level
 
@@ -164,7 +164,7 @@ def summarise(records: Iterable[Mapping]) -> list[TaskSummary]:
     for record in records:
         spec = record["spec"]
         task = groups.setdefault(spec["task"], {})
-        task.setdefault(model_label(spec["model"]), []).append(record)
+        task.setdefault(spec_label(spec["model"]), []).append(record)
     return [_task_summary(task, models) for task, models in groups.items()]
 
 

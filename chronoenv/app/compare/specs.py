@@ -38,8 +38,8 @@ __all__ = [
     "WorldSpec",
     "canonical_json",
     "current_record",
-    "model_label",
     "parse_model",
+    "spec_label",
 ]
 
 
@@ -80,7 +80,7 @@ def parse_model(text: str) -> dict:
     return spec
 
 
-def model_label(spec: Mapping) -> str:
+def spec_label(spec: Mapping) -> str:
     """A short name of a model spec: "static", "oracle", "fremen", "fremen(order=3)"."""
     name = spec["name"]
     params = ",".join(f"{k}={spec[k]!r}" for k in sorted(spec) if k != "name")
@@ -132,7 +132,7 @@ class TrialSpec:
 
     @property
     def label(self) -> str:
-        return model_label(self.model)
+        return spec_label(self.model)
 
     def as_dict(self) -> dict:
         return {

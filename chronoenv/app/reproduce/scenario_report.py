@@ -20,8 +20,8 @@ from predictors.evaluation import (
     Score,
     best_model_errors,
     best_parameters,
+    candidate_label,
     evaluate,
-    model_label,
     paired_t_test,
     significance_graph,
 )
@@ -59,7 +59,7 @@ class ScenarioResult:
     failures: list[str] = field(default_factory=list)
 
     def best_label(self, model: str) -> str:
-        return model_label(model, self.best[model])
+        return candidate_label(model, self.best[model])
 
     def total(self, model: str) -> float:
         label = self.best_label(model)
@@ -127,7 +127,7 @@ def run_protocol(
     scores, failures = _score_all(name, candidates, tasks, out / SCORES_FILE, progress, n_jobs)
     files = {file for task in tasks for file in task.tests}
     reconstruction = {file for task in tasks for file in task.reconstruction}
-    kept = [c for c in candidates if model_label(c[0], c[1]) not in failures]
+    kept = [c for c in candidates if candidate_label(c[0], c[1]) not in failures]
     paper = summarise(name, scores, kept, files, out, training_files=reconstruction)
     results = [with_failures(paper, failures)]
     if protocol == "held-out":
@@ -140,7 +140,7 @@ def run_protocol(
         validation, failures = _score_all(
             f"{name} validation", kept, validation_tasks, out / VALIDATION_FILE, progress, n_jobs
         )
-        kept = [c for c in kept if model_label(c[0], c[1]) not in failures]
+        kept = [c for c in kept if candidate_label(c[0], c[1]) not in failures]
         wanted = {(c[0], c[1]) for c in kept}
         blocks = {file for task in validation_tasks for file in task.tests}
         chosen = best_parameters(
@@ -199,7 +199,7 @@ def _score_all(
 def _evaluate_or_failure(candidate, task: FileSplit) -> tuple[str, list[Score], str | None]:
     """(label, scores, None), or (label, [], "ErrorType: message") when the fit or a
     prediction raised."""
-    label = model_label(candidate[0], candidate[1])
+    label = candidate_label(candidate[0], candidate[1])
     try:
         return label, evaluate([candidate], task.train, task.tests, progress=False), None
     except Exception as err:  # a model's failure is reported, the others go on

@@ -15,7 +15,7 @@ from predictors.evaluation import (
     Score,
     best_model_errors,
     best_parameters,
-    model_label,
+    candidate_label,
     ranked_models,
 )
 
@@ -42,7 +42,7 @@ def summary_table(
     files, errors = best_model_errors(scores, best, metric)
     rows = sorted(
         (
-            (model, parameter, errors[model_label(model, parameter)])
+            (model, parameter, errors[candidate_label(model, parameter)])
             for model, parameter in best.items()
         ),
         key=lambda row: math.fsum(row[2]),

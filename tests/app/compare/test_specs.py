@@ -7,7 +7,7 @@ import json
 import pytest
 
 from chronoenv.app.compare.command import BACKENDS, TASKS
-from chronoenv.app.compare.specs import TrialSpec, WorldSpec, model_label, parse_model
+from chronoenv.app.compare.specs import TrialSpec, WorldSpec, parse_model, spec_label
 from chronoenv.app.compare.sweep import BACKENDS as SWEEP_BACKENDS
 from chronoenv.app.compare.task_envs import TASK_NAMES
 
@@ -44,10 +44,10 @@ def test_bad_model_specs_are_named(text, message):
 
 
 def test_labels():
-    assert model_label({"name": "static"}) == "static"
-    assert model_label({"name": "oracle"}) == "oracle"
-    assert model_label({"name": "hist", "bins": 12}) == "hist(bins=12)"
-    assert model_label({"name": "hyt-em", "n_components": 3, "max_periods": 2}) == (
+    assert spec_label({"name": "static"}) == "static"
+    assert spec_label({"name": "oracle"}) == "oracle"
+    assert spec_label({"name": "hist", "bins": 12}) == "hist(bins=12)"
+    assert spec_label({"name": "hyt-em", "n_components": 3, "max_periods": 2}) == (
         "hyt-em(max_periods=2,n_components=3)"
     )
 
