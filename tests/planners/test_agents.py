@@ -10,7 +10,7 @@ import pytest
 import chronoenv.envs  # noqa: F401  (registers the envs)
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.timegrid import TimeGrid
-from planners.agents import (
+from planners import (
     NavigationAgent,
     PlaceAgent,
     RouteFollower,

@@ -44,7 +44,7 @@ CVAR_LEVEL = 0.9
 __all__ = [
     "CI_LEVEL",
     "Interval",
-    "Row",
+    "SummaryRow",
     "TaskSummary",
     "cvar",
     "gap_closed",
@@ -102,7 +102,7 @@ def kendall_tau(errors, costs) -> tuple[float, float] | None:
 
 
 @dataclass(frozen=True)
-class Row:
+class SummaryRow:
     """One (task, model) line of the summary."""
 
     task: str
@@ -140,7 +140,7 @@ class TaskSummary:
     error it was computed on ("used" or "uniform")."""
 
     task: str
-    rows: list[Row]
+    rows: list[SummaryRow]
     kendall: tuple[float, float] | None
     kendall_on: str = "uniform"
 
@@ -226,7 +226,7 @@ def _task_summary(task: str, models: Mapping[str, list[Mapping]]) -> TaskSummary
         if values and static is not None and oracle is not None:
             gap = gap_closed(static, means[label], oracle)
         rows.append(
-            Row(
+            SummaryRow(
                 task=task,
                 model=label,
                 trials=len(records),

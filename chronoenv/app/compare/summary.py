@@ -13,7 +13,13 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from chronoenv.app.compare.metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
+from chronoenv.app.compare.metrics import (
+    CI_LEVEL,
+    CVAR_LEVEL,
+    ORACLE_LABEL,
+    SummaryRow,
+    TaskSummary,
+)
 from chronoenv.app.compare.task_envs import TASKS
 from chronoenv.core.models import STATIC
 from chronoenv.utils.atomic import atomic_path, write_text
@@ -66,7 +72,7 @@ class SummaryLine:
     prediction_error_used: float | None
 
     @classmethod
-    def of(cls, row: Row) -> SummaryLine:
+    def of(cls, row: SummaryRow) -> SummaryLine:
         return cls(
             row.task,
             row.model,
@@ -262,7 +268,7 @@ def _panels(n: int, height: float = 3.6) -> tuple[Figure, list]:
     return figure, list(axes)
 
 
-def _colour(row: Row) -> str:
+def _colour(row: SummaryRow) -> str:
     return ROW_COLOURS.get(row.model, "tab:blue")
 
 
@@ -314,7 +320,7 @@ def plot_error_vs_cost(summaries: Sequence[TaskSummary], path: str | Path) -> Pa
     return _save(figure, path)
 
 
-def _error(row: Row, used: bool) -> float | None:
+def _error(row: SummaryRow, used: bool) -> float | None:
     return row.prediction_error_used if used else row.prediction_error
 
 

@@ -38,21 +38,16 @@ def test_a_sweep_on_a_dask_cluster(tmp_path, sequential):
         processes=True, n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
     )
     try:
-        first = run_sweep(
-            specs(),
-            tmp_path,
-            "dask",
-            scheduler=cluster.scheduler_address,
-            progress=False,
-            log=lambda _: None,
-        )
-        again = run_sweep(
-            specs(),
-            tmp_path,
-            "dask",
-            scheduler=cluster.scheduler_address,
-            progress=False,
-            log=lambda _: None,
+        first, again = (
+            run_sweep(
+                specs(),
+                tmp_path,
+                "dask",
+                scheduler=cluster.scheduler_address,
+                progress=False,
+                log=lambda _: None,
+            )
+            for _ in range(2)
         )
     finally:
         cluster.close()
