@@ -15,30 +15,20 @@ import pytest
 
 pytest.importorskip("sb3_contrib")
 import torch
+from tiny_agents import tiny_agent
 
 from chronoenv.app.compare.comparison import Comparison, run_comparison
 from chronoenv.app.compare.specs import WorldSpec
 from chronoenv.app.compare.store import TRIALS_FILE
-from planners.rl import load_agent, train_agent
+from planners.rl import load_agent
 from planners.rl.algorithms import MAX_POLICY_WEIGHTS
 from tests.hostile.test_read_back import encrypted_flag
 
 SMALL = {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}
-TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
 
 
 def trained(folder, world_options):
-    train_agent(
-        "chronoenv/TopoNav-v0",
-        "maskable_ppo",
-        64,
-        "hist",
-        {"world_options": world_options},
-        progress=False,
-        save_path=folder / "agent",
-        algo_kwargs=TINY_PPO,
-    )
-    return folder
+    return tiny_agent(folder, world_options=world_options)
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import gymnasium as gym
 import pytest
+from tiny_agents import SMALL, tiny_agent
 
 from chronoenv.app.compare.agent_rows import agent_records
-from chronoenv.app.compare.specs import TrialSpec, WorldSpec
+from chronoenv.app.compare.specs import TrialSpec
 from chronoenv.app.compare.task_envs import env_id_of, make_env
 from chronoenv.app.compare.trial import run_trial, trial_episodes
 from chronoenv.core.models import STATIC
@@ -17,9 +18,7 @@ from chronoenv.tasks.catalog import TASK_NAMES, task_named
 from chronoenv.tasks.day import DayAgent
 from chronoenv.tasks.rollout import rollout
 
-SMALL = WorldSpec("synthetic", {"n_rooms": 4, "weeks": 2, "learn_weeks": 1})
 RESET_KEYS = ("start_time", "start_node", "goal")
-TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
 
 
 def test_every_env_runs_the_rules_of_its_task():
@@ -61,22 +60,10 @@ def test_a_trial_costs_what_its_planner_costs_in_the_registered_env(name):
 @pytest.fixture(scope="module")
 def agent_dirs(tmp_path_factory):
     pytest.importorskip("sb3_contrib")
-    from planners.rl import train_agent
-
     directories = {}
     for env_id in ENV_IDS:
         directory = tmp_path_factory.mktemp(env_id.split("/")[1].lower())
-        train_agent(
-            env_id,
-            "maskable_ppo",
-            64,
-            "hist",
-            {"world_options": dict(SMALL.options)},
-            progress=False,
-            save_path=directory / "agent",
-            algo_kwargs=TINY_PPO,
-        )
-        directories[env_id] = directory
+        directories[env_id] = tiny_agent(directory, env_id)
     return directories
 
 

@@ -4,33 +4,20 @@ episodes the model rows meet, priced like them."""
 from __future__ import annotations
 
 import pytest
+from tiny_agents import SMALL, tiny_agent
 
 from chronoenv.app.compare.agent_rows import TrainedPolicy, agent_records
 from chronoenv.app.compare.comparison import Comparison, run_comparison
-from chronoenv.app.compare.specs import TrialSpec, WorldSpec
+from chronoenv.app.compare.specs import TrialSpec
 from chronoenv.app.compare.task_envs import make_env, task_named
 from chronoenv.app.compare.trial import run_trial, trial_episodes
-from planners.rl import load_agent, train_agent
-
-SMALL = WorldSpec("synthetic", {"n_rooms": 4, "weeks": 2, "learn_weeks": 1})
-TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
+from planners.rl import load_agent
 
 
 @pytest.fixture(scope="module")
 def agent_dir(tmp_path_factory):
     pytest.importorskip("sb3_contrib")
-    directory = tmp_path_factory.mktemp("nav_agent")
-    train_agent(
-        "chronoenv/TopoNav-v0",
-        "maskable_ppo",
-        64,
-        "hist",
-        {"world_options": dict(SMALL.options)},
-        progress=False,
-        save_path=directory / "agent",
-        algo_kwargs=TINY_PPO,
-    )
-    return directory
+    return tiny_agent(tmp_path_factory.mktemp("nav_agent"))
 
 
 def test_an_agent_row_meets_the_model_rows_episodes(agent_dir):
