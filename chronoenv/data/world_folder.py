@@ -34,6 +34,7 @@ import tomllib
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import networkx as nx
@@ -45,12 +46,19 @@ from chronoenv.core.world import NOMINAL_SPEED, World, checked_timezone
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data.world_csv import (
     CsvTable,
+    Row,
     WorldFolderError,
+    first_index,
     flag_cell,
+    flag_column,
     node_cell,
+    node_column,
     number_cell,
+    number_column,
+    raise_first,
     read_csv,
     time_cell,
+    time_column,
     unknown_node_message,
 )
 
@@ -281,11 +289,12 @@ def people_table(
     if times.shape[0] < 2:
         raise WorldFolderError(path, "needs observations at two times at least")
     reach = PEOPLE_REACH * float(np.median(np.diff(times)))
-    node_of_row = np.array(people.node, dtype=object)
+    row_of = {node: row for row, node in enumerate(nodes)}
+    row_of_observation = np.fromiter(map(row_of.__getitem__, people.node), np.int64)
     values = np.zeros((len(nodes), clock.count))
     held: list[str] = []
     for row, node in enumerate(nodes):
-        seen = node_of_row == node
+        seen = row_of_observation == row
         if not seen.any():
             continue
         order = np.argsort(people.time[seen], kind="stable")
@@ -467,59 +476,100 @@ def _read_traversals(
     path: Path, data: bytes, nodes, edges: set[Edge], notes: list[str]
 ) -> TraversalLog:
     table = read_csv(path, data, TRAVERSAL_COLUMNS)
-    n = len(table.rows)
-    start, duration = np.empty(n), np.empty(n)
-    success = np.empty(n, dtype=bool)
-    origin, target = [], []
-    for i, row in enumerate(table.rows):
-        a, b = node_cell(table, row, "from", nodes), node_cell(table, row, "to", nodes)
-        if (a, b) not in edges:
-            raise table.error(row, "to", f"no edge from {a!r} to {b!r} in edges.csv")
-        origin.append(a)
-        target.append(b)
-        start[i] = time_cell(table, row, "start")
-        duration[i] = number_cell(table, row, "duration_s", minimum=0.0)
-        success[i] = flag_cell(table, row, "success")
-    order = _sorted_order(path, start, notes)
-    _note_repeats(path, [start, duration, success], [origin, target], notes)
-    return TraversalLog(
-        start[order],
-        tuple(origin[i] for i in order),
-        tuple(target[i] for i in order),
-        duration[order],
-        success[order],
+    names = list(nodes)
+    index = {name: i for i, name in enumerate(names)}
+    origin, target = node_column(table, "from", index), node_column(table, "to", index)
+    known = (origin.values >= 0) & (target.values >= 0)
+    codes = origin.values * len(names) + target.values
+    allowed = np.array([index[a] * len(names) + index[b] for a, b in edges], dtype=np.int64)
+    start = time_column(table, "start")
+    duration = number_column(table, "duration_s", minimum=0.0)
+    success = flag_column(table, "success")
+    raise_first(
+        table,
+        [
+            (origin.first_bad, lambda row: node_cell(table, row, "from", nodes)),
+            (target.first_bad, lambda row: node_cell(table, row, "to", nodes)),
+            (first_index(known & ~np.isin(codes, allowed)), partial(_no_edge, table)),
+            (start.first_bad, lambda row: time_cell(table, row, "start")),
+            (duration.first_bad, lambda row: number_cell(table, row, "duration_s", 0.0)),
+            (success.first_bad, lambda row: flag_cell(table, row, "success")),
+        ],
     )
+    order = _sorted_order(path, start.values, notes)
+    _note_repeats(path, [start.values, duration.values, success.values, codes], notes)
+    return TraversalLog(
+        start.values[order],
+        tuple(names[i] for i in origin.values[order].tolist()),
+        tuple(names[i] for i in target.values[order].tolist()),
+        duration.values[order],
+        success.values[order],
+    )
+
+
+def _no_edge(table: CsvTable, row: Row) -> None:
+    start, end = row.cells["from"], row.cells["to"]
+    raise table.error(row, "to", f"no edge from {start!r} to {end!r} in edges.csv")
 
 
 def _read_people(path: Path, data: bytes, nodes, notes: list[str]) -> PeopleLog:
     table = read_csv(path, data, PEOPLE_COLUMNS)
-    n = len(table.rows)
-    times, counts = np.empty(n), np.empty(n)
-    names = []
-    first_line: dict[tuple[float, str], tuple[int, float]] = {}
-    for i, row in enumerate(table.rows):
-        names.append(node_cell(table, row, "node", nodes))
-        times[i] = time_cell(table, row, "time")
-        counts[i] = number_cell(table, row, "count", minimum=0.0)
-        seen = first_line.setdefault((times[i], names[i]), (row.line, counts[i]))
-        if seen[1] != counts[i]:
-            raise table.error(
-                row,
-                "count",
-                f"node {names[i]!r} has count {seen[1]:g} at this time on line {seen[0]}",
-            )
-    if n == 0:
+    names = list(nodes)
+    node = node_column(table, "node", {name: i for i, name in enumerate(names)})
+    times = time_column(table, "time")
+    counts = number_column(table, "count", minimum=0.0)
+    first_of = _first_of_key(times.values, node.values)
+    conflict = first_index(counts.values != counts.values[first_of])
+    raise_first(
+        table,
+        [
+            (node.first_bad, lambda row: node_cell(table, row, "node", nodes)),
+            (times.first_bad, lambda row: time_cell(table, row, "time")),
+            (counts.first_bad, lambda row: number_cell(table, row, "count", 0.0)),
+            (
+                conflict,
+                lambda row: _count_conflict(table, row, table.row(int(first_of[conflict]))),
+            ),
+        ],
+    )
+    if len(table) == 0:
         raise WorldFolderError(path, "has no observations (remove the file if there are none)")
-    order = _sorted_order(path, times, notes)
-    _note_repeats(path, [times, counts], [names], notes)
-    unseen = [node for node in nodes if node not in set(names)]
+    order = _sorted_order(path, times.values, notes)
+    _note_repeats(path, [times.values, counts.values, node.values], notes)
+    seen = np.bincount(node.values, minlength=len(names))
+    unseen = [name for name, count in zip(names, seen.tolist(), strict=True) if not count]
     if unseen:
         notes.append(
             f"{path}: {len(unseen)} node(s) never observed, counted as 0 people: "
             + ", ".join(repr(node) for node in unseen[:5])
             + (", ..." if len(unseen) > 5 else "")
         )
-    return PeopleLog(times[order], tuple(names[i] for i in order), counts[order])
+    return PeopleLog(
+        times.values[order],
+        tuple(names[i] for i in node.values[order].tolist()),
+        counts.values[order],
+    )
+
+
+def _first_of_key(times: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """For each row, the first row (in file order) of the same (time, node)."""
+    n = times.shape[0]
+    order = np.lexsort((np.arange(n), nodes, times))
+    key_t, key_n = times[order], nodes[order]
+    starts = np.ones(n, dtype=bool)
+    starts[1:] = (key_t[1:] != key_t[:-1]) | (key_n[1:] != key_n[:-1])
+    first_of = np.empty(n, dtype=np.int64)
+    first_of[order] = order[np.maximum.accumulate(np.where(starts, np.arange(n), 0))]
+    return first_of
+
+
+def _count_conflict(table: CsvTable, row: Row, first: Row) -> None:
+    raise table.error(
+        row,
+        "count",
+        f"node {row.cells['node']!r} has count {float(first.cells['count']):g} at this time "
+        f"on line {first.line}",
+    )
 
 
 def _sorted_order(path: Path, times: np.ndarray, notes: list[str]) -> np.ndarray:
@@ -530,10 +580,15 @@ def _sorted_order(path: Path, times: np.ndarray, notes: list[str]) -> np.ndarray
     return np.argsort(times, kind="stable")
 
 
-def _note_repeats(
-    path: Path, numbers: list[np.ndarray], names: list[list[str]], notes: list[str]
-) -> None:
-    rows = list(zip(*(a.tolist() for a in numbers), *names, strict=True))
-    repeats = len(rows) - len(set(rows))
+def _note_repeats(path: Path, columns: list[np.ndarray], notes: list[str]) -> None:
+    """A note counting the rows equal in every column to an earlier row."""
+    if not columns[0].size:
+        return
+    order = np.lexsort(columns)
+    same = np.ones(order.shape[0] - 1, dtype=bool)
+    for column in columns:
+        ordered = column[order]
+        same &= ordered[1:] == ordered[:-1]
+    repeats = int(same.sum())
     if repeats:
         notes.append(f"{path}: {repeats} row(s) repeat an earlier row exactly; kept")
