@@ -5,7 +5,9 @@ A file is split into its fields in bulk (by csv.reader only where it holds quote
 each column is converted as one numpy array (`number_column`, `time_column`, ...); where
 a column holds a bad cell, the earliest bad row is read again by the cell function
 (`number_cell`, `time_cell`, ...), whose message is the one error, so the vectorised path
-and a cell by cell reading give the same errors. Every file has a header row naming its columns (in any order); a required column missing, a
+and a cell by cell reading give the same errors.
+
+Every file has a header row naming its columns (in any order); a required column missing, a
 column no one knows (a typo such as `lenght_m` would otherwise be ignored) or a row of the
 wrong width is an error. Blank lines are skipped; cells are stripped of surrounding spaces.
 """
