@@ -18,6 +18,20 @@ Format 1 (`FORMAT_VERSION`):
   rows are sorted (stably); repeated rows are kept, with a warning that counts them.
 - `people.csv` (optional): `time,node,count`, how many people were seen at a node (0: looked
   and saw nobody).
+- world.toml may also give `split` (where the learn part ends: unix seconds, or an ISO 8601
+  time with an offset, as a TOML datetime or a string; `load_world`'s `split` wins) and
+  `failure_timeout_s` (the seconds a failed attempt costs the robot in the truth below).
+- The truth (optional; a generator's world, e.g. `export_world("synthetic", ...)`): a
+  `[truth]` table in world.toml, `generator` and `generator_version` (what made it),
+  `clock_start` (unix s) and `clock_step_s` (its bins), `duration_noise` (the log-sd of a
+  success's duration), optional `person` (a person routine the tasks may use, e.g.
+  "synthetic") and `node_kinds` (node -> kind, e.g. "lab", as that routine needs), with
+  numpy `.npy` arrays (read with `allow_pickle=False`) in `truth/`:
+  `success_probability.npy` and `mean_duration.npy` (float64, one row per directed edge in
+  the World's order, one column per bin) and, with `doors.csv` (`from,to,door`: the directed
+  edges through door row `door`), `doors.npy` (bool, one row per door, 1 = open). Then
+  `load_world` builds that world's own truth (a `GriddedTraversal` with `Doors`) over the
+  clock's span; the log is the learn part's observations.
 
 `load_world` builds the World the way `recorded_worlds.witham_world` is built: every attempt
 of the log replayed on its directed edge, the reverse edge as stand-in. Files are read once,
@@ -28,19 +42,21 @@ it describes what was read even if the folder changes afterwards. Nothing is wri
 from __future__ import annotations
 
 import hashlib
+import io
 import itertools
 import math
 import tomllib
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from datetime import datetime
 from functools import partial
 from pathlib import Path
 
 import networkx as nx
 import numpy as np
 
-from chronoenv.core.processes import GridTable, align_by_weeks
+from chronoenv.core.processes import Doors, GriddedTraversal, GridTable, align_by_weeks
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import NOMINAL_SPEED, World, checked_timezone
 from chronoenv.data._files import PathLike, require_dir
@@ -70,7 +86,29 @@ EDGE_COLUMNS, EDGE_OPTIONAL = ("from", "to"), ("length_m", "oneway")
 TRAVERSAL_COLUMNS = ("start", "from", "to", "duration_s", "success")
 PEOPLE_COLUMNS = ("time", "node", "count")
 UNKNOWN_LENGTH = "unknown"
-WORLD_KEYS = ("format", "name", "timezone", "description", "nominal_speed_m_s", "tasks")
+WORLD_KEYS = (
+    "format",
+    "name",
+    "timezone",
+    "description",
+    "nominal_speed_m_s",
+    "split",
+    "failure_timeout_s",
+    "tasks",
+    "truth",
+)
+TRUTH_KEYS = (
+    "generator",
+    "generator_version",
+    "clock_start",
+    "clock_step_s",
+    "duration_noise",
+    "person",
+    "node_kinds",
+)
+TRUTH_DIR, DOORS_FILE = "truth", "doors.csv"
+TRUTH_TABLES = ("success_probability", "mean_duration")
+DOOR_COLUMNS = ("from", "to", "door")
 TASK_KEYS = ("start_node", "goal_nodes", "terminal_nodes")
 # The World's clock, on which people observations are laid (seconds per bin).
 CLOCK_STEP = 60.0
@@ -148,6 +186,29 @@ class TaskSettings:
 
 
 @dataclass(frozen=True)
+class Truth:
+    """The `[truth]` of a folder: a generator's tables on the clock (start, step, the
+    tables' columns); `doors` (n_doors, bins) with `door_of_edge` per directed edge (-1: no
+    door)."""
+
+    generator: str
+    generator_version: int
+    clock_start: float
+    clock_step: float
+    duration_noise: float
+    success_probability: np.ndarray
+    mean_duration: np.ndarray
+    doors: np.ndarray
+    door_of_edge: np.ndarray
+    person: str | None = None
+    node_kinds: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def clock(self) -> TimeGrid:
+        return TimeGrid(self.clock_start, self.clock_step, self.success_probability.shape[1])
+
+
+@dataclass(frozen=True)
 class WorldParts:
     """What a world folder holds, in memory: what `write_world_folder` writes."""
 
@@ -160,6 +221,9 @@ class WorldParts:
     description: str = ""
     nominal_speed: float = NOMINAL_SPEED
     tasks: TaskSettings = field(default_factory=TaskSettings)
+    split: float | None = None
+    failure_timeout: float | None = None
+    truth: Truth | None = None
 
     @property
     def edges(self) -> list[Edge]:
@@ -206,6 +270,10 @@ def read_world_folder(path: PathLike, allow_empty_log: bool = False) -> WorldFol
     if people_bytes is not None:
         people = _read_people(folder / PEOPLE_FILE, people_bytes, nodes, notes)
     tasks = _task_settings(folder / WORLD_FILE, settings_bytes, settings.pop("tasks", {}), nodes)
+    truth = None
+    if "truth" in settings:
+        table = _truth_table(folder / WORLD_FILE, settings_bytes, settings["truth"], nodes)
+        truth = _read_truth(files, table, corridors, nodes)
     parts = WorldParts(
         name=settings["name"],
         nodes=nodes,
@@ -216,6 +284,9 @@ def read_world_folder(path: PathLike, allow_empty_log: bool = False) -> WorldFol
         description=settings["description"],
         nominal_speed=settings["nominal_speed_m_s"],
         tasks=tasks,
+        split=settings.get("split"),
+        failure_timeout=settings.get("failure_timeout_s"),
+        truth=truth,
     )
     return WorldFolder(folder, parts, files.digest.hexdigest(), tuple(notes))
 
@@ -229,8 +300,10 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
     """The World of the folder `path` (see the module's docstring for the format).
 
     `split` is where the learn part ends: a fraction of the span in (0, 1) or a unix time
-    inside it; None (the default) is the whole hour nearest the median attempt, as for
-    Witham Wharf. The folder's warnings are issued as WorldFolderWarning.
+    inside it; None (the default) is world.toml's `split`, else the whole hour nearest the
+    median attempt, as for Witham Wharf (with a truth: the middle of its span). A folder
+    with a truth gives that truth's World; else every attempt is replayed. The folder's
+    warnings are issued as WorldFolderWarning.
     """
     # Here, not at the top: recorded_worlds imports chronoenv.data, which imports this module.
     from chronoenv.data.recorded_worlds import recorded_span, replay_world
@@ -239,19 +312,11 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
     for note in read.warnings:
         warnings.warn(note, WorldFolderWarning, stacklevel=2)
     parts = read.parts
+    split = parts.split if split is None else split
     graph = world_graph(parts)
+    if parts.truth is not None:
+        return _truth_world(read, graph, 0.5 if split is None else split)
     span = recorded_span(parts.traversals.start)
-    people = None
-    if parts.people is not None:
-        clock = TimeGrid.covering(*span, CLOCK_STEP)
-        people, held = people_table(read.path / PEOPLE_FILE, parts.people, list(graph.nodes), clock)
-        if held:
-            warnings.warn(
-                f"{read.path / PEOPLE_FILE}: {len(held)} node(s) hold their last observation "
-                f"where no week has one nearby: {', '.join(map(repr, held[:5]))}",
-                WorldFolderWarning,
-                stacklevel=2,
-            )
     return replay_world(
         graph,
         parts.traversals.of_edges(list(graph.edges)),
@@ -259,17 +324,77 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
         window,
         name=parts.name,
         nominal_speed=parts.nominal_speed,
-        people=people,
+        people=_people_on(read, list(graph.nodes), TimeGrid.covering(*span, CLOCK_STEP)),
         timezone=parts.timezone,
     )
 
 
+def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
+    """The World of a folder's truth: its tables and doors, the log as the observations."""
+    from chronoenv.data.recorded_worlds import _split_time
+
+    parts = read.parts
+    truth = parts.truth
+    assert truth is not None  # load_world's branch
+    clock = truth.clock
+    index = {edge: i for i, edge in enumerate(graph.edges)}
+    log = parts.traversals
+    edges = np.fromiter(
+        map(index.__getitem__, zip(log.origin, log.target, strict=True)), np.int64, len(log)
+    )
+    traversal = GriddedTraversal(
+        clock,
+        truth.success_probability,
+        truth.mean_duration,
+        (edges, log.start, log.duration, log.success),
+        truth.duration_noise,
+        parts.failure_timeout,
+    )
+    return World(
+        graph,
+        span=(clock.start, clock.end),
+        split_time=_split_time(split, (clock.start, clock.end)),
+        traversal=traversal,
+        people=_people_on(read, list(graph.nodes), clock),
+        doors=Doors(GridTable(clock, truth.doors), truth.door_of_edge),
+        name=parts.name,
+        nominal_speed=parts.nominal_speed,
+        resolution=clock.step,
+        timezone=parts.timezone,
+    )
+
+
+def _people_on(read: WorldFolder, nodes: list[str], clock: TimeGrid) -> GridTable | None:
+    """The folder's people on `clock` (None without people.csv), with a warning for the
+    nodes that hold their last observation."""
+    if read.parts.people is None:
+        return None
+    people, held = people_table(read.path / PEOPLE_FILE, read.parts.people, nodes, clock)
+    if held:
+        warnings.warn(
+            f"{read.path / PEOPLE_FILE}: {len(held)} node(s) hold their last observation "
+            f"where no week has one nearby: {', '.join(map(repr, held[:5]))}",
+            WorldFolderWarning,
+            stacklevel=3,
+        )
+    return people
+
+
 def world_graph(parts: WorldParts) -> nx.DiGraph:
-    """The map: nodes with `pos`, directed edges with `length` (None: unknown)."""
+    """The map: nodes with `pos` (and `kind` where the truth names it), directed edges with
+    `length` (None: unknown)."""
+    graph = map_graph(parts.nodes, parts.corridors)
+    if parts.truth is not None:
+        nx.set_node_attributes(graph, parts.truth.node_kinds, "kind")
+    return graph
+
+
+def map_graph(nodes: dict[str, tuple[float, float]], corridors: Sequence[Corridor]) -> nx.DiGraph:
+    """Nodes with `pos` and directed edges with `length`, in the World's order."""
     graph = nx.DiGraph()
-    for node, pos in parts.nodes.items():
+    for node, pos in nodes.items():
         graph.add_node(node, pos=pos)
-    for corridor in parts.corridors:
+    for corridor in corridors:
         for start, end in corridor.directed:
             graph.add_edge(start, end, length=corridor.length_m)
     return graph
@@ -321,6 +446,18 @@ class _FolderFiles:
             return None
         return self.read(name)
 
+    def array(self, name: str, dtype: type) -> np.ndarray:
+        """The .npy file `name` (no pickle) as an array of `dtype` (that exact type)."""
+        try:
+            array = np.load(io.BytesIO(self.read(name)), allow_pickle=False)
+        except ValueError as error:
+            raise WorldFolderError(self.folder / name, f"is not a .npy array ({error})") from None
+        if array.dtype != dtype:
+            raise WorldFolderError(
+                self.folder / name, f"expected {np.dtype(dtype)} values, got {array.dtype}"
+            )
+        return array
+
     def read(self, name: str) -> bytes:
         path = self.folder / name
         if not path.is_file():
@@ -362,7 +499,124 @@ def _read_settings(path: Path, data: bytes) -> dict:
         checked_timezone(settings["timezone"])
     except ValueError as error:
         raise _key_error(path, data, "timezone", str(error)) from None
+    if "split" in settings:
+        settings["split"] = _split_time(path, data, settings["split"])
+    timeout = settings.get("failure_timeout_s")
+    if timeout is not None and not _positive(timeout):
+        raise _key_error(path, data, "failure_timeout_s", "must be a positive number (s)")
     return settings
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _positive(value: object) -> bool:
+    return _finite(value) and value > 0  # type: ignore[operator]
+
+
+def _split_time(path: Path, data: bytes, value: object) -> float:
+    """`split` as unix seconds: a number, or an ISO 8601 time with an offset."""
+    moment = value
+    if isinstance(value, str):
+        try:
+            moment = datetime.fromisoformat(value)
+        except ValueError:
+            moment = None
+    if isinstance(moment, datetime) and moment.tzinfo is not None:
+        return moment.timestamp()
+    if _finite(value):
+        return float(value)  # type: ignore[arg-type]
+    raise _key_error(
+        path,
+        data,
+        "split",
+        f"expected unix seconds or an ISO 8601 time with an offset, got {value!r}",
+    )
+
+
+def _truth_table(path: Path, data: bytes, truth: object, nodes) -> dict:
+    """The `[truth]` table, its keys and their types checked."""
+    if not isinstance(truth, dict):
+        raise WorldFolderError(path, "truth must be a table ([truth])")
+    for key in truth:
+        if key not in TRUTH_KEYS:
+            raise _key_error(
+                path, data, key, f"unknown key {key!r}; valid: {', '.join(TRUTH_KEYS)}"
+            )
+    for key in TRUTH_KEYS[:5]:
+        if key not in truth:
+            raise WorldFolderError(path, f"[truth] needs {key}: give {', '.join(TRUTH_KEYS[:5])}")
+    if not isinstance(truth["generator"], str) or not isinstance(truth["generator_version"], int):
+        raise _key_error(
+            path, data, "generator", "generator must be a string, generator_version an integer"
+        )
+    for key in ("clock_step_s", "duration_noise"):
+        if not _positive(truth[key]):
+            raise _key_error(path, data, key, f"{key} must be a positive number")
+    if not _finite(truth["clock_start"]):
+        raise _key_error(path, data, "clock_start", "clock_start must be unix seconds")
+    kinds = truth.get("node_kinds", {})
+    if not isinstance(kinds, dict) or not all(isinstance(k, str) for k in kinds.values()):
+        raise _key_error(path, data, "node_kinds", "node_kinds must map node names to kinds")
+    for name in kinds:
+        if name not in nodes:
+            raise _key_error(path, data, "node_kinds", unknown_node_message(name, nodes))
+    return truth
+
+
+def _read_truth(files: _FolderFiles, truth: dict, corridors, nodes) -> Truth:
+    """The truth tables of `truth/` and the door of each directed edge (doors.csv)."""
+    edges = list(map_graph(nodes, corridors).edges)
+    tables = [files.array(f"{TRUTH_DIR}/{name}.npy", np.float64) for name in TRUTH_TABLES]
+    bins = tables[0].shape[1] if tables[0].ndim == 2 else -1
+    for name, table in zip(TRUTH_TABLES, tables, strict=True):
+        if table.shape != (len(edges), bins) or not np.isfinite(table).all():
+            raise WorldFolderError(
+                files.folder / TRUTH_DIR / f"{name}.npy",
+                f"expected finite values of shape ({len(edges)} edges, {max(bins, 1)} bins), "
+                f"got shape {table.shape}",
+            )
+    doors, door_of_edge = np.zeros((0, bins), dtype=bool), np.full(len(edges), -1)
+    door_bytes = files.read_optional(DOORS_FILE)
+    if door_bytes is not None:
+        door_of_edge = _read_doors(files.folder / DOORS_FILE, door_bytes, nodes, edges)
+        doors = files.array(f"{TRUTH_DIR}/doors.npy", np.bool_)
+        if doors.shape != (int(door_of_edge.max()) + 1, bins):
+            raise WorldFolderError(
+                files.folder / TRUTH_DIR / "doors.npy",
+                f"expected shape ({int(door_of_edge.max()) + 1} doors, {bins} bins), got "
+                f"{doors.shape}",
+            )
+    return Truth(
+        generator=truth["generator"],
+        generator_version=truth["generator_version"],
+        clock_start=float(truth["clock_start"]),
+        clock_step=float(truth["clock_step_s"]),
+        duration_noise=float(truth["duration_noise"]),
+        success_probability=tables[0],
+        mean_duration=tables[1],
+        doors=doors,
+        door_of_edge=door_of_edge,
+        person=truth.get("person"),
+        node_kinds=dict(truth.get("node_kinds", {})),
+    )
+
+
+def _read_doors(path: Path, data: bytes, nodes, edges: list[Edge]) -> np.ndarray:
+    """The door row of each directed edge (-1: none) from doors.csv."""
+    table = read_csv(path, data, DOOR_COLUMNS)
+    door_of_edge = np.full(len(edges), -1)
+    position = {edge: i for i, edge in enumerate(edges)}
+    for row in table.rows:
+        edge = (node_cell(table, row, "from", nodes), node_cell(table, row, "to", nodes))
+        if edge not in position:
+            _no_edge(table, row)
+        door = number_cell(table, row, "door", minimum=0.0)
+        if door != int(door):
+            raise table.error(row, "door", f"expected a door number, got {row.cells['door']!r}")
+        door_of_edge[position[edge]] = int(door)
+    return door_of_edge
 
 
 def _key_error(path: Path, data: bytes, key: str, problem: str) -> WorldFolderError:

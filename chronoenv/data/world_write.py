@@ -20,20 +20,25 @@ from pathlib import Path
 
 import numpy as np
 
+from chronoenv.core.processes import GriddedTraversal
 from chronoenv.core.world import World
 from chronoenv.data._files import PathLike
 from chronoenv.data.world_folder import (
+    DOOR_COLUMNS,
+    DOORS_FILE,
     EDGES_FILE,
     FORMAT_VERSION,
     NODES_FILE,
     PEOPLE_FILE,
     TRAVERSAL_COLUMNS,
     TRAVERSALS_FILE,
+    TRUTH_DIR,
     UNKNOWN_LENGTH,
     WORLD_FILE,
     Corridor,
     PeopleLog,
     TraversalLog,
+    Truth,
     WorldParts,
 )
 
@@ -62,11 +67,28 @@ def write_world_folder(world: World | WorldParts, out: PathLike, overwrite: bool
                 file.write(text)
                 file.flush()
                 os.fsync(file.fileno())
+        if parts.truth is not None:
+            _write_truth_arrays(parts.truth, staging / TRUTH_DIR)
         _move_into_place(staging, target)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return target
+
+
+def _write_truth_arrays(truth: Truth, folder: Path) -> None:
+    folder.mkdir()
+    arrays = {
+        "success_probability": truth.success_probability,
+        "mean_duration": truth.mean_duration,
+    }
+    if truth.doors.shape[0]:
+        arrays["doors"] = truth.doors
+    for name, array in arrays.items():
+        with open(folder / f"{name}.npy", "wb") as file:
+            np.save(file, array, allow_pickle=False)
+            file.flush()
+            os.fsync(file.fileno())
 
 
 def _umask() -> int:
@@ -97,6 +119,16 @@ def folder_texts(parts: WorldParts) -> dict[str, str]:
     }
     if parts.people is not None:
         texts[PEOPLE_FILE] = _csv(("time", "node", "count"), _people_rows(parts.people))
+    if parts.truth is not None and parts.truth.doors.shape[0]:
+        edges = parts.edges
+        texts[DOORS_FILE] = _csv(
+            DOOR_COLUMNS,
+            (
+                (*edges[e], str(door))
+                for e, door in enumerate(parts.truth.door_of_edge.tolist())
+                if door >= 0
+            ),
+        )
     return texts
 
 
@@ -109,6 +141,10 @@ def _world_toml(parts: WorldParts) -> str:
     if parts.description:
         lines.append(f"description = {_toml_string(parts.description)}")
     lines.append(f"nominal_speed_m_s = {parts.nominal_speed!r}")
+    if parts.split is not None:
+        lines.append(f"split = {parts.split!r}")
+    if parts.failure_timeout is not None:
+        lines.append(f"failure_timeout_s = {parts.failure_timeout!r}")
     tasks = parts.tasks
     task_lines = []
     if tasks.start_node is not None:
@@ -118,7 +154,27 @@ def _world_toml(parts: WorldParts) -> str:
             task_lines.append(f"{key} = [{', '.join(_toml_string(n) for n in names)}]")
     if task_lines:
         lines += ["", "[tasks]", *task_lines]
+    if parts.truth is not None:
+        lines += ["", "[truth]", *_truth_lines(parts.truth)]
     return "\n".join(lines) + "\n"
+
+
+def _truth_lines(truth: Truth) -> list[str]:
+    lines = [
+        f"generator = {_toml_string(truth.generator)}",
+        f"generator_version = {truth.generator_version}",
+        f"clock_start = {truth.clock_start!r}",
+        f"clock_step_s = {truth.clock_step!r}",
+        f"duration_noise = {truth.duration_noise!r}",
+    ]
+    if truth.person is not None:
+        lines.append(f"person = {_toml_string(truth.person)}")
+    if truth.node_kinds:
+        kinds = ", ".join(
+            f"{_toml_string(n)} = {_toml_string(k)}" for n, k in truth.node_kinds.items()
+        )
+        lines.append(f"node_kinds = {{ {kinds} }}")
+    return lines
 
 
 def _toml_string(text: str) -> str:
@@ -267,9 +323,40 @@ def export_world(
         parts = parts_of_world(world, "Witham Wharf office (STRANDS), recorded in 2014")
         parts = dataclasses.replace(parts, timezone=WITHAM_TIMEZONE)
     elif name == "synthetic":
-        parts = parts_of_world(default_world(), "the built-in generated office building")
+        parts = synthetic_parts(default_world())
     else:
         raise ValueError(
             f"world {name!r} cannot be exported; choose one of {', '.join(EXPORTABLE)}"
         )
     return write_world_folder(parts, out, overwrite=overwrite)
+
+
+def synthetic_parts(world: World) -> WorldParts:
+    """The folder content of a `synthetic.synthetic_world` (a GriddedTraversal world): its
+    parts with its split, timeout, per-minute tables, doors, node kinds and person routine."""
+    from chronoenv.data.synthetic import GENERATOR_VERSION
+
+    traversal = world.traversal
+    if not isinstance(traversal, GriddedTraversal):
+        raise ValueError(f"world {world.name!r} has no generated tables to export as truth")
+    clock = traversal.success_probability.grid
+    truth = Truth(
+        generator="synthetic",
+        generator_version=GENERATOR_VERSION,
+        clock_start=clock.start,
+        clock_step=clock.step,
+        duration_noise=traversal.duration_noise,
+        success_probability=traversal.success_probability.values,
+        mean_duration=traversal.mean_duration.values,
+        doors=world.doors.table.values,
+        door_of_edge=world.doors.of_edge,
+        person="synthetic",
+        node_kinds={str(n): str(k) for n, k in world.graph.nodes(data="kind") if k is not None},
+    )
+    parts = parts_of_world(world, "the built-in generated office building")
+    return dataclasses.replace(
+        parts,
+        split=world.split_time,
+        failure_timeout=traversal.failure_duration,
+        truth=truth,
+    )
