@@ -1,13 +1,17 @@
 """Reading the recorded files: `read_headed_table` (np.loadtxt on a well-formed file) against
 the project's own vectorised scan (`scan_parse`, which runs to name the bad line of a broken
-file), on the largest door file and the pedestrians file."""
+file), on the largest door file and the pedestrians file; and reading / loading the exported
+synthetic world folder (89k attempts, 514k people rows; the per-cell reader it replaced took
+11.6 s to read and 16.3 s to load it, measured before the change)."""
 
 from __future__ import annotations
 
+import tempfile
 from functools import partial
+from pathlib import Path
 
 from benchmarks._timing import best_time
-from chronoenv.data import data_dir
+from chronoenv.data import data_dir, export_world, load_world, read_world_folder
 from chronoenv.data._parse import read_headed_table, scan_parse
 from chronoenv.data.pedestrians import _FIELDS, _HEADER
 from chronoenv.utils.markdown import markdown_table
@@ -37,4 +41,18 @@ def run() -> str:
             ]
         )
     table = markdown_table(["file", "MB", "loadtxt ms", "scan ms", "scan / loadtxt"], rows)
-    return f"## Reading recorded files\n\n{table}"
+    return f"## Reading recorded files\n\n{table}\n\n{world_folder_times()}"
+
+
+def world_folder_times() -> str:
+    """read_world_folder and load_world of `export_world("synthetic")`, best of 3."""
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = export_world("synthetic", Path(scratch) / "synthetic")
+        size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+        read = best_time(partial(read_world_folder, folder), repeat=3)
+        load = best_time(partial(load_world, folder), repeat=3)
+    table = markdown_table(
+        ["folder", "MB", "read s", "load s"],
+        [["export_world('synthetic')", f"{size / 1e6:.1f}", f"{read:.2f}", f"{load:.2f}"]],
+    )
+    return f"## Reading a world folder\n\n{table}"

@@ -134,19 +134,43 @@ def test_witham_exports_and_loads_back_to_the_same_world(tmp_path, datasets):
 
 
 @pytest.mark.slow
-def test_the_synthetic_world_exports_its_map_log_and_people(tmp_path):
+def test_the_synthetic_world_exports_and_loads_back_as_the_same_truth(tmp_path):
     from chronoenv.data.synthetic import default_world
+    from chronoenv.data.synthetic_person import synthetic_person_presence
 
     built = default_world()
-    loaded = load_world(export_world("synthetic", tmp_path / "synthetic"), split=built.split_time)
-    assert loaded.edges == built.edges and loaded.span == built.span
+    loaded = load_world(export_world("synthetic", tmp_path / "synthetic"))
+    assert (loaded.edges, loaded.nodes, loaded.name) == (built.edges, built.nodes, built.name)
+    assert (loaded.span, loaded.split_time) == (built.span, built.split_time)
     assert [loaded.length(e) for e in range(len(loaded.edges))] == [
         built.length(e) for e in range(len(built.edges))
     ]
-    np.testing.assert_array_equal(loaded.people_table.values, built.people_table.values)
     for e in range(len(built.edges)):  # the learn part the models see: doors applied alike
         for a, b in zip(loaded.edge_samples(e), built.edge_samples(e), strict=True):
             np.testing.assert_array_equal(a, b)
+    rng = np.random.default_rng(4)
+    edges = rng.integers(0, len(built.edges), 5000)
+    nodes = rng.integers(0, len(built.nodes), 5000)
+    times = rng.uniform(*built.act_span, 5000)
+    for a, b in zip(
+        loaded.traverse(edges, times, np.random.default_rng(1)),
+        built.traverse(edges, times, np.random.default_rng(1)),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(loaded.door_open(edges, times), built.door_open(edges, times))
+    np.testing.assert_array_equal(loaded.people(nodes, times), built.people(nodes, times))
+    np.testing.assert_array_equal(
+        synthetic_person_presence(loaded, 3), synthetic_person_presence(built, 3)
+    )
+    truth = read_world_folder(tmp_path / "synthetic").parts.truth
+    assert (truth.generator, truth.person) == ("synthetic", "synthetic")
+
+
+def test_a_folder_without_truth_takes_the_split_of_world_toml(tmp_path):
+    toml = 'format = 1\nname = "t"\nsplit = 2024-01-01T09:30:00+00:00\n'
+    world = load_world(write_folder(tmp_path, world_toml=toml))
+    assert world.split_time == 1704101400.0
 
 
 def building_files(tmp_path):
@@ -270,3 +294,30 @@ def test_an_rmf_nav_graph_becomes_a_map_waiting_for_its_log(tmp_path):
     assert [c.oneway for c in parts.corridors] == [False, False, True]
     assert [c.length_m for c in parts.corridors] == [10.0, 8.0, 6.0]
     assert "no attempts yet" in check_world(folder).text()
+
+
+def test_iso_times_parsed_as_one_array_equal_datetime_fromisoformat(tmp_path):
+    from datetime import UTC, datetime, timedelta
+
+    rng = np.random.default_rng(5)
+    moments = [
+        datetime(2023, 1, 1, tzinfo=UTC) + timedelta(seconds=float(s))
+        for s in rng.uniform(0, 4e7, 200).round(3)
+    ]
+    offsets = ["Z", "+01:00", "-05:30", "+00:00", "+13:45"]
+    cells = [
+        m.strftime("%Y-%m-%dT%H:%M:%S.%f")[: 19 + int(rng.integers(0, 8))].rstrip(".")
+        + offsets[i % 5]
+        for i, m in enumerate(moments)
+    ]
+    cells += ["2024-01-01 09:00:00+01:00", "1704096000.5"]  # other spellings, cell by cell
+    rows = "".join(f"{cell},Lab 1,main_hall,5,1\n" for cell in cells)
+    folder = write_folder(tmp_path, traversals_csv="start,from,to,duration_s,success\n" + rows)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", WorldFolderWarning)
+        log = read_world_folder(folder).parts.traversals
+    expected = [
+        float(c) if c[0] != "2" else datetime.fromisoformat(c.replace("Z", "+00:00")).timestamp()
+        for c in cells
+    ]
+    assert log.start.tolist() == sorted(expected)

@@ -241,3 +241,48 @@ def test_reading_and_checking_write_nothing(tmp_path):
     after = {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in folder.iterdir()}
     assert after == before and folder.stat().st_mtime_ns == folder_mtime
     assert sorted(p.name for p in tmp_path.iterdir()) == ["world"]
+
+
+def test_of_several_bad_cells_the_earliest_row_is_named_as_a_row_by_row_reading_would(tmp_path):
+    rows = "1704096000,Lab 1,main_hall,5,maybe\n1704096000,Lab 1,main_hall,-1,1\n"
+    text = error_of(tmp_path, traversals_csv=HEADER + rows)
+    assert re.search(where("traversals.csv", 2, 5) + ".*got 'maybe'", text), text
+
+
+def test_quoted_cells_and_blank_lines_keep_their_line_numbers(tmp_path):
+    rows = '\n"1704096000","Lab 1",main_hall,5,1\n,,,,\n1704099600,"main_hall",Lab 1,x,1\n'
+    text = error_of(tmp_path, traversals_csv=HEADER + rows)
+    assert re.search(where("traversals.csv", 5, 4) + ".*got 'x'", text), text
+
+
+@pytest.mark.parametrize(
+    ("toml", "line", "message"),
+    [
+        ('format = 1\nsplit = "tomorrow"\n', 2, "expected unix seconds or an ISO 8601 time"),
+        ("format = 1\nfailure_timeout_s = -3\n", 2, "must be a positive number"),
+        ('format = 1\n[truth]\ngenerator = "synthetic"\n', None, "[truth] needs"),
+        ('format = 1\n[truth]\ngenrator = "x"\n', 3, "unknown key 'genrator'"),
+    ],
+)
+def test_bad_split_timeout_and_truth_keys_are_named(tmp_path, toml, line, message):
+    text = error_of(tmp_path, world_toml=toml)
+    prefix = where("world.toml", line, 1) if line else re.escape("world.toml: ")
+    assert re.search(prefix + ".*" + re.escape(message), text), text
+
+
+def test_a_truth_array_of_the_wrong_shape_or_a_pickle_is_refused(tmp_path):
+    import numpy as np
+
+    toml = (
+        'format = 1\n[truth]\ngenerator = "g"\ngenerator_version = 1\nclock_start = 0\n'
+        "clock_step_s = 60\nduration_noise = 0.1\n"
+    )
+    folder = write_folder(tmp_path, world_toml=toml)
+    (folder / "truth").mkdir()
+    np.save(folder / "truth" / "success_probability.npy", np.ones((6, 10)))
+    np.save(folder / "truth" / "mean_duration.npy", np.ones((5, 10)))
+    with pytest.raises(WorldFolderError, match=r"mean_duration.npy: expected finite values"):
+        load_world(folder)
+    np.save(folder / "truth" / "mean_duration.npy", np.array([{}], dtype=object))
+    with pytest.raises(WorldFolderError, match=r"mean_duration.npy: is not a .npy array"):
+        load_world(folder)
