@@ -122,12 +122,21 @@ def test_witham_exports_and_loads_back_to_the_same_world(tmp_path, datasets):
             strict=True,
         ):
             np.testing.assert_array_equal(a, b)
-    rng = np.random.default_rng(0)
-    edges = rng.integers(0, len(recorded.edges), 3000)
-    times = rng.uniform(*recorded.act_span, 3000)
+    assert_same_traversals(loaded, recorded, *random_queries(recorded, 0, 3000)[:2])
+
+
+def random_queries(world, seed: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(edges, times, nodes): n random act-part queries of `world`."""
+    rng = np.random.default_rng(seed)
+    edges = rng.integers(0, len(world.edges), n)
+    times = rng.uniform(*world.act_span, n)
+    return edges, times, rng.integers(0, len(world.nodes), n)
+
+
+def assert_same_traversals(loaded, reference, edges, times) -> None:
     for a, b in zip(
         loaded.traverse(edges, times, np.random.default_rng(1)),
-        recorded.traverse(edges, times, np.random.default_rng(1)),
+        reference.traverse(edges, times, np.random.default_rng(1)),
         strict=True,
     ):
         np.testing.assert_array_equal(a, b)
@@ -148,16 +157,8 @@ def test_the_synthetic_world_exports_and_loads_back_as_the_same_truth(tmp_path):
     for e in range(len(built.edges)):  # the learn part the models see: doors applied alike
         for a, b in zip(loaded.edge_samples(e), built.edge_samples(e), strict=True):
             np.testing.assert_array_equal(a, b)
-    rng = np.random.default_rng(4)
-    edges = rng.integers(0, len(built.edges), 5000)
-    nodes = rng.integers(0, len(built.nodes), 5000)
-    times = rng.uniform(*built.act_span, 5000)
-    for a, b in zip(
-        loaded.traverse(edges, times, np.random.default_rng(1)),
-        built.traverse(edges, times, np.random.default_rng(1)),
-        strict=True,
-    ):
-        np.testing.assert_array_equal(a, b)
+    edges, times, nodes = random_queries(built, 4, 5000)
+    assert_same_traversals(loaded, built, edges, times)
     np.testing.assert_array_equal(loaded.door_open(edges, times), built.door_open(edges, times))
     np.testing.assert_array_equal(loaded.people(nodes, times), built.people(nodes, times))
     np.testing.assert_array_equal(
