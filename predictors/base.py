@@ -19,7 +19,7 @@ from sklearn.utils.metaestimators import available_if
 from sklearn.utils.validation import check_is_fitted
 
 from predictors._validation import check_time_only, validate_X, validate_Xy
-from predictors.safe_files import atomic_write
+from predictors.safe_files import UnsafeFileError, atomic_write, open_regular
 
 FORMAT = "chronoenv-predictor"
 FORMAT_VERSION = 1
@@ -215,13 +215,20 @@ def load(path: str | Path) -> TemporalModel:
     """Read a model written by `TemporalModel.save`.
 
     Nothing in the file is executed (no pickle). A damaged, edited, truncated or foreign
-    file raises `ModelFileError` (a ValueError) naming the path and the reason; a missing
-    one FileNotFoundError.
+    file raises `ModelFileError` (a ValueError) naming the path and the reason, as does a
+    FIFO or device in its place (checked on the opened file, before any read); a missing
+    one, or a folder, FileNotFoundError.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no saved model at {path}")
-    with path.open("rb") as f:
+    try:
+        if path.is_dir():
+            raise FileNotFoundError
+        opened = open_regular(path, "rb")
+    except FileNotFoundError:
+        raise FileNotFoundError(f"no saved model at {path}") from None
+    except UnsafeFileError as err:  # a FIFO would hang the read, /dev/zero never end it
+        raise ModelFileError(path, str(err).removeprefix(f"{path} ")) from None
+    with opened as f:
         if os.fstat(f.fileno()).st_size > MAX_CONTENT_BYTES:
             raise ModelFileError(path, f"it is larger than the {_MIB} MiB a saved predictor may be")
         arrays = _read_arrays(path, f)

@@ -8,10 +8,15 @@ the fields on every line, so the first line of the wrong width is found without 
 loop, and then a loop over the fields names the first bad one. Either way the error says
 `<path>:<line>:` and what is wrong. Lines end at "\\n"; fields are separated by ASCII
 whitespace (so "\\r\\n" endings and tabs are fine).
+
+A file is read once, through the safe-file layer (`open_regular`): a FIFO, device or socket in
+its place, or a file over `MAX_RECORDED_FILE_BYTES`, is a DataFormatError naming
+it before anything is read (a FIFO would hang the read for ever, /dev/zero never end it).
 """
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Sequence
 from itertools import accumulate, pairwise
 from pathlib import Path
@@ -19,7 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from chronoenv.data.errors import DataFormatError, DataNotFoundError
+from chronoenv.utils.atomic import UnsafeFileError, read_regular_bytes
 
+# A recorded file's cap: the largest recorded set is a few MiB; parsed, a file takes about
+# its size again in float64 rows, so 1 GiB bounds what one read may ask of the memory.
+MAX_RECORDED_FILE_BYTES = 1 << 30
 _NEWLINE = ord("\n")
 _SHOWN_CHARS = 60
 
@@ -77,7 +86,8 @@ def _fast_parse(
             return None
         rows = np.empty((0, len(fields)))
         if n_rows:
-            rows = np.loadtxt(path, comments=None, skiprows=len(header), ndmin=2)
+            # From the bytes already read: opening `path` again could meet another file.
+            rows = np.loadtxt(io.BytesIO(data), comments=None, skiprows=len(header), ndmin=2)
     except ValueError:
         return None
     # loadtxt skips blank lines, which may only end a file here: then a row is missing.
@@ -120,12 +130,16 @@ def check_rows(
 
 
 def _read_bytes(path: Path) -> bytes:
+    """The bytes of the recorded file `path`, a regular file of at most
+    MAX_RECORDED_FILE_BYTES (DataFormatError naming it otherwise)."""
+    if path.is_dir():
+        raise DataNotFoundError(f"{path} is a directory, expected a file")
     try:
-        return path.read_bytes()
+        return read_regular_bytes(path, MAX_RECORDED_FILE_BYTES)
     except FileNotFoundError as err:
         raise DataNotFoundError(f"no such file: {path}") from err
-    except IsADirectoryError as err:
-        raise DataNotFoundError(f"{path} is a directory, expected a file") from err
+    except UnsafeFileError as err:
+        raise DataFormatError(path, str(err).removeprefix(f"{path} ")) from None
 
 
 def _line_of_each_field(data: bytes) -> np.ndarray:

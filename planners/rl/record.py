@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from chronoenv.utils.atomic import open_regular
 from planners.rl.algorithms import check_algorithm
 
 MODEL_SUFFIX, SIDECAR_SUFFIX = ".zip", ".json"
@@ -128,19 +129,24 @@ def sidecar_file(path: str | os.PathLike) -> Path:
 
 def read_record(path: str | os.PathLike) -> TrainingRecord:
     """The record in the sidecar of the agent at `path`; FileNotFoundError if it has none,
-    ValueError (naming it) if it is over SIDECAR_BYTES_MAX, not UTF-8 or not a record.
+    ValueError (naming it) if it is not a regular file (`UnsafeFileError`: a FIFO, device or
+    folder), over SIDECAR_BYTES_MAX, not UTF-8 or not a record.
     `path` is as `saved_agent` reads it."""
     path = saved_agent(path)
     source = sidecar_file(path)
-    if not source.is_file():
-        raise FileNotFoundError(f"no training record {source} beside the agent {path}")
-    size = source.stat().st_size
-    if size > SIDECAR_BYTES_MAX:
-        raise ValueError(
-            f"{source}: {size} bytes, over the {SIDECAR_BYTES_MAX} a training record may have"
-        )
     try:
-        text = source.read_text(encoding="utf-8")
+        opened = open_regular(source, "rb")  # a FIFO or device: UnsafeFileError, a ValueError
+    except FileNotFoundError:
+        raise FileNotFoundError(f"no training record {source} beside the agent {path}") from None
+    with opened as file:
+        size = os.fstat(file.fileno()).st_size
+        if size > SIDECAR_BYTES_MAX:
+            raise ValueError(
+                f"{source}: {size} bytes, over the {SIDECAR_BYTES_MAX} a training record may have"
+            )
+        data = file.read(SIDECAR_BYTES_MAX + 1)
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as err:
         raise ValueError(f"{source}: not UTF-8 text (byte {err.start})") from err
     return TrainingRecord.from_json(text, str(source))

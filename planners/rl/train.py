@@ -22,7 +22,7 @@ from typing import Any
 
 from chronoenv.core.models import make_predictor
 from chronoenv.envs import ENV_IDS  # importing it registers the ids
-from chronoenv.utils.atomic import committed_together, write_text
+from chronoenv.utils.atomic import committed_together, open_regular, write_text
 from chronoenv.utils.checks import integer, is_integer, is_number
 from planners.rl.agent import RLAgent, acts_deterministically
 from planners.rl.algorithms import DQN, algorithm_class, check_action_space, check_policy_size
@@ -224,7 +224,7 @@ def load_agent(path: str | os.PathLike, deterministic: bool | None = None) -> Lo
     path = saved_agent(path)
     record = read_record(path)
     archive = model_file(path)
-    if not archive.is_file():
+    if not archive.exists():  # a FIFO or device in its place: policy_weights refuses it
         raise FileNotFoundError(f"no saved model {archive} beside its record {sidecar_file(path)}")
     weights = policy_weights(archive)
     model, observation_space = _untrained_model(record, sidecar_file(path))
@@ -244,14 +244,15 @@ def policy_weights(archive: str | os.PathLike) -> dict:
     """The policy's state dict in the SB3 archive `archive` (its "policy.pth" member), read
     with `torch.load(weights_only=True)`; the other members are not read.
 
-    ValueError naming the archive when it is not a zip, lacks the member, the member is
+    ValueError naming the archive when it is not a regular file (`UnsafeFileError`: a FIFO
+    would hang the read), not a zip, lacks the member, the member is
     larger than POLICY_BYTES_MAX (uncompressed, so a zip bomb is refused before it is
     inflated), or it holds anything but a dict of tensors.
     """
     import torch
 
     try:
-        with zipfile.ZipFile(archive) as members:
+        with open_regular(archive, "rb") as file, zipfile.ZipFile(file) as members:
             try:
                 info = members.getinfo(POLICY_MEMBER)
             except KeyError:

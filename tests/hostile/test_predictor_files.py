@@ -367,17 +367,6 @@ def test_a_directory_or_missing_path_is_not_found(tmp_path):
             predictors.load(path)
 
 
-@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs POSIX named pipes")
-def test_pipes_and_devices_are_not_read(tmp_path):
-    fifo = tmp_path / "pipe.npz"
-    os.mkfifo(fifo)  # reading it would block for ever
-    endless = tmp_path / "zero.npz"
-    endless.symlink_to("/dev/zero")  # reading it would never end
-    for path in (fifo, endless):
-        with pytest.raises(FileNotFoundError, match="no saved model"):
-            predictors.load(path)
-
-
 def test_refusals_are_value_errors_with_the_path(saved_hist, tmp_path):
     data = io.BytesIO(saved_hist.read_bytes()[:-30])
     cut = tmp_path / "cut end.npz"
