@@ -16,8 +16,9 @@ import pytest
 pytest.importorskip("sb3_contrib")
 import torch
 
+from chronoenv.app.compare.agent_rows import agent_row
 from chronoenv.app.compare.comparison import Comparison, run_comparison
-from chronoenv.app.compare.specs import WorldSpec
+from chronoenv.app.compare.specs import WorldSpec, model_label
 from chronoenv.app.compare.store import TRIALS_FILE
 from planners.rl import load_agent, train_agent
 from planners.rl.algorithms import MAX_POLICY_WEIGHTS
@@ -85,6 +86,22 @@ def test_an_agent_of_another_world_seed_is_a_line_of_summary_md(tmp_path_factory
 
 def test_an_agent_of_the_same_world_has_no_note(agent, tmp_path):
     assert not any("trained on" in n for n in compare(agent, tmp_path).notes)
+
+
+def test_compare_loads_each_agent_once_for_its_check_and_its_rows(agent, tmp_path, monkeypatch):
+    import planners.rl
+
+    loads = []
+
+    def counted(path, *args, **kwargs):
+        loads.append(path)
+        return load_agent(path, *args, **kwargs)
+
+    monkeypatch.setattr(planners.rl, "load_agent", counted)
+    result = compare(agent, tmp_path)
+    assert loads == [agent / "agent"]
+    label = model_label(agent_row(agent))
+    assert [row.trials for s in result.summaries for row in s.rows if row.model == label] == [1]
 
 
 def with_weights(agent, folder, change):

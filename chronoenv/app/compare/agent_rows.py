@@ -12,7 +12,9 @@ stored in trials.jsonl).
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from chronoenv.app.compare.forecasts import model_forecast, prediction_error
 from chronoenv.app.compare.specs import TrialSpec
@@ -24,7 +26,7 @@ from chronoenv.tasks.base import env_world
 AGENT_ROW = "agent"
 AGENT_FILE = "agent"  # DIR/agent.zip and DIR/agent.json, as `chronoenv train` saves them
 
-__all__ = ["AGENT_ROW", "agent_records", "agent_row", "agent_task", "check_agent"]
+__all__ = ["AGENT_ROW", "CheckedAgent", "agent_records", "agent_row", "agent_task", "check_agent"]
 
 
 class TrainedPolicy:
@@ -62,10 +64,15 @@ def agent_task(directory: str | Path, tasks) -> str:
     path = Path(directory) / AGENT_FILE
     try:
         record = read_record(path)
-        if not model_file(path).is_file():
+        if not model_file(path).exists():  # a FIFO or device in its place: load_agent says
             raise FileNotFoundError(f"no saved model {model_file(path)} beside its record")
     except FileNotFoundError as err:
         raise ValueError(f"--agents: {err}") from err
+    return _task_of(record, directory, tasks)
+
+
+def _task_of(record, directory: str | Path, tasks) -> str:
+    """The name of the task of the agent whose training record is `record` (`agent_task`)."""
     if record.env_id not in ENV_TASKS:
         raise ValueError(
             f"--agents: the agent in {directory} is one of env {record.env_id!r}, not of "
@@ -79,19 +86,32 @@ def agent_task(directory: str | Path, tasks) -> str:
     return name
 
 
+@dataclass(frozen=True)
+class CheckedAgent:
+    """An agent of --agents checked against its env (`check_agent`): its directory, the
+    name of its task, the agent as loaded (`planners.rl.LoadedAgent`, used again for its
+    rows) and the line for summary.md of an agent trained on another seed (else None)."""
+
+    directory: Path
+    task: str
+    loaded: Any
+    note: str | None
+
+
 def check_agent(
     directory: str | Path,
     world,
     tasks,
     options: Mapping[str, Mapping],
     forecast_step: float,
-) -> str | None:
-    """Check the agent saved in `directory` against the env of its task on `world`, before
-    any trial runs (`planners.rl.agent.agent_env_mismatch`): its files load (finite
-    weights, a policy of bounded size), and its spaces and world config are the env's.
+) -> CheckedAgent:
+    """Load the agent saved in `directory` and check it against the env of its task on
+    `world`, before any trial runs (`planners.rl.agent.agent_env_mismatch`): its files load
+    (finite weights, a policy of bounded size), and its spaces and world config are the
+    env's.
 
     ValueError, one line naming the directory, for any mismatch; for an agent trained on
-    another seed of the world, the line for summary.md (else None).
+    another seed of the world, the line for summary.md is the result's `note`.
     """
     from planners.rl import load_agent  # the RL extra, only when agents are compared
     from planners.rl.agent import agent_env_mismatch
@@ -110,9 +130,10 @@ def check_agent(
         predictor=loaded.record.predictor,
     )
     try:
-        return agent_env_mismatch(loaded.record, loaded.agent.spaces, env, str(directory))
+        note = agent_env_mismatch(loaded.record, loaded.agent.spaces, env, str(directory))
     finally:
         env.close()
+    return CheckedAgent(Path(directory), name, loaded, note)
 
 
 def agent_records(
@@ -123,15 +144,20 @@ def agent_records(
     episodes: int,
     options: Mapping[str, Mapping],
     forecast_step: float,
+    loaded: Any = None,
 ) -> list[dict]:
-    """One trial record per seed of the agent saved in `directory` on its env's task.
+    """One trial record per seed of the agent saved in `directory` on its env's task;
+    `loaded` is that agent as loaded already (`CheckedAgent.loaded`), None to load it here.
 
     ValueError when the directory holds no agent or its task is not among `tasks`.
     """
-    from planners.rl import load_agent  # the RL extra, only when agents are compared
+    if loaded is None:
+        from planners.rl import load_agent  # the RL extra, only when agents are compared
 
-    name = agent_task(directory, tasks)
-    loaded = load_agent(Path(directory) / AGENT_FILE)
+        name = agent_task(directory, tasks)
+        loaded = load_agent(Path(directory) / AGENT_FILE)
+    else:
+        name = _task_of(loaded.record, directory, tasks)
     predictor = loaded.record.predictor
     task = task_named(name)
     task_options = task.options(options.get(name))

@@ -33,6 +33,7 @@ from chronoenv.core.models import STATIC
 from chronoenv.core.timegrid import HOUR
 from chronoenv.data.worlds import SYNTHETIC
 from chronoenv.tasks.base import RELEARN
+from chronoenv.utils.atomic import committed_together
 from chronoenv.utils.checks import positive_int
 
 ORACLE_SPEC = {"name": "oracle"}
@@ -157,7 +158,12 @@ def run_comparison(
     render: bool = True,
     log: Callable[[str], None] = print,
 ) -> ComparisonResult:
-    """Run (or resume) the comparison into OUT and write its summary and figures."""
+    """Run (or resume) the comparison into OUT and write its summary and figures.
+
+    Every agent of `comparison.agents` is loaded and checked once, before any trial (a wrong
+    agent stops the run), and that load plays its rows. summary.csv, summary.md and the
+    figures are committed together (`chronoenv.utils.atomic.committed_together`): a run
+    interrupted while writing them leaves the previous run's set whole."""
     start = time.perf_counter()
     out = Path(out)
     notes: list[str] = []
@@ -167,42 +173,89 @@ def run_comparison(
         log(message)
 
     specs = trial_specs(comparison, note)
-    for directory in comparison.agents:  # a wrong agent stops the run before any trial
-        seed_note = check_agent(
-            directory,
-            comparison.world,
-            comparison.tasks,
-            comparison.options,
-            comparison.forecast_step,
+    agents = [
+        check_agent(
+            d, comparison.world, comparison.tasks, comparison.options, comparison.forecast_step
         )
-        if seed_note:
-            note(seed_note)
+        for d in comparison.agents
+    ]
+    for agent in agents:
+        if agent.note:
+            note(agent.note)
     sweep = run_sweep(specs, out, backend, n_jobs, scheduler, progress, log=log)
     if sweep.skipped_lines:
         note(f"{sweep.skipped_lines} unreadable line(s) of trials.jsonl were skipped")
     agent_rows = [
         record
-        for directory in comparison.agents
+        for agent in agents
         for record in agent_records(
-            directory,
+            agent.directory,
             comparison.world,
             comparison.tasks,
             comparison.seeds,
             comparison.episodes,
             comparison.options,
             comparison.forecast_step,
+            loaded=agent.loaded,
         )
     ]
     summaries = summarise([*sweep.records, *agent_rows])
+    with committed_together(out) as staging:
+        staged = _write_summary(comparison, specs, sweep, summaries, out, staging, render, note)
+        seconds = time.perf_counter() - start
+        header = _header(comparison, sweep, summaries, seconds, backend)
+        figures = [f for f in staged if f.suffix == ".png"]
+        per_split = _per_split(comparison, sweep.records)
+        staged.insert(
+            1,
+            write_markdown(
+                summaries,
+                staging / "summary.md",
+                "chronoenv compare: temporal models ranked by task cost",
+                header + notes,
+                sweep.errors,
+                figures,
+                per_split,
+            ),
+        )
+    files = [out / f.name for f in staged]
+    trials = out / TRIALS_FILE
+    if trials.exists():  # the log every trial appends to, read back on a rerun
+        files.append(trials)
+    return ComparisonResult(summaries, sweep, notes, files, seconds)
+
+
+def _write_summary(
+    comparison: Comparison,
+    specs: Sequence[TrialSpec],
+    sweep: SweepResult,
+    summaries: list[TaskSummary],
+    out: Path,
+    staging: Path,
+    render: bool,
+    note: Callable[[str], None],
+) -> list[Path]:
+    """summary.csv and the figures of the comparison in `staging` (episodes rendered from
+    the forecasts stored in `out`)."""
     files = [
-        write_csv(summaries, out / "summary.csv"),
-        plot_error_vs_cost(summaries, out / "error_vs_cost.png"),
-        plot_costs(summaries, out / "cost_per_model.png"),
-        plot_costs(summaries, out / "cost_per_model_column.png", width=COLUMN_INCHES),
+        write_csv(summaries, staging / "summary.csv"),
+        plot_error_vs_cost(summaries, staging / "error_vs_cost.png"),
+        plot_costs(summaries, staging / "cost_per_model.png"),
+        plot_costs(summaries, staging / "cost_per_model_column.png", width=COLUMN_INCHES),
     ]
     if render:
-        files += _render_episodes(specs, sweep.records, summaries, out, note)
-    seconds = time.perf_counter() - start
+        files += _render_episodes(specs, sweep.records, summaries, out, staging, note)
+    return files
+
+
+def _header(
+    comparison: Comparison,
+    sweep: SweepResult,
+    summaries: list[TaskSummary],
+    seconds: float,
+    backend: str,
+) -> list[str]:
+    """The lines that head summary.md: what was compared, how, and how long it took."""
     world = world_of(comparison.world)
     header = [
         f"world {world.name!r}; tasks {', '.join(s.task for s in summaries)}; rows "
@@ -222,22 +275,7 @@ def run_comparison(
             f"{comparison.splits} learn/act splits (rolling origin) at {', '.join(times)} UTC; "
             "costs pooled over them, episodes paired within each"
         )
-    files.insert(
-        1,
-        write_markdown(
-            summaries,
-            out / "summary.md",
-            "chronoenv compare: temporal models ranked by task cost",
-            header + notes,
-            sweep.errors,
-            [f for f in files if f.suffix == ".png"],
-            _per_split(comparison, sweep.records),
-        ),
-    )
-    trials = out / TRIALS_FILE
-    if trials.exists():  # the log every trial appends to, read back on a rerun
-        files.append(trials)
-    return ComparisonResult(summaries, sweep, notes, files, seconds)
+    return header
 
 
 def _per_split(comparison: Comparison, records: Sequence[Mapping]) -> list[tuple[str, list]]:
@@ -260,11 +298,13 @@ def _render_episodes(
     records: Sequence[Mapping],
     summaries: Sequence[TaskSummary],
     out: Path,
+    folder: Path,
     note: Callable[[str], None],
 ) -> list[Path]:
-    """episode_<task>.png: an episode of seed 0 with the agent of the task's best row that
-    is not the oracle (the lowest mean cost): the episode where its cost differs most from
-    the static planner's (the first one if they never differ)."""
+    """episode_<task>.png in `folder`: an episode of seed 0 with the agent of the task's
+    best row that is not the oracle (the lowest mean cost): the episode where its cost
+    differs most from the static planner's (the first one if they never differ). The
+    forecasts are those stored in `out`."""
     store = ForecastStore(out / FORECASTS_DIR)
     shown = specs[0].world.as_dict()  # with several splits, the episodes of the first
     costs = {
@@ -298,7 +338,7 @@ def _render_episodes(
             paths.append(
                 render_episode(
                     spec,
-                    out / f"episode_{summary.task}.png",
+                    folder / f"episode_{summary.task}.png",
                     None if key is None else store.load(key, data_fingerprint(spec.world)),
                     index=index,
                     context=context,
