@@ -150,8 +150,8 @@ class PersonSearchEnv(PlaceEnv):
 
     def _task_world(self, world: World) -> World:
         if isinstance(self.config["world"], str) and self.config["world"] == SYNTHETIC:
-            return with_synthetic_person(world, person_seed(self.config))
-        return world
+            world = with_synthetic_person(world, person_seed(self.config))
+        return super()._task_world(world)
 
     def _start_times(self) -> np.ndarray:
         """Clock-cell times in the start window at which someone is present and

@@ -5,10 +5,15 @@ Each step the robot picks a node; a node no path leads to is invalid (the robot 
 pays `invalid_action_penalty`). The base checks the action against the action space, moves
 the robot, asks the task what the visit brought (`_visit`), and ends the episode as the
 task says, with `info["is_success"]` at its end. A step after the end raises `ResetNeeded`.
+
+Sizes are capped when the env is made, before its forecast and tables are built
+(`check_place_sizes`): at most MAX_PLACES nodes (the travel table is nodes x nodes) and at
+most MAX_PLACE_CELLS nodes x forecast bins (the people tables, one float per cell).
 """
 
 from __future__ import annotations
 
+import math
 from abc import abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -27,15 +32,46 @@ from chronoenv.envs.common import (
     ResetNeeded,
     check_action,
     node_option,
+    option,
     readonly,
     reset_options,
     time_option,
     uniform_pick,
 )
+from chronoenv.utils.checks import positive_number
 
 START_OPTIONS = ("start_time", "start_node")
+MAX_PLACES = 4096  # a travel table of 128 MiB
+MAX_PLACE_CELLS = 2**26  # people tables of 512 MiB (float64) and 256 MiB (float32)
 
-__all__ = ["PlaceEnv", "PlaceTables", "Visit", "expected_travel_times"]
+__all__ = [
+    "MAX_PLACES",
+    "MAX_PLACE_CELLS",
+    "PlaceEnv",
+    "PlaceTables",
+    "Visit",
+    "check_place_sizes",
+    "expected_travel_times",
+]
+
+
+def check_place_sizes(world: World, forecast_step: float) -> None:
+    """ValueError when the place tables of `world` with forecast bins of `forecast_step`
+    seconds would be over the caps (MAX_PLACES nodes, MAX_PLACE_CELLS nodes x bins)."""
+    n_nodes = len(world.nodes)
+    if n_nodes > MAX_PLACES:
+        raise ValueError(
+            f"world {world.name!r} has {n_nodes} places, over the cap of {MAX_PLACES} for the "
+            "place tasks (their travel table is places x places)"
+        )
+    start, end = world.act_span
+    bins = (end - start) / forecast_step  # a float: no overflow for a tiny step
+    if n_nodes * bins > MAX_PLACE_CELLS:
+        raise ValueError(
+            f"config['forecast_step'] {forecast_step:g} s gives world {world.name!r} "
+            f"{n_nodes} places x {math.ceil(bins)} bins, over the cap of {MAX_PLACE_CELLS} "
+            "cells of a place table: use a larger forecast_step"
+        )
 
 
 def expected_travel_times(world: World) -> np.ndarray:
@@ -139,6 +175,12 @@ class PlaceEnv(ChronoEnv):
         self._node = 0
         self._running = False
         self._mask = self.places.mask[0]
+
+    def _task_world(self, world: World) -> World:
+        """`world`, once its place tables are known to fit the caps (before the forecast
+        is built)."""
+        check_place_sizes(world, option(self.config, "forecast_step", positive_number))
+        return world
 
     def _spaces(self) -> None:
         """Set the action and observation spaces (after the task's tables exist)."""

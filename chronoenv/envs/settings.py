@@ -1,6 +1,11 @@
 """The settings of the tasks whose episodes run against a time budget (TopoNav and
 PersonSearch): the budget in seconds and in steps, the window drawn episodes start in, and
-the reward's scale and invalid-action penalty, each declared and checked once."""
+the reward's scale and invalid-action penalty, each declared and checked once.
+
+Caps, checked when the env is made (before anything of the episode is built): `max_steps`
+at most MAX_STEPS (a million steps; an episode also ends at its time budget, so more is no
+limit at all), `time_budget` at most MAX_TIME_BUDGET seconds (a year; recorded and built-in
+worlds act over days or weeks). `step_limit` is the check of every env's "max_steps"."""
 
 from __future__ import annotations
 
@@ -12,6 +17,27 @@ from chronoenv.core.timegrid import TimeWindow
 from chronoenv.envs.common import option, window_option
 from chronoenv.utils.checks import non_negative_number, positive_int, positive_number
 
+MAX_STEPS = 10**6
+MAX_TIME_BUDGET = 366 * 24 * 3600.0
+
+
+def step_limit(value: Any, name: str) -> int:
+    """`value` as a step count in 1 .. MAX_STEPS, else ValueError naming `name`."""
+    steps = positive_int(value, name)
+    if steps > MAX_STEPS:
+        raise ValueError(f"{name} must be at most {MAX_STEPS} steps (the cap), got {steps}")
+    return steps
+
+
+def budget_seconds(value: Any, name: str) -> float:
+    """`value` as seconds in (0, MAX_TIME_BUDGET], else ValueError naming `name`."""
+    seconds = positive_number(value, name)
+    if seconds > MAX_TIME_BUDGET:
+        raise ValueError(
+            f"{name} must be at most {MAX_TIME_BUDGET:g} s (a year, the cap), got {seconds:g}"
+        )
+    return seconds
+
 
 # kw_only: a task's own fields without defaults may follow these fields with defaults.
 @dataclass(frozen=True, kw_only=True)
@@ -21,9 +47,9 @@ class EpisodeSettings:
     Attributes
     ----------
     time_budget : float
-        Seconds an episode may last.
+        Seconds an episode may last, at most MAX_TIME_BUDGET.
     max_steps : int
-        Steps an episode may last.
+        Steps an episode may last, at most MAX_STEPS.
     start_hours : (float, float) or None
         UTC hours [first, last) within which drawn episodes start (None: any hour).
     start_days : str
@@ -47,8 +73,8 @@ class EpisodeSettings:
         arguments of a task's settings class."""
         window = window_option(config, "start_hours", "start_days")
         return {
-            "time_budget": option(config, "time_budget", positive_number),
-            "max_steps": option(config, "max_steps", positive_int),
+            "time_budget": option(config, "time_budget", budget_seconds),
+            "max_steps": option(config, "max_steps", step_limit),
             "start_hours": None if config["start_hours"] is None else window.hours,
             "start_days": config["start_days"],
             "reward_scale": option(config, "reward_scale", positive_number),

@@ -29,6 +29,7 @@ from chronoenv.envs.common import (
 )
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import forecast_planner
+from chronoenv.envs.settings import step_limit
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
     EdgeTruth,
@@ -79,6 +80,7 @@ class DaySettings:
     wait_seconds : float
         Seconds the wait action (and an invalid action) takes.
     max_steps : int
+        Steps a day may last, at most `chronoenv.envs.settings.MAX_STEPS`.
     invalid_action_penalty : float
     """
 
@@ -115,7 +117,7 @@ class DaySettings:
             start_days=config["start_days"],
             wait_seconds=option(config, "wait_seconds", positive_number),
             invalid_action_penalty=option(config, "invalid_action_penalty", non_negative_number),
-            max_steps=option(config, "max_steps", positive_int),
+            max_steps=option(config, "max_steps", step_limit),
         )
 
     @property
