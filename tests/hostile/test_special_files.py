@@ -130,3 +130,13 @@ def test_a_special_file_in_place_of_an_agent_file_is_a_value_error_naming_it(
     if member == "agent.json":  # the first file load_agent reads
         with no_hang(), pytest.raises(ValueError, match=f"{path} is a {kind}"):
             load_agent(tmp_path)
+
+
+@pytest.mark.parametrize("kind", SPECIALS)
+def test_a_special_file_in_place_of_summary_csv_is_a_value_error_naming_it(tmp_path, kind):
+    from chronoenv.app.compare.summary import read_csv
+
+    path = tmp_path / "summary.csv"
+    special_file(path, kind)
+    with no_hang(), pytest.raises(ValueError, match=f"{path} is a {kind}, not a regular file"):
+        read_csv(path)

@@ -16,11 +16,12 @@ from matplotlib.figure import Figure
 from chronoenv.app.compare.metrics import CI_LEVEL, CVAR_LEVEL, ORACLE_LABEL, Row, TaskSummary
 from chronoenv.app.compare.task_envs import TASKS
 from chronoenv.core.models import STATIC
-from chronoenv.utils.atomic import atomic_path, write_text
+from chronoenv.utils.atomic import atomic_path, open_regular, write_text
 from chronoenv.utils.markdown import markdown_table
 from chronoenv.utils.stats import Interval
 
 ROW_COLOURS = {STATIC: "tab:red", ORACLE_LABEL: "tab:green"}
+MAX_SUMMARY_BYTES = 64 * 2**20  # a line per (task, row): a few KiB in practice
 
 __all__ = [
     "CSV_COLUMNS",
@@ -111,10 +112,11 @@ def write_csv(summaries: Sequence[TaskSummary], path: str | Path) -> Path:
 
 def read_csv(path: str | Path) -> list[SummaryLine]:
     """The lines of a summary.csv written by `write_csv`; ValueError naming the file and
-    line for another header, a short line or a value of the wrong type."""
+    line for another header, a short line or a value of the wrong type, and naming the file
+    for one that is not a regular file or is over MAX_SUMMARY_BYTES (`UnsafeFileError`)."""
     path = Path(path)
     hints = get_type_hints(SummaryLine)
-    with path.open(newline="", encoding="utf-8") as file:
+    with open_regular(path, "r", max_bytes=MAX_SUMMARY_BYTES) as file:
         reader = csv.reader(file)
         header = tuple(next(reader, ()))
         if header != CSV_COLUMNS:
