@@ -140,3 +140,18 @@ def test_a_special_file_in_place_of_summary_csv_is_a_value_error_naming_it(tmp_p
     special_file(path, kind)
     with no_hang(), pytest.raises(ValueError, match=f"{path} is a {kind}, not a regular file"):
         read_csv(path)
+
+
+def test_a_fifo_in_the_data_of_a_command_is_one_line_and_status_2(tmp_path, capsys):
+    from chronoenv.app.cli import main
+
+    folder = tmp_path / "data" / "greg_door_2016_min"
+    folder.mkdir(parents=True)
+    split_folder(folder)
+    special_file(folder / "training_data.txt", "FIFO")
+    argv = ["reproduce", "door", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "out")]
+    with no_hang():
+        assert main([*argv, "--models", "mean", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert f"{folder / 'training_data.txt'}: is a FIFO, not a regular file" in err
