@@ -333,7 +333,7 @@ def reproduce_door(data: Path, out: Path) -> int:
 
 
 def test_a_second_reproduce_on_one_out_is_refused_and_a_rerun_after_does_not_fail(tmp_path, capsys):
-    from test_reproduce import write_split
+    from tests.app.reproduce.test_reproduce import write_split
 
     write_split(tmp_path / "data" / "greg_door_2016_min")
     out = tmp_path / "out"
