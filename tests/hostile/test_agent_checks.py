@@ -16,9 +16,8 @@ import pytest
 pytest.importorskip("sb3_contrib")
 import torch
 
-from chronoenv.app.compare.agent_rows import agent_row
 from chronoenv.app.compare.comparison import Comparison, run_comparison
-from chronoenv.app.compare.specs import WorldSpec, model_label
+from chronoenv.app.compare.specs import WorldSpec
 from chronoenv.app.compare.store import TRIALS_FILE
 from planners.rl import load_agent, train_agent
 from planners.rl.algorithms import MAX_POLICY_WEIGHTS
@@ -100,7 +99,7 @@ def test_compare_loads_each_agent_once_for_its_check_and_its_rows(agent, tmp_pat
     monkeypatch.setattr(planners.rl, "load_agent", counted)
     result = compare(agent, tmp_path)
     assert loads == [agent / "agent"]
-    label = model_label(agent_row(agent))
+    label = f"agent(dir={agent.name!r})"  # the row's label: the spec {"name", "dir"}
     assert [row.trials for s in result.summaries for row in s.rows if row.model == label] == [1]
 
 
