@@ -85,8 +85,10 @@ def _fast_parse(
             return None
         rows = np.empty((0, len(fields)))
         if n_rows:
-            # From the bytes already read: opening `path` again could meet another file.
-            rows = np.loadtxt(io.BytesIO(data), comments=None, skiprows=len(header), ndmin=2)
+            # From the bytes already read (opening `path` again could meet another file);
+            # as latin-1 text, which numpy parses faster than bytes and maps every byte.
+            text = io.StringIO(data.decode("latin-1"))
+            rows = np.loadtxt(text, comments=None, skiprows=len(header), ndmin=2)
     except ValueError:
         return None
     # loadtxt skips blank lines, which may only end a file here: then a row is missing.
