@@ -77,6 +77,22 @@ def test_an_agent_of_the_same_world_has_no_note(agent, tmp_path):
     assert not any("trained on" in n for n in compare(agent, tmp_path).notes)
 
 
+def test_compare_loads_each_agent_once_for_its_check_and_its_rows(agent, tmp_path, monkeypatch):
+    import planners.rl
+
+    loads = []
+
+    def counted(path, *args, **kwargs):
+        loads.append(path)
+        return load_agent(path, *args, **kwargs)
+
+    monkeypatch.setattr(planners.rl, "load_agent", counted)
+    result = compare(agent, tmp_path)
+    assert loads == [agent / "agent"]
+    label = f"agent(dir={agent.name!r})"  # the row's label: the spec {"name", "dir"}
+    assert [row.trials for s in result.summaries for row in s.rows if row.model == label] == [1]
+
+
 def with_weights(agent, folder, change):
     target = copy_of(agent, folder)
     archive = target / "agent.zip"
