@@ -49,7 +49,7 @@ def read_headed_table(
     `header[k]` names the fields of header line k + 1; each header line is returned as a
     float64 vector, the rows as in `read_table`.
     """
-    data = _read_bytes(path)
+    data = read_recorded_bytes(path)
     parsed = _fast_parse(path, data, header, fields)
     return parsed if parsed is not None else scan_parse(path, data, header, fields)
 
@@ -102,7 +102,7 @@ def _fast_parse(
 def read_lines(path: Path) -> list[str]:
     """The lines of a text file, stripped of surrounding whitespace; blank lines may only
     end the file (they are dropped)."""
-    data = _read_bytes(path)
+    data = read_recorded_bytes(path)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as err:
@@ -130,9 +130,9 @@ def check_rows(
         raise DataFormatError(path, problem(row), first_line + row)
 
 
-def _read_bytes(path: Path) -> bytes:
-    """The bytes of the recorded file `path`, a regular file of at most
-    MAX_RECORDED_FILE_BYTES (DataFormatError naming it otherwise)."""
+def read_recorded_bytes(path: Path) -> bytes:
+    """The bytes of the user's file `path` (a recording, a world folder's file, a map): a
+    regular file of at most MAX_RECORDED_FILE_BYTES (DataFormatError naming it otherwise)."""
     from predictors.safe_files import UnsafeFileError, read_regular_bytes  # as in locks.locked
 
     if path.is_dir():

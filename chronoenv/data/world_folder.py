@@ -60,6 +60,7 @@ from chronoenv.core.processes import Doors, GriddedTraversal, GridTable, align_b
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import NOMINAL_SPEED, World, checked_timezone
 from chronoenv.data._files import PathLike, require_dir
+from chronoenv.data._parse import read_recorded_bytes
 from chronoenv.data.world_csv import (
     CsvTable,
     Row,
@@ -462,7 +463,7 @@ class _FolderFiles:
         path = self.folder / name
         if not path.is_file():
             raise WorldFolderError(path, "is missing: a world folder needs this regular file")
-        data = path.read_bytes()
+        data = read_recorded_bytes(path)
         self.digest.update(f"{name} {len(data)}\n".encode())
         self.digest.update(data)
         return data

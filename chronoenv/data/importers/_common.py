@@ -9,6 +9,7 @@ from pathlib import Path
 import yaml
 
 from chronoenv.data._files import PathLike
+from chronoenv.data._parse import read_recorded_bytes
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.world_csv import WorldFolderError
 from chronoenv.data.world_folder import Corridor
@@ -21,7 +22,7 @@ def read_yaml(path: PathLike) -> tuple[Path, object]:
     if not source.is_file():
         raise DataNotFoundError(f"YAML file {source} does not exist (or is not a file)")
     try:
-        return source, yaml.safe_load(source.read_bytes())
+        return source, yaml.safe_load(read_recorded_bytes(source))
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         if mark is None:

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from chronoenv.data._files import PathLike
+from chronoenv.data._parse import read_recorded_bytes
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.importers._common import corridors_of, number, read_yaml
 from chronoenv.data.world_csv import WorldFolderError, unknown_node_message
@@ -101,7 +102,7 @@ def _records(path: Path) -> list[tuple[str, object]]:
     """(where, record) of a JSON array or of JSON lines."""
     if not path.is_file():
         raise DataNotFoundError(f"navigation statistics file {path} does not exist")
-    text = path.read_text(encoding="utf-8")
+    text = read_recorded_bytes(path).decode("utf-8")
     try:
         if text.lstrip().startswith("["):
             return [(f"record {i}", r) for i, r in enumerate(json.loads(text), start=1)]
