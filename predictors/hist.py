@@ -1,4 +1,4 @@
-"""The daily histogram: the training mean per bin of the UTC day."""
+"""The daily histogram: the training mean per bin of the local day."""
 
 from __future__ import annotations
 
@@ -8,14 +8,16 @@ from typing import Any, ClassVar, Self
 import numpy as np
 from sklearn.utils._param_validation import Interval
 
+from predictors._local_time import checked_timezone, local_seconds
 from predictors._validation import VALUE_TYPE_OPTIONS, resolve_value_type
 from predictors.base import BASELINE_CLIP, TemporalModel, clip_binary
 from predictors.spectrum import DAY
 
 
-def day_bins(times: np.ndarray, bins: int) -> np.ndarray:
-    """((t mod 86400) * bins / 86400) mod bins in integer arithmetic on whole UTC seconds."""
-    seconds = np.floor(times).astype(np.int64) % DAY
+def day_bins(times: np.ndarray, bins: int, timezone: str = "UTC") -> np.ndarray:
+    """((l mod 86400) * bins / 86400) mod bins in integer arithmetic on the whole local
+    seconds l of `times` in `timezone` (`local_seconds`)."""
+    seconds = np.floor(local_seconds(times, timezone)).astype(np.int64) % DAY
     return (seconds * bins // DAY) % bins
 
 
@@ -24,9 +26,11 @@ class BinnedMean(TemporalModel):
     (`_bin_index`), the per-bin sums and counts optionally smoothed (`_smooth`) before they
     are divided. An empty bin predicts 0.5 for binary states (as the reference does) and the
     overall training mean otherwise; binary predictions are clipped to [0.001, 0.999].
-    Subclasses set the parameter `bins` (and their own)."""
+    Subclasses set the parameters `bins` and `timezone` (the IANA zone whose clock the
+    cycle follows; checked at fit) and their own."""
 
     bins: int
+    timezone: str
     _fitted_attributes = ("value_type_", "n_positions_", "counts_", "sums_", "bin_means_")
     _fitted_dtypes: ClassVar[dict[str, np.dtype]] = {"counts_": np.dtype(np.int64)}
 
@@ -35,6 +39,10 @@ class BinnedMean(TemporalModel):
 
     def _smooth(self, values: np.ndarray) -> np.ndarray:
         return values
+
+    def _validate_params(self) -> None:
+        super()._validate_params()
+        checked_timezone(self.timezone)
 
     def fit(self, X: Any, y: Any) -> Self:
         for name in ("counts_", "sums_"):
@@ -82,7 +90,7 @@ class BinnedMean(TemporalModel):
 
 
 class Hist(BinnedMean):
-    """The mean of the training values in `bins` equal bins of the UTC day.
+    """The mean of the training values in `bins` equal bins of the local day.
 
     An empty bin predicts 0.5 for binary states (as the reference does) and the overall
     training mean otherwise. Binary predictions are clipped to [0.001, 0.999].
@@ -91,7 +99,11 @@ class Hist(BinnedMean):
     ----------
     bins : int
         Bins per day, 1..86400 (the door experiment uses 1, 4, 12 and 24); times fall into
-        bins by their whole UTC second, so more bins would stay empty.
+        bins by their whole local second, so more bins would stay empty.
+    timezone : str
+        The IANA time zone (e.g. "Europe/London") whose clock the day follows: a door that
+        opens at 07:30 local falls in the same bin in summer and winter. Default "UTC" (the
+        paper's).
     value_type : {"auto", "binary", "continuous", "count"}
 
     Attributes
@@ -108,12 +120,14 @@ class Hist(BinnedMean):
 
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "bins": [Interval(Integral, 1, DAY, closed="both")],
+        "timezone": [str],
         "value_type": VALUE_TYPE_OPTIONS,
     }
 
-    def __init__(self, bins: int = 24, *, value_type: str = "auto"):
+    def __init__(self, bins: int = 24, *, timezone: str = "UTC", value_type: str = "auto"):
         self.bins = bins
+        self.timezone = timezone
         self.value_type = value_type
 
     def _bin_index(self, times: np.ndarray, bins: int) -> np.ndarray:
-        return day_bins(times, bins)
+        return day_bins(times, bins, self.timezone)

@@ -1,4 +1,4 @@
-"""The weekly histogram: the training mean per bin of the UTC week, lightly smoothed."""
+"""The weekly histogram: the training mean per bin of the local week, lightly smoothed."""
 
 from __future__ import annotations
 
@@ -8,17 +8,18 @@ from typing import Any, ClassVar
 import numpy as np
 from sklearn.utils._param_validation import Interval
 
+from predictors._local_time import local_seconds
 from predictors._validation import VALUE_TYPE_OPTIONS
 from predictors.hist import BinnedMean
 from predictors.spectrum import WEEK
 
-FIRST_MONDAY = 345600  # 1970-01-05 00:00 UTC, the first Monday of unix time
+FIRST_MONDAY = 345600  # 1970-01-05 00:00 (UTC or local seconds), the first Monday of unix time
 
 
-def week_bins(times: np.ndarray, bins: int) -> np.ndarray:
-    """Bin of the week from Monday 00:00 UTC: ((t - Monday) mod 604800) * bins // 604800,
-    in integer arithmetic on whole seconds."""
-    seconds = (np.floor(times).astype(np.int64) - FIRST_MONDAY) % WEEK
+def week_bins(times: np.ndarray, bins: int, timezone: str = "UTC") -> np.ndarray:
+    """Bin of the week from Monday 00:00 local: ((l - Monday) mod 604800) * bins // 604800,
+    in integer arithmetic on the whole local seconds l of `times` in `timezone`."""
+    seconds = (np.floor(local_seconds(times, timezone)).astype(np.int64) - FIRST_MONDAY) % WEEK
     return seconds * bins // WEEK
 
 
@@ -33,7 +34,7 @@ def circular_smooth(values: np.ndarray, half_width: int) -> np.ndarray:
 
 
 class WeekHist(BinnedMean):
-    """The mean of the training values per time of the week: `bins` equal bins of the UTC
+    """The mean of the training values per time of the week: `bins` equal bins of the local
     week from Monday 00:00 (2016: one per 5 minutes).
 
     No paper used it; it is the baseline that tells whether a temporal model adds anything
@@ -50,6 +51,9 @@ class WeekHist(BinnedMean):
         Bins per week, 1..604800 (2016: 5 minutes; 168: hours).
     smoothing : int
         Half-width h of the triangular smoothing kernel, in bins (0: none).
+    timezone : str
+        The IANA time zone (e.g. "Europe/London") whose clock the week follows. Default
+        "UTC" (the paper's).
     value_type : {"auto", "binary", "continuous", "count"}
 
     Attributes
@@ -77,12 +81,21 @@ class WeekHist(BinnedMean):
     _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
         "bins": [Interval(Integral, 1, WEEK, closed="both")],
         "smoothing": [Interval(Integral, 0, None, closed="left")],
+        "timezone": [str],
         "value_type": VALUE_TYPE_OPTIONS,
     }
 
-    def __init__(self, bins: int = 2016, *, smoothing: int = 0, value_type: str = "auto"):
+    def __init__(
+        self,
+        bins: int = 2016,
+        *,
+        smoothing: int = 0,
+        timezone: str = "UTC",
+        value_type: str = "auto",
+    ):
         self.bins = bins
         self.smoothing = smoothing
+        self.timezone = timezone
         self.value_type = value_type
 
     def _validate_params(self) -> None:
@@ -94,7 +107,7 @@ class WeekHist(BinnedMean):
             )
 
     def _bin_index(self, times: np.ndarray, bins: int) -> np.ndarray:
-        return week_bins(times, bins)
+        return week_bins(times, bins, self.timezone)
 
     def _smooth(self, values: np.ndarray) -> np.ndarray:
         return circular_smooth(values, self.smoothing)
