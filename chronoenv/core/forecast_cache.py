@@ -33,7 +33,7 @@ import numpy as np
 import predictors
 from chronoenv.core import forecast as forecast_module
 from chronoenv.core.forecast import ORACLE, Forecast, build_forecast
-from chronoenv.core.models import make_predictor, predictor_key
+from chronoenv.core.models import local_predictor, predictor_key
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import World
 from chronoenv.utils.atomic import atomic_path, open_regular
@@ -95,12 +95,13 @@ def code_fingerprint() -> str:
 
 
 def cache_key(world: World, predictor, grid: TimeGrid) -> str:
-    """The file name stem of a forecast of `world` by `predictor` over `grid`."""
+    """The file name stem of a forecast of `world` by `predictor` over `grid` (the predictor
+    in the world's time zone: `local_predictor`)."""
     parts = (
         CACHE_VERSION,
         code_fingerprint(),
         world_fingerprint(world),
-        predictor_key(predictor),
+        predictor_key(local_predictor(predictor, world.timezone)),
         grid.start,
     )
     text = repr((*parts, grid.step, grid.count))
@@ -108,9 +109,9 @@ def cache_key(world: World, predictor, grid: TimeGrid) -> str:
 
 
 def cached_forecast(world: World, predictor, grid: TimeGrid) -> Forecast:
-    """`build_forecast(world, make_predictor(predictor), grid)`, read from the cache when a
-    file of the same key is there, else built and written to it."""
-    model = make_predictor(predictor)
+    """`build_forecast(world, local_predictor(predictor, world.timezone), grid)`, read from
+    the cache when a file of the same key is there, else built and written to it."""
+    model = local_predictor(predictor, world.timezone)
     directory = cache_directory()
     if directory is None or model is None or (isinstance(model, str) and model == ORACLE):
         return build_forecast(world, model, grid)

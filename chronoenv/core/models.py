@@ -7,6 +7,9 @@ the static forecast of per-element learn-part means, and "oracle", the truth of 
 `make_predictor` returns what `chronoenv.core.forecast.build_forecast` takes for them: None and
 "oracle". "none", the static model's earlier spelling, is still read as "static" (env
 configs, saved agents and `trials.jsonl` lines that hold it keep working).
+
+A model that takes a `timezone` (Hist, WeekHist) follows the clock of the world it is fitted
+for: `local_predictor` gives it the world's time zone unless its spec names one.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ __all__ = [
     "PREDICTOR_NAMES",
     "STATIC",
     "canonical_name",
+    "local_predictor",
     "make_predictor",
     "predictor_key",
 ]
@@ -82,6 +86,17 @@ def make_predictor(spec=STATIC, **params):
             f"predictor {name!r} has no parameter {unknown[0]!r}; its parameters are {known}"
         )
     return cls(**params)
+
+
+def local_predictor(spec, timezone: str):
+    """`make_predictor(spec)` in a world of time zone `timezone` (an IANA name): an estimator
+    with a `timezone` parameter that the spec (a name or dict) leaves out gets `timezone`.
+    An estimator object keeps its own."""
+    model = make_predictor(spec)
+    from_spec = isinstance(spec, str) or (isinstance(spec, Mapping) and "timezone" not in spec)
+    if from_spec and "timezone" in getattr(model, "_get_param_names", list)():
+        model.set_params(timezone=timezone)
+    return model
 
 
 def predictor_key(spec=STATIC, **params) -> Hashable:

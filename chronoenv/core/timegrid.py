@@ -1,6 +1,7 @@
 """The time-bin grid shared by worlds, forecasts, envs and planners, and time-of-week helpers.
 
-Times are unix seconds (UTC) as float64 everywhere.
+Times are unix seconds (instants) as float64 everywhere; a time of day or week is read on the
+clock of a time zone (an IANA name, the world's `timezone`; default "UTC").
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chronoenv.utils.checks import finite_number, is_number, positive_int, positive_number
+from predictors._local_time import local_seconds
 from predictors.spectrum import DAY, WEEK
 
 # A fixed Monday 00:00 UTC (2024-01-01): the default origin of recordings without absolute
@@ -37,20 +39,21 @@ __all__ = [
 ]
 
 
-def seconds_of_week(times) -> np.ndarray:
-    """Seconds since the last Monday 00:00 UTC, in [0, 604800)."""
-    return np.mod(np.asarray(times, dtype=np.float64) - MONDAY_ORIGIN, WEEK)
+def seconds_of_week(times, timezone: str = "UTC") -> np.ndarray:
+    """Seconds since the last Monday 00:00 local time in `timezone`, in [0, 604800)."""
+    return np.mod(local_seconds(times, timezone) - MONDAY_ORIGIN, WEEK)
 
 
-def hour_of_week(times) -> np.ndarray:
-    """Hour since the last Monday 00:00 UTC, an integer in [0, 168)."""
-    return (seconds_of_week(times) // HOUR).astype(np.int64)
+def hour_of_week(times, timezone: str = "UTC") -> np.ndarray:
+    """Hour since the last Monday 00:00 local time in `timezone`, an integer in [0, 168)."""
+    return (seconds_of_week(times, timezone) // HOUR).astype(np.int64)
 
 
 @dataclass(frozen=True)
 class TimeWindow:
-    """The hours [start_hour, end_hour) of the UTC day and, if `weekdays_only`, Monday to
-    Friday: when a task's episodes start. The default holds every time."""
+    """The hours [start_hour, end_hour) of the local day and, if `weekdays_only`, Monday to
+    Friday: when a task's episodes start. The default holds every time. The clock is the
+    world's: `contains` takes its time zone."""
 
     start_hour: float = 0.0
     end_hour: float = 24.0
@@ -75,7 +78,7 @@ class TimeWindow:
             return cls(start, end, days == "weekdays")
         except (TypeError, ValueError) as err:
             raise ValueError(
-                f"{where} must be None or (start, end) UTC hours with 0 <= start < end <= 24, "
+                f"{where} must be None or (start, end) local hours with 0 <= start < end <= 24, "
                 f"got {hours!r}"
             ) from err
 
@@ -89,9 +92,9 @@ class TimeWindow:
         """True if the window holds every time."""
         return self == TimeWindow()
 
-    def contains(self, times) -> np.ndarray:
-        """True where a time (unix s) lies inside the window."""
-        week = seconds_of_week(times)
+    def contains(self, times, timezone: str = "UTC") -> np.ndarray:
+        """True where a time (unix s) lies inside the window on the clock of `timezone`."""
+        week = seconds_of_week(times, timezone)
         hour = (week % DAY) / HOUR
         inside = (hour >= self.start_hour) & (hour < self.end_hour)
         return inside & (week // DAY < 5) if self.weekdays_only else inside

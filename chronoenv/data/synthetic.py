@@ -64,7 +64,7 @@ import numpy as np
 
 from chronoenv.core.processes import Doors, GriddedTraversal, GridTable, lognormal_factor
 from chronoenv.core.timegrid import DAY, HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
-from chronoenv.core.world import NOMINAL_SPEED, World
+from chronoenv.core.world import NOMINAL_SPEED, World, checked_timezone
 from chronoenv.utils.checks import finite_number, integer, positive_number
 
 MINUTE = 60.0
@@ -113,11 +113,13 @@ def synthetic_world(
     learn_weeks: int = 2,
     start: float = MONDAY_ORIGIN,
     attempt_interval: float = 900.0,
+    timezone: str = "UTC",
 ) -> World:
     """An office building with `n_rooms` rooms (at most `MAX_ROOMS`) over `weeks` weeks (at
     most `MAX_WEEKS`) from `start`, the first `learn_weeks` of which are the learn part; each
-    edge is attempted every `attempt_interval` seconds on average (at least 60). The same
-    arguments give the same world.
+    edge is attempted every `attempt_interval` seconds on average (at least 60). The
+    schedules (doors open at 07:30, ...) are of the local clock of `timezone`, the world's
+    time zone. The same arguments give the same world.
     """
     _capped(integer(n_rooms, "n_rooms", 1), "n_rooms", MAX_ROOMS)
     _capped(integer(weeks, "weeks", 2), "weeks", MAX_WEEKS)
@@ -130,11 +132,12 @@ def synthetic_world(
             f"{attempt_interval!r}"
         )
     finite_number(start, "start")
+    checked_timezone(timezone)
     rng = np.random.default_rng(seed)
     building = _Building(n_rooms, rng)
     graph = building.graph
     clock = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE))
-    day, hour = day_and_hour(clock.times)
+    day, hour = day_and_hour(clock.times, timezone)
     schedule = _RoomSchedule(rng, n_rooms)
     doors = _door_states(rng, building, schedule, day, hour)
     people = _people(rng, building, schedule, day, hour)
@@ -157,17 +160,20 @@ def synthetic_world(
         people=GridTable(clock, people),
         doors=Doors(GridTable(clock, doors), building.door_of_edge(edges)),
         name=f"synthetic(seed={seed}, rooms={n_rooms}, weeks={weeks})",
+        timezone=timezone,
     )
 
 
 def synthetic_door_series(
-    weeks: int = 10, seed: int = 0, start: float = MONDAY_ORIGIN
+    weeks: int = 10, seed: int = 0, start: float = MONDAY_ORIGIN, timezone: str = "UTC"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(times, states) of one generated office door, per minute over `weeks` weeks; 1 = open."""
+    """(times, states) of one generated office door, per minute over `weeks` weeks, on the
+    local clock of `timezone`; 1 = open."""
     _capped(integer(weeks, "weeks", 1), "weeks", MAX_WEEKS)
+    checked_timezone(timezone)
     rng = np.random.default_rng(seed)
     times = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE)).times
-    day, hour = day_and_hour(times)
+    day, hour = day_and_hour(times, timezone)
     schedule = _RoomSchedule(rng, 1)
     states = schedule.working(day, hour) ^ _flips(rng, 1, times.shape[0])
     return times, states[0].astype(np.float64)
@@ -181,9 +187,10 @@ def _capped(value: int, name: str, maximum: int) -> None:
         )
 
 
-def day_and_hour(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Day of the week (0 = Monday) and hour of the day (float) of each time."""
-    week_seconds = seconds_of_week(times)
+def day_and_hour(times: np.ndarray, timezone: str = "UTC") -> tuple[np.ndarray, np.ndarray]:
+    """Day of the week (0 = Monday) and hour of the day (float) of each time, local to
+    `timezone`."""
+    week_seconds = seconds_of_week(times, timezone)
     return (week_seconds // DAY).astype(np.int64), (week_seconds % DAY) / HOUR
 
 

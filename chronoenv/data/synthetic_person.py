@@ -53,6 +53,7 @@ def synthetic_person_world(world: World, seed: int = 0) -> World:
         doors=world.doors,
         name=f"{world.name} + person(seed={seed})",
         nominal_speed=world.nominal_speed,
+        timezone=world.timezone,
         resolution=world.clock.step,
     )
 
@@ -77,7 +78,7 @@ def synthetic_person_presence(world: World, seed: int = 0) -> np.ndarray:
     labs = [n for n in others if kinds[n] == "lab"] or others
     lab, colleague = labs[rng.integers(len(labs))], others[rng.integers(len(others))]
     times = world.clock.times
-    weekday, hour = day_and_hour(times)
+    weekday, hour = day_and_hour(times, world.timezone)
     day = ((times - times[0]) // DAY).astype(np.int64)
     n_days = int(day[-1]) + 1
 

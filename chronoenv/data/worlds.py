@@ -17,7 +17,7 @@ from typing import Any
 
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.forecast_cache import cached_forecast
-from chronoenv.core.models import predictor_key
+from chronoenv.core.models import local_predictor, predictor_key
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import World
 from chronoenv.data import recorded_worlds
@@ -130,8 +130,9 @@ def derived_for(world: World, name: str, forecast: Forecast, build: Callable[[],
 def forecast_for(world: World, predictor: Any, step: float) -> Forecast:
     """The forecast of `predictor` (a `chronoenv.core.models` spec) over the act part in bins of
     `step` seconds; built once per (world, predictor, step) and process, and fitted models
-    cached on disk across processes (`chronoenv.core.forecast_cache`)."""
-    key = ("forecast", predictor_key(predictor), float(step))
+    cached on disk across processes (`chronoenv.core.forecast_cache`). The predictor is
+    keyed as fitted, in the world's time zone (`local_predictor`)."""
+    key = ("forecast", predictor_key(local_predictor(predictor, world.timezone)), float(step))
 
     def build() -> Forecast:
         return cached_forecast(world, predictor, TimeGrid.covering(*world.act_span, step))

@@ -26,6 +26,7 @@ from chronoenv.data.worlds import SYNTHETIC, derived, forecast_for, resolve_worl
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.tasks.base import fitting_starts
 from chronoenv.utils.checks import is_integer, is_number, positive_number
+from predictors._local_time import local_seconds, utc_of_local
 from predictors.hypertime import hypertime_features
 
 TIME_FEATURES = 4  # cos and sin of the day, cos and sin of the week
@@ -40,7 +41,8 @@ class ActClock:
     asked for the cell: its start, or the act part's start for a first cell that begins
     before it. `features[c]` are the time features at `times[c]` (read-only float32, shape
     (count, 4)): cos and sin of 2 pi t / day and of 2 pi t / week, from
-    `predictors.hypertime.hypertime_features`.
+    `predictors.hypertime.hypertime_features`. `timezone` is the world's: the clock that
+    episode start windows are read on.
     """
 
     origin: float
@@ -50,6 +52,7 @@ class ActClock:
     end: float
     times: np.ndarray
     features: np.ndarray
+    timezone: str
 
     @classmethod
     def of(cls, world: World) -> ActClock:
@@ -64,7 +67,8 @@ class ActClock:
         origin = clock.start + first * clock.step
         times = np.maximum(origin + clock.step * np.arange(count), start)
         features = hypertime_features(times, np.array([DAY, WEEK])).astype(np.float32)
-        return cls(origin, clock.step, count, start, end, readonly(times), readonly(features))
+        times, features = readonly(times), readonly(features)
+        return cls(origin, clock.step, count, start, end, times, features, world.timezone)
 
     def cell(self, t: float) -> int:
         """The cell holding time t; the last cell for a t at or after the act part's end (an
@@ -284,18 +288,20 @@ def window_option(config: Mapping, hours_key: str | None, days_key: str) -> Time
 def daily_starts(
     world: World, clock: ActClock, start_hour: float, seconds: float, window: TimeWindow, what: str
 ) -> np.ndarray:
-    """The times, at `start_hour` UTC of each day, from which `seconds` (a shift, a working
-    day) lie wholly inside the act part, on the days `window` holds; read-only.
+    """The times, at `start_hour` local time of each day, from which `seconds` (a shift, a
+    working day) lie wholly inside the act part, on the days `window` holds; read-only.
 
     Raises ValueError, naming `what` and the world, when no day holds one.
     """
-    starts = np.arange(math.floor(clock.start / DAY) * DAY, clock.end, DAY) + start_hour * HOUR
+    first, last = local_seconds(np.array([clock.start, clock.end]), clock.timezone)
+    local_days = np.arange(math.floor(first / DAY) * DAY, last + DAY, DAY)
+    starts = utc_of_local(local_days + start_hour * HOUR, clock.timezone)
     inside = fitting_starts(starts, clock, window, seconds)
     if not inside.any():
         days = DAYS[0] if window.weekdays_only else DAYS[1]
         raise ValueError(
             f"the act part of world {world.name!r} holds no whole {what} of "
-            f"{seconds / HOUR:g} h from {start_hour:g} h UTC on the days {days!r}"
+            f"{seconds / HOUR:g} h from {start_hour:g} h local time on the days {days!r}"
         )
     return readonly(starts[inside])
 

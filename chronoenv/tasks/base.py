@@ -255,9 +255,11 @@ def by_belief(
 
 
 def fitting_starts(times: np.ndarray, clock: Any, window: TimeWindow, seconds: float) -> np.ndarray:
-    """Which of `times` an episode of `seconds` may start at (bool per time): in `window`,
-    with the whole episode inside the act part [clock.start, clock.end)."""
-    return (times >= clock.start) & (times + seconds <= clock.end) & window.contains(times)
+    """Which of `times` an episode of `seconds` may start at (bool per time): in `window` on
+    the world's clock (`clock.timezone`), with the whole episode inside the act part
+    [clock.start, clock.end)."""
+    inside = window.contains(times, clock.timezone)
+    return (times >= clock.start) & (times + seconds <= clock.end) & inside
 
 
 def draw_times(rng: np.random.Generator, candidates: np.ndarray, n: int) -> np.ndarray:

@@ -91,7 +91,9 @@ def test_a_rollout_needs_a_chronoenv_env():
 
 def test_daily_starts_are_the_whole_days_of_the_act_part_on_the_window_days():
     friday = 1457049600.0  # 2016-03-04 00:00 UTC, a Friday
-    clock = SimpleNamespace(start=friday + 9 * HOUR, end=friday + 4 * DAY + 12 * HOUR)
+    clock = SimpleNamespace(
+        start=friday + 9 * HOUR, end=friday + 4 * DAY + 12 * HOUR, timezone="UTC"
+    )
     world = SimpleNamespace(name="w")
     weekdays, every_day = TimeWindow.of(None, "weekdays"), TimeWindow.of(None, "all")
     # Act part: Friday 09:00 to Tuesday 12:00. Friday 08:00 is before it; Tuesday 08:00 +

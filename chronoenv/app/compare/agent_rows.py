@@ -142,7 +142,10 @@ def agent_records(
         row = agent_row(directory)
         task_world = env_world(env)
         judged = model_forecast(task_world, task.part, model, forecast_step)
-        errors = prediction_error(task_world, task.part, judged, task.window(task_options).contains)
+        window = task.window(task_options)
+        errors = prediction_error(
+            task_world, task.part, judged, lambda times: window.contains(times, task_world.timezone)
+        )
         records = []
         for seed in range(seeds):
             spec = TrialSpec(

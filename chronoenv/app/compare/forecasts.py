@@ -27,7 +27,7 @@ import numpy as np
 
 from chronoenv.app.compare.specs import WorldSpec, canonical_json
 from chronoenv.core.forecast import ORACLE, Forecast, build_forecast
-from chronoenv.core.models import make_predictor
+from chronoenv.core.models import local_predictor
 from chronoenv.core.processes import NominalTraversal
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import World
@@ -91,18 +91,20 @@ def part_view(world: World, part: str) -> World:
             doors=doors,
             name=f"{world.name} [{part}]",
             nominal_speed=world.nominal_speed,
+            timezone=world.timezone,
             resolution=world.clock.step,
         )
 
     return derived(world, ("compare view", part), build)
 
 
-def make_estimator(model: Mapping):
-    """The unfitted estimator of a model spec (None for "static", "oracle" for "oracle").
+def make_estimator(model: Mapping, timezone: str):
+    """The unfitted estimator of a model spec (None for "static", "oracle" for "oracle") in
+    a world of time zone `timezone` (`local_predictor`).
 
     An estimator whose `random_state` is None gets 0, so that a trial is reproducible.
     """
-    estimator = make_predictor(dict(model))
+    estimator = local_predictor(dict(model), timezone)
     if estimator is None or isinstance(estimator, str):
         return estimator
     if "random_state" in estimator.get_params() and estimator.random_state is None:
@@ -116,7 +118,9 @@ def model_forecast(world: World, part: str, model: Mapping, step: float) -> Fore
     view = part_view(world, part)
     key = ("compare forecast", canonical_json(dict(model)), float(step))
     return derived(
-        view, key, lambda: build_forecast(view, make_estimator(model), act_grid(view, step))
+        view,
+        key,
+        lambda: build_forecast(view, make_estimator(model, view.timezone), act_grid(view, step)),
     )
 
 

@@ -46,7 +46,7 @@ class NightlyRelearner:
 
     def __init__(self, world: World, model: Mapping, forecast: Forecast):
         self.world = world
-        self.template = make_estimator(model)
+        self.template = make_estimator(model, world.timezone)
         self.incremental = hasattr(self.template, "partial_fit")
         self.forecast = forecast
         self._fitted: dict[tuple[int, str], Any] = {}

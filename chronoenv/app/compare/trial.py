@@ -118,7 +118,10 @@ def run_trial(spec: TrialSpec | Mapping, forecast: Forecast | None = None) -> di
             judged = part_truth(world, task.part, grid)
         else:
             judged = model_forecast(world, task.part, {"name": STATIC}, spec.forecast_step)
-    errors = prediction_error(world, task.part, judged, task.window(options).contains)
+    window = task.window(options)
+    errors = prediction_error(
+        world, task.part, judged, lambda times: window.contains(times, world.timezone)
+    )
     rows = len(world.edges) if task.part == "edges" else len(world.nodes)
     errors.update(
         used_error(world, task.part, judged, used_cells(task.part, judged.grid, rows, results))
