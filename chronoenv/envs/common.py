@@ -12,8 +12,9 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import MISSING, dataclass, fields
-from datetime import UTC, datetime
+from datetime import datetime
 from typing import Any, ClassVar, TypeVar
+from zoneinfo import ZoneInfo
 
 import gymnasium as gym
 import numpy as np
@@ -264,9 +265,10 @@ def shading_label(what: str, model: str) -> str:
     return f"{what}: the truth" if model == ORACLE else f"{what}: {model} forecast"
 
 
-def utc_label(t: float) -> str:
-    """A unix time as a short UTC label for titles, e.g. "Mon 2024-01-15 09:30"."""
-    return datetime.fromtimestamp(t, UTC).strftime("%a %Y-%m-%d %H:%M")
+def local_label(t: float, timezone: str) -> str:
+    """A unix time as a short label of the local time in `timezone` for titles, e.g.
+    "Mon 2024-01-15 09:30"."""
+    return datetime.fromtimestamp(t, ZoneInfo(timezone)).strftime("%a %Y-%m-%d %H:%M")
 
 
 def option(config: Mapping, key: str, check: Callable[[Any, str], T]) -> T:

@@ -12,10 +12,10 @@ from gymnasium import spaces
 from chronoenv.core.timegrid import HOUR, TimeWindow
 from chronoenv.envs.common import (
     daily_starts,
+    local_label,
     option,
     readonly,
     shading_label,
-    utc_label,
     window_option,
 )
 from chronoenv.envs.env_task import EnvTask
@@ -261,7 +261,8 @@ class InfoTerminalEnv(PlaceEnv):
             "node_values": self.places.people[:, b],
             "robot": self._node,
             "title": (
-                f"{self.world.name}  {utc_label(t)}  slot {self._slot}/{self.settings.n_slots}"
+                f"{self.world.name}  {local_label(t, self.world.timezone)}  "
+                f"slot {self._slot}/{self.settings.n_slots}"
                 f"\n{shading_label('people', self.forecast.model)}"
             ),
         }

@@ -13,10 +13,10 @@ from chronoenv.core.world import World
 from chronoenv.data.worlds import SYNTHETIC, with_synthetic_person
 from chronoenv.envs.common import (
     fitting_starts,
+    local_label,
     option,
     readonly,
     shading_label,
-    utc_label,
 )
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.place_env import PlaceEnv, Visit
@@ -213,6 +213,7 @@ class PersonSearchEnv(PlaceEnv):
             "node_values": self.places.people[:, b],
             "robot": self._node,
             "title": (
-                f"{self.world.name}  {utc_label(t)}\n{shading_label('people', self.forecast.model)}"
+                f"{self.world.name}  {local_label(t, self.world.timezone)}\n"
+                f"{shading_label('people', self.forecast.model)}"
             ),
         }

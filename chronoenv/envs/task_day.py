@@ -18,13 +18,13 @@ from chronoenv.envs.common import (
     ResetNeeded,
     check_action,
     daily_starts,
+    local_label,
     node_option,
     option,
     readonly,
     reset_options,
     time_option,
     uniform_pick,
-    utc_label,
     window_option,
 )
 from chronoenv.envs.env_task import EnvTask
@@ -485,5 +485,8 @@ class TaskDayEnv(ChronoEnv):
             "node_values": values,
             "robot": self._node,
             "goal": next_goal,
-            "title": f"{self.world.name}  {utc_label(t)}\n{int(self._open.sum())} tasks open",
+            "title": (
+                f"{self.world.name}  {local_label(t, self.world.timezone)}\n"
+                f"{int(self._open.sum())} tasks open"
+            ),
         }

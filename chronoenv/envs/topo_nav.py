@@ -19,6 +19,7 @@ from chronoenv.envs.common import (
     ResetNeeded,
     check_action,
     fitting_starts,
+    local_label,
     node_option,
     option,
     readonly,
@@ -26,7 +27,6 @@ from chronoenv.envs.common import (
     shading_label,
     time_option,
     uniform_pick,
-    utc_label,
 )
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import GoalTimes, forecast_planner
@@ -196,8 +196,8 @@ class EdgeTruth:
             cell, edge = np.argwhere(bad)[0]
             raise ValueError(
                 f"world {self.world.name!r}: an attempt of edge {self.world.edges[edge]} at "
-                f"{utc_label(float(times[cell, 0]))} lasts {duration[cell, edge]} s; attempt "
-                "durations must be finite and >= 0"
+                f"{local_label(float(times[cell, 0]), self.world.timezone)} lasts "
+                f"{duration[cell, edge]} s; attempt durations must be finite and >= 0"
             )
         self.success[robot, cells, :-1] = success
         self.duration[robot, cells, :-1] = duration
@@ -551,5 +551,8 @@ class TopoNavEnv(ChronoEnv):
             "edge_values": values,
             "robot": self._node,
             "goal": self._goal,
-            "title": f"{self.world.name}  {utc_label(t)}\n{shading_label('edges', shown)}",
+            "title": (
+                f"{self.world.name}  {local_label(t, self.world.timezone)}\n"
+                f"{shading_label('edges', shown)}"
+            ),
         }

@@ -3,7 +3,9 @@ same settings, drawn episodes start in the task's window; one rollout prices an 
 
 from __future__ import annotations
 
+from datetime import datetime
 from types import SimpleNamespace
+from zoneinfo import ZoneInfo
 
 import gymnasium as gym
 import numpy as np
@@ -12,7 +14,7 @@ import pytest
 from chronoenv.app.compare.task_envs import TASKS
 from chronoenv.core.timegrid import DAY, HOUR, TimeWindow, seconds_of_week
 from chronoenv.envs import ENV_IDS, ENV_TASKS
-from chronoenv.envs.common import daily_starts
+from chronoenv.envs.common import daily_starts, local_label
 from chronoenv.envs.topo_nav import TASK as NAV
 from chronoenv.tasks.rollout import rollout
 
@@ -108,3 +110,18 @@ def test_daily_starts_are_the_whole_days_of_the_act_part_on_the_window_days():
     assert not starts.flags.writeable
     with pytest.raises(ValueError, match="world 'w' holds no whole working day of 30 h"):
         daily_starts(world, clock, 8.0, 30 * HOUR, weekdays, "working day")
+
+
+def test_daily_starts_and_titles_follow_the_local_clock_across_a_change():
+    london = ZoneInfo("Europe/London")
+    friday = datetime(2016, 3, 25, tzinfo=london).timestamp()  # Friday before summer time
+    clock = SimpleNamespace(start=friday, end=friday + 5 * DAY, timezone="Europe/London")
+    weekdays = TimeWindow.of(None, "weekdays")
+    starts = daily_starts(SimpleNamespace(name="w"), clock, 8.0, 2 * HOUR, weekdays, "shift")
+    expected = [datetime(2016, 3, day, 8, tzinfo=london).timestamp() for day in (25, 28, 29)]
+    assert starts.tolist() == expected  # 08:00 GMT, then 08:00 BST (07:00 UTC)
+    assert [local_label(t, "Europe/London") for t in starts[:2]] == [
+        "Fri 2016-03-25 08:00",
+        "Mon 2016-03-28 08:00",
+    ]
+    assert local_label(starts[1], "UTC") == "Mon 2016-03-28 07:00"
