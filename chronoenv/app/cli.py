@@ -243,7 +243,7 @@ def _add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--hours",
         default=None,
-        help=f"UTC hours START-END when nav and search start (None: the tasks' own, {first:g}-"
+        help=f"local hours START-END when nav and search start (None: the tasks' own, {first:g}-"
         f"{last:g})",
     )
     parser.add_argument(

@@ -153,7 +153,7 @@ class RecordedTraversal:
     1. the act-part attempt on e nearest to t, if it lies within `window` seconds (ties go to
        the earlier attempt);
     2. else an attempt drawn uniformly from e's act-part attempts in the same hour of the week
-       (Monday 00:00 UTC based);
+       (from Monday 00:00 local time in `timezone`, the world's);
     3. else one drawn from all of e's act-part attempts;
     4. else one drawn from e's learn-part attempts;
     5. an edge never attempted is replayed by the same rules from its stand-in's attempts
@@ -174,12 +174,14 @@ class RecordedTraversal:
         attempts: Sequence[Attempts],
         window: float = 600.0,
         stand_in: Sequence[int] | None = None,
+        timezone: str = "UTC",
     ):
         if not np.isfinite(window) or window < 0:
             raise ValueError(f"window must be a non-negative number of seconds, got {window!r}")
         self.window = float(window)
         self._attempts = [_checked_attempts(a, e) for e, a in enumerate(attempts)]
-        self._hours = [hour_of_week(times) for times, _, _ in self._attempts]
+        self.timezone = timezone
+        self._hours = [hour_of_week(times, timezone) for times, _, _ in self._attempts]
         self.source = self._sources(stand_in)
         durations = [d for _, d, _ in self._attempts]
         successes = [s for _, _, s in self._attempts]
@@ -273,7 +275,7 @@ class RecordedTraversal:
         chosen = self._nearest(e, first, query)
         rest = chosen < 0
         order, starts, counts = self._hour_groups(e, first)
-        hours = hour_of_week(query[rest])
+        hours = hour_of_week(query[rest], self.timezone)
         in_hour = counts[hours]
         u = uniform[rest]
         pick = first + np.floor(u * (n - first)).astype(np.int64)
@@ -302,7 +304,7 @@ class RecordedTraversal:
         counts = np.bincount(hours_act, minlength=HOURS_PER_WEEK)
         hour_success = np.bincount(hours_act, success[first:], minlength=HOURS_PER_WEEK)
         hour_duration = np.bincount(hours_act, durations[first:], minlength=HOURS_PER_WEEK)
-        hours = hour_of_week(query[rest])
+        hours = hour_of_week(query[rest], self.timezone)
         in_hour = counts[hours]
         safe = np.maximum(in_hour, 1)
         p_success[rest] = np.where(in_hour > 0, hour_success[hours] / safe, success[first:].mean())

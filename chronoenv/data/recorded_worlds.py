@@ -149,7 +149,7 @@ def replay_world(
     span = recorded_span(times)
     index = {edge: i for i, edge in enumerate(edges)}
     reverse = [index.get((v, u), -1) for u, v in edges]
-    traversal = RecordedTraversal(attempts, window, stand_in=reverse)
+    traversal = RecordedTraversal(attempts, window, stand_in=reverse, timezone=timezone)
     if split is None:
         split = round(float(np.median(times)) / HOUR) * HOUR
         if not span[0] < split < span[1]:  # a log of a few hours: its hour is the span's edge

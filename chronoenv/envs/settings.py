@@ -25,7 +25,8 @@ class EpisodeSettings:
     max_steps : int
         Steps an episode may last.
     start_hours : (float, float) or None
-        UTC hours [first, last) within which drawn episodes start (None: any hour).
+        Hours [first, last) of the world's local day within which drawn episodes start
+        (None: any hour).
     start_days : str
         "weekdays" or "all": the days drawn episodes start on.
     reward_scale : float

@@ -9,6 +9,7 @@ import pytest
 
 from chronoenv.core import forecast_cache
 from chronoenv.core.models import local_predictor, predictor_key
+from chronoenv.core.processes import RecordedTraversal
 from chronoenv.core.timegrid import TimeWindow
 from chronoenv.data.synthetic import synthetic_door_series
 from chronoenv.data.world_folder import load_world
@@ -115,3 +116,20 @@ def test_windows_and_the_synthetic_door_follow_the_local_clock():
     _, utc_door = synthetic_door_series(1, 3, start=monday + 3600)
     np.testing.assert_array_equal(local_door, utc_door)
     assert local_door[(times - monday) // 3600 == 10].mean() > 0.5  # Monday 10:00 BST
+
+
+def test_replayed_truth_draws_from_the_same_local_hour_of_the_week():
+    # Act-part attempts at Monday 09:10 local in a GMT week (success) and at Monday 10:10
+    # local in a BST week (failure); asked Monday 09:40 BST, far from both, the replay takes
+    # the same local hour of the week: the GMT success. In UTC hours (08:40, and both
+    # attempts at 09:10) no attempt shares the hour, and it would draw from both.
+    gmt = datetime(2016, 3, 21, 9, 10, tzinfo=LONDON).timestamp()
+    bst = datetime(2016, 4, 4, 10, 10, tzinfo=LONDON).timestamp()
+    attempts = [(np.array([gmt, bst]), np.array([5.0, 60.0]), np.array([True, False]))]
+    query = np.array([datetime(2016, 4, 11, 9, 40, tzinfo=LONDON).timestamp()])
+    split = gmt - 3600.0
+    local = RecordedTraversal(attempts, timezone="Europe/London")
+    utc = RecordedTraversal(attempts)
+    edge = np.zeros(1, dtype=np.int64)
+    assert local.expected(edge, query, split)[0].tolist() == [1.0]
+    assert utc.expected(edge, query, split)[0].tolist() == [0.5]
