@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from collections.abc import Hashable
 from datetime import UTC, datetime
-from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
 import networkx as nx
 import numpy as np
@@ -19,6 +18,7 @@ import numpy as np
 from chronoenv.core.processes import Doors, GridTable, Traversal, align_by_weeks
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.utils.checks import is_integer, positive_number
+from predictors._local_time import checked_timezone as predictors_timezone
 
 Edge = tuple[Hashable, Hashable]
 
@@ -287,14 +287,14 @@ class World:
 
 
 def checked_timezone(timezone: str) -> str:
-    """`timezone` when it names an IANA time zone; ValueError naming it otherwise."""
+    """`timezone` when it names an IANA time zone; ValueError naming it otherwise (the
+    predictors' check, worded for a world)."""
     try:
-        ZoneInfo(timezone)
-    except (ZoneInfoNotFoundError, ValueError, TypeError):
+        return predictors_timezone(timezone)
+    except ValueError:
         raise ValueError(
             f"timezone {timezone!r} is not an IANA time zone (e.g. 'Europe/London', 'UTC')"
         ) from None
-    return timezone
 
 
 def check_indices(values, count: int, name: str) -> np.ndarray:
