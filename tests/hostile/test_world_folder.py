@@ -33,131 +33,95 @@ def where(name: str, line: int, column: int | None = None) -> str:
 
 
 @pytest.mark.parametrize(
-    ("files", "file", "line", "column", "message"),
+    ("file", "content", "at", "message"),
     [
-        ({"nodes_csv": "node,x\nA,0\n"}, "nodes.csv", 1, None, "missing column 'y'"),
+        ("nodes.csv", "node,x\nA,0\n", "1", "missing column 'y'"),
+        ("edges.csv", "from,to,lenght_m\nLab 1,main_hall,3\n", "1:3", "unknown column 'lenght_m'"),
         (
-            {"edges_csv": "from,to,lenght_m\nLab 1,main_hall,3\n"},
             "edges.csv",
-            1,
-            3,
-            "unknown column 'lenght_m'",
-        ),
-        (
-            {"edges_csv": "from,to\nLab1,main_hall\n"},
-            "edges.csv",
-            2,
-            1,
+            "from,to\nLab1,main_hall\n",
+            "2:1",
             "unknown node 'Lab1' .*did you mean 'Lab 1'",
         ),
         (
-            {"traversals_csv": HEADER + "1704096000,main hall,Room.2,5,1\n"},
             "traversals.csv",
-            2,
-            2,
+            HEADER + "1704096000,main hall,Room.2,5,1\n",
+            "2:2",
             "unknown node 'main hall' .*did you mean 'main_hall'",
         ),
-        ({"nodes_csv": NODES_CSV + "main_hall,9,9\n"}, "nodes.csv", 5, 1, "already on line 3"),
-        ({"nodes_csv": NODES_CSV + ",9,9\n"}, "nodes.csv", 5, 1, "expected a node name"),
+        ("nodes.csv", NODES_CSV + "main_hall,9,9\n", "5:1", "already on line 3"),
+        ("nodes.csv", NODES_CSV + ",9,9\n", "5:1", "expected a node name"),
         (
-            {"edges_csv": "from,to\nLab 1,main_hall\nmain_hall,Room.2\nmain_hall,Lab 1\n"},
             "edges.csv",
-            4,
-            2,
+            "from,to\nLab 1,main_hall\nmain_hall,Room.2\nmain_hall,Lab 1\n",
+            "4:2",
             "main_hall--Lab 1 is already on line 2",
         ),
         (
-            {"traversals_csv": HEADER + "1704096000,Lab 1,main_hall,abc,1\n"},
             "traversals.csv",
-            2,
-            4,
+            HEADER + "1704096000,Lab 1,main_hall,abc,1\n",
+            "2:4",
             "column 'duration_s': expected a finite number, got 'abc'",
         ),
         (
-            {"traversals_csv": HEADER + "1704096000,Lab 1,main_hall,nan,1\n"},
             "traversals.csv",
-            2,
-            4,
+            HEADER + "1704096000,Lab 1,main_hall,nan,1\n",
+            "2:4",
             "expected a finite number, got 'nan'",
         ),
         (
-            {"traversals_csv": HEADER + "1704096000,Lab 1,main_hall,-2,1\n"},
             "traversals.csv",
-            2,
-            4,
+            HEADER + "1704096000,Lab 1,main_hall,-2,1\n",
+            "2:4",
             "expected a number >= 0",
         ),
         (
-            {"traversals_csv": HEADER + "2024-01-01T08:00:00,Lab 1,main_hall,5,1\n"},
             "traversals.csv",
-            2,
-            1,
+            HEADER + "2024-01-01T08:00:00,Lab 1,main_hall,5,1\n",
+            "2:1",
             "has no UTC offset",
         ),
         (
-            {"traversals_csv": HEADER + "yesterday,Lab 1,main_hall,5,1\n"},
             "traversals.csv",
-            2,
-            1,
+            HEADER + "yesterday,Lab 1,main_hall,5,1\n",
+            "2:1",
             "expected unix seconds or an ISO 8601 time",
         ),
         (
-            {"traversals_csv": HEADER + "1704096000,Lab 1,main_hall,5,yes\n"},
             "traversals.csv",
-            2,
-            5,
+            HEADER + "1704096000,Lab 1,main_hall,5,yes\n",
+            "2:5",
             "expected 1/0 or true/false, got 'yes'",
         ),
+        ("traversals.csv", HEADER + "1704096000,Lab 1,main_hall,5\n", "2", "expected 5 fields"),
         (
-            {"traversals_csv": HEADER + "1704096000,Lab 1,main_hall,5\n"},
-            "traversals.csv",
-            2,
-            None,
-            "expected 5 fields",
-        ),
-        (
-            {"world_toml": 'format = 1\nname = "x"\ntimezone = "Europe/Lundon"\n'},
             "world.toml",
-            3,
-            1,
+            'format = 1\nname = "x"\ntimezone = "Europe/Lundon"\n',
+            "3:1",
             "'Europe/Lundon' is not an IANA time zone",
         ),
-        ({"world_toml": 'format = 2\nname = "x"\n'}, "world.toml", 1, 1, "expected format = 1"),
+        ("world.toml", 'format = 2\nname = "x"\n', "1:1", "expected format = 1"),
         (
-            {"world_toml": 'format = 1\nnmae = "x"\n'},
             "world.toml",
-            2,
-            1,
+            'format = 1\nnmae = "x"\n',
+            "2:1",
             "unknown key 'nmae'; valid: format, name",
         ),
+        ("world.toml", 'format = 1\n[tasks]\nstart_node = "Lab"\n', "3:1", "unknown node 'Lab'"),
         (
-            {"world_toml": 'format = 1\n[tasks]\nstart_node = "Lab"\n'},
-            "world.toml",
-            3,
-            1,
-            "unknown node 'Lab'",
-        ),
-        (
-            {"people_csv": "time,node,count\n1704096000,Lab 1,2\n1704096000,Lab 1,3\n"},
             "people.csv",
-            3,
-            3,
+            "time,node,count\n1704096000,Lab 1,2\n1704096000,Lab 1,3\n",
+            "3:3",
             "has count 2 at this time on line 2",
         ),
-        (
-            {"people_csv": "time,node,count\n1704096000,Lab 1,-1\n"},
-            "people.csv",
-            2,
-            3,
-            "expected a number >= 0",
-        ),
+        ("people.csv", "time,node,count\n1704096000,Lab 1,-1\n", "2:3", "expected a number >= 0"),
     ],
 )
 def test_each_malformed_file_gets_one_error_at_its_line_and_column(
-    tmp_path, files, file, line, column, message
+    tmp_path, file, content, at, message
 ):
-    text = error_of(tmp_path, **files)
-    assert re.search(where(file, line, column) + ".*" + message, text), text
+    text = error_of(tmp_path, **{file.replace(".", "_"): content})
+    assert re.search(re.escape(f"{file}:{at}:") + ".*" + message, text), text
     assert "Traceback" not in text
 
 
