@@ -146,22 +146,17 @@ def test_load_split_missing_training_file(tmp_path):
     assert str(tmp_path / "s" / "training_data.txt") in str(info.value)
 
 
-def test_load_split_times_file_without_data_file_names_both(tmp_path):
+@pytest.mark.parametrize(
+    ("present", "absent"),
+    [("test_times_3.txt", "test_data_3.txt"), ("test_data_4.txt", "test_times_4.txt")],
+)
+def test_load_split_test_file_without_its_pair_names_both(tmp_path, present, absent):
     folder = write_split(tmp_path / "s", "0 1\n", {0: ("1\n", "1\n")})
-    write(folder / "test_times_3.txt", "5\n")
+    write(folder / present, "5\n")
     with pytest.raises(DataNotFoundError) as info:
         load_split(folder)
-    assert str(folder / "test_times_3.txt") in str(info.value)
-    assert str(folder / "test_data_3.txt") in str(info.value)
-
-
-def test_load_split_data_file_without_times_file_names_both(tmp_path):
-    folder = write_split(tmp_path / "s", "0 1\n", {})
-    write(folder / "test_data_4.txt", "1\n")
-    with pytest.raises(DataNotFoundError) as info:
-        load_split(folder)
-    assert str(folder / "test_data_4.txt") in str(info.value)
-    assert str(folder / "test_times_4.txt") in str(info.value)
+    assert str(folder / present) in str(info.value)
+    assert str(folder / absent) in str(info.value)
 
 
 def test_load_split_test_files_of_different_lengths_name_both(tmp_path):
@@ -355,17 +350,23 @@ def test_load_minute_presence_id_without_a_name(tmp_path):
     assert str(folder / "location.names") in message and "(ids 1..3)" in message
 
 
-def test_load_minute_presence_zero_id_is_not_a_name_by_default(tmp_path):
+@pytest.mark.parametrize(
+    ("name", "text", "message"),
+    [
+        # id 0 is not a name by default
+        ("location.min", "0\n", r"location.min:1: location id 0 has no name"),
+        ("activity.min", "0\n1\n0.5\n0\n", r"activity.min:3: activity id 0.5 is not an integer"),
+        (
+            "location.names",
+            "Hall\nKitchen\nHall\n",
+            r"location.names:3: name 'Hall' repeats line 1",
+        ),
+    ],
+)
+def test_load_minute_presence_names_the_bad_line(tmp_path, name, text, message):
     folder = write_minute_log(tmp_path / "home")
-    write(folder / "location.min", "0\n")
-    with pytest.raises(DataFormatError, match=r"location.min:1: location id 0 has no name"):
-        load_minute_presence(folder)
-
-
-def test_load_minute_presence_non_integer_id(tmp_path):
-    folder = write_minute_log(tmp_path / "home")
-    write(folder / "activity.min", "0\n1\n0.5\n0\n")
-    with pytest.raises(DataFormatError, match=r"activity.min:3: activity id 0.5 is not an integer"):
+    write(folder / name, text)
+    with pytest.raises(DataFormatError, match=message):
         load_minute_presence(folder)
 
 
@@ -384,13 +385,6 @@ def test_load_minute_presence_activity_without_names(tmp_path):
     with pytest.raises(DataNotFoundError) as info:
         load_minute_presence(folder)
     assert str(folder / "activity.names") in str(info.value)
-
-
-def test_load_minute_presence_repeated_name(tmp_path):
-    folder = write_minute_log(tmp_path / "home")
-    write(folder / "location.names", "Hall\nKitchen\nHall\n")
-    with pytest.raises(DataFormatError, match=r"location.names:3: name 'Hall' repeats line 1"):
-        load_minute_presence(folder)
 
 
 def test_load_minute_presence_checks_its_arguments(tmp_path):
