@@ -1,8 +1,13 @@
-"""Small world folders written by the tests: a triangle office with awkward node names."""
+"""World folders written by the tests: a triangle office with awkward node names, and a
+generated office of 20-30 nodes with doors on a local-time schedule and people."""
 
 from __future__ import annotations
 
+from datetime import datetime
 from pathlib import Path
+from zoneinfo import ZoneInfo
+
+import numpy as np
 
 WORLD_TOML = 'format = 1\nname = "triangle"\ntimezone = "Europe/London"\n'
 # A 3-4-5 triangle: lengths from positions are 3, 4 and 5 m.
@@ -38,3 +43,75 @@ def write_folder(root: Path, **replaced: str | None) -> Path:
         if text is not None:
             (folder / name).write_text(text, encoding="utf-8")
     return folder
+
+
+# The generated office of `write_office`: its doors are shut outside 07:30-19:00 local time
+# on weekdays, in this time zone; its log starts on Monday 2024-03-04 00:00 local (UTC).
+OFFICE_TIMEZONE = "Europe/London"
+OFFICE_START = 1709510400.0
+DOOR_HOURS = (7.5, 19.0)
+
+
+def office_door_open(local_hour: np.ndarray, weekday: np.ndarray) -> np.ndarray:
+    """Whether an office door is open at these local hours and weekdays (0 = Monday)."""
+    return (weekday < 5) & (local_hour >= DOOR_HOURS[0]) & (local_hour < DOOR_HOURS[1])
+
+
+def write_office(
+    root: Path, n_rooms: int = 11, days: int = 21, seed: int = 0, people: bool = True
+) -> Path:
+    """A generated office folder under `root` (`2 n_rooms` nodes): a corridor of `n_rooms`
+    nodes 5 m apart, an office above each, every third office behind a door (see
+    `office_door_open`) and joined to the next office; a log of one attempt every 10 minutes
+    for `days` days (failures take 60 s) and, with `people`, hourly counts per node."""
+    rng = np.random.default_rng(seed)
+    nodes = {f"Corridor {k}": (5.0 * k, 0.0) for k in range(n_rooms)}
+    nodes |= {f"Office_{k}": (5.0 * k, 4.0) for k in range(n_rooms)}
+    corridors = [(f"Corridor {k}", f"Corridor {k + 1}") for k in range(n_rooms - 1)]
+    corridors += [(f"Corridor {k}", f"Office_{k}") for k in range(n_rooms)]
+    corridors += [(f"Office_{k}", f"Office_{k + 1}") for k in range(0, n_rooms - 1, 3)]
+    doors = {(f"Corridor {k}", f"Office_{k}") for k in range(0, n_rooms, 3)}
+    directed = [*corridors, *((b, a) for a, b in corridors)]
+    starts = OFFICE_START + 600.0 * np.arange(days * 144) + rng.uniform(0, 300, days * 144)
+    local = _local(starts)
+    picks = rng.integers(0, len(directed), starts.size)
+    rows = ["start,from,to,duration_s,success"]
+    for t, (hour, weekday), pick in zip(starts, local, picks, strict=True):
+        a, b = directed[pick]
+        door = (a, b) in doors or (b, a) in doors
+        shut = door and not office_door_open(np.array(hour), np.array(weekday))
+        ok = not shut and rng.random() < 0.97
+        busy = 1.0 + 0.8 * (12 <= hour < 14)
+        length = float(np.hypot(*np.subtract(nodes[a], nodes[b])))
+        duration = length / 0.5 * busy * rng.uniform(0.9, 1.2) if ok else 60.0
+        rows.append(f"{t:.3f},{a},{b},{duration:.2f},{int(ok)}")
+    folder = root / "office"
+    folder.mkdir(parents=True, exist_ok=True)
+    files = {
+        "world.toml": f'format = 1\nname = "office"\ntimezone = "{OFFICE_TIMEZONE}"\n',
+        "nodes.csv": "node,x,y\n" + "".join(f"{n},{x},{y}\n" for n, (x, y) in nodes.items()),
+        "edges.csv": "from,to\n" + "".join(f"{a},{b}\n" for a, b in corridors),
+        "traversals.csv": "\n".join(rows) + "\n",
+    }
+    if people:
+        files["people.csv"] = _office_people(rng, list(nodes), days)
+    for name, text in files.items():
+        (folder / name).write_text(text, encoding="utf-8")
+    return folder
+
+
+def _local(times: np.ndarray) -> list[tuple[float, int]]:
+    zone = ZoneInfo(OFFICE_TIMEZONE)
+    moments = [datetime.fromtimestamp(float(t), zone) for t in times]
+    return [(m.hour + m.minute / 60, m.weekday()) for m in moments]
+
+
+def _office_people(rng: np.random.Generator, nodes: list[str], days: int) -> str:
+    hours = OFFICE_START + 3600.0 * np.arange(days * 24)
+    rows = ["time,node,count"]
+    for t, (hour, weekday) in zip(hours, _local(hours), strict=True):
+        working = weekday < 5 and 8 <= hour < 18
+        for i, node in enumerate(nodes):
+            rate = (1.0 + (i % 4)) * working + 0.1
+            rows.append(f"{t:.0f},{node},{rng.poisson(rate)}")
+    return "\n".join(rows) + "\n"

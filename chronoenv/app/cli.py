@@ -1,5 +1,5 @@
-"""The `chronoenv` command: demo, reproduce, compare, fetch, train (`chronoenv COMMAND -h`
-for each one's options and their defaults)."""
+"""The `chronoenv` command: demo, reproduce, compare, fetch, world, forecast, train
+(`chronoenv COMMAND -h` for each one's options and their defaults)."""
 
 # The one command-line module: `COMMANDS` is the table of commands, each with its options
 # and a small function that turns the parsed options into plain Python arguments of the
@@ -9,6 +9,7 @@ for each one's options and their defaults)."""
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 from collections.abc import Callable
@@ -407,6 +408,95 @@ def _run_fetch(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- world
+
+
+def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
+    from chronoenv.data.world_write import EXPORTABLE
+
+    actions = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
+    check = actions.add_parser(
+        "check",
+        help="summarise a world folder (nodes, edges, log span, attempts per edge, warnings)",
+        formatter_class=DefaultsHelpFormatter,
+    )
+    check.add_argument("path", type=Path, metavar="PATH", help="the world folder")
+    imports = actions.add_parser(
+        "import",
+        help="write a world folder from another format",
+        formatter_class=DefaultsHelpFormatter,
+    )
+    formats = imports.add_subparsers(dest="format", required=True, metavar="FORMAT")
+    strands = formats.add_parser(
+        "strands",
+        help="a STRANDS topological map and its navigation statistics",
+        formatter_class=DefaultsHelpFormatter,
+    )
+    strands.add_argument("source", type=Path, metavar="TMAP.yaml", help="the topological map")
+    strands.add_argument(
+        "--stats",
+        type=Path,
+        default=None,
+        metavar="NAV_STATS",
+        help="navigation statistics (JSON lines or a JSON array; None: an empty log)",
+    )
+    rmf = formats.add_parser(
+        "rmf",
+        help="an Open-RMF nav graph (the map only: append the log to traversals.csv)",
+        formatter_class=DefaultsHelpFormatter,
+    )
+    rmf.add_argument("source", type=Path, metavar="NAV_GRAPH.yaml", help="the nav graph")
+    for sub in (strands, rmf):
+        _add_world_out_arguments(sub)
+        sub.add_argument("--name", default=None, help="the world's name (None: the file's stem)")
+        sub.add_argument("--timezone", default="UTC", help="the building's IANA time zone")
+    export = actions.add_parser(
+        "export",
+        help="write a built-in world as a world folder",
+        formatter_class=DefaultsHelpFormatter,
+    )
+    export.add_argument("name", choices=EXPORTABLE, help="the built-in world")
+    export.add_argument(
+        "--data",
+        type=Path,
+        default=None,
+        help="recorded datasets root for witham ($CHRONOENV_DATA)",
+    )
+    _add_world_out_arguments(export)
+
+
+def _add_world_out_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, required=True, help="the world folder to write")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+
+
+def _run_world(args: argparse.Namespace) -> int:
+    if args.action == "check":
+        from chronoenv.data.world_report import check_world
+
+        print(check_world(args.path).text())
+        return 0
+    if args.action == "export":
+        from chronoenv.data import data_dir
+        from chronoenv.data.world_write import export_world
+
+        data = data_dir(args.data) if args.name == "witham" else None
+        write = functools.partial(export_world, args.name, args.out, data)
+    else:
+        from chronoenv.data.importers import import_rmf, import_strands
+
+        named = {"name": args.name, "timezone": args.timezone, "out": args.out}
+        if args.format == "strands":
+            write = functools.partial(import_strands, args.source, args.stats, **named)
+        else:
+            write = functools.partial(import_rmf, args.source, **named)
+    if args.out.exists() and not args.overwrite:
+        raise ValueError(f"--out {args.out} exists: pass --overwrite to replace it")
+    folder = write(overwrite=args.overwrite)
+    print(f"wrote world folder {folder} (check it: chronoenv world check {folder})")
+    return 0
+
+
 # --------------------------------------------------------------------------- train
 
 
@@ -550,6 +640,12 @@ COMMANDS: dict[str, Command] = {
     ),
     "fetch": Command(
         "download a dataset into the cache, checking sha256", _add_fetch_arguments, _run_fetch
+    ),
+    "world": Command(
+        "check, import (STRANDS, Open-RMF) or export a world folder",
+        _add_world_arguments,
+        _run_world,
+        lazy=True,
     ),
     "train": Command(
         "train an RL agent on a registered env (extra rl)",

@@ -1,9 +1,12 @@
 """The worlds a config may name, and what is built once per world and process.
 
 A world is named once, in `WORLDS` (name -> builder); `resolve_world` turns a config's
-world (a name and its builder's options, or a `World` object) into a World, cached per
-process. Tables derived from a world (forecasts, views, planners, env layouts) are kept
-with it by `derived`, as long as the world lives, so many envs or trials share one copy.
+world (a name and its builder's options, a world folder's path, or a `World` object) into a
+World, cached per process. A value that is not a name of `WORLDS` and is a directory holding
+world.toml is a world folder (`chronoenv.data.world_folder`), cached by its content: its
+options are `load_world`'s (`split`, `window`) and `fingerprint`, the content it must have.
+Tables derived from a world (forecasts, views, planners, env layouts) are kept with it by
+`derived`, as long as the world lives, so many envs or trials share one copy.
 The caches do not see later changes of a world: bind doors (`World.bind_door`) first.
 """
 
@@ -23,6 +26,7 @@ from chronoenv.core.world import World
 from chronoenv.data import recorded_worlds
 from chronoenv.data.synthetic import synthetic_world
 from chronoenv.data.synthetic_person import synthetic_person_world
+from chronoenv.data.world_folder import WORLD_FILE, load_world, world_fingerprint
 
 __all__ = [
     "SYNTHETIC",
@@ -30,6 +34,7 @@ __all__ = [
     "WORLD_NAMES",
     "WorldBuilder",
     "derived",
+    "folder_of",
     "forecast_for",
     "resolve_world",
     "with_synthetic_person",
@@ -88,8 +93,10 @@ def resolve_world(
         if options:
             raise ValueError("world_options apply to a named world, not to a World object")
         return spec
+    if isinstance(spec, str) and spec not in WORLDS and (folder := folder_of(spec)) is not None:
+        return _folder_world(folder, dict(options or {}))
     if not isinstance(spec, str) or spec not in WORLDS:
-        raise ValueError(f"world must be a World or one of {list(WORLD_NAMES)}, got {spec!r}")
+        raise ValueError(_unknown_world(spec))
     builder = WORLDS[spec]
     options = dict(options or {})
     root = str(data_dir) if builder.recorded and data_dir is not None else None
@@ -103,6 +110,49 @@ def resolve_world(
         except TypeError as err:
             raise ValueError(f"world_options {options!r} do not fit world {spec!r}: {err}") from err
         _worlds[key] = world
+    return _worlds[key]
+
+
+def folder_of(spec: str) -> Path | None:
+    """The world folder (absolute) that a config's world `spec` names, or None when `spec`
+    is a name of `WORLDS` or no directory holding world.toml."""
+    if spec in WORLDS or not spec.strip():
+        return None
+    path = Path(spec).expanduser()
+    return path.resolve() if (path / WORLD_FILE).is_file() else None
+
+
+def _unknown_world(spec: object) -> str:
+    if isinstance(spec, str) and Path(spec).expanduser().is_dir():
+        return f"world {spec!r} is a directory without {WORLD_FILE}: not a world folder"
+    return (
+        f"world must be a World, one of {list(WORLD_NAMES)} or a world folder (a directory "
+        f"holding {WORLD_FILE}), got {spec!r}"
+    )
+
+
+def _folder_world(folder: Path, options: dict[str, Any]) -> World:
+    """The World of `folder`, built once per content and options. With an expected
+    `fingerprint` option, a folder whose content has changed since is refused: a sweep
+    keys on what it read (and a worker that has the world already reads nothing)."""
+    expected = options.pop("fingerprint", None)
+    rest = repr(sorted(options.items()))
+    if expected is not None and ("folder", str(folder), expected, rest) in _worlds:
+        return _worlds["folder", str(folder), expected, rest]
+    content = world_fingerprint(folder)
+    if expected is not None and content != expected:
+        raise ValueError(
+            f"world folder {folder} changed after this run read it (sha256 {expected[:12]}..., "
+            f"now {content[:12]}...): rerun to use its new content"
+        )
+    key = ("folder", str(folder), content, rest)
+    if key not in _worlds:
+        try:
+            _worlds[key] = load_world(folder, **options)
+        except TypeError as err:
+            raise ValueError(
+                f"world_options {options!r} do not fit world folder {folder}: {err}"
+            ) from err
     return _worlds[key]
 
 

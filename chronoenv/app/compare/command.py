@@ -2,15 +2,17 @@
 (`comparison_from_options`) and its run (`run_compare`), both on plain Python arguments (the
 options themselves are in `chronoenv.app.cli`).
 
-    chronoenv compare [--world NAME | --data DIR] [--tasks nav,terminal,search,schedule]
+    chronoenv compare [--world NAME|FOLDER | --data DIR] [--tasks nav,terminal,search,schedule]
                       [--models NAME[,NAME...]] [--seeds N] [--out OUT]
                       [--backend loky|dask|ray] [--scheduler ADDRESS] [--quick]
                       [--agents DIR[,DIR...]]
 
 Without --world and --data the built-in synthetic office runs (no data needed); --data
-alone means the recorded Witham Wharf world. `--quick` is a small but meaningful default
-(`QUICK`): every model but HyT-KM (whose fits take minutes per forecast), fewer seeds,
-measured to finish in a few minutes on 2 cores; options given explicitly win over it.
+alone means the recorded Witham Wharf world; --world FOLDER a world folder (a directory
+holding world.toml, `chronoenv.data.world_folder`), keyed by its content. `--quick` is a
+small but meaningful default (`QUICK`): every model but HyT-KM (whose fits take minutes
+per forecast), fewer seeds, measured to finish in a few minutes on 2 cores; options given
+explicitly win over it.
 Without --models every estimator of `predictors.ESTIMATORS` runs (by its `name`).
 
 Exit status: 0 when every requested trial succeeded; 1 when some failed (one line per kind
@@ -34,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from chronoenv.app.compare.comparison import Comparison
+    from chronoenv.app.compare.specs import WorldSpec
 
 TASKS = ("nav", "terminal", "search", "schedule")
 RELEARN_CHOICES = ("both", "episode", "daily", "none")
@@ -72,29 +75,18 @@ def comparison_from_options(
 ) -> Comparison:
     """The `chronoenv.app.compare.comparison.Comparison` that `chronoenv compare`'s options
     describe: `world` a name of `chronoenv.data.worlds.WORLDS` (None: synthetic, or witham with
-    `data`), `models` spec texts such as "hist:bins=12" (None: every estimator, `quick`: all
-    but those `QUICK` skips), `start_hours` [start, end] of the nav and search episodes,
-    `seeds` and `episodes` None for the preset's. World and task names are matched
-    case-insensitively, surrounding spaces aside."""
+    `data`) or a world folder's path, `models` spec texts such as "hist:bins=12" (None:
+    every estimator, `quick`: all but those `QUICK` skips), `start_hours` [start, end] of
+    the nav and search episodes, `seeds` and `episodes` None for the preset's. World and
+    task names are matched case-insensitively, surrounding spaces aside."""
     from chronoenv.app.compare.comparison import Comparison
-    from chronoenv.app.compare.specs import WorldSpec, parse_model
+    from chronoenv.app.compare.specs import parse_model
     from chronoenv.app.compare.task_envs import task_named
-    from chronoenv.data import data_dir
-    from chronoenv.data.worlds import SYNTHETIC, WORLDS
     from predictors import ESTIMATORS
 
     _check_counts(seeds, episodes, splits, forecast_step)
     preset = QUICK if quick else FULL
-    # Names are matched as --models names are: case and surrounding spaces aside.
-    name = world.strip().lower() if world else None
-    name = name or ("witham" if data is not None else SYNTHETIC)
-    recorded = name in WORLDS and WORLDS[name].recorded
-    if data is not None and name in WORLDS and not recorded:
-        raise ValueError(
-            f"--data is the root of recorded datasets, but world {name!r} is generated and "
-            "reads none: drop --data, or choose a recorded world (e.g. --world witham)"
-        )
-    root = str(data_dir(data).resolve()) if recorded else None
+    world_spec = _world_spec(world, data)
     task_names = [t.strip().lower() for t in tasks if t.strip()]
     if models is None:
         models = [cls.name for cls in ESTIMATORS if cls.name not in preset["skip"]]
@@ -112,7 +104,7 @@ def comparison_from_options(
         if start_days is not None:
             options[task]["start_days"] = start_days
     return Comparison(
-        world=WorldSpec(name, {}, root),
+        world=world_spec,
         tasks=task_names,
         models=[parse_model(m) for m in models],
         seeds=seeds if seeds is not None else preset["seeds"],
@@ -123,6 +115,33 @@ def comparison_from_options(
         splits=splits,
         agents=list(agents),
     )
+
+
+def _world_spec(world: str | None, data: Path | None) -> WorldSpec:
+    """The spec of --world (a name of `WORLDS`, matched as --models names are: case and
+    surrounding spaces aside, or a world folder's path) and --data."""
+    from chronoenv.app.compare.specs import WorldSpec
+    from chronoenv.data import data_dir
+    from chronoenv.data.world_folder import world_fingerprint
+    from chronoenv.data.worlds import SYNTHETIC, WORLDS, folder_of
+
+    name = world.strip().lower() if world else None
+    folder = folder_of(world.strip()) if world and name not in WORLDS else None
+    if folder is not None:
+        if data is not None:
+            raise ValueError(
+                f"--data is the root of recorded datasets, but --world {world} is a world "
+                "folder, which holds its own data: drop --data"
+            )
+        return WorldSpec(str(folder), {}, None, world_fingerprint(folder))
+    name = name or ("witham" if data is not None else SYNTHETIC)
+    recorded = name in WORLDS and WORLDS[name].recorded
+    if data is not None and name in WORLDS and not recorded:
+        raise ValueError(
+            f"--data is the root of recorded datasets, but world {name!r} is generated and "
+            "reads none: drop --data, or choose a recorded world (e.g. --world witham)"
+        )
+    return WorldSpec(name, {}, str(data_dir(data).resolve()) if recorded else None)
 
 
 def _relearn(choice: str) -> tuple[str, ...]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -85,8 +85,8 @@ class Comparison:
                 f"{world.name!r}: its attempts from the 30 % to the 70 % quantile span "
                 f"{(splits[-1] - splits[0]) / HOUR:.0f} h; choose fewer splits"
             )
-        name, options, root = self.world.name, self.world.options, self.world.data_dir
-        return [WorldSpec(name, {**options, "split": float(t)}, root) for t in splits]
+        options = self.world.options
+        return [replace(self.world, options={**options, "split": float(t)}) for t in splits]
 
     def task_options(self, task) -> dict:
         """The options of `task`: its defaults, "relearn" (where it learns) from `relearn`,

@@ -52,7 +52,7 @@ __all__ = [
 
 def world_of(spec: WorldSpec) -> World:
     """The world a spec names (cached per process)."""
-    return resolve_world(spec.name, spec.data_dir, spec.options)
+    return resolve_world(spec.name, spec.data_dir, spec.world_options)
 
 
 def act_grid(world: World, step: float) -> TimeGrid:

@@ -91,22 +91,43 @@ def model_label(spec: Mapping) -> str:
 class WorldSpec:
     """A world by name ("synthetic" or a recorded one of `chronoenv.data.worlds.WORLDS`),
     its builder's options, and the datasets root for recorded worlds (None: CHRONOENV_DATA).
+
+    A world folder is its absolute path as `name` with the sha256 of its content as
+    `fingerprint` (`chronoenv.data.world_folder.world_fingerprint`): the content, not the
+    path, is its identity, and a worker loads the folder itself, refusing other content.
     """
 
     name: str = "synthetic"
     options: Mapping[str, Any] = field(default_factory=dict)
     data_dir: str | None = None
+    fingerprint: str | None = None
+
+    @property
+    def world_options(self) -> dict:
+        """The options `chronoenv.data.worlds.resolve_world` (and an env's "world_options")
+        takes: a folder's with the content it must have."""
+        if self.fingerprint is None:
+            return dict(self.options)
+        return {**self.options, "fingerprint": self.fingerprint}
 
     def identity(self) -> dict:
         """The part of the spec that decides the world (not where its files lie)."""
+        if self.fingerprint is not None:
+            return {"folder": self.fingerprint, "options": dict(self.options)}
         return {"name": self.name, "options": dict(self.options)}
 
     def as_dict(self) -> dict:
-        return {**self.identity(), "data_dir": self.data_dir}
+        spec = {"name": self.name, "options": dict(self.options), "data_dir": self.data_dir}
+        return spec if self.fingerprint is None else {**spec, "fingerprint": self.fingerprint}
 
     @classmethod
     def from_dict(cls, value: Mapping) -> WorldSpec:
-        return cls(value["name"], dict(value.get("options", {})), value.get("data_dir"))
+        return cls(
+            value["name"],
+            dict(value.get("options", {})),
+            value.get("data_dir"),
+            value.get("fingerprint"),
+        )
 
 
 @dataclass(frozen=True)

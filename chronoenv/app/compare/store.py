@@ -9,8 +9,9 @@ forecast file that is not a regular file (a FIFO would hang the read) is compute
 a CacheEntryWarning.
 
 Records and forecasts carry the fingerprint of the data they were computed from
-(`data_fingerprint`: the files' paths, sizes and modification times), so that a run on other
-data into the same folder recomputes them instead of serving the old ones.
+(`data_fingerprint`: the files' paths, sizes and modification times; a world folder's
+content), so that a run on other data into the same folder recomputes them instead of
+serving the old ones.
 
 An interrupted run can leave a truncated last line: `TrialLog.repair` cuts it off, with a
 warning, before the next append, and `TrialLog.records` skips (and counts) any line that is
@@ -67,8 +68,10 @@ class BadRecordWarning(UserWarning):
 
 def data_fingerprint(world: WorldSpec) -> str:
     """The fingerprint of the files a world is built from: for the generated world (no
-    data) its generator's version, else that of its datasets root
-    (`chronoenv.data.data_dir(world.data_dir)`)."""
+    data) its generator's version, for a world folder the sha256 of its content, else that
+    of its datasets root (`chronoenv.data.data_dir(world.data_dir)`)."""
+    if world.fingerprint is not None:
+        return f"world folder {world.fingerprint}"
     if world.name == SYNTHETIC:
         return f"generator {GENERATOR_VERSION}"
     return fingerprint(data_dir(world.data_dir))
@@ -266,9 +269,10 @@ def _spec_problem(record: Mapping) -> str | None:
     problem = _fields_problem(spec, _SPEC_FIELDS, "spec")
     if problem:
         return problem
-    world = spec["world"]
-    identity = {**spec, "world": {"name": world.get("name"), "options": world.get("options", {})}}
-    identity.pop("data_dir", None)
+    try:
+        identity = {**spec, "world": WorldSpec.from_dict(spec["world"]).identity()}
+    except (KeyError, TypeError, ValueError):
+        return "its world is not a world spec"
     if canonical_json(identity) != record["key"]:
         return "its spec is not the trial its key names"
     return None

@@ -36,7 +36,7 @@ def make_env(
     scores them)."""
     config = {
         "world": world.name,
-        "world_options": dict(world.options),
+        "world_options": world.world_options,
         "data_dir": world.data_dir,
         "predictor": predictor,
         "forecast_step": step,
