@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -497,6 +498,94 @@ def _run_world(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------ forecast
+
+STEP_UNITS = {"s": 1.0, "min": 60.0, "h": 3600.0}
+
+
+def _add_forecast_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--world", type=Path, required=True, help="the world folder")
+    parser.add_argument(
+        "--model",
+        default="hist",
+        help="the temporal model, parameters as name:key=value (e.g. hyt-em:n_components=3)",
+    )
+    parser.add_argument(
+        "--from",
+        dest="start",
+        default=None,
+        help="first row time: ISO 8601 (without an offset: the world's local time) or unix "
+        "seconds (None: the first step after the log); may lie after the log's end",
+    )
+    parser.add_argument(
+        "--until",
+        default=None,
+        help="fit on the attempts before this time (ISO or unix s; None: the whole log)",
+    )
+    parser.add_argument("--hours", type=float, default=24.0, help="hours forecast")
+    parser.add_argument("--step", default="15min", help="row step: 15min, 1h, 900s or seconds")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="FILE.csv or FILE.json; the figure is written beside it as FILE.png",
+    )
+
+
+def _run_forecast(args: argparse.Namespace) -> int:
+    from chronoenv.app.compare.specs import parse_model
+    from chronoenv.app.world_forecast import forecast_world, write_forecast
+    from chronoenv.data.world_folder import read_world_folder
+
+    timezone = read_world_folder(args.world).parts.timezone
+    forecast = forecast_world(
+        args.world,
+        parse_model(args.model),
+        start=_instant(args.start, timezone, "--from"),
+        hours=args.hours,
+        step=_step_seconds(args.step),
+        until=_instant(args.until, timezone, "--until"),
+    )
+    print(f"wrote {', '.join(map(str, write_forecast(forecast, args.out)))}")
+    return 0
+
+
+def _instant(text: str | None, timezone: str, option: str) -> float | None:
+    """Unix seconds of an ISO 8601 time (naive: in `timezone`) or of unix seconds."""
+    from datetime import datetime
+    from zoneinfo import ZoneInfo
+
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    try:
+        moment = datetime.fromisoformat(text)
+    except ValueError:
+        raise ValueError(
+            f"{option} must be ISO 8601 (e.g. 2024-03-25T07:00) or unix seconds, got {text!r}"
+        ) from None
+    if moment.tzinfo is None:
+        moment = moment.replace(tzinfo=ZoneInfo(timezone))
+    return moment.timestamp()
+
+
+def _step_seconds(text: str) -> float:
+    """Seconds of a --step such as 15min, 1h, 900s or 900."""
+    for unit, seconds in STEP_UNITS.items():
+        number = text.strip().removesuffix(unit)
+        if number != text.strip() or unit == "s":
+            try:
+                value = float(number) * seconds
+            except ValueError:
+                continue
+            if math.isfinite(value) and value > 0:
+                return value
+    raise ValueError(f"--step must be a positive duration such as 15min, 1h or 900s, got {text!r}")
+
+
 # --------------------------------------------------------------------------- train
 
 
@@ -646,6 +735,11 @@ COMMANDS: dict[str, Command] = {
         _add_world_arguments,
         _run_world,
         lazy=True,
+    ),
+    "forecast": Command(
+        "forecast a world folder's edges and people with a temporal model",
+        _add_forecast_arguments,
+        _run_forecast,
     ),
     "train": Command(
         "train an RL agent on a registered env (extra rl)",
