@@ -615,6 +615,12 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
         help='JSON object of the env config, e.g. \'{"world_options": {"n_rooms": 4}}\'',
     )
     parser.add_argument(
+        "--world",
+        default=None,
+        help="the env config's \"world\": a built-in world's name or a world folder (None: "
+        "--config's, else synthetic)",
+    )
+    parser.add_argument(
         "--algo-kwargs",
         default=None,
         help="JSON object of algorithm arguments over the defaults "
@@ -687,7 +693,7 @@ def _run_train(args: argparse.Namespace) -> int:
         algo=args.algo,
         timesteps=args.timesteps,
         predictor=predictor,
-        env_config=_json_object(args.config, "--config"),
+        env_config=_train_config(args.config, args.world),
         algo_kwargs=_json_object(args.algo_kwargs, "--algo-kwargs"),
         seed=args.seed,
         n_envs=args.n_envs,
@@ -699,6 +705,25 @@ def _run_train(args: argparse.Namespace) -> int:
         deterministic=args.deterministic,
         progress=not args.no_progress,
     )
+
+
+def _train_config(text: str | None, world: str | None) -> dict:
+    """The env config of train's --config with --world's world; a world folder as its
+    absolute path with the content trained on (as `chronoenv compare --world` names it, so
+    that `compare --agents` finds the agent's world the same)."""
+    from chronoenv.app.compare.command import folder_spec
+
+    config = _json_object(text, "--config")
+    if world is not None:
+        if config.get("world", world) != world:
+            raise ValueError(f"--world {world} and --config's world {config['world']!r} differ")
+        config["world"] = world
+    named = config.get("world")
+    spec = folder_spec(named) if isinstance(named, str) else None
+    if spec is None:
+        return config
+    options = {**config.get("world_options", {}), **spec.world_options}
+    return {**config, "world": spec.name, "world_options": options}
 
 
 def _json_object(text: str | None, option: str) -> dict:

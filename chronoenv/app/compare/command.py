@@ -86,7 +86,7 @@ def comparison_from_options(
 
     _check_counts(seeds, episodes, splits, forecast_step)
     preset = QUICK if quick else FULL
-    world_spec = _world_spec(world, data)
+    chosen = world_spec(world, data)
     task_names = [t.strip().lower() for t in tasks if t.strip()]
     if models is None:
         models = [cls.name for cls in ESTIMATORS if cls.name not in preset["skip"]]
@@ -104,7 +104,7 @@ def comparison_from_options(
         if start_days is not None:
             options[task]["start_days"] = start_days
     return Comparison(
-        world=world_spec,
+        world=chosen,
         tasks=task_names,
         models=[parse_model(m) for m in models],
         seeds=seeds if seeds is not None else preset["seeds"],
@@ -117,23 +117,22 @@ def comparison_from_options(
     )
 
 
-def _world_spec(world: str | None, data: Path | None) -> WorldSpec:
+def world_spec(world: str | None, data: Path | None) -> WorldSpec:
     """The spec of --world (a name of `WORLDS`, matched as --models names are: case and
     surrounding spaces aside, or a world folder's path) and --data."""
     from chronoenv.app.compare.specs import WorldSpec
     from chronoenv.data import data_dir
-    from chronoenv.data.world_folder import world_fingerprint
-    from chronoenv.data.worlds import SYNTHETIC, WORLDS, folder_of
+    from chronoenv.data.worlds import SYNTHETIC, WORLDS
 
     name = world.strip().lower() if world else None
-    folder = folder_of(world.strip()) if world and name not in WORLDS else None
+    folder = folder_spec(world) if world and name not in WORLDS else None
     if folder is not None:
         if data is not None:
             raise ValueError(
                 f"--data is the root of recorded datasets, but --world {world} is a world "
                 "folder, which holds its own data: drop --data"
             )
-        return WorldSpec(str(folder), {}, None, world_fingerprint(folder))
+        return folder
     name = name or ("witham" if data is not None else SYNTHETIC)
     recorded = name in WORLDS and WORLDS[name].recorded
     if data is not None and name in WORLDS and not recorded:
@@ -142,6 +141,17 @@ def _world_spec(world: str | None, data: Path | None) -> WorldSpec:
             "reads none: drop --data, or choose a recorded world (e.g. --world witham)"
         )
     return WorldSpec(name, {}, str(data_dir(data).resolve()) if recorded else None)
+
+
+def folder_spec(world: str) -> WorldSpec | None:
+    """The spec of the world folder `world` names (its absolute path and the sha256 of its
+    content), or None when it names no world folder."""
+    from chronoenv.app.compare.specs import WorldSpec
+    from chronoenv.data.world_folder import world_fingerprint
+    from chronoenv.data.worlds import folder_of
+
+    folder = folder_of(world.strip())
+    return None if folder is None else WorldSpec(str(folder), {}, None, world_fingerprint(folder))
 
 
 def _relearn(choice: str) -> tuple[str, ...]:
