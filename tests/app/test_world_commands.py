@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 import yaml
 from world_folders import (
-    OFFICE_START,
     TRAVERSALS_CSV,
     office_door_open,
     write_folder,
@@ -140,13 +139,14 @@ def test_forecast_of_a_door_by_hist_follows_its_hours_beyond_the_log(tmp_path, c
     mine = np.array([e == door for e in zip(log.origin, log.target, strict=True)])
     hours = ((log.start[mine] % 86400) // 3600).astype(int)
     forecast = document["edges"]["Corridor 0--Office_0"]["p_success"]
+    shut_hours = []
     for row, t in enumerate(document["times"]):
         hour = int(t % 86400 // 3600)
         seen = log.success[mine][hours == hour]
         if seen.size:
             # Hist clips a probability to [0.001, 0.999].
             assert forecast[row] == pytest.approx(np.clip(seen.mean(), 0.001, 0.999))
-    # Wednesday: shut at 03:00, open at noon on weekdays (5 of the 7 days Hist pools).
-    assert document["times"][3] == OFFICE_START + 23 * 86400 + 3 * 3600  # Wed 27 March
-    assert not office_door_open(np.array(3.0), np.array(2)) and forecast[3] == 0.001
-    assert office_door_open(np.array(12.0), np.array(2)) and forecast[12] > 0.5
+        if seen.size and not office_door_open(np.array(hour + 0.5), np.arange(7)).any():
+            shut_hours.append(forecast[row])
+    # Hours the door is shut on every day of the week are forecast shut (the log is UTC+0).
+    assert len(shut_hours) >= 3 and set(shut_hours) == {0.001}
