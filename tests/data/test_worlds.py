@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import pytest
+from world_folders import TRAVERSALS_CSV, write_folder
 
 from chronoenv.data.synthetic import synthetic_world
+from chronoenv.data.world_folder import world_fingerprint
 from chronoenv.data.worlds import (
     WORLD_NAMES,
     WORLDS,
     derived,
+    folder_of,
     forecast_for,
     resolve_world,
     with_synthetic_person,
@@ -68,3 +71,27 @@ def test_forecasts_and_the_synthetic_person_are_cached_per_world():
     assert with_synthetic_person(world, 3) is person
     assert with_synthetic_person(world, 4) is not person
     assert person.graph is world.graph
+
+
+def test_a_world_folder_is_built_once_per_content_and_refused_once_changed(tmp_path):
+    folder = write_folder(tmp_path)
+    world = resolve_world(str(folder))
+    assert (world.name, world.nodes, world.timezone) == (
+        "triangle",
+        ["Lab 1", "main_hall", "Room.2"],
+        "Europe/London",
+    )
+    assert folder_of(str(folder)) == folder.resolve() and folder_of("synthetic") is None
+    read = world_fingerprint(folder)
+    assert resolve_world(str(folder), None, {"fingerprint": read}) is world
+    (folder / "traversals.csv").write_text(TRAVERSALS_CSV + "1704106800,Lab 1,main_hall,7,1\n")
+    assert resolve_world(str(folder)) is not world  # new content, a new world
+    with pytest.raises(ValueError, match="changed after this run read it"):
+        resolve_world(str(folder), None, {"fingerprint": "0" * 64})
+
+
+def test_a_directory_without_world_toml_is_named_in_the_error(tmp_path):
+    with pytest.raises(ValueError, match=r"without world\.toml"):
+        resolve_world(str(tmp_path))
+    with pytest.raises(ValueError, match="or a world folder"):
+        resolve_world("no such world")
