@@ -70,9 +70,13 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
         )
         if not command.lazy or name == named:
             command.add_arguments(sub)
-        # Also after the command; SUPPRESS keeps a --debug given before it.
-        sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
+        _add_late_debug(sub)
     return parser
+
+
+def _add_late_debug(parser: argparse.ArgumentParser) -> None:
+    """--debug also after the command; SUPPRESS keeps a --debug given before it."""
+    parser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -213,8 +217,8 @@ def _add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--world",
         default=None,
-        help="a world of chronoenv.data.worlds.WORLDS, e.g. synthetic or witham (None: "
-        "synthetic, or witham with --data)",
+        help="a world of chronoenv.data.worlds.WORLDS, e.g. synthetic or witham, or a world "
+        "folder (a directory with world.toml) (None: synthetic, or witham with --data)",
     )
     parser.add_argument(
         "--data",
@@ -415,19 +419,24 @@ def _run_fetch(args: argparse.Namespace) -> int:
 def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
     from chronoenv.data.world_write import EXPORTABLE
 
-    actions = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
+    actions = parser.add_subparsers(
+        dest="action", required=True, metavar="ACTION", help="check, import or export"
+    )
     check = actions.add_parser(
         "check",
         help="summarise a world folder (nodes, edges, log span, attempts per edge, warnings)",
         formatter_class=DefaultsHelpFormatter,
     )
     check.add_argument("path", type=Path, metavar="PATH", help="the world folder")
+    _add_late_debug(check)
     imports = actions.add_parser(
         "import",
         help="write a world folder from another format",
         formatter_class=DefaultsHelpFormatter,
     )
-    formats = imports.add_subparsers(dest="format", required=True, metavar="FORMAT")
+    formats = imports.add_subparsers(
+        dest="format", required=True, metavar="FORMAT", help="strands or rmf"
+    )
     strands = formats.add_parser(
         "strands",
         help="a STRANDS topological map and its navigation statistics",
@@ -448,6 +457,7 @@ def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
     )
     rmf.add_argument("source", type=Path, metavar="NAV_GRAPH.yaml", help="the nav graph")
     for sub in (strands, rmf):
+        _add_late_debug(sub)
         _add_world_out_arguments(sub)
         sub.add_argument("--name", default=None, help="the world's name (None: the file's stem)")
         sub.add_argument("--timezone", default="UTC", help="the building's IANA time zone")
@@ -464,6 +474,7 @@ def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
         help="recorded datasets root for witham ($CHRONOENV_DATA)",
     )
     _add_world_out_arguments(export)
+    _add_late_debug(export)
 
 
 def _add_world_out_arguments(parser: argparse.ArgumentParser) -> None:

@@ -125,9 +125,11 @@ class ChronoEnv(gym.Env, ABC):
     Base keys:
 
     - "world": a name of `chronoenv.data.worlds.WORLDS` ("synthetic", the default, is built in
-      and needs no data; the others are recorded) or a `chronoenv.World`;
+      and needs no data; the others are recorded), the path of a world folder (a directory
+      holding world.toml, `chronoenv.data.world_folder`) or a `chronoenv.World`;
     - "world_options": keyword arguments of the world's builder (e.g. {"seed": 1} or
-      {"split": 0.6});
+      {"split": 0.6}; a world folder's: "split", "window" and "fingerprint", the content
+      it must have);
     - "data_dir": the recorded datasets' root (None: CHRONOENV_DATA, else ../shared/datasets);
     - "predictor": what the agent believes, a `chronoenv.core.models` spec: "static",
       "oracle" (the truth), or a model such as "fremen" or {"name": "hist", "bins": 24};

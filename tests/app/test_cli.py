@@ -13,7 +13,7 @@ import pytest
 from chronoenv.app.cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[2]
-COMMANDS = ("demo", "reproduce", "compare", "fetch", "train")
+COMMANDS = ("demo", "reproduce", "compare", "fetch", "world", "forecast", "train")
 
 
 def help_of(capsys, *args: str) -> str:
@@ -145,7 +145,12 @@ def test_every_command_takes_debug_before_or_after_it():
     for name in COMMANDS:
         if name == "train":
             pytest.importorskip("stable_baselines3")
-        argv = {"reproduce": ["door"], "train": ["chronoenv/TopoNav-v0"]}.get(name, [])
+        argv = {
+            "reproduce": ["door"],
+            "train": ["chronoenv/TopoNav-v0"],
+            "world": ["check", "PATH"],
+            "forecast": ["--world", "PATH", "--out", "FILE.csv"],
+        }.get(name, [])
         parser = build_parser([name])
         assert parser.parse_args(["--debug", name, *argv]).debug is True
         assert parser.parse_args([name, *argv, "--debug"]).debug is True
