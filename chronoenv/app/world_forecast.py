@@ -35,8 +35,10 @@ from chronoenv.data.world_folder import WorldParts, edge_id, read_world_folder
 from chronoenv.utils.atomic import atomic_path, write_text
 
 FORMATS = (".csv", ".json")
-CSV_COLUMNS = ("kind", "element", "time", "local_time", "p_success", "duration_s")
-CSV_COLUMNS += ("duration_sd_s", "people")
+CSV_COLUMNS = (
+    *("kind", "element", "time", "local_time"),
+    *("p_success", "duration_s", "duration_sd_s", "people"),
+)
 # Points of the duration grid a predicted distribution is summed over.
 DURATION_GRID = 64
 # The hours of the day whose maps the figure shows, and how many edges get a profile.
@@ -125,20 +127,30 @@ def _edge_tables(parts: WorldParts, kept: np.ndarray, estimator, times: np.ndarr
         if attempts[edge][0].size == 0 and (edge[1], edge[0]) in attempts:
             attempts[edge] = attempts[edge[1], edge[0]]
     rate = float(log.success[kept].mean())
+    good_times = log.duration[kept][log.success[kept]]
+    pooled = float(np.median(good_times)) if good_times.size else None
     shape = (len(edges), times.size)
     p_success, duration, spread = np.empty(shape), np.empty(shape), np.full(shape, np.nan)
     for row, edge in enumerate(edges):
         start, took, ok = attempts[edge]
         p_success[row], _ = _curve(estimator, start, ok.astype(float), times, rate, (0.0, 1.0))
-        length = lengths[edge]
-        nominal = np.median(log.duration[kept][log.success[kept]]) if length is None else None
-        prior = float(nominal if length is None else length / parts.nominal_speed)
+        prior = _duration_prior(edge, lengths[edge], parts.nominal_speed, pooled)
         good = took[ok]
-        bounds = (good.min(), good.max()) if good.size else (prior, prior)
-        duration[row], fitted = _curve(estimator, start[ok], good, times, prior, bounds)
-        if fitted is not None and hasattr(fitted, "predict_distribution") and bounds[1] > bounds[0]:
-            spread[row] = _spread(fitted, times, np.linspace(*bounds, DURATION_GRID))
+        low, high = (good.min(), good.max()) if good.size else (prior, prior)
+        duration[row], fitted = _curve(estimator, start[ok], good, times, prior, (low, high))
+        if fitted is not None and hasattr(fitted, "predict_distribution") and high > low:
+            spread[row] = _spread(fitted, times, np.linspace(low, high, DURATION_GRID))
     return p_success, duration, None if np.isnan(spread).all() else spread
+
+
+def _duration_prior(edge, length: float | None, speed: float, pooled: float | None) -> float:
+    """An edge's duration without successes of its own: its length at the nominal speed,
+    else the pooled median of every success."""
+    if length is not None:
+        return length / speed
+    if pooled is None:
+        raise ValueError(f"edge {edge_id(*edge)} has no length and the log no success")
+    return pooled
 
 
 def _attempts_of(parts: WorldParts, kept: np.ndarray):

@@ -12,6 +12,7 @@ The caches do not see later changes of a world: bind doors (`World.bind_door`) f
 
 from __future__ import annotations
 
+import os
 import weakref
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
@@ -26,7 +27,15 @@ from chronoenv.core.world import World
 from chronoenv.data import recorded_worlds
 from chronoenv.data.synthetic import synthetic_world
 from chronoenv.data.synthetic_person import synthetic_person_world
-from chronoenv.data.world_folder import WORLD_FILE, load_world, world_fingerprint
+from chronoenv.data.world_folder import (
+    EDGES_FILE,
+    NODES_FILE,
+    PEOPLE_FILE,
+    TRAVERSALS_FILE,
+    WORLD_FILE,
+    load_world,
+    world_fingerprint,
+)
 
 __all__ = [
     "SYNTHETIC",
@@ -34,6 +43,7 @@ __all__ = [
     "WORLD_NAMES",
     "WorldBuilder",
     "derived",
+    "folder_fingerprint",
     "folder_of",
     "forecast_for",
     "resolve_world",
@@ -63,6 +73,7 @@ WORLDS: dict[str, WorldBuilder] = {
 WORLD_NAMES = tuple(WORLDS)
 
 _worlds: dict[Hashable, World] = {}
+_fingerprints: dict[Hashable, str] = {}
 _derived: weakref.WeakKeyDictionary[World, dict[Hashable, Any]] = weakref.WeakKeyDictionary()
 
 
@@ -139,7 +150,7 @@ def _folder_world(folder: Path, options: dict[str, Any]) -> World:
     rest = repr(sorted(options.items()))
     if expected is not None and ("folder", str(folder), expected, rest) in _worlds:
         return _worlds["folder", str(folder), expected, rest]
-    content = world_fingerprint(folder)
+    content = folder_fingerprint(folder)
     if expected is not None and content != expected:
         raise ValueError(
             f"world folder {folder} changed after this run read it (sha256 {expected[:12]}..., "
@@ -154,6 +165,27 @@ def _folder_world(folder: Path, options: dict[str, Any]) -> World:
                 f"world_options {options!r} do not fit world folder {folder}: {err}"
             ) from err
     return _worlds[key]
+
+
+def folder_fingerprint(folder: Path) -> str:
+    """`world_fingerprint(folder)`, read again only when a file's size or modification time
+    has changed: the fingerprint parses every row, seconds for a large log."""
+    files = (WORLD_FILE, NODES_FILE, EDGES_FILE, TRAVERSALS_FILE, PEOPLE_FILE)
+    stats = tuple(
+        (name, stat.st_size, stat.st_mtime_ns) if (stat := _stat(folder / name)) else (name,)
+        for name in files
+    )
+    key = (str(folder), stats)
+    if key not in _fingerprints:
+        _fingerprints[key] = world_fingerprint(folder)
+    return _fingerprints[key]
+
+
+def _stat(path: Path) -> os.stat_result | None:
+    try:
+        return path.stat()
+    except FileNotFoundError:
+        return None
 
 
 def derived(world: World, key: Hashable, build: Callable[[], Any]) -> Any:

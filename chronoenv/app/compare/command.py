@@ -147,11 +147,10 @@ def folder_spec(world: str) -> WorldSpec | None:
     """The spec of the world folder `world` names (its absolute path and the sha256 of its
     content), or None when it names no world folder."""
     from chronoenv.app.compare.specs import WorldSpec
-    from chronoenv.data.world_folder import world_fingerprint
-    from chronoenv.data.worlds import folder_of
+    from chronoenv.data.worlds import folder_fingerprint, folder_of
 
     folder = folder_of(world.strip())
-    return None if folder is None else WorldSpec(str(folder), {}, None, world_fingerprint(folder))
+    return None if folder is None else WorldSpec(str(folder), {}, None, folder_fingerprint(folder))
 
 
 def _relearn(choice: str) -> tuple[str, ...]:
