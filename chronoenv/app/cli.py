@@ -422,25 +422,19 @@ def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
     actions = parser.add_subparsers(
         dest="action", required=True, metavar="ACTION", help="check, import or export"
     )
-    check = actions.add_parser(
+    check = _sub_parser(
+        actions,
         "check",
-        help="summarise a world folder (nodes, edges, log span, attempts per edge, warnings)",
-        formatter_class=DefaultsHelpFormatter,
+        "summarise a world folder (nodes, edges, log span, attempts per edge, warnings)",
     )
     check.add_argument("path", type=Path, metavar="PATH", help="the world folder")
     _add_late_debug(check)
-    imports = actions.add_parser(
-        "import",
-        help="write a world folder from another format",
-        formatter_class=DefaultsHelpFormatter,
-    )
+    imports = _sub_parser(actions, "import", "write a world folder from another format")
     formats = imports.add_subparsers(
         dest="format", required=True, metavar="FORMAT", help="strands or rmf"
     )
-    strands = formats.add_parser(
-        "strands",
-        help="a STRANDS topological map and its navigation statistics",
-        formatter_class=DefaultsHelpFormatter,
+    strands = _sub_parser(
+        formats, "strands", "a STRANDS topological map and its navigation statistics"
     )
     strands.add_argument("source", type=Path, metavar="TMAP.yaml", help="the topological map")
     strands.add_argument(
@@ -450,10 +444,8 @@ def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAV_STATS",
         help="navigation statistics (JSON lines or a JSON array; None: an empty log)",
     )
-    rmf = formats.add_parser(
-        "rmf",
-        help="an Open-RMF nav graph (the map only: append the log to traversals.csv)",
-        formatter_class=DefaultsHelpFormatter,
+    rmf = _sub_parser(
+        formats, "rmf", "an Open-RMF nav graph (the map only: append the log to traversals.csv)"
     )
     rmf.add_argument("source", type=Path, metavar="NAV_GRAPH.yaml", help="the nav graph")
     for sub in (strands, rmf):
@@ -461,11 +453,7 @@ def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
         _add_world_out_arguments(sub)
         sub.add_argument("--name", default=None, help="the world's name (None: the file's stem)")
         sub.add_argument("--timezone", default="UTC", help="the building's IANA time zone")
-    export = actions.add_parser(
-        "export",
-        help="write a built-in world as a world folder",
-        formatter_class=DefaultsHelpFormatter,
-    )
+    export = _sub_parser(actions, "export", "write a built-in world as a world folder")
     export.add_argument("name", choices=EXPORTABLE, help="the built-in world")
     export.add_argument(
         "--data",
@@ -475,6 +463,13 @@ def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
     )
     _add_world_out_arguments(export)
     _add_late_debug(export)
+
+
+def _sub_parser(actions, name: str, text: str) -> argparse.ArgumentParser:
+    """The parser of an action of a command (e.g. `world check`)."""
+    return actions.add_parser(
+        name, help=text, description=text, formatter_class=DefaultsHelpFormatter
+    )
 
 
 def _add_world_out_arguments(parser: argparse.ArgumentParser) -> None:
