@@ -1,5 +1,5 @@
-"""The `chronoenv` command: demo, reproduce, compare, fetch, train (`chronoenv COMMAND -h`
-for each one's options and their defaults)."""
+"""The `chronoenv` command: demo, reproduce, compare, fetch, world, forecast, train
+(`chronoenv COMMAND -h` for each one's options and their defaults)."""
 
 # The one command-line module: `COMMANDS` is the table of commands, each with its options
 # and a small function that turns the parsed options into plain Python arguments of the
@@ -9,7 +9,9 @@ for each one's options and their defaults)."""
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -68,9 +70,13 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
         )
         if not command.lazy or name == named:
             command.add_arguments(sub)
-        # Also after the command; SUPPRESS keeps a --debug given before it.
-        sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
+        _add_late_debug(sub)
     return parser
+
+
+def _add_late_debug(parser: argparse.ArgumentParser) -> None:
+    """--debug also after the command; SUPPRESS keeps a --debug given before it."""
+    parser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -211,8 +217,8 @@ def _add_compare_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--world",
         default=None,
-        help="a world of chronoenv.data.worlds.WORLDS, e.g. synthetic or witham (None: "
-        "synthetic, or witham with --data)",
+        help="a world of chronoenv.data.worlds.WORLDS, e.g. synthetic or witham, or a world "
+        "folder (a directory with world.toml) (None: synthetic, or witham with --data)",
     )
     parser.add_argument(
         "--data",
@@ -407,6 +413,185 @@ def _run_fetch(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- world
+
+
+def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
+    from chronoenv.data.world_write import EXPORTABLE
+
+    actions = parser.add_subparsers(
+        dest="action", required=True, metavar="ACTION", help="check, import or export"
+    )
+    check = _sub_parser(
+        actions,
+        "check",
+        "summarise a world folder (nodes, edges, log span, attempts per edge, warnings)",
+    )
+    check.add_argument("path", type=Path, metavar="PATH", help="the world folder")
+    _add_late_debug(check)
+    imports = _sub_parser(actions, "import", "write a world folder from another format")
+    formats = imports.add_subparsers(
+        dest="format", required=True, metavar="FORMAT", help="strands or rmf"
+    )
+    strands = _sub_parser(
+        formats, "strands", "a STRANDS topological map and its navigation statistics"
+    )
+    strands.add_argument("source", type=Path, metavar="TMAP.yaml", help="the topological map")
+    strands.add_argument(
+        "--stats",
+        type=Path,
+        default=None,
+        metavar="NAV_STATS",
+        help="navigation statistics (JSON lines or a JSON array; None: an empty log)",
+    )
+    rmf = _sub_parser(
+        formats, "rmf", "an Open-RMF nav graph (the map only: append the log to traversals.csv)"
+    )
+    rmf.add_argument("source", type=Path, metavar="NAV_GRAPH.yaml", help="the nav graph")
+    for sub in (strands, rmf):
+        _add_late_debug(sub)
+        _add_world_out_arguments(sub)
+        sub.add_argument("--name", default=None, help="the world's name (None: the file's stem)")
+        sub.add_argument("--timezone", default="UTC", help="the building's IANA time zone")
+    export = _sub_parser(actions, "export", "write a built-in world as a world folder")
+    export.add_argument("name", choices=EXPORTABLE, help="the built-in world")
+    export.add_argument(
+        "--data",
+        type=Path,
+        default=None,
+        help="recorded datasets root for witham ($CHRONOENV_DATA)",
+    )
+    _add_world_out_arguments(export)
+    _add_late_debug(export)
+
+
+def _sub_parser(actions, name: str, text: str) -> argparse.ArgumentParser:
+    """The parser of an action of a command (e.g. `world check`)."""
+    return actions.add_parser(
+        name, help=text, description=text, formatter_class=DefaultsHelpFormatter
+    )
+
+
+def _add_world_out_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, required=True, help="the world folder to write")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+
+
+def _run_world(args: argparse.Namespace) -> int:
+    if args.action == "check":
+        from chronoenv.data.world_report import check_world
+
+        print(check_world(args.path).text())
+        return 0
+    if args.action == "export":
+        from chronoenv.data import data_dir
+        from chronoenv.data.world_write import export_world
+
+        data = data_dir(args.data) if args.name == "witham" else None
+        write = functools.partial(export_world, args.name, args.out, data)
+    else:
+        from chronoenv.data.importers import import_rmf, import_strands
+
+        named = {"name": args.name, "timezone": args.timezone, "out": args.out}
+        if args.format == "strands":
+            write = functools.partial(import_strands, args.source, args.stats, **named)
+        else:
+            write = functools.partial(import_rmf, args.source, **named)
+    if args.out.exists() and not args.overwrite:
+        raise ValueError(f"--out {args.out} exists: pass --overwrite to replace it")
+    folder = write(overwrite=args.overwrite)
+    print(f"wrote world folder {folder} (check it: chronoenv world check {folder})")
+    return 0
+
+
+# ------------------------------------------------------------------------ forecast
+
+STEP_UNITS = {"s": 1.0, "min": 60.0, "h": 3600.0}
+
+
+def _add_forecast_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--world", type=Path, required=True, help="the world folder")
+    parser.add_argument(
+        "--model",
+        default="hist",
+        help="the temporal model, parameters as name:key=value (e.g. hyt-em:n_components=3)",
+    )
+    parser.add_argument(
+        "--from",
+        dest="start",
+        default=None,
+        help="first row time: ISO 8601 (without an offset: the world's local time) or unix "
+        "seconds (None: the first step after the log); may lie after the log's end",
+    )
+    parser.add_argument(
+        "--until",
+        default=None,
+        help="fit on the attempts before this time (ISO or unix s; None: the whole log)",
+    )
+    parser.add_argument("--hours", type=float, default=24.0, help="hours forecast")
+    parser.add_argument("--step", default="15min", help="row step: 15min, 1h, 900s or seconds")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="FILE.csv or FILE.json; the figure is written beside it as FILE.png",
+    )
+
+
+def _run_forecast(args: argparse.Namespace) -> int:
+    from chronoenv.app.compare.specs import parse_model
+    from chronoenv.app.world_forecast import forecast_world, write_forecast
+    from chronoenv.data.world_folder import read_world_folder
+
+    timezone = read_world_folder(args.world).parts.timezone
+    forecast = forecast_world(
+        args.world,
+        parse_model(args.model),
+        start=_instant(args.start, timezone, "--from"),
+        hours=args.hours,
+        step=_step_seconds(args.step),
+        until=_instant(args.until, timezone, "--until"),
+    )
+    print(f"wrote {', '.join(map(str, write_forecast(forecast, args.out)))}")
+    return 0
+
+
+def _instant(text: str | None, timezone: str, option: str) -> float | None:
+    """Unix seconds of an ISO 8601 time (naive: in `timezone`) or of unix seconds."""
+    from datetime import datetime
+    from zoneinfo import ZoneInfo
+
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    try:
+        moment = datetime.fromisoformat(text)
+    except ValueError:
+        raise ValueError(
+            f"{option} must be ISO 8601 (e.g. 2024-03-25T07:00) or unix seconds, got {text!r}"
+        ) from None
+    if moment.tzinfo is None:
+        moment = moment.replace(tzinfo=ZoneInfo(timezone))
+    return moment.timestamp()
+
+
+def _step_seconds(text: str) -> float:
+    """Seconds of a --step such as 15min, 1h, 900s or 900."""
+    for unit, seconds in STEP_UNITS.items():
+        number = text.strip().removesuffix(unit)
+        if number != text.strip() or unit == "s":
+            try:
+                value = float(number) * seconds
+            except ValueError:
+                continue
+            if math.isfinite(value) and value > 0:
+                return value
+    raise ValueError(f"--step must be a positive duration such as 15min, 1h or 900s, got {text!r}")
+
+
 # --------------------------------------------------------------------------- train
 
 
@@ -434,6 +619,12 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
         "--config",
         default=None,
         help='JSON object of the env config, e.g. \'{"world_options": {"n_rooms": 4}}\'',
+    )
+    parser.add_argument(
+        "--world",
+        default=None,
+        help="the env config's \"world\": a built-in world's name or a world folder (None: "
+        "--config's, else synthetic)",
     )
     parser.add_argument(
         "--algo-kwargs",
@@ -508,7 +699,7 @@ def _run_train(args: argparse.Namespace) -> int:
         algo=args.algo,
         timesteps=args.timesteps,
         predictor=predictor,
-        env_config=_json_object(args.config, "--config"),
+        env_config=_train_config(args.config, args.world),
         algo_kwargs=_json_object(args.algo_kwargs, "--algo-kwargs"),
         seed=args.seed,
         n_envs=args.n_envs,
@@ -520,6 +711,25 @@ def _run_train(args: argparse.Namespace) -> int:
         deterministic=args.deterministic,
         progress=not args.no_progress,
     )
+
+
+def _train_config(text: str | None, world: str | None) -> dict:
+    """The env config of train's --config with --world's world; a world folder as its
+    absolute path with the content trained on (as `chronoenv compare --world` names it, so
+    that `compare --agents` finds the agent's world the same)."""
+    from chronoenv.app.compare.command import folder_spec
+
+    config = _json_object(text, "--config")
+    if world is not None:
+        if config.get("world", world) != world:
+            raise ValueError(f"--world {world} and --config's world {config['world']!r} differ")
+        config["world"] = world
+    named = config.get("world")
+    spec = folder_spec(named) if isinstance(named, str) else None
+    if spec is None:
+        return config
+    options = {**config.get("world_options", {}), **spec.world_options}
+    return {**config, "world": spec.name, "world_options": options}
 
 
 def _json_object(text: str | None, option: str) -> dict:
@@ -550,6 +760,17 @@ COMMANDS: dict[str, Command] = {
     ),
     "fetch": Command(
         "download a dataset into the cache, checking sha256", _add_fetch_arguments, _run_fetch
+    ),
+    "world": Command(
+        "check, import (STRANDS, Open-RMF) or export a world folder",
+        _add_world_arguments,
+        _run_world,
+        lazy=True,
+    ),
+    "forecast": Command(
+        "forecast a world folder's edges and people with a temporal model",
+        _add_forecast_arguments,
+        _run_forecast,
     ),
     "train": Command(
         "train an RL agent on a registered env (extra rl)",
