@@ -27,7 +27,7 @@ from zoneinfo import ZoneInfo
 import numpy as np
 from sklearn.base import clone
 
-from chronoenv.app.compare.specs import model_label
+from chronoenv.app.compare.specs import spec_label
 from chronoenv.core.forecast import MIN_SAMPLES
 from chronoenv.core.models import ORACLE, make_predictor
 from chronoenv.data._files import PathLike
@@ -106,7 +106,7 @@ def forecast_world(
         folder=read.path,
         world=parts.name,
         timezone=parts.timezone,
-        model=model if isinstance(model, str) else model_label(model),
+        model=model if isinstance(model, str) else spec_label(model),
         times=times,
         edges=tuple(edge_id(*e) for e in parts.edges),
         p_success=p_success,
