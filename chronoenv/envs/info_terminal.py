@@ -196,6 +196,10 @@ class InfoTerminalEnv(PlaceEnv):
         self._cell_offsets = readonly(self.clock.step * np.arange(cells, dtype=np.float64))
         self._slot = 0
         self._shift_start = float("nan")
+        self._slot_seconds, self._n_slots = self.settings.slot_seconds, self.settings.n_slots
+        self._shift_cells = np.zeros((self._n_slots, cells))  # set by _begin
+        self._shift_people = np.zeros((len(self.world.nodes), self._n_slots, cells))
+        self._slot_bins = np.zeros(self._n_slots + 1, dtype=np.int64)
         self._spaces()
 
     def shift_bound(self, start_time: float) -> float:
@@ -212,7 +216,7 @@ class InfoTerminalEnv(PlaceEnv):
     @property
     def sim_time(self) -> float:
         """The start of the current slot (the shift's end after the last one)."""
-        return self._shift_start + self._slot * self.settings.slot_seconds
+        return self._shift_start + self._slot * self._slot_seconds
 
     def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Space]:
         return {
@@ -230,26 +234,33 @@ class InfoTerminalEnv(PlaceEnv):
             )
 
     def _begin(self, start_time: float) -> None:
+        """The shift's state, and what its steps read and the shift fixes: the slots' clock
+        cells, the truth's people at every place in them, the forecast bins of their
+        centres."""
         self._shift_start, self._slot = start_time, 0
+        # the slots' starts and the shift's end (the observation after the last slot)
+        starts = start_time + self._slot_seconds * np.arange(self._n_slots + 1)
+        self._shift_cells = starts[:-1, None] + self._cell_offsets[None, :]
+        nodes = np.arange(len(self.world.nodes))[:, None, None]
+        self._shift_people = self.world.people(nodes, self._shift_cells[None, :, :])
+        self._slot_bins = self.forecast.grid.index(starts + 0.5 * self._slot_seconds, clip=True)
 
     def _visit(self, place: int, travel: float) -> Visit:
-        settings = self.settings
-        slot_start = self.sim_time
-        times = slot_start + self._cell_offsets
-        served = times[times >= slot_start + travel]
-        people = self.world.people(np.full(served.shape, place), served)
-        served_people = float(people.sum()) / self._cell_offsets.size
-        reward = served_people - settings.travel_cost_per_second * travel
-        self._slot += 1
-        done = self._slot == settings.n_slots
+        slot = self._slot
+        cells = self._shift_cells[slot]
+        # the cells from the arrival on (times rise along a slot)
+        first = int(np.searchsorted(cells, cells[0] + travel, side="left"))
+        served_people = float(self._shift_people[place, slot, first:].sum()) / cells.size
+        reward = served_people - self.settings.travel_cost_per_second * travel
+        self._slot = slot + 1
+        done = self._slot == self._n_slots
         info = {"people": served_people, "travel": travel}
-        return Visit(reward, settings.slot_seconds, done, False, info)
+        return Visit(reward, self._slot_seconds, done, False, info)
 
     def _task_observation(self) -> dict[str, Any]:
-        centre = self.sim_time + 0.5 * self.settings.slot_seconds
-        b = self.forecast.grid.index(centre, clip=True)
+        b = self._slot_bins[self._slot]
         return {
-            "slot": np.array([self._slot / self.settings.n_slots], dtype=np.float32),
+            "slot": np.array([self._slot / self._n_slots], dtype=np.float32),
             "people": self.places.people_obs[b].copy(),
             "travel": self._travel_obs[self._node].copy(),
         }

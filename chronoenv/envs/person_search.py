@@ -142,6 +142,9 @@ class PersonSearchEnv(PlaceEnv):
         super().__init__(config, render_mode)
         self.settings = SearchSettings.from_config(self.config)
         self.start_times = self._start_times()
+        if self.world.people_table is None:  # for the type: _start_times raised already
+            raise ValueError(f"world {self.world.name!r} has no people process")
+        self._people_truth = self.world.people_table
         self._travel_obs = self.places.travel_obs(self.settings.time_budget)
         self._last_look = np.full(len(self.world.nodes), -np.inf)
         self._time, self._deadline = 0.0, -np.inf
@@ -185,7 +188,8 @@ class PersonSearchEnv(PlaceEnv):
     def _visit(self, place: int, travel: float) -> Visit:
         settings = self.settings
         arrival = self._time + travel
-        found = arrival < self.clock.end and bool(self.world.people([place], [arrival])[0] > 0)
+        # `World.people` of one place and time (arrival is never before the act part)
+        found = arrival < self.clock.end and bool(self._people_truth.value(place, arrival) > 0)
         duration = travel + settings.look_seconds
         self._last_look[place] = arrival
         self._time += duration

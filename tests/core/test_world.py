@@ -519,3 +519,15 @@ def test_greg_door_bound_to_witham_keeps_its_weekly_profile(datasets):
     recorded = open_per_hour_of_week(train.times, train.values)
     assert np.corrcoef(bound, recorded)[0, 1] > 0.95
     assert states.mean() == pytest.approx(train.values.mean(), abs=0.01)
+
+
+def test_grid_table_value_is_the_bin_holding_the_time():
+    # rows: minute % 7, minute % 2, zeros; the bin of t is floor((t - T0) / 60)
+    table = tiny_world().people_table
+    assert table is not None
+    for row, seconds in [(0, 0.0), (0, 59.999), (0, 60.0), (1, 61.5), (0, 7 * 60.0 + 1.0)]:
+        minute = int(seconds // 60)
+        expected = [minute % 7, minute % 2, 0][row]
+        assert table.value(row, T0 + seconds) == expected
+    with pytest.raises(ValueError, match="outside"):
+        table.value(0, T0 - 1.0)
