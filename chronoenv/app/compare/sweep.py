@@ -2,7 +2,8 @@
 
 A sweep runs in two stages on the same backend:
 1. the model forecasts its trials need, one job per distinct `forecast_key` (a fit shared
-   by every seed and by tasks reading the same part), saved to OUT/forecasts/ as they come;
+   by every seed and by tasks reading the same part), saved to OUT/forecasts/ as they come,
+   with the trials that need none (the static and oracle rows) on the same workers;
 2. the trials (`chronoenv.app.compare.trial.execute`), each given its forecast, each record
    appended to OUT/trials.jsonl and flushed as soon as it arrives.
 
@@ -156,25 +157,33 @@ def run_sweep(
         if saved is not None:
             forecasts[key, fingerprint] = saved
     missing = [(entry, spec) for entry, spec in needed.items() if entry not in forecasts]
+    # The trials that need no forecast run beside the fits: a worker done with the short
+    # fits would otherwise idle while the longest one runs.
+    baselines = [spec for spec in todo if forecast_key(spec) is None] if missing else []
+
+    def log_trial(record: dict, bar: tqdm) -> None:
+        trials.append({**_serialisable(record), "data": data[record["key"]]})
+        bar.set_postfix_str(f"{record['spec']['task']} {record['status']}")
+
     with backend_context(backend, scheduler):
-        if missing:
-            jobs = _parallel_map(_fit, missing, n_jobs, watch=scheduler is None)
-            bar = tqdm(jobs, total=len(missing), desc="forecasts", unit="fit", disable=not progress)
-            for entry, result in bar:
-                if isinstance(result, Forecast):
-                    store.save(entry[0], result, entry[1])
-                    forecasts[entry] = result
-                    fitted += 1
-                else:
-                    failures[entry] = result
+        for entry, fit in _fits_beside(
+            missing, baselines, trial, n_jobs, scheduler is None, progress, log_trial
+        ):
+            if isinstance(fit, Forecast):
+                store.save(entry[0], fit, entry[1])
+                forecasts[entry] = fit
+                fitted += 1
+            else:
+                failures[entry] = fit
         runnable = []
+        ran_already = {spec.key for spec in baselines}
         for spec in todo:
             entry = (forecast_key(spec), data[spec.key])
             if entry in failures:
                 trials.append(
                     {**failure(spec, failures[entry], stage="forecast"), "data": entry[1]}
                 )
-            else:
+            elif spec.key not in ran_already:
                 runnable.append((spec, forecasts.get(entry)))
         if runnable:
             jobs = _parallel_map(
@@ -182,8 +191,7 @@ def run_sweep(
             )
             bar = tqdm(jobs, total=len(runnable), desc="trials", unit="trial", disable=not progress)
             for record in bar:
-                trials.append({**_serialisable(record), "data": data[record["key"]]})
-                bar.set_postfix_str(f"{record['spec']['task']} {record['status']}")
+                log_trial(record, bar)
     latest = trials.latest(data)
     records = [latest[spec.key] for spec in unique if spec.key in latest]
     return SweepResult(records, len(todo), fitted, trials.skipped_lines)
@@ -265,6 +273,40 @@ def _watch(pid: int) -> None:
         os._exit(1)  # the sweep is gone: nobody will read this worker's results
 
     threading.Thread(target=watch, name=f"exit-with-{pid}", daemon=True).start()
+
+
+def _fits_beside(
+    missing: Sequence[tuple[tuple[str, str], TrialSpec]],
+    baselines: Sequence[TrialSpec],
+    trial: Trial,
+    n_jobs: int,
+    watch: bool,
+    progress: bool,
+    log_trial: Callable[[dict, tqdm], None],
+) -> Iterator[tuple[tuple[str, str], Forecast | Exception]]:
+    """Each (entry, forecast or exception) of the `missing` fits, as they come, with the
+    `baselines` trials run on the same workers (their records go to `log_trial`)."""
+    if not missing:
+        return
+    jobs = [(_fit, *job) for job in missing] + [(execute, trial, s, None) for s in baselines]
+    desc = "forecasts and baseline trials" if baselines else "forecasts"
+    bar = tqdm(
+        _parallel_map(_call, jobs, n_jobs, watch=watch),
+        total=len(jobs),
+        desc=desc,
+        unit="job",
+        disable=not progress,
+    )
+    for result in bar:
+        if isinstance(result, dict):
+            log_trial(result, bar)
+        else:
+            yield result
+
+
+def _call(function: Callable, *args):
+    """`function(*args)`: one job of a stage that mixes fits and trials."""
+    return function(*args)
 
 
 def _fit(entry: tuple[str, str], spec: TrialSpec) -> tuple[tuple[str, str], Forecast | Exception]:

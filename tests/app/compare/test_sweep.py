@@ -53,6 +53,15 @@ def test_a_second_run_executes_no_trial_and_returns_the_same_records(tmp_path):
     assert len((tmp_path / TRIALS_FILE).read_text().splitlines()) == 6
 
 
+def test_trials_without_a_forecast_run_in_the_fit_stage_and_only_once(tmp_path):
+    wanted = specs(models=("mean", "static", "oracle"))
+    result = sweep(tmp_path, wanted=wanted)
+    baseline_keys = {s.key for s in wanted if s.model["name"] != "mean"}
+    assert set(CALLS[:4]) == baseline_keys  # beside the fit, before the model rows
+    assert sorted(CALLS) == sorted(s.key for s in wanted)
+    assert [r["key"] for r in result.records] == [s.key for s in wanted]
+
+
 def test_an_interrupted_run_resumes_from_a_partial_file(tmp_path):
     sweep(tmp_path)
     path = tmp_path / TRIALS_FILE
