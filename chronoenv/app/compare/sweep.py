@@ -166,15 +166,15 @@ def run_sweep(
         bar.set_postfix_str(f"{record['spec']['task']} {record['status']}")
 
     with backend_context(backend, scheduler):
-        for entry, fit in _fits_beside(
+        for (key, fingerprint), fit in _fits_beside(
             missing, baselines, trial, n_jobs, scheduler is None, progress, log_trial
         ):
             if isinstance(fit, Forecast):
-                store.save(entry[0], fit, entry[1])
-                forecasts[entry] = fit
+                store.save(key, fit, fingerprint)
+                forecasts[key, fingerprint] = fit
                 fitted += 1
             else:
-                failures[entry] = fit
+                failures[key, fingerprint] = fit
         runnable = []
         ran_already = {spec.key for spec in baselines}
         for spec in todo:
