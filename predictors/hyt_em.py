@@ -11,9 +11,9 @@ from scipy.special import expit
 from scipy.stats import poisson
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
-from threadpoolctl import threadpool_limits
 
 from predictors._gmm import Mixture, fit_mixture, log_sum_exp
+from predictors._threads import one_thread
 from predictors._validation import (
     VALUE_TYPE_OPTIONS,
     check_array_1d,
@@ -274,7 +274,7 @@ class HyperTimeEM(TemporalModel):
         # Products of (n, d) by (d, k or a few k) with d <= 13: a second BLAS thread gains
         # nothing on them and costs several times the work when another process holds the
         # other core.
-        with threadpool_limits(limits=1, user_api="blas"):
+        with one_thread("blas"):
             for _ in range(self.n_init if periods or self.n_positions_ else 1):
                 fitted = fit_kind(periods, *data, rng)
                 if fitted is None:

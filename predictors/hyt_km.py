@@ -10,7 +10,6 @@ from typing import Any, ClassVar
 import numpy as np
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
-from threadpoolctl import threadpool_limits
 
 from predictors._hypertime_clusters import (
     COVARIANCES,
@@ -20,6 +19,7 @@ from predictors._hypertime_clusters import (
     reference_weights,
     squared_mahalanobis,
 )
+from predictors._threads import one_thread
 from predictors._validation import check_array_1d, resolve_value_type
 from predictors.base import TemporalModel
 from predictors.hypertime import angles
@@ -471,7 +471,7 @@ class HyperTimeKM(TemporalModel):
         rng = np.random.default_rng(self.random_state)
         # Many small products and transforms: threads (BLAS, FINUFFT's OpenMP) only add
         # overhead, and much of it when the cores are busy.
-        with threadpool_limits(limits=1):
+        with one_thread():
             model, errors = self._search(training, rng)
 
         self.value_type_ = value_type
