@@ -51,6 +51,9 @@ class World:
         Seconds per bin of `clock`, the grid of door states and of oracle averages.
     timezone : str
         The building's IANA time zone (e.g. "Europe/London"), for time of day and week.
+    person : str, optional
+        The person routine the world carries for the person-search task ("synthetic": the
+        generated office's person, `chronoenv.data.synthetic_person`); None: its people only.
     """
 
     def __init__(
@@ -65,6 +68,7 @@ class World:
         nominal_speed: float = NOMINAL_SPEED,
         resolution: float = 60.0,
         timezone: str = "UTC",
+        person: str | None = None,
     ):
         if not isinstance(graph, nx.DiGraph):
             raise ValueError(f"graph must be a networkx.DiGraph, got {type(graph).__name__}")
@@ -80,6 +84,7 @@ class World:
             raise ValueError(f"split_time {split_time!r} must lie inside the span ({start}, {end})")
         positive_number(nominal_speed, "nominal_speed")
         self.timezone = checked_timezone(timezone)
+        self.person = person
         self.graph = graph
         self.name = name
         self.nodes: list[Hashable] = list(graph.nodes)

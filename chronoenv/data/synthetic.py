@@ -67,6 +67,10 @@ from chronoenv.core.timegrid import DAY, HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, se
 from chronoenv.core.world import NOMINAL_SPEED, World, checked_timezone
 from chronoenv.utils.checks import finite_number, integer, positive_number
 
+# The person routine the generated office carries (`World.person`; the routine itself is
+# `chronoenv.data.synthetic_person`), named in world folders exported from it.
+SYNTHETIC_PERSON = "synthetic"
+
 MINUTE = 60.0
 CORRIDOR_SPACING = 6.0
 WING_DISTANCE = 12.0
@@ -161,6 +165,7 @@ def synthetic_world(
         doors=Doors(GridTable(clock, doors), building.door_of_edge(edges)),
         name=f"synthetic(seed={seed}, rooms={n_rooms}, weeks={weeks})",
         timezone=timezone,
+        person=SYNTHETIC_PERSON,
     )
 
 

@@ -362,6 +362,7 @@ def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
         nominal_speed=parts.nominal_speed,
         resolution=clock.step,
         timezone=parts.timezone,
+        person=truth.person,
     )
 
 

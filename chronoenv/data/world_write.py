@@ -23,6 +23,7 @@ import numpy as np
 from chronoenv.core.processes import GriddedTraversal
 from chronoenv.core.world import World
 from chronoenv.data._files import PathLike
+from chronoenv.data.synthetic import SYNTHETIC_PERSON
 from chronoenv.data.world_folder import (
     DOOR_COLUMNS,
     DOORS_FILE,
@@ -350,7 +351,7 @@ def synthetic_parts(world: World) -> WorldParts:
         mean_duration=traversal.mean_duration.values,
         doors=world.doors.table.values,
         door_of_edge=world.doors.of_edge,
-        person="synthetic",
+        person=SYNTHETIC_PERSON,
         node_kinds={str(n): str(k) for n, k in world.graph.nodes(data="kind") if k is not None},
     )
     parts = parts_of_world(world, "the built-in generated office building")

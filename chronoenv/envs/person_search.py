@@ -10,7 +10,8 @@ import numpy as np
 from gymnasium import spaces
 
 from chronoenv.core.world import World
-from chronoenv.data.worlds import SYNTHETIC, with_synthetic_person
+from chronoenv.data.synthetic import SYNTHETIC_PERSON
+from chronoenv.data.worlds import with_synthetic_person
 from chronoenv.envs.common import (
     fitting_starts,
     local_label,
@@ -152,7 +153,7 @@ class PersonSearchEnv(PlaceEnv):
         self._spaces()
 
     def _task_world(self, world: World) -> World:
-        if isinstance(self.config["world"], str) and self.config["world"] == SYNTHETIC:
+        if world.person == SYNTHETIC_PERSON:
             world = with_synthetic_person(world, person_seed(self.config))
         return super()._task_world(world)
 

@@ -18,7 +18,8 @@ from typing import Any, ClassVar
 
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.world import World
-from chronoenv.data.worlds import SYNTHETIC, derived, with_synthetic_person
+from chronoenv.data.synthetic import SYNTHETIC_PERSON
+from chronoenv.data.worlds import SYNTHETIC, derived, folder_of, with_synthetic_person
 from chronoenv.tasks.base import (
     START_DAYS,
     WORKING_HOURS,
@@ -66,14 +67,15 @@ class SearchTask(TaskDefinition):
     cost = staticmethod(seconds_or_budget)
 
     def task_world(self, world: World, world_name: str, options: Mapping) -> World:
-        """The world the env searches: the synthetic office gets its generated person."""
-        if world_name == SYNTHETIC:
+        """The world the env searches: a world that carries the generated office's person
+        (`World.person`: the built-in office and folders exported from it) gets it."""
+        if world.person == SYNTHETIC_PERSON:
             return with_synthetic_person(world, int(options["person_seed"]))
         return world
 
     def forecast_scope(self, world_name: str, options: Mapping) -> dict:
         scope = super().forecast_scope(world_name, options)
-        if world_name == SYNTHETIC:
+        if world_name == SYNTHETIC or folder_of(world_name) is not None:
             scope["person_seed"] = int(options["person_seed"])
         return scope
 
