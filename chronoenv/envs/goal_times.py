@@ -12,11 +12,18 @@ No action can plan an earlier arrival than the node's own (FIFO), so the excess 
 action over it is >= 0, and 0 for the action the planner takes now. The observations of
 TopoNav built from these seconds (`robot_goal_features`) and its "stay" feature (seconds
 since the last move) share one scale of seconds (DELAY_HALF).
+
+The goal is fixed for an episode, so rather than searching 1 + degree + 1 times a step, the
+envs read the goal's `GoalProfile`: every node's earliest arrival at the goal as an exact
+piecewise function of the ready time (`goal_profile`, computed once per goal), each answer
+a binary search. It equals the searches up to TOLERANCE (1e-6 s) from rounding (tested
+against them, tests/envs/test_goal_times.py).
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from typing import NamedTuple
 
 import numba
@@ -30,8 +37,6 @@ from chronoenv.data.worlds import derived_for
 from planners.td_dijkstra import (
     SearchGraph,
     TimeDependentPlanner,
-    earliest_arrivals,
-    search_scratch,
 )
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
@@ -39,6 +44,9 @@ from planners.td_dijkstra import (
 # distinguishable from the best action and from each other. "stay" scales the seconds since
 # the last move alike.
 DELAY_HALF = 30.0
+_PROFILES: weakref.WeakKeyDictionary[TimeDependentPlanner, dict[int, GoalProfile]] = (
+    weakref.WeakKeyDictionary()
+)
 
 
 def forecast_planner(world: World, forecast: Forecast) -> TimeDependentPlanner:
@@ -67,7 +75,7 @@ def goal_plan_of(values):
 
 
 class GoalSeconds(NamedTuple):
-    """N robots' time-to-goal tables, written by `robot_goal_seconds`."""
+    """N robots' time-to-goal tables, written by `profile_goal_seconds`."""
 
     node: np.ndarray  # (N,) the node's planned seconds to the goal
     action: np.ndarray  # (N, n_actions) the same through each action, the wait action last
@@ -97,24 +105,36 @@ class GoalState(structref.StructRefProxy):
     fields typed by name (a kernel given another structure does not compile).
     """
 
-    def __new__(cls, plan, masks, horizon, seconds, features, stay, scratch):
+    def __new__(cls, plan, masks, horizon, seconds, features, stay, profile):
         return structref.StructRefProxy.__new__(
-            cls, plan, masks, horizon, seconds, features, stay, scratch
+            cls, plan, masks, horizon, seconds, features, stay, profile
         )
 
 
 structref.define_proxy(
     GoalState,
     GoalStateType,
-    ["plan", "masks", "horizon", "seconds", "features", "stay", "scratch"],
+    ["plan", "masks", "horizon", "seconds", "features", "stay", "profile"],
 )
 
 
 @numba.njit(cache=True)
-def _new_goal_state(plan_values, masks, horizon, seconds_values, features_values, stay):
+def _new_goal_state(
+    plan_values, masks, horizon, seconds_values, features_values, stay, profile_values
+):
     plan = goal_plan_of(plan_values)
     seconds, features = GoalSeconds(*seconds_values), GoalFeatures(*features_values)
-    return GoalState(plan, masks, horizon, seconds, features, stay, search_scratch(plan.graph))
+    profile = GoalProfile(*profile_values)
+    return GoalState(plan, masks, horizon, seconds, features, stay, profile)
+
+
+def profile_of(planner: TimeDependentPlanner, goal: int) -> GoalProfile:
+    """The `GoalProfile` of `goal` on `planner`'s search graph, computed once per planner
+    and goal (some 10-40 ms on the synthetic office) and kept while the planner lives."""
+    profiles = _PROFILES.setdefault(planner, {})
+    if goal not in profiles:
+        profiles[goal] = GoalProfile(*goal_profile(planner.search_graph, goal))
+    return profiles[goal]
 
 
 class GoalTimes:
@@ -131,6 +151,8 @@ class GoalTimes:
     def __init__(
         self, planner: TimeDependentPlanner, masks: np.ndarray, wait: float, horizon: float
     ):
+        if planner.belief is not None:
+            raise ValueError("GoalTimes needs a planner without a belief (fixed costs)")
         n_actions = masks.shape[1]
         self.planner = planner
         self.plan = GoalPlan(planner.search_graph, float(wait))
@@ -143,6 +165,7 @@ class GoalTimes:
         self.stay = np.zeros((1, 1), dtype=np.float32)
         self.masks = np.ascontiguousarray(masks, dtype=np.int8)
         self.horizon = float(horizon)
+        self.goal = 0
         self._state = self._new_state()
 
     def _new_state(self) -> GoalState:
@@ -153,6 +176,7 @@ class GoalTimes:
             tuple(self.seconds),
             tuple(self.features),
             self.stay,
+            tuple(profile_of(self.planner, self.goal)),
         )
 
     # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
@@ -164,13 +188,16 @@ class GoalTimes:
         self._state = self._new_state()
 
     def observe(self, node: int, t: float, goal: int, stay_seconds: float) -> None:
+        if goal != self.goal:  # a new episode's goal: read its profile from now on
+            self.goal = goal
+            self._state = self._new_state()
         _observe_goal(self._state, node, t, goal, stay_seconds)
 
 
 @numba.njit(cache=True)
 def _observe_goal(state, node, t, goal, stay_seconds):
     seconds = state.seconds
-    node_seconds = robot_goal_seconds(state.plan, node, t, goal, state.scratch, seconds.action[0])
+    node_seconds = profile_goal_seconds(state.plan, state.profile, node, t, goal, seconds.action[0])
     seconds.node[0] = node_seconds
     goal_time, action_goal_time, action_delay = state.features
     row = GoalFeatures(goal_time[0], action_goal_time[0], action_delay[0])
@@ -179,31 +206,26 @@ def _observe_goal(state, node, t, goal, stay_seconds):
 
 
 @numba.njit(cache=True)
-def _arrival_at(graph, u, t, g, scratch):
-    """The planned earliest arrival at `g` from `u` ready at `t` (`t` itself when u is g)."""
-    if u == g:
-        return t
-    earliest_arrivals(graph, u, t, g, scratch)
-    return scratch.arrival[g]
-
-
-@numba.njit(cache=True)
-def robot_goal_seconds(plan, u, t, g, scratch, out):
+def profile_goal_seconds(plan, profile, u, t, g, out):
     """One robot's row of `GoalTimes`: writes `out[a]`, the seconds to goal `g` through each
-    action at node `u` at time `t`, and returns the node's seconds (searching in `scratch`,
-    a `SearchScratch` of the plan's graph)."""
+    action at node `u` at time `t`, and returns the node's seconds, read from `profile`
+    (g's `GoalProfile`): the arrivals a search would give (to TOLERANCE), in O(log pieces)
+    each instead of a search each."""
     graph = plan.graph
     out[:] = np.inf
     if u == g:
         out[:] = 0.0
         return 0.0
-    node_seconds = _arrival_at(graph, u, t, g, scratch) - t
+    node_start, start, offset, cap = profile
     indptr, cost = graph.indptr, graph.cost
+    node_seconds = profile_arrival(start, offset, cap, node_start[u], node_start[u + 1], t) - t
     b = min(max(math.floor((t - graph.grid_start) / graph.step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
-        there = _arrival_at(graph, graph.targets[s], t + cost[b, s], g, scratch)
+        v, ready = graph.targets[s], t + cost[b, s]
+        there = profile_arrival(start, offset, cap, node_start[v], node_start[v + 1], ready)
         out[s - indptr[u]] = there - t
-    out[out.shape[0] - 1] = _arrival_at(graph, u, t + plan.wait, g, scratch) - t
+    wait = profile_arrival(start, offset, cap, node_start[u], node_start[u + 1], t + plan.wait)
+    out[out.shape[0] - 1] = wait - t
     return node_seconds
 
 
@@ -222,3 +244,230 @@ def robot_goal_features(node_seconds, action_seconds, mask, horizon, out):
         else:
             out.action_goal_time[a] = 1.0
             out.action_delay[a] = 1.0
+
+
+# Sums taken in another order than a search's shift breakpoints by a few ulps (2.4e-7 s
+# at unix times of 2024): pieces narrower than this are left to their left neighbour, so
+# such slivers do not pile up over the rounds.
+SLIVER = 1e-3
+TOLERANCE = 1e-6
+
+
+class GoalProfile(NamedTuple):
+    """Every node's earliest planned arrival at one goal as a function of the ready time.
+
+    Node u's function is its pieces `node_start[u]` to `node_start[u + 1]`: piece i holds
+    from `start[i]` (the first piece from -inf) to the next piece's start, where the arrival
+    from u ready at t is min(t + `offset[i]`, `cap[i]`). The class is closed under what a
+    search does to arrivals: an edge departing in bin b arrives at min(t + c[b], L[b])
+    (`planners.td_dijkstra`), composing two such pieces gives one (min(min(t + a, b) + c,
+    L) = min(t + a + c, min(b + c, L))) and so does the minimum of two. An unreachable node
+    is one piece min(t + inf, inf).
+    """
+
+    node_start: np.ndarray  # (n_nodes + 1,) int64
+    start: np.ndarray  # (pieces,) float64
+    offset: np.ndarray
+    cap: np.ndarray
+
+
+@numba.njit(cache=True)
+def profile_arrival(start, offset, cap, first, end, t):
+    """The arrival at time `t` of the function held by pieces `first` to `end` (end
+    excluded): the last piece starting at or before t."""
+    lo, hi = first, end - 1
+    while lo < hi:
+        mid = (lo + hi + 1) >> 1
+        if start[mid] <= t:
+            lo = mid
+        else:
+            hi = mid - 1
+    return min(t + offset[lo], cap[lo])
+
+
+@numba.njit(cache=True)
+def _close(x, y):
+    return x == y or abs(x - y) <= TOLERANCE
+
+
+@numba.njit(cache=True)
+def _push_piece(start, offset, cap, n, lo, hi, a, c):
+    """Append piece [lo, hi) -> min(t + a, c) to the first `n` pieces, in canonical form
+    (a term that never binds on [lo, hi) dropped, equal neighbours merged); the new count."""
+    if not lo < hi or (n > 0 and hi - lo < SLIVER):
+        return n
+    if c <= lo + a:
+        a = np.inf
+    elif hi + a <= c:
+        c = np.inf
+    if n > 0 and _close(offset[n - 1], a) and _close(cap[n - 1], c):
+        return n
+    start[n], offset[n], cap[n] = lo, a, c
+    return n + 1
+
+
+@numba.njit(cache=True)
+def _through_edge(graph, slot, start, offset, cap):
+    """The pieces of t -> A(arrival over `slot` departing ready at t), A the function of
+    (start, offset, cap) at the slot's target; bin b of the slot arrives at min(t + c, L)."""
+    cost, best_later = graph.cost, graph.best_later
+    n_bins, n = cost.shape[0], start.shape[0]
+    # Bin b's departures before `split` arrive at t + c (A's pieces over [lo, split) + c),
+    # the later ones at min(capped, ...) = capped (one constant piece).
+    first, last = np.zeros(n_bins, dtype=np.int64), np.full(n_bins, -1, dtype=np.int64)
+    size = 0
+    for b in range(n_bins):
+        lo, hi = _bin_bounds(graph, b, n_bins)
+        c = cost[b, slot]
+        if lo < min(hi, best_later[b, slot] - c):
+            first[b] = 0 if lo == -np.inf else _piece_of(start, lo + c)
+            last[b] = _piece_of(start, min(hi, best_later[b, slot] - c) + c)
+        size += 1 + last[b] - first[b] + 1
+    out_start, out_offset, out_cap = np.empty(size), np.empty(size), np.empty(size)
+    count = 0
+    for b in range(n_bins):
+        lo, hi = _bin_bounds(graph, b, n_bins)
+        c, capped = cost[b, slot], best_later[b, slot]
+        split = min(hi, capped - c)
+        for j in range(first[b], last[b] + 1):
+            piece_lo = max(lo, start[j] - c)
+            piece_hi = split if j == last[b] else min(split, start[j + 1] - c)
+            count = _push_piece(
+                out_start, out_offset, out_cap, count, piece_lo, piece_hi, c + offset[j], cap[j]
+            )
+        if split < hi:
+            arrival = profile_arrival(start, offset, cap, 0, n, capped)
+            count = _push_piece(
+                out_start, out_offset, out_cap, count, max(lo, split), hi, np.inf, arrival
+            )
+    return out_start[:count], out_offset[:count], out_cap[:count]
+
+
+@numba.njit(cache=True)
+def _bin_bounds(graph, b, n_bins):
+    """[lo, hi) of the ready times the search prices with bin b (the grid's first bin from
+    -inf, its last to +inf)."""
+    lo = -np.inf if b == 0 else graph.grid_start + b * graph.step
+    hi = np.inf if b == n_bins - 1 else graph.grid_start + (b + 1) * graph.step
+    return lo, hi
+
+
+@numba.njit(cache=True)
+def _piece_of(start, t):
+    lo, hi = 0, start.shape[0] - 1
+    while lo < hi:
+        mid = (lo + hi + 1) >> 1
+        if start[mid] <= t:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@numba.njit(cache=True)
+def _lower_somewhere(lo, hi, a1, c1, a2, c2):
+    """Whether min(t + a2, c2) is below min(t + a1, c1) by more than TOLERANCE for some t
+    in [lo, hi): both are concave, so checking the ends and both kinks suffices."""
+    if lo == -np.inf and a2 < a1 - TOLERANCE:
+        return True
+    if hi == np.inf and (c2 < c1 - TOLERANCE or (c1 == np.inf and a2 < a1 - TOLERANCE)):
+        return True
+    for t in (lo, hi, c1 - a1, c2 - a2):
+        finite_inside = lo <= t <= hi and math.isfinite(t)
+        if finite_inside and min(t + a2, c2) < min(t + a1, c1) - TOLERANCE:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _lower_envelope(s1, o1, c1, s2, o2, c2):
+    """The pieces of the pointwise minimum of two functions' pieces (both from -inf)."""
+    n1, n2 = s1.shape[0], s2.shape[0]
+    size = n1 + n2
+    out_start, out_offset, out_cap = np.empty(size), np.empty(size), np.empty(size)
+    count, i, j = 0, 0, 0
+    lo = -np.inf
+    while i < n1 and j < n2:
+        end1 = s1[i + 1] if i + 1 < n1 else np.inf
+        end2 = s2[j + 1] if j + 1 < n2 else np.inf
+        hi = min(end1, end2)
+        if _lower_somewhere(lo, hi, o1[i], c1[i], o2[j], c2[j]):
+            a, c = min(o1[i], o2[j]), min(c1[i], c2[j])
+        else:  # keep the first function's piece where the second is no lower (beyond rounding)
+            a, c = o1[i], c1[i]
+        count = _push_piece(out_start, out_offset, out_cap, count, lo, hi, a, c)
+        lo = hi
+        if end1 == hi:
+            i += 1
+        if end2 == hi:
+            j += 1
+    return out_start[:count], out_offset[:count], out_cap[:count]
+
+
+@numba.njit(cache=True)
+def goal_profile(graph, goal):
+    """The `GoalProfile` fields of `goal` on `graph` (a SearchGraph): Bellman-Ford over
+    functions of the ready time. Each round relaxes the edges into the nodes the previous
+    round changed; an earliest-arrival route never visits a node twice (waiting is free and
+    arrivals are FIFO), so n_nodes - 1 rounds reach every route and the result is exact
+    (up to the rounding of sums taken in another order than a search takes them)."""
+    indptr, targets = graph.indptr, graph.targets
+    n_nodes, n_slots = indptr.shape[0] - 1, targets.shape[0]
+    sources = np.empty(n_slots, dtype=np.int64)
+    for u in range(n_nodes):
+        sources[indptr[u] : indptr[u + 1]] = u
+    into = np.argsort(targets, kind="mergesort")
+    into_start = np.searchsorted(targets[into], np.arange(n_nodes + 1))
+    starts = [np.full(1, -np.inf) for _ in range(n_nodes)]
+    offsets = [np.full(1, np.inf) for _ in range(n_nodes)]
+    caps = [np.full(1, np.inf) for _ in range(n_nodes)]
+    starts[goal], offsets[goal], caps[goal] = np.full(1, -np.inf), np.zeros(1), np.full(1, np.inf)
+    changed = np.zeros(n_nodes, dtype=np.bool_)
+    changed[goal] = True
+    for _ in range(n_nodes - 1):
+        now = np.zeros(n_nodes, dtype=np.bool_)
+        for v in range(n_nodes):
+            if not changed[v]:
+                continue
+            for k in range(into_start[v], into_start[v + 1]):
+                s = into[k]
+                u = sources[s]
+                if u == goal:
+                    continue
+                t_start, t_offset, t_cap = _through_edge(graph, s, starts[v], offsets[v], caps[v])
+                l_start, l_offset, l_cap = _lower_envelope(
+                    starts[u], offsets[u], caps[u], t_start, t_offset, t_cap
+                )
+                if not _same_pieces(l_start, l_offset, l_cap, starts[u], offsets[u], caps[u]):
+                    starts[u], offsets[u], caps[u] = l_start, l_offset, l_cap
+                    now[u] = True
+        if not now.any():
+            break
+        changed = now
+    node_start = np.zeros(n_nodes + 1, dtype=np.int64)
+    for u in range(n_nodes):
+        node_start[u + 1] = node_start[u] + starts[u].shape[0]
+    return (
+        node_start,
+        _joined(starts, node_start),
+        _joined(offsets, node_start),
+        _joined(caps, node_start),
+    )
+
+
+@numba.njit(cache=True)
+def _same_pieces(start, offset, cap, old_start, old_offset, old_cap):
+    return (
+        start.shape[0] == old_start.shape[0]
+        and np.array_equal(start, old_start)
+        and np.array_equal(offset, old_offset)
+        and np.array_equal(cap, old_cap)
+    )
+
+
+@numba.njit(cache=True)
+def _joined(parts, node_start):
+    out = np.empty(node_start[-1])
+    for u in range(len(parts)):
+        out[node_start[u] : node_start[u + 1]] = parts[u]
+    return out

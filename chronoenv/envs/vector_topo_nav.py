@@ -18,9 +18,11 @@ from chronoenv.envs.goal_times import (
     DELAY_HALF,
     GoalFeatures,
     GoalPlan,
+    GoalProfile,
     goal_plan_of,
+    profile_goal_seconds,
+    profile_of,
     robot_goal_features,
-    robot_goal_seconds,
 )
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
@@ -33,7 +35,7 @@ from chronoenv.envs.topo_nav import (
     TopoNavEnv,
     episode_start,
 )
-from planners.td_dijkstra import search_scratch
+from planners.td_dijkstra import TimeDependentPlanner
 
 OUTCOME_NAMES = np.array(OUTCOMES, dtype=object)  # as SyncVectorEnv batches strings
 # What `_step_robots` answers instead of the number of robots whose episodes ended.
@@ -92,6 +94,37 @@ class Robots(NamedTuple):
     observation: np.ndarray  # (N, D) float32: `spaces.flatten` of each robot's last one
     node_seconds: np.ndarray  # (N,) the `GoalSeconds` of the last observations
     action_seconds: np.ndarray  # (N, n_actions)
+
+
+class GoalProfiles:
+    """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
+    `values()` is (node_start, start, offset, cap) with node_start (n_nodes, n_nodes + 1)
+    holding each goal's node pieces as positions in the joined arrays (zeros for goals not
+    met yet). `add(goals)` computes the profiles of new goals and joins them in."""
+
+    def __init__(self, planner: TimeDependentPlanner, n_nodes: int):
+        self.planner = planner
+        self._goals: list[int] = []
+        self._node_start = np.zeros((n_nodes, n_nodes + 1), dtype=np.int64)
+        self._values: tuple = (self._node_start, np.zeros(1), np.zeros(1), np.zeros(1))
+
+    def add(self, goals: np.ndarray) -> None:
+        new = sorted(set(goals.tolist()) - set(self._goals))
+        if not new:
+            return
+        self._goals.extend(new)
+        profiles = [profile_of(self.planner, goal) for goal in self._goals]
+        base = 0
+        for goal, profile in zip(self._goals, profiles, strict=True):
+            self._node_start[goal] = profile.node_start + base
+            base += profile.start.shape[0]
+        joined = (
+            np.concatenate([getattr(p, key) for p in profiles]) for key in GoalProfile._fields[1:]
+        )
+        self._values = (self._node_start, *joined)
+
+    def values(self) -> tuple:
+        return self._values
 
 
 class StepResult(NamedTuple):
@@ -225,6 +258,7 @@ class VectorTopoNavEnv(VectorEnv):
         self._table_values = tuple(self._nav_tables())
         planner = self._template.goal_times.planner
         self._plan_values = GoalPlan(planner.search_graph, self.settings.wait_seconds).values()
+        self._profiles = GoalProfiles(planner, self.layout.n_nodes)
         self.robots = Robots(
             node=np.zeros(num_envs, dtype=np.int64),
             goal=np.zeros(num_envs, dtype=np.int64),
@@ -366,6 +400,7 @@ class VectorTopoNavEnv(VectorEnv):
             _step_robots,
             self._table_values,
             self._plan_values,
+            self._profiles.values(),
             self._robot_values,
             actions,
             resetting,
@@ -428,7 +463,14 @@ class VectorTopoNavEnv(VectorEnv):
     def _restart(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         """Reset `robots` and observe them (the other robots' rows keep their observations)."""
         self._reset_robots(robots, seeds, options)
-        _observe_robots(self._table_values, self._plan_values, self._robot_values, robots)
+        self._profiles.add(self.robots.goal[robots])
+        _observe_robots(
+            self._table_values,
+            self._plan_values,
+            self._profiles.values(),
+            self._robot_values,
+            robots,
+        )
 
     def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         state = self.robots
@@ -500,7 +542,9 @@ def _clock_cell(origin, step, t):
 
 
 @numba.njit(cache=True)
-def _step_robots(table_values, plan_values, robot_values, actions, resetting, chunks, result):
+def _step_robots(
+    table_values, plan_values, profile_values, robot_values, actions, resetting, chunks, result
+):
     """One step of every robot, exactly `TopoNavEnv.step` per robot, in place: the number
     of robots whose episodes it ended. Having changed nothing, BAD_ACTIONS when an action is
     out of range, MISSING_TRUTH when a robot's truth chunk is not drawn yet.
@@ -531,7 +575,6 @@ def _step_robots(table_values, plan_values, robot_values, actions, resetting, ch
     if missing:
         return MISSING_TRUTH
     ended = 0
-    scratch = search_scratch(plan.graph)
     for r in range(actions.shape[0]):
         if resetting[r]:
             duration[r] = reward[r] = 0.0
@@ -558,7 +601,7 @@ def _step_robots(table_values, plan_values, robot_values, actions, resetting, ch
         )
         robots.done[r] = terminated[r] or truncated[r]
         ended += robots.done[r]
-        potential = _observe_robot(tables, plan, robots, r, scratch)
+        potential = _observe_robot(tables, plan, profile_values, robots, r)
         if tables.goal_shaping != 0.0:
             reward[r] += tables.goal_shaping * (potential - robots.potential[r])
             robots.potential[r] = potential
@@ -566,17 +609,16 @@ def _step_robots(table_values, plan_values, robot_values, actions, resetting, ch
 
 
 @numba.njit(cache=True)
-def _observe_robots(table_values, plan_values, robot_values, which):
+def _observe_robots(table_values, plan_values, profile_values, robot_values, which):
     """The observations, goal seconds and potentials of robots `which`."""
     tables, plan = NavTables(*table_values), goal_plan_of(plan_values)
     robots = Robots(*robot_values)
-    scratch = search_scratch(plan.graph)
     for r in which:
-        robots.potential[r] = _observe_robot(tables, plan, robots, r, scratch)
+        robots.potential[r] = _observe_robot(tables, plan, profile_values, robots, r)
 
 
 @numba.njit(cache=True)
-def _observe_robot(tables, plan, robots, r, scratch):
+def _observe_robot(tables, plan, profile_values, robots, r):
     """Write robot r's observation into its row of `robots.observation` as
     `spaces.flatten` lays it out (exactly `TopoNavEnv._observation`) and its goal seconds
     into `robots.node_seconds[r]` and `robots.action_seconds[r]`; return its goal-shaping
@@ -599,7 +641,9 @@ def _observe_robot(tables, plan, robots, r, scratch):
     mask = tables.mask[node]
     for a in range(n_actions):
         row[tables.at_action_mask + a] = mask[a]
-    seconds = robot_goal_seconds(plan, node, t, goal, scratch, action_seconds)
+    node_start, start, offset, cap = profile_values
+    profile = GoalProfile(node_start[goal], start, offset, cap)
+    seconds = profile_goal_seconds(plan, profile, node, t, goal, action_seconds)
     robots.node_seconds[r] = seconds
     features = GoalFeatures(
         row[tables.at_goal_time : tables.at_goal_time + 1],

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from chronoenv.envs.goal_times import GoalTimes
+from chronoenv.envs.goal_times import TOLERANCE, GoalTimes
 from chronoenv.envs.topo_nav import TopoNavEnv
 from planners.td_dijkstra import NO_GOAL, arrivals_of_values
 
@@ -50,11 +51,11 @@ def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
         if u == g:
             np.testing.assert_array_equal(goal_times.seconds.action[0], 0.0)
             continue
-        assert goal_times.seconds.node[0] == node
+        assert goal_times.seconds.node[0] == pytest.approx(node, abs=TOLERANCE)
         row = goal_times.seconds.action[0]
-        np.testing.assert_array_equal(row[: len(slots)], slots)
+        np.testing.assert_allclose(row[: len(slots)], slots, rtol=0, atol=TOLERANCE)
         assert np.all(np.isinf(row[len(slots) : -1]))
-        assert row[-1] == wait
+        assert row[-1] == pytest.approx(wait, abs=TOLERANCE)
         waited += bool(np.isfinite(node) and min(slots, default=np.inf) > node)
     assert waited > 100  # routes that wait at their start were among the cases
 
@@ -77,3 +78,31 @@ def test_a_pickled_goal_times_observes_as_the_original():
             strict=True,
         ):
             np.testing.assert_array_equal(mine, theirs)
+
+
+def test_goal_profiles_equal_searches_at_clock_cells_and_bin_starts():
+    """Episodes start on clock cells, some on a forecast bin's first second: the profile's
+    pieces must answer there as the search (which picks the bin by flooring) does."""
+    from chronoenv.envs.goal_times import profile_of
+
+    env = TopoNavEnv(CONFIG)
+    planner, clock = env.goal_times.planner, env.clock
+    graph = planner.search_graph
+    n_nodes = env.layout.n_nodes
+    rng = np.random.default_rng(2)
+    bin_starts = planner.tables.bin_starts
+    cells = clock.times[rng.integers(0, clock.count, 150)]
+    times = np.concatenate([cells, rng.choice(bin_starts, 150), [bin_starts[0] - 3600.0]])
+    for t in times.tolist():
+        g = int(rng.integers(0, n_nodes))
+        node_start, start, offset, cap = profile_of(planner, g)
+        arrival, via = np.empty(n_nodes), np.empty(n_nodes, dtype=np.int64)
+        for source in range(n_nodes):
+            arrivals_of_values(tuple(graph), source, t, NO_GOAL, arrival, via)
+            pieces = slice(node_start[source], node_start[source + 1])
+            k = np.searchsorted(start[pieces], t, side="right") - 1
+            profiled = min(t + offset[pieces][k], cap[pieces][k])
+            if np.isinf(arrival[g]):
+                assert np.isinf(profiled)
+            else:
+                assert profiled == pytest.approx(arrival[g], abs=TOLERANCE)
