@@ -275,13 +275,7 @@ class GoalProfile(NamedTuple):
 def profile_arrival(start, offset, cap, first, end, t):
     """The arrival at time `t` of the function held by pieces `first` to `end` (end
     excluded): the last piece starting at or before t."""
-    lo, hi = first, end - 1
-    while lo < hi:
-        mid = (lo + hi + 1) >> 1
-        if start[mid] <= t:
-            lo = mid
-        else:
-            hi = mid - 1
+    lo = _piece_between(start, first, end, t)
     return min(t + offset[lo], cap[lo])
 
 
@@ -354,7 +348,14 @@ def _bin_bounds(graph, b, n_bins):
 
 @numba.njit(cache=True)
 def _piece_of(start, t):
-    lo, hi = 0, start.shape[0] - 1
+    return _piece_between(start, 0, start.shape[0], t)
+
+
+@numba.njit(cache=True)
+def _piece_between(start, first, end, t):
+    """The last of pieces `first` to `end` (excluded) starting at or before t (`first` when
+    none does)."""
+    lo, hi = first, end - 1
     while lo < hi:
         mid = (lo + hi + 1) >> 1
         if start[mid] <= t:
