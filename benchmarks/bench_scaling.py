@@ -9,13 +9,12 @@
    length, each point in its own interpreter so that its peak resident memory is its own.
 
 `python -m benchmarks.run --only bench_scaling --out DIR/scaling.md` writes the tables and
-DIR/scaling.png (the log-log curves). One point alone:
-`python -m benchmarks.bench_scaling {env,compare} NODES WEEKS` prints its measures as JSON.
+DIR/scaling.png (the log-log curves); `print_point(kind, nodes, weeks)` prints one point's
+measures as JSON.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -298,7 +297,8 @@ def measured_point(kind: str, nodes: int, weeks: int) -> dict[str, Any]:
     """`POINTS[kind](nodes, weeks)` run in a fresh interpreter (forecast cache off), with that
     interpreter's peak memory."""
     environment = {**os.environ, "CHRONOENV_CACHE": "off"}
-    command = [sys.executable, "-m", "benchmarks.bench_scaling", kind, str(nodes), str(weeks)]
+    call = f"print_point({kind!r}, {nodes:d}, {weeks:d})"
+    command = [sys.executable, "-c", f"from benchmarks.bench_scaling import print_point; {call}"]
     done = subprocess.run(
         command,
         capture_output=True,
@@ -468,15 +468,8 @@ def run(figure: Path | None = None) -> str:
     return "\n\n".join(sections)
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("kind", choices=sorted(POINTS))
-    parser.add_argument("nodes", type=int)
-    parser.add_argument("weeks", type=int)
-    args = parser.parse_args(argv)
-    measures = POINTS[args.kind](args.nodes, args.weeks)
+def print_point(kind: str, nodes: int, weeks: int) -> None:
+    """Print the measures of `POINTS[kind](nodes, weeks)` and this interpreter's peak memory
+    as one JSON line (what `measured_point` runs in a fresh interpreter)."""
+    measures = POINTS[kind](nodes, weeks)
     print(json.dumps({**measures, "peak_mb": peak_memory_mb()}))
-
-
-if __name__ == "__main__":
-    main()

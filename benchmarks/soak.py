@@ -3,13 +3,12 @@ native vector env at N = 64 robots, random actions, resets (autoresets) included
 resident set size (RSS) is sampled every tenth of the run, and its growth is measured from
 the end of a warm-up tenth (caches, truth tables and allocator pools filled) to the end.
 
-`python -m benchmarks.soak [--single-steps N] [--vector-steps N]`; also a suite of
-`python -m benchmarks.run`. A run passes when each growth is under GROWTH_LIMIT_MB.
+A suite of `python -m benchmarks.run` (`--only soak`). A run passes when each growth is
+under GROWTH_LIMIT_MB.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 from collections.abc import Callable
 
@@ -123,15 +122,3 @@ def run(single_steps: int = SINGLE_STEPS, vector_steps: int = VECTOR_STEPS) -> s
         ),
     }
     return report(runs)
-
-
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--single-steps", type=int, default=SINGLE_STEPS)
-    parser.add_argument("--vector-steps", type=int, default=VECTOR_STEPS)
-    args = parser.parse_args(argv)
-    print(run(args.single_steps, args.vector_steps))
-
-
-if __name__ == "__main__":
-    main()
