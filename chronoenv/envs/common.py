@@ -25,7 +25,7 @@ from chronoenv.core.timegrid import DAY, DAYS, HOUR, WEEK, TimeWindow
 from chronoenv.core.world import World
 from chronoenv.data.worlds import SYNTHETIC, derived, forecast_for, resolve_world
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.tasks.base import fitting_starts
+from chronoenv.tasks.definition import fitting_starts
 from chronoenv.utils.checks import is_integer, is_number, positive_number
 from predictors._local_time import local_seconds, utc_of_local
 from predictors.hypertime import hypertime_features

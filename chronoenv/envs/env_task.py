@@ -44,7 +44,7 @@ class EnvTask:
         What the cost measures.
     cost : callable
         `cost(env, outcome) -> float` on the env that ran the episode (unwrapped), outcome a
-        `chronoenv.tasks.base.Outcome`.
+        `chronoenv.tasks.definition.Outcome`.
     vector_entry_point : str or None
         "module:Class" of a native vector env (None: Gymnasium's vector wrappers).
     """

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from chronoenv.tasks.base import TaskDefinition
 from chronoenv.tasks.day import DayScheduleTask
+from chronoenv.tasks.definition import TaskDefinition
 from chronoenv.tasks.navigation import NavigationTask
 from chronoenv.tasks.search import SearchTask
 from chronoenv.tasks.terminal import TerminalTask

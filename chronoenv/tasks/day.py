@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from chronoenv.core.timegrid import TimeWindow
-from chronoenv.tasks.base import (
+from chronoenv.tasks.definition import (
     RELEARN,
     START_DAYS,
     EpisodeResult,

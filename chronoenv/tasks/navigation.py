@@ -27,7 +27,7 @@ import numpy as np
 
 from chronoenv.core.world import World
 from chronoenv.data.worlds import derived
-from chronoenv.tasks.base import (
+from chronoenv.tasks.definition import (
     RELEARN,
     START_DAYS,
     WORKING_HOURS,

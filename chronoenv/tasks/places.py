@@ -11,7 +11,7 @@ import numpy as np
 
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.world import World
-from chronoenv.tasks.base import Belief, EpisodeResult, by_belief, on_step, reset_seeds
+from chronoenv.tasks.definition import Belief, EpisodeResult, by_belief, on_step, reset_seeds
 from chronoenv.tasks.rollout import Agent, rollout
 from planners import static_forecast, truth_forecast
 

@@ -14,7 +14,7 @@ from typing import Any, Protocol
 
 import gymnasium as gym
 
-from chronoenv.tasks.base import Outcome
+from chronoenv.tasks.definition import Outcome
 
 __all__ = ["Agent", "Episode", "rollout"]
 

@@ -20,7 +20,7 @@ from chronoenv.core.forecast import Forecast
 from chronoenv.core.world import World
 from chronoenv.data.synthetic import SYNTHETIC_PERSON
 from chronoenv.data.worlds import SYNTHETIC, derived, folder_of, with_synthetic_person
-from chronoenv.tasks.base import (
+from chronoenv.tasks.definition import (
     START_DAYS,
     WORKING_HOURS,
     EpisodeResult,

@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.timegrid import TimeWindow
-from chronoenv.tasks.base import START_DAYS, EpisodeResult, Outcome, TaskDefinition
+from chronoenv.tasks.definition import START_DAYS, EpisodeResult, Outcome, TaskDefinition
 from chronoenv.tasks.places import draw_place_episodes, people_belief, run_place_episode
 from planners import GreedyPlacement, ShiftAgent, ShiftPlanner, TerminalAgent
 

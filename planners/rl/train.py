@@ -16,7 +16,7 @@ import os
 import zipfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -97,8 +97,7 @@ def train_agent(
         A chronoenv env id (`chronoenv.envs.ENV_IDS`).
     predictor : str, dict or estimator
         What the agent's observations forecast, a `chronoenv.core.models` spec ("fremen",
-        {"name": "hist", "bins": 24}, "static", "oracle", ...); becomes the env config's
-        "predictor" entry (see `training_config`).
+        {"name": "hist", "bins": 24}, "static", ...): the config's "predictor".
     env_config : dict, optional
         The rest of the env config (world, world_options, task keys).
     seed : int
@@ -116,12 +115,11 @@ def train_agent(
     torch_threads : int or None
         torch threads while training (restored after); None leaves torch's setting.
     callbacks : sequence of SB3 callbacks
-        Called during `learn` (after the progress bar), e.g. `EvaluationCurve`.
+        Called during `learn` after the progress bar, e.g. `EvaluationCurve`.
     flatten : bool
         Train on the flattened Dict observations with `MlpPolicy` (`planners.rl.flat`: the
-        same network as `MultiInputPolicy` on the Dict, fed faster); False: the Dict with
-        `MultiInputPolicy`. An `RLAgent` of a flattened model needs `flatten_from` (the
-        env's observation space); `load_agent` sets it from the record.
+        same network as `MultiInputPolicy` on the Dict, fed faster), else on the Dict; the
+        record tells `load_agent` which.
 
     Raises
     ------
@@ -129,45 +127,55 @@ def train_agent(
         Unknown algo or env id, an action space the algo cannot act in, a bad config,
         timesteps, seed, n_envs or algo_kwargs (naming it).
     ImportError
-        stable-baselines3 or sb3-contrib are not installed (the extra `rl`).
+        Without stable-baselines3 and sb3-contrib (the extra `rl`).
     """
     cls = algorithm_class(algo)  # first: a clear ImportError without the extra `rl`
-    from planners.rl.progress import TqdmProgress
     from planners.rl.vec_env import make_training_env
 
-    config = training_config(env_id, env_config, predictor)
-    timesteps = integer(timesteps, "timesteps", 1)
-    seed = integer(seed, "seed", 0)
-    n_envs = integer(n_envs, "n_envs", 1)
-    kwargs = _algo_kwargs(cls, algo_kwargs)
-    env = make_training_env(env_id, config, n_envs, seed, flatten=bool(flatten))
+    asked = TrainingRecord(
+        env_id=env_id,
+        algo=algo,
+        predictor=predictor,
+        env_config=training_config(env_id, env_config, predictor),
+        timesteps=integer(timesteps, "timesteps", 1),
+        seed=integer(seed, "seed", 0),
+        n_envs=integer(n_envs, "n_envs", 1),
+        algo_kwargs=_algo_kwargs(cls, algo_kwargs),
+        flatten=bool(flatten),
+    )
+    env = make_training_env(env_id, asked.env_config, asked.n_envs, asked.seed, asked.flatten)
     check_action_space(algo, env.action_space)
     with limited_torch_threads(torch_threads):
-        model = build_model(
-            cls,
-            "algo_kwargs",
-            policy_name(env.observation_space),
-            env,
-            seed=seed,
-            device="cpu",
-            tensorboard_log=None if log_dir is None else os.fspath(log_dir),
-            **kwargs,
-        )
-        bar = [TqdmProgress(f"{algo} on {env_id}")] if progress else []
-        model.learn(timesteps, callback=[*bar, *callbacks], tb_log_name=algo)
+        model = _trained(cls, env, asked, log_dir, progress, callbacks)
     if save_path is not None:
-        record = TrainingRecord(
-            env_id=env_id,
-            algo=algo,
-            predictor=predictor,
-            env_config=config,
-            timesteps=int(model.num_timesteps),
-            seed=seed,
-            n_envs=n_envs,
-            algo_kwargs=kwargs,
-            flatten=bool(flatten),
-        )
-        save_agent(model, save_path, record)
+        save_agent(model, save_path, replace(asked, timesteps=int(model.num_timesteps)))
+    return model
+
+
+def _trained(
+    cls: type,
+    env: Any,
+    asked: TrainingRecord,
+    log_dir: str | os.PathLike | None,
+    progress: bool,
+    callbacks: Sequence,
+) -> Any:
+    """A model of `cls` built on `env` as `asked` says and trained for its timesteps, under
+    a progress bar (with `progress`) and `callbacks`, logging to TensorBoard in `log_dir`."""
+    from planners.rl.progress import TqdmProgress
+
+    model = build_model(
+        cls,
+        "algo_kwargs",
+        policy_name(env.observation_space),
+        env,
+        seed=asked.seed,
+        device="cpu",
+        tensorboard_log=None if log_dir is None else os.fspath(log_dir),
+        **asked.algo_kwargs,
+    )
+    bar = [TqdmProgress(f"{asked.algo} on {asked.env_id}")] if progress else []
+    model.learn(asked.timesteps, callback=[*bar, *callbacks], tb_log_name=asked.algo)
     return model
 
 

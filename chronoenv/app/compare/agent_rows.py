@@ -21,7 +21,7 @@ from chronoenv.app.compare.specs import TrialSpec
 from chronoenv.app.compare.task_envs import make_env, task_named
 from chronoenv.app.compare.trial import ok_record, trial_episodes
 from chronoenv.envs import ENV_TASKS
-from chronoenv.tasks.base import env_world
+from chronoenv.tasks.definition import env_world
 
 AGENT_ROW = "agent"
 AGENT_FILE = "agent"  # DIR/agent.zip and DIR/agent.json, as `chronoenv train` saves them

@@ -154,8 +154,8 @@ def folder_spec(world: str) -> WorldSpec | None:
 
 
 def _relearn(choice: str) -> tuple[str, ...]:
-    """The learning modes of a --relearn choice (see `chronoenv.tasks.base.RELEARN`)."""
-    from chronoenv.tasks.base import RELEARN
+    """The learning modes of a --relearn choice (see `chronoenv.tasks.definition.RELEARN`)."""
+    from chronoenv.tasks.definition import RELEARN
 
     if choice not in RELEARN_CHOICES:
         raise ValueError(f"relearn must be one of {', '.join(RELEARN_CHOICES)}, got {choice!r}")

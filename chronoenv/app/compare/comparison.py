@@ -32,7 +32,7 @@ from chronoenv.app.compare.trial import forecast_key
 from chronoenv.core.models import STATIC
 from chronoenv.core.timegrid import HOUR
 from chronoenv.data.worlds import SYNTHETIC
-from chronoenv.tasks.base import RELEARN
+from chronoenv.tasks.definition import RELEARN
 from chronoenv.utils.atomic import committed_together
 from chronoenv.utils.checks import positive_int
 

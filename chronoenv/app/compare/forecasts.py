@@ -32,7 +32,7 @@ from chronoenv.core.processes import NominalTraversal
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import World
 from chronoenv.data.worlds import derived, resolve_world
-from chronoenv.tasks.base import EpisodeResult
+from chronoenv.tasks.definition import EpisodeResult
 
 PARTS = ("edges", "people")
 PRIMARY_ERROR = {"edges": "success_mse", "people": "people_mse"}

@@ -23,7 +23,7 @@ from chronoenv.app.compare.task_envs import make_env, task_named
 from chronoenv.app.compare.trial import row_belief, trial_episodes
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.render import EDGE_COLOURS
-from chronoenv.tasks.base import ORACLE, FrameRecorder, env_world
+from chronoenv.tasks.definition import ORACLE, FrameRecorder, env_world
 from chronoenv.utils.atomic import atomic_path
 from chronoenv.utils.checks import positive_int
 

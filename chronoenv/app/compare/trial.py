@@ -37,7 +37,14 @@ from chronoenv.app.compare.specs import BASELINES, TrialSpec, canonical_json
 from chronoenv.app.compare.task_envs import make_env, task_named
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.timegrid import DAY
-from chronoenv.tasks.base import ORACLE, STATIC, Belief, EpisodeResult, TaskDefinition, env_world
+from chronoenv.tasks.definition import (
+    ORACLE,
+    STATIC,
+    Belief,
+    EpisodeResult,
+    TaskDefinition,
+    env_world,
+)
 from chronoenv.utils.checks import positive_int
 
 Trial = Callable[[TrialSpec, Forecast | None], dict]

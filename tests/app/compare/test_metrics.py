@@ -21,7 +21,7 @@ from chronoenv.core.forecast import Forecast
 from chronoenv.core.processes import GriddedTraversal
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import World
-from chronoenv.tasks.base import EpisodeResult
+from chronoenv.tasks.definition import EpisodeResult
 
 # Student-t quantiles t_{0.975, df} from a table.
 T_975 = {2: 4.302652729911275, 3: 3.182446305284263}

@@ -74,3 +74,16 @@ def test_an_agent_trained_on_a_folder_is_a_row_of_compare_on_it(tmp_path, monkey
     assert main([*compare, "--agents", "agent", "--out", "cmp"]) == 0
     assert "agent(dir='agent')" in (tmp_path / "cmp" / "summary.md").read_text()
     capsys.readouterr()
+
+
+@pytest.mark.slow  # two `compare --quick` runs, about 40 s each on 2 cores
+def test_the_exported_built_in_world_gives_the_built_in_numbers(tmp_path, monkeypatch):
+    monkeypatch.setenv("CHRONOENV_CACHE", "off")  # each run fits its own forecasts
+    folder = tmp_path / "office"
+    assert main(["world", "export", "synthetic", "--out", str(folder)]) == 0
+    for world, out in (([], "built_in"), (["--world", str(folder)], "folder")):
+        argv = ["compare", "--quick", *world, "--out", str(tmp_path / out)]
+        assert main([*argv, "--no-progress", "--no-render"]) == 0
+    built_in = (tmp_path / "built_in" / "summary.csv").read_text()
+    assert built_in.count("\n") == 29  # the header and 4 tasks x 7 rows
+    assert (tmp_path / "folder" / "summary.csv").read_text() == built_in
