@@ -15,7 +15,7 @@ import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from chronoenv.app.compare.command import BACKENDS, FULL, QUICK, RELEARN_CHOICES, TASKS
 from chronoenv.data.fetch import DEFAULT_TIMEOUT_S, MIRROR_ENV_VAR
@@ -297,29 +297,26 @@ def _run_compare(args: argparse.Namespace) -> int:
     from chronoenv.app.compare.command import comparison_from_options, run_compare
 
     comparison = comparison_from_options(
-        world=args.world,
-        data=args.data,
         tasks=args.tasks.split(","),
         models=_compare_models(args.models),
-        seeds=args.seeds,
-        episodes=args.episodes,
         start_hours=None if args.hours is None else _hours(args.hours),
         start_days=args.days,
-        forecast_step=args.forecast_step,
-        splits=args.splits,
-        relearn=args.relearn,
         agents=[] if args.agents is None else [d for d in args.agents.split(",") if d.strip()],
-        quick=args.quick,
+        **_options(args, "world", "data", "seeds", "episodes", "forecast_step", "splits"),
+        **_options(args, "relearn", "quick"),
     )
     return run_compare(
         comparison,
         args.out,
-        backend=args.backend,
-        jobs=args.jobs,
-        scheduler=args.scheduler,
         progress=not args.no_progress,
         render=not args.no_render,
+        **_options(args, "backend", "jobs", "scheduler"),
     )
+
+
+def _options(args: argparse.Namespace, *names: str) -> dict[str, Any]:
+    """The parsed options `names`, passed on under the same names."""
+    return {name: getattr(args, name) for name in names}
 
 
 def _compare_models(value: str | None) -> list[str] | None:
@@ -696,20 +693,12 @@ def _run_train(args: argparse.Namespace) -> int:
         predictor = _json_object(predictor, "--predictor")
     return run_train(
         args.env_id,
-        algo=args.algo,
-        timesteps=args.timesteps,
         predictor=predictor,
         env_config=_train_config(args.config, args.world),
         algo_kwargs=_json_object(args.algo_kwargs, "--algo-kwargs"),
-        seed=args.seed,
-        n_envs=args.n_envs,
-        out=args.out,
-        overwrite=args.overwrite,
-        tensorboard=args.tensorboard,
-        episodes=args.episodes,
-        torch_threads=args.torch_threads,
-        deterministic=args.deterministic,
         progress=not args.no_progress,
+        **_options(args, "algo", "timesteps", "seed", "n_envs", "out", "overwrite"),
+        **_options(args, "tensorboard", "episodes", "torch_threads", "deterministic"),
     )
 
 

@@ -90,16 +90,22 @@ def uniform_pick(values: np.ndarray, u: float) -> Any:
 
 def reset_options(options: Mapping | None, allowed: tuple[str, ...], owner: str) -> dict:
     """The reset options as a dict; ValueError for a key not in `allowed` (naming `owner`)."""
-    if options is None:
+    return checked_keys(options, ("options", "reset option"), list(allowed), owner)
+
+
+def checked_keys(given: Mapping | None, names: tuple[str, str], allowed: list, owner: str) -> dict:
+    """`given` (None: empty) as a dict; ValueError unless it is a mapping of keys in
+    `allowed`. `names`: what `given` is called and what one key is ("config", "config key"),
+    for the messages, which also name `owner`."""
+    if given is None:
         return {}
-    if not isinstance(options, Mapping):
-        raise ValueError(f"options must be a dict, got {type(options).__name__}")
-    unknown = sorted(set(options) - set(allowed), key=str)
+    what, key = names
+    if not isinstance(given, Mapping):
+        raise ValueError(f"{what} must be a dict, got {type(given).__name__}")
+    unknown = sorted(set(given) - set(allowed), key=str)
     if unknown:
-        raise ValueError(
-            f"unknown reset option {unknown[0]!r} for {owner}; options: {list(allowed)}"
-        )
-    return dict(options)
+        raise ValueError(f"unknown {key} {unknown[0]!r} for {owner}; valid: {allowed}")
+    return dict(given)
 
 
 def time_option(value, clock: ActClock, name: str = "start_time") -> float:
@@ -188,16 +194,8 @@ class ChronoEnv(gym.Env, ABC):
     def configure(cls, config: Mapping | None) -> dict:
         """`default_config()` updated by `config`; ValueError for a key it does not have."""
         merged = cls.default_config()
-        if config is None:
-            return merged
-        if not isinstance(config, Mapping):
-            raise ValueError(f"config must be a dict, got {type(config).__name__}")
-        unknown = sorted(set(config) - set(merged), key=str)
-        if unknown:
-            raise ValueError(
-                f"unknown config key {unknown[0]!r} for {cls.__name__}; keys: {sorted(merged)}"
-            )
-        merged.update(config)
+        names = ("config", "config key")
+        merged.update(checked_keys(config, names, sorted(merged), cls.__name__))
         return merged
 
     def _task_world(self, world: World) -> World:
