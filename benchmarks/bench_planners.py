@@ -67,23 +67,16 @@ def query_rows(name: str, graph: nx.DiGraph, forecast: Forecast) -> list[list[ob
     ]
     planner.plan(0, 1, 0.0)  # compiled before timing
 
-    def td_all():
-        for s, _, t in queries:
-            planner.arrival_times(s, t)
-
-    def td_route():
-        for s, g, t in queries:
-            planner.plan(s, g, t)
-
-    def nx_all():
-        for s, _, _ in queries:
-            nx.single_source_dijkstra(weighted, s)
-
-    def nx_route():
-        for s, g, _ in queries:
-            nx.dijkstra_path(weighted, s, g)
-
-    times = {f.__name__: best_time(f) / QUERIES for f in (td_all, td_route, nx_all, nx_route)}
+    searches = {
+        "td_all": lambda s, g, t: planner.arrival_times(s, t),
+        "td_route": lambda s, g, t: planner.plan(s, g, t),
+        "nx_all": lambda s, g, t: nx.single_source_dijkstra(weighted, s),
+        "nx_route": lambda s, g, t: nx.dijkstra_path(weighted, s, g),
+    }
+    times = {
+        name: best_time(lambda search=search: [search(*q) for q in queries]) / QUERIES
+        for name, search in searches.items()
+    }
     return [
         [
             name,

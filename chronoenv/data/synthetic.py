@@ -143,8 +143,8 @@ def synthetic_world(
     clock = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE))
     day, hour = day_and_hour(clock.times, timezone)
     schedule = _RoomSchedule(rng, n_rooms)
-    doors = _door_states(rng, building, schedule, day, hour)
-    people = _people(rng, building, schedule, day, hour)
+    doors = _door_states(rng, building, schedule, (day, hour))
+    people = _people(rng, building, schedule, (day, hour))
     edges = list(graph.edges)
     lengths = np.array([graph.edges[e]["length"] for e in edges])
     node_index = {node: i for i, node in enumerate(graph.nodes)}
@@ -335,14 +335,15 @@ def meeting_times(day: np.ndarray, hour: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
+# (day of the week, hour of the day) of each time, local: the schedules' clock.
+_Clock = tuple[np.ndarray, np.ndarray]
+
+
 def _door_states(
-    rng: np.random.Generator,
-    building: _Building,
-    schedule: _RoomSchedule,
-    day: np.ndarray,
-    hour: np.ndarray,
+    rng: np.random.Generator, building: _Building, schedule: _RoomSchedule, when: _Clock
 ) -> np.ndarray:
     """Door open (bool, n_doors x n_times): the schedules, rooms' doors with random flips."""
+    day, hour = when
     weekday_hours = (day < 5) & within(hour, 7.0, 19.0)
     works = ((day == 1) | (day == 3)) & within(hour, 13.5, 16.0)
     meeting = np.logical_or.reduce(list(meeting_times(day, hour).values()))
@@ -394,13 +395,10 @@ def _bump(hour: np.ndarray, centre: float, width: float) -> np.ndarray:
 
 
 def _people(
-    rng: np.random.Generator,
-    building: _Building,
-    schedule: _RoomSchedule,
-    day: np.ndarray,
-    hour: np.ndarray,
+    rng: np.random.Generator, building: _Building, schedule: _RoomSchedule, when: _Clock
 ) -> np.ndarray:
     """Poisson people counts per node and minute (float, n_nodes x n_times)."""
+    day, hour = when
     n_times = day.shape[0]
     weekday = np.where(day < 5, 1.0, 0.1)
     rate = np.zeros((building.graph.number_of_nodes(), n_times))

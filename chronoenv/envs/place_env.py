@@ -26,18 +26,8 @@ from gymnasium import spaces
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.world import World
 from chronoenv.data.worlds import derived, derived_for
-from chronoenv.envs.common import (
-    TIME_FEATURES,
-    ChronoEnv,
-    ResetNeeded,
-    check_action,
-    node_option,
-    option,
-    readonly,
-    reset_options,
-    time_option,
-    uniform_pick,
-)
+from chronoenv.envs import common
+from chronoenv.envs.common import ChronoEnv
 from chronoenv.utils.checks import positive_number
 
 START_OPTIONS = ("start_time", "start_node")
@@ -92,7 +82,7 @@ def expected_travel_times(world: World) -> np.ndarray:
         for (u, v), seconds in zip(world.edges, duration.mean(axis=1), strict=True):
             graph.add_edge(world.node_index[u], world.node_index[v], seconds=float(seconds))
         matrix = nx.floyd_warshall_numpy(graph, nodelist=range(len(world.nodes)), weight="seconds")
-        return readonly(np.asarray(matrix, dtype=np.float64))
+        return common.readonly(np.asarray(matrix, dtype=np.float64))
 
     return derived(world, "travel times", build)
 
@@ -131,11 +121,13 @@ class PlaceTables:
         scale = float(people.max()) or 1.0
         people_obs = (people.T / scale).astype(np.float32)
         mask = np.isfinite(travel).astype(np.int8)
-        return cls(forecast, people, travel, readonly(mask), readonly(people_obs), scale)
+        return cls(
+            forecast, people, travel, common.readonly(mask), common.readonly(people_obs), scale
+        )
 
     def travel_obs(self, scale: float) -> np.ndarray:
         """travel / scale clipped to [0, 1] (1 where there is no path), float32, read-only."""
-        return readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
+        return common.readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
 
 
 @dataclass(frozen=True)
@@ -179,7 +171,7 @@ class PlaceEnv(ChronoEnv):
     def _task_world(self, world: World) -> World:
         """`world`, once its place tables are known to fit the caps (before the forecast
         is built)."""
-        check_place_sizes(world, option(self.config, "forecast_step", positive_number))
+        check_place_sizes(world, common.option(self.config, "forecast_step", positive_number))
         return world
 
     def _spaces(self) -> None:
@@ -189,7 +181,7 @@ class PlaceEnv(ChronoEnv):
         self.observation_space = spaces.Dict(
             {
                 "node": spaces.Discrete(n_nodes),
-                "time": spaces.Box(-1.0, 1.0, (TIME_FEATURES,), np.float32),
+                "time": spaces.Box(-1.0, 1.0, (common.TIME_FEATURES,), np.float32),
                 **self._task_spaces(n_nodes),
                 "action_mask": spaces.MultiBinary(n_nodes),
             }
@@ -221,15 +213,15 @@ class PlaceEnv(ChronoEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        options = reset_options(options, self._reset_options, type(self).__name__)
+        options = common.reset_options(options, self._reset_options, type(self).__name__)
         u_time, u_node = self.np_random.random(2)
         if "start_time" in options:
-            start = time_option(options["start_time"], self.clock)
+            start = common.time_option(options["start_time"], self.clock)
             self._check_start(start)
         else:
-            start = float(uniform_pick(self.start_times, u_time))
+            start = float(common.uniform_pick(self.start_times, u_time))
         if "start_node" in options:
-            self._node = node_option(self.world, options["start_node"], "start_node")
+            self._node = common.node_option(self.world, options["start_node"], "start_node")
         else:
             self._node = int(u_node * len(self.world.nodes))
         self._begin(start)
@@ -239,8 +231,10 @@ class PlaceEnv(ChronoEnv):
 
     def step(self, action):
         if not self._running:
-            raise ResetNeeded("step() after the episode ended or before reset(): call reset()")
-        a = check_action(self.action_space, action)
+            raise common.ResetNeeded(
+                "step() after the episode ended or before reset(): call reset()"
+            )
+        a = common.check_action(self.action_space, action)
         invalid = not self._mask[a]
         place = self._node if invalid else a
         travel = float(self.places.travel[self._node, place])

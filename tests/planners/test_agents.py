@@ -8,16 +8,9 @@ import numpy as np
 import pytest
 
 import chronoenv.envs  # noqa: F401  (registers the envs)
+import planners.agents as planner_agents
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.timegrid import TimeGrid
-from planners import (
-    NavigationAgent,
-    PlaceAgent,
-    RouteFollower,
-    SearchAgent,
-    ShiftAgent,
-    TerminalAgent,
-)
 from planners.oracle import oracle_planner
 from planners.placement import GreedyPlacement, RandomPlacement, ShiftPlanner, travel_matrix
 from planners.search_order import SearchPolicy
@@ -47,9 +40,9 @@ def run_episode(env, agent, seed, options=None):
 def test_navigation_agents_reach_daytime_goals_without_masked_actions(env):
     world = env.unwrapped.world
     agents = [
-        NavigationAgent(TimeDependentPlanner(world, env.unwrapped.forecast)),
-        NavigationAgent(static_planner(world)),
-        NavigationAgent(oracle_planner(world)),
+        planner_agents.NavigationAgent(TimeDependentPlanner(world, env.unwrapped.forecast)),
+        planner_agents.NavigationAgent(static_planner(world)),
+        planner_agents.NavigationAgent(oracle_planner(world)),
     ]
     rng = np.random.default_rng(0)
     for seed in range(8):
@@ -64,7 +57,7 @@ def test_navigation_agents_reach_daytime_goals_without_masked_actions(env):
 def test_the_agent_takes_the_planned_first_leg(env):
     world = env.unwrapped.world
     planner = TimeDependentPlanner(world, env.unwrapped.forecast)
-    agent = NavigationAgent(planner)
+    agent = planner_agents.NavigationAgent(planner)
     start = float(world.split_time + 86400 + 11 * 3600)
     obs, info = env.reset(
         seed=0, options={"start_time": start, "start_node": "Room0", "goal": "Room7"}
@@ -87,7 +80,7 @@ def line_planner() -> TimeDependentPlanner:
 
 
 def test_a_masked_planned_action_falls_back_to_the_best_valid_one():
-    follower = RouteFollower(line_planner())
+    follower = planner_agents.RouteFollower(line_planner())
     # a's actions: 0 -> b, 1 -> c, 2 = wait
     assert follower.action_towards(0, 2, 0.0, [1, 1, 1]) == 0
     assert follower.action_towards(0, 2, 0.0, [0, 1, 1]) == 1
@@ -103,7 +96,7 @@ def test_the_agent_waits_when_the_plan_waits():
     forecast = Forecast(
         TimeGrid(0.0, 60.0, 2), np.array([[0.0, 1.0]]), np.full((1, 2), 5.0), None, "x"
     )
-    agent = NavigationAgent(TimeDependentPlanner(graph, forecast), goal="b")
+    agent = planner_agents.NavigationAgent(TimeDependentPlanner(graph, forecast), goal="b")
     assert agent.act({"node": 0}, {"sim_time": 30.0, "action_mask": np.ones(2)}) == 1
     assert agent.act({"node": 0}, {"sim_time": 60.0, "action_mask": np.ones(2)}) == 0
     # a non-dict observation: the node comes from info
@@ -137,9 +130,9 @@ def test_terminal_and_shift_agents_in_the_info_terminal_env():
     slot, n_slots = 1800.0, 20  # the env's defaults: 30-minute slots over a 10-hour shift
     travel = travel_matrix(static_planner(world), world.split_time)
     agents = {
-        "greedy": TerminalAgent(GreedyPlacement(forecast, window=slot)),
-        "shift": ShiftAgent(ShiftPlanner(forecast, travel, slot, 1 / 600), n_slots),
-        "stay": TerminalAgent(RandomPlacement([0], np.random.default_rng(0))),
+        "greedy": planner_agents.TerminalAgent(GreedyPlacement(forecast, window=slot)),
+        "shift": planner_agents.ShiftAgent(ShiftPlanner(forecast, travel, slot, 1 / 600), n_slots),
+        "stay": planner_agents.TerminalAgent(RandomPlacement([0], np.random.default_rng(0))),
     }
     totals = {
         name: [run_place_episode(env, agent, seed)[0] for seed in range(4)]
@@ -156,7 +149,7 @@ def test_search_agent_in_the_person_search_env():
         "chronoenv/PersonSearch-v0", "chronoenv.envs.person_search", {"predictor": "oracle"}
     )
     world, forecast = env.unwrapped.world, env.unwrapped.forecast
-    agent = SearchAgent(SearchPolicy(static_planner(world), forecast))
+    agent = planner_agents.SearchAgent(SearchPolicy(static_planner(world), forecast))
     found = [run_place_episode(env, agent, seed)[1] for seed in range(6)]
     # Believing the truth's presence, the person is found in every episode.
     assert all(found)
@@ -164,6 +157,6 @@ def test_search_agent_in_the_person_search_env():
 
 
 def test_place_agents_replace_a_masked_place():
-    assert PlaceAgent.valid_place(2, 0, [1, 1, 0]) == 0
-    assert PlaceAgent.valid_place(2, 0, [0, 1, 0]) == 1
-    assert PlaceAgent.valid_place(1, 0, [0, 1, 0]) == 1
+    assert planner_agents.PlaceAgent.valid_place(2, 0, [1, 1, 0]) == 0
+    assert planner_agents.PlaceAgent.valid_place(2, 0, [0, 1, 0]) == 1
+    assert planner_agents.PlaceAgent.valid_place(1, 0, [0, 1, 0]) == 1
