@@ -10,7 +10,6 @@ import yaml
 
 from chronoenv.data._files import PathLike
 from chronoenv.data._parse import read_recorded_bytes
-from chronoenv.data.errors import DataNotFoundError
 from chronoenv.data.world_csv import WorldFolderError
 from chronoenv.data.world_folder import Corridor
 from chronoenv.data.world_write import corridors_keeping_order
@@ -19,10 +18,9 @@ from chronoenv.data.world_write import corridors_keeping_order
 def read_yaml(path: PathLike) -> tuple[Path, object]:
     """(path, the document) of the YAML file `path`."""
     source = Path(path).expanduser()
-    if not source.is_file():
-        raise DataNotFoundError(f"YAML file {source} does not exist (or is not a file)")
+    data = read_recorded_bytes(source)  # a FIFO or device is refused, not waited on
     try:
-        return source, yaml.safe_load(read_recorded_bytes(source))
+        return source, yaml.safe_load(data)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         if mark is None:
