@@ -3,11 +3,14 @@ generated office of 20-30 nodes with doors on a local-time schedule and people."
 
 from __future__ import annotations
 
+import csv
+import json
 from datetime import datetime
 from pathlib import Path
 from zoneinfo import ZoneInfo
 
 import numpy as np
+import yaml
 
 WORLD_TOML = 'format = 1\nname = "triangle"\ntimezone = "Europe/London"\n'
 # A 3-4-5 triangle: lengths from positions are 3, 4 and 5 m.
@@ -58,15 +61,23 @@ def office_door_open(local_hour: np.ndarray, weekday: np.ndarray) -> np.ndarray:
 
 
 def write_office(
-    root: Path, n_rooms: int = 11, days: int = 21, seed: int = 0, people: bool = True
+    root: Path,
+    n_rooms: int = 11,
+    days: int = 21,
+    seed: int = 0,
+    people: bool = True,
+    jitter_m: float = 0.0,
 ) -> Path:
     """A generated office folder under `root` (`2 n_rooms` nodes): a corridor of `n_rooms`
     nodes 5 m apart, an office above each, every third office behind a door (see
     `office_door_open`) and joined to the next office; a log of one attempt every 10 minutes
-    for `days` days (failures take 60 s) and, with `people`, hourly counts per node."""
+    for `days` days (failures take 60 s) and, with `people`, hourly counts per node. Each
+    position moves by up to `jitter_m` metres in x and y (lengths that are not round)."""
     rng = np.random.default_rng(seed)
-    nodes = {f"Corridor {k}": (5.0 * k, 0.0) for k in range(n_rooms)}
-    nodes |= {f"Office_{k}": (5.0 * k, 4.0) for k in range(n_rooms)}
+    shifts = np.random.default_rng([seed, 1]).uniform(-jitter_m, jitter_m, (2, n_rooms, 2))
+    shifts = shifts.tolist()
+    nodes = {f"Corridor {k}": (5.0 * k + dx, dy) for k, (dx, dy) in enumerate(shifts[0])}
+    nodes |= {f"Office_{k}": (5.0 * k + dx, 4.0 + dy) for k, (dx, dy) in enumerate(shifts[1])}
     corridors = [(f"Corridor {k}", f"Corridor {k + 1}") for k in range(n_rooms - 1)]
     corridors += [(f"Corridor {k}", f"Office_{k}") for k in range(n_rooms)]
     corridors += [(f"Office_{k}", f"Office_{k + 1}") for k in range(0, n_rooms - 1, 3)]
@@ -89,7 +100,7 @@ def write_office(
     folder.mkdir(parents=True, exist_ok=True)
     files = {
         "world.toml": f'format = 1\nname = "office"\ntimezone = "{OFFICE_TIMEZONE}"\n',
-        "nodes.csv": "node,x,y\n" + "".join(f"{n},{x},{y}\n" for n, (x, y) in nodes.items()),
+        "nodes.csv": "node,x,y\n" + "".join(f"{n},{x!r},{y!r}\n" for n, (x, y) in nodes.items()),
         "edges.csv": "from,to\n" + "".join(f"{a},{b}\n" for a, b in corridors),
         "traversals.csv": "\n".join(rows) + "\n",
     }
@@ -115,3 +126,65 @@ def _office_people(rng: np.random.Generator, nodes: list[str], days: int) -> str
             rate = (1.0 + (i % 4)) * working + 0.1
             rows.append(f"{t:.0f},{node},{rng.poisson(rate)}")
     return "\n".join(rows) + "\n"
+
+
+# The statuses a STRANDS robot logs for an attempt that did not arrive.
+STRANDS_FAILURES = ("failed", "preempted", "aborted")
+
+
+def write_strands_of(folder: Path, root: Path, seed: int = 0) -> tuple[Path, Path]:
+    """(map, stats): the CSV world `folder` (lengths from positions) as a STRANDS topological
+    map YAML and navigation statistics in JSON lines, under `root`. Each node lists its edges
+    in the World order (edges.csv order, both ways); the records are shuffled, with failures
+    of varied statuses and one record from origin "none" (which the importer skips)."""
+    rng = np.random.default_rng(seed)
+    nodes = list(csv.DictReader((folder / "nodes.csv").open(encoding="utf-8")))
+    corridors = list(csv.DictReader((folder / "edges.csv").open(encoding="utf-8")))
+    successors: dict[str, list[str]] = {n["node"]: [] for n in nodes}
+    for row in corridors:
+        successors[row["from"]].append(row["to"])
+        successors[row["to"]].append(row["from"])
+    tmap = [
+        {
+            "meta": {"map": folder.name, "node": n["node"], "pointset": folder.name},
+            "node": {
+                "name": n["node"],
+                "pose": {
+                    "position": {"x": float(n["x"]), "y": float(n["y"]), "z": 0.0},
+                    "orientation": {"w": 1.0, "x": 0.0, "y": 0.0, "z": 0.0},
+                },
+                "edges": [
+                    {"edge_id": f"{n['node']}_{to}", "node": to, "action": "move_base"}
+                    for to in successors[n["node"]]
+                ],
+            },
+        }
+        for n in nodes
+    ]
+    records = [
+        _strands_record(row, rng)
+        for row in csv.DictReader((folder / "traversals.csv").open(encoding="utf-8"))
+    ]
+    first = records[0]
+    records.append({**first, "origin": "none", "edge_id": "none_" + str(first["target"])})
+    order = rng.permutation(len(records))
+    tmap_path, stats_path = root / f"{folder.name}.tmap", root / f"{folder.name}_stats.jsonl"
+    tmap_path.write_text(yaml.safe_dump(tmap), encoding="utf-8")
+    stats_path.write_text("".join(json.dumps(records[i]) + "\n" for i in order), encoding="utf-8")
+    return tmap_path, stats_path
+
+
+def _strands_record(row: dict[str, str], rng: np.random.Generator) -> dict[str, object]:
+    """The navigation statistics record of one traversals.csv row (unix-second starts)."""
+    start, duration = float(row["start"]), float(row["duration_s"])
+    finished = datetime.fromtimestamp(start + duration, ZoneInfo("UTC"))
+    return {
+        "origin": row["from"],
+        "target": row["to"],
+        "edge_id": f"{row['from']}_{row['to']}",
+        "status": "success" if row["success"] == "1" else str(rng.choice(STRANDS_FAILURES)),
+        "date_started": datetime.fromtimestamp(start, ZoneInfo("UTC")).isoformat(),
+        "date_finished": finished.isoformat(),
+        "operation_time": duration,
+        "_meta": {"epoch": start, "inserted_at": finished.isoformat()},
+    }
