@@ -102,19 +102,24 @@ def _fast_parse(
 def read_lines(path: Path) -> list[str]:
     """The lines of a text file, stripped of surrounding whitespace; blank lines may only
     end the file (they are dropped)."""
-    data = read_recorded_bytes(path)
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        number = data.count(b"\n", 0, err.start) + 1
-        raise DataFormatError(path, "is not UTF-8 text", number) from err
-    lines = [line.strip() for line in text.split("\n")]
+    lines = [line.strip() for line in read_recorded_text(path).split("\n")]
     while lines and not lines[-1]:
         lines.pop()
     for number, line in enumerate(lines, start=1):
         if not line:
             raise DataFormatError(path, "blank line before the end of the file", number)
     return lines
+
+
+def read_recorded_text(path: Path) -> str:
+    """The UTF-8 text of the user's file `path` (`read_recorded_bytes`; DataFormatError
+    naming the line of the first byte that is not UTF-8)."""
+    data = read_recorded_bytes(path)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        number = data.count(b"\n", 0, err.start) + 1
+        raise DataFormatError(path, "is not UTF-8 text", number) from err
 
 
 def check_rows(

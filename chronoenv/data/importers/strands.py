@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from chronoenv.data._files import PathLike
-from chronoenv.data._parse import read_recorded_bytes
+from chronoenv.data._parse import read_recorded_text
 from chronoenv.data.importers._common import corridors_of, number, read_yaml
 from chronoenv.data.world_csv import WorldFolderError, unknown_node_message
 from chronoenv.data.world_folder import TraversalLog, WorldFolderWarning, WorldParts, edge_id
@@ -99,12 +99,7 @@ def _edges(source: Path, nodes, outgoing: list[tuple[str, list]]) -> list[tuple[
 
 def _records(path: Path) -> list[tuple[str, object]]:
     """(where, record) of a JSON array or of JSON lines."""
-    data = read_recorded_bytes(path)
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as error:
-        line = data.count(b"\n", 0, error.start) + 1
-        raise WorldFolderError(path, "is not UTF-8 text", line) from None
+    text = read_recorded_text(path)
     try:
         if text.lstrip().startswith("["):
             return [(f"record {i}", r) for i, r in enumerate(json.loads(text), start=1)]
