@@ -1,7 +1,9 @@
 """Native thread pools held to one thread around many small products and transforms (BLAS,
 FINUFFT's OpenMP): there a second thread only adds overhead, and much of it when another
-process holds the other core. The libraries are looked up once per process (threadpoolctl's
-scan of the loaded libraries costs far more than the limit itself)."""
+process holds the other core. The libraries are looked up once per process, at the first
+block (threadpoolctl's scan of the loaded libraries costs far more than the limit itself):
+a library loaded later is not limited; the BLAS and FINUFFT the models call are loaded with
+numpy and `predictors.spectrum`, before any fit."""
 
 from __future__ import annotations
 
@@ -13,11 +15,12 @@ from threadpoolctl import ThreadpoolController
 
 
 @functools.cache
-def _controller() -> ThreadpoolController:
+def controller() -> ThreadpoolController:
+    """The thread pools of the libraries loaded at the first call."""
     return ThreadpoolController()
 
 
 def one_thread(user_api: str | None = None) -> AbstractContextManager[Any]:
     """A block in which the thread pools of `user_api` ("blas", "openmp"; None: all) run one
     thread."""
-    return _controller().limit(limits=1, user_api=user_api)
+    return controller().limit(limits=1, user_api=user_api)
