@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Hashable
+from dataclasses import dataclass
 from datetime import UTC, datetime
 
 import networkx as nx
@@ -24,6 +25,21 @@ Edge = tuple[Hashable, Hashable]
 
 # Metres per second of a robot like the SCITOS-G5 in an office: turns lengths into durations.
 NOMINAL_SPEED = 0.5
+
+
+@dataclass(frozen=True)
+class TaskNodes:
+    """Where a world's tasks may put the robot (a world folder's `[tasks]`); a field None
+    is no restriction: episodes start at any node, goals and the terminal anywhere.
+
+    `start_node`: where navigation, the day schedule and person search start (reset options
+    may still name another); `goal_nodes`: the navigation and day-schedule goals drawn;
+    `terminal_nodes`: the places the info terminal may stand at.
+    """
+
+    start_node: Hashable | None = None
+    goal_nodes: tuple[Hashable, ...] | None = None
+    terminal_nodes: tuple[Hashable, ...] | None = None
 
 
 class World:
@@ -54,6 +70,8 @@ class World:
     person : str, optional
         The person routine the world carries for the person-search task ("synthetic": the
         generated office's person, `chronoenv.data.synthetic_person`); None: its people only.
+    task_nodes : TaskNodes, optional
+        Where the tasks may start, draw goals and place the terminal; None: anywhere.
     """
 
     def __init__(
@@ -69,6 +87,7 @@ class World:
         resolution: float = 60.0,
         timezone: str = "UTC",
         person: str | None = None,
+        task_nodes: TaskNodes | None = None,
     ):
         if not isinstance(graph, nx.DiGraph):
             raise ValueError(f"graph must be a networkx.DiGraph, got {type(graph).__name__}")
@@ -86,6 +105,7 @@ class World:
         self.timezone = checked_timezone(timezone)
         self.person = person
         self.graph = graph
+        self.task_nodes = _checked_task_nodes(task_nodes, graph)
         self.name = name
         self.nodes: list[Hashable] = list(graph.nodes)
         self.edges: list[Edge] = list(graph.edges)
@@ -137,6 +157,15 @@ class World:
         if is_integer(node) and 0 <= node < len(self.nodes):
             return int(node)
         raise ValueError(f"unknown node {node!r} in world {self.name!r}")
+
+    def task_node_indices(self, field: str) -> np.ndarray | None:
+        """The sorted indices of the nodes `task_nodes.<field>` allows ("start_node",
+        "goal_nodes" or "terminal_nodes"); None where every node is allowed."""
+        allowed = None if self.task_nodes is None else getattr(self.task_nodes, field)
+        if allowed is None:
+            return None
+        names = [allowed] if field == "start_node" else allowed
+        return np.array(sorted(self.node_index[name] for name in names), dtype=np.int64)
 
     def index_of_edge(self, edge) -> int:
         """The index of an edge given as (from, to) (or already by index)."""
@@ -300,6 +329,30 @@ def checked_timezone(timezone: str) -> str:
         raise ValueError(
             f"timezone {timezone!r} is not an IANA time zone (e.g. 'Europe/London', 'UTC')"
         ) from None
+
+
+def _checked_task_nodes(task_nodes: TaskNodes | None, graph: nx.DiGraph) -> TaskNodes | None:
+    """`task_nodes` when it is None or names nodes of `graph` only (and some of each list);
+    ValueError naming the field otherwise."""
+    if task_nodes is None:
+        return None
+    if not isinstance(task_nodes, TaskNodes):
+        raise ValueError(f"task_nodes must be a TaskNodes, got {type(task_nodes).__name__}")
+    start = task_nodes.start_node
+    if start is not None and start not in graph:
+        raise ValueError(f"task_nodes.start_node {start!r} is not a node of the graph")
+    for field, names in (
+        ("goal_nodes", task_nodes.goal_nodes),
+        ("terminal_nodes", task_nodes.terminal_nodes),
+    ):
+        if names is None:
+            continue
+        if not names:
+            raise ValueError(f"task_nodes.{field} is empty: give a node, or None for every node")
+        unknown = [name for name in names if name not in graph]
+        if unknown:
+            raise ValueError(f"task_nodes.{field} holds {unknown[0]!r}, not a node of the graph")
+    return task_nodes
 
 
 def check_indices(values, count: int, name: str) -> np.ndarray:

@@ -32,7 +32,7 @@ import numpy as np
 
 from chronoenv.core.processes import GridTable, NominalTraversal, RecordedTraversal
 from chronoenv.core.timegrid import HOUR, MONDAY_ORIGIN, WEEK, TimeGrid, seconds_of_week
-from chronoenv.core.world import NOMINAL_SPEED, World
+from chronoenv.core.world import NOMINAL_SPEED, TaskNodes, World
 from chronoenv.data import (
     Presence,
     load_brayford,
@@ -135,6 +135,7 @@ def replay_world(
     nominal_speed: float = NOMINAL_SPEED,
     people: GridTable | None = None,
     timezone: str = "UTC",
+    task_nodes: TaskNodes | None = None,
 ) -> World:
     """A World replaying recorded (times, durations, success) attempts, one per graph edge.
 
@@ -142,7 +143,7 @@ def replay_world(
     nearest the median attempt time (the middle of the span if that hour is one of its ends);
     each edge's stand-in is its reverse edge, and `window`
     is the no-attempt rule's reach (`RecordedTraversal`). `people` must be on the clock
-    `TimeGrid.covering(*recorded_span(...), 60)`.
+    `TimeGrid.covering(*recorded_span(...), 60)`; `task_nodes` is the World's.
     """
     edges = list(graph.edges)
     times = np.concatenate([a[0] for a in attempts])
@@ -163,6 +164,7 @@ def replay_world(
         name=name,
         nominal_speed=nominal_speed,
         timezone=timezone,
+        task_nodes=task_nodes,
     )
 
 

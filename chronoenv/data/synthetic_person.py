@@ -55,6 +55,7 @@ def synthetic_person_world(world: World, seed: int = 0) -> World:
         nominal_speed=world.nominal_speed,
         timezone=world.timezone,
         resolution=world.clock.step,
+        task_nodes=world.task_nodes,
     )
 
 

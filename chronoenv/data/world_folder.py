@@ -4,9 +4,11 @@ Format 1 (`FORMAT_VERSION`):
 
 - `world.toml`: `format = 1`, `name`, `timezone` (IANA, e.g. "Europe/London"; default "UTC"),
   optional `description`, optional `nominal_speed_m_s` (the robot's speed for edges known
-  only by their length; default 0.5) and an optional `[tasks]` table: `start_node` (default
-  the first node of nodes.csv), `goal_nodes` and `terminal_nodes` (lists of node names;
-  default every node).
+  only by their length; default 0.5) and an optional `[tasks]` table (`World.task_nodes`,
+  honoured by the envs): `start_node` (where navigation, the day schedule and person search
+  start; default a node drawn per episode), `goal_nodes` (the navigation and day-schedule
+  goals) and `terminal_nodes` (where the info terminal may stand), lists of node names
+  (default every node).
 - `nodes.csv`: `node,x,y`, positions in metres; a name is any non-empty text (spaces,
   underscores, dots; quote it if it holds a comma).
 - `edges.csv`: `from,to[,length_m][,oneway]`, one row per corridor, traversable both ways
@@ -58,7 +60,7 @@ import numpy as np
 
 from chronoenv.core.processes import Doors, GriddedTraversal, GridTable, align_by_weeks
 from chronoenv.core.timegrid import TimeGrid
-from chronoenv.core.world import NOMINAL_SPEED, World, checked_timezone
+from chronoenv.core.world import NOMINAL_SPEED, TaskNodes, World, checked_timezone
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data._parse import read_recorded_bytes
 from chronoenv.data.world_csv import (
@@ -178,15 +180,6 @@ class PeopleLog:
 
 
 @dataclass(frozen=True)
-class TaskSettings:
-    """`[tasks]` of world.toml; None is the default (first node; every node)."""
-
-    start_node: str | None = None
-    goal_nodes: tuple[str, ...] | None = None
-    terminal_nodes: tuple[str, ...] | None = None
-
-
-@dataclass(frozen=True)
 class Truth:
     """The `[truth]` of a folder: a generator's tables on the clock (start, step, the
     tables' columns); `doors` (n_doors, bins) with `door_of_edge` per directed edge (-1: no
@@ -221,7 +214,7 @@ class WorldParts:
     timezone: str = "UTC"
     description: str = ""
     nominal_speed: float = NOMINAL_SPEED
-    tasks: TaskSettings = field(default_factory=TaskSettings)
+    tasks: TaskNodes = field(default_factory=TaskNodes)
     split: float | None = None
     failure_timeout: float | None = None
     truth: Truth | None = None
@@ -327,6 +320,7 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
         nominal_speed=parts.nominal_speed,
         people=_people_on(read, list(graph.nodes), TimeGrid.covering(*span, CLOCK_STEP)),
         timezone=parts.timezone,
+        task_nodes=parts.tasks,
     )
 
 
@@ -363,6 +357,7 @@ def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
         resolution=clock.step,
         timezone=parts.timezone,
         person=truth.person,
+        task_nodes=parts.tasks,
     )
 
 
@@ -631,7 +626,7 @@ def _key_error(path: Path, data: bytes, key: str, problem: str) -> WorldFolderEr
 
 def _task_settings(
     path: Path, data: bytes, tasks: object, nodes: dict[str, tuple[float, float]]
-) -> TaskSettings:
+) -> TaskNodes:
     if not isinstance(tasks, dict):
         raise WorldFolderError(path, "tasks must be a table ([tasks])")
     for key, value in tasks.items():
@@ -640,11 +635,13 @@ def _task_settings(
         names = [value] if key == "start_node" else value
         if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
             raise _key_error(path, data, key, f"{key} must be a node name or a list of them")
+        if not names:
+            raise _key_error(path, data, key, f"{key} is empty: list a node, or leave it out")
         for name in names:
             if name not in nodes:
                 raise _key_error(path, data, key, f"{key}: {unknown_node_message(name, nodes)}")
     goals, terminals = tasks.get("goal_nodes"), tasks.get("terminal_nodes")
-    return TaskSettings(
+    return TaskNodes(
         start_node=tasks.get("start_node"),
         goal_nodes=None if goals is None else tuple(goals),
         terminal_nodes=None if terminals is None else tuple(terminals),

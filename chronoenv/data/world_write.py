@@ -149,10 +149,10 @@ def _world_toml(parts: WorldParts) -> str:
     tasks = parts.tasks
     task_lines = []
     if tasks.start_node is not None:
-        task_lines.append(f"start_node = {_toml_string(tasks.start_node)}")
+        task_lines.append(f"start_node = {_toml_string(str(tasks.start_node))}")
     for key, names in (("goal_nodes", tasks.goal_nodes), ("terminal_nodes", tasks.terminal_nodes)):
         if names is not None:
-            task_lines.append(f"{key} = [{', '.join(_toml_string(n) for n in names)}]")
+            task_lines.append(f"{key} = [{', '.join(_toml_string(str(n)) for n in names)}]")
     if task_lines:
         lines += ["", "[tasks]", *task_lines]
     if parts.truth is not None:

@@ -19,7 +19,7 @@ from chronoenv.envs.common import (
     window_option,
 )
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.envs.place_env import PlaceEnv, Visit
+from chronoenv.envs.place_env import PlaceEnv, Visit, place_start_nodes
 from chronoenv.tasks.terminal import TerminalTask
 from chronoenv.utils.checks import non_negative_number, positive_number
 
@@ -183,6 +183,9 @@ class InfoTerminalEnv(PlaceEnv):
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
         self.settings = ShiftSettings.from_config(self.config)
+        self.start_nodes = place_start_nodes(self.world, "terminal_nodes")
+        if self.start_nodes.size < len(self.world.nodes):
+            self.places = self.places.only_to(self.start_nodes)
         self.start_times = self.shift_starts = daily_starts(
             self.world,
             self.clock,
@@ -209,7 +212,7 @@ class InfoTerminalEnv(PlaceEnv):
         settings = self.settings
         slots = start_time + settings.slot_seconds * np.arange(settings.n_slots)
         times = slots[:, None] + self._cell_offsets[None, :]
-        nodes = np.arange(len(self.world.nodes))[:, None, None]
+        nodes = self.start_nodes[:, None, None]
         people = self.world.people(nodes, times[None, :, :])
         return float(people.mean(axis=2).max(axis=0).sum())
 

@@ -20,7 +20,7 @@ from chronoenv.envs.common import (
     shading_label,
 )
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.envs.place_env import PlaceEnv, Visit
+from chronoenv.envs.place_env import PlaceEnv, Visit, place_start_nodes
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.tasks.search import SearchTask
 from chronoenv.utils.checks import integer, positive_number
@@ -142,6 +142,7 @@ class PersonSearchEnv(PlaceEnv):
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
         self.settings = SearchSettings.from_config(self.config)
+        self.start_nodes = place_start_nodes(self.world, "start_node")
         self.start_times = self._start_times()
         if self.world.people_table is None:  # for the type: _start_times raised already
             raise ValueError(f"world {self.world.name!r} has no people process")

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from abc import abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import networkx as nx
@@ -42,6 +42,7 @@ __all__ = [
     "Visit",
     "check_place_sizes",
     "expected_travel_times",
+    "place_start_nodes",
 ]
 
 
@@ -87,6 +88,15 @@ def expected_travel_times(world: World) -> np.ndarray:
     return derived(world, "travel times", build)
 
 
+def place_start_nodes(world: World, field: str | None) -> np.ndarray:
+    """The nodes a place task's episodes start at, read-only: those `world.task_nodes`
+    allows for `field` ("start_node", "terminal_nodes"), or every node (also for None)."""
+    allowed = None if field is None else world.task_node_indices(field)
+    if allowed is None:
+        allowed = np.arange(len(world.nodes), dtype=np.int64)
+    return common.readonly(allowed)
+
+
 @dataclass(frozen=True, eq=False)
 class PlaceTables:
     """The tables of tasks that move between places (nodes) by expected travel times.
@@ -125,6 +135,15 @@ class PlaceTables:
             forecast, people, travel, common.readonly(mask), common.readonly(people_obs), scale
         )
 
+    def only_to(self, places: np.ndarray) -> PlaceTables:
+        """These tables with every node but `places` (indices) out of reach: inf travel and
+        no mask to them (the places a task may go to)."""
+        closed = np.ones(self.travel.shape[0], dtype=bool)
+        closed[places] = False
+        travel = np.where(closed[None, :], np.inf, self.travel)
+        mask = np.isfinite(travel).astype(np.int8)
+        return replace(self, travel=common.readonly(travel), mask=common.readonly(mask))
+
     def travel_obs(self, scale: float) -> np.ndarray:
         """travel / scale clipped to [0, 1] (1 where there is no path), float32, read-only."""
         return common.readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
@@ -150,7 +169,8 @@ class PlaceEnv(ChronoEnv):
     the time of day and of week at `sim_time`'s clock cell), the task's entries
     (`_task_spaces`) and "action_mask" (`MultiBinary(n_nodes)`). Reset options are
     "start_time" (checked by `_check_start`) and "start_node"; unset ones are drawn from
-    `np_random`, the time uniformly among `start_times`, the node uniformly. A task sets
+    `np_random`, the time uniformly among `start_times`, the node uniformly among
+    `start_nodes` (every node, unless the task narrows it: `place_start_nodes`). A task sets
     `settings` (with `invalid_action_penalty`), `start_times` and `_travel_obs` in its
     `__init__` before calling `_spaces()`, and fills the hooks.
     """
@@ -158,12 +178,14 @@ class PlaceEnv(ChronoEnv):
     settings: Any  # the task's Settings, with `invalid_action_penalty`
     places: PlaceTables
     start_times: np.ndarray
+    start_nodes: np.ndarray
     _travel_obs: np.ndarray
     _reset_options: ClassVar[tuple[str, ...]] = START_OPTIONS
 
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
         self.places = PlaceTables.of(self.world, self.forecast)
+        self.start_nodes = place_start_nodes(self.world, None)
         self._node = 0
         self._running = False
         self._mask = self.places.mask[0]
@@ -223,7 +245,7 @@ class PlaceEnv(ChronoEnv):
         if "start_node" in options:
             self._node = common.node_option(self.world, options["start_node"], "start_node")
         else:
-            self._node = int(u_node * len(self.world.nodes))
+            self._node = int(common.uniform_pick(self.start_nodes, u_node))
         self._begin(start)
         self._running = True
         observation = self._observation()

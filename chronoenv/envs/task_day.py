@@ -183,15 +183,16 @@ class DayTasks:
         ))  # fmt: skip
 
     @classmethod
-    def drawn(cls, settings: DaySettings, n_nodes: int, start: float, rng) -> DayTasks:
-        """Tasks at uniform nodes, windows of uniform length placed uniformly in the day,
-        uniform durations and integer priorities 1..max_priority, listed by the opening of
-        their windows (as a day's plan reads; an agent then finds the next task due at a
-        low index instead of searching all of them)."""
+    def drawn(cls, settings: DaySettings, nodes: np.ndarray, start: float, rng) -> DayTasks:
+        """Tasks at nodes drawn uniformly from `nodes` (indices), windows of uniform length
+        placed uniformly in the day, uniform durations and integer priorities
+        1..max_priority, listed by the opening of their windows (as a day's plan reads; an
+        agent then finds the next task due at a low index instead of searching all of
+        them)."""
         k = settings.n_tasks
         length = rng.uniform(*settings.window_seconds, k)
         opens = start + rng.uniform(0.0, 1.0, k) * (settings.day_seconds - length)
-        node = rng.integers(0, n_nodes, k)
+        node = nodes[rng.integers(0, nodes.size, k)]
         duration = rng.uniform(*settings.task_seconds, k)
         priority = rng.integers(1, settings.max_priority + 1, k).astype(np.float64)
         order = np.argsort(opens, kind="stable")
@@ -206,6 +207,19 @@ class DayTasks:
     def as_dicts(self) -> list[dict]:
         rows = zip(*(getattr(self, f).tolist() for f in TASK_FIELDS), strict=True)
         return [dict(zip(TASK_FIELDS, row, strict=True)) for row in rows]
+
+
+def day_nodes(world: World) -> tuple[np.ndarray, np.ndarray]:
+    """(start nodes, task nodes) of a day on `world`, read-only: the world's start node, or
+    every node with an edge to another; its goal nodes, or every node."""
+    starts = world.task_node_indices("start_node")
+    if starts is None:
+        sources = {world.node_index[u] for u, v in world.edges if u != v}
+        starts = np.array(sorted(sources), dtype=np.int64)
+    goals = world.task_node_indices("goal_nodes")
+    if goals is None:
+        goals = np.arange(len(world.nodes), dtype=np.int64)
+    return readonly(starts), readonly(goals)
 
 
 class TaskDayEnv(ChronoEnv):
@@ -252,9 +266,10 @@ class TaskDayEnv(ChronoEnv):
     "start_node" and "tasks" (n_tasks dicts with "node", "opens", "closes", "duration",
     "priority"). Unset ones are drawn from `np_random`: the day among the act part's
     days (weekdays by default, `start_days`) whose working day fits, the start node among
-    nodes that reach another, the tasks by `DayTasks.drawn` (listed by the opening of their
-    windows; given tasks keep their order, so list them so for an agent trained on drawn
-    days).
+    nodes that reach another (`start_nodes`), the tasks by `DayTasks.drawn` at nodes of
+    `goal_nodes` (listed by the opening of their windows; given tasks keep their order, so
+    list them so for an agent trained on drawn days). A world's `task_nodes` (a world
+    folder's `[tasks]`) set `start_nodes` to its start node and `goal_nodes` to its goals.
 
     ## Episode End
     Terminated when no task is valid any more (all done or out of reach by the forecast)
@@ -292,9 +307,7 @@ class TaskDayEnv(ChronoEnv):
     def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
         super().__init__(config, render_mode)
         self.settings = DaySettings.from_config(self.config)
-        # the nodes with an edge to another node: a day may start there
-        sources = {self.world.node_index[u] for u, v in self.world.edges if u != v}
-        self.start_nodes = readonly(np.array(sorted(sources), dtype=np.int64))
+        self.start_nodes, self.goal_nodes = day_nodes(self.world)
         self.planner = self._own_planner = forecast_planner(self.world, self.forecast)
         self._attempts: list[tuple[int, float, float, bool]] = []
         settings = self.settings
@@ -343,10 +356,10 @@ class TaskDayEnv(ChronoEnv):
             self._node = node_option(self.world, options["start_node"], "start_node")
         else:
             self._node = int(uniform_pick(self.start_nodes, u_node))
-        n_nodes, k = len(self.world.nodes), self.settings.n_tasks
+        k = self.settings.n_tasks
         # Drawn even when given, so the truth's later draws from np_random do not depend on
         # the options: a drawn day given back as options replays the same day.
-        drawn = DayTasks.drawn(self.settings, n_nodes, start, self.np_random)
+        drawn = DayTasks.drawn(self.settings, self.goal_nodes, start, self.np_random)
         self.tasks = (
             DayTasks.given(self.world, options["tasks"], k) if "tasks" in options else drawn
         )

@@ -79,7 +79,8 @@ class TopoNavLayout:
     mask: np.ndarray  # (n_nodes, n_actions) int8
     edge_target: np.ndarray  # (n_edges + 1,) int64; the stay column's entry is unused (0)
     reachable: tuple[np.ndarray, ...]  # per node: the other nodes a path leads to
-    start_nodes: np.ndarray  # the nodes that reach another node
+    goals: tuple[np.ndarray, ...]  # per node: the reachable nodes goals are drawn from
+    start_nodes: np.ndarray  # the nodes starts are drawn from: those with a goal to draw
     bin_of_cell: np.ndarray  # (clock.count,) int64
     success_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
     duration_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
@@ -123,6 +124,7 @@ class TopoNavLayout:
         graph.add_nodes_from(range(n_nodes))
         graph.add_edges_from(zip(source.tolist(), target.tolist(), strict=True))
         reachable = [np.array(sorted(nx.descendants(graph, n)), dtype=np.int64) for n in graph]
+        goals, start_nodes = task_goals(world, reachable)
         return cls(
             forecast=forecast,
             n_nodes=n_nodes,
@@ -134,7 +136,8 @@ class TopoNavLayout:
             mask=readonly((slot_edge != INVALID).astype(np.int8)),
             edge_target=readonly(np.append(target, 0)),
             reachable=tuple(readonly(r) for r in reachable),
-            start_nodes=readonly(np.flatnonzero([r.size > 0 for r in reachable])),
+            goals=tuple(readonly(g) for g in goals),
+            start_nodes=readonly(start_nodes),
             bin_of_cell=readonly(forecast.grid.index(clock.times, clip=True)),
             success_obs=readonly(success_obs),
             duration_obs=readonly(duration_obs),
@@ -239,6 +242,28 @@ class TopoNavSettings(EpisodeSettings):
         )
 
 
+def task_goals(world: World, reachable: list[np.ndarray]) -> tuple[list[np.ndarray], np.ndarray]:
+    """(goals per node, start nodes) on `world` as its `task_nodes` allow: a node's goals
+    are the nodes it reaches among the allowed goal nodes; starts are the allowed start
+    node or, without one, every node that has a goal. ValueError when no start has one."""
+    allowed_goals = world.task_node_indices("goal_nodes")
+    goals = (
+        reachable
+        if allowed_goals is None
+        else [np.intersect1d(r, allowed_goals) for r in reachable]
+    )
+    with_goal = np.flatnonzero([g.size > 0 for g in goals])
+    start = world.task_node_indices("start_node")
+    if start is None:
+        return goals, with_goal
+    if goals[int(start[0])].size == 0:
+        raise ValueError(
+            f"the start node {world.nodes[int(start[0])]!r} of world {world.name!r} reaches no "
+            "goal node (world.toml [tasks])"
+        )
+    return goals, start
+
+
 def start_times(clock: ActClock, settings: TopoNavSettings) -> np.ndarray | None:
     """The clock's cell times an episode may start at in the start window (None: any time).
 
@@ -270,9 +295,9 @@ def episode_start(
 
     Unset options are drawn: the start time uniformly in the act part leaving `time_budget`
     seconds (or uniformly among `allowed_starts`, see `start_times`), the start node
-    uniformly among nodes that reach another node, the goal uniformly among the nodes the
-    start reaches. Given ones are checked: ValueError for a time outside the act part, an
-    unknown node, or a goal the start cannot reach.
+    uniformly among `layout.start_nodes`, the goal uniformly among `layout.goals` of the
+    start (the world's `task_nodes` restrict both). Given ones are checked: ValueError for
+    a time outside the act part, an unknown node, or a goal the start cannot reach.
     """
     u_time, u_start, u_goal = uniforms
     if "start_time" in options:
@@ -296,9 +321,12 @@ def episode_start(
                 f"{world.nodes[start]!r}"
             )
     else:
-        if reachable.size == 0:
-            raise ValueError(f"no node can be reached from the start node {world.nodes[start]!r}")
-        goal = int(uniform_pick(reachable, u_goal))
+        goals = layout.goals[start]
+        if goals.size == 0:
+            raise ValueError(
+                f"no goal node can be reached from the start node {world.nodes[start]!r}"
+            )
+        goal = int(uniform_pick(goals, u_goal))
     return start_time, start, goal
 
 

@@ -128,8 +128,8 @@ class NavigationTask(TaskDefinition):
         starts = layout.start_nodes[rng.integers(0, layout.start_nodes.size, n)]
         episodes = []
         for t, start, seed in zip(times, starts, reset_seeds(rng, n), strict=True):
-            reachable = layout.reachable[start]
-            goal = reachable[rng.integers(0, reachable.size)]
+            goals = layout.goals[start]
+            goal = goals[rng.integers(0, goals.size)]
             episodes.append(
                 {"start_time": float(t), "start_node": int(start), "goal": int(goal), "seed": seed}
             )

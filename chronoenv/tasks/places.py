@@ -30,10 +30,11 @@ def people_belief(world: World, belief: Belief) -> Forecast:
     )
 
 
-def draw_place_episodes(rng, candidates: np.ndarray, n_nodes: int, n: int) -> list[dict]:
-    """n episodes: a start time drawn from `candidates`, a start node, a reset seed."""
+def draw_place_episodes(rng, candidates: np.ndarray, start_nodes: np.ndarray, n: int) -> list[dict]:
+    """n episodes: a start time drawn from `candidates`, a start node from `start_nodes`
+    (indices), a reset seed."""
     times = candidates[rng.integers(0, candidates.size, n)]
-    nodes = rng.integers(0, n_nodes, n).tolist()
+    nodes = start_nodes[rng.integers(0, start_nodes.size, n)].tolist()
     return [
         {"start_time": float(t), "start_node": node, "seed": seed}
         for t, node, seed in zip(times, nodes, reset_seeds(rng, n), strict=True)

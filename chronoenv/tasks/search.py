@@ -84,7 +84,7 @@ class SearchTask(TaskDefinition):
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         search = env.unwrapped
-        return draw_place_episodes(rng, search.start_times, len(search.world.nodes), n)
+        return draw_place_episodes(rng, search.start_times, search.start_nodes, n)
 
     def make_agent(self, env, belief, planner, options) -> SearchAgent:
         self.check_planner(planner)

@@ -66,14 +66,17 @@ class TerminalTask(TaskDefinition):
 
     def draw_episodes(self, env, rng, n, options) -> list[dict]:
         terminal = env.unwrapped
-        return draw_place_episodes(rng, terminal.shift_starts, len(terminal.world.nodes), n)
+        return draw_place_episodes(rng, terminal.shift_starts, terminal.start_nodes, n)
 
     def make_agent(self, env, belief, planner, options):
         self.check_planner(planner)
         terminal = env.unwrapped
         people = people_belief(terminal.world, belief)
         if planner == "greedy":
-            return TerminalAgent(GreedyPlacement(people, window=terminal.settings.slot_seconds))
+            greedy = GreedyPlacement(
+                people, terminal.start_nodes, window=terminal.settings.slot_seconds
+            )
+            return TerminalAgent(greedy)
         return shift_agent(terminal, people)
 
     def run_episode(self, env, agent, episode, options, frames=None) -> EpisodeResult:
