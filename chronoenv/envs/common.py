@@ -108,6 +108,25 @@ def checked_keys(given: Mapping | None, names: tuple[str, str], allowed: list, o
     return dict(given)
 
 
+def with_config_keys(config: Mapping | None, config_keys: Mapping[str, Any]) -> Mapping | None:
+    """`config` with the config keys given as keyword arguments (`gym.make(env_id,
+    world=PATH)`) merged over it; ValueError for a key given both ways. A `config` that is
+    not a mapping is left to `configure` to refuse."""
+    if not config_keys:
+        return config
+    if config is None:
+        return dict(config_keys)
+    if not isinstance(config, Mapping):
+        return config
+    both = sorted(set(config) & set(config_keys), key=str)
+    if both:
+        raise ValueError(
+            f"config key {both[0]!r} is given both in config and as a keyword argument: give "
+            "it once"
+        )
+    return {**config, **config_keys}
+
+
 def time_option(value, clock: ActClock, name: str = "start_time") -> float:
     """A start time option: a finite unix time inside the act part, else ValueError."""
     if not is_number(value):
@@ -133,6 +152,9 @@ class ChronoEnv(gym.Env, ABC):
 
     Configuration follows highway-env: `default_config()` (a classmethod, extended by each
     task) holds every key, a user `config` dict overrides some; an unknown key is an error.
+    Config keys may also be given as keyword arguments, as Gymnasium users expect
+    (`gym.make("chronoenv/TopoNav-v0", world="PATH", predictor="hist")`), merged over
+    `config`; a key given both ways is a ValueError naming it.
     Base keys:
 
     - "world": a name of `chronoenv.data.worlds.WORLDS` ("synthetic", the default, is built in
@@ -159,14 +181,16 @@ class ChronoEnv(gym.Env, ABC):
     settings_class: ClassVar[type]
     _mask: np.ndarray
 
-    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
+    def __init__(
+        self, config: Mapping | None = None, render_mode: str | None = None, **config_keys: Any
+    ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got "
                 f"{render_mode!r}"
             )
         self.render_mode = render_mode
-        self.config = self.configure(config)
+        self.config = self.configure(with_config_keys(config, config_keys))
         world = resolve_world(
             self.config["world"], self.config["data_dir"], self.config["world_options"]
         )

@@ -166,6 +166,9 @@ class InfoTerminalEnv(PlaceEnv):
     every default. The task's keys and their defaults are `TASK.settings`, the ones
     `chronoenv compare` runs its "terminal" task with (by default a shift 08:00-18:00 UTC on
     a weekday in slots of 30 min).
+    Config keys may also be keyword arguments, merged over `config` (a key given both
+    ways is a ValueError): `gymnasium.make("chronoenv/InfoTerminal-v0", world="PATH",
+    predictor="hist")`.
 
     `info` holds "sim_time" (unix s, the next slot's start), "duration" (the slot's seconds,
     0 at reset), "action_mask", after a step "people" (the slot's served people) and
@@ -180,8 +183,10 @@ class InfoTerminalEnv(PlaceEnv):
     task = TASK
     settings_class = ShiftSettings
 
-    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
-        super().__init__(config, render_mode)
+    def __init__(
+        self, config: Mapping | None = None, render_mode: str | None = None, **config_keys: Any
+    ):
+        super().__init__(config, render_mode, **config_keys)
         self.settings = ShiftSettings.from_config(self.config)
         self.start_nodes = place_start_nodes(self.world, "terminal_nodes")
         if self.start_nodes.size < len(self.world.nodes):

@@ -126,6 +126,9 @@ class PersonSearchEnv(PlaceEnv):
     every default. The task's keys and their defaults are `TASK.settings`, the ones
     `chronoenv compare` runs its "search" task with (by default searches of an hour that
     start on weekdays 08:00-18:00 UTC).
+    Config keys may also be keyword arguments, merged over `config` (a key given both
+    ways is a ValueError): `gymnasium.make("chronoenv/PersonSearch-v0", world="PATH",
+    predictor="hist")`.
 
     `info` holds "sim_time", "duration", "action_mask", after a step "found", and at the
     episode's end "is_success" (the person was found).
@@ -139,8 +142,10 @@ class PersonSearchEnv(PlaceEnv):
     task = TASK
     settings_class = SearchSettings
 
-    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
-        super().__init__(config, render_mode)
+    def __init__(
+        self, config: Mapping | None = None, render_mode: str | None = None, **config_keys: Any
+    ):
+        super().__init__(config, render_mode, **config_keys)
         self.settings = SearchSettings.from_config(self.config)
         self.start_nodes = place_start_nodes(self.world, "start_node")
         self.start_times = self._start_times()

@@ -182,8 +182,10 @@ class PlaceEnv(ChronoEnv):
     _travel_obs: np.ndarray
     _reset_options: ClassVar[tuple[str, ...]] = START_OPTIONS
 
-    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
-        super().__init__(config, render_mode)
+    def __init__(
+        self, config: Mapping | None = None, render_mode: str | None = None, **config_keys: Any
+    ):
+        super().__init__(config, render_mode, **config_keys)
         self.places = PlaceTables.of(self.world, self.forecast)
         self.start_nodes = place_start_nodes(self.world, None)
         self._node = 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -289,6 +290,9 @@ class TaskDayEnv(ChronoEnv):
     default. The task's keys and their defaults are `TASK.settings`, the ones
     `chronoenv compare` runs its "schedule" task with (by default 8 tasks in a working day
     08:00-18:00 UTC on a weekday).
+    Config keys may also be keyword arguments, merged over `config` (a key given both
+    ways is a ValueError): `gymnasium.make("chronoenv/TaskDay-v0", world="PATH",
+    predictor="hist")`.
 
     `info` holds "sim_time", "duration" (seconds of the step, 0 at reset), "action_mask",
     "tasks" (the day's tasks as dicts) and "open_tasks" (bool per task: not yet closed).
@@ -304,8 +308,10 @@ class TaskDayEnv(ChronoEnv):
     task = TASK
     settings_class = DaySettings
 
-    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
-        super().__init__(config, render_mode)
+    def __init__(
+        self, config: Mapping | None = None, render_mode: str | None = None, **config_keys: Any
+    ):
+        super().__init__(config, render_mode, **config_keys)
         self.settings = DaySettings.from_config(self.config)
         self.start_nodes, self.goal_nodes = day_nodes(self.world)
         self.planner = self._own_planner = forecast_planner(self.world, self.forecast)

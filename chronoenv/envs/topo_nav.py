@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -428,6 +429,9 @@ class TopoNavEnv(ChronoEnv):
     runs its "nav" task with (by default two-hour episodes that start on weekdays
     08:00-18:00 UTC, waits of 10 s).
     "goal_shaping" (default 1.0, >= 0) weighs the potential-based shaping (0: none).
+    Config keys may also be keyword arguments, merged over `config` (a key given both
+    ways is a ValueError): `gymnasium.make("chronoenv/TopoNav-v0", world="PATH",
+    predictor="hist")`.
 
     `info` holds "sim_time" (unix s), "duration" (seconds of the last step, 0 at reset),
     "action_mask" and "outcome" ("moved", "failed", "waited", "invalid"; "reset").
@@ -442,8 +446,10 @@ class TopoNavEnv(ChronoEnv):
     task = TASK
     settings_class = TopoNavSettings
 
-    def __init__(self, config: Mapping | None = None, render_mode: str | None = None):
-        super().__init__(config, render_mode)
+    def __init__(
+        self, config: Mapping | None = None, render_mode: str | None = None, **config_keys: Any
+    ):
+        super().__init__(config, render_mode, **config_keys)
         self.settings = TopoNavSettings.from_config(self.config)
         check_topo_nav(self.world, self.clock, self.settings)
         self.layout = TopoNavLayout.of(self.world, self.forecast, self.clock)

@@ -157,7 +157,8 @@ class VectorTopoNavEnv(VectorEnv):
     """`num_envs` TopoNav robots on one world, stepped together with numpy.
 
     `gymnasium.make_vec("chronoenv/TopoNav-v0", num_envs=N, config={...})` returns it (the
-    id's `vector_entry_point`). Every robot is exactly a `TopoNavEnv` with the same config
+    id's `vector_entry_point`; config keys may also be keyword arguments, as for
+    `TopoNavEnv`). Every robot is exactly a `TopoNavEnv` with the same config
     (see its docstring for spaces, rewards and episode ends): robot i reset with seed s + i
     (`reset(seed=s)`) and given the same actions follows the same trajectory, observation for
     observation, as a `TopoNavEnv` reset with seed s + i, because each robot has its own
@@ -215,6 +216,7 @@ class VectorTopoNavEnv(VectorEnv):
         render_mode: str | None = None,
         flatten: bool = False,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **config_keys: Any,
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -233,7 +235,7 @@ class VectorTopoNavEnv(VectorEnv):
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         # One single env holds the shared configuration, world, forecast and tables.
-        self._template = TopoNavEnv(config)
+        self._template = TopoNavEnv(config, **config_keys)
         self.config = self._template.config
         self.world, self.forecast = self._template.world, self._template.forecast
         self.clock, self.layout = self._template.clock, self._template.layout
