@@ -71,15 +71,28 @@ def test_a_world_refuses_task_nodes_off_its_map(office):
         )
 
 
-def test_topo_nav_starts_at_the_start_node_and_draws_goals_among_the_goal_nodes(office):
+GOALS_DRAWN = {  # the goal nodes (indices) of a reset's episode
+    "chronoenv/TopoNav-v0": lambda obs, info: [obs["goal"]],
+    "chronoenv/TaskDay-v0": lambda obs, info: [task["node"] for task in info["tasks"]],
+}
+
+
+@pytest.mark.parametrize("env_id", GOALS_DRAWN)
+def test_episodes_start_at_the_start_node_with_goals_among_the_goal_nodes(office, env_id):
+    env = make(env_id, office)
+    world = env.unwrapped.world
+    starts, goals = set(), set()
+    for seed in range(RESETS):
+        obs, info = env.reset(seed=seed)
+        starts |= names(world, obs["node"])
+        goals |= names(world, GOALS_DRAWN[env_id](obs, info))
+    assert starts == {START}
+    assert goals == set(GOALS)  # 25 draws miss one of 3 goals with chance < 1e-4
+
+
+def test_reset_options_override_the_start_and_goal(office):
     env = make("chronoenv/TopoNav-v0", office)
     world = env.unwrapped.world
-    seen_goals = set()
-    for seed in range(RESETS):
-        obs, _ = env.reset(seed=seed)
-        assert world.nodes[obs["node"]] == START
-        seen_goals |= names(world, obs["goal"])
-    assert seen_goals == set(GOALS)  # 25 draws miss one of 3 goals with chance < 1e-4
     obs, _ = env.reset(seed=0, options={"start_node": "Office_9", "goal": "Corridor 3"})
     assert (world.nodes[obs["node"]], world.nodes[obs["goal"]]) == ("Office_9", "Corridor 3")
 
@@ -90,17 +103,6 @@ def test_the_vector_topo_nav_robots_start_and_aim_where_allowed(office):
     world = envs.unwrapped.world
     assert names(world, obs["node"]) == {START}
     assert names(world, obs["goal"]) <= set(GOALS)
-
-
-def test_task_day_starts_at_the_start_node_with_tasks_at_goal_nodes(office):
-    env = make("chronoenv/TaskDay-v0", office)
-    world = env.unwrapped.world
-    task_nodes = set()
-    for seed in range(RESETS):
-        obs, info = env.reset(seed=seed)
-        assert world.nodes[obs["node"]] == START
-        task_nodes |= {world.nodes[task["node"]] for task in info["tasks"]}
-    assert task_nodes == set(GOALS)
 
 
 def test_info_terminal_stands_only_at_terminal_nodes(office):
