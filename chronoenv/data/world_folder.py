@@ -54,6 +54,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -316,11 +317,8 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
         parts.traversals.of_edges(list(graph.edges)),
         split,
         window,
-        name=parts.name,
-        nominal_speed=parts.nominal_speed,
         people=_people_on(read, list(graph.nodes), TimeGrid.covering(*span, CLOCK_STEP)),
-        timezone=parts.timezone,
-        task_nodes=parts.tasks,
+        **_settings_of(parts),
     )
 
 
@@ -352,13 +350,20 @@ def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
         traversal=traversal,
         people=_people_on(read, list(graph.nodes), clock),
         doors=Doors(GridTable(clock, truth.doors), truth.door_of_edge),
-        name=parts.name,
-        nominal_speed=parts.nominal_speed,
         resolution=clock.step,
-        timezone=parts.timezone,
         person=truth.person,
-        task_nodes=parts.tasks,
+        **_settings_of(parts),
     )
+
+
+def _settings_of(parts: WorldParts) -> dict[str, Any]:
+    """The World arguments world.toml gives: name, speed, time zone, task nodes."""
+    return {
+        "name": parts.name,
+        "nominal_speed": parts.nominal_speed,
+        "timezone": parts.timezone,
+        "task_nodes": parts.tasks,
+    }
 
 
 def _people_on(read: WorldFolder, nodes: list[str], clock: TimeGrid) -> GridTable | None:
