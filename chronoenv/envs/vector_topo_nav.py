@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from functools import partial
-from typing import Any, NamedTuple, cast
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -37,7 +39,21 @@ from chronoenv.envs.topo_nav import (
 )
 from planners.td_dijkstra import TimeDependentPlanner
 
-OUTCOME_NAMES = np.array(OUTCOMES, dtype=object)  # as SyncVectorEnv batches strings
+# info["outcome"] holds codes: code c is OUTCOMES[c] (the single env's string), so
+# `OUTCOME_NAMES[info["outcome"]]` decodes a batch and OUTCOME_CODES[name] encodes one.
+OUTCOME_DTYPE = np.uint8
+OUTCOME_NAMES = np.array(OUTCOMES)
+OUTCOME_CODES = {name: OUTCOME_DTYPE(code) for code, name in enumerate(OUTCOMES)}
+AUTORESET_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
+# make_vec's arguments of the vector env that a robot's (single env's) spec leaves out
+VECTOR_KWARGS = (
+    "num_envs",
+    "vectorization_mode",
+    "vector_kwargs",
+    "wrappers",
+    "flatten",
+    "autoreset_mode",
+)
 # What `_step_robots` answers instead of the number of robots whose episodes ended.
 MISSING_TRUTH, BAD_ACTIONS = -1, -2
 NO_ROBOTS = np.empty(0, dtype=np.int64)
@@ -170,7 +186,7 @@ class VectorTopoNavEnv(VectorEnv):
     - NEXT_STEP (the default, Gymnasium 1.x's): the step that ends a robot's episode
       returns its final observation and info["is_success"]; the next step resets it,
       ignores its action, and returns the new episode's first observation with reward 0,
-      terminated and truncated False and info["outcome"] "reset".
+      terminated and truncated False and info["outcome"] the code of "reset".
     - SAME_STEP (what SB3's VecEnvs do): the step that ends a robot's episode also resets
       it. It returns the step's reward, terminated and truncated, the new episode's first
       observation, and that reset's info; info["final_obs"] (an object array: the robot's
@@ -179,26 +195,43 @@ class VectorTopoNavEnv(VectorEnv):
       episode's last step gave, each with its "_final_obs" / "_final_info" mask: key for
       key, dtype for dtype what a SyncVectorEnv of single envs gives.
 
+    - DISABLED: nothing resets by itself; the user resets ended robots with
+      `reset(options={"reset_mask": terminated | truncated})`, and a step while a robot's
+      episode has ended and it was not reset raises `ResetNeeded`.
+
     Either way robot i draws what a single env reset after every episode end draws.
 
     `reset(seed, options)`: `seed` an int (robot i gets seed + i), a list of N seeds or
     None; `options` the start options of `TopoNavEnv` ("start_time", "start_node", "goal")
     applied to every robot reset, and "reset_mask" (bool array of shape (N,)) to reset only
     some robots. Infos hold arrays of N values with Gymnasium's "_key" masks: "sim_time",
-    "duration", "action_mask", "outcome". No rendering. A step before the first reset
+    "duration", "action_mask", "outcome". Unlike the single env's string, "outcome" is a
+    uint8 code (OUTCOME_DTYPE), code c meaning `OUTCOMES[c]` ("moved", "failed", "waited",
+    "invalid", "reset"): decode a batch with `OUTCOME_NAMES[info["outcome"]]`, encode a
+    name with `OUTCOME_CODES[name]` (0, as Gymnasium fills numbers, where the mask is
+    False). No rendering. A step before the first reset
     raises Gymnasium's `ResetNeeded`, as a SyncVectorEnv does. Besides Gymnasium's
     interface, `step_batch(actions)` steps a SAME_STEP env without building the info dict
     (for SB3's `planners.rl.vec_env.NativeVecEnv`) and `action_masks()` answers every
     robot's valid actions.
+
+    `call(name, *args, **kwargs)`, `get_attr(name)`, `set_attr(name, values)` and the
+    tuples `np_random` / `np_random_seed` behave as SyncVectorEnv's over each robot's
+    `RobotView` (its generator and seed - from fresh entropy if never seeded, -1 once set
+    by `set_attr("np_random", ...)` -, its spec, spaces and `action_masks()`, and the world,
+    forecast, config and settings all robots share); an unknown name raises AttributeError.
 
     Sizes are capped before allocating: `num_envs` <= MAX_NUM_ENVS (65536), and
     `num_envs` x the flat observation's size <= MAX_BATCH_FLOATS (2**27); a ValueError
     names `num_envs` otherwise.
 
     `flatten=True` (`make_vec(..., flatten=True)`): observations are an (N, D) float32
-    array whose rows are `gymnasium.spaces.flatten` of the Dict observations (what
-    `FlattenObservation` gives a single env; `dict_observation_space` keeps the Dict), for
-    SB3's `MlpPolicy`. One compiled pass (`_step_robots`) steps every robot and writes its
+    array whose rows are `gymnasium.spaces.flatten` of the Dict observations
+    (`dict_observation_space` keeps the Dict), for SB3's `MlpPolicy`. Gymnasium's
+    `FlattenObservation` gives float64 rows of the same values (every entry is a float32
+    or a small integer, exact in float32): `obs.astype(np.float64)` is exactly its output.
+    float32 because SB3's torch policies take float32 (so `planners.rl.vec_env` hands the
+    rows over without a cast) and it halves the batch's memory. One compiled pass (`_step_robots`) steps every robot and writes its
     observation straight into such a row; the Dict observations are copies of the rows'
     slices.
     """
@@ -226,11 +259,9 @@ class VectorTopoNavEnv(VectorEnv):
             raise ValueError(f"VectorTopoNavEnv does not render, got render_mode={render_mode!r}")
         if not isinstance(flatten, bool):
             raise TypeError(f"flatten must be a bool, got {flatten!r}")
-        modes = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
-        if autoreset_mode not in modes + tuple(mode.value for mode in modes):
+        if autoreset_mode not in AUTORESET_MODES + tuple(m.value for m in AUTORESET_MODES):
             raise ValueError(
-                f"autoreset_mode must be AutoresetMode.NEXT_STEP or SAME_STEP, got "
-                f"{autoreset_mode!r}"
+                f"autoreset_mode must be one of {AUTORESET_MODES}, got {autoreset_mode!r}"
             )
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
@@ -252,6 +283,8 @@ class VectorTopoNavEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.truth = EdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
+        self._rng_seeds: list[int | None] = [None] * num_envs  # -1: a generator set by the user
+        self._views = tuple(RobotView(self, robot) for robot in range(num_envs))
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
@@ -365,6 +398,56 @@ class VectorTopoNavEnv(VectorEnv):
         """Every robot's valid actions now, (num_envs, n_actions) bool (sb3-contrib's name)."""
         return self._mask_rows().astype(bool)
 
+    def robot_rng(self, robot: int) -> np.random.Generator:
+        """Robot `robot`'s generator, made from fresh entropy if it has none yet (as a
+        single env's `np_random`)."""
+        rng = self._rngs[robot]
+        if rng is None:
+            rng, self._rng_seeds[robot] = seeding.np_random()
+            self._rngs[robot] = rng
+        return rng
+
+    def set_robot_rng(self, robot: int, rng: np.random.Generator) -> None:
+        """Give robot `robot` the generator `rng`; its seed becomes -1 (unknown), as when a
+        single env's `np_random` is set."""
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"np_random must be a numpy Generator, got {rng!r}")
+        self._rngs[robot], self._rng_seeds[robot] = rng, -1
+
+    @property  # type: ignore[misc]
+    def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
+        """The robots' generators, one per robot (SyncVectorEnv's `np_random`)."""
+        return self.get_attr("np_random")
+
+    @property
+    def np_random_seed(self) -> tuple[int, ...]:  # type: ignore[override]
+        """The robots' seeds, one per robot (SyncVectorEnv's `np_random_seed`): a robot
+        never seeded gets one from fresh entropy, -1 after `set_attr("np_random", ...)`."""
+        return self.get_attr("np_random_seed")
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """As SyncVectorEnv's `call`: per robot (its `RobotView`), attribute `name` called
+        with the arguments if callable, else its value."""
+        values = (view.attribute(name) for view in self._views)
+        return tuple(value(*args, **kwargs) if callable(value) else value for value in values)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Attribute `name` of each robot's `RobotView`, one per robot."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """As SyncVectorEnv's `set_attr`: a list or tuple gives one value per robot, any
+        other value goes to every robot. Only "np_random" may be set (see `RobotView`)."""
+        if not isinstance(values, list | tuple):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(
+                f"set_attr({name!r}, values) takes one value or {self.num_envs} values, "
+                f"got {len(values)}"
+            )
+        for view, value in zip(self._views, values, strict=True):
+            view.set(name, value)
+
     def _mask_rows(self) -> np.ndarray:
         return self.layout.mask.take(self.robots.node, axis=0)
 
@@ -391,6 +474,12 @@ class VectorTopoNavEnv(VectorEnv):
                 f"actions must be {self.num_envs} integers, got {actions.dtype} {actions.shape}"
             )
         actions = actions.astype(np.int64, copy=False)  # one compiled kernel for any int type
+        if self.autoreset_mode == AutoresetMode.DISABLED and self.robots.done.any():
+            raise ResetNeeded(
+                f"robots {np.flatnonzero(self.robots.done).tolist()} ended their episodes and "
+                "autoreset_mode is DISABLED: reset them first, e.g. "
+                "reset(options={'reset_mask': terminated | truncated})"
+            )
         n, next_step = self.num_envs, self.autoreset_mode == AutoresetMode.NEXT_STEP
         resetting = self._resetting  # all False in SAME_STEP
         if next_step:
@@ -412,8 +501,7 @@ class VectorTopoNavEnv(VectorEnv):
         ended = step()
         if ended == MISSING_TRUTH:  # nothing changed: draw the chunks, then step
             for robot in np.flatnonzero(self._chunks >= 0).tolist():
-                rng = cast(np.random.Generator, self._rngs[robot])  # set by the first reset
-                self.truth.fill(robot, int(self._chunks[robot]), rng)
+                self.truth.fill(robot, int(self._chunks[robot]), self.robot_rng(robot))
             ended = step()
         if ended == BAD_ACTIONS:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
@@ -478,13 +566,10 @@ class VectorTopoNavEnv(VectorEnv):
         state = self.robots
         for robot in robots:
             seed = seeds[robot]
-            rng = self._rngs[robot]
             if seed is not None:
-                rng, _ = seeding.np_random(seed)
+                self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
                 self.truth.forget(robot)
-            elif rng is None:
-                rng, _ = seeding.np_random()
-            self._rngs[robot] = rng
+            rng = self.robot_rng(robot)
             start_time, start, goal = episode_start(
                 self.world,
                 self.layout,
@@ -520,13 +605,83 @@ class VectorTopoNavEnv(VectorEnv):
             "sim_time": self.robots.time.copy(),
             "duration": duration,
             "action_mask": self._mask_rows(),
-            "outcome": OUTCOME_NAMES.take(outcome),
+            "outcome": outcome.astype(OUTCOME_DTYPE),
         }
         masks = np.repeat(included[None], len(values), axis=0)  # one mask per key, one copy
         infos = {}
         for key, value, mask in zip(values, values.values(), masks, strict=True):
             infos[key], infos[f"_{key}"] = value, mask
         return infos
+
+
+class RobotView:
+    """Robot `robot` of a `VectorTopoNavEnv` as the single `TopoNavEnv` it steps like: what
+    `call`, `get_attr` and `set_attr` reach, as a SyncVectorEnv reaches its sub-envs.
+
+    Its own: `np_random` (settable, as on a single env), `np_random_seed`, `spec` (the
+    vector env's without make_vec's vector arguments), `action_space`, `observation_space`
+    and `action_masks()`. `SHARED` names are the env's single-env template's, the same
+    objects for every robot; they cannot be set per robot (make an env with another config).
+    """
+
+    SHARED = (
+        *("world", "forecast", "config", "settings", "layout", "clock", "goal_times"),
+        *("metadata", "render_mode"),
+    )
+    OWN = (
+        *("np_random", "np_random_seed", "spec", "action_space", "observation_space"),
+        "action_masks",
+    )
+
+    def __init__(self, env: VectorTopoNavEnv, robot: int):
+        self._env, self._robot = env, robot
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        return self._env.robot_rng(self._robot)
+
+    @property
+    def np_random_seed(self) -> int:
+        self._env.robot_rng(self._robot)
+        return int(self._env._rng_seeds[self._robot])  # type: ignore[arg-type]
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        spec = self._env.spec
+        if spec is None:
+            return None
+        kwargs = {key: value for key, value in spec.kwargs.items() if key not in VECTOR_KWARGS}
+        return dataclasses.replace(spec, kwargs=kwargs)
+
+    @property
+    def action_space(self) -> Any:
+        return self._env.single_action_space
+
+    @property
+    def observation_space(self) -> Any:
+        return self._env.single_observation_space
+
+    def action_masks(self) -> np.ndarray:
+        return self._env.layout.mask[self._env.robots.node[self._robot]].astype(bool)
+
+    def attribute(self, name: str) -> Any:
+        if name in self.SHARED:
+            return getattr(self._env._template, name)
+        if name in self.OWN:
+            return getattr(self, name)
+        raise AttributeError(
+            f"a VectorTopoNavEnv robot has no attribute {name!r} for call/get_attr; it has "
+            f"{sorted(self.SHARED + self.OWN)}"
+        )
+
+    def set(self, name: str, value: Any) -> None:
+        if name != "np_random":
+            self.attribute(name)  # an unknown name says so first
+            raise AttributeError(
+                f"set_attr cannot set {name!r} per robot: only 'np_random' is a robot's own; "
+                "the others are shared by every robot (make a new env with another config)"
+            )
+        self._env.set_robot_rng(self._robot, value)
 
 
 def _masked(value: np.ndarray, mask: np.ndarray) -> np.ndarray:

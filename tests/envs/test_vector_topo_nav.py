@@ -8,8 +8,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import chronoenv  # noqa: F401  (registers the ids)
-from chronoenv.envs.topo_nav import TopoNavEnv
-from chronoenv.envs.vector_topo_nav import VectorTopoNavEnv
+from chronoenv.envs.topo_nav import OUTCOMES, TopoNavEnv
+from chronoenv.envs.vector_topo_nav import OUTCOME_NAMES, VectorTopoNavEnv
 
 CONFIG = {
     "world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1},
@@ -43,9 +43,10 @@ def single_reference(seed: int, actions: np.ndarray):
 def assert_robot_matches(vector_obs, vector_info, i, obs, info):
     for key, value in obs.items():
         np.testing.assert_array_equal(vector_obs[key][i], value, err_msg=key)
-    for key in ("sim_time", "duration", "action_mask", "outcome"):
+    for key in ("sim_time", "duration", "action_mask"):
         assert np.all(vector_info[key][i] == info[key]), key
         assert vector_info[f"_{key}"][i]
+    assert vector_info["_outcome"][i] and OUTCOMES[vector_info["outcome"][i]] == info["outcome"]
     if "is_success" in info:  # a step that ended the episode
         assert vector_info["_is_success"][i]
         assert vector_info["is_success"][i] == info["is_success"]
@@ -82,7 +83,8 @@ def test_autoreset_is_next_step():
     _, reward, terminated, truncated, info = venv.step(np.array([0, 0]))
     np.testing.assert_array_equal(reward, [0.0, 0.0])
     assert not (terminated.any() or truncated.any())
-    assert list(info["outcome"]) == ["reset", "reset"]
+    assert info["outcome"].dtype == np.uint8
+    assert list(OUTCOME_NAMES[info["outcome"]]) == ["reset", "reset"]
     np.testing.assert_array_equal(info["duration"], [0.0, 0.0])
 
 
@@ -110,8 +112,9 @@ def test_same_step_autoreset_matches_single_envs_reset_at_each_end():
             for key, value in s_obs.items():
                 np.testing.assert_array_equal(info["final_obs"][i][key], value, err_msg=key)
             final = info["final_info"]
-            for key in ("sim_time", "duration", "action_mask", "outcome", "is_success"):
+            for key in ("sim_time", "duration", "action_mask", "is_success"):
                 assert final[f"_{key}"][i] and np.all(final[key][i] == s_info[key]), key
+            assert final["_outcome"][i] and OUTCOMES[final["outcome"][i]] == s_info["outcome"]
             assert "is_success" not in info  # the robots' infos are their resets' now
             assert_robot_matches(obs, info, i, *env.reset())
     assert ends > 10
@@ -225,7 +228,7 @@ def test_misuse_raises():
     with pytest.raises(ValueError, match="render_mode"):
         VectorTopoNavEnv(2, CONFIG, render_mode="rgb_array")
     with pytest.raises(ValueError, match="autoreset_mode"):
-        VectorTopoNavEnv(2, CONFIG, autoreset_mode=AutoresetMode.DISABLED)
+        VectorTopoNavEnv(2, CONFIG, autoreset_mode="Never")
 
 
 def test_flat_observations_are_gymnasiums_flatten_of_the_dict_ones():
@@ -267,12 +270,21 @@ def test_actions_of_any_integer_type_step_alike():
             np.testing.assert_array_equal(value, results[0][0][key], err_msg=key)
 
 
+def outcome_codes(names: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """A SyncVectorEnv's outcome strings as codes by hand: the name's place in the single
+    env's OUTCOMES, 0 where the mask is False (as Gymnasium fills numeric infos)."""
+    return np.array([OUTCOMES.index(n) if m else 0 for n, m in zip(names, mask)], np.uint8)
+
+
 def assert_same_infos(native: dict, reference: dict, where: str) -> None:
     """Infos equal key by key: the same keys, masks, dtypes and values (also where a mask
-    is False), "final_obs" entry by entry and "final_info" as infos themselves."""
+    is False), "final_obs" entry by entry and "final_info" as infos themselves; "outcome"
+    the codes of the reference's strings."""
     assert sorted(native) == sorted(reference), where
     for key, expected in reference.items():
         value = native[key]
+        if key == "outcome":
+            expected = outcome_codes(expected, reference["_outcome"])
         if key == "final_info":
             assert_same_infos(value, expected, f"{where} final_info")
         elif key == "final_obs":
