@@ -370,7 +370,10 @@ class VectorTopoNavEnv(VectorEnv):
         included = np.zeros(self.num_envs, dtype=bool)
         included[robots] = True
         outcome = np.full(self.num_envs, RESET)
-        return self._observation(), self._infos(np.zeros(self.num_envs), outcome, included)
+        infos = self._infos(np.zeros(self.num_envs), outcome, included)
+        if mask is not None:  # as SyncVectorEnv: the robots left out have no info values
+            infos = {key: _masked(v, included) if key[0] != "_" else v for key, v in infos.items()}
+        return self._observation(), infos
 
     def step(self, actions):
         reward, duration, outcome, terminated, truncated = self._advance(actions)

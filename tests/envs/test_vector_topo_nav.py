@@ -172,8 +172,8 @@ def test_reset_mask_resets_only_the_chosen_robots():
     times = info["sim_time"]
     after, info = venv.reset(options={"reset_mask": np.array([False, True, False])})
     np.testing.assert_array_equal(info["_sim_time"], [False, True, False])
-    np.testing.assert_array_equal(info["sim_time"][[0, 2]], times[[0, 2]])
-    assert info["sim_time"][1] != times[1]
+    np.testing.assert_array_equal(info["sim_time"][[0, 2]], [0.0, 0.0])  # as SyncVectorEnv
+    assert info["sim_time"][1] not in (0.0, times[1])
     for key in before:
         np.testing.assert_array_equal(after[key][[0, 2]], before[key][[0, 2]])
 
@@ -311,3 +311,124 @@ def test_infos_are_those_of_a_sync_vector_env_of_single_envs(mode):
         assert_same_infos(info, reference.step(row)[4], f"step {t}")
         ends += int(np.sum(terminated | truncated))
     assert ends > 10
+
+
+def sync_reference(mode=AutoresetMode.NEXT_STEP, n=N):
+    return gym.vector.SyncVectorEnv(
+        [lambda: TopoNavEnv(CONFIG) for _ in range(n)], autoreset_mode=mode
+    )
+
+
+def test_disabled_autoreset_matches_a_sync_vector_env_reset_by_mask():
+    native = VectorTopoNavEnv(N, CONFIG, autoreset_mode=AutoresetMode.DISABLED)
+    reference = sync_reference(AutoresetMode.DISABLED)
+    assert native.metadata["autoreset_mode"] == AutoresetMode.DISABLED
+    assert_same_infos(native.reset(seed=50)[1], reference.reset(seed=50)[1], "reset")
+    actions = np.random.default_rng(6).integers(0, native.single_action_space.n, (300, N))
+    ends = 0
+    for t, row in enumerate(actions):
+        obs, reward, terminated, truncated, info = native.step(row)
+        s_obs, s_reward, s_terminated, s_truncated, s_info = reference.step(row)
+        assert_same_infos(info, s_info, f"step {t}")
+        np.testing.assert_array_equal(reward, s_reward)
+        np.testing.assert_array_equal(terminated | truncated, s_terminated | s_truncated)
+        for key, value in s_obs.items():
+            np.testing.assert_array_equal(obs[key], value, err_msg=key)
+        ended = terminated | truncated
+        if ended.any():
+            ends += int(ended.sum())
+            with pytest.raises(gym.error.ResetNeeded, match="reset_mask"):
+                native.step(row)  # an ended robot stepped without its reset
+            obs, info = native.reset(options={"reset_mask": ended})
+            s_obs, s_info = reference.reset(options={"reset_mask": ended.copy()})
+            assert_same_infos(info, s_info, f"reset {t}")
+            for key, value in s_obs.items():
+                np.testing.assert_array_equal(obs[key], value, err_msg=key)
+    assert ends > 10
+
+
+def test_np_random_seed_is_the_tuple_of_the_robots_seeds_as_sync_vector_env():
+    native, reference = VectorTopoNavEnv(3, CONFIG), sync_reference(n=3)
+    native.reset(seed=7), reference.reset(seed=7)
+    assert native.np_random_seed == reference.np_random_seed == (7, 8, 9)
+    native.reset(seed=[1, None, 4]), reference.reset(seed=[1, None, 4])
+    assert native.np_random_seed == reference.np_random_seed == (1, 8, 4)
+    fresh = VectorTopoNavEnv(2, CONFIG)
+    seeds = fresh.np_random_seed  # never seeded: drawn from entropy, kept by reset()
+    assert all(isinstance(seed, int) and seed >= 0 for seed in seeds)
+    fresh.reset()
+    assert fresh.np_random_seed == seeds
+    single = TopoNavEnv(CONFIG)
+    single.reset(seed=seeds[1])
+    np.testing.assert_array_equal(fresh.reset()[1]["sim_time"][1], single.reset()[1]["sim_time"])
+
+
+def test_get_attr_call_and_set_attr_behave_as_on_a_sync_vector_env():
+    native, reference = VectorTopoNavEnv(3, CONFIG), sync_reference(n=3)
+    native.reset(seed=2), reference.reset(seed=2)
+    for name in ("np_random_seed", "action_space", "observation_space", "metadata"):
+        assert native.get_attr(name) == reference.get_attr(name), name
+    for name in ("settings", "config"):
+        assert native.get_attr(name) == reference.get_attr(name), name
+    worlds = native.get_attr("world")
+    assert len(worlds) == 3 and all(world is native.world for world in worlds)
+    for got, want in zip(native.call("action_masks"), reference.call("action_masks")):
+        np.testing.assert_array_equal(got, want)
+    draws = [rng.random() for rng in native.get_attr("np_random")]
+    assert draws == [rng.random() for rng in reference.get_attr("np_random")]
+    generators = [np.random.default_rng(s) for s in (10, 11, 12)]
+    twins = [np.random.default_rng(s) for s in (10, 11, 12)]
+    native.set_attr("np_random", generators)
+    reference.set_attr("np_random", twins)
+    assert native.np_random_seed == reference.np_random_seed == (-1, -1, -1)
+    assert native.np_random == tuple(generators)
+    _, info = native.reset()
+    _, s_info = reference.reset()
+    np.testing.assert_array_equal(info["sim_time"], s_info["sim_time"])
+    native.set_attr("np_random", np.random.default_rng(0))  # one value for every robot
+    assert len(set(map(id, native.np_random))) == 1
+
+
+def test_spec_of_a_robot_is_the_single_envs_spec():
+    native = gym.make_vec(
+        "chronoenv/TopoNav-v0", num_envs=2, vectorization_mode="vector_entry_point", config=CONFIG
+    )
+    sync = gym.make_vec(
+        "chronoenv/TopoNav-v0", num_envs=2, vectorization_mode="sync", config=CONFIG
+    )
+    for got, want in zip(native.get_attr("spec"), sync.get_attr("spec"), strict=True):
+        assert (got.id, got.kwargs) == (want.id, want.kwargs)
+    assert VectorTopoNavEnv(2, CONFIG).get_attr("spec") == (None, None)
+
+
+def test_unknown_or_shared_attributes_raise_clear_errors():
+    venv = VectorTopoNavEnv(2, CONFIG)
+    with pytest.raises(AttributeError, match="no attribute 'trainer'"):
+        venv.get_attr("trainer")
+    with pytest.raises(AttributeError, match="no attribute '_node'"):
+        venv.call("_node")
+    with pytest.raises(AttributeError, match="shared by every robot"):
+        venv.set_attr("settings", venv.settings)
+    with pytest.raises(ValueError, match="2 values"):
+        venv.set_attr("np_random", [np.random.default_rng(0)] * 3)
+    with pytest.raises(TypeError, match="np_random"):
+        venv.set_attr("np_random", 5)
+
+
+def test_flat_observations_are_flatten_observation_of_the_single_env_in_float32():
+    flat_env = VectorTopoNavEnv(3, CONFIG, flatten=True)
+    singles = [gym.wrappers.FlattenObservation(TopoNavEnv(CONFIG)) for _ in range(3)]
+    flat, _ = flat_env.reset(seed=12)
+    expected = [env.reset(seed=12 + i)[0] for i, env in enumerate(singles)]
+    actions = np.random.default_rng(8).integers(0, flat_env.single_action_space.n, (100, 3))
+    for row in actions:
+        assert flat.dtype == np.float32 and expected[0].dtype == np.float64
+        for i, want in enumerate(expected):
+            np.testing.assert_array_equal(flat[i].astype(np.float64), want)
+        flat, _, terminated, truncated, _ = flat_env.step(row)
+        for i, env in enumerate(singles):  # NEXT_STEP: a step after an end resets
+            if getattr(env, "ended", False):
+                expected[i], env.ended = env.reset()[0], False
+            else:
+                expected[i], _, s_terminated, s_truncated, _ = env.step(row[i])
+                env.ended = s_terminated or s_truncated
