@@ -231,9 +231,9 @@ class VectorTopoNavEnv(VectorEnv):
     `FlattenObservation` gives float64 rows of the same values (every entry is a float32
     or a small integer, exact in float32): `obs.astype(np.float64)` is exactly its output.
     float32 because SB3's torch policies take float32 (so `planners.rl.vec_env` hands the
-    rows over without a cast) and it halves the batch's memory. One compiled pass (`_step_robots`) steps every robot and writes its
-    observation straight into such a row; the Dict observations are copies of the rows'
-    slices.
+    rows over without a cast) and it halves the batch's memory. One compiled pass
+    (`_step_robots`) steps every robot and writes its observation straight into such a row;
+    the Dict observations are copies of the rows' slices.
     """
 
     # gymnasium's VectorEnv declares `metadata` an instance attribute, so no ClassVar here

@@ -273,7 +273,9 @@ def test_actions_of_any_integer_type_step_alike():
 def outcome_codes(names: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """A SyncVectorEnv's outcome strings as codes by hand: the name's place in the single
     env's OUTCOMES, 0 where the mask is False (as Gymnasium fills numeric infos)."""
-    return np.array([OUTCOMES.index(n) if m else 0 for n, m in zip(names, mask)], np.uint8)
+    return np.array(
+        [OUTCOMES.index(n) if m else 0 for n, m in zip(names, mask, strict=True)], np.uint8
+    )
 
 
 def assert_same_infos(native: dict, reference: dict, where: str) -> None:
@@ -372,7 +374,7 @@ def test_get_attr_call_and_set_attr_behave_as_on_a_sync_vector_env():
         assert native.get_attr(name) == reference.get_attr(name), name
     worlds = native.get_attr("world")
     assert len(worlds) == 3 and all(world is native.world for world in worlds)
-    for got, want in zip(native.call("action_masks"), reference.call("action_masks")):
+    for got, want in zip(native.call("action_masks"), reference.call("action_masks"), strict=True):
         np.testing.assert_array_equal(got, want)
     draws = [rng.random() for rng in native.get_attr("np_random")]
     assert draws == [rng.random() for rng in reference.get_attr("np_random")]
@@ -421,14 +423,15 @@ def test_flat_observations_are_flatten_observation_of_the_single_env_in_float32(
     flat, _ = flat_env.reset(seed=12)
     expected = [env.reset(seed=12 + i)[0] for i, env in enumerate(singles)]
     actions = np.random.default_rng(8).integers(0, flat_env.single_action_space.n, (100, 3))
+    ended = [False] * 3
     for row in actions:
         assert flat.dtype == np.float32 and expected[0].dtype == np.float64
         for i, want in enumerate(expected):
             np.testing.assert_array_equal(flat[i].astype(np.float64), want)
-        flat, _, terminated, truncated, _ = flat_env.step(row)
+        flat, *_ = flat_env.step(row)
         for i, env in enumerate(singles):  # NEXT_STEP: a step after an end resets
-            if getattr(env, "ended", False):
-                expected[i], env.ended = env.reset()[0], False
+            if ended[i]:
+                expected[i], ended[i] = env.reset()[0], False
             else:
                 expected[i], _, s_terminated, s_truncated, _ = env.step(row[i])
-                env.ended = s_terminated or s_truncated
+                ended[i] = s_terminated or s_truncated
