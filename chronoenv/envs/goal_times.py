@@ -133,7 +133,7 @@ def profile_of(planner: TimeDependentPlanner, goal: int) -> GoalProfile:
     and goal (some 10-40 ms on the synthetic office) and kept while the planner lives."""
     profiles = _PROFILES.setdefault(planner, {})
     if goal not in profiles:
-        profiles[goal] = GoalProfile(*goal_profile(planner.search_graph, goal))
+        profiles[goal] = GoalProfile(*goal_profile(planner.compiled, goal))
     return profiles[goal]
 
 
@@ -407,16 +407,13 @@ def _lower_envelope(s1, o1, c1, s2, o2, c2):
 
 @numba.njit(cache=True)
 def goal_profile(graph, goal):
-    """The `GoalProfile` fields of `goal` on `graph` (a SearchGraph): Bellman-Ford over
+    """The `GoalProfile` fields of `goal` on `graph` (a CompiledGraph): Bellman-Ford over
     functions of the ready time. Each round relaxes the edges into the nodes the previous
     round changed; an earliest-arrival route never visits a node twice (waiting is free and
     arrivals are FIFO), so n_nodes - 1 rounds reach every route and the result is exact
     (up to the rounding of sums taken in another order than a search takes them)."""
-    indptr, targets = graph.indptr, graph.targets
-    n_nodes, n_slots = indptr.shape[0] - 1, targets.shape[0]
-    sources = np.empty(n_slots, dtype=np.int64)
-    for u in range(n_nodes):
-        sources[indptr[u] : indptr[u + 1]] = u
+    targets, sources = graph.targets, graph.sources
+    n_nodes = graph.indptr.shape[0] - 1
     into = np.argsort(targets, kind="mergesort")
     into_start = np.searchsorted(targets[into], np.arange(n_nodes + 1))
     starts = [np.full(1, -np.inf) for _ in range(n_nodes)]

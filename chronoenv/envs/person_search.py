@@ -10,8 +10,6 @@ import numpy as np
 from gymnasium import spaces
 
 from chronoenv.core.world import World
-from chronoenv.data.synthetic import SYNTHETIC_PERSON
-from chronoenv.data.worlds import with_synthetic_person
 from chronoenv.envs.common import (
     fitting_starts,
     local_label,
@@ -159,9 +157,8 @@ class PersonSearchEnv(PlaceEnv):
         self._spaces()
 
     def _task_world(self, world: World) -> World:
-        if world.person == SYNTHETIC_PERSON:
-            world = with_synthetic_person(world, person_seed(self.config))
-        return super()._task_world(world)
+        options = {"person_seed": person_seed(self.config)}
+        return super()._task_world(SEARCH.task_world(world, str(self.config["world"]), options))
 
     def _start_times(self) -> np.ndarray:
         """Clock-cell times in the start window at which someone is present and

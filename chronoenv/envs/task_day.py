@@ -30,6 +30,7 @@ from chronoenv.envs.common import (
 )
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import forecast_planner
+from chronoenv.envs.place_env import place_start_nodes
 from chronoenv.envs.settings import step_limit
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
@@ -217,10 +218,7 @@ def day_nodes(world: World) -> tuple[np.ndarray, np.ndarray]:
     if starts is None:
         sources = {world.node_index[u] for u, v in world.edges if u != v}
         starts = np.array(sorted(sources), dtype=np.int64)
-    goals = world.task_node_indices("goal_nodes")
-    if goals is None:
-        goals = np.arange(len(world.nodes), dtype=np.int64)
-    return readonly(starts), readonly(goals)
+    return readonly(starts), place_start_nodes(world, "goal_nodes")
 
 
 class TaskDayEnv(ChronoEnv):

@@ -11,7 +11,14 @@ import numpy as np
 
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.world import World
-from chronoenv.tasks.definition import Belief, EpisodeResult, by_belief, on_step, reset_seeds
+from chronoenv.tasks.definition import (
+    Belief,
+    EpisodeResult,
+    by_belief,
+    draw_times,
+    on_step,
+    reset_seeds,
+)
 from chronoenv.tasks.rollout import Agent, rollout
 from planners import static_forecast, truth_forecast
 
@@ -33,7 +40,7 @@ def people_belief(world: World, belief: Belief) -> Forecast:
 def draw_place_episodes(rng, candidates: np.ndarray, start_nodes: np.ndarray, n: int) -> list[dict]:
     """n episodes: a start time drawn from `candidates`, a start node from `start_nodes`
     (indices), a reset seed."""
-    times = candidates[rng.integers(0, candidates.size, n)]
+    times = draw_times(rng, candidates, n)
     nodes = start_nodes[rng.integers(0, start_nodes.size, n)].tolist()
     return [
         {"start_time": float(t), "start_node": node, "seed": seed}
