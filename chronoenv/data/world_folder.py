@@ -52,7 +52,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
-from functools import partial
+from functools import cached_property, partial
 from pathlib import Path
 from typing import Any
 
@@ -220,7 +220,7 @@ class WorldParts:
     failure_timeout: float | None = None
     truth: Truth | None = None
 
-    @property
+    @cached_property
     def edges(self) -> list[Edge]:
         """The directed edges in the World's order (networkx's: grouped by start node in
         nodes.csv order, each group in edges.csv order)."""
@@ -300,10 +300,14 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
     with a truth gives that truth's World; else every attempt is replayed. The folder's
     warnings are issued as WorldFolderWarning.
     """
+    return world_of(read_world_folder(path), split, window)
+
+
+def world_of(read: WorldFolder, split: float | None = None, window: float = 600.0) -> World:
+    """The World of a folder already read (`load_world`'s arguments)."""
     # Here, not at the top: recorded_worlds imports chronoenv.data, which imports this module.
     from chronoenv.data.recorded_worlds import recorded_span, replay_world
 
-    read = read_world_folder(path)
     for note in read.warnings:
         warnings.warn(note, WorldFolderWarning, stacklevel=2)
     parts = read.parts

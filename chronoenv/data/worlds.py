@@ -33,8 +33,9 @@ from chronoenv.data.world_folder import (
     PEOPLE_FILE,
     TRAVERSALS_FILE,
     WORLD_FILE,
-    load_world,
+    read_world_folder,
     world_fingerprint,
+    world_of,
 )
 
 __all__ = [
@@ -150,6 +151,10 @@ def _folder_world(folder: Path, options: dict[str, Any]) -> World:
     rest = repr(sorted(options.items()))
     if expected is not None and ("folder", str(folder), expected, rest) in _worlds:
         return _worlds["folder", str(folder), expected, rest]
+    read = None
+    if _stat_key(folder) not in _fingerprints:  # read once: the fingerprint and the world
+        read = read_world_folder(folder)
+        _fingerprints[_stat_key(folder)] = read.fingerprint
     content = folder_fingerprint(folder)
     if expected is not None and content != expected:
         raise ValueError(
@@ -159,7 +164,7 @@ def _folder_world(folder: Path, options: dict[str, Any]) -> World:
     key = ("folder", str(folder), content, rest)
     if key not in _worlds:
         try:
-            _worlds[key] = load_world(folder, **options)
+            _worlds[key] = world_of(read or read_world_folder(folder), **options)
         except TypeError as err:
             raise ValueError(
                 f"world_options {options!r} do not fit world folder {folder}: {err}"
@@ -170,15 +175,20 @@ def _folder_world(folder: Path, options: dict[str, Any]) -> World:
 def folder_fingerprint(folder: Path) -> str:
     """`world_fingerprint(folder)`, read again only when a file's size or modification time
     has changed: the fingerprint parses every row, seconds for a large log."""
+    key = _stat_key(folder)
+    if key not in _fingerprints:
+        _fingerprints[key] = world_fingerprint(folder)
+    return _fingerprints[key]
+
+
+def _stat_key(folder: Path) -> tuple:
+    """The folder and the size and modification time of each of its files."""
     files = (WORLD_FILE, NODES_FILE, EDGES_FILE, TRAVERSALS_FILE, PEOPLE_FILE)
     stats = tuple(
         (name, stat.st_size, stat.st_mtime_ns) if (stat := _stat(folder / name)) else (name,)
         for name in files
     )
-    key = (str(folder), stats)
-    if key not in _fingerprints:
-        _fingerprints[key] = world_fingerprint(folder)
-    return _fingerprints[key]
+    return (str(folder), stats)
 
 
 def _stat(path: Path) -> os.stat_result | None:

@@ -29,14 +29,14 @@ from chronoenv.app.compare.summary import plot_costs, plot_error_vs_cost, write_
 from chronoenv.app.compare.sweep import SweepResult, run_sweep
 from chronoenv.app.compare.task_envs import TASK_NAMES, task_named
 from chronoenv.app.compare.trial import forecast_key
-from chronoenv.core.models import STATIC
+from chronoenv.core.models import ORACLE, STATIC
 from chronoenv.core.timegrid import HOUR
 from chronoenv.data.worlds import SYNTHETIC
 from chronoenv.tasks.definition import RELEARN
 from chronoenv.utils.atomic import committed_together
 from chronoenv.utils.checks import positive_int
 
-ORACLE_SPEC = {"name": "oracle"}
+ORACLE_SPEC = {"name": ORACLE}
 COLUMN_INCHES = 3.5  # a paper's column
 
 __all__ = ["Comparison", "ComparisonResult", "run_comparison"]

@@ -35,10 +35,10 @@ import numpy as np
 from scipy import stats
 
 from chronoenv.app.compare.specs import canonical_json, spec_label
-from chronoenv.core.models import STATIC
+from chronoenv.core.models import ORACLE, STATIC
 from chronoenv.utils.stats import CI_LEVEL, Interval, finite_sample, t_interval, unit_level
 
-ORACLE_LABEL = "oracle"
+ORACLE_LABEL = ORACLE
 CVAR_LEVEL = 0.9
 
 __all__ = [

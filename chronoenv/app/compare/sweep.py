@@ -35,6 +35,7 @@ from pathlib import Path
 from joblib import Parallel, delayed, effective_n_jobs, parallel_config
 from tqdm import tqdm
 
+from chronoenv.app.compare.command import BACKENDS
 from chronoenv.app.compare.specs import TrialSpec
 from chronoenv.app.compare.store import (
     FORECASTS_DIR,
@@ -53,8 +54,6 @@ from chronoenv.app.compare.trial import (
     run_trial,
 )
 from chronoenv.core.forecast import Forecast
-
-BACKENDS = ("loky", "dask", "ray")
 
 __all__ = ["BACKENDS", "SweepResult", "backend_context", "run_sweep"]
 
