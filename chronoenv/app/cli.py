@@ -540,9 +540,10 @@ def _run_forecast(args: argparse.Namespace) -> int:
     from chronoenv.app.world_forecast import forecast_world, write_forecast
     from chronoenv.data.world_folder import read_world_folder
 
-    timezone = read_world_folder(args.world).parts.timezone
+    read = read_world_folder(args.world)
+    timezone = read.parts.timezone
     forecast = forecast_world(
-        args.world,
+        read,
         parse_model(args.model),
         start=_instant(args.start, timezone, "--from"),
         hours=args.hours,

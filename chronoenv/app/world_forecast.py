@@ -31,7 +31,7 @@ from chronoenv.app.compare.specs import spec_label
 from chronoenv.core.forecast import MIN_SAMPLES
 from chronoenv.core.models import ORACLE, make_predictor
 from chronoenv.data._files import PathLike
-from chronoenv.data.world_folder import WorldParts, edge_id, read_world_folder
+from chronoenv.data.world_folder import WorldFolder, WorldParts, edge_id, read_world_folder
 from chronoenv.utils.atomic import atomic_path, write_text
 
 FORMATS = (".csv", ".json")
@@ -72,14 +72,15 @@ class WorldForecast:
 
 
 def forecast_world(
-    path: PathLike,
+    path: PathLike | WorldFolder,
     model: str | dict = "hist",
     start: float | None = None,
     hours: float = 24.0,
     step: float = 900.0,
     until: float | None = None,
 ) -> WorldForecast:
-    """The forecast of the world folder `path` by `model` (a `chronoenv.core.models` spec),
+    """The forecast of the world folder `path` (or the folder as read) by `model` (a
+    `chronoenv.core.models` spec),
     fitted on the log up to `until` (None: all of it), every `step` seconds for `hours`
     from `start` (unix s; None: the first whole step after the fitted log ends)."""
     if not (math.isfinite(hours) and hours > 0):
@@ -88,7 +89,7 @@ def forecast_world(
         raise ValueError(f"step must be positive seconds within the {hours:g} hours, got {step}")
     if model == ORACLE or (isinstance(model, dict) and model.get("name") == ORACLE):
         raise ValueError("the oracle knows only the recorded past: choose a model to forecast")
-    read = read_world_folder(path)
+    read = path if isinstance(path, WorldFolder) else read_world_folder(path)
     parts = read.parts
     estimator = make_predictor(model)
     log = parts.traversals
@@ -269,8 +270,8 @@ def plot_forecast(forecast: WorldForecast, out: PathLike) -> Path:
 
     world = load_world(forecast.folder)
     renderer = MapRenderer(world, width=400, height=300)
-    zone = ZoneInfo(forecast.timezone)
-    hours = np.array([_local_hour(t, zone) for t in forecast.times.tolist()])
+    local = forecast.local_times()
+    hours = np.array([int(t[11:13]) + int(t[14:16]) / 60 for t in local])
     figure = Figure(figsize=(13, 6), dpi=90)
     for i, hour in enumerate(FIGURE_HOURS):
         b = int(np.argmin(np.abs((hours - hour + 12) % 24 - 12)))
@@ -278,7 +279,7 @@ def plot_forecast(forecast: WorldForecast, out: PathLike) -> Path:
         picture = renderer.draw(forecast.p_success[:, b], title="")
         axes.imshow(picture)
         axes.set_axis_off()
-        axes.set_title(f"p_success at {forecast.local_times()[b][11:16]} local", fontsize=9)
+        axes.set_title(f"p_success at {local[b][11:16]} local", fontsize=9)
     renderer.close()
     colours = ScalarMappable(Normalize(0.0, 1.0), EDGE_COLOURS)
     figure.colorbar(colours, ax=figure.axes, location="left", shrink=0.6, label="p_success")
@@ -288,7 +289,7 @@ def plot_forecast(forecast: WorldForecast, out: PathLike) -> Path:
         profile.plot(
             _hours_since_start(forecast), forecast.p_success[row], label=forecast.edges[row]
         )
-    profile.set_xlabel(f"hours from {forecast.local_times()[0][:16]} ({forecast.timezone})")
+    profile.set_xlabel(f"hours from {local[0][:16]} ({forecast.timezone})")
     profile.set_ylabel("p_success")
     profile.set_ylim(-0.02, 1.02)
     profile.legend(fontsize=7, loc="lower left")
@@ -303,8 +304,3 @@ def plot_forecast(forecast: WorldForecast, out: PathLike) -> Path:
 
 def _hours_since_start(forecast: WorldForecast) -> np.ndarray:
     return (forecast.times - forecast.times[0]) / 3600.0
-
-
-def _local_hour(t: float, zone: ZoneInfo) -> float:
-    moment = datetime.fromtimestamp(t, zone)
-    return moment.hour + moment.minute / 60
