@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -101,12 +100,7 @@ def check_world(path: PathLike) -> WorldReport:
     read = read_world_folder(path, allow_empty_log=True)
     parts = read.parts
     log = parts.traversals
-    attempts = Counter(zip(log.origin, log.target, strict=True))
-    successes = Counter(
-        edge
-        for edge, ok in zip(zip(log.origin, log.target, strict=True), log.success, strict=True)
-        if ok
-    )
+    per_edge = log.of_edges(parts.edges)
     notes = read.warnings
     if len(log) == 0:
         notes = (*notes, "traversals.csv has no attempts yet: load_world needs the robot's log")
@@ -117,7 +111,8 @@ def check_world(path: PathLike) -> WorldReport:
         nodes=len(parts.nodes),
         corridors=len(parts.corridors),
         edges=tuple(
-            EdgeSummary(edge_id(*edge), attempts[edge], successes[edge]) for edge in parts.edges
+            EdgeSummary(edge_id(*edge), len(times), int(success.sum()))
+            for edge, (times, _, success) in zip(parts.edges, per_edge, strict=True)
         ),
         log_span=(float(log.start[0]), float(log.start[-1])) if len(log) else None,
         people_observations=None if parts.people is None else len(parts.people.time),

@@ -268,22 +268,24 @@ def no_attempts() -> TraversalLog:
 def _logged_attempts(world: World) -> TraversalLog:
     """Every attempt the traversal process recorded, with the world's doors applied."""
     columns: list[list[np.ndarray]] = [[], [], []]
-    names: list[tuple[str, str]] = []
+    counts = []
     failure = world.traversal.failure_duration
-    for e, (u, v) in enumerate(world.edges):
+    for e in range(len(world.edges)):
         times, durations, success = world.traversal.samples(e, *world.span)
         closed = ~world.doors.open(np.full(times.shape, e), times)
         if failure is not None:
             durations = np.where(closed, failure, durations)
         for column, values in zip(columns, (times, durations, success & ~closed), strict=True):
             column.append(values)
-        names += [(str(u), str(v))] * times.shape[0]
+        counts.append(times.shape[0])
     times, durations, success = (np.concatenate(c) for c in columns)
     order = np.argsort(times, kind="stable")
+    edge_of = np.repeat(np.arange(len(world.edges)), counts)[order]
+    origins, targets = (np.array([str(edge[i]) for edge in world.edges]) for i in (0, 1))
     return TraversalLog(
         times[order],
-        tuple(names[i][0] for i in order),
-        tuple(names[i][1] for i in order),
+        tuple(origins[edge_of].tolist()),
+        tuple(targets[edge_of].tolist()),
         durations[order],
         success[order].astype(bool),
     )
@@ -300,7 +302,7 @@ def _people_log(world: World) -> PeopleLog | None:
     rows, columns = rows[order], columns[order]
     return PeopleLog(
         bins[columns],
-        tuple(str(world.nodes[r]) for r in rows.tolist()),
+        tuple(np.array([str(node) for node in world.nodes])[rows].tolist()),
         table.values[rows, columns].astype(np.float64),
     )
 
