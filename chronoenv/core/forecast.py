@@ -25,7 +25,7 @@ from sklearn.base import clone
 
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import World, check_indices
-from chronoenv.utils.checks import positive_int
+from chronoenv.utils.checks import is_integer, positive_int
 
 STATIC = "static"
 ORACLE = "oracle"
@@ -201,5 +201,5 @@ def _oracle(world: World, grid: TimeGrid) -> Forecast:
 
 
 def _check_index(i, count: int, name: str) -> None:
-    if isinstance(i, bool) or not isinstance(i, int | np.integer) or not 0 <= i < count:
+    if not is_integer(i) or not 0 <= i < count:
         raise ValueError(f"{name} must be an index in 0..{count - 1}, got {i!r}")

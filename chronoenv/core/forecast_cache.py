@@ -97,14 +97,13 @@ def code_fingerprint() -> str:
 def cache_key(world: World, predictor, grid: TimeGrid) -> str:
     """The file name stem of a forecast of `world` by `predictor` over `grid` (the predictor
     in the world's time zone: `local_predictor`)."""
-    parts = (
-        CACHE_VERSION,
-        code_fingerprint(),
-        world_fingerprint(world),
-        predictor_key(local_predictor(predictor, world.timezone)),
-        grid.start,
-    )
-    text = repr((*parts, grid.step, grid.count))
+    return _key(world, local_predictor(predictor, world.timezone), grid)
+
+
+def _key(world: World, model, grid: TimeGrid) -> str:
+    """`cache_key` of a predictor already in the world's time zone."""
+    parts = (CACHE_VERSION, code_fingerprint(), world_fingerprint(world), predictor_key(model))
+    text = repr((*parts, *grid_key(grid)))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -115,7 +114,7 @@ def cached_forecast(world: World, predictor, grid: TimeGrid) -> Forecast:
     directory = cache_directory()
     if directory is None or model is None or (isinstance(model, str) and model == ORACLE):
         return build_forecast(world, model, grid)
-    path = directory / f"{cache_key(world, predictor, grid)}.npz"
+    path = directory / f"{_key(world, model, grid)}.npz"
     forecast = read_forecast(path, grid)
     if forecast is not None and not _fits_world(path, forecast, world):
         forecast = None
