@@ -56,3 +56,19 @@ class EnvTask:
     cost_unit: str
     cost: Callable[[Any, Any], float]
     vector_entry_point: str | None = None
+
+    @classmethod
+    def of(
+        cls, task: Any, env_id: str, entry_point: str, vector_entry_point: str | None = None
+    ) -> EnvTask:
+        """The declaration of an env that runs `task` (a `chronoenv.tasks` definition): its
+        name, settings, cost unit and cost are the task's."""
+        return cls(
+            env_id=env_id,
+            name=task.name,
+            entry_point=entry_point,
+            settings=task.settings,
+            cost_unit=task.cost_unit,
+            cost=task.cost,
+            vector_entry_point=vector_entry_point,
+        )

@@ -25,13 +25,10 @@ from chronoenv.utils.checks import non_negative_number, positive_number
 
 TERMINAL = TerminalTask()
 
-TASK = EnvTask(
-    env_id="chronoenv/InfoTerminal-v0",
-    entry_point="chronoenv.envs.info_terminal:InfoTerminalEnv",
-    name=TERMINAL.name,
-    settings=TERMINAL.settings,
-    cost_unit=TERMINAL.cost_unit,
-    cost=TERMINAL.cost,
+TASK = EnvTask.of(
+    TERMINAL,
+    "chronoenv/InfoTerminal-v0",
+    "chronoenv.envs.info_terminal:InfoTerminalEnv",
 )
 
 

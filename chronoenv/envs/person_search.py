@@ -25,13 +25,10 @@ from chronoenv.utils.checks import integer, positive_number
 
 SEARCH = SearchTask()
 
-TASK = EnvTask(
-    env_id="chronoenv/PersonSearch-v0",
-    entry_point="chronoenv.envs.person_search:PersonSearchEnv",
-    name=SEARCH.name,
-    settings=SEARCH.settings,
-    cost_unit=SEARCH.cost_unit,
-    cost=SEARCH.cost,
+TASK = EnvTask.of(
+    SEARCH,
+    "chronoenv/PersonSearch-v0",
+    "chronoenv.envs.person_search:PersonSearchEnv",
 )
 
 

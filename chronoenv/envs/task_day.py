@@ -42,13 +42,10 @@ from planners.td_dijkstra import TimeDependentPlanner
 
 DAY_SCHEDULE = DayScheduleTask()
 
-TASK = EnvTask(
-    env_id="chronoenv/TaskDay-v0",
-    entry_point="chronoenv.envs.task_day:TaskDayEnv",
-    name=DAY_SCHEDULE.name,
-    settings=DAY_SCHEDULE.settings,
-    cost_unit=DAY_SCHEDULE.cost_unit,
-    cost=DAY_SCHEDULE.cost,
+TASK = EnvTask.of(
+    DAY_SCHEDULE,
+    "chronoenv/TaskDay-v0",
+    "chronoenv.envs.task_day:TaskDayEnv",
 )
 
 TASK_FIELDS = ("node", "opens", "closes", "duration", "priority")

@@ -37,14 +37,11 @@ from chronoenv.utils.checks import non_negative_number, positive_number
 
 NAVIGATION = NavigationTask()
 
-TASK = EnvTask(
-    env_id="chronoenv/TopoNav-v0",
-    entry_point="chronoenv.envs.topo_nav:TopoNavEnv",
-    vector_entry_point="chronoenv.envs.vector_topo_nav:VectorTopoNavEnv",
-    name=NAVIGATION.name,
-    settings=NAVIGATION.settings,
-    cost_unit=NAVIGATION.cost_unit,
-    cost=NAVIGATION.cost,
+TASK = EnvTask.of(
+    NAVIGATION,
+    "chronoenv/TopoNav-v0",
+    "chronoenv.envs.topo_nav:TopoNavEnv",
+    "chronoenv.envs.vector_topo_nav:VectorTopoNavEnv",
 )
 
 WAIT = -1  # slot_edge entry of the wait action
