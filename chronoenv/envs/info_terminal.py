@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -9,6 +10,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from chronoenv.core.processes import GridTable
 from chronoenv.core.timegrid import HOUR, TimeWindow
 from chronoenv.envs.common import (
     daily_starts,
@@ -24,6 +26,7 @@ from chronoenv.tasks.terminal import TerminalTask
 from chronoenv.utils.checks import non_negative_number, positive_number
 
 TERMINAL = TerminalTask()
+SHIFT_CACHE_CELLS = 2**22  # the people cells of the shifts an env keeps (64 MiB with sums)
 
 TASK = EnvTask.of(
     TERMINAL,
@@ -99,6 +102,44 @@ class ShiftSettings:
     def start_window(self) -> TimeWindow:
         """The days shifts are drawn on (whole days)."""
         return TimeWindow.of(None, self.start_days)
+
+
+@dataclass(frozen=True, eq=False)
+class ShiftTables:
+    """What a shift from one start time fixes: `cells[s]`, slot s's clock-cell times
+    (rising); `people[n, s, c]`, the truth's people at node n in slot s's cell c; `sums`,
+    people[n, s, c:].sum() at [n, s, c] (None where that is not exact, `exact_sums`);
+    `rows[s]`, the "time", "slot" and "people" entries of the observation at slot s's start
+    (s = n_slots: the shift's end), float32."""
+
+    cells: list[list[float]]
+    people: np.ndarray  # (n_nodes, n_slots, cells_per_slot)
+    sums: np.ndarray | None  # (n_nodes, n_slots, cells_per_slot + 1)
+    rows: np.ndarray  # (n_slots + 1, 5 + n_nodes)
+
+    def served(self, place: int, slot: int, first: int) -> float:
+        """The people at `place` summed over slot `slot`'s cells from `first` on."""
+        if self.sums is not None:
+            return float(self.sums[place, slot, first])
+        return float(self.people[place, slot, first:].sum())
+
+
+def exact_sums(people: GridTable | None, terms: int) -> bool:
+    """Whether every sum of up to `terms` values of `people` is exact in float64 in any
+    order: whole counts >= 0 (no -0.0) whose `terms`-fold maximum is below 2**53."""
+    if people is None:
+        return False
+    values = np.asarray(people.values, dtype=np.float64)
+    whole = bool(np.all(values == np.floor(values))) and not np.signbit(values).any()
+    return whole and float(values.max(initial=0.0)) * terms < 2.0**53
+
+
+def suffix_sums(people: np.ndarray) -> np.ndarray:
+    """people[..., c:].sum() at [..., c], c = 0 .. cells (0 there), read-only; exact only
+    where `exact_sums` holds (a running sum adds in another order than `np.sum`)."""
+    sums = np.zeros((*people.shape[:-1], people.shape[-1] + 1))
+    sums[..., :-1] = np.cumsum(people[..., ::-1], axis=-1)[..., ::-1]
+    return readonly(sums)
 
 
 class InfoTerminalEnv(PlaceEnv):
@@ -202,21 +243,46 @@ class InfoTerminalEnv(PlaceEnv):
         self._slot = 0
         self._shift_start = float("nan")
         self._slot_seconds, self._n_slots = self.settings.slot_seconds, self.settings.n_slots
-        self._shift_cells = np.zeros((self._n_slots, cells))  # set by _begin
-        self._shift_people = np.zeros((len(self.world.nodes), self._n_slots, cells))
-        self._slot_bins = np.zeros(self._n_slots + 1, dtype=np.int64)
+        self._exact_sums = exact_sums(self.world.people_table, cells)
+        self._shifts: dict[float, ShiftTables] = {}
+        shift_cells = len(self.world.nodes) * self._n_slots * cells
+        self._max_shifts = max(1, SHIFT_CACHE_CELLS // shift_cells)
         self._spaces()
+        self._shift = self._shift_tables(float(self.shift_starts[0]))  # until the first reset
 
     def shift_bound(self, start_time: float) -> float:
         """The most people a shift from `start_time` can serve: per slot, the truth's mean
         people over the slot's clock cells at the busiest place, summed over the slots (a
         robot that is already there and never travels earns it)."""
-        settings = self.settings
-        slots = start_time + settings.slot_seconds * np.arange(settings.n_slots)
-        times = slots[:, None] + self._cell_offsets[None, :]
-        nodes = self.start_nodes[:, None, None]
-        people = self.world.people(nodes, times[None, :, :])
+        people = self._shift_tables(start_time).people[self.start_nodes]
         return float(people.mean(axis=2).max(axis=0).sum())
+
+    def _shift_tables(self, start_time: float) -> ShiftTables:
+        """The tables of the shift from `start_time`, kept for the next episodes that start
+        then (the oldest dropped beyond `SHIFT_CACHE_CELLS`)."""
+        shift = self._shifts.get(start_time)
+        if shift is None:
+            shift = self._build_shift(start_time)
+            if len(self._shifts) >= self._max_shifts:
+                del self._shifts[next(iter(self._shifts))]
+            self._shifts[start_time] = shift
+        return shift
+
+    def _build_shift(self, start_time: float) -> ShiftTables:
+        # the slots' starts and the shift's end (the observation after the last slot)
+        starts = start_time + self._slot_seconds * np.arange(self._n_slots + 1)
+        cells = starts[:-1, None] + self._cell_offsets[None, :]
+        nodes = np.arange(len(self.world.nodes))[:, None, None]
+        people = readonly(self.world.people(nodes, cells[None, :, :]))
+        slot_bins = self.forecast.grid.index(starts + 0.5 * self._slot_seconds, clip=True)
+        n = self._n_slots
+        # each slot start's time as `sim_time` gives it
+        slot_times = [start_time + slot * self._slot_seconds for slot in range(n + 1)]
+        time = self.clock.features[[self.clock.cell(t) for t in slot_times]]
+        progress = np.array([[slot / n] for slot in range(n + 1)], dtype=np.float32)
+        rows = np.concatenate((time, progress, self.places.people_obs[slot_bins]), axis=1)
+        sums = suffix_sums(people) if self._exact_sums else None
+        return ShiftTables(cells.tolist(), people, sums, readonly(rows))
 
     @property
     def sim_time(self) -> float:
@@ -239,36 +305,24 @@ class InfoTerminalEnv(PlaceEnv):
             )
 
     def _begin(self, start_time: float) -> None:
-        """The shift's state, and what its steps read and the shift fixes: the slots' clock
-        cells, the truth's people at every place in them, the forecast bins of their
-        centres."""
         self._shift_start, self._slot = start_time, 0
-        # the slots' starts and the shift's end (the observation after the last slot)
-        starts = start_time + self._slot_seconds * np.arange(self._n_slots + 1)
-        self._shift_cells = starts[:-1, None] + self._cell_offsets[None, :]
-        nodes = np.arange(len(self.world.nodes))[:, None, None]
-        self._shift_people = self.world.people(nodes, self._shift_cells[None, :, :])
-        self._slot_bins = self.forecast.grid.index(starts + 0.5 * self._slot_seconds, clip=True)
+        self._shift = self._shift_tables(start_time)
 
     def _visit(self, place: int, travel: float) -> Visit:
         slot = self._slot
-        cells = self._shift_cells[slot]
+        cells = self._shift.cells[slot]
         # the cells from the arrival on (times rise along a slot)
-        first = int(np.searchsorted(cells, cells[0] + travel, side="left"))
-        served_people = float(self._shift_people[place, slot, first:].sum()) / cells.size
+        first = bisect_left(cells, cells[0] + travel)
+        served_people = self._shift.served(place, slot, first) / len(cells)
         reward = served_people - self.settings.travel_cost_per_second * travel
         self._slot = slot + 1
         done = self._slot == self._n_slots
-        info = {"people": served_people, "travel": travel}
-        return Visit(reward, self._slot_seconds, done, False, info)
+        return Visit(
+            reward, self._slot_seconds, done, False, {"people": served_people, "travel": travel}
+        )
 
-    def _task_observation(self) -> dict[str, Any]:
-        b = self._slot_bins[self._slot]
-        return {
-            "slot": np.array([self._slot / self._n_slots], dtype=np.float32),
-            "people": self.places.people_obs[b].copy(),
-            "travel": self._travel_obs[self._node].copy(),
-        }
+    def _observation_floats(self) -> tuple[np.ndarray, ...]:
+        return self._shift.rows[self._slot], self._travel_obs[self._node]
 
     def _render_scene(self) -> dict:
         t = self.sim_time

@@ -18,7 +18,7 @@ from chronoenv.envs.common import (
     shading_label,
 )
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.envs.place_env import PlaceEnv, Visit, place_start_nodes
+from chronoenv.envs.place_env import PlaceEnv, Visit, place_start_nodes, scalar_bin
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.tasks.search import SearchTask
 from chronoenv.utils.checks import integer, positive_number
@@ -146,7 +146,9 @@ class PersonSearchEnv(PlaceEnv):
         self.start_times = self._start_times()
         if self.world.people_table is None:  # for the type: _start_times raised already
             raise ValueError(f"world {self.world.name!r} has no people process")
-        self._people_truth = self.world.people_table
+        truth = self.world.people_table
+        self._truth_grid = truth.grid
+        self._present = readonly(truth.values > 0)  # (n_nodes, bins): someone is there
         self._travel_obs = self.places.travel_obs(self.settings.time_budget)
         self._last_look = np.full(len(self.world.nodes), -np.inf)
         self._time, self._deadline = 0.0, -np.inf
@@ -189,8 +191,10 @@ class PersonSearchEnv(PlaceEnv):
     def _visit(self, place: int, travel: float) -> Visit:
         settings = self.settings
         arrival = self._time + travel
-        # `World.people` of one place and time (arrival is never before the act part)
-        found = arrival < self.clock.end and bool(self._people_truth.value(place, arrival) > 0)
+        # `World.people` > 0 at one place and time (arrival is never before the act part)
+        found = arrival < self.clock.end and bool(
+            self._present[place, scalar_bin(self._truth_grid, arrival, clip=False)]
+        )
         duration = travel + settings.look_seconds
         self._last_look[place] = arrival
         self._time += duration
@@ -201,15 +205,20 @@ class PersonSearchEnv(PlaceEnv):
         reward = -settings.reward_scale * duration
         return Visit(reward, duration, found, truncated, {"found": found})
 
-    def _task_observation(self) -> dict[str, Any]:
+    def _observation_floats(self) -> tuple[np.ndarray, ...]:
         t = self._time
-        b = self.forecast.grid.index(t, clip=True)
-        since = np.minimum((t - self._last_look) / self.settings.time_budget, 1.0)
-        return {
-            "presence": self.places.people_obs[b].copy(),
-            "travel": self._travel_obs[self._node].copy(),
-            "since_visit": since.astype(np.float32),
-        }
+        b = scalar_bin(self.forecast.grid, t, clip=True)
+        # min(t - last, budget) / budget is min((t - last) / budget, 1) to the bit: the
+        # division rounds monotonically and budget / budget is 1
+        budget = self.settings.time_budget
+        since = np.minimum(t - self._last_look, budget)
+        since /= budget
+        return (
+            self._time_features(),
+            self.places.people_obs[b],
+            self._travel_obs[self._node],
+            since,
+        )
 
     def _render_scene(self) -> dict:
         t = min(self._time, np.nextafter(self.clock.end, -np.inf))

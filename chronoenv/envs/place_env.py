@@ -17,13 +17,14 @@ import math
 from abc import abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import networkx as nx
 import numpy as np
 from gymnasium import spaces
 
 from chronoenv.core.forecast import Forecast
+from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import World
 from chronoenv.data.worlds import derived, derived_for
 from chronoenv.envs import common
@@ -43,6 +44,7 @@ __all__ = [
     "check_place_sizes",
     "expected_travel_times",
     "place_start_nodes",
+    "scalar_bin",
 ]
 
 
@@ -86,6 +88,17 @@ def expected_travel_times(world: World) -> np.ndarray:
         return common.readonly(np.asarray(matrix, dtype=np.float64))
 
     return derived(world, "travel times", build)
+
+
+def scalar_bin(grid: TimeGrid, t: float, clip: bool) -> int:
+    """`grid.index(t, clip)` of a finite float `t` (a step's one query) without its
+    argument checks; outside the grid without `clip`, its ValueError."""
+    b = math.floor((t - grid.start) / grid.step)
+    if 0 <= b < grid.count:
+        return b
+    if clip:
+        return 0 if b < 0 else grid.count - 1
+    return grid.index(t)
 
 
 def place_start_nodes(world: World, field: str | None) -> np.ndarray:
@@ -149,17 +162,16 @@ class PlaceTables:
         return common.readonly(np.minimum(self.travel / scale, 1.0).astype(np.float32))
 
 
-@dataclass(frozen=True)
-class Visit:
+class Visit(NamedTuple):
     """What a step's visit brought: its reward (before the invalid-action penalty), its
     simulated seconds, whether it ends the episode (terminated: the task is done;
-    truncated: a limit), and the task's further info entries."""
+    truncated: a limit), and the task's further info entries (a tuple: built every step)."""
 
     reward: float
     duration: float
     terminated: bool
     truncated: bool
-    info: Mapping[str, Any]
+    info: dict[str, Any]
 
 
 class PlaceEnv(ChronoEnv):
@@ -167,7 +179,8 @@ class PlaceEnv(ChronoEnv):
 
     The observation is a flat `Dict` of "node" (`Discrete(n_nodes)`), "time" (cos/sin of
     the time of day and of week at `sim_time`'s clock cell), the task's entries
-    (`_task_spaces`) and "action_mask" (`MultiBinary(n_nodes)`). Reset options are
+    (`_task_spaces`, each a 1-D float32 `Box`) and "action_mask" (`MultiBinary(n_nodes)`).
+    "time" and the task's entries are views of one fresh float32 buffer per step. Reset options are
     "start_time" (checked by `_check_start`) and "start_node"; unset ones are drawn from
     `np_random`, the time uniformly among `start_times`, the node uniformly among
     `start_nodes` (every node, unless the task narrows it: `place_start_nodes`). A task sets
@@ -180,6 +193,7 @@ class PlaceEnv(ChronoEnv):
     start_times: np.ndarray
     start_nodes: np.ndarray
     _travel_obs: np.ndarray
+    _float_slices: list[tuple[str, slice]]  # by `_spaces`
     _reset_options: ClassVar[tuple[str, ...]] = START_OPTIONS
 
     def __init__(
@@ -199,17 +213,22 @@ class PlaceEnv(ChronoEnv):
         return world
 
     def _spaces(self) -> None:
-        """Set the action and observation spaces (after the task's tables exist)."""
+        """Set the action and observation spaces (after the task's tables exist), and where
+        each float entry lies in an observation's buffer."""
         n_nodes = len(self.world.nodes)
         self.action_space = spaces.Discrete(n_nodes)
+        floats = {
+            "time": spaces.Box(-1.0, 1.0, (common.TIME_FEATURES,), np.float32),
+            **self._task_spaces(n_nodes),
+        }
         self.observation_space = spaces.Dict(
-            {
-                "node": spaces.Discrete(n_nodes),
-                "time": spaces.Box(-1.0, 1.0, (common.TIME_FEATURES,), np.float32),
-                **self._task_spaces(n_nodes),
-                "action_mask": spaces.MultiBinary(n_nodes),
-            }
+            {"node": spaces.Discrete(n_nodes), **floats, "action_mask": spaces.MultiBinary(n_nodes)}
         )
+        ends = np.cumsum([space.shape[0] for space in floats.values()]).tolist()
+        self._float_slices = [
+            (name, slice(end - space.shape[0], end))
+            for (name, space), end in zip(floats.items(), ends, strict=True)
+        ]
 
     @property
     @abstractmethod
@@ -221,8 +240,14 @@ class PlaceEnv(ChronoEnv):
         """The task's observation entries and their spaces."""
 
     @abstractmethod
-    def _task_observation(self) -> dict[str, Any]:
-        """The task's observation entries now (fresh arrays)."""
+    def _observation_floats(self) -> tuple[np.ndarray, ...]:
+        """The float entries of the observation now, "time" then the task's in the order of
+        `_task_spaces` (pieces of any float dtype, cast to float32 once; they may be
+        views of the tables)."""
+
+    def _time_features(self) -> np.ndarray:
+        """The "time" entry now: the features of `sim_time`'s clock cell (a view)."""
+        return self.clock.features[self.clock.cell(self.sim_time)]
 
     @abstractmethod
     def _begin(self, start_time: float) -> None:
@@ -260,26 +285,30 @@ class PlaceEnv(ChronoEnv):
             )
         a = common.check_action(self.action_space, action)
         invalid = not self._mask[a]
-        place = self._node if invalid else a
-        travel = float(self.places.travel[self._node, place])
-        visit = self._visit(place, travel)
-        reward = visit.reward
+        node = self._node
+        place = node if invalid else a
+        travel = float(self.places.travel[node, place])
+        reward, duration, terminated, truncated, visit_info = self._visit(place, travel)
         if invalid:
             reward -= self.settings.invalid_action_penalty
         self._node = place
-        self._running = not (visit.terminated or visit.truncated)
+        self._running = not (terminated or truncated)
         observation = self._observation()
-        info = {**self._info(self.sim_time, visit.duration, self._mask.copy()), **visit.info}
+        info = {
+            "sim_time": self.sim_time,
+            "duration": duration,
+            "action_mask": self._mask.copy(),
+            **visit_info,
+        }
         if not self._running:
-            info["is_success"] = visit.terminated
-        return observation, reward, visit.terminated, visit.truncated, info
+            info["is_success"] = terminated
+        return observation, reward, terminated, truncated, info
 
     def _observation(self) -> dict:
-        cell = self.clock.cell(self.sim_time)
-        self._mask = self.places.mask[self._node]
-        return {
-            "node": self._node,
-            "time": self.clock.features[cell].copy(),
-            **self._task_observation(),
-            "action_mask": self._mask.copy(),
-        }
+        self._mask = mask = self.places.mask[self._node]
+        floats = np.concatenate(self._observation_floats(), dtype=np.float32, casting="same_kind")
+        observation: dict[str, Any] = {"node": self._node}
+        for name, where in self._float_slices:
+            observation[name] = floats[where]
+        observation["action_mask"] = mask.copy()
+        return observation
