@@ -289,7 +289,7 @@ class InfoTerminalEnv(PlaceEnv):
         """The start of the current slot (the shift's end after the last one)."""
         return self._shift_start + self._slot * self._slot_seconds
 
-    def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Space]:
+    def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Box]:
         return {
             "slot": spaces.Box(0.0, 1.0, (1,), np.float32),
             "people": spaces.Box(0.0, 1.0, (n_nodes,), np.float32),

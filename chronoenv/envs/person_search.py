@@ -178,7 +178,7 @@ class PersonSearchEnv(PlaceEnv):
     def sim_time(self) -> float:
         return self._time
 
-    def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Space]:
+    def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Box]:
         unit = spaces.Box(0.0, 1.0, (n_nodes,), np.float32)
         return {"presence": unit, "travel": unit, "since_visit": unit}
 

@@ -224,11 +224,10 @@ class PlaceEnv(ChronoEnv):
         self.observation_space = spaces.Dict(
             {"node": spaces.Discrete(n_nodes), **floats, "action_mask": spaces.MultiBinary(n_nodes)}
         )
-        ends = np.cumsum([space.shape[0] for space in floats.values()]).tolist()
-        self._float_slices = [
-            (name, slice(end - space.shape[0], end))
-            for (name, space), end in zip(floats.items(), ends, strict=True)
-        ]
+        self._float_slices, start = [], 0
+        for name, space in floats.items():
+            self._float_slices.append((name, slice(start, start + space.shape[0])))
+            start += space.shape[0]
 
     @property
     @abstractmethod
@@ -236,8 +235,8 @@ class PlaceEnv(ChronoEnv):
         """The current simulated time (unix s)."""
 
     @abstractmethod
-    def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Space]:
-        """The task's observation entries and their spaces."""
+    def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Box]:
+        """The task's observation entries and their spaces (1-D float32 boxes)."""
 
     @abstractmethod
     def _observation_floats(self) -> tuple[np.ndarray, ...]:

@@ -9,7 +9,8 @@ import pytest
 from chronoenv.core.processes import GriddedTraversal, GridTable
 from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.core.world import World
-from chronoenv.envs.info_terminal import InfoTerminalEnv
+from chronoenv.envs import info_terminal
+from chronoenv.envs.info_terminal import InfoTerminalEnv, exact_sums, suffix_sums
 
 DAY, HOUR = 86400.0, 3600.0
 SPLIT = MONDAY_ORIGIN + DAY  # act part: Tuesday
@@ -131,3 +132,87 @@ def test_render_shades_places_by_forecast_people():
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8
+
+
+def world_with_people(values: np.ndarray) -> World:
+    """WORLD's map and travel times with people `values` (n_nodes, clock bins)."""
+    return World(
+        WORLD.graph,
+        WORLD.span,
+        WORLD.split_time,
+        WORLD.traversal,
+        people=GridTable(WORLD.clock, values),
+        name="varying people",
+    )
+
+
+def naive_slot_rewards(world: World, env: InfoTerminalEnv, places: list[str]) -> list[float]:
+    """The rewards of visiting `places` slot by slot from A at SHIFT, cell by cell: the
+    people at each of the slot's minutes from the arrival on, over the slot's minutes."""
+    rewards, node, travel = [], "A", env.places.travel
+    for slot, place in enumerate(places):
+        seconds = travel[world.node_index[node], world.node_index[place]]
+        minutes = SHIFT + slot * 1800.0 + 60.0 * np.arange(30)
+        present = [
+            world.people(world.node_index[place], t) for t in minutes if t >= minutes[0] + seconds
+        ]
+        rewards.append(float(np.sum(present)) / 30 - seconds / 600)
+        node = place
+    return rewards
+
+
+@pytest.mark.parametrize("fractional", [True, False])
+def test_rewards_follow_people_that_change_by_the_minute(fractional):
+    values = np.random.default_rng(3).integers(0, 5, (4, WORLD.clock.count)).astype(float)
+    if fractional:  # sums that depend on their order: summed as numpy sums each slot
+        values *= 0.37
+    world = world_with_people(values)
+    env = InfoTerminalEnv({**SHORT_SHIFT, "world": world})
+    env.reset(seed=0, options={"start_time": SHIFT, "start_node": "A"})
+    places = ["B", "B", "C", "A"]
+    rewards = [env.step(world.node_index[p])[1] for p in places]
+    np.testing.assert_allclose(rewards, naive_slot_rewards(world, env, places), rtol=1e-12)
+    assert env.shift_bound(SHIFT) == pytest.approx(
+        sum(
+            values[:, 480 + 1440 + 30 * s : 480 + 1440 + 30 * (s + 1)].mean(axis=1).max()
+            for s in range(4)
+        )
+    )
+
+
+def test_suffix_sums_are_the_numpy_sums_of_whole_counts():
+    people = np.random.default_rng(0).integers(0, 9, (3, 4, 30)).astype(float)
+    sums = suffix_sums(people)
+    for n, s, c in np.ndindex(3, 4, 31):
+        assert sums[n, s, c] == people[n, s, c:].sum()
+
+
+@pytest.mark.parametrize(
+    ("values", "exact"),
+    [
+        ([[0.0, 2.0, 7.0]], True),
+        ([[True, False, True]], True),
+        ([[0.5, 1.0, 2.0]], False),
+        ([[-0.0, 1.0, 2.0]], False),
+        ([[2.0**50, 0.0, 1.0]], False),
+    ],
+)
+def test_sums_are_exact_only_for_whole_counts_far_below_2_to_53(values, exact):
+    table = GridTable(TimeGrid(0.0, 60.0, 3), np.array(values))
+    assert exact_sums(table, 30) is exact
+
+
+def test_a_shift_dropped_from_the_kept_ones_gives_the_same_episode(monkeypatch):
+    def episode(env):
+        env.reset(seed=0, options={"start_time": SHIFT, "start_node": "A"})
+        return [env.step(i % 3)[:2] for i in range(4)]
+
+    values = np.random.default_rng(4).integers(0, 5, (4, WORLD.clock.count)).astype(float)
+    config = {**SHORT_SHIFT, "world": world_with_people(values)}
+    expected = episode(InfoTerminalEnv(config))
+    monkeypatch.setattr(info_terminal, "SHIFT_CACHE_CELLS", 1)  # keeps one shift
+    env = InfoTerminalEnv(config)
+    for start in (SHIFT, SHIFT + 600.0, SHIFT):  # the second start drops the first
+        env.reset(seed=0, options={"start_time": start, "start_node": "A"})
+    assert list(env._shifts) == [SHIFT]
+    assert str(episode(env)) == str(expected)

@@ -10,6 +10,7 @@ from chronoenv.core.processes import GriddedTraversal, GridTable
 from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.core.world import World
 from chronoenv.envs.person_search import PersonSearchEnv
+from chronoenv.envs.place_env import scalar_bin
 
 DAY, HOUR = 86400.0, 3600.0
 SPLIT = MONDAY_ORIGIN + DAY  # act part: Tuesday
@@ -121,3 +122,17 @@ def test_render_returns_an_rgb_frame():
     env = PersonSearchEnv({"world": WORLD, "predictor": "none"}, render_mode="rgb_array")
     env.reset(seed=0)
     assert env.render().shape == (360, 480, 3)
+
+
+def test_scalar_bin_is_the_grids_index():
+    grid = TimeGrid(1000.0, 900.0, 7)
+    times = np.concatenate(
+        [np.random.default_rng(0).uniform(0.0, 8000.0, 300), 1000.0 + 900.0 * np.arange(8)]
+    )
+    for t in times.tolist():
+        assert scalar_bin(grid, t, clip=True) == grid.index(t, clip=True)
+        if grid.start <= t < grid.end:
+            assert scalar_bin(grid, t, clip=False) == grid.index(t)
+        else:
+            with pytest.raises(ValueError, match="outside the grid"):
+                scalar_bin(grid, t, clip=False)
