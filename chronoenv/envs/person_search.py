@@ -214,7 +214,7 @@ class PersonSearchEnv(PlaceEnv):
         since = np.minimum(t - self._last_look, budget)
         since /= budget
         return (
-            self._time_features(),
+            self.clock.features[self.clock.cell(t)],
             self.places.people_obs[b],
             self._travel_obs[self._node],
             since,

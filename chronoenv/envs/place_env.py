@@ -244,10 +244,6 @@ class PlaceEnv(ChronoEnv):
         `_task_spaces` (pieces of any float dtype, cast to float32 once; they may be
         views of the tables)."""
 
-    def _time_features(self) -> np.ndarray:
-        """The "time" entry now: the features of `sim_time`'s clock cell (a view)."""
-        return self.clock.features[self.clock.cell(self.sim_time)]
-
     @abstractmethod
     def _begin(self, start_time: float) -> None:
         """Start the task's episode state at `start_time`."""
