@@ -324,6 +324,96 @@ def route_of_values(graph_values, source, start_time, goal):
     return earliest_route(CompiledGraph(*graph_values), source, start_time, goal)
 
 
+@numba.njit(cache=True)
+def first_leg_of(graph, source, start_time, goal, scratch):
+    """(slot, departure) of the first leg of `earliest_route`'s route from `source` to
+    `goal` (not `source`) on `graph` (a CompiledGraph), searching in `scratch`; slot -1
+    when the goal is unreachable. Only the first leg is traced and timed: its departure is
+    `_departure` from `start_time`, as in `earliest_route`."""
+    earliest_arrivals(search_graph_of(graph), source, start_time, goal, scratch)
+    if not scratch.arrival[goal] < np.inf:
+        return -1, start_time
+    via, sources = scratch.via, graph.sources
+    slot = via[goal]
+    while sources[slot] != source:
+        slot = via[sources[slot]]
+    return slot, _departure(graph, slot, start_time)[0]
+
+
+TRIP_ENDED = 0  # at the goal, out of time or out of tries
+TRIP_NEEDS_CHUNK = 1  # the truth of a chunk of cells is not drawn yet
+TRIP_UNREACHABLE = 2  # no route to the goal
+
+
+class TripTruth(NamedTuple):
+    """A realised truth of edge attempts on a clock of cells, as `walk_trip` reads it (e.g.
+    a view of one robot's `chronoenv.envs.topo_nav.EdgeTruth`): `success` and `duration`
+    (cells, edges) of an attempt started in a cell, `filled` (chunks,) whether a chunk of
+    `chunk_cells` cells is drawn; cell c covers [origin + c step, origin + (c + 1) step),
+    the last cell also every later time."""
+
+    success: np.ndarray  # (cells, >= edges) bool
+    duration: np.ndarray  # (cells, >= edges) float64
+    filled: np.ndarray  # (chunks,) bool
+    origin: float
+    step: float
+    chunk_cells: int
+
+
+class TripLog(NamedTuple):
+    """Room for the attempts of one `walk_trip` call: edge, start time, seconds, success."""
+
+    edge: np.ndarray  # (tries,) int64
+    start: np.ndarray  # (tries,) float64
+    seconds: np.ndarray  # (tries,) float64
+    success: np.ndarray  # (tries,) bool
+
+
+@numba.njit(cache=True)
+def walk_trip(graph_values, truth_values, node, now, goal, end, tries, log_values):
+    """Follow the earliest-arrival routes of `graph_values` (`tuple(CompiledGraph)`) to
+    `goal` on `truth_values` (`tuple(TripTruth)`; `log_values` is a `tuple(TripLog)`, tuples
+    for the reason given in `CompiledGraph`), re-planned from the robot's node and time
+    before every move, the routes `TimeDependentPlanner.plan` gives: wait until the first
+    leg's departure (at most to `end`), or attempt it, taking the truth of the attempt's
+    cell; a success moves the robot on. At most `tries` rounds (waits and attempts),
+    stopping at the goal or once the time reaches `end`.
+
+    Returns (status, node, time, tries left, attempts logged in `log`, chunk): TRIP_ENDED;
+    TRIP_NEEDS_CHUNK before the attempt that needs `chunk` (draw it and call again from the
+    returned state); TRIP_UNREACHABLE. `chunk` is -1 unless TRIP_NEEDS_CHUNK.
+    """
+    graph, truth, log = CompiledGraph(*graph_values), TripTruth(*truth_values), TripLog(*log_values)
+    scratch = search_scratch(graph)
+    n_cells = truth.success.shape[0]
+    logged = 0
+    while tries > 0:
+        if node == goal or not now < end:
+            break
+        slot, depart = first_leg_of(graph, node, now, goal, scratch)
+        if slot < 0:
+            return TRIP_UNREACHABLE, node, now, tries, logged, -1
+        if depart > now:
+            now = min(depart, end)
+            tries -= 1
+            continue
+        cell = min(int((now - truth.origin) // truth.step), n_cells - 1)
+        chunk = cell // truth.chunk_cells
+        if not truth.filled[chunk]:
+            return TRIP_NEEDS_CHUNK, node, now, tries, logged, chunk
+        edge = graph.edge_of_slot[slot]
+        arrive = now + truth.duration[cell, edge]
+        success = truth.success[cell, edge]
+        log.edge[logged], log.start[logged] = edge, now
+        log.seconds[logged], log.success[logged] = arrive - now, success
+        logged += 1
+        now = arrive
+        if success:
+            node = graph.targets[slot]
+        tries -= 1
+    return TRIP_ENDED, node, now, tries, logged, -1
+
+
 class Leg(NamedTuple):
     """One edge of a route: wait at `source` until `depart`, traverse, arrive at `target`.
 
@@ -445,8 +535,8 @@ class TimeDependentPlanner:
             self._priced_at: tuple[int, float] | None = None
         self.compiled = CompiledGraph.of(self.arrays, self.tables)
         self.search_graph = SearchGraph.of(self.compiled)
-        # What the kernels take from Python (see `CompiledGraph`).
-        self._compiled_values = tuple(self.compiled)
+        # What the kernels take from Python (see `CompiledGraph`); `walk_trip` takes it.
+        self.compiled_values = tuple(self.compiled)
         self._search_values = tuple(self.search_graph)
 
     def __repr__(self) -> str:
@@ -471,7 +561,7 @@ class TimeDependentPlanner:
         s, g = self.arrays.index_of_node(source), self.arrays.index_of_node(goal)
         start_time = checked_time(start_time)
         self._reprice(start_time)
-        columns = route_of_values(self._compiled_values, s, start_time, g)
+        columns = route_of_values(self.compiled_values, s, start_time, g)
         if columns is None:
             raise ValueError(f"node {self.arrays.nodes[g]!r} is not reachable from {source!r}")
         return Route(s, g, start_time, *columns)

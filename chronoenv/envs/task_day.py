@@ -38,7 +38,15 @@ from chronoenv.envs.topo_nav import (
 )
 from chronoenv.tasks.day import DayScheduleTask
 from chronoenv.utils.checks import non_negative_number, positive_int, positive_number
-from planners.td_dijkstra import TimeDependentPlanner
+from planners.belief import EdgeBelief
+from planners.td_dijkstra import (
+    TRIP_NEEDS_CHUNK,
+    TRIP_UNREACHABLE,
+    TimeDependentPlanner,
+    TripLog,
+    TripTruth,
+    walk_trip,
+)
 
 DAY_SCHEDULE = DayScheduleTask()
 
@@ -333,6 +341,22 @@ class TaskDayEnv(ChronoEnv):
             }
         )
         self.truth = EdgeTruth(self.world, self.clock, 1, self.settings.wait_seconds)
+        truth, clock = self.truth, self.clock
+        # The robot's truth and a trip's attempts as `walk_trip` takes them (views, reused).
+        self._trip_truth = tuple(
+            TripTruth(
+                truth.success[0],
+                truth.duration[0],
+                truth.filled[0],
+                clock.origin,
+                clock.step,
+                CHUNK_CELLS,
+            )
+        )
+        log_columns = (
+            np.empty(MAX_TRIP_ATTEMPTS, dtype) for dtype in (np.int64, float, float, bool)
+        )
+        self._trip_log = tuple(TripLog(*log_columns))
         self.tasks = DayTasks(np.zeros(k, np.int64), *np.zeros((4, k)))  # set by reset()
         self._open = np.zeros(k, dtype=bool)
         self._finish = np.full(k, np.inf)
@@ -425,8 +449,35 @@ class TaskDayEnv(ChronoEnv):
         return self._missed
 
     def _travel_to(self, target: int) -> bool:
-        """Drive to `target` on the truth by the forecast planner's routes; True if reached
-        before the day's end."""
+        """Drive to `target` on the truth by the planner's routes, re-planned before every
+        move (`walk_trip`, compiled); True if reached before the day's end. A planner with a
+        belief revises it after every attempt (`_travel_observed`)."""
+        if self.planner.belief is not None:
+            return self._travel_observed(target, self.planner.belief)
+        tries, status = MAX_TRIP_ATTEMPTS, TRIP_NEEDS_CHUNK
+        while status == TRIP_NEEDS_CHUNK:
+            status, self._node, self._time, tries, logged, chunk = walk_trip(
+                self.planner.compiled_values,
+                self._trip_truth,
+                self._node,
+                self._time,
+                target,
+                self._day_end,
+                tries,
+                self._trip_log,
+            )
+            columns = (column[:logged].tolist() for column in self._trip_log)
+            self._attempts.extend(zip(*columns, strict=True))
+            if status == TRIP_NEEDS_CHUNK:
+                self.truth.fill(0, chunk, self.np_random)
+        if status == TRIP_UNREACHABLE:
+            raise ValueError(
+                f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
+            )
+        return self._node == target
+
+    def _travel_observed(self, target: int, belief: EdgeBelief) -> bool:
+        """`_travel_to` in Python, telling `belief` (the planner's) every attempt."""
         clock, truth = self.clock, self.truth
         for _ in range(MAX_TRIP_ATTEMPTS):
             if self._node == target:
@@ -446,8 +497,7 @@ class TaskDayEnv(ChronoEnv):
             self._time = t + float(truth.duration[0, cell, leg.edge])
             success = bool(truth.success[0, cell, leg.edge])
             self._attempts.append((int(leg.edge), t, self._time - t, success))
-            if self.planner.belief is not None:
-                self.planner.belief.observe(int(leg.edge), t, success)
+            belief.observe(int(leg.edge), t, success)
             if success:
                 self._node = leg.target
         return self._node == target

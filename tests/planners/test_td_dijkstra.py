@@ -362,3 +362,96 @@ def test_the_compiled_graph_shares_the_tables_a_belief_reprices():
     assert planner.compiled.cost is planner.tables.cost
     assert planner.compiled.best_later is planner.tables.best_later
     assert planner.compiled.indptr is planner.arrays.indptr
+
+
+# --- a whole trip on a realised truth (walk_trip) ---------------------------------------------
+
+
+def naive_trip(planner, truth, filled, cell_of, node, now, goal, end, tries):
+    """The trip as a Python loop over `plan(...).first_leg()`: (node, time, attempts, chunks
+    drawn in order); a chunk is drawn (marked filled) when an attempt first needs it."""
+    attempts, drawn = [], []
+    for _ in range(tries):
+        if node == goal or not now < end:
+            break
+        leg = planner.plan(node, goal, now).first_leg()
+        if leg.depart > now:
+            now = min(leg.depart, end)
+            continue
+        cell = cell_of(now)
+        if not filled[cell // CHUNK]:
+            filled[cell // CHUNK] = True
+            drawn.append(cell // CHUNK)
+        arrive = now + float(truth.duration[cell, leg.edge])
+        success = bool(truth.success[cell, leg.edge])
+        attempts.append((leg.edge, now, arrive - now, success))
+        now = arrive
+        if success:
+            node = leg.target
+    return node, now, attempts, drawn
+
+
+def compiled_trip(planner, truth, node, now, goal, end, tries):
+    """`walk_trip` called until it ends, drawing the chunks it asks for."""
+    from planners.td_dijkstra import TRIP_NEEDS_CHUNK, TripLog, walk_trip
+
+    log = TripLog(*(np.empty(tries, dtype) for dtype in (np.int64, float, float, bool)))
+    attempts, drawn, status = [], [], TRIP_NEEDS_CHUNK
+    while status == TRIP_NEEDS_CHUNK:
+        status, node, now, tries, logged, chunk = walk_trip(
+            planner.compiled_values, tuple(truth), node, now, goal, end, tries, tuple(log)
+        )
+        attempts += zip(*(column[:logged].tolist() for column in log), strict=True)
+        if status == TRIP_NEEDS_CHUNK:
+            truth.filled[chunk] = True
+            drawn.append(chunk)
+    return status, node, now, attempts, drawn
+
+
+CHUNK = 4  # cells per chunk of the test truths
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_instances(), st.integers(0, 2**32 - 1), st.integers(1, 40))
+def test_walk_trip_equals_a_loop_over_planned_first_legs(instance, seed, tries):
+    from planners.td_dijkstra import TRIP_ENDED, TripTruth
+
+    n, edges, success, duration, grid, source, goal, t0 = instance
+    planner = TimeDependentPlanner(
+        graph_of(n, edges), forecast_of(success, duration, step=grid.step)
+    )
+    if not np.isfinite(planner.arrival_times(source, t0)[goal]):
+        return  # unreachable goals: see the test below
+    rng = np.random.default_rng(seed)
+    origin, cell_step, n_cells = -10.0, 1.5, 40
+    t0 = max(t0, origin)
+    # Durations on a coarse lattice, so ties between attempts and bin starts happen.
+    truth_duration = rng.integers(0, 12, (n_cells, len(edges))) * 0.75
+    truth = TripTruth(
+        rng.random((n_cells, len(edges))) < 0.6,
+        truth_duration,
+        rng.random(-(-n_cells // CHUNK)) < 0.5,
+        origin,
+        cell_step,
+        CHUNK,
+    )
+    filled = truth.filled.copy()
+    end = t0 + rng.uniform(0.0, 60.0)
+
+    def cell_of(t):
+        return min(int((t - origin) // cell_step), n_cells - 1)
+
+    expected = naive_trip(planner, truth, filled, cell_of, source, t0, goal, end, tries)
+    status, *got = compiled_trip(planner, truth, source, t0, goal, end, tries)
+    assert status == TRIP_ENDED
+    assert got == list(expected)
+    assert (truth.filled == filled).all()
+
+
+def test_walk_trip_reports_an_unreachable_goal():
+    from planners.td_dijkstra import TRIP_UNREACHABLE, TripTruth
+
+    planner = TimeDependentPlanner(triangle(), forecast_of(np.ones((3, 1)), np.ones((3, 1))))
+    truth = TripTruth(np.ones((4, 3), bool), np.ones((4, 3)), np.ones(1, bool), 0.0, 1.0, CHUNK)
+    status, node, now, *_ = compiled_trip(planner, truth, 2, 0.5, 0, 10.0, 5)
+    assert (status, node, now) == (TRIP_UNREACHABLE, 2, 0.5)
