@@ -566,6 +566,12 @@ class TimeDependentPlanner:
             raise ValueError(f"node {self.arrays.nodes[g]!r} is not reachable from {source!r}")
         return Route(s, g, start_time, *columns)
 
+    def priced_values(self, now: float) -> tuple:
+        """`compiled_values` with a belief's tables brought to `now` first, as `plan` and
+        the searches do: for a kernel that searches the planner's graph at `now` itself."""
+        self._reprice(checked_time(now))
+        return self.compiled_values
+
     def retime(self, route: Route) -> Route:
         """`route` followed under this planner's costs: each leg leaves at its planned
         departure, or on arrival at its start if that is later.

@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium import spaces
 
@@ -40,11 +41,16 @@ from chronoenv.tasks.day import DayScheduleTask
 from chronoenv.utils.checks import non_negative_number, positive_int, positive_number
 from planners.belief import EdgeBelief
 from planners.td_dijkstra import (
+    NO_GOAL,
     TRIP_NEEDS_CHUNK,
     TRIP_UNREACHABLE,
+    CompiledGraph,
     TimeDependentPlanner,
     TripLog,
     TripTruth,
+    earliest_arrivals,
+    search_graph_of,
+    search_scratch,
     walk_trip,
 )
 
@@ -359,8 +365,6 @@ class TaskDayEnv(ChronoEnv):
         self._trip_log = tuple(TripLog(*log_columns))
         self.tasks = DayTasks(np.zeros(k, np.int64), *np.zeros((4, k)))  # set by reset()
         self._open = np.zeros(k, dtype=bool)
-        self._finish = np.full(k, np.inf)
-        self._travel = np.zeros(k)
         self._time = self._start = self._day_end = 0.0
         self._node = self._steps = 0
         self._done = True
@@ -505,30 +509,22 @@ class TaskDayEnv(ChronoEnv):
     def _observation(self) -> dict:
         settings, tasks, t = self.settings, self.tasks, self._time
         day = settings.day_seconds
-        arrival = self.planner.arrival_times(self._node, t)[tasks.node]
-        self._finish = np.maximum(arrival, tasks.opens) + tasks.duration
-        feasible = self._open & (self._finish <= np.minimum(tasks.closes, self._day_end))
-        self._mask = np.append(feasible, True).astype(np.int8)
-        shown = self._open.astype(np.float64)
-        travel = np.where(np.isfinite(arrival), arrival - t, day)
-        slack = np.where(feasible, tasks.closes - self._finish, 0.0)
-        values = {
-            "opens": np.clip((tasks.opens - t) / day, 0.0, 1.0),
-            "closes": np.clip((tasks.closes - t) / day, 0.0, 1.0),
-            "duration": np.minimum(tasks.duration / day, 1.0),
-            "priority": np.minimum(tasks.priority / settings.max_priority, 1.0),
-            "travel": np.clip(travel / day, 0.0, 1.0),
-            "slack": np.clip(slack / day, 0.0, 1.0),
-        }
-        cell = self.clock.cell(t)
+        values = np.empty((len(TASK_OBSERVATIONS), settings.n_tasks), np.float32)
+        _fill_day_observation(
+            self.planner.priced_values(t),
+            self._node,
+            t,
+            (day, self._day_end, float(settings.max_priority)),
+            (tasks.node, tasks.opens, tasks.closes, tasks.duration, tasks.priority),
+            self._open,
+            values,
+            self._mask,
+        )
         return {
             "node": self._node,
-            "time": self.clock.features[cell].copy(),
+            "time": self.clock.features[self.clock.cell(t)].copy(),
             "day_elapsed": np.array([min((t - self._start) / day, 1.0)], dtype=np.float32),
-            **{
-                f"task_{name}": (shown * values[name]).astype(np.float32)
-                for name in TASK_OBSERVATIONS
-            },
+            **{f"task_{name}": row for name, row in zip(TASK_OBSERVATIONS, values, strict=True)},
             "action_mask": self._mask.copy(),
         }
 
@@ -556,3 +552,40 @@ class TaskDayEnv(ChronoEnv):
                 f"{int(self._open.sum())} tasks open"
             ),
         }
+
+
+@numba.njit(cache=True)
+def _clip_unit(x: float) -> float:
+    """`np.clip(x, 0.0, 1.0)` for one value, with numpy's comparisons (so -0.0 gives 0.0)."""
+    low = x if x > 0.0 else 0.0
+    return low if low < 1.0 else 1.0
+
+
+@numba.njit(cache=True)
+def _fill_day_observation(graph_values, node, now, day_end_priority, tasks, open_, values, mask):
+    """Fill `values` (TASK_OBSERVATIONS x n_tasks, float32) and `mask` (n_tasks + 1, int8)
+    for the robot at `node` at `now`, from the planner's earliest arrivals
+    (`graph_values`, `tuple(CompiledGraph)`) at the tasks' nodes: a task is valid while open
+    and its planned finish (arrival, then opening, then duration) is by its close and the
+    day's end; the observation's values as `TaskDayEnv` documents them, 0 for closed tasks.
+    `day_end_priority` is (day seconds, day end, max priority)."""
+    graph = CompiledGraph(*graph_values)
+    scratch = search_scratch(graph)
+    earliest_arrivals(search_graph_of(graph), node, now, NO_GOAL, scratch)
+    day, day_end, max_priority = day_end_priority
+    task_node, opens, closes, duration, priority = tasks
+    for i in range(open_.shape[0]):
+        arrival = scratch.arrival[task_node[i]]
+        finish = max(arrival, opens[i]) + duration[i]
+        feasible = open_[i] and finish <= min(closes[i], day_end)
+        mask[i] = feasible
+        shown = 1.0 if open_[i] else 0.0
+        travel = arrival - now if math.isfinite(arrival) else day
+        slack = closes[i] - finish if feasible else 0.0
+        values[0, i] = shown * _clip_unit((opens[i] - now) / day)
+        values[1, i] = shown * _clip_unit((closes[i] - now) / day)
+        values[2, i] = shown * min(duration[i] / day, 1.0)
+        values[3, i] = shown * min(priority[i] / max_priority, 1.0)
+        values[4, i] = shown * _clip_unit(travel / day)
+        values[5, i] = shown * _clip_unit(slack / day)
+    mask[open_.shape[0]] = 1
