@@ -370,6 +370,7 @@ class TaskDayEnv(ChronoEnv):
         self._done = True
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
+        self._any_valid = False  # whether a task is valid (the mask's task entries)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -426,7 +427,7 @@ class TaskDayEnv(ChronoEnv):
         reward -= duration / settings.day_seconds
         self._steps += 1
         observation = self._observation()
-        terminated = not self._mask[: settings.n_tasks].any() or self._time >= self._day_end
+        terminated = not self._any_valid or self._time >= self._day_end
         truncated = not terminated and self._steps >= settings.max_steps
         info = self._step_info(duration)
         if terminated or truncated:
@@ -510,7 +511,7 @@ class TaskDayEnv(ChronoEnv):
         settings, tasks, t = self.settings, self.tasks, self._time
         day = settings.day_seconds
         values = np.empty((len(TASK_OBSERVATIONS), settings.n_tasks), np.float32)
-        _fill_day_observation(
+        self._any_valid = _fill_day_observation(
             self.planner.priced_values(t),
             self._node,
             t,
@@ -568,17 +569,20 @@ def _fill_day_observation(graph_values, node, now, day_end_priority, tasks, open
     (`graph_values`, `tuple(CompiledGraph)`) at the tasks' nodes: a task is valid while open
     and its planned finish (arrival, then opening, then duration) is by its close and the
     day's end; the observation's values as `TaskDayEnv` documents them, 0 for closed tasks.
-    `day_end_priority` is (day seconds, day end, max priority)."""
+    `day_end_priority` is (day seconds, day end, max priority). Returns whether a task is
+    valid."""
     graph = CompiledGraph(*graph_values)
     scratch = search_scratch(graph)
     earliest_arrivals(search_graph_of(graph), node, now, NO_GOAL, scratch)
     day, day_end, max_priority = day_end_priority
     task_node, opens, closes, duration, priority = tasks
+    any_valid = False
     for i in range(open_.shape[0]):
         arrival = scratch.arrival[task_node[i]]
         finish = max(arrival, opens[i]) + duration[i]
         feasible = open_[i] and finish <= min(closes[i], day_end)
         mask[i] = feasible
+        any_valid = any_valid or feasible
         shown = 1.0 if open_[i] else 0.0
         travel = arrival - now if math.isfinite(arrival) else day
         slack = closes[i] - finish if feasible else 0.0
@@ -589,3 +593,4 @@ def _fill_day_observation(graph_values, node, now, day_end_priority, tasks, open
         values[4, i] = shown * _clip_unit(travel / day)
         values[5, i] = shown * _clip_unit(slack / day)
     mask[open_.shape[0]] = 1
+    return any_valid
