@@ -227,3 +227,49 @@ def test_maskable_ppo_with_the_command_settings_schedules_about_as_well_as_the_s
     assert agent["cost"] <= 1.5 * planned["cost"] and agent["cost"] < 0.5 * random["cost"]
     assert agent["success"] >= planned["success"] - 0.1
     assert agent["invalid_actions"] == 0
+
+
+def naive_task_observation(env: TaskDayEnv) -> tuple[dict, np.ndarray]:
+    """The task entries and the mask from the planner's arrival times, in numpy."""
+    tasks, t, day = env.tasks, env.unwrapped._time, env.settings.day_seconds
+    arrival = env.planner.arrival_times(env.unwrapped._node, t)[tasks.node]
+    finish = np.maximum(arrival, tasks.opens) + tasks.duration
+    is_open = env.unwrapped._open
+    feasible = is_open & (finish <= np.minimum(tasks.closes, env.unwrapped._day_end))
+    travel = np.where(np.isfinite(arrival), arrival - t, day)
+    values = {
+        "opens": np.clip((tasks.opens - t) / day, 0.0, 1.0),
+        "closes": np.clip((tasks.closes - t) / day, 0.0, 1.0),
+        "duration": np.minimum(tasks.duration / day, 1.0),
+        "priority": np.minimum(tasks.priority / env.settings.max_priority, 1.0),
+        "travel": np.clip(travel / day, 0.0, 1.0),
+        "slack": np.clip(np.where(feasible, tasks.closes - finish, 0.0) / day, 0.0, 1.0),
+    }
+    shown = {f"task_{k}": (is_open * v).astype(np.float32) for k, v in values.items()}
+    return shown, np.append(feasible, True).astype(np.int8)
+
+
+@pytest.mark.parametrize("belief", [False, True])
+def test_the_compiled_observation_equals_numpy_on_the_planner_arrivals(belief):
+    from planners import TimeDependentPlanner
+    from planners.belief import EdgeBelief
+
+    env = TaskDayEnv(SMALL_OFFICE)
+    if belief:
+        forecast = env.planner.forecast
+        env.use_planner(TimeDependentPlanner(env.world, forecast, belief=EdgeBelief(forecast)))
+    rng = np.random.default_rng(0)
+    checked = 0
+    for seed in range(8):
+        obs, info = env.reset(seed=seed)
+        while True:
+            expected, mask = naive_task_observation(env)
+            for key, value in expected.items():
+                np.testing.assert_array_equal(obs[key], value, err_msg=key)
+            np.testing.assert_array_equal(obs["action_mask"], mask)
+            checked += 1
+            valid = np.flatnonzero(info["action_mask"])
+            obs, _, terminated, truncated, info = env.step(int(rng.choice(valid)))
+            if terminated or truncated:
+                break
+    assert checked > 20
