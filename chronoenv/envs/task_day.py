@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium import spaces
 
@@ -38,7 +39,20 @@ from chronoenv.envs.topo_nav import (
 )
 from chronoenv.tasks.day import DayScheduleTask
 from chronoenv.utils.checks import non_negative_number, positive_int, positive_number
-from planners.td_dijkstra import TimeDependentPlanner
+from planners.belief import EdgeBelief
+from planners.td_dijkstra import (
+    NO_GOAL,
+    TRIP_NEEDS_CHUNK,
+    TRIP_UNREACHABLE,
+    CompiledGraph,
+    TimeDependentPlanner,
+    TripLog,
+    TripTruth,
+    earliest_arrivals,
+    search_graph_of,
+    search_scratch,
+    walk_trip,
+)
 
 DAY_SCHEDULE = DayScheduleTask()
 
@@ -333,15 +347,30 @@ class TaskDayEnv(ChronoEnv):
             }
         )
         self.truth = EdgeTruth(self.world, self.clock, 1, self.settings.wait_seconds)
+        truth, clock = self.truth, self.clock
+        # The robot's truth and a trip's attempts as `walk_trip` takes them (views, reused).
+        self._trip_truth = tuple(
+            TripTruth(
+                truth.success[0],
+                truth.duration[0],
+                truth.filled[0],
+                clock.origin,
+                clock.step,
+                CHUNK_CELLS,
+            )
+        )
+        log_columns = (
+            np.empty(MAX_TRIP_ATTEMPTS, dtype) for dtype in (np.int64, float, float, bool)
+        )
+        self._trip_log = tuple(TripLog(*log_columns))
         self.tasks = DayTasks(np.zeros(k, np.int64), *np.zeros((4, k)))  # set by reset()
         self._open = np.zeros(k, dtype=bool)
-        self._finish = np.full(k, np.inf)
-        self._travel = np.zeros(k)
         self._time = self._start = self._day_end = 0.0
         self._node = self._steps = 0
         self._done = True
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
+        self._any_valid = False  # whether a task is valid (the mask's task entries)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -398,7 +427,7 @@ class TaskDayEnv(ChronoEnv):
         reward -= duration / settings.day_seconds
         self._steps += 1
         observation = self._observation()
-        terminated = not self._mask[: settings.n_tasks].any() or self._time >= self._day_end
+        terminated = not self._any_valid or self._time >= self._day_end
         truncated = not terminated and self._steps >= settings.max_steps
         info = self._step_info(duration)
         if terminated or truncated:
@@ -425,8 +454,35 @@ class TaskDayEnv(ChronoEnv):
         return self._missed
 
     def _travel_to(self, target: int) -> bool:
-        """Drive to `target` on the truth by the forecast planner's routes; True if reached
-        before the day's end."""
+        """Drive to `target` on the truth by the planner's routes, re-planned before every
+        move (`walk_trip`, compiled); True if reached before the day's end. A planner with a
+        belief revises it after every attempt (`_travel_observed`)."""
+        if self.planner.belief is not None:
+            return self._travel_observed(target, self.planner.belief)
+        tries, status = MAX_TRIP_ATTEMPTS, TRIP_NEEDS_CHUNK
+        while status == TRIP_NEEDS_CHUNK:
+            status, self._node, self._time, tries, logged, chunk = walk_trip(
+                self.planner.compiled_values,
+                self._trip_truth,
+                self._node,
+                self._time,
+                target,
+                self._day_end,
+                tries,
+                self._trip_log,
+            )
+            columns = (column[:logged].tolist() for column in self._trip_log)
+            self._attempts.extend(zip(*columns, strict=True))
+            if status == TRIP_NEEDS_CHUNK:
+                self.truth.fill(0, chunk, self.np_random)
+        if status == TRIP_UNREACHABLE:
+            raise ValueError(
+                f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
+            )
+        return self._node == target
+
+    def _travel_observed(self, target: int, belief: EdgeBelief) -> bool:
+        """`_travel_to` in Python, telling `belief` (the planner's) every attempt."""
         clock, truth = self.clock, self.truth
         for _ in range(MAX_TRIP_ATTEMPTS):
             if self._node == target:
@@ -446,8 +502,7 @@ class TaskDayEnv(ChronoEnv):
             self._time = t + float(truth.duration[0, cell, leg.edge])
             success = bool(truth.success[0, cell, leg.edge])
             self._attempts.append((int(leg.edge), t, self._time - t, success))
-            if self.planner.belief is not None:
-                self.planner.belief.observe(int(leg.edge), t, success)
+            belief.observe(int(leg.edge), t, success)
             if success:
                 self._node = leg.target
         return self._node == target
@@ -455,30 +510,22 @@ class TaskDayEnv(ChronoEnv):
     def _observation(self) -> dict:
         settings, tasks, t = self.settings, self.tasks, self._time
         day = settings.day_seconds
-        arrival = self.planner.arrival_times(self._node, t)[tasks.node]
-        self._finish = np.maximum(arrival, tasks.opens) + tasks.duration
-        feasible = self._open & (self._finish <= np.minimum(tasks.closes, self._day_end))
-        self._mask = np.append(feasible, True).astype(np.int8)
-        shown = self._open.astype(np.float64)
-        travel = np.where(np.isfinite(arrival), arrival - t, day)
-        slack = np.where(feasible, tasks.closes - self._finish, 0.0)
-        values = {
-            "opens": np.clip((tasks.opens - t) / day, 0.0, 1.0),
-            "closes": np.clip((tasks.closes - t) / day, 0.0, 1.0),
-            "duration": np.minimum(tasks.duration / day, 1.0),
-            "priority": np.minimum(tasks.priority / settings.max_priority, 1.0),
-            "travel": np.clip(travel / day, 0.0, 1.0),
-            "slack": np.clip(slack / day, 0.0, 1.0),
-        }
-        cell = self.clock.cell(t)
+        values = np.empty((len(TASK_OBSERVATIONS), settings.n_tasks), np.float32)
+        self._any_valid = _fill_day_observation(
+            self.planner.priced_values(t),
+            self._node,
+            t,
+            (day, self._day_end, float(settings.max_priority)),
+            (tasks.node, tasks.opens, tasks.closes, tasks.duration, tasks.priority),
+            self._open,
+            values,
+            self._mask,
+        )
         return {
             "node": self._node,
-            "time": self.clock.features[cell].copy(),
+            "time": self.clock.features[self.clock.cell(t)].copy(),
             "day_elapsed": np.array([min((t - self._start) / day, 1.0)], dtype=np.float32),
-            **{
-                f"task_{name}": (shown * values[name]).astype(np.float32)
-                for name in TASK_OBSERVATIONS
-            },
+            **{f"task_{name}": row for name, row in zip(TASK_OBSERVATIONS, values, strict=True)},
             "action_mask": self._mask.copy(),
         }
 
@@ -506,3 +553,44 @@ class TaskDayEnv(ChronoEnv):
                 f"{int(self._open.sum())} tasks open"
             ),
         }
+
+
+@numba.njit(cache=True)
+def _clip_unit(x: float) -> float:
+    """`np.clip(x, 0.0, 1.0)` for one value, with numpy's comparisons (so -0.0 gives 0.0)."""
+    low = x if x > 0.0 else 0.0
+    return low if low < 1.0 else 1.0
+
+
+@numba.njit(cache=True)
+def _fill_day_observation(graph_values, node, now, day_end_priority, tasks, open_, values, mask):
+    """Fill `values` (TASK_OBSERVATIONS x n_tasks, float32) and `mask` (n_tasks + 1, int8)
+    for the robot at `node` at `now`, from the planner's earliest arrivals
+    (`graph_values`, `tuple(CompiledGraph)`) at the tasks' nodes: a task is valid while open
+    and its planned finish (arrival, then opening, then duration) is by its close and the
+    day's end; the observation's values as `TaskDayEnv` documents them, 0 for closed tasks.
+    `day_end_priority` is (day seconds, day end, max priority). Returns whether a task is
+    valid."""
+    graph = CompiledGraph(*graph_values)
+    scratch = search_scratch(graph)
+    earliest_arrivals(search_graph_of(graph), node, now, NO_GOAL, scratch)
+    day, day_end, max_priority = day_end_priority
+    task_node, opens, closes, duration, priority = tasks
+    any_valid = False
+    for i in range(open_.shape[0]):
+        arrival = scratch.arrival[task_node[i]]
+        finish = max(arrival, opens[i]) + duration[i]
+        feasible = open_[i] and finish <= min(closes[i], day_end)
+        mask[i] = feasible
+        any_valid = any_valid or feasible
+        shown = 1.0 if open_[i] else 0.0
+        travel = arrival - now if math.isfinite(arrival) else day
+        slack = closes[i] - finish if feasible else 0.0
+        values[0, i] = shown * _clip_unit((opens[i] - now) / day)
+        values[1, i] = shown * _clip_unit((closes[i] - now) / day)
+        values[2, i] = shown * min(duration[i] / day, 1.0)
+        values[3, i] = shown * min(priority[i] / max_priority, 1.0)
+        values[4, i] = shown * _clip_unit(travel / day)
+        values[5, i] = shown * _clip_unit(slack / day)
+    mask[open_.shape[0]] = 1
+    return any_valid
