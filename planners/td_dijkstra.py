@@ -373,20 +373,27 @@ class TripLog(NamedTuple):
 def walk_trip(graph_values, truth_values, node, now, goal, end, tries, log_values):
     """Follow the earliest-arrival routes of `graph_values` (`tuple(CompiledGraph)`) to
     `goal` on `truth_values` (`tuple(TripTruth)`; `log_values` is a `tuple(TripLog)`, tuples
-    for the reason given in `CompiledGraph`), re-planned from the robot's node and time
-    before every move, the routes `TimeDependentPlanner.plan` gives: wait until the first
-    leg's departure (at most to `end`), or attempt it, taking the truth of the attempt's
-    cell; a success moves the robot on. At most `tries` rounds (waits and attempts),
-    stopping at the goal or once the time reaches `end`.
+    for the reason given in `CompiledGraph`): `walk_trip_on` logging from the log's start.
+    """
+    graph, truth, log = CompiledGraph(*graph_values), TripTruth(*truth_values), TripLog(*log_values)
+    return walk_trip_on(graph, truth, log, search_scratch(graph), node, now, goal, end, tries, 0)
 
-    Returns (status, node, time, tries left, attempts logged in `log`, chunk): TRIP_ENDED;
+
+@numba.njit(cache=True)
+def walk_trip_on(graph, truth, log, scratch, node, now, goal, end, tries, logged):
+    """Follow the earliest-arrival routes of `graph` (a CompiledGraph) to `goal` on `truth`
+    (a TripTruth), searching in `scratch`, re-planned from the robot's node and time before
+    every move, the routes `TimeDependentPlanner.plan` gives: wait until the first leg's
+    departure (at most to `end`), or attempt it, taking the truth of the attempt's cell; a
+    success moves the robot on. At most `tries` rounds (waits and attempts), stopping at
+    the goal or once the time reaches `end`. Attempts go to `log` (a TripLog) from row
+    `logged` on, which must leave room for `tries` rows.
+
+    Returns (status, node, time, tries left, rows of `log` filled, chunk): TRIP_ENDED;
     TRIP_NEEDS_CHUNK before the attempt that needs `chunk` (draw it and call again from the
     returned state); TRIP_UNREACHABLE. `chunk` is -1 unless TRIP_NEEDS_CHUNK.
     """
-    graph, truth, log = CompiledGraph(*graph_values), TripTruth(*truth_values), TripLog(*log_values)
-    scratch = search_scratch(graph)
     n_cells = truth.success.shape[0]
-    logged = 0
     while tries > 0:
         if node == goal or not now < end:
             break

@@ -10,6 +10,8 @@ from typing import Any
 import numba
 import numpy as np
 from gymnasium import spaces
+from numba.core import types
+from numba.experimental import structref
 
 from chronoenv.core.timegrid import DAY as DAY_SECONDS
 from chronoenv.core.timegrid import HOUR, TimeWindow
@@ -51,7 +53,7 @@ from planners.td_dijkstra import (
     earliest_arrivals,
     search_graph_of,
     search_scratch,
-    walk_trip,
+    walk_trip_on,
 )
 
 DAY_SCHEDULE = DayScheduleTask()
@@ -65,6 +67,7 @@ TASK = EnvTask.of(
 TASK_FIELDS = ("node", "opens", "closes", "duration", "priority")
 DAY_OPTIONS = ("start_time", "start_node", "tasks")
 TASK_OBSERVATIONS = ("opens", "closes", "duration", "priority", "travel", "slack")
+TASK_ROWS = len(TASK_OBSERVATIONS)
 # Attempts of one trip on the truth before the robot gives up on it (a door that never opens
 # under a forecast that says it will): far more than any trip of the day needs.
 MAX_TRIP_ATTEMPTS = 500
@@ -324,7 +327,6 @@ class TaskDayEnv(ChronoEnv):
         self.settings = DaySettings.from_config(self.config)
         self.start_nodes, self.goal_nodes = day_nodes(self.world)
         self.planner = self._own_planner = forecast_planner(self.world, self.forecast)
-        self._attempts: list[tuple[int, float, float, bool]] = []
         settings = self.settings
         self.day_starts = daily_starts(
             self.world,
@@ -359,11 +361,12 @@ class TaskDayEnv(ChronoEnv):
                 CHUNK_CELLS,
             )
         )
-        log_columns = (
-            np.empty(MAX_TRIP_ATTEMPTS, dtype) for dtype in (np.int64, float, float, bool)
-        )
-        self._trip_log = tuple(TripLog(*log_columns))
+        # The day's attempts, `walk_trip_on`'s log (grown to leave room for a whole trip).
+        self._log = _trip_log(4 * MAX_TRIP_ATTEMPTS)
+        self._logged = 0
         self.tasks = DayTasks(np.zeros(k, np.int64), *np.zeros((4, k)))  # set by reset()
+        # The kernels' copy of the day's tasks (TASK_FIELDS), refilled at every reset.
+        self._task_columns = (np.zeros(k, np.int64), *np.zeros((4, k)))
         self._open = np.zeros(k, dtype=bool)
         self._time = self._start = self._day_end = 0.0
         self._node = self._steps = 0
@@ -371,6 +374,26 @@ class TaskDayEnv(ChronoEnv):
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
         self._any_valid = False  # whether a task is valid (the mask's task entries)
+        self._state = self._new_state()
+
+    def _new_state(self) -> DayState:
+        return _new_day_state(
+            self.planner.compiled_values,
+            self._trip_truth,
+            tuple(self._log),
+            self._task_columns,
+            self._open,
+            self._mask,
+            self.clock.features,
+        )
+
+    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
+    def __getstate__(self) -> dict:
+        return {key: value for key, value in self.__dict__.items() if key != "_state"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._state = self._new_state()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -393,16 +416,17 @@ class TaskDayEnv(ChronoEnv):
         self.tasks = (
             DayTasks.given(self.world, options["tasks"], k) if "tasks" in options else drawn
         )
+        for column, field in zip(self._task_columns, TASK_FIELDS, strict=True):
+            column[:] = getattr(self.tasks, field)
         self._task_dicts = self.tasks.as_dicts()  # the info's "tasks", fixed for the day
         self._start = self._time = start
         self._day_end = self.clock.deadline(start, self.settings.day_seconds)
         self._open[:] = True
         self._steps, self._done, self._missed = 0, False, 0.0
-        self._attempts = []
+        self._logged = 0
         if self.planner.belief is not None:
             self.planner.belief.forget()
-        observation = self._observation()
-        return observation, self._step_info(0.0)
+        return self._observation_and_info(0.0)
 
     def step(self, action):
         if self._done:
@@ -426,17 +450,17 @@ class TaskDayEnv(ChronoEnv):
         duration = self._time - t0
         reward -= duration / settings.day_seconds
         self._steps += 1
-        observation = self._observation()
+        observation, info = self._observation_and_info(duration)
         terminated = not self._any_valid or self._time >= self._day_end
         truncated = not terminated and self._steps >= settings.max_steps
-        info = self._step_info(duration)
         if terminated or truncated:
             self._done = True
             self._missed += float(tasks.priority[self._open].sum())
             info["missed_priority"] = self._missed
             info["day_fraction"] = (self._time - self._start) / settings.day_seconds
             info["is_success"] = self._missed == 0
-            info["attempts"] = list(self._attempts)
+            columns = (column[: self._logged].tolist() for column in self._log)
+            info["attempts"] = list(zip(*columns, strict=True))
         return observation, reward, terminated, truncated, info
 
     def use_planner(self, planner: TimeDependentPlanner | None) -> None:
@@ -447,6 +471,7 @@ class TaskDayEnv(ChronoEnv):
         if planner is not None and not isinstance(planner, TimeDependentPlanner):
             raise ValueError(f"planner must be a TimeDependentPlanner or None, got {planner!r}")
         self.planner = self._own_planner if planner is None else planner
+        self._state = self._new_state()
 
     @property
     def missed_priority(self) -> float:
@@ -457,22 +482,16 @@ class TaskDayEnv(ChronoEnv):
         """Drive to `target` on the truth by the planner's routes, re-planned before every
         move (`walk_trip`, compiled); True if reached before the day's end. A planner with a
         belief revises it after every attempt (`_travel_observed`)."""
+        if self._logged + MAX_TRIP_ATTEMPTS > self._log.edge.shape[0]:
+            self._log = _trip_log(2 * self._log.edge.shape[0], self._log, self._logged)
+            self._state = self._new_state()
         if self.planner.belief is not None:
             return self._travel_observed(target, self.planner.belief)
         tries, status = MAX_TRIP_ATTEMPTS, TRIP_NEEDS_CHUNK
         while status == TRIP_NEEDS_CHUNK:
-            status, self._node, self._time, tries, logged, chunk = walk_trip(
-                self.planner.compiled_values,
-                self._trip_truth,
-                self._node,
-                self._time,
-                target,
-                self._day_end,
-                tries,
-                self._trip_log,
+            status, self._node, self._time, tries, self._logged, chunk = _day_travel(
+                self._state, self._node, self._time, target, self._day_end, tries, self._logged
             )
-            columns = (column[:logged].tolist() for column in self._trip_log)
-            self._attempts.extend(zip(*columns, strict=True))
             if status == TRIP_NEEDS_CHUNK:
                 self.truth.fill(0, chunk, self.np_random)
         if status == TRIP_UNREACHABLE:
@@ -501,42 +520,49 @@ class TaskDayEnv(ChronoEnv):
                 truth.fill(0, chunk, self.np_random)
             self._time = t + float(truth.duration[0, cell, leg.edge])
             success = bool(truth.success[0, cell, leg.edge])
-            self._attempts.append((int(leg.edge), t, self._time - t, success))
+            row, self._logged = self._logged, self._logged + 1
+            log = self._log
+            log.edge[row], log.start[row], log.seconds[row] = leg.edge, t, self._time - t
+            log.success[row] = success
             belief.observe(int(leg.edge), t, success)
             if success:
                 self._node = leg.target
         return self._node == target
 
-    def _observation(self) -> dict:
-        settings, tasks, t = self.settings, self.tasks, self._time
-        day = settings.day_seconds
-        values = np.empty((len(TASK_OBSERVATIONS), settings.n_tasks), np.float32)
-        self._any_valid = _fill_day_observation(
-            self.planner.priced_values(t),
+    def _observation_and_info(self, duration: float) -> tuple[dict, dict]:
+        """The observation and info at the robot's node and time, their arrays views of two
+        fresh buffers that one compiled call fills (`_day_observe`)."""
+        settings, t, k = self.settings, self._time, self.settings.n_tasks
+        if self.planner.belief is not None:
+            self.planner.priced_values(t)  # the belief's tables brought to t, in place
+        values = np.empty(_value_count(k), np.float32)
+        flags = np.empty(_flag_count(k), np.int8)
+        self._any_valid = _day_observe(
+            self._state,
             self._node,
             t,
-            (day, self._day_end, float(settings.max_priority)),
-            (tasks.node, tasks.opens, tasks.closes, tasks.duration, tasks.priority),
-            self._open,
+            self._start,
+            (settings.day_seconds, self._day_end, float(settings.max_priority)),
             values,
-            self._mask,
+            flags,
         )
-        return {
+        features = TASK_ROWS * k
+        rows = values[:features].reshape(TASK_ROWS, k)
+        observation = {
             "node": self._node,
-            "time": self.clock.features[self.clock.cell(t)].copy(),
-            "day_elapsed": np.array([min((t - self._start) / day, 1.0)], dtype=np.float32),
-            **{f"task_{name}": row for name, row in zip(TASK_OBSERVATIONS, values, strict=True)},
-            "action_mask": self._mask.copy(),
+            "time": values[features : features + TIME_FEATURES],
+            "day_elapsed": values[features + TIME_FEATURES :],
+            **{f"task_{name}": row for name, row in zip(TASK_OBSERVATIONS, rows, strict=True)},
+            "action_mask": flags[: k + 1],
         }
-
-    def _step_info(self, duration: float) -> dict:
-        return {
-            "sim_time": self._time,
+        info = {
+            "sim_time": t,
             "duration": duration,
-            "action_mask": self._mask.copy(),
+            "action_mask": flags[k + 1 : 2 * k + 2],
             "tasks": self._task_dicts,
-            "open_tasks": self._open.copy(),
+            "open_tasks": flags[2 * k + 2 :].view(np.bool_),
         }
+        return observation, info
 
     def _render_scene(self) -> dict:
         open_nodes = self.tasks.node[self._open]
@@ -562,22 +588,85 @@ def _clip_unit(x: float) -> float:
     return low if low < 1.0 else 1.0
 
 
+def _trip_log(rows: int, kept: TripLog | None = None, n_kept: int = 0) -> TripLog:
+    """Room for `rows` attempts, the first `n_kept` rows of `kept` copied in."""
+    log = TripLog(*(np.empty(rows, dtype) for dtype in (np.int64, float, float, bool)))
+    if kept is not None:
+        for column, old in zip(log, kept, strict=True):
+            column[:n_kept] = old[:n_kept]
+    return log
+
+
+def _value_count(n_tasks: int) -> int:
+    """The floats of one observation: the task rows, the time features, the day elapsed."""
+    return TASK_ROWS * n_tasks + TIME_FEATURES + 1
+
+
+def _flag_count(n_tasks: int) -> int:
+    """The int8 flags of one step: the observation's mask, the info's mask and open tasks."""
+    return 2 * (n_tasks + 1) + n_tasks
+
+
+@structref.register
+class DayStateType(types.StructRef):
+    """The numba type of a `DayState`."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class DayState(structref.StructRefProxy):
+    """What TaskDay's kernels read and write, behind one reference: the planner's graph
+    (`CompiledGraph`), the robot's truth (`TripTruth`), the day's attempt log (`TripLog`),
+    a search scratch, the day's task columns (TASK_FIELDS), the open tasks, the env's mask
+    and the clock's time features per cell. A call unboxes each array it is given (about
+    0.15 us apiece, some 20 here); a StructRef crosses as one pointer."""
+
+    def __new__(cls, graph, truth, log, scratch, tasks, open_, mask, features):
+        return structref.StructRefProxy.__new__(
+            cls, graph, truth, log, scratch, tasks, open_, mask, features
+        )
+
+
+structref.define_proxy(
+    DayState,
+    DayStateType,
+    ["graph", "truth", "log", "scratch", "tasks", "open_", "mask", "features"],
+)
+
+
 @numba.njit(cache=True)
-def _fill_day_observation(graph_values, node, now, day_end_priority, tasks, open_, values, mask):
-    """Fill `values` (TASK_OBSERVATIONS x n_tasks, float32) and `mask` (n_tasks + 1, int8)
-    for the robot at `node` at `now`, from the planner's earliest arrivals
-    (`graph_values`, `tuple(CompiledGraph)`) at the tasks' nodes: a task is valid while open
+def _new_day_state(graph_values, truth_values, log_values, tasks, open_, mask, features):
+    graph = CompiledGraph(*graph_values)
+    truth, log = TripTruth(*truth_values), TripLog(*log_values)
+    return DayState(graph, truth, log, search_scratch(graph), tasks, open_, mask, features)
+
+
+@numba.njit(cache=True)
+def _day_travel(state, node, now, goal, end, tries, logged):
+    """`walk_trip_on` on the state's graph and truth, logging from row `logged` on."""
+    return walk_trip_on(
+        state.graph, state.truth, state.log, state.scratch, node, now, goal, end, tries, logged
+    )
+
+
+@numba.njit(cache=True)
+def _day_observe(state, node, now, start, day_end_priority, values, flags):
+    """Fill `values` (`_value_count`: the task rows, then the time features of now's cell,
+    then the day elapsed) and `flags` (`_flag_count`: the mask twice, then the open tasks)
+    for the robot at `node` at `now` (the day started at `start`); the state's mask too.
+    From the planner's earliest arrivals at the tasks' nodes: a task is valid while open
     and its planned finish (arrival, then opening, then duration) is by its close and the
     day's end; the observation's values as `TaskDayEnv` documents them, 0 for closed tasks.
     `day_end_priority` is (day seconds, day end, max priority). Returns whether a task is
     valid."""
-    graph = CompiledGraph(*graph_values)
-    scratch = search_scratch(graph)
+    graph, scratch, open_, mask = state.graph, state.scratch, state.open_, state.mask
     earliest_arrivals(search_graph_of(graph), node, now, NO_GOAL, scratch)
     day, day_end, max_priority = day_end_priority
-    task_node, opens, closes, duration, priority = tasks
+    task_node, opens, closes, duration, priority = state.tasks
+    k = open_.shape[0]
     any_valid = False
-    for i in range(open_.shape[0]):
+    for i in range(k):
         arrival = scratch.arrival[task_node[i]]
         finish = max(arrival, opens[i]) + duration[i]
         feasible = open_[i] and finish <= min(closes[i], day_end)
@@ -586,11 +675,19 @@ def _fill_day_observation(graph_values, node, now, day_end_priority, tasks, open
         shown = 1.0 if open_[i] else 0.0
         travel = arrival - now if math.isfinite(arrival) else day
         slack = closes[i] - finish if feasible else 0.0
-        values[0, i] = shown * _clip_unit((opens[i] - now) / day)
-        values[1, i] = shown * _clip_unit((closes[i] - now) / day)
-        values[2, i] = shown * min(duration[i] / day, 1.0)
-        values[3, i] = shown * min(priority[i] / max_priority, 1.0)
-        values[4, i] = shown * _clip_unit(travel / day)
-        values[5, i] = shown * _clip_unit(slack / day)
-    mask[open_.shape[0]] = 1
+        values[i] = shown * _clip_unit((opens[i] - now) / day)  # the rows of TASK_OBSERVATIONS
+        values[k + i] = shown * _clip_unit((closes[i] - now) / day)
+        values[2 * k + i] = shown * min(duration[i] / day, 1.0)
+        values[3 * k + i] = shown * min(priority[i] / max_priority, 1.0)
+        values[4 * k + i] = shown * _clip_unit(travel / day)
+        values[5 * k + i] = shown * _clip_unit(slack / day)
+        flags[2 * (k + 1) + i] = open_[i]
+    mask[k] = 1
+    flags[: k + 1] = mask
+    flags[k + 1 : 2 * (k + 1)] = mask
+    features = state.features
+    cell = min(int((now - state.truth.origin) // state.truth.step), features.shape[0] - 1)
+    n_features = features.shape[1]
+    values[TASK_ROWS * k : TASK_ROWS * k + n_features] = features[cell]
+    values[TASK_ROWS * k + n_features] = min((now - start) / day, 1.0)
     return any_valid
