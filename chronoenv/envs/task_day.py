@@ -68,6 +68,13 @@ TASK_FIELDS = ("node", "opens", "closes", "duration", "priority")
 DAY_OPTIONS = ("start_time", "start_node", "tasks")
 TASK_OBSERVATIONS = ("opens", "closes", "duration", "priority", "travel", "slack")
 TASK_ROWS = len(TASK_OBSERVATIONS)
+OBSERVATION_KEYS = (
+    "node",
+    "time",
+    "day_elapsed",
+    *(f"task_{name}" for name in TASK_OBSERVATIONS),
+    "action_mask",
+)
 # Attempts of one trip on the truth before the robot gives up on it (a door that never opens
 # under a forecast that says it will): far more than any trip of the day needs.
 MAX_TRIP_ATTEMPTS = 500
@@ -344,7 +351,7 @@ class TaskDayEnv(ChronoEnv):
                 "node": spaces.Discrete(n_nodes),
                 "time": spaces.Box(-1.0, 1.0, (TIME_FEATURES,), np.float32),
                 "day_elapsed": spaces.Box(0.0, 1.0, (1,), np.float32),
-                **{f"task_{name}": unit for name in TASK_OBSERVATIONS},
+                **{key: unit for key in OBSERVATION_KEYS[3:-1]},
                 "action_mask": spaces.MultiBinary(k + 1),
             }
         )
@@ -548,13 +555,9 @@ class TaskDayEnv(ChronoEnv):
         )
         features = TASK_ROWS * k
         rows = values[:features].reshape(TASK_ROWS, k)
-        observation = {
-            "node": self._node,
-            "time": values[features : features + TIME_FEATURES],
-            "day_elapsed": values[features + TIME_FEATURES :],
-            **{f"task_{name}": row for name, row in zip(TASK_OBSERVATIONS, rows, strict=True)},
-            "action_mask": flags[: k + 1],
-        }
+        time, elapsed = values[features : features + TIME_FEATURES], values[-1:]
+        parts = (self._node, time, elapsed, *rows, flags[: k + 1])
+        observation = dict(zip(OBSERVATION_KEYS, parts, strict=True))
         info = {
             "sim_time": t,
             "duration": duration,
