@@ -368,8 +368,9 @@ class TaskDayEnv(ChronoEnv):
                 CHUNK_CELLS,
             )
         )
-        # The day's attempts, `walk_trip_on`'s log (grown to leave room for a whole trip).
-        self._log = _trip_log(4 * MAX_TRIP_ATTEMPTS)
+        # The day's attempts, `walk_trip_on`'s log, doubled when it has no room for a whole trip
+        # (kept across days, so it grows a few times in an env's life).
+        self._log = _trip_log(MAX_TRIP_ATTEMPTS)
         self._logged = 0
         self.tasks = DayTasks(np.zeros(k, np.int64), *np.zeros((4, k)))  # set by reset()
         # The kernels' copy of the day's tasks (TASK_FIELDS), refilled at every reset.
