@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium import spaces
 
@@ -205,19 +206,15 @@ class PersonSearchEnv(PlaceEnv):
         reward = -settings.reward_scale * duration
         return Visit(reward, duration, found, truncated, {"found": found})
 
-    def _observation_floats(self) -> tuple[np.ndarray, ...]:
+    def _float_buffer(self) -> np.ndarray:
         t = self._time
-        b = scalar_bin(self.forecast.grid, t, clip=True)
-        # min(t - last, budget) / budget is min((t - last) / budget, 1) to the bit: the
-        # division rounds monotonically and budget / budget is 1
-        budget = self.settings.time_budget
-        since = np.minimum(t - self._last_look, budget)
-        since /= budget
-        return (
+        return search_floats(
             self.clock.features[self.clock.cell(t)],
-            self.places.people_obs[b],
+            self.places.people_obs[scalar_bin(self.forecast.grid, t, clip=True)],
             self._travel_obs[self._node],
-            since,
+            self._last_look,
+            t,
+            self.settings.time_budget,
         )
 
     def _render_scene(self) -> dict:
@@ -231,3 +228,26 @@ class PersonSearchEnv(PlaceEnv):
                 f"{shading_label('people', self.forecast.model)}"
             ),
         }
+
+
+@numba.njit(cache=True)
+def search_floats(
+    time: np.ndarray,
+    presence: np.ndarray,
+    travel: np.ndarray,
+    last_look: np.ndarray,
+    t: float,
+    budget: float,
+) -> np.ndarray:
+    """A fresh float32 buffer of PersonSearch's float entries at time `t`: `time`,
+    `presence`, `travel` (float32 rows) and "since_visit", min(t - last_look, budget) /
+    budget per place computed in float64 and rounded to float32 (1 for never: -inf)."""
+    n_time, n_nodes = time.shape[0], last_look.shape[0]
+    floats = np.empty(n_time + 3 * n_nodes, np.float32)
+    floats[:n_time] = time
+    floats[n_time : n_time + n_nodes] = presence
+    floats[n_time + n_nodes : n_time + 2 * n_nodes] = travel
+    since = n_time + 2 * n_nodes
+    for place in range(n_nodes):
+        floats[since + place] = min(t - last_look[place], budget) / budget
+    return floats

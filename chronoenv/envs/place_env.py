@@ -238,11 +238,16 @@ class PlaceEnv(ChronoEnv):
     def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Box]:
         """The task's observation entries and their spaces (1-D float32 boxes)."""
 
-    @abstractmethod
     def _observation_floats(self) -> tuple[np.ndarray, ...]:
         """The float entries of the observation now, "time" then the task's in the order of
         `_task_spaces` (pieces of any float dtype, cast to float32 once; they may be
-        views of the tables)."""
+        views of the tables). A task fills this hook or overrides `_float_buffer`."""
+        raise NotImplementedError(f"{type(self).__name__} fills no observation floats")
+
+    def _float_buffer(self) -> np.ndarray:
+        """A fresh float32 buffer of the observation's float entries, laid out as
+        `_float_slices` says: `_observation_floats` concatenated."""
+        return np.concatenate(self._observation_floats(), dtype=np.float32, casting="same_kind")
 
     @abstractmethod
     def _begin(self, start_time: float) -> None:
@@ -301,7 +306,7 @@ class PlaceEnv(ChronoEnv):
 
     def _observation(self) -> dict:
         self._mask = mask = self.places.mask[self._node]
-        floats = np.concatenate(self._observation_floats(), dtype=np.float32, casting="same_kind")
+        floats = self._float_buffer()
         observation: dict[str, Any] = {"node": self._node}
         for name, where in self._float_slices:
             observation[name] = floats[where]

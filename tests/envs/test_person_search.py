@@ -9,7 +9,7 @@ import pytest
 from chronoenv.core.processes import GriddedTraversal, GridTable
 from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.core.world import World
-from chronoenv.envs.person_search import PersonSearchEnv
+from chronoenv.envs.person_search import PersonSearchEnv, search_floats
 from chronoenv.envs.place_env import scalar_bin
 
 DAY, HOUR = 86400.0, 3600.0
@@ -136,3 +136,19 @@ def test_scalar_bin_is_the_grids_index():
         else:
             with pytest.raises(ValueError, match="outside the grid"):
                 scalar_bin(grid, t, clip=False)
+
+
+def test_search_floats_are_the_entries_and_since_visit_over_the_budget_capped_at_one():
+    rng = np.random.default_rng(3)
+    budget, t = 3600.0, 1.7e9 + 0.3
+    # never, just now, inside the budget, exactly the budget ago, longer ago
+    last = np.array(
+        [-np.inf, t, t - 12.34, t - budget, t - 5 * budget, *(t - rng.uniform(0, 4e3, 40))]
+    )
+    time = rng.uniform(-1, 1, 4).astype(np.float32)
+    presence, travel = rng.random((2, last.size)).astype(np.float32)
+    floats = search_floats(time, presence, travel, last, t, budget)
+    naive = np.concatenate([time, presence, travel, np.minimum((t - last) / budget, 1.0)])
+    assert floats.dtype == np.float32
+    np.testing.assert_array_equal(floats, naive.astype(np.float32))
+    assert floats is not search_floats(time, presence, travel, last, t, budget)
