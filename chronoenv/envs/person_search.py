@@ -208,7 +208,9 @@ class PersonSearchEnv(PlaceEnv):
 
     def _float_buffer(self) -> np.ndarray:
         t = self._time
-        return search_floats(
+        floats = np.empty(self._n_floats, np.float32)
+        fill_search_floats(
+            floats,
             self.clock.features[self.clock.cell(t)],
             self.places.people_obs[scalar_bin(self.forecast.grid, t, clip=True)],
             self._travel_obs[self._node],
@@ -216,6 +218,7 @@ class PersonSearchEnv(PlaceEnv):
             t,
             self.settings.time_budget,
         )
+        return floats
 
     def _render_scene(self) -> dict:
         t = min(self._time, np.nextafter(self.clock.end, -np.inf))
@@ -231,23 +234,22 @@ class PersonSearchEnv(PlaceEnv):
 
 
 @numba.njit(cache=True)
-def search_floats(
+def fill_search_floats(
+    floats: np.ndarray,
     time: np.ndarray,
     presence: np.ndarray,
     travel: np.ndarray,
     last_look: np.ndarray,
     t: float,
     budget: float,
-) -> np.ndarray:
-    """A fresh float32 buffer of PersonSearch's float entries at time `t`: `time`,
+) -> None:
+    """Write PersonSearch's float entries at time `t` into `floats` (float32): `time`,
     `presence`, `travel` (float32 rows) and "since_visit", min(t - last_look, budget) /
     budget per place computed in float64 and rounded to float32 (1 for never: -inf)."""
     n_time, n_nodes = time.shape[0], last_look.shape[0]
-    floats = np.empty(n_time + 3 * n_nodes, np.float32)
     floats[:n_time] = time
     floats[n_time : n_time + n_nodes] = presence
     floats[n_time + n_nodes : n_time + 2 * n_nodes] = travel
     since = n_time + 2 * n_nodes
     for place in range(n_nodes):
         floats[since + place] = min(t - last_look[place], budget) / budget
-    return floats

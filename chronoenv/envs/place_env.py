@@ -194,6 +194,7 @@ class PlaceEnv(ChronoEnv):
     start_nodes: np.ndarray
     _travel_obs: np.ndarray
     _float_slices: list[tuple[str, slice]]  # by `_spaces`
+    _n_floats: int  # by `_spaces`: the size of an observation's float buffer
     _reset_options: ClassVar[tuple[str, ...]] = START_OPTIONS
 
     def __init__(
@@ -228,6 +229,7 @@ class PlaceEnv(ChronoEnv):
         for name, space in floats.items():
             self._float_slices.append((name, slice(start, start + space.shape[0])))
             start += space.shape[0]
+        self._n_floats = start
 
     @property
     @abstractmethod

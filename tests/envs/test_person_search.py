@@ -9,7 +9,7 @@ import pytest
 from chronoenv.core.processes import GriddedTraversal, GridTable
 from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.core.world import World
-from chronoenv.envs.person_search import PersonSearchEnv, search_floats
+from chronoenv.envs.person_search import PersonSearchEnv, fill_search_floats
 from chronoenv.envs.place_env import scalar_bin
 
 DAY, HOUR = 86400.0, 3600.0
@@ -147,8 +147,7 @@ def test_search_floats_are_the_entries_and_since_visit_over_the_budget_capped_at
     )
     time = rng.uniform(-1, 1, 4).astype(np.float32)
     presence, travel = rng.random((2, last.size)).astype(np.float32)
-    floats = search_floats(time, presence, travel, last, t, budget)
+    floats = np.full(4 + 3 * last.size, np.nan, np.float32)
+    fill_search_floats(floats, time, presence, travel, last, t, budget)
     naive = np.concatenate([time, presence, travel, np.minimum((t - last) / budget, 1.0)])
-    assert floats.dtype == np.float32
     np.testing.assert_array_equal(floats, naive.astype(np.float32))
-    assert floats is not search_floats(time, presence, travel, last, t, budget)
