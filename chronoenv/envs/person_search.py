@@ -211,9 +211,12 @@ class PersonSearchEnv(PlaceEnv):
         floats = np.empty(self._n_floats, np.float32)
         fill_search_floats(
             floats,
-            self.clock.features[self.clock.cell(t)],
-            self.places.people_obs[scalar_bin(self.forecast.grid, t, clip=True)],
-            self._travel_obs[self._node],
+            self.clock.features,
+            self.clock.cell(t),
+            self.places.people_obs,
+            scalar_bin(self.forecast.grid, t, clip=True),
+            self._travel_obs,
+            self._node,
             self._last_look,
             t,
             self.settings.time_budget,
@@ -237,19 +240,24 @@ class PersonSearchEnv(PlaceEnv):
 def fill_search_floats(
     floats: np.ndarray,
     time: np.ndarray,
+    cell: int,
     presence: np.ndarray,
+    bin_: int,
     travel: np.ndarray,
+    node: int,
     last_look: np.ndarray,
     t: float,
     budget: float,
 ) -> None:
-    """Write PersonSearch's float entries at time `t` into `floats` (float32): `time`,
-    `presence`, `travel` (float32 rows) and "since_visit", min(t - last_look, budget) /
-    budget per place computed in float64 and rounded to float32 (1 for never: -inf)."""
-    n_time, n_nodes = time.shape[0], last_look.shape[0]
-    floats[:n_time] = time
-    floats[n_time : n_time + n_nodes] = presence
-    floats[n_time + n_nodes : n_time + 2 * n_nodes] = travel
+    """Write PersonSearch's float entries at time `t` into `floats` (float32): the rows
+    `time[cell]`, `presence[bin_]`, `travel[node]` (float32 tables, indices in range) and
+    "since_visit", min(t - last_look, budget) / budget per place computed in float64 and
+    rounded to float32 (1 for never: -inf). The tables go in whole: a row view made per
+    step costs more than passing an index."""
+    n_time, n_nodes = time.shape[1], last_look.shape[0]
+    floats[:n_time] = time[cell]
+    floats[n_time : n_time + n_nodes] = presence[bin_]
+    floats[n_time + n_nodes : n_time + 2 * n_nodes] = travel[node]
     since = n_time + 2 * n_nodes
     for place in range(n_nodes):
         floats[since + place] = min(t - last_look[place], budget) / budget

@@ -138,16 +138,17 @@ def test_scalar_bin_is_the_grids_index():
                 scalar_bin(grid, t, clip=False)
 
 
-def test_search_floats_are_the_entries_and_since_visit_over_the_budget_capped_at_one():
+def test_search_floats_are_the_rows_and_since_visit_over_the_budget_capped_at_one():
     rng = np.random.default_rng(3)
     budget, t = 3600.0, 1.7e9 + 0.3
-    # never, just now, inside the budget, exactly the budget ago, longer ago
-    last = np.array(
-        [-np.inf, t, t - 12.34, t - budget, t - 5 * budget, *(t - rng.uniform(0, 4e3, 40))]
-    )
-    time = rng.uniform(-1, 1, 4).astype(np.float32)
-    presence, travel = rng.random((2, last.size)).astype(np.float32)
+    # never, just now, inside the budget, exactly the budget ago, longer ago, random
+    last = [-np.inf, t, t - 12.34, t - budget, t - 5 * budget, *(t - rng.uniform(0, 4e3, 40))]
+    last = np.array(last)
+    time = rng.uniform(-1, 1, (6, 4)).astype(np.float32)
+    presence = rng.random((9, last.size)).astype(np.float32)
+    travel = rng.random((last.size, last.size)).astype(np.float32)
     floats = np.full(4 + 3 * last.size, np.nan, np.float32)
-    fill_search_floats(floats, time, presence, travel, last, t, budget)
-    naive = np.concatenate([time, presence, travel, np.minimum((t - last) / budget, 1.0)])
-    np.testing.assert_array_equal(floats, naive.astype(np.float32))
+    fill_search_floats(floats, time, 5, presence, 2, travel, 7, last, t, budget)
+    since = np.minimum((t - last) / budget, 1.0)
+    naive = np.concatenate([time[5], presence[2], travel[7], since]).astype(np.float32)
+    np.testing.assert_array_equal(floats, naive)
