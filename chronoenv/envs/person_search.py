@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium import spaces
 
@@ -205,20 +206,22 @@ class PersonSearchEnv(PlaceEnv):
         reward = -settings.reward_scale * duration
         return Visit(reward, duration, found, truncated, {"found": found})
 
-    def _observation_floats(self) -> tuple[np.ndarray, ...]:
+    def _float_buffer(self) -> np.ndarray:
         t = self._time
-        b = scalar_bin(self.forecast.grid, t, clip=True)
-        # min(t - last, budget) / budget is min((t - last) / budget, 1) to the bit: the
-        # division rounds monotonically and budget / budget is 1
-        budget = self.settings.time_budget
-        since = np.minimum(t - self._last_look, budget)
-        since /= budget
-        return (
-            self.clock.features[self.clock.cell(t)],
-            self.places.people_obs[b],
-            self._travel_obs[self._node],
-            since,
+        floats = np.empty(self._n_floats, np.float32)
+        fill_search_floats(
+            floats,
+            self.clock.features,
+            self.clock.cell(t),
+            self.places.people_obs,
+            scalar_bin(self.forecast.grid, t, clip=True),
+            self._travel_obs,
+            self._node,
+            self._last_look,
+            t,
+            self.settings.time_budget,
         )
+        return floats
 
     def _render_scene(self) -> dict:
         t = min(self._time, np.nextafter(self.clock.end, -np.inf))
@@ -231,3 +234,30 @@ class PersonSearchEnv(PlaceEnv):
                 f"{shading_label('people', self.forecast.model)}"
             ),
         }
+
+
+@numba.njit(cache=True)
+def fill_search_floats(
+    floats: np.ndarray,
+    time: np.ndarray,
+    cell: int,
+    presence: np.ndarray,
+    bin_: int,
+    travel: np.ndarray,
+    node: int,
+    last_look: np.ndarray,
+    t: float,
+    budget: float,
+) -> None:
+    """Write PersonSearch's float entries at time `t` into `floats` (float32): the rows
+    `time[cell]`, `presence[bin_]`, `travel[node]` (float32 tables, indices in range) and
+    "since_visit", min(t - last_look, budget) / budget per place computed in float64 and
+    rounded to float32 (1 for never: -inf). The tables go in whole: a row view made per
+    step costs more than passing an index."""
+    n_time, n_nodes = time.shape[1], last_look.shape[0]
+    floats[:n_time] = time[cell]
+    floats[n_time : n_time + n_nodes] = presence[bin_]
+    floats[n_time + n_nodes : n_time + 2 * n_nodes] = travel[node]
+    since = n_time + 2 * n_nodes
+    for place in range(n_nodes):
+        floats[since + place] = min(t - last_look[place], budget) / budget
