@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import importlib
 import io
 import json
 import os
+import pkgutil
 import warnings
 import zipfile
 import zlib
@@ -211,6 +213,19 @@ def estimators() -> tuple[type[TemporalModel], ...]:
     return tuple(sorted(_ESTIMATORS.values(), key=lambda cls: (cls.table_rank, cls.label)))
 
 
+def package_estimators() -> tuple[type[TemporalModel], ...]:
+    """The estimators this package declares (`predictors.ESTIMATORS`), each of its modules
+    imported first; not those declared elsewhere (by a user's or a test's subclass)."""
+    _import_every_module()
+    return tuple(cls for cls in estimators() if cls.__module__.startswith(f"{__package__}."))
+
+
+def _import_every_module() -> None:
+    """Import each module of this package, so that each of its models is registered."""
+    for module in pkgutil.iter_modules([os.fspath(Path(__file__).parent)]):
+        importlib.import_module(f"{__package__}.{module.name}")
+
+
 def load(path: str | Path) -> TemporalModel:
     """Read a model written by `TemporalModel.save`.
 
@@ -219,6 +234,7 @@ def load(path: str | Path) -> TemporalModel:
     FIFO or device in its place (checked on the opened file, before any read); a missing
     one, or a folder, FileNotFoundError.
     """
+    _import_every_module()  # the file may hold a model whose module is not imported yet
     path = Path(path)
     try:
         if path.is_dir():

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from chronoenv.data.errors import DataFormatError, DataNotFoundError
+from predictors.safe_files import UnsafeFileError, read_regular_bytes
 
 # A recorded file's cap: the largest recorded set is a few MiB; parsed, a file takes about
 # its size again in float64 rows, so 1 GiB bounds what one read may ask of the memory.
@@ -138,8 +139,6 @@ def check_rows(
 def read_recorded_bytes(path: Path) -> bytes:
     """The bytes of the user's file `path` (a recording, a world folder's file, a map): a
     regular file of at most MAX_RECORDED_FILE_BYTES (DataFormatError naming it otherwise)."""
-    from predictors.safe_files import UnsafeFileError, read_regular_bytes  # as in locks.locked
-
     if path.is_dir():
         raise DataNotFoundError(f"{path} is a directory, expected a file")
     try:

@@ -42,6 +42,7 @@ from chronoenv.utils.cache_root import ENV_VAR as CACHE_ENV_VAR
 from chronoenv.utils.cache_root import OFF as CACHE_OFF
 from chronoenv.utils.cache_root import cache_root
 from chronoenv.utils.locks import output_lock
+from predictors.safe_files import atomic_path, open_regular, remove_temporaries
 
 MIRROR_ENV_VAR = "CHRONOENV_MIRROR"
 # Seconds to wait for the connection and then for each read; a stalled server raises.
@@ -159,11 +160,6 @@ def fetch(
     when a transfer fails or sends more than the registered size; ChecksumError naming the
     file with the expected and actual size and sha256 when the content is wrong.
     """
-    from predictors.safe_files import (  # see chronoenv.utils.locks.locked
-        atomic_path,
-        remove_temporaries,
-    )
-
     if not timeout > 0:
         raise ValueError(f"timeout must be > 0 seconds, got {timeout}")
     dataset = get_dataset(name, registry)
@@ -312,8 +308,6 @@ class _Downloader:
 
 
 def _file_chunks(url: str) -> Iterator[bytes]:
-    from predictors.safe_files import open_regular  # see chronoenv.utils.locks.locked
-
     path = Path(urllib.request.url2pathname(urllib.parse.urlsplit(url).path))
     try:
         with open_regular(path) as source:

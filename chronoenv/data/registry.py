@@ -33,6 +33,7 @@ from pathlib import Path
 from chronoenv.data._files import PathLike
 from chronoenv.data.errors import DataNotFoundError
 from chronoenv.utils.checks import integer
+from predictors.safe_files import open_regular
 
 _SHA256 = re.compile(r"[0-9a-f]{64}")
 _CHUNK_BYTES = 1 << 20
@@ -92,8 +93,6 @@ class Dataset:
 def sha256_of(path: PathLike) -> str:
     """The sha256 hex digest of a file's content, read in chunks; UnsafeFileError (an
     OSError) when it is not a regular file (a FIFO would hang the read)."""
-    from predictors.safe_files import open_regular  # see chronoenv.utils.locks.locked
-
     digest = hashlib.sha256()
     with open_regular(path) as stream:
         while chunk := stream.read(_CHUNK_BYTES):

@@ -20,6 +20,8 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
+from predictors.safe_files import open_regular
+
 __all__ = ["LOCK_FILE", "OutputInUseError", "locked", "output_lock"]
 
 LOCK_FILE = ".lock"
@@ -38,10 +40,6 @@ def locked(path: str | os.PathLike, wait: bool = True) -> Iterator[None]:
     symbolic link, a hard link or not a regular file.
     """
     import fcntl
-
-    # Here, not at the top: importing predictors takes a second that `chronoenv fetch -h` and
-    # the other parsers need not pay.
-    from predictors.safe_files import open_regular
 
     with open_regular(path, "a+", follow_symlinks=False) as handle:
         try:

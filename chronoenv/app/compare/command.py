@@ -34,6 +34,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import predictors
+
 if TYPE_CHECKING:
     from chronoenv.app.compare.comparison import Comparison
     from chronoenv.app.compare.specs import WorldSpec
@@ -82,14 +84,13 @@ def comparison_from_options(
     from chronoenv.app.compare.comparison import Comparison
     from chronoenv.app.compare.specs import parse_model
     from chronoenv.app.compare.task_envs import task_named
-    from predictors import ESTIMATORS
 
     _check_counts(seeds, episodes, splits, forecast_step)
     preset = QUICK if quick else FULL
     chosen = world_spec(world, data)
     task_names = [t.strip().lower() for t in tasks if t.strip()]
     if models is None:
-        models = [cls.name for cls in ESTIMATORS if cls.name not in preset["skip"]]
+        models = [cls.name for cls in predictors.ESTIMATORS if cls.name not in preset["skip"]]
     # The tasks whose episodes start at a drawn hour of a window (nav and search).
     hour_tasks = [t for t in task_names if "start_hours" in task_named(t).default_options]
     if start_hours is not None and not hour_tasks:
