@@ -6,6 +6,7 @@ clock of a time zone (an IANA name, the world's `timezone`; default "UTC").
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -148,10 +149,13 @@ class TimeGrid:
         """End of the last bin (exclusive)."""
         return self.start + self.step * self.count
 
-    @property
+    # A frozen dataclass without slots keeps a __dict__, where cached_property stores it.
+    @functools.cached_property
     def times(self) -> np.ndarray:
-        """Bin starts, shape (count,)."""
-        return self.start + self.step * np.arange(self.count, dtype=np.float64)
+        """Bin starts, shape (count,), read-only (built once: the grid never changes)."""
+        starts = self.start + self.step * np.arange(self.count, dtype=np.float64)
+        starts.flags.writeable = False
+        return starts
 
     @property
     def centres(self) -> np.ndarray:

@@ -177,7 +177,7 @@ def synthetic_door_series(
     _capped(integer(weeks, "weeks", 1), "weeks", MAX_WEEKS)
     checked_timezone(timezone)
     rng = np.random.default_rng(seed)
-    times = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE)).times
+    times = TimeGrid(start, MINUTE, weeks * WEEK // int(MINUTE)).times.copy()  # the caller's own
     day, hour = day_and_hour(times, timezone)
     schedule = _RoomSchedule(rng, 1)
     states = schedule.working(day, hour) ^ _flips(rng, 1, times.shape[0])

@@ -44,6 +44,15 @@ def test_timegrid_bins_by_hand():
     np.testing.assert_array_equal(grid.index(np.array([[100.0], [139.0]])), [[0], [3]])
 
 
+def test_timegrid_times_are_built_once_and_read_only():
+    grid = TimeGrid(100.0, 10.0, 3)
+    assert grid.times is grid.times
+    with pytest.raises(ValueError, match="read-only"):
+        grid.times[0] = 0.0
+    assert grid == TimeGrid(100.0, 10.0, 3) and hash(grid) == hash(TimeGrid(100.0, 10.0, 3))
+    np.testing.assert_array_equal(grid.times, [100.0, 110.0, 120.0])
+
+
 def test_timegrid_outside_raises_naming_the_time_or_clips():
     grid = TimeGrid(100.0, 10.0, 5)
     with pytest.raises(ValueError, match="150"):
