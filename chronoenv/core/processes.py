@@ -34,6 +34,19 @@ HOURS_PER_WEEK = WEEK // HOUR
 Attempts = tuple[np.ndarray, np.ndarray, np.ndarray]  # times, durations, success
 
 
+@dataclass(frozen=True)
+class _HourGroups:
+    """An edge's act-part attempts by hour of week: `order` sorts them by hour (as indices
+    into all the edge's attempts), hour h's run in it starts at `starts[h]` and holds
+    `counts[h]`, whose successes and durations sum to `successes[h]` and `durations[h]`."""
+
+    order: np.ndarray
+    starts: np.ndarray
+    counts: np.ndarray
+    successes: np.ndarray
+    durations: np.ndarray
+
+
 def lognormal_factor(uniforms: np.ndarray, sigma: float) -> np.ndarray:
     """Log-normal factors of mean 1 and log-standard-deviation `sigma`, one per uniform."""
     return np.exp(sigma * ndtri(uniforms) - 0.5 * sigma**2)
@@ -169,6 +182,8 @@ class RecordedTraversal:
        failed duration (the time the robot spends giving up).
     Draws use the first uniform of each query; the answer is the drawn attempt's
     (success, duration). Rule 6 compares the first uniform with the pooled rate.
+
+    `timezone` must be the world's (`World` checks that they agree).
     """
 
     kind = "recorded attempts"
@@ -187,6 +202,8 @@ class RecordedTraversal:
         self._attempts = [_checked_attempts(a, e) for e, a in enumerate(attempts)]
         self.timezone = timezone
         self._hours = [hour_of_week(times, timezone) for times, _, _ in self._attempts]
+        # Per (edge, first act-part attempt): the world's split fixes the second.
+        self._hour_groups_of: dict[tuple[int, int], _HourGroups] = {}
         self.source = self._sources(stand_in)
         durations = [d for _, d, _ in self._attempts]
         successes = [s for _, _, s in self._attempts]
@@ -261,13 +278,22 @@ class RecordedTraversal:
         within = np.abs(times[nearest] - query) <= self.window
         return np.where(within, first + nearest, -1)
 
-    def _hour_groups(self, e: int, first: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Act-part attempts sorted by hour of week: (order, start per hour, count per hour)."""
-        hours = self._hours[e][first:]
-        order = first + np.argsort(hours, kind="stable")
-        counts = np.bincount(hours, minlength=HOURS_PER_WEEK)
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        return order, starts, counts
+    def _hour_groups(self, e: int, first: int) -> _HourGroups:
+        """Edge e's attempts from index `first` on (its act part) by hour of week, built once."""
+        groups = self._hour_groups_of.get((e, first))
+        if groups is None:
+            _, durations, success = self._attempts[e]
+            hours = self._hours[e][first:]
+            counts = np.bincount(hours, minlength=HOURS_PER_WEEK)
+            groups = _HourGroups(
+                order=first + np.argsort(hours, kind="stable"),
+                starts=np.concatenate([[0], np.cumsum(counts)[:-1]]),
+                counts=counts,
+                successes=np.bincount(hours, success[first:], minlength=HOURS_PER_WEEK),
+                durations=np.bincount(hours, durations[first:], minlength=HOURS_PER_WEEK),
+            )
+            self._hour_groups_of[(e, first)] = groups
+        return groups
 
     def _choose(
         self, e: int, query: np.ndarray, uniform: np.ndarray, split_time: float
@@ -279,13 +305,14 @@ class RecordedTraversal:
             return np.floor(uniform * first).astype(np.int64)
         chosen = self._nearest(e, first, query)
         rest = chosen < 0
-        order, starts, counts = self._hour_groups(e, first)
+        groups = self._hour_groups(e, first)
         hours = hour_of_week(query[rest], self.timezone)
-        in_hour = counts[hours]
+        in_hour = groups.counts[hours]
         u = uniform[rest]
         pick = first + np.floor(u * (n - first)).astype(np.int64)
         has = in_hour > 0
-        pick[has] = order[starts[hours[has]] + np.floor(u[has] * in_hour[has]).astype(np.int64)]
+        offset = groups.starts[hours[has]] + np.floor(u[has] * in_hour[has]).astype(np.int64)
+        pick[has] = groups.order[offset]
         chosen[rest] = pick
         return chosen
 
@@ -305,16 +332,15 @@ class RecordedTraversal:
         p_success = success[np.maximum(chosen, 0)].astype(np.float64)
         duration = durations[np.maximum(chosen, 0)].copy()
         rest = chosen < 0
-        hours_act = self._hours[e][first:]
-        counts = np.bincount(hours_act, minlength=HOURS_PER_WEEK)
-        hour_success = np.bincount(hours_act, success[first:], minlength=HOURS_PER_WEEK)
-        hour_duration = np.bincount(hours_act, durations[first:], minlength=HOURS_PER_WEEK)
+        groups = self._hour_groups(e, first)
         hours = hour_of_week(query[rest], self.timezone)
-        in_hour = counts[hours]
+        in_hour = groups.counts[hours]
         safe = np.maximum(in_hour, 1)
-        p_success[rest] = np.where(in_hour > 0, hour_success[hours] / safe, success[first:].mean())
+        p_success[rest] = np.where(
+            in_hour > 0, groups.successes[hours] / safe, success[first:].mean()
+        )
         duration[rest] = np.where(
-            in_hour > 0, hour_duration[hours] / safe, durations[first:].mean()
+            in_hour > 0, groups.durations[hours] / safe, durations[first:].mean()
         )
         return p_success, duration
 

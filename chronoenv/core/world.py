@@ -16,7 +16,13 @@ from datetime import UTC, datetime
 import networkx as nx
 import numpy as np
 
-from chronoenv.core.processes import Doors, GridTable, Traversal, align_by_weeks
+from chronoenv.core.processes import (
+    Doors,
+    GridTable,
+    RecordedTraversal,
+    Traversal,
+    align_by_weeks,
+)
 from chronoenv.core.timegrid import TimeGrid
 from chronoenv.utils.checks import is_integer, positive_number
 from predictors._local_time import checked_timezone as predictors_timezone
@@ -118,6 +124,11 @@ class World:
         if traversal.n_edges != len(self.edges):
             raise ValueError(
                 f"traversal covers {traversal.n_edges} edges but the graph has {len(self.edges)}"
+            )
+        if isinstance(traversal, RecordedTraversal) and traversal.timezone != self.timezone:
+            raise ValueError(
+                f"traversal replays its attempts on the clock of {traversal.timezone!r} but "
+                f"timezone is {self.timezone!r}: give both the same time zone"
             )
         self.traversal = traversal
         if people is not None:

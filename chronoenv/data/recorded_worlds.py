@@ -204,6 +204,7 @@ def witham_office_world(
         name="witham_wharf_office",
         nominal_speed=world.nominal_speed,
         resolution=clock.step,
+        timezone=world.timezone,
     )
 
 

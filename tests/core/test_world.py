@@ -207,6 +207,29 @@ def test_empty_hour_draws_from_all_act_attempts(seed):
     assert p == pytest.approx(2 / 3) and d == pytest.approx(7.0)
 
 
+def test_replays_after_the_first_answer_alike_from_the_hour_groups_built_once():
+    world = tiny_world()
+    query = np.array([TUESDAY + DAY + 3 * HOUR, TUESDAY + 10 * HOUR + 20 * MINUTE])
+    edges = np.zeros(2, dtype=np.int64)
+    first = world.traversal.expected(edges, query, world.split_time)
+    (built,) = world.traversal._hour_groups_of.values()
+    again = world.traversal.expected(edges, query, world.split_time)
+    world.traversal.outcome(edges, query, np.full((2, 2), 0.5), world.split_time)
+    assert list(world.traversal._hour_groups_of.values()) == [built]
+    np.testing.assert_array_equal(first, again)
+    np.testing.assert_allclose(first, [[2 / 3, 0.5], [7.0, 7.0]])
+
+
+def test_world_refuses_a_traversal_on_another_clock():
+    with pytest.raises(ValueError, match=r"'Europe/London'.*timezone is 'UTC'"):
+        World(
+            tiny_graph(),
+            span=(T0, T0 + WEEK),
+            split_time=TUESDAY,
+            traversal=RecordedTraversal(_tiny_attempts(), timezone="Europe/London"),
+        )
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_edge_without_act_attempts_draws_from_its_learn_attempts(seed):
     world = tiny_world()
