@@ -538,7 +538,7 @@ def _add_forecast_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_forecast(args: argparse.Namespace) -> int:
     from chronoenv.app.compare.specs import parse_model
     from chronoenv.app.world_forecast import forecast_world, write_forecast
-    from chronoenv.data.world_folder import read_world_folder
+    from chronoenv.data.world_folder import read_world_folder, world_of
 
     read = read_world_folder(args.world)
     timezone = read.parts.timezone
@@ -550,7 +550,8 @@ def _run_forecast(args: argparse.Namespace) -> int:
         step=_step_seconds(args.step),
         until=_instant(args.until, timezone, "--until"),
     )
-    print(f"wrote {', '.join(map(str, write_forecast(forecast, args.out)))}")
+    written = write_forecast(forecast, args.out, world_of(read))
+    print(f"wrote {', '.join(map(str, written))}")
     return 0
 
 

@@ -7,7 +7,7 @@ failure's duration is the time lost before giving up, not a traversal time), peo
 people.csv's counts where the folder has one. The forecast may start after the log ends:
 that is what it is for. Rules per element, as `chronoenv.core.forecast.build_forecast`'s:
 an edge without attempts takes its reverse edge's, else the pooled success rate and its
-length at the world's nominal speed; fewer than `MIN_SAMPLES` values (or all equal) give
+length at the world's nominal speed; fewer than core's `MIN_SAMPLES` values (or all equal) give
 their mean. Durations given success are clipped to the range of the edge's successful ones.
 `duration_sd_s` is the spread of the model's predicted distribution where it has one
 (`predict_distribution`: HyT-EM, HyT-KM), else empty.
@@ -25,11 +25,11 @@ from pathlib import Path
 from zoneinfo import ZoneInfo
 
 import numpy as np
-from sklearn.base import clone
 
 from chronoenv.app.compare.specs import spec_label
-from chronoenv.core.forecast import MIN_SAMPLES
+from chronoenv.core.forecast import duration_prior, predict_element
 from chronoenv.core.models import ORACLE, make_predictor
+from chronoenv.core.world import World
 from chronoenv.data._files import PathLike
 from chronoenv.data.world_folder import WorldFolder, WorldParts, edge_id, read_world_folder
 from chronoenv.utils.atomic import atomic_path, write_text
@@ -135,23 +135,13 @@ def _edge_tables(parts: WorldParts, kept: np.ndarray, estimator, times: np.ndarr
     for row, edge in enumerate(edges):
         start, took, ok = attempts[edge]
         p_success[row], _ = _curve(estimator, start, ok.astype(float), times, rate, (0.0, 1.0))
-        prior = _duration_prior(edge, lengths[edge], parts.nominal_speed, pooled)
+        prior = duration_prior(lengths[edge], parts.nominal_speed, pooled, edge_id(*edge))
         good = took[ok]
         low, high = (good.min(), good.max()) if good.size else (prior, prior)
         duration[row], fitted = _curve(estimator, start[ok], good, times, prior, (low, high))
         if fitted is not None and hasattr(fitted, "predict_distribution") and high > low:
             spread[row] = _spread(fitted, times, np.linspace(low, high, DURATION_GRID))
     return p_success, duration, None if np.isnan(spread).all() else spread
-
-
-def _duration_prior(edge, length: float | None, speed: float, pooled: float | None) -> float:
-    """An edge's duration without successes of its own: its length at the nominal speed,
-    else the pooled median of every success."""
-    if length is not None:
-        return length / speed
-    if pooled is None:
-        raise ValueError(f"edge {edge_id(*edge)} has no length and the log no success")
-    return pooled
 
 
 def _attempts_of(parts: WorldParts, kept: np.ndarray):
@@ -164,13 +154,11 @@ def _attempts_of(parts: WorldParts, kept: np.ndarray):
 
 
 def _curve(estimator, times, values, at, prior: float, bounds):
-    """(the predicted values at `at`, the fitted model or None where a constant stands)."""
-    if values.size == 0:
-        return np.full(at.size, prior), None
-    if estimator is None or values.size < MIN_SAMPLES or np.ptp(values) == 0:
+    """(the predicted values at `at`, the fitted model or None where a constant stands):
+    `predict_element`'s, and the values' mean where they are all equal."""
+    if values.size and np.ptp(values) == 0:
         return np.full(at.size, values.mean()), None
-    fitted = clone(estimator).fit(times[:, None], values)
-    return np.clip(fitted.predict(at[:, None]), *bounds), fitted
+    return predict_element(estimator, times, values, at, prior, bounds)
 
 
 def _spread(fitted, times: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -195,16 +183,19 @@ def _people_table(parts: WorldParts, estimator, times, until: float | None) -> n
     return table
 
 
-def write_forecast(forecast: WorldForecast, out: PathLike) -> list[Path]:
+def write_forecast(
+    forecast: WorldForecast, out: PathLike, world: World | None = None
+) -> list[Path]:
     """Write `forecast` to `out` (.csv: one row per edge or node and time; .json: arrays
-    per element) and its figure beside it (`out` with suffix .png); the paths written."""
+    per element) and its figure beside it (`out` with suffix .png, `plot_forecast`'s, of
+    `world`); the paths written."""
     target = Path(out).expanduser()
     if target.suffix.lower() not in FORMATS:
         raise ValueError(f"--out must end in {' or '.join(FORMATS)}, got {str(out)!r}")
     target.parent.mkdir(parents=True, exist_ok=True)
     text = _csv(forecast) if target.suffix.lower() == ".csv" else _json(forecast)
     write_text(target, text)
-    figure = plot_forecast(forecast, target.with_suffix(".png"))
+    figure = plot_forecast(forecast, target.with_suffix(".png"), world)
     return [target, figure]
 
 
@@ -257,10 +248,10 @@ def _json(forecast: WorldForecast) -> str:
     return json.dumps(document, indent=1) + "\n"
 
 
-def plot_forecast(forecast: WorldForecast, out: PathLike) -> Path:
-    """The figure of `forecast`: the map with each edge coloured by p_success at the rows
-    nearest `FIGURE_HOURS` local time, and the profile over the forecast of the
-    `PROFILE_EDGES` edges whose p_success changes most."""
+def plot_forecast(forecast: WorldForecast, out: PathLike, world: World | None = None) -> Path:
+    """The figure of `forecast`: the map of `world` (None: loaded from the forecast's folder)
+    with each edge coloured by p_success at the rows nearest `FIGURE_HOURS` local time, and
+    the profile over the forecast of the `PROFILE_EDGES` edges whose p_success changes most."""
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
@@ -268,7 +259,8 @@ def plot_forecast(forecast: WorldForecast, out: PathLike) -> Path:
     from chronoenv.core.render import EDGE_COLOURS, MapRenderer
     from chronoenv.data.world_folder import load_world
 
-    world = load_world(forecast.folder)
+    if world is None:
+        world = load_world(forecast.folder)
     renderer = MapRenderer(world, width=400, height=300)
     local = forecast.local_times()
     hours = np.array([int(t[11:13]) + int(t[14:16]) / 60 for t in local])

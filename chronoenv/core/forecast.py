@@ -125,12 +125,14 @@ def build_forecast(world: World, model, grid: TimeGrid, min_samples: int = MIN_S
         fit = model
     edge_samples = [world.edge_samples(e) for e in range(len(world.edges))]
     success_prior = _pooled(np.mean, [s for _, _, s in edge_samples], 1.0)
-    duration_prior = _pooled(np.median, [d for _, d, _ in edge_samples], None)
+    duration_prior_median = _pooled(np.median, [d for _, d, _ in edge_samples], None)
     success = np.empty((len(world.edges), grid.count))
     duration = np.empty_like(success)
     for e, (times, durations, succeeded) in enumerate(edge_samples):
         success[e] = _predict(fit, times, succeeded, grid, success_prior, min_samples, (0, 1))
-        prior = _duration_prior(world, e, duration_prior)
+        prior = duration_prior(
+            world.length(e), world.nominal_speed, duration_prior_median, repr(world.edges[e])
+        )
         bounds = (durations.min(), durations.max()) if durations.size else (prior, prior)
         duration[e] = _predict(fit, times, durations, grid, prior, min_samples, bounds)
     people = None
@@ -145,13 +147,22 @@ def build_forecast(world: World, model, grid: TimeGrid, min_samples: int = MIN_S
 
 
 def _predict(model, times, values, grid, prior, min_samples, bounds) -> np.ndarray:
+    return predict_element(model, times, values, grid.centres, prior, bounds, min_samples)[0]
+
+
+def predict_element(
+    model, times, values, at: np.ndarray, prior: float, bounds, min_samples: int = MIN_SAMPLES
+):
+    """One element's predictions at the times `at` by the module's rules (`prior` without
+    samples, their mean with fewer than `min_samples` or no `model`, else a clone of `model`
+    fitted on (times, values), clipped to `bounds`) and that fitted clone, or None."""
     values = np.asarray(values, dtype=np.float64)
     if values.size == 0:
-        return np.full(grid.count, prior)
+        return np.full(at.size, prior), None
     if model is None or values.size < min_samples:
-        return np.full(grid.count, values.mean())
+        return np.full(at.size, values.mean()), None
     fitted = clone(model).fit(times[:, None], values)
-    return np.clip(fitted.predict(grid.centres[:, None]), *bounds)
+    return np.clip(fitted.predict(at[:, None]), *bounds), fitted
 
 
 def _pooled(statistic, arrays: list[np.ndarray], default: float | None) -> float | None:
@@ -159,14 +170,14 @@ def _pooled(statistic, arrays: list[np.ndarray], default: float | None) -> float
     return float(statistic(pooled)) if pooled.size else default
 
 
-def _duration_prior(world: World, e: int, pooled_median: float | None) -> float:
-    length = world.length(e)
+def duration_prior(length: float | None, speed: float, pooled_median: float | None, edge: str):
+    """The duration of an edge without samples of its own: its `length` at `speed`, else the
+    median the caller pooled over the other edges; ValueError naming `edge` without either."""
     if length is not None:
-        return length / world.nominal_speed
+        return length / speed
     if pooled_median is None:
         raise ValueError(
-            f"edge {world.edges[e]!r} has no length and no edge has learn-part attempts: "
-            "no duration to forecast"
+            f"edge {edge} has no length and no edge a duration to pool: no duration to forecast"
         )
     return pooled_median
 

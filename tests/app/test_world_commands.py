@@ -150,3 +150,20 @@ def test_forecast_of_a_door_by_hist_follows_its_hours_beyond_the_log(tmp_path, c
             shut_hours.append(forecast[row])
     # Hours the door is shut on every day of the week are forecast shut (the log is UTC+0).
     assert len(shut_hours) >= 3 and set(shut_hours) == {0.001}
+
+
+def test_forecast_reads_its_world_folder_once(tmp_path, capsys, monkeypatch):
+    import chronoenv.data.world_folder as world_folder
+
+    folder = write_folder(tmp_path)
+    reads = []
+    read = world_folder.read_world_folder
+    monkeypatch.setattr(
+        world_folder, "read_world_folder", lambda *a, **k: reads.append(a) or read(*a, **k)
+    )
+    out = tmp_path / "forecast.json"
+    status, _, _ = run(
+        capsys, "forecast", "--world", str(folder), "--model", "static", "--out", str(out)
+    )
+    assert status == 0 and out.with_suffix(".png").stat().st_size > 0
+    assert len(reads) == 1
