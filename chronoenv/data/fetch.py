@@ -186,7 +186,7 @@ def fetch(
             bar.set_postfix_str(file.path, refresh=False)
             if not _holds(destination, file):
                 with atomic_path(destination) as temporary:
-                    _Downloader(file, destination, timeout, bar)(urls[file.path], temporary)
+                    _download(urls[file.path], temporary, file, destination, timeout, bar)
             done += file.size
             bar.update(done - bar.n)  # a file kept from the cache counts as fetched
     return folder
@@ -238,73 +238,58 @@ def _holds(path: Path, file: DatasetFile) -> bool:
     return path.is_file() and not path.is_symlink() and _mismatch(path, file) is None
 
 
-class _Downloader:
-    """Downloads `file` (to be moved to `destination`): `(url, temporary path)`.
+def _download(
+    url: str, output_file: Path, file: DatasetFile, destination: Path, timeout: float, bar: tqdm
+) -> None:
+    """Stream `url` into `output_file` (to be moved to `destination`), hashing it; stop with
+    DownloadError as soon as it would exceed `file`'s registered size, then check the size
+    and sha256 (ChecksumError naming `destination`)."""
+    digest = hashlib.sha256()
+    received = 0
+    with open(output_file, "wb") as sink:
+        for chunk in _url_chunks(url, timeout):
+            if received + len(chunk) > file.size:
+                raise DownloadError(
+                    url,
+                    f"the body exceeds the registered size of {file.size} bytes "
+                    f"(stopped after {received})",
+                )
+            sink.write(chunk)
+            digest.update(chunk)
+            received += len(chunk)
+            bar.update(len(chunk))
+    if received != file.size or digest.hexdigest() != file.sha256:
+        raise ChecksumError(
+            [Mismatch(destination, file.size, received, file.sha256, digest.hexdigest())]
+        )
 
-    Streams the body into the temporary file, hashing it, and stops with DownloadError as
-    soon as it would exceed the registered size; then checks size and sha256 (ChecksumError).
-    """
 
-    def __init__(self, file: DatasetFile, destination: Path, timeout: float, bar: tqdm) -> None:
-        self.file = file
-        self.destination = destination
-        self.timeout = timeout
-        self.bar = bar
+def _url_chunks(url: str, timeout: float) -> Iterator[bytes]:
+    """The body of `url` in chunks; DownloadError naming the URL on any failure."""
+    if urllib.parse.urlsplit(url).scheme == "file":
+        yield from _file_chunks(url)
+        return
+    import requests
 
-    def __call__(self, url: str, output_file: Path) -> None:
-        digest = hashlib.sha256()
-        received = 0
-        with open(output_file, "wb") as sink:
-            for chunk in self._chunks(url):
-                if received + len(chunk) > self.file.size:
-                    raise DownloadError(
-                        url,
-                        f"the body exceeds the registered size of {self.file.size} bytes "
-                        f"(stopped after {received})",
-                    )
-                sink.write(chunk)
-                digest.update(chunk)
+    received = 0
+    try:
+        with requests.get(url, stream=True, timeout=timeout) as response:
+            response.raise_for_status()
+            for chunk in response.iter_content(_CHUNK_BYTES):
                 received += len(chunk)
-                self.bar.update(len(chunk))
-        if received != self.file.size or digest.hexdigest() != self.file.sha256:
-            raise ChecksumError(
-                [
-                    Mismatch(
-                        self.destination,
-                        self.file.size,
-                        received,
-                        self.file.sha256,
-                        digest.hexdigest(),
-                    )
-                ]
-            )
-
-    def _chunks(self, url: str) -> Iterator[bytes]:
-        """The body of `url` in chunks; DownloadError naming the URL on any failure."""
-        if urllib.parse.urlsplit(url).scheme == "file":
-            yield from _file_chunks(url)
-            return
-        import requests
-
-        received = 0
-        try:
-            with requests.get(url, stream=True, timeout=self.timeout) as response:
-                response.raise_for_status()
-                for chunk in response.iter_content(_CHUNK_BYTES):
-                    received += len(chunk)
-                    yield chunk
-        except requests.HTTPError as error:
-            status = error.response.status_code if error.response is not None else "?"
-            reason = error.response.reason if error.response is not None else error
-            raise DownloadError(url, f"HTTP error {status} {reason}") from error
-        except requests.RequestException as error:
-            problem = _reason(error, self.timeout)
-            if received or isinstance(error, requests.exceptions.ChunkedEncodingError):
-                after = f" after {received} bytes" if received else ""
-                problem = f"transfer interrupted{after}: {problem}"
-            elif isinstance(error, requests.ConnectionError | requests.Timeout):
-                problem = f"cannot connect: {problem}"
-            raise DownloadError(url, problem) from error
+                yield chunk
+    except requests.HTTPError as error:
+        status = error.response.status_code if error.response is not None else "?"
+        reason = error.response.reason if error.response is not None else error
+        raise DownloadError(url, f"HTTP error {status} {reason}") from error
+    except requests.RequestException as error:
+        problem = _reason(error, timeout)
+        if received or isinstance(error, requests.exceptions.ChunkedEncodingError):
+            after = f" after {received} bytes" if received else ""
+            problem = f"transfer interrupted{after}: {problem}"
+        elif isinstance(error, requests.ConnectionError | requests.Timeout):
+            problem = f"cannot connect: {problem}"
+        raise DownloadError(url, problem) from error
 
 
 def _file_chunks(url: str) -> Iterator[bytes]:

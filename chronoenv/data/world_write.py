@@ -42,6 +42,7 @@ from chronoenv.data.world_folder import (
     Truth,
     WorldParts,
 )
+from chronoenv.utils.atomic import write_bytes, write_text
 
 # Time zones of the built-in worlds: Witham Wharf is in Lincoln (UK).
 WITHAM_TIMEZONE = "Europe/London"
@@ -64,10 +65,7 @@ def write_world_folder(world: World | WorldParts, out: PathLike, overwrite: bool
     try:
         staging.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would hide the folder from others
         for name, text in folder_texts(parts).items():
-            with open(staging / name, "w", encoding="utf-8", newline="") as file:
-                file.write(text)
-                file.flush()
-                os.fsync(file.fileno())
+            write_text(staging / name, text)
         if parts.truth is not None:
             _write_truth_arrays(parts.truth, staging / TRUTH_DIR)
         _move_into_place(staging, target)
@@ -86,10 +84,9 @@ def _write_truth_arrays(truth: Truth, folder: Path) -> None:
     if truth.doors.shape[0]:
         arrays["doors"] = truth.doors
     for name, array in arrays.items():
-        with open(folder / f"{name}.npy", "wb") as file:
-            np.save(file, array, allow_pickle=False)
-            file.flush()
-            os.fsync(file.fileno())
+        buffer = io.BytesIO()
+        np.save(buffer, array, allow_pickle=False)
+        write_bytes(folder / f"{name}.npy", buffer.getvalue())
 
 
 def _umask() -> int:
