@@ -113,15 +113,16 @@ def _reason(error: BaseException) -> str:
     return text if isinstance(error, ValueError) else text.splitlines()[0]
 
 
-def model_names(value: str | None) -> list[str] | None:
-    """The names of a --models option (None: every model); ValueError when it names none."""
+def model_names(value: str | None, absent: str = "every model") -> list[str] | None:
+    """The names (or specs) of a --models option, None when it is `absent` (what the
+    command then runs); ValueError when it names none."""
     if value is None:
         return None
     names = [name.strip() for name in value.split(",") if name.strip()]
     if not names:
         raise ValueError(
             f"--models names no model ({value!r}): give comma-separated names, or leave "
-            "--models out for every model"
+            f"--models out for {absent}"
         )
     return names
 
@@ -293,12 +294,17 @@ def _add_compare_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="the small default (minutes)")
 
 
+_COMPARE_DEFAULT_MODELS = (
+    "the preset's models (--models static compares the static planner and the oracle alone)"
+)
+
+
 def _run_compare(args: argparse.Namespace) -> int:
     from chronoenv.app.compare.command import comparison_from_options, run_compare
 
     comparison = comparison_from_options(
         tasks=args.tasks.split(","),
-        models=_compare_models(args.models),
+        models=model_names(args.models, _COMPARE_DEFAULT_MODELS),
         start_hours=None if args.hours is None else _hours(args.hours),
         start_days=args.days,
         agents=[] if args.agents is None else [d for d in args.agents.split(",") if d.strip()],
@@ -317,19 +323,6 @@ def _run_compare(args: argparse.Namespace) -> int:
 def _options(args: argparse.Namespace, *names: str) -> dict[str, Any]:
     """The parsed options `names`, passed on under the same names."""
     return {name: getattr(args, name) for name in names}
-
-
-def _compare_models(value: str | None) -> list[str] | None:
-    """The model specs of compare's --models (None: the preset's)."""
-    if value is None:
-        return None
-    names = [m for m in value.split(",") if m.strip()]
-    if not names:
-        raise ValueError(
-            f"--models names no model, got {value!r}; --models static compares the "
-            "static planner and the oracle alone"
-        )
-    return names
 
 
 def _hours(text: str) -> list[float]:

@@ -155,3 +155,17 @@ def test_every_command_takes_debug_before_or_after_it():
         assert parser.parse_args(["--debug", name, *argv]).debug is True
         assert parser.parse_args([name, *argv, "--debug"]).debug is True
         assert parser.parse_args([name, *argv]).debug is False
+
+
+@pytest.mark.parametrize(
+    ("command", "absent"),
+    [
+        (["demo"], "every model"),
+        (["compare", "--out", "unused"], "the preset's models (--models static compares"),
+    ],
+)
+def test_models_naming_none_is_refused_alike_by_each_command(capsys, command, absent):
+    assert main([*command, "--models", ","]) == 2
+    error = capsys.readouterr().err
+    leave_out = f"give comma-separated names, or leave --models out for {absent}"
+    assert f"--models names no model (','): {leave_out}" in error
