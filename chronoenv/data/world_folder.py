@@ -112,6 +112,12 @@ TRUTH_KEYS = (
 )
 TRUTH_DIR, DOORS_FILE = "truth", "doors.csv"
 TRUTH_TABLES = ("success_probability", "mean_duration")
+DOOR_TABLE = "doors"  # truth/doors.npy, with doors.csv
+# Every file `read_world_folder` may read: a change to any of them is a change of the world.
+FOLDER_FILES = (
+    *(WORLD_FILE, NODES_FILE, EDGES_FILE, TRAVERSALS_FILE, PEOPLE_FILE, DOORS_FILE),
+    *(f"{TRUTH_DIR}/{table}.npy" for table in (*TRUTH_TABLES, DOOR_TABLE)),
+)
 DOOR_COLUMNS = ("from", "to", "door")
 TASK_KEYS = ("start_node", "goal_nodes", "terminal_nodes")
 # The World's clock, on which people observations are laid (seconds per bin).
@@ -587,10 +593,10 @@ def _read_truth(files: _FolderFiles, truth: dict, corridors, nodes) -> Truth:
     door_bytes = files.read_optional(DOORS_FILE)
     if door_bytes is not None:
         door_of_edge = _read_doors(files.folder / DOORS_FILE, door_bytes, nodes, edges)
-        doors = files.array(f"{TRUTH_DIR}/doors.npy", np.bool_)
+        doors = files.array(f"{TRUTH_DIR}/{DOOR_TABLE}.npy", np.bool_)
         if doors.shape != (int(door_of_edge.max()) + 1, bins):
             raise WorldFolderError(
-                files.folder / TRUTH_DIR / "doors.npy",
+                files.folder / TRUTH_DIR / f"{DOOR_TABLE}.npy",
                 f"expected shape ({int(door_of_edge.max()) + 1} doors, {bins} bins), got "
                 f"{doors.shape}",
             )

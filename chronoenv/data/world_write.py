@@ -26,6 +26,7 @@ from chronoenv.data._files import PathLike
 from chronoenv.data.synthetic import SYNTHETIC_PERSON
 from chronoenv.data.world_folder import (
     DOOR_COLUMNS,
+    DOOR_TABLE,
     DOORS_FILE,
     EDGES_FILE,
     FORMAT_VERSION,
@@ -82,7 +83,7 @@ def _write_truth_arrays(truth: Truth, folder: Path) -> None:
         "mean_duration": truth.mean_duration,
     }
     if truth.doors.shape[0]:
-        arrays["doors"] = truth.doors
+        arrays[DOOR_TABLE] = truth.doors
     for name, array in arrays.items():
         buffer = io.BytesIO()
         np.save(buffer, array, allow_pickle=False)

@@ -28,10 +28,7 @@ from chronoenv.data import recorded_worlds
 from chronoenv.data.synthetic import synthetic_world
 from chronoenv.data.synthetic_person import synthetic_person_world
 from chronoenv.data.world_folder import (
-    EDGES_FILE,
-    NODES_FILE,
-    PEOPLE_FILE,
-    TRAVERSALS_FILE,
+    FOLDER_FILES,
     WORLD_FILE,
     read_world_folder,
     world_fingerprint,
@@ -182,11 +179,10 @@ def folder_fingerprint(folder: Path) -> str:
 
 
 def _stat_key(folder: Path) -> tuple:
-    """The folder and the size and modification time of each of its files."""
-    files = (WORLD_FILE, NODES_FILE, EDGES_FILE, TRAVERSALS_FILE, PEOPLE_FILE)
+    """The folder and the size and modification time of each file the world reads."""
     stats = tuple(
         (name, stat.st_size, stat.st_mtime_ns) if (stat := _stat(folder / name)) else (name,)
-        for name in files
+        for name in FOLDER_FILES
     )
     return (str(folder), stats)
 

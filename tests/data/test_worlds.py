@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
+import os
+
+import numpy as np
 import pytest
 from world_folders import TRAVERSALS_CSV, write_folder
 
+from chronoenv.data import world_folder
 from chronoenv.data.synthetic import synthetic_world
 from chronoenv.data.world_folder import world_fingerprint
+from chronoenv.data.world_write import synthetic_parts, write_world_folder
 from chronoenv.data.worlds import (
     WORLD_NAMES,
     WORLDS,
     derived,
+    folder_fingerprint,
     folder_of,
     forecast_for,
     resolve_world,
@@ -88,6 +94,26 @@ def test_a_world_folder_is_built_once_per_content_and_refused_once_changed(tmp_p
     assert resolve_world(str(folder)) is not world  # new content, a new world
     with pytest.raises(ValueError, match="changed after this run read it"):
         resolve_world(str(folder), None, {"fingerprint": "0" * 64})
+
+
+def test_editing_a_truth_file_changes_the_folder_fingerprint(tmp_path, monkeypatch):
+    folder = write_world_folder(synthetic_parts(synthetic_world(**SMALL)), tmp_path / "w")
+    read, original = [], world_folder._FolderFiles.read
+
+    def recorded(self, name: str) -> bytes:
+        read.append(name)
+        return original(self, name)
+
+    monkeypatch.setattr(world_folder._FolderFiles, "read", recorded)
+    before = folder_fingerprint(folder)
+    assert set(read) <= set(world_folder.FOLDER_FILES)  # the key covers every file read
+    assert {"doors.csv", "truth/doors.npy", "truth/success_probability.npy"} <= set(read)
+    table = folder / "truth" / "success_probability.npy"
+    stat = table.stat()
+    np.save(table, 1.0 - np.load(table), allow_pickle=False)
+    os.utime(table, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))  # a later write's time
+    after = folder_fingerprint(folder)
+    assert after != before and after == world_fingerprint(folder)
 
 
 def test_a_directory_without_world_toml_is_named_in_the_error(tmp_path):
