@@ -212,24 +212,34 @@ def aruba_world(
     root: str | Path | None = None, split: float = 0.5, origin: float = MONDAY_ORIGIN
 ) -> World:
     """A person's place per minute in the CASAS Aruba home over 12 weeks (presence 0/1)."""
-    presence = load_minute_presence(find_data_dir(root) / "activity_aruba", origin=origin)
-    return _presence_world(presence, split, "aruba")
+    return _recorded_presence_world("aruba", root, split, origin)
 
 
 def witham_activity_world(
     root: str | Path | None = None, split: float = 0.5, origin: float = MONDAY_ORIGIN
 ) -> World:
     """A person's place per minute at the Witham Wharf office over 14 days (presence 0/1)."""
-    presence = load_minute_presence(find_data_dir(root) / "activity_witham", origin=origin)
-    return _presence_world(presence, split, "witham_activity")
+    return _recorded_presence_world("witham_activity", root, split, origin)
 
 
 def brayford_world(
     root: str | Path | None = None, split: float = 0.5, origin: float = MONDAY_ORIGIN
 ) -> World:
     """Presence of people at 8 office places every 10 minutes over one week (0/1)."""
-    presence = load_brayford(find_data_dir(root) / "brayford_presence", origin=origin)
-    return _presence_world(presence, split, "brayford")
+    return _recorded_presence_world("brayford", root, split, origin)
+
+
+# Each recorded presence world by name: its dataset and that dataset's loader.
+_PRESENCE_DATASETS = {
+    "aruba": ("activity_aruba", load_minute_presence),
+    "witham_activity": ("activity_witham", load_minute_presence),
+    "brayford": ("brayford_presence", load_brayford),
+}
+
+
+def _recorded_presence_world(name: str, root, split: float, origin: float) -> World:
+    dataset, load = _PRESENCE_DATASETS[name]
+    return _presence_world(load(find_data_dir(root) / dataset, origin=origin), split, name)
 
 
 def pedestrians_world(
@@ -256,15 +266,7 @@ def pedestrians_world(
     hub = PEDESTRIAN_AREAS[0]
     for arm in PEDESTRIAN_AREAS[1:]:
         _add_both_ways(graph, hub, arm)
-    span = (grid.start, grid.end)
-    return World(
-        graph,
-        span,
-        _split_time(split, span),
-        _nominal_traversal(graph),
-        people=GridTable(grid, counts),
-        name="lincoln_pedestrians",
-    )
+    return _people_world(graph, grid, counts, split, "lincoln_pedestrians")
 
 
 def _pedestrian_area(positions: np.ndarray) -> np.ndarray:
@@ -286,13 +288,21 @@ def _presence_world(presence: Presence, split: float, name: str) -> World:
         for b in presence.places[i + 1 :]:
             _add_both_ways(graph, a, b)
     grid = TimeGrid(float(presence.times[0]), presence.step, presence.times.shape[0])
+    return _people_world(graph, grid, presence.presence.T.astype(np.float64), split, name)
+
+
+def _people_world(
+    graph: nx.DiGraph, grid: TimeGrid, people: np.ndarray, split: float, name: str
+) -> World:
+    """The World of `people` (a row per node of `graph`) over `grid`, its span, whose edges
+    are traversed at the nominal speed."""
     span = (grid.start, grid.end)
     return World(
         graph,
         span,
         _split_time(split, span),
         _nominal_traversal(graph),
-        people=GridTable(grid, presence.presence.T.astype(np.float64)),
+        people=GridTable(grid, people),
         name=name,
     )
 
