@@ -1,6 +1,7 @@
 """What starting chronoenv costs: importing the envs (which registers the ids without
-importing an env module), importing the predictors (every estimator, with scikit-learn),
-building the `chronoenv` parser of a command, and making an env, each in a fresh interpreter.
+importing an env module), importing the predictors package (its names resolve on first
+use) and reading its every estimator (with scikit-learn), building the `chronoenv` parser
+of a command, and making an env, each in a fresh interpreter.
 CPU seconds (user + system) are reported beside wall seconds: on a busy machine they are the
 steadier measure."""
 
@@ -22,6 +23,7 @@ CASES: dict[str, list[str]] = {
     "python -c pass (the interpreter alone)": ["-c", "pass"],
     "import chronoenv.envs": ["-c", "import chronoenv.envs"],
     "import predictors": ["-c", "import predictors"],
+    "predictors.ESTIMATORS (every model)": ["-c", "import predictors; predictors.ESTIMATORS"],
     "chronoenv parser for fetch": ["-c", PARSER, "fetch"],
     "chronoenv parser for reproduce": ["-c", PARSER, "reproduce"],
     "gym.make chronoenv/TopoNav-v0 (static forecast)": [
