@@ -63,15 +63,17 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name == "ESTIMATORS":
-        value: Any = importlib.import_module(f"{__name__}.base").package_estimators()
-    elif name in _MODULE_OF:
-        value = getattr(importlib.import_module(f"{__name__}.{_MODULE_OF[name]}"), name)
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    globals()[name] = value
-    return value
+if not TYPE_CHECKING:  # mypy reads the names above; a module __getattr__ would make all Any
+
+    def __getattr__(name: str) -> Any:
+        if name == "ESTIMATORS":
+            value: Any = importlib.import_module(f"{__name__}.base").package_estimators()
+        elif name in _MODULE_OF:
+            value = getattr(importlib.import_module(f"{__name__}.{_MODULE_OF[name]}"), name)
+        else:
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        globals()[name] = value
+        return value
 
 
 def __dir__() -> list[str]:
