@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping, Sequence
-from functools import partial
 from typing import Any, NamedTuple
 
 import numba
@@ -13,6 +12,8 @@ from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numba.core import types
+from numba.experimental import structref
 
 from chronoenv.envs.common import ResetNeeded, reset_options
 from chronoenv.envs.flat_space import flat_box, flat_slices
@@ -116,31 +117,66 @@ class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
     `values()` is (node_start, start, offset, cap) with node_start (n_nodes, n_nodes + 1)
     holding each goal's node pieces as positions in the joined arrays (zeros for goals not
-    met yet). `add(goals)` computes the profiles of new goals and joins them in."""
+    met yet). `add(goals)` computes the profiles of new goals and joins them in (appended
+    after the goals met before, whose positions stay), answering whether there were any."""
 
     def __init__(self, planner: TimeDependentPlanner, n_nodes: int):
         self.planner = planner
         self._goals: list[int] = []
         self._node_start = np.zeros((n_nodes, n_nodes + 1), dtype=np.int64)
-        self._values: tuple = (self._node_start, np.zeros(1), np.zeros(1), np.zeros(1))
+        self._values: tuple = (self._node_start, np.zeros(0), np.zeros(0), np.zeros(0))
 
-    def add(self, goals: np.ndarray) -> None:
+    def add(self, goals: np.ndarray) -> bool:
         new = sorted(set(goals.tolist()) - set(self._goals))
         if not new:
-            return
+            return False
         self._goals.extend(new)
-        profiles = [profile_of(self.planner, goal) for goal in self._goals]
-        base = 0
-        for goal, profile in zip(self._goals, profiles, strict=True):
+        profiles = [profile_of(self.planner, goal) for goal in new]
+        base = self._values[1].shape[0]
+        for goal, profile in zip(new, profiles, strict=True):
             self._node_start[goal] = profile.node_start + base
             base += profile.start.shape[0]
         joined = (
-            np.concatenate([getattr(p, key) for p in profiles]) for key in GoalProfile._fields[1:]
+            np.concatenate([self._values[field], *(getattr(p, key) for p in profiles)])
+            for field, key in enumerate(GoalProfile._fields[1:], start=1)
         )
         self._values = (self._node_start, *joined)
+        return True
 
     def values(self) -> tuple:
         return self._values
+
+
+@structref.register
+class NavStateType(types.StructRef):
+    """The numba type of a `NavState`."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class NavState(structref.StructRefProxy):
+    """What the compiled passes read and write besides a step's actions and results, behind
+    one reference: `tables` (NavTables), `plan` (GoalPlan), `profile` (`GoalProfiles.values`),
+    `robots` (Robots), `resetting` and `chunks` (see `_step_robots`). A call unboxes each
+    array it is given (about 0.15 us apiece, some 40 here); a StructRef crosses as one
+    pointer (see `goal_times.GoalState`)."""
+
+    def __new__(cls, tables, plan, profile, robots, resetting, chunks):
+        return structref.StructRefProxy.__new__(
+            cls, tables, plan, profile, robots, resetting, chunks
+        )
+
+
+structref.define_proxy(
+    NavState, NavStateType, ["tables", "plan", "profile", "robots", "resetting", "chunks"]
+)
+
+
+@numba.njit(cache=True)
+def _new_nav_state(table_values, plan_values, profile_values, robot_values, resetting, chunks):
+    tables, plan = NavTables(*table_values), goal_plan_of(plan_values)
+    return NavState(tables, plan, profile_values, Robots(*robot_values), resetting, chunks)
 
 
 class StepResult(NamedTuple):
@@ -288,6 +324,10 @@ class VectorTopoNavEnv(VectorEnv):
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
+        self._dict_columns = [
+            (key, self._slices[key], space.dtype)
+            for key, space in self.dict_observation_space.spaces.items()
+        ]
         # The kernels take plain tuples (quick to pass to numba, see
         # `planners.td_dijkstra.CompiledGraph`) and name their fields again.
         self._table_values = tuple(self._nav_tables())
@@ -314,6 +354,26 @@ class VectorTopoNavEnv(VectorEnv):
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
         self._started = False
         self._no_observations = self._observation(NO_ROBOTS)  # no robot's episode ended
+        self._state = self._new_state()
+
+    def _new_state(self) -> NavState:
+        """The `NavState` of the env's arrays (again when `_profiles` joined new goals)."""
+        return _new_nav_state(
+            self._table_values,
+            self._plan_values,
+            self._profiles.values(),
+            self._robot_values,
+            self._resetting,
+            self._chunks,
+        )
+
+    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
+    def __getstate__(self) -> dict:
+        return {key: value for key, value in self.__dict__.items() if key != "_state"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._state = self._new_state()
 
     def _nav_tables(self) -> NavTables:
         layout, clock, settings, at = self.layout, self.clock, self.settings, self._slices
@@ -490,22 +550,11 @@ class VectorTopoNavEnv(VectorEnv):
         reward, duration = np.empty((2, n))
         terminated, truncated = np.empty((2, n), dtype=bool)
         result = StepResult(reward, duration, np.empty(n, dtype=np.int64), terminated, truncated)
-        step = partial(
-            _step_robots,
-            self._table_values,
-            self._plan_values,
-            self._profiles.values(),
-            self._robot_values,
-            actions,
-            resetting,
-            self._chunks,
-            tuple(result),
-        )
-        ended = step()
+        ended = _step_robots(self._state, actions, result)
         if ended == MISSING_TRUTH:  # nothing changed: draw the chunks, then step
             for robot in np.flatnonzero(self._chunks >= 0).tolist():
                 self.truth.fill(robot, int(self._chunks[robot]), self.robot_rng(robot))
-            ended = step()
+            ended = _step_robots(self._state, actions, result)
         if ended == BAD_ACTIONS:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
         if next_step and self._ended.size:
@@ -556,14 +605,9 @@ class VectorTopoNavEnv(VectorEnv):
     def _restart(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         """Reset `robots` and observe them (the other robots' rows keep their observations)."""
         self._reset_robots(robots, seeds, options)
-        self._profiles.add(self.robots.goal[robots])
-        _observe_robots(
-            self._table_values,
-            self._plan_values,
-            self._profiles.values(),
-            self._robot_values,
-            robots,
-        )
+        if self._profiles.add(self.robots.goal[robots]):
+            self._state = self._new_state()
+        _observe_robots(self._state, robots)
 
     def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
         state = self.robots
@@ -592,15 +636,15 @@ class VectorTopoNavEnv(VectorEnv):
         """Fresh arrays of the observations of `robots` (default: every robot), the flat
         rows or the Dict built from their slices."""
         which = slice(None) if robots is None else robots
-        flat = self._flat[which].copy()
+        rows = self._flat[which]  # a view (every robot) or a copy (robots given)
         if self.flatten:
-            return flat
+            return rows.copy() if robots is None else rows
         observation = {}
-        for key, space in self.dict_observation_space.spaces.items():
+        for key, columns, dtype in self._dict_columns:
             if key in ("node", "goal"):
                 observation[key] = getattr(self.robots, key)[which].copy()
             else:
-                observation[key] = flat[:, self._slices[key]].astype(space.dtype)
+                observation[key] = rows[:, columns].astype(dtype)  # (astype copies)
         return observation
 
     def _infos(self, duration: np.ndarray, outcome: np.ndarray, included: np.ndarray) -> dict:
@@ -702,9 +746,7 @@ def _clock_cell(origin, step, t):
 
 
 @numba.njit(cache=True)
-def _step_robots(
-    table_values, plan_values, profile_values, robot_values, actions, resetting, chunks, result
-):
+def _step_robots(state, actions, result):
     """One step of every robot, exactly `TopoNavEnv.step` per robot, in place: the number
     of robots whose episodes it ended. Having changed nothing, BAD_ACTIONS when an action is
     out of range, MISSING_TRUTH when a robot's truth chunk is not drawn yet.
@@ -721,8 +763,8 @@ def _step_robots(
     of `robots.observation` (and its goal seconds), and the goal shaping
     `goal_shaping * (potential - previous potential)` added to its reward.
     """
-    tables, plan = NavTables(*table_values), goal_plan_of(plan_values)
-    robots = Robots(*robot_values)
+    tables, plan, profile_values, robots = state.tables, state.plan, state.profile, state.robots
+    resetting, chunks = state.resetting, state.chunks
     reward, duration, outcome, terminated, truncated = result
     n_actions = tables.mask.shape[1]
     missing = False
@@ -769,12 +811,11 @@ def _step_robots(
 
 
 @numba.njit(cache=True)
-def _observe_robots(table_values, plan_values, profile_values, robot_values, which):
+def _observe_robots(state, which):
     """The observations, goal seconds and potentials of robots `which`."""
-    tables, plan = NavTables(*table_values), goal_plan_of(plan_values)
-    robots = Robots(*robot_values)
+    robots = state.robots
     for r in which:
-        robots.potential[r] = _observe_robot(tables, plan, profile_values, robots, r)
+        robots.potential[r] = _observe_robot(state.tables, state.plan, state.profile, robots, r)
 
 
 @numba.njit(cache=True)

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from copy import deepcopy
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
 import chronoenv  # noqa: F401  (registers the ids)
+from chronoenv.envs.goal_times import profile_of
 from chronoenv.envs.topo_nav import OUTCOMES, TopoNavEnv
-from chronoenv.envs.vector_topo_nav import OUTCOME_NAMES, VectorTopoNavEnv
+from chronoenv.envs.vector_topo_nav import OUTCOME_NAMES, GoalProfiles, VectorTopoNavEnv
 
 CONFIG = {
     "world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1},
@@ -435,3 +438,40 @@ def test_flat_observations_are_flatten_observation_of_the_single_env_in_float32(
             else:
                 expected[i], _, s_terminated, s_truncated, _ = env.step(row[i])
                 ended[i] = s_terminated or s_truncated
+
+
+def test_joined_goal_profiles_hold_each_goals_own_pieces_as_goals_are_added():
+    env = VectorTopoNavEnv(N, config=CONFIG)
+    planner = env._template.goal_times.planner
+    profiles = GoalProfiles(planner, env.layout.n_nodes)
+    first_positions = None
+    for goals in ([3, 1], [1], [0, 5, 3], [7]):
+        profiles.add(np.array(goals))
+        node_start, start, offset, cap = profiles.values()
+        if first_positions is None:
+            first_positions = node_start[[1, 3]].copy()
+        np.testing.assert_array_equal(node_start[[1, 3]], first_positions)  # appended after
+        for goal in profiles._goals:
+            own = profile_of(planner, goal)
+            at = node_start[goal]
+            for u in range(env.layout.n_nodes):
+                pieces = slice(at[u], at[u + 1])
+                own_pieces = slice(own.node_start[u], own.node_start[u + 1])
+                np.testing.assert_array_equal(start[pieces], own.start[own_pieces])
+                np.testing.assert_array_equal(offset[pieces], own.offset[own_pieces])
+                np.testing.assert_array_equal(cap[pieces], own.cap[own_pieces])
+    assert sorted(profiles._goals) == [0, 1, 3, 5, 7]
+
+
+def test_a_deep_copy_of_the_vector_env_steps_as_the_original():
+    env = VectorTopoNavEnv(N, config=CONFIG)
+    env.reset(seed=4)
+    copy = deepcopy(env)
+    actions = np.random.default_rng(0).integers(0, env.single_action_space.n, (40, N))
+    for row in actions:
+        obs, reward, terminated, truncated, _ = env.step(row)
+        copy_obs, copy_reward, copy_terminated, copy_truncated, _ = copy.step(row)
+        for key in obs:
+            np.testing.assert_array_equal(copy_obs[key], obs[key], err_msg=key)
+        np.testing.assert_array_equal(copy_reward, reward)
+        np.testing.assert_array_equal(copy_terminated | copy_truncated, terminated | truncated)
