@@ -1,7 +1,7 @@
-"""Steps per second of the envs: each registered env against CartPole, the native vector env against
-Gymnasium's SyncVectorEnv of the same TopoNav, an SB3 VecEnv step and SB3 PPO training on
-TopoNav and CartPole, and TaskDay's steps and MaskablePPO training in one process against
-one process per env."""
+"""Steps per second of the envs: each registered env against CartPole, the native vector env
+against Gymnasium's SyncVectorEnv of the same TopoNav and against its CartPoleVectorEnv, an
+SB3 VecEnv step and SB3 PPO training on TopoNav and CartPole, and TaskDay's steps and
+MaskablePPO training in one process against one process per env."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 
 from chronoenv.envs import ENV_IDS  # (importing chronoenv registers the ids)
 from chronoenv.utils.markdown import markdown_table
@@ -21,6 +22,7 @@ FORECAST = {"predictor": {"name": "fremen", "order": 2}}
 SINGLE_STEPS = 100_000
 VECTOR_ENVS = 64
 VECTOR_STEPS = {"sync": 300, "vector_entry_point": 3_000}  # steps of all N robots at once
+VECTOR_CARTPOLE_STEPS = {16: 2_000, 64: 1_000, 256: 400}  # N robots: steps per run
 REPEAT = 3
 VEC_STEPS = 3_000  # SB3 VecEnv steps (of all envs at once) per run
 PPO_ENVS = (8, 32)  # SB3 steps N envs at once: Dummy- steps them one by one, native at once
@@ -223,6 +225,107 @@ def vector_env_table() -> str:
         f"N = {VECTOR_ENVS} robots, random actions, NEXT_STEP autoreset; best of {REPEAT} "
         "interleaved runs after a first run (which also draws every robot's truth tables)."
         f"\n\n{table}"
+    )
+
+
+class VectorRun:
+    """Runs of `steps` steps of a vector env's robots, resuming where the last run stopped,
+    each robot taking a uniformly random valid action (the argmax of uniforms times its
+    action mask; actions drawn beforehand for an env without `action_masks`)."""
+
+    def __init__(self, env: gym.vector.VectorEnv, steps: int, seed: int = 0):
+        self.env = env
+        n_actions = actions_of(env.single_action_space)
+        rng = np.random.default_rng(seed)
+        self.uniforms = rng.random((steps, env.num_envs, n_actions))
+        self.actions = self.uniforms.argmax(axis=2)
+        env.reset(seed=seed)
+
+    def rate(self) -> float:
+        """Robot steps per second of one run."""
+        step, masks = self.env.step, getattr(self.env, "action_masks", None)
+        start = time.perf_counter()
+        if masks is None:
+            for row in self.actions:
+                step(row)
+        else:
+            for uniforms in self.uniforms:
+                step((uniforms * masks()).argmax(axis=1))
+        return self.uniforms.shape[0] * self.env.num_envs / (time.perf_counter() - start)
+
+
+def draw_every_truth_day(env) -> None:
+    """Draw every chunk of truth a robot of a VectorTopoNavEnv has not drawn yet (what a
+    long run of steps draws on the way), so that runs after it step on drawn truth only."""
+    truth = env.truth
+    for robot, chunk in np.argwhere(~truth.filled).tolist():
+        truth.fill(robot, chunk, env.robot_rng(robot))
+
+
+def _median_range(values: np.ndarray, spec: str) -> str:
+    return f"{np.median(values):{spec}} [{values.min():{spec}}, {values.max():{spec}}]"
+
+
+def vector_cartpole_rows(n_envs: int) -> list[list[str]]:
+    """The rows of `vector_cartpole_table` for N = `n_envs`: cold runs (fresh envs, each
+    round a new pair) and warmed runs (one pair, truth drawn), ratios within a round."""
+    steps = VECTOR_CARTPOLE_STEPS[n_envs]
+
+    def pair(seed: int) -> dict[str, VectorRun]:
+        topo = gym.make_vec(
+            TOPO_NAV, num_envs=n_envs, vectorization_mode="vector_entry_point", config=FORECAST
+        )
+        return {
+            "cart": VectorRun(CartPoleVectorEnv(num_envs=n_envs), steps, seed),
+            "topo": VectorRun(topo, steps, seed),
+        }
+
+    cold: dict[str, list[float]] = {"cart": [], "topo": []}
+    for seed in range(REPEAT):
+        for name, values in interleaved_rounds(
+            {name: run.rate for name, run in pair(seed).items()}, 1
+        ).items():
+            cold[name] += values
+    warmed_pair = pair(REPEAT)
+    warmed_pair["topo"].rate()  # compiled kernels and the first truth days
+    draw_every_truth_day(warmed_pair["topo"].env.unwrapped)
+    warmed = interleaved_rounds({name: run.rate for name, run in warmed_pair.items()}, REPEAT)
+    rows = []
+    for label, by_env in (("cold", cold), ("warmed", warmed)):
+        cart, topo = np.array(by_env["cart"]), np.array(by_env["topo"])
+        rows.append(
+            [
+                str(n_envs),
+                label,
+                _median_range(cart, ",.0f"),
+                _median_range(topo, ",.0f"),
+                _median_range(topo / cart, ".3f"),
+            ]
+        )
+    return rows
+
+
+def vector_cartpole_table() -> str:
+    """The native TopoNav vector env against Gymnasium's CartPoleVectorEnv, N robots."""
+    rows = [row for n_envs in VECTOR_CARTPOLE_STEPS for row in vector_cartpole_rows(n_envs)]
+    table = markdown_table(
+        [
+            "N",
+            "TopoNav truth",
+            "CartPoleVectorEnv robot steps/s",
+            "VectorTopoNavEnv robot steps/s",
+            "TopoNav vs CartPole",
+        ],
+        rows,
+    )
+    return (
+        "`gym.make_vec(TopoNav-v0, N, vectorization_mode='vector_entry_point')` (FreMEn order "
+        "2 forecast, NEXT_STEP autoreset) against Gymnasium's `CartPoleVectorEnv` of N, "
+        "uniformly random valid actions, robot steps per second: median [min, max] over "
+        f"{REPEAT} rounds, each running both envs in turn; ratios within a round. Cold: "
+        "fresh envs from their first reset, TopoNav's robots drawing their truth days (about "
+        "2 ms per robot and day) on the way. Warmed: one pair after a first run and after "
+        f"every robot's truth is drawn. Steps per run: {VECTOR_CARTPOLE_STEPS}.\n\n{table}"
     )
 
 
@@ -492,6 +595,8 @@ def run() -> str:
             "## Environments: single-env steps per second\n\n" + single_env_table(),
             "## Environments: every env against CartPole, valid actions\n\n" + valid_action_table(),
             "## Environments: native vector env\n\n" + vector_env_table(),
+            "## Environments: native vector env against CartPoleVectorEnv\n\n"
+            + vector_cartpole_table(),
             "## Environments: SB3 VecEnv steps\n\n" + vec_env_step_table(),
             "## Environments: SB3 PPO training\n\n" + ppo_table(),
             "## Environments: TaskDay steps and MaskablePPO training\n\n" + task_day_table(),

@@ -111,3 +111,20 @@ def test_a_scaling_point_runs_in_its_own_interpreter():
     assert point["nodes"] == 20 and point["weeks"] == 1
     assert point["steps_per_s"] > 0 and point["cartpole_steps_per_s"] > 0
     assert 50 < point["peak_mb"] < 4_000
+
+
+def test_vector_runs_take_valid_actions_and_the_warm_up_draws_every_truth_day():
+    from benchmarks.bench_envs import VectorRun, draw_every_truth_day
+    from chronoenv.envs.topo_nav import INVALID_ACTION
+    from chronoenv.envs.vector_topo_nav import VectorTopoNavEnv
+
+    config = {"world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1}, "predictor": "hist"}
+    env = VectorTopoNavEnv(4, config=config)
+    outcomes = []
+    step = env.step
+    env.step = lambda actions: outcomes.append(step(actions)[4]["outcome"])
+    run = VectorRun(env, steps=50)
+    assert run.rate() > 0
+    assert len(outcomes) == 50 and INVALID_ACTION not in np.concatenate(outcomes)
+    draw_every_truth_day(env)
+    assert env.truth.filled.all()
