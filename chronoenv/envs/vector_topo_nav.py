@@ -550,11 +550,12 @@ class VectorTopoNavEnv(VectorEnv):
         reward, duration = np.empty((2, n))
         terminated, truncated = np.empty((2, n), dtype=bool)
         result = StepResult(reward, duration, np.empty(n, dtype=np.int64), terminated, truncated)
-        ended = _step_robots(self._state, actions, result)
+        arrays = tuple(result)  # a plain tuple crosses into numba faster than a NamedTuple
+        ended = _step_robots(self._state, actions, arrays)
         if ended == MISSING_TRUTH:  # nothing changed: draw the chunks, then step
             for robot in np.flatnonzero(self._chunks >= 0).tolist():
                 self.truth.fill(robot, int(self._chunks[robot]), self.robot_rng(robot))
-            ended = _step_robots(self._state, actions, result)
+            ended = _step_robots(self._state, actions, arrays)
         if ended == BAD_ACTIONS:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
         if next_step and self._ended.size:
