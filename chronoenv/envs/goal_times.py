@@ -205,7 +205,7 @@ def _observe_goal(state, node, t, goal, stay_seconds):
     state.stay[0, 0] = stay_seconds / (stay_seconds + DELAY_HALF)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # a call's atomic increfs cost more than its searches
 def profile_goal_seconds(plan, profile, u, t, g, out):
     """One robot's row of `GoalTimes`: writes `out[a]`, the seconds to goal `g` through each
     action at node `u` at time `t`, and returns the node's seconds, read from `profile`

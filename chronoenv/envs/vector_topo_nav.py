@@ -814,12 +814,15 @@ def _step_robots(state, actions, result):
 @numba.njit(cache=True)
 def _observe_robots(state, which):
     """The observations, goal seconds and potentials of robots `which`."""
-    robots = state.robots
+    # Reading a StructRef's field increfs each array in it: once, not once per robot.
+    robots, tables, plan, profile = state.robots, state.tables, state.plan, state.profile
     for r in which:
-        robots.potential[r] = _observe_robot(state.tables, state.plan, state.profile, robots, r)
+        robots.potential[r] = _observe_robot(tables, plan, profile, robots, r)
 
 
-@numba.njit(cache=True)
+# Inlined into the passes: a call increfs and decrefs the arrays it is given, atomic
+# operations that cost more than the robot's observation itself.
+@numba.njit(cache=True, inline="always")
 def _observe_robot(tables, plan, profile_values, robots, r):
     """Write robot r's observation into its row of `robots.observation` as
     `spaces.flatten` lays it out (exactly `TopoNavEnv._observation`) and its goal seconds
