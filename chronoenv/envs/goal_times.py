@@ -89,6 +89,25 @@ class GoalFeatures(NamedTuple):
     action_delay: np.ndarray  # (N, n_actions)
 
 
+class CellTables(NamedTuple):
+    """What a robot's observation reads for its clock cell and node (`TopoNavLayout`):
+    cell c covers [origin + c step, origin + (c + 1) step), the last one every later time."""
+
+    origin: float
+    step: float
+    time_features: np.ndarray  # (cells, n_features) float32, `ActClock.features`
+    bin_of_cell: np.ndarray  # (cells,) int64
+    success_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
+    duration_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
+
+
+# The float observations of a robot in the order `GoalTimes.buffer` holds them.
+FLOAT_PARTS = (
+    *("time", "edge_success", "edge_duration", "goal_time"),
+    *("action_goal_time", "action_delay", "stay"),
+)
+
+
 @structref.register
 class GoalStateType(types.StructRef):
     """The numba type of a `GoalState`."""
@@ -105,27 +124,27 @@ class GoalState(structref.StructRefProxy):
     fields typed by name (a kernel given another structure does not compile).
     """
 
-    def __new__(cls, plan, masks, horizon, seconds, features, stay, profile):
+    def __new__(cls, plan, masks, horizon, seconds, cells, at, buffer, profile):
         return structref.StructRefProxy.__new__(
-            cls, plan, masks, horizon, seconds, features, stay, profile
+            cls, plan, masks, horizon, seconds, cells, at, buffer, profile
         )
 
 
 structref.define_proxy(
     GoalState,
     GoalStateType,
-    ["plan", "masks", "horizon", "seconds", "features", "stay", "profile"],
+    ["plan", "masks", "horizon", "seconds", "cells", "at", "buffer", "profile"],
 )
 
 
 @numba.njit(cache=True)
 def _new_goal_state(
-    plan_values, masks, horizon, seconds_values, features_values, stay, profile_values
+    plan_values, masks, horizon, seconds_values, cell_values, at, buffer, profile_values
 ):
     plan = goal_plan_of(plan_values)
-    seconds, features = GoalSeconds(*seconds_values), GoalFeatures(*features_values)
+    seconds, cells = GoalSeconds(*seconds_values), CellTables(*cell_values)
     profile = GoalProfile(*profile_values)
-    return GoalState(plan, masks, horizon, seconds, features, stay, profile)
+    return GoalState(plan, masks, horizon, seconds, cells, at, buffer, profile)
 
 
 def profile_of(planner: TimeDependentPlanner, goal: int) -> GoalProfile:
@@ -138,18 +157,25 @@ def profile_of(planner: TimeDependentPlanner, goal: int) -> GoalProfile:
 
 
 class GoalTimes:
-    """One robot's goal-aware observation from one planner, refilled in place.
+    """One robot's float observations from one planner and its cell tables, refilled in
+    place by one compiled call a step.
 
     `observe(node, t, goal, stay_seconds)` writes `seconds` (`node[0]`: the node's planned
     seconds to the goal; `action[0, a]`: through action a, its outgoing slots, then the
-    wait action last; inf beyond the node's degree and where the goal is unreachable),
-    `features` (their observations, `robot_goal_features`, with `masks[node]` the node's
-    valid actions) and `stay` (the "stay" observation of `stay_seconds`), in one compiled
-    call.
+    wait action last; inf beyond the node's degree and where the goal is unreachable) and
+    `buffer`: the float32 observations of `FLOAT_PARTS` one after the other, `slices[part]`
+    each: the cell's time features and the node's forecast slots in the cell's bin
+    (`cells`), the goal features (`robot_goal_features`, with `masks[node]` the node's valid
+    actions) and "stay" (of `stay_seconds`). `features` and `stay` view the buffer.
     """
 
     def __init__(
-        self, planner: TimeDependentPlanner, masks: np.ndarray, wait: float, horizon: float
+        self,
+        planner: TimeDependentPlanner,
+        masks: np.ndarray,
+        wait: float,
+        horizon: float,
+        cells: CellTables,
     ):
         if planner.belief is not None:
             raise ValueError("GoalTimes needs a planner without a belief (fixed costs)")
@@ -157,25 +183,40 @@ class GoalTimes:
         self.planner = planner
         self.plan = GoalPlan(planner.search_graph, float(wait))
         self.seconds = GoalSeconds(np.zeros(1), np.full((1, n_actions), np.inf))
-        self.features = GoalFeatures(
-            np.zeros((1, 1), dtype=np.float32),
-            np.zeros((1, n_actions), dtype=np.float32),
-            np.zeros((1, n_actions), dtype=np.float32),
-        )
-        self.stay = np.zeros((1, 1), dtype=np.float32)
+        self.cells = cells
+        sizes = (cells.time_features.shape[1], *(cells.success_obs.shape[2],) * 2, 1)
+        ends = np.cumsum([*sizes, n_actions, n_actions, 1])
+        self.slices = {
+            part: slice(int(end - size), int(end))
+            for part, end, size in zip(FLOAT_PARTS, ends, np.diff(ends, prepend=0), strict=True)
+        }
+        self.buffer = np.zeros(int(ends[-1]), dtype=np.float32)
         self.masks = np.ascontiguousarray(masks, dtype=np.int8)
         self.horizon = float(horizon)
         self.goal = 0
         self._state = self._new_state()
 
+    @property
+    def features(self) -> GoalFeatures:
+        """The goal features of the last `observe`, as (1, n) views of `buffer`."""
+        parts = ("goal_time", "action_goal_time", "action_delay")
+        return GoalFeatures(*(self.buffer[None, self.slices[part]] for part in parts))
+
+    @property
+    def stay(self) -> np.ndarray:
+        """The "stay" observation of the last `observe`, a (1, 1) view of `buffer`."""
+        return self.buffer[None, self.slices["stay"]]
+
     def _new_state(self) -> GoalState:
+        at = np.array([self.slices[part].start for part in FLOAT_PARTS], dtype=np.int64)
         return _new_goal_state(
             self.plan.values(),
             self.masks,
             self.horizon,
             tuple(self.seconds),
-            tuple(self.features),
-            self.stay,
+            tuple(self.cells),
+            at,
+            self.buffer,
             tuple(profile_of(self.planner, self.goal)),
         )
 
@@ -187,22 +228,37 @@ class GoalTimes:
         self.__dict__.update(state)
         self._state = self._new_state()
 
-    def observe(self, node: int, t: float, goal: int, stay_seconds: float) -> None:
+    def observe(self, node: int, t: float, goal: int, stay_seconds: float) -> float:
+        """Refill `seconds` and `buffer` (see the class); the node's seconds to the goal."""
         if goal != self.goal:  # a new episode's goal: read its profile from now on
             self.goal = goal
             self._state = self._new_state()
-        _observe_goal(self._state, node, t, goal, stay_seconds)
+        return _observe_goal(self._state, node, t, goal, stay_seconds)
 
 
 @numba.njit(cache=True)
 def _observe_goal(state, node, t, goal, stay_seconds):
+    cells, buffer, at = state.cells, state.buffer, state.at
+    n_cells = cells.bin_of_cell.shape[0]
+    cell = min(int((t - cells.origin) // cells.step), n_cells - 1)
+    b = cells.bin_of_cell[cell]
+    time_features = cells.time_features[cell]
+    buffer[at[0] : at[0] + time_features.shape[0]] = time_features
+    degree = cells.success_obs.shape[2]
+    buffer[at[1] : at[1] + degree] = cells.success_obs[node, b]
+    buffer[at[2] : at[2] + degree] = cells.duration_obs[node, b]
     seconds = state.seconds
     node_seconds = profile_goal_seconds(state.plan, state.profile, node, t, goal, seconds.action[0])
     seconds.node[0] = node_seconds
-    goal_time, action_goal_time, action_delay = state.features
-    row = GoalFeatures(goal_time[0], action_goal_time[0], action_delay[0])
+    n_actions = seconds.action.shape[1]
+    row = GoalFeatures(
+        buffer[at[3] : at[3] + 1],
+        buffer[at[4] : at[4] + n_actions],
+        buffer[at[5] : at[5] + n_actions],
+    )
     robot_goal_features(node_seconds, seconds.action[0], state.masks[node], state.horizon, row)
-    state.stay[0, 0] = stay_seconds / (stay_seconds + DELAY_HALF)
+    buffer[at[6]] = stay_seconds / (stay_seconds + DELAY_HALF)
+    return node_seconds
 
 
 @numba.njit(cache=True)

@@ -30,7 +30,7 @@ from chronoenv.envs.common import (
     uniform_pick,
 )
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.envs.goal_times import GoalTimes, forecast_planner
+from chronoenv.envs.goal_times import CellTables, GoalTimes, forecast_planner
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.tasks.navigation import NavigationTask
 from chronoenv.utils.checks import non_negative_number, positive_number
@@ -140,6 +140,17 @@ class TopoNavLayout:
             success_obs=readonly(success_obs),
             duration_obs=readonly(duration_obs),
             duration_scale=scale,
+        )
+
+    def cell_tables(self, clock: ActClock) -> CellTables:
+        """The tables an observation reads for its clock cell and node."""
+        return CellTables(
+            clock.origin,
+            clock.step,
+            clock.features,
+            self.bin_of_cell,
+            self.success_obs,
+            self.duration_obs,
         )
 
     def observation_space(self) -> spaces.Dict:
@@ -383,7 +394,8 @@ class TopoNavEnv(ChronoEnv):
       robot waits or retries in place, so without it a deterministic policy that waits (or
       retries a closed door) once does so until the budget ends;
     - "action_mask": `MultiBinary(max_out_degree + 1)`, 1 for valid actions.
-    Every call returns fresh arrays (copies of precomputed tables), as Gymnasium requires.
+    Every call returns fresh arrays, as Gymnasium requires: the float ones view one buffer
+    allocated for the call, the mask is a copy.
     `env.unwrapped.layout` (`TopoNavLayout`) holds the slot -> edge table (`slot_edge`) and
     the per-node tables these observations come from.
 
@@ -463,14 +475,20 @@ class TopoNavEnv(ChronoEnv):
         self._filled = self.truth.filled[0]
         planner = forecast_planner(self.world, self.forecast)
         self.goal_times = GoalTimes(
-            planner, self.layout.mask, self.settings.wait_seconds, self.settings.time_budget
+            planner,
+            self.layout.mask,
+            self.settings.wait_seconds,
+            self.settings.time_budget,
+            self.layout.cell_tables(self.clock),
         )
+        self._parts = tuple(self.goal_times.slices.items())
         self._time, self._deadline = 0.0, -np.inf
         self._moved_at = 0.0  # when the robot last moved (or the episode began)
         self._node = self._goal = self._steps = 0
         self._done = False
         self._potential = 0.0
-        self._mask = self.layout.mask[0]
+        self._masks = list(self.layout.mask)
+        self._mask = self._masks[0]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -490,8 +508,7 @@ class TopoNavEnv(ChronoEnv):
         self._deadline = self.clock.deadline(start_time, self.settings.time_budget)
         self._steps = 0
         self._done = False
-        observation = self._observation()
-        self._potential = self._goal_potential()
+        observation, self._potential = self._observation()
         info = self._info(start_time, 0.0, self._mask.copy())
         info["outcome"] = OUTCOMES[RESET]
         return observation, info
@@ -525,9 +542,8 @@ class TopoNavEnv(ChronoEnv):
         truncated = not terminated and (
             t >= self._deadline or self._steps >= self.settings.max_steps
         )
-        observation = self._observation()
+        observation, potential = self._observation()
         if self.settings.goal_shaping:
-            potential = self._goal_potential()
             reward += self.settings.goal_shaping * (potential - self._potential)
             self._potential = potential
         info = {
@@ -541,33 +557,20 @@ class TopoNavEnv(ChronoEnv):
             info["is_success"] = terminated
         return observation, reward, terminated, truncated, info
 
-    def _goal_potential(self) -> float:
-        """Minus the scaled forecast time-to-goal, capped at the budget (0 at the goal)."""
-        seconds = min(float(self.goal_times.seconds.node[0]), self.settings.time_budget)
-        return -self.settings.reward_scale * seconds
-
-    def _observation(self) -> dict:
-        node, clock = self._node, self.clock
-        cell = int((self._time - clock.origin) // clock.step)
-        if cell >= clock.count:
-            cell = clock.count - 1
-        b = self._bin_of_cell[cell]
-        self._mask = mask = self.layout.mask[node]
-        goals = self.goal_times
-        goals.observe(node, self._time, self._goal, self._time - self._moved_at)
-        features = goals.features
-        return {
-            "node": node,
-            "goal": self._goal,
-            "time": clock.features[cell].copy(),
-            "edge_success": self.layout.success_obs[node, b].copy(),
-            "edge_duration": self.layout.duration_obs[node, b].copy(),
-            "goal_time": features.goal_time[0].copy(),
-            "action_goal_time": features.action_goal_time[0].copy(),
-            "action_delay": features.action_delay[0].copy(),
-            "stay": goals.stay[0].copy(),
-            "action_mask": mask.copy(),
-        }
+    def _observation(self) -> tuple[dict, float]:
+        """The observation now and its goal potential: minus the scaled forecast
+        time-to-goal, capped at the budget (0 at the goal). Its float arrays view one fresh
+        buffer (`GoalTimes.buffer`'s copy), so they are the caller's to keep."""
+        node, t = self._node, self._time
+        seconds = self.goal_times.observe(node, t, self._goal, t - self._moved_at)
+        potential = -self.settings.reward_scale * min(seconds, self.settings.time_budget)
+        self._mask = mask = self._masks[node]
+        floats = self.goal_times.buffer.copy()
+        observation = {"node": node, "goal": self._goal}
+        for part, at in self._parts:
+            observation[part] = floats[at]
+        observation["action_mask"] = mask.copy()
+        return observation, potential
 
     def _render_scene(self) -> dict:
         t = min(self._time, np.nextafter(self.clock.end, -np.inf))

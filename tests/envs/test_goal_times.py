@@ -37,7 +37,11 @@ def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
     env = TopoNavEnv(CONFIG)
     clock = env.clock
     goal_times = GoalTimes(
-        env.goal_times.planner, env.layout.mask, env.settings.wait_seconds, env.settings.time_budget
+        env.goal_times.planner,
+        env.layout.mask,
+        env.settings.wait_seconds,
+        env.settings.time_budget,
+        env.layout.cell_tables(env.clock),
     )
     plan = goal_times.plan
     rng = np.random.default_rng(0)

@@ -214,9 +214,15 @@ def test_oracle_observation_shows_the_truth_per_slot_and_the_time_features():
 def test_observations_are_fresh_arrays_every_call():
     env = tiny_env()
     first, _ = start(env, SPLIT + 10.0)
+    kept = {key: np.copy(value) for key, value in first.items()}
     second = env.step(2)[0]
-    for key in ("time", "edge_success", "edge_duration", "action_mask"):
+    arrays = [key for key, value in first.items() if isinstance(value, np.ndarray)]
+    assert len(arrays) == 8
+    for key in arrays:
         assert not np.shares_memory(first[key], second[key])
+    env.step(2)
+    for key in arrays:  # the caller keeps them: later steps leave them as they were
+        np.testing.assert_array_equal(first[key], kept[key])
 
 
 def test_same_seed_gives_the_same_trajectory():
