@@ -228,16 +228,21 @@ class GoalTimes:
         self.__dict__.update(state)
         self._state = self._new_state()
 
-    def observe(self, node: int, t: float, goal: int, stay_seconds: float) -> float:
-        """Refill `seconds` and `buffer` (see the class); the node's seconds to the goal."""
+    def state_for(self, goal: int) -> GoalState:
+        """The compiled state `observe_floats` refills towards `goal`."""
         if goal != self.goal:  # a new episode's goal: read its profile from now on
             self.goal = goal
             self._state = self._new_state()
-        return _observe_goal(self._state, node, t, goal, stay_seconds)
+        return self._state
+
+    def observe(self, node: int, t: float, goal: int, stay_seconds: float) -> float:
+        """Refill `seconds` and `buffer` (see the class); the node's seconds to the goal."""
+        return observe_floats(self.state_for(goal), node, t, goal, stay_seconds)
 
 
 @numba.njit(cache=True)
-def _observe_goal(state, node, t, goal, stay_seconds):
+def observe_floats(state, node, t, goal, stay_seconds):
+    """`GoalTimes.observe` on its `GoalState`, inside compiled code."""
     cells, buffer, at = state.cells, state.buffer, state.at
     n_cells = cells.bin_of_cell.shape[0]
     cell = min(int((t - cells.origin) // cells.step), n_cells - 1)

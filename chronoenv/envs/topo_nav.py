@@ -4,11 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import networkx as nx
+import numba
 import numpy as np
 from gymnasium import spaces
+from numba.core import types
+from numba.experimental import structref
 
 from chronoenv.core.forecast import ORACLE, Forecast
 from chronoenv.core.world import World
@@ -30,7 +33,7 @@ from chronoenv.envs.common import (
     uniform_pick,
 )
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.envs.goal_times import CellTables, GoalTimes, forecast_planner
+from chronoenv.envs.goal_times import CellTables, GoalTimes, forecast_planner, observe_floats
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.tasks.navigation import NavigationTask
 from chronoenv.utils.checks import non_negative_number, positive_number
@@ -50,6 +53,7 @@ CHUNK_CELLS = 1440  # truth cells drawn at once: a day of world-clock minutes
 START_OPTIONS = ("start_time", "start_node", "goal")
 OUTCOMES = ("moved", "failed", "waited", "invalid", "reset")
 MOVED, FAILED, WAITED, INVALID_ACTION, RESET = range(len(OUTCOMES))
+NOT_DRAWN = -1  # `_step_robot`'s outcome when the truth of the robot's cell is not drawn yet
 
 
 @dataclass(frozen=True, eq=False)
@@ -350,6 +354,126 @@ def check_topo_nav(world: World, clock: ActClock, settings: TopoNavSettings) -> 
         raise ValueError(f"world {world.name!r} has no node from which another can be reached")
 
 
+class RobotState(NamedTuple):
+    """A single TopoNav robot's episode, as one-element arrays compiled steps write."""
+
+    time: np.ndarray  # float64
+    moved_at: np.ndarray  # float64, when the robot last moved (or the episode began)
+    deadline: np.ndarray  # float64
+    potential: np.ndarray  # float64, the goal potential of the last observation
+    node: np.ndarray  # int64
+    goal: np.ndarray  # int64
+    steps: np.ndarray  # int64
+
+
+class StepTables(NamedTuple):
+    """What `_step_robot` reads: the layout's action tables, the robot's truth (its
+    `EdgeTruth` rows, drawn in place) and the settings."""
+
+    column: np.ndarray
+    stay_outcome: np.ndarray
+    edge_target: np.ndarray
+    success: np.ndarray
+    duration: np.ndarray
+    filled: np.ndarray
+    origin: float
+    step: float
+    reward_scale: float
+    invalid_action_penalty: float
+    goal_shaping: float
+    time_budget: float
+    max_steps: int
+
+    @classmethod
+    def of(
+        cls, layout: TopoNavLayout, truth: EdgeTruth, clock: ActClock, settings: TopoNavSettings
+    ) -> StepTables:
+        return cls(
+            layout.column,
+            layout.stay_outcome,
+            layout.edge_target,
+            truth.success[0],
+            truth.duration[0],
+            truth.filled[0],
+            clock.origin,
+            clock.step,
+            float(settings.reward_scale),
+            float(settings.invalid_action_penalty),
+            float(settings.goal_shaping),
+            float(settings.time_budget),
+            int(settings.max_steps),
+        )
+
+
+@structref.register
+class NavStateType(types.StructRef):
+    """The numba type of a `NavState`."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class NavState(structref.StructRefProxy):
+    """What a single TopoNav step reads and writes, behind one reference (see `GoalState`):
+    the goal state of its observations, its `StepTables` and its `RobotState`."""
+
+    def __new__(cls, goal, tables, robot):
+        return structref.StructRefProxy.__new__(cls, goal, tables, robot)
+
+
+structref.define_proxy(NavState, NavStateType, ["goal", "tables", "robot"])
+
+
+@numba.njit(cache=True)
+def _new_nav_state(goal_state, table_values, robot_values):
+    return NavState(goal_state, StepTables(*table_values), RobotState(*robot_values))
+
+
+@numba.njit(cache=True)
+def _step_robot(state, a):
+    """One step of action `a` (checked): (outcome, reward, time, duration, node,
+    terminated, truncated), the observation written to the goal state's buffer; outcome
+    NOT_DRAWN (nothing changed) when the truth of the robot's cell is not drawn yet."""
+    tables, robot = state.tables, state.robot
+    t = robot.time[0]
+    cell = int((t - tables.origin) // tables.step)
+    if not tables.filled[cell // CHUNK_CELLS]:
+        return NOT_DRAWN, 0.0, t, 0.0, robot.node[0], False, False
+    node = robot.node[0]
+    column = tables.column[node, a]
+    duration = tables.duration[cell, column]
+    reward = -tables.reward_scale * duration
+    if tables.success[cell, column]:
+        robot.node[0] = node = tables.edge_target[column]
+        robot.moved_at[0] = t + duration
+        outcome = MOVED
+    else:
+        outcome = tables.stay_outcome[node, a]
+        if outcome == INVALID_ACTION:
+            reward -= tables.invalid_action_penalty
+    t += duration
+    robot.time[0] = t
+    robot.steps[0] += 1
+    terminated = node == robot.goal[0]
+    truncated = not terminated and (t >= robot.deadline[0] or robot.steps[0] >= tables.max_steps)
+    potential = _observe_robot(state)
+    if tables.goal_shaping != 0.0:
+        reward += tables.goal_shaping * (potential - robot.potential[0])
+        robot.potential[0] = potential
+    return outcome, reward, t, duration, node, terminated, truncated
+
+
+@numba.njit(cache=True)
+def _observe_robot(state):
+    """Write the robot's float observation (`observe_floats`); return its goal potential:
+    minus the scaled forecast time-to-goal, capped at the budget (0 at the goal)."""
+    robot, tables = state.robot, state.tables
+    t = robot.time[0]
+    node, goal, stay = robot.node[0], robot.goal[0], t - robot.moved_at[0]
+    seconds = observe_floats(state.goal, node, t, goal, stay)
+    return -tables.reward_scale * min(seconds, tables.time_budget)
+
+
 class TopoNavEnv(ChronoEnv):
     """Navigate a topological map to a goal node while doors and crowds change the edges.
 
@@ -466,13 +590,6 @@ class TopoNavEnv(ChronoEnv):
         self.observation_space = self.layout.observation_space()
         self.truth = EdgeTruth(self.world, self.clock, 1, self.settings.wait_seconds)
         self._allowed_starts = start_times(self.clock, self.settings)
-        # The step's hot path reads Python lists and bound arrays rather than attributes.
-        self._column = self.layout.column.tolist()
-        self._stay_outcome = self.layout.stay_outcome.tolist()
-        self._edge_target = self.layout.edge_target.tolist()
-        self._bin_of_cell = self.layout.bin_of_cell.tolist()
-        self._success, self._duration = self.truth.success[0], self.truth.duration[0]
-        self._filled = self.truth.filled[0]
         planner = forecast_planner(self.world, self.forecast)
         self.goal_times = GoalTimes(
             planner,
@@ -482,13 +599,25 @@ class TopoNavEnv(ChronoEnv):
             self.layout.cell_tables(self.clock),
         )
         self._parts = tuple(self.goal_times.slices.items())
-        self._time, self._deadline = 0.0, -np.inf
-        self._moved_at = 0.0  # when the robot last moved (or the episode began)
-        self._node = self._goal = self._steps = 0
-        self._done = False
-        self._potential = 0.0
+        self._robot = RobotState(*(np.zeros(1) for _ in range(4)), *np.zeros((3, 1), np.int64))
+        self._node = self._goal = 0
+        self._done = True  # no episode before the first reset
         self._masks = list(self.layout.mask)
         self._mask = self._masks[0]
+        self._new_nav_state()
+
+    def _new_nav_state(self) -> None:
+        tables = StepTables.of(self.layout, self.truth, self.clock, self.settings)
+        goal_state = self.goal_times.state_for(self._goal)
+        self._nav = _new_nav_state(goal_state, tuple(tables), tuple(self._robot))
+
+    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
+    def __getstate__(self) -> dict:
+        return {key: value for key, value in self.__dict__.items() if key != "_nav"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._new_nav_state()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -504,48 +633,31 @@ class TopoNavEnv(ChronoEnv):
             options,
             self._allowed_starts,
         )
-        self._time = self._moved_at = start_time
-        self._deadline = self.clock.deadline(start_time, self.settings.time_budget)
-        self._steps = 0
-        self._done = False
-        observation, self._potential = self._observation()
+        if self.goal_times.goal != self._goal:
+            self._new_nav_state()
+        robot = self._robot
+        robot.time[0] = robot.moved_at[0] = start_time
+        robot.deadline[0] = deadline = self.clock.deadline(start_time, self.settings.time_budget)
+        robot.node[0], robot.goal[0], robot.steps[0] = self._node, self._goal, 0
+        self._done = not start_time < deadline
+        robot.potential[0] = _observe_robot(self._nav)
+        observation = self._observation()
         info = self._info(start_time, 0.0, self._mask.copy())
         info["outcome"] = OUTCOMES[RESET]
         return observation, info
 
     def step(self, action):
-        t = self._time
-        if self._done or not t < self._deadline:
+        if self._done:
             raise ResetNeeded("step() outside an episode: call reset() first")
-        clock = self.clock
-        cell = int((t - clock.origin) // clock.step)
         a = check_action(self.action_space, action)
-        chunk = cell // CHUNK_CELLS
-        if not self._filled[chunk]:
-            self.truth.fill(0, chunk, self.np_random)
-        node = self._node
-        column = self._column[node][a]
-        duration = float(self._duration[cell, column])
-        reward = -self.settings.reward_scale * duration
-        if self._success[cell, column]:
-            self._node = self._edge_target[column]
-            self._moved_at = t + duration
-            outcome = MOVED
-        else:
-            outcome = self._stay_outcome[node][a]
-            if outcome == INVALID_ACTION:
-                reward -= self.settings.invalid_action_penalty
-        t += duration
-        self._time = t
-        self._steps += 1
-        terminated = self._node == self._goal
-        truncated = not terminated and (
-            t >= self._deadline or self._steps >= self.settings.max_steps
-        )
-        observation, potential = self._observation()
-        if self.settings.goal_shaping:
-            reward += self.settings.goal_shaping * (potential - self._potential)
-            self._potential = potential
+        outcome, reward, t, duration, node, terminated, truncated = _step_robot(self._nav, a)
+        if outcome == NOT_DRAWN:
+            clock = self.clock
+            cell = int((self._robot.time[0] - clock.origin) // clock.step)
+            self.truth.fill(0, cell // CHUNK_CELLS, self.np_random)
+            outcome, reward, t, duration, node, terminated, truncated = _step_robot(self._nav, a)
+        self._node = node
+        observation = self._observation()
         info = {
             "sim_time": t,
             "duration": duration,
@@ -557,23 +669,19 @@ class TopoNavEnv(ChronoEnv):
             info["is_success"] = terminated
         return observation, reward, terminated, truncated, info
 
-    def _observation(self) -> tuple[dict, float]:
-        """The observation now and its goal potential: minus the scaled forecast
-        time-to-goal, capped at the budget (0 at the goal). Its float arrays view one fresh
-        buffer (`GoalTimes.buffer`'s copy), so they are the caller's to keep."""
-        node, t = self._node, self._time
-        seconds = self.goal_times.observe(node, t, self._goal, t - self._moved_at)
-        potential = -self.settings.reward_scale * min(seconds, self.settings.time_budget)
-        self._mask = mask = self._masks[node]
+    def _observation(self) -> dict:
+        """The observation `_step_robot` or `_observe_robot` last wrote. Its float arrays
+        view one fresh buffer (`GoalTimes.buffer`'s copy), so they are the caller's to keep."""
+        self._mask = mask = self._masks[self._node]
         floats = self.goal_times.buffer.copy()
-        observation = {"node": node, "goal": self._goal}
+        observation = {"node": self._node, "goal": self._goal}
         for part, at in self._parts:
             observation[part] = floats[at]
         observation["action_mask"] = mask.copy()
-        return observation, potential
+        return observation
 
     def _render_scene(self) -> dict:
-        t = min(self._time, np.nextafter(self.clock.end, -np.inf))
+        t = min(float(self._robot.time[0]), np.nextafter(self.clock.end, -np.inf))
         edges = np.arange(len(self.world.edges))
         if self.settings.render_edges == "truth":
             values, _ = self.world.expected_traversal(edges, np.full(edges.shape, t))
