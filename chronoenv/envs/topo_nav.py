@@ -33,7 +33,13 @@ from chronoenv.envs.common import (
     uniform_pick,
 )
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.envs.goal_times import CellTables, GoalTimes, forecast_planner, observe_floats
+from chronoenv.envs.goal_times import (
+    FLOAT_PARTS,
+    CellTables,
+    GoalTimes,
+    forecast_planner,
+    observe_floats,
+)
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.tasks.navigation import NavigationTask
 from chronoenv.utils.checks import non_negative_number, positive_number
@@ -598,11 +604,12 @@ class TopoNavEnv(ChronoEnv):
             self.settings.time_budget,
             self.layout.cell_tables(self.clock),
         )
-        self._parts = tuple(self.goal_times.slices.items())
+        self._parts = tuple(self.goal_times.slices[part] for part in FLOAT_PARTS)
         self._robot = RobotState(*(np.zeros(1) for _ in range(4)), *np.zeros((3, 1), np.int64))
         self._node = self._goal = 0
         self._done = True  # no episode before the first reset
         self._masks = list(self.layout.mask)
+        self._n_actions = self.layout.n_actions
         self._mask = self._masks[0]
         self._new_nav_state()
 
@@ -649,7 +656,9 @@ class TopoNavEnv(ChronoEnv):
     def step(self, action):
         if self._done:
             raise ResetNeeded("step() outside an episode: call reset() first")
-        a = check_action(self.action_space, action)
+        a = action
+        if type(a) is not int or not 0 <= a < self._n_actions:  # the check's quick case
+            a = check_action(self.action_space, action)
         outcome, reward, t, duration, node, terminated, truncated = _step_robot(self._nav, a)
         if outcome == NOT_DRAWN:
             clock = self.clock
@@ -674,11 +683,19 @@ class TopoNavEnv(ChronoEnv):
         view one fresh buffer (`GoalTimes.buffer`'s copy), so they are the caller's to keep."""
         self._mask = mask = self._masks[self._node]
         floats = self.goal_times.buffer.copy()
-        observation = {"node": self._node, "goal": self._goal}
-        for part, at in self._parts:
-            observation[part] = floats[at]
-        observation["action_mask"] = mask.copy()
-        return observation
+        time, success, duration, goal_time, action_goal_time, delay, stay = self._parts
+        return {
+            "node": self._node,
+            "goal": self._goal,
+            "time": floats[time],
+            "edge_success": floats[success],
+            "edge_duration": floats[duration],
+            "goal_time": floats[goal_time],
+            "action_goal_time": floats[action_goal_time],
+            "action_delay": floats[delay],
+            "stay": floats[stay],
+            "action_mask": mask.copy(),
+        }
 
     def _render_scene(self) -> dict:
         t = min(float(self._robot.time[0]), np.nextafter(self.clock.end, -np.inf))
