@@ -229,15 +229,21 @@ class GoalTimes:
         self._state = self._new_state()
 
     def state_for(self, goal: int) -> GoalState:
-        """The compiled state `observe_floats` refills towards `goal`."""
-        if goal != self.goal:  # a new episode's goal: read its profile from now on
+        """The compiled state `observe_floats` refills, towards `goal` from now on (the same
+        state whatever the goal: a new goal only changes the profile it reads)."""
+        if goal != self.goal:
             self.goal = goal
-            self._state = self._new_state()
+            _use_profile(self._state, tuple(profile_of(self.planner, goal)))
         return self._state
 
     def observe(self, node: int, t: float, goal: int, stay_seconds: float) -> float:
         """Refill `seconds` and `buffer` (see the class); the node's seconds to the goal."""
         return observe_floats(self.state_for(goal), node, t, goal, stay_seconds)
+
+
+@numba.njit(cache=True)
+def _use_profile(state, profile_values):
+    state.profile = GoalProfile(*profile_values)
 
 
 @numba.njit(cache=True)

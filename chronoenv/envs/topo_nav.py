@@ -430,6 +430,15 @@ class NavState(structref.StructRefProxy):
 structref.define_proxy(NavState, NavStateType, ["goal", "tables", "robot"])
 
 
+def machine_code(dispatcher: Any, *args: Any) -> Any:
+    """The compiled `dispatcher` for the numba types of `args`, to be called with arguments
+    of those types only: it skips the dispatcher's look-up of the argument types, which for
+    a StructRef costs some 0.3 us a call (a step takes some 2 us)."""
+    signature = tuple(numba.typeof(arg) for arg in args)
+    dispatcher.compile(signature)
+    return dispatcher.get_overload(signature)
+
+
 @numba.njit(cache=True)
 def _new_nav_state(goal_state, table_values, robot_values):
     return NavState(goal_state, StepTables(*table_values), RobotState(*robot_values))
@@ -617,10 +626,14 @@ class TopoNavEnv(ChronoEnv):
         tables = StepTables.of(self.layout, self.truth, self.clock, self.settings)
         goal_state = self.goal_times.state_for(self._goal)
         self._nav = _new_nav_state(goal_state, tuple(tables), tuple(self._robot))
+        self._step_robot = machine_code(_step_robot, self._nav, 0)
+        self._observe_robot = machine_code(_observe_robot, self._nav)
 
-    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
+    # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
+    # around its own arrays.
     def __getstate__(self) -> dict:
-        return {key: value for key, value in self.__dict__.items() if key != "_nav"}
+        unpicklable = ("_nav", "_step_robot", "_observe_robot")
+        return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
@@ -640,14 +653,13 @@ class TopoNavEnv(ChronoEnv):
             options,
             self._allowed_starts,
         )
-        if self.goal_times.goal != self._goal:
-            self._new_nav_state()
+        self.goal_times.state_for(self._goal)  # the state `self._nav` holds
         robot = self._robot
         robot.time[0] = robot.moved_at[0] = start_time
         robot.deadline[0] = deadline = self.clock.deadline(start_time, self.settings.time_budget)
         robot.node[0], robot.goal[0], robot.steps[0] = self._node, self._goal, 0
         self._done = not start_time < deadline
-        robot.potential[0] = _observe_robot(self._nav)
+        robot.potential[0] = self._observe_robot(self._nav)
         observation = self._observation()
         info = self._info(start_time, 0.0, self._mask.copy())
         info["outcome"] = OUTCOMES[RESET]
@@ -659,12 +671,14 @@ class TopoNavEnv(ChronoEnv):
         a = action
         if type(a) is not int or not 0 <= a < self._n_actions:  # the check's quick case
             a = check_action(self.action_space, action)
-        outcome, reward, t, duration, node, terminated, truncated = _step_robot(self._nav, a)
+        outcome, reward, t, duration, node, terminated, truncated = self._step_robot(self._nav, a)
         if outcome == NOT_DRAWN:
             clock = self.clock
             cell = int((self._robot.time[0] - clock.origin) // clock.step)
             self.truth.fill(0, cell // CHUNK_CELLS, self.np_random)
-            outcome, reward, t, duration, node, terminated, truncated = _step_robot(self._nav, a)
+            outcome, reward, t, duration, node, terminated, truncated = self._step_robot(
+                self._nav, a
+            )
         self._node = node
         observation = self._observation()
         info = {
