@@ -674,7 +674,7 @@ class TopoNavEnv(ChronoEnv):
         outcome, reward, t, duration, node, terminated, truncated = self._step_robot(self._nav, a)
         if outcome == NOT_DRAWN:
             clock = self.clock
-            cell = int((self._robot.time[0] - clock.origin) // clock.step)
+            cell = int((float(self._robot.time[0]) - clock.origin) // clock.step)
             self.truth.fill(0, cell // CHUNK_CELLS, self.np_random)
             outcome, reward, t, duration, node, terminated, truncated = self._step_robot(
                 self._nav, a
@@ -697,11 +697,11 @@ class TopoNavEnv(ChronoEnv):
         view one fresh buffer (`GoalTimes.buffer`'s copy), so they are the caller's to keep."""
         self._mask = mask = self._masks[self._node]
         floats = self.goal_times.buffer.copy()
-        time, success, duration, goal_time, action_goal_time, delay, stay = self._parts
+        time_features, success, duration, goal_time, action_goal_time, delay, stay = self._parts
         return {
             "node": self._node,
             "goal": self._goal,
-            "time": floats[time],
+            "time": floats[time_features],
             "edge_success": floats[success],
             "edge_duration": floats[duration],
             "goal_time": floats[goal_time],

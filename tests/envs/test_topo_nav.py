@@ -174,6 +174,21 @@ def test_step_before_reset_and_actions_outside_the_space_raise():
         env.step(3)
     with pytest.raises(ValueError, match="action"):
         env.step(-1)
+    for not_an_action in (1.7, True, "0"):
+        with pytest.raises(ValueError, match="not an integer"):
+            env.step(not_an_action)
+
+
+def test_numpy_integer_actions_step_as_ints():
+    as_int, as_numpy = tiny_env(), tiny_env()
+    start(as_int, SPLIT + 10.0)
+    start(as_numpy, SPLIT + 10.0)
+    for action, numpy_action in [(2, np.int64(2)), (0, np.array([0])), (1, np.uint8(1))]:
+        expected, got = as_int.step(action), as_numpy.step(numpy_action)
+        assert got[1:4] == expected[1:4]
+        assert got[4]["outcome"] == expected[4]["outcome"]
+        for key, value in expected[0].items():
+            np.testing.assert_array_equal(got[0][key], value)
 
 
 def test_rewards_sum_to_minus_the_elapsed_minutes():
@@ -241,6 +256,30 @@ def test_same_seed_gives_the_same_trajectory():
 
     assert trajectory(3) == trajectory(3)
     assert trajectory(3) != trajectory(4)
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_a_copy_made_mid_episode_steps_as_the_original(how):
+    import copy
+    import pickle
+
+    original = TopoNavEnv(SMALL_OFFICE)
+    original.reset(seed=5)
+    for _ in range(3):
+        original.step(original.layout.max_degree)
+    clone = pickle.loads(pickle.dumps(original)) if how == "pickle" else copy.deepcopy(original)
+    rng = np.random.default_rng(2)
+    for _ in range(400):
+        action = int(rng.choice(np.flatnonzero(original._mask)))
+        mine, theirs = original.step(action), clone.step(action)
+        assert theirs[1:4] == mine[1:4]
+        assert theirs[4].keys() == mine[4].keys()
+        for key, value in mine[0].items():
+            np.testing.assert_array_equal(theirs[0][key], value)
+        if mine[2] or mine[3]:
+            for env in (original, clone):
+                env.reset()
+    assert original.goal_times.goal == clone.goal_times.goal
 
 
 def test_truth_is_the_worlds_traverse_drawn_from_the_env_rng():
