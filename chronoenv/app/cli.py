@@ -95,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
         _say(args.command, f"error: {_reason(error)}")
         return EXIT_ERROR
     except Exception as error:  # a bug: still one line, the traceback behind --debug
+        if isinstance(error.__cause__, KeyboardInterrupt):  # Ctrl-C inside compiled code:
+            _say(args.command, INTERRUPTED)  # numba returns with it set (a SystemError)
+            return EXIT_INTERRUPTED
         _say(
             args.command,
             f"error: {type(error).__name__}: {_reason(error)} (rerun with --debug to see where)",

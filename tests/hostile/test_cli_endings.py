@@ -74,6 +74,15 @@ def test_an_os_error_in_any_command_is_one_line_naming_the_path(monkeypatch, cap
     )
 
 
+def test_ctrl_c_inside_compiled_code_is_an_interruption_too(monkeypatch, capsys):
+    """A numba call interrupted by Ctrl-C returns with KeyboardInterrupt set: Python raises
+    SystemError from it."""
+    error = SystemError("CPUDispatcher(...) returned a result with an exception set")
+    error.__cause__ = KeyboardInterrupt()
+    argv = failing(monkeypatch, "demo", error)
+    assert run_and_stderr(capsys, argv) == (130, f"chronoenv demo: {INTERRUPTED}\n")
+
+
 def test_a_bug_is_one_line_without_a_traceback(monkeypatch, capsys):
     argv = failing(monkeypatch, "demo", RuntimeError("boom\nsecond line"))
     assert run_and_stderr(capsys, argv) == (
