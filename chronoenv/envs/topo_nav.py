@@ -412,14 +412,14 @@ class StepTables(NamedTuple):
 
 
 @structref.register
-class NavStateType(types.StructRef):
-    """The numba type of a `NavState`."""
+class RobotNavStateType(types.StructRef):
+    """The numba type of a `RobotNavState`."""
 
     def preprocess_fields(self, fields):
         return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
 
-class NavState(structref.StructRefProxy):
+class RobotNavState(structref.StructRefProxy):
     """What a single TopoNav step reads and writes, behind one reference (see `GoalState`):
     the goal state of its observations, its `StepTables` and its `RobotState`."""
 
@@ -427,7 +427,7 @@ class NavState(structref.StructRefProxy):
         return structref.StructRefProxy.__new__(cls, goal, tables, robot)
 
 
-structref.define_proxy(NavState, NavStateType, ["goal", "tables", "robot"])
+structref.define_proxy(RobotNavState, RobotNavStateType, ["goal", "tables", "robot"])
 
 
 def machine_code(dispatcher: Any, *args: Any) -> Any:
@@ -441,7 +441,7 @@ def machine_code(dispatcher: Any, *args: Any) -> Any:
 
 @numba.njit(cache=True)
 def _new_nav_state(goal_state, table_values, robot_values):
-    return NavState(goal_state, StepTables(*table_values), RobotState(*robot_values))
+    return RobotNavState(goal_state, StepTables(*table_values), RobotState(*robot_values))
 
 
 @numba.njit(cache=True)
