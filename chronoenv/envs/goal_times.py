@@ -28,12 +28,12 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-from numba.core import types
 from numba.experimental import structref
 
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.world import World
 from chronoenv.data.worlds import derived_for
+from chronoenv.envs.compiled_state import StateProxy, StateType
 from planners.td_dijkstra import (
     SearchGraph,
     TimeDependentPlanner,
@@ -109,25 +109,13 @@ FLOAT_PARTS = (
 
 
 @structref.register
-class GoalStateType(types.StructRef):
+class GoalStateType(StateType):
     """The numba type of a `GoalState`."""
 
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
-
-class GoalState(structref.StructRefProxy):
-    """Everything `GoalTimes.observe` reads and writes, behind one reference.
-
-    A call unboxes each array it is given (about 0.15 us apiece, some 20 here) and a plain
-    tuple of them is typed element by element; a StructRef crosses as one pointer, its
-    fields typed by name (a kernel given another structure does not compile).
-    """
-
-    def __new__(cls, plan, masks, horizon, seconds, cells, at, buffer, profile):
-        return structref.StructRefProxy.__new__(
-            cls, plan, masks, horizon, seconds, cells, at, buffer, profile
-        )
+class GoalState(StateProxy):
+    """Everything `GoalTimes.observe_floats` reads and writes, behind one reference (see
+    `chronoenv.envs.compiled_state`)."""
 
 
 structref.define_proxy(

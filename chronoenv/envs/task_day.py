@@ -10,7 +10,6 @@ from typing import Any
 import numba
 import numpy as np
 from gymnasium import spaces
-from numba.core import types
 from numba.experimental import structref
 
 from chronoenv.core.timegrid import DAY as DAY_SECONDS
@@ -31,6 +30,7 @@ from chronoenv.envs.common import (
     uniform_pick,
     window_option,
 )
+from chronoenv.envs.compiled_state import StateProxy, StateType
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import forecast_planner
 from chronoenv.envs.place_env import place_start_nodes
@@ -612,24 +612,15 @@ def _flag_count(n_tasks: int) -> int:
 
 
 @structref.register
-class DayStateType(types.StructRef):
+class DayStateType(StateType):
     """The numba type of a `DayState`."""
 
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
-
-class DayState(structref.StructRefProxy):
+class DayState(StateProxy):
     """What TaskDay's kernels read and write, behind one reference: the planner's graph
     (`CompiledGraph`), the robot's truth (`TripTruth`), the day's attempt log (`TripLog`),
     a search scratch, the day's task columns (TASK_FIELDS), the open tasks, the env's mask
-    and the clock's time features per cell. A call unboxes each array it is given (about
-    0.15 us apiece, some 20 here); a StructRef crosses as one pointer."""
-
-    def __new__(cls, graph, truth, log, scratch, tasks, open_, mask, features):
-        return structref.StructRefProxy.__new__(
-            cls, graph, truth, log, scratch, tasks, open_, mask, features
-        )
+    and the clock's time features per cell (see `chronoenv.envs.compiled_state`)."""
 
 
 structref.define_proxy(

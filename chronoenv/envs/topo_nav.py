@@ -10,7 +10,6 @@ import networkx as nx
 import numba
 import numpy as np
 from gymnasium import spaces
-from numba.core import types
 from numba.experimental import structref
 
 from chronoenv.core.forecast import ORACLE, Forecast
@@ -32,6 +31,7 @@ from chronoenv.envs.common import (
     time_option,
     uniform_pick,
 )
+from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import (
     FLOAT_PARTS,
@@ -412,31 +412,16 @@ class StepTables(NamedTuple):
 
 
 @structref.register
-class RobotNavStateType(types.StructRef):
+class RobotNavStateType(StateType):
     """The numba type of a `RobotNavState`."""
 
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
-
-class RobotNavState(structref.StructRefProxy):
+class RobotNavState(StateProxy):
     """What a single TopoNav step reads and writes, behind one reference (see `GoalState`):
     the goal state of its observations, its `StepTables` and its `RobotState`."""
 
-    def __new__(cls, goal, tables, robot):
-        return structref.StructRefProxy.__new__(cls, goal, tables, robot)
-
 
 structref.define_proxy(RobotNavState, RobotNavStateType, ["goal", "tables", "robot"])
-
-
-def machine_code(dispatcher: Any, *args: Any) -> Any:
-    """The compiled `dispatcher` for the numba types of `args`, to be called with arguments
-    of those types only: it skips the dispatcher's look-up of the argument types, which for
-    a StructRef costs some 0.3 us a call (a step takes some 2 us)."""
-    signature = tuple(numba.typeof(arg) for arg in args)
-    dispatcher.compile(signature)
-    return dispatcher.get_overload(signature)
 
 
 @numba.njit(cache=True)

@@ -1,0 +1,48 @@
+"""State handed to compiled (numba) kernels behind one reference, and calls that skip the
+dispatcher.
+
+A numba call unboxes every array it is given (about 0.15 us apiece) and types a tuple of
+them element by element; a StructRef crosses as one pointer, its fields typed by name, so a
+kernel handed another structure does not compile. An env declares its state as
+
+    @structref.register
+    class DayStateType(StateType): ...
+
+    class DayState(StateProxy): ...
+
+    structref.define_proxy(DayState, DayStateType, ["graph", "truth", ...])
+
+and builds it positionally, in Python or inside compiled code.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba
+from numba.core import types
+from numba.experimental import structref
+
+
+class StateType(types.StructRef):
+    """The numba type of a kernel state; its fields typed without literal values (a field
+    first set to 0 holds any int64)."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class StateProxy(structref.StructRefProxy):
+    """The Python side of a kernel state, built from its field values in order."""
+
+    def __new__(cls, *values: Any):
+        return structref.StructRefProxy.__new__(cls, *values)
+
+
+def machine_code(dispatcher: Any, *args: Any) -> Any:
+    """The compiled `dispatcher` for the numba types of `args`, to be called with arguments
+    of those types only: it skips the dispatcher's look-up of the argument types, which for
+    a StructRef costs some 0.3 us a call (a TopoNav step takes some 2 us)."""
+    signature = tuple(numba.typeof(arg) for arg in args)
+    dispatcher.compile(signature)
+    return dispatcher.get_overload(signature)
