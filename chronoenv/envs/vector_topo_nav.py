@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
@@ -19,13 +20,11 @@ from chronoenv.envs.common import ResetNeeded, reset_options
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     DELAY_HALF,
-    GoalFeatures,
     GoalPlan,
     GoalProfile,
     goal_plan_of,
-    profile_goal_seconds,
+    profile_arrival,
     profile_of,
-    robot_goal_features,
 )
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
@@ -763,20 +762,49 @@ def _step_robots(state, actions, result):
     goal, else truncated at its deadline or `max_steps`; its observation written to its row
     of `robots.observation` (and its goal seconds), and the goal shaping
     `goal_shaping * (potential - previous potential)` added to its reward.
+
+    Robots are independent, so all of them move, then all of them are observed: each loop
+    reads only arrays taken out of the state once (a field read, a view or a call increfs
+    and decrefs its arrays atomically, which in a loop costs more than a robot's step).
     """
-    tables, plan, profile_values, robots = state.tables, state.plan, state.profile, state.robots
-    resetting, chunks = state.resetting, state.chunks
-    reward, duration, outcome, terminated, truncated = result
-    n_actions = tables.mask.shape[1]
+    tables, resetting = state.tables, state.resetting
+    refused = _refusal(tables, state.robots.time, resetting, state.chunks, actions)
+    if refused != 0:
+        return refused
+    ended = _move_robots(tables, state.robots, resetting, actions, result)
+    _observe_rows(state, np.flatnonzero(~resetting), result[0], tables.goal_shaping)
+    return ended
+
+
+@numba.njit(cache=True)
+def _refusal(tables, time, resetting, chunks, actions):
+    """BAD_ACTIONS or MISSING_TRUTH (see `_step_robots`, which fills `chunks` here), else 0."""
+    n_actions, filled = tables.mask.shape[1], tables.truth_filled
+    origin, step = tables.origin, tables.step
     missing = False
     for r in range(actions.shape[0]):
         if actions[r] < 0 or actions[r] >= n_actions:
             return BAD_ACTIONS
-        chunk = _clock_cell(tables.origin, tables.step, robots.time[r]) // CHUNK_CELLS
-        chunks[r] = -1 if resetting[r] or tables.truth_filled[r, chunk] else chunk
+        chunk = _clock_cell(origin, step, time[r]) // CHUNK_CELLS
+        chunks[r] = -1 if resetting[r] or filled[r, chunk] else chunk
         missing |= chunks[r] >= 0
-    if missing:
-        return MISSING_TRUTH
+    return MISSING_TRUTH if missing else 0
+
+
+@numba.njit(cache=True)
+def _move_robots(tables, robots, resetting, actions, result):
+    """The moves of `_step_robots`, its observations aside: the number of episodes ended."""
+    reward, duration, outcome, terminated, truncated = result
+    column, stay_outcome, penalty = tables.column, tables.stay_outcome, tables.penalty
+    edge_target, success, seconds_of = (
+        tables.edge_target,
+        tables.truth_success,
+        tables.truth_duration,
+    )
+    node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
+    deadline, steps, done = robots.deadline, robots.steps, robots.done
+    n_actions, origin, step = tables.mask.shape[1], tables.origin, tables.step
+    reward_scale, max_steps = tables.reward_scale, tables.max_steps
     ended = 0
     for r in range(actions.shape[0]):
         if resetting[r]:
@@ -784,78 +812,168 @@ def _step_robots(state, actions, result):
             outcome[r] = RESET
             terminated[r] = truncated[r] = False
             continue
-        cell = _clock_cell(tables.origin, tables.step, robots.time[r])
-        slot = robots.node[r] * n_actions + actions[r]
-        column = tables.column[slot]
-        seconds = tables.truth_duration[r, cell, column]
-        reward[r] = -tables.reward_scale * seconds - tables.penalty[slot]
-        robots.time[r] += seconds
-        if tables.truth_success[r, cell, column]:
-            robots.node[r] = tables.edge_target[column]
-            robots.moved_at[r] = robots.time[r]
+        cell = _clock_cell(origin, step, time[r])
+        slot = node[r] * n_actions + actions[r]
+        edge = column[slot]
+        seconds = seconds_of[r, cell, edge]
+        reward[r] = -reward_scale * seconds - penalty[slot]
+        time[r] += seconds
+        if success[r, cell, edge]:
+            node[r] = edge_target[edge]
+            moved_at[r] = time[r]
             outcome[r] = MOVED
         else:
-            outcome[r] = tables.stay_outcome[slot]
-        robots.steps[r] += 1
+            outcome[r] = stay_outcome[slot]
+        steps[r] += 1
         duration[r] = seconds
-        terminated[r] = robots.node[r] == robots.goal[r]
-        truncated[r] = not terminated[r] and (
-            robots.time[r] >= robots.deadline[r] or robots.steps[r] >= tables.max_steps
-        )
-        robots.done[r] = terminated[r] or truncated[r]
-        ended += robots.done[r]
-        potential = _observe_robot(tables, plan, profile_values, robots, r)
-        if tables.goal_shaping != 0.0:
-            reward[r] += tables.goal_shaping * (potential - robots.potential[r])
-            robots.potential[r] = potential
+        terminated[r] = node[r] == goal[r]
+        truncated[r] = not terminated[r] and (time[r] >= deadline[r] or steps[r] >= max_steps)
+        done[r] = terminated[r] or truncated[r]
+        ended += done[r]
     return ended
 
 
 @numba.njit(cache=True)
 def _observe_robots(state, which):
     """The observations, goal seconds and potentials of robots `which`."""
-    # Reading a StructRef's field increfs each array in it: once, not once per robot.
-    robots, tables, plan, profile = state.robots, state.tables, state.plan, state.profile
+    _observe_rows(state, which, state.robots.potential, 0.0)
+
+
+@numba.njit(cache=True)
+def _observe_rows(state, which, reward, goal_shaping):
+    """Write robot r's observation (for r in `which`) into its row of `robots.observation`
+    as `spaces.flatten` lays it out (exactly `TopoNavEnv._observation`) and its goal seconds
+    into `robots.node_seconds[r]` and `robots.action_seconds[r]`; add
+    `goal_shaping * (potential - robots.potential[r])` to `reward[r]` (unless
+    `goal_shaping` is 0) and keep the potential (`TopoNavEnv._goal_potential`) in
+    `robots.potential[r]`."""
+    tables, robots, plan = state.tables, state.robots, state.plan
+    node_start, start, offset, cap = state.profile
+    observation, action_seconds = robots.observation, robots.action_seconds
+    node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
+    node_seconds, potential = robots.node_seconds, robots.potential
+    mask, bin_of_cell, features = tables.mask, tables.bin_of_cell, tables.features
+    success_obs, duration_obs = tables.success_obs, tables.duration_obs
+    origin, step, last_cell = tables.origin, tables.step, tables.cells - 1
+    budget, reward_scale, at_stay = tables.time_budget, tables.reward_scale, tables.at_stay
+    at_goal = (tables.at_goal_time, tables.at_action_goal_time, tables.at_action_delay)
+    # plain locals and tuples of scalars: an inlined function given a NamedTuple of arrays
+    # increfs each of them per robot
+    at_layout = (tables.at_node, tables.at_goal, tables.at_time, tables.at_edge_success)
+    at_layout = (*at_layout, tables.at_edge_duration, tables.at_action_mask)
+    graph = plan.graph
+    indptr, targets, cost = graph.indptr, graph.targets, graph.cost
+    bins = (graph.grid_start, graph.step, plan.wait)
     for r in which:
-        robots.potential[r] = _observe_robot(tables, plan, profile, robots, r)
+        u, t = node[r], time[r]
+        cell = min(_clock_cell(origin, step, t), last_cell)
+        _write_layout(
+            at_layout,
+            observation,
+            r,
+            u,
+            goal[r],
+            cell,
+            bin_of_cell[cell],
+            mask,
+            features,
+            success_obs,
+            duration_obs,
+        )
+        seconds = _goal_seconds(
+            indptr,
+            targets,
+            cost,
+            bins,
+            node_start,
+            start,
+            offset,
+            cap,
+            u,
+            t,
+            goal[r],
+            action_seconds,
+            r,
+        )
+        node_seconds[r] = seconds
+        _goal_features(
+            observation,
+            r,
+            seconds,
+            action_seconds,
+            mask,
+            u,
+            budget,
+            at_goal,
+        )
+        stay = t - moved_at[r]
+        observation[r, at_stay] = stay / (stay + DELAY_HALF)
+        now = -reward_scale * min(seconds, budget)
+        if goal_shaping != 0.0:
+            reward[r] += goal_shaping * (now - potential[r])
+        potential[r] = now
 
 
-# Inlined into the passes: a call increfs and decrefs the arrays it is given, atomic
-# operations that cost more than the robot's observation itself.
 @numba.njit(cache=True, inline="always")
-def _observe_robot(tables, plan, profile_values, robots, r):
-    """Write robot r's observation into its row of `robots.observation` as
-    `spaces.flatten` lays it out (exactly `TopoNavEnv._observation`) and its goal seconds
-    into `robots.node_seconds[r]` and `robots.action_seconds[r]`; return its goal-shaping
-    potential (`TopoNavEnv._goal_potential`)."""
-    node, goal, t = robots.node[r], robots.goal[r], robots.time[r]
-    row, action_seconds = robots.observation[r], robots.action_seconds[r]
-    n_nodes, n_actions = tables.mask.shape
-    max_degree = n_actions - 1
-    cell = min(_clock_cell(tables.origin, tables.step, t), tables.cells - 1)
-    b = tables.bin_of_cell[cell]
-    row[tables.at_node : tables.at_node + n_nodes] = 0.0
-    row[tables.at_node + node] = 1.0
-    row[tables.at_goal : tables.at_goal + n_nodes] = 0.0
-    row[tables.at_goal + goal] = 1.0
-    features = tables.features[cell]
-    row[tables.at_time : tables.at_time + features.shape[0]] = features
-    row[tables.at_edge_success : tables.at_edge_success + max_degree] = tables.success_obs[node, b]
-    edge_duration = tables.duration_obs[node, b]
-    row[tables.at_edge_duration : tables.at_edge_duration + max_degree] = edge_duration
-    mask = tables.mask[node]
+def _write_layout(
+    at_layout, observation, r, u, g, cell, b, mask, features, success_obs, duration_obs
+):
+    """Robot r's one-hot node and goal, the time features of clock cell `cell`, the edge
+    forecasts of bin b and the action mask of node u, element by element into row r of
+    `observation` (a row view would incref it); `at_layout` the columns they start at."""
+    n_nodes, n_actions = mask.shape
+    at_node, at_goal, at_time, at_success, at_duration, at_action_mask = at_layout
+    for k in range(n_nodes):
+        observation[r, at_node + k] = 1.0 if k == u else 0.0
+        observation[r, at_goal + k] = 1.0 if k == g else 0.0
+    for k in range(features.shape[1]):
+        observation[r, at_time + k] = features[cell, k]
+    for k in range(n_actions - 1):
+        observation[r, at_success + k] = success_obs[u, b, k]
+        observation[r, at_duration + k] = duration_obs[u, b, k]
     for a in range(n_actions):
-        row[tables.at_action_mask + a] = mask[a]
-    node_start, start, offset, cap = profile_values
-    profile = GoalProfile(node_start[goal], start, offset, cap)
-    seconds = profile_goal_seconds(plan, profile, node, t, goal, action_seconds)
-    robots.node_seconds[r] = seconds
-    features = GoalFeatures(
-        row[tables.at_goal_time : tables.at_goal_time + 1],
-        row[tables.at_action_goal_time : tables.at_action_goal_time + n_actions],
-        row[tables.at_action_delay : tables.at_action_delay + n_actions],
+        observation[r, at_action_mask + a] = mask[u, a]
+
+
+@numba.njit(cache=True, inline="always")
+def _goal_seconds(indptr, targets, cost, bins, node_start, start, offset, cap, u, t, g, out, r):
+    """`profile_goal_seconds` of robot r (at node u at time t, goal g) into row r of `out`,
+    reading the joined profiles (`GoalProfiles.values`) and the search graph's arrays
+    (`bins`: its grid start, bin step and the wait action's seconds)."""
+    grid_start, bin_step, wait = bins
+    n_actions = out.shape[1]
+    if u == g:
+        for a in range(n_actions):
+            out[r, a] = 0.0
+        return 0.0
+    for a in range(n_actions):
+        out[r, a] = np.inf
+    node_seconds = (
+        profile_arrival(start, offset, cap, node_start[g, u], node_start[g, u + 1], t) - t
     )
-    robot_goal_features(seconds, action_seconds, mask, tables.time_budget, features)
-    stay = t - robots.moved_at[r]
-    row[tables.at_stay] = stay / (stay + DELAY_HALF)
-    return -tables.reward_scale * min(seconds, tables.time_budget)
+    b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
+    for s in range(indptr[u], indptr[u + 1]):
+        v, ready = targets[s], t + cost[b, s]
+        there = profile_arrival(start, offset, cap, node_start[g, v], node_start[g, v + 1], ready)
+        out[r, s - indptr[u]] = there - t
+    waited = profile_arrival(start, offset, cap, node_start[g, u], node_start[g, u + 1], t + wait)
+    out[r, n_actions - 1] = waited - t
+    return node_seconds
+
+
+@numba.njit(cache=True, inline="always")
+def _goal_features(observation, r, node_seconds, action_seconds, mask, u, horizon, at_goal):
+    """`robot_goal_features` of robot r at node u (its goal seconds, `mask[u]` its valid
+    actions) element by element into row r of `observation`, at the columns `at_goal` (goal
+    time, action goal times, action delays)."""
+    at_goal_time, at_action_goal_time, at_action_delay = at_goal
+    observation[r, at_goal_time] = min(node_seconds / horizon, 1.0)
+    for a in range(action_seconds.shape[1]):
+        seconds = action_seconds[r, a]
+        if mask[u, a] != 0 and math.isfinite(seconds):
+            observation[r, at_action_goal_time + a] = min(seconds / horizon, 1.0)
+            excess = max(seconds - node_seconds, 0.0)
+            observation[r, at_action_delay + a] = excess / (excess + DELAY_HALF)
+        else:
+            observation[r, at_action_goal_time + a] = 1.0
+            observation[r, at_action_delay + a] = 1.0
