@@ -805,6 +805,13 @@ def _move_robots(tables, robots, resetting, actions, result):
     deadline, steps, done = robots.deadline, robots.steps, robots.done
     n_actions, origin, step = tables.mask.shape[1], tables.origin, tables.step
     reward_scale, max_steps = tables.reward_scale, tables.max_steps
+    # The truth read first, in a loop of its own (into `duration` and `terminated`): its
+    # loads, cache misses in tables of robots x days, overlap when no branch waits on them.
+    for r in range(actions.shape[0]):
+        if not resetting[r]:
+            cell = _clock_cell(origin, step, time[r])
+            edge = column[node[r] * n_actions + actions[r]]
+            duration[r], terminated[r] = seconds_of[r, cell, edge], success[r, cell, edge]
     ended = 0
     for r in range(actions.shape[0]):
         if resetting[r]:
@@ -812,20 +819,17 @@ def _move_robots(tables, robots, resetting, actions, result):
             outcome[r] = RESET
             terminated[r] = truncated[r] = False
             continue
-        cell = _clock_cell(origin, step, time[r])
         slot = node[r] * n_actions + actions[r]
-        edge = column[slot]
-        seconds = seconds_of[r, cell, edge]
+        seconds = duration[r]
         reward[r] = -reward_scale * seconds - penalty[slot]
         time[r] += seconds
-        if success[r, cell, edge]:
-            node[r] = edge_target[edge]
+        if terminated[r]:  # the move succeeded
+            node[r] = edge_target[column[slot]]
             moved_at[r] = time[r]
             outcome[r] = MOVED
         else:
             outcome[r] = stay_outcome[slot]
         steps[r] += 1
-        duration[r] = seconds
         terminated[r] = node[r] == goal[r]
         truncated[r] = not terminated[r] and (time[r] >= deadline[r] or steps[r] >= max_steps)
         done[r] = terminated[r] or truncated[r]
