@@ -246,59 +246,88 @@ def observe_floats(state, node, t, goal, stay_seconds):
     degree = cells.success_obs.shape[2]
     buffer[at[1] : at[1] + degree] = cells.success_obs[node, b]
     buffer[at[2] : at[2] + degree] = cells.duration_obs[node, b]
-    seconds = state.seconds
-    node_seconds = profile_goal_seconds(state.plan, state.profile, node, t, goal, seconds.action[0])
-    seconds.node[0] = node_seconds
-    n_actions = seconds.action.shape[1]
-    row = GoalFeatures(
-        buffer[at[3] : at[3] + 1],
-        buffer[at[4] : at[4] + n_actions],
-        buffer[at[5] : at[5] + n_actions],
+    seconds, graph, (node_start, start, offset, cap) = (
+        state.seconds,
+        state.plan.graph,
+        state.profile,
     )
-    robot_goal_features(node_seconds, seconds.action[0], state.masks[node], state.horizon, row)
+    bins = (graph.grid_start, graph.step, state.plan.wait)
+    node_seconds = profile_goal_seconds(
+        graph.indptr,
+        graph.targets,
+        graph.cost,
+        bins,
+        node_start.reshape(1, -1),
+        0,
+        start,
+        offset,
+        cap,
+        node,
+        t,
+        goal,
+        seconds.action,
+        0,
+    )
+    seconds.node[0] = node_seconds
+    at_goal = (at[3], at[4], at[5])
+    rows = buffer.reshape(1, -1)
+    robot_goal_features(
+        rows, 0, node_seconds, seconds.action, state.masks, node, state.horizon, at_goal
+    )
     buffer[at[6]] = stay_seconds / (stay_seconds + DELAY_HALF)
     return node_seconds
 
 
 @numba.njit(cache=True, inline="always")  # a call's atomic increfs cost more than its searches
-def profile_goal_seconds(plan, profile, u, t, g, out):
-    """One robot's row of `GoalTimes`: writes `out[a]`, the seconds to goal `g` through each
-    action at node `u` at time `t`, and returns the node's seconds, read from `profile`
-    (g's `GoalProfile`): the arrivals a search would give (to TOLERANCE), in O(log pieces)
-    each instead of a search each."""
-    graph = plan.graph
-    out[:] = np.inf
+def profile_goal_seconds(
+    indptr, targets, cost, bins, node_start, row, start, offset, cap, u, t, g, out, r
+):
+    """Robot r's goal seconds, read from a goal's profile: writes `out[r, a]`, the seconds to
+    goal `g` through each action at node `u` at time `t`, and returns the node's seconds:
+    the arrivals a search would give (to TOLERANCE), in O(log pieces) each instead of a
+    search each. The profile is g's `GoalProfile` with its node starts in `node_start[row]`
+    (joined profiles keep one row per goal); `indptr`, `targets` and `cost` are the search
+    graph's, `bins` its grid start, its bin step and the wait action's seconds. Arrays and
+    scalars only, element by element: a NamedTuple of arrays or a row view handed to an
+    inlined function increfs each array atomically, per robot."""
+    grid_start, bin_step, wait = bins
+    n_actions = out.shape[1]
     if u == g:
-        out[:] = 0.0
+        for a in range(n_actions):
+            out[r, a] = 0.0
         return 0.0
-    node_start, start, offset, cap = profile
-    indptr, cost = graph.indptr, graph.cost
-    node_seconds = profile_arrival(start, offset, cap, node_start[u], node_start[u + 1], t) - t
-    b = min(max(math.floor((t - graph.grid_start) / graph.step), 0), cost.shape[0] - 1)
+    for a in range(n_actions):
+        out[r, a] = np.inf
+    first, end = node_start[row, u], node_start[row, u + 1]
+    node_seconds = profile_arrival(start, offset, cap, first, end, t) - t
+    b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
-        v, ready = graph.targets[s], t + cost[b, s]
-        there = profile_arrival(start, offset, cap, node_start[v], node_start[v + 1], ready)
-        out[s - indptr[u]] = there - t
-    wait = profile_arrival(start, offset, cap, node_start[u], node_start[u + 1], t + plan.wait)
-    out[out.shape[0] - 1] = wait - t
+        v, ready = targets[s], t + cost[b, s]
+        there = profile_arrival(
+            start, offset, cap, node_start[row, v], node_start[row, v + 1], ready
+        )
+        out[r, s - indptr[u]] = there - t
+    waited = profile_arrival(start, offset, cap, first, end, t + wait)
+    out[r, n_actions - 1] = waited - t
     return node_seconds
 
 
-@numba.njit(cache=True)
-def robot_goal_features(node_seconds, action_seconds, mask, horizon, out):
-    """One robot's rows of `goal_observations` into `out` (a GoalFeatures of its rows:
-    `goal_time` (1,), `action_goal_time` and `action_delay` (A,)), computed in float64 and
-    stored in the given (float32) arrays."""
-    out.goal_time[0] = min(node_seconds / horizon, 1.0)
-    for a in range(action_seconds.shape[0]):
-        seconds = action_seconds[a]
-        if mask[a] != 0 and math.isfinite(seconds):
-            out.action_goal_time[a] = min(seconds / horizon, 1.0)
+@numba.njit(cache=True, inline="always")
+def robot_goal_features(observation, r, node_seconds, action_seconds, mask, u, horizon, at_goal):
+    """Robot r's goal features at node u (its goal seconds, `mask[u]` its valid actions),
+    computed in float64, into row r of `observation` at the columns `at_goal` (goal time,
+    action goal times, action delays)."""
+    at_goal_time, at_action_goal_time, at_action_delay = at_goal
+    observation[r, at_goal_time] = min(node_seconds / horizon, 1.0)
+    for a in range(action_seconds.shape[1]):
+        seconds = action_seconds[r, a]
+        if mask[u, a] != 0 and math.isfinite(seconds):
+            observation[r, at_action_goal_time + a] = min(seconds / horizon, 1.0)
             excess = max(seconds - node_seconds, 0.0)  # rounding can leave -1e-12
-            out.action_delay[a] = excess / (excess + DELAY_HALF)
+            observation[r, at_action_delay + a] = excess / (excess + DELAY_HALF)
         else:
-            out.action_goal_time[a] = 1.0
-            out.action_delay[a] = 1.0
+            observation[r, at_action_goal_time + a] = 1.0
+            observation[r, at_action_delay + a] = 1.0
 
 
 # Sums taken in another order than a search's shift breakpoints by a few ulps (2.4e-7 s

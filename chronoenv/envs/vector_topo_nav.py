@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
@@ -23,8 +22,9 @@ from chronoenv.envs.goal_times import (
     GoalPlan,
     GoalProfile,
     goal_plan_of,
-    profile_arrival,
+    profile_goal_seconds,
     profile_of,
+    robot_goal_features,
 )
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
@@ -884,12 +884,13 @@ def _observe_rows(state, which, reward, goal_shaping):
             success_obs,
             duration_obs,
         )
-        seconds = _goal_seconds(
+        seconds = profile_goal_seconds(
             indptr,
             targets,
             cost,
             bins,
             node_start,
+            goal[r],
             start,
             offset,
             cap,
@@ -900,7 +901,7 @@ def _observe_rows(state, which, reward, goal_shaping):
             r,
         )
         node_seconds[r] = seconds
-        _goal_features(
+        robot_goal_features(
             observation,
             r,
             seconds,
@@ -937,47 +938,3 @@ def _write_layout(
         observation[r, at_duration + k] = duration_obs[u, b, k]
     for a in range(n_actions):
         observation[r, at_action_mask + a] = mask[u, a]
-
-
-@numba.njit(cache=True, inline="always")
-def _goal_seconds(indptr, targets, cost, bins, node_start, start, offset, cap, u, t, g, out, r):
-    """`profile_goal_seconds` of robot r (at node u at time t, goal g) into row r of `out`,
-    reading the joined profiles (`GoalProfiles.values`) and the search graph's arrays
-    (`bins`: its grid start, bin step and the wait action's seconds)."""
-    grid_start, bin_step, wait = bins
-    n_actions = out.shape[1]
-    if u == g:
-        for a in range(n_actions):
-            out[r, a] = 0.0
-        return 0.0
-    for a in range(n_actions):
-        out[r, a] = np.inf
-    node_seconds = (
-        profile_arrival(start, offset, cap, node_start[g, u], node_start[g, u + 1], t) - t
-    )
-    b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
-    for s in range(indptr[u], indptr[u + 1]):
-        v, ready = targets[s], t + cost[b, s]
-        there = profile_arrival(start, offset, cap, node_start[g, v], node_start[g, v + 1], ready)
-        out[r, s - indptr[u]] = there - t
-    waited = profile_arrival(start, offset, cap, node_start[g, u], node_start[g, u + 1], t + wait)
-    out[r, n_actions - 1] = waited - t
-    return node_seconds
-
-
-@numba.njit(cache=True, inline="always")
-def _goal_features(observation, r, node_seconds, action_seconds, mask, u, horizon, at_goal):
-    """`robot_goal_features` of robot r at node u (its goal seconds, `mask[u]` its valid
-    actions) element by element into row r of `observation`, at the columns `at_goal` (goal
-    time, action goal times, action delays)."""
-    at_goal_time, at_action_goal_time, at_action_delay = at_goal
-    observation[r, at_goal_time] = min(node_seconds / horizon, 1.0)
-    for a in range(action_seconds.shape[1]):
-        seconds = action_seconds[r, a]
-        if mask[u, a] != 0 and math.isfinite(seconds):
-            observation[r, at_action_goal_time + a] = min(seconds / horizon, 1.0)
-            excess = max(seconds - node_seconds, 0.0)
-            observation[r, at_action_delay + a] = excess / (excess + DELAY_HALF)
-        else:
-            observation[r, at_action_goal_time + a] = 1.0
-            observation[r, at_action_delay + a] = 1.0
