@@ -268,7 +268,8 @@ class VectorTopoNavEnv(VectorEnv):
     float32 because SB3's torch policies take float32 (so `planners.rl.vec_env` hands the
     rows over without a cast) and it halves the batch's memory. One compiled pass
     (`_step_robots`) steps every robot and writes its observation straight into such a row;
-    the Dict observations are copies of the rows' slices.
+    a Dict observation's float keys are column views of one fresh copy of the rows (not
+    C-contiguous), its "node", "goal" and "action_mask" fresh arrays of their own.
     """
 
     # gymnasium's VectorEnv declares `metadata` an instance attribute, so no ClassVar here
@@ -323,9 +324,11 @@ class VectorTopoNavEnv(VectorEnv):
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
-        self._dict_columns = [
-            (key, self._slices[key], space.dtype)
+        self._dict_keys = tuple(self.dict_observation_space.spaces)
+        self._float_columns = [
+            (key, self._slices[key])
             for key, space in self.dict_observation_space.spaces.items()
+            if space.dtype == np.float32
         ]
         # The kernels take plain tuples (quick to pass to numba, see
         # `planners.td_dijkstra.CompiledGraph`) and name their fields again.
@@ -636,16 +639,16 @@ class VectorTopoNavEnv(VectorEnv):
         """Fresh arrays of the observations of `robots` (default: every robot), the flat
         rows or the Dict built from their slices."""
         which = slice(None) if robots is None else robots
-        rows = self._flat[which]  # a view (every robot) or a copy (robots given)
+        rows = self._flat.copy() if robots is None else self._flat[robots]
         if self.flatten:
-            return rows.copy() if robots is None else rows
-        observation = {}
-        for key, columns, dtype in self._dict_columns:
-            if key in ("node", "goal"):
-                observation[key] = getattr(self.robots, key)[which].copy()
-            else:
-                observation[key] = rows[:, columns].astype(dtype)  # (astype copies)
-        return observation
+            return rows
+        # One copy of the rows, the float keys its column views (a strided copy per key
+        # costs more than the whole copy).
+        observation = {key: rows[:, columns] for key, columns in self._float_columns}
+        observation["node"] = self.robots.node[which].copy()
+        observation["goal"] = self.robots.goal[which].copy()
+        observation["action_mask"] = self.layout.mask.take(self.robots.node[which], axis=0)
+        return {key: observation[key] for key in self._dict_keys}
 
     def _infos(self, duration: np.ndarray, outcome: np.ndarray, included: np.ndarray) -> dict:
         values = {
