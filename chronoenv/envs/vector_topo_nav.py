@@ -613,27 +613,21 @@ class VectorTopoNavEnv(VectorEnv):
         _observe_robots(self._state, robots)
 
     def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
-        state = self.robots
-        for robot in robots:
+        state, clock, budget = self.robots, self.clock, self.settings.time_budget
+        world, layout, allowed = self.world, self.layout, self._template._allowed_starts
+        for robot in robots.tolist():  # Python ints index faster than numpy ones
             seed = seeds[robot]
             if seed is not None:
                 self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
                 self.truth.forget(robot)
-            rng = self.robot_rng(robot)
+            uniforms = self.robot_rng(robot).random(3)
             start_time, start, goal = episode_start(
-                self.world,
-                self.layout,
-                self.clock,
-                self.settings.time_budget,
-                rng.random(3),
-                options,
-                self._template._allowed_starts,
+                world, layout, clock, budget, uniforms, options, allowed
             )
             state.time[robot] = state.moved_at[robot] = start_time
-            state.deadline[robot] = self.clock.deadline(start_time, self.settings.time_budget)
+            state.deadline[robot] = clock.deadline(start_time, budget)
             state.node[robot], state.goal[robot] = start, goal
-        state.steps[robots] = 0
-        state.done[robots] = False
+            state.steps[robot], state.done[robot] = 0, False
 
     def _observation(self, robots: np.ndarray | None = None) -> np.ndarray | dict:
         """Fresh arrays of the observations of `robots` (default: every robot), the flat
