@@ -475,3 +475,22 @@ def test_a_deep_copy_of_the_vector_env_steps_as_the_original():
             np.testing.assert_array_equal(copy_obs[key], obs[key], err_msg=key)
         np.testing.assert_array_equal(copy_reward, reward)
         np.testing.assert_array_equal(copy_terminated | copy_truncated, terminated | truncated)
+
+
+@pytest.mark.parametrize("flatten", [False, True])
+def test_observations_kept_by_the_caller_stay_as_they_were_returned(flatten):
+    def arrays(observation):
+        return list(observation.values()) if isinstance(observation, dict) else [observation]
+
+    env = VectorTopoNavEnv(N, CONFIG, flatten=flatten)
+    kept = [env.reset(seed=4)[0]]
+    snapshots = [deepcopy(kept[0])]
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        masks = env.action_masks()
+        kept.append(env.step((rng.random(masks.shape) * masks).argmax(axis=1))[0])
+        snapshots.append(deepcopy(kept[-1]))
+    for observation, snapshot in zip(kept, snapshots, strict=True):
+        for value, expected in zip(arrays(observation), arrays(snapshot), strict=True):
+            np.testing.assert_array_equal(value, expected)
+            assert not np.shares_memory(value, env.robots.observation)
