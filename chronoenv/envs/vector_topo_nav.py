@@ -268,7 +268,8 @@ class VectorTopoNavEnv(VectorEnv):
     float32 because SB3's torch policies take float32 (so `planners.rl.vec_env` hands the
     rows over without a cast) and it halves the batch's memory. One compiled pass
     (`_step_robots`) steps every robot and writes its observation straight into such a row;
-    the Dict observations are copies of the rows' slices.
+    a Dict observation's float keys are column views of one fresh copy of the rows (not
+    C-contiguous), its "node", "goal" and "action_mask" fresh arrays of their own.
     """
 
     # gymnasium's VectorEnv declares `metadata` an instance attribute, so no ClassVar here
@@ -323,9 +324,11 @@ class VectorTopoNavEnv(VectorEnv):
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
-        self._dict_columns = [
-            (key, self._slices[key], space.dtype)
+        self._dict_keys = tuple(self.dict_observation_space.spaces)
+        self._float_columns = [
+            (key, self._slices[key])
             for key, space in self.dict_observation_space.spaces.items()
+            if space.dtype == np.float32
         ]
         # The kernels take plain tuples (quick to pass to numba, see
         # `planners.td_dijkstra.CompiledGraph`) and name their fields again.
@@ -610,42 +613,36 @@ class VectorTopoNavEnv(VectorEnv):
         _observe_robots(self._state, robots)
 
     def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
-        state = self.robots
-        for robot in robots:
+        state, clock, budget = self.robots, self.clock, self.settings.time_budget
+        world, layout, allowed = self.world, self.layout, self._template._allowed_starts
+        for robot in robots.tolist():  # Python ints index faster than numpy ones
             seed = seeds[robot]
             if seed is not None:
                 self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
                 self.truth.forget(robot)
-            rng = self.robot_rng(robot)
+            uniforms = self.robot_rng(robot).random(3)
             start_time, start, goal = episode_start(
-                self.world,
-                self.layout,
-                self.clock,
-                self.settings.time_budget,
-                rng.random(3),
-                options,
-                self._template._allowed_starts,
+                world, layout, clock, budget, uniforms, options, allowed
             )
             state.time[robot] = state.moved_at[robot] = start_time
-            state.deadline[robot] = self.clock.deadline(start_time, self.settings.time_budget)
+            state.deadline[robot] = clock.deadline(start_time, budget)
             state.node[robot], state.goal[robot] = start, goal
-        state.steps[robots] = 0
-        state.done[robots] = False
+            state.steps[robot], state.done[robot] = 0, False
 
     def _observation(self, robots: np.ndarray | None = None) -> np.ndarray | dict:
         """Fresh arrays of the observations of `robots` (default: every robot), the flat
         rows or the Dict built from their slices."""
         which = slice(None) if robots is None else robots
-        rows = self._flat[which]  # a view (every robot) or a copy (robots given)
+        rows = self._flat.copy() if robots is None else self._flat[robots]
         if self.flatten:
-            return rows.copy() if robots is None else rows
-        observation = {}
-        for key, columns, dtype in self._dict_columns:
-            if key in ("node", "goal"):
-                observation[key] = getattr(self.robots, key)[which].copy()
-            else:
-                observation[key] = rows[:, columns].astype(dtype)  # (astype copies)
-        return observation
+            return rows
+        # One copy of the rows, the float keys its column views (a strided copy per key
+        # costs more than the whole copy).
+        observation = {key: rows[:, columns] for key, columns in self._float_columns}
+        observation["node"] = self.robots.node[which].copy()
+        observation["goal"] = self.robots.goal[which].copy()
+        observation["action_mask"] = self.layout.mask.take(self.robots.node[which], axis=0)
+        return {key: observation[key] for key in self._dict_keys}
 
     def _infos(self, duration: np.ndarray, outcome: np.ndarray, included: np.ndarray) -> dict:
         values = {
