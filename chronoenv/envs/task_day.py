@@ -213,8 +213,12 @@ class DayTasks:
         agent then finds the next task due at a low index instead of searching all of
         them)."""
         k = settings.n_tasks
-        length = rng.uniform(*settings.window_seconds, k)
-        opens = start + rng.uniform(0.0, 1.0, k) * (settings.day_seconds - length)
+        shortest, longest = settings.window_seconds
+        # rng.uniform(low, high, k) is low + (high - low) * rng.random(k), value for value, so
+        # one call draws the lengths' and the placements' uniforms (uniform(0, 1) is random).
+        uniforms = rng.random(2 * k)
+        length = shortest + (longest - shortest) * uniforms[:k]
+        opens = start + uniforms[k:] * (settings.day_seconds - length)
         node = nodes[rng.integers(0, nodes.size, k)]
         duration = rng.uniform(*settings.task_seconds, k)
         priority = rng.integers(1, settings.max_priority + 1, k).astype(np.float64)
@@ -228,8 +232,12 @@ class DayTasks:
         )
 
     def as_dicts(self) -> list[dict]:
+        """One dict per task with TASK_FIELDS (a literal: twice as fast as dict(zip()))."""
         rows = zip(*(getattr(self, f).tolist() for f in TASK_FIELDS), strict=True)
-        return [dict(zip(TASK_FIELDS, row, strict=True)) for row in rows]
+        return [
+            {"node": node, "opens": opens, "closes": closes, "duration": length, "priority": p}
+            for node, opens, closes, length, p in rows
+        ]
 
 
 def day_nodes(world: World) -> tuple[np.ndarray, np.ndarray]:

@@ -12,7 +12,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from tiny_maps import SPLIT, tiny_map_world
 
 import chronoenv
-from chronoenv.envs.task_day import TaskDayEnv
+from chronoenv.envs.task_day import TASK_FIELDS, DayTasks, TaskDayEnv
 from chronoenv.tasks.day import DayAgent
 from planners.rl import RandomAgent, evaluate_agent, summarize
 from planners.rl.baselines import planner_agent
@@ -118,6 +118,34 @@ def test_drawn_tasks_are_listed_by_the_opening_of_their_windows():
         _, info = env.reset(seed=seed)
         opens = [task["opens"] for task in info["tasks"]]
         assert opens == sorted(opens)
+
+
+def reference_day(settings, nodes, start, rng) -> list[dict]:
+    """A day's tasks drawn as `DayTasks.drawn` documents them, one numpy draw per quantity,
+    sorted by opening with Python's stable sort."""
+    k = settings.n_tasks
+    length = rng.uniform(*settings.window_seconds, k)
+    opens = start + rng.uniform(0.0, 1.0, k) * (settings.day_seconds - length)
+    node = nodes[rng.integers(0, nodes.size, k)]
+    duration = rng.uniform(*settings.task_seconds, k)
+    priority = rng.integers(1, settings.max_priority + 1, k)
+    rows = zip(node.tolist(), opens.tolist(), (opens + length).tolist(), duration.tolist(),
+               priority.astype(float).tolist(), strict=True)  # fmt: skip
+    tasks = [dict(zip(TASK_FIELDS, row, strict=True)) for row in rows]
+    return sorted(tasks, key=lambda task: task["opens"])
+
+
+@pytest.mark.parametrize(
+    "config", [{}, {"n_tasks": 1}, {"n_tasks": 13, "window_hours": [0.1, 3.0], "max_priority": 7}]
+)
+def test_drawn_tasks_and_the_draws_after_them_match_one_draw_per_quantity(config):
+    env = TaskDayEnv({**SMALL_OFFICE, **config})
+    for seed in range(20):
+        rng, reference = np.random.default_rng(seed), np.random.default_rng(seed)
+        start = 1.7e9 + 977.25 * seed
+        drawn = DayTasks.drawn(env.settings, env.goal_nodes, start, rng)
+        assert drawn.as_dicts() == reference_day(env.settings, env.goal_nodes, start, reference)
+        assert rng.random() == reference.random()
 
 
 def first_valid_task_day(env: TaskDayEnv, seed: int, options: dict | None) -> list:
