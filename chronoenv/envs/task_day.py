@@ -213,23 +213,24 @@ class DayTasks:
         agent then finds the next task due at a low index instead of searching all of
         them)."""
         k = settings.n_tasks
-        shortest, longest = settings.window_seconds
         # rng.uniform(low, high, k) is low + (high - low) * rng.random(k), value for value, so
         # one call draws the lengths' and the placements' uniforms (uniform(0, 1) is random).
         uniforms = rng.random(2 * k)
-        length = shortest + (longest - shortest) * uniforms[:k]
-        opens = start + uniforms[k:] * (settings.day_seconds - length)
-        node = nodes[rng.integers(0, nodes.size, k)]
+        picks = rng.integers(0, nodes.size, k)
         duration = rng.uniform(*settings.task_seconds, k)
-        priority = rng.integers(1, settings.max_priority + 1, k).astype(np.float64)
-        order = np.argsort(opens, kind="stable")
-        return cls(
-            node=node[order],
-            opens=opens[order],
-            closes=(opens + length)[order],
-            duration=duration[order],
-            priority=priority[order],
+        priority = rng.integers(1, settings.max_priority + 1, k)
+        tasks = cls(np.empty(k, np.int64), *(np.empty(k) for _ in range(4)))
+        shortest, longest = settings.window_seconds
+        _sorted_day(
+            (nodes, uniforms, picks, duration, priority),
+            (start, shortest, longest, settings.day_seconds),
+            tasks.columns(),
         )
+        return tasks
+
+    def columns(self) -> tuple[np.ndarray, ...]:
+        """The arrays in TASK_FIELDS order."""
+        return self.node, self.opens, self.closes, self.duration, self.priority
 
     def as_dicts(self) -> list[dict]:
         """One dict per task with TASK_FIELDS (a literal: twice as fast as dict(zip()))."""
@@ -432,8 +433,8 @@ class TaskDayEnv(ChronoEnv):
         self.tasks = (
             DayTasks.given(self.world, options["tasks"], k) if "tasks" in options else drawn
         )
-        for column, field in zip(self._task_columns, TASK_FIELDS, strict=True):
-            column[:] = getattr(self.tasks, field)
+        for column, values in zip(self._task_columns, self.tasks.columns(), strict=True):
+            column[:] = values
         self._task_dicts = self.tasks.as_dicts()  # the info's "tasks", fixed for the day
         self._start = self._time = start
         self._day_end = self.clock.deadline(start, self.settings.day_seconds)
@@ -598,6 +599,33 @@ def _clip_unit(x: float) -> float:
     """`np.clip(x, 0.0, 1.0)` for one value, with numpy's comparisons (so -0.0 gives 0.0)."""
     low = x if x > 0.0 else 0.0
     return low if low < 1.0 else 1.0
+
+
+@numba.njit(cache=True)
+def _sorted_day(draws, day, out):
+    """`DayTasks.drawn`'s tasks from its draws (task nodes, the 2k uniforms, node picks,
+    durations, integer priorities) and `day` (start, shortest and longest window, day
+    seconds), written into `out` (TASK_FIELDS) sorted stably by opening."""
+    nodes, uniforms, picks, duration, priority = draws
+    start, shortest, longest, day_seconds = day
+    k = picks.shape[0]
+    length = shortest + (longest - shortest) * uniforms[:k]
+    opens = start + uniforms[k:] * (day_seconds - length)
+    order = np.arange(k)
+    for i in range(1, k):  # insertion sort: stable, and the fastest for a day's few tasks
+        moved, j = order[i], i
+        while j > 0 and opens[order[j - 1]] > opens[moved]:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = moved
+    node_out, opens_out, closes_out, duration_out, priority_out = out
+    for i in range(k):
+        task = order[i]
+        node_out[i] = nodes[picks[task]]
+        opens_out[i] = opens[task]
+        closes_out[i] = opens[task] + length[task]
+        duration_out[i] = duration[task]
+        priority_out[i] = priority[task]
 
 
 def _trip_log(rows: int, kept: TripLog | None = None, n_kept: int = 0) -> TripLog:
