@@ -391,6 +391,7 @@ class TaskDayEnv(ChronoEnv):
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
         self._any_valid = False  # whether a task is valid (the mask's task entries)
+        self._value_parts = _value_parts(k)
         self._state = self._new_state()
 
     def _new_state(self) -> DayState:
@@ -563,11 +564,10 @@ class TaskDayEnv(ChronoEnv):
             values,
             flags,
         )
-        features = TASK_ROWS * k
-        rows = values[:features].reshape(TASK_ROWS, k)
-        time, elapsed = values[features : features + TIME_FEATURES], values[-1:]
-        parts = (self._node, time, elapsed, *rows, flags[: k + 1])
-        observation = dict(zip(OBSERVATION_KEYS, parts, strict=True))
+        observation: dict[str, Any] = {"node": self._node}
+        for key, part in self._value_parts:  # a loop of slices: half the time of a reshape's
+            observation[key] = values[part]
+        observation["action_mask"] = flags[: k + 1]
         info = {
             "sim_time": t,
             "duration": duration,
@@ -640,6 +640,15 @@ def _trip_log(rows: int, kept: TripLog | None = None, n_kept: int = 0) -> TripLo
 def _value_count(n_tasks: int) -> int:
     """The floats of one observation: the task rows, the time features, the day elapsed."""
     return TASK_ROWS * n_tasks + TIME_FEATURES + 1
+
+
+def _value_parts(n_tasks: int) -> tuple[tuple[str, slice], ...]:
+    """(key, slice of the values) of the observation's float entries, in OBSERVATION_KEYS'
+    order: the time features, the day elapsed, then the task rows (see `_value_count`)."""
+    time = slice(TASK_ROWS * n_tasks, TASK_ROWS * n_tasks + TIME_FEATURES)
+    rows = (slice(row * n_tasks, (row + 1) * n_tasks) for row in range(TASK_ROWS))
+    parts = (time, slice(time.stop, time.stop + 1), *rows)
+    return tuple(zip(OBSERVATION_KEYS[1:-1], parts, strict=True))
 
 
 def _flag_count(n_tasks: int) -> int:
