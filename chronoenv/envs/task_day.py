@@ -213,23 +213,32 @@ class DayTasks:
         agent then finds the next task due at a low index instead of searching all of
         them)."""
         k = settings.n_tasks
-        length = rng.uniform(*settings.window_seconds, k)
-        opens = start + rng.uniform(0.0, 1.0, k) * (settings.day_seconds - length)
-        node = nodes[rng.integers(0, nodes.size, k)]
+        # rng.uniform(low, high, k) is low + (high - low) * rng.random(k), value for value, so
+        # one call draws the lengths' and the placements' uniforms (uniform(0, 1) is random).
+        uniforms = rng.random(2 * k)
+        picks = rng.integers(0, nodes.size, k)
         duration = rng.uniform(*settings.task_seconds, k)
-        priority = rng.integers(1, settings.max_priority + 1, k).astype(np.float64)
-        order = np.argsort(opens, kind="stable")
-        return cls(
-            node=node[order],
-            opens=opens[order],
-            closes=(opens + length)[order],
-            duration=duration[order],
-            priority=priority[order],
+        priority = rng.integers(1, settings.max_priority + 1, k)
+        tasks = cls(np.empty(k, np.int64), *(np.empty(k) for _ in range(4)))
+        shortest, longest = settings.window_seconds
+        _sorted_day(
+            (nodes, uniforms, picks, duration, priority),
+            (start, shortest, longest, settings.day_seconds),
+            tasks.columns(),
         )
+        return tasks
+
+    def columns(self) -> tuple[np.ndarray, ...]:
+        """The arrays in TASK_FIELDS order."""
+        return self.node, self.opens, self.closes, self.duration, self.priority
 
     def as_dicts(self) -> list[dict]:
+        """One dict per task with TASK_FIELDS (a literal: twice as fast as dict(zip()))."""
         rows = zip(*(getattr(self, f).tolist() for f in TASK_FIELDS), strict=True)
-        return [dict(zip(TASK_FIELDS, row, strict=True)) for row in rows]
+        return [
+            {"node": node, "opens": opens, "closes": closes, "duration": length, "priority": p}
+            for node, opens, closes, length, p in rows
+        ]
 
 
 def day_nodes(world: World) -> tuple[np.ndarray, np.ndarray]:
@@ -382,6 +391,7 @@ class TaskDayEnv(ChronoEnv):
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
         self._any_valid = False  # whether a task is valid (the mask's task entries)
+        self._value_parts = _value_parts(k)
         self._state = self._new_state()
 
     def _new_state(self) -> DayState:
@@ -424,8 +434,8 @@ class TaskDayEnv(ChronoEnv):
         self.tasks = (
             DayTasks.given(self.world, options["tasks"], k) if "tasks" in options else drawn
         )
-        for column, field in zip(self._task_columns, TASK_FIELDS, strict=True):
-            column[:] = getattr(self.tasks, field)
+        for column, values in zip(self._task_columns, self.tasks.columns(), strict=True):
+            column[:] = values
         self._task_dicts = self.tasks.as_dicts()  # the info's "tasks", fixed for the day
         self._start = self._time = start
         self._day_end = self.clock.deadline(start, self.settings.day_seconds)
@@ -554,11 +564,10 @@ class TaskDayEnv(ChronoEnv):
             values,
             flags,
         )
-        features = TASK_ROWS * k
-        rows = values[:features].reshape(TASK_ROWS, k)
-        time, elapsed = values[features : features + TIME_FEATURES], values[-1:]
-        parts = (self._node, time, elapsed, *rows, flags[: k + 1])
-        observation = dict(zip(OBSERVATION_KEYS, parts, strict=True))
+        observation: dict[str, Any] = {"node": self._node}
+        for key, part in self._value_parts:  # a loop of slices: half the time of a reshape's
+            observation[key] = values[part]
+        observation["action_mask"] = flags[: k + 1]
         info = {
             "sim_time": t,
             "duration": duration,
@@ -592,6 +601,33 @@ def _clip_unit(x: float) -> float:
     return low if low < 1.0 else 1.0
 
 
+@numba.njit(cache=True)
+def _sorted_day(draws, day, out):
+    """`DayTasks.drawn`'s tasks from its draws (task nodes, the 2k uniforms, node picks,
+    durations, integer priorities) and `day` (start, shortest and longest window, day
+    seconds), written into `out` (TASK_FIELDS) sorted stably by opening."""
+    nodes, uniforms, picks, duration, priority = draws
+    start, shortest, longest, day_seconds = day
+    k = picks.shape[0]
+    length = shortest + (longest - shortest) * uniforms[:k]
+    opens = start + uniforms[k:] * (day_seconds - length)
+    order = np.arange(k)
+    for i in range(1, k):  # insertion sort: stable, and the fastest for a day's few tasks
+        moved, j = order[i], i
+        while j > 0 and opens[order[j - 1]] > opens[moved]:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = moved
+    node_out, opens_out, closes_out, duration_out, priority_out = out
+    for i in range(k):
+        task = order[i]
+        node_out[i] = nodes[picks[task]]
+        opens_out[i] = opens[task]
+        closes_out[i] = opens[task] + length[task]
+        duration_out[i] = duration[task]
+        priority_out[i] = priority[task]
+
+
 def _trip_log(rows: int, kept: TripLog | None = None, n_kept: int = 0) -> TripLog:
     """Room for `rows` attempts, the first `n_kept` rows of `kept` copied in."""
     log = TripLog(*(np.empty(rows, dtype) for dtype in (np.int64, float, float, bool)))
@@ -604,6 +640,15 @@ def _trip_log(rows: int, kept: TripLog | None = None, n_kept: int = 0) -> TripLo
 def _value_count(n_tasks: int) -> int:
     """The floats of one observation: the task rows, the time features, the day elapsed."""
     return TASK_ROWS * n_tasks + TIME_FEATURES + 1
+
+
+def _value_parts(n_tasks: int) -> tuple[tuple[str, slice], ...]:
+    """(key, slice of the values) of the observation's float entries, in OBSERVATION_KEYS'
+    order: the time features, the day elapsed, then the task rows (see `_value_count`)."""
+    time = slice(TASK_ROWS * n_tasks, TASK_ROWS * n_tasks + TIME_FEATURES)
+    rows = (slice(row * n_tasks, (row + 1) * n_tasks) for row in range(TASK_ROWS))
+    parts = (time, slice(time.stop, time.stop + 1), *rows)
+    return tuple(zip(OBSERVATION_KEYS[1:-1], parts, strict=True))
 
 
 def _flag_count(n_tasks: int) -> int:
