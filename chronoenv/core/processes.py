@@ -86,16 +86,12 @@ class GridTable:
         """values[rows, bin(times)] for matching 1-D arrays of row indices and times."""
         return self.values[rows, self.grid.index(times)]
 
-    def value(self, row: int, t: float):
-        """values[row, bin(t)] for one row and time: `at` without building arrays, for the
-        envs' one query a step."""
-        return self.values[row, self.grid.index(t)]
-
     def samples(self, row: int, start: float, end: float) -> tuple[np.ndarray, np.ndarray]:
-        """(bin starts, values) of the row's bins that start in [start, end)."""
+        """(bin starts, values) of the row's bins that start in [start, end): copies, the
+        caller's own (`grid.times` is read-only and `values` is the world's table)."""
         times = self.grid.times
         first, stop = np.searchsorted(times, [start, end], side="left")
-        return times[first:stop], self.values[row, first:stop]
+        return times[first:stop].copy(), self.values[row, first:stop].copy()
 
 
 @dataclass(frozen=True)

@@ -553,13 +553,23 @@ def test_greg_door_bound_to_witham_keeps_its_weekly_profile(datasets):
     assert states.mean() == pytest.approx(train.values.mean(), abs=0.01)
 
 
-def test_grid_table_value_is_the_bin_holding_the_time():
+def test_grid_table_at_is_the_bin_holding_the_time():
     # rows: minute % 7, minute % 2, zeros; the bin of t is floor((t - T0) / 60)
     table = tiny_world().people_table
     assert table is not None
-    for row, seconds in [(0, 0.0), (0, 59.999), (0, 60.0), (1, 61.5), (0, 7 * 60.0 + 1.0)]:
-        minute = int(seconds // 60)
-        expected = [minute % 7, minute % 2, 0][row]
-        assert table.value(row, T0 + seconds) == expected
+    queries = [(0, 0.0), (0, 59.999), (0, 60.0), (1, 61.5), (0, 7 * 60.0 + 1.0), (2, 90.0)]
+    rows = np.array([row for row, _ in queries])
+    seconds = np.array([s for _, s in queries])
+    expected = [[int(s // 60) % 7, int(s // 60) % 2, 0][row] for row, s in queries]
+    np.testing.assert_array_equal(table.at(rows, T0 + seconds), expected)
     with pytest.raises(ValueError, match="outside"):
-        table.value(0, T0 - 1.0)
+        table.at(np.array([0]), np.array([T0 - 1.0]))
+
+
+def test_people_samples_are_the_callers_own_arrays():
+    world = tiny_world()
+    times, values = world.people_samples("A")
+    times[:] = -1.0
+    values[:] = -1.0
+    again_times, again_values = world.people_samples("A")
+    assert (again_times != -1.0).all() and (again_values != -1.0).all()
