@@ -321,8 +321,9 @@ class InfoTerminalEnv(PlaceEnv):
             reward, self._slot_seconds, done, False, {"people": served_people, "travel": travel}
         )
 
-    def _observation_floats(self) -> tuple[np.ndarray, ...]:
-        return self._shift.rows[self._slot], self._travel_obs[self._node]
+    def _float_buffer(self) -> np.ndarray:
+        pieces = self._shift.rows[self._slot], self._travel_obs[self._node]
+        return np.concatenate(pieces, dtype=np.float32, casting="same_kind")
 
     def _render_scene(self) -> dict:
         t = self.sim_time

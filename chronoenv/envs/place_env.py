@@ -240,16 +240,10 @@ class PlaceEnv(ChronoEnv):
     def _task_spaces(self, n_nodes: int) -> dict[str, spaces.Box]:
         """The task's observation entries and their spaces (1-D float32 boxes)."""
 
-    def _observation_floats(self) -> tuple[np.ndarray, ...]:
-        """The float entries of the observation now, "time" then the task's in the order of
-        `_task_spaces` (pieces of any float dtype, cast to float32 once; they may be
-        views of the tables). A task fills this hook or overrides `_float_buffer`."""
-        raise NotImplementedError(f"{type(self).__name__} fills no observation floats")
-
+    @abstractmethod
     def _float_buffer(self) -> np.ndarray:
-        """A fresh float32 buffer of the observation's float entries, laid out as
-        `_float_slices` says: `_observation_floats` concatenated."""
-        return np.concatenate(self._observation_floats(), dtype=np.float32, casting="same_kind")
+        """A fresh float32 buffer of the observation's float entries now, laid out as
+        `_float_slices` says: "time" then the task's in the order of `_task_spaces`."""
 
     @abstractmethod
     def _begin(self, start_time: float) -> None:
@@ -296,12 +290,8 @@ class PlaceEnv(ChronoEnv):
         self._node = place
         self._running = not (terminated or truncated)
         observation = self._observation()
-        info = {
-            "sim_time": self.sim_time,
-            "duration": duration,
-            "action_mask": self._mask.copy(),
-            **visit_info,
-        }
+        info = self._info(self.sim_time, duration, self._mask.copy())
+        info.update(visit_info)
         if not self._running:
             info["is_success"] = terminated
         return observation, reward, terminated, truncated, info
