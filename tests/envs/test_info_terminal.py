@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -11,6 +14,8 @@ from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.core.world import World
 from chronoenv.envs import info_terminal
 from chronoenv.envs.info_terminal import InfoTerminalEnv, exact_sums, suffix_sums
+from chronoenv.envs.place_env import PlaceEnv
+from tests.hostile.test_safe_files import no_hang
 
 DAY, HOUR = 86400.0, 3600.0
 SPLIT = MONDAY_ORIGIN + DAY  # act part: Tuesday
@@ -215,4 +220,58 @@ def test_a_shift_dropped_from_the_kept_ones_gives_the_same_episode(monkeypatch):
     for start in (SHIFT, SHIFT + 600.0, SHIFT):  # the second start drops the first
         env.reset(seed=0, options={"start_time": start, "start_node": "A"})
     assert list(env._shifts) == [SHIFT]
-    assert str(episode(env)) == str(expected)
+    got = episode(env)
+    assert [reward for _, reward in got] == [reward for _, reward in expected]
+    for (observation, _), (want, _) in zip(got, expected, strict=True):
+        assert observation.keys() == want.keys()
+        for key in want:
+            np.testing.assert_array_equal(observation[key], want[key], err_msg=key)
+
+
+COPIES = {"pickle": lambda env: pickle.loads(pickle.dumps(env)), "deepcopy": copy.deepcopy}
+
+
+def steps_through_resets(env: PlaceEnv, mask: np.ndarray, episodes: int) -> list:
+    """What `env` returns from now on: the rest of its episode, then `episodes` more from
+    unseeded resets (drawn from the env's own rng), stepping valid actions of a seeded rng."""
+    actions, results = np.random.default_rng(3), []
+    for _ in range(episodes + 1):
+        while True:
+            step = env.step(int(actions.choice(np.flatnonzero(mask))))
+            results.append(step)
+            mask = step[4]["action_mask"]
+            if step[2] or step[3]:
+                break
+        results.append(env.reset())
+        mask = results[-1][1]["action_mask"]
+    return results
+
+
+def assert_same_results(got: list, expected: list) -> None:
+    assert len(got) == len(expected)
+    for mine, theirs in zip(got, expected, strict=True):
+        for part, want in zip(mine, theirs, strict=True):
+            if isinstance(want, dict):
+                assert part.keys() == want.keys()
+                for key, value in want.items():
+                    np.testing.assert_array_equal(part[key], value, err_msg=key)
+            else:
+                assert part == want
+
+
+def assert_a_copy_steps_as_the_original(env: PlaceEnv, how: str) -> None:
+    """Copy `env` two steps into an episode; both then give the same results through resets."""
+    _, info = env.reset(seed=7)
+    for _ in range(2):
+        info = env.step(int(np.flatnonzero(info["action_mask"])[-1]))[4]
+    twin = COPIES[how](env)
+    with no_hang(120):
+        copied = steps_through_resets(twin, info["action_mask"], episodes=4)
+    original = steps_through_resets(env, info["action_mask"], episodes=4)
+    assert len(original) > 10
+    assert_same_results(copied, original)
+
+
+@pytest.mark.parametrize("how", sorted(COPIES))
+def test_a_copy_made_mid_episode_steps_as_the_original_through_resets(how):
+    assert_a_copy_steps_as_the_original(InfoTerminalEnv(SHORT_SHIFT), how)

@@ -11,6 +11,7 @@ from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.core.world import World
 from chronoenv.envs.person_search import PersonSearchEnv, fill_search_floats
 from chronoenv.envs.place_env import scalar_bin
+from tests.envs.test_info_terminal import COPIES, assert_a_copy_steps_as_the_original
 
 DAY, HOUR = 86400.0, 3600.0
 SPLIT = MONDAY_ORIGIN + DAY  # act part: Tuesday
@@ -152,3 +153,9 @@ def test_search_floats_are_the_rows_and_since_visit_over_the_budget_capped_at_on
     since = np.minimum((t - last) / budget, 1.0)
     naive = np.concatenate([time[5], presence[2], travel[7], since]).astype(np.float32)
     np.testing.assert_array_equal(floats, naive)
+
+
+@pytest.mark.parametrize("how", sorted(COPIES))
+def test_a_copy_made_mid_episode_steps_as_the_original_through_resets(how):
+    env = PersonSearchEnv({"world": WORLD, "predictor": "oracle", "person_seed": 1})
+    assert_a_copy_steps_as_the_original(env, how)
