@@ -323,8 +323,8 @@ def vector_cartpole_table() -> str:
         "2 forecast, NEXT_STEP autoreset) against Gymnasium's `CartPoleVectorEnv` of N, "
         "uniformly random valid actions, robot steps per second: median [min, max] over "
         f"{REPEAT} rounds, each running both envs in turn; ratios within a round. Cold: "
-        "fresh envs from their first reset, TopoNav's robots drawing their truth days (about "
-        "2 ms per robot and day) on the way. Warmed: one pair after a first run and after "
+        "fresh envs from their first reset, TopoNav's robots drawing their truth days on "
+        "the way. Warmed: one pair after a first run and after "
         f"every robot's truth is drawn. Steps per run: {VECTOR_CARTPOLE_STEPS}.\n\n{table}"
     )
 

@@ -1,9 +1,10 @@
 """State handed to compiled (numba) kernels behind one reference, and calls that skip the
 dispatcher.
 
-A numba call unboxes every array it is given (about 0.15 us apiece) and types a tuple of
-them element by element; a StructRef crosses as one pointer, its fields typed by name, so a
-kernel handed another structure does not compile. An env declares its state as
+A numba call unboxes every array it is given and types a tuple of them element by element,
+which for a kernel's dozens of arrays costs more than its work; a StructRef crosses as one
+pointer, its fields typed by name, so a kernel handed another structure does not compile.
+An env declares its state as
 
     @structref.register
     class DayStateType(StateType): ...
@@ -33,16 +34,14 @@ class StateType(types.StructRef):
 
 
 class StateProxy(structref.StructRefProxy):
-    """The Python side of a kernel state, built from its field values in order."""
-
-    def __new__(cls, *values: Any):
-        return structref.StructRefProxy.__new__(cls, *values)
+    """The Python side of a kernel state, built from its field values in order
+    (`StructRefProxy.__new__` passes them to the compiled constructor)."""
 
 
 def machine_code(dispatcher: Any, *args: Any) -> Any:
     """The compiled `dispatcher` for the numba types of `args`, to be called with arguments
     of those types only: it skips the dispatcher's look-up of the argument types, which for
-    a StructRef costs some 0.3 us a call (a TopoNav step takes some 2 us)."""
+    a StructRef costs a sizeable part of a step as short as TopoNav's."""
     signature = tuple(numba.typeof(arg) for arg in args)
     dispatcher.compile(signature)
     return dispatcher.get_overload(signature)

@@ -81,14 +81,6 @@ class GoalSeconds(NamedTuple):
     action: np.ndarray  # (N, n_actions) the same through each action, the wait action last
 
 
-class GoalFeatures(NamedTuple):
-    """The goal observations of N robots, float32 in [0, 1] (`robot_goal_features`)."""
-
-    goal_time: np.ndarray  # (N, 1)
-    action_goal_time: np.ndarray  # (N, n_actions)
-    action_delay: np.ndarray  # (N, n_actions)
-
-
 class CellTables(NamedTuple):
     """What a robot's observation reads for its clock cell and node (`TopoNavLayout`):
     cell c covers [origin + c step, origin + (c + 1) step), the last one every later time."""
@@ -114,7 +106,7 @@ class GoalStateType(StateType):
 
 
 class GoalState(StateProxy):
-    """Everything `GoalTimes.observe_floats` reads and writes, behind one reference (see
+    """Everything `observe_floats` (`GoalTimes.observe`) reads and writes, behind one reference (see
     `chronoenv.envs.compiled_state`)."""
 
 
@@ -137,7 +129,7 @@ def _new_goal_state(
 
 def profile_of(planner: TimeDependentPlanner, goal: int) -> GoalProfile:
     """The `GoalProfile` of `goal` on `planner`'s search graph, computed once per planner
-    and goal (some 10-40 ms on the synthetic office) and kept while the planner lives."""
+    and goal (it costs far more than a step) and kept while the planner lives."""
     profiles = _PROFILES.setdefault(planner, {})
     if goal not in profiles:
         profiles[goal] = GoalProfile(*goal_profile(planner.compiled, goal))
@@ -154,7 +146,7 @@ class GoalTimes:
     `buffer`: the float32 observations of `FLOAT_PARTS` one after the other, `slices[part]`
     each: the cell's time features and the node's forecast slots in the cell's bin
     (`cells`), the goal features (`robot_goal_features`, with `masks[node]` the node's valid
-    actions) and "stay" (of `stay_seconds`). `features` and `stay` view the buffer.
+    actions) and "stay" (of `stay_seconds`).
     """
 
     def __init__(
@@ -183,17 +175,6 @@ class GoalTimes:
         self.horizon = float(horizon)
         self.goal = 0
         self._state = self._new_state()
-
-    @property
-    def features(self) -> GoalFeatures:
-        """The goal features of the last `observe`, as (1, n) views of `buffer`."""
-        parts = ("goal_time", "action_goal_time", "action_delay")
-        return GoalFeatures(*(self.buffer[None, self.slices[part]] for part in parts))
-
-    @property
-    def stay(self) -> np.ndarray:
-        """The "stay" observation of the last `observe`, a (1, 1) view of `buffer`."""
-        return self.buffer[None, self.slices["stay"]]
 
     def _new_state(self) -> GoalState:
         at = np.array([self.slices[part].start for part in FLOAT_PARTS], dtype=np.int64)
@@ -274,8 +255,21 @@ def observe_floats(state, node, t, goal, stay_seconds):
     robot_goal_features(
         rows, 0, node_seconds, seconds.action, state.masks, node, state.horizon, at_goal
     )
-    buffer[at[6]] = stay_seconds / (stay_seconds + DELAY_HALF)
+    buffer[at[6]] = stay_feature(stay_seconds)
     return node_seconds
+
+
+@numba.njit(cache=True, inline="always")
+def stay_feature(seconds):
+    """The "stay" observation of `seconds` since the robot's last move, in [0, 1)."""
+    return seconds / (seconds + DELAY_HALF)
+
+
+@numba.njit(cache=True, inline="always")
+def goal_potential(seconds, reward_scale, budget):
+    """The goal shaping's potential of a robot `seconds` from its goal: minus the scaled
+    seconds, capped at the time `budget` (0 at the goal)."""
+    return -reward_scale * min(seconds, budget)
 
 
 @numba.njit(cache=True, inline="always")  # a call's atomic increfs cost more than its searches

@@ -38,6 +38,7 @@ from chronoenv.envs.goal_times import (
     CellTables,
     GoalTimes,
     forecast_planner,
+    goal_potential,
     observe_floats,
 )
 from chronoenv.envs.settings import EpisodeSettings
@@ -436,7 +437,8 @@ def _step_robot(state, a):
     NOT_DRAWN (nothing changed) when the truth of the robot's cell is not drawn yet."""
     tables, robot = state.tables, state.robot
     t = robot.time[0]
-    cell = int((t - tables.origin) // tables.step)
+    # numba does not bounds-check: a time past the clock's end reads its last cell
+    cell = min(int((t - tables.origin) // tables.step), tables.duration.shape[0] - 1)
     if not tables.filled[cell // CHUNK_CELLS]:
         return NOT_DRAWN, 0.0, t, 0.0, robot.node[0], False, False
     node = robot.node[0]
@@ -471,7 +473,7 @@ def _observe_robot(state):
     t = robot.time[0]
     node, goal, stay = robot.node[0], robot.goal[0], t - robot.moved_at[0]
     seconds = observe_floats(state.goal, node, t, goal, stay)
-    return -tables.reward_scale * min(seconds, tables.time_budget)
+    return goal_potential(seconds, tables.reward_scale, tables.time_budget)
 
 
 class TopoNavEnv(ChronoEnv):

@@ -12,19 +12,20 @@ from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from numba.core import types
 from numba.experimental import structref
 
 from chronoenv.envs.common import ResetNeeded, reset_options
+from chronoenv.envs.compiled_state import StateProxy, StateType
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
-    DELAY_HALF,
     GoalPlan,
     GoalProfile,
     goal_plan_of,
+    goal_potential,
     profile_goal_seconds,
     profile_of,
     robot_goal_features,
+    stay_feature,
 )
 from chronoenv.envs.topo_nav import (
     CHUNK_CELLS,
@@ -147,24 +148,15 @@ class GoalProfiles:
 
 
 @structref.register
-class NavStateType(types.StructRef):
+class NavStateType(StateType):
     """The numba type of a `NavState`."""
 
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
-
-class NavState(structref.StructRefProxy):
+class NavState(StateProxy):
     """What the compiled passes read and write besides a step's actions and results, behind
-    one reference: `tables` (NavTables), `plan` (GoalPlan), `profile` (`GoalProfiles.values`),
-    `robots` (Robots), `resetting` and `chunks` (see `_step_robots`). A call unboxes each
-    array it is given (about 0.15 us apiece, some 40 here); a StructRef crosses as one
-    pointer (see `goal_times.GoalState`)."""
-
-    def __new__(cls, tables, plan, profile, robots, resetting, chunks):
-        return structref.StructRefProxy.__new__(
-            cls, tables, plan, profile, robots, resetting, chunks
-        )
+    one reference (see `chronoenv.envs.compiled_state`): `tables` (NavTables), `plan`
+    (GoalPlan), `profile` (`GoalProfiles.values`), `robots` (Robots), `resetting` and
+    `chunks` (see `_step_robots`)."""
 
 
 structref.define_proxy(
@@ -355,7 +347,6 @@ class VectorTopoNavEnv(VectorEnv):
         self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
         self._started = False
-        self._no_observations = self._observation(NO_ROBOTS)  # no robot's episode ended
         self._state = self._new_state()
 
     def _new_state(self) -> NavState:
@@ -520,10 +511,9 @@ class VectorTopoNavEnv(VectorEnv):
         """SAME_STEP: reset the robots whose episodes the step ended; their final
         observations, one row (or one entry of each key) per robot."""
         ended = self._ended
-        if not ended.size:
-            return self._no_observations
-        final_obs = self._observation(ended)
-        self._restart(ended, [None] * self.num_envs, {})
+        final_obs = self._observation(ended)  # fresh even when empty: a caller may write it
+        if ended.size:
+            self._restart(ended, [None] * self.num_envs, {})
         return final_obs
 
     def _advance(self, actions) -> tuple[np.ndarray, ...]:
@@ -737,9 +727,10 @@ def _masked(value: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _clock_cell(origin, step, t):
-    """The world-clock cell of time `t` (as `(t - clock.origin) // clock.step`)."""
-    return int((t - origin) // step)
+def _clock_cell(origin, step, last_cell, t):
+    """The world-clock cell of time `t` (as `(t - clock.origin) // clock.step`), the last
+    one for every later time (numba does not bounds-check the tables it indexes)."""
+    return min(int((t - origin) // step), last_cell)
 
 
 @numba.njit(cache=True)
@@ -777,12 +768,12 @@ def _step_robots(state, actions, result):
 def _refusal(tables, time, resetting, chunks, actions):
     """BAD_ACTIONS or MISSING_TRUTH (see `_step_robots`, which fills `chunks` here), else 0."""
     n_actions, filled = tables.mask.shape[1], tables.truth_filled
-    origin, step = tables.origin, tables.step
+    origin, step, last_cell = tables.origin, tables.step, tables.cells - 1
     missing = False
     for r in range(actions.shape[0]):
         if actions[r] < 0 or actions[r] >= n_actions:
             return BAD_ACTIONS
-        chunk = _clock_cell(origin, step, time[r]) // CHUNK_CELLS
+        chunk = _clock_cell(origin, step, last_cell, time[r]) // CHUNK_CELLS
         chunks[r] = -1 if resetting[r] or filled[r, chunk] else chunk
         missing |= chunks[r] >= 0
     return MISSING_TRUTH if missing else 0
@@ -801,12 +792,13 @@ def _move_robots(tables, robots, resetting, actions, result):
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     deadline, steps, done = robots.deadline, robots.steps, robots.done
     n_actions, origin, step = tables.mask.shape[1], tables.origin, tables.step
+    last_cell = tables.cells - 1
     reward_scale, max_steps = tables.reward_scale, tables.max_steps
     # The truth read first, in a loop of its own (into `duration` and `terminated`): its
     # loads, cache misses in tables of robots x days, overlap when no branch waits on them.
     for r in range(actions.shape[0]):
         if not resetting[r]:
-            cell = _clock_cell(origin, step, time[r])
+            cell = _clock_cell(origin, step, last_cell, time[r])
             edge = column[node[r] * n_actions + actions[r]]
             duration[r], terminated[r] = seconds_of[r, cell, edge], success[r, cell, edge]
     ended = 0
@@ -846,7 +838,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     as `spaces.flatten` lays it out (exactly `TopoNavEnv._observation`) and its goal seconds
     into `robots.node_seconds[r]` and `robots.action_seconds[r]`; add
     `goal_shaping * (potential - robots.potential[r])` to `reward[r]` (unless
-    `goal_shaping` is 0) and keep the potential (`TopoNavEnv._goal_potential`) in
+    `goal_shaping` is 0) and keep the potential (`goal_potential`, as `TopoNavEnv` does) in
     `robots.potential[r]`."""
     tables, robots, plan = state.tables, state.robots, state.plan
     node_start, start, offset, cap = state.profile
@@ -867,7 +859,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     bins = (graph.grid_start, graph.step, plan.wait)
     for r in which:
         u, t = node[r], time[r]
-        cell = min(_clock_cell(origin, step, t), last_cell)
+        cell = _clock_cell(origin, step, last_cell, t)
         _write_layout(
             at_layout,
             observation,
@@ -908,9 +900,8 @@ def _observe_rows(state, which, reward, goal_shaping):
             budget,
             at_goal,
         )
-        stay = t - moved_at[r]
-        observation[r, at_stay] = stay / (stay + DELAY_HALF)
-        now = -reward_scale * min(seconds, budget)
+        observation[r, at_stay] = stay_feature(t - moved_at[r])
+        now = goal_potential(seconds, reward_scale, budget)
         if goal_shaping != 0.0:
             reward[r] += goal_shaping * (now - potential[r])
         potential[r] = now

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chronoenv.envs.goal_times import TOLERANCE, GoalTimes
+from chronoenv.envs.goal_times import DELAY_HALF, TOLERANCE, GoalTimes
 from chronoenv.envs.topo_nav import TopoNavEnv
 from planners.td_dijkstra import NO_GOAL, arrivals_of_values
 
@@ -70,18 +70,20 @@ def test_a_pickled_goal_times_observes_as_the_original():
     env = TopoNavEnv(CONFIG)
     original = env.goal_times
     copy = pickle.loads(pickle.dumps(original))
+    assert not np.shares_memory(copy.buffer, original.buffer)
     rng = np.random.default_rng(1)
     for _ in range(200):
         u, g = (int(x) for x in rng.integers(0, env.layout.n_nodes, 2))
         t, stay = rng.uniform(env.clock.start, env.clock.end), rng.uniform(0, 100)
         original.observe(u, t, g, stay)
         copy.observe(u, t, g, stay)
-        for mine, theirs in zip(
-            [*original.seconds, *original.features, original.stay],
-            [*copy.seconds, *copy.features, copy.stay],
-            strict=True,
-        ):
+        np.testing.assert_array_equal(copy.buffer, original.buffer)
+        for mine, theirs in zip(original.seconds, copy.seconds, strict=True):
             np.testing.assert_array_equal(mine, theirs)
+        stay_slot = original.slices["stay"]
+        np.testing.assert_array_equal(
+            original.buffer[stay_slot], np.float32(stay / (stay + DELAY_HALF))
+        )
 
 
 def test_goal_profiles_equal_searches_at_clock_cells_and_bin_starts():

@@ -494,3 +494,18 @@ def test_observations_kept_by_the_caller_stay_as_they_were_returned(flatten):
         for value, expected in zip(arrays(observation), arrays(snapshot), strict=True):
             np.testing.assert_array_equal(value, expected)
             assert not np.shares_memory(value, env.robots.observation)
+
+
+def test_step_batch_returns_fresh_final_observations_when_no_episode_ended():
+    env = VectorTopoNavEnv(N, CONFIG, autoreset_mode=AutoresetMode.SAME_STEP)
+    env.reset(seed=5)
+    rng = np.random.default_rng(0)
+    empties: list[dict] = []
+    while len(empties) < 2:
+        masks = env.action_masks()
+        *_, ended, final_obs = env.step_batch((rng.random(masks.shape) * masks).argmax(axis=1))
+        if not ended.size:
+            empties.append(final_obs)
+    empties[0]["written by the caller"] = np.zeros(0)
+    assert "written by the caller" not in empties[1]
+    assert all(len(value) == 0 for key, value in empties[1].items())
