@@ -365,18 +365,6 @@ class TaskDayEnv(ChronoEnv):
             }
         )
         self.truth = EdgeTruth(self.world, self.clock, 1, self.settings.wait_seconds)
-        truth, clock = self.truth, self.clock
-        # The robot's truth and a trip's attempts as `walk_trip` takes them (views, reused).
-        self._trip_truth = tuple(
-            TripTruth(
-                truth.success[0],
-                truth.duration[0],
-                truth.filled[0],
-                clock.origin,
-                clock.step,
-                CHUNK_CELLS,
-            )
-        )
         # The day's attempts, `walk_trip_on`'s log, doubled when it has no room for a whole trip
         # (kept across days, so it grows a few times in an env's life).
         self._log = _trip_log(MAX_TRIP_ATTEMPTS)
@@ -395,9 +383,20 @@ class TaskDayEnv(ChronoEnv):
         self._state = self._new_state()
 
     def _new_state(self) -> DayState:
+        # The robot's truth as views of `self.truth`, taken here so that a copy of the env
+        # (whose unpickled arrays are its own) reads and fills the arrays it holds.
+        truth, clock = self.truth, self.clock
+        trip_truth = (
+            truth.success[0],
+            truth.duration[0],
+            truth.filled[0],
+            clock.origin,
+            clock.step,
+            CHUNK_CELLS,
+        )
         return _new_day_state(
             self.planner.compiled_values,
-            self._trip_truth,
+            trip_truth,
             tuple(self._log),
             self._task_columns,
             self._open,
@@ -498,53 +497,50 @@ class TaskDayEnv(ChronoEnv):
 
     def _travel_to(self, target: int) -> bool:
         """Drive to `target` on the truth by the planner's routes, re-planned before every
-        move (`walk_trip`, compiled); True if reached before the day's end. A planner with a
-        belief revises it after every attempt (`_travel_observed`)."""
+        move (`walk_trip_on`, compiled); True if reached before the day's end. A planner
+        with a belief revises it after every attempt (`_travel_observed`)."""
         if self._logged + MAX_TRIP_ATTEMPTS > self._log.edge.shape[0]:
             self._log = _trip_log(2 * self._log.edge.shape[0], self._log, self._logged)
             self._state = self._new_state()
         if self.planner.belief is not None:
             return self._travel_observed(target, self.planner.belief)
-        tries, status = MAX_TRIP_ATTEMPTS, TRIP_NEEDS_CHUNK
-        while status == TRIP_NEEDS_CHUNK:
+        self._walk(target, MAX_TRIP_ATTEMPTS)
+        return self._node == target
+
+    def _walk(self, target: int, tries: int) -> None:
+        """`_day_travel` from the robot's node and time for at most `tries` rounds, drawing
+        the truth's chunks it asks for; ValueError if `target` is out of reach."""
+        filled = -1
+        while True:
             status, self._node, self._time, tries, self._logged, chunk = _day_travel(
                 self._state, self._node, self._time, target, self._day_end, tries, self._logged
             )
-            if status == TRIP_NEEDS_CHUNK:
-                self.truth.fill(0, chunk, self.np_random)
-        if status == TRIP_UNREACHABLE:
-            raise ValueError(
-                f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
-            )
-        return self._node == target
+            if status == TRIP_UNREACHABLE:
+                raise ValueError(
+                    f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
+                )
+            if status != TRIP_NEEDS_CHUNK:
+                return
+            if chunk == filled:
+                raise RuntimeError(
+                    f"the trip kernel asks again for truth chunk {chunk} after it was filled:"
+                    " its state does not read the env's truth arrays"
+                )
+            self.truth.fill(0, chunk, self.np_random)
+            filled = chunk
 
     def _travel_observed(self, target: int, belief: EdgeBelief) -> bool:
-        """`_travel_to` in Python, telling `belief` (the planner's) every attempt."""
-        clock, truth = self.clock, self.truth
+        """`_travel_to` one round at a time, re-pricing the planner's belief before each
+        round and telling it every attempt after."""
         for _ in range(MAX_TRIP_ATTEMPTS):
-            if self._node == target:
-                return True
-            t = self._time
-            if not t < self._day_end:
-                return False
-            leg = self.planner.plan(self._node, target, t).first_leg()
-            assert leg is not None  # the robot is not at the target yet
-            if leg.depart > t:
-                self._time = min(leg.depart, self._day_end)
-                continue
-            cell = clock.cell(t)
-            chunk = cell // CHUNK_CELLS
-            if not truth.filled[0, chunk]:
-                truth.fill(0, chunk, self.np_random)
-            self._time = t + float(truth.duration[0, cell, leg.edge])
-            success = bool(truth.success[0, cell, leg.edge])
-            row, self._logged = self._logged, self._logged + 1
+            if self._node == target or not self._time < self._day_end:
+                break
+            self.planner.priced_values(self._time)  # the belief's tables brought to now
+            logged = self._logged
+            self._walk(target, 1)
             log = self._log
-            log.edge[row], log.start[row], log.seconds[row] = leg.edge, t, self._time - t
-            log.success[row] = success
-            belief.observe(int(leg.edge), t, success)
-            if success:
-                self._node = leg.target
+            for row in range(logged, self._logged):
+                belief.observe(int(log.edge[row]), float(log.start[row]), bool(log.success[row]))
         return self._node == target
 
     def _observation_and_info(self, duration: float) -> tuple[dict, dict]:

@@ -3,6 +3,11 @@ checkers, bad input, and its planner baseline against the random policy."""
 
 from __future__ import annotations
 
+import contextlib
+import copy
+import pickle
+import signal
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -301,3 +306,59 @@ def test_the_compiled_observation_equals_numpy_on_the_planner_arrivals(belief):
             if terminated or truncated:
                 break
     assert checked > 20
+
+
+@contextlib.contextmanager
+def fails_after(seconds: int):
+    """Raise in the block once `seconds` have passed (a hang fails instead of blocking)."""
+
+    def timed_out(signum, frame):
+        raise TimeoutError(f"still running after {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, timed_out)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def rollout_steps(env: TaskDayEnv, actions: np.random.Generator, seeds: range) -> list:
+    """The step results of the current episode, then of an episode per seed in `seeds`."""
+    results = []
+    for seed in [None, *seeds]:
+        if seed is not None:
+            results.append(env.reset(seed=seed))
+        while True:
+            mask = env.action_masks()
+            step = env.step(int(actions.choice(np.flatnonzero(mask))))
+            results.append(step)
+            if step[2] or step[3]:
+                break
+    return results
+
+
+def assert_same_results(copied: list, original: list) -> None:
+    assert len(copied) == len(original)
+    for got, expected in zip(copied, original, strict=True):
+        for got_part, expected_part in zip(got, expected, strict=True):
+            if isinstance(expected_part, dict):
+                assert got_part.keys() == expected_part.keys()
+                for key, value in expected_part.items():
+                    np.testing.assert_array_equal(got_part[key], value, err_msg=key)
+            else:
+                assert got_part == expected_part
+
+
+@pytest.mark.parametrize("copy_env", [lambda env: pickle.loads(pickle.dumps(env)), copy.deepcopy])
+def test_a_copy_made_mid_episode_steps_as_the_original_through_new_days(copy_env):
+    env = TaskDayEnv(SMALL_OFFICE)
+    env.reset(seed=0)
+    env.step(int(np.flatnonzero(env.action_masks())[0]))
+    twin = copy_env(env)
+    with fails_after(120):
+        copied = rollout_steps(twin, np.random.default_rng(1), range(1, 6))
+    original = rollout_steps(env, np.random.default_rng(1), range(1, 6))
+    assert len(original) > 10
+    assert_same_results(copied, original)
