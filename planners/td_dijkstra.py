@@ -346,7 +346,7 @@ TRIP_UNREACHABLE = 2  # no route to the goal
 
 
 class TripTruth(NamedTuple):
-    """A realised truth of edge attempts on a clock of cells, as `walk_trip` reads it (e.g.
+    """A realised truth of edge attempts on a clock of cells, as `walk_trip_on` reads it (e.g.
     a view of one robot's `chronoenv.envs.topo_nav.EdgeTruth`): `success` and `duration`
     (cells, edges) of an attempt started in a cell, `filled` (chunks,) whether a chunk of
     `chunk_cells` cells is drawn; cell c covers [origin + c step, origin + (c + 1) step),
@@ -361,22 +361,13 @@ class TripTruth(NamedTuple):
 
 
 class TripLog(NamedTuple):
-    """Room for the attempts of one `walk_trip` call: edge, start time, seconds, success."""
+    """Rows of edge attempts as `walk_trip_on` writes them: edge, start time, seconds,
+    success (one trip's, or TaskDay's whole day, logged from a row on)."""
 
     edge: np.ndarray  # (tries,) int64
     start: np.ndarray  # (tries,) float64
     seconds: np.ndarray  # (tries,) float64
     success: np.ndarray  # (tries,) bool
-
-
-@numba.njit(cache=True)
-def walk_trip(graph_values, truth_values, node, now, goal, end, tries, log_values):
-    """Follow the earliest-arrival routes of `graph_values` (`tuple(CompiledGraph)`) to
-    `goal` on `truth_values` (`tuple(TripTruth)`; `log_values` is a `tuple(TripLog)`, tuples
-    for the reason given in `CompiledGraph`): `walk_trip_on` logging from the log's start.
-    """
-    graph, truth, log = CompiledGraph(*graph_values), TripTruth(*truth_values), TripLog(*log_values)
-    return walk_trip_on(graph, truth, log, search_scratch(graph), node, now, goal, end, tries, 0)
 
 
 @numba.njit(cache=True)
@@ -542,7 +533,7 @@ class TimeDependentPlanner:
             self._priced_at: tuple[int, float] | None = None
         self.compiled = CompiledGraph.of(self.arrays, self.tables)
         self.search_graph = SearchGraph.of(self.compiled)
-        # What the kernels take from Python (see `CompiledGraph`); `walk_trip` takes it.
+        # What the kernels take from Python (see `CompiledGraph`).
         self.compiled_values = tuple(self.compiled)
         self._search_values = tuple(self.search_graph)
 

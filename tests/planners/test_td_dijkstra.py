@@ -364,7 +364,7 @@ def test_the_compiled_graph_shares_the_tables_a_belief_reprices():
     assert planner.compiled.indptr is planner.arrays.indptr
 
 
-# --- a whole trip on a realised truth (walk_trip) ---------------------------------------------
+# --- a whole trip on a realised truth (walk_trip_on) -------------------------------------------
 
 
 def naive_trip(planner, truth, filled, cell_of, node, now, goal, end, tries):
@@ -392,19 +392,20 @@ def naive_trip(planner, truth, filled, cell_of, node, now, goal, end, tries):
 
 
 def compiled_trip(planner, truth, node, now, goal, end, tries):
-    """`walk_trip` called until it ends, drawing the chunks it asks for."""
-    from planners.td_dijkstra import TRIP_NEEDS_CHUNK, TripLog, walk_trip
+    """`walk_trip_on` called until it ends, drawing the chunks it asks for."""
+    from planners.td_dijkstra import TRIP_NEEDS_CHUNK, TripLog, search_scratch, walk_trip_on
 
     log = TripLog(*(np.empty(tries, dtype) for dtype in (np.int64, float, float, bool)))
-    attempts, drawn, status = [], [], TRIP_NEEDS_CHUNK
+    scratch = search_scratch(planner.compiled)
+    attempts, drawn, status, logged = [], [], TRIP_NEEDS_CHUNK, 0
     while status == TRIP_NEEDS_CHUNK:
-        status, node, now, tries, logged, chunk = walk_trip(
-            planner.compiled_values, tuple(truth), node, now, goal, end, tries, tuple(log)
+        status, node, now, tries, logged, chunk = walk_trip_on(
+            planner.compiled, truth, log, scratch, node, now, goal, end, tries, logged
         )
-        attempts += zip(*(column[:logged].tolist() for column in log), strict=True)
         if status == TRIP_NEEDS_CHUNK:
             truth.filled[chunk] = True
             drawn.append(chunk)
+    attempts = list(zip(*(column[:logged].tolist() for column in log), strict=True))
     return status, node, now, attempts, drawn
 
 
