@@ -108,10 +108,10 @@ class CompiledGraph(NamedTuple):
     A planner's belief reprices `cost` and `best_later` in place, so one CompiledGraph
     stays valid for the planner's life.
 
-    Numba types a NamedTuple argument in Python, field by field, at every call: some 2.5 us
-    more than a plain tuple, which it types in C. So Python hands the kernels
-    `tuple(graph)` and they name the fields again with `CompiledGraph(*values)`: the order
-    is this class's by construction, and a tuple of another arity does not compile.
+    Numba types a NamedTuple argument in Python, field by field, at every call, and a plain
+    tuple in C. So Python hands the hot kernels `tuple(graph)` and they name the fields
+    again with `CompiledGraph(*values)`: the order is this class's by construction, and a
+    tuple of another arity does not compile.
     """
 
     indptr: np.ndarray  # (n_nodes + 1,) int64

@@ -233,7 +233,7 @@ class DayTasks:
         return self.node, self.opens, self.closes, self.duration, self.priority
 
     def as_dicts(self) -> list[dict]:
-        """One dict per task with TASK_FIELDS (a literal: twice as fast as dict(zip()))."""
+        """One dict per task with TASK_FIELDS (a dict literal: no dict(zip()) per task)."""
         rows = zip(*(getattr(self, f).tolist() for f in TASK_FIELDS), strict=True)
         return [
             {"node": node, "opens": opens, "closes": closes, "duration": length, "priority": p}
@@ -379,7 +379,14 @@ class TaskDayEnv(ChronoEnv):
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
         self._any_valid = False  # whether a task is valid (the mask's task entries)
-        self._value_parts = _value_parts(k)
+        self._value_parts, self._flag_parts = _value_parts(k), _flag_parts(k)
+        # The buffers' lengths and where `_day_observe` writes its parts in them.
+        self._value_count = max(part.stop for _, part in self._value_parts)
+        self._flag_count = max(part.stop for _, part in self._flag_parts)
+        self._offsets = (
+            *(part.start for _, part in self._value_parts[:2]),
+            *(part.start for _, part in self._flag_parts[1:]),
+        )
         self._state = self._new_state()
 
     def _new_state(self) -> DayState:
@@ -482,7 +489,7 @@ class TaskDayEnv(ChronoEnv):
 
     def use_planner(self, planner: TimeDependentPlanner | None) -> None:
         """Plan the robot's routes, the observation's travel times and the mask with
-        `planner` from the next reset on (None: the configured predictor's planner). With an
+        `planner` from the next step on (None: the configured predictor's planner). With an
         `EdgeBelief` the planner's belief is revised after every attempt and forgotten at
         every reset. `chronoenv compare` sets its row's planner so."""
         if planner is not None and not isinstance(planner, TimeDependentPlanner):
@@ -546,31 +553,29 @@ class TaskDayEnv(ChronoEnv):
     def _observation_and_info(self, duration: float) -> tuple[dict, dict]:
         """The observation and info at the robot's node and time, their arrays views of two
         fresh buffers that one compiled call fills (`_day_observe`)."""
-        settings, t, k = self.settings, self._time, self.settings.n_tasks
+        settings, t = self.settings, self._time
         if self.planner.belief is not None:
             self.planner.priced_values(t)  # the belief's tables brought to t, in place
-        values = np.empty(_value_count(k), np.float32)
-        flags = np.empty(_flag_count(k), np.int8)
+        values = np.empty(self._value_count, np.float32)
+        flags = np.empty(self._flag_count, np.int8)
         self._any_valid = _day_observe(
             self._state,
             self._node,
             t,
             self._start,
             (settings.day_seconds, self._day_end, float(settings.max_priority)),
+            self._offsets,
             values,
             flags,
         )
         observation: dict[str, Any] = {"node": self._node}
-        for key, part in self._value_parts:  # a loop of slices: half the time of a reshape's
+        for key, part in self._value_parts:  # slices of one buffer: views, no copies
             observation[key] = values[part]
-        observation["action_mask"] = flags[: k + 1]
-        info = {
-            "sim_time": t,
-            "duration": duration,
-            "action_mask": flags[k + 1 : 2 * k + 2],
-            "tasks": self._task_dicts,
-            "open_tasks": flags[2 * k + 2 :].view(np.bool_),
-        }
+        (_, shown_mask), (_, info_mask), (_, open_tasks) = self._flag_parts
+        observation["action_mask"] = flags[shown_mask]
+        info = self._info(t, duration, flags[info_mask])
+        info["tasks"] = self._task_dicts
+        info["open_tasks"] = flags[open_tasks].view(np.bool_)
         return observation, info
 
     def _render_scene(self) -> dict:
@@ -608,7 +613,7 @@ def _sorted_day(draws, day, out):
     length = shortest + (longest - shortest) * uniforms[:k]
     opens = start + uniforms[k:] * (day_seconds - length)
     order = np.arange(k)
-    for i in range(1, k):  # insertion sort: stable, and the fastest for a day's few tasks
+    for i in range(1, k):  # insertion sort: stable, and cheap for a day's few tasks
         moved, j = order[i], i
         while j > 0 and opens[order[j - 1]] > opens[moved]:
             order[j] = order[j - 1]
@@ -633,23 +638,22 @@ def _trip_log(rows: int, kept: TripLog | None = None, n_kept: int = 0) -> TripLo
     return log
 
 
-def _value_count(n_tasks: int) -> int:
-    """The floats of one observation: the task rows, the time features, the day elapsed."""
-    return TASK_ROWS * n_tasks + TIME_FEATURES + 1
-
-
 def _value_parts(n_tasks: int) -> tuple[tuple[str, slice], ...]:
     """(key, slice of the values) of the observation's float entries, in OBSERVATION_KEYS'
-    order: the time features, the day elapsed, then the task rows (see `_value_count`)."""
+    order: the time features, the day elapsed, then the task rows. In the buffer the task
+    rows come first (row r at r n_tasks), then the time features, then the day elapsed."""
     time = slice(TASK_ROWS * n_tasks, TASK_ROWS * n_tasks + TIME_FEATURES)
     rows = (slice(row * n_tasks, (row + 1) * n_tasks) for row in range(TASK_ROWS))
     parts = (time, slice(time.stop, time.stop + 1), *rows)
     return tuple(zip(OBSERVATION_KEYS[1:-1], parts, strict=True))
 
 
-def _flag_count(n_tasks: int) -> int:
-    """The int8 flags of one step: the observation's mask, the info's mask and open tasks."""
-    return 2 * (n_tasks + 1) + n_tasks
+def _flag_parts(n_tasks: int) -> tuple[tuple[str, slice], ...]:
+    """(entry, slice of the int8 flags) of one step, in the buffer's order: the
+    observation's action mask, the info's action mask, the info's open tasks."""
+    mask = n_tasks + 1
+    parts = (slice(0, mask), slice(mask, 2 * mask), slice(2 * mask, 2 * mask + n_tasks))
+    return tuple(zip(("action_mask", "info action_mask", "open_tasks"), parts, strict=True))
 
 
 @structref.register
@@ -687,10 +691,12 @@ def _day_travel(state, node, now, goal, end, tries, logged):
 
 
 @numba.njit(cache=True)
-def _day_observe(state, node, now, start, day_end_priority, values, flags):
-    """Fill `values` (`_value_count`: the task rows, then the time features of now's cell,
-    then the day elapsed) and `flags` (`_flag_count`: the mask twice, then the open tasks)
-    for the robot at `node` at `now` (the day started at `start`); the state's mask too.
+def _day_observe(state, node, now, start, day_end_priority, offsets, values, flags):
+    """Fill `values` (`_value_parts`: the task rows, the time features of now's cell and
+    the day elapsed) and `flags` (`_flag_parts`: the mask twice and the open tasks) for the
+    robot at `node` at `now` (the day started at `start`); the state's mask too. `offsets`
+    are the starts of the time features, the day elapsed, the info's mask and the open
+    tasks in the buffers.
     From the planner's earliest arrivals at the tasks' nodes: a task is valid while open
     and its planned finish (arrival, then opening, then duration) is by its close and the
     day's end; the observation's values as `TaskDayEnv` documents them, 0 for closed tasks.
@@ -699,6 +705,7 @@ def _day_observe(state, node, now, start, day_end_priority, values, flags):
     graph, scratch, open_, mask = state.graph, state.scratch, state.open_, state.mask
     earliest_arrivals(search_graph_of(graph), node, now, NO_GOAL, scratch)
     day, day_end, max_priority = day_end_priority
+    time_at, elapsed_at, info_mask_at, open_at = offsets
     task_node, opens, closes, duration, priority = state.tasks
     k = open_.shape[0]
     any_valid = False
@@ -717,13 +724,12 @@ def _day_observe(state, node, now, start, day_end_priority, values, flags):
         values[3 * k + i] = shown * min(priority[i] / max_priority, 1.0)
         values[4 * k + i] = shown * _clip_unit(travel / day)
         values[5 * k + i] = shown * _clip_unit(slack / day)
-        flags[2 * (k + 1) + i] = open_[i]
+        flags[open_at + i] = open_[i]
     mask[k] = 1
     flags[: k + 1] = mask
-    flags[k + 1 : 2 * (k + 1)] = mask
+    flags[info_mask_at : info_mask_at + k + 1] = mask
     features = state.features
     cell = min(int((now - state.truth.origin) // state.truth.step), features.shape[0] - 1)
-    n_features = features.shape[1]
-    values[TASK_ROWS * k : TASK_ROWS * k + n_features] = features[cell]
-    values[TASK_ROWS * k + n_features] = min((now - start) / day, 1.0)
+    values[time_at : time_at + features.shape[1]] = features[cell]
+    values[elapsed_at] = min((now - start) / day, 1.0)
     return any_valid

@@ -282,6 +282,18 @@ def naive_task_observation(env: TaskDayEnv) -> tuple[dict, np.ndarray]:
     return shown, np.append(feasible, True).astype(np.int8)
 
 
+def naive_time_entries(env: TaskDayEnv) -> tuple[np.ndarray, np.ndarray]:
+    """The "time" (hypertime features of the start of the robot's clock cell, a day and a
+    week) and "day_elapsed" entries, from the clock's times."""
+    from predictors.hypertime import hypertime_features
+
+    clock, t = env.clock, env.unwrapped._time
+    cell_start = clock.times[min(int((t - clock.origin) // clock.step), clock.times.size - 1)]
+    time = hypertime_features(np.array([cell_start]), np.array([86400.0, 7 * 86400.0]))[0]
+    elapsed = min((t - env.unwrapped._start) / env.settings.day_seconds, 1.0)
+    return time.astype(np.float32), np.array([elapsed], np.float32)
+
+
 @pytest.mark.parametrize("belief", [False, True])
 def test_the_compiled_observation_equals_numpy_on_the_planner_arrivals(belief):
     from planners import TimeDependentPlanner
@@ -300,6 +312,12 @@ def test_the_compiled_observation_equals_numpy_on_the_planner_arrivals(belief):
             for key, value in expected.items():
                 np.testing.assert_array_equal(obs[key], value, err_msg=key)
             np.testing.assert_array_equal(obs["action_mask"], mask)
+            np.testing.assert_array_equal(info["action_mask"], mask)
+            np.testing.assert_array_equal(info["open_tasks"], env.unwrapped._open)
+            assert info["open_tasks"].dtype == np.bool_
+            time, elapsed = naive_time_entries(env)
+            np.testing.assert_array_equal(obs["time"], time)
+            np.testing.assert_array_equal(obs["day_elapsed"], elapsed)
             checked += 1
             valid = np.flatnonzero(info["action_mask"])
             obs, _, terminated, truncated, info = env.step(int(rng.choice(valid)))
