@@ -380,3 +380,13 @@ def test_a_copy_made_mid_episode_steps_as_the_original_through_new_days(copy_env
     original = rollout_steps(env, np.random.default_rng(1), range(1, 6))
     assert len(original) > 10
     assert_same_results(copied, original)
+
+
+def test_a_trip_kernel_reading_stale_truth_arrays_raises_instead_of_spinning():
+    env = TaskDayEnv(SMALL_OFFICE)
+    env.reset(seed=0)
+    env.truth.forget(0)
+    env.truth.filled = env.truth.filled.copy()  # the kernel's state still reads the old flags
+    task = int(np.flatnonzero(env.action_masks()[:-1])[0])
+    with fails_after(60), pytest.raises(RuntimeError, match="truth chunk"):
+        env.step(task)
