@@ -3,16 +3,15 @@ checkers, bad input, and its planner baseline against the random policy."""
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import pickle
-import signal
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
+from hostile.test_safe_files import no_hang
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from tiny_maps import SPLIT, tiny_map_world
 
@@ -326,22 +325,6 @@ def test_the_compiled_observation_equals_numpy_on_the_planner_arrivals(belief):
     assert checked > 20
 
 
-@contextlib.contextmanager
-def fails_after(seconds: int):
-    """Raise in the block once `seconds` have passed (a hang fails instead of blocking)."""
-
-    def timed_out(signum, frame):
-        raise TimeoutError(f"still running after {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, timed_out)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
-
-
 def rollout_steps(env: TaskDayEnv, actions: np.random.Generator, seeds: range) -> list:
     """The step results of the current episode, then of an episode per seed in `seeds`."""
     results = []
@@ -375,7 +358,7 @@ def test_a_copy_made_mid_episode_steps_as_the_original_through_new_days(copy_env
     env.reset(seed=0)
     env.step(int(np.flatnonzero(env.action_masks())[0]))
     twin = copy_env(env)
-    with fails_after(120):
+    with no_hang(120):
         copied = rollout_steps(twin, np.random.default_rng(1), range(1, 6))
     original = rollout_steps(env, np.random.default_rng(1), range(1, 6))
     assert len(original) > 10
@@ -388,5 +371,5 @@ def test_a_trip_kernel_reading_stale_truth_arrays_raises_instead_of_spinning():
     env.truth.forget(0)
     env.truth.filled = env.truth.filled.copy()  # the kernel's state still reads the old flags
     task = int(np.flatnonzero(env.action_masks()[:-1])[0])
-    with fails_after(60), pytest.raises(RuntimeError, match="truth chunk"):
+    with no_hang(60), pytest.raises(RuntimeError, match="truth chunk"):
         env.step(task)
