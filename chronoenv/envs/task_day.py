@@ -233,7 +233,7 @@ class DayTasks:
         return self.node, self.opens, self.closes, self.duration, self.priority
 
     def as_dicts(self) -> list[dict]:
-        """One dict per task with TASK_FIELDS (a literal: twice as fast as dict(zip()))."""
+        """One dict per task with TASK_FIELDS (a dict literal: no dict(zip()) per task)."""
         rows = zip(*(getattr(self, f).tolist() for f in TASK_FIELDS), strict=True)
         return [
             {"node": node, "opens": opens, "closes": closes, "duration": length, "priority": p}
@@ -365,18 +365,6 @@ class TaskDayEnv(ChronoEnv):
             }
         )
         self.truth = EdgeTruth(self.world, self.clock, 1, self.settings.wait_seconds)
-        truth, clock = self.truth, self.clock
-        # The robot's truth and a trip's attempts as `walk_trip` takes them (views, reused).
-        self._trip_truth = tuple(
-            TripTruth(
-                truth.success[0],
-                truth.duration[0],
-                truth.filled[0],
-                clock.origin,
-                clock.step,
-                CHUNK_CELLS,
-            )
-        )
         # The day's attempts, `walk_trip_on`'s log, doubled when it has no room for a whole trip
         # (kept across days, so it grows a few times in an env's life).
         self._log = _trip_log(MAX_TRIP_ATTEMPTS)
@@ -391,13 +379,31 @@ class TaskDayEnv(ChronoEnv):
         self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
         self._any_valid = False  # whether a task is valid (the mask's task entries)
-        self._value_parts = _value_parts(k)
+        self._value_parts, self._flag_parts = _value_parts(k), _flag_parts(k)
+        # The buffers' lengths and where `_day_observe` writes its parts in them.
+        self._value_count = max(part.stop for _, part in self._value_parts)
+        self._flag_count = max(part.stop for _, part in self._flag_parts)
+        self._offsets = (
+            *(part.start for _, part in self._value_parts[:2]),
+            *(part.start for _, part in self._flag_parts[1:]),
+        )
         self._state = self._new_state()
 
     def _new_state(self) -> DayState:
+        # The robot's truth as views of `self.truth`, taken here so that a copy of the env
+        # (whose unpickled arrays are its own) reads and fills the arrays it holds.
+        truth, clock = self.truth, self.clock
+        trip_truth = (
+            truth.success[0],
+            truth.duration[0],
+            truth.filled[0],
+            clock.origin,
+            clock.step,
+            CHUNK_CELLS,
+        )
         return _new_day_state(
             self.planner.compiled_values,
-            self._trip_truth,
+            trip_truth,
             tuple(self._log),
             self._task_columns,
             self._open,
@@ -483,7 +489,7 @@ class TaskDayEnv(ChronoEnv):
 
     def use_planner(self, planner: TimeDependentPlanner | None) -> None:
         """Plan the robot's routes, the observation's travel times and the mask with
-        `planner` from the next reset on (None: the configured predictor's planner). With an
+        `planner` from the next step on (None: the configured predictor's planner). With an
         `EdgeBelief` the planner's belief is revised after every attempt and forgotten at
         every reset. `chronoenv compare` sets its row's planner so."""
         if planner is not None and not isinstance(planner, TimeDependentPlanner):
@@ -498,83 +504,78 @@ class TaskDayEnv(ChronoEnv):
 
     def _travel_to(self, target: int) -> bool:
         """Drive to `target` on the truth by the planner's routes, re-planned before every
-        move (`walk_trip`, compiled); True if reached before the day's end. A planner with a
-        belief revises it after every attempt (`_travel_observed`)."""
+        move (`walk_trip_on`, compiled); True if reached before the day's end. A planner
+        with a belief revises it after every attempt (`_travel_observed`)."""
         if self._logged + MAX_TRIP_ATTEMPTS > self._log.edge.shape[0]:
             self._log = _trip_log(2 * self._log.edge.shape[0], self._log, self._logged)
             self._state = self._new_state()
         if self.planner.belief is not None:
             return self._travel_observed(target, self.planner.belief)
-        tries, status = MAX_TRIP_ATTEMPTS, TRIP_NEEDS_CHUNK
-        while status == TRIP_NEEDS_CHUNK:
+        self._walk(target, MAX_TRIP_ATTEMPTS)
+        return self._node == target
+
+    def _walk(self, target: int, tries: int) -> None:
+        """`_day_travel` from the robot's node and time for at most `tries` rounds, drawing
+        the truth's chunks it asks for; ValueError if `target` is out of reach."""
+        filled = -1
+        while True:
             status, self._node, self._time, tries, self._logged, chunk = _day_travel(
                 self._state, self._node, self._time, target, self._day_end, tries, self._logged
             )
-            if status == TRIP_NEEDS_CHUNK:
-                self.truth.fill(0, chunk, self.np_random)
-        if status == TRIP_UNREACHABLE:
-            raise ValueError(
-                f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
-            )
-        return self._node == target
+            if status == TRIP_UNREACHABLE:
+                raise ValueError(
+                    f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
+                )
+            if status != TRIP_NEEDS_CHUNK:
+                return
+            if chunk == filled:
+                raise RuntimeError(
+                    f"the trip kernel asks again for truth chunk {chunk} after it was filled:"
+                    " its state does not read the env's truth arrays"
+                )
+            self.truth.fill(0, chunk, self.np_random)
+            filled = chunk
 
     def _travel_observed(self, target: int, belief: EdgeBelief) -> bool:
-        """`_travel_to` in Python, telling `belief` (the planner's) every attempt."""
-        clock, truth = self.clock, self.truth
+        """`_travel_to` one round at a time, re-pricing the planner's belief before each
+        round and telling it every attempt after."""
         for _ in range(MAX_TRIP_ATTEMPTS):
-            if self._node == target:
-                return True
-            t = self._time
-            if not t < self._day_end:
-                return False
-            leg = self.planner.plan(self._node, target, t).first_leg()
-            assert leg is not None  # the robot is not at the target yet
-            if leg.depart > t:
-                self._time = min(leg.depart, self._day_end)
-                continue
-            cell = clock.cell(t)
-            chunk = cell // CHUNK_CELLS
-            if not truth.filled[0, chunk]:
-                truth.fill(0, chunk, self.np_random)
-            self._time = t + float(truth.duration[0, cell, leg.edge])
-            success = bool(truth.success[0, cell, leg.edge])
-            row, self._logged = self._logged, self._logged + 1
+            if self._node == target or not self._time < self._day_end:
+                break
+            self.planner.priced_values(self._time)  # the belief's tables brought to now
+            logged = self._logged
+            self._walk(target, 1)
             log = self._log
-            log.edge[row], log.start[row], log.seconds[row] = leg.edge, t, self._time - t
-            log.success[row] = success
-            belief.observe(int(leg.edge), t, success)
-            if success:
-                self._node = leg.target
+            for row in range(logged, self._logged):
+                belief.observe(int(log.edge[row]), float(log.start[row]), bool(log.success[row]))
         return self._node == target
 
     def _observation_and_info(self, duration: float) -> tuple[dict, dict]:
         """The observation and info at the robot's node and time, their arrays views of two
         fresh buffers that one compiled call fills (`_day_observe`)."""
-        settings, t, k = self.settings, self._time, self.settings.n_tasks
+        settings, t = self.settings, self._time
         if self.planner.belief is not None:
             self.planner.priced_values(t)  # the belief's tables brought to t, in place
-        values = np.empty(_value_count(k), np.float32)
-        flags = np.empty(_flag_count(k), np.int8)
+        values = np.empty(self._value_count, np.float32)
+        flags = np.empty(self._flag_count, np.int8)
         self._any_valid = _day_observe(
             self._state,
             self._node,
             t,
             self._start,
             (settings.day_seconds, self._day_end, float(settings.max_priority)),
+            self._offsets,
             values,
             flags,
         )
         observation: dict[str, Any] = {"node": self._node}
-        for key, part in self._value_parts:  # a loop of slices: half the time of a reshape's
+        for key, part in self._value_parts:  # slices of one buffer: views, no copies
             observation[key] = values[part]
-        observation["action_mask"] = flags[: k + 1]
-        info = {
-            "sim_time": t,
-            "duration": duration,
-            "action_mask": flags[k + 1 : 2 * k + 2],
-            "tasks": self._task_dicts,
-            "open_tasks": flags[2 * k + 2 :].view(np.bool_),
-        }
+        (_, shown_mask), (_, info_mask), (_, open_tasks) = self._flag_parts
+        observation["action_mask"] = flags[shown_mask]
+        info = self._info(t, duration, flags[info_mask])
+        info["tasks"] = self._task_dicts
+        info["open_tasks"] = flags[open_tasks].view(np.bool_)
         return observation, info
 
     def _render_scene(self) -> dict:
@@ -612,7 +613,7 @@ def _sorted_day(draws, day, out):
     length = shortest + (longest - shortest) * uniforms[:k]
     opens = start + uniforms[k:] * (day_seconds - length)
     order = np.arange(k)
-    for i in range(1, k):  # insertion sort: stable, and the fastest for a day's few tasks
+    for i in range(1, k):  # insertion sort: stable, and cheap for a day's few tasks
         moved, j = order[i], i
         while j > 0 and opens[order[j - 1]] > opens[moved]:
             order[j] = order[j - 1]
@@ -637,23 +638,22 @@ def _trip_log(rows: int, kept: TripLog | None = None, n_kept: int = 0) -> TripLo
     return log
 
 
-def _value_count(n_tasks: int) -> int:
-    """The floats of one observation: the task rows, the time features, the day elapsed."""
-    return TASK_ROWS * n_tasks + TIME_FEATURES + 1
-
-
 def _value_parts(n_tasks: int) -> tuple[tuple[str, slice], ...]:
     """(key, slice of the values) of the observation's float entries, in OBSERVATION_KEYS'
-    order: the time features, the day elapsed, then the task rows (see `_value_count`)."""
+    order: the time features, the day elapsed, then the task rows. In the buffer the task
+    rows come first (row r at r n_tasks), then the time features, then the day elapsed."""
     time = slice(TASK_ROWS * n_tasks, TASK_ROWS * n_tasks + TIME_FEATURES)
     rows = (slice(row * n_tasks, (row + 1) * n_tasks) for row in range(TASK_ROWS))
     parts = (time, slice(time.stop, time.stop + 1), *rows)
     return tuple(zip(OBSERVATION_KEYS[1:-1], parts, strict=True))
 
 
-def _flag_count(n_tasks: int) -> int:
-    """The int8 flags of one step: the observation's mask, the info's mask and open tasks."""
-    return 2 * (n_tasks + 1) + n_tasks
+def _flag_parts(n_tasks: int) -> tuple[tuple[str, slice], ...]:
+    """(entry, slice of the int8 flags) of one step, in the buffer's order: the
+    observation's action mask, the info's action mask, the info's open tasks."""
+    mask = n_tasks + 1
+    parts = (slice(0, mask), slice(mask, 2 * mask), slice(2 * mask, 2 * mask + n_tasks))
+    return tuple(zip(("action_mask", "info action_mask", "open_tasks"), parts, strict=True))
 
 
 @structref.register
@@ -691,10 +691,12 @@ def _day_travel(state, node, now, goal, end, tries, logged):
 
 
 @numba.njit(cache=True)
-def _day_observe(state, node, now, start, day_end_priority, values, flags):
-    """Fill `values` (`_value_count`: the task rows, then the time features of now's cell,
-    then the day elapsed) and `flags` (`_flag_count`: the mask twice, then the open tasks)
-    for the robot at `node` at `now` (the day started at `start`); the state's mask too.
+def _day_observe(state, node, now, start, day_end_priority, offsets, values, flags):
+    """Fill `values` (`_value_parts`: the task rows, the time features of now's cell and
+    the day elapsed) and `flags` (`_flag_parts`: the mask twice and the open tasks) for the
+    robot at `node` at `now` (the day started at `start`); the state's mask too. `offsets`
+    are the starts of the time features, the day elapsed, the info's mask and the open
+    tasks in the buffers.
     From the planner's earliest arrivals at the tasks' nodes: a task is valid while open
     and its planned finish (arrival, then opening, then duration) is by its close and the
     day's end; the observation's values as `TaskDayEnv` documents them, 0 for closed tasks.
@@ -703,6 +705,7 @@ def _day_observe(state, node, now, start, day_end_priority, values, flags):
     graph, scratch, open_, mask = state.graph, state.scratch, state.open_, state.mask
     earliest_arrivals(search_graph_of(graph), node, now, NO_GOAL, scratch)
     day, day_end, max_priority = day_end_priority
+    time_at, elapsed_at, info_mask_at, open_at = offsets
     task_node, opens, closes, duration, priority = state.tasks
     k = open_.shape[0]
     any_valid = False
@@ -721,13 +724,12 @@ def _day_observe(state, node, now, start, day_end_priority, values, flags):
         values[3 * k + i] = shown * min(priority[i] / max_priority, 1.0)
         values[4 * k + i] = shown * _clip_unit(travel / day)
         values[5 * k + i] = shown * _clip_unit(slack / day)
-        flags[2 * (k + 1) + i] = open_[i]
+        flags[open_at + i] = open_[i]
     mask[k] = 1
     flags[: k + 1] = mask
-    flags[k + 1 : 2 * (k + 1)] = mask
+    flags[info_mask_at : info_mask_at + k + 1] = mask
     features = state.features
     cell = min(int((now - state.truth.origin) // state.truth.step), features.shape[0] - 1)
-    n_features = features.shape[1]
-    values[TASK_ROWS * k : TASK_ROWS * k + n_features] = features[cell]
-    values[TASK_ROWS * k + n_features] = min((now - start) / day, 1.0)
+    values[time_at : time_at + features.shape[1]] = features[cell]
+    values[elapsed_at] = min((now - start) / day, 1.0)
     return any_valid

@@ -3,11 +3,15 @@ checkers, bad input, and its planner baseline against the random policy."""
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
+from hostile.test_safe_files import no_hang
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from tiny_maps import SPLIT, tiny_map_world
 
@@ -277,6 +281,18 @@ def naive_task_observation(env: TaskDayEnv) -> tuple[dict, np.ndarray]:
     return shown, np.append(feasible, True).astype(np.int8)
 
 
+def naive_time_entries(env: TaskDayEnv) -> tuple[np.ndarray, np.ndarray]:
+    """The "time" (hypertime features of the start of the robot's clock cell, a day and a
+    week) and "day_elapsed" entries, from the clock's times."""
+    from predictors.hypertime import hypertime_features
+
+    clock, t = env.clock, env.unwrapped._time
+    cell_start = clock.times[min(int((t - clock.origin) // clock.step), clock.times.size - 1)]
+    time = hypertime_features(np.array([cell_start]), np.array([86400.0, 7 * 86400.0]))[0]
+    elapsed = min((t - env.unwrapped._start) / env.settings.day_seconds, 1.0)
+    return time.astype(np.float32), np.array([elapsed], np.float32)
+
+
 @pytest.mark.parametrize("belief", [False, True])
 def test_the_compiled_observation_equals_numpy_on_the_planner_arrivals(belief):
     from planners import TimeDependentPlanner
@@ -295,9 +311,65 @@ def test_the_compiled_observation_equals_numpy_on_the_planner_arrivals(belief):
             for key, value in expected.items():
                 np.testing.assert_array_equal(obs[key], value, err_msg=key)
             np.testing.assert_array_equal(obs["action_mask"], mask)
+            np.testing.assert_array_equal(info["action_mask"], mask)
+            np.testing.assert_array_equal(info["open_tasks"], env.unwrapped._open)
+            assert info["open_tasks"].dtype == np.bool_
+            time, elapsed = naive_time_entries(env)
+            np.testing.assert_array_equal(obs["time"], time)
+            np.testing.assert_array_equal(obs["day_elapsed"], elapsed)
             checked += 1
             valid = np.flatnonzero(info["action_mask"])
             obs, _, terminated, truncated, info = env.step(int(rng.choice(valid)))
             if terminated or truncated:
                 break
     assert checked > 20
+
+
+def rollout_steps(env: TaskDayEnv, actions: np.random.Generator, seeds: range) -> list:
+    """The step results of the current episode, then of an episode per seed in `seeds`."""
+    results = []
+    for seed in [None, *seeds]:
+        if seed is not None:
+            results.append(env.reset(seed=seed))
+        while True:
+            mask = env.action_masks()
+            step = env.step(int(actions.choice(np.flatnonzero(mask))))
+            results.append(step)
+            if step[2] or step[3]:
+                break
+    return results
+
+
+def assert_same_results(copied: list, original: list) -> None:
+    assert len(copied) == len(original)
+    for got, expected in zip(copied, original, strict=True):
+        for got_part, expected_part in zip(got, expected, strict=True):
+            if isinstance(expected_part, dict):
+                assert got_part.keys() == expected_part.keys()
+                for key, value in expected_part.items():
+                    np.testing.assert_array_equal(got_part[key], value, err_msg=key)
+            else:
+                assert got_part == expected_part
+
+
+@pytest.mark.parametrize("copy_env", [lambda env: pickle.loads(pickle.dumps(env)), copy.deepcopy])
+def test_a_copy_made_mid_episode_steps_as_the_original_through_new_days(copy_env):
+    env = TaskDayEnv(SMALL_OFFICE)
+    env.reset(seed=0)
+    env.step(int(np.flatnonzero(env.action_masks())[0]))
+    twin = copy_env(env)
+    with no_hang(120):
+        copied = rollout_steps(twin, np.random.default_rng(1), range(1, 6))
+    original = rollout_steps(env, np.random.default_rng(1), range(1, 6))
+    assert len(original) > 10
+    assert_same_results(copied, original)
+
+
+def test_a_trip_kernel_reading_stale_truth_arrays_raises_instead_of_spinning():
+    env = TaskDayEnv(SMALL_OFFICE)
+    env.reset(seed=0)
+    env.truth.forget(0)
+    env.truth.filled = env.truth.filled.copy()  # the kernel's state still reads the old flags
+    task = int(np.flatnonzero(env.action_masks()[:-1])[0])
+    with no_hang(60), pytest.raises(RuntimeError, match="truth chunk"):
+        env.step(task)
