@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import copy
-import pickle
-
 import networkx as nx
 import numpy as np
 import pytest
+from guards import COPIES, assert_same_results, no_hang
 
 from chronoenv.core.processes import GriddedTraversal, GridTable
 from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
@@ -15,7 +13,6 @@ from chronoenv.core.world import World
 from chronoenv.envs import info_terminal
 from chronoenv.envs.info_terminal import InfoTerminalEnv, exact_sums, suffix_sums
 from chronoenv.envs.place_env import PlaceEnv
-from tests.hostile.test_safe_files import no_hang
 
 DAY, HOUR = 86400.0, 3600.0
 SPLIT = MONDAY_ORIGIN + DAY  # act part: Tuesday
@@ -228,9 +225,6 @@ def test_a_shift_dropped_from_the_kept_ones_gives_the_same_episode(monkeypatch):
             np.testing.assert_array_equal(observation[key], want[key], err_msg=key)
 
 
-COPIES = {"pickle": lambda env: pickle.loads(pickle.dumps(env)), "deepcopy": copy.deepcopy}
-
-
 def steps_through_resets(env: PlaceEnv, mask: np.ndarray, episodes: int) -> list:
     """What `env` returns from now on: the rest of its episode, then `episodes` more from
     unseeded resets (drawn from the env's own rng), stepping valid actions of a seeded rng."""
@@ -245,18 +239,6 @@ def steps_through_resets(env: PlaceEnv, mask: np.ndarray, episodes: int) -> list
         results.append(env.reset())
         mask = results[-1][1]["action_mask"]
     return results
-
-
-def assert_same_results(got: list, expected: list) -> None:
-    assert len(got) == len(expected)
-    for mine, theirs in zip(got, expected, strict=True):
-        for part, want in zip(mine, theirs, strict=True):
-            if isinstance(want, dict):
-                assert part.keys() == want.keys()
-                for key, value in want.items():
-                    np.testing.assert_array_equal(part[key], value, err_msg=key)
-            else:
-                assert part == want
 
 
 def assert_a_copy_steps_as_the_original(env: PlaceEnv, how: str) -> None:

@@ -5,13 +5,14 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 import pytest
+from guards import COPIES
 
 from chronoenv.core.processes import GriddedTraversal, GridTable
 from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.core.world import World
 from chronoenv.envs.person_search import PersonSearchEnv, fill_search_floats
 from chronoenv.envs.place_env import scalar_bin
-from tests.envs.test_info_terminal import COPIES, assert_a_copy_steps_as_the_original
+from tests.envs.test_info_terminal import assert_a_copy_steps_as_the_original
 
 DAY, HOUR = 86400.0, 3600.0
 SPLIT = MONDAY_ORIGIN + DAY  # act part: Tuesday

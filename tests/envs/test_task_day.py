@@ -3,15 +3,12 @@ checkers, bad input, and its planner baseline against the random policy."""
 
 from __future__ import annotations
 
-import copy
-import pickle
-
 import gymnasium as gym
 import numpy as np
 import pytest
+from guards import COPIES, assert_same_results, no_hang
 from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
-from hostile.test_safe_files import no_hang
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from tiny_maps import SPLIT, tiny_map_world
 
@@ -340,24 +337,12 @@ def rollout_steps(env: TaskDayEnv, actions: np.random.Generator, seeds: range) -
     return results
 
 
-def assert_same_results(copied: list, original: list) -> None:
-    assert len(copied) == len(original)
-    for got, expected in zip(copied, original, strict=True):
-        for got_part, expected_part in zip(got, expected, strict=True):
-            if isinstance(expected_part, dict):
-                assert got_part.keys() == expected_part.keys()
-                for key, value in expected_part.items():
-                    np.testing.assert_array_equal(got_part[key], value, err_msg=key)
-            else:
-                assert got_part == expected_part
-
-
-@pytest.mark.parametrize("copy_env", [lambda env: pickle.loads(pickle.dumps(env)), copy.deepcopy])
-def test_a_copy_made_mid_episode_steps_as_the_original_through_new_days(copy_env):
+@pytest.mark.parametrize("how", sorted(COPIES))
+def test_a_copy_made_mid_episode_steps_as_the_original_through_new_days(how):
     env = TaskDayEnv(SMALL_OFFICE)
     env.reset(seed=0)
     env.step(int(np.flatnonzero(env.action_masks())[0]))
-    twin = copy_env(env)
+    twin = COPIES[how](env)
     with no_hang(120):
         copied = rollout_steps(twin, np.random.default_rng(1), range(1, 6))
     original = rollout_steps(env, np.random.default_rng(1), range(1, 6))

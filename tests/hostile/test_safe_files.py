@@ -9,16 +9,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pytest
+from guards import no_hang
 
 from chronoenv.app.cli import main
 from chronoenv.app.compare.store import ForecastStore, TrialLog
@@ -35,22 +33,6 @@ USER_TEXT = "a user's own notes\n"
 NAME = "toy"
 CONTENT = b"1 0\n2 1\n"
 GIB = 1 << 30
-
-
-@contextmanager
-def no_hang(seconds: int = 10) -> Iterator[None]:
-    """Fail the test (instead of hanging it) if the block takes longer than `seconds`."""
-
-    def give_up(*_):
-        raise TimeoutError(f"hung for {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, give_up)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def user_file(tmp_path: Path) -> Path:

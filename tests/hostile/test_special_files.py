@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from guards import no_hang
 
 import predictors
 from chronoenv.data import _parse
@@ -19,7 +20,6 @@ from chronoenv.data.pedestrians import load_pedestrians
 from chronoenv.data.presence import load_brayford, load_minute_presence
 from chronoenv.data.series import load_split
 from predictors import ModelFileError
-from tests.hostile.test_safe_files import no_hang
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs POSIX named pipes")
 
