@@ -428,14 +428,15 @@ def people_table(
     reach = PEOPLE_REACH * float(np.median(np.diff(times)))
     row_of = {node: row for row, node in enumerate(nodes)}
     row_of_observation = np.fromiter(map(row_of.__getitem__, people.node), np.int64)
+    order = np.lexsort((people.time, row_of_observation))
+    bounds = np.searchsorted(row_of_observation[order], np.arange(len(nodes) + 1))
     values = np.zeros((len(nodes), clock.count))
     held: list[str] = []
     for row, node in enumerate(nodes):
-        seen = row_of_observation == row
-        if not seen.any():
+        seen = order[bounds[row] : bounds[row + 1]]
+        if not seen.size:
             continue
-        order = np.argsort(people.time[seen], kind="stable")
-        times, counts = people.time[seen][order], people.count[seen][order]
+        times, counts = people.time[seen], people.count[seen]
         try:
             values[row] = align_by_weeks(times, counts, clock, reach)
         except ValueError:
