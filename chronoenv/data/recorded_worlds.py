@@ -158,7 +158,7 @@ def replay_world(
     return World(
         graph,
         span,
-        _split_time(split, span),
+        split_time_in(split, span),
         traversal,
         people=people,
         name=name,
@@ -300,7 +300,7 @@ def _people_world(
     return World(
         graph,
         span,
-        _split_time(split, span),
+        split_time_in(split, span),
         _nominal_traversal(graph),
         people=GridTable(grid, people),
         name=name,
@@ -329,7 +329,7 @@ def _layout(graph: nx.DiGraph) -> None:
     )
 
 
-def _split_time(split: float, span: Sequence[float]) -> float:
+def split_time_in(split: float, span: Sequence[float]) -> float:
     """A fraction of the span in (0, 1), or a unix time inside it."""
     start, end = span
     if not math.isfinite(split):

@@ -64,6 +64,7 @@ from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import NOMINAL_SPEED, TaskNodes, World, checked_timezone
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data._parse import read_recorded_bytes
+from chronoenv.data.recorded_worlds import recorded_span, replay_world, split_time_in
 from chronoenv.data.world_csv import (
     CsvTable,
     Row,
@@ -311,9 +312,6 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
 
 def world_of(read: WorldFolder, split: float | None = None, window: float = 600.0) -> World:
     """The World of a folder already read (`load_world`'s arguments)."""
-    # Here, not at the top: recorded_worlds imports chronoenv.data, which imports this module.
-    from chronoenv.data.recorded_worlds import recorded_span, replay_world
-
     for note in read.warnings:
         warnings.warn(note, WorldFolderWarning, stacklevel=2)
     parts = read.parts
@@ -334,8 +332,6 @@ def world_of(read: WorldFolder, split: float | None = None, window: float = 600.
 
 def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
     """The World of a folder's truth: its tables and doors, the log as the observations."""
-    from chronoenv.data.recorded_worlds import _split_time
-
     parts = read.parts
     truth = parts.truth
     assert truth is not None  # load_world's branch
@@ -356,7 +352,7 @@ def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
     return World(
         graph,
         span=(clock.start, clock.end),
-        split_time=_split_time(split, (clock.start, clock.end)),
+        split_time=split_time_in(split, (clock.start, clock.end)),
         traversal=traversal,
         people=_people_on(read, list(graph.nodes), clock),
         doors=Doors(GridTable(clock, truth.doors), truth.door_of_edge),

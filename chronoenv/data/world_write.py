@@ -23,7 +23,8 @@ import numpy as np
 from chronoenv.core.processes import GriddedTraversal
 from chronoenv.core.world import World
 from chronoenv.data._files import PathLike
-from chronoenv.data.synthetic import SYNTHETIC_PERSON
+from chronoenv.data.recorded_worlds import witham_world
+from chronoenv.data.synthetic import GENERATOR_VERSION, SYNTHETIC_PERSON, default_world
 from chronoenv.data.world_folder import (
     DOOR_COLUMNS,
     DOOR_TABLE,
@@ -315,10 +316,6 @@ def export_world(
     robot's log over the whole span (doors applied) and its people per minute; its doors
     and per-minute traversal tables are not carried (the folder replays the log instead).
     """
-    # Here, not at the top: both builders import chronoenv.data, which imports this module.
-    from chronoenv.data.recorded_worlds import witham_world
-    from chronoenv.data.synthetic import default_world
-
     if name == "witham":
         world = witham_world(None if data is None else Path(data))
         parts = parts_of_world(world, "Witham Wharf office (STRANDS), recorded in 2014")
@@ -335,8 +332,6 @@ def export_world(
 def synthetic_parts(world: World) -> WorldParts:
     """The folder content of a `synthetic.synthetic_world` (a GriddedTraversal world): its
     parts with its split, timeout, per-minute tables, doors, node kinds and person routine."""
-    from chronoenv.data.synthetic import GENERATOR_VERSION
-
     traversal = world.traversal
     if not isinstance(traversal, GriddedTraversal):
         raise ValueError(f"world {world.name!r} has no generated tables to export as truth")
