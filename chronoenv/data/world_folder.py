@@ -166,10 +166,15 @@ class TraversalLog:
     def __len__(self) -> int:
         return self.start.shape[0]
 
+    def edge_indices(self, edges: Sequence[Edge]) -> np.ndarray:
+        """The index in `edges` of each attempt's edge."""
+        index = {edge: i for i, edge in enumerate(edges)}
+        pairs = zip(self.origin, self.target, strict=True)
+        return np.fromiter(map(index.__getitem__, pairs), np.int64, len(self))
+
     def of_edges(self, edges: Sequence[Edge]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """(times, durations, success) per edge of `edges`, each in time order."""
-        index = {edge: i for i, edge in enumerate(edges)}
-        rows = np.array([index[e] for e in zip(self.origin, self.target, strict=True)], dtype=int)
+        rows = self.edge_indices(edges)
         order = np.lexsort((self.start, rows))
         bounds = np.searchsorted(rows[order], np.arange(len(edges) + 1))
         return [
@@ -336,11 +341,8 @@ def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
     truth = parts.truth
     assert truth is not None  # load_world's branch
     clock = truth.clock
-    index = {edge: i for i, edge in enumerate(graph.edges)}
     log = parts.traversals
-    edges = np.fromiter(
-        map(index.__getitem__, zip(log.origin, log.target, strict=True)), np.int64, len(log)
-    )
+    edges = log.edge_indices(list(graph.edges))
     traversal = GriddedTraversal(
         clock,
         truth.success_probability,
