@@ -64,6 +64,7 @@ from chronoenv.core.timegrid import TimeGrid
 from chronoenv.core.world import NOMINAL_SPEED, TaskNodes, World, checked_timezone
 from chronoenv.data._files import PathLike, require_dir
 from chronoenv.data._parse import read_recorded_bytes
+from chronoenv.data.recorded_worlds import recorded_span, replay_world, split_time_in
 from chronoenv.data.world_csv import (
     CsvTable,
     Row,
@@ -165,10 +166,15 @@ class TraversalLog:
     def __len__(self) -> int:
         return self.start.shape[0]
 
+    def edge_indices(self, edges: Sequence[Edge]) -> np.ndarray:
+        """The index in `edges` of each attempt's edge."""
+        index = {edge: i for i, edge in enumerate(edges)}
+        pairs = zip(self.origin, self.target, strict=True)
+        return np.fromiter(map(index.__getitem__, pairs), np.int64, len(self))
+
     def of_edges(self, edges: Sequence[Edge]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """(times, durations, success) per edge of `edges`, each in time order."""
-        index = {edge: i for i, edge in enumerate(edges)}
-        rows = np.array([index[e] for e in zip(self.origin, self.target, strict=True)], dtype=int)
+        rows = self.edge_indices(edges)
         order = np.lexsort((self.start, rows))
         bounds = np.searchsorted(rows[order], np.arange(len(edges) + 1))
         return [
@@ -311,9 +317,6 @@ def load_world(path: PathLike, split: float | None = None, window: float = 600.0
 
 def world_of(read: WorldFolder, split: float | None = None, window: float = 600.0) -> World:
     """The World of a folder already read (`load_world`'s arguments)."""
-    # Here, not at the top: recorded_worlds imports chronoenv.data, which imports this module.
-    from chronoenv.data.recorded_worlds import recorded_span, replay_world
-
     for note in read.warnings:
         warnings.warn(note, WorldFolderWarning, stacklevel=2)
     parts = read.parts
@@ -334,17 +337,12 @@ def world_of(read: WorldFolder, split: float | None = None, window: float = 600.
 
 def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
     """The World of a folder's truth: its tables and doors, the log as the observations."""
-    from chronoenv.data.recorded_worlds import _split_time
-
     parts = read.parts
     truth = parts.truth
     assert truth is not None  # load_world's branch
     clock = truth.clock
-    index = {edge: i for i, edge in enumerate(graph.edges)}
     log = parts.traversals
-    edges = np.fromiter(
-        map(index.__getitem__, zip(log.origin, log.target, strict=True)), np.int64, len(log)
-    )
+    edges = log.edge_indices(list(graph.edges))
     traversal = GriddedTraversal(
         clock,
         truth.success_probability,
@@ -356,7 +354,7 @@ def _truth_world(read: WorldFolder, graph: nx.DiGraph, split: float) -> World:
     return World(
         graph,
         span=(clock.start, clock.end),
-        split_time=_split_time(split, (clock.start, clock.end)),
+        split_time=split_time_in(split, (clock.start, clock.end)),
         traversal=traversal,
         people=_people_on(read, list(graph.nodes), clock),
         doors=Doors(GridTable(clock, truth.doors), truth.door_of_edge),
@@ -428,14 +426,15 @@ def people_table(
     reach = PEOPLE_REACH * float(np.median(np.diff(times)))
     row_of = {node: row for row, node in enumerate(nodes)}
     row_of_observation = np.fromiter(map(row_of.__getitem__, people.node), np.int64)
+    order = np.lexsort((people.time, row_of_observation))
+    bounds = np.searchsorted(row_of_observation[order], np.arange(len(nodes) + 1))
     values = np.zeros((len(nodes), clock.count))
     held: list[str] = []
     for row, node in enumerate(nodes):
-        seen = row_of_observation == row
-        if not seen.any():
+        seen = order[bounds[row] : bounds[row + 1]]
+        if not seen.size:
             continue
-        order = np.argsort(people.time[seen], kind="stable")
-        times, counts = people.time[seen][order], people.count[seen][order]
+        times, counts = people.time[seen], people.count[seen]
         try:
             values[row] = align_by_weeks(times, counts, clock, reach)
         except ValueError:
