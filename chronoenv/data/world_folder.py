@@ -504,7 +504,7 @@ def _read_settings(path: Path, data: bytes) -> dict:
         if not isinstance(settings[key], str):
             raise _key_error(path, data, key, f"{key} must be a string")
     speed = settings["nominal_speed_m_s"]
-    if isinstance(speed, bool) or not isinstance(speed, int | float) or not 0 < speed < math.inf:
+    if not _positive(speed):
         raise _key_error(path, data, "nominal_speed_m_s", "must be a positive number (m/s)")
     try:
         checked_timezone(settings["timezone"])
@@ -519,7 +519,14 @@ def _read_settings(path: Path, data: bytes) -> dict:
 
 
 def _finite(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    """A finite int or float (not a bool); TOML's arbitrary-size integers beyond a float's
+    range are not."""
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def _positive(value: object) -> bool:

@@ -224,6 +224,8 @@ def test_quoted_cells_and_blank_lines_keep_their_line_numbers(tmp_path):
     [
         ('format = 1\nsplit = "tomorrow"\n', 2, "expected unix seconds or an ISO 8601 time"),
         ("format = 1\nfailure_timeout_s = -3\n", 2, "must be a positive number"),
+        ("format = 1\nfailure_timeout_s = 1" + "0" * 400 + "\n", 2, "must be a positive number"),
+        ("format = 1\nnominal_speed_m_s = 1" + "0" * 400 + "\n", 2, "must be a positive number"),
         ('format = 1\n[truth]\ngenerator = "synthetic"\n', None, "[truth] needs"),
         ('format = 1\n[truth]\ngenrator = "x"\n', 3, "unknown key 'genrator'"),
     ],
