@@ -10,6 +10,7 @@ planner differ most).
 from __future__ import annotations
 
 import functools
+import itertools
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -120,7 +121,8 @@ def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> l
         raise ValueError(f"options given for task {unknown[0]!r}, which is not compared")
     world = world_of(comparison.world)
     worlds = comparison.worlds
-    specs = []
+    rows = comparison.rows()
+    specs: list[TrialSpec] = []
     for name in comparison.tasks:
         task = task_named(name)
         options = comparison.task_options(task)
@@ -128,21 +130,19 @@ def trial_specs(comparison: Comparison, log: Callable[[str], None] = print) -> l
         if reason is not None:
             log(f"skipping task {name!r}: {reason}")
             continue
-        for split in worlds:
-            for model in comparison.rows():
-                for seed in range(comparison.seeds):
-                    specs.append(
-                        TrialSpec(
-                            split,
-                            name,
-                            model,
-                            task.planners[0],
-                            seed,
-                            comparison.episodes,
-                            options,
-                            comparison.forecast_step,
-                        )
-                    )
+        specs.extend(
+            TrialSpec(
+                split,
+                name,
+                model,
+                task.planners[0],
+                seed,
+                comparison.episodes,
+                options,
+                comparison.forecast_step,
+            )
+            for split, model, seed in itertools.product(worlds, rows, range(comparison.seeds))
+        )
     if not specs:
         raise ValueError(f"no task of {list(comparison.tasks)} can run on world {world.name!r}")
     return specs
