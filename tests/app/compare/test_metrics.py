@@ -209,3 +209,17 @@ def test_a_recorded_world_splits_at_successive_times(datasets):
         assert Comparison(splits=2).worlds
     with pytest.raises(ValueError, match="splits=100000 puts split times within an hour"):
         assert Comparison(world=one.world, tasks=["nav"], seeds=1, splits=100_000).worlds
+
+
+def test_trials_run_per_task_split_row_and_seed_in_that_order():
+    from chronoenv.app.compare.comparison import Comparison, trial_specs
+
+    comparison = Comparison(tasks=["nav", "terminal"], models=[{"name": "hist"}], seeds=2)
+    got = [(s.task, s.world, s.label, s.seed) for s in trial_specs(comparison, lambda m: None)]
+    expected = [
+        (task, comparison.world, label, seed)
+        for task in ("nav", "terminal")
+        for label in ("static", "hist", "oracle")
+        for seed in (0, 1)
+    ]
+    assert got == expected
