@@ -99,7 +99,7 @@ def forecast_world(
     if start is None:
         start = math.floor(float(log.start[kept][-1]) / step + 1) * step
     times = start + step * np.arange(math.ceil(hours * 3600 / step - 1e-9))
-    p_success, duration, spread = _edge_tables(parts, kept, estimator, times)
+    p_success, duration, spread = _edge_tables(parts, kept, until, estimator, times)
     people = None
     if parts.people is not None:
         people = _people_table(parts, estimator, times, until)
@@ -118,17 +118,21 @@ def forecast_world(
     )
 
 
-def _edge_tables(parts: WorldParts, kept: np.ndarray, estimator, times: np.ndarray):
-    """(p_success, duration given success, its spread or None), each (edges, times)."""
+def _edge_tables(
+    parts: WorldParts, kept: np.ndarray, until: float | None, estimator, times: np.ndarray
+):
+    """(p_success, duration given success, its spread or None), each (edges, times), from
+    the attempts started before `until` (`kept` marks them in the log)."""
     edges = parts.edges
     log = parts.traversals
     lengths = {e: c.length_m for c in parts.corridors for e in c.directed}
-    attempts = dict(zip(edges, _attempts_of(parts, kept), strict=True))
+    attempts = dict(zip(edges, _attempts_of(parts, until), strict=True))
     for edge in edges:  # an edge never tried stands in for by its reverse, as load_world does
         if attempts[edge][0].size == 0 and (edge[1], edge[0]) in attempts:
             attempts[edge] = attempts[edge[1], edge[0]]
-    rate = float(log.success[kept].mean())
-    good_times = log.duration[kept][log.success[kept]]
+    kept_success = log.success[kept]
+    rate = float(kept_success.mean())
+    good_times = log.duration[kept][kept_success]
     pooled = float(np.median(good_times)) if good_times.size else None
     shape = (len(edges), times.size)
     p_success, duration, spread = np.empty(shape), np.empty(shape), np.full(shape, np.nan)
@@ -144,13 +148,12 @@ def _edge_tables(parts: WorldParts, kept: np.ndarray, estimator, times: np.ndarr
     return p_success, duration, None if np.isnan(spread).all() else spread
 
 
-def _attempts_of(parts: WorldParts, kept: np.ndarray):
-    log = parts.traversals
-    per_edge = log.of_edges(parts.edges)
-    if kept.all():
+def _attempts_of(parts: WorldParts, until: float | None):
+    """Each edge's (times, durations, successes) of the attempts started before `until`."""
+    per_edge = parts.traversals.of_edges(parts.edges)
+    if until is None:
         return per_edge
-    cut = float(log.start[kept][-1])
-    return [tuple(a[t <= cut] for a in (t, d, s)) for t, d, s in per_edge]
+    return [tuple(a[t < until] for a in (t, d, s)) for t, d, s in per_edge]
 
 
 def _curve(estimator, times, values, at, prior: float, bounds):
