@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 import io
 import json
@@ -220,8 +221,10 @@ def package_estimators() -> tuple[type[TemporalModel], ...]:
     return tuple(cls for cls in estimators() if cls.__module__.startswith(f"{__package__}."))
 
 
+@functools.cache
 def _import_every_module() -> None:
-    """Import each module of this package, so that each of its models is registered."""
+    """Import each module of this package, so that each of its models is registered (once
+    per process: `load` calls it for every file)."""
     for module in pkgutil.iter_modules([os.fspath(Path(__file__).parent)]):
         importlib.import_module(f"{__package__}.{module.name}")
 
