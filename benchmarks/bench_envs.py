@@ -139,8 +139,8 @@ def valid_action_table() -> str:
         rows.append(
             [
                 env_id,
-                f"{np.median(values):,.0f} [{values.min():,.0f}, {values.max():,.0f}]",
-                f"{np.median(ratios):.2f} [{ratios.min():.2f}, {ratios.max():.2f}]",
+                _median_range(values, ",.0f"),
+                _median_range(ratios, ".2f"),
             ]
         )
     table = markdown_table(
@@ -505,7 +505,7 @@ def ppo_table() -> str:
                     str(n_envs),
                     f"{cold[name]:,.0f}",
                     f"{np.median(rates):,.0f}",
-                    f"{np.median(ratios):.2f} [{ratios.min():.2f}, {ratios.max():.2f}]",
+                    _median_range(ratios, ".2f"),
                     f"{np.median(env_us):,.1f}",
                 ]
             )
