@@ -10,6 +10,7 @@ from sklearn.utils._param_validation import Interval
 
 from predictors._validation import (
     VALUE_TYPE_OPTIONS,
+    check_array_1d,
     check_periods,
     check_periods_resolved,
     resolve_value_type,
@@ -151,7 +152,8 @@ def fit_per_series(
     """
     candidates = fremen_periods() if periods is None else check_periods(periods)
     values = np.asarray(values, dtype=np.float64)
-    check_periods_resolved(candidates, np.asarray(times, dtype=np.float64))
+    times = check_array_1d(times, "times")  # checked before its resolution is measured
+    check_periods_resolved(candidates, times)
     result = spectrum(times, values, candidates)
     if not 0 <= order <= candidates.shape[0]:
         raise ValueError(f"order={order} must lie in [0, {candidates.shape[0]}]")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from reference_values import DOOR_MSE
 
-from predictors import FreMEn, Hist, Mean
+from predictors import FreMEn, Hist, Mean, spectrum
 
 
 def build(name, parameter):
@@ -109,3 +109,22 @@ def test_fremen_per_series_equals_one_model_per_series():
         alone = FreMEn(order=3, value_type="continuous").fit(t, values[:, j])
         np.testing.assert_allclose(fitted[1][j], alone.periods_)
         np.testing.assert_allclose(together[:, j], alone.predict(query), atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("times", "message"),
+    [
+        ([], "times is empty"),
+        ([0.0, np.nan], r"times holds a non-finite value \(NaN\) at index 1"),
+        ([0.0, 1j], "times holds complex numbers"),
+        (["shut", "open"], "times must hold numbers"),
+    ],
+)
+def test_fremen_per_series_names_bad_times_as_the_spectrum_does(times, message):
+    from predictors.fremen import fit_per_series
+
+    values = np.zeros(len(times))
+    with pytest.raises(ValueError, match=message):
+        spectrum(times, values, [10.0])
+    with pytest.raises(ValueError, match=message):
+        fit_per_series(times, values, order=1, periods=[10.0])
