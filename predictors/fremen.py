@@ -82,7 +82,9 @@ class FreMEn(TemporalModel):
         if first:
             candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
             self._check_order(candidates.shape[0])
-            self.value_type_ = resolve_value_type(self.value_type, values)
+            value_type = resolve_value_type(self.value_type, values)
+            check_periods_resolved(candidates, times)  # before any state is set
+            self.value_type_ = value_type
             self.n_positions_ = 0
             self.candidate_periods_ = candidates
             self.sums_ = np.zeros((candidates.shape[0], 2), dtype=np.complex128)
@@ -90,7 +92,7 @@ class FreMEn(TemporalModel):
         else:
             self._check_order(self.candidate_periods_.shape[0])
             resolve_value_type(self.value_type_, values)
-        check_periods_resolved(self.candidate_periods_, times)
+            check_periods_resolved(self.candidate_periods_, times)
         weights = np.column_stack([values, np.ones_like(values)])
         self.sums_ += fourier_sums(times, weights, self.candidate_periods_)
         self.n_samples_ += int(values.shape[0])

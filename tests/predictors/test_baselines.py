@@ -128,3 +128,14 @@ def test_fremen_per_series_names_bad_times_as_the_spectrum_does(times, message):
         spectrum(times, values, [10.0])
     with pytest.raises(ValueError, match=message):
         fit_per_series(times, values, order=1, periods=[10.0])
+
+
+def test_a_refused_first_partial_fit_leaves_no_candidate_periods_behind():
+    t = np.arange(0.0, 86400.0, 600.0) + 1.49e9
+    values = (np.cos(2 * np.pi * t / 86400) > 0).astype(float)
+    model = FreMEn(order=1, periods=[1e-9])  # below the resolution of times near 1.5e9 s
+    with pytest.raises(ValueError, match="below the time resolution"):
+        model.partial_fit(t, values)
+    model.set_params(periods=[86400.0, 3600.0])
+    fresh = FreMEn(order=1, periods=[86400.0, 3600.0]).fit(t, values)
+    np.testing.assert_array_equal(model.partial_fit(t, values).predict(t), fresh.predict(t))
