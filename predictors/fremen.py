@@ -10,6 +10,7 @@ from sklearn.utils._param_validation import Interval
 
 from predictors._validation import (
     VALUE_TYPE_OPTIONS,
+    check_array_1d,
     check_periods,
     check_periods_resolved,
     resolve_value_type,
@@ -81,7 +82,9 @@ class FreMEn(TemporalModel):
         if first:
             candidates = fremen_periods() if self.periods is None else check_periods(self.periods)
             self._check_order(candidates.shape[0])
-            self.value_type_ = resolve_value_type(self.value_type, values)
+            value_type = resolve_value_type(self.value_type, values)
+            check_periods_resolved(candidates, times)  # before any state is set
+            self.value_type_ = value_type
             self.n_positions_ = 0
             self.candidate_periods_ = candidates
             self.sums_ = np.zeros((candidates.shape[0], 2), dtype=np.complex128)
@@ -89,7 +92,7 @@ class FreMEn(TemporalModel):
         else:
             self._check_order(self.candidate_periods_.shape[0])
             resolve_value_type(self.value_type_, values)
-        check_periods_resolved(self.candidate_periods_, times)
+            check_periods_resolved(self.candidate_periods_, times)
         weights = np.column_stack([values, np.ones_like(values)])
         self.sums_ += fourier_sums(times, weights, self.candidate_periods_)
         self.n_samples_ += int(values.shape[0])
@@ -151,7 +154,8 @@ def fit_per_series(
     """
     candidates = fremen_periods() if periods is None else check_periods(periods)
     values = np.asarray(values, dtype=np.float64)
-    check_periods_resolved(candidates, np.asarray(times, dtype=np.float64))
+    times = check_array_1d(times, "times")  # checked before its resolution is measured
+    check_periods_resolved(candidates, times)
     result = spectrum(times, values, candidates)
     if not 0 <= order <= candidates.shape[0]:
         raise ValueError(f"order={order} must lie in [0, {candidates.shape[0]}]")
