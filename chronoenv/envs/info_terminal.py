@@ -275,11 +275,9 @@ class InfoTerminalEnv(PlaceEnv):
         nodes = np.arange(len(self.world.nodes))[:, None, None]
         people = readonly(self.world.people(nodes, cells[None, :, :]))
         slot_bins = self.forecast.grid.index(starts + 0.5 * self._slot_seconds, clip=True)
-        n = self._n_slots
-        # each slot start's time as `sim_time` gives it
-        slot_times = [start_time + slot * self._slot_seconds for slot in range(n + 1)]
-        time = self.clock.features[[self.clock.cell(t) for t in slot_times]]
-        progress = np.array([[slot / n] for slot in range(n + 1)], dtype=np.float32)
+        # `starts` are the slot starts as `sim_time` gives them (the same sums, bit for bit)
+        time = self.clock.features[[self.clock.cell(t) for t in starts.tolist()]]
+        progress = (np.arange(self._n_slots + 1) / self._n_slots)[:, None].astype(np.float32)
         rows = np.concatenate((time, progress, self.places.people_obs[slot_bins]), axis=1)
         sums = suffix_sums(people) if self._exact_sums else None
         return ShiftTables(cells.tolist(), people, sums, readonly(rows))
