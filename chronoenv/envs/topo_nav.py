@@ -660,8 +660,7 @@ class TopoNavEnv(ChronoEnv):
             a = check_action(self.action_space, action)
         outcome, reward, t, duration, node, terminated, truncated = self._step_robot(self._nav, a)
         if outcome == NOT_DRAWN:
-            clock = self.clock
-            cell = int((float(self._robot.time[0]) - clock.origin) // clock.step)
+            cell = self.clock.cell(float(self._robot.time[0]))
             self.truth.fill(0, cell // CHUNK_CELLS, self.np_random)
             outcome, reward, t, duration, node, terminated, truncated = self._step_robot(
                 self._nav, a
