@@ -219,8 +219,7 @@ def _use_profile(state, profile_values):
 def observe_floats(state, node, t, goal, stay_seconds):
     """`GoalTimes.observe` on its `GoalState`, inside compiled code."""
     cells, buffer, at = state.cells, state.buffer, state.at
-    n_cells = cells.bin_of_cell.shape[0]
-    cell = min(int((t - cells.origin) // cells.step), n_cells - 1)
+    cell = clock_cell(cells.origin, cells.step, cells.bin_of_cell.shape[0] - 1, t)
     b = cells.bin_of_cell[cell]
     time_features = cells.time_features[cell]
     buffer[at[0] : at[0] + time_features.shape[0]] = time_features
@@ -257,6 +256,13 @@ def observe_floats(state, node, t, goal, stay_seconds):
     )
     buffer[at[6]] = stay_feature(stay_seconds)
     return node_seconds
+
+
+@numba.njit(cache=True)
+def clock_cell(origin, step, last_cell, t):
+    """The world-clock cell of time `t` (as `ActClock.cell`: `(t - origin) // step`), the
+    last one for every later time (numba does not bounds-check the tables it indexes)."""
+    return min(int((t - origin) // step), last_cell)
 
 
 @numba.njit(cache=True, inline="always")

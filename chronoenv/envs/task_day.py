@@ -32,7 +32,7 @@ from chronoenv.envs.common import (
 )
 from chronoenv.envs.compiled_state import StateProxy, StateType
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.envs.goal_times import forecast_planner
+from chronoenv.envs.goal_times import clock_cell, forecast_planner
 from chronoenv.envs.place_env import place_start_nodes
 from chronoenv.envs.settings import step_limit
 from chronoenv.envs.topo_nav import (
@@ -729,7 +729,7 @@ def _day_observe(state, node, now, start, day_end_priority, offsets, values, fla
     flags[: k + 1] = mask
     flags[info_mask_at : info_mask_at + k + 1] = mask
     features = state.features
-    cell = min(int((now - state.truth.origin) // state.truth.step), features.shape[0] - 1)
+    cell = clock_cell(state.truth.origin, state.truth.step, features.shape[0] - 1, now)
     values[time_at : time_at + features.shape[1]] = features[cell]
     values[elapsed_at] = min((now - start) / day, 1.0)
     return any_valid

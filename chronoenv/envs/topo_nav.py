@@ -37,6 +37,7 @@ from chronoenv.envs.goal_times import (
     FLOAT_PARTS,
     CellTables,
     GoalTimes,
+    clock_cell,
     forecast_planner,
     goal_potential,
     observe_floats,
@@ -437,8 +438,7 @@ def _step_robot(state, a):
     NOT_DRAWN (nothing changed) when the truth of the robot's cell is not drawn yet."""
     tables, robot = state.tables, state.robot
     t = robot.time[0]
-    # numba does not bounds-check: a time past the clock's end reads its last cell
-    cell = min(int((t - tables.origin) // tables.step), tables.duration.shape[0] - 1)
+    cell = clock_cell(tables.origin, tables.step, tables.duration.shape[0] - 1, t)
     if not tables.filled[cell // CHUNK_CELLS]:
         return NOT_DRAWN, 0.0, t, 0.0, robot.node[0], False, False
     node = robot.node[0]

@@ -20,6 +20,7 @@ from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     GoalPlan,
     GoalProfile,
+    clock_cell,
     goal_plan_of,
     goal_potential,
     profile_goal_seconds,
@@ -727,13 +728,6 @@ def _masked(value: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _clock_cell(origin, step, last_cell, t):
-    """The world-clock cell of time `t` (as `(t - clock.origin) // clock.step`), the last
-    one for every later time (numba does not bounds-check the tables it indexes)."""
-    return min(int((t - origin) // step), last_cell)
-
-
-@numba.njit(cache=True)
 def _step_robots(state, actions, result):
     """One step of every robot, exactly `TopoNavEnv.step` per robot, in place: the number
     of robots whose episodes it ended. Having changed nothing, BAD_ACTIONS when an action is
@@ -773,7 +767,7 @@ def _refusal(tables, time, resetting, chunks, actions):
     for r in range(actions.shape[0]):
         if actions[r] < 0 or actions[r] >= n_actions:
             return BAD_ACTIONS
-        chunk = _clock_cell(origin, step, last_cell, time[r]) // CHUNK_CELLS
+        chunk = clock_cell(origin, step, last_cell, time[r]) // CHUNK_CELLS
         chunks[r] = -1 if resetting[r] or filled[r, chunk] else chunk
         missing |= chunks[r] >= 0
     return MISSING_TRUTH if missing else 0
@@ -798,7 +792,7 @@ def _move_robots(tables, robots, resetting, actions, result):
     # loads, cache misses in tables of robots x days, overlap when no branch waits on them.
     for r in range(actions.shape[0]):
         if not resetting[r]:
-            cell = _clock_cell(origin, step, last_cell, time[r])
+            cell = clock_cell(origin, step, last_cell, time[r])
             edge = column[node[r] * n_actions + actions[r]]
             duration[r], terminated[r] = seconds_of[r, cell, edge], success[r, cell, edge]
     ended = 0
@@ -859,7 +853,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     bins = (graph.grid_start, graph.step, plan.wait)
     for r in which:
         u, t = node[r], time[r]
-        cell = _clock_cell(origin, step, last_cell, t)
+        cell = clock_cell(origin, step, last_cell, t)
         _write_layout(
             at_layout,
             observation,
