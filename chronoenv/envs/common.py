@@ -41,9 +41,10 @@ class ActClock:
     Cell c covers [origin + c step, origin + (c + 1) step). `times[c]` is where the truth is
     asked for the cell: its start, or the act part's start for a first cell that begins
     before it. `features[c]` are the time features at `times[c]` (read-only float32, shape
-    (count, 4)): cos and sin of 2 pi t / day and of 2 pi t / week, from
-    `predictors.hypertime.hypertime_features`. `timezone` is the world's: the clock that
-    episode start windows are read on.
+    (count, 4)): cos and sin of 2 pi s / day and of 2 pi s / week, s the local seconds of
+    `times[c]` on the world's clock (`timezone`, the one episode start windows are read on:
+    an agent sees the hour people keep, daylight saving included), from
+    `predictors.hypertime.hypertime_features`.
     """
 
     origin: float
@@ -67,7 +68,8 @@ class ActClock:
         count = math.ceil((end - clock.start) / clock.step - 1e-9) - first
         origin = clock.start + first * clock.step
         times = np.maximum(origin + clock.step * np.arange(count), start)
-        features = hypertime_features(times, np.array([DAY, WEEK])).astype(np.float32)
+        local = local_seconds(times, world.timezone)
+        features = hypertime_features(local, np.array([DAY, WEEK])).astype(np.float32)
         times, features = readonly(times), readonly(features)
         return cls(origin, clock.step, count, start, end, times, features, world.timezone)
 
@@ -302,8 +304,9 @@ def option(config: Mapping, key: str, check: Callable[[Any, str], T]) -> T:
 
 
 def window_option(config: Mapping, hours_key: str | None, days_key: str) -> TimeWindow:
-    """The window of config[hours_key] ((first, last) UTC hours, or None for the whole day;
-    no key: the whole day) on config[days_key] (one of `DAYS`); ValueError naming the key."""
+    """The window of config[hours_key] ((first, last) hours of the world's local day, or
+    None for the whole day; no key: the whole day) on config[days_key] (one of `DAYS`);
+    ValueError naming the key."""
     days = config[days_key]
     if days not in DAYS:
         raise ValueError(f"config[{days_key!r}] must be one of {DAYS}, got {days!r}")

@@ -43,7 +43,7 @@ class ShiftSettings:
     Attributes
     ----------
     shift_start_hour : float
-        The shift's start, UTC hour of the day in [0, 24).
+        The shift's start, hour of the world's local day in [0, 24).
     shift_hours : float
         The shift's length, a whole number of slots.
     slot_minutes : float
@@ -165,7 +165,7 @@ class InfoTerminalEnv(PlaceEnv):
     ## Observation Space
     A flat `Dict`:
     - "node": `Discrete(n_nodes)`, where the robot stands;
-    - "time": `Box(-1, 1, (4,))`, cos/sin of the time of day and of week at the slot start;
+    - "time": `Box(-1, 1, (4,))`, cos/sin of the local time of day and of week at the slot start;
     - "slot": `Box(0, 1, (1,))`, the fraction of the shift's slots already served;
     - "people": `Box(0, 1, (n_nodes,))`, the forecast people per place at the slot's centre,
       divided by the forecast's largest value;
@@ -202,7 +202,7 @@ class InfoTerminalEnv(PlaceEnv):
     `gymnasium.make("chronoenv/InfoTerminal-v0", config={...})` with the base keys of
     `ChronoEnv` and the keys of `ShiftSettings`; `InfoTerminalEnv.default_config()` gives
     every default. The task's keys and their defaults are `TASK.settings`, the ones
-    `chronoenv compare` runs its "terminal" task with (by default a shift 08:00-18:00 UTC on
+    `chronoenv compare` runs its "terminal" task with (by default a shift 08:00-18:00 local time on
     a weekday in slots of 30 min).
     Config keys may also be keyword arguments, merged over `config` (a key given both
     ways is a ValueError): `gymnasium.make("chronoenv/InfoTerminal-v0", world="PATH",

@@ -89,7 +89,7 @@ class PersonSearchEnv(PlaceEnv):
     ## Observation Space
     A flat `Dict`:
     - "node": `Discrete(n_nodes)`;
-    - "time": `Box(-1, 1, (4,))`, cos/sin of the time of day and of week (per clock cell);
+    - "time": `Box(-1, 1, (4,))`, cos/sin of the local time of day and of week (per clock cell);
     - "presence": `Box(0, 1, (n_nodes,))`, the forecast people per place now, divided by
       the forecast's largest value;
     - "travel": `Box(0, 1, (n_nodes,))`, travel seconds to each place over `time_budget`;
@@ -114,14 +114,14 @@ class PersonSearchEnv(PlaceEnv):
 
     ## Task Cost
     Seconds until the person is found; the whole `time_budget` if never. Searches start on
-    weekdays between 08:00 and 18:00 UTC.
+    weekdays between 08:00 and 18:00 local time.
 
     ## Arguments
     `gymnasium.make("chronoenv/PersonSearch-v0", config={...})` with the base keys of
     `ChronoEnv` and the keys of `SearchSettings`; `PersonSearchEnv.default_config()` gives
     every default. The task's keys and their defaults are `TASK.settings`, the ones
     `chronoenv compare` runs its "search" task with (by default searches of an hour that
-    start on weekdays 08:00-18:00 UTC).
+    start on weekdays 08:00-18:00 local time).
     Config keys may also be keyword arguments, merged over `config` (a key given both
     ways is a ValueError): `gymnasium.make("chronoenv/PersonSearch-v0", world="PATH",
     predictor="hist")`.
@@ -130,7 +130,7 @@ class PersonSearchEnv(PlaceEnv):
     episode's end "is_success" (the person was found).
 
     ## Version History
-    - v0: searches start on weekdays 08:00-18:00 UTC ("start_hours", "start_days"; before:
+    - v0: searches start on weekdays 08:00-18:00 local time ("start_hours", "start_days"; before:
       any time someone is present), as in the compare task "search";
       `info["is_success"]` at the end.
     """

@@ -178,7 +178,7 @@ class PlaceEnv(ChronoEnv):
     """A task of moving between places: the base of InfoTerminal and PersonSearch.
 
     The observation is a flat `Dict` of "node" (`Discrete(n_nodes)`), "time" (cos/sin of
-    the time of day and of week at `sim_time`'s clock cell), the task's entries
+    the local time of day and of week at `sim_time`'s clock cell), the task's entries
     (`_task_spaces`, each a 1-D float32 `Box`) and "action_mask" (`MultiBinary(n_nodes)`).
     "time" and the task's entries are views of one fresh float32 buffer per step. Reset options are
     "start_time" (checked by `_check_start`) and "start_node"; unset ones are drawn from

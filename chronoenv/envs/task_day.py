@@ -89,7 +89,7 @@ class DaySettings:
     ----------
     n_tasks : int
     start_hour : float
-        UTC hour the working day starts.
+        Hour of the world's local day the working day starts.
     day_hours : float
         Length of the working day.
     window_hours : (float, float)
@@ -275,7 +275,7 @@ class TaskDayEnv(ChronoEnv):
 
     ## Observation Space
     A flat `Dict`, per-task entries in task order, all in [0, 1] and 0 for closed tasks:
-    - "node": `Discrete(n_nodes)`; "time": `Box(-1, 1, (4,))` (time of day and week);
+    - "node": `Discrete(n_nodes)`; "time": `Box(-1, 1, (4,))` (local time of day and week);
     - "day_elapsed": `Box(0, 1, (1,))`, the fraction of the day gone;
     - "task_opens", "task_closes": `Box(0, 1, (n_tasks,))`, seconds from now until the
       window opens / closes over the day's length (0 once past);
@@ -310,14 +310,14 @@ class TaskDayEnv(ChronoEnv):
     The priority of the day's tasks not done in their windows plus the fraction of the
     working day used (`missed_priority`; one missed unit of priority weighs more than the
     whole day's time, as in `chronoenv compare`'s "schedule" task). Working days start at
-    08:00 UTC on weekdays and last 10 h.
+    08:00 local time on weekdays and last 10 h.
 
     ## Arguments
     `gymnasium.make("chronoenv/TaskDay-v0", config={...})` with the base keys of
     `ChronoEnv` and the keys of `DaySettings`; `TaskDayEnv.default_config()` gives every
     default. The task's keys and their defaults are `TASK.settings`, the ones
     `chronoenv compare` runs its "schedule" task with (by default 8 tasks in a working day
-    08:00-18:00 UTC on a weekday).
+    08:00-18:00 local time on a weekday).
     Config keys may also be keyword arguments, merged over `config` (a key given both
     ways is a ValueError): `gymnasium.make("chronoenv/TaskDay-v0", world="PATH",
     predictor="hist")`.

@@ -497,7 +497,7 @@ class TopoNavEnv(ChronoEnv):
     ## Observation Space
     A flat `Dict` (SB3's `MultiInputPolicy` takes it):
     - "node", "goal": `Discrete(n_nodes)`, indices into `world.nodes`;
-    - "time": `Box(-1, 1, (4,))`, cos/sin of the time of day and of week (per clock cell);
+    - "time": `Box(-1, 1, (4,))`, cos/sin of the local time of day and of week (per clock cell);
     - "edge_success": `Box(0, 1, (max_out_degree,))`, the forecast success probability of
       each outgoing slot in the forecast bin of the current clock cell (0 beyond the
       degree);
@@ -540,7 +540,7 @@ class TopoNavEnv(ChronoEnv):
     `reset(seed, options)` with options "start_time" (unix s inside the act part),
     "start_node" and "goal" (names or indices). Unset ones are drawn from `np_random`:
     the time uniformly among the act part's clock cells in the start window
-    ("start_hours" on "start_days"; by default weekdays 08:00-18:00 UTC) that leave
+    ("start_hours" on "start_days"; by default weekdays 08:00-18:00 local time) that leave
     `time_budget` (with "start_hours" None and "start_days" "all": uniformly in the act
     part leaving `time_budget`), the start among nodes that reach another node, the goal
     among the nodes the start reaches.
@@ -554,7 +554,7 @@ class TopoNavEnv(ChronoEnv):
     ## Task Cost
     Seconds from the start to the goal; the whole `time_budget` when the episode ends
     without reaching it (budget, the act part's end, `max_steps`). Episodes start on
-    weekdays between 08:00 and 18:00 UTC, when the synthetic office's doors are open.
+    weekdays between 08:00 and 18:00 local time, when the synthetic office's doors are open.
 
     ## Arguments
     `gymnasium.make("chronoenv/TopoNav-v0", config={...}, render_mode="rgb_array")`, with
@@ -562,7 +562,7 @@ class TopoNavEnv(ChronoEnv):
     `TopoNavEnv.default_config()` gives every default. The task's keys and their defaults
     (budget, waits, steps, start window) are `TASK.settings`, the ones `chronoenv compare`
     runs its "nav" task with (by default two-hour episodes that start on weekdays
-    08:00-18:00 UTC, waits of 10 s).
+    08:00-18:00 local time, waits of 10 s).
     "goal_shaping" (default 1.0, >= 0) weighs the potential-based shaping (0: none).
     Config keys may also be keyword arguments, merged over `config` (a key given both
     ways is a ValueError): `gymnasium.make("chronoenv/TopoNav-v0", world="PATH",
