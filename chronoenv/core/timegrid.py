@@ -45,6 +45,11 @@ def seconds_of_week(times, timezone: str = "UTC") -> np.ndarray:
     return np.mod(local_seconds(times, timezone) - MONDAY_ORIGIN, WEEK)
 
 
+def local_day(times, timezone: str = "UTC") -> np.ndarray:
+    """The local calendar day of each time in `timezone`: days since 1970-01-01 local."""
+    return np.floor_divide(local_seconds(times, timezone), DAY).astype(np.int64)
+
+
 def hour_of_week(times, timezone: str = "UTC") -> np.ndarray:
     """Hour since the last Monday 00:00 local time in `timezone`, an integer in [0, 168)."""
     return (seconds_of_week(times, timezone) // HOUR).astype(np.int64)

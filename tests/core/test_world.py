@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import datetime
+from zoneinfo import ZoneInfo
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -9,7 +12,13 @@ from reference_values import WITHAM_PLACES
 from tiny_maps import tiny_graph
 
 from chronoenv.core.processes import GridTable, NominalTraversal, RecordedTraversal
-from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid, hour_of_week, seconds_of_week
+from chronoenv.core.timegrid import (
+    MONDAY_ORIGIN,
+    TimeGrid,
+    hour_of_week,
+    local_day,
+    seconds_of_week,
+)
 from chronoenv.core.world import World
 from chronoenv.data import load_split
 from chronoenv.data.recorded_worlds import (
@@ -96,6 +105,16 @@ def test_time_of_week_helpers():
     assert hour_of_week(T0 + DAY + 2.5 * HOUR) == 26
     assert hour_of_week(0.0) == 72  # 1970-01-01 was a Thursday
     assert seconds_of_week(T0 - 1.0) == WEEK - 1
+
+
+@pytest.mark.parametrize("zone", ["UTC", "Asia/Tokyo", "Europe/London", "America/New_York"])
+def test_local_day_is_the_calendar_day_on_the_zones_clock(zone):
+    times = np.random.default_rng(0).uniform(1.6e9, 1.8e9, 500)
+    epoch = datetime.date(1970, 1, 1)
+    expected = [
+        (datetime.datetime.fromtimestamp(t, ZoneInfo(zone)).date() - epoch).days for t in times
+    ]
+    assert local_day(times, zone).tolist() == expected
 
 
 # --- a tiny hand-made world ---------------------------------------------------------------------

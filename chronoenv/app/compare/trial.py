@@ -13,7 +13,6 @@ row), runs them, and measures the belief's prediction error. Its record is JSON 
 
 from __future__ import annotations
 
-import math
 import os
 import time
 import traceback
@@ -36,7 +35,7 @@ from chronoenv.app.compare.relearn import NightlyRelearner
 from chronoenv.app.compare.specs import BASELINES, TrialSpec, canonical_json
 from chronoenv.app.compare.task_envs import make_env, task_named
 from chronoenv.core.forecast import Forecast
-from chronoenv.core.timegrid import DAY
+from chronoenv.core.timegrid import local_day
 from chronoenv.tasks.definition import (
     ORACLE,
     STATIC,
@@ -155,15 +154,19 @@ def ok_record(
 def _run_by_day(
     task: TaskDefinition, env, spec: TrialSpec, options: Mapping, forecast: Forecast, episodes: list
 ) -> list[EpisodeResult]:
-    """The episodes in time order, the model updated each night with the attempts the
-    robot made that day (`NightlyRelearner`); results in the episodes' order."""
-    relearner = NightlyRelearner(env_world(env), spec.model, forecast)
+    """The episodes in time order, the model updated each night (local midnight on the
+    world's clock) with the attempts the robot made that day (`NightlyRelearner`); results
+    in the episodes' order."""
+    world = env_world(env)
+    relearner = NightlyRelearner(world, spec.model, forecast)
     results: list[EpisodeResult | None] = [None] * len(episodes)
     agent = task.make_agent(env, forecast, spec.planner, options)
+    starts = [float(episode["start_time"]) for episode in episodes]
+    days = local_day(np.array(starts), world.timezone).tolist()
     day: int | None = None
     today: list[tuple[int, float, float, bool]] = []
-    for i in sorted(range(len(episodes)), key=lambda i: episodes[i]["start_time"]):
-        this_day = math.floor(episodes[i]["start_time"] / DAY)
+    for i in sorted(range(len(episodes)), key=starts.__getitem__):
+        this_day = days[i]
         if day is not None and this_day != day and today:
             agent = task.make_agent(env, relearner.night(today), spec.planner, options)
             today = []

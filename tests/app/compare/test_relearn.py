@@ -3,13 +3,17 @@ forecast of the edges it tried, and only those."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
+from chronoenv.app.compare import trial
 from chronoenv.app.compare.forecasts import model_forecast
 from chronoenv.app.compare.relearn import NightlyRelearner
 from chronoenv.core.timegrid import DAY, HOUR
 from chronoenv.data.synthetic import synthetic_world
+from chronoenv.tasks.definition import EpisodeResult
 from predictors import Hist
 
 EDGE = ("Corridor0", "Corridor1")
@@ -74,3 +78,40 @@ def test_the_relearn_option_reaches_the_edge_tasks_only():
     assert "relearn" not in Comparison().task_options(search)
     with pytest.raises(ValueError, match="relearn"):
         nav.options({"relearn": ["weekly"]})
+
+
+def test_the_night_falls_at_the_worlds_local_midnight(monkeypatch):
+    # Tokyo is UTC+9: a working day 08:00-18:00 local straddles midnight UTC, and must still
+    # be one day of attempts (one night between two local days, none inside one).
+    nights: list[list] = []
+
+    class Relearner:
+        def __init__(self, world, model, forecast):
+            pass
+
+        def night(self, today):
+            nights.append(list(today))
+            return f"forecast after night {len(nights)}"
+
+    agents: list[str] = []
+
+    class Task:
+        def make_agent(self, env, forecast, planner, options):
+            agents.append(forecast)
+            return forecast
+
+        def run_episode(self, env, agent, episode, options):
+            return EpisodeResult(0.0, True, ((0, episode["start_time"], 1.0, True),))
+
+    world = SimpleNamespace(timezone="Asia/Tokyo")
+    monkeypatch.setattr(trial, "NightlyRelearner", Relearner)
+    monkeypatch.setattr(trial, "env_world", lambda env: world)
+    midnight_utc = 1717200000.0  # 2024-06-01 00:00 UTC = 09:00 in Tokyo
+    local_day = [midnight_utc - 30 * 60, midnight_utc + 3 * HOUR, midnight_utc + 8 * HOUR]
+    next_day = [t + DAY for t in local_day]
+    episodes = [{"start_time": t} for t in (*next_day, *local_day)]  # out of time order
+    spec = SimpleNamespace(model=None, planner=None)
+    results = trial._run_by_day(Task(), None, spec, {}, "learned", episodes)
+    assert [r.attempts[0][1] for r in results] == [e["start_time"] for e in episodes]
+    assert [[a[1] for a in night] for night in nights] == [local_day]
+    assert agents == ["learned", "forecast after night 1"]
