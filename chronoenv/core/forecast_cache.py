@@ -2,9 +2,9 @@
 and not again in every process (each SubprocVecEnv worker, each `gym.make` in a new shell).
 
 A file is keyed by a SHA-256 of
-- the world's data fingerprint (`world_fingerprint`): its map (nodes, edges, lengths), its
-  act part and split, and every learn-part sample a forecast is fitted on (edge attempts,
-  people counts);
+- the world's data fingerprint (`world_fingerprint`): its map (nodes, edges, lengths,
+  nominal speed), its act part and split, and every learn-part sample a forecast is fitted
+  on (edge attempts, people counts) with how many each element has;
 - the predictor (`chronoenv.core.models.predictor_key`: the class and every parameter);
 - the grid (start, step, count), `CACHE_VERSION` (the file format) and a digest of the code
   that makes a forecast (every module of `predictors` and `chronoenv.core.forecast`), so that a
@@ -25,7 +25,7 @@ import functools
 import hashlib
 import warnings
 import weakref
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +57,8 @@ def cache_directory() -> Path | None:
 
 def world_fingerprint(world: World) -> str:
     """SHA-256 (hex) of what a forecast of `world` is built from: the map, the act part and
-    split, and every learn-part edge attempt and people count (hashed once per world)."""
+    split, the edge lengths and nominal speed (the duration prior), and every learn-part edge
+    attempt and people count with the size of each element's arrays (hashed once per world)."""
     if world not in _fingerprints:
         _fingerprints[world] = _hash_world(world)
     return _fingerprints[world]
@@ -67,17 +68,21 @@ def _hash_world(world: World) -> str:
     digest = hashlib.sha256()
     digest.update(repr((world.name, list(world.nodes), list(world.edges))).encode())
     digest.update(repr((world.act_span, world.split_time)).encode())
-    digest.update(repr([world.length(e) for e in range(len(world.edges))]).encode())
-    digest.update(_as_floats(world.edge_samples(e) for e in range(len(world.edges))).data)
+    lengths = [world.length(e) for e in range(len(world.edges))]
+    digest.update(repr((lengths, world.nominal_speed, world.has_people)).encode())
+    _update_with_samples(digest, [world.edge_samples(e) for e in range(len(world.edges))])
     if world.has_people:
-        digest.update(_as_floats(world.people_samples(n) for n in range(len(world.nodes))).data)
+        _update_with_samples(digest, [world.people_samples(n) for n in range(len(world.nodes))])
     return digest.hexdigest()
 
 
-def _as_floats(samples: Iterable[tuple[np.ndarray, ...]]) -> np.ndarray:
-    """Every array of every element's samples, one after another, as one float64 array:
-    hashed in one update, the same bytes as one update per array."""
-    return np.concatenate([a for arrays in samples for a in arrays], dtype=np.float64)
+def _update_with_samples(digest: hashlib._Hash, samples: Sequence[tuple[np.ndarray, ...]]) -> None:
+    """Hash the size of every array of every element's samples (int64, element by element),
+    then all the arrays one after another as float64: the sizes tell apart two worlds whose
+    samples differ only in how they split between elements."""
+    sizes = np.array([[array.size for array in arrays] for arrays in samples], dtype=np.int64)
+    digest.update(sizes.tobytes())
+    digest.update(np.concatenate([a for arrays in samples for a in arrays], dtype=np.float64).data)
 
 
 @functools.cache

@@ -4,7 +4,9 @@ files load without pickle, a broken file is rebuilt, "off" turns the cache off."
 from __future__ import annotations
 
 import hashlib
+import sys
 
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -12,6 +14,7 @@ from chronoenv.core import forecast_cache
 from chronoenv.core.forecast import build_forecast
 from chronoenv.core.models import make_predictor
 from chronoenv.core.timegrid import TimeGrid
+from chronoenv.data.recorded_worlds import replay_world
 from chronoenv.data.synthetic import synthetic_world
 from chronoenv.utils import cache_root
 
@@ -86,19 +89,64 @@ def test_a_change_of_the_model_code_is_refitted_not_served_from_the_old_file(cac
     assert len(list(cache.glob("*.npz"))) == 2  # built again under the new key
 
 
-def test_the_world_fingerprint_hashes_the_map_then_each_sample_array_in_turn():
-    """One SHA-256 update per piece, as the keys of files already cached were made."""
+def test_the_world_fingerprint_hashes_the_map_then_the_sizes_and_samples_of_each_kind():
+    """The byte scheme of the keys of files already cached: the map, the span, the lengths
+    with the nominal speed, then per kind of element (edges, then nodes) the size of each of
+    its arrays as int64 and its arrays one after another as float64."""
     digest = hashlib.sha256()
     digest.update(repr((WORLD.name, list(WORLD.nodes), list(WORLD.edges))).encode())
     digest.update(repr((WORLD.act_span, WORLD.split_time)).encode())
-    digest.update(repr([WORLD.length(e) for e in range(len(WORLD.edges))]).encode())
-    samples = [WORLD.edge_samples(e) for e in range(len(WORLD.edges))]
-    samples += [WORLD.people_samples(n) for n in range(len(WORLD.nodes))]
-    for arrays in samples:
-        for array in arrays:
-            digest.update(np.asarray(array, dtype=np.float64).tobytes())
+    lengths = [WORLD.length(e) for e in range(len(WORLD.edges))]
+    digest.update(repr((lengths, WORLD.nominal_speed, True)).encode())
+    edges = [WORLD.edge_samples(e) for e in range(len(WORLD.edges))]
+    nodes = [WORLD.people_samples(n) for n in range(len(WORLD.nodes))]
+    for samples in (edges, nodes):
+        for arrays in samples:
+            for array in arrays:
+                digest.update(len(array).to_bytes(8, sys.byteorder, signed=True))
+        for arrays in samples:
+            for array in arrays:
+                digest.update(np.asarray(array, dtype=np.float64).tobytes())
     assert WORLD.has_people
     assert forecast_cache.world_fingerprint(WORLD) == digest.hexdigest()
+
+
+def two_edge_world(first_edge_attempts: int, second_edge_attempts: int, nominal_speed=1.0):
+    """A two-edge replay world whose learn part holds the given number of attempts per edge,
+    each at t = 1 s taking 1 s and succeeding: every learn sample is 1.0."""
+    graph = nx.DiGraph()
+    graph.add_nodes_from([("a", {"pos": (0.0, 0.0)}), ("b", {"pos": (1.0, 0.0)})])
+    graph.add_edge("a", "b", length=1.0)
+    graph.add_edge("b", "a", length=1.0)
+
+    def attempts(count: int, act_time: float):
+        times = np.r_[np.ones(count), act_time]
+        return times, np.ones(count + 1), np.ones(count + 1, dtype=bool)
+
+    logs = [attempts(first_edge_attempts, 7200.0), attempts(second_edge_attempts, 7300.0)]
+    return replay_world(graph, logs, split=3600.0, name="two edges", nominal_speed=nominal_speed)
+
+
+def test_worlds_whose_samples_split_differently_between_edges_get_different_keys():
+    two_then_one, one_then_two = two_edge_world(2, 1), two_edge_world(1, 2)
+    for world in (two_then_one, one_then_two):  # the same nine 1.0 samples in all
+        samples = np.concatenate([np.r_[a] for e in range(2) for a in world.edge_samples(e)])
+        np.testing.assert_array_equal(samples, np.ones(9))
+    grid = TimeGrid.covering(*two_then_one.act_span, 3600.0)
+    assert forecast_cache.cache_key(two_then_one, "hist", grid) != forecast_cache.cache_key(
+        one_then_two, "hist", grid
+    )
+
+
+def test_worlds_of_different_nominal_speeds_get_different_keys():
+    """The nominal speed makes the duration prior of an edge without attempts."""
+    slow, fast = two_edge_world(0, 1, nominal_speed=0.5), two_edge_world(0, 1, nominal_speed=2.0)
+    grid = TimeGrid.covering(*slow.act_span, 3600.0)
+    durations = [build_forecast(w, None, grid).duration[0, 0] for w in (slow, fast)]
+    assert durations == [1.0 / 0.5, 1.0 / 2.0]  # length / speed
+    assert forecast_cache.cache_key(slow, "hist", grid) != forecast_cache.cache_key(
+        fast, "hist", grid
+    )
 
 
 def test_forecasts_and_downloads_share_the_cache_folder_without_mixing(tmp_path, monkeypatch):
