@@ -7,8 +7,9 @@ A file is keyed by a SHA-256 of
   on (edge attempts, people counts) with how many each element has;
 - the predictor (`chronoenv.core.models.predictor_key`: the class and every parameter);
 - the grid (start, step, count), `CACHE_VERSION` (the file format) and a digest of the code
-  that makes a forecast (every module of `predictors` and `chronoenv.core.forecast`), so that a
-  changed model is refitted, never served from an older version's file.
+  that makes a forecast (`FORECAST_MODULES`: `chronoenv.core.forecast` and the modules of
+  `predictors` its estimators import), so that a changed model is refitted, never served
+  from an older version's file, while an edit of an unrelated module keeps the cache.
 
 Files are `.npz` written atomically (`chronoenv.utils.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.util
 import warnings
 import weakref
 from collections.abc import Mapping, Sequence
@@ -30,8 +32,6 @@ from pathlib import Path
 
 import numpy as np
 
-import predictors
-from chronoenv.core import forecast as forecast_module
 from chronoenv.core.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.core.models import local_predictor, predictor_key
 from chronoenv.core.timegrid import TimeGrid
@@ -85,15 +85,38 @@ def _update_with_samples(digest: hashlib._Hash, samples: Sequence[tuple[np.ndarr
     digest.update(np.concatenate([a for arrays in samples for a in arrays], dtype=np.float64).data)
 
 
+# The modules whose code makes a forecast's numbers: `chronoenv.core.forecast` and every
+# module of `predictors` its estimators import (tests/core/test_forecast_cache.py checks the
+# list against their import graph). Not the file safety of saved models (safe_files), the
+# thread limits (_threads), the evaluation protocol or the package's lazy names (__init__).
+FORECAST_MODULES = (
+    "chronoenv.core.forecast",
+    "predictors._gmm",
+    "predictors._hypertime_clusters",
+    "predictors._local_time",
+    "predictors._validation",
+    "predictors.base",
+    "predictors.fremen",
+    "predictors.hist",
+    "predictors.hypertime",
+    "predictors.hyt_em",
+    "predictors.hyt_km",
+    "predictors.mean",
+    "predictors.spectrum",
+    "predictors.week_hist",
+)
+
+
 @functools.cache
 def code_fingerprint() -> str:
-    """SHA-256 of the source of every module that makes a forecast's numbers."""
+    """SHA-256 of the source of every module that makes a forecast's numbers
+    (`FORECAST_MODULES`), found without importing them."""
     digest = hashlib.sha256()
-    sources = [
-        *sorted(Path(predictors.__file__).parent.glob("*.py")),
-        Path(forecast_module.__file__),
-    ]
-    for source in sources:
+    for name in FORECAST_MODULES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None:
+            raise ImportError(f"FORECAST_MODULES names {name!r}, which is not a module file")
+        source = Path(spec.origin)
         digest.update(source.name.encode())
         digest.update(source.read_bytes())
     return digest.hexdigest()

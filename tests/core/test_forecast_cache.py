@@ -3,8 +3,12 @@ files load without pickle, a broken file is rebuilt, "off" turns the cache off."
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import importlib
+import importlib.util
 import sys
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -159,3 +163,45 @@ def test_forecasts_and_downloads_share_the_cache_folder_without_mixing(tmp_path,
     home_cache = cache_root.DEFAULT.expanduser()
     assert default_cache_dir() == home_cache
     assert forecast_cache.cache_directory() == home_cache / "forecasts"
+
+
+# Modules of `predictors` that the estimators import but that do not make a forecast's
+# numbers: reading and writing model files, and limiting BLAS threads.
+NOT_NUMERIC = {"predictors.safe_files", "predictors._threads"}
+
+
+def imported_modules(module: str) -> set[str]:
+    """The modules of `predictors` that `module`'s source imports (at any depth in it)."""
+    tree = ast.parse(Path(importlib.util.find_spec(module).origin).read_text())
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+            found |= {f"{node.module}.{alias.name}" for alias in node.names}
+    package = Path(importlib.util.find_spec("predictors").origin).parent
+    modules = {f"predictors.{source.stem}" for source in package.glob("*.py")}
+    return found & modules
+
+
+def test_the_code_fingerprint_covers_every_module_the_forecast_path_imports():
+    from predictors import ESTIMATORS
+
+    roots = {"chronoenv.core.forecast", *(cls.__module__ for cls in ESTIMATORS)}
+    reached, todo = set(), list(roots)
+    while todo:
+        module = todo.pop()
+        if module not in reached:
+            reached.add(module)
+            todo += imported_modules(module) - NOT_NUMERIC
+    assert reached == set(forecast_cache.FORECAST_MODULES)
+
+
+def test_the_code_fingerprint_hashes_the_listed_sources_and_no_other():
+    digest = hashlib.sha256()
+    for name in forecast_cache.FORECAST_MODULES:
+        source = Path(importlib.import_module(name).__file__)
+        digest.update(source.name.encode() + source.read_bytes())
+    assert forecast_cache.code_fingerprint() == digest.hexdigest()
+    assert not {"predictors.evaluation", *NOT_NUMERIC} & set(forecast_cache.FORECAST_MODULES)
