@@ -138,21 +138,20 @@ _SEED = "seed"
 _DEFAULT_WORLD_SEED = 0  # the world builders' default seed
 
 
-def agent_env_mismatch(record, agent_spaces: tuple, env, where: str) -> str | None:
+def agent_env_mismatch(record, agent_spaces: tuple, env) -> str | None:
     """Check the agent of training record `record` against the env it is to act in.
 
     `agent_spaces` are the (observation, action) spaces it was trained on; `env` the env
-    (its config and spaces) it will act in. ValueError, one line naming `where` (the agent
-    folder), when the spaces or the world config (besides its seed) differ; for a world of
-    another seed, the line to report (an agent may be compared on a seed it did not see),
-    else None.
+    (its config and spaces) it will act in. ValueError, one line saying what differs, when
+    the spaces or the world config (besides its seed) differ; for a world of another seed,
+    the line to report ("trained on world seed 1, compared on seed 0": an agent may act on
+    a seed it did not see), else None. The caller names the agent in either.
     """
     ours, theirs = _world(record.env_config), _world(env.unwrapped.config)
     for key in _WORLD_KEYS:
         if ours[key] != theirs[key]:
             raise ValueError(
-                f"--agents {where}: trained on {key} {ours[key]!r:.120}, compared on "
-                f"{theirs[key]!r:.120}"
+                f"trained on {key} {ours[key]!r:.120}, compared on {theirs[key]!r:.120}"
             )
     for what, trained, compared in zip(
         ("observation", "action"),
@@ -162,14 +161,10 @@ def agent_env_mismatch(record, agent_spaces: tuple, env, where: str) -> str | No
     ):
         if trained != compared:
             raise ValueError(
-                f"--agents {where}: its {what} space {_short(trained)} is not the env's "
-                f"{_short(compared)}"
+                f"its {what} space {_short(trained)} is not the env's {_short(compared)}"
             )
     if ours[_SEED] != theirs[_SEED]:
-        return (
-            f"agent {where} was trained on world seed {ours[_SEED]!r}, compared on seed "
-            f"{theirs[_SEED]!r}"
-        )
+        return f"trained on world seed {ours[_SEED]!r}, compared on seed {theirs[_SEED]!r}"
     return None
 
 

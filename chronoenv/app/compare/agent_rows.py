@@ -130,9 +130,12 @@ def check_agent(
         predictor=loaded.record.predictor,
     )
     try:
-        note = agent_env_mismatch(loaded.record, loaded.agent.spaces, env, str(directory))
+        seed_note = agent_env_mismatch(loaded.record, loaded.agent.spaces, env)
+    except ValueError as err:
+        raise ValueError(f"--agents {directory}: {err}") from err
     finally:
         env.close()
+    note = None if seed_note is None else f"agent {directory} was {seed_note}"
     return CheckedAgent(Path(directory), name, loaded, note)
 
 
