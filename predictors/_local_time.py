@@ -4,8 +4,10 @@ An instant t (unix seconds) reads in zone Z as the local seconds t + offset_Z(t)
 from 1970-01-01 00:00 local: whatever needs a time of day or week (bins, windows, schedules)
 takes that number modulo a day or week. The offset is piecewise constant; its changes
 (daylight saving, a law) are found once per zone and calendar year by probing
-`zoneinfo` every `_PROBE_STEP` seconds and bisecting each change to the second, and then
-every time is looked up with one `numpy.searchsorted`.
+`zoneinfo` every `_PROBE_STEP` seconds and bisecting each change to the second, joined into
+one table per zone and range of years (kept: the recorded-traversal path asks for a few
+times at a time, again and again), and then every time is looked up with one
+`numpy.searchsorted`.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ _YEAR = 31556952  # mean Gregorian year, s: only to find which years times fall 
 _EPOCH_YEAR = 1970
 # datetime's range: a time beyond it takes the offset of the nearest year inside it.
 _FIRST_YEAR, _LAST_YEAR = 2, 9998
+# Times whose years lie at most this far apart take the offsets of every year between (one
+# table per zone and range, kept); farther apart, of the years present only.
+_CONTIGUOUS_YEARS = 200
 
 
 def checked_timezone(timezone: object, name: str = "timezone") -> str:
@@ -68,13 +73,38 @@ def utc_of_local(local: np.ndarray, timezone: str) -> np.ndarray:
 
 def _offsets(times: np.ndarray, timezone: str) -> np.ndarray:
     """The UTC offset (s) of `timezone` at each of `times`."""
-    years = np.floor(np.clip(times / _YEAR, -_EPOCH_YEAR, _LAST_YEAR)) + _EPOCH_YEAR
+    starts, offsets = _table(timezone, times)
+    # offsets[i] holds from starts[i]; a time before starts[0] takes offsets[0] too.
+    return offsets[np.searchsorted(starts[1:], times, side="right")]
+
+
+def _table(timezone: str, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_changes` over the years of `times`: over every year from the first to the last (the
+    table kept per zone and range), unless they lie too far apart, then over those present."""
     # A time's year by the mean year length may be one off: its neighbours are taken too.
-    near = np.unique(years)[:, None] + np.array([-1, 0, 1])
-    covered = np.unique(np.clip(near, _FIRST_YEAR, _LAST_YEAR)).astype(np.int64).tolist()
-    starts, offsets = _changes(timezone, covered)
-    index = np.searchsorted(starts, times, side="right") - 1
-    return offsets[np.maximum(index, 0)]
+    first = _calendar_year(float(times.min()) / _YEAR - 1)
+    last = _calendar_year(float(times.max()) / _YEAR + 1)
+    if last - first <= _CONTIGUOUS_YEARS:
+        return _contiguous_changes(timezone, first, last)
+    mean_years = np.unique(np.floor(times / _YEAR)).tolist()
+    return _changes(
+        timezone, sorted({_calendar_year(y + s) for y in mean_years for s in (-1, 0, 1)})
+    )
+
+
+def _calendar_year(mean_years: float) -> int:
+    """The calendar year `mean_years` mean Gregorian years after 1970 falls in, within
+    datetime's range (one off near a new year: the caller takes the neighbours too)."""
+    year = math.floor(min(max(mean_years, -_EPOCH_YEAR), _LAST_YEAR)) + _EPOCH_YEAR
+    return min(max(year, _FIRST_YEAR), _LAST_YEAR)
+
+
+@functools.lru_cache(maxsize=256)
+def _contiguous_changes(timezone: str, first: int, last: int) -> tuple[np.ndarray, np.ndarray]:
+    """`_changes` over the years `first` to `last` (read-only arrays: they are shared)."""
+    starts, offsets = _changes(timezone, list(range(first, last + 1)))
+    starts.flags.writeable = offsets.flags.writeable = False
+    return starts, offsets
 
 
 def _changes(timezone: str, years: list[int]) -> tuple[np.ndarray, np.ndarray]:

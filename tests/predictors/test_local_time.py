@@ -38,6 +38,32 @@ def test_local_seconds_at_the_seconds_around_daylight_saving_changes():
     np.testing.assert_array_equal(local_seconds(times, "UTC"), times)
 
 
+# Each zone's changes of 2016 (UTC): New York's and Sydney's (a southern zone) to and from
+# daylight saving time.
+CHANGES = {
+    "Europe/London": LONDON_CHANGES,
+    "America/New_York": (1457852400, 1478412000),
+    "Australia/Sydney": (1459612800, 1475337600),
+}
+
+
+@pytest.mark.parametrize("timezone", sorted(CHANGES))
+def test_small_batches_across_the_changes_equal_datetime_element_by_element(timezone):
+    """The recorded-traversal path asks for a few times at a time: each batch, one to five
+    times within hours of a change (or decades apart), against zoneinfo per element."""
+    zone = ZoneInfo(timezone)
+    for change in CHANGES[timezone]:  # the table's changes are the zone's own
+        before, after = (datetime.fromtimestamp(t, zone).utcoffset() for t in (change - 1, change))
+        assert before != after
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        centre = rng.choice(CHANGES[timezone])
+        times = centre + rng.uniform(-7200, 7200, rng.integers(1, 6))
+        if rng.random() < 0.2:  # a batch over many years, and one beyond 200 years apart
+            times = np.append(times, rng.choice([centre - 40 * 3.2e7, centre + 300 * 3.2e7]))
+        np.testing.assert_array_equal(local_seconds(times, timezone), naive_local(times, timezone))
+
+
 def test_utc_of_local_inverts_local_seconds_away_from_the_changes():
     times = 1.45e9 + np.arange(0, 4e7, 3607.0)
     far = np.min(np.abs(times[:, None] - np.array(LONDON_CHANGES)), axis=1) > 3600
