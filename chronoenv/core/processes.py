@@ -197,7 +197,7 @@ class RecordedTraversal:
         self.window = float(window)
         self._attempts = [_checked_attempts(a, e) for e, a in enumerate(attempts)]
         self.timezone = timezone
-        self._hours = [hour_of_week(times, timezone) for times, _, _ in self._attempts]
+        self._hours = _hours_of_week([times for times, _, _ in self._attempts], timezone)
         # Per (edge, first act-part attempt): the world's split fixes the second.
         self._hour_groups_of: dict[tuple[int, int], _HourGroups] = {}
         self.source = self._sources(stand_in)
@@ -460,6 +460,12 @@ def _checked_attempts(attempts: Attempts, e: int) -> Attempts:
     if (np.diff(times) < 0).any():
         raise ValueError(f"attempts of edge {e} are not sorted by time")
     return times, durations, success.astype(bool)
+
+
+def _hours_of_week(times: Sequence[np.ndarray], timezone: str) -> list[np.ndarray]:
+    """`hour_of_week` of each array of `times`, computed in one call over all of them."""
+    hours = hour_of_week(np.concatenate([np.empty(0), *times]), timezone)
+    return np.split(hours, np.cumsum([t.shape[0] for t in times]))[:-1]
 
 
 def _median_or(values: np.ndarray, fallback: np.ndarray) -> float:

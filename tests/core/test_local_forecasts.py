@@ -133,3 +133,40 @@ def test_replayed_truth_draws_from_the_same_local_hour_of_the_week():
     edge = np.zeros(1, dtype=np.int64)
     assert local.expected(edge, query, split)[0].tolist() == [1.0]
     assert utc.expected(edge, query, split)[0].tolist() == [0.5]
+
+
+def naive_hour_of_week(t: float) -> int:
+    moment = datetime.fromtimestamp(t, LONDON)
+    return moment.weekday() * 24 + moment.hour
+
+
+def test_each_edge_replays_from_its_own_attempts_of_the_local_hour_of_the_week():
+    """Edges of different sizes (one without attempts) over the change to summer time: far
+    from every attempt, each edge's expected success is the mean over its own act-part
+    attempts in the query's local hour of the week (zoneinfo's), else over all of them."""
+    rng = np.random.default_rng(4)
+    start = FIRST_DAY.timestamp()
+    sizes = (40, 0, 7, 120, 1)
+    attempts = [
+        (
+            np.sort(start + rng.uniform(0, 5 * 7 * 86400, n)),
+            rng.uniform(5, 9, n),
+            rng.random(n) < 0.6,
+        )
+        for n in sizes
+    ]
+    split = start + 7 * 86400
+    traversal = RecordedTraversal(attempts, window=0.0, timezone="Europe/London")
+    for e, (times, _, success) in enumerate(attempts):
+        if times.size == 0:
+            continue
+        query = start + rng.uniform(0, 6 * 7 * 86400, 50)
+        act = times >= split
+        act_hours = np.array([naive_hour_of_week(t) for t in times[act]])
+        expected = []
+        for t in query:
+            same_hour = act_hours == naive_hour_of_week(t)
+            pool = success[act][same_hour] if same_hour.any() else success[act]
+            expected.append(pool.mean() if act.any() else success.mean())
+        edges = np.full(query.shape, e)
+        np.testing.assert_allclose(traversal.expected(edges, query, split)[0], expected, rtol=1e-12)
