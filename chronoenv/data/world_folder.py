@@ -236,7 +236,7 @@ class WorldParts:
     def edges(self) -> list[Edge]:
         """The directed edges in the World's order (networkx's: grouped by start node in
         nodes.csv order, each group in edges.csv order)."""
-        return list(world_graph(self).edges)
+        return map_edges(self.nodes, self.corridors)
 
 
 @dataclass(frozen=True)
@@ -408,6 +408,16 @@ def map_graph(nodes: dict[str, tuple[float, float]], corridors: Sequence[Corrido
         for start, end in corridor.directed:
             graph.add_edge(start, end, length=corridor.length_m)
     return graph
+
+
+def map_edges(nodes: dict[str, tuple[float, float]], corridors: Sequence[Corridor]) -> list[Edge]:
+    """The directed edges of `map_graph(nodes, corridors)` in its order, without building it:
+    grouped by start node in `nodes` order, each group in the order first added."""
+    ends: dict[str, dict[str, None]] = {node: {} for node in nodes}
+    for corridor in corridors:
+        for start, end in corridor.directed:
+            ends[start].setdefault(end)
+    return [(start, end) for start, group in ends.items() for end in group]
 
 
 def people_table(
@@ -585,7 +595,7 @@ def _truth_table(path: Path, data: bytes, truth: object, nodes) -> dict:
 
 def _read_truth(files: _FolderFiles, truth: dict, corridors, nodes) -> Truth:
     """The truth tables of `truth/` and the door of each directed edge (doors.csv)."""
-    edges = list(map_graph(nodes, corridors).edges)
+    edges = map_edges(nodes, corridors)
     tables = [files.array(f"{TRUTH_DIR}/{name}.npy", np.float64) for name in TRUTH_TABLES]
     bins = tables[0].shape[1] if tables[0].ndim == 2 else -1
     for name, table in zip(TRUTH_TABLES, tables, strict=True):

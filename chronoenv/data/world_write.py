@@ -295,10 +295,10 @@ def _people_log(world: World) -> PeopleLog | None:
     if table is None:
         return None
     bins = table.grid.times
-    inside = (bins >= world.span[0]) & (bins < world.span[1])
-    rows, columns = np.nonzero(np.broadcast_to(inside, table.values.shape))
-    order = np.lexsort((rows, columns))
-    rows, columns = rows[order], columns[order]
+    inside = np.flatnonzero((bins >= world.span[0]) & (bins < world.span[1]))
+    # Bin by bin, every node in each: the rows of people.csv in time order.
+    columns = np.repeat(inside, table.rows)
+    rows = np.tile(np.arange(table.rows), inside.size)
     return PeopleLog(
         bins[columns],
         tuple(np.array([str(node) for node in world.nodes])[rows].tolist()),

@@ -322,3 +322,53 @@ def test_iso_times_parsed_as_one_array_equal_datetime_fromisoformat(tmp_path):
         for c in cells
     ]
     assert log.start.tolist() == sorted(expected)
+
+
+def test_people_csv_rows_are_every_node_bin_by_bin_over_the_span():
+    from chronoenv.data.synthetic import synthetic_world
+    from chronoenv.data.world_write import parts_of_world
+
+    world = synthetic_world(n_rooms=3, weeks=2, learn_weeks=1)
+    table = world.people_table
+    expected = [
+        (time, str(node), table.values[n, b])
+        for b, time in enumerate(table.grid.times)
+        if world.span[0] <= time < world.span[1]
+        for n, node in enumerate(world.nodes)
+    ]
+    people = parts_of_world(world).people
+    assert list(zip(people.time, people.node, people.count, strict=True)) == expected
+
+
+def test_the_edge_order_without_a_graph_is_networkx_order():
+    import networkx as nx
+
+    from chronoenv.data.world_folder import Corridor, map_edges, map_graph
+
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        names = [f"n{i}" for i in rng.permutation(8)]
+        nodes = {name: (float(i), 0.0) for i, name in enumerate(names)}
+        pairs = {tuple(rng.choice(names, 2, replace=False)) for _ in range(12)}
+        corridors = [Corridor(a, b, 1.0, oneway=bool(rng.random() < 0.4)) for a, b in pairs]
+        graph = nx.DiGraph()  # as map_graph builds it: nodes, then each corridor's edges
+        graph.add_nodes_from(nodes)
+        for corridor in corridors:
+            graph.add_edges_from(corridor.directed)
+        assert map_edges(nodes, corridors) == list(graph.edges)
+        assert map_edges(nodes, corridors) == list(map_graph(nodes, corridors).edges)
+
+
+def test_a_synthetic_world_folder_reads_back_its_truth_tables_in_edge_order(tmp_path):
+    from chronoenv.data.synthetic import synthetic_world
+    from chronoenv.data.world_write import synthetic_parts
+
+    world = synthetic_world(n_rooms=3, weeks=2, learn_weeks=1)
+    read = read_world_folder(write_world_folder(synthetic_parts(world), tmp_path / "w"))
+    assert read.parts.edges == [(str(u), str(v)) for u, v in world.edges]
+    truth = read.parts.truth
+    np.testing.assert_array_equal(
+        truth.success_probability, world.traversal.success_probability.values
+    )
+    np.testing.assert_array_equal(truth.mean_duration, world.traversal.mean_duration.values)
+    np.testing.assert_array_equal(truth.door_of_edge, world.doors.of_edge)
