@@ -2,13 +2,14 @@
 and not again in every process (each SubprocVecEnv worker, each `gym.make` in a new shell).
 
 A file is keyed by a SHA-256 of
-- the world's data fingerprint (`world_fingerprint`): its map (nodes, edges, lengths), its
-  act part and split, and every learn-part sample a forecast is fitted on (edge attempts,
-  people counts);
+- the world's data fingerprint (`world_fingerprint`): its map (nodes, edges, lengths,
+  nominal speed), its act part and split, and every learn-part sample a forecast is fitted
+  on (edge attempts, people counts) with how many each element has;
 - the predictor (`chronoenv.core.models.predictor_key`: the class and every parameter);
 - the grid (start, step, count), `CACHE_VERSION` (the file format) and a digest of the code
-  that makes a forecast (every module of `predictors` and `chronoenv.core.forecast`), so that a
-  changed model is refitted, never served from an older version's file.
+  that makes a forecast (`FORECAST_MODULES`: `chronoenv.core.forecast` and the modules of
+  `predictors` its estimators import), so that a changed model is refitted, never served
+  from an older version's file, while an edit of an unrelated module keeps the cache.
 
 Files are `.npz` written atomically (`chronoenv.utils.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
@@ -23,15 +24,14 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.util
 import warnings
 import weakref
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-import predictors
-from chronoenv.core import forecast as forecast_module
 from chronoenv.core.forecast import ORACLE, Forecast, build_forecast
 from chronoenv.core.models import local_predictor, predictor_key
 from chronoenv.core.timegrid import TimeGrid
@@ -57,7 +57,8 @@ def cache_directory() -> Path | None:
 
 def world_fingerprint(world: World) -> str:
     """SHA-256 (hex) of what a forecast of `world` is built from: the map, the act part and
-    split, and every learn-part edge attempt and people count (hashed once per world)."""
+    split, the edge lengths and nominal speed (the duration prior), and every learn-part edge
+    attempt and people count with the size of each element's arrays (hashed once per world)."""
     if world not in _fingerprints:
         _fingerprints[world] = _hash_world(world)
     return _fingerprints[world]
@@ -67,28 +68,55 @@ def _hash_world(world: World) -> str:
     digest = hashlib.sha256()
     digest.update(repr((world.name, list(world.nodes), list(world.edges))).encode())
     digest.update(repr((world.act_span, world.split_time)).encode())
-    digest.update(repr([world.length(e) for e in range(len(world.edges))]).encode())
-    digest.update(_as_floats(world.edge_samples(e) for e in range(len(world.edges))).data)
+    lengths = [world.length(e) for e in range(len(world.edges))]
+    digest.update(repr((lengths, world.nominal_speed, world.has_people)).encode())
+    _update_with_samples(digest, [world.edge_samples(e) for e in range(len(world.edges))])
     if world.has_people:
-        digest.update(_as_floats(world.people_samples(n) for n in range(len(world.nodes))).data)
+        _update_with_samples(digest, [world.people_samples(n) for n in range(len(world.nodes))])
     return digest.hexdigest()
 
 
-def _as_floats(samples: Iterable[tuple[np.ndarray, ...]]) -> np.ndarray:
-    """Every array of every element's samples, one after another, as one float64 array:
-    hashed in one update, the same bytes as one update per array."""
-    return np.concatenate([a for arrays in samples for a in arrays], dtype=np.float64)
+def _update_with_samples(digest: hashlib._Hash, samples: Sequence[tuple[np.ndarray, ...]]) -> None:
+    """Hash the size of every array of every element's samples (int64, element by element),
+    then all the arrays one after another as float64: the sizes tell apart two worlds whose
+    samples differ only in how they split between elements."""
+    sizes = np.array([[array.size for array in arrays] for arrays in samples], dtype=np.int64)
+    digest.update(sizes.tobytes())
+    digest.update(np.concatenate([a for arrays in samples for a in arrays], dtype=np.float64).data)
+
+
+# The modules whose code makes a forecast's numbers: `chronoenv.core.forecast` and every
+# module of `predictors` its estimators import (tests/core/test_forecast_cache.py checks the
+# list against their import graph). Not the file safety of saved models (safe_files), the
+# thread limits (_threads), the evaluation protocol or the package's lazy names (__init__).
+FORECAST_MODULES = (
+    "chronoenv.core.forecast",
+    "predictors._gmm",
+    "predictors._hypertime_clusters",
+    "predictors._local_time",
+    "predictors._validation",
+    "predictors.base",
+    "predictors.fremen",
+    "predictors.hist",
+    "predictors.hypertime",
+    "predictors.hyt_em",
+    "predictors.hyt_km",
+    "predictors.mean",
+    "predictors.spectrum",
+    "predictors.week_hist",
+)
 
 
 @functools.cache
 def code_fingerprint() -> str:
-    """SHA-256 of the source of every module that makes a forecast's numbers."""
+    """SHA-256 of the source of every module that makes a forecast's numbers
+    (`FORECAST_MODULES`), found without importing them."""
     digest = hashlib.sha256()
-    sources = [
-        *sorted(Path(predictors.__file__).parent.glob("*.py")),
-        Path(forecast_module.__file__),
-    ]
-    for source in sources:
+    for name in FORECAST_MODULES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None:
+            raise ImportError(f"FORECAST_MODULES names {name!r}, which is not a module file")
+        source = Path(spec.origin)
         digest.update(source.name.encode())
         digest.update(source.read_bytes())
     return digest.hexdigest()
