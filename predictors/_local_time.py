@@ -80,7 +80,11 @@ def _offsets(times: np.ndarray, timezone: str) -> np.ndarray:
 
 def _table(timezone: str, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """`_changes` over the years of `times`: over every year from the first to the last (the
-    table kept per zone and range), unless they lie too far apart, then over those present."""
+    table kept per zone and range), unless they lie too far apart, then over those present.
+    NaN times have no year (their local seconds stay NaN)."""
+    times = times[~np.isnan(times)]
+    if times.size == 0:
+        return np.array([-np.inf]), np.array([0.0])
     # A time's year by the mean year length may be one off: its neighbours are taken too.
     first = _calendar_year(float(times.min()) / _YEAR - 1)
     last = _calendar_year(float(times.max()) / _YEAR + 1)

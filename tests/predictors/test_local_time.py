@@ -64,6 +64,13 @@ def test_small_batches_across_the_changes_equal_datetime_element_by_element(time
         np.testing.assert_array_equal(local_seconds(times, timezone), naive_local(times, timezone))
 
 
+def test_a_nan_time_stays_nan_and_leaves_the_others_exact():
+    summer_nine = datetime(2016, 7, 1, 9, tzinfo=UTC).timestamp()
+    local = local_seconds(np.array([np.nan, summer_nine]), "Europe/London")
+    assert np.isnan(local[0]) and local[1] == summer_nine + 3600
+    assert np.isnan(local_seconds(np.array([np.nan]), "Europe/London")).all()
+
+
 def test_utc_of_local_inverts_local_seconds_away_from_the_changes():
     times = 1.45e9 + np.arange(0, 4e7, 3607.0)
     far = np.min(np.abs(times[:, None] - np.array(LONDON_CHANGES)), axis=1) > 3600
