@@ -30,7 +30,7 @@ from chronoenv.envs.common import (
     uniform_pick,
     window_option,
 )
-from chronoenv.envs.compiled_state import StateProxy, StateType
+from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import clock_cell, forecast_planner
 from chronoenv.envs.place_env import place_start_nodes
@@ -44,7 +44,7 @@ from chronoenv.utils.checks import non_negative_number, positive_int, positive_n
 from planners.belief import EdgeBelief
 from planners.td_dijkstra import (
     NO_GOAL,
-    TRIP_NEEDS_CHUNK,
+    TRIP_ENDED,
     TRIP_UNREACHABLE,
     CompiledGraph,
     TimeDependentPlanner,
@@ -78,6 +78,15 @@ OBSERVATION_KEYS = (
 # Attempts of one trip on the truth before the robot gives up on it (a door that never opens
 # under a forecast that says it will): far more than any trip of the day needs.
 MAX_TRIP_ATTEMPTS = 500
+# `_day_step`'s status when the attempt log has no room for a whole trip (nothing changed:
+# grow the log and call again); its other statuses are `walk_trip_on`'s.
+TRIP_NEEDS_ROOM = 3
+# The day's scalars in `DayState.clock` (float64): the robot's time, the day's start and
+# end, the current step's start, its reward so far and the priority missed so far.
+TIME, START, DAY_END, STEP_START, REWARD, MISSED = range(6)
+# ... and in `DayState.counts` (int64): the robot's node, the log's filled rows, the steps
+# taken, the task whose trip is under way (-1: none) and the trip's rounds left.
+NODE, LOGGED, STEPS, PENDING, TRIES = range(5)
 
 
 @dataclass(frozen=True)
@@ -368,31 +377,31 @@ class TaskDayEnv(ChronoEnv):
         # The day's attempts, `walk_trip_on`'s log, doubled when it has no room for a whole trip
         # (kept across days, so it grows a few times in an env's life).
         self._log = _trip_log(MAX_TRIP_ATTEMPTS)
-        self._logged = 0
         self.tasks = DayTasks(np.zeros(k, np.int64), *np.zeros((4, k)))  # set by reset()
         # The kernels' copy of the day's tasks (TASK_FIELDS), refilled at every reset.
         self._task_columns = (np.zeros(k, np.int64), *np.zeros((4, k)))
         self._open = np.zeros(k, dtype=bool)
-        self._time = self._start = self._day_end = 0.0
-        self._node = self._steps = 0
+        self._clock = np.zeros(MISSED + 1)
+        self._counts = np.zeros(TRIES + 1, np.int64)
+        self._counts[PENDING] = -1
         self._done = True
-        self._missed = 0.0
         self._mask = np.zeros(k + 1, dtype=np.int8)
-        self._any_valid = False  # whether a task is valid (the mask's task entries)
+        self._n_actions = k + 1
         self._value_parts, self._flag_parts = _value_parts(k), _flag_parts(k)
-        # The buffers' lengths and where `_day_observe` writes its parts in them.
-        self._value_count = max(part.stop for _, part in self._value_parts)
-        self._flag_count = max(part.stop for _, part in self._flag_parts)
+        # The buffers `_day_observe` writes, copied into each observation, and where it
+        # writes its parts in them.
+        self._values = np.zeros(max(part.stop for _, part in self._value_parts), np.float32)
+        self._flags = np.zeros(max(part.stop for _, part in self._flag_parts), np.int8)
         self._offsets = (
             *(part.start for _, part in self._value_parts[:2]),
             *(part.start for _, part in self._flag_parts[1:]),
         )
-        self._state = self._new_state()
+        self._new_state()
 
-    def _new_state(self) -> DayState:
+    def _new_state(self) -> None:
         # The robot's truth as views of `self.truth`, taken here so that a copy of the env
         # (whose unpickled arrays are its own) reads and fills the arrays it holds.
-        truth, clock = self.truth, self.clock
+        truth, clock, settings = self.truth, self.clock, self.settings
         trip_truth = (
             truth.success[0],
             truth.duration[0],
@@ -401,23 +410,47 @@ class TaskDayEnv(ChronoEnv):
             clock.step,
             CHUNK_CELLS,
         )
-        return _new_day_state(
+        rules = (
+            settings.day_seconds,
+            settings.wait_seconds,
+            settings.invalid_action_penalty,
+            float(settings.max_priority),
+            settings.max_steps,
+        )
+        self._state = state = _new_day_state(
             self.planner.compiled_values,
             trip_truth,
             tuple(self._log),
-            self._task_columns,
-            self._open,
-            self._mask,
-            self.clock.features,
+            (self._task_columns, self._open, self._mask, self.clock.features),
+            (self._clock, self._counts, rules, self._offsets, self._values, self._flags),
         )
+        self._day_step = machine_code(_day_step, state, 0)
 
-    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
+    # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
+    # around its own arrays.
     def __getstate__(self) -> dict:
-        return {key: value for key, value in self.__dict__.items() if key != "_state"}
+        unpicklable = ("_state", "_day_step")
+        return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._state = self._new_state()
+        self._new_state()
+
+    @property
+    def _node(self) -> int:
+        return int(self._counts[NODE])
+
+    @property
+    def _time(self) -> float:
+        return float(self._clock[TIME])
+
+    @property
+    def _start(self) -> float:
+        return float(self._clock[START])
+
+    @property
+    def _day_end(self) -> float:
+        return float(self._clock[DAY_END])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -430,9 +463,9 @@ class TaskDayEnv(ChronoEnv):
         else:
             start = float(uniform_pick(self.day_starts, u_day))
         if "start_node" in options:
-            self._node = node_option(self.world, options["start_node"], "start_node")
+            node = node_option(self.world, options["start_node"], "start_node")
         else:
-            self._node = int(uniform_pick(self.start_nodes, u_node))
+            node = int(uniform_pick(self.start_nodes, u_node))
         k = self.settings.n_tasks
         # Drawn even when given, so the truth's later draws from np_random do not depend on
         # the options: a drawn day given back as options replays the same day.
@@ -443,47 +476,39 @@ class TaskDayEnv(ChronoEnv):
         for column, values in zip(self._task_columns, self.tasks.columns(), strict=True):
             column[:] = values
         self._task_dicts = self.tasks.as_dicts()  # the info's "tasks", fixed for the day
-        self._start = self._time = start
-        self._day_end = self.clock.deadline(start, self.settings.day_seconds)
+        clock, counts = self._clock, self._counts
+        clock[TIME] = clock[START] = start
+        clock[DAY_END] = self.clock.deadline(start, self.settings.day_seconds)
+        clock[MISSED] = 0.0
+        counts[NODE], counts[LOGGED], counts[STEPS], counts[PENDING] = node, 0, 0, -1
         self._open[:] = True
-        self._steps, self._done, self._missed = 0, False, 0.0
-        self._logged = 0
+        self._done = False
         if self.planner.belief is not None:
             self.planner.belief.forget()
-        return self._observation_and_info(0.0)
+            self.planner.priced_values(start)  # the belief's tables brought to now, in place
+        _day_observe(self._state)
+        return self._observation_and_info(start, node, 0.0)
 
     def step(self, action):
         if self._done:
             raise ResetNeeded("step() outside an episode: call reset() first")
-        a = check_action(self.action_space, action)
-        t0, settings, tasks = self._time, self.settings, self.tasks
-        reward = 0.0
-        if a == settings.n_tasks or not self._mask[a]:
-            self._time = min(t0 + settings.wait_seconds, self._day_end)
-            if a != settings.n_tasks:
-                reward -= settings.invalid_action_penalty
+        a = action
+        if type(a) is not int or not 0 <= a < self._n_actions:  # the check's quick case
+            a = check_action(self.action_space, action)
+        belief = self.planner.belief
+        if belief is None:
+            reward, duration, t, node, terminated, truncated = self._step_compiled(a)
         else:
-            self._open[a] = False
-            reached = self._travel_to(int(tasks.node[a]))
-            begin = max(self._time, float(tasks.opens[a]))
-            if reached and begin + tasks.duration[a] <= min(tasks.closes[a], self._day_end):
-                self._time = begin + float(tasks.duration[a])
-                reward += float(tasks.priority[a])
-            else:
-                self._missed += float(tasks.priority[a])
-        duration = self._time - t0
-        reward -= duration / settings.day_seconds
-        self._steps += 1
-        observation, info = self._observation_and_info(duration)
-        terminated = not self._any_valid or self._time >= self._day_end
-        truncated = not terminated and self._steps >= settings.max_steps
+            reward, duration, t, node, terminated, truncated = self._step_observed(a, belief)
+        observation, info = self._observation_and_info(t, node, duration)
         if terminated or truncated:
             self._done = True
-            self._missed += float(tasks.priority[self._open].sum())
-            info["missed_priority"] = self._missed
-            info["day_fraction"] = (self._time - self._start) / settings.day_seconds
-            info["is_success"] = self._missed == 0
-            columns = (column[: self._logged].tolist() for column in self._log)
+            self._clock[MISSED] += float(self.tasks.priority[self._open].sum())
+            info["missed_priority"] = self.missed_priority
+            info["day_fraction"] = (t - self._start) / self.settings.day_seconds
+            info["is_success"] = self.missed_priority == 0
+            logged = self._counts[LOGGED]
+            columns = (column[:logged].tolist() for column in self._log)
             info["attempts"] = list(zip(*columns, strict=True))
         return observation, reward, terminated, truncated, info
 
@@ -495,80 +520,85 @@ class TaskDayEnv(ChronoEnv):
         if planner is not None and not isinstance(planner, TimeDependentPlanner):
             raise ValueError(f"planner must be a TimeDependentPlanner or None, got {planner!r}")
         self.planner = self._own_planner if planner is None else planner
-        self._state = self._new_state()
+        self._new_state()
 
     @property
     def missed_priority(self) -> float:
         """The priority of the day's tasks missed so far (all not done, once it ended)."""
-        return self._missed
+        return float(self._clock[MISSED])
 
-    def _travel_to(self, target: int) -> bool:
-        """Drive to `target` on the truth by the planner's routes, re-planned before every
-        move (`walk_trip_on`, compiled); True if reached before the day's end. A planner
-        with a belief revises it after every attempt (`_travel_observed`)."""
-        if self._logged + MAX_TRIP_ATTEMPTS > self._log.edge.shape[0]:
-            self._log = _trip_log(2 * self._log.edge.shape[0], self._log, self._logged)
-            self._state = self._new_state()
-        if self.planner.belief is not None:
-            return self._travel_observed(target, self.planner.belief)
-        self._walk(target, MAX_TRIP_ATTEMPTS)
-        return self._node == target
-
-    def _walk(self, target: int, tries: int) -> None:
-        """`_day_travel` from the robot's node and time for at most `tries` rounds, drawing
-        the truth's chunks it asks for; ValueError if `target` is out of reach."""
+    def _step_compiled(self, a: int) -> tuple:
+        """A step of action `a` in one compiled call (`_day_step`), again after drawing the
+        truth chunk it asks for or growing the log: (reward, duration, time, node,
+        terminated, truncated)."""
         filled = -1
         while True:
-            status, self._node, self._time, tries, self._logged, chunk = _day_travel(
-                self._state, self._node, self._time, target, self._day_end, tries, self._logged
-            )
-            if status == TRIP_UNREACHABLE:
-                raise ValueError(
-                    f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
-                )
-            if status != TRIP_NEEDS_CHUNK:
-                return
-            if chunk == filled:
-                raise RuntimeError(
-                    f"the trip kernel asks again for truth chunk {chunk} after it was filled:"
-                    " its state does not read the env's truth arrays"
-                )
-            self.truth.fill(0, chunk, self.np_random)
-            filled = chunk
+            status, chunk, *outcome = self._day_step(self._state, a)
+            if status == TRIP_ENDED:
+                return tuple(outcome)
+            if status == TRIP_NEEDS_ROOM:
+                self._make_log_room()
+            else:
+                self._draw_chunk(status, chunk, filled, int(self.tasks.node[a]))
+                filled = chunk
 
-    def _travel_observed(self, target: int, belief: EdgeBelief) -> bool:
-        """`_travel_to` one round at a time, re-pricing the planner's belief before each
-        round and telling it every attempt after."""
+    def _step_observed(self, a: int, belief: EdgeBelief) -> tuple:
+        """`_step_compiled` for a planner with a belief: the trip one round at a time
+        (`_travel_observed`), the belief priced at the robot's time before the
+        observation (`_day_close`)."""
+        self._make_log_room()
+        target = _day_act(self._state, a)
+        if target >= 0:
+            self._travel_observed(target, belief)
+            _day_finish(self._state)
+        self.planner.priced_values(self._time)  # the belief's tables brought to now, in place
+        return _day_close(self._state)
+
+    def _make_log_room(self) -> None:
+        """Double the attempt log if it has no room for a whole trip more."""
+        logged = int(self._counts[LOGGED])
+        if logged + MAX_TRIP_ATTEMPTS > self._log.edge.shape[0]:
+            self._log = _trip_log(2 * self._log.edge.shape[0], self._log, logged)
+            self._new_state()
+
+    def _draw_chunk(self, status: int, chunk: int, filled: int, target: int) -> None:
+        """Draw the truth chunk a trip kernel asked for (TRIP_NEEDS_CHUNK); ValueError if
+        it found `target` out of reach (TRIP_UNREACHABLE)."""
+        if status == TRIP_UNREACHABLE:
+            raise ValueError(
+                f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
+            )
+        if chunk == filled:
+            raise RuntimeError(
+                f"the trip kernel asks again for truth chunk {chunk} after it was filled:"
+                " its state does not read the env's truth arrays"
+            )
+        self.truth.fill(0, chunk, self.np_random)
+
+    def _travel_observed(self, target: int, belief: EdgeBelief) -> None:
+        """Drive to `target` on the truth by the planner's routes one round at a time
+        (`_day_travel`), re-pricing the planner's belief before each round and telling it
+        every attempt after."""
+        log, counts = self._log, self._counts
         for _ in range(MAX_TRIP_ATTEMPTS):
             if self._node == target or not self._time < self._day_end:
                 break
             self.planner.priced_values(self._time)  # the belief's tables brought to now
-            logged = self._logged
-            self._walk(target, 1)
-            log = self._log
-            for row in range(logged, self._logged):
+            logged, filled = int(counts[LOGGED]), -1
+            while True:
+                status, chunk = _day_travel(self._state, target, 1)
+                if status == TRIP_ENDED:
+                    break
+                self._draw_chunk(status, chunk, filled, target)
+                filled = chunk
+            for row in range(logged, int(counts[LOGGED])):
                 belief.observe(int(log.edge[row]), float(log.start[row]), bool(log.success[row]))
-        return self._node == target
 
-    def _observation_and_info(self, duration: float) -> tuple[dict, dict]:
-        """The observation and info at the robot's node and time, their arrays views of two
-        fresh buffers that one compiled call fills (`_day_observe`)."""
-        settings, t = self.settings, self._time
-        if self.planner.belief is not None:
-            self.planner.priced_values(t)  # the belief's tables brought to t, in place
-        values = np.empty(self._value_count, np.float32)
-        flags = np.empty(self._flag_count, np.int8)
-        self._any_valid = _day_observe(
-            self._state,
-            self._node,
-            t,
-            self._start,
-            (settings.day_seconds, self._day_end, float(settings.max_priority)),
-            self._offsets,
-            values,
-            flags,
-        )
-        observation: dict[str, Any] = {"node": self._node}
+    def _observation_and_info(self, t: float, node: int, duration: float) -> tuple[dict, dict]:
+        """The observation and info at `node` at `t`, their arrays views of copies of the
+        two buffers `_day_observe` last filled."""
+        values, flags = self._values.copy(), self._flags.copy()
+        observation: dict[str, Any] = {"node": node}
         for key, part in self._value_parts:  # slices of one buffer: views, no copies
             observation[key] = values[part]
         (_, shown_mask), (_, info_mask), (_, open_tasks) = self._flag_parts
@@ -664,48 +694,168 @@ class DayStateType(StateType):
 class DayState(StateProxy):
     """What TaskDay's kernels read and write, behind one reference: the planner's graph
     (`CompiledGraph`), the robot's truth (`TripTruth`), the day's attempt log (`TripLog`),
-    a search scratch, the day's task columns (TASK_FIELDS), the open tasks, the env's mask
-    and the clock's time features per cell (see `chronoenv.envs.compiled_state`)."""
+    a search scratch, the day's task columns (TASK_FIELDS), the open tasks, the env's mask,
+    the clock's time features per cell, the day's scalars ("clock": TIME...MISSED,
+    "counts": NODE...TRIES), the rules (day seconds, wait seconds, invalid action
+    penalty, max priority, max steps), the buffers' offsets (`_day_observe`) and the
+    observation's buffers (see `chronoenv.envs.compiled_state`)."""
 
 
 structref.define_proxy(
     DayState,
     DayStateType,
-    ["graph", "truth", "log", "scratch", "tasks", "open_", "mask", "features"],
+    [
+        "graph",
+        "truth",
+        "log",
+        "scratch",
+        "tasks",
+        "open_",
+        "mask",
+        "features",
+        "clock",
+        "counts",
+        "rules",
+        "offsets",
+        "values",
+        "flags",
+    ],
 )
 
 
 @numba.njit(cache=True)
-def _new_day_state(graph_values, truth_values, log_values, tasks, open_, mask, features):
+def _new_day_state(graph_values, truth_values, log_values, day_values, step_values):
     graph = CompiledGraph(*graph_values)
     truth, log = TripTruth(*truth_values), TripLog(*log_values)
-    return DayState(graph, truth, log, search_scratch(graph), tasks, open_, mask, features)
+    tasks, open_, mask, features = day_values
+    clock, counts, rules, offsets, values, flags = step_values
+    scratch = search_scratch(graph)
+    return DayState(
+        graph, truth, log, scratch, tasks, open_, mask, features,
+        clock, counts, rules, offsets, values, flags,
+    )  # fmt: skip
 
 
 @numba.njit(cache=True)
-def _day_travel(state, node, now, goal, end, tries, logged):
-    """`walk_trip_on` on the state's graph and truth, logging from row `logged` on."""
-    return walk_trip_on(
-        state.graph, state.truth, state.log, state.scratch, node, now, goal, end, tries, logged
+def _day_step(state, a):
+    """One step of action `a` (checked) from the state's scalars, its observation written
+    to the state's buffers: (status, chunk, reward, duration, time, node, terminated,
+    truncated). A status other than TRIP_ENDED (`walk_trip_on`'s, or TRIP_NEEDS_ROOM)
+    leaves the step unfinished: draw the chunk (or grow the log) and call again with `a`;
+    the trip goes on where it stopped."""
+    counts = state.counts
+    if counts[PENDING] < 0:
+        is_trip = a < state.open_.shape[0] and state.mask[a]
+        if is_trip and counts[LOGGED] + MAX_TRIP_ATTEMPTS > state.log.edge.shape[0]:
+            return TRIP_NEEDS_ROOM, -1, 0.0, 0.0, 0.0, 0, False, False
+        _day_act(state, a)
+    if counts[PENDING] >= 0:
+        status, chunk = _day_travel(state, state.tasks[0][counts[PENDING]], counts[TRIES])
+        if status != TRIP_ENDED:
+            if status == TRIP_UNREACHABLE:
+                counts[PENDING] = -1
+            return status, chunk, 0.0, 0.0, 0.0, 0, False, False
+    _day_finish(state)
+    reward, duration, t, node, terminated, truncated = _day_close(state)
+    return TRIP_ENDED, -1, reward, duration, t, node, terminated, truncated
+
+
+@numba.njit(cache=True)
+def _day_act(state, a):
+    """The start of a step of action `a` (checked): the wait action (or an invalid one)
+    waits its seconds; a valid task is closed and its trip set under way (the state's
+    PENDING and TRIES). Returns the task's node, or -1 for a wait."""
+    clock, counts = state.clock, state.counts
+    _, wait_seconds, penalty, _, _ = state.rules
+    clock[STEP_START] = t0 = clock[TIME]
+    reward = 0.0
+    k = state.open_.shape[0]
+    if a == k or not state.mask[a]:
+        clock[TIME] = min(t0 + wait_seconds, clock[DAY_END])
+        if a != k:
+            reward -= penalty
+        clock[REWARD] = reward
+        return -1
+    state.open_[a] = False
+    clock[REWARD] = reward
+    counts[PENDING], counts[TRIES] = a, MAX_TRIP_ATTEMPTS
+    return state.tasks[0][a]
+
+
+@numba.njit(cache=True)
+def _day_finish(state):
+    """The end of the trip `_day_act` set under way, if any: its task done if the robot
+    reached its node and can finish it in its window and the day, else missed."""
+    clock, counts = state.clock, state.counts
+    a = counts[PENDING]
+    if a < 0:
+        return
+    task_node, opens, closes, duration, priority = state.tasks
+    counts[PENDING] = -1
+    begin = max(clock[TIME], opens[a])
+    if counts[NODE] == task_node[a] and begin + duration[a] <= min(closes[a], clock[DAY_END]):
+        clock[TIME] = begin + duration[a]
+        clock[REWARD] += priority[a]
+    else:
+        clock[MISSED] += priority[a]
+
+
+@numba.njit(cache=True)
+def _day_close(state):
+    """The step's reward, the observation (`_day_observe`) and the end checks, after
+    `_day_finish`: (reward, duration, time, node, terminated, truncated)."""
+    clock, counts = state.clock, state.counts
+    day_seconds, _, _, _, max_steps = state.rules
+    t = clock[TIME]
+    step_seconds = t - clock[STEP_START]
+    reward = clock[REWARD] - step_seconds / day_seconds
+    counts[STEPS] += 1
+    any_valid = _day_observe(state)
+    terminated = not any_valid or t >= clock[DAY_END]
+    truncated = not terminated and counts[STEPS] >= max_steps
+    return reward, step_seconds, t, counts[NODE], terminated, truncated
+
+
+@numba.njit(cache=True)
+def _day_travel(state, goal, tries):
+    """`walk_trip_on` from the state's node and time to `goal` for at most `tries` rounds,
+    logging from the state's LOGGED row on; the state's scalars updated. Returns (status,
+    chunk)."""
+    clock, counts = state.clock, state.counts
+    status, node, now, tries, logged, chunk = walk_trip_on(
+        state.graph,
+        state.truth,
+        state.log,
+        state.scratch,
+        counts[NODE],
+        clock[TIME],
+        goal,
+        clock[DAY_END],
+        tries,
+        counts[LOGGED],
     )
+    counts[NODE], counts[TRIES], counts[LOGGED] = node, tries, logged
+    clock[TIME] = now
+    return status, chunk
 
 
 @numba.njit(cache=True)
-def _day_observe(state, node, now, start, day_end_priority, offsets, values, flags):
-    """Fill `values` (`_value_parts`: the task rows, the time features of now's cell and
-    the day elapsed) and `flags` (`_flag_parts`: the mask twice and the open tasks) for the
-    robot at `node` at `now` (the day started at `start`); the state's mask too. `offsets`
-    are the starts of the time features, the day elapsed, the info's mask and the open
-    tasks in the buffers.
+def _day_observe(state):
+    """Fill the state's `values` (`_value_parts`: the task rows, the time features of
+    now's cell and the day elapsed) and `flags` (`_flag_parts`: the mask twice and the
+    open tasks) for the robot at the state's node and time; the state's mask too. The
+    state's `offsets` are the starts of the time features, the day elapsed, the info's
+    mask and the open tasks in the buffers.
     From the planner's earliest arrivals at the tasks' nodes: a task is valid while open
     and its planned finish (arrival, then opening, then duration) is by its close and the
     day's end; the observation's values as `TaskDayEnv` documents them, 0 for closed tasks.
-    `day_end_priority` is (day seconds, day end, max priority). Returns whether a task is
-    valid."""
+    Returns whether a task is valid."""
     graph, scratch, open_, mask = state.graph, state.scratch, state.open_, state.mask
+    values, flags, clock = state.values, state.flags, state.clock
+    node, now, start, day_end = state.counts[NODE], clock[TIME], clock[START], clock[DAY_END]
     earliest_arrivals(search_graph_of(graph), node, now, NO_GOAL, scratch)
-    day, day_end, max_priority = day_end_priority
-    time_at, elapsed_at, info_mask_at, open_at = offsets
+    day, _, _, max_priority, _ = state.rules
+    time_at, elapsed_at, info_mask_at, open_at = state.offsets
     task_node, opens, closes, duration, priority = state.tasks
     k = open_.shape[0]
     any_valid = False
