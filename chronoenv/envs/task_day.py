@@ -222,19 +222,8 @@ class DayTasks:
         agent then finds the next task due at a low index instead of searching all of
         them)."""
         k = settings.n_tasks
-        # rng.uniform(low, high, k) is low + (high - low) * rng.random(k), value for value, so
-        # one call draws the lengths' and the placements' uniforms (uniform(0, 1) is random).
-        uniforms = rng.random(2 * k)
-        picks = rng.integers(0, nodes.size, k)
-        duration = rng.uniform(*settings.task_seconds, k)
-        priority = rng.integers(1, settings.max_priority + 1, k)
-        tasks = cls(np.empty(k, np.int64), *(np.empty(k) for _ in range(4)))
-        shortest, longest = settings.window_seconds
-        _sorted_day(
-            (nodes, uniforms, picks, duration, priority),
-            (start, shortest, longest, settings.day_seconds),
-            tasks.columns(),
-        )
+        tasks = cls(np.empty(k, np.int64), *np.empty((4, k)))
+        draw_day(settings, nodes, start, rng, tasks.columns())
         return tasks
 
     def columns(self) -> tuple[np.ndarray, ...]:
@@ -242,12 +231,37 @@ class DayTasks:
         return self.node, self.opens, self.closes, self.duration, self.priority
 
     def as_dicts(self) -> list[dict]:
-        """One dict per task with TASK_FIELDS (a dict literal: no dict(zip()) per task)."""
-        rows = zip(*(getattr(self, f).tolist() for f in TASK_FIELDS), strict=True)
-        return [
-            {"node": node, "opens": opens, "closes": closes, "duration": length, "priority": p}
-            for node, opens, closes, length, p in rows
-        ]
+        """One dict per task with TASK_FIELDS."""
+        return task_dicts(self.columns())
+
+
+def draw_day(
+    settings: DaySettings, nodes: np.ndarray, start: float, rng, out: tuple[np.ndarray, ...]
+) -> None:
+    """`DayTasks.drawn`'s tasks written into `out` (arrays in TASK_FIELDS order)."""
+    k = settings.n_tasks
+    # rng.uniform(low, high, k) is low + (high - low) * rng.random(k), value for value, so
+    # one call draws the lengths' and the placements' uniforms (uniform(0, 1) is random).
+    uniforms = rng.random(2 * k)
+    picks = rng.integers(0, nodes.size, k)
+    duration = rng.uniform(*settings.task_seconds, k)
+    priority = rng.integers(1, settings.max_priority + 1, k)
+    shortest, longest = settings.window_seconds
+    _sorted_day(
+        (nodes, uniforms, picks, duration, priority),
+        (start, shortest, longest, settings.day_seconds),
+        out,
+    )
+
+
+def task_dicts(columns: tuple[np.ndarray, ...]) -> list[dict]:
+    """One dict per task of `columns` (TASK_FIELDS order; a dict literal: no dict(zip())
+    per task)."""
+    rows = zip(*(column.tolist() for column in columns), strict=True)
+    return [
+        {"node": node, "opens": opens, "closes": closes, "duration": length, "priority": p}
+        for node, opens, closes, length, p in rows
+    ]
 
 
 def day_nodes(world: World) -> tuple[np.ndarray, np.ndarray]:
@@ -377,9 +391,10 @@ class TaskDayEnv(ChronoEnv):
         # The day's attempts, `walk_trip_on`'s log, doubled when it has no room for a whole trip
         # (kept across days, so it grows a few times in an env's life).
         self._log = _trip_log(MAX_TRIP_ATTEMPTS)
-        self.tasks = DayTasks(np.zeros(k, np.int64), *np.zeros((4, k)))  # set by reset()
-        # The kernels' copy of the day's tasks (TASK_FIELDS), refilled at every reset.
+        # The kernels' day's tasks (TASK_FIELDS), refilled at every reset; `tasks` copies
+        # them when first asked in a day.
         self._task_columns = (np.zeros(k, np.int64), *np.zeros((4, k)))
+        self._day_tasks: DayTasks | None = None
         self._open = np.zeros(k, dtype=bool)
         self._clock = np.zeros(MISSED + 1)
         self._counts = np.zeros(TRIES + 1, np.int64)
@@ -466,16 +481,17 @@ class TaskDayEnv(ChronoEnv):
             node = node_option(self.world, options["start_node"], "start_node")
         else:
             node = int(uniform_pick(self.start_nodes, u_node))
-        k = self.settings.n_tasks
+        given = None
+        if "tasks" in options:
+            given = DayTasks.given(self.world, options["tasks"], self.settings.n_tasks)
         # Drawn even when given, so the truth's later draws from np_random do not depend on
         # the options: a drawn day given back as options replays the same day.
-        drawn = DayTasks.drawn(self.settings, self.goal_nodes, start, self.np_random)
-        self.tasks = (
-            DayTasks.given(self.world, options["tasks"], k) if "tasks" in options else drawn
-        )
-        for column, values in zip(self._task_columns, self.tasks.columns(), strict=True):
-            column[:] = values
-        self._task_dicts = self.tasks.as_dicts()  # the info's "tasks", fixed for the day
+        draw_day(self.settings, self.goal_nodes, start, self.np_random, self._task_columns)
+        if given is not None:
+            for column, values in zip(self._task_columns, given.columns(), strict=True):
+                column[:] = values
+        self._day_tasks = given
+        self._task_dicts = task_dicts(self._task_columns)  # the info's "tasks", for the day
         clock, counts = self._clock, self._counts
         clock[TIME] = clock[START] = start
         clock[DAY_END] = self.clock.deadline(start, self.settings.day_seconds)
@@ -497,20 +513,28 @@ class TaskDayEnv(ChronoEnv):
             a = check_action(self.action_space, action)
         belief = self.planner.belief
         if belief is None:
-            reward, duration, t, node, terminated, truncated = self._step_compiled(a)
+            status, chunk, *outcome = self._day_step(self._state, a)
+            if status != TRIP_ENDED:
+                outcome = self._step_resumed(a, status, chunk)
+            reward, duration, t, node, terminated, truncated = outcome
         else:
             reward, duration, t, node, terminated, truncated = self._step_observed(a, belief)
         observation, info = self._observation_and_info(t, node, duration)
         if terminated or truncated:
-            self._done = True
-            self._clock[MISSED] += float(self.tasks.priority[self._open].sum())
-            info["missed_priority"] = self.missed_priority
-            info["day_fraction"] = (t - self._start) / self.settings.day_seconds
-            info["is_success"] = self.missed_priority == 0
-            logged = self._counts[LOGGED]
-            columns = (column[:logged].tolist() for column in self._log)
-            info["attempts"] = list(zip(*columns, strict=True))
+            self._end_day(t, info)
         return observation, reward, terminated, truncated, info
+
+    def _end_day(self, t: float, info: dict) -> None:
+        """Close the day at `t`: the open tasks missed, the last info's entries added."""
+        self._done = True
+        priority = self._task_columns[TASK_FIELDS.index("priority")]
+        self._clock[MISSED] += float(priority[self._open].sum())
+        info["missed_priority"] = self.missed_priority
+        info["day_fraction"] = (t - self._start) / self.settings.day_seconds
+        info["is_success"] = self.missed_priority == 0
+        logged = self._counts[LOGGED]
+        columns = (column[:logged].tolist() for column in self._log)
+        info["attempts"] = list(zip(*columns, strict=True))
 
     def use_planner(self, planner: TimeDependentPlanner | None) -> None:
         """Plan the robot's routes, the observation's travel times and the mask with
@@ -523,24 +547,31 @@ class TaskDayEnv(ChronoEnv):
         self._new_state()
 
     @property
+    def tasks(self) -> DayTasks:
+        """The day's tasks (their own arrays: the next reset leaves them as they are)."""
+        if self._day_tasks is None:
+            self._day_tasks = DayTasks(*(column.copy() for column in self._task_columns))
+        return self._day_tasks
+
+    @property
     def missed_priority(self) -> float:
         """The priority of the day's tasks missed so far (all not done, once it ended)."""
         return float(self._clock[MISSED])
 
-    def _step_compiled(self, a: int) -> tuple:
-        """A step of action `a` in one compiled call (`_day_step`), again after drawing the
-        truth chunk it asks for or growing the log: (reward, duration, time, node,
-        terminated, truncated)."""
+    def _step_resumed(self, a: int, status: int, chunk: int) -> list:
+        """The rest of a step of action `a` that `_day_step` left unfinished with `status`:
+        the truth chunk it asks for drawn (or the log grown) before each call again. Returns
+        (reward, duration, time, node, terminated, truncated)."""
         filled = -1
         while True:
-            status, chunk, *outcome = self._day_step(self._state, a)
-            if status == TRIP_ENDED:
-                return tuple(outcome)
             if status == TRIP_NEEDS_ROOM:
                 self._make_log_room()
             else:
-                self._draw_chunk(status, chunk, filled, int(self.tasks.node[a]))
+                self._draw_chunk(status, chunk, filled, int(self._task_columns[0][a]))
                 filled = chunk
+            status, chunk, *outcome = self._day_step(self._state, a)
+            if status == TRIP_ENDED:
+                return outcome
 
     def _step_observed(self, a: int, belief: EdgeBelief) -> tuple:
         """`_step_compiled` for a planner with a belief: the trip one round at a time
