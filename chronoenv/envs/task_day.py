@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -236,9 +236,15 @@ class DayTasks:
 
 
 def draw_day(
-    settings: DaySettings, nodes: np.ndarray, start: float, rng, out: tuple[np.ndarray, ...]
+    settings: DaySettings,
+    nodes: np.ndarray,
+    start: float,
+    rng,
+    out: tuple[np.ndarray, ...],
+    sort: Callable | None = None,
 ) -> None:
-    """`DayTasks.drawn`'s tasks written into `out` (arrays in TASK_FIELDS order)."""
+    """`DayTasks.drawn`'s tasks written into `out` (arrays in TASK_FIELDS order) by `sort`:
+    `_sorted_day` (None) or its machine code for these arrays' types."""
     k = settings.n_tasks
     # rng.uniform(low, high, k) is low + (high - low) * rng.random(k), value for value, so
     # one call draws the lengths' and the placements' uniforms (uniform(0, 1) is random).
@@ -247,7 +253,7 @@ def draw_day(
     duration = rng.uniform(*settings.task_seconds, k)
     priority = rng.integers(1, settings.max_priority + 1, k)
     shortest, longest = settings.window_seconds
-    _sorted_day(
+    (sort or _sorted_day)(
         (nodes, uniforms, picks, duration, priority),
         (start, shortest, longest, settings.day_seconds),
         out,
@@ -440,11 +446,17 @@ class TaskDayEnv(ChronoEnv):
             (self._clock, self._counts, rules, self._offsets, self._values, self._flags),
         )
         self._day_step = machine_code(_day_step, state, 0)
+        self._day_observe = machine_code(_day_observe, state)
+        # `draw_day`'s sort for the types of its draws (numpy's int64 and float64 arrays).
+        k = settings.n_tasks
+        draws = (self.goal_nodes, np.zeros(2 * k), np.zeros(k, np.int64), np.zeros(k))
+        draws += (np.zeros(k, np.int64),)
+        self._sorted_day = machine_code(_sorted_day, draws, (0.0,) * 4, self._task_columns)
 
     # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
     # around its own arrays.
     def __getstate__(self) -> dict:
-        unpicklable = ("_state", "_day_step")
+        unpicklable = ("_state", "_day_step", "_day_observe", "_sorted_day")
         return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
 
     def __setstate__(self, state: dict) -> None:
@@ -486,12 +498,13 @@ class TaskDayEnv(ChronoEnv):
             given = DayTasks.given(self.world, options["tasks"], self.settings.n_tasks)
         # Drawn even when given, so the truth's later draws from np_random do not depend on
         # the options: a drawn day given back as options replays the same day.
-        draw_day(self.settings, self.goal_nodes, start, self.np_random, self._task_columns)
+        columns = self._task_columns
+        draw_day(self.settings, self.goal_nodes, start, self.np_random, columns, self._sorted_day)
         if given is not None:
-            for column, values in zip(self._task_columns, given.columns(), strict=True):
+            for column, values in zip(columns, given.columns(), strict=True):
                 column[:] = values
         self._day_tasks = given
-        self._task_dicts = task_dicts(self._task_columns)  # the info's "tasks", for the day
+        self._task_dicts = task_dicts(columns)  # the info's "tasks", fixed for the day
         clock, counts = self._clock, self._counts
         clock[TIME] = clock[START] = start
         clock[DAY_END] = self.clock.deadline(start, self.settings.day_seconds)
@@ -502,7 +515,7 @@ class TaskDayEnv(ChronoEnv):
         if self.planner.belief is not None:
             self.planner.belief.forget()
             self.planner.priced_values(start)  # the belief's tables brought to now, in place
-        _day_observe(self._state)
+        self._day_observe(self._state)
         return self._observation_and_info(start, node, 0.0)
 
     def step(self, action):
@@ -513,10 +526,13 @@ class TaskDayEnv(ChronoEnv):
             a = check_action(self.action_space, action)
         belief = self.planner.belief
         if belief is None:
-            status, chunk, *outcome = self._day_step(self._state, a)
+            status, chunk, reward, duration, t, node, terminated, truncated = self._day_step(
+                self._state, a
+            )
             if status != TRIP_ENDED:
-                outcome = self._step_resumed(a, status, chunk)
-            reward, duration, t, node, terminated, truncated = outcome
+                reward, duration, t, node, terminated, truncated = self._step_resumed(
+                    a, status, chunk
+                )
         else:
             reward, duration, t, node, terminated, truncated = self._step_observed(a, belief)
         observation, info = self._observation_and_info(t, node, duration)
