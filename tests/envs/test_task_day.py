@@ -14,7 +14,10 @@ from tiny_maps import SPLIT, tiny_map_world
 
 import chronoenv
 from chronoenv.envs.task_day import TASK_FIELDS, DayTasks, TaskDayEnv
+from chronoenv.envs.topo_nav import CHUNK_CELLS
 from chronoenv.tasks.day import DayAgent
+from planners import TimeDependentPlanner
+from planners.belief import EdgeBelief
 from planners.rl import RandomAgent, evaluate_agent, summarize
 from planners.rl.baselines import planner_agent
 
@@ -358,3 +361,50 @@ def test_a_trip_kernel_reading_stale_truth_arrays_raises_instead_of_spinning():
     task = int(np.flatnonzero(env.action_masks()[:-1])[0])
     with no_hang(60), pytest.raises(RuntimeError, match="truth chunk"):
         env.step(task)
+
+
+def seeded_day(env: TaskDayEnv, seed: int, predraw: bool) -> list:
+    """The reset and steps of the day of a seeded reset, random valid actions. With
+    `predraw` the truth of the whole day is drawn right after the reset, chunk by chunk in
+    time order as the day would ask for them, so that no step stops for a draw."""
+    results = [env.reset(seed=seed)]
+    if predraw:
+        last_cell = env.clock.count - 1
+        first, last = (min(env.clock.cell(t), last_cell) // CHUNK_CELLS for t in (
+            env.unwrapped._start, env.unwrapped._day_end
+        ))  # fmt: skip
+        for chunk in range(first, last + 1):
+            env.truth.fill(0, chunk, env.np_random)
+    else:
+        assert not env.truth.filled.any()
+    actions = np.random.default_rng(seed)
+    while True:
+        step = env.step(int(actions.choice(np.flatnonzero(env.action_masks()))))
+        results.append(step)
+        if step[2] or step[3]:
+            return results
+
+
+@pytest.mark.parametrize("belief", [False, True])
+def test_a_step_stopped_for_a_truth_draw_goes_on_as_if_the_truth_was_drawn_before(belief):
+    lazy, predrawn = TaskDayEnv(SMALL_OFFICE), TaskDayEnv(SMALL_OFFICE)
+    if belief:
+        for env in (lazy, predrawn):
+            forecast = env.planner.forecast
+            env.use_planner(TimeDependentPlanner(env.world, forecast, belief=EdgeBelief(forecast)))
+    trips = 0
+    for seed in range(6):
+        day = seeded_day(lazy, seed, predraw=False)
+        assert_same_results(day, seeded_day(predrawn, seed, predraw=True))
+        trips += len(day[-1][4]["attempts"]) > 0
+    assert trips >= 3 and lazy.truth.filled.any()
+
+
+def test_the_tasks_of_a_day_stay_as_they_were_after_the_next_reset():
+    env = TaskDayEnv(SMALL_OFFICE)
+    _, info = env.reset(seed=0)
+    tasks = env.tasks
+    _, next_info = env.reset(seed=1)
+    assert next_info["tasks"] != info["tasks"]
+    assert tasks.as_dicts() == info["tasks"]
+    assert env.tasks.as_dicts() == next_info["tasks"]
