@@ -449,8 +449,8 @@ class TaskDayEnv(ChronoEnv):
         self._day_observe = machine_code(_day_observe, state)
         # `draw_day`'s sort for the types of its draws (numpy's int64 and float64 arrays).
         k = settings.n_tasks
-        draws = (self.goal_nodes, np.zeros(2 * k), np.zeros(k, np.int64), np.zeros(k))
-        draws += (np.zeros(k, np.int64),)
+        picks, priority = np.zeros((2, k), np.int64)
+        draws = (self.goal_nodes, np.zeros(2 * k), picks, np.zeros(k), priority)
         self._sorted_day = machine_code(_sorted_day, draws, (0.0,) * 4, self._task_columns)
 
     # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
@@ -543,7 +543,7 @@ class TaskDayEnv(ChronoEnv):
     def _end_day(self, t: float, info: dict) -> None:
         """Close the day at `t`: the open tasks missed, the last info's entries added."""
         self._done = True
-        priority = self._task_columns[TASK_FIELDS.index("priority")]
+        *_, priority = self._task_columns
         self._clock[MISSED] += float(priority[self._open].sum())
         info["missed_priority"] = self.missed_priority
         info["day_fraction"] = (t - self._start) / self.settings.day_seconds
@@ -590,9 +590,9 @@ class TaskDayEnv(ChronoEnv):
                 return outcome
 
     def _step_observed(self, a: int, belief: EdgeBelief) -> tuple:
-        """`_step_compiled` for a planner with a belief: the trip one round at a time
-        (`_travel_observed`), the belief priced at the robot's time before the
-        observation (`_day_close`)."""
+        """A step of action `a` for a planner with `belief`: `_day_step`'s parts with the
+        trip one round at a time (`_travel_observed`) and the belief priced at the robot's
+        time before the observation (`_day_close`)."""
         self._make_log_room()
         target = _day_act(self._state, a)
         if target >= 0:
