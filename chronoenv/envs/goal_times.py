@@ -16,8 +16,9 @@ since the last move) share one scale of seconds (DELAY_HALF).
 The goal is fixed for an episode, so rather than searching 1 + degree + 1 times a step, the
 envs read the goal's `GoalProfile`: every node's earliest arrival at the goal as an exact
 piecewise function of the ready time (`goal_profile`, computed once per goal), each answer
-a binary search. It equals the searches up to TOLERANCE (1e-6 s) from rounding (tested
-against them, tests/envs/test_goal_times.py).
+a look-up in its bucket index and a binary search over the few pieces of one bucket. It
+equals the searches up to TOLERANCE (1e-6 s) from rounding (tested against them,
+tests/envs/test_goal_times.py).
 """
 
 from __future__ import annotations
@@ -226,7 +227,7 @@ def observe_floats(state, node, t, goal, stay_seconds):
     degree = cells.success_obs.shape[2]
     buffer[at[1] : at[1] + degree] = cells.success_obs[node, b]
     buffer[at[2] : at[2] + degree] = cells.duration_obs[node, b]
-    seconds, graph, (node_start, start, offset, cap) = (
+    seconds, graph, (_, start, offset, cap, bucket) = (
         state.seconds,
         state.plan.graph,
         state.profile,
@@ -237,7 +238,7 @@ def observe_floats(state, node, t, goal, stay_seconds):
         graph.targets,
         graph.cost,
         bins,
-        node_start.reshape(1, -1),
+        bucket.reshape(1, *bucket.shape),
         0,
         start,
         offset,
@@ -280,17 +281,18 @@ def goal_potential(seconds, reward_scale, budget):
 
 @numba.njit(cache=True, inline="always")  # a call's atomic increfs cost more than its searches
 def profile_goal_seconds(
-    indptr, targets, cost, bins, node_start, row, start, offset, cap, u, t, g, out, r
+    indptr, targets, cost, bins, bucket, row, start, offset, cap, u, t, g, out, r
 ):
     """Robot r's goal seconds, read from a goal's profile: writes `out[r, a]`, the seconds to
     goal `g` through each action at node `u` at time `t`, and returns the node's seconds:
-    the arrivals a search would give (to TOLERANCE), in O(log pieces) each instead of a
-    search each. The profile is g's `GoalProfile` with its node starts in `node_start[row]`
+    the arrivals a search would give (to TOLERANCE), in one bucket look-up each instead of a
+    search each. The profile is g's `GoalProfile` with its bucket index in `bucket[row]`
     (joined profiles keep one row per goal); `indptr`, `targets` and `cost` are the search
     graph's, `bins` its grid start, its bin step and the wait action's seconds. Arrays and
     scalars only, element by element: a NamedTuple of arrays or a row view handed to an
     inlined function increfs each array atomically, per robot."""
     grid_start, bin_step, wait = bins
+    width = bucket_grid(bin_step, cost.shape[0])[0]
     n_actions = out.shape[1]
     if u == g:
         for a in range(n_actions):
@@ -298,16 +300,13 @@ def profile_goal_seconds(
         return 0.0
     for a in range(n_actions):
         out[r, a] = np.inf
-    first, end = node_start[row, u], node_start[row, u + 1]
-    node_seconds = profile_arrival(start, offset, cap, first, end, t) - t
+    node_seconds = bucketed_arrival(start, offset, cap, bucket, row, u, grid_start, width, t) - t
     b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
         v, ready = targets[s], t + cost[b, s]
-        there = profile_arrival(
-            start, offset, cap, node_start[row, v], node_start[row, v + 1], ready
-        )
+        there = bucketed_arrival(start, offset, cap, bucket, row, v, grid_start, width, ready)
         out[r, s - indptr[u]] = there - t
-    waited = profile_arrival(start, offset, cap, first, end, t + wait)
+    waited = bucketed_arrival(start, offset, cap, bucket, row, u, grid_start, width, t + wait)
     out[r, n_actions - 1] = waited - t
     return node_seconds
 
@@ -347,12 +346,68 @@ class GoalProfile(NamedTuple):
     (`planners.td_dijkstra`), composing two such pieces gives one (min(min(t + a, b) + c,
     L) = min(t + a + c, min(b + c, L))) and so does the minimum of two. An unreachable node
     is one piece min(t + inf, inf).
+
+    `bucket[u]` indexes node u's pieces by time (`bucketed_arrival`): the search grid's
+    bins cut into BUCKETS_PER_BIN buckets each (`bucket_grid`: K of `width` seconds),
+    boundary j at `bucket_edge(grid_start, width, j)`. Its K + 3 entries (K + 1 boundaries)
+    are u's first piece (for -inf), the piece holding at each boundary, and u's last piece
+    (for +inf), so a time between two entries' times lies in a piece between theirs.
     """
 
     node_start: np.ndarray  # (n_nodes + 1,) int64
     start: np.ndarray  # (pieces,) float64
     offset: np.ndarray
     cap: np.ndarray
+    bucket: np.ndarray  # (n_nodes, K + 3) int64 positions in the pieces
+
+
+# About one piece starts in a bucket of a quarter bin on the built-in worlds (3.7 a bin),
+# so a look-up searches one or two pieces.
+BUCKETS_PER_BIN = 4
+
+
+@numba.njit(cache=True)
+def bucket_grid(bin_step, n_bins):
+    """(width, K) of the buckets of a search grid of `n_bins` bins of `bin_step` seconds."""
+    return bin_step / BUCKETS_PER_BIN, n_bins * BUCKETS_PER_BIN
+
+
+@numba.njit(cache=True, inline="always")
+def bucket_edge(grid_start, width, j):
+    """The time of bucket boundary j (one expression for the index and its look-ups, so
+    both round alike)."""
+    return grid_start + j * width
+
+
+@numba.njit(cache=True, inline="always")
+def bucketed_arrival(start, offset, cap, bucket, row, u, grid_start, width, t):
+    """`profile_arrival` of node u's function at time `t` through its bucket index
+    `bucket[row, u]` (see `GoalProfile`): the same piece, searched among the pieces of t's
+    bucket only. The bucket from flooring is moved while t is outside its boundaries, so
+    a rounded division can never miss the piece."""
+    last = bucket.shape[2] - 2  # buckets 0 (from -inf) to last (to +inf)
+    x = (t - grid_start) / width
+    i = 0 if not x >= 0.0 else (last if x >= last else int(x) + 1)
+    while i > 0 and bucket_edge(grid_start, width, i - 1) > t:
+        i -= 1
+    while i < last and bucket_edge(grid_start, width, i) <= t:
+        i += 1
+    lo = _piece_between(start, bucket[row, u, i], bucket[row, u, i + 1] + 1, t)
+    return min(t + offset[lo], cap[lo])
+
+
+@numba.njit(cache=True)
+def _bucket_index(node_start, start, grid_start, width, n_buckets):
+    """`GoalProfile.bucket` of the pieces `node_start` and `start`."""
+    n_nodes = node_start.shape[0] - 1
+    bucket = np.empty((n_nodes, n_buckets + 3), dtype=np.int64)
+    for u in range(n_nodes):
+        first, end = node_start[u], node_start[u + 1]
+        bucket[u, 0], bucket[u, n_buckets + 2] = first, end - 1
+        for j in range(n_buckets + 1):
+            t = bucket_edge(grid_start, width, j)
+            bucket[u, j + 1] = _piece_between(start, first, end, t)
+    return bucket
 
 
 @numba.njit(cache=True)
@@ -529,12 +584,10 @@ def goal_profile(graph, goal):
     node_start = np.zeros(n_nodes + 1, dtype=np.int64)
     for u in range(n_nodes):
         node_start[u + 1] = node_start[u] + starts[u].shape[0]
-    return (
-        node_start,
-        _joined(starts, node_start),
-        _joined(offsets, node_start),
-        _joined(caps, node_start),
-    )
+    start = _joined(starts, node_start)
+    width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0])
+    bucket = _bucket_index(node_start, start, graph.grid_start, width, n_buckets)
+    return node_start, start, _joined(offsets, node_start), _joined(caps, node_start), bucket
 
 
 @numba.njit(cache=True)

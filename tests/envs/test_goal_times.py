@@ -101,7 +101,7 @@ def test_goal_profiles_equal_searches_at_clock_cells_and_bin_starts():
     times = np.concatenate([cells, rng.choice(bin_starts, 150), [bin_starts[0] - 3600.0]])
     for t in times.tolist():
         g = int(rng.integers(0, n_nodes))
-        node_start, start, offset, cap = profile_of(planner, g)
+        node_start, start, offset, cap, _ = profile_of(planner, g)
         arrival, via = np.empty(n_nodes), np.empty(n_nodes, dtype=np.int64)
         for source in range(n_nodes):
             arrivals_of_values(tuple(graph), source, t, NO_GOAL, arrival, via)
@@ -112,3 +112,35 @@ def test_goal_profiles_equal_searches_at_clock_cells_and_bin_starts():
                 assert np.isinf(profiled)
             else:
                 assert profiled == pytest.approx(arrival[g], abs=TOLERANCE)
+
+
+def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds():
+    """The bucket index only narrows the binary search: at random times (before, inside
+    and after the grid), at piece starts and at bucket boundaries (and one ulp either side),
+    every node's arrival is the one of its last piece starting at or before the time."""
+    from chronoenv.envs.goal_times import bucket_edge, bucket_grid, bucketed_arrival, profile_of
+
+    env = TopoNavEnv(CONFIG)
+    planner = env.goal_times.planner
+    graph = planner.search_graph
+    width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0])
+    edges = np.array([bucket_edge(graph.grid_start, width, j) for j in range(n_buckets + 1)])
+    rng = np.random.default_rng(3)
+    span = (graph.grid_start - 3 * graph.step, edges[-1] + 3 * graph.step)
+    for goal in rng.choice(env.layout.n_nodes, 3, replace=False).tolist():
+        profile = profile_of(planner, goal)
+        node_start, start, offset, cap, bucket = profile
+        finite = start[np.isfinite(start)]
+        near = np.concatenate([edges, rng.choice(finite, 300)])
+        times = np.concatenate(
+            [rng.uniform(*span, 300), near, np.nextafter(near, -np.inf), np.nextafter(near, np.inf)]
+        )
+        for u in range(env.layout.n_nodes):
+            first, end = node_start[u], node_start[u + 1]
+            piece = first + np.searchsorted(start[first:end], times, side="right") - 1
+            expected = np.minimum(times + offset[piece], cap[piece])
+            got = [
+                bucketed_arrival(start, offset, cap, bucket[None], 0, u, graph.grid_start, width, t)
+                for t in times.tolist()
+            ]
+            np.testing.assert_array_equal(got, expected)
