@@ -293,6 +293,7 @@ def profile_goal_seconds(
     inlined function increfs each array atomically, per robot."""
     grid_start, bin_step, wait = bins
     width = bucket_grid(bin_step, cost.shape[0])[0]
+    buckets = (grid_start, width, 1.0 / width)
     n_actions = out.shape[1]
     if u == g:
         for a in range(n_actions):
@@ -300,13 +301,13 @@ def profile_goal_seconds(
         return 0.0
     for a in range(n_actions):
         out[r, a] = np.inf
-    node_seconds = bucketed_arrival(start, offset, cap, bucket, row, u, grid_start, width, t) - t
+    node_seconds = bucketed_arrival(start, offset, cap, bucket, row, u, buckets, t) - t
     b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
         v, ready = targets[s], t + cost[b, s]
-        there = bucketed_arrival(start, offset, cap, bucket, row, v, grid_start, width, ready)
+        there = bucketed_arrival(start, offset, cap, bucket, row, v, buckets, ready)
         out[r, s - indptr[u]] = there - t
-    waited = bucketed_arrival(start, offset, cap, bucket, row, u, grid_start, width, t + wait)
+    waited = bucketed_arrival(start, offset, cap, bucket, row, u, buckets, t + wait)
     out[r, n_actions - 1] = waited - t
     return node_seconds
 
@@ -380,13 +381,14 @@ def bucket_edge(grid_start, width, j):
 
 
 @numba.njit(cache=True, inline="always")
-def bucketed_arrival(start, offset, cap, bucket, row, u, grid_start, width, t):
+def bucketed_arrival(start, offset, cap, bucket, row, u, buckets, t):
     """`profile_arrival` of node u's function at time `t` through its bucket index
-    `bucket[row, u]` (see `GoalProfile`): the same piece, searched among the pieces of t's
-    bucket only. The bucket from flooring is moved while t is outside its boundaries, so
-    a rounded division can never miss the piece."""
+    `bucket[row, u]` (see `GoalProfile`; `buckets` is (grid start, width, 1 / width)): the
+    same piece, searched among the pieces of t's bucket only. The bucket from flooring is
+    moved while t is outside its boundaries, so a rounded product never misses the piece."""
+    grid_start, width, per_width = buckets
     last = bucket.shape[2] - 2  # buckets 0 (from -inf) to last (to +inf)
-    x = (t - grid_start) / width
+    x = (t - grid_start) * per_width
     i = 0 if not x >= 0.0 else (last if x >= last else int(x) + 1)
     while i > 0 and bucket_edge(grid_start, width, i - 1) > t:
         i -= 1

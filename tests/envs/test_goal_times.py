@@ -126,6 +126,7 @@ def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds():
     width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0])
     edges = np.array([bucket_edge(graph.grid_start, width, j) for j in range(n_buckets + 1)])
     rng = np.random.default_rng(3)
+    buckets = (graph.grid_start, width, 1.0 / width)
     span = (graph.grid_start - 3 * graph.step, edges[-1] + 3 * graph.step)
     for goal in rng.choice(env.layout.n_nodes, 3, replace=False).tolist():
         profile = profile_of(planner, goal)
@@ -140,7 +141,7 @@ def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds():
             piece = first + np.searchsorted(start[first:end], times, side="right") - 1
             expected = np.minimum(times + offset[piece], cap[piece])
             got = [
-                bucketed_arrival(start, offset, cap, bucket[None], 0, u, graph.grid_start, width, t)
+                bucketed_arrival(start, offset, cap, bucket[None], 0, u, buckets, t)
                 for t in times.tolist()
             ]
             np.testing.assert_array_equal(got, expected)
