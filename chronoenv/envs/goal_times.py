@@ -227,7 +227,7 @@ def observe_floats(state, node, t, goal, stay_seconds):
     degree = cells.success_obs.shape[2]
     buffer[at[1] : at[1] + degree] = cells.success_obs[node, b]
     buffer[at[2] : at[2] + degree] = cells.duration_obs[node, b]
-    seconds, graph, (_, start, offset, cap, bucket) = (
+    seconds, graph, (_, pieces, bucket) = (
         state.seconds,
         state.plan.graph,
         state.profile,
@@ -240,9 +240,7 @@ def observe_floats(state, node, t, goal, stay_seconds):
         bins,
         bucket.reshape(1, *bucket.shape),
         0,
-        start,
-        offset,
-        cap,
+        pieces,
         node,
         t,
         goal,
@@ -280,9 +278,7 @@ def goal_potential(seconds, reward_scale, budget):
 
 
 @numba.njit(cache=True, inline="always")  # a call's atomic increfs cost more than its searches
-def profile_goal_seconds(
-    indptr, targets, cost, bins, bucket, row, start, offset, cap, u, t, g, out, r
-):
+def profile_goal_seconds(indptr, targets, cost, bins, bucket, row, pieces, u, t, g, out, r):
     """Robot r's goal seconds, read from a goal's profile: writes `out[r, a]`, the seconds to
     goal `g` through each action at node `u` at time `t`, and returns the node's seconds:
     the arrivals a search would give (to TOLERANCE), in one bucket look-up each instead of a
@@ -301,13 +297,13 @@ def profile_goal_seconds(
         return 0.0
     for a in range(n_actions):
         out[r, a] = np.inf
-    node_seconds = bucketed_arrival(start, offset, cap, bucket, row, u, buckets, t) - t
+    node_seconds = bucketed_arrival(pieces, bucket, row, u, buckets, t) - t
     b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
         v, ready = targets[s], t + cost[b, s]
-        there = bucketed_arrival(start, offset, cap, bucket, row, v, buckets, ready)
+        there = bucketed_arrival(pieces, bucket, row, v, buckets, ready)
         out[r, s - indptr[u]] = there - t
-    waited = bucketed_arrival(start, offset, cap, bucket, row, u, buckets, t + wait)
+    waited = bucketed_arrival(pieces, bucket, row, u, buckets, t + wait)
     out[r, n_actions - 1] = waited - t
     return node_seconds
 
@@ -340,9 +336,10 @@ TOLERANCE = 1e-6
 class GoalProfile(NamedTuple):
     """Every node's earliest planned arrival at one goal as a function of the ready time.
 
-    Node u's function is its pieces `node_start[u]` to `node_start[u + 1]`: piece i holds
-    from `start[i]` (the first piece from -inf) to the next piece's start, where the arrival
-    from u ready at t is min(t + `offset[i]`, `cap[i]`). The class is closed under what a
+    Node u's function is its pieces `node_start[u]` to `node_start[u + 1]`: piece i, the
+    row (start, offset, cap) of `pieces`, holds from its start (the first piece from -inf)
+    to the next piece's start, where the arrival from u ready at t is min(t + offset, cap)
+    (one row, so a look-up reads one place). The class is closed under what a
     search does to arrivals: an edge departing in bin b arrives at min(t + c[b], L[b])
     (`planners.td_dijkstra`), composing two such pieces gives one (min(min(t + a, b) + c,
     L) = min(t + a + c, min(b + c, L))) and so does the minimum of two. An unreachable node
@@ -356,9 +353,7 @@ class GoalProfile(NamedTuple):
     """
 
     node_start: np.ndarray  # (n_nodes + 1,) int64
-    start: np.ndarray  # (pieces,) float64
-    offset: np.ndarray
-    cap: np.ndarray
+    pieces: np.ndarray  # (pieces, 3) float64: start, offset, cap
     bucket: np.ndarray  # (n_nodes, K + 3) int64 positions in the pieces
 
 
@@ -381,7 +376,7 @@ def bucket_edge(grid_start, width, j):
 
 
 @numba.njit(cache=True, inline="always")
-def bucketed_arrival(start, offset, cap, bucket, row, u, buckets, t):
+def bucketed_arrival(pieces, bucket, row, u, buckets, t):
     """`profile_arrival` of node u's function at time `t` through its bucket index
     `bucket[row, u]` (see `GoalProfile`; `buckets` is (grid start, width, 1 / width)): the
     same piece, searched among the pieces of t's bucket only. The bucket from flooring is
@@ -394,8 +389,14 @@ def bucketed_arrival(start, offset, cap, bucket, row, u, buckets, t):
         i -= 1
     while i < last and bucket_edge(grid_start, width, i) <= t:
         i += 1
-    lo = _piece_between(start, bucket[row, u, i], bucket[row, u, i + 1] + 1, t)
-    return min(t + offset[lo], cap[lo])
+    lo, hi = bucket[row, u, i], bucket[row, u, i + 1]
+    while lo < hi:  # `_piece_between` on the rows' starts
+        mid = (lo + hi + 1) >> 1
+        if pieces[mid, 0] <= t:
+            lo = mid
+        else:
+            hi = mid - 1
+    return min(t + pieces[lo, 1], pieces[lo, 2])
 
 
 @numba.njit(cache=True)
@@ -586,10 +587,13 @@ def goal_profile(graph, goal):
     node_start = np.zeros(n_nodes + 1, dtype=np.int64)
     for u in range(n_nodes):
         node_start[u + 1] = node_start[u] + starts[u].shape[0]
-    start = _joined(starts, node_start)
+    pieces = np.empty((node_start[-1], 3))
+    for u in range(n_nodes):
+        rows = pieces[node_start[u] : node_start[u + 1]]
+        rows[:, 0], rows[:, 1], rows[:, 2] = starts[u], offsets[u], caps[u]
     width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0])
-    bucket = _bucket_index(node_start, start, graph.grid_start, width, n_buckets)
-    return node_start, start, _joined(offsets, node_start), _joined(caps, node_start), bucket
+    bucket = _bucket_index(node_start, pieces[:, 0], graph.grid_start, width, n_buckets)
+    return node_start, pieces, bucket
 
 
 @numba.njit(cache=True)
@@ -600,11 +604,3 @@ def _same_pieces(start, offset, cap, old_start, old_offset, old_cap):
         and np.array_equal(offset, old_offset)
         and np.array_equal(cap, old_cap)
     )
-
-
-@numba.njit(cache=True)
-def _joined(parts, node_start):
-    out = np.empty(node_start[-1])
-    for u in range(len(parts)):
-        out[node_start[u] : node_start[u + 1]] = parts[u]
-    return out

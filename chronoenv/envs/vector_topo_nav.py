@@ -19,7 +19,6 @@ from chronoenv.envs.compiled_state import StateProxy, StateType
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     GoalPlan,
-    GoalProfile,
     bucket_grid,
     clock_cell,
     goal_plan_of,
@@ -117,7 +116,7 @@ class Robots(NamedTuple):
 
 class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
-    `values()` is (node_start, start, offset, cap, bucket) with node_start (n_nodes,
+    `values()` is (node_start, pieces, bucket) with node_start (n_nodes,
     n_nodes + 1) and bucket (n_nodes, n_nodes, K + 3) holding each goal's node pieces and
     bucket index as positions in the joined arrays (zeros for goals not met yet).
     `add(goals)` computes the profiles of new goals and joins them in (appended after the
@@ -130,8 +129,7 @@ class GoalProfiles:
         graph = planner.search_graph
         n_buckets = bucket_grid(graph.step, graph.cost.shape[0])[1]
         self._bucket = np.zeros((n_nodes, n_nodes, n_buckets + 3), dtype=np.int64)
-        pieces = (np.zeros(0), np.zeros(0), np.zeros(0))
-        self._values: tuple = (self._node_start, *pieces, self._bucket)
+        self._values: tuple = (self._node_start, np.zeros((0, 3)), self._bucket)
 
     def add(self, goals: np.ndarray) -> bool:
         new = sorted(set(goals.tolist()) - set(self._goals))
@@ -143,12 +141,9 @@ class GoalProfiles:
         for goal, profile in zip(new, profiles, strict=True):
             self._node_start[goal] = profile.node_start + base
             self._bucket[goal] = profile.bucket + base
-            base += profile.start.shape[0]
-        joined = (
-            np.concatenate([self._values[field], *(getattr(p, key) for p in profiles)])
-            for field, key in enumerate(GoalProfile._fields[1:4], start=1)
-        )
-        self._values = (self._node_start, *joined, self._bucket)
+            base += profile.pieces.shape[0]
+        pieces = np.concatenate([self._values[1], *(profile.pieces for profile in profiles)])
+        self._values = (self._node_start, pieces, self._bucket)
         return True
 
     def values(self) -> tuple:
@@ -842,7 +837,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     `goal_shaping` is 0) and keep the potential (`goal_potential`, as `TopoNavEnv` does) in
     `robots.potential[r]`."""
     tables, robots, plan = state.tables, state.robots, state.plan
-    _, start, offset, cap, bucket = state.profile
+    _, pieces, bucket = state.profile
     observation, action_seconds = robots.observation, robots.action_seconds
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     node_seconds, potential = robots.node_seconds, robots.potential
@@ -881,9 +876,7 @@ def _observe_rows(state, which, reward, goal_shaping):
             bins,
             bucket,
             goal[r],
-            start,
-            offset,
-            cap,
+            pieces,
             u,
             t,
             goal[r],

@@ -101,7 +101,8 @@ def test_goal_profiles_equal_searches_at_clock_cells_and_bin_starts():
     times = np.concatenate([cells, rng.choice(bin_starts, 150), [bin_starts[0] - 3600.0]])
     for t in times.tolist():
         g = int(rng.integers(0, n_nodes))
-        node_start, start, offset, cap, _ = profile_of(planner, g)
+        node_start, pieces, _ = profile_of(planner, g)
+        start, offset, cap = pieces.T
         arrival, via = np.empty(n_nodes), np.empty(n_nodes, dtype=np.int64)
         for source in range(n_nodes):
             arrivals_of_values(tuple(graph), source, t, NO_GOAL, arrival, via)
@@ -130,7 +131,8 @@ def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds():
     span = (graph.grid_start - 3 * graph.step, edges[-1] + 3 * graph.step)
     for goal in rng.choice(env.layout.n_nodes, 3, replace=False).tolist():
         profile = profile_of(planner, goal)
-        node_start, start, offset, cap, bucket = profile
+        node_start, pieces, bucket = profile
+        start, offset, cap = pieces.T
         finite = start[np.isfinite(start)]
         near = np.concatenate([edges, rng.choice(finite, 300)])
         times = np.concatenate(
@@ -140,8 +142,5 @@ def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds():
             first, end = node_start[u], node_start[u + 1]
             piece = first + np.searchsorted(start[first:end], times, side="right") - 1
             expected = np.minimum(times + offset[piece], cap[piece])
-            got = [
-                bucketed_arrival(start, offset, cap, bucket[None], 0, u, buckets, t)
-                for t in times.tolist()
-            ]
+            got = [bucketed_arrival(pieces, bucket[None], 0, u, buckets, t) for t in times.tolist()]
             np.testing.assert_array_equal(got, expected)

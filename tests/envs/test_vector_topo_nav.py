@@ -447,7 +447,7 @@ def test_joined_goal_profiles_hold_each_goals_own_pieces_as_goals_are_added():
     first_positions = None
     for goals in ([3, 1], [1], [0, 5, 3], [7]):
         profiles.add(np.array(goals))
-        node_start, start, offset, cap, bucket = profiles.values()
+        node_start, pieces, bucket = profiles.values()
         if first_positions is None:
             first_positions = node_start[[1, 3]].copy()
         np.testing.assert_array_equal(node_start[[1, 3]], first_positions)  # appended after
@@ -455,11 +455,9 @@ def test_joined_goal_profiles_hold_each_goals_own_pieces_as_goals_are_added():
             own = profile_of(planner, goal)
             at = node_start[goal]
             for u in range(env.layout.n_nodes):
-                pieces = slice(at[u], at[u + 1])
-                own_pieces = slice(own.node_start[u], own.node_start[u + 1])
-                np.testing.assert_array_equal(start[pieces], own.start[own_pieces])
-                np.testing.assert_array_equal(offset[pieces], own.offset[own_pieces])
-                np.testing.assert_array_equal(cap[pieces], own.cap[own_pieces])
+                rows = slice(at[u], at[u + 1])
+                own_rows = slice(own.node_start[u], own.node_start[u + 1])
+                np.testing.assert_array_equal(pieces[rows], own.pieces[own_rows])
             # the bucket index points at the same pieces, moved with them
             np.testing.assert_array_equal(bucket[goal] - at[0], own.bucket - own.node_start[0])
     assert sorted(profiles._goals) == [0, 1, 3, 5, 7]
