@@ -104,6 +104,7 @@ class Robots(NamedTuple):
     node: np.ndarray
     goal: np.ndarray
     time: np.ndarray
+    cell: np.ndarray  # the clock cell of `time`, kept by the observation passes
     moved_at: np.ndarray  # when the robot last moved (or its episode began)
     deadline: np.ndarray
     steps: np.ndarray
@@ -335,6 +336,7 @@ class VectorTopoNavEnv(VectorEnv):
             node=np.zeros(num_envs, dtype=np.int64),
             goal=np.zeros(num_envs, dtype=np.int64),
             time=np.zeros(num_envs),
+            cell=np.zeros(num_envs, dtype=np.int64),
             moved_at=np.zeros(num_envs),
             deadline=np.zeros(num_envs),
             steps=np.zeros(num_envs, dtype=np.int64),
@@ -752,7 +754,7 @@ def _step_robots(state, actions, result):
     and decrefs its arrays atomically, which in a loop costs more than a robot's step).
     """
     tables, resetting = state.tables, state.resetting
-    refused = _refusal(tables, state.robots.time, resetting, state.chunks, actions)
+    refused = _refusal(tables, state.robots.cell, resetting, state.chunks, actions)
     if refused != 0:
         return refused
     ended = _move_robots(tables, state.robots, resetting, actions, result)
@@ -761,15 +763,14 @@ def _step_robots(state, actions, result):
 
 
 @numba.njit(cache=True)
-def _refusal(tables, time, resetting, chunks, actions):
+def _refusal(tables, cell, resetting, chunks, actions):
     """BAD_ACTIONS or MISSING_TRUTH (see `_step_robots`, which fills `chunks` here), else 0."""
     n_actions, filled = tables.mask.shape[1], tables.truth_filled
-    origin, step, last_cell = tables.origin, tables.step, tables.cells - 1
     missing = False
     for r in range(actions.shape[0]):
         if actions[r] < 0 or actions[r] >= n_actions:
             return BAD_ACTIONS
-        chunk = clock_cell(origin, step, last_cell, time[r]) // CHUNK_CELLS
+        chunk = cell[r] // CHUNK_CELLS
         chunks[r] = -1 if resetting[r] or filled[r, chunk] else chunk
         missing |= chunks[r] >= 0
     return MISSING_TRUTH if missing else 0
@@ -786,17 +787,15 @@ def _move_robots(tables, robots, resetting, actions, result):
         tables.truth_duration,
     )
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
-    deadline, steps, done = robots.deadline, robots.steps, robots.done
-    n_actions, origin, step = tables.mask.shape[1], tables.origin, tables.step
-    last_cell = tables.cells - 1
+    deadline, steps, done, cell = robots.deadline, robots.steps, robots.done, robots.cell
+    n_actions = tables.mask.shape[1]
     reward_scale, max_steps = tables.reward_scale, tables.max_steps
     # The truth read first, in a loop of its own (into `duration` and `terminated`): its
     # loads, cache misses in tables of robots x days, overlap when no branch waits on them.
     for r in range(actions.shape[0]):
         if not resetting[r]:
-            cell = clock_cell(origin, step, last_cell, time[r])
             edge = column[node[r] * n_actions + actions[r]]
-            duration[r], terminated[r] = seconds_of[r, cell, edge], success[r, cell, edge]
+            duration[r], terminated[r] = seconds_of[r, cell[r], edge], success[r, cell[r], edge]
     ended = 0
     for r in range(actions.shape[0]):
         if resetting[r]:
@@ -832,7 +831,8 @@ def _observe_robots(state, which):
 def _observe_rows(state, which, reward, goal_shaping):
     """Write robot r's observation (for r in `which`) into its row of `robots.observation`
     as `spaces.flatten` lays it out (exactly `TopoNavEnv._observation`) and its goal seconds
-    into `robots.node_seconds[r]` and `robots.action_seconds[r]`; add
+    into `robots.node_seconds[r]` and `robots.action_seconds[r]`, its clock cell into
+    `robots.cell[r]` (what the next step's truth reads take); add
     `goal_shaping * (potential - robots.potential[r])` to `reward[r]` (unless
     `goal_shaping` is 0) and keep the potential (`goal_potential`, as `TopoNavEnv` does) in
     `robots.potential[r]`."""
@@ -840,7 +840,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     _, pieces, bucket = state.profile
     observation, action_seconds = robots.observation, robots.action_seconds
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
-    node_seconds, potential = robots.node_seconds, robots.potential
+    node_seconds, potential, cells = robots.node_seconds, robots.potential, robots.cell
     mask, bin_of_cell, features = tables.mask, tables.bin_of_cell, tables.features
     success_obs, duration_obs = tables.success_obs, tables.duration_obs
     origin, step, last_cell = tables.origin, tables.step, tables.cells - 1
@@ -856,6 +856,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     for r in which:
         u, t = node[r], time[r]
         cell = clock_cell(origin, step, last_cell, t)
+        cells[r] = cell
         _write_layout(
             at_layout,
             observation,
