@@ -260,8 +260,18 @@ def observe_floats(state, node, t, goal, stay_seconds):
 @numba.njit(cache=True)
 def clock_cell(origin, step, last_cell, t):
     """The world-clock cell of time `t` (as `ActClock.cell`: `(t - origin) // step`), the
-    last one for every later time (numba does not bounds-check the tables it indexes)."""
-    return min(int((t - origin) // step), last_cell)
+    last one for every later time (numba does not bounds-check the tables it indexes).
+
+    Floor division is the exact quotient's floor, and its fmod costs more than the rest of
+    a robot's step; a rounded quotient strictly between two integers has that same floor
+    (rounding is monotone and integers are floats), so `//` runs only where the rounded
+    quotient is a whole number (a time on a cell boundary, e.g. an episode's start)."""
+    seconds = t - origin
+    quotient = seconds / step
+    whole = np.floor(quotient)
+    if not whole < quotient:
+        whole = seconds // step
+    return min(int(whole), last_cell)
 
 
 @numba.njit(cache=True, inline="always")

@@ -144,3 +144,25 @@ def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds():
             expected = np.minimum(times + offset[piece], cap[piece])
             got = [bucketed_arrival(pieces, bucket[None], 0, u, buckets, t) for t in times.tolist()]
             np.testing.assert_array_equal(got, expected)
+
+
+def test_clock_cells_are_the_floor_divisions_of_act_clock_cell():
+    """`clock_cell` skips the floor division where the plain quotient settles it: on
+    random times, cell boundaries (and an ulp either side), and steps that are not
+    whole seconds, it must be `min(int((t - origin) // step), last)` as `ActClock.cell`."""
+    from chronoenv.envs.goal_times import clock_cell
+
+    rng = np.random.default_rng(4)
+    origin, last = 1_705_276_800.0, 10_079
+    for step in (60.0, 0.1, 7.3, 900.0):
+        bounds = origin + step * rng.integers(-5, last + 5, 400)
+        times = np.concatenate(
+            [
+                rng.uniform(origin - 10 * step, origin + (last + 10) * step, 400),
+                bounds,
+                np.nextafter(bounds, -np.inf),
+                np.nextafter(bounds, np.inf),
+            ]
+        )
+        for t in times.tolist():
+            assert clock_cell(origin, step, last, t) == min(int((t - origin) // step), last)
