@@ -316,6 +316,7 @@ class VectorTopoNavEnv(VectorEnv):
         self.truth = EdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._rng_seeds: list[int | None] = [None] * num_envs  # -1: a generator set by the user
+        self._unseeded = (None,) * num_envs  # the seeds of an autoreset
         self._views = tuple(RobotView(self, robot) for robot in range(num_envs))
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
@@ -518,7 +519,7 @@ class VectorTopoNavEnv(VectorEnv):
         ended = self._ended
         final_obs = self._observation(ended)  # fresh even when empty: a caller may write it
         if ended.size:
-            self._restart(ended, [None] * self.num_envs, {})
+            self._restart(ended, self._unseeded, {})
         return final_obs
 
     def _advance(self, actions) -> tuple[np.ndarray, ...]:
@@ -555,9 +556,9 @@ class VectorTopoNavEnv(VectorEnv):
             ended = _step_robots(self._state, actions, arrays)
         if ended == BAD_ACTIONS:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
-        if next_step and self._ended.size:
-            self._restart(np.flatnonzero(resetting), [None] * n, {})
-        self._ended = np.flatnonzero(self.robots.done) if ended else NO_ROBOTS
+        if next_step and self._ended.size:  # (x.nonzero()[0] is np.flatnonzero's, 6x faster)
+            self._restart(resetting.nonzero()[0], self._unseeded, {})
+        self._ended = self.robots.done.nonzero()[0] if ended else NO_ROBOTS
         return result
 
     def _same_step_infos(
@@ -600,14 +601,14 @@ class VectorTopoNavEnv(VectorEnv):
             raise ValueError(f"seed must be an int or {self.num_envs} seeds, got {len(seeds)}")
         return seeds
 
-    def _restart(self, robots: np.ndarray, seeds: list, options: dict) -> None:
+    def _restart(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
         """Reset `robots` and observe them (the other robots' rows keep their observations)."""
         self._reset_robots(robots, seeds, options)
         if self._profiles.add(self.robots.goal[robots]):
             self._state = self._new_state()
         _observe_robots(self._state, robots)
 
-    def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
+    def _reset_robots(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
         state, clock, budget = self.robots, self.clock, self.settings.time_budget
         world, layout, allowed = self.world, self.layout, self._template._allowed_starts
         for robot in robots.tolist():  # Python ints index faster than numpy ones
