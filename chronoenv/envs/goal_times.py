@@ -16,8 +16,9 @@ since the last move) share one scale of seconds (DELAY_HALF).
 The goal is fixed for an episode, so rather than searching 1 + degree + 1 times a step, the
 envs read the goal's `GoalProfile`: every node's earliest arrival at the goal as an exact
 piecewise function of the ready time (`goal_profile`, computed once per goal), each answer
-a binary search. It equals the searches up to TOLERANCE (1e-6 s) from rounding (tested
-against them, tests/envs/test_goal_times.py).
+a look-up in its bucket index and a binary search over the few pieces of one bucket. It
+equals the searches up to TOLERANCE (1e-6 s) from rounding (tested against them,
+tests/envs/test_goal_times.py).
 """
 
 from __future__ import annotations
@@ -226,7 +227,7 @@ def observe_floats(state, node, t, goal, stay_seconds):
     degree = cells.success_obs.shape[2]
     buffer[at[1] : at[1] + degree] = cells.success_obs[node, b]
     buffer[at[2] : at[2] + degree] = cells.duration_obs[node, b]
-    seconds, graph, (node_start, start, offset, cap) = (
+    seconds, graph, (_, pieces, bucket) = (
         state.seconds,
         state.plan.graph,
         state.profile,
@@ -237,11 +238,9 @@ def observe_floats(state, node, t, goal, stay_seconds):
         graph.targets,
         graph.cost,
         bins,
-        node_start.reshape(1, -1),
+        bucket.reshape(1, *bucket.shape),
         0,
-        start,
-        offset,
-        cap,
+        pieces,
         node,
         t,
         goal,
@@ -261,8 +260,18 @@ def observe_floats(state, node, t, goal, stay_seconds):
 @numba.njit(cache=True)
 def clock_cell(origin, step, last_cell, t):
     """The world-clock cell of time `t` (as `ActClock.cell`: `(t - origin) // step`), the
-    last one for every later time (numba does not bounds-check the tables it indexes)."""
-    return min(int((t - origin) // step), last_cell)
+    last one for every later time (numba does not bounds-check the tables it indexes).
+
+    Floor division is the exact quotient's floor, and its fmod costs more than the rest of
+    a robot's step; a rounded quotient strictly between two integers has that same floor
+    (rounding is monotone and integers are floats), so `//` runs only where the rounded
+    quotient is a whole number (a time on a cell boundary, e.g. an episode's start)."""
+    seconds = t - origin
+    quotient = seconds / step
+    whole = np.floor(quotient)
+    if not whole < quotient:
+        whole = seconds // step
+    return min(int(whole), last_cell)
 
 
 @numba.njit(cache=True, inline="always")
@@ -279,18 +288,18 @@ def goal_potential(seconds, reward_scale, budget):
 
 
 @numba.njit(cache=True, inline="always")  # a call's atomic increfs cost more than its searches
-def profile_goal_seconds(
-    indptr, targets, cost, bins, node_start, row, start, offset, cap, u, t, g, out, r
-):
+def profile_goal_seconds(indptr, targets, cost, bins, bucket, row, pieces, u, t, g, out, r):
     """Robot r's goal seconds, read from a goal's profile: writes `out[r, a]`, the seconds to
     goal `g` through each action at node `u` at time `t`, and returns the node's seconds:
-    the arrivals a search would give (to TOLERANCE), in O(log pieces) each instead of a
-    search each. The profile is g's `GoalProfile` with its node starts in `node_start[row]`
+    the arrivals a search would give (to TOLERANCE), in one bucket look-up each instead of a
+    search each. The profile is g's `GoalProfile` with its bucket index in `bucket[row]`
     (joined profiles keep one row per goal); `indptr`, `targets` and `cost` are the search
     graph's, `bins` its grid start, its bin step and the wait action's seconds. Arrays and
     scalars only, element by element: a NamedTuple of arrays or a row view handed to an
     inlined function increfs each array atomically, per robot."""
     grid_start, bin_step, wait = bins
+    width = bucket_grid(bin_step, cost.shape[0])[0]
+    buckets = (grid_start, width, 1.0 / width)
     n_actions = out.shape[1]
     if u == g:
         for a in range(n_actions):
@@ -298,16 +307,13 @@ def profile_goal_seconds(
         return 0.0
     for a in range(n_actions):
         out[r, a] = np.inf
-    first, end = node_start[row, u], node_start[row, u + 1]
-    node_seconds = profile_arrival(start, offset, cap, first, end, t) - t
+    node_seconds = bucketed_arrival(pieces, bucket, row, u, buckets, t) - t
     b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
         v, ready = targets[s], t + cost[b, s]
-        there = profile_arrival(
-            start, offset, cap, node_start[row, v], node_start[row, v + 1], ready
-        )
+        there = bucketed_arrival(pieces, bucket, row, v, buckets, ready)
         out[r, s - indptr[u]] = there - t
-    waited = profile_arrival(start, offset, cap, first, end, t + wait)
+    waited = bucketed_arrival(pieces, bucket, row, u, buckets, t + wait)
     out[r, n_actions - 1] = waited - t
     return node_seconds
 
@@ -340,19 +346,81 @@ TOLERANCE = 1e-6
 class GoalProfile(NamedTuple):
     """Every node's earliest planned arrival at one goal as a function of the ready time.
 
-    Node u's function is its pieces `node_start[u]` to `node_start[u + 1]`: piece i holds
-    from `start[i]` (the first piece from -inf) to the next piece's start, where the arrival
-    from u ready at t is min(t + `offset[i]`, `cap[i]`). The class is closed under what a
+    Node u's function is its pieces `node_start[u]` to `node_start[u + 1]`: piece i, the
+    row (start, offset, cap) of `pieces`, holds from its start (the first piece from -inf)
+    to the next piece's start, where the arrival from u ready at t is min(t + offset, cap)
+    (one row, so a look-up reads one place). The class is closed under what a
     search does to arrivals: an edge departing in bin b arrives at min(t + c[b], L[b])
     (`planners.td_dijkstra`), composing two such pieces gives one (min(min(t + a, b) + c,
     L) = min(t + a + c, min(b + c, L))) and so does the minimum of two. An unreachable node
     is one piece min(t + inf, inf).
+
+    `bucket[u]` indexes node u's pieces by time (`bucketed_arrival`): the search grid's
+    bins cut into BUCKETS_PER_BIN buckets each (`bucket_grid`: K of `width` seconds),
+    boundary j at `bucket_edge(grid_start, width, j)`. Its K + 3 entries (K + 1 boundaries)
+    are u's first piece (for -inf), the piece holding at each boundary, and u's last piece
+    (for +inf), so a time between two entries' times lies in a piece between theirs.
     """
 
     node_start: np.ndarray  # (n_nodes + 1,) int64
-    start: np.ndarray  # (pieces,) float64
-    offset: np.ndarray
-    cap: np.ndarray
+    pieces: np.ndarray  # (pieces, 3) float64: start, offset, cap
+    bucket: np.ndarray  # (n_nodes, K + 3) int64 positions in the pieces
+
+
+# About one piece starts in a bucket of a quarter bin on the built-in worlds (3.7 a bin),
+# so a look-up searches one or two pieces.
+BUCKETS_PER_BIN = 4
+
+
+@numba.njit(cache=True)
+def bucket_grid(bin_step, n_bins):
+    """(width, K) of the buckets of a search grid of `n_bins` bins of `bin_step` seconds."""
+    return bin_step / BUCKETS_PER_BIN, n_bins * BUCKETS_PER_BIN
+
+
+@numba.njit(cache=True, inline="always")
+def bucket_edge(grid_start, width, j):
+    """The time of bucket boundary j (one expression for the index and its look-ups, so
+    both round alike)."""
+    return grid_start + j * width
+
+
+@numba.njit(cache=True, inline="always")
+def bucketed_arrival(pieces, bucket, row, u, buckets, t):
+    """`profile_arrival` of node u's function at time `t` through its bucket index
+    `bucket[row, u]` (see `GoalProfile`; `buckets` is (grid start, width, 1 / width)): the
+    same piece, searched among the pieces of t's bucket only. The bucket from flooring is
+    moved while t is outside its boundaries, so a rounded product never misses the piece."""
+    grid_start, width, per_width = buckets
+    last = bucket.shape[2] - 2  # buckets 0 (from -inf) to last (to +inf)
+    x = (t - grid_start) * per_width
+    i = 0 if not x >= 0.0 else (last if x >= last else int(x) + 1)
+    while i > 0 and bucket_edge(grid_start, width, i - 1) > t:
+        i -= 1
+    while i < last and bucket_edge(grid_start, width, i) <= t:
+        i += 1
+    lo, hi = bucket[row, u, i], bucket[row, u, i + 1]
+    while lo < hi:  # `_piece_between` on the rows' starts
+        mid = (lo + hi + 1) >> 1
+        if pieces[mid, 0] <= t:
+            lo = mid
+        else:
+            hi = mid - 1
+    return min(t + pieces[lo, 1], pieces[lo, 2])
+
+
+@numba.njit(cache=True)
+def _bucket_index(node_start, start, grid_start, width, n_buckets):
+    """`GoalProfile.bucket` of the pieces `node_start` and `start`."""
+    n_nodes = node_start.shape[0] - 1
+    bucket = np.empty((n_nodes, n_buckets + 3), dtype=np.int64)
+    for u in range(n_nodes):
+        first, end = node_start[u], node_start[u + 1]
+        bucket[u, 0], bucket[u, n_buckets + 2] = first, end - 1
+        for j in range(n_buckets + 1):
+            t = bucket_edge(grid_start, width, j)
+            bucket[u, j + 1] = _piece_between(start, first, end, t)
+    return bucket
 
 
 @numba.njit(cache=True)
@@ -529,12 +597,13 @@ def goal_profile(graph, goal):
     node_start = np.zeros(n_nodes + 1, dtype=np.int64)
     for u in range(n_nodes):
         node_start[u + 1] = node_start[u] + starts[u].shape[0]
-    return (
-        node_start,
-        _joined(starts, node_start),
-        _joined(offsets, node_start),
-        _joined(caps, node_start),
-    )
+    pieces = np.empty((node_start[-1], 3))
+    for u in range(n_nodes):
+        rows = pieces[node_start[u] : node_start[u + 1]]
+        rows[:, 0], rows[:, 1], rows[:, 2] = starts[u], offsets[u], caps[u]
+    width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0])
+    bucket = _bucket_index(node_start, pieces[:, 0], graph.grid_start, width, n_buckets)
+    return node_start, pieces, bucket
 
 
 @numba.njit(cache=True)
@@ -545,11 +614,3 @@ def _same_pieces(start, offset, cap, old_start, old_offset, old_cap):
         and np.array_equal(offset, old_offset)
         and np.array_equal(cap, old_cap)
     )
-
-
-@numba.njit(cache=True)
-def _joined(parts, node_start):
-    out = np.empty(node_start[-1])
-    for u in range(len(parts)):
-        out[node_start[u] : node_start[u + 1]] = parts[u]
-    return out

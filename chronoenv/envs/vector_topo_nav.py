@@ -19,7 +19,7 @@ from chronoenv.envs.compiled_state import StateProxy, StateType
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     GoalPlan,
-    GoalProfile,
+    bucket_grid,
     clock_cell,
     goal_plan_of,
     goal_potential,
@@ -104,6 +104,7 @@ class Robots(NamedTuple):
     node: np.ndarray
     goal: np.ndarray
     time: np.ndarray
+    cell: np.ndarray  # the clock cell of `time`, kept by the observation passes
     moved_at: np.ndarray  # when the robot last moved (or its episode began)
     deadline: np.ndarray
     steps: np.ndarray
@@ -116,16 +117,20 @@ class Robots(NamedTuple):
 
 class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
-    `values()` is (node_start, start, offset, cap) with node_start (n_nodes, n_nodes + 1)
-    holding each goal's node pieces as positions in the joined arrays (zeros for goals not
-    met yet). `add(goals)` computes the profiles of new goals and joins them in (appended
-    after the goals met before, whose positions stay), answering whether there were any."""
+    `values()` is (node_start, pieces, bucket) with node_start (n_nodes,
+    n_nodes + 1) and bucket (n_nodes, n_nodes, K + 3) holding each goal's node pieces and
+    bucket index as positions in the joined arrays (zeros for goals not met yet).
+    `add(goals)` computes the profiles of new goals and joins them in (appended after the
+    goals met before, whose positions stay), answering whether there were any."""
 
     def __init__(self, planner: TimeDependentPlanner, n_nodes: int):
         self.planner = planner
         self._goals: list[int] = []
         self._node_start = np.zeros((n_nodes, n_nodes + 1), dtype=np.int64)
-        self._values: tuple = (self._node_start, np.zeros(0), np.zeros(0), np.zeros(0))
+        graph = planner.search_graph
+        n_buckets = bucket_grid(graph.step, graph.cost.shape[0])[1]
+        self._bucket = np.zeros((n_nodes, n_nodes, n_buckets + 3), dtype=np.int64)
+        self._values: tuple = (self._node_start, np.zeros((0, 3)), self._bucket)
 
     def add(self, goals: np.ndarray) -> bool:
         new = sorted(set(goals.tolist()) - set(self._goals))
@@ -136,12 +141,10 @@ class GoalProfiles:
         base = self._values[1].shape[0]
         for goal, profile in zip(new, profiles, strict=True):
             self._node_start[goal] = profile.node_start + base
-            base += profile.start.shape[0]
-        joined = (
-            np.concatenate([self._values[field], *(getattr(p, key) for p in profiles)])
-            for field, key in enumerate(GoalProfile._fields[1:], start=1)
-        )
-        self._values = (self._node_start, *joined)
+            self._bucket[goal] = profile.bucket + base
+            base += profile.pieces.shape[0]
+        pieces = np.concatenate([self._values[1], *(profile.pieces for profile in profiles)])
+        self._values = (self._node_start, pieces, self._bucket)
         return True
 
     def values(self) -> tuple:
@@ -313,6 +316,7 @@ class VectorTopoNavEnv(VectorEnv):
         self.truth = EdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._rng_seeds: list[int | None] = [None] * num_envs  # -1: a generator set by the user
+        self._unseeded = (None,) * num_envs  # the seeds of an autoreset
         self._views = tuple(RobotView(self, robot) for robot in range(num_envs))
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
@@ -333,6 +337,7 @@ class VectorTopoNavEnv(VectorEnv):
             node=np.zeros(num_envs, dtype=np.int64),
             goal=np.zeros(num_envs, dtype=np.int64),
             time=np.zeros(num_envs),
+            cell=np.zeros(num_envs, dtype=np.int64),
             moved_at=np.zeros(num_envs),
             deadline=np.zeros(num_envs),
             steps=np.zeros(num_envs, dtype=np.int64),
@@ -514,7 +519,7 @@ class VectorTopoNavEnv(VectorEnv):
         ended = self._ended
         final_obs = self._observation(ended)  # fresh even when empty: a caller may write it
         if ended.size:
-            self._restart(ended, [None] * self.num_envs, {})
+            self._restart(ended, self._unseeded, {})
         return final_obs
 
     def _advance(self, actions) -> tuple[np.ndarray, ...]:
@@ -551,9 +556,9 @@ class VectorTopoNavEnv(VectorEnv):
             ended = _step_robots(self._state, actions, arrays)
         if ended == BAD_ACTIONS:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
-        if next_step and self._ended.size:
-            self._restart(np.flatnonzero(resetting), [None] * n, {})
-        self._ended = np.flatnonzero(self.robots.done) if ended else NO_ROBOTS
+        if next_step and self._ended.size:  # (x.nonzero()[0] is np.flatnonzero's, 6x faster)
+            self._restart(resetting.nonzero()[0], self._unseeded, {})
+        self._ended = self.robots.done.nonzero()[0] if ended else NO_ROBOTS
         return result
 
     def _same_step_infos(
@@ -596,14 +601,14 @@ class VectorTopoNavEnv(VectorEnv):
             raise ValueError(f"seed must be an int or {self.num_envs} seeds, got {len(seeds)}")
         return seeds
 
-    def _restart(self, robots: np.ndarray, seeds: list, options: dict) -> None:
+    def _restart(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
         """Reset `robots` and observe them (the other robots' rows keep their observations)."""
         self._reset_robots(robots, seeds, options)
         if self._profiles.add(self.robots.goal[robots]):
             self._state = self._new_state()
         _observe_robots(self._state, robots)
 
-    def _reset_robots(self, robots: np.ndarray, seeds: list, options: dict) -> None:
+    def _reset_robots(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
         state, clock, budget = self.robots, self.clock, self.settings.time_budget
         world, layout, allowed = self.world, self.layout, self._template._allowed_starts
         for robot in robots.tolist():  # Python ints index faster than numpy ones
@@ -750,7 +755,7 @@ def _step_robots(state, actions, result):
     and decrefs its arrays atomically, which in a loop costs more than a robot's step).
     """
     tables, resetting = state.tables, state.resetting
-    refused = _refusal(tables, state.robots.time, resetting, state.chunks, actions)
+    refused = _refusal(tables, state.robots.cell, resetting, state.chunks, actions)
     if refused != 0:
         return refused
     ended = _move_robots(tables, state.robots, resetting, actions, result)
@@ -759,15 +764,14 @@ def _step_robots(state, actions, result):
 
 
 @numba.njit(cache=True)
-def _refusal(tables, time, resetting, chunks, actions):
+def _refusal(tables, cell, resetting, chunks, actions):
     """BAD_ACTIONS or MISSING_TRUTH (see `_step_robots`, which fills `chunks` here), else 0."""
     n_actions, filled = tables.mask.shape[1], tables.truth_filled
-    origin, step, last_cell = tables.origin, tables.step, tables.cells - 1
     missing = False
     for r in range(actions.shape[0]):
         if actions[r] < 0 or actions[r] >= n_actions:
             return BAD_ACTIONS
-        chunk = clock_cell(origin, step, last_cell, time[r]) // CHUNK_CELLS
+        chunk = cell[r] // CHUNK_CELLS
         chunks[r] = -1 if resetting[r] or filled[r, chunk] else chunk
         missing |= chunks[r] >= 0
     return MISSING_TRUTH if missing else 0
@@ -784,17 +788,15 @@ def _move_robots(tables, robots, resetting, actions, result):
         tables.truth_duration,
     )
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
-    deadline, steps, done = robots.deadline, robots.steps, robots.done
-    n_actions, origin, step = tables.mask.shape[1], tables.origin, tables.step
-    last_cell = tables.cells - 1
+    deadline, steps, done, cell = robots.deadline, robots.steps, robots.done, robots.cell
+    n_actions = tables.mask.shape[1]
     reward_scale, max_steps = tables.reward_scale, tables.max_steps
     # The truth read first, in a loop of its own (into `duration` and `terminated`): its
     # loads, cache misses in tables of robots x days, overlap when no branch waits on them.
     for r in range(actions.shape[0]):
         if not resetting[r]:
-            cell = clock_cell(origin, step, last_cell, time[r])
             edge = column[node[r] * n_actions + actions[r]]
-            duration[r], terminated[r] = seconds_of[r, cell, edge], success[r, cell, edge]
+            duration[r], terminated[r] = seconds_of[r, cell[r], edge], success[r, cell[r], edge]
     ended = 0
     for r in range(actions.shape[0]):
         if resetting[r]:
@@ -830,15 +832,16 @@ def _observe_robots(state, which):
 def _observe_rows(state, which, reward, goal_shaping):
     """Write robot r's observation (for r in `which`) into its row of `robots.observation`
     as `spaces.flatten` lays it out (exactly `TopoNavEnv._observation`) and its goal seconds
-    into `robots.node_seconds[r]` and `robots.action_seconds[r]`; add
+    into `robots.node_seconds[r]` and `robots.action_seconds[r]`, its clock cell into
+    `robots.cell[r]` (what the next step's truth reads take); add
     `goal_shaping * (potential - robots.potential[r])` to `reward[r]` (unless
     `goal_shaping` is 0) and keep the potential (`goal_potential`, as `TopoNavEnv` does) in
     `robots.potential[r]`."""
     tables, robots, plan = state.tables, state.robots, state.plan
-    node_start, start, offset, cap = state.profile
+    _, pieces, bucket = state.profile
     observation, action_seconds = robots.observation, robots.action_seconds
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
-    node_seconds, potential = robots.node_seconds, robots.potential
+    node_seconds, potential, cells = robots.node_seconds, robots.potential, robots.cell
     mask, bin_of_cell, features = tables.mask, tables.bin_of_cell, tables.features
     success_obs, duration_obs = tables.success_obs, tables.duration_obs
     origin, step, last_cell = tables.origin, tables.step, tables.cells - 1
@@ -854,6 +857,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     for r in which:
         u, t = node[r], time[r]
         cell = clock_cell(origin, step, last_cell, t)
+        cells[r] = cell
         _write_layout(
             at_layout,
             observation,
@@ -872,11 +876,9 @@ def _observe_rows(state, which, reward, goal_shaping):
             targets,
             cost,
             bins,
-            node_start,
+            bucket,
             goal[r],
-            start,
-            offset,
-            cap,
+            pieces,
             u,
             t,
             goal[r],
