@@ -159,14 +159,12 @@ class SearchGraph(NamedTuple):
 
     @classmethod
     def of(cls, graph: CompiledGraph) -> SearchGraph:
-        return cls(
-            graph.indptr, graph.targets, graph.cost, graph.best_later, graph.grid_start, graph.step
-        )
+        return cls(*(getattr(graph, field) for field in cls._fields))
 
 
 @numba.njit(cache=True)
 def search_graph_of(graph):
-    """`SearchGraph.of` inside compiled code."""
+    """`SearchGraph.of` inside compiled code (numba takes no field names as strings)."""
     return SearchGraph(
         graph.indptr, graph.targets, graph.cost, graph.best_later, graph.grid_start, graph.step
     )
@@ -360,6 +358,24 @@ class TripTruth(NamedTuple):
     chunk_cells: int
 
 
+@numba.njit(cache=True)
+def clock_cell(origin, step, last_cell, t):
+    """The cell of time `t` on a clock of cells from `origin`, `step` seconds each
+    (`(t - origin) // step`, as a `TripTruth` and the envs' clock count them), the last one
+    for every later time (numba does not bounds-check the tables it indexes).
+
+    Floor division is the exact quotient's floor, and its fmod costs more than the rest of
+    a robot's step; a rounded quotient strictly between two integers has that same floor
+    (rounding is monotone and integers are floats), so `//` runs only where the rounded
+    quotient is a whole number (a time on a cell boundary, e.g. an episode's start)."""
+    seconds = t - origin
+    quotient = seconds / step
+    whole = np.floor(quotient)
+    if not whole < quotient:
+        whole = seconds // step
+    return min(int(whole), last_cell)
+
+
 class TripLog(NamedTuple):
     """Rows of edge attempts as `walk_trip_on` writes them: edge, start time, seconds,
     success (one trip's, or TaskDay's whole day, logged from a row on)."""
@@ -395,7 +411,7 @@ def walk_trip_on(graph, truth, log, scratch, node, now, goal, end, tries, logged
             now = min(depart, end)
             tries -= 1
             continue
-        cell = min(int((now - truth.origin) // truth.step), n_cells - 1)
+        cell = clock_cell(truth.origin, truth.step, n_cells - 1, now)
         chunk = cell // truth.chunk_cells
         if not truth.filled[chunk]:
             return TRIP_NEEDS_CHUNK, node, now, tries, logged, chunk

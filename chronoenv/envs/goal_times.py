@@ -38,6 +38,7 @@ from chronoenv.envs.compiled_state import StateProxy, StateType
 from planners.td_dijkstra import (
     SearchGraph,
     TimeDependentPlanner,
+    clock_cell,
 )
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
@@ -255,23 +256,6 @@ def observe_floats(state, node, t, goal, stay_seconds):
     )
     buffer[at[6]] = stay_feature(stay_seconds)
     return node_seconds
-
-
-@numba.njit(cache=True)
-def clock_cell(origin, step, last_cell, t):
-    """The world-clock cell of time `t` (as `ActClock.cell`: `(t - origin) // step`), the
-    last one for every later time (numba does not bounds-check the tables it indexes).
-
-    Floor division is the exact quotient's floor, and its fmod costs more than the rest of
-    a robot's step; a rounded quotient strictly between two integers has that same floor
-    (rounding is monotone and integers are floats), so `//` runs only where the rounded
-    quotient is a whole number (a time on a cell boundary, e.g. an episode's start)."""
-    seconds = t - origin
-    quotient = seconds / step
-    whole = np.floor(quotient)
-    if not whole < quotient:
-        whole = seconds // step
-    return min(int(whole), last_cell)
 
 
 @numba.njit(cache=True, inline="always")

@@ -32,7 +32,7 @@ from chronoenv.envs.common import (
 )
 from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
 from chronoenv.envs.env_task import EnvTask
-from chronoenv.envs.goal_times import clock_cell, forecast_planner
+from chronoenv.envs.goal_times import forecast_planner
 from chronoenv.envs.place_env import place_start_nodes
 from chronoenv.envs.settings import step_limit
 from chronoenv.envs.topo_nav import (
@@ -50,6 +50,7 @@ from planners.td_dijkstra import (
     TimeDependentPlanner,
     TripLog,
     TripTruth,
+    clock_cell,
     earliest_arrivals,
     search_graph_of,
     search_scratch,

@@ -150,7 +150,7 @@ def test_clock_cells_are_the_floor_divisions_of_act_clock_cell():
     """`clock_cell` skips the floor division where the plain quotient settles it: on
     random times, cell boundaries (and an ulp either side), and steps that are not
     whole seconds, it must be `min(int((t - origin) // step), last)` as `ActClock.cell`."""
-    from chronoenv.envs.goal_times import clock_cell
+    from planners.td_dijkstra import clock_cell
 
     rng = np.random.default_rng(4)
     origin, last = 1_705_276_800.0, 10_079
