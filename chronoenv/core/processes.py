@@ -11,6 +11,10 @@ Traversal processes (one per world, over its edges) share three methods:
 - `expected(edges, times, split_time) -> (p_success, mean_duration)`: the expectation of
   `outcome` over the uniforms (the oracle's view), the mean duration over successes and
   failures alike.
+`edges` and `times` broadcast together to the queries' shape (`uniforms` has that shape and
+a last axis of 2), which the answers take: a day of clock cells for every edge is asked as
+edges (1, E) and times (C, 1), so that what depends on the time alone (its bin, its hour of
+the week) is computed once per distinct time.
 Each also has `failure_duration`: the seconds a failed attempt costs where the process
 models a timeout (a generator's robot gives up on a closed door after it), or None where a
 failure takes the attempt's own duration (replayed attempts carry their recorded one). The
@@ -19,7 +23,8 @@ world applies it to attempts through a closed door.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 
@@ -49,7 +54,18 @@ class _HourGroups:
 
 def lognormal_factor(uniforms: np.ndarray, sigma: float) -> np.ndarray:
     """Log-normal factors of mean 1 and log-standard-deviation `sigma`, one per uniform."""
-    return np.exp(sigma * ndtri(uniforms) - 0.5 * sigma**2)
+    # In place, the same operations in the same order: the same values as
+    # np.exp(sigma * ndtri(uniforms) - 0.5 * sigma**2), without its two temporaries.
+    factor = np.asarray(ndtri(uniforms))
+    factor *= sigma
+    factor -= 0.5 * sigma**2
+    return np.exp(factor, out=factor)
+
+
+def _is_row_and_column(across: np.ndarray, down: np.ndarray) -> bool:
+    """True when `across` is one row (1, E) and `down` one column (C, 1): queries of every
+    element of `across` at every value of `down`."""
+    return across.ndim == down.ndim == 2 and across.shape[0] == 1 == down.shape[1]
 
 
 def _empty_attempts() -> Attempts:
@@ -83,8 +99,18 @@ class GridTable:
         return self.values.shape[0]
 
     def at(self, rows: np.ndarray, times: np.ndarray) -> np.ndarray:
-        """values[rows, bin(times)] for matching 1-D arrays of row indices and times."""
-        return self.values[rows, self.grid.index(times)]
+        """values[rows, bin(times)] for row indices and times that broadcast together."""
+        return self.gather(rows, self.grid.index(times))
+
+    def gather(self, rows: np.ndarray, bins: np.ndarray) -> np.ndarray:
+        """values[rows, bins] for row and bin indices that broadcast together."""
+        rows, bins = np.asarray(rows), np.asarray(bins)
+        if _is_row_and_column(rows, bins):
+            first = int(bins[0, 0]) if bins.size else 0
+            if (bins[:, 0] == np.arange(first, first + bins.shape[0])).all():
+                # Rows x a run of consecutive bins (a day of clock cells): a slice, no gather.
+                return self.values[rows[0], first : first + bins.shape[0]].T
+        return self.values[rows, bins]
 
     def samples(self, row: int, start: float, end: float) -> tuple[np.ndarray, np.ndarray]:
         """(bin starts, values) of the row's bins that start in [start, end): copies, the
@@ -109,12 +135,13 @@ class Doors:
         return cls(GridTable(clock, np.zeros((0, clock.count), dtype=bool)), np.full(n_edges, -1))
 
     def open(self, edges: np.ndarray, times: np.ndarray) -> np.ndarray:
-        """True where the edge has no door or its door is open at that time."""
+        """True where the edge has no door or its door is open at that time (`edges` and
+        `times` broadcast together)."""
         rows = self.of_edge[edges]
-        has_door = rows >= 0
-        result = np.ones(edges.shape, dtype=bool)
-        result[has_door] = self.table.at(rows[has_door], times[has_door])
-        return result
+        no_door = rows < 0
+        if no_door.all():
+            return np.ones(np.broadcast_shapes(rows.shape, np.shape(times)), dtype=bool)
+        return self.table.at(np.where(no_door, 0, rows), times) | no_door
 
     def with_door(self, edges: Sequence[int], states: np.ndarray) -> Doors:
         """A copy with one more door, on `edges`, in `states` (bool, one per clock bin)."""
@@ -236,29 +263,30 @@ class RecordedTraversal:
     def outcome(
         self, edges: np.ndarray, times: np.ndarray, uniforms: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        success = uniforms[:, 0] < self.pooled_rate
+        success = uniforms[..., 0] < self.pooled_rate
         duration = np.where(success, self.pooled_success_duration, self.pooled_failure_duration)
-        sources = self.source[edges]
-        for e in np.unique(sources[sources >= 0]):
-            query = sources == e
-            chosen = self._choose(e, times[query], uniforms[query, 0], split_time)
+        groups = _SourceGroups(self.source[edges], times, self.timezone)
+        uniform = groups.framed(uniforms[..., 0])
+        framed_success, framed_duration = groups.framed(success), groups.framed(duration)
+        for e, at, query, hours in groups:
+            chosen = self._choose(e, query, hours, uniform[at], split_time)
             _, durations, successes = self._attempts[e]
-            success[query], duration[query] = successes[chosen], durations[chosen]
+            framed_success[at], framed_duration[at] = successes[chosen], durations[chosen]
         return success, duration
 
     def expected(
         self, edges: np.ndarray, times: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
         rate = self.pooled_rate
-        p_success = np.full(edges.shape, rate)
+        groups = _SourceGroups(self.source[edges], times, self.timezone)
+        p_success = np.full(groups.shape, rate)
         duration = np.full(
-            edges.shape,
+            groups.shape,
             rate * self.pooled_success_duration + (1 - rate) * self.pooled_failure_duration,
         )
-        sources = self.source[edges]
-        for e in np.unique(sources[sources >= 0]):
-            query = sources == e
-            p_success[query], duration[query] = self._expect(e, times[query], split_time)
+        framed_success, framed_duration = groups.framed(p_success), groups.framed(duration)
+        for e, at, query, hours in groups:
+            framed_success[at], framed_duration[at] = self._expect(e, query, hours, split_time)
         return p_success, duration
 
     def _act_start(self, e: int, split_time: float) -> int:
@@ -292,9 +320,15 @@ class RecordedTraversal:
         return groups
 
     def _choose(
-        self, e: int, query: np.ndarray, uniform: np.ndarray, split_time: float
+        self,
+        e: int,
+        query: np.ndarray,
+        query_hours: np.ndarray,
+        uniform: np.ndarray,
+        split_time: float,
     ) -> np.ndarray:
-        """The attempt of edge e (which has some) replaying each query, by rules 1-4."""
+        """The attempt of edge e (which has some) replaying each query (at its hour of the
+        week), by rules 1-4."""
         n = self._attempts[e][0].shape[0]
         first = self._act_start(e, split_time)
         if first == n:
@@ -302,7 +336,7 @@ class RecordedTraversal:
         chosen = self._nearest(e, first, query)
         rest = chosen < 0
         groups = self._hour_groups(e, first)
-        hours = hour_of_week(query[rest], self.timezone)
+        hours = query_hours[rest]
         in_hour = groups.counts[hours]
         u = uniform[rest]
         pick = first + np.floor(u * (n - first)).astype(np.int64)
@@ -313,9 +347,10 @@ class RecordedTraversal:
         return chosen
 
     def _expect(
-        self, e: int, query: np.ndarray, split_time: float
+        self, e: int, query: np.ndarray, query_hours: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The expectation of rules 1-4 over the uniform for edge e (which has attempts)."""
+        """The expectation of rules 1-4 over the uniform for edge e (which has attempts), of
+        queries at `query_hours` of the week."""
         times, durations, success = self._attempts[e]
         n = times.shape[0]
         first = self._act_start(e, split_time)
@@ -329,7 +364,7 @@ class RecordedTraversal:
         duration = durations[np.maximum(chosen, 0)].copy()
         rest = chosen < 0
         groups = self._hour_groups(e, first)
-        hours = hour_of_week(query[rest], self.timezone)
+        hours = query_hours[rest]
         in_hour = groups.counts[hours]
         safe = np.maximum(in_hour, 1)
         p_success[rest] = np.where(
@@ -339,6 +374,49 @@ class RecordedTraversal:
             in_hour > 0, groups.durations[hours] / safe, durations[first:].mean()
         )
         return p_success, duration
+
+
+class _SourceGroups:
+    """The queries of a `RecordedTraversal` grouped by the edge whose attempts replay them.
+
+    Iterating yields (edge, at, times, hours of week) per group: `at` picks the group's
+    queries of an array of the queries' shape seen through `framed`. A day of clock cells
+    for every edge (sources (1, E), times (C, 1)) is framed as (C, E), a group per column,
+    taking each cell's hour of the week once; other queries are framed flat, (1, n), and
+    grouped by a stable sort (each group in query order).
+    """
+
+    def __init__(self, sources: np.ndarray, times: np.ndarray, timezone: str):
+        times = np.asarray(times, dtype=np.float64)
+        self.shape = np.broadcast_shapes(sources.shape, times.shape)
+        hours = hour_of_week(times, timezone)
+        self._by_column = _is_row_and_column(sources, times)
+        if self._by_column:
+            self.frame = self.shape
+            self._sources, self._times, self._hours = sources[0], times[:, 0], hours[:, 0]
+        else:
+            self.frame = (1, math.prod(self.shape))
+            self._sources = np.broadcast_to(sources, self.shape).reshape(-1)
+            self._times = np.broadcast_to(times, self.shape).reshape(-1)
+            self._hours = np.broadcast_to(hours, self.shape).reshape(-1)
+
+    def framed(self, values: np.ndarray) -> np.ndarray:
+        """`values` (of the queries' shape) as the frame: a view where their layout allows."""
+        return values.reshape(self.frame)
+
+    def __iter__(self) -> Iterator[tuple[int, tuple, np.ndarray, np.ndarray]]:
+        if self._by_column:
+            for column, e in enumerate(self._sources.tolist()):
+                if e >= 0:
+                    yield e, (slice(None), column), self._times, self._hours
+            return
+        order = np.argsort(self._sources, kind="stable")
+        ordered = self._sources[order]
+        cuts = np.flatnonzero(ordered[1:] != ordered[:-1]) + 1
+        for group in np.split(order, cuts):
+            e = int(self._sources[group[0]]) if group.size else -1
+            if e >= 0:
+                yield e, (0, group), self._times[group], self._hours[group]
 
 
 class GriddedTraversal:
@@ -392,19 +470,20 @@ class GriddedTraversal:
     def outcome(
         self, edges: np.ndarray, times: np.ndarray, uniforms: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        p_success = self.success_probability.at(edges, times)
-        duration = self.mean_duration.at(edges, times)
-        success = uniforms[:, 0] < p_success
-        duration = duration * lognormal_factor(uniforms[:, 1], self.duration_noise)
+        bins = self.success_probability.grid.index(times)  # both tables' grid
+        success = uniforms[..., 0] < self.success_probability.gather(edges, bins)
+        duration = lognormal_factor(uniforms[..., 1], self.duration_noise)
+        duration *= self.mean_duration.gather(edges, bins)
         if self.failure_duration is not None:
-            duration = np.where(success, duration, self.failure_duration)
+            np.copyto(duration, self.failure_duration, where=~success)
         return success, duration
 
     def expected(
         self, edges: np.ndarray, times: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        p_success = self.success_probability.at(edges, times)
-        duration = self.mean_duration.at(edges, times)
+        bins = self.success_probability.grid.index(times)
+        p_success = self.success_probability.gather(edges, bins)
+        duration = self.mean_duration.gather(edges, bins)
         if self.failure_duration is not None:
             duration = p_success * duration + (1.0 - p_success) * self.failure_duration
         return p_success, duration
@@ -434,12 +513,14 @@ class NominalTraversal:
     def outcome(
         self, edges: np.ndarray, times: np.ndarray, uniforms: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        return np.ones(edges.shape, dtype=bool), self.durations[edges]
+        shape = uniforms.shape[:-1]
+        return np.ones(shape, dtype=bool), np.broadcast_to(self.durations[edges], shape).copy()
 
     def expected(
         self, edges: np.ndarray, times: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        return np.ones(edges.shape), self.durations[edges]
+        shape = np.broadcast_shapes(np.shape(edges), np.shape(times))
+        return np.ones(shape), np.broadcast_to(self.durations[edges], shape).copy()
 
 
 Traversal = RecordedTraversal | GriddedTraversal | NominalTraversal

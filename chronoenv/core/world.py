@@ -221,20 +221,28 @@ class World:
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         e, t, shape = self._edge_queries(edges, times)
-        success, duration = self.traversal.outcome(
-            e, t, rng.random((e.shape[0], 2)), self.split_time
-        )
-        closed = ~self.doors.open(e, t)
-        duration = self._closed_duration(duration, closed)
-        return (success & ~closed).reshape(shape), duration.reshape(shape)
+        query_shape = np.broadcast_shapes(e.shape, t.shape)
+        uniforms = rng.random((math.prod(query_shape), 2)).reshape(*query_shape, 2)
+        success, duration = self.traversal.outcome(e, t, uniforms, self.split_time)
+        if self._has_doors(e):
+            closed = ~self.doors.open(e, t)
+            duration = self._closed_duration(duration, closed)
+            success = success & ~closed
+        return _shaped(success, shape), _shaped(duration, shape)
 
     def expected_traversal(self, edges, times) -> tuple[np.ndarray, np.ndarray]:
         """(success probability, mean duration) that `traverse` would give (act part)."""
         e, t, shape = self._edge_queries(edges, times)
         p_success, duration = self.traversal.expected(e, t, self.split_time)
-        closed = ~self.doors.open(e, t)
-        duration = self._closed_duration(duration, closed)
-        return np.where(closed, 0.0, p_success).reshape(shape), duration.reshape(shape)
+        if self._has_doors(e):
+            closed = ~self.doors.open(e, t)
+            duration = self._closed_duration(duration, closed)
+            p_success = np.where(closed, 0.0, p_success)
+        return _shaped(p_success, shape), _shaped(duration, shape)
+
+    def _has_doors(self, edges: np.ndarray) -> bool:
+        """True if any of `edges` has a door."""
+        return bool((self.doors.of_edge[edges] >= 0).any())
 
     def _closed_duration(self, durations: np.ndarray, closed: np.ndarray) -> np.ndarray:
         """Durations with the attempts through a closed door set to the failure duration."""
@@ -244,7 +252,7 @@ class World:
     def door_open(self, edges, times) -> np.ndarray:
         """True where the edge has no door or its door is open (act part)."""
         e, t, shape = self._edge_queries(edges, times)
-        return self.doors.open(e, t).reshape(shape)
+        return _shaped(self.doors.open(e, t), shape)
 
     def people(self, nodes, times) -> np.ndarray:
         """People (count, or presence 0/1) at `nodes` (indices) at `times` (act part)."""
@@ -315,9 +323,15 @@ class World:
         return self.people_table
 
     def _edge_queries(self, edges, times) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
-        e, t = np.broadcast_arrays(check_indices(edges, len(self.edges), "edges"), times)
-        t = self._check_act_times(t)
-        return e.ravel(), t.ravel(), e.shape
+        """Checked edge indices and act-part times at their own shapes, at least 1-D, which
+        broadcast to the queries' shape (also returned): a time is checked, and later binned,
+        once however many edges ask it."""
+        e = check_indices(edges, len(self.edges), "edges")
+        t = np.asarray(times, dtype=np.float64)
+        shape = np.broadcast_shapes(e.shape, t.shape)
+        if math.prod(shape):  # as broadcast, no query asks a time of an empty side
+            self._check_act_times(t)
+        return (e, t, shape) if shape else (e.reshape(1), t.reshape(1), shape)
 
     def _check_act_times(self, times) -> np.ndarray:
         t = np.asarray(times, dtype=np.float64)
@@ -329,6 +343,14 @@ class World:
                 f"world {self.name!r}"
             )
         return t
+
+
+def _shaped(values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """`values` (the answers to queries of `shape`, or to one query made 1-D) as a
+    C-contiguous array of `shape`."""
+    if not shape:
+        return values.reshape(shape)
+    return np.ascontiguousarray(np.broadcast_to(values, shape))
 
 
 def checked_timezone(timezone: str) -> str:
