@@ -15,6 +15,7 @@ SUITES = [
     "bench_planners",
     "bench_envs",
     "bench_data",
+    "bench_world",
     "bench_imports",
     "soak",
     "bench_scaling",

@@ -295,8 +295,8 @@ class RecordedTraversal:
     def _nearest(self, e: int, first: int, query: np.ndarray) -> np.ndarray:
         """Index of the nearest act-part attempt within the window, or -1."""
         times = self._attempts[e][0][first:]
-        right = np.clip(np.searchsorted(times, query, side="left"), 0, times.shape[0] - 1)
-        left = np.clip(right - 1, 0, None)
+        right = np.minimum(np.searchsorted(times, query, side="left"), times.shape[0] - 1)
+        left = np.maximum(right - 1, 0)
         take_left = np.abs(query - times[left]) <= np.abs(times[right] - query)
         nearest = np.where(take_left, left, right)
         within = np.abs(times[nearest] - query) <= self.window
