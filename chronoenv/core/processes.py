@@ -263,31 +263,29 @@ class RecordedTraversal:
     def outcome(
         self, edges: np.ndarray, times: np.ndarray, uniforms: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        success = uniforms[..., 0] < self.pooled_rate
-        duration = np.where(success, self.pooled_success_duration, self.pooled_failure_duration)
         groups = _SourceGroups(self.source[edges], times, self.timezone)
-        uniform = groups.framed(uniforms[..., 0])
-        framed_success, framed_duration = groups.framed(success), groups.framed(duration)
+        uniform = uniforms[..., 0].reshape(groups.frame)
+        success = uniform < self.pooled_rate
+        duration = np.where(success, self.pooled_success_duration, self.pooled_failure_duration)
         for e, at, query, hours in groups:
             chosen = self._choose(e, query, hours, uniform[at], split_time)
             _, durations, successes = self._attempts[e]
-            framed_success[at], framed_duration[at] = successes[chosen], durations[chosen]
-        return success, duration
+            success[at], duration[at] = successes[chosen], durations[chosen]
+        return success.reshape(groups.shape), duration.reshape(groups.shape)
 
     def expected(
         self, edges: np.ndarray, times: np.ndarray, split_time: float
     ) -> tuple[np.ndarray, np.ndarray]:
         rate = self.pooled_rate
         groups = _SourceGroups(self.source[edges], times, self.timezone)
-        p_success = np.full(groups.shape, rate)
+        p_success = np.full(groups.frame, rate)
         duration = np.full(
-            groups.shape,
+            groups.frame,
             rate * self.pooled_success_duration + (1 - rate) * self.pooled_failure_duration,
         )
-        framed_success, framed_duration = groups.framed(p_success), groups.framed(duration)
         for e, at, query, hours in groups:
-            framed_success[at], framed_duration[at] = self._expect(e, query, hours, split_time)
-        return p_success, duration
+            p_success[at], duration[at] = self._expect(e, query, hours, split_time)
+        return p_success.reshape(groups.shape), duration.reshape(groups.shape)
 
     def _act_start(self, e: int, split_time: float) -> int:
         return int(np.searchsorted(self._attempts[e][0], split_time, side="left"))
@@ -380,7 +378,7 @@ class _SourceGroups:
     """The queries of a `RecordedTraversal` grouped by the edge whose attempts replay them.
 
     Iterating yields (edge, at, times, hours of week) per group: `at` picks the group's
-    queries of an array of the queries' shape seen through `framed`. A day of clock cells
+    queries of an array of the queries reshaped to `frame`. A day of clock cells
     for every edge (sources (1, E), times (C, 1)) is framed as (C, E), a group per column,
     taking each cell's hour of the week once; other queries are framed flat, (1, n), and
     grouped by a stable sort (each group in query order).
@@ -399,10 +397,6 @@ class _SourceGroups:
             self._sources = np.broadcast_to(sources, self.shape).reshape(-1)
             self._times = np.broadcast_to(times, self.shape).reshape(-1)
             self._hours = np.broadcast_to(hours, self.shape).reshape(-1)
-
-    def framed(self, values: np.ndarray) -> np.ndarray:
-        """`values` (of the queries' shape) as the frame: a view where their layout allows."""
-        return values.reshape(self.frame)
 
     def __iter__(self) -> Iterator[tuple[int, tuple, np.ndarray, np.ndarray]]:
         if self._by_column:
