@@ -128,3 +128,15 @@ def test_vector_runs_take_valid_actions_and_the_warm_up_draws_every_truth_day():
     assert len(outcomes) == 50 and INVALID_ACTION not in np.concatenate(outcomes)
     draw_every_truth_day(env)
     assert env.truth.filled.all()
+
+
+def test_the_truth_draw_row_asks_every_edge_at_the_act_parts_first_day_of_cells():
+    from tiny_maps import tiny_map_world
+
+    from benchmarks.bench_world import day_queries
+
+    world = tiny_map_world()
+    edges, times = day_queries(world)
+    assert edges.tolist() == [[0, 1, 2]]
+    assert times.shape == (1440, 1)  # the act part is the second (and last) day
+    np.testing.assert_array_equal(times[:, 0], world.split_time + 60.0 * np.arange(1440))
