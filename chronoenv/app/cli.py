@@ -95,14 +95,29 @@ def main(argv: list[str] | None = None) -> int:
         _say(args.command, f"error: {_reason(error)}")
         return EXIT_ERROR
     except Exception as error:  # a bug: still one line, the traceback behind --debug
-        if isinstance(error.__cause__, KeyboardInterrupt):  # Ctrl-C inside compiled code:
-            _say(args.command, INTERRUPTED)  # numba returns with it set (a SystemError)
+        if _interrupted(error):
+            _say(args.command, INTERRUPTED)
             return EXIT_INTERRUPTED
         _say(
             args.command,
             f"error: {type(error).__name__}: {_reason(error)} (rerun with --debug to see where)",
         )
         return EXIT_ERROR
+
+
+def _interrupted(error: BaseException) -> bool:
+    """Whether Ctrl-C is behind `error`: numba returns from compiled code with the
+    KeyboardInterrupt set, which Python raises as a SystemError caused by it, and a compiled
+    call inside another (a numba object unpickled on first use) stacks one SystemError on
+    another."""
+    seen: set[int] = set()
+    cause: BaseException | None = error
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
 
 
 def _say(command: str, text: str) -> None:

@@ -83,6 +83,24 @@ def test_ctrl_c_inside_compiled_code_is_an_interruption_too(monkeypatch, capsys)
     assert run_and_stderr(capsys, argv) == (130, f"chronoenv demo: {INTERRUPTED}\n")
 
 
+def test_ctrl_c_two_compiled_calls_deep_is_an_interruption_too(monkeypatch, capsys):
+    """Ctrl-C while numba unpickles an object inside a compiled call: a SystemError caused
+    by a SystemError caused by the KeyboardInterrupt (seen in `chronoenv train`)."""
+    inner = SystemError("<function _numba_unpickle> returned a result with an exception set")
+    inner.__cause__ = KeyboardInterrupt()
+    error = SystemError("CPUDispatcher(goal_profile) returned a result with an exception set")
+    error.__cause__ = inner
+    argv = failing(monkeypatch, "demo", error)
+    assert run_and_stderr(capsys, argv) == (130, f"chronoenv demo: {INTERRUPTED}\n")
+
+
+def test_an_error_raised_while_handling_another_is_still_a_bug(monkeypatch, capsys):
+    error = RuntimeError("boom")
+    error.__context__ = ValueError("first")
+    argv = failing(monkeypatch, "demo", error)
+    assert run_and_stderr(capsys, argv)[0] == 2
+
+
 def test_a_bug_is_one_line_without_a_traceback(monkeypatch, capsys):
     argv = failing(monkeypatch, "demo", RuntimeError("boom\nsecond line"))
     assert run_and_stderr(capsys, argv) == (
