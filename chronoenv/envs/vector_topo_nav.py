@@ -15,7 +15,7 @@ from gymnasium.vector.utils import batch_space
 from numba.experimental import structref
 
 from chronoenv.envs.common import ResetNeeded, reset_options
-from chronoenv.envs.compiled_state import StateProxy, StateType
+from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     GoalPlan,
@@ -353,11 +353,12 @@ class VectorTopoNavEnv(VectorEnv):
         self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
         self._started = False
-        self._state = self._new_state()
+        self._new_state()
 
-    def _new_state(self) -> NavState:
-        """The `NavState` of the env's arrays (again when `_profiles` joined new goals)."""
-        return _new_nav_state(
+    def _new_state(self) -> None:
+        """The `NavState` of the env's arrays (again when `_profiles` joined new goals) and
+        the machine code of the kernels for it."""
+        self._state = _new_nav_state(
             self._table_values,
             self._plan_values,
             self._profiles.values(),
@@ -365,14 +366,18 @@ class VectorTopoNavEnv(VectorEnv):
             self._resetting,
             self._chunks,
         )
+        self._step_kernel = machine_code(_step_robots, self._state, self._all, self._new_result())
+        self._observe_kernel = machine_code(_observe_robots, self._state, self._all)
 
-    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
+    # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
+    # around its own arrays.
     def __getstate__(self) -> dict:
-        return {key: value for key, value in self.__dict__.items() if key != "_state"}
+        unpicklable = ("_state", "_step_kernel", "_observe_kernel")
+        return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._state = self._new_state()
+        self._new_state()
 
     def _nav_tables(self) -> NavTables:
         layout, clock, settings, at = self.layout, self.clock, self.settings, self._slices
@@ -534,32 +539,38 @@ class VectorTopoNavEnv(VectorEnv):
             raise ValueError(
                 f"actions must be {self.num_envs} integers, got {actions.dtype} {actions.shape}"
             )
-        actions = actions.astype(np.int64, copy=False)  # one compiled kernel for any int type
+        # the kernel's machine code takes contiguous int64 only
+        actions = np.ascontiguousarray(actions, dtype=np.int64)
         if self.autoreset_mode == AutoresetMode.DISABLED and self.robots.done.any():
             raise ResetNeeded(
                 f"robots {np.flatnonzero(self.robots.done).tolist()} ended their episodes and "
                 "autoreset_mode is DISABLED: reset them first, e.g. "
                 "reset(options={'reset_mask': terminated | truncated})"
             )
-        n, next_step = self.num_envs, self.autoreset_mode == AutoresetMode.NEXT_STEP
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         resetting = self._resetting  # all False in SAME_STEP
         if next_step:
             np.copyto(resetting, self.robots.done)
-        reward, duration = np.empty((2, n))
-        terminated, truncated = np.empty((2, n), dtype=bool)
-        result = StepResult(reward, duration, np.empty(n, dtype=np.int64), terminated, truncated)
-        arrays = tuple(result)  # a plain tuple crosses into numba faster than a NamedTuple
-        ended = _step_robots(self._state, actions, arrays)
+        arrays = self._new_result()
+        ended = self._step_kernel(self._state, actions, arrays)
         if ended == MISSING_TRUTH:  # nothing changed: draw the chunks, then step
             for robot in np.flatnonzero(self._chunks >= 0).tolist():
                 self.truth.fill(robot, int(self._chunks[robot]), self.robot_rng(robot))
-            ended = _step_robots(self._state, actions, arrays)
+            ended = self._step_kernel(self._state, actions, arrays)
         if ended == BAD_ACTIONS:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
         if next_step and self._ended.size:  # (x.nonzero()[0] is np.flatnonzero's, 6x faster)
             self._restart(resetting.nonzero()[0], self._unseeded, {})
         self._ended = self.robots.done.nonzero()[0] if ended else NO_ROBOTS
-        return result
+        return StepResult(*arrays)
+
+    def _new_result(self) -> tuple[np.ndarray, ...]:
+        """Fresh arrays for a step's `StepResult`, as the plain tuple the kernel takes (one
+        crosses into compiled code faster than a NamedTuple)."""
+        n = self.num_envs
+        reward, duration = np.empty((2, n))
+        terminated, truncated = np.empty((2, n), dtype=bool)
+        return reward, duration, np.empty(n, dtype=np.int64), terminated, truncated
 
     def _same_step_infos(
         self, done: np.ndarray, duration: np.ndarray, outcome: np.ndarray, infos: dict
@@ -605,8 +616,8 @@ class VectorTopoNavEnv(VectorEnv):
         """Reset `robots` and observe them (the other robots' rows keep their observations)."""
         self._reset_robots(robots, seeds, options)
         if self._profiles.add(self.robots.goal[robots]):
-            self._state = self._new_state()
-        _observe_robots(self._state, robots)
+            self._new_state()
+        self._observe_kernel(self._state, robots)
 
     def _reset_robots(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
         state, clock, budget = self.robots, self.clock, self.settings.time_budget
