@@ -86,6 +86,16 @@ class NavTables(NamedTuple):
     time_budget: float
     max_steps: int
     goal_shaping: float
+    # what an episode start without options draws from (`episode_start`): a time in the act
+    # part (`first_start` to `act_end` leaving `time_budget`) or among `allowed_starts`
+    # (empty: any), a start node, and a goal among `goal_nodes[goal_start[n]:goal_start[n
+    # + 1]]`, the goals of start node n
+    first_start: float
+    act_end: float
+    allowed_starts: np.ndarray
+    start_nodes: np.ndarray
+    goal_start: np.ndarray
+    goal_nodes: np.ndarray
     at_node: int
     at_goal: int
     at_time: int
@@ -119,7 +129,8 @@ class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
     `values()` is (node_start, pieces, bucket) with node_start (n_nodes,
     n_nodes + 1) and bucket (n_nodes, n_nodes, K + 3) holding each goal's node pieces and
-    bucket index as positions in the joined arrays (zeros for goals not met yet).
+    bucket index as positions in the joined arrays (zeros for goals not met yet, so goal g
+    is joined where `node_start[g, -1] > 0`: every node has a piece).
     `add(goals)` computes the profiles of new goals and joins them in (appended after the
     goals met before, whose positions stay), answering whether there were any."""
 
@@ -350,6 +361,7 @@ class VectorTopoNavEnv(VectorEnv):
         self._robot_values = tuple(self.robots)
         self._flat = self.robots.observation
         self._chunks = np.full(num_envs, -1)  # the truth chunks a step finds undrawn
+        self._uniforms = np.zeros((num_envs, 3))  # each robot's draws of its episode start
         self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
         self._started = False
@@ -368,11 +380,12 @@ class VectorTopoNavEnv(VectorEnv):
         )
         self._step_kernel = machine_code(_step_robots, self._state, self._all, self._new_result())
         self._observe_kernel = machine_code(_observe_robots, self._state, self._all)
+        self._start_kernel = machine_code(_start_episodes, self._state, self._all, self._uniforms)
 
     # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
     # around its own arrays.
     def __getstate__(self) -> dict:
-        unpicklable = ("_state", "_step_kernel", "_observe_kernel")
+        unpicklable = ("_state", "_step_kernel", "_observe_kernel", "_start_kernel")
         return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
 
     def __setstate__(self, state: dict) -> None:
@@ -381,6 +394,8 @@ class VectorTopoNavEnv(VectorEnv):
 
     def _nav_tables(self) -> NavTables:
         layout, clock, settings, at = self.layout, self.clock, self.settings, self._slices
+        allowed = self._template._allowed_starts
+        goal_sizes = [goals.size for goals in layout.goals]
         return NavTables(
             column=layout.column.ravel(),
             stay_outcome=layout.stay_outcome.ravel(),
@@ -402,6 +417,12 @@ class VectorTopoNavEnv(VectorEnv):
             time_budget=float(settings.time_budget),
             max_steps=int(settings.max_steps),
             goal_shaping=float(settings.goal_shaping),
+            first_start=float(clock.start),
+            act_end=float(clock.end),
+            allowed_starts=np.empty(0) if allowed is None else allowed,
+            start_nodes=layout.start_nodes.astype(np.int64),
+            goal_start=np.concatenate([[0], np.cumsum(goal_sizes)]).astype(np.int64),
+            goal_nodes=np.concatenate(layout.goals).astype(np.int64),
             **{f"at_{key}": columns.start for key, columns in at.items()},
         )
 
@@ -613,20 +634,33 @@ class VectorTopoNavEnv(VectorEnv):
         return seeds
 
     def _restart(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
-        """Reset `robots` and observe them (the other robots' rows keep their observations)."""
-        self._reset_robots(robots, seeds, options)
-        if self._profiles.add(self.robots.goal[robots]):
-            self._new_state()
-        self._observe_kernel(self._state, robots)
+        """Reset `robots` and observe them (the other robots' rows keep their observations).
+        Without options (every autoreset) one compiled pass starts and observes them from
+        their draws, unless a goal has no profile yet."""
+        if options:
+            self._reset_robots(robots, seeds, options)
+            observed = False
+        else:
+            uniforms = self._uniforms
+            for robot in robots.tolist():  # Python ints index faster than numpy ones
+                self._reseed(robot, seeds[robot])
+                self.robot_rng(robot).random(out=uniforms[robot])  # the draws of random(3)
+            observed = self._start_kernel(self._state, robots, uniforms)
+        if not observed:
+            if self._profiles.add(self.robots.goal[robots]):
+                self._new_state()
+            self._observe_kernel(self._state, robots)
+
+    def _reseed(self, robot: int, seed: int | None) -> None:
+        if seed is not None:
+            self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
+            self.truth.forget(robot)
 
     def _reset_robots(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
         state, clock, budget = self.robots, self.clock, self.settings.time_budget
         world, layout, allowed = self.world, self.layout, self._template._allowed_starts
-        for robot in robots.tolist():  # Python ints index faster than numpy ones
-            seed = seeds[robot]
-            if seed is not None:
-                self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
-                self.truth.forget(robot)
+        for robot in robots.tolist():
+            self._reseed(robot, seeds[robot])
             uniforms = self.robot_rng(robot).random(3)
             start_time, start, goal = episode_start(
                 world, layout, clock, budget, uniforms, options, allowed
@@ -831,6 +865,38 @@ def _move_robots(tables, robots, resetting, actions, result):
         done[r] = terminated[r] or truncated[r]
         ended += done[r]
     return ended
+
+
+@numba.njit(cache=True)
+def _start_episodes(state, which, uniforms):
+    """Start robots `which` on new episodes without options, from their three uniforms
+    `uniforms[r]`, exactly as `episode_start` draws them and `_reset_robots` keeps them;
+    then observe them (`_observe_robots`) and answer True, unless a robot's goal has no
+    joined profile yet: then answer False, not observed."""
+    tables, robots = state.tables, state.robots
+    node_start = state.profile[0]
+    allowed, start_nodes = tables.allowed_starts, tables.start_nodes
+    goal_start, goal_nodes = tables.goal_start, tables.goal_nodes
+    first, end, budget = tables.first_start, tables.act_end, tables.time_budget
+    node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
+    deadline, steps, done = robots.deadline, robots.steps, robots.done
+    joined = True
+    for r in which:
+        u_time, u_start, u_goal = uniforms[r, 0], uniforms[r, 1], uniforms[r, 2]
+        if allowed.shape[0] > 0:
+            start_time = allowed[int(u_time * allowed.shape[0])]
+        else:
+            start_time = first + u_time * (end - budget - first)
+        start = start_nodes[int(u_start * start_nodes.shape[0])]
+        goals = goal_start[start + 1] - goal_start[start]
+        node[r], goal[r] = start, goal_nodes[goal_start[start] + int(u_goal * goals)]
+        time[r] = moved_at[r] = start_time
+        deadline[r] = min(start_time + budget, end)
+        steps[r], done[r] = 0, False
+        joined &= node_start[goal[r], -1] > 0
+    if joined:
+        _observe_robots(state, which)
+    return joined
 
 
 @numba.njit(cache=True)

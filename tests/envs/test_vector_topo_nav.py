@@ -20,12 +20,14 @@ CONFIG = {
     "time_budget": 900.0,
     "wait_seconds": 60.0,
 }
+# episodes drawn at any time of the act part (CONFIG draws among the working hours' times)
+ANY_TIME = {**CONFIG, "start_hours": None, "start_days": "all"}
 N = 5
 
 
-def single_reference(seed: int, actions: np.ndarray):
+def single_reference(seed: int, actions: np.ndarray, config: dict = CONFIG):
     """N single envs driven like a NEXT_STEP vector env: a step after an episode's end resets."""
-    envs = [TopoNavEnv(CONFIG) for _ in range(N)]
+    envs = [TopoNavEnv(config) for _ in range(N)]
     first = [env.reset(seed=seed + i) for i, env in enumerate(envs)]
     done = [False] * N
     steps = []
@@ -57,10 +59,11 @@ def assert_robot_matches(vector_obs, vector_info, i, obs, info):
         assert not vector_info["_is_success"][i]
 
 
-def test_vector_env_matches_single_envs_with_the_same_seeds_and_actions():
-    venv = VectorTopoNavEnv(N, CONFIG)
+@pytest.mark.parametrize("config", [CONFIG, ANY_TIME], ids=["start-hours", "any-time"])
+def test_vector_env_matches_single_envs_with_the_same_seeds_and_actions(config):
+    venv = VectorTopoNavEnv(N, config)
     actions = np.random.default_rng(0).integers(0, venv.single_action_space.n, (400, N))
-    first, steps = single_reference(20, actions)
+    first, steps = single_reference(20, actions, config)
     obs, info = venv.reset(seed=20)
     for i, (single_obs, single_info) in enumerate(first):
         assert_robot_matches(obs, info, i, single_obs, single_info)
