@@ -200,12 +200,14 @@ class EdgeTruth:
         self.clock = clock
         self.wait_seconds = wait_seconds
         n_chunks = -(-clock.count // CHUNK_CELLS)
-        columns = len(world.edges) + 1
-        # np.zeros maps pages lazily: memory grows with the cells a robot has visited.
-        self.success = np.zeros((n_robots, clock.count, columns), dtype=bool)
-        self.duration = np.zeros((n_robots, clock.count, columns))
         self.filled = np.zeros((n_robots, n_chunks), dtype=bool)
         self._edges = np.arange(len(world.edges))[None, :]
+        self._allocate((n_robots, clock.count, len(world.edges) + 1))
+
+    def _allocate(self, shape: tuple[int, int, int]) -> None:
+        # np.zeros maps pages lazily: memory grows with the cells a robot has visited.
+        self.success = np.zeros(shape, dtype=bool)
+        self.duration = np.zeros(shape)
 
     def forget(self, robot: int) -> None:
         self.filled[robot] = False
@@ -213,6 +215,11 @@ class EdgeTruth:
     def fill(self, robot: int, chunk: int, rng: np.random.Generator) -> None:
         """Draw the robot's truth for the cells of `chunk` from `rng`."""
         cells = slice(chunk * CHUNK_CELLS, min((chunk + 1) * CHUNK_CELLS, self.clock.count))
+        self._keep(robot, cells, *self._draw(cells, rng))
+        self.filled[robot, chunk] = True
+
+    def _draw(self, cells: slice, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """The (success, duration) of every edge in `cells`, drawn from `rng`, checked."""
         times = self.clock.times[cells, None]
         success, duration = self.world.traverse(self._edges, times, rng)
         bad = ~(np.isfinite(duration) & (duration >= 0))
@@ -223,10 +230,27 @@ class EdgeTruth:
                 f"{local_label(float(times[cell, 0]), self.world.timezone)} lasts "
                 f"{duration[cell, edge]} s; attempt durations must be finite and >= 0"
             )
+        return success, duration
+
+    def _keep(self, robot: int, cells: slice, success: np.ndarray, duration: np.ndarray) -> None:
         self.success[robot, cells, :-1] = success
         self.duration[robot, cells, :-1] = duration
         self.duration[robot, cells, -1] = self.wait_seconds
-        self.filled[robot, chunk] = True
+
+
+class SignedEdgeTruth(EdgeTruth):
+    """`EdgeTruth` keeping each attempt in one float64 of `signed` (no `success` and
+    `duration`): its duration, negated where the attempt fails (durations are >= 0, so a
+    failed attempt of 0 s is -0.0): `abs` gives the duration and the sign bit the failure,
+    exactly. One load per attempt instead of two, for tables of robots x cells that no
+    cache holds (the vector env's)."""
+
+    def _allocate(self, shape: tuple[int, int, int]) -> None:
+        self.signed = np.zeros(shape)
+
+    def _keep(self, robot: int, cells: slice, success: np.ndarray, duration: np.ndarray) -> None:
+        self.signed[robot, cells, :-1] = np.where(success, duration, -duration)
+        self.signed[robot, cells, -1] = -self.wait_seconds  # staying never moves
 
 
 @dataclass(frozen=True, kw_only=True)

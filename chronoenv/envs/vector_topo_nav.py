@@ -35,7 +35,7 @@ from chronoenv.envs.topo_nav import (
     OUTCOMES,
     RESET,
     START_OPTIONS,
-    EdgeTruth,
+    SignedEdgeTruth,
     TopoNavEnv,
     episode_start,
 )
@@ -73,8 +73,7 @@ class NavTables(NamedTuple):
     edge_target: np.ndarray
     mask: np.ndarray  # (n_nodes, n_actions) int8
     truth_filled: np.ndarray  # (n_robots, truth chunks): which chunks are drawn
-    truth_success: np.ndarray  # (n_robots, clock cells, n_edges + 1)
-    truth_duration: np.ndarray
+    truth_signed: np.ndarray  # (n_robots, clock cells, n_edges + 1), `SignedEdgeTruth`
     bin_of_cell: np.ndarray
     features: np.ndarray  # (clock cells, time features) float32
     success_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
@@ -324,7 +323,7 @@ class VectorTopoNavEnv(VectorEnv):
         self.single_observation_space = flat_space if flatten else self.dict_observation_space
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.truth = EdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
+        self.truth = SignedEdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._rng_seeds: list[int | None] = [None] * num_envs  # -1: a generator set by the user
         self._unseeded = (None,) * num_envs  # the seeds of an autoreset
@@ -404,8 +403,7 @@ class VectorTopoNavEnv(VectorEnv):
             edge_target=layout.edge_target,
             mask=layout.mask,
             truth_filled=self.truth.filled,
-            truth_success=self.truth.success,
-            truth_duration=self.truth.duration,
+            truth_signed=self.truth.signed,
             bin_of_cell=layout.bin_of_cell,
             features=clock.features,
             success_obs=layout.success_obs,
@@ -827,11 +825,7 @@ def _move_robots(tables, robots, resetting, actions, result):
     """The moves of `_step_robots`, its observations aside: the number of episodes ended."""
     reward, duration, outcome, terminated, truncated = result
     column, stay_outcome, penalty = tables.column, tables.stay_outcome, tables.penalty
-    edge_target, success, seconds_of = (
-        tables.edge_target,
-        tables.truth_success,
-        tables.truth_duration,
-    )
+    edge_target, signed = tables.edge_target, tables.truth_signed
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     deadline, steps, done, cell = robots.deadline, robots.steps, robots.done, robots.cell
     n_actions = tables.mask.shape[1]
@@ -840,8 +834,8 @@ def _move_robots(tables, robots, resetting, actions, result):
     # loads, cache misses in tables of robots x days, overlap when no branch waits on them.
     for r in range(actions.shape[0]):
         if not resetting[r]:
-            edge = column[node[r] * n_actions + actions[r]]
-            duration[r], terminated[r] = seconds_of[r, cell[r], edge], success[r, cell[r], edge]
+            attempt = signed[r, cell[r], column[node[r] * n_actions + actions[r]]]
+            duration[r], terminated[r] = abs(attempt), not np.signbit(attempt)
     ended = 0
     for r in range(actions.shape[0]):
         if resetting[r]:

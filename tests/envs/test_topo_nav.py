@@ -14,7 +14,7 @@ import chronoenv  # noqa: F401  (registers the ids)
 from chronoenv.core.processes import GriddedTraversal
 from chronoenv.core.timegrid import MONDAY_ORIGIN, TimeGrid
 from chronoenv.core.world import World
-from chronoenv.envs.topo_nav import TopoNavEnv
+from chronoenv.envs.topo_nav import EdgeTruth, SignedEdgeTruth, TopoNavEnv
 from planners.td_dijkstra import TimeDependentPlanner
 
 DAY, WEEK = 86400.0, 604800.0
@@ -294,6 +294,21 @@ def test_truth_is_the_worlds_traverse_drawn_from_the_env_rng():
     success, duration = env.world.traverse(edges[None, :], env.clock.times[:1440, None], rng)
     np.testing.assert_array_equal(env.truth.success[0, :1440, :-1], success)
     np.testing.assert_array_equal(env.truth.duration[0, :1440, :-1], duration)
+
+
+def test_signed_truth_holds_the_same_draws_as_the_truth_in_one_number_each():
+    env = TopoNavEnv(SMALL_OFFICE)
+    world, clock, wait = env.world, env.clock, env.settings.wait_seconds
+    plain, signed = EdgeTruth(world, clock, 2, wait), SignedEdgeTruth(world, clock, 2, wait)
+    for truth in (plain, signed):
+        truth.fill(1, 1, np.random.default_rng(4))
+    cells = slice(1440, 2880)
+    attempts = signed.signed[1, cells]
+    np.testing.assert_array_equal(np.abs(attempts), plain.duration[1, cells])
+    np.testing.assert_array_equal(~np.signbit(attempts), plain.success[1, cells])
+    assert plain.success[1, cells, :-1].any() and not plain.success[1, cells, :-1].all()
+    assert signed.filled[1, 1] and not signed.filled[0].any()
+    assert not hasattr(signed, "success") and not hasattr(signed, "duration")
 
 
 def test_drawn_starts_lie_in_the_act_part_with_room_for_the_budget():
