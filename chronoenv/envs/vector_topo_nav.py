@@ -120,6 +120,7 @@ class Robots(NamedTuple):
     done: np.ndarray
     potential: np.ndarray  # the goal-shaping potential of the robot's observation
     observation: np.ndarray  # (N, D) float32: `spaces.flatten` of each robot's last one
+    action_mask: np.ndarray  # (N, n_actions) int8: its "action_mask" (its node's valid actions)
     node_seconds: np.ndarray  # (N,) the `GoalSeconds` of the last observations
     action_seconds: np.ndarray  # (N, n_actions)
 
@@ -189,7 +190,7 @@ class StepResult(NamedTuple):
 
     reward: np.ndarray
     duration: np.ndarray
-    outcome: np.ndarray  # int64 codes, indices into OUTCOMES
+    outcome: np.ndarray  # OUTCOME_DTYPE codes, indices into OUTCOMES
     terminated: np.ndarray
     truncated: np.ndarray
 
@@ -331,12 +332,11 @@ class VectorTopoNavEnv(VectorEnv):
         self._all = np.arange(num_envs)
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
-        self._dict_keys = tuple(self.dict_observation_space.spaces)
-        self._float_columns = [
-            (key, self._slices[key])
+        # per key of a Dict observation: its columns of the flat rows (None: an int key)
+        self._dict_columns = tuple(
+            (key, self._slices[key] if space.dtype == np.float32 else None)
             for key, space in self.dict_observation_space.spaces.items()
-            if space.dtype == np.float32
-        ]
+        )
         # The kernels take plain tuples (quick to pass to numba, see
         # `planners.td_dijkstra.CompiledGraph`) and name their fields again.
         self._table_values = tuple(self._nav_tables())
@@ -354,6 +354,7 @@ class VectorTopoNavEnv(VectorEnv):
             done=np.zeros(num_envs, dtype=bool),
             potential=np.zeros(num_envs),
             observation=np.zeros((num_envs, *flat_space.shape), np.float32),
+            action_mask=np.repeat(self.layout.mask[:1], num_envs, axis=0),  # all at node 0
             node_seconds=np.zeros(num_envs),
             action_seconds=np.full((num_envs, self._n_actions), np.inf),
         )
@@ -452,15 +453,15 @@ class VectorTopoNavEnv(VectorEnv):
         self._started = True
         included = np.zeros(self.num_envs, dtype=bool)
         included[robots] = True
-        outcome = np.full(self.num_envs, RESET)
-        infos = self._infos(np.zeros(self.num_envs), outcome, included)
+        outcome = np.full(self.num_envs, RESET, dtype=OUTCOME_DTYPE)
+        infos = self._infos(np.zeros(self.num_envs), outcome, np.repeat(included[None], 4, 0))
         if mask is not None:  # as SyncVectorEnv: the robots left out have no info values
             infos = {key: _masked(v, included) if key[0] != "_" else v for key, v in infos.items()}
         return self._observation(), infos
 
     def step(self, actions):
         reward, duration, outcome, terminated, truncated = self._advance(actions)
-        infos = self._infos(duration, outcome, np.ones(self.num_envs, dtype=bool))
+        infos = self._infos(duration, outcome, np.ones((4, self.num_envs), dtype=bool))
         if self._ended.size:
             done = self.robots.done.copy()
             infos["is_success"], infos["_is_success"] = terminated.copy(), done
@@ -482,7 +483,7 @@ class VectorTopoNavEnv(VectorEnv):
 
     def action_masks(self) -> np.ndarray:
         """Every robot's valid actions now, (num_envs, n_actions) bool (sb3-contrib's name)."""
-        return self._mask_rows().astype(bool)
+        return self.robots.action_mask.astype(bool)
 
     def robot_rng(self, robot: int) -> np.random.Generator:
         """Robot `robot`'s generator, made from fresh entropy if it has none yet (as a
@@ -533,9 +534,6 @@ class VectorTopoNavEnv(VectorEnv):
             )
         for view, value in zip(self._views, values, strict=True):
             view.set(name, value)
-
-    def _mask_rows(self) -> np.ndarray:
-        return self.layout.mask.take(self.robots.node, axis=0)
 
     def _reset_ended(self) -> np.ndarray | dict:
         """SAME_STEP: reset the robots whose episodes the step ended; their final
@@ -589,7 +587,7 @@ class VectorTopoNavEnv(VectorEnv):
         n = self.num_envs
         reward, duration = np.empty((2, n))
         terminated, truncated = np.empty((2, n), dtype=bool)
-        return reward, duration, np.empty(n, dtype=np.int64), terminated, truncated
+        return reward, duration, np.empty(n, dtype=OUTCOME_DTYPE), terminated, truncated
 
     def _same_step_infos(
         self, done: np.ndarray, duration: np.ndarray, outcome: np.ndarray, infos: dict
@@ -608,7 +606,7 @@ class VectorTopoNavEnv(VectorEnv):
         restarted = self._infos(
             np.where(done, 0.0, duration),
             np.where(done, RESET, outcome),
-            np.ones(self.num_envs, dtype=bool),
+            np.ones((4, self.num_envs), dtype=bool),
         )
         restarted.update(
             final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done.copy()
@@ -671,30 +669,33 @@ class VectorTopoNavEnv(VectorEnv):
     def _observation(self, robots: np.ndarray | None = None) -> np.ndarray | dict:
         """Fresh arrays of the observations of `robots` (default: every robot), the flat
         rows or the Dict built from their slices."""
-        which = slice(None) if robots is None else robots
         rows = self._flat.copy() if robots is None else self._flat[robots]
         if self.flatten:
             return rows
+        state = self.robots
+        ints = (state.node, state.goal, state.action_mask)
+        ints = tuple(part.copy() for part in ints) if robots is None else (p[robots] for p in ints)
+        int_keys = dict(zip(("node", "goal", "action_mask"), ints, strict=True))
         # One copy of the rows, the float keys its column views (a strided copy per key
         # costs more than the whole copy).
-        observation = {key: rows[:, columns] for key, columns in self._float_columns}
-        observation["node"] = self.robots.node[which].copy()
-        observation["goal"] = self.robots.goal[which].copy()
-        observation["action_mask"] = self.layout.mask.take(self.robots.node[which], axis=0)
-        return {key: observation[key] for key in self._dict_keys}
-
-    def _infos(self, duration: np.ndarray, outcome: np.ndarray, included: np.ndarray) -> dict:
-        values = {
-            "sim_time": self.robots.time.copy(),
-            "duration": duration,
-            "action_mask": self._mask_rows(),
-            "outcome": outcome.astype(OUTCOME_DTYPE),
+        return {
+            key: int_keys[key] if columns is None else rows[:, columns]
+            for key, columns in self._dict_columns
         }
-        masks = np.repeat(included[None], len(values), axis=0)  # one mask per key, one copy
-        infos = {}
-        for key, value, mask in zip(values, values.values(), masks, strict=True):
-            infos[key], infos[f"_{key}"] = value, mask
-        return infos
+
+    def _infos(self, duration: np.ndarray, outcome: np.ndarray, masks: np.ndarray) -> dict:
+        """The infos of a step or reset: `outcome` OUTCOME_DTYPE codes, `masks` the (4, N)
+        "_key" masks of the keys in order (one array, each key a row)."""
+        return {
+            "sim_time": self.robots.time.copy(),
+            "_sim_time": masks[0],
+            "duration": duration,
+            "_duration": masks[1],
+            "action_mask": self.robots.action_mask.copy(),
+            "_action_mask": masks[2],
+            "outcome": outcome,
+            "_outcome": masks[3],
+        }
 
 
 class RobotView:
@@ -913,6 +914,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     observation, action_seconds = robots.observation, robots.action_seconds
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     node_seconds, potential, cells = robots.node_seconds, robots.potential, robots.cell
+    mask_rows = robots.action_mask
     mask, bin_of_cell, features = tables.mask, tables.bin_of_cell, tables.features
     success_obs, duration_obs = tables.success_obs, tables.duration_obs
     origin, step, last_cell = tables.origin, tables.step, tables.cells - 1
@@ -941,6 +943,7 @@ def _observe_rows(state, which, reward, goal_shaping):
             features,
             success_obs,
             duration_obs,
+            mask_rows,
         )
         seconds = profile_goal_seconds(
             indptr,
@@ -976,11 +979,12 @@ def _observe_rows(state, which, reward, goal_shaping):
 
 @numba.njit(cache=True, inline="always")
 def _write_layout(
-    at_layout, observation, r, u, g, cell, b, mask, features, success_obs, duration_obs
+    at_layout, observation, r, u, g, cell, b, mask, features, success_obs, duration_obs, mask_rows
 ):
     """Robot r's one-hot node and goal, the time features of clock cell `cell`, the edge
     forecasts of bin b and the action mask of node u, element by element into row r of
-    `observation` (a row view would incref it); `at_layout` the columns they start at."""
+    `observation` (a row view would incref it), the mask also into `mask_rows[r]`;
+    `at_layout` the columns they start at."""
     n_nodes, n_actions = mask.shape
     at_node, at_goal, at_time, at_success, at_duration, at_action_mask = at_layout
     for k in range(n_nodes):
@@ -992,4 +996,4 @@ def _write_layout(
         observation[r, at_success + k] = success_obs[u, b, k]
         observation[r, at_duration + k] = duration_obs[u, b, k]
     for a in range(n_actions):
-        observation[r, at_action_mask + a] = mask[u, a]
+        observation[r, at_action_mask + a] = mask_rows[r, a] = mask[u, a]
