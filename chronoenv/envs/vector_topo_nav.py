@@ -330,6 +330,8 @@ class VectorTopoNavEnv(VectorEnv):
         self._unseeded = (None,) * num_envs  # the seeds of an autoreset
         self._views = tuple(RobotView(self, robot) for robot in range(num_envs))
         self._all = np.arange(num_envs)
+        self._all_included = np.ones((4, num_envs), dtype=bool)  # infos' masks (copied: faster)
+        self._all_included.flags.writeable = False
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
         # per key of a Dict observation: its columns of the flat rows (None: an int key)
@@ -461,7 +463,7 @@ class VectorTopoNavEnv(VectorEnv):
 
     def step(self, actions):
         reward, duration, outcome, terminated, truncated = self._advance(actions)
-        infos = self._infos(duration, outcome, np.ones((4, self.num_envs), dtype=bool))
+        infos = self._infos(duration, outcome, self._all_included.copy())
         if self._ended.size:
             done = self.robots.done.copy()
             infos["is_success"], infos["_is_success"] = terminated.copy(), done
@@ -584,10 +586,8 @@ class VectorTopoNavEnv(VectorEnv):
     def _new_result(self) -> tuple[np.ndarray, ...]:
         """Fresh arrays for a step's `StepResult`, as the plain tuple the kernel takes (one
         crosses into compiled code faster than a NamedTuple)."""
-        n = self.num_envs
-        reward, duration = np.empty((2, n))
-        terminated, truncated = np.empty((2, n), dtype=bool)
-        return reward, duration, np.empty(n, dtype=OUTCOME_DTYPE), terminated, truncated
+        n, empty = self.num_envs, np.empty  # (one array each: rows of one block cost more)
+        return empty(n), empty(n), empty(n, OUTCOME_DTYPE), empty(n, np.bool_), empty(n, np.bool_)
 
     def _same_step_infos(
         self, done: np.ndarray, duration: np.ndarray, outcome: np.ndarray, infos: dict
@@ -606,7 +606,7 @@ class VectorTopoNavEnv(VectorEnv):
         restarted = self._infos(
             np.where(done, 0.0, duration),
             np.where(done, RESET, outcome),
-            np.ones((4, self.num_envs), dtype=bool),
+            self._all_included.copy(),
         )
         restarted.update(
             final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done.copy()
@@ -984,12 +984,14 @@ def _write_layout(
     """Robot r's one-hot node and goal, the time features of clock cell `cell`, the edge
     forecasts of bin b and the action mask of node u, element by element into row r of
     `observation` (a row view would incref it), the mask also into `mask_rows[r]`;
-    `at_layout` the columns they start at."""
+    `at_layout` the columns they start at. A one-hot already at its node (the row holds
+    zeros or the last observation's one-hots) is left as it is."""
     n_nodes, n_actions = mask.shape
     at_node, at_goal, at_time, at_success, at_duration, at_action_mask = at_layout
-    for k in range(n_nodes):
-        observation[r, at_node + k] = 1.0 if k == u else 0.0
-        observation[r, at_goal + k] = 1.0 if k == g else 0.0
+    for at, hot in ((at_node, u), (at_goal, g)):
+        if observation[r, at + hot] != 1.0:
+            for k in range(n_nodes):
+                observation[r, at + k] = 1.0 if k == hot else 0.0
     for k in range(features.shape[1]):
         observation[r, at_time + k] = features[cell, k]
     for k in range(n_actions - 1):
