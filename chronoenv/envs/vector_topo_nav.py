@@ -637,26 +637,28 @@ class VectorTopoNavEnv(VectorEnv):
             self._reset_robots(robots, seeds, options)
             observed = False
         else:
-            uniforms = self._uniforms
+            uniforms, rngs = self._uniforms, self._rngs
             for robot in robots.tolist():  # Python ints index faster than numpy ones
-                self._reseed(robot, seeds[robot])
-                self.robot_rng(robot).random(out=uniforms[robot])  # the draws of random(3)
+                if seeds[robot] is not None:
+                    self._reseed(robot, seeds[robot])
+                rng = rngs[robot] or self.robot_rng(robot)
+                rng.random(out=uniforms[robot])  # the draws of random(3)
             observed = self._start_kernel(self._state, robots, uniforms)
         if not observed:
             if self._profiles.add(self.robots.goal[robots]):
                 self._new_state()
             self._observe_kernel(self._state, robots)
 
-    def _reseed(self, robot: int, seed: int | None) -> None:
-        if seed is not None:
-            self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
-            self.truth.forget(robot)
+    def _reseed(self, robot: int, seed: int) -> None:
+        self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
+        self.truth.forget(robot)
 
     def _reset_robots(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
         state, clock, budget = self.robots, self.clock, self.settings.time_budget
         world, layout, allowed = self.world, self.layout, self._template._allowed_starts
         for robot in robots.tolist():
-            self._reseed(robot, seeds[robot])
+            if seeds[robot] is not None:
+                self._reseed(robot, seeds[robot])
             uniforms = self.robot_rng(robot).random(3)
             start_time, start, goal = episode_start(
                 world, layout, clock, budget, uniforms, options, allowed
@@ -673,8 +675,8 @@ class VectorTopoNavEnv(VectorEnv):
         if self.flatten:
             return rows
         state = self.robots
-        ints = (state.node, state.goal, state.action_mask)
-        ints = tuple(part.copy() for part in ints) if robots is None else (p[robots] for p in ints)
+        parts = (state.node, state.goal, state.action_mask)
+        ints = [part.copy() if robots is None else part[robots] for part in parts]
         int_keys = dict(zip(("node", "goal", "action_mask"), ints, strict=True))
         # One copy of the rows, the float keys its column views (a strided copy per key
         # costs more than the whole copy).
