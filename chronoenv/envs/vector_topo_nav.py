@@ -15,7 +15,7 @@ from gymnasium.vector.utils import batch_space
 from numba.experimental import structref
 
 from chronoenv.envs.common import ResetNeeded, reset_options
-from chronoenv.envs.compiled_state import StateProxy, StateType
+from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     GoalPlan,
@@ -35,7 +35,7 @@ from chronoenv.envs.topo_nav import (
     OUTCOMES,
     RESET,
     START_OPTIONS,
-    EdgeTruth,
+    SignedEdgeTruth,
     TopoNavEnv,
     episode_start,
 )
@@ -73,8 +73,7 @@ class NavTables(NamedTuple):
     edge_target: np.ndarray
     mask: np.ndarray  # (n_nodes, n_actions) int8
     truth_filled: np.ndarray  # (n_robots, truth chunks): which chunks are drawn
-    truth_success: np.ndarray  # (n_robots, clock cells, n_edges + 1)
-    truth_duration: np.ndarray
+    truth_signed: np.ndarray  # (n_robots, clock cells, n_edges + 1), `SignedEdgeTruth`
     bin_of_cell: np.ndarray
     features: np.ndarray  # (clock cells, time features) float32
     success_obs: np.ndarray  # (n_nodes, n_bins, max_degree) float32
@@ -86,6 +85,16 @@ class NavTables(NamedTuple):
     time_budget: float
     max_steps: int
     goal_shaping: float
+    # what an episode start without options draws from (`episode_start`): a time in the act
+    # part (`first_start` to `act_end` leaving `time_budget`) or among `allowed_starts`
+    # (empty: any), a start node, and a goal among `goal_nodes[goal_start[n]:goal_start[n
+    # + 1]]`, the goals of start node n
+    first_start: float
+    act_end: float
+    allowed_starts: np.ndarray
+    start_nodes: np.ndarray
+    goal_start: np.ndarray
+    goal_nodes: np.ndarray
     at_node: int
     at_goal: int
     at_time: int
@@ -111,6 +120,7 @@ class Robots(NamedTuple):
     done: np.ndarray
     potential: np.ndarray  # the goal-shaping potential of the robot's observation
     observation: np.ndarray  # (N, D) float32: `spaces.flatten` of each robot's last one
+    action_mask: np.ndarray  # (N, n_actions) int8: its "action_mask" (its node's valid actions)
     node_seconds: np.ndarray  # (N,) the `GoalSeconds` of the last observations
     action_seconds: np.ndarray  # (N, n_actions)
 
@@ -119,7 +129,8 @@ class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
     `values()` is (node_start, pieces, bucket) with node_start (n_nodes,
     n_nodes + 1) and bucket (n_nodes, n_nodes, K + 3) holding each goal's node pieces and
-    bucket index as positions in the joined arrays (zeros for goals not met yet).
+    bucket index as positions in the joined arrays (zeros for goals not met yet, so goal g
+    is joined where `node_start[g, -1] > 0`: every node has a piece).
     `add(goals)` computes the profiles of new goals and joins them in (appended after the
     goals met before, whose positions stay), answering whether there were any."""
 
@@ -179,7 +190,7 @@ class StepResult(NamedTuple):
 
     reward: np.ndarray
     duration: np.ndarray
-    outcome: np.ndarray  # int64 codes, indices into OUTCOMES
+    outcome: np.ndarray  # OUTCOME_DTYPE codes, indices into OUTCOMES
     terminated: np.ndarray
     truncated: np.ndarray
 
@@ -313,20 +324,21 @@ class VectorTopoNavEnv(VectorEnv):
         self.single_observation_space = flat_space if flatten else self.dict_observation_space
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.truth = EdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
+        self.truth = SignedEdgeTruth(self.world, self.clock, num_envs, self.settings.wait_seconds)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._rng_seeds: list[int | None] = [None] * num_envs  # -1: a generator set by the user
         self._unseeded = (None,) * num_envs  # the seeds of an autoreset
         self._views = tuple(RobotView(self, robot) for robot in range(num_envs))
         self._all = np.arange(num_envs)
+        self._all_included = np.ones((4, num_envs), dtype=bool)  # infos' masks (copied: faster)
+        self._all_included.flags.writeable = False
         self._n_actions = self.layout.n_actions
         self._slices = flat_slices(self.dict_observation_space)
-        self._dict_keys = tuple(self.dict_observation_space.spaces)
-        self._float_columns = [
-            (key, self._slices[key])
+        # per key of a Dict observation: its columns of the flat rows (None: an int key)
+        self._dict_columns = tuple(
+            (key, self._slices[key] if space.dtype == np.float32 else None)
             for key, space in self.dict_observation_space.spaces.items()
-            if space.dtype == np.float32
-        ]
+        )
         # The kernels take plain tuples (quick to pass to numba, see
         # `planners.td_dijkstra.CompiledGraph`) and name their fields again.
         self._table_values = tuple(self._nav_tables())
@@ -344,20 +356,23 @@ class VectorTopoNavEnv(VectorEnv):
             done=np.zeros(num_envs, dtype=bool),
             potential=np.zeros(num_envs),
             observation=np.zeros((num_envs, *flat_space.shape), np.float32),
+            action_mask=np.repeat(self.layout.mask[:1], num_envs, axis=0),  # all at node 0
             node_seconds=np.zeros(num_envs),
             action_seconds=np.full((num_envs, self._n_actions), np.inf),
         )
         self._robot_values = tuple(self.robots)
         self._flat = self.robots.observation
         self._chunks = np.full(num_envs, -1)  # the truth chunks a step finds undrawn
+        self._uniforms = np.zeros((num_envs, 3))  # each robot's draws of its episode start
         self._resetting = np.zeros(num_envs, dtype=bool)  # the robots a NEXT_STEP step resets
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
         self._started = False
-        self._state = self._new_state()
+        self._new_state()
 
-    def _new_state(self) -> NavState:
-        """The `NavState` of the env's arrays (again when `_profiles` joined new goals)."""
-        return _new_nav_state(
+    def _new_state(self) -> None:
+        """The `NavState` of the env's arrays (again when `_profiles` joined new goals) and
+        the machine code of the kernels for it."""
+        self._state = _new_nav_state(
             self._table_values,
             self._plan_values,
             self._profiles.values(),
@@ -365,17 +380,24 @@ class VectorTopoNavEnv(VectorEnv):
             self._resetting,
             self._chunks,
         )
+        self._step_kernel = machine_code(_step_robots, self._state, self._all, self._new_result())
+        self._observe_kernel = machine_code(_observe_robots, self._state, self._all)
+        self._start_kernel = machine_code(_start_episodes, self._state, self._all, self._uniforms)
 
-    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
+    # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
+    # around its own arrays.
     def __getstate__(self) -> dict:
-        return {key: value for key, value in self.__dict__.items() if key != "_state"}
+        unpicklable = ("_state", "_step_kernel", "_observe_kernel", "_start_kernel")
+        return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._state = self._new_state()
+        self._new_state()
 
     def _nav_tables(self) -> NavTables:
         layout, clock, settings, at = self.layout, self.clock, self.settings, self._slices
+        allowed = self._template._allowed_starts
+        goal_sizes = [goals.size for goals in layout.goals]
         return NavTables(
             column=layout.column.ravel(),
             stay_outcome=layout.stay_outcome.ravel(),
@@ -384,8 +406,7 @@ class VectorTopoNavEnv(VectorEnv):
             edge_target=layout.edge_target,
             mask=layout.mask,
             truth_filled=self.truth.filled,
-            truth_success=self.truth.success,
-            truth_duration=self.truth.duration,
+            truth_signed=self.truth.signed,
             bin_of_cell=layout.bin_of_cell,
             features=clock.features,
             success_obs=layout.success_obs,
@@ -397,6 +418,12 @@ class VectorTopoNavEnv(VectorEnv):
             time_budget=float(settings.time_budget),
             max_steps=int(settings.max_steps),
             goal_shaping=float(settings.goal_shaping),
+            first_start=float(clock.start),
+            act_end=float(clock.end),
+            allowed_starts=np.empty(0) if allowed is None else allowed,
+            start_nodes=layout.start_nodes.astype(np.int64),
+            goal_start=np.concatenate([[0], np.cumsum(goal_sizes)]).astype(np.int64),
+            goal_nodes=np.concatenate(layout.goals).astype(np.int64),
             **{f"at_{key}": columns.start for key, columns in at.items()},
         )
 
@@ -428,15 +455,15 @@ class VectorTopoNavEnv(VectorEnv):
         self._started = True
         included = np.zeros(self.num_envs, dtype=bool)
         included[robots] = True
-        outcome = np.full(self.num_envs, RESET)
-        infos = self._infos(np.zeros(self.num_envs), outcome, included)
+        outcome = np.full(self.num_envs, RESET, dtype=OUTCOME_DTYPE)
+        infos = self._infos(np.zeros(self.num_envs), outcome, np.repeat(included[None], 4, 0))
         if mask is not None:  # as SyncVectorEnv: the robots left out have no info values
             infos = {key: _masked(v, included) if key[0] != "_" else v for key, v in infos.items()}
         return self._observation(), infos
 
     def step(self, actions):
         reward, duration, outcome, terminated, truncated = self._advance(actions)
-        infos = self._infos(duration, outcome, np.ones(self.num_envs, dtype=bool))
+        infos = self._infos(duration, outcome, self._all_included.copy())
         if self._ended.size:
             done = self.robots.done.copy()
             infos["is_success"], infos["_is_success"] = terminated.copy(), done
@@ -458,7 +485,7 @@ class VectorTopoNavEnv(VectorEnv):
 
     def action_masks(self) -> np.ndarray:
         """Every robot's valid actions now, (num_envs, n_actions) bool (sb3-contrib's name)."""
-        return self._mask_rows().astype(bool)
+        return self.robots.action_mask.astype(bool)
 
     def robot_rng(self, robot: int) -> np.random.Generator:
         """Robot `robot`'s generator, made from fresh entropy if it has none yet (as a
@@ -510,9 +537,6 @@ class VectorTopoNavEnv(VectorEnv):
         for view, value in zip(self._views, values, strict=True):
             view.set(name, value)
 
-    def _mask_rows(self) -> np.ndarray:
-        return self.layout.mask.take(self.robots.node, axis=0)
-
     def _reset_ended(self) -> np.ndarray | dict:
         """SAME_STEP: reset the robots whose episodes the step ended; their final
         observations, one row (or one entry of each key) per robot."""
@@ -534,32 +558,36 @@ class VectorTopoNavEnv(VectorEnv):
             raise ValueError(
                 f"actions must be {self.num_envs} integers, got {actions.dtype} {actions.shape}"
             )
-        actions = actions.astype(np.int64, copy=False)  # one compiled kernel for any int type
+        # the kernel's machine code takes contiguous int64 only
+        actions = np.ascontiguousarray(actions, dtype=np.int64)
         if self.autoreset_mode == AutoresetMode.DISABLED and self.robots.done.any():
             raise ResetNeeded(
                 f"robots {np.flatnonzero(self.robots.done).tolist()} ended their episodes and "
                 "autoreset_mode is DISABLED: reset them first, e.g. "
                 "reset(options={'reset_mask': terminated | truncated})"
             )
-        n, next_step = self.num_envs, self.autoreset_mode == AutoresetMode.NEXT_STEP
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         resetting = self._resetting  # all False in SAME_STEP
         if next_step:
             np.copyto(resetting, self.robots.done)
-        reward, duration = np.empty((2, n))
-        terminated, truncated = np.empty((2, n), dtype=bool)
-        result = StepResult(reward, duration, np.empty(n, dtype=np.int64), terminated, truncated)
-        arrays = tuple(result)  # a plain tuple crosses into numba faster than a NamedTuple
-        ended = _step_robots(self._state, actions, arrays)
+        arrays = self._new_result()
+        ended = self._step_kernel(self._state, actions, arrays)
         if ended == MISSING_TRUTH:  # nothing changed: draw the chunks, then step
             for robot in np.flatnonzero(self._chunks >= 0).tolist():
                 self.truth.fill(robot, int(self._chunks[robot]), self.robot_rng(robot))
-            ended = _step_robots(self._state, actions, arrays)
+            ended = self._step_kernel(self._state, actions, arrays)
         if ended == BAD_ACTIONS:
             raise ValueError(f"actions {actions} are not all in {self.single_action_space}")
         if next_step and self._ended.size:  # (x.nonzero()[0] is np.flatnonzero's, 6x faster)
             self._restart(resetting.nonzero()[0], self._unseeded, {})
         self._ended = self.robots.done.nonzero()[0] if ended else NO_ROBOTS
-        return result
+        return StepResult(*arrays)
+
+    def _new_result(self) -> tuple[np.ndarray, ...]:
+        """Fresh arrays for a step's `StepResult`, as the plain tuple the kernel takes (one
+        crosses into compiled code faster than a NamedTuple)."""
+        n, empty = self.num_envs, np.empty  # (one array each: rows of one block cost more)
+        return empty(n), empty(n), empty(n, OUTCOME_DTYPE), empty(n, np.bool_), empty(n, np.bool_)
 
     def _same_step_infos(
         self, done: np.ndarray, duration: np.ndarray, outcome: np.ndarray, infos: dict
@@ -578,7 +606,7 @@ class VectorTopoNavEnv(VectorEnv):
         restarted = self._infos(
             np.where(done, 0.0, duration),
             np.where(done, RESET, outcome),
-            np.ones(self.num_envs, dtype=bool),
+            self._all_included.copy(),
         )
         restarted.update(
             final_obs=final_obs, _final_obs=done, final_info=final_info, _final_info=done.copy()
@@ -602,20 +630,35 @@ class VectorTopoNavEnv(VectorEnv):
         return seeds
 
     def _restart(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
-        """Reset `robots` and observe them (the other robots' rows keep their observations)."""
-        self._reset_robots(robots, seeds, options)
-        if self._profiles.add(self.robots.goal[robots]):
-            self._state = self._new_state()
-        _observe_robots(self._state, robots)
+        """Reset `robots` and observe them (the other robots' rows keep their observations).
+        Without options (every autoreset) one compiled pass starts and observes them from
+        their draws, unless a goal has no profile yet."""
+        if options:
+            self._reset_robots(robots, seeds, options)
+            observed = False
+        else:
+            uniforms, rngs = self._uniforms, self._rngs
+            for robot in robots.tolist():  # Python ints index faster than numpy ones
+                if seeds[robot] is not None:
+                    self._reseed(robot, seeds[robot])
+                rng = rngs[robot] or self.robot_rng(robot)
+                rng.random(out=uniforms[robot])  # the draws of random(3)
+            observed = self._start_kernel(self._state, robots, uniforms)
+        if not observed:
+            if self._profiles.add(self.robots.goal[robots]):
+                self._new_state()
+            self._observe_kernel(self._state, robots)
+
+    def _reseed(self, robot: int, seed: int) -> None:
+        self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
+        self.truth.forget(robot)
 
     def _reset_robots(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
         state, clock, budget = self.robots, self.clock, self.settings.time_budget
         world, layout, allowed = self.world, self.layout, self._template._allowed_starts
-        for robot in robots.tolist():  # Python ints index faster than numpy ones
-            seed = seeds[robot]
-            if seed is not None:
-                self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
-                self.truth.forget(robot)
+        for robot in robots.tolist():
+            if seeds[robot] is not None:
+                self._reseed(robot, seeds[robot])
             uniforms = self.robot_rng(robot).random(3)
             start_time, start, goal = episode_start(
                 world, layout, clock, budget, uniforms, options, allowed
@@ -628,30 +671,33 @@ class VectorTopoNavEnv(VectorEnv):
     def _observation(self, robots: np.ndarray | None = None) -> np.ndarray | dict:
         """Fresh arrays of the observations of `robots` (default: every robot), the flat
         rows or the Dict built from their slices."""
-        which = slice(None) if robots is None else robots
         rows = self._flat.copy() if robots is None else self._flat[robots]
         if self.flatten:
             return rows
+        state = self.robots
+        parts = (state.node, state.goal, state.action_mask)
+        ints = [part.copy() if robots is None else part[robots] for part in parts]
+        int_keys = dict(zip(("node", "goal", "action_mask"), ints, strict=True))
         # One copy of the rows, the float keys its column views (a strided copy per key
         # costs more than the whole copy).
-        observation = {key: rows[:, columns] for key, columns in self._float_columns}
-        observation["node"] = self.robots.node[which].copy()
-        observation["goal"] = self.robots.goal[which].copy()
-        observation["action_mask"] = self.layout.mask.take(self.robots.node[which], axis=0)
-        return {key: observation[key] for key in self._dict_keys}
-
-    def _infos(self, duration: np.ndarray, outcome: np.ndarray, included: np.ndarray) -> dict:
-        values = {
-            "sim_time": self.robots.time.copy(),
-            "duration": duration,
-            "action_mask": self._mask_rows(),
-            "outcome": outcome.astype(OUTCOME_DTYPE),
+        return {
+            key: int_keys[key] if columns is None else rows[:, columns]
+            for key, columns in self._dict_columns
         }
-        masks = np.repeat(included[None], len(values), axis=0)  # one mask per key, one copy
-        infos = {}
-        for key, value, mask in zip(values, values.values(), masks, strict=True):
-            infos[key], infos[f"_{key}"] = value, mask
-        return infos
+
+    def _infos(self, duration: np.ndarray, outcome: np.ndarray, masks: np.ndarray) -> dict:
+        """The infos of a step or reset: `outcome` OUTCOME_DTYPE codes, `masks` the (4, N)
+        "_key" masks of the keys in order (one array, each key a row)."""
+        return {
+            "sim_time": self.robots.time.copy(),
+            "_sim_time": masks[0],
+            "duration": duration,
+            "_duration": masks[1],
+            "action_mask": self.robots.action_mask.copy(),
+            "_action_mask": masks[2],
+            "outcome": outcome,
+            "_outcome": masks[3],
+        }
 
 
 class RobotView:
@@ -782,11 +828,7 @@ def _move_robots(tables, robots, resetting, actions, result):
     """The moves of `_step_robots`, its observations aside: the number of episodes ended."""
     reward, duration, outcome, terminated, truncated = result
     column, stay_outcome, penalty = tables.column, tables.stay_outcome, tables.penalty
-    edge_target, success, seconds_of = (
-        tables.edge_target,
-        tables.truth_success,
-        tables.truth_duration,
-    )
+    edge_target, signed = tables.edge_target, tables.truth_signed
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     deadline, steps, done, cell = robots.deadline, robots.steps, robots.done, robots.cell
     n_actions = tables.mask.shape[1]
@@ -795,8 +837,8 @@ def _move_robots(tables, robots, resetting, actions, result):
     # loads, cache misses in tables of robots x days, overlap when no branch waits on them.
     for r in range(actions.shape[0]):
         if not resetting[r]:
-            edge = column[node[r] * n_actions + actions[r]]
-            duration[r], terminated[r] = seconds_of[r, cell[r], edge], success[r, cell[r], edge]
+            attempt = signed[r, cell[r], column[node[r] * n_actions + actions[r]]]
+            duration[r], terminated[r] = abs(attempt), not np.signbit(attempt)
     ended = 0
     for r in range(actions.shape[0]):
         if resetting[r]:
@@ -823,6 +865,38 @@ def _move_robots(tables, robots, resetting, actions, result):
 
 
 @numba.njit(cache=True)
+def _start_episodes(state, which, uniforms):
+    """Start robots `which` on new episodes without options, from their three uniforms
+    `uniforms[r]`, exactly as `episode_start` draws them and `_reset_robots` keeps them;
+    then observe them (`_observe_robots`) and answer True, unless a robot's goal has no
+    joined profile yet: then answer False, not observed."""
+    tables, robots = state.tables, state.robots
+    node_start = state.profile[0]
+    allowed, start_nodes = tables.allowed_starts, tables.start_nodes
+    goal_start, goal_nodes = tables.goal_start, tables.goal_nodes
+    first, end, budget = tables.first_start, tables.act_end, tables.time_budget
+    node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
+    deadline, steps, done = robots.deadline, robots.steps, robots.done
+    joined = True
+    for r in which:
+        u_time, u_start, u_goal = uniforms[r, 0], uniforms[r, 1], uniforms[r, 2]
+        if allowed.shape[0] > 0:
+            start_time = allowed[int(u_time * allowed.shape[0])]
+        else:
+            start_time = first + u_time * (end - budget - first)
+        start = start_nodes[int(u_start * start_nodes.shape[0])]
+        goals = goal_start[start + 1] - goal_start[start]
+        node[r], goal[r] = start, goal_nodes[goal_start[start] + int(u_goal * goals)]
+        time[r] = moved_at[r] = start_time
+        deadline[r] = min(start_time + budget, end)
+        steps[r], done[r] = 0, False
+        joined &= node_start[goal[r], -1] > 0
+    if joined:
+        _observe_robots(state, which)
+    return joined
+
+
+@numba.njit(cache=True)
 def _observe_robots(state, which):
     """The observations, goal seconds and potentials of robots `which`."""
     _observe_rows(state, which, state.robots.potential, 0.0)
@@ -842,6 +916,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     observation, action_seconds = robots.observation, robots.action_seconds
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     node_seconds, potential, cells = robots.node_seconds, robots.potential, robots.cell
+    mask_rows = robots.action_mask
     mask, bin_of_cell, features = tables.mask, tables.bin_of_cell, tables.features
     success_obs, duration_obs = tables.success_obs, tables.duration_obs
     origin, step, last_cell = tables.origin, tables.step, tables.cells - 1
@@ -870,6 +945,7 @@ def _observe_rows(state, which, reward, goal_shaping):
             features,
             success_obs,
             duration_obs,
+            mask_rows,
         )
         seconds = profile_goal_seconds(
             indptr,
@@ -905,20 +981,23 @@ def _observe_rows(state, which, reward, goal_shaping):
 
 @numba.njit(cache=True, inline="always")
 def _write_layout(
-    at_layout, observation, r, u, g, cell, b, mask, features, success_obs, duration_obs
+    at_layout, observation, r, u, g, cell, b, mask, features, success_obs, duration_obs, mask_rows
 ):
     """Robot r's one-hot node and goal, the time features of clock cell `cell`, the edge
     forecasts of bin b and the action mask of node u, element by element into row r of
-    `observation` (a row view would incref it); `at_layout` the columns they start at."""
+    `observation` (a row view would incref it), the mask also into `mask_rows[r]`;
+    `at_layout` the columns they start at. A one-hot already at its node (the row holds
+    zeros or the last observation's one-hots) is left as it is."""
     n_nodes, n_actions = mask.shape
     at_node, at_goal, at_time, at_success, at_duration, at_action_mask = at_layout
-    for k in range(n_nodes):
-        observation[r, at_node + k] = 1.0 if k == u else 0.0
-        observation[r, at_goal + k] = 1.0 if k == g else 0.0
+    for at, hot in ((at_node, u), (at_goal, g)):
+        if observation[r, at + hot] != 1.0:
+            for k in range(n_nodes):
+                observation[r, at + k] = 1.0 if k == hot else 0.0
     for k in range(features.shape[1]):
         observation[r, at_time + k] = features[cell, k]
     for k in range(n_actions - 1):
         observation[r, at_success + k] = success_obs[u, b, k]
         observation[r, at_duration + k] = duration_obs[u, b, k]
     for a in range(n_actions):
-        observation[r, at_action_mask + a] = mask[u, a]
+        observation[r, at_action_mask + a] = mask_rows[r, a] = mask[u, a]
