@@ -37,7 +37,6 @@ from chronoenv.envs.goal_times import (
     FLOAT_PARTS,
     CellTables,
     GoalTimes,
-    clock_cell,
     forecast_planner,
     goal_potential,
     observe_floats,
@@ -45,6 +44,7 @@ from chronoenv.envs.goal_times import (
 from chronoenv.envs.settings import EpisodeSettings
 from chronoenv.tasks.navigation import NavigationTask
 from chronoenv.utils.checks import non_negative_number, positive_number
+from planners.td_dijkstra import clock_cell
 
 NAVIGATION = NavigationTask()
 

@@ -20,7 +20,6 @@ from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     GoalPlan,
     bucket_grid,
-    clock_cell,
     goal_plan_of,
     goal_potential,
     profile_goal_seconds,
@@ -39,7 +38,7 @@ from chronoenv.envs.topo_nav import (
     TopoNavEnv,
     episode_start,
 )
-from planners.td_dijkstra import TimeDependentPlanner
+from planners.td_dijkstra import TimeDependentPlanner, clock_cell
 
 # info["outcome"] holds codes: code c is OUTCOMES[c] (the single env's string), so
 # `OUTCOME_NAMES[info["outcome"]]` decodes a batch and OUTCOME_CODES[name] encodes one.
