@@ -7,9 +7,10 @@ A file is keyed by a SHA-256 of
   on (edge attempts, people counts) with how many each element has;
 - the predictor (`chronoenv.core.models.predictor_key`: the class and every parameter);
 - the grid (start, step, count), `CACHE_VERSION` (the file format) and a digest of the code
-  that makes a forecast (`FORECAST_MODULES`: `chronoenv.core.forecast` and the modules of
-  `predictors` its estimators import), so that a changed model is refitted, never served
-  from an older version's file, while an edit of an unrelated module keeps the cache.
+  that makes a forecast from the data (`FORECAST_MODULES`: `chronoenv.core`'s forecast,
+  models and timegrid, and the modules of `predictors` the estimators import), so that a
+  changed model is refitted, never served from an older version's file, while an edit of
+  an unrelated module keeps the cache.
 
 Files are `.npz` written atomically (`chronoenv.utils.atomic`) and read with
 `allow_pickle=False`: a cache file can hold arrays and strings, never code. A file that
@@ -85,12 +86,16 @@ def _update_with_samples(digest: hashlib._Hash, samples: Sequence[tuple[np.ndarr
     digest.update(np.concatenate([a for arrays in samples for a in arrays], dtype=np.float64).data)
 
 
-# The modules whose code makes a forecast's numbers: `chronoenv.core.forecast` and every
-# module of `predictors` its estimators import (tests/core/test_forecast_cache.py checks the
+# The modules whose code makes a forecast's numbers from a world's data: `chronoenv.core`'s
+# forecast, models (the predictor on the world's clock) and timegrid (the bins), and every
+# module of `predictors` the estimators import (tests/core/test_forecast_cache.py checks the
 # list against their import graph). Not the file safety of saved models (safe_files), the
-# thread limits (_threads), the evaluation protocol or the package's lazy names (__init__).
+# thread limits (_threads), the evaluation protocol, the package's lazy names (__init__) or
+# the world's code (its data are hashed, by `world_fingerprint`).
 FORECAST_MODULES = (
     "chronoenv.core.forecast",
+    "chronoenv.core.models",
+    "chronoenv.core.timegrid",
     "predictors._gmm",
     "predictors._hypertime_clusters",
     "predictors._local_time",

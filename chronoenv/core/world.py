@@ -347,10 +347,12 @@ class World:
 
 def _shaped(values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     """`values` (the answers to queries of `shape`, or to one query made 1-D) as a
-    C-contiguous array of `shape`."""
+    C-contiguous array of `shape` that the caller owns and may write."""
     if not shape:
         return values.reshape(shape)
-    return np.ascontiguousarray(np.broadcast_to(values, shape))
+    if values.shape == shape and values.flags.c_contiguous and values.flags.owndata:
+        return values
+    return np.broadcast_to(values, shape).copy()  # a view may be of the world's tables
 
 
 def checked_timezone(timezone: str) -> str:

@@ -216,6 +216,8 @@ class InfoTerminalEnv(PlaceEnv):
     - v0: shifts are drawn on weekdays ("start_days"; before: any day), as in the compare
       task "terminal"; its cost (person-slots missed) is the task cost of every evaluation
       (before: minus the return); `info["is_success"]` at the end.
+    - v0, later: "time" reads the world's local clock (before: UTC time, which differed in
+      world folders of other zones; the catalog's worlds are UTC).
     """
 
     task = TASK

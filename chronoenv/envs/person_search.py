@@ -133,6 +133,8 @@ class PersonSearchEnv(PlaceEnv):
     - v0: searches start on weekdays 08:00-18:00 local time ("start_hours", "start_days"; before:
       any time someone is present), as in the compare task "search";
       `info["is_success"]` at the end.
+    - v0, later: "time" reads the world's local clock (before: UTC time, which differed in
+      world folders of other zones; the catalog's worlds are UTC).
     """
 
     task = TASK

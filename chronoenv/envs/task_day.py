@@ -361,6 +361,8 @@ class TaskDayEnv(ChronoEnv):
     ## Version History
     - v0: initial version; `info["attempts"]` at the end and `use_planner` added (the
       rules are unchanged).
+    - v0, later: "time" reads the world's local clock (before: UTC time, which differed in
+      world folders of other zones; the catalog's worlds are UTC).
     """
 
     task = TASK
@@ -605,7 +607,7 @@ class TaskDayEnv(ChronoEnv):
     def _make_log_room(self) -> None:
         """Double the attempt log if it has no room for a whole trip more."""
         logged = int(self._counts[LOGGED])
-        if logged + MAX_TRIP_ATTEMPTS > self._log.edge.shape[0]:
+        if _log_is_short(logged, self._log.edge.shape[0]):
             self._log = _trip_log(2 * self._log.edge.shape[0], self._log, logged)
             self._new_state()
 
@@ -613,9 +615,9 @@ class TaskDayEnv(ChronoEnv):
         """Draw the truth chunk a trip kernel asked for (TRIP_NEEDS_CHUNK); ValueError if
         it found `target` out of reach (TRIP_UNREACHABLE)."""
         if status == TRIP_UNREACHABLE:
-            raise ValueError(
-                f"node {self.world.nodes[target]!r} is not reachable from {self._node!r}"
-            )
+            self._counts[PENDING] = -1  # no trip under way: the next step starts afresh
+            nodes = self.world.nodes
+            raise ValueError(f"node {nodes[target]!r} is not reachable from {nodes[self._node]!r}")
         if chunk == filled:
             raise RuntimeError(
                 f"the trip kernel asks again for truth chunk {chunk} after it was filled:"
@@ -785,6 +787,12 @@ def _new_day_state(graph_values, truth_values, log_values, day_values, step_valu
 
 
 @numba.njit(cache=True)
+def _log_is_short(logged, rows):
+    """Whether a log of `rows` rows, `logged` of them filled, lacks room for a whole trip."""
+    return logged + MAX_TRIP_ATTEMPTS > rows
+
+
+@numba.njit(cache=True)
 def _day_step(state, a):
     """One step of action `a` (checked) from the state's scalars, its observation written
     to the state's buffers: (status, chunk, reward, duration, time, node, terminated,
@@ -794,7 +802,7 @@ def _day_step(state, a):
     counts = state.counts
     if counts[PENDING] < 0:
         is_trip = a < state.open_.shape[0] and state.mask[a]
-        if is_trip and counts[LOGGED] + MAX_TRIP_ATTEMPTS > state.log.edge.shape[0]:
+        if is_trip and _log_is_short(counts[LOGGED], state.log.edge.shape[0]):
             return TRIP_NEEDS_ROOM, -1, 0.0, 0.0, 0.0, 0, False, False
         _day_act(state, a)
     if counts[PENDING] >= 0:

@@ -600,6 +600,8 @@ class TopoNavEnv(ChronoEnv):
       waits, 1000 steps and starts at any hour of any day); the goal-aware observations
       ("goal_time", "action_goal_time", "action_delay", "stay"), goal shaping and
       "is_success".
+    - v0, later: "time" reads the world's local clock (before: UTC time, which differed in
+      world folders of other zones; the catalog's worlds are UTC).
     """
 
     task = TASK

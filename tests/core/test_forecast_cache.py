@@ -94,9 +94,10 @@ def test_a_change_of_the_model_code_is_refitted_not_served_from_the_old_file(cac
 
 
 def test_the_world_fingerprint_hashes_the_map_then_the_sizes_and_samples_of_each_kind():
-    """The byte scheme of the keys of files already cached: the map, the span, the lengths
-    with the nominal speed, then per kind of element (edges, then nodes) the size of each of
-    its arrays as int64 and its arrays one after another as float64."""
+    """The byte scheme of the keys (a change of it misses every file cached before): the
+    map, the span, the lengths with the nominal speed, then per kind of element (edges, then
+    nodes) the size of each of its arrays as int64 and its arrays one after another as
+    float64."""
     digest = hashlib.sha256()
     digest.update(repr((WORLD.name, list(WORLD.nodes), list(WORLD.edges))).encode())
     digest.update(repr((WORLD.act_span, WORLD.split_time)).encode())
@@ -165,13 +166,15 @@ def test_forecasts_and_downloads_share_the_cache_folder_without_mixing(tmp_path,
     assert forecast_cache.cache_directory() == home_cache / "forecasts"
 
 
-# Modules of `predictors` that the estimators import but that do not make a forecast's
-# numbers: reading and writing model files, and limiting BLAS threads.
-NOT_NUMERIC = {"predictors.safe_files", "predictors._threads"}
+# Modules the forecast path imports whose code does not make a forecast's numbers: reading
+# and writing model files, limiting BLAS threads, and the world (its data, which the world
+# fingerprint hashes, not its code).
+NOT_NUMERIC = {"predictors.safe_files", "predictors._threads", "chronoenv.core.world"}
 
 
 def imported_modules(module: str) -> set[str]:
-    """The modules of `predictors` that `module`'s source imports (at any depth in it)."""
+    """The modules of `predictors` and `chronoenv.core` that `module`'s source imports (at
+    any depth in it)."""
     tree = ast.parse(Path(importlib.util.find_spec(module).origin).read_text())
     found = set()
     for node in ast.walk(tree):
@@ -180,15 +183,20 @@ def imported_modules(module: str) -> set[str]:
         elif isinstance(node, ast.ImportFrom) and node.module:
             found.add(node.module)
             found |= {f"{node.module}.{alias.name}" for alias in node.names}
-    package = Path(importlib.util.find_spec("predictors").origin).parent
-    modules = {f"predictors.{source.stem}" for source in package.glob("*.py")}
+    modules = set()
+    for package in ("predictors", "chronoenv.core"):
+        folder = Path(importlib.util.find_spec(package).origin).parent
+        modules |= {f"{package}.{source.stem}" for source in folder.glob("*.py")}
     return found & modules
 
 
 def test_the_code_fingerprint_covers_every_module_the_forecast_path_imports():
     from predictors import ESTIMATORS
 
-    roots = {"chronoenv.core.forecast", *(cls.__module__ for cls in ESTIMATORS)}
+    roots = {
+        *("chronoenv.core.forecast", "chronoenv.core.models"),
+        *(cls.__module__ for cls in ESTIMATORS),
+    }
     reached, todo = set(), list(roots)
     while todo:
         module = todo.pop()

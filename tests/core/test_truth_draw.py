@@ -79,12 +79,20 @@ def test_a_day_of_cells_equals_the_same_queries_flat_and_one_at_a_time(world_of,
     ]
     for k in range(2):
         assert day[k].shape == times.shape[:1] + edges.shape[1:] and day[k].flags.c_contiguous
+        assert day[k].flags.writeable and flat[k].flags.writeable
         np.testing.assert_array_equal(day[k].reshape(-1), flat[k])
         np.testing.assert_array_equal(flat[k], [single[k] for single in singles])
     np.testing.assert_array_equal(
         world.expected_traversal(edges, times)[1].reshape(-1),
         world.expected_traversal(flat_edges, flat_times)[1],
     )
+    # The caller owns the answers: writing them changes no later answer.
+    expected = world.expected_traversal(edges, times)
+    kept = [a.copy() for a in expected]
+    for answer in expected:
+        answer[...] = -1
+    for again, before in zip(world.expected_traversal(edges, times), kept, strict=True):
+        np.testing.assert_array_equal(again, before)
 
 
 def test_traverse_draws_two_uniforms_per_query_in_one_call(generated):
