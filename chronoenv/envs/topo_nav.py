@@ -241,15 +241,16 @@ class EdgeTruth:
 class SignedEdgeTruth(EdgeTruth):
     """`EdgeTruth` keeping each attempt in one float64 of `signed` (no `success` and
     `duration`): its duration, negated where the attempt fails (durations are >= 0, so a
-    failed attempt of 0 s is -0.0): `abs` gives the duration and the sign bit the failure,
-    exactly. One load per attempt instead of two, for tables of robots x cells that no
-    cache holds (the vector env's)."""
+    failed attempt of 0 s is -0.0, a successful one +0.0): `abs` gives the duration and the
+    sign bit the failure, exactly. One load per attempt instead of two, for tables of
+    robots x cells that no cache holds (the vector env's)."""
 
     def _allocate(self, shape: tuple[int, int, int]) -> None:
         self.signed = np.zeros(shape)
 
     def _keep(self, robot: int, cells: slice, success: np.ndarray, duration: np.ndarray) -> None:
-        self.signed[robot, cells, :-1] = np.where(success, duration, -duration)
+        magnitude = duration + 0.0  # a drawn -0.0 passes the >= 0 check: signed as +0.0
+        self.signed[robot, cells, :-1] = np.where(success, magnitude, -magnitude)
         self.signed[robot, cells, -1] = -self.wait_seconds  # staying never moves
 
 

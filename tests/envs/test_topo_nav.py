@@ -296,9 +296,16 @@ def test_truth_is_the_worlds_traverse_drawn_from_the_env_rng():
     np.testing.assert_array_equal(env.truth.duration[0, :1440, :-1], duration)
 
 
-def test_signed_truth_holds_the_same_draws_as_the_truth_in_one_number_each():
+def test_signed_truth_holds_the_same_draws_as_the_truth_in_one_number_each(monkeypatch):
     env = TopoNavEnv(SMALL_OFFICE)
     world, clock, wait = env.world, env.clock, env.settings.wait_seconds
+    draw = EdgeTruth._draw
+
+    def with_negative_zeros(truth, cells, rng):  # a world may answer -0.0 s (it is >= 0)
+        success, duration = draw(truth, cells, rng)
+        return success, np.where(np.arange(len(duration))[:, None] % 7 == 0, -0.0, duration)
+
+    monkeypatch.setattr(EdgeTruth, "_draw", with_negative_zeros)
     plain, signed = EdgeTruth(world, clock, 2, wait), SignedEdgeTruth(world, clock, 2, wait)
     for truth in (plain, signed):
         truth.fill(1, 1, np.random.default_rng(4))
@@ -307,6 +314,8 @@ def test_signed_truth_holds_the_same_draws_as_the_truth_in_one_number_each():
     np.testing.assert_array_equal(np.abs(attempts), plain.duration[1, cells])
     np.testing.assert_array_equal(~np.signbit(attempts), plain.success[1, cells])
     assert plain.success[1, cells, :-1].any() and not plain.success[1, cells, :-1].all()
+    zero_success = plain.success[1, cells, :-1][::7]
+    assert zero_success.any() and not zero_success.all()  # -0.0 s both moving and failing
     assert signed.filled[1, 1] and not signed.filled[0].any()
     assert not hasattr(signed, "success") and not hasattr(signed, "duration")
 
