@@ -233,7 +233,7 @@ def observe_floats(state, node, t, goal, stay_seconds):
         state.plan.graph,
         state.profile,
     )
-    bins = (graph.grid_start, graph.step, state.plan.wait)
+    bins = search_bins(graph.indptr, graph.cost, graph.grid_start, graph.step, state.plan.wait)
     node_seconds = profile_goal_seconds(
         graph.indptr,
         graph.targets,
@@ -271,6 +271,14 @@ def goal_potential(seconds, reward_scale, budget):
     return -reward_scale * min(seconds, budget)
 
 
+@numba.njit(cache=True, inline="always")
+def search_bins(indptr, cost, grid_start, bin_step, wait):
+    """What `profile_goal_seconds` takes as `bins` on a search graph (its `indptr`, `cost`,
+    grid start and bin step): (grid start, bin step, bucket width, the wait's seconds)."""
+    width = bucket_grid(bin_step, cost.shape[0], indptr.shape[0] - 1)[0]
+    return grid_start, bin_step, width, wait
+
+
 @numba.njit(cache=True, inline="always")  # a call's atomic increfs cost more than its searches
 def profile_goal_seconds(indptr, targets, cost, bins, bucket, row, pieces, u, t, g, out, r):
     """Robot r's goal seconds, read from a goal's profile: writes `out[r, a]`, the seconds to
@@ -278,11 +286,10 @@ def profile_goal_seconds(indptr, targets, cost, bins, bucket, row, pieces, u, t,
     the arrivals a search would give (to TOLERANCE), in one bucket look-up each instead of a
     search each. The profile is g's `GoalProfile` with its bucket index in `bucket[row]`
     (joined profiles keep one row per goal); `indptr`, `targets` and `cost` are the search
-    graph's, `bins` its grid start, its bin step and the wait action's seconds. Arrays and
+    graph's, `bins` its `search_bins`. Arrays and
     scalars only, element by element: a NamedTuple of arrays or a row view handed to an
     inlined function increfs each array atomically, per robot."""
-    grid_start, bin_step, wait = bins
-    width = bucket_grid(bin_step, cost.shape[0])[0]
+    grid_start, bin_step, width, wait = bins
     buckets = (grid_start, width, 1.0 / width)
     n_actions = out.shape[1]
     if u == g:
@@ -339,27 +346,39 @@ class GoalProfile(NamedTuple):
     L) = min(t + a + c, min(b + c, L))) and so does the minimum of two. An unreachable node
     is one piece min(t + inf, inf).
 
-    `bucket[u]` indexes node u's pieces by time (`bucketed_arrival`): the search grid's
-    bins cut into BUCKETS_PER_BIN buckets each (`bucket_grid`: K of `width` seconds),
-    boundary j at `bucket_edge(grid_start, width, j)`. Its K + 3 entries (K + 1 boundaries)
-    are u's first piece (for -inf), the piece holding at each boundary, and u's last piece
-    (for +inf), so a time between two entries' times lies in a piece between theirs.
+    `bucket[u]` indexes node u's pieces by time (`bucketed_arrival`): the search grid cut
+    into K buckets of `width` seconds (`bucket_grid`), boundary j at `bucket_edge(grid_start,
+    width, j)`. Its K + 3 entries (K + 1 boundaries) are u's first piece (for -inf), the
+    piece holding at each boundary, and u's last piece (for +inf), so a time between two
+    entries' times lies in a piece between theirs. The buckets only narrow the search: any
+    width gives the same piece, that of `_piece_between` over all of u's pieces.
     """
 
     node_start: np.ndarray  # (n_nodes + 1,) int64
     pieces: np.ndarray  # (pieces, 3) float64: start, offset, cap
-    bucket: np.ndarray  # (n_nodes, K + 3) int64 positions in the pieces
+    bucket: np.ndarray  # (n_nodes, K + 3) int32 positions in the pieces
 
 
 # About one piece starts in a bucket of a quarter bin on the built-in worlds (3.7 a bin),
 # so a look-up searches one or two pieces.
 BUCKETS_PER_BIN = 4
+# The entries of one goal's bucket index (n_nodes x (K + 3), 8 MiB of int32) that
+# `bucket_grid` keeps to (given at least one bucket a node: 4 entries a node).
+MAX_BUCKET_ENTRIES = 2**21
+BUCKET_DTYPE = np.int32
 
 
-@numba.njit(cache=True)
-def bucket_grid(bin_step, n_bins):
-    """(width, K) of the buckets of a search grid of `n_bins` bins of `bin_step` seconds."""
-    return bin_step / BUCKETS_PER_BIN, n_bins * BUCKETS_PER_BIN
+@numba.njit(cache=True, inline="always")
+def bucket_grid(bin_step, n_bins, n_nodes):
+    """(width, K) of the buckets of a search grid of `n_bins` bins of `bin_step` seconds
+    on `n_nodes` nodes: BUCKETS_PER_BIN a bin, fewer (down to one bucket for several bins)
+    where n_nodes x (K + 3) would exceed MAX_BUCKET_ENTRIES."""
+    per_node = max(MAX_BUCKET_ENTRIES // n_nodes - 3, 1)  # the buckets a node may have
+    per_bin = min(BUCKETS_PER_BIN, per_node // n_bins)
+    if per_bin >= 1:
+        return bin_step / per_bin, n_bins * per_bin
+    bins_per_bucket = -(-n_bins // per_node)
+    return bin_step * bins_per_bucket, -(-n_bins // bins_per_bucket)
 
 
 @numba.njit(cache=True, inline="always")
@@ -397,7 +416,7 @@ def bucketed_arrival(pieces, bucket, row, u, buckets, t):
 def _bucket_index(node_start, start, grid_start, width, n_buckets):
     """`GoalProfile.bucket` of the pieces `node_start` and `start`."""
     n_nodes = node_start.shape[0] - 1
-    bucket = np.empty((n_nodes, n_buckets + 3), dtype=np.int64)
+    bucket = np.empty((n_nodes, n_buckets + 3), dtype=BUCKET_DTYPE)
     for u in range(n_nodes):
         first, end = node_start[u], node_start[u + 1]
         bucket[u, 0], bucket[u, n_buckets + 2] = first, end - 1
@@ -585,7 +604,7 @@ def goal_profile(graph, goal):
     for u in range(n_nodes):
         rows = pieces[node_start[u] : node_start[u + 1]]
         rows[:, 0], rows[:, 1], rows[:, 2] = starts[u], offsets[u], caps[u]
-    width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0])
+    width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0], n_nodes)
     bucket = _bucket_index(node_start, pieces[:, 0], graph.grid_start, width, n_buckets)
     return node_start, pieces, bucket
 

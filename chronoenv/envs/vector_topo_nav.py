@@ -18,6 +18,7 @@ from chronoenv.envs.common import ResetNeeded, reset_options
 from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
+    BUCKET_DTYPE,
     GoalPlan,
     bucket_grid,
     goal_plan_of,
@@ -25,6 +26,7 @@ from chronoenv.envs.goal_times import (
     profile_goal_seconds,
     profile_of,
     robot_goal_features,
+    search_bins,
     stay_feature,
 )
 from chronoenv.envs.topo_nav import (
@@ -126,36 +128,50 @@ class Robots(NamedTuple):
 
 class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
-    `values()` is (node_start, pieces, bucket) with node_start (n_nodes,
-    n_nodes + 1) and bucket (n_nodes, n_nodes, K + 3) holding each goal's node pieces and
-    bucket index as positions in the joined arrays (zeros for goals not met yet, so goal g
-    is joined where `node_start[g, -1] > 0`: every node has a piece).
-    `add(goals)` computes the profiles of new goals and joins them in (appended after the
-    goals met before, whose positions stay), answering whether there were any."""
+    `values()` is (row_of_goal, pieces, bucket), goal g's bucket index `bucket[row]` (row =
+    `row_of_goal[g]`, -1 for a goal not met yet) as positions in the joined `pieces`.
+    `add(goals)` computes the profiles of new goals and joins them in (rows and pieces
+    appended after those of the goals met before, which stay where they are), answering
+    whether there were any. Memory grows with the goals met: each a row of at most
+    MAX_BUCKET_ENTRIES int32 (`bucket_grid`) and its pieces."""
 
     def __init__(self, planner: TimeDependentPlanner, n_nodes: int):
         self.planner = planner
-        self._goals: list[int] = []
-        self._node_start = np.zeros((n_nodes, n_nodes + 1), dtype=np.int64)
+        self._row_of_goal = np.full(n_nodes, -1, dtype=np.int64)
         graph = planner.search_graph
-        n_buckets = bucket_grid(graph.step, graph.cost.shape[0])[1]
-        self._bucket = np.zeros((n_nodes, n_nodes, n_buckets + 3), dtype=np.int64)
-        self._values: tuple = (self._node_start, np.zeros((0, 3)), self._bucket)
+        n_buckets = bucket_grid(graph.step, graph.cost.shape[0], n_nodes)[1]
+        # rows for goals to come are kept (doubling), so joining n goals copies O(n) rows
+        self._bucket = np.zeros((1, n_nodes, n_buckets + 3), dtype=BUCKET_DTYPE)
+        self._n_rows = 0
+        self._values: tuple = (self._row_of_goal, np.zeros((0, 3)), self._bucket)
 
     def add(self, goals: np.ndarray) -> bool:
-        new = sorted(set(goals.tolist()) - set(self._goals))
+        new = [goal for goal in sorted(set(goals.tolist())) if self._row_of_goal[goal] < 0]
         if not new:
             return False
-        self._goals.extend(new)
         profiles = [profile_of(self.planner, goal) for goal in new]
+        pieces = np.concatenate([self._values[1], *(profile.pieces for profile in profiles)])
+        if pieces.shape[0] > np.iinfo(BUCKET_DTYPE).max:
+            raise MemoryError(
+                f"the goal profiles of {self._n_rows + len(new)} goals hold {pieces.shape[0]} "
+                f"pieces, more than {BUCKET_DTYPE.__name__} positions reach"
+            )
+        self._reserve(self._n_rows + len(new))
         base = self._values[1].shape[0]
         for goal, profile in zip(new, profiles, strict=True):
-            self._node_start[goal] = profile.node_start + base
-            self._bucket[goal] = profile.bucket + base
+            self._bucket[self._n_rows] = profile.bucket + base
+            self._row_of_goal[goal] = self._n_rows
+            self._n_rows += 1
             base += profile.pieces.shape[0]
-        pieces = np.concatenate([self._values[1], *(profile.pieces for profile in profiles)])
-        self._values = (self._node_start, pieces, self._bucket)
+        self._values = (self._row_of_goal, pieces, self._bucket)
         return True
+
+    def _reserve(self, n_rows: int) -> None:
+        if n_rows > self._bucket.shape[0]:
+            rows = max(n_rows, 2 * self._bucket.shape[0])
+            grown = np.zeros((rows, *self._bucket.shape[1:]), dtype=BUCKET_DTYPE)
+            grown[: self._n_rows] = self._bucket[: self._n_rows]
+            self._bucket = grown
 
     def values(self) -> tuple:
         return self._values
@@ -870,7 +886,7 @@ def _start_episodes(state, which, uniforms):
     then observe them (`_observe_robots`) and answer True, unless a robot's goal has no
     joined profile yet: then answer False, not observed."""
     tables, robots = state.tables, state.robots
-    node_start = state.profile[0]
+    row_of_goal = state.profile[0]
     allowed, start_nodes = tables.allowed_starts, tables.start_nodes
     goal_start, goal_nodes = tables.goal_start, tables.goal_nodes
     first, end, budget = tables.first_start, tables.act_end, tables.time_budget
@@ -889,7 +905,7 @@ def _start_episodes(state, which, uniforms):
         time[r] = moved_at[r] = start_time
         deadline[r] = min(start_time + budget, end)
         steps[r], done[r] = 0, False
-        joined &= node_start[goal[r], -1] > 0
+        joined &= row_of_goal[goal[r]] >= 0
     if joined:
         _observe_robots(state, which)
     return joined
@@ -911,7 +927,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     `goal_shaping` is 0) and keep the potential (`goal_potential`, as `TopoNavEnv` does) in
     `robots.potential[r]`."""
     tables, robots, plan = state.tables, state.robots, state.plan
-    _, pieces, bucket = state.profile
+    row_of_goal, pieces, bucket = state.profile
     observation, action_seconds = robots.observation, robots.action_seconds
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     node_seconds, potential, cells = robots.node_seconds, robots.potential, robots.cell
@@ -927,7 +943,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     at_layout = (*at_layout, tables.at_edge_duration, tables.at_action_mask)
     graph = plan.graph
     indptr, targets, cost = graph.indptr, graph.targets, graph.cost
-    bins = (graph.grid_start, graph.step, plan.wait)
+    bins = search_bins(indptr, cost, graph.grid_start, graph.step, plan.wait)
     for r in which:
         u, t = node[r], time[r]
         cell = clock_cell(origin, step, last_cell, t)
@@ -952,7 +968,7 @@ def _observe_rows(state, which, reward, goal_shaping):
             cost,
             bins,
             bucket,
-            goal[r],
+            row_of_goal[goal[r]],
             pieces,
             u,
             t,

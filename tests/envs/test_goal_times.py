@@ -115,23 +115,36 @@ def test_goal_profiles_equal_searches_at_clock_cells_and_bin_starts():
                 assert profiled == pytest.approx(arrival[g], abs=TOLERANCE)
 
 
-def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds():
+@pytest.mark.parametrize("bins_per_bucket", [None, 1.0, 3.0, 1000.0])
+def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds(bins_per_bucket):
     """The bucket index only narrows the binary search: at random times (before, inside
     and after the grid), at piece starts and at bucket boundaries (and one ulp either side),
-    every node's arrival is the one of its last piece starting at or before the time."""
-    from chronoenv.envs.goal_times import bucket_edge, bucket_grid, bucketed_arrival, profile_of
+    every node's arrival is the one of its last piece starting at or before the time; for
+    the index `bucket_grid` chooses (None) and coarser ones, as on large maps."""
+    from chronoenv.envs.goal_times import (
+        _bucket_index,
+        bucket_edge,
+        bucket_grid,
+        bucketed_arrival,
+        profile_of,
+    )
 
     env = TopoNavEnv(CONFIG)
     planner = env.goal_times.planner
     graph = planner.search_graph
-    width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0])
+    n_bins, n_nodes = graph.cost.shape[0], env.layout.n_nodes
+    width, n_buckets = bucket_grid(graph.step, n_bins, n_nodes)
+    if bins_per_bucket is not None:
+        width, n_buckets = graph.step * bins_per_bucket, int(np.ceil(n_bins / bins_per_bucket))
     edges = np.array([bucket_edge(graph.grid_start, width, j) for j in range(n_buckets + 1)])
     rng = np.random.default_rng(3)
     buckets = (graph.grid_start, width, 1.0 / width)
     span = (graph.grid_start - 3 * graph.step, edges[-1] + 3 * graph.step)
     for goal in rng.choice(env.layout.n_nodes, 3, replace=False).tolist():
-        profile = profile_of(planner, goal)
-        node_start, pieces, bucket = profile
+        node_start, pieces, bucket = profile_of(planner, goal)
+        if bins_per_bucket is not None:
+            bucket = _bucket_index(node_start, pieces[:, 0], graph.grid_start, width, n_buckets)
+        assert bucket.shape == (n_nodes, n_buckets + 3)
         start, offset, cap = pieces.T
         finite = start[np.isfinite(start)]
         near = np.concatenate([edges, rng.choice(finite, 300)])
@@ -144,6 +157,25 @@ def test_bucketed_arrivals_read_the_piece_a_search_over_all_pieces_finds():
             expected = np.minimum(times + offset[piece], cap[piece])
             got = [bucketed_arrival(pieces, bucket[None], 0, u, buckets, t) for t in times.tolist()]
             np.testing.assert_array_equal(got, expected)
+
+
+@pytest.mark.parametrize("n_nodes", [1, 10, 200, 2000, 20_000, 600_000])
+@pytest.mark.parametrize("n_bins", [1, 96, 672, 2689, 35_040])
+def test_bucket_grids_cover_the_grid_in_a_bounded_index(n_nodes, n_bins):
+    """A goal's index (n_nodes x (K + 3) entries) stays within MAX_BUCKET_ENTRIES (or one
+    bucket a node), its K buckets of `width` cover the grid's bins, and a map small enough
+    keeps BUCKETS_PER_BIN buckets a bin."""
+    from chronoenv.envs.goal_times import BUCKETS_PER_BIN, MAX_BUCKET_ENTRIES, bucket_grid
+
+    step = 900.0
+    width, n_buckets = bucket_grid(step, n_bins, n_nodes)
+    assert n_buckets >= 1
+    assert n_nodes * (n_buckets + 3) <= max(MAX_BUCKET_ENTRIES, 4 * n_nodes)
+    assert n_buckets * width >= n_bins * step
+    if n_nodes * (BUCKETS_PER_BIN * n_bins + 3) <= MAX_BUCKET_ENTRIES:
+        assert (width, n_buckets) == (step / BUCKETS_PER_BIN, BUCKETS_PER_BIN * n_bins)
+    else:  # at least half as fine as the cap allows
+        assert 2 * n_buckets >= min(BUCKETS_PER_BIN * n_bins, MAX_BUCKET_ENTRIES // n_nodes - 3)
 
 
 def test_clock_cells_are_the_floor_divisions_of_act_clock_cell():

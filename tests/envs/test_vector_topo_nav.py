@@ -447,23 +447,47 @@ def test_joined_goal_profiles_hold_each_goals_own_pieces_as_goals_are_added():
     env = VectorTopoNavEnv(N, config=CONFIG)
     planner = env._template.goal_times.planner
     profiles = GoalProfiles(planner, env.layout.n_nodes)
-    first_positions = None
+    met: list[int] = []
+    first_rows = None
     for goals in ([3, 1], [1], [0, 5, 3], [7]):
         profiles.add(np.array(goals))
-        node_start, pieces, bucket = profiles.values()
-        if first_positions is None:
-            first_positions = node_start[[1, 3]].copy()
-        np.testing.assert_array_equal(node_start[[1, 3]], first_positions)  # appended after
-        for goal in profiles._goals:
+        met = sorted({*met, *goals})
+        row_of_goal, pieces, bucket = profiles.values()
+        np.testing.assert_array_equal(np.flatnonzero(row_of_goal >= 0), met)
+        if first_rows is None:
+            first_rows = bucket[row_of_goal[[1, 3]]].copy()
+        np.testing.assert_array_equal(bucket[row_of_goal[[1, 3]]], first_rows)  # appended after
+        for goal in met:
             own = profile_of(planner, goal)
-            at = node_start[goal]
-            for u in range(env.layout.n_nodes):
-                rows = slice(at[u], at[u + 1])
-                own_rows = slice(own.node_start[u], own.node_start[u + 1])
-                np.testing.assert_array_equal(pieces[rows], own.pieces[own_rows])
-            # the bucket index points at the same pieces, moved with them
-            np.testing.assert_array_equal(bucket[goal] - at[0], own.bucket - own.node_start[0])
-    assert sorted(profiles._goals) == [0, 1, 3, 5, 7]
+            # the goal's index points at its own pieces, moved to where they were joined
+            at = bucket[row_of_goal[goal], 0, 0] - own.bucket[0, 0]
+            np.testing.assert_array_equal(bucket[row_of_goal[goal]], own.bucket + at)
+            np.testing.assert_array_equal(pieces[at : at + len(own.pieces)], own.pieces)
+    assert sorted(row_of_goal[met].tolist()) == list(range(len(met)))
+
+
+def test_the_vector_and_single_env_step_on_a_map_of_2000_nodes():
+    """Goal profiles sized by the goals met, each index bounded (at 2,000 nodes a joined
+    index of every goal would be 80 GiB); robot i steps as a single env seeded alike."""
+    from benchmarks.bench_scaling import scaling_world
+    from chronoenv.envs.goal_times import MAX_BUCKET_ENTRIES
+
+    config = {"world": scaling_world(2000, 1), "predictor": "static"}
+    venv, single = VectorTopoNavEnv(2, config), TopoNavEnv(config)
+    obs, _ = venv.reset(seed=4)
+    expected, _ = single.reset(seed=5)
+    row_of_goal, _, bucket = venv._profiles.values()
+    assert np.count_nonzero(row_of_goal >= 0) == len(set(obs["goal"].tolist()))
+    assert bucket[0].size <= MAX_BUCKET_ENTRIES and bucket.shape[0] <= 2
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        for key, value in expected.items():
+            np.testing.assert_array_equal(obs[key][1], value, err_msg=key)
+        masks = venv.action_masks()
+        actions = (rng.random(masks.shape) * masks).argmax(axis=1)
+        obs, reward, *_ = venv.step(actions)
+        expected, single_reward, *ended, _ = single.step(int(actions[1]))
+        assert reward[1] == single_reward and not any(ended)
 
 
 def test_a_deep_copy_of_the_vector_env_steps_as_the_original():
