@@ -360,21 +360,7 @@ class VectorTopoNavEnv(VectorEnv):
         planner = self._template.goal_times.planner
         self._plan_values = GoalPlan(planner.search_graph, self.settings.wait_seconds).values()
         self._profiles = GoalProfiles(planner, self.layout.n_nodes)
-        self.robots = Robots(
-            node=np.zeros(num_envs, dtype=np.int64),
-            goal=np.zeros(num_envs, dtype=np.int64),
-            time=np.zeros(num_envs),
-            cell=np.zeros(num_envs, dtype=np.int64),
-            moved_at=np.zeros(num_envs),
-            deadline=np.zeros(num_envs),
-            steps=np.zeros(num_envs, dtype=np.int64),
-            done=np.zeros(num_envs, dtype=bool),
-            potential=np.zeros(num_envs),
-            observation=np.zeros((num_envs, *flat_space.shape), np.float32),
-            action_mask=np.repeat(self.layout.mask[:1], num_envs, axis=0),  # all at node 0
-            node_seconds=np.zeros(num_envs),
-            action_seconds=np.full((num_envs, self._n_actions), np.inf),
-        )
+        self.robots = self._new_robots(flat_space.shape[0])
         self._robot_values = tuple(self.robots)
         self._flat = self.robots.observation
         self._chunks = np.full(num_envs, -1)  # the truth chunks a step finds undrawn
@@ -383,6 +369,25 @@ class VectorTopoNavEnv(VectorEnv):
         self._ended = NO_ROBOTS  # the robots whose episodes the last step ended
         self._started = False
         self._new_state()
+
+    def _new_robots(self, observation_size: int) -> Robots:
+        """The robots' arrays before their first reset (every robot at node 0)."""
+        n = self.num_envs
+        return Robots(
+            node=np.zeros(n, dtype=np.int64),
+            goal=np.zeros(n, dtype=np.int64),
+            time=np.zeros(n),
+            cell=np.zeros(n, dtype=np.int64),
+            moved_at=np.zeros(n),
+            deadline=np.zeros(n),
+            steps=np.zeros(n, dtype=np.int64),
+            done=np.zeros(n, dtype=bool),
+            potential=np.zeros(n),
+            observation=np.zeros((n, observation_size), np.float32),
+            action_mask=np.repeat(self.layout.mask[:1], n, axis=0),
+            node_seconds=np.zeros(n),
+            action_seconds=np.full((n, self._n_actions), np.inf),
+        )
 
     def _new_state(self) -> None:
         """The `NavState` of the env's arrays (again when `_profiles` joined new goals) and
