@@ -660,7 +660,7 @@ class VectorTopoNavEnv(VectorEnv):
             uniforms, rngs = self._uniforms, self._rngs
             for robot in robots.tolist():  # Python ints index faster than numpy ones
                 if seeds[robot] is not None:
-                    self._reseed(robot, seeds[robot])
+                    self._reseed(robot, seeding.np_random(seeds[robot]))
                 rng = rngs[robot] or self.robot_rng(robot)
                 rng.random(out=uniforms[robot])  # the draws of random(3)
             observed = self._start_kernel(self._state, robots, uniforms)
@@ -669,20 +669,35 @@ class VectorTopoNavEnv(VectorEnv):
                 self._new_state()
             self._observe_kernel(self._state, robots)
 
-    def _reseed(self, robot: int, seed: int) -> None:
-        self._rngs[robot], self._rng_seeds[robot] = seeding.np_random(seed)
+    def _reseed(self, robot: int, seeded: tuple[np.random.Generator, int]) -> None:
+        """Give `robot` the (generator, seed) of `seeding.np_random` and forget its truth."""
+        self._rngs[robot], self._rng_seeds[robot] = seeded
         self.truth.forget(robot)
 
     def _reset_robots(self, robots: np.ndarray, seeds: Sequence, options: dict) -> None:
+        """Start `robots` on episodes from `options` (not observed). Every robot's start is
+        found before any robot changes: one that raises (e.g. a goal that a robot's drawn
+        start cannot reach) leaves every robot, generator and truth as it was."""
         state, clock, budget = self.robots, self.clock, self.settings.time_budget
         world, layout, allowed = self.world, self.layout, self._template._allowed_starts
-        for robot in robots.tolist():
-            if seeds[robot] is not None:
-                self._reseed(robot, seeds[robot])
-            uniforms = self.robot_rng(robot).random(3)
-            start_time, start, goal = episode_start(
-                world, layout, clock, budget, uniforms, options, allowed
-            )
+        drawn, kept = [], []  # (robot, its new (generator, seed) or None, its start); rng states
+        try:
+            for robot in robots.tolist():
+                seeded = None if seeds[robot] is None else seeding.np_random(seeds[robot])
+                rng = self.robot_rng(robot) if seeded is None else seeded[0]
+                if seeded is None:
+                    kept.append((rng, rng.bit_generator.state))
+                episode = episode_start(
+                    world, layout, clock, budget, rng.random(3), options, allowed
+                )
+                drawn.append((robot, seeded, episode))
+        except Exception:
+            for rng, bit_state in kept:
+                rng.bit_generator.state = bit_state
+            raise
+        for robot, seeded, (start_time, start, goal) in drawn:
+            if seeded is not None:
+                self._reseed(robot, seeded)
             state.time[robot] = state.moved_at[robot] = start_time
             state.deadline[robot] = clock.deadline(start_time, budget)
             state.node[robot], state.goal[robot] = start, goal

@@ -466,6 +466,36 @@ def test_joined_goal_profiles_hold_each_goals_own_pieces_as_goals_are_added():
     assert sorted(row_of_goal[met].tolist()) == list(range(len(met)))
 
 
+def test_a_reset_that_fails_for_one_robot_changes_no_robot():
+    """A goal option that is the last robot's drawn start fails the reset there, after the
+    others found their starts: every robot steps on as in an env never given that reset."""
+    venv, reference = VectorTopoNavEnv(N, CONFIG), VectorTopoNavEnv(N, CONFIG)
+    layout = venv.layout
+    for seed in range(50):  # the first seed whose last robot alone starts at the goal
+        starts = VectorTopoNavEnv(N, CONFIG).reset(seed=seed)[0]["node"]
+        goal = starts[-1]
+        if all(goal in layout.reachable[start] for start in starts[:-1]):
+            break
+    options = {"goal": venv.world.nodes[goal]}
+    rng = np.random.default_rng(3)
+    for env in (venv, reference):
+        env.reset(seed=8)
+    with pytest.raises(ValueError, match="is the start node"):
+        venv.reset(seed=seed, options=options)
+    with pytest.raises(ValueError, match="is the start node"):  # unseeded: the same draws
+        venv.reset(options={**options, "start_node": venv.world.nodes[goal]})
+    for step in range(120):
+        if step == 60:
+            results = [env.reset(seed=seed + 1) for env in (venv, reference)]
+        else:
+            actions = (rng.random((N, layout.n_actions)) * venv.action_masks()).argmax(axis=1)
+            results = [env.step(actions) for env in (venv, reference)]
+        for got, expected in zip(*results, strict=True):
+            for key in expected if isinstance(expected, dict) else [None]:
+                value = expected if key is None else expected[key]
+                np.testing.assert_array_equal(got if key is None else got[key], value, key)
+
+
 def test_the_vector_and_single_env_step_on_a_map_of_2000_nodes():
     """Goal profiles sized by the goals met, each index bounded (at 2,000 nodes a joined
     index of every goal would be 80 GiB); robot i steps as a single env seeded alike."""
