@@ -447,23 +447,77 @@ def test_joined_goal_profiles_hold_each_goals_own_pieces_as_goals_are_added():
     env = VectorTopoNavEnv(N, config=CONFIG)
     planner = env._template.goal_times.planner
     profiles = GoalProfiles(planner, env.layout.n_nodes)
-    first_positions = None
+    met: list[int] = []
+    first_rows = None
     for goals in ([3, 1], [1], [0, 5, 3], [7]):
         profiles.add(np.array(goals))
-        node_start, pieces, bucket = profiles.values()
-        if first_positions is None:
-            first_positions = node_start[[1, 3]].copy()
-        np.testing.assert_array_equal(node_start[[1, 3]], first_positions)  # appended after
-        for goal in profiles._goals:
+        met = sorted({*met, *goals})
+        row_of_goal, pieces, bucket = profiles.values()
+        np.testing.assert_array_equal(np.flatnonzero(row_of_goal >= 0), met)
+        if first_rows is None:
+            first_rows = bucket[row_of_goal[[1, 3]]].copy()
+        np.testing.assert_array_equal(bucket[row_of_goal[[1, 3]]], first_rows)  # appended after
+        for goal in met:
             own = profile_of(planner, goal)
-            at = node_start[goal]
-            for u in range(env.layout.n_nodes):
-                rows = slice(at[u], at[u + 1])
-                own_rows = slice(own.node_start[u], own.node_start[u + 1])
-                np.testing.assert_array_equal(pieces[rows], own.pieces[own_rows])
-            # the bucket index points at the same pieces, moved with them
-            np.testing.assert_array_equal(bucket[goal] - at[0], own.bucket - own.node_start[0])
-    assert sorted(profiles._goals) == [0, 1, 3, 5, 7]
+            # the goal's index points at its own pieces, moved to where they were joined
+            at = bucket[row_of_goal[goal], 0, 0] - own.bucket[0, 0]
+            np.testing.assert_array_equal(bucket[row_of_goal[goal]], own.bucket + at)
+            np.testing.assert_array_equal(pieces[at : at + len(own.pieces)], own.pieces)
+    assert sorted(row_of_goal[met].tolist()) == list(range(len(met)))
+
+
+def test_a_reset_that_fails_for_one_robot_changes_no_robot():
+    """A goal option that is the last robot's drawn start fails the reset there, after the
+    others found their starts: every robot steps on as in an env never given that reset."""
+    venv, reference = VectorTopoNavEnv(N, CONFIG), VectorTopoNavEnv(N, CONFIG)
+    layout = venv.layout
+    for seed in range(50):  # the first seed whose last robot alone starts at the goal
+        starts = VectorTopoNavEnv(N, CONFIG).reset(seed=seed)[0]["node"]
+        goal = starts[-1]
+        if all(goal in layout.reachable[start] for start in starts[:-1]):
+            break
+    options = {"goal": venv.world.nodes[goal]}
+    rng = np.random.default_rng(3)
+    for env in (venv, reference):
+        env.reset(seed=8)
+    with pytest.raises(ValueError, match="is the start node"):
+        venv.reset(seed=seed, options=options)
+    with pytest.raises(ValueError, match="is the start node"):  # unseeded: the same draws
+        venv.reset(options={**options, "start_node": venv.world.nodes[goal]})
+    for step in range(120):
+        if step == 60:
+            results = [env.reset(seed=seed + 1) for env in (venv, reference)]
+        else:
+            actions = (rng.random((N, layout.n_actions)) * venv.action_masks()).argmax(axis=1)
+            results = [env.step(actions) for env in (venv, reference)]
+        for got, expected in zip(*results, strict=True):
+            for key in expected if isinstance(expected, dict) else [None]:
+                value = expected if key is None else expected[key]
+                np.testing.assert_array_equal(got if key is None else got[key], value, key)
+
+
+def test_the_vector_and_single_env_step_on_a_map_of_2000_nodes():
+    """Goal profiles sized by the goals met, each index bounded (at 2,000 nodes a joined
+    index of every goal would be 80 GiB); robot i steps as a single env seeded alike."""
+    from benchmarks.bench_scaling import scaling_world
+    from chronoenv.envs.goal_times import MAX_BUCKET_ENTRIES
+
+    config = {"world": scaling_world(2000, 1), "predictor": "static"}
+    venv, single = VectorTopoNavEnv(2, config), TopoNavEnv(config)
+    obs, _ = venv.reset(seed=4)
+    expected, _ = single.reset(seed=5)
+    row_of_goal, _, bucket = venv._profiles.values()
+    assert np.count_nonzero(row_of_goal >= 0) == len(set(obs["goal"].tolist()))
+    assert bucket[0].size <= MAX_BUCKET_ENTRIES and bucket.shape[0] <= 2
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        for key, value in expected.items():
+            np.testing.assert_array_equal(obs[key][1], value, err_msg=key)
+        masks = venv.action_masks()
+        actions = (rng.random(masks.shape) * masks).argmax(axis=1)
+        obs, reward, *_ = venv.step(actions)
+        expected, single_reward, *ended, _ = single.step(int(actions[1]))
+        assert reward[1] == single_reward and not any(ended)
 
 
 def test_a_deep_copy_of_the_vector_env_steps_as_the_original():
