@@ -19,6 +19,14 @@ piecewise function of the ready time (`goal_profile`, computed once per goal), e
 a look-up in its bucket index and a binary search over the few pieces of one bucket. It
 equals the searches up to TOLERANCE (1e-6 s) from rounding (tested against them,
 tests/envs/test_goal_times.py).
+
+A profile is kept to MAX_PROFILE_PIECES pieces: on large maps whose forecast changes every
+bin (2,000 nodes and a FreMEn forecast: 88.6M pieces, 2.1 GB and minutes to build) the
+Bellman-Ford stops once the goal's pieces exceed it and the profile is "over budget"
+(`GoalProfile.over_budget`). For such a goal the envs run the searches themselves
+(`searched_goal_seconds`: 1 + degree + 1 `earliest_arrivals` a step, stopped at the goal),
+which the profile only stands in for, so their seconds are the searches' exactly. On the
+built-in worlds no profile comes near the budget.
 """
 
 from __future__ import annotations
@@ -37,8 +45,11 @@ from chronoenv.data.worlds import derived_for
 from chronoenv.envs.compiled_state import StateProxy, StateType
 from planners.td_dijkstra import (
     SearchGraph,
+    SearchScratch,
     TimeDependentPlanner,
     clock_cell,
+    earliest_arrivals,
+    search_scratch,
 )
 
 # "action_delay" is excess / (excess + DELAY_HALF): 0 for the planner's action, 1/2 at
@@ -46,7 +57,8 @@ from planners.td_dijkstra import (
 # distinguishable from the best action and from each other. "stay" scales the seconds since
 # the last move alike.
 DELAY_HALF = 30.0
-_PROFILES: weakref.WeakKeyDictionary[TimeDependentPlanner, dict[int, GoalProfile]] = (
+# Per planner, the profiles of (goal, piece budget) computed so far.
+_PROFILES: weakref.WeakKeyDictionary[TimeDependentPlanner, dict[tuple[int, int], GoalProfile]] = (
     weakref.WeakKeyDictionary()
 )
 
@@ -115,27 +127,30 @@ class GoalState(StateProxy):
 structref.define_proxy(
     GoalState,
     GoalStateType,
-    ["plan", "masks", "horizon", "seconds", "cells", "at", "buffer", "profile"],
+    ["plan", "masks", "horizon", "seconds", "cells", "at", "buffer", "profile", "scratch"],
 )
 
 
 @numba.njit(cache=True)
 def _new_goal_state(
-    plan_values, masks, horizon, seconds_values, cell_values, at, buffer, profile_values
+    plan_values, masks, horizon, seconds_values, cell_values, at, buffer, profile_values, scratch
 ):
     plan = goal_plan_of(plan_values)
     seconds, cells = GoalSeconds(*seconds_values), CellTables(*cell_values)
     profile = GoalProfile(*profile_values)
-    return GoalState(plan, masks, horizon, seconds, cells, at, buffer, profile)
+    scratch = SearchScratch(*scratch)
+    return GoalState(plan, masks, horizon, seconds, cells, at, buffer, profile, scratch)
 
 
 def profile_of(planner: TimeDependentPlanner, goal: int) -> GoalProfile:
-    """The `GoalProfile` of `goal` on `planner`'s search graph, computed once per planner
-    and goal (it costs far more than a step) and kept while the planner lives."""
+    """The `GoalProfile` of `goal` on `planner`'s search graph within MAX_PROFILE_PIECES
+    (over budget beyond), computed once per planner, goal and budget (it costs far more
+    than a step) and kept while the planner lives."""
     profiles = _PROFILES.setdefault(planner, {})
-    if goal not in profiles:
-        profiles[goal] = GoalProfile(*goal_profile(planner.compiled, goal))
-    return profiles[goal]
+    key = (goal, MAX_PROFILE_PIECES)
+    if key not in profiles:
+        profiles[key] = GoalProfile(*goal_profile(planner.compiled, goal, MAX_PROFILE_PIECES))
+    return profiles[key]
 
 
 class GoalTimes:
@@ -189,6 +204,7 @@ class GoalTimes:
             at,
             self.buffer,
             tuple(profile_of(self.planner, self.goal)),
+            tuple(search_scratch(self.plan.graph)),
         )
 
     # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
@@ -228,26 +244,31 @@ def observe_floats(state, node, t, goal, stay_seconds):
     degree = cells.success_obs.shape[2]
     buffer[at[1] : at[1] + degree] = cells.success_obs[node, b]
     buffer[at[2] : at[2] + degree] = cells.duration_obs[node, b]
-    seconds, graph, (_, pieces, bucket) = (
+    seconds, graph, (node_start, pieces, bucket) = (
         state.seconds,
         state.plan.graph,
         state.profile,
     )
-    bins = search_bins(graph.indptr, graph.cost, graph.grid_start, graph.step, state.plan.wait)
-    node_seconds = profile_goal_seconds(
-        graph.indptr,
-        graph.targets,
-        graph.cost,
-        bins,
-        bucket.reshape(1, *bucket.shape),
-        0,
-        pieces,
-        node,
-        t,
-        goal,
-        seconds.action,
-        0,
-    )
+    if node_start.shape[0] == 0:  # over budget
+        node_seconds = searched_goal_seconds(
+            graph, state.scratch, state.plan.wait, node, t, goal, seconds.action, 0
+        )
+    else:
+        bins = search_bins(graph.indptr, graph.cost, graph.grid_start, graph.step, state.plan.wait)
+        node_seconds = profile_goal_seconds(
+            graph.indptr,
+            graph.targets,
+            graph.cost,
+            bins,
+            bucket.reshape(1, *bucket.shape),
+            0,
+            pieces,
+            node,
+            t,
+            goal,
+            seconds.action,
+            0,
+        )
     seconds.node[0] = node_seconds
     at_goal = (at[3], at[4], at[5])
     rows = buffer.reshape(1, -1)
@@ -309,6 +330,35 @@ def profile_goal_seconds(indptr, targets, cost, bins, bucket, row, pieces, u, t,
     return node_seconds
 
 
+@numba.njit(cache=True)
+def searched_goal_seconds(graph, scratch, wait, u, t, g, out, r):
+    """`profile_goal_seconds` by the searches a profile stands in for (for a goal whose
+    profile is over budget): one `earliest_arrivals` on `graph` (a SearchGraph) in `scratch`
+    from (u, t), one from each outgoing slot's (target, t + cost) and one from (u, t +
+    `wait`), each stopped at goal g."""
+    n_actions = out.shape[1]
+    if u == g:
+        for a in range(n_actions):
+            out[r, a] = 0.0
+        return 0.0
+    for a in range(n_actions):
+        out[r, a] = np.inf
+    indptr, targets, cost = graph.indptr, graph.targets, graph.cost
+    node_seconds = _searched_arrival(graph, scratch, u, t, g) - t
+    b = min(max(math.floor((t - graph.grid_start) / graph.step), 0), cost.shape[0] - 1)
+    for s in range(indptr[u], indptr[u + 1]):
+        there = _searched_arrival(graph, scratch, targets[s], t + cost[b, s], g)
+        out[r, s - indptr[u]] = there - t
+    out[r, n_actions - 1] = _searched_arrival(graph, scratch, u, t + wait, g) - t
+    return node_seconds
+
+
+@numba.njit(cache=True)
+def _searched_arrival(graph, scratch, source, start_time, goal):
+    earliest_arrivals(graph, source, start_time, goal, scratch)
+    return scratch.arrival[goal]
+
+
 @numba.njit(cache=True, inline="always")
 def robot_goal_features(observation, r, node_seconds, action_seconds, mask, u, horizon, at_goal):
     """Robot r's goal features at node u (its goal seconds, `mask[u]` its valid actions),
@@ -352,11 +402,18 @@ class GoalProfile(NamedTuple):
     piece holding at each boundary, and u's last piece (for +inf), so a time between two
     entries' times lies in a piece between theirs. The buckets only narrow the search: any
     width gives the same piece, that of `_piece_between` over all of u's pieces.
+
+    A profile over budget (its pieces would exceed the budget of `goal_profile`) holds no
+    node: `node_start`, `pieces` and `bucket` are empty.
     """
 
-    node_start: np.ndarray  # (n_nodes + 1,) int64
+    node_start: np.ndarray  # (n_nodes + 1,) int64, or (0,) over budget
     pieces: np.ndarray  # (pieces, 3) float64: start, offset, cap
     bucket: np.ndarray  # (n_nodes, K + 3) int32 positions in the pieces
+
+    @property
+    def over_budget(self) -> bool:
+        return self.node_start.shape[0] == 0
 
 
 # About one piece starts in a bucket of a quarter bin on the built-in worlds (3.7 a bin),
@@ -366,6 +423,9 @@ BUCKETS_PER_BIN = 4
 # `bucket_grid` keeps to (given at least one bucket a node: 4 entries a node).
 MAX_BUCKET_ENTRIES = 2**21
 BUCKET_DTYPE = np.int32
+# The pieces one goal's profile may hold (48 MiB of rows; the largest on the built-in worlds,
+# witham's, holds 184k): beyond, the goal's seconds come from searches (see the module doc).
+MAX_PROFILE_PIECES = 2**21
 
 
 @numba.njit(cache=True, inline="always")
@@ -561,12 +621,14 @@ def _lower_envelope(s1, o1, c1, s2, o2, c2):
 
 
 @numba.njit(cache=True)
-def goal_profile(graph, goal):
+def goal_profile(graph, goal, max_pieces):
     """The `GoalProfile` fields of `goal` on `graph` (a CompiledGraph): Bellman-Ford over
     functions of the ready time. Each round relaxes the edges into the nodes the previous
     round changed; an earliest-arrival route never visits a node twice (waiting is free and
     arrivals are FIFO), so n_nodes - 1 rounds reach every route and the result is exact
-    (up to the rounding of sums taken in another order than a search takes them)."""
+    (up to the rounding of sums taken in another order than a search takes them). Stops as
+    soon as the nodes hold more than `max_pieces` pieces: then the fields of a profile
+    over budget (empty)."""
     targets, sources = graph.targets, graph.sources
     n_nodes = graph.indptr.shape[0] - 1
     into = np.argsort(targets, kind="mergesort")
@@ -577,6 +639,7 @@ def goal_profile(graph, goal):
     starts[goal], offsets[goal], caps[goal] = np.full(1, -np.inf), np.zeros(1), np.full(1, np.inf)
     changed = np.zeros(n_nodes, dtype=np.bool_)
     changed[goal] = True
+    n_pieces = n_nodes
     for _ in range(n_nodes - 1):
         now = np.zeros(n_nodes, dtype=np.bool_)
         for v in range(n_nodes):
@@ -592,6 +655,9 @@ def goal_profile(graph, goal):
                     starts[u], offsets[u], caps[u], t_start, t_offset, t_cap
                 )
                 if not _same_pieces(l_start, l_offset, l_cap, starts[u], offsets[u], caps[u]):
+                    n_pieces += l_start.shape[0] - starts[u].shape[0]
+                    if n_pieces > max_pieces:
+                        return _over_budget_profile()
                     starts[u], offsets[u], caps[u] = l_start, l_offset, l_cap
                     now[u] = True
         if not now.any():
@@ -607,6 +673,11 @@ def goal_profile(graph, goal):
     width, n_buckets = bucket_grid(graph.step, graph.cost.shape[0], n_nodes)
     bucket = _bucket_index(node_start, pieces[:, 0], graph.grid_start, width, n_buckets)
     return node_start, pieces, bucket
+
+
+@numba.njit(cache=True)
+def _over_budget_profile():
+    return np.zeros(0, dtype=np.int64), np.empty((0, 3)), np.empty((0, 0), dtype=BUCKET_DTYPE)
 
 
 @numba.njit(cache=True)

@@ -27,6 +27,7 @@ from chronoenv.envs.goal_times import (
     profile_of,
     robot_goal_features,
     search_bins,
+    searched_goal_seconds,
     stay_feature,
 )
 from chronoenv.envs.topo_nav import (
@@ -40,7 +41,7 @@ from chronoenv.envs.topo_nav import (
     TopoNavEnv,
     episode_start,
 )
-from planners.td_dijkstra import TimeDependentPlanner, clock_cell
+from planners.td_dijkstra import SearchScratch, TimeDependentPlanner, clock_cell, search_scratch
 
 # info["outcome"] holds codes: code c is OUTCOMES[c] (the single env's string), so
 # `OUTCOME_NAMES[info["outcome"]]` decodes a batch and OUTCOME_CODES[name] encodes one.
@@ -129,7 +130,8 @@ class Robots(NamedTuple):
 class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
     `values()` is (row_of_goal, pieces, bucket), goal g's bucket index `bucket[row]` (row =
-    `row_of_goal[g]`, -1 for a goal not met yet) as positions in the joined `pieces`.
+    `row_of_goal[g]`, NOT_MET for a goal not met yet, SEARCH_ROW for a goal whose profile
+    is over budget: its seconds are searched) as positions in the joined `pieces`.
     `add(goals)` computes the profiles of new goals and joins them in (rows and pieces
     appended after those of the goals met before, which stay where they are), answering
     whether there were any. Memory grows with the goals met: each a row of at most
@@ -137,7 +139,7 @@ class GoalProfiles:
 
     def __init__(self, planner: TimeDependentPlanner, n_nodes: int):
         self.planner = planner
-        self._row_of_goal = np.full(n_nodes, -1, dtype=np.int64)
+        self._row_of_goal = np.full(n_nodes, NOT_MET, dtype=np.int64)
         graph = planner.search_graph
         n_buckets = bucket_grid(graph.step, graph.cost.shape[0], n_nodes)[1]
         # rows for goals to come are kept (doubling), so joining n goals copies O(n) rows
@@ -146,10 +148,15 @@ class GoalProfiles:
         self._values: tuple = (self._row_of_goal, np.zeros((0, 3)), self._bucket)
 
     def add(self, goals: np.ndarray) -> bool:
-        new = [goal for goal in sorted(set(goals.tolist())) if self._row_of_goal[goal] < 0]
+        new = [goal for goal in sorted(set(goals.tolist())) if self._row_of_goal[goal] == NOT_MET]
         if not new:
             return False
         profiles = [profile_of(self.planner, goal) for goal in new]
+        for goal, profile in zip(new, profiles, strict=True):
+            if profile.over_budget:
+                self._row_of_goal[goal] = SEARCH_ROW
+        new = [goal for goal in new if self._row_of_goal[goal] == NOT_MET]
+        profiles = [profile for profile in profiles if not profile.over_budget]
         pieces = np.concatenate([self._values[1], *(profile.pieces for profile in profiles)])
         if pieces.shape[0] > np.iinfo(BUCKET_DTYPE).max:
             raise MemoryError(
@@ -177,6 +184,9 @@ class GoalProfiles:
         return self._values
 
 
+NOT_MET, SEARCH_ROW = -1, -2  # `GoalProfiles`' rows of goals without a joined profile
+
+
 @structref.register
 class NavStateType(StateType):
     """The numba type of a `NavState`."""
@@ -186,18 +196,23 @@ class NavState(StateProxy):
     """What the compiled passes read and write besides a step's actions and results, behind
     one reference (see `chronoenv.envs.compiled_state`): `tables` (NavTables), `plan`
     (GoalPlan), `profile` (`GoalProfiles.values`), `robots` (Robots), `resetting` and
-    `chunks` (see `_step_robots`)."""
+    `chunks` (see `_step_robots`), `scratch` (the SearchScratch of the goals searched)."""
 
 
 structref.define_proxy(
-    NavState, NavStateType, ["tables", "plan", "profile", "robots", "resetting", "chunks"]
+    NavState,
+    NavStateType,
+    ["tables", "plan", "profile", "robots", "resetting", "chunks", "scratch"],
 )
 
 
 @numba.njit(cache=True)
-def _new_nav_state(table_values, plan_values, profile_values, robot_values, resetting, chunks):
+def _new_nav_state(
+    table_values, plan_values, profile_values, robot_values, resetting, chunks, scratch_values
+):
     tables, plan = NavTables(*table_values), goal_plan_of(plan_values)
-    return NavState(tables, plan, profile_values, Robots(*robot_values), resetting, chunks)
+    robots, scratch = Robots(*robot_values), SearchScratch(*scratch_values)
+    return NavState(tables, plan, profile_values, robots, resetting, chunks, scratch)
 
 
 class StepResult(NamedTuple):
@@ -360,6 +375,7 @@ class VectorTopoNavEnv(VectorEnv):
         planner = self._template.goal_times.planner
         self._plan_values = GoalPlan(planner.search_graph, self.settings.wait_seconds).values()
         self._profiles = GoalProfiles(planner, self.layout.n_nodes)
+        self._scratch_values = tuple(search_scratch(planner.search_graph))
         self.robots = self._new_robots(flat_space.shape[0])
         self._robot_values = tuple(self.robots)
         self._flat = self.robots.observation
@@ -399,6 +415,7 @@ class VectorTopoNavEnv(VectorEnv):
             self._robot_values,
             self._resetting,
             self._chunks,
+            self._scratch_values,
         )
         self._step_kernel = machine_code(_step_robots, self._state, self._all, self._new_result())
         self._observe_kernel = machine_code(_observe_robots, self._state, self._all)
@@ -925,7 +942,7 @@ def _start_episodes(state, which, uniforms):
         time[r] = moved_at[r] = start_time
         deadline[r] = min(start_time + budget, end)
         steps[r], done[r] = 0, False
-        joined &= row_of_goal[goal[r]] >= 0
+        joined &= row_of_goal[goal[r]] != NOT_MET
     if joined:
         _observe_robots(state, which)
     return joined
@@ -982,20 +999,15 @@ def _observe_rows(state, which, reward, goal_shaping):
             duration_obs,
             mask_rows,
         )
-        seconds = profile_goal_seconds(
-            indptr,
-            targets,
-            cost,
-            bins,
-            bucket,
-            row_of_goal[goal[r]],
-            pieces,
-            u,
-            t,
-            goal[r],
-            action_seconds,
-            r,
-        )
+        row = row_of_goal[goal[r]]
+        if row == SEARCH_ROW:
+            seconds = searched_goal_seconds(
+                graph, state.scratch, plan.wait, u, t, goal[r], action_seconds, r
+            )
+        else:
+            seconds = profile_goal_seconds(
+                indptr, targets, cost, bins, bucket, row, pieces, u, t, goal[r], action_seconds, r
+            )
         node_seconds[r] = seconds
         robot_goal_features(
             observation,

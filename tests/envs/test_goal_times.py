@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chronoenv.envs.goal_times import DELAY_HALF, TOLERANCE, GoalTimes
+from chronoenv.envs import goal_times as goal_times_module
+from chronoenv.envs.goal_times import (
+    DELAY_HALF,
+    TOLERANCE,
+    GoalProfile,
+    GoalTimes,
+    goal_profile,
+    profile_of,
+)
 from chronoenv.envs.topo_nav import TopoNavEnv
 from planners.td_dijkstra import NO_GOAL, arrivals_of_values
 
@@ -33,16 +41,20 @@ def searched_seconds(plan, u, t, g):
     return arrive(u, t) - t, actions, arrive(u, t + plan.wait) - t
 
 
-def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
-    env = TopoNavEnv(CONFIG)
-    clock = env.clock
-    goal_times = GoalTimes(
+def goal_times_of(env: TopoNavEnv) -> GoalTimes:
+    return GoalTimes(
         env.goal_times.planner,
         env.layout.mask,
         env.settings.wait_seconds,
         env.settings.time_budget,
         env.layout.cell_tables(env.clock),
     )
+
+
+def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
+    env = TopoNavEnv(CONFIG)
+    clock = env.clock
+    goal_times = goal_times_of(env)
     plan = goal_times.plan
     rng = np.random.default_rng(0)
     n_nodes = env.layout.n_nodes
@@ -62,6 +74,52 @@ def test_goal_seconds_equal_one_search_per_action_on_a_world_with_doors():
         assert row[-1] == pytest.approx(wait, abs=TOLERANCE)
         waited += bool(np.isfinite(node) and min(slots, default=np.inf) > node)
     assert waited > 100  # routes that wait at their start were among the cases
+
+
+def test_a_profile_is_over_budget_once_its_pieces_exceed_the_budget():
+    compiled = TopoNavEnv(CONFIG).goal_times.planner.compiled
+    full = GoalProfile(*goal_profile(compiled, 2, 2**40))
+    total = full.pieces.shape[0]
+    assert not full.over_budget and total > 100
+    for budget in (1, total - 1):  # the last round alone leaves more than total - 1
+        profile = GoalProfile(*goal_profile(compiled, 2, budget))
+        assert profile.over_budget
+        assert profile.node_start.size == profile.pieces.size == profile.bucket.size == 0
+    within = GoalProfile(*goal_profile(compiled, 2, 10 * total))
+    for mine, theirs in zip(within, full, strict=True):
+        np.testing.assert_array_equal(mine, theirs)
+
+
+def test_goals_over_budget_observe_the_searches_exactly_and_the_profiles_to_tolerance(
+    monkeypatch,
+):
+    env = TopoNavEnv(CONFIG)
+    rng = np.random.default_rng(2)
+    n_nodes = env.layout.n_nodes
+    cases = [
+        (int(u), int(g), rng.uniform(env.clock.start, env.clock.end), rng.uniform(0, 100))
+        for u, g in rng.integers(0, n_nodes, (1500, 2))
+    ]
+    profiled = goal_times_of(env)
+    from_profiles = []
+    for u, g, t, stay in cases:
+        profiled.observe(u, t, g, stay)
+        from_profiles.append((profiled.buffer.copy(), profiled.seconds.action[0].copy()))
+    monkeypatch.setattr(goal_times_module, "MAX_PROFILE_PIECES", 1)
+    searched = goal_times_of(env)
+    assert all(profile_of(env.goal_times.planner, g).over_budget for g in range(n_nodes))
+    for (u, g, t, stay), (buffer, action) in zip(cases, from_profiles, strict=True):
+        node_seconds = searched.observe(u, t, g, stay)
+        node, slots, wait = searched_seconds(searched.plan, u, t, g)
+        row = searched.seconds.action[0]
+        if u == g:
+            np.testing.assert_array_equal(row, 0.0)
+        else:
+            assert node_seconds == searched.seconds.node[0] == node
+            np.testing.assert_array_equal(row[: len(slots)], slots)
+            assert np.all(np.isinf(row[len(slots) : -1])) and row[-1] == wait
+        np.testing.assert_allclose(row, action, rtol=0, atol=TOLERANCE)
+        np.testing.assert_allclose(searched.buffer, buffer, rtol=0, atol=1e-6)
 
 
 def test_a_pickled_goal_times_observes_as_the_original():

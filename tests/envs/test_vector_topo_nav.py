@@ -10,9 +10,16 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import chronoenv  # noqa: F401  (registers the ids)
+from chronoenv.envs import goal_times
 from chronoenv.envs.goal_times import profile_of
 from chronoenv.envs.topo_nav import OUTCOMES, TopoNavEnv
-from chronoenv.envs.vector_topo_nav import OUTCOME_NAMES, GoalProfiles, VectorTopoNavEnv
+from chronoenv.envs.vector_topo_nav import (
+    NOT_MET,
+    OUTCOME_NAMES,
+    SEARCH_ROW,
+    GoalProfiles,
+    VectorTopoNavEnv,
+)
 
 CONFIG = {
     "world_options": {"n_rooms": 4, "weeks": 2, "learn_weeks": 1},
@@ -61,7 +68,40 @@ def assert_robot_matches(vector_obs, vector_info, i, obs, info):
 
 @pytest.mark.parametrize("config", [CONFIG, ANY_TIME], ids=["start-hours", "any-time"])
 def test_vector_env_matches_single_envs_with_the_same_seeds_and_actions(config):
-    venv = VectorTopoNavEnv(N, config)
+    assert_matches_single_envs(VectorTopoNavEnv(N, config), config)
+
+
+def test_goals_over_budget_match_single_envs_and_the_profiles_to_tolerance(monkeypatch):
+    with monkeypatch.context() as patch:
+        patch.setattr(goal_times, "MAX_PROFILE_PIECES", 1)
+        searched = VectorTopoNavEnv(N, ANY_TIME)
+        assert_matches_single_envs(searched, ANY_TIME)
+        row_of_goal = searched._profiles.values()[0]
+        assert np.all(row_of_goal[row_of_goal != NOT_MET] == SEARCH_ROW)
+        from_searches = goal_rollouts(searched)
+    assert not profile_of(searched._profiles.planner, 0).over_budget
+    from_profiles = goal_rollouts(VectorTopoNavEnv(N, ANY_TIME))
+    for (obs, seconds), (expected, expected_seconds) in zip(
+        from_searches, from_profiles, strict=True
+    ):
+        for key, value in expected.items():
+            np.testing.assert_allclose(obs[key], value, rtol=0, atol=1e-6, err_msg=key)
+        np.testing.assert_allclose(seconds, expected_seconds, rtol=0, atol=goal_times.TOLERANCE)
+
+
+def goal_rollouts(venv: VectorTopoNavEnv) -> list[tuple[dict, np.ndarray]]:
+    """(observations, goal seconds through each action) of seeded episodes of random actions."""
+    rng = np.random.default_rng(3)
+    seen = []
+    for seed in range(3):
+        obs, _ = venv.reset(seed=seed)
+        for _ in range(60):
+            seen.append((obs, venv.robots.action_seconds.copy()))
+            obs = venv.step(rng.integers(0, venv.single_action_space.n, N))[0]
+    return seen
+
+
+def assert_matches_single_envs(venv: VectorTopoNavEnv, config: dict) -> None:
     actions = np.random.default_rng(0).integers(0, venv.single_action_space.n, (400, N))
     first, steps = single_reference(20, actions, config)
     obs, info = venv.reset(seed=20)
@@ -509,6 +549,28 @@ def test_the_vector_and_single_env_step_on_a_map_of_2000_nodes():
     row_of_goal, _, bucket = venv._profiles.values()
     assert np.count_nonzero(row_of_goal >= 0) == len(set(obs["goal"].tolist()))
     assert bucket[0].size <= MAX_BUCKET_ENTRIES and bucket.shape[0] <= 2
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        for key, value in expected.items():
+            np.testing.assert_array_equal(obs[key][1], value, err_msg=key)
+        masks = venv.action_masks()
+        actions = (rng.random(masks.shape) * masks).argmax(axis=1)
+        obs, reward, *_ = venv.step(actions)
+        expected, single_reward, *ended, _ = single.step(int(actions[1]))
+        assert reward[1] == single_reward and not any(ended)
+
+
+def test_goals_over_budget_on_a_map_of_2000_nodes_with_a_forecast_of_every_bin():
+    """FreMEn's forecast changes every bin: a goal's profile would hold 88.6M pieces, so its
+    goal seconds are searched; robot i steps as a single env seeded alike."""
+    from benchmarks.bench_scaling import scaling_world
+
+    config = {"world": scaling_world(2000, 1), "predictor": "fremen"}
+    venv, single = VectorTopoNavEnv(2, config), TopoNavEnv(config)
+    obs, _ = venv.reset(seed=4)
+    expected, _ = single.reset(seed=5)
+    row_of_goal = venv._profiles.values()[0]
+    assert np.all(row_of_goal[obs["goal"]] == SEARCH_ROW)
     rng = np.random.default_rng(0)
     for _ in range(30):
         for key, value in expected.items():
