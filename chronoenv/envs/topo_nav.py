@@ -547,6 +547,12 @@ class TopoNavEnv(ChronoEnv):
     - "action_mask": `MultiBinary(max_out_degree + 1)`, 1 for valid actions.
     Every call returns fresh arrays, as Gymnasium requires: the float ones view one buffer
     allocated for the call, the mask is a copy.
+    The goal seconds are read from the goal's profile (computed on the first episode
+    towards it), equal to the planner's searches to 1e-6 s. A profile is kept to
+    `goal_times.MAX_PROFILE_PIECES` (2M) pieces: on a large map whose forecast changes every
+    bin (2,000 nodes and FreMEn: 88.6M), the goal's seconds are the searches themselves,
+    1 + degree + 1 a step (a slower step, no precomputation). The built-in worlds stay far
+    below it (the largest, witham, 184k).
     `env.unwrapped.layout` (`TopoNavLayout`) holds the slot -> edge table (`slot_edge`) and
     the per-node tables these observations come from.
 

@@ -981,6 +981,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     graph = plan.graph
     indptr, targets, cost = graph.indptr, graph.targets, graph.cost
     bins = search_bins(indptr, cost, graph.grid_start, graph.step, plan.wait)
+    _search_goal_seconds(state, which)
     for r in which:
         u, t = node[r], time[r]
         cell = clock_cell(origin, step, last_cell, t)
@@ -1001,9 +1002,7 @@ def _observe_rows(state, which, reward, goal_shaping):
         )
         row = row_of_goal[goal[r]]
         if row == SEARCH_ROW:
-            seconds = searched_goal_seconds(
-                graph, state.scratch, plan.wait, u, t, goal[r], action_seconds, r
-            )
+            seconds = node_seconds[r]  # `_search_goal_seconds`'
         else:
             seconds = profile_goal_seconds(
                 indptr, targets, cost, bins, bucket, row, pieces, u, t, goal[r], action_seconds, r
@@ -1024,6 +1023,28 @@ def _observe_rows(state, which, reward, goal_shaping):
         if goal_shaping != 0.0:
             reward[r] += goal_shaping * (now - potential[r])
         potential[r] = now
+
+
+@numba.njit(cache=True)
+def _search_goal_seconds(state, which):
+    """The goal seconds of robots `which` whose goals are over budget (`SEARCH_ROW`), by
+    `searched_goal_seconds`, into `robots.node_seconds` and `robots.action_seconds` (a pass
+    of their own: a call among the profiles' look-ups slows them)."""
+    robots, plan = state.robots, state.plan
+    row_of_goal = state.profile[0]
+    node, goal, time = robots.node, robots.goal, robots.time
+    for r in which:
+        if row_of_goal[goal[r]] == SEARCH_ROW:
+            robots.node_seconds[r] = searched_goal_seconds(
+                plan.graph,
+                state.scratch,
+                plan.wait,
+                node[r],
+                time[r],
+                goal[r],
+                robots.action_seconds,
+                r,
+            )
 
 
 @numba.njit(cache=True, inline="always")
