@@ -313,12 +313,8 @@ def profile_goal_seconds(indptr, targets, cost, bins, bucket, row, pieces, u, t,
     grid_start, bin_step, width, wait = bins
     buckets = (grid_start, width, 1.0 / width)
     n_actions = out.shape[1]
-    if u == g:
-        for a in range(n_actions):
-            out[r, a] = 0.0
+    if _start_row(out, r, u, g):
         return 0.0
-    for a in range(n_actions):
-        out[r, a] = np.inf
     node_seconds = bucketed_arrival(pieces, bucket, row, u, buckets, t) - t
     b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):
@@ -330,6 +326,15 @@ def profile_goal_seconds(indptr, targets, cost, bins, bucket, row, pieces, u, t,
     return node_seconds
 
 
+@numba.njit(cache=True, inline="always")
+def _start_row(out, r, u, g):
+    """Fill row r of `out` with 0 and answer True at the goal (u == g), else with inf."""
+    at_goal = u == g
+    for a in range(out.shape[1]):
+        out[r, a] = 0.0 if at_goal else np.inf
+    return at_goal
+
+
 @numba.njit(cache=True)
 def searched_goal_seconds(graph, scratch, wait, u, t, g, out, r):
     """`profile_goal_seconds` by the searches a profile stands in for (for a goal whose
@@ -337,12 +342,8 @@ def searched_goal_seconds(graph, scratch, wait, u, t, g, out, r):
     from (u, t), one from each outgoing slot's (target, t + cost) and one from (u, t +
     `wait`), each stopped at goal g."""
     n_actions = out.shape[1]
-    if u == g:
-        for a in range(n_actions):
-            out[r, a] = 0.0
+    if _start_row(out, r, u, g):
         return 0.0
-    for a in range(n_actions):
-        out[r, a] = np.inf
     indptr, targets, cost = graph.indptr, graph.targets, graph.cost
     node_seconds = _searched_arrival(graph, scratch, u, t, g) - t
     b = min(max(math.floor((t - graph.grid_start) / graph.step), 0), cost.shape[0] - 1)

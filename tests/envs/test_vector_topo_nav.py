@@ -536,6 +536,20 @@ def test_a_reset_that_fails_for_one_robot_changes_no_robot():
                 np.testing.assert_array_equal(got if key is None else got[key], value, key)
 
 
+def assert_robot_1_steps_as(single: TopoNavEnv, venv: VectorTopoNavEnv, obs, expected) -> None:
+    """30 steps of valid random actions: robot 1 of `venv` observes and earns as `single`
+    (from their reset observations `obs` and `expected`), with no episode ending."""
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        for key, value in expected.items():
+            np.testing.assert_array_equal(obs[key][1], value, err_msg=key)
+        masks = venv.action_masks()
+        actions = (rng.random(masks.shape) * masks).argmax(axis=1)
+        obs, reward, *_ = venv.step(actions)
+        expected, single_reward, *ended, _ = single.step(int(actions[1]))
+        assert reward[1] == single_reward and not any(ended)
+
+
 def test_the_vector_and_single_env_step_on_a_map_of_2000_nodes():
     """Goal profiles sized by the goals met, each index bounded (at 2,000 nodes a joined
     index of every goal would be 80 GiB); robot i steps as a single env seeded alike."""
@@ -549,15 +563,7 @@ def test_the_vector_and_single_env_step_on_a_map_of_2000_nodes():
     row_of_goal, _, bucket = venv._profiles.values()
     assert np.count_nonzero(row_of_goal >= 0) == len(set(obs["goal"].tolist()))
     assert bucket[0].size <= MAX_BUCKET_ENTRIES and bucket.shape[0] <= 2
-    rng = np.random.default_rng(0)
-    for _ in range(30):
-        for key, value in expected.items():
-            np.testing.assert_array_equal(obs[key][1], value, err_msg=key)
-        masks = venv.action_masks()
-        actions = (rng.random(masks.shape) * masks).argmax(axis=1)
-        obs, reward, *_ = venv.step(actions)
-        expected, single_reward, *ended, _ = single.step(int(actions[1]))
-        assert reward[1] == single_reward and not any(ended)
+    assert_robot_1_steps_as(single, venv, obs, expected)
 
 
 def test_goals_over_budget_on_a_map_of_2000_nodes_with_a_forecast_of_every_bin():
@@ -571,15 +577,7 @@ def test_goals_over_budget_on_a_map_of_2000_nodes_with_a_forecast_of_every_bin()
     expected, _ = single.reset(seed=5)
     row_of_goal = venv._profiles.values()[0]
     assert np.all(row_of_goal[obs["goal"]] == SEARCH_ROW)
-    rng = np.random.default_rng(0)
-    for _ in range(30):
-        for key, value in expected.items():
-            np.testing.assert_array_equal(obs[key][1], value, err_msg=key)
-        masks = venv.action_masks()
-        actions = (rng.random(masks.shape) * masks).argmax(axis=1)
-        obs, reward, *_ = venv.step(actions)
-        expected, single_reward, *ended, _ = single.step(int(actions[1]))
-        assert reward[1] == single_reward and not any(ended)
+    assert_robot_1_steps_as(single, venv, obs, expected)
 
 
 def test_a_deep_copy_of_the_vector_env_steps_as_the_original():
