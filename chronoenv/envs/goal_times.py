@@ -313,8 +313,12 @@ def profile_goal_seconds(indptr, targets, cost, bins, bucket, row, pieces, u, t,
     grid_start, bin_step, width, wait = bins
     buckets = (grid_start, width, 1.0 / width)
     n_actions = out.shape[1]
-    if _start_row(out, r, u, g):
+    if u == g:
+        for a in range(n_actions):
+            out[r, a] = 0.0
         return 0.0
+    for a in range(n_actions):
+        out[r, a] = np.inf
     node_seconds = bucketed_arrival(pieces, bucket, row, u, buckets, t) - t
     b = min(max(math.floor((t - grid_start) / bin_step), 0), cost.shape[0] - 1)
     for s in range(indptr[u], indptr[u + 1]):

@@ -129,9 +129,10 @@ class Robots(NamedTuple):
 
 class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
-    `values()` is (row_of_goal, pieces, bucket), goal g's bucket index `bucket[row]` (row =
-    `row_of_goal[g]`, NOT_MET for a goal not met yet, SEARCH_ROW for a goal whose profile
-    is over budget: its seconds are searched) as positions in the joined `pieces`.
+    `values()` is (row_of_goal, pieces, bucket, searching), goal g's bucket index
+    `bucket[row]` (row = `row_of_goal[g]`, NOT_MET for a goal not met yet, SEARCH_ROW for a
+    goal whose profile is over budget: its seconds are searched) as positions in the joined
+    `pieces`, and whether any goal met is SEARCH_ROW.
     `add(goals)` computes the profiles of new goals and joins them in (rows and pieces
     appended after those of the goals met before, which stay where they are), answering
     whether there were any. Memory grows with the goals met: each a row of at most
@@ -145,7 +146,7 @@ class GoalProfiles:
         # rows for goals to come are kept (doubling), so joining n goals copies O(n) rows
         self._bucket = np.zeros((1, n_nodes, n_buckets + 3), dtype=BUCKET_DTYPE)
         self._n_rows = 0
-        self._values: tuple = (self._row_of_goal, np.zeros((0, 3)), self._bucket)
+        self._values: tuple = (self._row_of_goal, np.zeros((0, 3)), self._bucket, False)
 
     def add(self, goals: np.ndarray) -> bool:
         new = [goal for goal in sorted(set(goals.tolist())) if self._row_of_goal[goal] == NOT_MET]
@@ -170,7 +171,8 @@ class GoalProfiles:
             self._row_of_goal[goal] = self._n_rows
             self._n_rows += 1
             base += profile.pieces.shape[0]
-        self._values = (self._row_of_goal, pieces, self._bucket)
+        searching = bool(np.any(self._row_of_goal == SEARCH_ROW))
+        self._values = (self._row_of_goal, pieces, self._bucket, searching)
         return True
 
     def _reserve(self, n_rows: int) -> None:
@@ -964,7 +966,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     `goal_shaping` is 0) and keep the potential (`goal_potential`, as `TopoNavEnv` does) in
     `robots.potential[r]`."""
     tables, robots, plan = state.tables, state.robots, state.plan
-    row_of_goal, pieces, bucket = state.profile
+    row_of_goal, pieces, bucket, searching = state.profile
     observation, action_seconds = robots.observation, robots.action_seconds
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     node_seconds, potential, cells = robots.node_seconds, robots.potential, robots.cell
@@ -981,7 +983,8 @@ def _observe_rows(state, which, reward, goal_shaping):
     graph = plan.graph
     indptr, targets, cost = graph.indptr, graph.targets, graph.cost
     bins = search_bins(indptr, cost, graph.grid_start, graph.step, plan.wait)
-    _search_goal_seconds(state, which)
+    if searching:  # a pass of its own: a call among the profiles' look-ups slows them
+        _search_goal_seconds(state, which)
     for r in which:
         u, t = node[r], time[r]
         cell = clock_cell(origin, step, last_cell, t)
@@ -1028,8 +1031,7 @@ def _observe_rows(state, which, reward, goal_shaping):
 @numba.njit(cache=True)
 def _search_goal_seconds(state, which):
     """The goal seconds of robots `which` whose goals are over budget (`SEARCH_ROW`), by
-    `searched_goal_seconds`, into `robots.node_seconds` and `robots.action_seconds` (a pass
-    of their own: a call among the profiles' look-ups slows them)."""
+    `searched_goal_seconds`, into `robots.node_seconds` and `robots.action_seconds`."""
     robots, plan = state.robots, state.plan
     row_of_goal = state.profile[0]
     node, goal, time = robots.node, robots.goal, robots.time

@@ -76,8 +76,8 @@ def test_goals_over_budget_match_single_envs_and_the_profiles_to_tolerance(monke
         patch.setattr(goal_times, "MAX_PROFILE_PIECES", 1)
         searched = VectorTopoNavEnv(N, ANY_TIME)
         assert_matches_single_envs(searched, ANY_TIME)
-        row_of_goal = searched._profiles.values()[0]
-        assert np.all(row_of_goal[row_of_goal != NOT_MET] == SEARCH_ROW)
+        row_of_goal, *_, searching = searched._profiles.values()
+        assert searching and np.all(row_of_goal[row_of_goal != NOT_MET] == SEARCH_ROW)
         from_searches = goal_rollouts(searched)
     assert not profile_of(searched._profiles.planner, 0).over_budget
     from_profiles = goal_rollouts(VectorTopoNavEnv(N, ANY_TIME))
@@ -492,7 +492,8 @@ def test_joined_goal_profiles_hold_each_goals_own_pieces_as_goals_are_added():
     for goals in ([3, 1], [1], [0, 5, 3], [7]):
         profiles.add(np.array(goals))
         met = sorted({*met, *goals})
-        row_of_goal, pieces, bucket = profiles.values()
+        row_of_goal, pieces, bucket, searching = profiles.values()
+        assert not searching
         np.testing.assert_array_equal(np.flatnonzero(row_of_goal >= 0), met)
         if first_rows is None:
             first_rows = bucket[row_of_goal[[1, 3]]].copy()
@@ -560,7 +561,7 @@ def test_the_vector_and_single_env_step_on_a_map_of_2000_nodes():
     venv, single = VectorTopoNavEnv(2, config), TopoNavEnv(config)
     obs, _ = venv.reset(seed=4)
     expected, _ = single.reset(seed=5)
-    row_of_goal, _, bucket = venv._profiles.values()
+    row_of_goal, _, bucket, _ = venv._profiles.values()
     assert np.count_nonzero(row_of_goal >= 0) == len(set(obs["goal"].tolist()))
     assert bucket[0].size <= MAX_BUCKET_ENTRIES and bucket.shape[0] <= 2
     assert_robot_1_steps_as(single, venv, obs, expected)
@@ -575,8 +576,8 @@ def test_goals_over_budget_on_a_map_of_2000_nodes_with_a_forecast_of_every_bin()
     venv, single = VectorTopoNavEnv(2, config), TopoNavEnv(config)
     obs, _ = venv.reset(seed=4)
     expected, _ = single.reset(seed=5)
-    row_of_goal = venv._profiles.values()[0]
-    assert np.all(row_of_goal[obs["goal"]] == SEARCH_ROW)
+    row_of_goal, *_, searching = venv._profiles.values()
+    assert searching and np.all(row_of_goal[obs["goal"]] == SEARCH_ROW)
     assert_robot_1_steps_as(single, venv, obs, expected)
 
 
