@@ -27,6 +27,7 @@ from chronoenv.envs.goal_times import (
     profile_of,
     robot_goal_features,
     search_bins,
+    searched_goal_seconds,
     stay_feature,
 )
 from chronoenv.envs.topo_nav import (
@@ -40,7 +41,7 @@ from chronoenv.envs.topo_nav import (
     TopoNavEnv,
     episode_start,
 )
-from planners.td_dijkstra import TimeDependentPlanner, clock_cell
+from planners.td_dijkstra import SearchScratch, TimeDependentPlanner, clock_cell, search_scratch
 
 # info["outcome"] holds codes: code c is OUTCOMES[c] (the single env's string), so
 # `OUTCOME_NAMES[info["outcome"]]` decodes a batch and OUTCOME_CODES[name] encodes one.
@@ -128,8 +129,10 @@ class Robots(NamedTuple):
 
 class GoalProfiles:
     """The `GoalProfile`s of the goals the robots have had, joined for the compiled passes:
-    `values()` is (row_of_goal, pieces, bucket), goal g's bucket index `bucket[row]` (row =
-    `row_of_goal[g]`, -1 for a goal not met yet) as positions in the joined `pieces`.
+    `values()` is (row_of_goal, pieces, bucket, searching), goal g's bucket index
+    `bucket[row]` (row = `row_of_goal[g]`, NOT_MET for a goal not met yet, SEARCH_ROW for a
+    goal whose profile is over budget: its seconds are searched) as positions in the joined
+    `pieces`, and whether any goal met is SEARCH_ROW.
     `add(goals)` computes the profiles of new goals and joins them in (rows and pieces
     appended after those of the goals met before, which stay where they are), answering
     whether there were any. Memory grows with the goals met: each a row of at most
@@ -137,19 +140,24 @@ class GoalProfiles:
 
     def __init__(self, planner: TimeDependentPlanner, n_nodes: int):
         self.planner = planner
-        self._row_of_goal = np.full(n_nodes, -1, dtype=np.int64)
+        self._row_of_goal = np.full(n_nodes, NOT_MET, dtype=np.int64)
         graph = planner.search_graph
         n_buckets = bucket_grid(graph.step, graph.cost.shape[0], n_nodes)[1]
         # rows for goals to come are kept (doubling), so joining n goals copies O(n) rows
         self._bucket = np.zeros((1, n_nodes, n_buckets + 3), dtype=BUCKET_DTYPE)
         self._n_rows = 0
-        self._values: tuple = (self._row_of_goal, np.zeros((0, 3)), self._bucket)
+        self._values: tuple = (self._row_of_goal, np.zeros((0, 3)), self._bucket, False)
 
     def add(self, goals: np.ndarray) -> bool:
-        new = [goal for goal in sorted(set(goals.tolist())) if self._row_of_goal[goal] < 0]
+        new = [goal for goal in sorted(set(goals.tolist())) if self._row_of_goal[goal] == NOT_MET]
         if not new:
             return False
         profiles = [profile_of(self.planner, goal) for goal in new]
+        for goal, profile in zip(new, profiles, strict=True):
+            if profile.over_budget:
+                self._row_of_goal[goal] = SEARCH_ROW
+        new = [goal for goal in new if self._row_of_goal[goal] == NOT_MET]
+        profiles = [profile for profile in profiles if not profile.over_budget]
         pieces = np.concatenate([self._values[1], *(profile.pieces for profile in profiles)])
         if pieces.shape[0] > np.iinfo(BUCKET_DTYPE).max:
             raise MemoryError(
@@ -163,7 +171,8 @@ class GoalProfiles:
             self._row_of_goal[goal] = self._n_rows
             self._n_rows += 1
             base += profile.pieces.shape[0]
-        self._values = (self._row_of_goal, pieces, self._bucket)
+        searching = bool(np.any(self._row_of_goal == SEARCH_ROW))
+        self._values = (self._row_of_goal, pieces, self._bucket, searching)
         return True
 
     def _reserve(self, n_rows: int) -> None:
@@ -177,6 +186,9 @@ class GoalProfiles:
         return self._values
 
 
+NOT_MET, SEARCH_ROW = -1, -2  # `GoalProfiles`' rows of goals without a joined profile
+
+
 @structref.register
 class NavStateType(StateType):
     """The numba type of a `NavState`."""
@@ -186,18 +198,23 @@ class NavState(StateProxy):
     """What the compiled passes read and write besides a step's actions and results, behind
     one reference (see `chronoenv.envs.compiled_state`): `tables` (NavTables), `plan`
     (GoalPlan), `profile` (`GoalProfiles.values`), `robots` (Robots), `resetting` and
-    `chunks` (see `_step_robots`)."""
+    `chunks` (see `_step_robots`), `scratch` (the SearchScratch of the goals searched)."""
 
 
 structref.define_proxy(
-    NavState, NavStateType, ["tables", "plan", "profile", "robots", "resetting", "chunks"]
+    NavState,
+    NavStateType,
+    ["tables", "plan", "profile", "robots", "resetting", "chunks", "scratch"],
 )
 
 
 @numba.njit(cache=True)
-def _new_nav_state(table_values, plan_values, profile_values, robot_values, resetting, chunks):
+def _new_nav_state(
+    table_values, plan_values, profile_values, robot_values, resetting, chunks, scratch_values
+):
     tables, plan = NavTables(*table_values), goal_plan_of(plan_values)
-    return NavState(tables, plan, profile_values, Robots(*robot_values), resetting, chunks)
+    robots, scratch = Robots(*robot_values), SearchScratch(*scratch_values)
+    return NavState(tables, plan, profile_values, robots, resetting, chunks, scratch)
 
 
 class StepResult(NamedTuple):
@@ -360,6 +377,7 @@ class VectorTopoNavEnv(VectorEnv):
         planner = self._template.goal_times.planner
         self._plan_values = GoalPlan(planner.search_graph, self.settings.wait_seconds).values()
         self._profiles = GoalProfiles(planner, self.layout.n_nodes)
+        self._scratch_values = tuple(search_scratch(planner.search_graph))
         self.robots = self._new_robots(flat_space.shape[0])
         self._robot_values = tuple(self.robots)
         self._flat = self.robots.observation
@@ -399,6 +417,7 @@ class VectorTopoNavEnv(VectorEnv):
             self._robot_values,
             self._resetting,
             self._chunks,
+            self._scratch_values,
         )
         self._step_kernel = machine_code(_step_robots, self._state, self._all, self._new_result())
         self._observe_kernel = machine_code(_observe_robots, self._state, self._all)
@@ -925,7 +944,7 @@ def _start_episodes(state, which, uniforms):
         time[r] = moved_at[r] = start_time
         deadline[r] = min(start_time + budget, end)
         steps[r], done[r] = 0, False
-        joined &= row_of_goal[goal[r]] >= 0
+        joined &= row_of_goal[goal[r]] != NOT_MET
     if joined:
         _observe_robots(state, which)
     return joined
@@ -947,7 +966,7 @@ def _observe_rows(state, which, reward, goal_shaping):
     `goal_shaping` is 0) and keep the potential (`goal_potential`, as `TopoNavEnv` does) in
     `robots.potential[r]`."""
     tables, robots, plan = state.tables, state.robots, state.plan
-    row_of_goal, pieces, bucket = state.profile
+    row_of_goal, pieces, bucket, searching = state.profile
     observation, action_seconds = robots.observation, robots.action_seconds
     node, goal, time, moved_at = robots.node, robots.goal, robots.time, robots.moved_at
     node_seconds, potential, cells = robots.node_seconds, robots.potential, robots.cell
@@ -964,6 +983,8 @@ def _observe_rows(state, which, reward, goal_shaping):
     graph = plan.graph
     indptr, targets, cost = graph.indptr, graph.targets, graph.cost
     bins = search_bins(indptr, cost, graph.grid_start, graph.step, plan.wait)
+    if searching:  # a pass of its own: a call among the profiles' look-ups slows them
+        _search_goal_seconds(state, which)
     for r in which:
         u, t = node[r], time[r]
         cell = clock_cell(origin, step, last_cell, t)
@@ -982,20 +1003,13 @@ def _observe_rows(state, which, reward, goal_shaping):
             duration_obs,
             mask_rows,
         )
-        seconds = profile_goal_seconds(
-            indptr,
-            targets,
-            cost,
-            bins,
-            bucket,
-            row_of_goal[goal[r]],
-            pieces,
-            u,
-            t,
-            goal[r],
-            action_seconds,
-            r,
-        )
+        row = row_of_goal[goal[r]]
+        if row == SEARCH_ROW:
+            seconds = node_seconds[r]  # `_search_goal_seconds`'
+        else:
+            seconds = profile_goal_seconds(
+                indptr, targets, cost, bins, bucket, row, pieces, u, t, goal[r], action_seconds, r
+            )
         node_seconds[r] = seconds
         robot_goal_features(
             observation,
@@ -1012,6 +1026,27 @@ def _observe_rows(state, which, reward, goal_shaping):
         if goal_shaping != 0.0:
             reward[r] += goal_shaping * (now - potential[r])
         potential[r] = now
+
+
+@numba.njit(cache=True)
+def _search_goal_seconds(state, which):
+    """The goal seconds of robots `which` whose goals are over budget (`SEARCH_ROW`), by
+    `searched_goal_seconds`, into `robots.node_seconds` and `robots.action_seconds`."""
+    robots, plan = state.robots, state.plan
+    row_of_goal = state.profile[0]
+    node, goal, time = robots.node, robots.goal, robots.time
+    for r in which:
+        if row_of_goal[goal[r]] == SEARCH_ROW:
+            robots.node_seconds[r] = searched_goal_seconds(
+                plan.graph,
+                state.scratch,
+                plan.wait,
+                node[r],
+                time[r],
+                goal[r],
+                robots.action_seconds,
+                r,
+            )
 
 
 @numba.njit(cache=True, inline="always")
