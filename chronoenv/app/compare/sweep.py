@@ -26,6 +26,7 @@ import json
 import os
 import signal
 import socket
+import sys
 import threading
 import time
 import warnings
@@ -81,6 +82,7 @@ def backend_context(backend: str, scheduler: str | None = None) -> Iterator[None
     if backend == "loky":
         if scheduler is not None:
             raise ValueError("--scheduler needs --backend dask or ray")
+        _quiet_resource_tracker()
         # Each worker starts watching this process as it starts (not at its first job: a
         # worker killed before it got one would otherwise stay behind).
         with parallel_config(backend="loky", initializer=_start_worker, initargs=(os.getpid(),)):
@@ -194,6 +196,21 @@ def run_sweep(
     latest = trials.latest(data)
     records = [latest[spec.key] for spec in unique if spec.key in latest]
     return SweepResult(records, len(todo), fitted, trials.skipped_lines)
+
+
+# loky's resource tracker, a process of its own that outlives an interrupted sweep, warns
+# on stderr of the semaphores the killed workers left (and unlinks them itself): after a
+# Ctrl-C that is noise after the one line the CLI promises. It starts with this process's
+# -W options (multiprocessing's interpreter flags), so a filter in sys.warnoptions reaches it.
+TRACKER_WARNINGS = (
+    "ignore:resource_tracker:UserWarning:joblib.externals.loky.backend.resource_tracker"
+)
+
+
+def _quiet_resource_tracker() -> None:
+    """Have loky's resource tracker, when it starts, keep its cleanup warnings to itself."""
+    if TRACKER_WARNINGS not in sys.warnoptions:
+        sys.warnoptions.append(TRACKER_WARNINGS)
 
 
 def _parallel_map(

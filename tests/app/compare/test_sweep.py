@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import multiprocessing.util
+import subprocess
+import sys
 
 import pytest
 
@@ -165,3 +168,20 @@ def test_the_loky_backend_gives_the_records_of_a_sequential_run(tmp_path):
         return [{k: r[k] for k in ("key", "costs", "done", "prediction_error")} for r in records]
 
     assert results(parallel.records) == results(sequential.records)
+
+
+def test_the_loky_resource_tracker_starts_without_its_cleanup_warnings(monkeypatch):
+    # The tracker runs `python <interpreter flags> -c ...`: the flags a loky sweep sets must
+    # silence its leak warnings there and nothing else.
+    monkeypatch.setattr(sys, "warnoptions", list(sys.warnoptions))
+    with backend_context("loky"):
+        flags = multiprocessing.util._args_from_interpreter_flags()
+    code = (
+        "import warnings\n"
+        "for text in ('resource_tracker: There appear to be 1 leaked semlock objects',\n"
+        "             'another warning'):\n"
+        "    warnings.warn_explicit(text, UserWarning, 'resource_tracker.py', 1,\n"
+        "        module='joblib.externals.loky.backend.resource_tracker')\n"
+    )
+    run = subprocess.run([sys.executable, *flags, "-c", code], capture_output=True, text=True)
+    assert "leaked semlock" not in run.stderr and "another warning" in run.stderr
