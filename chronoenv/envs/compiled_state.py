@@ -38,6 +38,25 @@ class StateProxy(structref.StructRefProxy):
     (`StructRefProxy.__new__` passes them to the compiled constructor)."""
 
 
+class KernelHolder:
+    """An object holding kernel states and their machine code in the attributes
+    `kernel_attributes`, which do not pickle: a copy (pickle, deepcopy) leaves them out and
+    rebuilds them with `_new_state()` around its own arrays."""
+
+    kernel_attributes: tuple[str, ...] = ()
+
+    def _new_state(self) -> None:
+        raise NotImplementedError
+
+    def __getstate__(self) -> dict:
+        skipped = self.kernel_attributes
+        return {key: value for key, value in self.__dict__.items() if key not in skipped}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._new_state()
+
+
 def machine_code(dispatcher: Any, *args: Any) -> Any:
     """The compiled `dispatcher` for the numba types of `args`, to be called with arguments
     of those types only: it skips the dispatcher's look-up of the argument types, which for

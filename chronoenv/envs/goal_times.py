@@ -42,7 +42,7 @@ from numba.experimental import structref
 from chronoenv.core.forecast import Forecast
 from chronoenv.core.world import World
 from chronoenv.data.worlds import derived_for
-from chronoenv.envs.compiled_state import StateProxy, StateType
+from chronoenv.envs.compiled_state import KernelHolder, StateProxy, StateType
 from planners.td_dijkstra import (
     SearchGraph,
     SearchScratch,
@@ -153,7 +153,7 @@ def profile_of(planner: TimeDependentPlanner, goal: int) -> GoalProfile:
     return profiles[key]
 
 
-class GoalTimes:
+class GoalTimes(KernelHolder):
     """One robot's float observations from one planner and its cell tables, refilled in
     place by one compiled call a step.
 
@@ -165,6 +165,8 @@ class GoalTimes:
     (`cells`), the goal features (`robot_goal_features`, with `masks[node]` the node's valid
     actions) and "stay" (of `stay_seconds`).
     """
+
+    kernel_attributes = ("_state",)
 
     def __init__(
         self,
@@ -191,11 +193,11 @@ class GoalTimes:
         self.masks = np.ascontiguousarray(masks, dtype=np.int8)
         self.horizon = float(horizon)
         self.goal = 0
-        self._state = self._new_state()
+        self._new_state()
 
-    def _new_state(self) -> GoalState:
+    def _new_state(self) -> None:
         at = np.array([self.slices[part].start for part in FLOAT_PARTS], dtype=np.int64)
-        return _new_goal_state(
+        self._state = _new_goal_state(
             self.plan.values(),
             self.masks,
             self.horizon,
@@ -206,14 +208,6 @@ class GoalTimes:
             tuple(profile_of(self.planner, self.goal)),
             tuple(search_scratch(self.plan.graph)),
         )
-
-    # A StructRef does not pickle: a copy of the env rebuilds it around its own arrays.
-    def __getstate__(self) -> dict:
-        return {key: value for key, value in self.__dict__.items() if key != "_state"}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._state = self._new_state()
 
     def state_for(self, goal: int) -> GoalState:
         """The compiled state `observe_floats` refills, towards `goal` from now on (the same

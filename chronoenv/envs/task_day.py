@@ -30,7 +30,7 @@ from chronoenv.envs.common import (
     uniform_pick,
     window_option,
 )
-from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
+from chronoenv.envs.compiled_state import KernelHolder, StateProxy, StateType, machine_code
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import forecast_planner
 from chronoenv.envs.place_env import place_start_nodes
@@ -281,7 +281,7 @@ def day_nodes(world: World) -> tuple[np.ndarray, np.ndarray]:
     return readonly(starts), place_start_nodes(world, "goal_nodes")
 
 
-class TaskDayEnv(ChronoEnv):
+class TaskDayEnv(KernelHolder, ChronoEnv):
     """Do as much of a day's prioritised, time-windowed tasks as the map's truth allows.
 
     ## Description
@@ -367,6 +367,7 @@ class TaskDayEnv(ChronoEnv):
 
     task = TASK
     settings_class = DaySettings
+    kernel_attributes = ("_state", "_day_step", "_day_observe", "_sorted_day")
 
     def __init__(
         self, config: Mapping | None = None, render_mode: str | None = None, **config_keys: Any
@@ -455,16 +456,6 @@ class TaskDayEnv(ChronoEnv):
         picks, priority = np.zeros((2, k), np.int64)
         draws = (self.goal_nodes, np.zeros(2 * k), picks, np.zeros(k), priority)
         self._sorted_day = machine_code(_sorted_day, draws, (0.0,) * 4, self._task_columns)
-
-    # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
-    # around its own arrays.
-    def __getstate__(self) -> dict:
-        unpicklable = ("_state", "_day_step", "_day_observe", "_sorted_day")
-        return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._new_state()
 
     @property
     def _node(self) -> int:

@@ -31,7 +31,7 @@ from chronoenv.envs.common import (
     time_option,
     uniform_pick,
 )
-from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
+from chronoenv.envs.compiled_state import KernelHolder, StateProxy, StateType, machine_code
 from chronoenv.envs.env_task import EnvTask
 from chronoenv.envs.goal_times import (
     FLOAT_PARTS,
@@ -501,7 +501,7 @@ def _observe_robot(state):
     return goal_potential(seconds, tables.reward_scale, tables.time_budget)
 
 
-class TopoNavEnv(ChronoEnv):
+class TopoNavEnv(KernelHolder, ChronoEnv):
     """Navigate a topological map to a goal node while doors and crowds change the edges.
 
     ## Description
@@ -611,6 +611,7 @@ class TopoNavEnv(ChronoEnv):
       world folders of other zones; the catalog's worlds are UTC).
     """
 
+    kernel_attributes = ("_nav", "_step_robot", "_observe_robot")
     task = TASK
     settings_class = TopoNavSettings
 
@@ -640,24 +641,14 @@ class TopoNavEnv(ChronoEnv):
         self._masks = list(self.layout.mask)
         self._n_actions = self.layout.n_actions
         self._mask = self._masks[0]
-        self._new_nav_state()
+        self._new_state()
 
-    def _new_nav_state(self) -> None:
+    def _new_state(self) -> None:
         tables = StepTables.of(self.layout, self.truth, self.clock, self.settings)
         goal_state = self.goal_times.state_for(self._goal)
         self._nav = _new_nav_state(goal_state, tuple(tables), tuple(self._robot))
         self._step_robot = machine_code(_step_robot, self._nav, 0)
         self._observe_robot = machine_code(_observe_robot, self._nav)
-
-    # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
-    # around its own arrays.
-    def __getstate__(self) -> dict:
-        unpicklable = ("_nav", "_step_robot", "_observe_robot")
-        return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._new_nav_state()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -15,7 +15,7 @@ from gymnasium.vector.utils import batch_space
 from numba.experimental import structref
 
 from chronoenv.envs.common import ResetNeeded, reset_options
-from chronoenv.envs.compiled_state import StateProxy, StateType, machine_code
+from chronoenv.envs.compiled_state import KernelHolder, StateProxy, StateType, machine_code
 from chronoenv.envs.flat_space import flat_box, flat_slices
 from chronoenv.envs.goal_times import (
     BUCKET_DTYPE,
@@ -243,7 +243,7 @@ def _check_batch_size(num_envs: int, observation_size: int) -> None:
         )
 
 
-class VectorTopoNavEnv(VectorEnv):
+class VectorTopoNavEnv(KernelHolder, VectorEnv):
     """`num_envs` TopoNav robots on one world, stepped together with numpy.
 
     `gymnasium.make_vec("chronoenv/TopoNav-v0", num_envs=N, config={...})` returns it (the
@@ -316,6 +316,7 @@ class VectorTopoNavEnv(VectorEnv):
         "autoreset_mode": AutoresetMode.NEXT_STEP,
         "render_modes": [],
     }
+    kernel_attributes = ("_state", "_step_kernel", "_observe_kernel", "_start_kernel")
 
     def __init__(
         self,
@@ -422,16 +423,6 @@ class VectorTopoNavEnv(VectorEnv):
         self._step_kernel = machine_code(_step_robots, self._state, self._all, self._new_result())
         self._observe_kernel = machine_code(_observe_robots, self._state, self._all)
         self._start_kernel = machine_code(_start_episodes, self._state, self._all, self._uniforms)
-
-    # A StructRef (and its machine code) does not pickle: a copy of the env rebuilds it
-    # around its own arrays.
-    def __getstate__(self) -> dict:
-        unpicklable = ("_state", "_step_kernel", "_observe_kernel", "_start_kernel")
-        return {key: value for key, value in self.__dict__.items() if key not in unpicklable}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._new_state()
 
     def _nav_tables(self) -> NavTables:
         layout, clock, settings, at = self.layout, self.clock, self.settings, self._slices
